@@ -1,0 +1,1 @@
+"""Pure warner core: observations and time in, warning out. No I/O here."""

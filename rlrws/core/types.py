@@ -1,0 +1,74 @@
+"""Observation types fed to the warner core.
+
+Positions are along the ego's approach lane, in metres relative to the stop bar of the
+ego's signal group: negative before the bar, 0 at the bar (the paper's convention).
+Times are seconds on the warner's clock (simulated seconds since t = 0 in the rig, Unix
+seconds in a vehicle); converting J2735 time fields into that clock happens in the I/O shell.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+
+class Phase(StrEnum):
+    """Signal phase of one movement, reduced to what the warner reasons about."""
+
+    RED = "R"
+    YELLOW = "Y"
+    GREEN = "G"
+    UNKNOWN = "?"
+
+
+@dataclass(frozen=True, slots=True)
+class PhaseEvent:
+    """One SPaT MovementEvent: a phase and its end times (absolute, warner clock seconds).
+
+    Any end time may be None (the SPaT did not carry it, or said 'unknown').
+    """
+
+    phase: Phase
+    min_end_s: float | None = None
+    max_end_s: float | None = None
+    likely_end_s: float | None = None
+
+    def end_s(self) -> float | None:
+        """Best estimate of the end: likely, else min (the conservative side for a red)."""
+        for t in (self.likely_end_s, self.min_end_s, self.max_end_s):
+            if t is not None and math.isfinite(t):
+                return t
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class SignalTiming:
+    """SPaT timing of the ego's signal group: the current event and any upcoming ones.
+
+    `stamp_s` is the creation time of the SPaT it came from (for the age of the data).
+    """
+
+    stamp_s: float
+    events: tuple[PhaseEvent, ...]
+
+    def phase_at(self, t_s: float) -> Phase:
+        """Phase expected at time t_s from the event list; UNKNOWN past the known end."""
+        for ev in self.events:
+            end = ev.end_s()
+            if end is None or t_s < end:
+                return ev.phase
+        return Phase.UNKNOWN
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """Longitudinal state of one vehicle at `stamp_s` (the measurement's time)."""
+
+    stamp_s: float
+    x_m: float
+    v_mps: float
+    a_mps2: float = 0.0
+
+    def is_finite(self) -> bool:
+        return all(math.isfinite(f) for f in (self.stamp_s, self.x_m, self.v_mps, self.a_mps2))
