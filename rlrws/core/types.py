@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+import numpy as np
+
 
 class Phase(StrEnum):
     """Signal phase of one movement, reduced to what the warner reasons about."""
@@ -72,3 +74,62 @@ class VehicleState:
 
     def is_finite(self) -> bool:
         return all(math.isfinite(f) for f in (self.stamp_s, self.x_m, self.v_mps, self.a_mps2))
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficPrediction:
+    """Output of the traffic prediction: the 10 s look-ahead the MPC plans against.
+
+    Arrays are sampled at t0_s + k * dt_s, k = 0..n (so `ego_x_m[0]` is the estimate now).
+    Lead arrays are None when there is no immediate preceding vehicle.
+    """
+
+    t0_s: float
+    dt_s: float
+    ego_x_m: np.ndarray
+    ego_v_mps: np.ndarray
+    lead_x_m: np.ndarray | None
+    lead_v_mps: np.ndarray | None
+    lead_x_std_m: np.ndarray | None
+    cell_edges_m: np.ndarray
+    density_veh_per_m: np.ndarray
+    speed_mps: np.ndarray
+
+    def times_s(self) -> np.ndarray:
+        return self.t0_s + self.dt_s * np.arange(self.ego_x_m.shape[0])
+
+
+class WarningStatus(StrEnum):
+    """Why the warning has the value it has. Anything but OK is flagged to the display."""
+
+    OK = "ok"  # a solved plan
+    NO_SPAT = "no_spat"  # no usable signal timing: no advice, never a silent green
+    DEGRADED = "degraded"  # inputs stale (set by the process shell)
+    FALLBACK = "fallback"  # the solver failed; the value comes from the fallback plan
+    INVALID_INPUT = "invalid_input"  # NaN or impossible ego state
+    PASSED = "passed"  # the ego is past the stop bar: nothing to warn about
+
+
+@dataclass(frozen=True, slots=True)
+class WarningOutput:
+    """What the warner shows and publishes each warning cycle.
+
+    `value` is u in [-20, 100]; `color` and `diameter` come from `rlrws.display`.
+    `spat_stamp_s` is the creation time of the SPaT the decision used (for its age).
+    """
+
+    t_s: float
+    value: float
+    color: str
+    diameter: float
+    advised_accel_mps2: float
+    status: WarningStatus
+    algorithm: str
+    solver: str
+    solver_status: str
+    solve_ms: float
+    spat_stamp_s: float | None
+    plan_t_s: tuple[float, ...] = ()
+    plan_u: tuple[float, ...] = ()
+    plan_x_m: tuple[float, ...] = ()
+    plan_v_mps: tuple[float, ...] = ()
