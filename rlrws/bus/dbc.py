@@ -1,0 +1,164 @@
+"""The vehicle network's signals, defined once in `vehicle.dbc` and read with cantools.
+
+The DBC file is the contract with the vehicle (and with any CAN tool pointed at the bus);
+this module only loads it and turns its three frames into typed values and back, so no
+process spells a frame id, scale or bit position itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+
+import can
+import cantools
+from cantools.database.can import Database
+
+from rlrws.core.types import WarningStatus
+
+DBC_RESOURCE = "vehicle.dbc"
+
+
+class DbcError(ValueError):
+    """A frame that claims a DBC id but whose bytes or values do not fit the DBC."""
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleDynamics:
+    """Ego longitudinal dynamics (VEHICLE_DYNAMICS, 50 Hz)."""
+
+    speed_mps: float
+    accel_mps2: float
+    brake_pressed: bool
+
+
+@dataclass(frozen=True, slots=True)
+class RadarLead:
+    """Forward radar's lead target (RADAR_LEAD, 20 Hz); range and rate mean nothing if not valid."""
+
+    range_m: float
+    range_rate_mps: float
+    valid: bool
+
+
+@dataclass(frozen=True, slots=True)
+class ClusterWarning:
+    """The warner's output for the cluster display (RLRWS_WARNING, once per warning cycle)."""
+
+    value: float
+    advised_accel_mps2: float
+    diameter: float
+    color: str
+    status: WarningStatus
+    algorithm: str
+
+
+VehicleFrame = VehicleDynamics | RadarLead | ClusterWarning
+
+_NAMES: dict[type, str] = {
+    VehicleDynamics: "VEHICLE_DYNAMICS",
+    RadarLead: "RADAR_LEAD",
+    ClusterWarning: "RLRWS_WARNING",
+}
+
+
+@cache
+def vehicle_dbc() -> Database:
+    """The parsed DBC (loaded once from the package data)."""
+    text = resources.files("rlrws.bus").joinpath(DBC_RESOURCE).read_text(encoding="utf-8")
+    return cantools.database.load_string(text, database_format="dbc")
+
+
+def frame_id(kind: type[VehicleFrame]) -> int:
+    """Arbitration id of a frame type, as the DBC defines it."""
+    return vehicle_dbc().get_message_by_name(_NAMES[kind]).frame_id
+
+
+def _signals(value: VehicleFrame) -> dict[str, float | int | str]:
+    match value:
+        case VehicleDynamics():
+            return {
+                "WheelSpeed": value.speed_mps,
+                "LongAccel": value.accel_mps2,
+                "BrakePedal": int(value.brake_pressed),
+            }
+        case RadarLead():
+            return {
+                "LeadRange": value.range_m,
+                "LeadRangeRate": value.range_rate_mps,
+                "LeadValid": int(value.valid),
+            }
+        case ClusterWarning():
+            return {
+                "WarningValue": value.value,
+                "AdvisedAccel": value.advised_accel_mps2,
+                "Diameter": value.diameter,
+                "Color": value.color,
+                "Status": str(value.status),
+                "Algorithm": value.algorithm,
+            }
+    raise TypeError(f"not a DBC frame value: {type(value).__name__}")
+
+
+def encode(value: VehicleFrame, timestamp_s: float = 0.0) -> can.Message:
+    """Encode a typed value as its DBC frame; out-of-range or non-finite values raise DbcError."""
+    signals = _signals(value)
+    for name, sig in signals.items():
+        if isinstance(sig, float) and not math.isfinite(sig):
+            raise DbcError(f"{_NAMES[type(value)]}.{name} is not finite: {sig}")
+    message = vehicle_dbc().get_message_by_name(_NAMES[type(value)])
+    try:
+        data = message.encode(signals, strict=True)
+    except (cantools.database.EncodeError, KeyError, ValueError) as exc:
+        raise DbcError(f"{message.name}: {exc}") from exc
+    return can.Message(
+        timestamp=timestamp_s,
+        arbitration_id=message.frame_id,
+        is_extended_id=False,
+        data=data,
+    )
+
+
+def decode(msg: can.Message) -> VehicleFrame | None:
+    """Decode a frame of the DBC; None for an id the DBC does not define.
+
+    A known id with bytes that do not fit (too short, undefined enum value) raises DbcError.
+    """
+    db = vehicle_dbc()
+    try:
+        message = db.get_message_by_frame_id(msg.arbitration_id)
+    except KeyError:
+        return None
+    if msg.is_extended_id != message.is_extended_frame:
+        return None
+    try:
+        s = message.decode(bytes(msg.data), decode_choices=True, scaling=True)
+    except (cantools.database.DecodeError, ValueError, KeyError) as exc:
+        raise DbcError(f"{message.name}: {exc}") from exc
+    try:
+        match message.name:
+            case "VEHICLE_DYNAMICS":
+                return VehicleDynamics(
+                    speed_mps=float(s["WheelSpeed"]),
+                    accel_mps2=float(s["LongAccel"]),
+                    brake_pressed=bool(s["BrakePedal"]),
+                )
+            case "RADAR_LEAD":
+                return RadarLead(
+                    range_m=float(s["LeadRange"]),
+                    range_rate_mps=float(s["LeadRangeRate"]),
+                    valid=bool(s["LeadValid"]),
+                )
+            case _:
+                return ClusterWarning(
+                    value=float(s["WarningValue"]),
+                    advised_accel_mps2=float(s["AdvisedAccel"]),
+                    diameter=float(s["Diameter"]),
+                    color=str(s["Color"]),
+                    status=WarningStatus(str(s["Status"])),
+                    algorithm=str(s["Algorithm"]),
+                )
+    except (TypeError, ValueError) as exc:
+        raise DbcError(f"{message.name}: undefined value in {dict(s)}") from exc
