@@ -1,0 +1,126 @@
+"""What the OBU knows from the latest vehicle truth, and what it decides to emit.
+
+Pure (no bus, no clock): the process feeds it truth and asks it for the ego's CAN signals,
+the radar's lead target, whether the RSU is in radio range and which vehicles are connected.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from obu_sim.truth import VehiclesTruth, VehicleTruth
+from rlrws.bus.dbc import RadarLead, VehicleDynamics
+
+EARTH_RADIUS_M = 6_371_008.8
+
+
+def ground_distance_m(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
+    """Great-circle (haversine) distance; radio range is a ground distance, not a lane one."""
+    p1, p2 = math.radians(lat1_deg), math.radians(lat2_deg)
+    dp, dl = p2 - p1, math.radians(lon2_deg - lon1_deg)
+    h = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
+    return 2 * EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(h)))
+
+
+@dataclass(frozen=True, slots=True)
+class GnssFix:
+    """The ego's position as its GNSS receiver reports it (truth plus receiver noise)."""
+
+    lat_deg: float
+    lon_deg: float
+    heading_deg: float
+    speed_mps: float
+
+
+class GnssNoise:
+    """Gaussian horizontal position noise, sigma per axis in metres (the paper's OBU: 0.1 m)."""
+
+    def __init__(self, sigma_m: float, seed: int) -> None:
+        self._sigma_m = sigma_m
+        self._rng = np.random.default_rng(seed)
+
+    def fix(self, v: VehicleTruth) -> GnssFix:
+        east_m, north_m = (float(n) for n in self._rng.normal(0.0, self._sigma_m, size=2))
+        dlat = math.degrees(north_m / EARTH_RADIUS_M)
+        dlon = math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(v.lat_deg))))
+        return GnssFix(
+            lat_deg=v.lat_deg + dlat,
+            lon_deg=v.lon_deg + dlon,
+            heading_deg=v.heading_deg,
+            speed_mps=v.speed_mps,
+        )
+
+
+class ObuState:
+    """The ego's view of the latest truth: its own state, its lead, the RSU's range."""
+
+    def __init__(
+        self,
+        ego_id: str,
+        rsu_lat_deg: float,
+        rsu_lon_deg: float,
+        relay_range_m: float,
+        radar_range_m: float,
+    ) -> None:
+        self._ego_id = ego_id
+        self._rsu = (rsu_lat_deg, rsu_lon_deg)
+        self._relay_range_m = relay_range_m
+        self._radar_range_m = radar_range_m
+        self._truth: VehiclesTruth | None = None
+        self._ego: VehicleTruth | None = None
+
+    def update(self, truth: VehiclesTruth) -> bool:
+        """Take a new truth sample; False if the ego is not in it (then nothing is emitted)."""
+        self._truth = truth
+        self._ego = truth.find(self._ego_id)
+        return self._ego is not None
+
+    @property
+    def ego(self) -> VehicleTruth | None:
+        return self._ego
+
+    def rsu_distance_m(self) -> float | None:
+        if self._ego is None:
+            return None
+        return ground_distance_m(self._ego.lat_deg, self._ego.lon_deg, *self._rsu)
+
+    def in_rsu_range(self) -> bool:
+        """True while the ego is within radio range of the RSU: only then are V2X relayed."""
+        d = self.rsu_distance_m()
+        return d is not None and d <= self._relay_range_m
+
+    def dynamics(self) -> VehicleDynamics | None:
+        if self._ego is None:
+            return None
+        return VehicleDynamics(
+            speed_mps=self._ego.speed_mps,
+            accel_mps2=self._ego.accel_mps2,
+            brake_pressed=self._ego.brake_pressed,
+        )
+
+    def radar_lead(self) -> RadarLead | None:
+        """The nearest vehicle ahead on the ego's lane within radar range, rear to front."""
+        ego, truth = self._ego, self._truth
+        if ego is None or truth is None:
+            return None
+        best: RadarLead | None = None
+        for v in truth.vehicles:
+            if v.vehicle_id == ego.vehicle_id or v.lane != ego.lane or v.along_m <= ego.along_m:
+                continue
+            range_m = max(0.0, v.along_m - v.length_m - ego.along_m)
+            if range_m > self._radar_range_m or (best is not None and range_m >= best.range_m):
+                continue
+            best = RadarLead(
+                range_m=range_m, range_rate_mps=v.speed_mps - ego.speed_mps, valid=True
+            )
+        return best
+
+    def connected_vehicles(self) -> tuple[VehicleTruth, ...]:
+        """Other vehicles that broadcast BSMs (the ego's own BSM is its GNSS output)."""
+        if self._truth is None:
+            return ()
+        others = (v for v in self._truth.vehicles if v.vehicle_id != self._ego_id)
+        return tuple(v for v in others if v.connected)
