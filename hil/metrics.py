@@ -1,0 +1,322 @@
+"""Metrics of one run, their acceptance checks, and the deterministic `metrics.json`.
+
+`compute_metrics` is pure: the trajectory, the warnings the rig received and the oracle's
+verdict in, a JSON-ready dict out. Every float in it is rounded to fixed decimals so that in
+lockstep the same scenario and seed give the same bytes.
+
+Determinism: compute times (the warner's cycle times, deadline misses) are wall-clock
+measurements and differ between runs. They always go to `timing.json` (`compute_timing`).
+`metrics.json` carries the keys `cycle_ms_p50`, `cycle_ms_p99` and `deadline_misses` too, but
+only in realtime mode, where compute time is part of the outcome; in lockstep the rig waits
+for every node, a deadline cannot be missed by construction, and those keys are null, so
+`metrics.json` is byte-identical for the same scenario and seed.
+
+Definitions (positions relative to the ego's stop bar, negative before it):
+- peak_decel_mps2: the largest deceleration, positive (0 when the ego never slows).
+- peak_jerk_mps3: the largest |da/dt| between consecutive steps.
+- min_time_headway_s: min of gap / ego speed over steps with a lead, ego moving.
+- min_ttc_s: min of gap / (ego speed - lead speed) over steps with a lead where it closes.
+- stopped_before_bar / stop_gap_m: the ego came to rest with its front at or before the bar;
+  the gap is the smallest such distance to the bar (the final stop at the bar in a queue).
+- first_warning_t_s: the first decision with a yellow-or-red value (u >= yellow_from).
+- first_spat_t_s: the first decision that used a SPaT (the warner had signal timing).
+- first_warning_after_spat_s: first_warning_t_s - first_spat_t_s ("warns as soon as SPaT").
+- first_warning_lead_s: from the first yellow-or-red warning to the ego's stop-bar event, the
+  earlier of its first arrival at the bar and its first coming to rest; positive means the
+  warning came before. Null without such a warning or event.
+- spat_age_ms_p50: median over decisions of the decision time minus the creation time of
+  the SPaT it used.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, Protocol
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from hil.trajectory import TrajectoryRow
+from rlrws.core.types import WarningOutput
+from rlrws.params import ColorBands, MpcParams
+
+METRICS_SCHEMA = "rlrws-hil/metrics/1"
+TIMING_SCHEMA = "rlrws-hil/timing/1"
+TIMING_KEYS = ("cycle_ms_p50", "cycle_ms_p99", "deadline_misses")
+FLOAT_DECIMALS = 4
+
+Mode = Literal["lockstep", "realtime"]
+
+
+class MetricsSettings(BaseModel):
+    """Thresholds of the metric definitions; defaults follow the paper's parameters."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    stopped_speed_mps: float = Field(0.1, gt=0, description="at or below this the ego is at rest")
+    moving_speed_mps: float = Field(
+        0.5, gt=0, description="time headway is taken only above this ego speed"
+    )
+    closing_speed_mps: float = Field(
+        0.01, gt=0, description="TTC is taken only above this closing speed"
+    )
+    yellow_from: float = Field(ColorBands().yellow_from, description="first yellow value of u")
+    cycle_deadline_ms: float = Field(
+        1000.0 * MpcParams().update_period_s, gt=0, description="one warning period"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class WarningRecord:
+    """One warner decision as the rig received it (the fields the metrics need)."""
+
+    t_s: float
+    value: float
+    color: str
+    status: str
+    spat_stamp_s: float | None
+    solve_ms: float
+
+    @classmethod
+    def from_output(cls, w: WarningOutput) -> WarningRecord:
+        return cls(
+            t_s=w.t_s,
+            value=w.value,
+            color=w.color,
+            status=str(w.status),
+            spat_stamp_s=w.spat_stamp_s,
+            solve_ms=w.solve_ms,
+        )
+
+
+class OracleVerdict(Protocol):
+    """What the metrics read from the oracle's result (hil.oracle)."""
+
+    @property
+    def red_light_violation(self) -> bool: ...
+
+    @property
+    def collision(self) -> bool: ...
+
+
+@dataclass(frozen=True, slots=True)
+class RunInfo:
+    """Identity of a run, copied into metrics.json."""
+
+    scenario: str
+    warner: str
+    driver: str
+    mode: Mode
+    seed: int | None
+
+
+def _round(value: float | None, decimals: int = FLOAT_DECIMALS) -> float | None:
+    """Fixed-decimal float for JSON (None stays None); -0 becomes 0."""
+    if value is None:
+        return None
+    if not math.isfinite(value):
+        raise ValueError(f"metric value is not finite: {value!r}")
+    rounded = round(float(value), decimals)
+    return 0.0 if rounded == 0 else rounded
+
+
+def _percentile(values: Sequence[float], q: float) -> float | None:
+    return float(np.percentile(np.asarray(values, dtype=float), q)) if values else None
+
+
+def _peak_jerk(rows: Sequence[TrajectoryRow]) -> float:
+    peak = 0.0
+    for prev, cur in zip(rows, rows[1:], strict=False):
+        dt = cur.t_s - prev.t_s
+        if dt > 0:
+            peak = max(peak, abs(cur.a_mps2 - prev.a_mps2) / dt)
+    return peak
+
+
+def _lead_metrics(
+    rows: Sequence[TrajectoryRow], settings: MetricsSettings
+) -> tuple[float | None, float | None]:
+    headways: list[float] = []
+    ttcs: list[float] = []
+    for row in rows:
+        gap = row.gap_m()
+        if gap is None or row.lead_v_mps is None:
+            continue
+        gap = max(gap, 0.0)
+        if row.v_mps > settings.moving_speed_mps:
+            headways.append(gap / row.v_mps)
+        closing = row.v_mps - row.lead_v_mps
+        if closing > settings.closing_speed_mps:
+            ttcs.append(gap / closing)
+    return (min(headways) if headways else None, min(ttcs) if ttcs else None)
+
+
+def _stop(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> float | None:
+    gaps = [-r.x_m for r in rows if r.v_mps <= settings.stopped_speed_mps and r.x_m <= 0.0]
+    return min(gaps) if gaps else None
+
+
+def _bar_event_t_s(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> float | None:
+    for row in rows:
+        if row.x_m >= 0.0 or row.v_mps <= settings.stopped_speed_mps:
+            return row.t_s
+    return None
+
+
+def _color_changes(warnings: Sequence[WarningRecord]) -> int:
+    return sum(1 for a, b in zip(warnings, warnings[1:], strict=False) if a.color != b.color)
+
+
+def compute_metrics(
+    rows: Sequence[TrajectoryRow],
+    warnings: Sequence[WarningRecord],
+    verdict: OracleVerdict,
+    info: RunInfo,
+    settings: MetricsSettings | None = None,
+) -> dict[str, Any]:
+    """The metrics of one run (without `acceptance`, added by `evaluate_acceptance`)."""
+    settings = settings or MetricsSettings()
+    if not rows:
+        raise ValueError(f"run {info.scenario}: the trajectory has no rows")
+    warnings = sorted(warnings, key=lambda w: w.t_s)
+    bad = [w.t_s for w in warnings if not math.isfinite(w.value)]
+    if bad:
+        raise ValueError(f"run {info.scenario}: warning value not finite at t_s={bad[0]}")
+
+    min_headway, min_ttc = _lead_metrics(rows, settings)
+    stop_gap = _stop(rows, settings)
+    warned = [w for w in warnings if w.value >= settings.yellow_from]
+    with_spat = [w for w in warnings if w.spat_stamp_s is not None]
+    first_warning_t = warned[0].t_s if warned else None
+    first_spat_t = with_spat[0].t_s if with_spat else None
+    bar_event_t = _bar_event_t_s(rows, settings)
+    spat_ages_ms = [1000.0 * (w.t_s - w.spat_stamp_s) for w in with_spat]  # type: ignore[operator]
+
+    def diff(a: float | None, b: float | None) -> float | None:
+        return None if a is None or b is None else a - b
+
+    metrics: dict[str, Any] = {
+        "schema": METRICS_SCHEMA,
+        "scenario": info.scenario,
+        "warner": info.warner,
+        "driver": info.driver,
+        "mode": info.mode,
+        "seed": info.seed,
+        "steps": len(rows),
+        "duration_s": _round(rows[-1].t_s - rows[0].t_s),
+        "red_light_violation": bool(verdict.red_light_violation),
+        "collision": bool(verdict.collision),
+        "stopped_before_bar": stop_gap is not None,
+        "stop_gap_m": _round(stop_gap),
+        "peak_decel_mps2": _round(max(0.0, -min(r.a_mps2 for r in rows))),
+        "peak_jerk_mps3": _round(_peak_jerk(rows)),
+        "min_time_headway_s": _round(min_headway),
+        "min_ttc_s": _round(min_ttc),
+        "has_lead": any(r.has_lead for r in rows),
+        "warning_count": len(warnings),
+        "warning_max": _round(max(w.value for w in warnings)) if warnings else None,
+        "warning_color_changes": _color_changes(warnings),
+        "first_warning_t_s": _round(first_warning_t),
+        "first_spat_t_s": _round(first_spat_t),
+        "first_warning_after_spat_s": _round(diff(first_warning_t, first_spat_t)),
+        "first_warning_lead_s": _round(diff(bar_event_t, first_warning_t)),
+        "spat_age_ms_p50": _round(_percentile(spat_ages_ms, 50)),
+    }
+    timing = compute_timing(warnings, settings)
+    for key in TIMING_KEYS:
+        metrics[key] = timing[key] if info.mode == "realtime" else None
+    return metrics
+
+
+def compute_timing(
+    warnings: Sequence[WarningRecord], settings: MetricsSettings | None = None
+) -> dict[str, Any]:
+    """Compute-time statistics of the warner's cycles, for `timing.json` (never deterministic).
+
+    A cycle misses its deadline when its compute time exceeds one warning period.
+    """
+    settings = settings or MetricsSettings()
+    cycle_ms = [w.solve_ms for w in warnings if math.isfinite(w.solve_ms)]
+    return {
+        "schema": TIMING_SCHEMA,
+        "cycles": len(cycle_ms),
+        "cycle_deadline_ms": _round(settings.cycle_deadline_ms),
+        "cycle_ms_p50": _round(_percentile(cycle_ms, 50)),
+        "cycle_ms_p99": _round(_percentile(cycle_ms, 99)),
+        "cycle_ms_max": _round(max(cycle_ms)) if cycle_ms else None,
+        "deadline_misses": sum(1 for c in cycle_ms if c > settings.cycle_deadline_ms),
+    }
+
+
+Op = Literal["<=", "<", ">=", ">", "=="]
+_OPS = {
+    "<=": lambda v, lim: v <= lim,
+    "<": lambda v, lim: v < lim,
+    ">=": lambda v, lim: v >= lim,
+    ">": lambda v, lim: v > lim,
+    "==": lambda v, lim: v == lim,
+}
+
+
+class AcceptanceCheck(BaseModel):
+    """One pass/fail check on a metric: `metric op limit`. A null metric fails the check."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str
+    metric: str
+    op: Op
+    limit: bool | float
+
+
+def evaluate_acceptance(
+    metrics: Mapping[str, Any], checks: Sequence[AcceptanceCheck]
+) -> dict[str, Any]:
+    """The `acceptance` object: every check with its value, and whether all passed."""
+    results: list[dict[str, Any]] = []
+    for check in checks:
+        if check.metric not in metrics:
+            raise ValueError(f"acceptance check {check.name!r}: no metric {check.metric!r}")
+        value = metrics[check.metric]
+        passed = value is not None and bool(_OPS[check.op](value, check.limit))
+        results.append(
+            {
+                "name": check.name,
+                "metric": check.metric,
+                "op": check.op,
+                "value": value,
+                "limit": check.limit,
+                "passed": passed,
+            }
+        )
+    return {"passed": all(r["passed"] for r in results), "checks": results}
+
+
+def dumps_json(data: Mapping[str, Any]) -> str:
+    """The canonical text of metrics.json / timing.json: sorted keys, no NaN, final newline."""
+    try:
+        return json.dumps(data, sort_keys=True, indent=2, allow_nan=False) + "\n"
+    except ValueError as exc:
+        raise ValueError(f"metrics hold a value JSON cannot carry: {exc}") from exc
+
+
+def write_json(path: Path, data: Mapping[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(dumps_json(data), encoding="utf-8")
+
+
+def read_metrics(path: Path) -> dict[str, Any]:
+    """Read a metrics.json, with an error naming the file when it is missing or not JSON."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such metrics file") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON: {exc}") from None
+    if not isinstance(data, dict) or data.get("schema") != METRICS_SCHEMA:
+        raise ValueError(f"{path}: not a metrics file (schema {METRICS_SCHEMA} expected)")
+    return data

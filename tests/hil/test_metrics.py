@@ -1,0 +1,190 @@
+"""Metric definitions on hand-built trajectories whose answers are known."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+
+from hil.metrics import (
+    AcceptanceCheck,
+    MetricsSettings,
+    RunInfo,
+    WarningRecord,
+    compute_metrics,
+    compute_timing,
+    dumps_json,
+    evaluate_acceptance,
+    read_metrics,
+    write_json,
+)
+from hil.trajectory import TrajectoryRow
+from rlrws.core.types import WarningOutput, WarningStatus
+
+ISSUE_KEYS = {
+    "scenario", "warner", "driver", "mode", "seed", "red_light_violation", "collision",
+    "stopped_before_bar", "stop_gap_m", "peak_decel_mps2", "peak_jerk_mps3",
+    "min_time_headway_s", "min_ttc_s", "warning_max", "warning_color_changes",
+    "first_warning_lead_s", "spat_age_ms_p50", "cycle_ms_p50", "cycle_ms_p99",
+    "deadline_misses",
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Verdict:
+    red_light_violation: bool = False
+    collision: bool = False
+
+
+def _braking_rows(lead: bool = False) -> list[TrajectoryRow]:
+    """20 m/s, brakes at 2 m/s^2 from t = 1 s, at rest from t = 11 s, 5 m before the bar."""
+    rows = []
+    x, v = -125.0, 20.0
+    for k in range(141):
+        t = k * 0.1
+        a = -2.0 if 1.0 <= t < 11.0 - 1e-9 else 0.0
+        if k:
+            v = max(0.0, v + a * 0.1)
+            x += v * 0.1
+        lead_x = x + 30.0 if lead else None
+        lead_v = 10.0 if lead else None
+        rows.append(TrajectoryRow(round(t, 1), x, v, a, "R", lead_x_m=lead_x, lead_v_mps=lead_v))
+    return rows
+
+
+def _warning(t: float, value: float, color: str, stamp: float | None = None) -> WarningRecord:
+    return WarningRecord(t, value, color, "ok", stamp, solve_ms=5.0 + t)
+
+
+INFO = RunInfo("single-red", "rlrws", "compliant", "lockstep", 7)
+
+
+def test_issue_keys_present_and_kinematics() -> None:
+    rows = _braking_rows()
+    m = compute_metrics(rows, [], Verdict(), INFO)
+    assert set(m) >= ISSUE_KEYS
+    assert m["peak_decel_mps2"] == pytest.approx(2.0)
+    # jerk: 0 -> -2 m/s^2 in one 0.1 s step
+    assert m["peak_jerk_mps3"] == pytest.approx(20.0)
+    assert m["stopped_before_bar"] is True
+    assert m["stop_gap_m"] == pytest.approx(-rows[-1].x_m, abs=1e-4)
+    assert m["min_time_headway_s"] is None and m["min_ttc_s"] is None and not m["has_lead"]
+    assert m["warning_max"] is None and m["first_warning_lead_s"] is None
+    assert (m["scenario"], m["warner"], m["seed"]) == ("single-red", "rlrws", 7)
+
+
+def test_never_slowing_ego_has_zero_decel_and_no_stop() -> None:
+    rows = [TrajectoryRow(k * 0.1, -10.0 + 2.0 * k, 20.0, 0.5, "G") for k in range(20)]
+    m = compute_metrics(rows, [], Verdict(red_light_violation=True), INFO)
+    assert m["peak_decel_mps2"] == 0.0
+    assert m["stopped_before_bar"] is False and m["stop_gap_m"] is None
+    assert m["red_light_violation"] is True
+
+
+def test_headway_and_ttc_with_a_lead() -> None:
+    m = compute_metrics(_braking_rows(lead=True), [], Verdict(), INFO)
+    # gap 30 m at 20 m/s (t < 1 s): headway 1.5 s, TTC 30 / 10 = 3 s; both only grow later
+    assert m["min_time_headway_s"] == pytest.approx(1.5)
+    assert m["min_ttc_s"] == pytest.approx(3.0)
+    assert m["has_lead"] is True
+
+
+def test_warning_metrics() -> None:
+    warnings = [
+        _warning(0.0, 0.0, "green"),  # no SPaT yet
+        _warning(1.0, 5.0, "green", stamp=0.95),
+        _warning(2.0, 30.0, "yellow", stamp=1.9),
+        _warning(3.0, 70.0, "red", stamp=2.8),
+        _warning(4.0, 40.0, "yellow", stamp=3.9),
+    ]
+    m = compute_metrics(_braking_rows(), list(reversed(warnings)), Verdict(), INFO)
+    assert m["warning_max"] == 70.0
+    assert m["warning_color_changes"] == 3
+    assert m["first_warning_t_s"] == 2.0
+    assert m["first_spat_t_s"] == 1.0
+    assert m["first_warning_after_spat_s"] == 1.0
+    # the ego comes to rest at t = 11.0 s (the first step at v <= 0.1 m/s is 10.9 or 11.0)
+    assert m["first_warning_lead_s"] == pytest.approx(9.0, abs=0.11)
+    # ages 50, 100, 200, 100 ms -> median 100
+    assert m["spat_age_ms_p50"] == pytest.approx(100.0)
+    assert m["warning_count"] == 5
+
+
+def test_bar_arrival_is_the_reference_when_the_ego_does_not_stop() -> None:
+    rows = [TrajectoryRow(k * 0.1, -20.0 + 2.0 * k, 20.0, 0.0, "R") for k in range(20)]
+    m = compute_metrics(rows, [_warning(0.5, 100.0, "red", 0.4)], Verdict(True), INFO)
+    assert m["first_warning_lead_s"] == pytest.approx(0.5)  # x reaches 0 at t = 1.0
+
+
+def test_lockstep_metrics_hold_no_timing_realtime_do() -> None:
+    warnings = [_warning(float(k), 20.0, "yellow", k - 0.1) for k in range(5)]
+    lock = compute_metrics(_braking_rows(), warnings, Verdict(), INFO)
+    assert lock["cycle_ms_p50"] is None and lock["deadline_misses"] is None
+    rt_info = RunInfo("single-red", "rlrws", "compliant", "realtime", 7)
+    settings = MetricsSettings(cycle_deadline_ms=7.5)
+    rt = compute_metrics(_braking_rows(), warnings, Verdict(), rt_info, settings)
+    assert rt["cycle_ms_p50"] == pytest.approx(7.0)
+    assert rt["deadline_misses"] == 2  # 8 and 9 ms
+    timing = compute_timing(warnings, settings)
+    assert timing["cycles"] == 5 and timing["cycle_ms_max"] == 9.0
+    assert timing["cycle_ms_p99"] == pytest.approx(8.96)
+
+
+def test_metrics_json_is_deterministic_and_sorted(tmp_path: Path) -> None:
+    def once(name: str) -> bytes:
+        warnings = [_warning(1.0 / 3.0, 33.333333333, "yellow", 0.1)]
+        m = compute_metrics(_braking_rows(lead=True), warnings, Verdict(), INFO)
+        write_json(tmp_path / name, m)
+        return (tmp_path / name).read_bytes()
+
+    a = once("a.json")
+    assert a == once("b.json")
+    data = json.loads(a)
+    assert list(data) == sorted(data)
+    assert data["warning_max"] == 33.3333  # fixed decimals
+    assert read_metrics(tmp_path / "a.json")["scenario"] == "single-red"
+
+
+def test_bad_inputs_give_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="no rows"):
+        compute_metrics([], [], Verdict(), INFO)
+    with pytest.raises(ValueError, match="warning value not finite at t_s=1.0"):
+        compute_metrics(_braking_rows(), [_warning(1.0, float("nan"), "?")], Verdict(), INFO)
+    with pytest.raises(ValueError, match="JSON cannot carry"):
+        dumps_json({"x": float("inf")})
+    with pytest.raises(ValueError, match="no such metrics file"):
+        read_metrics(tmp_path / "none.json")
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(ValueError, match="not JSON"):
+        read_metrics(tmp_path / "bad.json")
+    with pytest.raises(ValidationError):
+        MetricsSettings(stoped_speed_mps=1.0)  # type: ignore[call-arg]
+
+
+def test_acceptance() -> None:
+    m = compute_metrics(_braking_rows(), [], Verdict(), INFO)
+    checks = [
+        AcceptanceCheck(name="no violation", metric="red_light_violation", op="==", limit=False),
+        AcceptanceCheck(name="gentle", metric="peak_decel_mps2", op="<=", limit=1.25),
+        AcceptanceCheck(name="headway", metric="min_time_headway_s", op=">", limit=1.0),
+    ]
+    acc = evaluate_acceptance(m, checks)
+    assert [c["passed"] for c in acc["checks"]] == [True, False, False]
+    assert acc["checks"][1]["value"] == 2.0 and acc["checks"][1]["limit"] == 1.25
+    assert acc["passed"] is False
+    assert evaluate_acceptance(m, checks[:1])["passed"] is True
+    with pytest.raises(ValueError, match="no metric 'nope'"):
+        evaluate_acceptance(m, [AcceptanceCheck(name="x", metric="nope", op="<", limit=1.0)])
+
+
+def test_record_from_warning_output() -> None:
+    out = WarningOutput(
+        t_s=3.0, value=42.0, color="yellow", diameter=1.0, advised_accel_mps2=-2.1,
+        status=WarningStatus.OK, algorithm="mpc", solver="ipopt", solver_status="ok",
+        solve_ms=12.5, spat_stamp_s=2.9,
+    )  # fmt: skip
+    rec = WarningRecord.from_output(out)
+    assert rec == WarningRecord(3.0, 42.0, "yellow", "ok", 2.9, 12.5)
