@@ -18,6 +18,8 @@ Definitions (positions relative to the ego's stop bar, negative before it):
 - min_ttc_s: min of gap / (ego speed - lead speed) over steps with a lead where it closes.
 - stopped_before_bar / stop_gap_m: the ego came to rest with its front at or before the bar;
   the gap is the smallest such distance to the bar (the final stop at the bar in a queue).
+- warning_color_changes: changes of the shown colour between consecutive decisions that
+  gave advice (a decision without advice has colour "none" and is skipped).
 - first_warning_t_s: the first decision with a yellow-or-red value (u >= yellow_from).
 - first_spat_t_s: the first decision that used a SPaT (the warner had signal timing).
 - first_warning_after_spat_s: first_warning_t_s - first_spat_t_s ("warns as soon as SPaT").
@@ -26,6 +28,7 @@ Definitions (positions relative to the ego's stop bar, negative before it):
   warning came before. Null without such a warning or event.
 - spat_age_ms_p50: median over decisions of the decision time minus the creation time of
   the SPaT it used.
+- cycle_ms_p50/p99, deadline_misses: over decisions where the solver ran (ok, fallback).
 """
 
 from __future__ import annotations
@@ -41,13 +44,15 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hil.trajectory import TrajectoryRow
-from rlrws.core.types import WarningOutput
+from rlrws.app.output import NO_COLOR
+from rlrws.core.types import WarningOutput, WarningStatus
 from rlrws.params import ColorBands, MpcParams
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
 TIMING_SCHEMA = "rlrws-hil/timing/1"
 TIMING_KEYS = ("cycle_ms_p50", "cycle_ms_p99", "deadline_misses")
 FLOAT_DECIMALS = 4
+SOLVED_STATUSES = frozenset({str(WarningStatus.OK), str(WarningStatus.FALLBACK)})
 
 Mode = Literal["lockstep", "realtime"]
 
@@ -80,6 +85,30 @@ class WarningRecord:
     status: str
     spat_stamp_s: float | None
     solve_ms: float
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> WarningRecord:
+        """From a `P/warner/warning` sample (rlrws.app.output.warning_json), decoded."""
+        missing = [k for k in ("t_s", "value", "color", "status", "solve_ms") if k not in data]
+        if missing:
+            raise ValueError(f"warning sample lacks {', '.join(missing)}")
+        for key in ("t_s", "value", "solve_ms"):
+            if not isinstance(data[key], int | float) or isinstance(data[key], bool):
+                raise ValueError(f"warning sample at t_s={data['t_s']}: {key} is {data[key]!r}")
+        stamp = data.get("spat_stamp_s")
+        return cls(
+            t_s=float(data["t_s"]),
+            value=float(data["value"]),
+            color=str(data["color"]),
+            status=str(data["status"]),
+            spat_stamp_s=None if stamp is None else float(stamp),
+            solve_ms=float(data["solve_ms"]),
+        )
+
+    @property
+    def solved(self) -> bool:
+        """The solver ran for this decision (its compute time is a cycle time)."""
+        return self.status in SOLVED_STATUSES
 
     @classmethod
     def from_output(cls, w: WarningOutput) -> WarningRecord:
@@ -168,7 +197,8 @@ def _bar_event_t_s(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> 
 
 
 def _color_changes(warnings: Sequence[WarningRecord]) -> int:
-    return sum(1 for a, b in zip(warnings, warnings[1:], strict=False) if a.color != b.color)
+    shown = [w.color for w in warnings if w.color != NO_COLOR]
+    return sum(1 for a, b in zip(shown, shown[1:], strict=False) if a != b)
 
 
 def compute_metrics(
@@ -237,10 +267,11 @@ def compute_timing(
 ) -> dict[str, Any]:
     """Compute-time statistics of the warner's cycles, for `timing.json` (never deterministic).
 
-    A cycle misses its deadline when its compute time exceeds one warning period.
+    Cycles are the decisions where the solver ran; one misses its deadline when its compute
+    time exceeds one warning period.
     """
     settings = settings or MetricsSettings()
-    cycle_ms = [w.solve_ms for w in warnings if math.isfinite(w.solve_ms)]
+    cycle_ms = [w.solve_ms for w in warnings if w.solved and math.isfinite(w.solve_ms)]
     return {
         "schema": TIMING_SCHEMA,
         "cycles": len(cycle_ms),

@@ -188,3 +188,30 @@ def test_record_from_warning_output() -> None:
     )  # fmt: skip
     rec = WarningRecord.from_output(out)
     assert rec == WarningRecord(3.0, 42.0, "yellow", "ok", 2.9, 12.5)
+
+
+def test_record_from_warning_json_sample() -> None:
+    from rlrws.app.output import no_advice, warning_json
+
+    sample = json.loads(
+        warning_json(no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None), "x", {}, {}, {})
+    )
+    rec = WarningRecord.from_json(sample)
+    assert rec.status == "no_spat" and rec.spat_stamp_s is None and not rec.solved
+    with pytest.raises(ValueError, match="lacks value"):
+        WarningRecord.from_json({"t_s": 1.0, "color": "red", "status": "ok", "solve_ms": 1.0})
+    with pytest.raises(ValueError, match="t_s=1.0: value is None"):
+        WarningRecord.from_json({**sample, "t_s": 1.0, "value": None})
+
+
+def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:
+    warnings = [
+        WarningRecord(0.0, 0.0, "none", "no_spat", None, 0.0),
+        WarningRecord(1.0, 5.0, "green", "ok", 0.9, 10.0),
+        WarningRecord(2.0, 0.0, "none", "degraded", 0.9, 0.0),
+        WarningRecord(3.0, 6.0, "green", "ok", 2.9, 20.0),
+    ]
+    timing = compute_timing(warnings)
+    assert timing["cycles"] == 2 and timing["cycle_ms_p50"] == 15.0
+    m = compute_metrics(_braking_rows(), warnings, Verdict(), INFO)
+    assert m["warning_color_changes"] == 0
