@@ -1,0 +1,36 @@
+"""The codec's two error types: what callers catch instead of any library's exceptions.
+
+A receiver must survive any byte string off the air, so every decoding failure, whatever its
+cause inside asn1tools or the typed conversion, surfaces as one `DecodeError` naming the
+message type and the reason; encoding failures surface as `EncodeError` naming the field.
+"""
+
+from __future__ import annotations
+
+
+class DecodeError(Exception):
+    """A frame could not be decoded. `message_type` is e.g. "SPAT", or "MessageFrame"."""
+
+    def __init__(self, message_type: str, reason: str) -> None:
+        super().__init__(f"{message_type}: {reason}")
+        self.message_type = message_type
+        self.reason = reason
+
+
+class UnsupportedMessage(DecodeError):
+    """A well-formed MessageFrame whose messageId this codec does not decode."""
+
+    def __init__(self, message_id: int, name: str | None) -> None:
+        label = f"messageId {message_id}" + (f" ({name})" if name else "")
+        super().__init__("MessageFrame", f"unsupported message: {label}")
+        self.message_id = message_id
+        self.name = name
+
+
+class EncodeError(Exception):
+    """An object could not be encoded. `field` names the offending member (dotted path)."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason

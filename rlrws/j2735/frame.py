@@ -1,0 +1,61 @@
+"""MessageFrame level: bytes <-> (messageId, asn1tools value of the message it carries).
+
+The frame is decoded first; its value (an open type: the inner message's own encoding) is
+then decoded with the type the messageId names. Bytes after the frame (security trailers,
+padding) are ignored, as the standard's decoders do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from rlrws.j2735.errors import DecodeError, EncodeError, UnsupportedMessage
+from rlrws.j2735.schema import (
+    MAX_FRAME_BYTES,
+    MESSAGE_TYPES,
+    OTHER_MESSAGE_NAMES,
+    decode_type,
+    encode_type,
+)
+
+
+@dataclass(frozen=True, slots=True)
+class RawMessage:
+    """One decoded MessageFrame: its id, the ASN.1 type of its value, the value itself."""
+
+    message_id: int
+    type_name: str
+    value: Any
+
+
+def split_frame(data: bytes) -> tuple[int, bytes]:
+    """Check the size and decode the MessageFrame: (messageId, encoded inner message)."""
+    if not isinstance(data, bytes | bytearray | memoryview):
+        raise DecodeError("MessageFrame", f"expected bytes, got {type(data).__name__}")
+    if len(data) == 0:
+        raise DecodeError("MessageFrame", "empty payload")
+    if len(data) > MAX_FRAME_BYTES:
+        raise DecodeError(
+            "MessageFrame", f"payload of {len(data)} bytes exceeds {MAX_FRAME_BYTES} bytes"
+        )
+    frame = decode_type("MessageFrame", bytes(data))
+    return frame["messageId"], frame["value"]
+
+
+def decode_raw(data: bytes) -> RawMessage:
+    """Decode a frame of a supported type; UnsupportedMessage for any other messageId."""
+    message_id, inner = split_frame(data)
+    type_name = MESSAGE_TYPES.get(message_id)
+    if type_name is None:
+        raise UnsupportedMessage(message_id, OTHER_MESSAGE_NAMES.get(message_id))
+    return RawMessage(message_id, type_name, decode_type(type_name, inner))
+
+
+def encode_raw(message_id: int, value: Any) -> bytes:
+    """Encode a supported message's asn1tools value into a complete MessageFrame."""
+    type_name = MESSAGE_TYPES.get(message_id)
+    if type_name is None:
+        raise EncodeError("MessageFrame.messageId", f"{message_id} is not a supported message")
+    inner = encode_type(type_name, value)
+    return encode_type("MessageFrame", {"messageId": message_id, "value": inner})

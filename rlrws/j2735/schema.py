@@ -1,0 +1,70 @@
+"""The project's ASN.1 module, compiled once per process, and the raw UPER entry points.
+
+Everything above this module works on asn1tools' Python values (dicts, tuples, ints); this
+module owns the one compilation and turns every asn1tools failure into our error types.
+Constraints are checked in both directions so out-of-range values never pass silently (a
+UPER field of 16 bits holds 65535 even when the type stops at 36111).
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+import asn1tools
+
+from rlrws.j2735.errors import DecodeError, EncodeError
+
+SCHEMA_PATH = Path(__file__).with_name("asn") / "rlrws-j2735.asn"
+
+#: Supported messageIds and the ASN.1 type each MessageFrame.value holds.
+MESSAGE_TYPES: dict[int, str] = {18: "MapData", 19: "SPAT", 20: "BasicSafetyMessage"}
+
+#: Other messageIds of J2735 2016/2020, recognised by name but not decoded.
+OTHER_MESSAGE_NAMES: dict[int, str] = {
+    21: "CommonSafetyRequest",
+    22: "EmergencyVehicleAlert",
+    23: "IntersectionCollision",
+    24: "NMEAcorrections",
+    25: "ProbeDataManagement",
+    26: "ProbeVehicleData",
+    27: "RoadSideAlert",
+    28: "RTCMcorrections",
+    29: "SignalRequestMessage",
+    30: "SignalStatusMessage",
+    31: "TravelerInformation",
+    32: "PersonalSafetyMessage",
+    **{240 + i: f"TestMessage{i:02d}" for i in range(16)},
+}
+
+#: Largest frame accepted. Real MAPs are a few kB at most; anything bigger is refused before
+#: any parsing work is spent on it.
+MAX_FRAME_BYTES = 8192
+
+
+@functools.cache
+def spec() -> Any:
+    """The compiled UPER specification (compiled on first use, then shared)."""
+    return asn1tools.compile_files(str(SCHEMA_PATH), "uper")
+
+
+def decode_type(type_name: str, data: bytes) -> Any:
+    """Decode one value of `type_name`; any failure becomes a DecodeError."""
+    try:
+        return spec().decode(type_name, data, check_constraints=True)
+    except Exception as exc:  # asn1tools raises many kinds; a receiver must see one
+        raise DecodeError(type_name, _reason(exc)) from exc
+
+
+def encode_type(type_name: str, value: Any) -> bytes:
+    """Encode one value of `type_name`; any failure becomes an EncodeError."""
+    try:
+        return bytes(spec().encode(type_name, value, check_constraints=True))
+    except Exception as exc:
+        raise EncodeError(type_name, _reason(exc)) from exc
+
+
+def _reason(exc: Exception) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
