@@ -1,0 +1,376 @@
+"""Judging a suite against the paper's results, and writing it up.
+
+The reproduction targets compare runs of the same suite with each other (for instance the
+proposed warner's peak deceleration against the SUMO-default ego's on the same scenario), so
+they are computed here from the outcomes, not inside any single run. The same outcomes and
+targets are written three ways: `report.md` (with the figures), JUnit XML (one testcase per
+run and per target) and a summary table on the terminal.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+from rich import box
+from rich.console import Console
+from rich.table import Table
+
+if TYPE_CHECKING:
+    from hil.suite import RunOutcome
+
+
+class ReproductionSettings(BaseModel):
+    """Which scenarios and variants the targets read, and the paper's limits."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    single_red: str = "single-red"
+    single_green_to_red: str = "single-green-to-red"
+    platoon_green_to_red: str = "platoon-green-to-red"
+    red_runner: str = "red-runner"
+    proposed: str = "proposed"
+    baseline: str = "baseline"
+    sumo_default: str = "sumo-default"
+    compliant_driver: str = "compliant"
+    peak_decel_max_mps2: float = Field(1.25, gt=0)
+    peak_decel_reduction_min: float = Field(0.722, gt=0, lt=1, description="paper: 72.2 %")
+    min_time_headway_s: float = Field(1.0, gt=0)
+    spat_warning_tolerance_s: float = Field(
+        1.0, ge=0, description="'as soon as SPaT': within one warning period of the first SPaT"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class TargetResult:
+    """One reproduction target: what was measured against what limit."""
+
+    name: str
+    passed: bool
+    value: str
+    limit: str
+    detail: str = ""
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.2f}"
+    return str(value)
+
+
+class _Runs:
+    """Metrics of the completed runs by (scenario, variant)."""
+
+    def __init__(self, outcomes: Sequence[RunOutcome]) -> None:
+        self._metrics = {
+            (o.spec.scenario, o.spec.variant.name): o.metrics
+            for o in outcomes
+            if o.ok and o.metrics
+        }
+
+    def get(self, scenario: str, variant: str) -> Mapping[str, Any] | None:
+        return self._metrics.get((scenario, variant))
+
+    def of_variant(self, variant: str) -> list[tuple[str, Mapping[str, Any]]]:
+        return [(s, m) for (s, v), m in self._metrics.items() if v == variant]
+
+
+def _missing(name: str, limit: str, runs: _Runs, *pairs: tuple[str, str]) -> TargetResult:
+    absent = [f"{s}/{v}" for s, v in pairs if runs.get(s, v) is None]
+    return TargetResult(name, False, "–", limit, f"no completed run: {', '.join(absent)}")
+
+
+def _single_red_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetResult]:
+    sr = cfg.single_red
+    prop = runs.get(sr, cfg.proposed)
+    names = [
+        (f"{sr}: no violation", "no", "red_light_violation", lambda v: v is False),
+        (f"{sr}: stopped before the bar", "yes", "stopped_before_bar", lambda v: v is True),
+        (
+            f"{sr}: peak decel",
+            f"<= {cfg.peak_decel_max_mps2} m/s²",
+            "peak_decel_mps2",
+            lambda v: v is not None and v <= cfg.peak_decel_max_mps2,
+        ),
+    ]
+    out = [
+        TargetResult(name, bool(ok(prop[key])), _fmt(prop[key]), limit)
+        if prop
+        else _missing(name, limit, runs, (sr, cfg.proposed))
+        for name, limit, key, ok in names
+    ]
+    name = f"{sr}: peak decel reduction vs {cfg.sumo_default}"
+    limit = f">= {cfg.peak_decel_reduction_min:.1%}"
+    ref = runs.get(sr, cfg.sumo_default)
+    if not prop or not ref:
+        out.append(_missing(name, limit, runs, (sr, cfg.proposed), (sr, cfg.sumo_default)))
+    elif not ref["peak_decel_mps2"]:
+        out.append(TargetResult(name, False, "–", limit, "the SUMO-default ego never braked"))
+    else:
+        reduction = 1.0 - prop["peak_decel_mps2"] / ref["peak_decel_mps2"]
+        detail = f"{prop['peak_decel_mps2']:.2f} vs {ref['peak_decel_mps2']:.2f} m/s²"
+        out.append(
+            TargetResult(
+                name, reduction >= cfg.peak_decel_reduction_min, f"{reduction:.1%}", limit, detail
+            )
+        )
+    return out
+
+
+def _compliant_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetResult]:
+    limit = f"no violation, no collision, min headway > {cfg.min_time_headway_s} s with a lead"
+    compliant = [
+        (s, m) for s, m in runs.of_variant(cfg.proposed) if m["driver"] == cfg.compliant_driver
+    ]
+    if not compliant:
+        name = f"scenarios with the {cfg.compliant_driver} driver"
+        return [_missing(name, limit, runs, ("*", f"{cfg.proposed} ({cfg.compliant_driver})"))]
+    out = []
+    for scenario, m in compliant:
+        headway = m["min_time_headway_s"]
+        headway_ok = not m["has_lead"] or (headway is not None and headway > cfg.min_time_headway_s)
+        ok = m["red_light_violation"] is False and m["collision"] is False and headway_ok
+        value = (
+            f"violation {_fmt(m['red_light_violation'])}, collision {_fmt(m['collision'])}, "
+            f"headway {_fmt(headway)} s"
+        )
+        out.append(TargetResult(f"{scenario}: compliant driver safe", ok, value, limit))
+    return out
+
+
+def _warning_time_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetResult]:
+    out = []
+    limit = f"first warning <= {cfg.spat_warning_tolerance_s} s after the first SPaT"
+    for scenario in (cfg.single_red, cfg.single_green_to_red):
+        name = f"{scenario}: baseline warns as soon as SPaT is received"
+        base = runs.get(scenario, cfg.baseline)
+        if not base:
+            out.append(_missing(name, limit, runs, (scenario, cfg.baseline)))
+            continue
+        after = base["first_warning_after_spat_s"]
+        ok = after is not None and after <= cfg.spat_warning_tolerance_s
+        out.append(TargetResult(name, ok, f"{_fmt(after)} s", limit))
+    pg = cfg.platoon_green_to_red
+    name = f"{pg}: proposed warns earlier than the baseline"
+    limit = "proposed first warning before the baseline's (or the baseline never warns)"
+    prop, base = runs.get(pg, cfg.proposed), runs.get(pg, cfg.baseline)
+    if not prop or not base:
+        out.append(_missing(name, limit, runs, (pg, cfg.proposed), (pg, cfg.baseline)))
+    else:
+        t_prop, t_base = prop["first_warning_t_s"], base["first_warning_t_s"]
+        ok = t_prop is not None and (t_base is None or t_prop < t_base)
+        value = f"proposed {_fmt(t_prop)} s, baseline {_fmt(t_base)} s"
+        out.append(TargetResult(name, ok, value, limit))
+    return out
+
+
+def _red_runner_target(runs: _Runs, cfg: ReproductionSettings) -> TargetResult:
+    name = f"{cfg.red_runner}: the violation is detected"
+    m = runs.get(cfg.red_runner, cfg.proposed)
+    if not m:
+        return _missing(name, "yes", runs, (cfg.red_runner, cfg.proposed))
+    return TargetResult(
+        name, m["red_light_violation"] is True, _fmt(m["red_light_violation"]), "yes"
+    )
+
+
+def evaluate_targets(
+    outcomes: Sequence[RunOutcome], settings: ReproductionSettings | None = None
+) -> list[TargetResult]:
+    """Every reproduction target, judged across the suite's runs; a missing run fails it."""
+    cfg = settings or ReproductionSettings()
+    runs = _Runs(outcomes)
+    return [
+        *_single_red_targets(runs, cfg),
+        *_compliant_targets(runs, cfg),
+        _red_runner_target(runs, cfg),
+        *_warning_time_targets(runs, cfg),
+    ]
+
+
+RUN_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("red_light_violation", "violation"),
+    ("collision", "collision"),
+    ("stopped_before_bar", "stopped"),
+    ("stop_gap_m", "stop gap m"),
+    ("peak_decel_mps2", "peak decel m/s²"),
+    ("peak_jerk_mps3", "peak jerk m/s³"),
+    ("min_time_headway_s", "min headway s"),
+    ("min_ttc_s", "min TTC s"),
+    ("warning_max", "warning max"),
+    ("first_warning_t_s", "first warning s"),
+)
+
+
+SUMMARY_WIDTH = 140
+
+
+def summary_console() -> Console:
+    """A console for the summary: the terminal's, or SUMMARY_WIDTH wide in a log or pipe
+    (rich would assume 80 columns and fold the tables unreadably)."""
+    console = Console()
+    return console if console.is_terminal else Console(width=SUMMARY_WIDTH)
+
+
+TERMINAL_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("red_light_violation", "viol"),
+    ("collision", "coll"),
+    ("stop_gap_m", "gap m"),
+    ("peak_decel_mps2", "decel"),
+    ("min_time_headway_s", "hdwy s"),
+    ("first_warning_t_s", "warn s"),
+)
+
+
+def _run_cells(o: RunOutcome, keys: Sequence[str]) -> list[str]:
+    m = o.metrics or {}
+    result = "PASS" if o.passed else "FAIL"
+    driver = m.get("driver", o.spec.variant.driver or "scenario's")
+    head = [o.spec.scenario, o.spec.variant.name, o.spec.variant.warner, str(driver), result]
+    return head + [_fmt(m.get(key)) for key in keys]
+
+
+def _run_headers(columns: Sequence[tuple[str, str]]) -> list[str]:
+    return ["scenario", "variant", "warner", "driver", "result", *(h for _, h in columns)]
+
+
+def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    def line(cells: Sequence[str]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+    return [line(headers), line(["---"] * len(headers)), *(line(r) for r in rows)]
+
+
+def render_markdown(
+    outcomes: Sequence[RunOutcome],
+    targets: Sequence[TargetResult],
+    figures: Mapping[str, Path],
+    report_dir: Path,
+) -> str:
+    """The report's text; figure links are relative to `report_dir`."""
+    failed_runs = [o for o in outcomes if not o.passed]
+    met = sum(t.passed for t in targets)
+    passed = not failed_runs and met == len(targets)
+    modes = sorted({o.spec.mode for o in outcomes})
+    seeds = sorted({str(o.spec.seed) for o in outcomes})
+    lines = [
+        "# RLRWS HIL suite report",
+        "",
+        f"**{'PASS' if passed else 'FAIL'}**: {len(outcomes)} runs, {len(failed_runs)} failed; "
+        f"{met} of {len(targets)} reproduction targets met. "
+        f"Mode {', '.join(modes) or '–'}, seed {', '.join(seeds) or '–'}.",
+        "",
+        "## Reproduction targets",
+        "",
+        *_md_table(
+            ("target", "value", "limit", "result", "detail"),
+            [(t.name, t.value, t.limit, "PASS" if t.passed else "FAIL", t.detail) for t in targets],
+        ),
+        "",
+        "## Runs",
+        "",
+        "A comparison variant (baseline, SUMO default) passes when it completes; the proposed",
+        "warner's runs must also pass their scenario's acceptance checks.",
+        "",
+        *_md_table(
+            _run_headers(RUN_COLUMNS),
+            [_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
+        ),
+        "",
+    ]
+    if failed_runs:
+        lines += ["## Failures", ""]
+        lines += [
+            f"- {o.spec.scenario} / {o.spec.variant.name}: {o.failure()}" for o in failed_runs
+        ]
+        lines.append("")
+    if figures:
+        lines += ["## Figures", ""]
+        for scenario, path in figures.items():
+            rel = path.relative_to(report_dir) if path.is_relative_to(report_dir) else path
+            lines += [f"### {scenario}", "", f"![{scenario}]({rel.as_posix()})", ""]
+    return "\n".join(lines)
+
+
+def write_markdown(
+    path: Path,
+    outcomes: Sequence[RunOutcome],
+    targets: Sequence[TargetResult],
+    figures: Mapping[str, Path],
+) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(render_markdown(outcomes, targets, figures, path.parent), encoding="utf-8")
+    return path
+
+
+def junit_tree(outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> ET.Element:
+    """JUnit XML: a `runs` suite (one testcase per run) and a `targets` suite."""
+    root = ET.Element("testsuites", name="rlrws-hil")
+    runs = ET.SubElement(root, "testsuite", name="runs", tests=str(len(outcomes)))
+    run_failures = 0
+    for o in outcomes:
+        case = ET.SubElement(
+            runs, "testcase", classname=f"runs.{o.spec.scenario}", name=o.spec.variant.name
+        )
+        reason = o.failure()
+        if reason is not None:
+            run_failures += 1
+            ET.SubElement(case, "failure", message=reason).text = reason
+    runs.set("failures", str(run_failures))
+    suite = ET.SubElement(root, "testsuite", name="targets", tests=str(len(targets)))
+    target_failures = 0
+    for t in targets:
+        case = ET.SubElement(suite, "testcase", classname="targets", name=t.name)
+        if not t.passed:
+            target_failures += 1
+            message = f"{t.value} (limit {t.limit}) {t.detail}".strip()
+            ET.SubElement(case, "failure", message=message).text = message
+    suite.set("failures", str(target_failures))
+    root.set("tests", str(len(outcomes) + len(targets)))
+    root.set("failures", str(run_failures + target_failures))
+    return root
+
+
+def write_junit(
+    path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]
+) -> Path:
+    tree = ET.ElementTree(junit_tree(outcomes, targets))
+    ET.indent(tree)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tree.write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
+def print_summary(
+    console: Console, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]
+) -> None:
+    """The terminal view: the runs table, the targets table, one verdict line."""
+    runs = Table(title="runs", box=box.SIMPLE, padding=(0, 1), pad_edge=False)
+    for header in _run_headers(TERMINAL_COLUMNS):
+        runs.add_column(header, no_wrap=True)
+    keys = [k for k, _ in TERMINAL_COLUMNS]
+    for o in outcomes:
+        runs.add_row(*_run_cells(o, keys), style=None if o.passed else "red")
+    console.print(runs)
+    table = Table(title="reproduction targets", box=box.SIMPLE, padding=(0, 1), pad_edge=False)
+    for header in ("target", "value", "limit", "result"):
+        table.add_column(header, overflow="fold")
+    for t in targets:
+        table.add_row(t.name, t.value, t.limit, "PASS" if t.passed else "FAIL",
+                      style=None if t.passed else "red")  # fmt: skip
+    console.print(table)
+    failed = sum(not o.passed for o in outcomes)
+    met = sum(t.passed for t in targets)
+    ok = failed == 0 and met == len(targets)
+    console.print(
+        f"[{'green' if ok else 'red'}]suite {'PASS' if ok else 'FAIL'}[/]: {len(outcomes)} runs, "
+        f"{failed} failed; {met}/{len(targets)} reproduction targets met"
+    )

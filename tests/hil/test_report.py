@@ -1,0 +1,245 @@
+"""Suite aggregation and the report, driven through a fake rig `run_fn`.
+
+The fake writes what the rig writes (trajectory.csv, metrics.json from compute_metrics) for
+hand-made kinematics, so the figures, the cross-run targets, report.md and the JUnit XML
+are exercised on real files; the closed loop itself is tested with the rig.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rich.console import Console
+
+from hil.metrics import (
+    AcceptanceCheck,
+    RunInfo,
+    WarningRecord,
+    compute_metrics,
+    evaluate_acceptance,
+    write_json,
+)
+from hil.report import ReproductionSettings, evaluate_targets, junit_tree, render_markdown
+from hil.suite import (
+    BASELINE,
+    PROPOSED,
+    SUMO_DEFAULT,
+    RunOutcome,
+    RunSpec,
+    execute_run,
+    plan_suite,
+    run_suite,
+)
+from hil.trajectory import TrajectoryRow, write_trajectory
+
+NAMES = ("single-red", "single-green-to-red", "platoon-green-to-red", "red-runner")
+CHECKS = [
+    AcceptanceCheck(name="no violation", metric="red_light_violation", op="==", limit=False),
+]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+
+
+@dataclass(frozen=True)
+class Verdict:
+    red_light_violation: bool
+    collision: bool = False
+
+
+@dataclass(frozen=True)
+class Result:
+    ok: bool
+    error: str | None
+    metrics: dict[str, Any]
+    out_dir: Path
+
+
+def _rows(decel: float, lead: bool, run_red: bool) -> list[TrajectoryRow]:
+    """20 m/s from -250 m; brakes at `decel` to a stop (or keeps going when run_red)."""
+    rows, x, v = [], -250.0, 20.0
+    brake_x = -250.0 if run_red else -(20.0**2) / (2 * decel) - 2.0
+    for k in range(300):
+        a = -decel if (x >= brake_x and v > 0 and not run_red) else 0.0
+        if k:
+            v = max(0.0, v + a * 0.1)
+            x += v * 0.1
+        lead_x = x + 40.0 if lead else None
+        rows.append(
+            TrajectoryRow(
+                k / 10, x, v, a, "R", u=None, lead_x_m=lead_x, lead_v_mps=v if lead else None
+            )
+        )
+    return rows
+
+
+class FakeRig:
+    """Stands in for hil.rig.run_scenario with known outcomes per scenario and warner."""
+
+    def __init__(self, proposed_decel: float = 1.2, fail: str | None = None) -> None:
+        self.proposed_decel = proposed_decel
+        self.fail = fail
+        self.calls: list[tuple[str, str, str | None, str, int | None]] = []
+
+    def __call__(
+        self, scenario: Scenario, *, warner: str, driver: str | None, mode: str,
+        seed: int | None, out_dir: Path,
+    ) -> Result:  # fmt: skip
+        self.calls.append((scenario.name, warner, driver, mode, seed))
+        if (scenario.name, warner) == self.fail:
+            raise RuntimeError("rlrws-warner exited with code 1: boom")
+        decel = {"rlrws": self.proposed_decel, "baseline": 3.0, "none": 4.5}[warner]
+        run_red = scenario.name == "red-runner"
+        rows = _rows(decel, lead=scenario.name.startswith("platoon"), run_red=run_red)
+        first_spat = 2.0
+        if warner == "none":
+            warnings: list[WarningRecord] = []
+        elif warner == "baseline":
+            t_warn = 6.0 if scenario.name.startswith("platoon") else first_spat
+            warnings = [
+                WarningRecord(float(t), 100.0 if t >= t_warn else 0.0,
+                              "red" if t >= t_warn else "green", "ok", t - 0.05, 1.0)
+                for t in range(2, 10)
+            ]  # fmt: skip
+        else:
+            warnings = [
+                WarningRecord(float(t), 10.0 * t, "yellow", "ok", t - 0.05, 20.0)
+                for t in range(2, 10)
+            ]
+        driver_name = driver or ("ignoring" if run_red else "compliant")
+        info = RunInfo(scenario.name, warner, driver_name, "lockstep", seed)  # type: ignore[arg-type]
+        metrics = compute_metrics(rows, warnings, Verdict(run_red), info)
+        metrics["acceptance"] = evaluate_acceptance(metrics, [] if run_red else CHECKS)
+        write_trajectory(out_dir / "trajectory.csv", rows)
+        write_json(out_dir / "metrics.json", metrics)
+        return Result(True, None, metrics, out_dir)
+
+
+def _console() -> tuple[Console, io.StringIO]:
+    buf = io.StringIO()
+    return Console(file=buf, width=200, force_terminal=False), buf
+
+
+def _suite(tmp_path: Path, rig: FakeRig, junit: bool = True) -> Any:
+    console, buf = _console()
+    result = run_suite(
+        [Scenario(n) for n in NAMES], rig, tmp_path / "suite", seed=3,
+        junit_path=tmp_path / "junit.xml" if junit else None, console=console,
+    )  # fmt: skip
+    return result, buf.getvalue()
+
+
+def test_plan_runs_every_scenario_with_every_variant(tmp_path: Path) -> None:
+    specs = plan_suite(["a", "b"], tmp_path, seed=5)
+    assert [(s.scenario, s.variant.name) for s in specs] == [
+        ("a", "proposed"), ("a", "baseline"), ("a", "sumo-default"),
+        ("b", "proposed"), ("b", "baseline"), ("b", "sumo-default"),
+    ]  # fmt: skip
+    assert specs[0].out_dir == tmp_path / "a" / "proposed"
+    assert {s.seed for s in specs} == {5}
+    assert SUMO_DEFAULT.warner == "none" and BASELINE.warner == "baseline"
+
+
+def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
+    rig = FakeRig()
+    result, text = _suite(tmp_path, rig)
+    assert len(rig.calls) == 12
+    assert ("single-red", "none", "sumo-default", "lockstep", 3) in rig.calls
+    assert ("single-red", "rlrws", None, "lockstep", 3) in rig.calls
+    targets = {t.name: t for t in result.targets}
+    reduction = targets["single-red: peak decel reduction vs sumo-default"]
+    assert reduction.passed and reduction.value == f"{1 - 1.2 / 4.5:.1%}"
+    assert targets["red-runner: the violation is detected"].passed
+    assert targets["platoon-green-to-red: proposed warns earlier than the baseline"].passed
+    assert targets["single-green-to-red: baseline warns as soon as SPaT is received"].passed
+    assert targets["platoon-green-to-red: compliant driver safe"].passed
+    assert "red-runner: compliant driver safe" not in targets
+    assert all(t.passed for t in result.targets), [t for t in result.targets if not t.passed]
+    assert result.passed
+    out = tmp_path / "suite"
+    for name in NAMES:
+        assert (out / name / "figure.png").stat().st_size > 10_000
+    report = (out / "report.md").read_text()
+    assert "**PASS**" in report and "![single-red](single-red/figure.png)" in report
+    summary = json.loads((out / "suite.json").read_text())
+    assert summary["passed"] is True and len(summary["runs"]) == 12
+    assert "suite PASS" in text and "reproduction targets" in text
+
+
+def test_too_hard_braking_fails_the_targets(tmp_path: Path) -> None:
+    result, text = _suite(tmp_path, FakeRig(proposed_decel=2.0), junit=False)
+    failed = {t.name for t in result.targets if not t.passed}
+    assert failed == {
+        "single-red: peak decel",
+        "single-red: peak decel reduction vs sumo-default",
+    }
+    assert not result.passed and "suite FAIL" in text
+
+
+def test_a_failed_run_is_reported_and_the_suite_goes_on(tmp_path: Path) -> None:
+    rig = FakeRig(fail=("single-red", "none"))
+    result, text = _suite(tmp_path, rig)
+    assert len(rig.calls) == 12  # the rest still ran
+    bad = [o for o in result.outcomes if not o.ok]
+    assert len(bad) == 1 and "RuntimeError: rlrws-warner exited with code 1: boom" in bad[0].error
+    target = {t.name: t for t in result.targets}["single-red: peak decel reduction vs sumo-default"]
+    assert not target.passed and "single-red/sumo-default" in target.detail
+    assert "boom" in text and not result.passed
+    root = ET.parse(tmp_path / "junit.xml").getroot()
+    assert root.get("tests") == str(12 + len(result.targets))
+    runs = root.find("testsuite[@name='runs']")
+    assert runs is not None and runs.get("failures") == "1"
+    failure = runs.find("testcase[@classname='runs.single-red'][@name='sumo-default']/failure")
+    assert failure is not None and "boom" in failure.get("message", "")
+    assert "## Failures" in (tmp_path / "suite" / "report.md").read_text()
+
+
+def _outcome(tmp_path: Path, metrics: dict[str, Any] | None, ok: bool = True) -> RunOutcome:
+    spec = RunSpec("single-red", PROPOSED, "lockstep", 1, tmp_path)
+    return RunOutcome(spec, ok, None if ok else "died", metrics)
+
+
+def test_gating_run_fails_on_acceptance_with_the_failed_check(tmp_path: Path) -> None:
+    acceptance = {
+        "passed": False,
+        "checks": [
+            {"name": "gentle", "op": "<=", "value": 2.0, "limit": 1.25, "passed": False},
+            {"name": "fine", "op": "==", "value": False, "limit": False, "passed": True},
+        ],
+    }
+    o = _outcome(tmp_path, {"acceptance": acceptance})
+    assert not o.passed and o.failure() == "acceptance failed: gentle (2.0 <= 1.25)"
+    no_acc = _outcome(tmp_path, {"driver": "compliant"})
+    assert not no_acc.passed and "no acceptance" in (no_acc.failure() or "")
+    assert _outcome(tmp_path, None, ok=False).failure() == "died"
+
+
+def test_execute_run_turns_exceptions_into_outcomes(tmp_path: Path) -> None:
+    def explode(*_args: Any, **_kwargs: Any) -> Result:
+        raise TimeoutError("warner did not ack T=3.4 within 10 s")
+
+    spec = RunSpec("x", PROPOSED, "lockstep", None, tmp_path)
+    outcome = execute_run(spec, Scenario("x"), explode)
+    assert not outcome.ok and outcome.error == "TimeoutError: warner did not ack T=3.4 within 10 s"
+
+
+def test_empty_suite_targets_all_fail_and_render(tmp_path: Path) -> None:
+    targets = evaluate_targets([], ReproductionSettings())
+    assert targets and not any(t.passed for t in targets)
+    text = render_markdown([], targets, {}, tmp_path)
+    assert "**FAIL**" in text and "0 of" in text
+    root = junit_tree([], targets)
+    assert root.get("failures") == str(len(targets))
+
+
+def test_settings_refuse_unknown_keys() -> None:
+    with pytest.raises(ValueError, match="single_redd"):
+        ReproductionSettings(single_redd="x")  # type: ignore[call-arg]
