@@ -1,0 +1,12 @@
+"""Traffic prediction: Payne-Whitham model, UKF state estimation, 10 s look-ahead."""
+
+from rlrws.prediction.predictor import PredictorSettings, TrafficPredictor
+from rlrws.prediction.pw_model import critical_density, equilibrium_speed, pw_step
+
+__all__ = [
+    "PredictorSettings",
+    "TrafficPredictor",
+    "critical_density",
+    "equilibrium_speed",
+    "pw_step",
+]
