@@ -1,0 +1,215 @@
+"""Map matching: a GNSS fix -> ingress lane, signal group and distance to the stop bar.
+
+Every ingress lane is a polyline from its stop bar (first node) outwards; a vehicle on it
+travels towards the bar. A fix matches a lane when its perpendicular offset is within half
+the lane width plus a margin and its heading is within a tolerance of the lane's direction of
+travel; among matches the smallest offset wins. The first segment is extended a little past
+the bar so a vehicle that has just crossed it still matches, with a negative distance.
+Segments of all ingress lanes are held in NumPy arrays, so one match is a few vector ops.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes
+from rlrws.j2735.messages import AllowedManeuvers, Connection, IntersectionGeometry, MapData
+
+
+@dataclass(frozen=True, slots=True)
+class MatcherSettings:
+    """Tolerances of the matcher (validated at construction)."""
+
+    lateral_margin_m: float = 1.0  # beyond half the lane width
+    max_heading_error_deg: float = 45.0
+    past_bar_m: float = 10.0  # how far beyond the stop bar a fix still matches
+
+    def __post_init__(self) -> None:
+        for name in ("lateral_margin_m", "max_heading_error_deg", "past_bar_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"MatcherSettings.{name} must be a finite number >= 0: {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class MatchResult:
+    """Outcome of one match. When `on_ingress` is False, `reason` says why and the lane
+    fields are None. `distance_to_stop_bar_m` is along the lane, positive before the bar;
+    `lateral_offset_m` is positive to the right of the direction of travel."""
+
+    on_ingress: bool
+    intersection_id: int | None = None
+    lane_id: int | None = None
+    approach_id: int | None = None
+    signal_group: int | None = None
+    signal_groups: tuple[int, ...] = ()
+    distance_to_stop_bar_m: float | None = None
+    lateral_offset_m: float | None = None
+    heading_error_deg: float | None = None
+    reason: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class _Segments:
+    """All ingress segments of one intersection; segment k runs from a (bar side) to b."""
+
+    frame: LocalFrame
+    ax: np.ndarray
+    ay: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    length: np.ndarray
+    along_start: np.ndarray
+    width_a: np.ndarray
+    width_b: np.ndarray
+    t_min: np.ndarray  # < 0 on a lane's first segment: the extension past the bar
+    t_max: np.ndarray  # 1 on the last segment: no match beyond the mapped lane
+    bearing_deg: np.ndarray  # direction of travel, towards the bar
+    lane: np.ndarray  # index into _lanes
+
+
+@dataclass(frozen=True, slots=True)
+class _LaneInfo:
+    intersection_id: int
+    lane_id: int
+    approach_id: int | None
+    signal_group: int | None
+    signal_groups: tuple[int, ...]
+
+
+class MapMatcher:
+    """Matches fixes against the ingress lanes of every intersection of one MapData."""
+
+    def __init__(self, map_data: MapData, settings: MatcherSettings | None = None) -> None:
+        self.settings = settings or MatcherSettings()
+        self._lanes: list[_LaneInfo] = []
+        self._by_intersection: list[_Segments] = []
+        for intersection in map_data.intersections:
+            if intersection.ref_lat_deg is None or intersection.ref_lon_deg is None:
+                continue
+            segments = self._segments(intersection)
+            if segments is not None:
+                self._by_intersection.append(segments)
+
+    def _segments(self, intersection: IntersectionGeometry) -> _Segments | None:
+        rows: list[tuple[float, ...]] = []
+        for lane in ingress_lanes(intersection):
+            lane_index = len(self._lanes)
+            self._lanes.append(
+                _LaneInfo(
+                    intersection_id=lane.intersection_id,
+                    lane_id=lane.lane_id,
+                    approach_id=lane.approach_id,
+                    signal_group=_preferred_group(lane.connections),
+                    signal_groups=lane.signal_groups,
+                )
+            )
+            along = 0.0
+            n = len(lane.points_xy) - 1
+            for i in range(n):
+                (ax, ay), (bx, by) = lane.points_xy[i], lane.points_xy[i + 1]
+                length = math.hypot(bx - ax, by - ay)
+                if length < 1e-6:
+                    continue
+                t_min = -self.settings.past_bar_m / length if i == 0 else 0.0
+                t_max = 1.0 if i == n - 1 else math.inf
+                bearing = math.degrees(math.atan2(ax - bx, ay - by)) % 360.0
+                wa, wb = lane.widths_m[i], lane.widths_m[min(i + 1, len(lane.widths_m) - 1)]
+                rows.append(
+                    (ax, ay, bx - ax, by - ay, length, along, wa, wb, t_min, t_max, bearing)
+                    + (lane_index,)
+                )
+                along += length
+        if not rows:
+            return None
+        cols = np.array(rows, dtype=float).T
+        return _Segments(frame_of(intersection), *cols[:11], lane=cols[11].astype(int))
+
+    def match(self, lat_deg: float, lon_deg: float, heading_deg: float | None) -> MatchResult:
+        """Match one fix. `heading_deg` clockwise from north; None skips the heading test."""
+        if not (math.isfinite(lat_deg) and math.isfinite(lon_deg)):
+            return MatchResult(False, reason=f"invalid position ({lat_deg}, {lon_deg})")
+        if heading_deg is not None and not math.isfinite(heading_deg):
+            heading_deg = None
+        if not self._by_intersection:
+            return MatchResult(False, reason="the MAP has no ingress lane")
+        best: MatchResult | None = None
+        best_dist = math.inf
+        nearest_lateral: tuple[float, int] | None = None
+        nearest_heading: tuple[float, int] | None = None
+        for seg in self._by_intersection:
+            qx, qy = seg.frame.to_xy(lat_deg, lon_deg)
+            rx, ry = qx - seg.ax, qy - seg.ay
+            t_raw = (rx * seg.dx + ry * seg.dy) / seg.length**2
+            t = np.clip(t_raw, seg.t_min, np.minimum(seg.t_max, 1.0))
+            # Past the mapped end of a lane (t_raw > 1 on its last segment): no match.
+            valid = t_raw <= seg.t_max
+            ex, ey = rx - t * seg.dx, ry - t * seg.dy
+            dist = np.hypot(ex, ey)
+            # Right of travel (travel runs b -> a, i.e. along -d) is positive.
+            lateral = (seg.dx * ey - seg.dy * ex) / seg.length
+            half_width = 0.5 * (seg.width_a + t.clip(0, 1) * (seg.width_b - seg.width_a))
+            within = valid & (dist <= half_width + self.settings.lateral_margin_m)
+            if heading_deg is None:
+                heading_err = np.zeros_like(dist)
+            else:
+                heading_err = (heading_deg - seg.bearing_deg + 180.0) % 360.0 - 180.0
+            aligned = np.abs(heading_err) <= self.settings.max_heading_error_deg
+            if valid.any():
+                k = int(np.argmin(np.where(valid, dist, np.inf)))
+                if nearest_lateral is None or dist[k] < nearest_lateral[0]:
+                    nearest_lateral = (float(dist[k]), int(seg.lane[k]))
+            if within.any():
+                k = int(np.argmin(np.where(within, np.abs(heading_err), np.inf)))
+                if nearest_heading is None or abs(heading_err[k]) < nearest_heading[0]:
+                    nearest_heading = (float(abs(heading_err[k])), int(seg.lane[k]))
+            ok = within & aligned
+            if not ok.any():
+                continue
+            k = int(np.argmin(np.where(ok, dist, np.inf)))
+            if dist[k] >= best_dist:
+                continue
+            best_dist = float(dist[k])
+            info = self._lanes[int(seg.lane[k])]
+            best = MatchResult(
+                on_ingress=True,
+                intersection_id=info.intersection_id,
+                lane_id=info.lane_id,
+                approach_id=info.approach_id,
+                signal_group=info.signal_group,
+                signal_groups=info.signal_groups,
+                distance_to_stop_bar_m=float(seg.along_start[k] + t[k] * seg.length[k]),
+                lateral_offset_m=float(lateral[k]),
+                heading_error_deg=float(heading_err[k]),
+            )
+        if best is not None:
+            return best
+        if nearest_heading is not None:
+            err, lane = nearest_heading
+            return MatchResult(
+                False,
+                reason=f"heading differs by {err:.0f} deg (> "
+                f"{self.settings.max_heading_error_deg:g}) from ingress lane "
+                f"{self._lanes[lane].lane_id}, the best aligned within reach",
+            )
+        if nearest_lateral is not None:
+            dist, lane = nearest_lateral
+            return MatchResult(
+                False,
+                reason=f"not on an ingress lane: nearest is lane {self._lanes[lane].lane_id}, "
+                f"{dist:.1f} m away",
+            )
+        return MatchResult(False, reason="not on an ingress lane: beyond every mapped lane")
+
+
+def _preferred_group(connections: Sequence[Connection]) -> int | None:
+    """The signal group of the straight-ahead connection, else of the first one."""
+    with_group = [c for c in connections if c.signal_group is not None]
+    for c in with_group:
+        if c.maneuver is not None and c.maneuver & AllowedManeuvers.STRAIGHT:
+            return c.signal_group
+    return with_group[0].signal_group if with_group else None
