@@ -1,27 +1,38 @@
-"""Judging a suite against the paper's results, and writing it up.
+"""Judging a suite's outcomes against the paper's results, and writing them up.
 
 The reproduction targets compare runs of the same suite with each other (for instance the
 proposed warner's peak deceleration against the SUMO-default ego's on the same scenario), so
 they are computed here from the outcomes, not inside any single run. The same outcomes and
-targets are written three ways: `report.md` (with the figures), JUnit XML (one testcase per
-run and per target) and a summary table on the terminal.
+targets are written four ways: `suite.json`, `report.md` (with each scenario's four-panel
+figure), JUnit XML (one testcase per run and per target) and summary tables on the terminal.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 from rich import box
 from rich.console import Console
 from rich.table import Table
 
-if TYPE_CHECKING:
-    from hil.suite import RunOutcome
+from hil.figures import FigureSeries, plot_four_panel
+from hil.metrics import dumps_json
+from hil.suite import (
+    BASELINE,
+    PROPOSED,
+    RED_RUNNER,
+    SUMO_DEFAULT,
+    RunOutcome,
+    wide_console,
+)
+from hil.trajectory import TrajectoryFormatError, read_trajectory
+
+SUITE_SCHEMA = "rlrws-hil/suite/1"
 
 
 class ReproductionSettings(BaseModel):
@@ -32,10 +43,11 @@ class ReproductionSettings(BaseModel):
     single_red: str = "single-red"
     single_green_to_red: str = "single-green-to-red"
     platoon_green_to_red: str = "platoon-green-to-red"
-    red_runner: str = "red-runner"
-    proposed: str = "proposed"
-    baseline: str = "baseline"
-    sumo_default: str = "sumo-default"
+    red_runner_scenario: str = "single-red"
+    red_runner: str = RED_RUNNER.name
+    proposed: str = PROPOSED.name
+    baseline: str = BASELINE.name
+    sumo_default: str = SUMO_DEFAULT.name
     compliant_driver: str = "compliant"
     peak_decel_max_mps2: float = Field(1.25, gt=0)
     peak_decel_reduction_min: float = Field(0.722, gt=0, lt=1, description="paper: 72.2 %")
@@ -173,10 +185,11 @@ def _warning_time_targets(runs: _Runs, cfg: ReproductionSettings) -> list[Target
 
 
 def _red_runner_target(runs: _Runs, cfg: ReproductionSettings) -> TargetResult:
-    name = f"{cfg.red_runner}: the violation is detected"
-    m = runs.get(cfg.red_runner, cfg.proposed)
+    scenario, variant = cfg.red_runner_scenario, cfg.red_runner
+    name = f"{scenario}/{variant}: the violation is detected"
+    m = runs.get(scenario, variant)
     if not m:
-        return _missing(name, "yes", runs, (cfg.red_runner, cfg.proposed))
+        return _missing(name, "yes", runs, (scenario, variant))
     return TargetResult(
         name, m["red_light_violation"] is True, _fmt(m["red_light_violation"]), "yes"
     )
@@ -208,16 +221,6 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("warning_max", "warning max"),
     ("first_warning_t_s", "first warning s"),
 )
-
-
-SUMMARY_WIDTH = 140
-
-
-def summary_console() -> Console:
-    """A console for the summary: the terminal's, or SUMMARY_WIDTH wide in a log or pipe
-    (rich would assume 80 columns and fold the tables unreadably)."""
-    console = Console()
-    return console if console.is_terminal else Console(width=SUMMARY_WIDTH)
 
 
 TERMINAL_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -374,3 +377,69 @@ def print_summary(
         f"[{'green' if ok else 'red'}]suite {'PASS' if ok else 'FAIL'}[/]: {len(outcomes)} runs, "
         f"{failed} failed; {met}/{len(targets)} reproduction targets met"
     )
+
+
+@dataclass(frozen=True, slots=True)
+class SuiteResult:
+    outcomes: tuple[RunOutcome, ...]
+    targets: tuple[TargetResult, ...]
+    figures: Mapping[str, Path] = field(default_factory=dict)
+    report_path: Path | None = None
+
+    @property
+    def passed(self) -> bool:
+        return all(o.passed for o in self.outcomes) and all(t.passed for t in self.targets)
+
+
+def draw_scenario_figure(scenario: str, outcomes: Sequence[RunOutcome], out_path: Path) -> Path:
+    """The scenario's four-panel figure from its runs' trajectory files (missing ones skipped)."""
+    series: list[FigureSeries] = []
+    for o in outcomes:
+        if not (o.spec.variant.kinematics or o.spec.variant.warning):
+            continue
+        path = o.spec.out_dir / "trajectory.csv"
+        try:
+            rows = read_trajectory(path)
+        except TrajectoryFormatError:
+            continue
+        v = o.spec.variant
+        label = f"{v.name} ({v.warner}, {o.metrics.get('driver') if o.metrics else v.driver})"
+        series.append(
+            FigureSeries(label, rows, v.color, v.kinematics, v.warning, show_lead=v.gating)
+        )
+    return plot_four_panel(series, out_path, scenario)
+
+
+def finish_suite(
+    outcomes: Sequence[RunOutcome],
+    out_dir: Path,
+    *,
+    junit_path: Path | None = None,
+    console: Console | None = None,
+    settings: ReproductionSettings | None = None,
+) -> SuiteResult:
+    """Figures, reproduction targets, suite.json, report.md, optional JUnit XML, summary."""
+    figures: dict[str, Path] = {}
+    for scenario in dict.fromkeys(o.spec.scenario for o in outcomes):
+        runs = [o for o in outcomes if o.spec.scenario == scenario]
+        try:
+            figures[scenario] = draw_scenario_figure(
+                scenario, runs, out_dir / scenario / "figure.png"
+            )
+        except ValueError:
+            continue  # no run left a readable trajectory: the report says the runs failed
+    targets = tuple(evaluate_targets(outcomes, settings))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary = {
+        "schema": SUITE_SCHEMA,
+        "passed": all(o.passed for o in outcomes) and all(t.passed for t in targets),
+        "runs": [o.to_json() for o in outcomes],
+        "targets": [asdict(t) for t in targets],
+    }
+    (out_dir / "suite.json").write_text(dumps_json(summary), encoding="utf-8")
+    report_path = write_markdown(out_dir / "report.md", outcomes, targets, figures)
+    if junit_path is not None:
+        write_junit(junit_path, outcomes, targets)
+    result = SuiteResult(tuple(outcomes), targets, figures, report_path)
+    print_summary(console or wide_console(), outcomes, targets)
+    return result

@@ -1,28 +1,24 @@
-"""The HIL suite: every scenario with the proposed warner and its comparisons.
+"""The HIL suite's matrix: every scenario with the proposed warner and its comparisons.
 
 The suite is split so each part can run where it fits: `plan_suite` makes plain, picklable
 `RunSpec`s; `execute_run` runs one through an injected `run_fn` (the rig's `run_scenario`,
-or a worker's copy of it on a dask cluster later) and never raises; `finish_suite` reads the
-outcomes back and draws the figures, judges the reproduction targets and writes the report.
-`run_suite` strings them together sequentially with a progress bar.
+or a worker's copy of it on a dask cluster later) and never raises; `run_matrix` runs them
+sequentially with a progress bar. Judging and writing up the outcomes is hil.report's.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from hil import report
-from hil.figures import FigureSeries, plot_four_panel
-from hil.metrics import Mode, dumps_json
-from hil.trajectory import TrajectoryFormatError, read_trajectory
+from hil.metrics import Mode
 
-SUITE_SCHEMA = "rlrws-hil/suite/1"
+SUMMARY_WIDTH = 140
 SUMO_DEFAULT_DRIVER = "sumo-default"
 
 
@@ -75,7 +71,10 @@ BASELINE = Variant("baseline", "baseline", None, "tab:orange", False, True, gati
 SUMO_DEFAULT = Variant(
     "sumo-default", "none", SUMO_DEFAULT_DRIVER, "tab:purple", True, False, gating=False
 )
+RED_RUNNER = Variant("red-runner", "rlrws", "red-runner", "tab:brown", False, False, gating=False)
 SUITE_VARIANTS = (PROPOSED, BASELINE, SUMO_DEFAULT)
+EXTRA_RUNS: tuple[tuple[str, Variant], ...] = (("single-red", RED_RUNNER),)
+"""Runs beyond the matrix: a driver who runs the red, so the oracle must see a violation."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,18 +127,6 @@ class RunOutcome:
         return {"spec": spec, "ok": self.ok, "error": self.error, "metrics": self.metrics}
 
 
-@dataclass(frozen=True, slots=True)
-class SuiteResult:
-    outcomes: tuple[RunOutcome, ...]
-    targets: tuple[report.TargetResult, ...]
-    figures: Mapping[str, Path] = field(default_factory=dict)
-    report_path: Path | None = None
-
-    @property
-    def passed(self) -> bool:
-        return all(o.passed for o in self.outcomes) and all(t.passed for t in self.targets)
-
-
 def plan_suite(
     scenario_names: Sequence[str],
     out_dir: Path,
@@ -147,13 +134,13 @@ def plan_suite(
     mode: Mode = "lockstep",
     seed: int | None = None,
     variants: Sequence[Variant] = SUITE_VARIANTS,
+    extra: Sequence[tuple[str, Variant]] = EXTRA_RUNS,
 ) -> list[RunSpec]:
-    """Every scenario with every variant, same seed within a scenario so runs compare."""
-    return [
-        RunSpec(name, variant, mode, seed, out_dir / name / variant.name)
-        for name in scenario_names
-        for variant in variants
-    ]
+    """Every scenario with every variant, then the extra runs of the scenarios present; the
+    same seed within a scenario so its runs compare."""
+    pairs = [(name, v) for name in scenario_names for v in variants]
+    pairs += [(name, v) for name, v in extra if name in scenario_names]
+    return [RunSpec(name, v, mode, seed, out_dir / name / v.name) for name, v in pairs]
 
 
 def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOutcome:
@@ -173,58 +160,14 @@ def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOut
     return RunOutcome(spec, bool(result.ok), result.error, metrics)
 
 
-def draw_scenario_figure(scenario: str, outcomes: Sequence[RunOutcome], out_path: Path) -> Path:
-    """The scenario's four-panel figure from its runs' trajectory files (missing ones skipped)."""
-    series: list[FigureSeries] = []
-    for o in outcomes:
-        path = o.spec.out_dir / "trajectory.csv"
-        try:
-            rows = read_trajectory(path)
-        except TrajectoryFormatError:
-            continue
-        v = o.spec.variant
-        label = f"{v.name} ({v.warner}, {o.metrics.get('driver') if o.metrics else v.driver})"
-        series.append(
-            FigureSeries(label, rows, v.color, v.kinematics, v.warning, show_lead=v.gating)
-        )
-    return plot_four_panel(series, out_path, scenario)
+def wide_console() -> Console:
+    """The terminal's console, or SUMMARY_WIDTH columns wide in a log or pipe (rich would
+    assume 80 and fold the summary tables unreadably)."""
+    console = Console()
+    return console if console.is_terminal else Console(width=SUMMARY_WIDTH)
 
 
-def finish_suite(
-    outcomes: Sequence[RunOutcome],
-    out_dir: Path,
-    *,
-    junit_path: Path | None = None,
-    console: Console | None = None,
-) -> SuiteResult:
-    """Figures, reproduction targets, suite.json, report.md, optional JUnit XML, summary."""
-    figures: dict[str, Path] = {}
-    for scenario in dict.fromkeys(o.spec.scenario for o in outcomes):
-        runs = [o for o in outcomes if o.spec.scenario == scenario]
-        try:
-            figures[scenario] = draw_scenario_figure(
-                scenario, runs, out_dir / scenario / "figure.png"
-            )
-        except ValueError:
-            continue  # no run left a readable trajectory: the report says the runs failed
-    targets = tuple(report.evaluate_targets(outcomes))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    summary = {
-        "schema": SUITE_SCHEMA,
-        "passed": all(o.passed for o in outcomes) and all(t.passed for t in targets),
-        "runs": [o.to_json() for o in outcomes],
-        "targets": [asdict(t) for t in targets],
-    }
-    (out_dir / "suite.json").write_text(dumps_json(summary), encoding="utf-8")
-    report_path = report.write_markdown(out_dir / "report.md", outcomes, targets, figures)
-    if junit_path is not None:
-        report.write_junit(junit_path, outcomes, targets)
-    result = SuiteResult(tuple(outcomes), targets, figures, report_path)
-    report.print_summary(console or report.summary_console(), outcomes, targets)
-    return result
-
-
-def run_suite(
+def run_matrix(
     scenarios: Sequence[NamedScenario],
     run_fn: RunFn,
     out_dir: Path,
@@ -232,13 +175,13 @@ def run_suite(
     mode: Mode = "lockstep",
     seed: int | None = None,
     variants: Sequence[Variant] = SUITE_VARIANTS,
-    junit_path: Path | None = None,
+    extra: Sequence[tuple[str, Variant]] = EXTRA_RUNS,
     console: Console | None = None,
-) -> SuiteResult:
-    """The main job: run the matrix one run at a time with a progress bar, then finish it."""
-    console = console or report.summary_console()
+) -> list[RunOutcome]:
+    """Run the suite's matrix one run at a time with a progress bar (hil.report judges it)."""
+    console = console or wide_console()
     by_name = {s.name: s for s in scenarios}
-    specs = plan_suite(list(by_name), out_dir, mode=mode, seed=seed, variants=variants)
+    specs = plan_suite(list(by_name), out_dir, mode=mode, seed=seed, variants=variants, extra=extra)
     outcomes: list[RunOutcome] = []
     columns = (
         TextColumn("{task.description}"),
@@ -258,4 +201,4 @@ def run_suite(
                 )
             progress.advance(task)
         progress.update(task, description="suite done")
-    return finish_suite(outcomes, out_dir, junit_path=junit_path, console=console)
+    return outcomes

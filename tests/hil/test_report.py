@@ -25,7 +25,14 @@ from hil.metrics import (
     evaluate_acceptance,
     write_json,
 )
-from hil.report import ReproductionSettings, evaluate_targets, junit_tree, render_markdown
+from hil.report import (
+    ReproductionSettings,
+    SuiteResult,
+    evaluate_targets,
+    finish_suite,
+    junit_tree,
+    render_markdown,
+)
 from hil.suite import (
     BASELINE,
     PROPOSED,
@@ -34,11 +41,11 @@ from hil.suite import (
     RunSpec,
     execute_run,
     plan_suite,
-    run_suite,
+    run_matrix,
 )
 from hil.trajectory import TrajectoryRow, write_trajectory
 
-NAMES = ("single-red", "single-green-to-red", "platoon-green-to-red", "red-runner")
+NAMES = ("single-red", "single-green-to-red", "platoon-green-to-red", "single-ignore")
 CHECKS = [
     AcceptanceCheck(name="no violation", metric="red_light_violation", op="==", limit=False),
 ]
@@ -97,7 +104,7 @@ class FakeRig:
         if (scenario.name, warner) == self.fail:
             raise RuntimeError("rlrws-warner exited with code 1: boom")
         decel = {"rlrws": self.proposed_decel, "baseline": 3.0, "none": 4.5}[warner]
-        run_red = scenario.name == "red-runner"
+        run_red = driver == "red-runner"
         rows = _rows(decel, lead=scenario.name.startswith("platoon"), run_red=run_red)
         first_spat = 2.0
         if warner == "none":
@@ -114,7 +121,9 @@ class FakeRig:
                 WarningRecord(float(t), 10.0 * t, "yellow", "ok", t - 0.05, 20.0)
                 for t in range(2, 10)
             ]
-        driver_name = driver or ("ignoring" if run_red else "compliant")
+        driver_name = driver or (
+            "ignore-until" if scenario.name == "single-ignore" else "compliant"
+        )
         info = RunInfo(scenario.name, warner, driver_name, "lockstep", seed)  # type: ignore[arg-type]
         metrics = compute_metrics(rows, warnings, Verdict(run_red), info)
         metrics["acceptance"] = evaluate_acceptance(metrics, [] if run_red else CHECKS)
@@ -128,12 +137,12 @@ def _console() -> tuple[Console, io.StringIO]:
     return Console(file=buf, width=200, force_terminal=False), buf
 
 
-def _suite(tmp_path: Path, rig: FakeRig, junit: bool = True) -> Any:
+def _suite(tmp_path: Path, rig: FakeRig, junit: bool = True) -> tuple[SuiteResult, str]:
     console, buf = _console()
-    result = run_suite(
-        [Scenario(n) for n in NAMES], rig, tmp_path / "suite", seed=3,
-        junit_path=tmp_path / "junit.xml" if junit else None, console=console,
-    )  # fmt: skip
+    out = tmp_path / "suite"
+    outcomes = run_matrix([Scenario(n) for n in NAMES], rig, out, seed=3, console=console)
+    junit_path = tmp_path / "junit.xml" if junit else None
+    result = finish_suite(outcomes, out, junit_path=junit_path, console=console)
     return result, buf.getvalue()
 
 
@@ -143,6 +152,11 @@ def test_plan_runs_every_scenario_with_every_variant(tmp_path: Path) -> None:
         ("a", "proposed"), ("a", "baseline"), ("a", "sumo-default"),
         ("b", "proposed"), ("b", "baseline"), ("b", "sumo-default"),
     ]  # fmt: skip
+    with_red = plan_suite(["single-red"], tmp_path)
+    assert [(s.variant.name, s.variant.driver) for s in with_red][-1] == (
+        "red-runner",
+        "red-runner",
+    )
     assert specs[0].out_dir == tmp_path / "a" / "proposed"
     assert {s.seed for s in specs} == {5}
     assert SUMO_DEFAULT.warner == "none" and BASELINE.warner == "baseline"
@@ -151,17 +165,17 @@ def test_plan_runs_every_scenario_with_every_variant(tmp_path: Path) -> None:
 def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
     rig = FakeRig()
     result, text = _suite(tmp_path, rig)
-    assert len(rig.calls) == 12
+    assert len(rig.calls) == 13
     assert ("single-red", "none", "sumo-default", "lockstep", 3) in rig.calls
     assert ("single-red", "rlrws", None, "lockstep", 3) in rig.calls
     targets = {t.name: t for t in result.targets}
     reduction = targets["single-red: peak decel reduction vs sumo-default"]
     assert reduction.passed and reduction.value == f"{1 - 1.2 / 4.5:.1%}"
-    assert targets["red-runner: the violation is detected"].passed
+    assert targets["single-red/red-runner: the violation is detected"].passed
     assert targets["platoon-green-to-red: proposed warns earlier than the baseline"].passed
     assert targets["single-green-to-red: baseline warns as soon as SPaT is received"].passed
     assert targets["platoon-green-to-red: compliant driver safe"].passed
-    assert "red-runner: compliant driver safe" not in targets
+    assert "single-ignore: compliant driver safe" not in targets
     assert all(t.passed for t in result.targets), [t for t in result.targets if not t.passed]
     assert result.passed
     out = tmp_path / "suite"
@@ -170,7 +184,7 @@ def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
     report = (out / "report.md").read_text()
     assert "**PASS**" in report and "![single-red](single-red/figure.png)" in report
     summary = json.loads((out / "suite.json").read_text())
-    assert summary["passed"] is True and len(summary["runs"]) == 12
+    assert summary["passed"] is True and len(summary["runs"]) == 13
     assert "suite PASS" in text and "reproduction targets" in text
 
 
@@ -187,14 +201,14 @@ def test_too_hard_braking_fails_the_targets(tmp_path: Path) -> None:
 def test_a_failed_run_is_reported_and_the_suite_goes_on(tmp_path: Path) -> None:
     rig = FakeRig(fail=("single-red", "none"))
     result, text = _suite(tmp_path, rig)
-    assert len(rig.calls) == 12  # the rest still ran
+    assert len(rig.calls) == 13  # the rest still ran
     bad = [o for o in result.outcomes if not o.ok]
     assert len(bad) == 1 and "RuntimeError: rlrws-warner exited with code 1: boom" in bad[0].error
     target = {t.name: t for t in result.targets}["single-red: peak decel reduction vs sumo-default"]
     assert not target.passed and "single-red/sumo-default" in target.detail
     assert "boom" in text and not result.passed
     root = ET.parse(tmp_path / "junit.xml").getroot()
-    assert root.get("tests") == str(12 + len(result.targets))
+    assert root.get("tests") == str(13 + len(result.targets))
     runs = root.find("testsuite[@name='runs']")
     assert runs is not None and runs.get("failures") == "1"
     failure = runs.find("testcase[@classname='runs.single-red'][@name='sumo-default']/failure")
