@@ -15,6 +15,7 @@ from obu_sim.truth import VehiclesTruth, VehicleTruth
 from rlrws.bus.dbc import RadarLead, VehicleDynamics
 
 EARTH_RADIUS_M = 6_371_008.8
+BRAKE_DECEL_MPS2 = 0.5
 
 
 def ground_distance_m(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
@@ -55,7 +56,7 @@ class GnssNoise:
 
 
 class ObuState:
-    """The ego's view of the latest truth: its own state, its lead, the RSU's range."""
+    """The ego's view of the latest truth: its own state, its radar lead, the RSU's range."""
 
     def __init__(
         self,
@@ -75,7 +76,7 @@ class ObuState:
     def update(self, truth: VehiclesTruth) -> bool:
         """Take a new truth sample; False if the ego is not in it (then nothing is emitted)."""
         self._truth = truth
-        self._ego = truth.find(self._ego_id)
+        self._ego = next((v for v in truth.vehicles if v.id == self._ego_id), None)
         return self._ego is not None
 
     @property
@@ -93,34 +94,31 @@ class ObuState:
         return d is not None and d <= self._relay_range_m
 
     def dynamics(self) -> VehicleDynamics | None:
+        """The ego's CAN signals; the brake pedal is read as pressed on any deceleration
+        beyond BRAKE_DECEL_MPS2 (the truth carries no pedal)."""
         if self._ego is None:
             return None
         return VehicleDynamics(
             speed_mps=self._ego.speed_mps,
             accel_mps2=self._ego.accel_mps2,
-            brake_pressed=self._ego.brake_pressed,
+            brake_pressed=self._ego.accel_mps2 <= -BRAKE_DECEL_MPS2,
         )
 
     def radar_lead(self) -> RadarLead | None:
-        """The nearest vehicle ahead on the ego's lane within radar range, rear to front."""
+        """The truth's lead of this ego (SUMO's leader in its lane) if within radar range."""
         ego, truth = self._ego, self._truth
-        if ego is None or truth is None:
+        if ego is None or truth is None or truth.ego_id != self._ego_id or truth.lead is None:
             return None
-        best: RadarLead | None = None
-        for v in truth.vehicles:
-            if v.vehicle_id == ego.vehicle_id or v.lane != ego.lane or v.along_m <= ego.along_m:
-                continue
-            range_m = max(0.0, v.along_m - v.length_m - ego.along_m)
-            if range_m > self._radar_range_m or (best is not None and range_m >= best.range_m):
-                continue
-            best = RadarLead(
-                range_m=range_m, range_rate_mps=v.speed_mps - ego.speed_mps, valid=True
-            )
-        return best
+        lead = truth.lead
+        if not 0.0 <= lead.gap_m <= self._radar_range_m:
+            return None
+        return RadarLead(
+            range_m=lead.gap_m, range_rate_mps=lead.speed_mps - ego.speed_mps, valid=True
+        )
 
     def connected_vehicles(self) -> tuple[VehicleTruth, ...]:
         """Other vehicles that broadcast BSMs (the ego's own BSM is its GNSS output)."""
         if self._truth is None:
             return ()
-        others = (v for v in self._truth.vehicles if v.vehicle_id != self._ego_id)
+        others = (v for v in self._truth.vehicles if v.id != self._ego_id)
         return tuple(v for v in others if v.connected)
