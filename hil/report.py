@@ -114,7 +114,7 @@ def _single_red_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetRe
         ),
     ]
     out = [
-        TargetResult(name, bool(ok(prop[key])), _fmt(prop[key]), limit)
+        TargetResult(name, bool(ok(prop.get(key))), _fmt(prop.get(key)), limit)
         if prop
         else _missing(name, limit, runs, (sr, cfg.proposed))
         for name, limit, key, ok in names
@@ -124,8 +124,9 @@ def _single_red_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetRe
     ref = runs.get(sr, cfg.sumo_default)
     if not prop or not ref:
         out.append(_missing(name, limit, runs, (sr, cfg.proposed), (sr, cfg.sumo_default)))
-    elif not ref["peak_decel_mps2"]:
-        out.append(TargetResult(name, False, "–", limit, "the SUMO-default ego never braked"))
+    elif prop.get("peak_decel_mps2") is None or not ref.get("peak_decel_mps2"):
+        detail = "no peak decel in a run, or the SUMO-default ego never braked"
+        out.append(TargetResult(name, False, "–", limit, detail))
     else:
         reduction = 1.0 - prop["peak_decel_mps2"] / ref["peak_decel_mps2"]
         detail = f"{prop['peak_decel_mps2']:.2f} vs {ref['peak_decel_mps2']:.2f} m/s²"
@@ -140,18 +141,21 @@ def _single_red_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetRe
 def _compliant_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetResult]:
     limit = f"no violation, no collision, min headway > {cfg.min_time_headway_s} s with a lead"
     compliant = [
-        (s, m) for s, m in runs.of_variant(cfg.proposed) if m["driver"] == cfg.compliant_driver
+        (s, m) for s, m in runs.of_variant(cfg.proposed) if m.get("driver") == cfg.compliant_driver
     ]
     if not compliant:
         name = f"scenarios with the {cfg.compliant_driver} driver"
         return [_missing(name, limit, runs, ("*", f"{cfg.proposed} ({cfg.compliant_driver})"))]
     out = []
     for scenario, m in compliant:
-        headway = m["min_time_headway_s"]
-        headway_ok = not m["has_lead"] or (headway is not None and headway > cfg.min_time_headway_s)
-        ok = m["red_light_violation"] is False and m["collision"] is False and headway_ok
+        headway = m.get("min_time_headway_s")
+        headway_ok = m.get("has_lead") is False or (
+            headway is not None and headway > cfg.min_time_headway_s
+        )
+        ok = m.get("red_light_violation") is False and m.get("collision") is False and headway_ok
         value = (
-            f"violation {_fmt(m['red_light_violation'])}, collision {_fmt(m['collision'])}, "
+            f"violation {_fmt(m.get('red_light_violation'))}, "
+            f"collision {_fmt(m.get('collision'))}, "
             f"headway {_fmt(headway)} s"
         )
         out.append(TargetResult(f"{scenario}: compliant driver safe", ok, value, limit))
@@ -167,7 +171,7 @@ def _warning_time_targets(runs: _Runs, cfg: ReproductionSettings) -> list[Target
         if not base:
             out.append(_missing(name, limit, runs, (scenario, cfg.baseline)))
             continue
-        after = base["first_warning_after_spat_s"]
+        after = base.get("first_warning_after_spat_s")
         ok = after is not None and after <= cfg.spat_warning_tolerance_s
         out.append(TargetResult(name, ok, f"{_fmt(after)} s", limit))
     pg = cfg.platoon_green_to_red
@@ -177,7 +181,7 @@ def _warning_time_targets(runs: _Runs, cfg: ReproductionSettings) -> list[Target
     if not prop or not base:
         out.append(_missing(name, limit, runs, (pg, cfg.proposed), (pg, cfg.baseline)))
     else:
-        t_prop, t_base = prop["first_warning_t_s"], base["first_warning_t_s"]
+        t_prop, t_base = prop.get("first_warning_t_s"), base.get("first_warning_t_s")
         ok = t_prop is not None and (t_base is None or t_prop < t_base)
         value = f"proposed {_fmt(t_prop)} s, baseline {_fmt(t_base)} s"
         out.append(TargetResult(name, ok, value, limit))
@@ -190,9 +194,8 @@ def _red_runner_target(runs: _Runs, cfg: ReproductionSettings) -> TargetResult:
     m = runs.get(scenario, variant)
     if not m:
         return _missing(name, "yes", runs, (scenario, variant))
-    return TargetResult(
-        name, m["red_light_violation"] is True, _fmt(m["red_light_violation"]), "yes"
-    )
+    violation = m.get("red_light_violation")
+    return TargetResult(name, violation is True, _fmt(violation), "yes")
 
 
 def evaluate_targets(

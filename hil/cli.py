@@ -1,0 +1,255 @@
+"""`rlrws-hil`: run one scenario, the whole suite, or the benchmarks.
+
+Exit codes: 0 success; 1 a run, the suite or a benchmark failed (the reason is printed);
+2 the command line or a scenario was wrong (unknown name, bad file), with what was wrong.
+The rig's `run_scenario` is looked up only when a command needs it and can be injected
+(`main(argv, run_fn=...)`), the way a campaign on a cluster will hand it to its workers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from hil.drivers import PARAMS as DRIVER_PARAMS
+from hil.metrics import dumps_json
+from hil.report import finish_suite
+from hil.scenarios import BUILTIN_SCENARIOS, ScenarioError, load_scenario
+from hil.suite import RunFn, run_matrix, wide_console
+
+WARNERS = ("rlrws", "baseline", "none")
+MODES = ("lockstep", "realtime")
+BENCH_SCHEMA = "rlrws-hil/bench/1"
+
+BENCHES: tuple[tuple[str, str, str], ...] = (
+    ("core", "rlrws.bench", "run_core_bench"),
+    ("j2735", "rlrws.j2735.bench", "run_j2735_bench"),
+    ("bus", "rlrws.bus.bench", "run_bus_bench"),
+    ("rig", "hil.rig", "run_rig_bench"),
+)
+"""(name, module, function): each function takes no argument and returns a dict of numbers.
+The rig's gives `lockstep_realtime_factor` and `realtime_pacing_error_ms_p99`."""
+
+RUN_SUMMARY_KEYS = (
+    "red_light_violation",
+    "collision",
+    "stopped_before_bar",
+    "stop_gap_m",
+    "peak_decel_mps2",
+    "peak_jerk_mps3",
+    "min_time_headway_s",
+    "min_ttc_s",
+    "warning_max",
+    "warning_color_changes",
+    "first_warning_lead_s",
+    "spat_age_ms_p50",
+    "cycle_ms_p50",
+    "cycle_ms_p99",
+    "deadline_misses",
+)
+
+
+class CliError(Exception):
+    """A failure to report on stderr with an exit code (2: bad input, 1: failed run)."""
+
+    def __init__(self, message: str, code: int) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def _rig_run_fn() -> RunFn:
+    try:
+        from hil.rig import run_scenario
+    except ImportError as exc:
+        raise CliError(f"the rig (hil.rig.run_scenario) cannot be imported: {exc}", 1) from None
+    return run_scenario
+
+
+def _load(name_or_path: str) -> Any:
+    try:
+        return load_scenario(name_or_path)
+    except ScenarioError as exc:
+        raise CliError(str(exc), 2) from None
+
+
+def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
+    scenario = _load(args.scenario)
+    run_fn = run_fn or _rig_run_fn()
+    out_dir = args.out or Path("out") / scenario.name
+    warner = args.warner or scenario.warner
+    try:
+        result = run_fn(
+            scenario,
+            warner=warner,
+            driver=args.driver,
+            mode=args.mode,
+            seed=args.seed,
+            out_dir=out_dir,
+        )
+    except Exception as exc:  # noqa: BLE001 - the rig's failure is the run's failure
+        raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
+    if not result.ok:
+        raise CliError(f"run {scenario.name} failed: {result.error or 'no reason given'}", 1)
+    metrics = result.metrics
+    table = Table(title=f"{scenario.name}: warner {warner}, driver {metrics.get('driver')}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key in RUN_SUMMARY_KEYS:
+        table.add_row(key, "–" if metrics.get(key) is None else str(metrics[key]))
+    console.print(table)
+    acceptance = metrics.get("acceptance", {"passed": False, "checks": []})
+    for check in acceptance["checks"]:
+        mark = "[green]PASS[/]" if check["passed"] else "[red]FAIL[/]"
+        console.print(f"{mark} {check['name']}: {check['value']} (limit {check['limit']})")
+    verdict = "[green]accepted[/]" if acceptance["passed"] else "[red]not accepted[/]"
+    console.print(f"{verdict}; files in {result.out_dir}")
+    return 0 if acceptance["passed"] else 1
+
+
+def _cmd_suite(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
+    scenarios = [_load(name) for name in (args.scenario or BUILTIN_SCENARIOS)]
+    run_fn = run_fn or _rig_run_fn()
+    outcomes = run_matrix(
+        scenarios, run_fn, args.out, mode=args.mode, seed=args.seed, console=console
+    )
+    result = finish_suite(outcomes, args.out, junit_path=args.junit, console=console)
+    console.print(f"report: {result.report_path}")
+    return 0 if result.passed else 1
+
+
+def _import_bench(module: str, function: str) -> Callable[[], Mapping[str, Any]] | str:
+    """The bench function, or why it is not there (module or function not written yet)."""
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and (module == exc.name or module.startswith(exc.name + ".")):
+            return f"{module} does not exist"
+        raise
+    fn = getattr(mod, function, None)
+    return fn if callable(fn) else f"{module}.{function} does not exist"
+
+
+def run_benches(
+    benches: Sequence[tuple[str, str, str]] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Run every available bench (default BENCHES); each is `ok` with results, `skipped` or
+    `error` with why."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, module, function in BENCHES if benches is None else benches:
+        try:
+            fn = _import_bench(module, function)
+            if isinstance(fn, str):
+                out[name] = {"status": "skipped", "reason": fn}
+                continue
+            results = dict(fn())
+        except Exception as exc:  # noqa: BLE001 - one broken bench must not hide the others
+            out[name] = {"status": "error", "reason": f"{type(exc).__name__}: {exc}"}
+            continue
+        out[name] = {"status": "ok", "results": results}
+    return out
+
+
+def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
+    if isinstance(value, Mapping):
+        return [row for k, v in sorted(value.items()) for row in _flatten(f"{prefix}.{k}", v)]
+    if isinstance(value, float):
+        return [(prefix, f"{value:.4g}" if math.isfinite(value) else str(value))]
+    return [(prefix, str(value))]
+
+
+def _cmd_bench(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    benches = run_benches()
+    table = Table(title="benchmarks")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    for name, bench in benches.items():
+        if bench["status"] == "ok":
+            for key, value in _flatten(name, bench["results"]):
+                table.add_row(key, value)
+        else:
+            style = "red" if bench["status"] == "error" else "dim"
+            table.add_row(name, f"{bench['status']}: {bench['reason']}", style=style)
+    console.print(table)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            text = dumps_json({"schema": BENCH_SCHEMA, "benches": benches})
+        except ValueError as exc:
+            raise CliError(f"benchmark results cannot be written as JSON: {exc}", 1) from None
+        args.json.write_text(text, encoding="utf-8")
+        console.print(f"written {args.json}")
+    return 1 if any(b["status"] == "error" for b in benches.values()) else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rlrws-hil",
+        description="Hardware-in-the-loop rig for the red light running warning system.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run one scenario", description="Run one scenario.")
+    run.add_argument(
+        "scenario",
+        metavar="SCENARIO_OR_FILE",
+        help=f"a built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario .toml file",
+    )
+    run.add_argument("--warner", choices=WARNERS, help="default: the scenario's warner")
+    run.add_argument(
+        "--driver", choices=sorted(DRIVER_PARAMS), help="default: the scenario's driver"
+    )
+    run.add_argument("--mode", choices=MODES, default="lockstep")
+    run.add_argument("--seed", type=int, help="default: the scenario's seed")
+    run.add_argument("--out", type=Path, help="output folder (default out/<scenario>)")
+    run.set_defaults(handler=_cmd_run)
+
+    suite = sub.add_parser(
+        "suite",
+        help="every built-in scenario with the proposed warner, the baseline, the SUMO default",
+        description="Run the suite and write report.md, suite.json, figures and JUnit XML.",
+    )
+    suite.add_argument("--out", type=Path, default=Path("out/suite"))
+    suite.add_argument("--junit", type=Path, help="write JUnit XML here")
+    suite.add_argument("--mode", choices=MODES, default="lockstep")
+    suite.add_argument("--seed", type=int, help="default: each scenario's seed")
+    suite.add_argument(
+        "--scenario", action="append", metavar="NAME", help="only these (repeatable)"
+    )
+    suite.set_defaults(handler=_cmd_suite)
+
+    bench = sub.add_parser(
+        "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__
+    )
+    bench.add_argument("--json", type=Path, help="write the results here")
+    bench.set_defaults(handler=_cmd_bench)
+    return parser
+
+
+def main(
+    argv: Sequence[str] | None = None,
+    *,
+    run_fn: RunFn | None = None,
+    console: Console | None = None,
+) -> int:
+    args = build_parser().parse_args(argv)
+    console = console or wide_console()
+    try:
+        return int(args.handler(args, run_fn, console))
+    except CliError as exc:
+        print(f"rlrws-hil: error: {exc}", file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        print("rlrws-hil: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
