@@ -1,0 +1,71 @@
+"""Load a scenario by built-in name or file path, with errors that say what is wrong."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from hil.scenarios.model import Scenario
+
+BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
+BUILTIN_SCENARIOS: tuple[str, ...] = (
+    "single-red",
+    "single-green-to-red",
+    "single-ignore",
+    "platoon-red",
+    "platoon-green-to-red",
+    "platoon-queue",
+    "road-red-queue",
+    "road-green-to-red-late",
+    "road-red-ignore",
+)
+"""The paper's six simulations (Sections 5.3, 5.4) and its three road tests (Section 6)."""
+
+
+class ScenarioError(ValueError):
+    """A scenario could not be found or is invalid; the message names the file and the key."""
+
+
+def _format(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        key = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        lines.append(f"  {key}: {e['msg']}")
+    return "\n".join(lines)
+
+
+def scenario_from_dict(data: dict[str, object], source: str) -> Scenario:
+    """Validate parsed TOML; `source` names it in errors."""
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(f"invalid scenario {source}:\n{_format(err)}") from None
+    from hil.drivers import validate_driver_params  # drivers do not import scenarios
+
+    try:
+        validate_driver_params(scenario.driver.name, scenario.driver.params)
+    except ValueError as err:
+        raise ScenarioError(f"invalid scenario {source}: driver.params: {err}") from None
+    return scenario
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name (see BUILTIN_SCENARIOS) or a TOML file by path."""
+    text = str(name_or_path)
+    path = Path(text)
+    if text in BUILTIN_SCENARIOS:
+        path = BUILTIN_DIR / f"{text}.toml"
+    elif not (path.suffix == ".toml" or path.exists()):
+        raise ScenarioError(
+            f"unknown scenario {text!r}: not a built-in name ({', '.join(BUILTIN_SCENARIOS)}) "
+            "and not a .toml file"
+        )
+    if not path.is_file():
+        raise ScenarioError(f"scenario file not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from None
+    return scenario_from_dict(data, str(path))

@@ -1,0 +1,169 @@
+"""The scenario file model: everything one run of the rig fixes, validated at load time.
+
+Distances are to the vehicle's own stop bar (front bumper), in metres, positive upstream.
+Times are scenario seconds (t = 0 is `utc_t0`). Unknown keys are errors (extra="forbid").
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from hil.scenarios.signal import SignalPlan
+from hil.world.reference import LEGS
+
+DriverName = Literal[
+    "compliant", "ignore-until", "reaction-delay", "partial", "sumo-default", "red-runner"
+]
+WarnerName = Literal["rlrws", "baseline", "none"]
+LegName = Literal["south", "east", "north", "west"]
+Role = Literal["lead", "platoon", "queue", "cross", "other"]
+CheckOp = Literal["<", "<=", ">", ">=", "==", "!="]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class KraussParams(_Strict):
+    """SUMO Krauss vType parameters. Desired speed = min(max_speed, lane speed * speed_factor)."""
+
+    accel_mps2: float = Field(2.6, gt=0)
+    decel_mps2: float = Field(4.5, gt=0)
+    emergency_decel_mps2: float = Field(9.0, gt=0)
+    sigma: float = Field(0.0, ge=0, le=1, description="driver imperfection (dawdling)")
+    tau_s: float = Field(1.0, gt=0, description="desired time headway")
+    min_gap_m: float = Field(2.5, ge=0)
+    length_m: float = Field(5.0, gt=0)
+    max_speed_mps: float = Field(30.0, gt=0)
+    speed_factor: float = Field(1.0, gt=0)
+    drive_after_yellow_s: float | None = Field(
+        None,
+        ge=0,
+        description="SUMO jmDriveAfterYellowTime: keep driving through a yellow that has lasted "
+        "less than this (a driver who does not stop for yellow)",
+    )
+
+    @model_validator(mode="after")
+    def _decels(self) -> KraussParams:
+        if self.emergency_decel_mps2 < self.decel_mps2:
+            raise ValueError("emergency_decel_mps2 must be >= decel_mps2")
+        return self
+
+
+class EgoSpec(_Strict):
+    """The vehicle under test. It always enters from the south (signal group 2)."""
+
+    depart_s: float = Field(0.0, ge=0)
+    distance_to_stop_bar_m: float = Field(800.0, gt=0)
+    speed_mps: float = Field(24.6, ge=0)
+    lane: Literal[0, 1] = 0
+    connected: bool = True
+    krauss: KraussParams = KraussParams()
+    keep_safe_gap: bool = Field(
+        False,
+        description="True: SUMO caps the driver's commanded speed at Krauss's safe speed behind "
+        "the vehicle ahead (a driver who sees the car ahead); False: commands pass unchanged, "
+        "so a bad command can rear-end the lead (the paper's pure driver model)",
+    )
+
+
+class VehicleSpec(_Strict):
+    """Another vehicle. All drive straight through from their leg."""
+
+    id: str | None = Field(None, pattern=r"^[A-Za-z0-9_.-]+$")
+    role: Role
+    leg: LegName = "south"
+    lane: Literal[0, 1] = 0
+    depart_s: float = Field(0.0, ge=0)
+    distance_to_stop_bar_m: float = Field(gt=0)
+    speed_mps: float = Field(ge=0)
+    connected: bool = False
+    krauss: KraussParams = KraussParams()
+
+
+class DriverSpec(_Strict):
+    """Which simulated driver controls the ego and its parameters (see hil.drivers)."""
+
+    name: DriverName = "compliant"
+    params: dict[str, float | bool | str] = Field(default_factory=dict)
+
+
+class Check(_Strict):
+    """One acceptance criterion: `metric op limit` on the run's metrics."""
+
+    name: str = Field(min_length=1)
+    metric: str = Field(pattern=r"^[a-z][a-z0-9_.]*$")
+    op: CheckOp
+    limit: float | bool
+
+    def passes(self, value: float | bool) -> bool:
+        ops = {
+            "<": value < self.limit,
+            "<=": value <= self.limit,
+            ">": value > self.limit,
+            ">=": value >= self.limit,
+            "==": value == self.limit,
+            "!=": value != self.limit,
+        }
+        return bool(ops[self.op])
+
+
+class Scenario(_Strict):
+    """One run: network, signal plan, time origin, vehicles, driver, warner, link, checks."""
+
+    name: str = Field(pattern=r"^[a-z0-9][a-z0-9-]*$")
+    description: str
+    network: Literal["csah18-csah21"] = "csah18-csah21"
+    signal: SignalPlan
+    utc_t0: datetime
+    duration_s: float = Field(gt=0)
+    seed: int = Field(0, ge=0)
+    ego: EgoSpec = EgoSpec()
+    vehicles: list[VehicleSpec] = Field(default_factory=list)
+    driver: DriverSpec = DriverSpec()
+    warner: WarnerName = "rlrws"
+    link: dict[str, Any] = Field(
+        default_factory=lambda: {"latency_s": 0.150},
+        description="link emulation settings, passed on to rlrws.bus.link.LinkSettings",
+    )
+    radar_range_m: float = Field(150.0, gt=0)
+    v2x_range_m: float = Field(500.0, gt=0)
+    lead_info: Literal["radar", "none"] = "radar"
+    acceptance: list[Check] = Field(default_factory=list)
+
+    @field_validator("utc_t0")
+    @classmethod
+    def _aware(cls, value: datetime) -> datetime:
+        if value.tzinfo is None or value.utcoffset() is None:
+            raise ValueError("utc_t0 needs a time zone, e.g. 2026-06-15T14:30:00Z")
+        return value
+
+    @model_validator(mode="after")
+    def _check(self) -> Scenario:
+        groups = {leg.signal_group for leg in LEGS.values()}
+        if self.signal.signal_groups != groups:
+            raise ValueError(
+                f"signal.phases must cover the network's signal groups {sorted(groups)} once "
+                f"each (got {sorted(self.signal.signal_groups)})"
+            )
+        if "ego" in self.vehicle_ids():
+            raise ValueError("no other vehicle may be called 'ego'")
+        names = [c.name for c in self.acceptance]
+        if len(set(names)) != len(names):
+            raise ValueError("acceptance check names must be unique")
+        return self
+
+    def vehicle_ids(self) -> list[str]:
+        """Ids of `vehicles`, in order: the given id, else `<role><n>` counted per role."""
+        counts: dict[str, int] = {}
+        out: list[str] = []
+        for v in self.vehicles:
+            counts[v.role] = counts.get(v.role, 0) + 1
+            out.append(v.id or f"{v.role}{counts[v.role]}")
+        if len(set(out)) != len(out):
+            dup = sorted({x for x in out if out.count(x) > 1})
+            raise ValueError(f"vehicle ids collide: {dup}")
+        return out

@@ -1,0 +1,131 @@
+"""Fixed-time signal plan of a scenario and the timeline of each signal group.
+
+A plan is a cycle of phases; each phase gives green to some signal groups, then yellow, then
+all-red. The same plan drives SUMO's traffic light (as a tlLogic program) and the SPaT end
+times the rig publishes, so both come from one definition. Fixed time means the end times are
+known exactly: min, max and likely end are equal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from rlrws.core.types import Phase
+
+
+class SignalPhase(BaseModel):
+    """One phase: its signal groups get green, then yellow; then every group is red."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    signal_groups: list[int] = Field(min_length=1)
+    green_s: float = Field(gt=0)
+    yellow_s: float = Field(gt=0)
+    all_red_s: float = Field(ge=0)
+
+    @property
+    def duration_s(self) -> float:
+        return self.green_s + self.yellow_s + self.all_red_s
+
+
+@dataclass(frozen=True, slots=True)
+class GroupInterval:
+    """One state of one signal group over [start_s, end_s), in scenario seconds."""
+
+    state: Phase
+    start_s: float
+    end_s: float
+
+
+class SignalPlan(BaseModel):
+    """A fixed-time cycle. `cycle_position_at_t0_s` is how far into the cycle the controller is
+    at scenario t = 0 (0 = start of the first phase's green)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    phases: list[SignalPhase] = Field(min_length=1)
+    cycle_position_at_t0_s: float = Field(0.0, ge=0)
+
+    @model_validator(mode="after")
+    def _check(self) -> SignalPlan:
+        seen: set[int] = set()
+        for phase in self.phases:
+            for sg in phase.signal_groups:
+                if sg in seen:
+                    raise ValueError(f"signal group {sg} is in more than one phase")
+                seen.add(sg)
+        if self.cycle_position_at_t0_s >= self.cycle_s:
+            raise ValueError(
+                f"cycle_position_at_t0_s {self.cycle_position_at_t0_s} must be below the cycle "
+                f"length {self.cycle_s} s"
+            )
+        return self
+
+    @property
+    def cycle_s(self) -> float:
+        return sum(p.duration_s for p in self.phases)
+
+    @property
+    def signal_groups(self) -> set[int]:
+        return {sg for p in self.phases for sg in p.signal_groups}
+
+    def steps(self) -> list[tuple[dict[int, Phase], float]]:
+        """The controller's steps in cycle order: (state of every group, duration_s).
+
+        Zero-length all-red steps are left out (SUMO rejects zero-duration phases).
+        """
+        groups = self.signal_groups
+        out: list[tuple[dict[int, Phase], float]] = []
+        for phase in self.phases:
+            own = set(phase.signal_groups)
+            for lit, duration in ((Phase.GREEN, phase.green_s), (Phase.YELLOW, phase.yellow_s)):
+                out.append(({sg: lit if sg in own else Phase.RED for sg in groups}, duration))
+            if phase.all_red_s > 0:
+                out.append(({sg: Phase.RED for sg in groups}, phase.all_red_s))
+        return out
+
+    def step_at(self, t_s: float) -> tuple[int, float]:
+        """Index into `steps()` active at scenario time t_s and the time it ends."""
+        steps = self.steps()
+        cycle_start_s = -self.cycle_position_at_t0_s
+        cycle_start_s += math.floor((t_s - cycle_start_s) / self.cycle_s) * self.cycle_s
+        start_s = cycle_start_s
+        for index, (_, duration) in enumerate(steps):
+            if t_s < start_s + duration:
+                return index, start_s + duration
+            start_s += duration
+        return 0, start_s + steps[0][1]  # rounding put t_s at the cycle's very end
+
+    def group_intervals(self, sg: int, t_s: float, count: int = 3) -> list[GroupInterval]:
+        """The interval of group `sg` containing t_s and the `count - 1` that follow."""
+        if sg not in self.signal_groups:
+            raise KeyError(f"signal group {sg} is not in the plan ({sorted(self.signal_groups)})")
+        phase_start_s = 0.0
+        own: SignalPhase | None = None
+        for phase in self.phases:
+            if sg in phase.signal_groups:
+                own = phase
+                break
+            phase_start_s += phase.duration_s
+        assert own is not None
+        cycle = self.cycle_s
+        red_s = cycle - own.green_s - own.yellow_s
+        # The group's own cycle starts at its green; find the one containing t_s.
+        green0_s = phase_start_s - self.cycle_position_at_t0_s
+        green0_s += math.floor((t_s - green0_s) / cycle) * cycle
+        out: list[GroupInterval] = []
+        start = green0_s
+        while len(out) < count + 3:
+            for state, duration in (
+                (Phase.GREEN, own.green_s),
+                (Phase.YELLOW, own.yellow_s),
+                (Phase.RED, red_s),
+            ):
+                if duration > 0:
+                    out.append(GroupInterval(state, start, start + duration))
+                start += duration
+        current = next(i for i, iv in enumerate(out) if iv.start_s <= t_s < iv.end_s)
+        return out[current : current + count]

@@ -1,0 +1,504 @@
+"""The ground truth: one scenario in SUMO (libsumo, 0.1 s steps), read out as `Truth` per step.
+
+libsumo runs in this process and allows one simulation at a time: a second `SumoWorld` while
+one is open raises. The ego's speed mode lets it run red lights (the paper's modification),
+except for a driver that obeys signals (sumo-default). Positions along the ego's approach are
+front-bumper metres relative to the ego's stop bar (negative before it), the warner's frame.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass, field
+from datetime import timedelta
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import quoteattr
+
+from hil.scenarios.model import KraussParams, Scenario
+from hil.scenarios.signal import GroupInterval
+from hil.world.geometry import WorldGeometry, load_geometry
+from hil.world.network import build_network, sumo_env_vars
+from hil.world.reference import EGO_LEG, EGO_ROUTE, LEGS, TLS_ID, through_route
+from rlrws.core.types import Phase
+
+STEP_S = 0.1
+EGO_ID = "ego"
+PROGRAM_ID = "scenario"
+
+# SUMO speed mode bits: 0 safe speed, 1 max accel, 2 max decel, 3 right of way, 4 brake hard
+# for red, 5 disregard right of way inside the junction.
+SPEED_MODE_DEFAULT = 0b11111  # Krauss obeys everything, including the light
+SPEED_MODE_KRAUSS_RUN_RED = 0b00111  # Krauss keeps its lead, limits and speed limit, not lights
+SPEED_MODE_COMMAND_SAFE_GAP = 0b00001  # a commanded speed, capped at the safe speed behind the lead
+SPEED_MODE_COMMAND_RAW = 0b00000  # a commanded speed, exactly
+
+_SUMO_STATE = {"G": Phase.GREEN, "g": Phase.GREEN, "y": Phase.YELLOW, "Y": Phase.YELLOW}
+_RED = set("rRsu")
+
+_active: SumoWorld | None = None
+
+
+class SumoWorldError(RuntimeError):
+    """The scenario cannot run in SUMO (bad placement, failed insertion, second instance)."""
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleTruth:
+    """One vehicle at one step. `x_m` is None off the ego's approach route."""
+
+    id: str
+    role: str
+    connected: bool
+    lat_deg: float
+    lon_deg: float
+    heading_deg: float  # 0 = north, clockwise (SUMO and J2735 agree)
+    speed_mps: float
+    accel_mps2: float
+    lane_id: str
+    lane_pos_m: float
+    x_m: float | None
+    length_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class LeadTruth:
+    """The nearest vehicle ahead of the ego in its lane: bumper-to-bumper gap."""
+
+    id: str
+    gap_m: float
+    speed_mps: float
+
+
+@dataclass(frozen=True, slots=True)
+class SignalEvent:
+    state: Phase
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class SignalGroupTruth:
+    """A signal group: its state in SUMO now and the plan's end times (fixed time: all equal)."""
+
+    state: Phase
+    min_end_s: float
+    max_end_s: float
+    likely_end_s: float
+    next: tuple[SignalEvent, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class CollisionTruth:
+    collider: str
+    victim: str
+    kind: str
+
+
+@dataclass(frozen=True, slots=True)
+class Truth:
+    """Everything SUMO knows at `t_s` (scenario seconds); JSON-serialisable via the helpers."""
+
+    t_s: float
+    utc: str
+    ego: VehicleTruth | None
+    ego_signal: Phase  # the ego lane's through link in SUMO: what the oracle judges
+    lead: LeadTruth | None
+    vehicles: tuple[VehicleTruth, ...]  # every vehicle, the ego included
+    signal_groups: dict[int, SignalGroupTruth]
+    phase_index: int
+    collisions: tuple[CollisionTruth, ...] = field(default=())
+
+    def signal_json(self) -> dict[str, Any]:
+        """Payload of `P/truth/signal`."""
+        return {
+            "t_s": self.t_s,
+            "utc": self.utc,
+            "tls_id": TLS_ID,
+            "phase_index": self.phase_index,
+            "ego_signal_group": EGO_LEG.signal_group,
+            "signal_groups": {str(sg): asdict(g) for sg, g in self.signal_groups.items()},
+        }
+
+    def vehicles_json(self) -> dict[str, Any]:
+        """Payload of `P/truth/vehicles`."""
+        return {
+            "t_s": self.t_s,
+            "utc": self.utc,
+            "ego_id": EGO_ID,
+            "ego": asdict(self.ego) if self.ego else None,
+            "lead": asdict(self.lead) if self.lead else None,
+            "vehicles": [asdict(v) for v in self.vehicles],
+            "collisions": [asdict(c) for c in self.collisions],
+        }
+
+
+def _vtype_xml(type_id: str, k: KraussParams, color: str) -> str:
+    attrs = {
+        "id": type_id,
+        "carFollowModel": "Krauss",
+        "accel": k.accel_mps2,
+        "decel": k.decel_mps2,
+        "emergencyDecel": k.emergency_decel_mps2,
+        "sigma": k.sigma,
+        "tau": k.tau_s,
+        "minGap": k.min_gap_m,
+        "length": k.length_m,
+        "maxSpeed": k.max_speed_mps,
+        "speedFactor": k.speed_factor,
+        "speedDev": 0,
+        "color": color,
+    }
+    if k.drive_after_yellow_s is not None:
+        attrs["jmDriveAfterYellowTime"] = k.drive_after_yellow_s
+    return "<vType " + " ".join(f"{a}={quoteattr(str(v))}" for a, v in attrs.items()) + "/>"
+
+
+class SumoWorld:
+    """One scenario in libsumo. Call `step()` each 0.1 s; command the ego in between."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        out_dir: Path,
+        *,
+        ego_obeys_signals: bool | None = None,
+        build_dir: Path | None = None,
+    ) -> None:
+        global _active
+        if _active is not None:
+            raise SumoWorldError(
+                "libsumo runs one simulation per process: close the open SumoWorld first"
+            )
+        self.scenario = scenario
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.ego_obeys_signals = (
+            scenario.driver.name == "sumo-default"
+            if ego_obeys_signals is None
+            else ego_obeys_signals
+        )
+        self.net_file = build_network(build_dir)
+        self.geometry: WorldGeometry = load_geometry(self.net_file)
+        self._ego_lane = self.geometry.ingress_lane(f"{EGO_LEG.ingress_edge}_{scenario.ego.lane}")
+        self._ego_link = next(
+            link.link_index for link in self._ego_lane.links if link.direction == "s"
+        )
+        self._ids = scenario.vehicle_ids()
+        self._roles = {vid: v.role for vid, v in zip(self._ids, scenario.vehicles, strict=True)}
+        self._roles[EGO_ID] = "ego"
+        self._connected = {
+            vid: v.connected for vid, v in zip(self._ids, scenario.vehicles, strict=True)
+        }
+        self._connected[EGO_ID] = scenario.ego.connected
+        self._route_file, self._add_file = self._write_inputs()
+        self._write_sumocfg()
+
+        os.environ.update(sumo_env_vars())  # libsumo's PROJ reads these at start
+        import libsumo
+
+        self._traci = libsumo
+        self._closed = False
+        libsumo.start(self._sumo_args())
+        _active = self
+        try:
+            self._init_signal()
+            self._lengths: dict[str, float] = {}
+            self._ego_seen = False
+            self._ego_command: float | None = None
+            self._commanded_mode: int | None = None
+            self._stop_bar_pos_m = libsumo.lane.getLength(self._ego_lane.lane_id)
+            links = libsumo.lane.getLinks(self._ego_lane.lane_id)
+            through = next(lk for lk in links if lk[0].startswith(EGO_ROUTE[1]))
+            self._junction_len_m = float(through[7])  # stop bar to the egress edge
+            self._pending: dict[str, float] = {EGO_ID: scenario.ego.depart_s}
+            self._pending.update(
+                {vid: v.depart_s for vid, v in zip(self._ids, scenario.vehicles, strict=True)}
+            )
+        except Exception:
+            self.close()
+            raise
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def _depart_pos(
+        self, vid: str, leg: str, lane: int, distance_m: float, length_m: float
+    ) -> float:
+        lane_id = f"{LEGS[leg].ingress_edge}_{lane}"
+        lane_len = self.geometry.ingress_lane(lane_id).length_m
+        if distance_m > lane_len - length_m:
+            raise SumoWorldError(
+                f"vehicle {vid!r}: distance_to_stop_bar_m {distance_m} does not fit on {lane_id} "
+                f"({lane_len:.1f} m long, vehicle {length_m} m)"
+            )
+        return lane_len - distance_m
+
+    def _write_inputs(self) -> tuple[Path, Path]:
+        sc = self.scenario
+        lines = ["<routes>"]
+        for name, leg in LEGS.items():
+            lines.append(f'    <route id="r_{name}" edges="{" ".join(through_route(leg))}"/>')
+        entries: list[tuple[float, str, str]] = []
+        ego = sc.ego
+        lines.append("    " + _vtype_xml("vt_ego", ego.krauss, "0,200,0"))
+        pos = self._depart_pos(
+            EGO_ID, "south", ego.lane, ego.distance_to_stop_bar_m, ego.krauss.length_m
+        )
+        entries.append(
+            (
+                ego.depart_s,
+                EGO_ID,
+                f'<vehicle id="ego" type="vt_ego" route="r_south" depart="{ego.depart_s}" '
+                f'departLane="{ego.lane}" departPos="{pos}" departSpeed="{ego.speed_mps}"/>',
+            )
+        )
+        for vid, v in zip(self._ids, sc.vehicles, strict=True):
+            lines.append("    " + _vtype_xml(f"vt_{vid}", v.krauss, "255,200,0"))
+            pos = self._depart_pos(vid, v.leg, v.lane, v.distance_to_stop_bar_m, v.krauss.length_m)
+            entries.append(
+                (
+                    v.depart_s,
+                    vid,
+                    f'<vehicle id="{vid}" type="vt_{vid}" route="r_{v.leg}" depart="{v.depart_s}" '
+                    f'departLane="{v.lane}" departPos="{pos}" departSpeed="{v.speed_mps}"/>',
+                )
+            )
+        lines += ["    " + e[2] for e in sorted(entries, key=lambda e: (e[0], e[1]))]
+        lines.append("</routes>")
+        route_file = self.out_dir / "scenario.rou.xml"
+        route_file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+        link_groups: dict[int, tuple[int, str]] = {}
+        for lane in self.geometry.ingress:
+            for link in lane.links:
+                link_groups[link.link_index] = (link.signal_group, link.direction)
+        n_links = max(link_groups) + 1
+        phases = []
+        for states, duration in sc.signal.steps():
+            chars = []
+            for index in range(n_links):
+                sg, direction = link_groups[index]
+                state = states[sg]
+                if state is Phase.GREEN:
+                    chars.append("g" if direction == "l" else "G")  # permissive left
+                else:
+                    chars.append("y" if state is Phase.YELLOW else "r")
+            phases.append(f'        <phase duration="{duration}" state="{"".join(chars)}"/>')
+        add = [
+            "<additional>",
+            f'    <tlLogic id="{TLS_ID}" type="static" programID="{PROGRAM_ID}" offset="0">',
+            *phases,
+            "    </tlLogic>",
+            "</additional>",
+        ]
+        add_file = self.out_dir / "signal.add.xml"
+        add_file.write_text("\n".join(add) + "\n", encoding="utf-8")
+        return route_file, add_file
+
+    def _sumo_args(self) -> list[str]:
+        return [
+            "sumo",
+            "--net-file", str(self.net_file),
+            "--route-files", str(self._route_file),
+            "--additional-files", str(self._add_file),
+            "--step-length", str(STEP_S),
+            "--seed", str(self.scenario.seed),
+            "--end", str(self.scenario.duration_s + 1.0),
+            "--collision.action", "warn",
+            "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0",
+            "--time-to-teleport", "-1",
+            "--no-step-log", "true",
+            "--duration-log.disable", "true",
+        ]  # fmt: skip
+
+    def _write_sumocfg(self) -> None:
+        """A config to watch the scenario in sumo-gui (every vehicle Krauss-driven there)."""
+        cfg = (
+            "<configuration>\n"
+            "    <input>\n"
+            f'        <net-file value="{self.net_file}"/>\n'
+            f'        <route-files value="{self._route_file.name}"/>\n'
+            f'        <additional-files value="{self._add_file.name}"/>\n'
+            "    </input>\n"
+            f'    <time><step-length value="{STEP_S}"/><end value="{self.scenario.duration_s}"/>'
+            "</time>\n"
+            f'    <random_number><seed value="{self.scenario.seed}"/></random_number>\n'
+            "</configuration>\n"
+        )
+        (self.out_dir / "scenario.sumocfg").write_text(cfg, encoding="utf-8")
+
+    def _init_signal(self) -> None:
+        """Switch to the scenario's program and put it at the plan's position for t = 0."""
+        tls = self._traci.trafficlight
+        tls.setProgram(TLS_ID, PROGRAM_ID)
+        index, end_s = self.scenario.signal.step_at(0.0)
+        tls.setPhase(TLS_ID, index)
+        tls.setPhaseDuration(TLS_ID, end_s)
+
+    # -- stepping -----------------------------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        return float(self._traci.simulation.getTime())
+
+    def apply_ego_accel(self, accel_mps2: float | None) -> bool:
+        """Command the ego's acceleration over the next step (None: Krauss drives it).
+
+        The command is clamped to the ego's [-emergency decel, accel] and realised exactly
+        (speed set to v + a * dt, not below 0). Returns False when the ego is not in the network.
+        """
+        if accel_mps2 is not None and not math.isfinite(accel_mps2):
+            raise ValueError(f"ego acceleration must be finite, got {accel_mps2}")
+        if EGO_ID not in self._traci.vehicle.getIDList():
+            return False
+        veh = self._traci.vehicle
+        if accel_mps2 is None:
+            self._set_mode(
+                SPEED_MODE_DEFAULT if self.ego_obeys_signals else SPEED_MODE_KRAUSS_RUN_RED
+            )
+            veh.setSpeed(EGO_ID, -1.0)
+            self._ego_command = None
+            return True
+        k = self.scenario.ego.krauss
+        accel = min(max(accel_mps2, -k.emergency_decel_mps2), k.accel_mps2)
+        safe = self.scenario.ego.keep_safe_gap
+        self._set_mode(SPEED_MODE_COMMAND_SAFE_GAP if safe else SPEED_MODE_COMMAND_RAW)
+        veh.setSpeed(EGO_ID, max(0.0, veh.getSpeed(EGO_ID) + accel * STEP_S))
+        self._ego_command = accel
+        return True
+
+    def _set_mode(self, mode: int) -> None:
+        if mode != self._commanded_mode:
+            self._traci.vehicle.setSpeedMode(EGO_ID, mode)
+            self._commanded_mode = mode
+
+    def step(self) -> Truth:
+        """Advance 0.1 s and return the truth at the new time."""
+        if self._closed:
+            raise SumoWorldError("the SumoWorld is closed")
+        self._traci.simulationStep()
+        t_s = self.time_s
+        present = set(self._traci.vehicle.getIDList())
+        for vid, depart_s in list(self._pending.items()):
+            if vid in present:
+                del self._pending[vid]
+                # Every scenario vehicle keeps its lane: both lanes go straight through, and a
+                # Krauss ego overtaking its platoon would void the scenario.
+                self._traci.vehicle.setLaneChangeMode(vid, 0)
+            elif t_s >= depart_s + STEP_S - 1e-9:
+                raise SumoWorldError(
+                    f"SUMO could not insert vehicle {vid!r} at t = {depart_s} s (unsafe position "
+                    "or speed next to another vehicle or the light); change its placement"
+                )
+        if EGO_ID in present and not self._ego_seen:
+            self._ego_seen = True
+            self.apply_ego_accel(None)
+        return self._truth(t_s, present)
+
+    def _x_along_ego_route(self, vid: str) -> float | None:
+        veh = self._traci.vehicle
+        road = veh.getRoadID(vid)
+        if road == EGO_ROUTE[0]:
+            return veh.getLanePosition(vid) - self._stop_bar_pos_m
+        if road == EGO_ROUTE[1]:
+            return self._junction_len_m + veh.getLanePosition(vid)
+        if road.startswith(":") and tuple(veh.getRoute(vid)) == EGO_ROUTE:
+            remaining = veh.getDrivingDistance(vid, EGO_ROUTE[1], 0.0)
+            return self._junction_len_m - remaining
+        return None
+
+    def _vehicle(self, vid: str) -> VehicleTruth:
+        t = self._traci
+        x, y = t.vehicle.getPosition(vid)
+        lon, lat = t.simulation.convertGeo(x, y)
+        if vid not in self._lengths:
+            self._lengths[vid] = t.vehicle.getLength(vid)
+        return VehicleTruth(
+            id=vid,
+            role=self._roles.get(vid, "other"),
+            connected=self._connected.get(vid, False),
+            lat_deg=lat,
+            lon_deg=lon,
+            heading_deg=t.vehicle.getAngle(vid),
+            speed_mps=t.vehicle.getSpeed(vid),
+            accel_mps2=t.vehicle.getAcceleration(vid),
+            lane_id=t.vehicle.getLaneID(vid),
+            lane_pos_m=t.vehicle.getLanePosition(vid),
+            x_m=self._x_along_ego_route(vid),
+            length_m=self._lengths[vid],
+        )
+
+    def _truth(self, t_s: float, present: set[str]) -> Truth:
+        t = self._traci
+        vehicles = tuple(self._vehicle(vid) for vid in sorted(present))
+        ego = next((v for v in vehicles if v.id == EGO_ID), None)
+        lead = None
+        if ego is not None:
+            found = t.vehicle.getLeader(EGO_ID, 2000.0)
+            if found and found[0]:
+                lead_id, gap = found
+                lead = LeadTruth(
+                    id=lead_id,
+                    gap_m=gap + self.scenario.ego.krauss.min_gap_m,
+                    speed_mps=t.vehicle.getSpeed(lead_id),
+                )
+        state = t.trafficlight.getRedYellowGreenState(TLS_ID)
+        groups: dict[int, SignalGroupTruth] = {}
+        for leg in LEGS.values():
+            lane = self.geometry.ingress_lane(f"{leg.ingress_edge}_0")
+            link = next(lk.link_index for lk in lane.links if lk.direction == "s")
+            groups[leg.signal_group] = self._group_truth(
+                _phase(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
+            )
+        collisions = tuple(
+            CollisionTruth(collider=c.collider, victim=c.victim, kind=c.type)
+            for c in t.simulation.getCollisions()
+        )
+        utc = self.scenario.utc_t0 + timedelta(seconds=t_s)
+        return Truth(
+            t_s=t_s,
+            utc=utc.isoformat(),
+            ego=ego,
+            ego_signal=_phase(state[self._ego_link]),
+            lead=lead,
+            vehicles=vehicles,
+            signal_groups=groups,
+            phase_index=t.trafficlight.getPhase(TLS_ID),
+            collisions=collisions,
+        )
+
+    @staticmethod
+    def _group_truth(state: Phase, intervals: list[GroupInterval]) -> SignalGroupTruth:
+        now = intervals[0]
+        return SignalGroupTruth(
+            state=state,
+            min_end_s=now.end_s,
+            max_end_s=now.end_s,
+            likely_end_s=now.end_s,
+            next=tuple(SignalEvent(iv.state, iv.start_s, iv.end_s) for iv in intervals[1:]),
+        )
+
+    def close(self) -> None:
+        """End the simulation; safe to call twice."""
+        global _active
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._traci.close()
+        finally:
+            _active = None
+
+    def __enter__(self) -> SumoWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _phase(char: str) -> Phase:
+    if char in _SUMO_STATE:
+        return _SUMO_STATE[char]
+    return Phase.RED if char in _RED else Phase.UNKNOWN
