@@ -14,6 +14,7 @@ from typing import Any
 
 import asn1tools
 
+from rlrws.j2735.constraints import Checker, build_checker
 from rlrws.j2735.errors import DecodeError, EncodeError
 
 SCHEMA_PATH = Path(__file__).with_name("asn") / "rlrws-j2735.asn"
@@ -50,11 +51,21 @@ def spec() -> Any:
 
 
 def decode_type(type_name: str, data: bytes) -> Any:
-    """Decode one value of `type_name`; any failure becomes a DecodeError."""
+    """Decode one value of `type_name` and check its constraints (the lean check of
+    `rlrws.j2735.constraints`); any failure becomes a DecodeError."""
     try:
-        return spec().decode(type_name, data, check_constraints=True)
+        value = spec().decode(type_name, data)
+        check = _checker(type_name)
+        if check is not None:
+            check(value)
+        return value
     except Exception as exc:  # asn1tools raises many kinds; a receiver must see one
         raise DecodeError(type_name, _reason(exc)) from exc
+
+
+@functools.cache
+def _checker(type_name: str) -> Checker | None:
+    return build_checker(spec().types[type_name].type)
 
 
 def encode_type(type_name: str, value: Any) -> bytes:

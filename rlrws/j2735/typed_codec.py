@@ -118,22 +118,26 @@ def _intersection_state(v: Raw) -> IntersectionState:
 
 def _movement_state(v: Raw) -> MovementState:
     return MovementState(
-        signal_group=v["signalGroup"],
-        events=[_movement_event(e) for e in v["state-time-speed"]],
-        name=v.get("movementName"),
+        v["signalGroup"], [_movement_event(e) for e in v["state-time-speed"]], v.get("movementName")
     )
 
 
+_PHASES = {phase.value: phase for phase in MovementPhaseState}
+_NO_TIMING: Raw = {}
+
+
 def _movement_event(v: Raw) -> MovementEvent:
-    timing = v.get("timing", {})
+    # Positional construction: this runs for every event of every SPaT (10 Hz per RSU).
+    timing = v.get("timing", _NO_TIMING)
+    get = timing.get
     return MovementEvent(
-        phase=MovementPhaseState(v["eventState"]),
-        min_end=timing.get("minEndTime"),
-        max_end=timing.get("maxEndTime"),
-        likely_time=timing.get("likelyTime"),
-        confidence=timing.get("confidence"),
-        start_time=timing.get("startTime"),
-        next_time=timing.get("nextTime"),
+        _PHASES[v["eventState"]],
+        get("minEndTime"),
+        get("maxEndTime"),
+        get("likelyTime"),
+        get("confidence"),
+        get("startTime"),
+        get("nextTime"),
     )
 
 
