@@ -21,7 +21,18 @@ from rich.console import Console
 from rich.table import Table
 
 from hil.figures import FigureSeries, plot_four_panel
-from hil.metrics import dumps_json
+from hil.metrics import (
+    AcceptanceCheck,
+    MetricsSettings,
+    OracleVerdict,
+    RunInfo,
+    WarningRecord,
+    compute_metrics,
+    compute_timing,
+    dumps_json,
+    evaluate_acceptance,
+    write_json,
+)
 from hil.suite import (
     BASELINE,
     PROPOSED,
@@ -30,9 +41,30 @@ from hil.suite import (
     RunOutcome,
     wide_console,
 )
-from hil.trajectory import TrajectoryFormatError, read_trajectory
+from hil.trajectory import TrajectoryFormatError, TrajectoryRow, read_trajectory
 
 SUITE_SCHEMA = "rlrws-hil/suite/1"
+
+
+def finish_run(
+    out_dir: Path,
+    rows: Sequence[TrajectoryRow],
+    warnings: Sequence[WarningRecord],
+    verdict: OracleVerdict,
+    info: RunInfo,
+    checks: Sequence[AcceptanceCheck],
+    settings: MetricsSettings | None = None,
+) -> dict[str, Any]:
+    """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
+    timing.json and the run's own four-panel figure.png. Returns the metrics."""
+    metrics = compute_metrics(rows, warnings, verdict, info, settings)
+    metrics["acceptance"] = evaluate_acceptance(metrics, checks)
+    write_json(out_dir / "metrics.json", metrics)
+    write_json(out_dir / "timing.json", compute_timing(warnings, settings))
+    label = f"{info.warner}, {info.driver}"
+    series = [FigureSeries(label, rows, PROPOSED.color, show_lead=True)]
+    plot_four_panel(series, out_dir / "figure.png", f"{info.scenario} ({label}, {info.mode})")
+    return metrics
 
 
 class ReproductionSettings(BaseModel):

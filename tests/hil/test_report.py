@@ -265,3 +265,25 @@ def test_targets_survive_metrics_without_the_keys(tmp_path: Path) -> None:
     targets = {t.name: t for t in evaluate_targets([outcome])}
     assert not targets["single-red: peak decel"].passed
     assert not targets["single-red: compliant driver safe"].passed
+
+
+def test_finish_run_writes_deterministic_metrics_timing_and_figure(tmp_path: Path) -> None:
+    from hil.report import finish_run
+
+    def once(out: Path, solve_ms: float) -> bytes:
+        rows = _rows(1.2, lead=True, run_red=False)
+        warnings = [
+            WarningRecord(float(t), 20.0, "yellow", "ok", t - 0.1, solve_ms) for t in range(9)
+        ]
+        info = RunInfo("single-red", "rlrws", "compliant", "lockstep", 1)
+        write_trajectory(out / "trajectory.csv", rows)
+        metrics = finish_run(out, rows, warnings, Verdict(False), info, CHECKS)
+        assert metrics["acceptance"]["passed"] is True
+        assert (out / "figure.png").is_file()
+        return (out / "trajectory.csv").read_bytes() + (out / "metrics.json").read_bytes()
+
+    # compute times differ between the two runs: only timing.json may differ
+    assert once(tmp_path / "a", solve_ms=12.0) == once(tmp_path / "b", solve_ms=31.0)
+    timing_a = json.loads((tmp_path / "a" / "timing.json").read_text())
+    timing_b = json.loads((tmp_path / "b" / "timing.json").read_text())
+    assert (timing_a["cycle_ms_p50"], timing_b["cycle_ms_p50"]) == (12.0, 31.0)
