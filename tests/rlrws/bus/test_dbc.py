@@ -34,7 +34,7 @@ def test_dbc_defines_the_three_frames_with_their_cycle_times() -> None:
         ClusterWarning(
             value=55.5,
             advised_accel_mps2=-2.775,
-            diameter=3.2,
+            diameter=0.62,
             color="yellow",
             status=WarningStatus.DEGRADED,
             algorithm="baseline",

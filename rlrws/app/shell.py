@@ -1,0 +1,309 @@
+"""The warner's shell logic: decoded bus inputs -> core observations -> one warning per cycle.
+
+No bus and no clock here: the process hands every payload with its arrival time on the
+warner's clock, and calls `predict`/`warn` on its timers. Everything that can be wrong with
+an input (undecodable bytes, a message of the wrong type, a fix off the map) is counted and
+logged, never raised, so the warner keeps running on whatever it still has.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any, Protocol
+
+import can
+
+from rlrws.app.freshness import Freshness, Input, StalenessSettings
+from rlrws.app.output import no_advice
+from rlrws.bus import dbc
+from rlrws.core.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
+from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
+from rlrws.j2735.timing import movement_timing, spat_year
+
+log = logging.getLogger(__name__)
+
+LOG_EVERY = 100
+"""After the first few, only every LOG_EVERY-th rejected input of a kind is logged."""
+
+
+class WarnerCore(Protocol):
+    """What the shell needs of `rlrws.core.warner.Warner` (the pure core)."""
+
+    def observe_signal(self, timing: SignalTiming | None) -> None: ...
+    def observe_ego(self, ego: VehicleState) -> None: ...
+    def observe_lead(self, lead: VehicleState | None) -> None: ...
+    def observe_connected(self, vehicles: tuple[VehicleState, ...]) -> None: ...
+    def predict(self, now_s: float) -> Any: ...
+    def warn(self, now_s: float) -> WarningOutput: ...
+
+
+@dataclass(frozen=True, slots=True)
+class _Fix:
+    """A decoded BSM core as the shell needs it, with its arrival time."""
+
+    arrived_s: float
+    lat_deg: float
+    lon_deg: float
+    heading_deg: float | None
+    speed_mps: float | None
+    accel_mps2: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class Cycle:
+    """One warning cycle's result: the output, why, and what the shell saw."""
+
+    output: WarningOutput
+    reason: str
+    diagnostics: dict[str, Any]
+
+
+def _fix(bsm: Bsm, arrived_s: float) -> _Fix | None:
+    c = bsm.core
+    if c.lat_deg is None or c.lon_deg is None:
+        return None
+    return _Fix(arrived_s, c.lat_deg, c.lon_deg, c.heading_deg, c.speed_mps, c.accel_long_mps2)
+
+
+class WarnerShell:
+    """Holds the latest of every input and turns them into the core's observations.
+
+    `utc_at(t)` maps the warner's clock to UTC and `to_clock_s(utc)` back (the clock's
+    mapping): SPaT times arrive as UTC TimeMarks and leave as warner-clock seconds.
+    """
+
+    def __init__(
+        self,
+        core: WarnerCore,
+        algorithm: str,
+        staleness: StalenessSettings,
+        utc_at: Callable[[float], datetime],
+        to_clock_s: Callable[[datetime], float],
+        matcher: MatcherSettings | None = None,
+    ) -> None:
+        self._core = core
+        self._algorithm = algorithm
+        self._staleness = staleness
+        self._utc_at = utc_at
+        self._to_clock_s = to_clock_s
+        self._matcher_settings = matcher
+        self.freshness = Freshness(staleness)
+        self.counters: Counter[str] = Counter()
+        self._spat: Spat | None = None
+        self._spat_arrived_s: float | None = None
+        self._map: MapData | None = None
+        self._matcher: MapMatcher | None = None
+        self._ego: _Fix | None = None
+        self._dynamics: dbc.VehicleDynamics | None = None
+        self._radar: dbc.RadarLead | None = None
+        self._connected: dict[bytes, _Fix] = {}
+        self._match: MatchResult | None = None
+        self._timing: SignalTiming | None = None
+        self._ego_state: VehicleState | None = None
+
+    # --- inputs ---------------------------------------------------------------------------
+
+    def _reject(self, kind: str, why: str) -> None:
+        key = f"{kind}.rejected"
+        self.counters[key] += 1
+        n = self.counters[key]
+        if n <= 5 or n % LOG_EVERY == 0:
+            log.warning("rejected %s input (%d so far): %s", kind, n, why)
+
+    def _decode(self, kind: str, payload: bytes) -> Spat | MapData | Bsm | None:
+        self.counters[f"{kind}.received"] += 1
+        try:
+            return decode_frame(payload)
+        except DecodeError as exc:
+            self._reject(kind, str(exc))
+            return None
+
+    def on_v2x(self, payload: bytes, now_s: float) -> None:
+        """A frame the OBU handed on: SPaT, MAP or a connected vehicle's BSM."""
+        msg = self._decode("v2x", payload)
+        match msg:
+            case Spat():
+                self._spat, self._spat_arrived_s = msg, now_s
+                self.freshness.seen(Input.SPAT, now_s)
+            case MapData():
+                if msg != self._map:
+                    self._map = msg
+                    self._matcher = MapMatcher(msg, self._matcher_settings)
+                    self.counters["map.changed"] += 1
+                self.freshness.seen(Input.MAP, now_s)
+            case Bsm():
+                fix = _fix(msg, now_s)
+                if fix is None:
+                    self._reject("v2x", "connected BSM without a position")
+                    return
+                self._connected[msg.core.temp_id] = fix
+            case None:
+                return
+        self.counters["v2x.decoded"] += 1
+
+    def on_gnss(self, payload: bytes, now_s: float) -> None:
+        """The ego's own BSM (its GNSS fix in BSMcoreData)."""
+        msg = self._decode("gnss", payload)
+        if msg is None:
+            return
+        if not isinstance(msg, Bsm):
+            self._reject("gnss", f"expected a BSM, got {type(msg).__name__}")
+            return
+        fix = _fix(msg, now_s)
+        if fix is None:
+            self._reject("gnss", "BSM without a position")
+            return
+        self._ego = fix
+        self.freshness.seen(Input.GNSS, now_s)
+        self.counters["gnss.decoded"] += 1
+
+    def on_can(self, msg: can.Message, now_s: float) -> None:
+        """A vehicle CAN frame; ids the DBC does not define are counted and ignored."""
+        self.counters["can.received"] += 1
+        try:
+            frame = dbc.decode(msg)
+        except dbc.DbcError as exc:
+            self._reject("can", str(exc))
+            return
+        match frame:
+            case dbc.VehicleDynamics():
+                self._dynamics = frame
+                self.freshness.seen(Input.CAN, now_s)
+            case dbc.RadarLead():
+                self._radar = frame
+                self.freshness.seen(Input.RADAR, now_s)
+            case _:
+                self.counters["can.ignored"] += 1
+                return
+        self.counters["can.decoded"] += 1
+
+    # --- observations ---------------------------------------------------------------------
+
+    def _ego_observation(self, now_s: float) -> VehicleState | None:
+        """The ego on its ingress lane: x from the MAP match, speed/accel from CAN if fresh."""
+        ego, matcher = self._ego, self._matcher
+        self._match = None
+        if ego is None or matcher is None:
+            return None
+        self._match = matcher.match(ego.lat_deg, ego.lon_deg, ego.heading_deg)
+        if not self._match.on_ingress or self._match.distance_to_stop_bar_m is None:
+            return None
+        if self._dynamics is not None and self.freshness.fresh(Input.CAN, now_s):
+            speed, accel = self._dynamics.speed_mps, self._dynamics.accel_mps2
+        else:
+            speed, accel = ego.speed_mps, ego.accel_mps2
+        if speed is None:
+            return None
+        return VehicleState(
+            stamp_s=ego.arrived_s,
+            x_m=-self._match.distance_to_stop_bar_m,
+            v_mps=speed,
+            a_mps2=accel if accel is not None else 0.0,
+        )
+
+    def _lead_observation(self, ego: VehicleState, now_s: float) -> VehicleState | None:
+        radar = self._radar
+        if radar is None or not radar.valid or not self.freshness.fresh(Input.RADAR, now_s):
+            return None
+        return VehicleState(
+            stamp_s=now_s - (self.freshness.age_s(Input.RADAR, now_s) or 0.0),
+            x_m=ego.x_m + radar.range_m,
+            v_mps=max(0.0, ego.v_mps + radar.range_rate_mps),
+        )
+
+    def _connected_observations(self, now_s: float) -> tuple[VehicleState, ...]:
+        """Connected vehicles matched on the ego's lane, from BSMs no older than GNSS's limit."""
+        limit_s = self._staleness.gnss_max_age_s
+        self._connected = {
+            k: f for k, f in self._connected.items() if now_s - f.arrived_s <= limit_s
+        }
+        if self._matcher is None or self._match is None or not self._match.on_ingress:
+            return ()
+        out = []
+        for fix in self._connected.values():
+            m = self._matcher.match(fix.lat_deg, fix.lon_deg, fix.heading_deg)
+            if m.lane_id != self._match.lane_id or m.distance_to_stop_bar_m is None:
+                continue
+            if fix.speed_mps is None:
+                continue
+            out.append(
+                VehicleState(
+                    stamp_s=fix.arrived_s,
+                    x_m=-m.distance_to_stop_bar_m,
+                    v_mps=fix.speed_mps,
+                    a_mps2=fix.accel_mps2 or 0.0,
+                )
+            )
+        return tuple(sorted(out, key=lambda v: v.x_m))
+
+    def _signal_observation(self) -> SignalTiming | None:
+        spat, match = self._spat, self._match
+        arrived_s = self._spat_arrived_s
+        if spat is None or arrived_s is None or match is None or not match.on_ingress:
+            return None
+        if match.intersection_id is None or match.signal_group is None:
+            return None
+        year = spat_year(spat, match.intersection_id, self._utc_at(arrived_s))
+        return movement_timing(
+            spat,
+            match.intersection_id,
+            match.signal_group,
+            year,
+            self._to_clock_s,
+            stamp_s=arrived_s,
+        )
+
+    def predict(self, now_s: float) -> None:
+        """The 0.2 s timer: refresh every observation, then run the core's prediction."""
+        ego = self._ego_observation(now_s)
+        self._ego_state = ego
+        self._timing = self._signal_observation()
+        if ego is None or not ego.is_finite():
+            return
+        self._core.observe_ego(ego)
+        self._core.observe_lead(self._lead_observation(ego, now_s))
+        self._core.observe_connected(self._connected_observations(now_s))
+        self._core.observe_signal(self._timing)
+        self._core.predict(now_s)
+
+    # --- the warning ----------------------------------------------------------------------
+
+    def _diagnostics(self, now_s: float) -> dict[str, Any]:
+        m, ego = self._match, self._ego_state
+        return {
+            "lane_id": m.lane_id if m else None,
+            "signal_group": m.signal_group if m else None,
+            "match": m.reason if m and not m.on_ingress else None,
+            "ego_x_m": ego.x_m if ego else None,
+            "ego_v_mps": ego.v_mps if ego else None,
+            "phase_now": str(self._timing.phase_at(now_s)) if self._timing else None,
+        }
+
+    def warn(self, now_s: float) -> Cycle:
+        """The 1 s timer: the core's warning, or a flagged no-advice when it cannot be trusted."""
+        stale = self.freshness.stale(now_s)
+        spat_stamp = self._timing.stamp_s if self._timing else self._spat_arrived_s
+        diagnostics = self._diagnostics(now_s)
+        if stale:
+            reason = "stale: " + ", ".join(str(s) for s in stale)
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_stamp)
+        elif self._ego_state is None:
+            reason = (self._match.reason if self._match else None) or "no ego state"
+            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_stamp)
+        elif self._timing is None:
+            reason = "no SPaT timing for the ego's signal group"
+            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_stamp)
+        else:
+            out = self._core.warn(now_s)
+            reason = str(out.status)
+            if not math.isfinite(out.value):
+                self.counters["core.nonfinite"] += 1
+                out = no_advice(now_s, WarningStatus.INVALID_INPUT, self._algorithm, spat_stamp)
+        self.counters[f"warning.{out.status}"] += 1
+        return Cycle(output=out, reason=reason, diagnostics=diagnostics)

@@ -1,0 +1,234 @@
+"""WarnerShell: inputs become core observations; garbage is counted; stale SPaT degrades."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
+
+import can
+import pytest
+
+from rlrws.app.freshness import StalenessSettings
+from rlrws.app.output import NO_COLOR
+from rlrws.app.shell import WarnerShell
+from rlrws.bus import dbc
+from rlrws.core.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.j2735 import (
+    Bsm,
+    BsmCore,
+    IntersectionState,
+    MovementEvent,
+    MovementPhaseState,
+    MovementState,
+    Spat,
+    encode_frame,
+)
+from rlrws.j2735.geometry import LaneSpec, build_intersection_map
+from rlrws.j2735.timefields import moy_and_dsecond, time_mark
+
+T0 = datetime(2026, 6, 1, 11, 59, 55, tzinfo=UTC)  # the UTC hour rolls over at t = 5 s
+REF = (44.7474, -93.3988)
+M_PER_DEG_LAT = 111_132.0
+INTERSECTION = 1821
+
+
+def utc_at(t_s: float) -> datetime:
+    return T0 + timedelta(seconds=t_s)
+
+
+def to_clock_s(utc: datetime) -> float:
+    return (utc - T0).total_seconds()
+
+
+def lat_south(m: float) -> float:
+    return REF[0] - m / M_PER_DEG_LAT
+
+
+@dataclass
+class RecordingCore:
+    """Stands in for the core: records what the shell observed, answers a fixed warning."""
+
+    egos: list[VehicleState] = field(default_factory=list)
+    leads: list[VehicleState | None] = field(default_factory=list)
+    connected: list[tuple[VehicleState, ...]] = field(default_factory=list)
+    signals: list[SignalTiming | None] = field(default_factory=list)
+    predicted: list[float] = field(default_factory=list)
+
+    def observe_signal(self, timing: SignalTiming | None) -> None:
+        self.signals.append(timing)
+
+    def observe_ego(self, ego: VehicleState) -> None:
+        self.egos.append(ego)
+
+    def observe_lead(self, lead: VehicleState | None) -> None:
+        self.leads.append(lead)
+
+    def observe_connected(self, vehicles: tuple[VehicleState, ...]) -> None:
+        self.connected.append(vehicles)
+
+    def predict(self, now_s: float) -> None:
+        self.predicted.append(now_s)
+
+    def warn(self, now_s: float) -> WarningOutput:
+        return WarningOutput(
+            t_s=now_s,
+            value=30.0,
+            color="yellow",
+            diameter=0.6,
+            advised_accel_mps2=-1.5,
+            status=WarningStatus.OK,
+            algorithm="rlrws",
+            solver="qp",
+            solver_status="solved",
+            solve_ms=3.0,
+            spat_stamp_s=None,
+        )
+
+
+def map_frame() -> bytes:
+    bar = lat_south(10.0)
+    lane = LaneSpec(
+        lane_id=1,
+        ingress=True,
+        approach_id=1,
+        nodes_latlon=[(bar, REF[1]), (lat_south(510.0), REF[1])],
+        connects_to=[(15, 2)],
+        lane_width_m=3.6,
+    )
+    out = LaneSpec(
+        lane_id=15,
+        ingress=False,
+        approach_id=3,
+        nodes_latlon=[(REF[0] + 10 / M_PER_DEG_LAT, REF[1]), (REF[0] + 0.003, REF[1])],
+    )
+    return encode_frame(build_intersection_map(INTERSECTION, *REF, [lane, out]))
+
+
+def spat_frame(now_s: float, red_end_s: float) -> bytes:
+    moy, ms = moy_and_dsecond(utc_at(now_s))
+    tm = time_mark(utc_at(red_end_s))
+    event = MovementEvent(
+        MovementPhaseState.STOP_AND_REMAIN, min_end=tm, max_end=tm, likely_time=tm
+    )
+    state = MovementState(signal_group=2, events=[event])
+    inter = IntersectionState(id=INTERSECTION, revision=0, states=[state], moy=moy, timestamp_ms=ms)
+    return encode_frame(Spat(intersections=[inter], timestamp_moy=moy))
+
+
+def bsm_frame(south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!") -> bytes:
+    core = BsmCore(
+        msg_count=0,
+        temp_id=temp_id,
+        dsecond_ms=0,
+        lat_deg=lat_south(south_of_ref_m),
+        lon_deg=REF[1],
+        speed_mps=speed_mps,
+        heading_deg=0.0,
+        accel_long_mps2=-0.5,
+    )
+    return encode_frame(Bsm(core=core))
+
+
+def shell(core: RecordingCore | None = None) -> WarnerShell:
+    return WarnerShell(
+        core or RecordingCore(),
+        "rlrws",
+        StalenessSettings(),
+        utc_at=utc_at,
+        to_clock_s=to_clock_s,
+    )
+
+
+def feed_all(s: WarnerShell, now_s: float) -> None:
+    s.on_v2x(map_frame(), now_s)
+    s.on_v2x(spat_frame(now_s, red_end_s=now_s + 8.0), now_s)
+    s.on_v2x(bsm_frame(60.0, 9.0, temp_id=b"CV01"), now_s)
+    s.on_gnss(bsm_frame(110.0, 12.0), now_s)
+    s.on_can(dbc.encode(dbc.VehicleDynamics(11.5, -1.25, True)), now_s)
+    s.on_can(dbc.encode(dbc.RadarLead(range_m=40.0, range_rate_mps=-2.0, valid=True)), now_s)
+
+
+def test_inputs_become_observations_on_the_stop_bar_frame() -> None:
+    core = RecordingCore()
+    s = shell(core)
+    feed_all(s, now_s=2.0)
+    s.predict(2.0)
+    ego = core.egos[-1]
+    assert ego.x_m == pytest.approx(-100.0, abs=0.5)
+    assert (ego.v_mps, ego.a_mps2) == pytest.approx((11.5, -1.25), abs=0.01)  # CAN wins
+    lead = core.leads[-1]
+    assert lead is not None and lead.x_m == pytest.approx(ego.x_m + 40.0)
+    assert lead.v_mps == pytest.approx(9.5, abs=0.01)
+    (cv,) = core.connected[-1]
+    assert cv.x_m == pytest.approx(-50.0, abs=0.5) and cv.v_mps == pytest.approx(9.0, abs=0.02)
+    timing = core.signals[-1]
+    assert timing is not None and timing.phase_at(5.0) is Phase.RED
+    assert timing.events[0].end_s() == pytest.approx(10.0)  # across the UTC hour, t = 5 s
+    cycle = s.warn(2.0)
+    assert cycle.output.status is WarningStatus.OK and cycle.output.value == 30.0
+
+
+def test_stale_spat_degrades_and_never_shows_green() -> None:
+    s = shell()
+    feed_all(s, now_s=0.0)
+    for t in (0.2, 0.4, 0.6, 0.8, 1.0, 1.2):  # everything but SPaT keeps arriving
+        s.on_gnss(bsm_frame(110.0, 12.0), t)
+        s.on_v2x(map_frame(), t)
+        s.predict(t)
+    assert s.warn(1.0).output.status is WarningStatus.OK
+    cycle = s.warn(1.2)
+    assert cycle.output.status is WarningStatus.DEGRADED
+    assert cycle.output.color == NO_COLOR and "spat" in cycle.reason
+
+
+def test_stale_gnss_degrades() -> None:
+    s = shell()
+    feed_all(s, now_s=0.0)
+    assert s.warn(0.6).output.status is WarningStatus.DEGRADED
+    assert "gnss" in s.warn(0.6).reason
+
+
+def test_without_can_the_bsm_speed_is_used() -> None:
+    core = RecordingCore()
+    s = shell(core)
+    feed_all(s, now_s=0.0)
+    s.on_gnss(bsm_frame(110.0, 12.0), 0.4)
+    s.predict(0.4)  # CAN is 0.4 s old: beyond its 0.2 s limit
+    assert core.egos[-1].v_mps == pytest.approx(12.0, abs=0.02)
+    assert core.leads[-1] is None  # and the radar too
+
+
+GARBAGE = [b"", b"\x00", b"\xff" * 7, b"\x13\x37" * 300, bsm_frame(0.0, 1.0)[:5]]
+
+
+@pytest.mark.parametrize("payload", GARBAGE)
+def test_garbage_on_every_input_is_counted_and_changes_nothing(payload: bytes) -> None:
+    s = shell()
+    feed_all(s, now_s=0.0)
+    s.on_v2x(payload, 0.1)
+    s.on_gnss(payload, 0.1)
+    s.on_gnss(map_frame(), 0.1)  # a well-formed frame of the wrong type
+    radar_id = dbc.frame_id(dbc.RadarLead)
+    s.on_can(can.Message(arbitration_id=radar_id, data=payload[:3], is_extended_id=False), 0.1)
+    assert s.counters["v2x.rejected"] == 1
+    assert s.counters["gnss.rejected"] == 2
+    assert s.counters["can.rejected"] == 1
+    s.predict(0.2)
+    assert s.warn(0.2).output.status is WarningStatus.OK
+
+
+def test_unknown_can_ids_are_ignored() -> None:
+    s = shell()
+    s.on_can(can.Message(arbitration_id=0x7AB, data=b"\x01\x02", is_extended_id=False), 0.0)
+    assert s.counters["can.received"] == 1 and s.counters["can.rejected"] == 0
+    assert s.counters["can.decoded"] == 0
+
+
+def test_ego_off_the_map_gives_no_advice_with_the_reason() -> None:
+    s = shell()
+    feed_all(s, now_s=0.0)
+    s.on_gnss(bsm_frame(-300.0, 12.0), 0.1)  # 300 m north, past the junction
+    s.predict(0.1)
+    cycle = s.warn(0.1)
+    assert cycle.output.status is WarningStatus.NO_SPAT
+    assert "ingress" in cycle.reason
