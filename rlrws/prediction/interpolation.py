@@ -29,12 +29,9 @@ def interpolation_indices(
 
 def vehicle_speed(v_cells: np.ndarray, rows: np.ndarray, s_cells: np.ndarray) -> np.ndarray:
     """Interpolated speed of vehicles at `s_cells`, each read from row `rows` of v (M, N)."""
-    n = v_cells.shape[-1]
-    lo, hi, alpha = interpolation_indices(s_cells, n)
-    flat = v_cells.ravel()
-    base = rows * n
-    v_lo = flat.take(base + lo)
-    return v_lo + alpha * (flat.take(base + hi) - v_lo)
+    lo, hi, alpha = interpolation_indices(s_cells, v_cells.shape[-1])
+    v_lo = v_cells[rows, lo]
+    return v_lo + alpha * (v_cells[rows, hi] - v_lo)
 
 
 def measurement_matrix(s_cells: np.ndarray, n_cells: int) -> np.ndarray:

@@ -2,11 +2,14 @@
 
 Grid. Positions are along the ego's lane relative to the stop bar (negative before it).
 Cells are anchored to the road: cell g covers [20 g, 20 (g+1)) m, so the stop bar is a cell
-boundary. The window is the N = 25 cells starting with the cell that holds the ego (the
-500 m ahead of it). It slides by whole cells as the ego advances: state and covariance are
-shifted and the entering cells start at the free-flow prior with its large variance. It
-slides back only when the ego is more than half a cell behind the window start (GNSS jitter at
-a cell boundary would otherwise throw the last cell's estimate away at every sample).
+boundary. The window is N = window_m / cell_m + 1 = 26 cells: the 25 cells from the one
+holding the ego on (the 500 m ahead of it) and the cell behind it, because the paper's
+interpolation of the ego's own speed uses the cell it has passed last (without it the ego's
+measurement would fall half on the upstream ghost cell and bias the first cell). The window
+slides by whole cells as the ego advances: state and covariance are shifted and the entering
+cells start at the free-flow prior with its large variance. It slides back only when the ego
+is more than half a cell behind its nominal cell (GNSS jitter at a cell boundary would
+otherwise throw the last cell's estimate away at every sample).
 
 Red cell. `sc` is the cell [-20 m, 0): the last cell before the stop bar, whose outflow is the
 flow over the bar. While the signal is red its speed is 0 (paper eq. red-spd), its outflow
@@ -59,7 +62,7 @@ class PredictorSettings(BaseModel):
         0.0, ge=0.0, description="Merwe alpha=1, beta=0 set; kappa >= 0 keeps all weights >= 0"
     )
     process_std_density_veh_per_m: float = Field(0.001, gt=0)
-    process_std_speed_mps: float = Field(0.3, gt=0)
+    process_std_speed_mps: float = Field(0.5, gt=0)
     initial_std_density_veh_per_m: float = Field(0.015, gt=0)
     initial_std_speed_mps: float = Field(4.0, gt=0)
     free_flow_density_veh_per_m: float = Field(
@@ -86,8 +89,8 @@ class TrafficPredictor:
         self.params = params
         self.settings = settings if settings is not None else PredictorSettings()
         s = self.settings
-        n = round(params.window_m / params.cell_m)
-        if n < 2 or not math.isclose(n * params.cell_m, params.window_m):
+        n = round(params.window_m / params.cell_m) + 1
+        if n < 3 or not math.isclose((n - 1) * params.cell_m, params.window_m):
             raise ValueError(
                 f"window_m={params.window_m} is not a whole number (>= 2) of cell_m={params.cell_m}"
             )
@@ -159,7 +162,7 @@ class TrafficPredictor:
         ego_x = self._x_now(ego, now_s)
         if self._t_s is None or now_s - self._t_s > self.settings.max_gap_s:
             self._ukf.reset()
-            self._first_cell = self._cell_of(ego_x)
+            self._first_cell = self._window_start(ego_x)
             self._t_s = now_s
         else:
             steps = round((now_s - self._t_s) / dt)
@@ -191,10 +194,10 @@ class TrafficPredictor:
             first is None
             or self._t_s is None
             or not 0 <= now_s - self._t_s <= self.settings.max_gap_s
-            or not -1.0 <= ego_x / p.cell_m - first < n
+            or not 0.0 <= ego_x / p.cell_m - first < n
         ):
             # no estimate for this place and time: predict from the free-flow prior
-            first = self._cell_of(ego_x)
+            first = self._window_start(ego_x)
             x, cov, t_f = self._ukf.prior_x, np.diag(self._ukf.prior_var), now_s
         else:
             x, cov, t_f = self._ukf.x, self._ukf.P, self._t_s
@@ -207,42 +210,43 @@ class TrafficPredictor:
             lead_x = self._x_now(lead, now_s)
             d = _lead_direction(cov, lead_x, max(lead.v_mps, 0.0), x_start, n, p, horizon)
             rows += [x + d, x - d]
-        batch = self._ukf.box(np.array(rows))
+        batch = np.asfortranarray(self._ukf.box(np.array(rows)))  # see TrafficUKF.transition
         rho, v = batch[:, :n], batch[:, n:]
 
         veh_rows = np.array([0, 0, 1, 2] if has_lead else [0], dtype=np.intp)
-        pos = np.full(veh_rows.shape, ego_x)
+        veh_s = np.full(veh_rows.shape, (ego_x - x_start) / p.cell_m)  # in cells
         spd = np.full(veh_rows.shape, max(ego.v_mps, 0.0))
         if has_lead:
-            pos[1:] = lead_x
+            veh_s[1:] = (lead_x - x_start) / p.cell_m
             spd[1:] = max(lead.v_mps, 0.0)
 
         red = [self._red_cell(signal, t_f + k * dt, first) for k in range(1, lag + horizon + 1)]
         for k in range(lag):
             rho, v = advance(rho, v, red[k], p, dt)
-        dens = np.empty((horizon + 1, n))
-        speed = np.empty((horizon + 1, n))
-        veh_x = np.empty((horizon + 1, veh_rows.shape[0]))
-        veh_v = np.empty_like(veh_x)
-        dens[0], speed[0], veh_x[0], veh_v[0] = rho[0], v[0], pos, spd
-        inv_dx = 1.0 / p.cell_m
+        traj_rho = np.empty((horizon + 1, *rho.shape))
+        traj_v = np.empty_like(traj_rho)
+        traj_s = np.empty((horizon + 1, veh_rows.shape[0]))
+        traj_spd = np.empty_like(traj_s)
+        traj_rho[0], traj_v[0], traj_s[0], traj_spd[0] = rho, v, veh_s, spd
+        dt_cells = dt / p.cell_m
         for k in range(1, horizon + 1):
             rho, v = advance(rho, v, red[lag + k - 1], p, dt)
-            pos = pos + dt * spd
-            spd = vehicle_speed(v, veh_rows, (pos - x_start) * inv_dx)
-            dens[k], speed[k], veh_x[k], veh_v[k] = rho[0], v[0], pos, spd
+            veh_s = veh_s + dt_cells * spd
+            spd = vehicle_speed(v, veh_rows, veh_s)
+            traj_rho[k], traj_v[k], traj_s[k], traj_spd[k] = rho, v, veh_s, spd
+        veh_x = x_start + p.cell_m * traj_s
 
         return TrafficPrediction(
             t0_s=now_s,
             dt_s=dt,
             ego_x_m=veh_x[:, 0],
-            ego_v_mps=veh_v[:, 0],
+            ego_v_mps=traj_spd[:, 0],
             lead_x_m=veh_x[:, 1] if has_lead else None,
-            lead_v_mps=veh_v[:, 1] if has_lead else None,
+            lead_v_mps=traj_spd[:, 1] if has_lead else None,
             lead_x_std_m=0.5 * np.abs(veh_x[:, 2] - veh_x[:, 3]) if has_lead else None,
             cell_edges_m=self.cell_edges_m(first),
-            density_veh_per_m=dens,
-            speed_mps=speed,
+            density_veh_per_m=traj_rho[:, 0],
+            speed_mps=traj_v[:, 0],
         )
 
     def step(
@@ -259,8 +263,9 @@ class TrafficPredictor:
 
     # ---- internals ---------------------------------------------------------------------
 
-    def _cell_of(self, x_m: float) -> int:
-        return math.floor(x_m / self.params.cell_m)
+    def _window_start(self, ego_x_m: float) -> int:
+        """First cell of the window for an ego at ego_x_m: the cell behind the ego's."""
+        return math.floor(ego_x_m / self.params.cell_m) - 1
 
     def _x_now(self, veh: VehicleState, now_s: float) -> float:
         """Position at now_s: moved on at the measured speed if the stamp is (not too) old."""
@@ -271,8 +276,8 @@ class TrafficPredictor:
 
     def _slide(self, ego_x: float) -> None:
         assert self._first_cell is not None
-        g = self._cell_of(ego_x)
-        behind = ego_x < (self._first_cell - 0.5) * self.params.cell_m
+        g = self._window_start(ego_x)
+        behind = ego_x < (self._first_cell + 0.5) * self.params.cell_m
         if g > self._first_cell or behind:
             self._ukf.shift(g - self._first_cell)
             self._first_cell = g
@@ -304,7 +309,7 @@ class TrafficPredictor:
             if abs(now_s - veh.stamp_s) > s.max_measurement_age_s:
                 continue
             cell = self._x_now(veh, now_s) / self.params.cell_m - self._first_cell
-            if -1.0 <= cell < self.n_cells:
+            if 0.0 <= cell < self.n_cells:
                 pos.append(cell)
                 z.append(min(max(veh.v_mps, 0.0), self.params.v0_mps))
                 std.append(sd)

@@ -69,7 +69,7 @@ def pw_step(
     rho_jam = params.rho_jam_veh_per_m
     # density: upwind flux difference; cell 0 receives its own flux (ghost cell = cell 0)
     q = rho * v
-    rho_new = rho.copy()
+    rho_new = np.copy(rho)  # order "K": F-ordered batches stay F-ordered (faster slicing)
     rho_new[..., 1:] -= r * (q[..., 1:] - q[..., :-1])
     # speed: relaxation towards V_e = c rho_jam / rho - c (rho clipped to [rho_c, rho_jam])
     v_new = (k * params.c_mps * rho_jam) / np.minimum(

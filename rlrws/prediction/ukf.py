@@ -198,7 +198,7 @@ class TrafficUKF:
     def transition(self, sigmas: np.ndarray, dt: float, red_cell: int | None) -> np.ndarray:
         """f(x) for all sigma points: clip each row into the box, then `advance`."""
         n = self.n_cells
-        boxed = self.box(sigmas)
+        boxed = np.asfortranarray(self.box(sigmas))  # cells along memory: faster PW slicing
         rho, v = advance(boxed[:, :n], boxed[:, n:], red_cell, self.params, dt)
         return np.concatenate((rho, v), axis=1)
 

@@ -1,0 +1,22 @@
+"""The UKF tracks a synthetic PW traffic state (red queue, then green) from probe vehicles."""
+
+from __future__ import annotations
+
+import pytest
+from prediction_truth import run_tracking
+
+# RMSE bounds in m/s with the default settings, probes measured with 0.3 m/s noise, 40 s run
+# (measured at seed 11: probe cells 3.08 / 0.92 / 0.67, window 1.53 / 1.19 / 0.92).
+BOUNDS = {1: (4.0, 2.0), 2: (1.5, 1.5), 5: (1.0, 1.2)}
+
+
+@pytest.mark.parametrize("n_vehicles", [1, 2, 5])
+def test_ukf_tracks_synthetic_traffic(n_vehicles: int) -> None:
+    result = run_tracking(n_vehicles)
+    probe_bound, window_bound = BOUNDS[n_vehicles]
+    assert result.rmse_probe_cells_mps < probe_bound
+    assert result.rmse_window_mps < window_bound
+
+
+def test_more_observed_vehicles_track_the_window_better() -> None:
+    assert run_tracking(5).rmse_window_mps < run_tracking(1).rmse_window_mps - 0.3
