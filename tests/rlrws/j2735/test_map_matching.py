@@ -1,0 +1,126 @@
+"""Map matching on the rig's four-leg MAP and on the real geometry of MAP_05."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from j2735_testdata import needs_interop, sample_bytes
+
+from rlrws.j2735.codec import decode_frame
+from rlrws.j2735.examples import four_leg_map
+from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes
+from rlrws.j2735.matching import MapMatcher, MatcherSettings
+from rlrws.j2735.messages import MapData
+
+RIG = four_leg_map()
+GEOMETRY = RIG.intersections[0]
+FRAME = frame_of(GEOMETRY)
+MATCHER = MapMatcher(RIG)
+
+
+def fix(x: float, y: float) -> tuple[float, float]:
+    return FRAME.to_latlon(x, y)
+
+
+def test_northbound_vehicle_on_the_south_leg() -> None:
+    lat, lon = fix(1.75, -55.0)  # 40 m before the stop bar at y = -15
+    result = MATCHER.match(lat, lon, 0.0)
+    assert result.on_ingress
+    assert (result.intersection_id, result.lane_id, result.signal_group) == (1001, 5, 2)
+    assert result.distance_to_stop_bar_m == pytest.approx(40.0, abs=0.02)
+    assert result.lateral_offset_m == pytest.approx(0.0, abs=0.02)
+    assert result.reason is None
+
+
+def test_lateral_offset_is_positive_to_the_right_of_travel() -> None:
+    lat, lon = fix(2.75, -55.0)  # 1 m east of the lane centre: right of a northbound car
+    result = MATCHER.match(lat, lon, 2.0)
+    assert result.lane_id == 5
+    assert result.lateral_offset_m == pytest.approx(1.0, abs=0.02)
+    assert result.heading_error_deg == pytest.approx(2.0)
+
+
+def test_each_leg_matches_its_own_lane_and_group() -> None:
+    cases = [
+        ((-1.75, 60.0), 180.0, 1, 6),
+        ((60.0, 1.75), 270.0, 3, 8),
+        ((-60.0, -1.75), 90.0, 7, 4),
+    ]
+    for (x, y), heading, lane_id, group in cases:
+        result = MATCHER.match(*fix(x, y), heading)
+        assert (result.lane_id, result.signal_group) == (lane_id, group)
+        assert result.distance_to_stop_bar_m == pytest.approx(45.0, abs=0.02)
+
+
+def test_just_past_the_stop_bar_the_distance_is_negative() -> None:
+    result = MATCHER.match(*fix(1.75, -12.0), 0.0)
+    assert result.on_ingress and result.lane_id == 5
+    assert result.distance_to_stop_bar_m == pytest.approx(-3.0, abs=0.02)
+
+
+def test_egress_side_is_not_an_ingress_lane() -> None:
+    result = MATCHER.match(*fix(-1.75, -55.0), 180.0)  # southbound, leaving the intersection
+    assert not result.on_ingress
+    assert result.lane_id is None and result.distance_to_stop_bar_m is None
+    assert result.reason is not None and result.reason.startswith("not on an ingress lane")
+
+
+def test_wrong_way_on_an_ingress_lane_is_not_matched() -> None:
+    result = MATCHER.match(*fix(1.75, -55.0), 180.0)
+    assert not result.on_ingress
+    assert result.reason is not None and "heading differs by 180" in result.reason
+
+
+def test_far_from_every_lane() -> None:
+    result = MATCHER.match(*fix(80.0, -80.0), 0.0)
+    assert not result.on_ingress
+    assert result.reason is not None and result.reason.startswith("not on an ingress lane")
+
+
+def test_beyond_the_mapped_end_of_the_lane() -> None:
+    result = MATCHER.match(*fix(1.75, -240.0), 0.0)  # the lane's far end is at y = -215
+    assert not result.on_ingress
+
+
+def test_unknown_heading_skips_the_heading_test() -> None:
+    result = MATCHER.match(*fix(1.75, -55.0), None)
+    assert result.on_ingress and result.lane_id == 5
+
+
+def test_invalid_fix_gives_a_reason() -> None:
+    result = MATCHER.match(math.nan, 0.0, 0.0)
+    assert not result.on_ingress and "invalid position" in (result.reason or "")
+
+
+def test_map_without_ingress_lanes() -> None:
+    assert "no ingress lane" in (MapMatcher(MapData([])).match(0.0, 0.0, 0.0).reason or "")
+
+
+def test_settings_are_validated() -> None:
+    with pytest.raises(ValueError, match="lateral_margin_m"):
+        MatcherSettings(lateral_margin_m=-1.0)
+
+
+@needs_interop
+def test_real_geometry_of_map_05() -> None:
+    map_data = decode_frame(sample_bytes("MAP_05"))
+    assert isinstance(map_data, MapData)
+    geometry = map_data.intersections[0]
+    frame = LocalFrame(geometry.ref_lat_deg or 0.0, geometry.ref_lon_deg or 0.0)
+    matcher = MapMatcher(map_data)
+    for lane in ingress_lanes(geometry):
+        (ax, ay), (bx, by) = lane.points_xy[0], lane.points_xy[1]
+        px, py = ax + 0.5 * (bx - ax), ay + 0.5 * (by - ay)  # middle of the first segment
+        heading = math.degrees(math.atan2(ax - bx, ay - by)) % 360.0
+        result = matcher.match(*frame.to_latlon(px, py), heading)
+        assert result.on_ingress, (lane.lane_id, result.reason)
+        assert result.lane_id == lane.lane_id
+        assert result.signal_groups == lane.signal_groups
+        expected = 0.5 * math.hypot(bx - ax, by - ay)
+        assert result.distance_to_stop_bar_m == pytest.approx(expected, abs=0.01)
+    # Lane 2 of intersection 12110 (approach 1) goes straight under signal group 4.
+    lane2 = next(lane for lane in ingress_lanes(geometry) if lane.lane_id == 2)
+    assert lane2.signal_groups == (4,)
+    far = matcher.match(*frame.to_latlon(500.0, 500.0), 0.0)
+    assert not far.on_ingress and far.reason
