@@ -98,7 +98,7 @@ def test_builder_refuses_lanes_with_too_few_nodes() -> None:
 
 
 def test_computed_lane_is_its_reference_offset_and_rotated() -> None:
-    base = GenericLane(1, [Node(NodeForm.XY1, 0.0, 10.0), Node(NodeForm.XY3, 0.0, 20.0)])
+    base = GenericLane(1, [Node(NodeForm.XY2, 0.0, 10.0), Node(NodeForm.XY3, 0.0, 20.0)])
     shifted = GenericLane(2, [], computed=ComputedLane(1, offset_x_m=3.5, offset_y_m=0.0))
     turned = GenericLane(3, [], computed=ComputedLane(1, 0.0, 0.0, rotate_deg=90.0))
     inter = IntersectionGeometry(1, 0, RIG_REF_LAT_DEG, RIG_REF_LON_DEG, [base, shifted, turned])
