@@ -1,0 +1,56 @@
+"""Settings of the MPC warning: the paper's parameters plus the tuning the paper leaves open."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from rlrws.mpc.driver_models import driver_model
+from rlrws.params import PAPER_MPC, PAPER_TRAFFIC, MpcParams
+
+QpBackend = Literal["qrqp", "proxqp", "piqp", "osqp", "qpoases"]
+SolverChoice = Literal["auto", "qp", "ipopt"]
+
+
+class MpcWeights(BaseModel):
+    """Objective weights. The paper tunes w1..w3 empirically and gives no values; these were
+    tuned on the closed-loop single-red scenario (tests/rlrws/mpc/test_closed_loop.py)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    accel: float = Field(1.0, ge=0, description="w1 on a^2")
+    jerk: float = Field(0.005, ge=0, description="w2 on jerk^2")
+    speed: float = Field(10.0, ge=0, description="w3 on (v - v_ref)^2")
+    terminal_speed: float = Field(1e4, gt=0, description="w_v on gamma_v^2")
+    terminal_position: float = Field(1e3, gt=0, description="w_x on gamma_x^2")
+    red_slack: float = Field(1e5, gt=0, description="on the red-light constraint's slack^2")
+    spacing_slack: float = Field(1e5, gt=0, description="on the spacing constraints' slack^2")
+
+
+class MpcSettings(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    params: MpcParams = PAPER_MPC
+    weights: MpcWeights = MpcWeights()
+    v_free_mps: float = Field(PAPER_TRAFFIC.v0_mps, gt=0, description="v_ref on green")
+    ref_decel_mps2: float = Field(
+        1.0, gt=0, description="braking of the red v_ref profile when there is room for it"
+    )
+    ref_blend_mps: float = Field(
+        1.0, gt=0, description="width of the sigmoid blending free-flow and stopping speed"
+    )
+    stop_margin_m: float = Field(2.5, ge=0, description="where v_ref stops, before the bar")
+    solver: SolverChoice = "auto"
+    qp_backend: QpBackend = Field(
+        "qpoases", description="fastest accurate backend measured by rlrws.bench (docs)"
+    )
+    driver_model: str = "linear"
+    ipopt_tol: float = Field(1e-12, gt=0)
+    ipopt_max_iter: int = Field(500, gt=0)
+
+    @field_validator("driver_model")
+    @classmethod
+    def _known_model(cls, name: str) -> str:
+        driver_model(name)
+        return name

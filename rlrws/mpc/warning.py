@@ -1,0 +1,170 @@
+"""The MPC warning: situation in, warning value and plan out, never an exception.
+
+`MpcWarner` picks the horizon stage from the distance to the bar, sets up the case, solves
+with the QP path (linear driver model, solver 'auto' or 'qp') or IPOPT, warm-starting from the
+previous plan shifted by the elapsed time. A failed solve, or any error inside it, gives a
+result flagged `ok=False` whose value is a safe fallback: the braking needed to stop before
+the bar when the ego has to stop, else the previous plan's value at this time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rlrws.core.types import SignalTiming, TrafficPrediction, VehicleState
+from rlrws.mpc.cases import X_TL_M, PlanCase, plan_case
+from rlrws.mpc.driver_models import driver_model, warning_for_accel
+from rlrws.mpc.problem import N_SLACKS, MpcProblem, RawSolution
+from rlrws.mpc.schedule import horizon_stage, horizon_steps
+from rlrws.mpc.settings import MpcSettings
+
+FALLBACK_SOLVER = "fallback"
+MIN_STOP_ROOM_M = 0.5
+
+
+@dataclass(frozen=True, slots=True)
+class MpcResult:
+    """One warning decision. `ok` is False for a fallback; `reason` says why."""
+
+    ok: bool
+    value: float
+    advised_accel_mps2: float
+    solver: str
+    solver_status: str
+    solve_ms: float
+    case: PlanCase
+    plan_t_s: tuple[float, ...] = ()
+    plan_u: tuple[float, ...] = ()
+    plan_x_m: tuple[float, ...] = ()
+    plan_v_mps: tuple[float, ...] = ()
+    reason: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class _Previous:
+    t_s: float
+    n_steps: int
+    decision: np.ndarray
+    result: MpcResult
+
+
+class MpcWarner:
+    """Caches one MpcProblem per horizon length (50, 40, 30 steps) and the last plan."""
+
+    def __init__(self, settings: MpcSettings | None = None) -> None:
+        self.settings = settings or MpcSettings()
+        self.driver = driver_model(self.settings.driver_model)
+        if self.settings.solver == "qp" and not self.driver.is_linear:
+            raise ValueError(
+                f"solver 'qp' needs a linear driver model; {self.driver.name!r} is not"
+            )
+        use_qp = self.settings.solver == "qp" or (
+            self.settings.solver == "auto" and self.driver.is_linear
+        )
+        self.path = self.settings.qp_backend if use_qp else "ipopt"
+        self._problems: dict[int, MpcProblem] = {}
+        self._previous: _Previous | None = None
+
+    def problem(self, n_steps: int) -> MpcProblem:
+        if n_steps not in self._problems:
+            self._problems[n_steps] = MpcProblem(n_steps, self.driver, self.settings)
+        return self._problems[n_steps]
+
+    def reset(self) -> None:
+        """Forget the previous plan (a new approach)."""
+        self._previous = None
+
+    def solve(
+        self,
+        now_s: float,
+        ego: VehicleState,
+        prediction: TrafficPrediction | None,
+        timing: SignalTiming,
+        path: str | None = None,
+    ) -> MpcResult:
+        """Warning for an ego before the bar with finite state (the caller checks those)."""
+        prm = self.settings.params
+        path = path or self.path
+        stage = horizon_stage(X_TL_M - ego.x_m, prm.horizon_s)
+        n_steps = horizon_steps(stage.horizon_s, prm.dt_s)
+        a0 = ego.a_mps2 if math.isfinite(ego.a_mps2) else 0.0
+        case = plan_case(
+            now_s, ego.x_m, ego.v_mps, a0, prediction, timing, stage, n_steps, self.settings
+        )
+        try:
+            problem = self.problem(n_steps)
+            raw = problem.solve(path, case.data, self._warm_start(now_s, n_steps))
+        except Exception as exc:  # a solver error must not take the warner down
+            return self._fallback(now_s, ego, case, f"{type(exc).__name__}: {exc}", path)
+        if not raw.success:
+            return self._fallback(now_s, ego, case, f"solver: {raw.status}", path, raw.solve_ms)
+        result = self._result(now_s, ego, case, raw, path)
+        self._previous = _Previous(now_s, n_steps, raw.decision, result)
+        return result
+
+    def _result(
+        self, now_s: float, ego: VehicleState, case: PlanCase, raw: RawSolution, path: str
+    ) -> MpcResult:
+        dt = self.settings.params.dt_s
+        u0 = float(raw.u[0])
+        return MpcResult(
+            ok=True,
+            value=u0,
+            advised_accel_mps2=float(self.driver.accel(u0, ego.x_m, ego.v_mps)),
+            solver=path,
+            solver_status=raw.status,
+            solve_ms=raw.solve_ms,
+            case=case,
+            plan_t_s=tuple(float(t) for t in now_s + dt * np.arange(case.n_steps + 1)),
+            plan_u=tuple(float(u) for u in raw.u),
+            plan_x_m=tuple(float(x) for x in raw.x_m),
+            plan_v_mps=tuple(float(v) for v in raw.v_mps),
+        )
+
+    def _warm_start(self, now_s: float, n_steps: int) -> np.ndarray:
+        """The previous decision shifted by the elapsed steps, last value repeated."""
+        prev = self._previous
+        if prev is None or prev.n_steps != n_steps or now_s < prev.t_s:
+            return np.zeros(n_steps + N_SLACKS)
+        shift = min(round((now_s - prev.t_s) / self.settings.params.dt_s), n_steps - 1)
+        u = prev.decision[:n_steps]
+        shifted = np.concatenate([u[shift:], np.full(shift, u[-1])])
+        return np.concatenate([shifted, prev.decision[n_steps:]])
+
+    def _fallback(
+        self,
+        now_s: float,
+        ego: VehicleState,
+        case: PlanCase,
+        reason: str,
+        path: str,
+        solve_ms: float = 0.0,
+    ) -> MpcResult:
+        prm = self.settings.params
+        if case.ego_stops:
+            room_m = max(X_TL_M - self.settings.stop_margin_m - ego.x_m, MIN_STOP_ROOM_M)
+            accel = -(ego.v_mps**2) / (2.0 * room_m)
+            value = warning_for_accel(self.driver, accel, ego.x_m, ego.v_mps, prm.u_min, prm.u_max)
+        else:
+            value = self._previous_value(now_s)
+        return MpcResult(
+            ok=False,
+            value=value,
+            advised_accel_mps2=float(self.driver.accel(value, ego.x_m, ego.v_mps)),
+            solver=FALLBACK_SOLVER,
+            solver_status=f"{path}: {reason}",
+            solve_ms=solve_ms,
+            case=case,
+            reason=reason,
+        )
+
+    def _previous_value(self, now_s: float) -> float:
+        """The previous plan's warning at now_s, 0 without a usable plan."""
+        prev = self._previous
+        if prev is None or not prev.result.plan_u or now_s < prev.t_s:
+            return 0.0
+        k = int((now_s - prev.t_s) / self.settings.params.dt_s)
+        return prev.result.plan_u[k] if k < len(prev.result.plan_u) else 0.0

@@ -1,0 +1,190 @@
+"""Driver models, horizon schedule, reference speed and case logic of the MPC."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
+from rlrws.mpc.cases import plan_case, planning_phase
+from rlrws.mpc.driver_models import DRIVER_MODELS, driver_model, warning_for_accel
+from rlrws.mpc.reference import reference_trajectory
+from rlrws.mpc.schedule import horizon_stage, horizon_steps
+from rlrws.mpc.settings import MpcSettings
+
+SETTINGS = MpcSettings()
+
+
+@pytest.mark.parametrize("name", sorted(DRIVER_MODELS))
+def test_driver_model_is_the_same_function_in_numpy_and_casadi(name: str) -> None:
+    model = driver_model(name)
+    u, x, v = ca.SX.sym("u"), ca.SX.sym("x"), ca.SX.sym("v")
+    symbolic = ca.Function("f", [u, x, v], [model.accel(u, x, v)])
+    for args in [(50.0, -250.0, 24.6), (-20.0, -10.0, 3.0), (90.0, 0.0, 0.0)]:
+        assert float(symbolic(*args)) == pytest.approx(float(model.accel(*args)))
+    assert ca.is_linear(model.accel(u, x, v), ca.vertcat(u, x, v)) == model.is_linear
+
+
+def test_paper_driver_model_is_minus_u_over_20() -> None:
+    assert driver_model("linear").accel(40.0, -100.0, 10.0) == pytest.approx(-2.0)
+
+
+def test_nonlinear_driver_brakes_less_far_from_the_bar() -> None:
+    model = driver_model("proximity")
+    assert model.accel(50.0, -300.0, 20.0) > model.accel(50.0, -10.0, 20.0)
+
+
+def test_warning_for_accel_inverts_the_model_and_clips() -> None:
+    for name in DRIVER_MODELS:
+        model = driver_model(name)
+        u = warning_for_accel(model, -1.5, -120.0, 15.0, -20.0, 100.0)
+        assert model.accel(u, -120.0, 15.0) == pytest.approx(-1.5, abs=1e-9)
+        assert warning_for_accel(model, -50.0, -120.0, 15.0, -20.0, 100.0) == 100.0
+
+
+def test_unknown_driver_model_names_the_known_ones() -> None:
+    with pytest.raises(ValueError, match="linear"):
+        driver_model("aggressive")
+    with pytest.raises(ValueError, match="unknown driver model"):
+        MpcSettings(driver_model="aggressive")
+
+
+@pytest.mark.parametrize(
+    ("distance_m", "horizon_s", "d_tl_m", "steps"),
+    [
+        (250.0, 10.0, 20.0, 50),
+        (60.0, 10.0, 15.0, 50),
+        (45.0, 10.0, 15.0, 50),
+        (40.0, 8.0, 10.0, 40),
+        (25.0, 8.0, 10.0, 40),
+        (20.0, 6.0, 5.0, 30),
+        (3.0, 6.0, 5.0, 30),
+    ],
+)
+def test_horizon_schedule(distance_m: float, horizon_s: float, d_tl_m: float, steps: int) -> None:
+    stage = horizon_stage(distance_m)
+    assert (stage.horizon_s, stage.d_tl_m) == (horizon_s, d_tl_m)
+    assert horizon_steps(stage.horizon_s, 0.2) == steps
+
+
+def test_reference_is_free_flow_on_green() -> None:
+    x_ref, v_ref = reference_trajectory(-200.0, 20.0, 50, 0.2, 24.6, None)
+    assert np.all(v_ref == 24.6)
+    assert x_ref[0] == pytest.approx(-200.0 + 0.2 * 24.6)
+
+
+def test_red_reference_falls_to_zero_before_the_bar() -> None:
+    x_ref, v_ref = reference_trajectory(-60.0, 12.0, 50, 0.2, 24.6, (-2.5, 1.0, 1.0))
+    assert np.all(np.diff(v_ref) <= 1e-12)
+    assert v_ref[-1] < 0.1
+    assert np.all(x_ref <= -2.5)
+
+
+def test_late_ego_reference_starts_at_its_state_with_uniform_braking() -> None:
+    # 24.6 m/s with 247.5 m of room needs 1.2226 m/s^2, more than the 1.0 comfortable value
+    _, v_ref = reference_trajectory(-250.0, 24.6, 50, 0.2, 24.6, (-2.5, 1.0, 1.0))
+    decel = -np.diff(np.concatenate([[24.6], v_ref])) / 0.2
+    assert decel[:20] == pytest.approx(np.full(20, 24.6**2 / (2 * 247.5)), rel=0.02)
+
+
+def test_early_ego_cruises_then_brakes_comfortably() -> None:
+    _, v_ref = reference_trajectory(-480.0, 24.6, 50, 0.2, 24.6, (-2.5, 1.0, 1.0))
+    assert v_ref[0] == pytest.approx(24.6, abs=1e-3)  # 480 m is far enough to cruise first
+
+
+def test_planning_phase_continues_the_cycle_past_the_known_end() -> None:
+    timing = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, likely_end_s=5.0),))
+    assert planning_phase(timing, 2.0) is Phase.GREEN
+    assert planning_phase(timing, 6.0) is Phase.RED
+    red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=5.0),))
+    assert planning_phase(red, 6.0) is Phase.GREEN
+    unknown_end = SignalTiming(0.0, (PhaseEvent(Phase.RED),))
+    assert planning_phase(unknown_end, 1e6) is Phase.RED
+
+
+def _prediction(ego_x0: float, ego_v: float, lead: tuple[float, float] | None) -> TrafficPrediction:
+    t = 0.1 * np.arange(101)
+    lead_x = lead_v = lead_std = None
+    if lead is not None:
+        lead_x = lead[0] + lead[1] * t
+        lead_v = np.full(101, lead[1])
+        lead_std = np.full(101, 0.5)
+    return TrafficPrediction(
+        0.0,
+        0.1,
+        ego_x0 + ego_v * t,
+        np.full(101, ego_v),
+        lead_x,
+        lead_v,
+        lead_std,
+        np.array([0.0, 20.0]),
+        np.zeros(1),
+        np.zeros(1),
+    )
+
+
+def _case(x0: float, v0: float, timing: SignalTiming, lead: tuple[float, float] | None = None):
+    stage = horizon_stage(-x0)
+    n = horizon_steps(stage.horizon_s, 0.2)
+    return plan_case(0.0, x0, v0, 0.0, _prediction(x0, v0, lead), timing, stage, n, SETTINGS)
+
+
+GREEN_LONG = SignalTiming(
+    0.0,
+    (
+        PhaseEvent(Phase.GREEN, likely_end_s=20.0),
+        PhaseEvent(Phase.YELLOW, likely_end_s=24.0),
+        PhaseEvent(Phase.RED, likely_end_s=60.0),
+    ),
+)
+RED_LONG = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=60.0),))
+YELLOW_SOON = SignalTiming(
+    0.0,
+    (
+        PhaseEvent(Phase.GREEN, likely_end_s=1.0),
+        PhaseEvent(Phase.YELLOW, likely_end_s=4.0),
+        PhaseEvent(Phase.RED, likely_end_s=60.0),
+    ),
+)
+
+
+def test_ego_that_clears_on_green_gets_no_red_constraints() -> None:
+    case = _case(-150.0, 20.0, GREEN_LONG)
+    assert not case.ego_stops
+    assert np.all(np.isinf(case.data.red_ub_m))
+    assert not case.terminal
+    assert np.all(case.data.v_ref_mps == SETTINGS.v_free_mps)
+
+
+def test_ego_arriving_on_red_gets_the_red_constraint_on_red_steps() -> None:
+    case = _case(-250.0, 24.6, RED_LONG)
+    assert case.ego_stops
+    assert np.all(case.data.red_ub_m == 0.0)
+    assert not case.terminal  # the reference still rolls at t_f
+    assert not case.lead_present
+
+
+def test_terminal_stop_once_the_reference_stops_within_d_tl() -> None:
+    case = _case(-50.0, 10.0, RED_LONG)
+    assert case.terminal
+    assert case.data.terminal_stop
+    assert case.data.terminal_x_lb_m == -15.0
+
+
+def test_both_stop_uses_both_spacing_constraints_and_no_terminal() -> None:
+    case = _case(-50.0, 10.0, RED_LONG, lead=(-25.0, 8.0))
+    assert case.lead_present and not case.lead_clears
+    assert np.all(np.isfinite(case.data.gap_min_ub_m))
+    assert np.all(np.isfinite(case.data.gap_max_lb_m))
+    assert not case.terminal
+
+
+def test_lead_clears_but_ego_does_not_keeps_min_spacing_and_terminal() -> None:
+    # lead crosses in the yellow (t < 4 s), the ego only after the red onset
+    case = _case(-50.0, 10.0, YELLOW_SOON, lead=(-20.0, 15.0))
+    assert case.lead_clears and case.ego_stops
+    assert np.all(np.isfinite(case.data.gap_min_ub_m))
+    assert np.all(np.isinf(case.data.gap_max_lb_m))
+    assert case.terminal
+    # the spacing bound is the lead's position minus beta*sigma, d_min and the time gap term
+    lead_x_1 = -20.0 + 15.0 * 0.2
+    assert case.data.gap_min_ub_m[0] == pytest.approx(lead_x_1 - 0.5 - SETTINGS.params.d_min_m)

@@ -1,0 +1,135 @@
+"""The MPC warning in closed loop, its two solver paths and its fallbacks."""
+
+import numpy as np
+import pytest
+
+from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
+from rlrws.display import RED, YELLOW, warning_color
+from rlrws.mpc import MpcSettings, MpcWarner
+from rlrws.mpc.closed_loop import ClosedLoopTrace, constant_speed_prediction, simulate
+from rlrws.mpc.driver_models import driver_model
+
+RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
+
+
+def _run(warner: MpcWarner, ignore_until_x_m: float | None = None) -> ClosedLoopTrace:
+    def warn(now_s: float, ego: VehicleState) -> float:
+        return warner.solve(now_s, ego, constant_speed_prediction(now_s, ego), RED_LIGHT).value
+
+    return simulate(warn, -250.0, 24.6, 40.0, ignore_until_x_m=ignore_until_x_m)
+
+
+@pytest.fixture(scope="module")
+def follow_trace() -> ClosedLoopTrace:
+    return _run(MpcWarner())
+
+
+def test_single_red_follower_stops_before_the_bar_gently(follow_trace: ClosedLoopTrace) -> None:
+    assert follow_trace.x_m.max() < 0.0
+    assert follow_trace.x_m[-1] > -5.0  # stops near the bar, not far before it
+    assert follow_trace.v_mps[-1] == pytest.approx(0.0, abs=1e-6)
+    # a uniform stop from 24.6 m/s in 247.5 m needs 1.22 m/s^2; the design target is 1.25
+    assert follow_trace.peak_decel_mps2() <= 1.25
+
+
+def test_follower_warning_stays_moderate(follow_trace: ClosedLoopTrace) -> None:
+    assert follow_trace.warning_value.max() < 30.0
+    assert {warning_color(v) for v in follow_trace.warning_value} <= {"green", YELLOW}
+
+
+def test_ignoring_driver_gets_a_growing_warning_that_turns_red() -> None:
+    trace = _run(MpcWarner(), ignore_until_x_m=-40.0)
+    before = trace.warning_value[trace.warning_t_s < 8.0]
+    assert np.all(np.diff(before) > 0.0)
+    assert warning_color(before[0]) == YELLOW
+    assert warning_color(before[-1]) == RED
+
+
+def _situations() -> list[tuple[float, VehicleState]]:
+    """States a follower and an ignoring driver go through before the bar."""
+    states = []
+    for ignore in (None, -40.0):
+        warner = MpcWarner()
+
+        def warn(now_s: float, ego: VehicleState, warner: MpcWarner = warner) -> float:
+            states.append((now_s, ego))
+            return warner.solve(now_s, ego, constant_speed_prediction(now_s, ego), RED_LIGHT).value
+
+        simulate(warn, -250.0, 24.6, 12.0, ignore_until_x_m=ignore)
+    return [(t, s) for t, s in states if s.x_m < 0.0]
+
+
+def test_qp_and_ipopt_paths_agree_on_the_linear_model() -> None:
+    qp, ipopt = MpcWarner(), MpcWarner(MpcSettings(solver="ipopt"))
+    assert qp.path == "qpoases" and ipopt.path == "ipopt"
+    worst = 0.0
+    for now_s, ego in _situations():
+        prediction = constant_speed_prediction(now_s, ego)
+        a = qp.solve(now_s, ego, prediction, RED_LIGHT)
+        b = ipopt.solve(now_s, ego, prediction, RED_LIGHT)
+        assert a.ok and b.ok
+        worst = max(worst, float(np.max(np.abs(np.array(a.plan_u) - np.array(b.plan_u)))))
+    assert worst <= 1e-3
+
+
+def test_nonlinear_driver_model_solves_with_ipopt_and_stops() -> None:
+    settings = MpcSettings(driver_model="proximity")
+    warner = MpcWarner(settings)
+    assert warner.path == "ipopt"
+
+    def warn(now_s: float, ego: VehicleState) -> float:
+        return warner.solve(now_s, ego, constant_speed_prediction(now_s, ego), RED_LIGHT).value
+
+    trace = simulate(warn, -250.0, 24.6, 35.0, driver=driver_model("proximity"))
+    assert trace.x_m.max() < 0.0
+    assert trace.v_mps[-1] < 0.05
+    assert trace.peak_decel_mps2() < 2.0
+
+
+def test_qp_solver_with_a_nonlinear_model_is_refused() -> None:
+    with pytest.raises(ValueError, match="linear"):
+        MpcWarner(MpcSettings(solver="qp", driver_model="proximity"))
+
+
+def test_infeasible_start_falls_back_to_the_braking_needed_to_stop() -> None:
+    ego = VehicleState(0.0, -60.0, 40.0)  # above v_max: no plan keeps v <= v_max
+    result = MpcWarner().solve(0.0, ego, constant_speed_prediction(0.0, ego), RED_LIGHT)
+    assert not result.ok
+    assert result.solver == "fallback"
+    assert "solver" in result.reason
+    assert result.value == 100.0  # 40 m/s in 57.5 m needs more than full scale
+    assert result.advised_accel_mps2 < 0.0
+
+
+def test_solver_exception_becomes_a_flagged_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
+    warner = MpcWarner()
+    ego = VehicleState(0.0, -150.0, 20.0)
+    prediction = constant_speed_prediction(0.0, ego)
+    first = warner.solve(0.0, ego, prediction, RED_LIGHT)
+    assert first.ok
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("solver crashed")
+
+    monkeypatch.setattr(warner.problem(first.case.n_steps), "solve", broken)
+    result = warner.solve(1.0, VehicleState(1.0, -130.0, 19.0), prediction, RED_LIGHT)
+    assert not result.ok
+    assert "solver crashed" in result.reason
+    expected_accel = -(19.0**2) / (2 * (130.0 - 2.5))
+    assert result.advised_accel_mps2 == pytest.approx(expected_accel)
+
+
+def test_green_fallback_reuses_the_previous_plan(monkeypatch: pytest.MonkeyPatch) -> None:
+    green = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, likely_end_s=100.0),))
+    warner = MpcWarner()
+    ego = VehicleState(0.0, -150.0, 15.0)
+    first = warner.solve(0.0, ego, constant_speed_prediction(0.0, ego), green)
+    assert first.ok and not first.case.ego_stops
+    monkeypatch.setattr(
+        warner.problem(first.case.n_steps),
+        "solve",
+        lambda *a, **k: (_ for _ in ()).throw(RuntimeError("boom")),
+    )
+    result = warner.solve(1.0, ego, constant_speed_prediction(1.0, ego), green)
+    assert not result.ok
+    assert result.value == pytest.approx(first.plan_u[5])
