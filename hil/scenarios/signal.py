@@ -15,6 +15,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rlrws.core.types import Phase
 
+_EPS = 1e-9
+
 
 class SignalPhase(BaseModel):
     """One phase: its signal groups get green, then yellow; then every group is red."""
@@ -100,7 +102,12 @@ class SignalPlan(BaseModel):
         return 0, start_s + steps[0][1]  # rounding put t_s at the cycle's very end
 
     def group_intervals(self, sg: int, t_s: float, count: int = 3) -> list[GroupInterval]:
-        """The interval of group `sg` containing t_s and the `count - 1` that follow."""
+        """The interval of group `sg` at t_s and the `count - 1` that follow.
+
+        Intervals are taken as (start, end], SUMO's convention: the state SUMO reports after
+        the step ending at t_s is the one that governed that step, so a switch at 18.0 s shows
+        from the step ending at 18.1 s on.
+        """
         if sg not in self.signal_groups:
             raise KeyError(f"signal group {sg} is not in the plan ({sorted(self.signal_groups)})")
         phase_start_s = 0.0
@@ -115,7 +122,7 @@ class SignalPlan(BaseModel):
         red_s = cycle - own.green_s - own.yellow_s
         # The group's own cycle starts at its green; find the one containing t_s.
         green0_s = phase_start_s - self.cycle_position_at_t0_s
-        green0_s += math.floor((t_s - green0_s) / cycle) * cycle
+        green0_s += (math.ceil((t_s - green0_s) / cycle - _EPS) - 1) * cycle
         out: list[GroupInterval] = []
         start = green0_s
         while len(out) < count + 3:
@@ -127,5 +134,5 @@ class SignalPlan(BaseModel):
                 if duration > 0:
                     out.append(GroupInterval(state, start, start + duration))
                 start += duration
-        current = next(i for i, iv in enumerate(out) if iv.start_s <= t_s < iv.end_s)
+        current = next(i for i, iv in enumerate(out) if t_s <= iv.end_s + _EPS)
         return out[current : current + count]

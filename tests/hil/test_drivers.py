@@ -1,0 +1,129 @@
+"""Simulated drivers: pure functions of time, ego truth and warning."""
+
+from __future__ import annotations
+
+import pytest
+
+from hil.drivers import DriverWarning, make_driver, validate_driver_params
+from hil.sumo_sim import VehicleTruth
+from rlrws.core.types import WarningStatus
+
+
+def ego(x_m: float, speed_mps: float = 24.6) -> VehicleTruth:
+    return VehicleTruth(
+        id="ego",
+        role="ego",
+        connected=True,
+        lat_deg=44.74,
+        lon_deg=-93.40,
+        heading_deg=0.0,
+        speed_mps=speed_mps,
+        accel_mps2=0.0,
+        lane_id="S2C_0",
+        lane_pos_m=0.0,
+        x_m=x_m,
+        length_m=5.0,
+    )
+
+
+def warn(value: float, t_s: float = 0.0, status: WarningStatus = WarningStatus.OK) -> DriverWarning:
+    color = "red" if value > 60 else "yellow" if value >= 10 else "green"
+    return DriverWarning(t_s, value, color, -value / 20, status, "mpc")
+
+
+def test_compliant_follows_the_paper_model() -> None:
+    d = make_driver("compliant", {}, "rlrws")
+    assert d.accel(0.0, ego(-300), warn(30.0)) == pytest.approx(-1.5)
+    assert d.accel(0.0, ego(-300), warn(-20.0)) == pytest.approx(1.0)
+    assert d.accel(0.0, ego(-300), None) is None
+    assert d.accel(0.0, ego(-300), warn(30.0, status=WarningStatus.NO_SPAT)) is None
+    assert d.accel(0.0, ego(5), warn(0.0, status=WarningStatus.PASSED)) is None
+    assert not d.obeys_signals
+
+
+def test_compliant_with_baseline_brakes_at_fixed_decel_just_in_time() -> None:
+    d = make_driver("compliant", {"baseline_decel_mps2": 3.0, "stop_margin_m": 1.0}, "baseline")
+    v = 24.6
+    brake_from_m = v * v / (2 * 3.0) + 1.0  # 101.9 m
+    assert d.accel(0.0, ego(-400, v), warn(100.0)) is None  # warned, too early to brake
+    a = d.accel(0.0, ego(-brake_from_m + 0.5, v), warn(100.0))
+    assert a is not None and a == pytest.approx(-3.0, rel=0.02)
+    assert d.accel(0.0, ego(-brake_from_m + 0.5, v), warn(0.0)) is None  # not warned
+    late = d.accel(0.0, ego(-40, v), warn(100.0))
+    assert late is not None and late < -7.0  # warned late: brakes harder than comfortable
+    assert d.accel(0.0, ego(-3, 0.0), warn(100.0)) == 0.0  # stopped and warned: stays
+
+
+def test_ignore_until_distance_then_latched() -> None:
+    d = make_driver("ignore-until", {"distance_m": 100.0, "on_red": False}, "rlrws")
+    assert d.accel(0.0, ego(-300), warn(90.0)) is None  # red, but on_red is off
+    assert d.accel(1.0, ego(-99), warn(40.0)) == pytest.approx(-2.0)
+    assert d.accel(2.0, ego(-300), warn(40.0)) == pytest.approx(-2.0)  # latched
+
+
+def test_ignore_until_red_warning() -> None:
+    d = make_driver("ignore-until", {"on_red": True}, "rlrws")
+    assert d.accel(0.0, ego(-300), warn(60.0)) is None  # 60 is still yellow
+    assert d.accel(1.0, ego(-250), warn(61.0)) == pytest.approx(-3.05)
+    assert d.accel(2.0, ego(-200), warn(20.0)) == pytest.approx(-1.0)
+
+
+def test_reaction_delay_acts_on_the_warning_shown_delay_earlier() -> None:
+    d = make_driver("reaction-delay", {"delay_s": 1.0}, "rlrws")
+    seen = []
+    for k in range(30):
+        t = 0.1 * k
+        w = warn(20.0 if t < 1.0 else 80.0, t_s=t)
+        seen.append(d.accel(t, ego(-300), w))
+    assert seen[0] is None  # nothing shown a second ago yet
+    assert seen[10] == pytest.approx(-1.0)  # at 1.0 s: the warning of 0.0 s
+    assert seen[19] == pytest.approx(-1.0)  # at 1.9 s: still the one of 0.9 s
+    assert seen[20] == pytest.approx(-4.0)  # at 2.0 s: the one of 1.0 s
+
+
+def test_partial_applies_a_fraction() -> None:
+    d = make_driver("partial", {"fraction": 0.25}, "rlrws")
+    assert d.accel(0.0, ego(-300), warn(80.0)) == pytest.approx(-1.0)
+    assert d.accel(0.0, ego(-300), None) is None
+
+
+def test_sumo_default_and_red_runner_never_act() -> None:
+    default = make_driver("sumo-default", {}, "rlrws")
+    runner = make_driver("red-runner", {}, "baseline")
+    assert default.obeys_signals and not runner.obeys_signals
+    for d in (default, runner):
+        assert d.accel(0.0, ego(-50), warn(100.0)) is None
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "match"),
+    [
+        ("partial", {"fraction": 2.0}, "fraction"),
+        ("partial", {"fracton": 0.5}, "fracton"),
+        ("ignore-until", {"on_red": False}, "never acts"),
+        ("red-runner", {"delay_s": 1.0}, "delay_s"),
+        ("nobody", {}, "unknown driver"),
+    ],
+)
+def test_bad_params_are_named(name: str, params: dict[str, object], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        validate_driver_params(name, params)
+
+
+def test_bad_warner_and_payload_are_named() -> None:
+    with pytest.raises(ValueError, match="unknown warner"):
+        make_driver("compliant", {}, "magic")
+    with pytest.raises(ValueError, match="not a warning payload"):
+        DriverWarning.from_json({"t_s": 1.0, "value": 3.0})
+    w = DriverWarning.from_json(
+        {
+            "t_s": 1.0,
+            "value": 70.0,
+            "color": "red",
+            "advised_accel_mps2": -3.5,
+            "status": "ok",
+            "algorithm": "mpc",
+            "extra": 1,
+        }
+    )
+    assert w.is_red and w.status is WarningStatus.OK

@@ -1,0 +1,155 @@
+"""Scenario files: the built-ins load, bad files fail naming the bad key, timing is as designed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from hil.scenarios.loader import BUILTIN_DIR, BUILTIN_SCENARIOS, ScenarioError, load_scenario
+from hil.scenarios.model import Check
+from hil.scenarios.signal import SignalPhase, SignalPlan
+from rlrws.core.types import Phase
+
+FREE_FLOW_MPS = 24.6
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_builtin_loads_with_defaults_from_the_paper(name: str) -> None:
+    sc = load_scenario(name)
+    assert sc.name == name
+    assert sc.link["latency_s"] == pytest.approx(0.150)
+    assert sc.v2x_range_m == 500.0 and sc.radar_range_m == 150.0
+    assert sc.utc_t0.utcoffset() is not None
+    metrics = {c.metric for c in sc.acceptance}
+    assert {"red_light_violation", "collision"} <= metrics
+    assert sc.lead_info == ("none" if name.startswith("road-") else "radar")
+
+
+def test_builtin_files_and_names_agree() -> None:
+    assert sorted(p.stem for p in BUILTIN_DIR.glob("*.toml")) == sorted(BUILTIN_SCENARIOS)
+
+
+def test_unknown_name_lists_the_builtins() -> None:
+    with pytest.raises(ScenarioError, match="single-red.*platoon-queue"):
+        load_scenario("no-such-scenario")
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path
+
+
+def _base() -> str:
+    return (BUILTIN_DIR / "single-red.toml").read_text()
+
+
+def test_unknown_key_is_named(tmp_path: Path) -> None:
+    path = _write(tmp_path, _base().replace("speed_mps = 24.6", "speedd_mps = 24.6"))
+    with pytest.raises(ScenarioError, match=r"ego\.speedd_mps: Extra inputs"):
+        load_scenario(path)
+
+
+def test_bad_driver_param_is_named(tmp_path: Path) -> None:
+    text = _base().replace('name = "compliant"', 'name = "partial"\nparams = { fracton = 0.5 }')
+    with pytest.raises(ScenarioError, match="driver.params.*fracton"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_naive_utc_t0_is_rejected(tmp_path: Path) -> None:
+    text = _base().replace("2026-06-15T14:30:00Z", "2026-06-15T14:30:00")
+    with pytest.raises(ScenarioError, match="utc_t0.*time zone"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_signal_groups_must_all_be_in_the_plan(tmp_path: Path) -> None:
+    text = _base().replace("signal_groups = [4, 8]", "signal_groups = [4]")
+    with pytest.raises(ScenarioError, match=r"signal.*\[2, 4, 6, 8\]"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_broken_toml_and_missing_file_are_clear(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(_write(tmp_path, "name = "))
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario(tmp_path / "absent.toml")
+
+
+def _at(plan: SignalPlan, t_s: float) -> tuple[Phase, float]:
+    now = plan.group_intervals(2, t_s)[0]
+    return now.state, now.end_s
+
+
+def test_single_red_is_red_until_55_s() -> None:
+    plan = load_scenario("single-red").signal
+    assert _at(plan, 0.1) == (Phase.RED, 55.0)
+    assert _at(plan, 55.1)[0] is Phase.GREEN
+    # The ego at free flow reaches the bar (800 m) well inside the red.
+    assert 800.0 / FREE_FLOW_MPS < 55.0
+
+
+def test_single_green_to_red_turns_red_before_the_ego_arrives() -> None:
+    sc = load_scenario("single-green-to-red")
+    assert _at(sc.signal, 0.1) == (Phase.GREEN, 18.0)
+    assert _at(sc.signal, 18.1) == (Phase.YELLOW, 23.0)
+    assert _at(sc.signal, 23.1) == (Phase.RED, 82.0)
+    t_spat_s = (sc.ego.distance_to_stop_bar_m - sc.v2x_range_m) / FREE_FLOW_MPS
+    # Baseline condition at SPaT reception: trip time exceeds the green + yellow left.
+    assert sc.v2x_range_m / FREE_FLOW_MPS > 23.0 - t_spat_s
+    assert t_spat_s < 18.0  # SPaT arrives while still green: rlrws can brake before yellow
+
+
+def test_platoon_green_to_red_lead_clears_on_yellow_ego_alone_would_too() -> None:
+    sc = load_scenario("platoon-green-to-red")
+    red_s = sc.signal.group_intervals(2, 0.1)[1].end_s
+    assert red_s == 34.0
+    lead = next(v for v in sc.vehicles if v.role == "lead")
+    lead_arrival_s = lead.distance_to_stop_bar_m / lead.speed_mps
+    assert red_s - 1.0 < lead_arrival_s < red_s  # the lead crosses at the end of the yellow
+    assert sc.ego.distance_to_stop_bar_m / FREE_FLOW_MPS < red_s  # alone, the ego clears
+    assert lead.krauss.max_speed_mps < FREE_FLOW_MPS  # but it catches the slower platoon
+
+
+def test_plan_steps_and_step_at_agree() -> None:
+    plan = SignalPlan(
+        phases=[
+            SignalPhase(signal_groups=[2, 6], green_s=10, yellow_s=3, all_red_s=1),
+            SignalPhase(signal_groups=[4, 8], green_s=6, yellow_s=3, all_red_s=0),
+        ],
+        cycle_position_at_t0_s=12.0,
+    )
+    assert plan.cycle_s == 23.0
+    assert len(plan.steps()) == 5  # the zero all-red is dropped
+    index, end_s = plan.step_at(0.0)
+    assert plan.steps()[index][0][2] is Phase.YELLOW and end_s == pytest.approx(1.0)
+    index, end_s = plan.step_at(23.0)  # one cycle later: the same step
+    assert plan.steps()[index][0][2] is Phase.YELLOW and end_s == pytest.approx(24.0)
+    # Group 4 after group 2's yellow and all-red: green from 2 s to 8 s.
+    assert plan.group_intervals(4, 2.05)[0].state is Phase.GREEN
+    with pytest.raises(KeyError):
+        plan.group_intervals(3, 0.0)
+
+
+def test_plan_rejects_a_group_in_two_phases_and_a_position_past_the_cycle() -> None:
+    with pytest.raises(ValueError, match="more than one phase"):
+        SignalPlan(
+            phases=[
+                SignalPhase(signal_groups=[2], green_s=10, yellow_s=3, all_red_s=1),
+                SignalPhase(signal_groups=[2], green_s=10, yellow_s=3, all_red_s=1),
+            ]
+        )
+    with pytest.raises(ValueError, match="below the cycle"):
+        SignalPlan(
+            phases=[SignalPhase(signal_groups=[2], green_s=10, yellow_s=3, all_red_s=1)],
+            cycle_position_at_t0_s=14.0,
+        )
+
+
+@pytest.mark.parametrize(
+    ("op", "value", "ok"),
+    [("<=", 1.25, True), ("<=", 1.3, False), (">", 1.0, False), ("==", False, True)],
+)
+def test_check_ops(op: str, value: float | bool, ok: bool) -> None:
+    limit: float | bool = False if isinstance(value, bool) else 1.25 if op == "<=" else 1.0
+    assert Check(name="c", metric="m", op=op, limit=limit).passes(value) is ok
