@@ -154,13 +154,15 @@ class TrafficPredictor:
 
         Measurements: the ego, the lead and every connected vehicle inside the window whose
         state is finite and not older than `max_measurement_age_s`. A non-finite now_s or
-        ego leaves the filter untouched; nothing here raises on odd vehicle states.
+        ego leaves the filter untouched; nothing here raises on odd vehicle states. The first
+        call, a gap over `max_gap_s` or time running backwards restarts from the prior.
         """
-        if not math.isfinite(now_s) or not ego.is_finite():
+        if not (math.isfinite(now_s) and isinstance(ego, VehicleState) and ego.is_finite()):
             return
         dt = self.params.dt_s
         ego_x = self._x_now(ego, now_s)
-        if self._t_s is None or now_s - self._t_s > self.settings.max_gap_s:
+        gap_s = math.inf if self._t_s is None else now_s - self._t_s
+        if not -dt < gap_s <= self.settings.max_gap_s:  # first call, long gap, time ran back
             self._ukf.reset()
             self._first_cell = self._window_start(ego_x)
             self._t_s = now_s
@@ -184,7 +186,7 @@ class TrafficPredictor:
         Raises ValueError if now_s or the ego state is not finite (there is nothing to
         predict from); a non-finite lead is treated as no lead.
         """
-        if not math.isfinite(now_s) or not ego.is_finite():
+        if not (math.isfinite(now_s) and isinstance(ego, VehicleState) and ego.is_finite()):
             raise ValueError(f"predict needs a finite now_s and ego state, got {now_s}, {ego}")
         p = self.params
         n, dt, horizon = self.n_cells, p.dt_s, self.horizon_steps
@@ -204,7 +206,7 @@ class TrafficPredictor:
         lag = round((now_s - t_f) / dt)
         x_start = first * p.cell_m
 
-        has_lead = lead is not None and lead.is_finite()
+        has_lead = isinstance(lead, VehicleState) and lead.is_finite()
         rows = [x]
         if has_lead:
             lead_x = self._x_now(lead, now_s)
@@ -300,7 +302,7 @@ class TrafficPredictor:
         assert self._first_cell is not None
         sources = [(ego, s.ego_speed_std_mps)]
         if lead is not None:
-            sources.append((lead, s.lead_speed_std_mps))
+            sources.append((lead, s.lead_speed_std_mps))  # type-checked with the others below
         sources += [(c, s.connected_speed_std_mps) for c in connected]
         pos, z, std = [], [], []
         for veh, sd in sources:
