@@ -22,7 +22,7 @@ from rich.table import Table
 from hil.drivers import PARAMS as DRIVER_PARAMS
 from hil.metrics import dumps_json
 from hil.report import finish_suite
-from hil.scenarios import BUILTIN_SCENARIOS, ScenarioError, load_scenario
+from hil.scenarios.loader import BUILTIN_SCENARIOS, ScenarioError, load_scenario
 from hil.suite import RunFn, run_matrix, wide_console
 
 WARNERS = ("rlrws", "baseline", "none")

@@ -11,21 +11,21 @@ only in realtime mode, where compute time is part of the outcome; in lockstep th
 for every node, a deadline cannot be missed by construction, and those keys are null, so
 `metrics.json` is byte-identical for the same scenario and seed.
 
-Definitions (positions relative to the ego's stop bar, negative before it):
-- peak_decel_mps2: the largest deceleration, positive (0 when the ego never slows).
+Definitions (positions relative to the ego's stop bar, negative before it). The oracle
+(hil.oracle) is the one judge of what happened at the bar, so these come from its result:
+red_light_violation, collision, stopped_before_bar, stop_gap_m (at its first stop on red or
+yellow), peak_decel_mps2 (positive), min_time_headway_s (gap / ego speed while the ego moves).
+Computed here from the trajectory and the warnings:
 - peak_jerk_mps3: the largest |da/dt| between consecutive steps.
-- min_time_headway_s: min of gap / ego speed over steps with a lead, ego moving.
 - min_ttc_s: min of gap / (ego speed - lead speed) over steps with a lead where it closes.
-- stopped_before_bar / stop_gap_m: the ego came to rest with its front at or before the bar;
-  the gap is the smallest such distance to the bar (the final stop at the bar in a queue).
 - warning_color_changes: changes of the shown colour between consecutive decisions that
   gave advice (a decision without advice has colour "none" and is skipped).
 - first_warning_t_s: the first decision with a yellow-or-red value (u >= yellow_from).
 - first_spat_t_s: the first decision that used a SPaT (the warner had signal timing).
 - first_warning_after_spat_s: first_warning_t_s - first_spat_t_s ("warns as soon as SPaT").
 - first_warning_lead_s: from the first yellow-or-red warning to the ego's stop-bar event, the
-  earlier of its first arrival at the bar and its first coming to rest; positive means the
-  warning came before. Null without such a warning or event.
+  earlier of its crossing of the bar and its stop before it (the oracle's times); positive
+  means the warning came before. Null without such a warning or event.
 - spat_age_ms_p50: median over decisions of the decision time minus the creation time of
   the SPaT it used.
 - cycle_ms_p50/p99, deadline_misses: over decisions where the solver ran (ok, fallback).
@@ -38,11 +38,13 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hil.oracle import OracleResult
+from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
 from rlrws.app.output import NO_COLOR
 from rlrws.core.types import WarningOutput, WarningStatus
@@ -62,10 +64,6 @@ class MetricsSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    stopped_speed_mps: float = Field(0.1, gt=0, description="at or below this the ego is at rest")
-    moving_speed_mps: float = Field(
-        0.5, gt=0, description="time headway is taken only above this ego speed"
-    )
     closing_speed_mps: float = Field(
         0.01, gt=0, description="TTC is taken only above this closing speed"
     )
@@ -122,16 +120,6 @@ class WarningRecord:
         )
 
 
-class OracleVerdict(Protocol):
-    """What the metrics read from the oracle's result (hil.oracle)."""
-
-    @property
-    def red_light_violation(self) -> bool: ...
-
-    @property
-    def collision(self) -> bool: ...
-
-
 @dataclass(frozen=True, slots=True)
 class RunInfo:
     """Identity of a run, copied into metrics.json."""
@@ -166,34 +154,16 @@ def _peak_jerk(rows: Sequence[TrajectoryRow]) -> float:
     return peak
 
 
-def _lead_metrics(
-    rows: Sequence[TrajectoryRow], settings: MetricsSettings
-) -> tuple[float | None, float | None]:
-    headways: list[float] = []
-    ttcs: list[float] = []
+def _min_ttc_s(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> float | None:
+    ttcs = []
     for row in rows:
         gap = row.gap_m()
         if gap is None or row.lead_v_mps is None:
             continue
-        gap = max(gap, 0.0)
-        if row.v_mps > settings.moving_speed_mps:
-            headways.append(gap / row.v_mps)
         closing = row.v_mps - row.lead_v_mps
         if closing > settings.closing_speed_mps:
-            ttcs.append(gap / closing)
-    return (min(headways) if headways else None, min(ttcs) if ttcs else None)
-
-
-def _stop(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> float | None:
-    gaps = [-r.x_m for r in rows if r.v_mps <= settings.stopped_speed_mps and r.x_m <= 0.0]
-    return min(gaps) if gaps else None
-
-
-def _bar_event_t_s(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> float | None:
-    for row in rows:
-        if row.x_m >= 0.0 or row.v_mps <= settings.stopped_speed_mps:
-            return row.t_s
-    return None
+            ttcs.append(max(gap, 0.0) / closing)
+    return min(ttcs) if ttcs else None
 
 
 def _color_changes(warnings: Sequence[WarningRecord]) -> int:
@@ -204,7 +174,7 @@ def _color_changes(warnings: Sequence[WarningRecord]) -> int:
 def compute_metrics(
     rows: Sequence[TrajectoryRow],
     warnings: Sequence[WarningRecord],
-    verdict: OracleVerdict,
+    verdict: OracleResult,
     info: RunInfo,
     settings: MetricsSettings | None = None,
 ) -> dict[str, Any]:
@@ -217,13 +187,12 @@ def compute_metrics(
     if bad:
         raise ValueError(f"run {info.scenario}: warning value not finite at t_s={bad[0]}")
 
-    min_headway, min_ttc = _lead_metrics(rows, settings)
-    stop_gap = _stop(rows, settings)
     warned = [w for w in warnings if w.value >= settings.yellow_from]
     with_spat = [w for w in warnings if w.spat_stamp_s is not None]
     first_warning_t = warned[0].t_s if warned else None
     first_spat_t = with_spat[0].t_s if with_spat else None
-    bar_event_t = _bar_event_t_s(rows, settings)
+    bar_events = [t for t in (verdict.crossed_bar_s, verdict.stop_t_s) if t is not None]
+    bar_event_t = min(bar_events) if bar_events else None
     spat_ages_ms = [1000.0 * (w.t_s - w.spat_stamp_s) for w in with_spat]  # type: ignore[operator]
 
     def diff(a: float | None, b: float | None) -> float | None:
@@ -238,14 +207,14 @@ def compute_metrics(
         "seed": info.seed,
         "steps": len(rows),
         "duration_s": _round(rows[-1].t_s - rows[0].t_s),
-        "red_light_violation": bool(verdict.red_light_violation),
-        "collision": bool(verdict.collision),
-        "stopped_before_bar": stop_gap is not None,
-        "stop_gap_m": _round(stop_gap),
-        "peak_decel_mps2": _round(max(0.0, -min(r.a_mps2 for r in rows))),
+        "red_light_violation": verdict.red_light_violation,
+        "collision": verdict.collision,
+        "stopped_before_bar": verdict.stopped_before_bar,
+        "stop_gap_m": _round(verdict.stop_gap_m),
+        "peak_decel_mps2": _round(max(0.0, verdict.peak_decel_mps2)),
         "peak_jerk_mps3": _round(_peak_jerk(rows)),
-        "min_time_headway_s": _round(min_headway),
-        "min_ttc_s": _round(min_ttc),
+        "min_time_headway_s": _round(verdict.min_time_headway_s),
+        "min_ttc_s": _round(_min_ttc_s(rows, settings)),
         "has_lead": any(r.has_lead for r in rows),
         "warning_count": len(warnings),
         "warning_max": _round(max(w.value for w in warnings)) if warnings else None,
@@ -283,47 +252,37 @@ def compute_timing(
     }
 
 
-Op = Literal["<=", "<", ">=", ">", "=="]
-_OPS = {
-    "<=": lambda v, lim: v <= lim,
-    "<": lambda v, lim: v < lim,
-    ">=": lambda v, lim: v >= lim,
-    ">": lambda v, lim: v > lim,
-    "==": lambda v, lim: v == lim,
-}
+def _lookup(metrics: Mapping[str, Any], dotted: str) -> tuple[bool, Any]:
+    """(found, value) of a metric name; dots reach into sub-objects (`timing.x`)."""
+    value: Any = metrics
+    for part in dotted.split("."):
+        if not isinstance(value, Mapping) or part not in value:
+            return False, None
+        value = value[part]
+    return True, value
 
 
-class AcceptanceCheck(BaseModel):
-    """One pass/fail check on a metric: `metric op limit`. A null metric fails the check."""
+def evaluate_acceptance(metrics: Mapping[str, Any], checks: Sequence[Check]) -> dict[str, Any]:
+    """The `acceptance` object: every check with its value, and whether all passed.
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    name: str
-    metric: str
-    op: Op
-    limit: bool | float
-
-
-def evaluate_acceptance(
-    metrics: Mapping[str, Any], checks: Sequence[AcceptanceCheck]
-) -> dict[str, Any]:
-    """The `acceptance` object: every check with its value, and whether all passed."""
+    A check fails when its metric is null (not applicable counts as not shown) or unknown;
+    an unknown name also gets an `error` naming it, so a typo in a scenario file shows in
+    metrics.json instead of aborting the run after it has been run.
+    """
     results: list[dict[str, Any]] = []
     for check in checks:
-        if check.metric not in metrics:
-            raise ValueError(f"acceptance check {check.name!r}: no metric {check.metric!r}")
-        value = metrics[check.metric]
-        passed = value is not None and bool(_OPS[check.op](value, check.limit))
-        results.append(
-            {
-                "name": check.name,
-                "metric": check.metric,
-                "op": check.op,
-                "value": value,
-                "limit": check.limit,
-                "passed": passed,
-            }
-        )
+        found, value = _lookup(metrics, check.metric)
+        result: dict[str, Any] = {
+            "name": check.name,
+            "metric": check.metric,
+            "op": check.op,
+            "value": value,
+            "limit": check.limit,
+            "passed": found and value is not None and check.passes(value),
+        }
+        if not found:
+            result["error"] = f"no metric {check.metric!r} in metrics.json"
+        results.append(result)
     return {"passed": all(r["passed"] for r in results), "checks": results}
 
 

@@ -22,9 +22,7 @@ from rich.table import Table
 
 from hil.figures import FigureSeries, plot_four_panel
 from hil.metrics import (
-    AcceptanceCheck,
     MetricsSettings,
-    OracleVerdict,
     RunInfo,
     WarningRecord,
     compute_metrics,
@@ -33,6 +31,8 @@ from hil.metrics import (
     evaluate_acceptance,
     write_json,
 )
+from hil.oracle import OracleResult
+from hil.scenarios.model import Check
 from hil.suite import (
     BASELINE,
     PROPOSED,
@@ -50,9 +50,9 @@ def finish_run(
     out_dir: Path,
     rows: Sequence[TrajectoryRow],
     warnings: Sequence[WarningRecord],
-    verdict: OracleVerdict,
+    verdict: OracleResult,
     info: RunInfo,
-    checks: Sequence[AcceptanceCheck],
+    checks: Sequence[Check],
     settings: MetricsSettings | None = None,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),

@@ -21,6 +21,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO
 
+from hil.oracle import StepQuantities
+
 SIGNAL_STATES = ("G", "Y", "R")
 
 # Column name -> decimals; None marks a text column. The order is the file's column order.
@@ -71,6 +73,24 @@ class TrajectoryRow:
         if self.lead_x_m is None:
             return None
         return self.lead_x_m - self.x_m
+
+
+def row_from_step(step: StepQuantities, u: float | None, color: str | None) -> TrajectoryRow:
+    """The trajectory row of one step the oracle judged, with the warning shown at it."""
+    if step.x_m is None:
+        raise TrajectoryFormatError(f"t_s={step.t_s}: the ego is off its approach route (no x)")
+    lead = step.lead_gap_m is not None and step.lead_speed_mps is not None
+    return TrajectoryRow(
+        t_s=step.t_s,
+        x_m=step.x_m,
+        v_mps=step.speed_mps,
+        a_mps2=step.accel_mps2,
+        signal=str(step.signal),
+        u=u,
+        color=color,
+        lead_x_m=step.x_m + step.lead_gap_m if lead else None,  # type: ignore[operator]
+        lead_v_mps=step.lead_speed_mps if lead else None,
+    )
 
 
 def format_float(value: float, decimals: int) -> str:

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 from pydantic import ValidationError
 
 from hil.metrics import (
-    AcceptanceCheck,
     MetricsSettings,
     RunInfo,
     WarningRecord,
@@ -21,8 +20,11 @@ from hil.metrics import (
     read_metrics,
     write_json,
 )
+from hil.oracle import Oracle, OracleResult
+from hil.scenarios.model import Check
+from hil.sumo_sim import LeadTruth, Truth, VehicleTruth
 from hil.trajectory import TrajectoryRow
-from rlrws.core.types import WarningOutput, WarningStatus
+from rlrws.core.types import Phase, WarningOutput, WarningStatus
 
 ISSUE_KEYS = {
     "scenario", "warner", "driver", "mode", "seed", "red_light_violation", "collision",
@@ -33,10 +35,26 @@ ISSUE_KEYS = {
 }  # fmt: skip
 
 
-@dataclass(frozen=True)
-class Verdict:
-    red_light_violation: bool = False
-    collision: bool = False
+def _judge(rows: list[TrajectoryRow]) -> OracleResult:
+    """The real oracle's verdict on the rows, fed as SUMO truth."""
+    oracle = Oracle()
+    for r in rows:
+        ego = VehicleTruth("ego", "ego", True, 45.0, -93.0, 0.0, r.v_mps, r.a_mps2,
+                           "s_in_0", 0.0, r.x_m, 5.0)  # fmt: skip
+        lead = None
+        if r.lead_x_m is not None and r.lead_v_mps is not None:
+            lead = LeadTruth("lead1", r.lead_x_m - r.x_m, r.lead_v_mps)
+        oracle.update(Truth(r.t_s, "", ego, Phase(r.signal), lead, (ego,), {}, 0))
+    return oracle.result()
+
+
+def _metrics(
+    rows: list[TrajectoryRow],
+    warnings: list[WarningRecord] | None = None,
+    info: RunInfo | None = None,
+    settings: MetricsSettings | None = None,
+) -> dict[str, Any]:
+    return compute_metrics(rows, warnings or [], _judge(rows), info or INFO, settings)
 
 
 def _braking_rows(lead: bool = False) -> list[TrajectoryRow]:
@@ -64,7 +82,7 @@ INFO = RunInfo("single-red", "rlrws", "compliant", "lockstep", 7)
 
 def test_issue_keys_present_and_kinematics() -> None:
     rows = _braking_rows()
-    m = compute_metrics(rows, [], Verdict(), INFO)
+    m = _metrics(rows, [])
     assert set(m) >= ISSUE_KEYS
     assert m["peak_decel_mps2"] == pytest.approx(2.0)
     # jerk: 0 -> -2 m/s^2 in one 0.1 s step
@@ -77,15 +95,17 @@ def test_issue_keys_present_and_kinematics() -> None:
 
 
 def test_never_slowing_ego_has_zero_decel_and_no_stop() -> None:
-    rows = [TrajectoryRow(k * 0.1, -10.0 + 2.0 * k, 20.0, 0.5, "G") for k in range(20)]
-    m = compute_metrics(rows, [], Verdict(red_light_violation=True), INFO)
+    rows = [TrajectoryRow(k * 0.1, -10.0 + 2.0 * k, 20.0, 0.5, "R") for k in range(20)]
+    m = _metrics(rows, [])
     assert m["peak_decel_mps2"] == 0.0
     assert m["stopped_before_bar"] is False and m["stop_gap_m"] is None
     assert m["red_light_violation"] is True
+    on_green = [TrajectoryRow(r.t_s, r.x_m, r.v_mps, r.a_mps2, "G") for r in rows]
+    assert _metrics(on_green)["red_light_violation"] is False
 
 
 def test_headway_and_ttc_with_a_lead() -> None:
-    m = compute_metrics(_braking_rows(lead=True), [], Verdict(), INFO)
+    m = _metrics(_braking_rows(lead=True), [])
     # gap 30 m at 20 m/s (t < 1 s): headway 1.5 s, TTC 30 / 10 = 3 s; both only grow later
     assert m["min_time_headway_s"] == pytest.approx(1.5)
     assert m["min_ttc_s"] == pytest.approx(3.0)
@@ -100,7 +120,7 @@ def test_warning_metrics() -> None:
         _warning(3.0, 70.0, "red", stamp=2.8),
         _warning(4.0, 40.0, "yellow", stamp=3.9),
     ]
-    m = compute_metrics(_braking_rows(), list(reversed(warnings)), Verdict(), INFO)
+    m = _metrics(_braking_rows(), list(reversed(warnings)))
     assert m["warning_max"] == 70.0
     assert m["warning_color_changes"] == 3
     assert m["first_warning_t_s"] == 2.0
@@ -115,17 +135,17 @@ def test_warning_metrics() -> None:
 
 def test_bar_arrival_is_the_reference_when_the_ego_does_not_stop() -> None:
     rows = [TrajectoryRow(k * 0.1, -20.0 + 2.0 * k, 20.0, 0.0, "R") for k in range(20)]
-    m = compute_metrics(rows, [_warning(0.5, 100.0, "red", 0.4)], Verdict(True), INFO)
+    m = _metrics(rows, [_warning(0.5, 100.0, "red", 0.4)])
     assert m["first_warning_lead_s"] == pytest.approx(0.5)  # x reaches 0 at t = 1.0
 
 
 def test_lockstep_metrics_hold_no_timing_realtime_do() -> None:
     warnings = [_warning(float(k), 20.0, "yellow", k - 0.1) for k in range(5)]
-    lock = compute_metrics(_braking_rows(), warnings, Verdict(), INFO)
+    lock = _metrics(_braking_rows(), warnings)
     assert lock["cycle_ms_p50"] is None and lock["deadline_misses"] is None
     rt_info = RunInfo("single-red", "rlrws", "compliant", "realtime", 7)
     settings = MetricsSettings(cycle_deadline_ms=7.5)
-    rt = compute_metrics(_braking_rows(), warnings, Verdict(), rt_info, settings)
+    rt = _metrics(_braking_rows(), warnings, rt_info, settings)
     assert rt["cycle_ms_p50"] == pytest.approx(7.0)
     assert rt["deadline_misses"] == 2  # 8 and 9 ms
     timing = compute_timing(warnings, settings)
@@ -136,7 +156,7 @@ def test_lockstep_metrics_hold_no_timing_realtime_do() -> None:
 def test_metrics_json_is_deterministic_and_sorted(tmp_path: Path) -> None:
     def once(name: str) -> bytes:
         warnings = [_warning(1.0 / 3.0, 33.333333333, "yellow", 0.1)]
-        m = compute_metrics(_braking_rows(lead=True), warnings, Verdict(), INFO)
+        m = _metrics(_braking_rows(lead=True), warnings)
         write_json(tmp_path / name, m)
         return (tmp_path / name).read_bytes()
 
@@ -150,9 +170,9 @@ def test_metrics_json_is_deterministic_and_sorted(tmp_path: Path) -> None:
 
 def test_bad_inputs_give_clear_errors(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="no rows"):
-        compute_metrics([], [], Verdict(), INFO)
+        compute_metrics([], [], _judge(_braking_rows()), INFO)
     with pytest.raises(ValueError, match="warning value not finite at t_s=1.0"):
-        compute_metrics(_braking_rows(), [_warning(1.0, float("nan"), "?")], Verdict(), INFO)
+        _metrics(_braking_rows(), [_warning(1.0, float("nan"), "?")])
     with pytest.raises(ValueError, match="JSON cannot carry"):
         dumps_json({"x": float("inf")})
     with pytest.raises(ValueError, match="no such metrics file"):
@@ -165,19 +185,40 @@ def test_bad_inputs_give_clear_errors(tmp_path: Path) -> None:
 
 
 def test_acceptance() -> None:
-    m = compute_metrics(_braking_rows(), [], Verdict(), INFO)
+    m = _metrics(_braking_rows(), [])
+    m["timing"] = {"cycle_ms_p99": 12.0}
     checks = [
-        AcceptanceCheck(name="no violation", metric="red_light_violation", op="==", limit=False),
-        AcceptanceCheck(name="gentle", metric="peak_decel_mps2", op="<=", limit=1.25),
-        AcceptanceCheck(name="headway", metric="min_time_headway_s", op=">", limit=1.0),
+        Check(name="no violation", metric="red_light_violation", op="==", limit=False),
+        Check(name="gentle", metric="peak_decel_mps2", op="<=", limit=1.25),
+        Check(name="headway", metric="min_time_headway_s", op=">", limit=1.0),
+        Check(name="fast", metric="timing.cycle_ms_p99", op="<", limit=50.0),
     ]
     acc = evaluate_acceptance(m, checks)
-    assert [c["passed"] for c in acc["checks"]] == [True, False, False]
+    assert [c["passed"] for c in acc["checks"]] == [True, False, False, True]
     assert acc["checks"][1]["value"] == 2.0 and acc["checks"][1]["limit"] == 1.25
+    assert acc["checks"][2]["value"] is None  # no lead: not applicable, not shown
     assert acc["passed"] is False
     assert evaluate_acceptance(m, checks[:1])["passed"] is True
-    with pytest.raises(ValueError, match="no metric 'nope'"):
-        evaluate_acceptance(m, [AcceptanceCheck(name="x", metric="nope", op="<", limit=1.0)])
+
+
+def test_unknown_metric_fails_its_check_with_the_name() -> None:
+    m = _metrics(_braking_rows(), [])
+    acc = evaluate_acceptance(m, [Check(name="x", metric="violation", op="==", limit=False)])
+    assert acc["passed"] is False
+    assert acc["checks"][0]["error"] == "no metric 'violation' in metrics.json"
+
+
+def test_every_builtin_scenario_check_names_a_metric() -> None:
+    from hil.scenarios.loader import BUILTIN_SCENARIOS, load_scenario
+
+    m = _metrics(_braking_rows(lead=True), [])
+    unknown = {
+        (name, c.metric)
+        for name in BUILTIN_SCENARIOS
+        for c in load_scenario(name).acceptance
+        if "error" in evaluate_acceptance(m, [c])["checks"][0]
+    }
+    assert not unknown, f"scenario checks name metrics that metrics.json does not have: {unknown}"
 
 
 def test_record_from_warning_output() -> None:
@@ -213,5 +254,5 @@ def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:
     ]
     timing = compute_timing(warnings)
     assert timing["cycles"] == 2 and timing["cycle_ms_p50"] == 15.0
-    m = compute_metrics(_braking_rows(), warnings, Verdict(), INFO)
+    m = _metrics(_braking_rows(), warnings)
     assert m["warning_color_changes"] == 0

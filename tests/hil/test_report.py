@@ -18,13 +18,13 @@ import pytest
 from rich.console import Console
 
 from hil.metrics import (
-    AcceptanceCheck,
     RunInfo,
     WarningRecord,
     compute_metrics,
     evaluate_acceptance,
     write_json,
 )
+from hil.oracle import OracleResult, Violation
 from hil.report import (
     ReproductionSettings,
     SuiteResult,
@@ -33,6 +33,7 @@ from hil.report import (
     junit_tree,
     render_markdown,
 )
+from hil.scenarios.model import Check
 from hil.suite import (
     BASELINE,
     PROPOSED,
@@ -44,10 +45,11 @@ from hil.suite import (
     run_matrix,
 )
 from hil.trajectory import TrajectoryRow, write_trajectory
+from rlrws.core.types import Phase
 
 NAMES = ("single-red", "single-green-to-red", "platoon-green-to-red", "single-ignore")
 CHECKS = [
-    AcceptanceCheck(name="no violation", metric="red_light_violation", op="==", limit=False),
+    Check(name="no violation", metric="red_light_violation", op="==", limit=False),
 ]
 
 
@@ -56,10 +58,24 @@ class Scenario:
     name: str
 
 
-@dataclass(frozen=True)
-class Verdict:
-    red_light_violation: bool
-    collision: bool = False
+def _verdict(rows: list[TrajectoryRow], run_red: bool) -> OracleResult:
+    """What the oracle says of the fake's kinematics (the fake knows what it drove)."""
+    stop = next((r for r in rows if r.v_mps < 0.1), None)
+    gaps = [r.gap_m() for r in rows if r.gap_m() is not None]
+    return OracleResult(
+        violation=Violation(5.0, 20.0, Phase.RED) if run_red else None,
+        collisions=(),
+        stopped_before_bar=stop is not None,
+        stop_gap_m=-stop.x_m if stop else None,
+        stop_t_s=stop.t_s if stop else None,
+        crossed_bar_s=5.0 if run_red else None,
+        crossing_signal=Phase.RED if run_red else None,
+        crossing_speed_mps=20.0 if run_red else None,
+        peak_decel_mps2=max(-r.a_mps2 for r in rows),
+        min_time_headway_s=min(gaps) / 20.0 if gaps else None,  # type: ignore[type-var]
+        min_gap_m=min(gaps) if gaps else None,  # type: ignore[type-var]
+        steps=len(rows),
+    )
 
 
 @dataclass(frozen=True)
@@ -125,7 +141,7 @@ class FakeRig:
             "ignore-until" if scenario.name == "single-ignore" else "compliant"
         )
         info = RunInfo(scenario.name, warner, driver_name, "lockstep", seed)  # type: ignore[arg-type]
-        metrics = compute_metrics(rows, warnings, Verdict(run_red), info)
+        metrics = compute_metrics(rows, warnings, _verdict(rows, run_red), info)
         metrics["acceptance"] = evaluate_acceptance(metrics, [] if run_red else CHECKS)
         write_trajectory(out_dir / "trajectory.csv", rows)
         write_json(out_dir / "metrics.json", metrics)
@@ -277,7 +293,7 @@ def test_finish_run_writes_deterministic_metrics_timing_and_figure(tmp_path: Pat
         ]
         info = RunInfo("single-red", "rlrws", "compliant", "lockstep", 1)
         write_trajectory(out / "trajectory.csv", rows)
-        metrics = finish_run(out, rows, warnings, Verdict(False), info, CHECKS)
+        metrics = finish_run(out, rows, warnings, _verdict(rows, False), info, CHECKS)
         assert metrics["acceptance"]["passed"] is True
         assert (out / "figure.png").is_file()
         return (out / "trajectory.csv").read_bytes() + (out / "metrics.json").read_bytes()

@@ -98,3 +98,18 @@ def test_reader_names_what_is_wrong(tmp_path: Path, content: str, message: str) 
 def test_reader_missing_file(tmp_path: Path) -> None:
     with pytest.raises(TrajectoryFormatError, match="no such trajectory file"):
         read_trajectory(tmp_path / "nope.csv")
+
+
+def test_row_from_oracle_step() -> None:
+    from hil.oracle import StepQuantities
+    from hil.trajectory import row_from_step
+    from rlrws.core.types import Phase
+
+    step = StepQuantities(2.5, -40.0, 12.0, -1.0, Phase.YELLOW, "lead1", 18.5, 11.0, 1.54)
+    row = row_from_step(step, u=25.0, color="yellow")
+    assert row == TrajectoryRow(2.5, -40.0, 12.0, -1.0, "Y", 25.0, "yellow", -21.5, 11.0)
+    alone = StepQuantities(2.5, -40.0, 12.0, -1.0, Phase.RED, None, None, None, None)
+    assert row_from_step(alone, None, None).lead_x_m is None
+    off_route = StepQuantities(2.5, None, 12.0, 0.0, Phase.GREEN, None, None, None, None)
+    with pytest.raises(TrajectoryFormatError, match="off its approach route"):
+        row_from_step(off_route, None, None)

@@ -1,0 +1,189 @@
+"""rlrws-hil command line: arguments, exit codes and messages, with a fake rig run_fn."""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rich.console import Console
+
+from hil import cli
+from hil.scenarios.loader import BUILTIN_SCENARIOS
+
+
+@dataclass
+class Result:
+    ok: bool
+    error: str | None
+    metrics: dict[str, Any]
+    out_dir: Path
+
+
+@dataclass
+class FakeRun:
+    """Records the call; returns a fixed outcome (the rig is tested with the rig)."""
+
+    ok: bool = True
+    error: str | None = None
+    accepted: bool = True
+    calls: list[dict[str, Any]] = field(default_factory=list)
+
+    def __call__(self, scenario: Any, **kwargs: Any) -> Result:
+        self.calls.append({"scenario": scenario.name, **kwargs})
+        check = {"name": "no violation", "value": False, "limit": False, "passed": self.accepted}
+        metrics = {
+            "driver": kwargs["driver"] or "compliant",
+            "peak_decel_mps2": 1.1,
+            "acceptance": {"passed": self.accepted, "checks": [check]},
+        }
+        return Result(self.ok, self.error, metrics, kwargs["out_dir"])
+
+
+def _console() -> tuple[Console, io.StringIO]:
+    buf = io.StringIO()
+    return Console(file=buf, width=160), buf
+
+
+def test_run_passes_options_to_the_rig(tmp_path: Path) -> None:
+    fake, (console, buf) = FakeRun(), _console()
+    argv = ["run", "single-red", "--warner", "baseline", "--driver", "partial",
+            "--mode", "realtime", "--seed", "4", "--out", str(tmp_path)]  # fmt: skip
+    assert cli.main(argv, run_fn=fake, console=console) == 0
+    assert fake.calls == [
+        {"scenario": "single-red", "warner": "baseline", "driver": "partial",
+         "mode": "realtime", "seed": 4, "out_dir": tmp_path}
+    ]  # fmt: skip
+    text = buf.getvalue()
+    assert "peak_decel_mps2" in text and "1.1" in text and "accepted" in text
+
+
+def test_run_defaults_come_from_the_scenario(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    fake, (console, _) = FakeRun(), _console()
+    assert cli.main(["run", "single-red"], run_fn=fake, console=console) == 0
+    call = fake.calls[0]
+    assert call["warner"] == "rlrws" and call["driver"] is None and call["seed"] is None
+    assert call["mode"] == "lockstep" and call["out_dir"] == Path("out") / "single-red"
+
+
+def test_unknown_scenario_exits_2_with_the_names(capsys: pytest.CaptureFixture[str]) -> None:
+    fake, (console, _) = FakeRun(), _console()
+    assert cli.main(["run", "no-such-scenario"], run_fn=fake, console=console) == 2
+    err = capsys.readouterr().err
+    assert "unknown scenario 'no-such-scenario'" in err
+    assert all(name in err for name in BUILTIN_SCENARIOS)
+    assert not fake.calls
+
+
+def test_bad_scenario_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \n")
+    fake, (console, _) = FakeRun(), _console()
+    assert cli.main(["run", str(bad)], run_fn=fake, console=console) == 2
+    assert "bad.toml" in capsys.readouterr().err
+    assert cli.main(["run", str(tmp_path / "missing.toml")], run_fn=fake, console=console) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_a_dead_warner_fails_the_run_with_its_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = FakeRun(ok=False, error="rlrws-warner exited with code -9 at t=3.2 s")
+    console, _ = _console()
+    assert (
+        cli.main(["run", "single-red", "--out", str(tmp_path)], run_fn=fake, console=console) == 1
+    )
+    assert "rlrws-warner exited with code -9 at t=3.2 s" in capsys.readouterr().err
+
+    def raising(*_a: Any, **_k: Any) -> Result:
+        raise TimeoutError("no ack from rlrws-warner for T=1.0 within 5 s")
+
+    assert (
+        cli.main(["run", "single-red", "--out", str(tmp_path)], run_fn=raising, console=console)
+        == 1
+    )
+    assert "TimeoutError: no ack from rlrws-warner" in capsys.readouterr().err
+
+
+def test_rejected_run_exits_1(tmp_path: Path) -> None:
+    console, buf = _console()
+    fake = FakeRun(accepted=False)
+    assert (
+        cli.main(["run", "single-red", "--out", str(tmp_path)], run_fn=fake, console=console) == 1
+    )
+    assert "not accepted" in buf.getvalue()
+
+
+def test_bad_arguments_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "single-red", "--warner", "magic"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'magic'" in capsys.readouterr().err
+
+
+def test_suite_runs_the_selected_scenarios_and_writes_junit(tmp_path: Path) -> None:
+    fake, (console, buf) = FakeRun(), _console()
+    junit = tmp_path / "junit.xml"
+    argv = [
+        "suite",
+        "--out",
+        str(tmp_path / "s"),
+        "--junit",
+        str(junit),
+        "--scenario",
+        "single-red",
+    ]
+    code = cli.main(argv, run_fn=fake, console=console)
+    # single-red: proposed, baseline, sumo-default and the red-runner run
+    assert [(c["warner"], c["driver"]) for c in fake.calls] == [
+        ("rlrws", None), ("baseline", None), ("none", "sumo-default"), ("rlrws", "red-runner"),
+    ]  # fmt: skip
+    assert code == 1  # the fake's metrics cannot meet the reproduction targets
+    assert junit.is_file() and (tmp_path / "s" / "report.md").is_file()
+    assert "reproduction targets" in buf.getvalue()
+
+
+def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    module = tmp_path / "fake_bench_mod.py"
+    module.write_text(
+        "def good():\n    return {'p50_ms': 1.25, 'nested': {'n': 3}}\n"
+        "def bad():\n    raise RuntimeError('bus did not start')\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(
+        cli,
+        "BENCHES",
+        (
+            ("good", "fake_bench_mod", "good"),
+            ("bad", "fake_bench_mod", "bad"),
+            ("absent", "no_such_bench_module", "run"),
+            ("nofn", "fake_bench_mod", "missing"),
+        ),
+    )
+    console, buf = _console()
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--json", str(out)], console=console) == 1  # one bench errored
+    data = json.loads(out.read_text())
+    benches = data["benches"]
+    assert benches["good"] == {"status": "ok", "results": {"p50_ms": 1.25, "nested": {"n": 3}}}
+    assert benches["bad"]["status"] == "error" and "bus did not start" in benches["bad"]["reason"]
+    assert benches["absent"] == {
+        "status": "skipped",
+        "reason": "no_such_bench_module does not exist",
+    }
+    assert benches["nofn"]["status"] == "skipped"
+    assert "good.nested.n" in buf.getvalue()
+
+
+def test_help_lists_the_commands(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert all(cmd in out for cmd in ("run", "suite", "bench"))
