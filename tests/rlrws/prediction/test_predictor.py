@@ -116,7 +116,7 @@ def test_lead_sigma_grows_from_the_filter_uncertainty() -> None:
     unseen = lead_std([])
     seen = lead_std([0.0, 0.0, 0.0, 0.0, 0.0])
     assert unseen[0] == 0.0 and unseen[-1] > 0.3  # measured now, uncertain later
-    assert unseen[10] > unseen[1] > 0.0
+    assert unseen[10] > unseen[2] > 0.0  # x[1] = x[0] + dt v_measured: std 0 too
     assert seen[-1] < 0.8 * unseen[-1]
 
 
