@@ -39,7 +39,18 @@ def split_frame(data: bytes) -> tuple[int, bytes]:
         raise DecodeError(
             "MessageFrame", f"payload of {len(data)} bytes exceeds {MAX_FRAME_BYTES} bytes"
         )
-    frame = decode_type("MessageFrame", bytes(data))
+    try:
+        frame = decode_type("MessageFrame", bytes(data))
+    except DecodeError as exc:
+        # The messageId sits in the first two bytes (after the extension bit): name the
+        # message in the error even when the frame around it is cut short.
+        peeked = ((data[0] & 0x7F) << 8 | data[1]) if len(data) >= 2 else None
+        name = None
+        if peeked is not None:
+            name = MESSAGE_TYPES.get(peeked) or OTHER_MESSAGE_NAMES.get(peeked)
+        if name is None:
+            raise
+        raise DecodeError(name, f"bad MessageFrame (messageId {peeked}): {exc.reason}") from exc
     return frame["messageId"], frame["value"]
 
 
