@@ -17,7 +17,7 @@ import asn1tools
 from rlrws.j2735.constraints import Checker, build_checker
 from rlrws.j2735.errors import DecodeError, EncodeError
 
-SCHEMA_PATH = Path(__file__).with_name("asn") / "rlrws-j2735.asn"
+SCHEMA_PATH = Path(__file__).with_name("rlrws-j2735.asn")
 
 #: Supported messageIds and the ASN.1 type each MessageFrame.value holds.
 MESSAGE_TYPES: dict[int, str] = {18: "MapData", 19: "SPAT", 20: "BasicSafetyMessage"}
