@@ -1,24 +1,29 @@
 """UKF over the cell densities and speeds of the window, built on filterpy.
 
-State x = [rho_0 .. rho_{N-1}, v_0 .. v_{N-1}] (veh/m, m/s), dimension n = 2N = 50 with the
-paper's 500 m window of 20 m cells.
+State x = [rho_0 .. rho_{N-1}, v_0 .. v_{N-1}] (veh/m, m/s), dimension n = 2N: 52 with the
+paper's 500 m of 20 m cells ahead of the ego plus the cell behind it (see `predictor`).
 
 Sigma points. filterpy's `MerweScaledSigmaPoints` with alpha = 1, beta = 0 and kappa >= 0
-(default 0). Its weights are W0 = kappa / (n + kappa) and Wi = 1 / (2 (n + kappa)): at n = 50
-and kappa = 0 the centre weight is 0 and the 100 others are 0.01. Why not the alternatives:
+(default 0). Its weights are W0 = kappa / (n + kappa) and Wi = 1 / (2 (n + kappa)): at n = 52
+and kappa = 0 the centre weight is 0 and the 104 others are 1/104 (0.01 at n = 50): a plain
+equally weighted sample, Wc = Wm. Why not the alternatives:
 
 - Merwe with the textbook alpha = 1e-3 puts lambda = alpha^2 (n + kappa) - n ~ -n, so
   W0 = lambda / (n + lambda) ~ -1e6 with Wi ~ +1e4: the mean and covariance become
   differences of huge numbers, and any nonlinearity (here the clipping to the physical range
   and the kinks of the fundamental diagram) is amplified a millionfold into P.
-- Julier's kappa = 3 - n = -47 gives W0 = -15.7: still a negative centre weight, so P can
+- Julier's kappa = 3 - n (-47 at n = 50) gives W0 = (3 - n)/3 = -15.7: still a negative centre
+  weight (so kappa < 0 is rejected by the settings), and P can
   lose positive definiteness whenever the centre point moves differently from the others.
 - With every weight >= 0 the predicted covariance is a weighted sum of outer products plus Q,
   hence positive definite by construction, and the predicted mean is a convex combination of
   propagated sigma points. Since the transition maps every point into the physical box
   (0 <= rho <= rho_jam, 0 <= v <= v0), the predicted mean is physical too, without touching P.
   The price is the spread: points sit at sqrt(n + kappa) ~ 7 standard deviations, which the
-  box clipping handles; that is the cost of sane weights in 50 dimensions.
+  box clipping handles; that is the cost of sane weights in 50 dimensions. One consequence:
+  a mean on a bound (free-flow speed v0) loses the half of its spread beyond the bound at each
+  step, so the filter is more confident at free flow than a Gaussian would be; the process
+  noise keeps that variance from collapsing.
 - The symmetric 2n+1 set is preferred to Julier's simplex set (n+1 points): the extra 50
   points cost little since one NumPy call advances all points, and the symmetric set has no
   spurious third moment.

@@ -112,3 +112,10 @@ def test_covariance_stays_spd_and_state_physical_over_a_long_run() -> None:
             np.testing.assert_array_equal(cov, cov.T)
             assert np.linalg.eigvalsh(cov).min() > 0.0
             assert np.all(np.isfinite(cov))
+
+
+def test_the_predictors_filter_uses_the_non_negative_weights() -> None:
+    kf = TrafficPredictor()._ukf.kf
+    assert kf.x.shape == (52,)  # 26 cells: the cell behind the ego and 500 m ahead
+    assert np.all(kf.Wm >= 0.0) and np.all(kf.Wc >= 0.0)
+    assert kf.Wm.max() == np.float64(1.0 / 104.0)
