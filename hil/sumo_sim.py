@@ -304,7 +304,6 @@ class SumoWorld:
             "--additional-files", str(self._add_file),
             "--step-length", str(STEP_S),
             "--seed", str(self.scenario.seed),
-            "--end", str(self.scenario.duration_s + 1.0),
             "--collision.action", "warn",
             "--collision.check-junctions", "true",
             "--collision.mingap-factor", "0",

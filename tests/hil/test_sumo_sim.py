@@ -168,3 +168,19 @@ def test_second_world_and_bad_placement_are_refused(build_dir: Path, tmp_path: P
         pytest.raises(SumoWorldError, match="could not insert"),
     ):
         world.step()
+
+
+def _trace(sc: Scenario, out_dir: Path, build_dir: Path) -> list[str]:
+    with SumoWorld(sc, out_dir, build_dir=build_dir) as world:
+        out = []
+        while world.time_s < 30.0 - 1e-9:
+            out.append(json.dumps(world.step().vehicles_json(), sort_keys=True))
+            world.apply_ego_accel(None)
+    return out
+
+
+def test_same_seed_same_truth_other_seed_other_truth(build_dir: Path, tmp_path: Path) -> None:
+    sc = load_scenario("road-red-queue")  # the unknown drivers dawdle (Krauss sigma 0.5)
+    first = _trace(sc, tmp_path / "a", build_dir)
+    assert _trace(sc, tmp_path / "b", build_dir) == first
+    assert _trace(_variant(sc, seed=sc.seed + 1), tmp_path / "c", build_dir) != first
