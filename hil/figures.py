@@ -19,6 +19,7 @@ from hil.trajectory import TrajectoryRow
 from rlrws.params import ColorBands
 
 SIGNAL_COLORS = {"G": "tab:green", "Y": "gold", "R": "tab:red"}
+SPACE_TIME_BEYOND_M = 100.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,15 +52,18 @@ def _space_time(ax: Axes, series: Sequence[FigureSeries]) -> None:
     signal_rows = next((s.rows for s in series if s.rows), ())
     for start, end, state in signal_spans(signal_rows):
         ax.hlines(0.0, start, end, colors=SIGNAL_COLORS[state], linewidth=6)
-    for s in series:
-        if not s.kinematics:
-            continue
+    drawn = [s for s in series if s.kinematics and s.rows]
+    for s in drawn:
         t = [r.t_s for r in s.rows]
         ax.plot(t, [r.x_m for r in s.rows], color=s.color, label=s.label)
         if s.show_lead:
             lead = [(r.t_s, r.lead_x_m) for r in s.rows if r.lead_x_m is not None]
             if lead:
                 ax.plot(*zip(*lead, strict=True), color="black", linestyle="--", label="lead")
+    if drawn:
+        # the ego's side of the bar; a lead far beyond it would squash the approach
+        ego_x = [r.x_m for s in drawn for r in s.rows]
+        ax.set_ylim(min(ego_x) - 20.0, max(max(ego_x), 0.0) + SPACE_TIME_BEYOND_M)
     ax.set_ylabel("position to stop bar (m)")
 
 
@@ -96,9 +100,10 @@ def plot_four_panel(series: Sequence[FigureSeries], out_path: Path, title: str) 
     axes[3].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
-    for ax in (axes[0], axes[3]):
+    # the approach rises from the lower left to the bar at the top: the lower right is free
+    for ax, loc in ((axes[0], "lower right"), (axes[3], "upper left")):
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="best", fontsize="small")
+            ax.legend(loc=loc, fontsize="small")
     fig.suptitle(title)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path, dpi=100)
