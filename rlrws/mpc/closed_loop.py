@@ -18,6 +18,8 @@ from rlrws.mpc.driver_models import DriverModel, driver_model
 
 WarnFn = Callable[[float, VehicleState], float]
 """(now_s, ego) -> warning value."""
+StepFn = Callable[[float, VehicleState], None]
+"""(now_s, ego) called every simulation step before any warning (observations, timers)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +64,7 @@ def simulate(
     sim_dt_s: float = 0.1,
     driver: DriverModel | None = None,
     ignore_until_x_m: float | None = None,
+    on_step: StepFn | None = None,
 ) -> ClosedLoopTrace:
     """Integrate the ego; with `ignore_until_x_m` the driver keeps its speed until that point."""
     driver = driver or driver_model("linear")
@@ -71,6 +74,8 @@ def simulate(
     ts, xs, vs, accels, wt, wv = [], [], [], [], [], []
     for i in range(n):
         t = i * sim_dt_s
+        if on_step is not None:
+            on_step(t, VehicleState(t, x, v, a))
         if i % steps_per_warning == 0:
             u = warn(t, VehicleState(t, x, v, a))
             wt.append(t)

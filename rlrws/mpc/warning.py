@@ -143,13 +143,7 @@ class MpcWarner:
         path: str,
         solve_ms: float = 0.0,
     ) -> MpcResult:
-        prm = self.settings.params
-        if case.ego_stops:
-            room_m = max(X_TL_M - self.settings.stop_margin_m - ego.x_m, MIN_STOP_ROOM_M)
-            accel = -(ego.v_mps**2) / (2.0 * room_m)
-            value = warning_for_accel(self.driver, accel, ego.x_m, ego.v_mps, prm.u_min, prm.u_max)
-        else:
-            value = self._previous_value(now_s)
+        value = self.stop_value(ego) if case.ego_stops else self._previous_value(now_s)
         return MpcResult(
             ok=False,
             value=value,
@@ -160,6 +154,14 @@ class MpcWarner:
             case=case,
             reason=reason,
         )
+
+    def stop_value(self, ego: VehicleState) -> float:
+        """The warning whose braking (through the driver model) stops the ego at the stop
+        point: the safe value when there is no plan to trust."""
+        prm = self.settings.params
+        room_m = max(X_TL_M - self.settings.stop_margin_m - ego.x_m, MIN_STOP_ROOM_M)
+        accel = -(ego.v_mps**2) / (2.0 * room_m)
+        return warning_for_accel(self.driver, accel, ego.x_m, ego.v_mps, prm.u_min, prm.u_max)
 
     def _previous_value(self, now_s: float) -> float:
         """The previous plan's warning at now_s, 0 without a usable plan."""

@@ -1,0 +1,222 @@
+"""The warner core end to end: observations in, WarningOutput out, on the real prediction."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rlrws.core.types import (
+    Phase,
+    PhaseEvent,
+    SignalTiming,
+    VehicleState,
+    WarningOutput,
+    WarningStatus,
+)
+from rlrws.core.warner import Warner, WarnerSettings
+from rlrws.display import RED, warning_cue
+from rlrws.mpc.closed_loop import ClosedLoopTrace, simulate
+
+RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
+
+
+def _closed_loop(warner: Warner, ignore_until_x_m: float | None = None):
+    """Ego observed every 0.1 s, prediction every 0.2 s, warning every 1 s."""
+    outputs: list[WarningOutput] = []
+
+    def on_step(t: float, ego: VehicleState) -> None:
+        warner.observe_ego(ego)
+        if round(t * 10) % 2 == 0:
+            warner.predict(t)
+
+    def warn(t: float, ego: VehicleState) -> float:
+        outputs.append(warner.warn(t))
+        return outputs[-1].value
+
+    trace = simulate(warn, -250.0, 24.6, 40.0, ignore_until_x_m=ignore_until_x_m, on_step=on_step)
+    return trace, outputs
+
+
+def _warner(timing: SignalTiming | None = RED_LIGHT, **settings: object) -> Warner:
+    warner = Warner(WarnerSettings.model_validate(settings))
+    warner.observe_signal(timing)
+    return warner
+
+
+@pytest.fixture(scope="module")
+def follow() -> tuple[ClosedLoopTrace, list[WarningOutput]]:
+    return _closed_loop(_warner())
+
+
+def test_lone_car_on_red_stops_before_the_bar_with_gentle_braking(follow) -> None:
+    trace, outputs = follow
+    assert trace.x_m.max() < 0.0
+    assert trace.x_m[-1] > -5.0
+    assert trace.v_mps[-1] < 1e-3
+    assert trace.peak_decel_mps2() <= 1.25  # SUMO's Krauss ego brakes at 4.5 here
+    assert all(o.status is WarningStatus.OK for o in outputs)
+
+
+def test_outputs_carry_display_cue_plan_and_solver(follow) -> None:
+    _, outputs = follow
+    first = outputs[0]
+    cue = warning_cue(first.value)
+    assert (first.color, first.diameter) == (cue.color, cue.diameter)
+    assert first.advised_accel_mps2 == pytest.approx(-first.value / 20.0)
+    assert first.solver == "qpoases" and first.solve_ms > 0.0
+    assert len(first.plan_u) == 50 and len(first.plan_x_m) == 51
+    assert first.spat_stamp_s == 0.0
+    assert first.algorithm == "rlrws"
+
+
+def test_diagnostics_hold_the_prediction_and_the_mpc_case() -> None:
+    warner = _warner()
+    warner.observe_ego(VehicleState(0.0, -200.0, 20.0))
+    prediction = warner.predict(0.0)
+    assert prediction is not None
+    warner.warn(0.0)
+    diag = warner.diagnostics
+    assert diag.prediction is prediction
+    assert diag.mpc is not None and diag.mpc.case.ego_stops
+
+
+def test_driver_ignoring_the_warning_gets_a_growing_warning_that_turns_red() -> None:
+    _, outputs = _closed_loop(_warner(), ignore_until_x_m=-40.0)
+    approach = [o for o in outputs if o.status is WarningStatus.OK]
+    values = np.array([o.value for o in approach])
+    rising = values[: int(np.argmax(values)) + 1]
+    assert len(rising) >= 5 and np.all(np.diff(rising) > 0.0)
+    assert approach[0].color != RED
+    assert rising[-1] > 60.0 and approach[len(rising) - 1].color == RED
+
+
+def test_baseline_gives_a_step_warning() -> None:
+    timing = SignalTiming(
+        0.0,
+        (
+            PhaseEvent(Phase.GREEN, likely_end_s=4.0),
+            PhaseEvent(Phase.YELLOW, likely_end_s=7.0),
+            PhaseEvent(Phase.RED, likely_end_s=60.0),
+        ),
+    )
+    warner = _warner(timing, algorithm="baseline")
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))  # 5 s to the bar, 7 s left
+    calm = warner.warn(0.0)
+    warner.observe_ego(VehicleState(1.0, -200.0, 20.0))  # 10 s to the bar, 6 s left
+    warned = warner.warn(1.0)
+    assert (calm.value, calm.color, calm.status) == (0.0, "green", WarningStatus.OK)
+    assert (warned.value, warned.color) == (100.0, RED)
+    assert warned.advised_accel_mps2 == -3.0
+    assert warned.algorithm == "baseline" and warned.plan_u == ()
+
+
+@pytest.mark.parametrize(
+    ("ego", "status"),
+    [
+        (VehicleState(0.0, math.nan, 20.0), WarningStatus.INVALID_INPUT),
+        (VehicleState(0.0, -100.0, math.inf), WarningStatus.INVALID_INPUT),
+        (VehicleState(math.nan, -100.0, 20.0), WarningStatus.INVALID_INPUT),
+        (VehicleState(0.0, -100.0, -3.0), WarningStatus.INVALID_INPUT),
+        (VehicleState(0.0, 5.0, 10.0), WarningStatus.PASSED),
+        (VehicleState(0.0, 0.0, 0.0), WarningStatus.PASSED),
+    ],
+)
+def test_odd_ego_states_are_flagged(ego: VehicleState, status: WarningStatus) -> None:
+    warner = _warner()
+    warner.observe_ego(ego)
+    warner.predict(0.0)
+    out = warner.warn(0.0)
+    assert out.status is status
+    assert out.value == 0.0 and out.color == "green"
+
+
+def test_no_ego_yet_and_nan_time_are_flagged() -> None:
+    warner = _warner()
+    assert warner.warn(0.0).status is WarningStatus.INVALID_INPUT
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    assert warner.warn(math.nan).status is WarningStatus.INVALID_INPUT
+
+
+def test_stopped_ego_before_a_red_gets_a_plan() -> None:
+    warner = _warner()
+    warner.observe_ego(VehicleState(0.0, -30.0, 0.0))
+    warner.predict(0.0)
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.OK
+    assert math.isfinite(out.value) and out.value <= 10.0  # no braking needed standing still
+
+
+def test_no_spat_yet_is_flagged_not_a_silent_green() -> None:
+    warner = _warner(timing=None)
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.NO_SPAT
+    assert out.value == 0.0 and out.color == "green"
+
+
+@pytest.mark.parametrize(
+    "events",
+    [
+        (PhaseEvent(Phase.GREEN),),  # no end time at all
+        (PhaseEvent(Phase.GREEN, likely_end_s=math.nan),),
+        (PhaseEvent(Phase.UNKNOWN, likely_end_s=30.0),),
+        (PhaseEvent(Phase.RED, likely_end_s=-5.0),),  # every event already over
+        (),
+    ],
+)
+def test_spat_with_unknown_times_is_flagged(events: tuple[PhaseEvent, ...]) -> None:
+    warner = _warner(SignalTiming(0.0, events))
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.NO_SPAT
+    assert out.value == 0.0
+
+
+def test_red_of_unknown_end_is_flagged_but_still_advises_the_stop() -> None:
+    warner = _warner(SignalTiming(0.0, (PhaseEvent(Phase.RED),)))
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.NO_SPAT
+    assert out.value > 10.0  # 20 m/s, 97.5 m to the stop point: about 2 m/s^2
+
+
+def test_error_inside_the_algorithm_becomes_a_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
+    warner = _warner()
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("bug")
+
+    monkeypatch.setattr(warner._mpc, "solve", broken)
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.FALLBACK
+    assert out.value > 10.0
+    assert "bug" in warner.diagnostics.reason
+
+
+def test_connected_vehicles_older_than_a_second_are_dropped(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    warner = _warner()
+    seen: list[list[VehicleState]] = []
+    original = warner._predictor.update
+
+    def spy(now_s, ego, lead, connected, signal) -> None:
+        seen.append(list(connected))
+        original(now_s, ego, lead, connected, signal)
+
+    monkeypatch.setattr(warner._predictor, "update", spy)
+    fresh, stale = VehicleState(9.5, -50.0, 15.0), VehicleState(8.5, -80.0, 15.0)
+    warner.observe_ego(VehicleState(10.0, -150.0, 20.0))
+    warner.observe_connected((fresh, stale, VehicleState(10.0, math.nan, 1.0)))
+    warner.predict(10.0)
+    assert seen == [[fresh]]
+
+
+def test_settings_reject_unknown_keys_and_algorithms() -> None:
+    with pytest.raises(ValueError, match="extra"):
+        WarnerSettings.model_validate({"algo": "rlrws"})
+    with pytest.raises(ValueError, match="algorithm"):
+        WarnerSettings.model_validate({"algorithm": "magic"})
+    with pytest.raises(ValueError, match="qp_backend"):
+        WarnerSettings.model_validate({"mpc": {"qp_backend": "gurobi"}})
