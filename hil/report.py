@@ -298,7 +298,9 @@ def render_markdown(
     met = sum(t.passed for t in targets)
     passed = not failed_runs and met == len(targets)
     modes = sorted({o.spec.mode for o in outcomes})
-    seeds = sorted({str(o.spec.seed) for o in outcomes})
+    seeds = sorted(
+        {"each scenario's" if o.spec.seed is None else str(o.spec.seed) for o in outcomes}
+    )
     lines = [
         "# RLRWS HIL suite report",
         "",
