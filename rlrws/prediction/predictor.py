@@ -195,7 +195,7 @@ class TrafficPredictor:
         if (
             first is None
             or self._t_s is None
-            or not 0 <= now_s - self._t_s <= self.settings.max_gap_s
+            or not -0.5 * dt < now_s - self._t_s <= self.settings.max_gap_s
             or not 0.0 <= ego_x / p.cell_m - first < n
         ):
             # no estimate for this place and time: predict from the free-flow prior
@@ -203,7 +203,7 @@ class TrafficPredictor:
             x, cov, t_f = self._ukf.prior_x, np.diag(self._ukf.prior_var), now_s
         else:
             x, cov, t_f = self._ukf.x, self._ukf.P, self._t_s
-        lag = round((now_s - t_f) / dt)
+        lag = max(round((now_s - t_f) / dt), 0)
         x_start = first * p.cell_m
 
         has_lead = isinstance(lead, VehicleState) and lead.is_finite()
@@ -237,6 +237,7 @@ class TrafficPredictor:
             spd = vehicle_speed(v, veh_rows, veh_s)
             traj_rho[k], traj_v[k], traj_s[k], traj_spd[k] = rho, v, veh_s, spd
         veh_x = x_start + p.cell_m * traj_s
+        veh_x[0] = ego_x if not has_lead else (ego_x, lead_x, lead_x, lead_x)  # exact start
 
         return TrafficPrediction(
             t0_s=now_s,

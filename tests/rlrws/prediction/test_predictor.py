@@ -172,3 +172,15 @@ def test_odd_input_never_raises_and_non_finite_is_ignored() -> None:
     assert pred.lead_x_m is None
     with pytest.raises(ValueError, match="finite"):
         tp.predict(1e6, VehicleState(1e6, nan, 0.0), None, None)
+
+
+def test_step_at_update_times_uses_the_estimate_not_the_prior() -> None:
+    """Update times that do not add up exactly (0.1 + 0.2 != 0.3) must not lose the estimate."""
+    tp = TrafficPredictor()
+    t = 0.0
+    for _ in range(30):
+        t += 0.2  # accumulates rounding, as a real clock would
+        ego = VehicleState(t, -400.0, 0.0)  # stopped at the start of window cell 1: y = v_0
+        pred = tp.step(t, ego, None, [], None)
+    np.testing.assert_array_equal(pred.speed_mps[0], tp.state[1])
+    assert pred.speed_mps[0, 0] < 0.5 * P.v0_mps  # not the free-flow prior
