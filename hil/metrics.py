@@ -18,8 +18,9 @@ yellow), peak_decel_mps2 (positive), min_time_headway_s (gap / ego speed while t
 Computed here from the trajectory and the warnings:
 - peak_jerk_mps3: the largest |da/dt| between consecutive steps.
 - min_ttc_s: min of gap / (ego speed - lead speed) over steps with a lead where it closes.
-- warning_color_changes: changes of the shown colour between consecutive decisions that
-  gave advice (a decision without advice has colour "none" and is skipped).
+- Warning metrics read only the decisions that gave advice (one without has colour "none").
+- warning_max: the largest u shown.
+- warning_color_changes: changes of the shown colour between consecutive decisions.
 - first_warning_t_s: the first decision with a yellow-or-red value (u >= yellow_from).
 - first_spat_t_s: the first decision that used a SPaT (the warner had signal timing).
 - first_warning_after_spat_s: first_warning_t_s - first_spat_t_s ("warns as soon as SPaT").
@@ -47,7 +48,7 @@ from hil.oracle import OracleResult
 from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
 from rlrws.app.output import NO_COLOR
-from rlrws.core.types import WarningOutput, WarningStatus
+from rlrws.core.types import WarningStatus
 from rlrws.params import ColorBands, MpcParams
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
@@ -108,17 +109,6 @@ class WarningRecord:
         """The solver ran for this decision (its compute time is a cycle time)."""
         return self.status in SOLVED_STATUSES
 
-    @classmethod
-    def from_output(cls, w: WarningOutput) -> WarningRecord:
-        return cls(
-            t_s=w.t_s,
-            value=w.value,
-            color=w.color,
-            status=str(w.status),
-            spat_stamp_s=w.spat_stamp_s,
-            solve_ms=w.solve_ms,
-        )
-
 
 @dataclass(frozen=True, slots=True)
 class RunInfo:
@@ -166,9 +156,8 @@ def _min_ttc_s(rows: Sequence[TrajectoryRow], settings: MetricsSettings) -> floa
     return min(ttcs) if ttcs else None
 
 
-def _color_changes(warnings: Sequence[WarningRecord]) -> int:
-    shown = [w.color for w in warnings if w.color != NO_COLOR]
-    return sum(1 for a, b in zip(shown, shown[1:], strict=False) if a != b)
+def _color_changes(advice: Sequence[WarningRecord]) -> int:
+    return sum(1 for a, b in zip(advice, advice[1:], strict=False) if a.color != b.color)
 
 
 def compute_metrics(
@@ -187,7 +176,8 @@ def compute_metrics(
     if bad:
         raise ValueError(f"run {info.scenario}: warning value not finite at t_s={bad[0]}")
 
-    warned = [w for w in warnings if w.value >= settings.yellow_from]
+    advice = [w for w in warnings if w.color != NO_COLOR]
+    warned = [w for w in advice if w.value >= settings.yellow_from]
     with_spat = [w for w in warnings if w.spat_stamp_s is not None]
     first_warning_t = warned[0].t_s if warned else None
     first_spat_t = with_spat[0].t_s if with_spat else None
@@ -217,8 +207,8 @@ def compute_metrics(
         "min_ttc_s": _round(_min_ttc_s(rows, settings)),
         "has_lead": any(r.has_lead for r in rows),
         "warning_count": len(warnings),
-        "warning_max": _round(max(w.value for w in warnings)) if warnings else None,
-        "warning_color_changes": _color_changes(warnings),
+        "warning_max": _round(max(w.value for w in advice)) if advice else None,
+        "warning_color_changes": _color_changes(advice),
         "first_warning_t_s": _round(first_warning_t),
         "first_spat_t_s": _round(first_spat_t),
         "first_warning_after_spat_s": _round(diff(first_warning_t, first_spat_t)),

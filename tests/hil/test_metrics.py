@@ -24,7 +24,7 @@ from hil.oracle import Oracle, OracleResult
 from hil.scenarios.model import Check
 from hil.sumo_sim import LeadTruth, Truth, VehicleTruth
 from hil.trajectory import TrajectoryRow
-from rlrws.core.types import Phase, WarningOutput, WarningStatus
+from rlrws.core.types import Phase, WarningStatus
 
 ISSUE_KEYS = {
     "scenario", "warner", "driver", "mode", "seed", "red_light_violation", "collision",
@@ -221,16 +221,6 @@ def test_every_builtin_scenario_check_names_a_metric() -> None:
     assert not unknown, f"scenario checks name metrics that metrics.json does not have: {unknown}"
 
 
-def test_record_from_warning_output() -> None:
-    out = WarningOutput(
-        t_s=3.0, value=42.0, color="yellow", diameter=1.0, advised_accel_mps2=-2.1,
-        status=WarningStatus.OK, algorithm="mpc", solver="ipopt", solver_status="ok",
-        solve_ms=12.5, spat_stamp_s=2.9,
-    )  # fmt: skip
-    rec = WarningRecord.from_output(out)
-    assert rec == WarningRecord(3.0, 42.0, "yellow", "ok", 2.9, 12.5)
-
-
 def test_record_from_warning_json_sample() -> None:
     from rlrws.app.output import no_advice, warning_json
 
@@ -255,4 +245,6 @@ def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:
     timing = compute_timing(warnings)
     assert timing["cycles"] == 2 and timing["cycle_ms_p50"] == 15.0
     m = _metrics(_braking_rows(), warnings)
-    assert m["warning_color_changes"] == 0
+    assert m["warning_color_changes"] == 0 and m["warning_max"] == 6.0
+    only_no_advice = _metrics(_braking_rows(), [warnings[0], warnings[2]])
+    assert only_no_advice["warning_max"] is None and only_no_advice["first_warning_t_s"] is None
