@@ -73,6 +73,12 @@ def encode_type(type_name: str, value: Any) -> bytes:
     try:
         return bytes(spec().encode(type_name, value, check_constraints=True))
     except Exception as exc:
+        # asn1tools errors carry the member path (e.g. "SPAT.intersections.revision"): that is
+        # the field to name.
+        location = getattr(exc, "location_str", None)
+        message = getattr(exc, "message", None)
+        if isinstance(location, str) and location and isinstance(message, str):
+            raise EncodeError(location, message) from exc
         raise EncodeError(type_name, _reason(exc)) from exc
 
 

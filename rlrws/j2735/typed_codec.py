@@ -6,6 +6,7 @@ offending field (dotted path from the message) in any EncodeError.
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Any
 
 from rlrws.j2735 import units as u
@@ -66,6 +67,13 @@ def int_to_bits(flags: int, n_bits: int, field: str) -> tuple[bytes, int]:
     as_int = sum(1 << (n_bits - 1 - n) for n in range(n_bits) if flags >> n & 1)
     n_bytes = (n_bits + 7) // 8
     return ((as_int << (n_bytes * 8 - n_bits)).to_bytes(n_bytes, "big"), n_bits)
+
+
+def _enum_value(cls: type[StrEnum], value: Any, field: str) -> str:
+    try:
+        return cls(value).value
+    except ValueError:
+        raise EncodeError(field, f"{value!r} is not a {cls.__name__}") from None
 
 
 def _put(out: Raw, key: str, value: Any) -> None:
@@ -338,7 +346,7 @@ def _movement_state_out(s: MovementState, path: str) -> Raw:
 
 
 def _movement_event_out(e: MovementEvent, path: str) -> Raw:
-    out: Raw = {"eventState": MovementPhaseState(e.phase).value}
+    out: Raw = {"eventState": _enum_value(MovementPhaseState, e.phase, f"{path}.phase")}
     others = (e.start_time, e.max_end, e.likely_time, e.confidence, e.next_time)
     if e.min_end is None:
         if any(t is not None for t in others):
@@ -373,7 +381,7 @@ def bsm_to_raw(m: Bsm) -> Raw:
                 c.semi_major_orientation_deg, f"{p}.semi_major_orientation_deg"
             ),
         },
-        "transmission": TransmissionState(c.transmission).value,
+        "transmission": _enum_value(TransmissionState, c.transmission, f"{p}.transmission"),
         "speed": u.SPEED.from_si(c.speed_mps, f"{p}.speed_mps"),
         "heading": u.HEADING.from_si(c.heading_deg, f"{p}.heading_deg"),
         "angle": u.STEERING_ANGLE.from_si(c.steering_angle_deg, f"{p}.steering_angle_deg"),
@@ -477,7 +485,7 @@ def _lane_out(lane: GenericLane, path: str) -> Raw:
 
 
 def _node_out(n: Node, path: str) -> Raw:
-    form = NodeForm(n.form)
+    form = NodeForm(_enum_value(NodeForm, n.form, f"{path}.form"))
     if form is NodeForm.LAT_LON:
         delta: Raw = {
             "lon": u.LONGITUDE.from_si(n.lon_deg, f"{path}.lon_deg"),

@@ -111,3 +111,19 @@ def test_encoding_something_else_is_an_encode_error() -> None:
 
 def test_schema_file_ships_with_the_package() -> None:
     assert SCHEMA_PATH.is_file() and SCHEMA_PATH.suffix == ".asn"
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"temp_id": b"12"}, "BasicSafetyMessage.coreData.id"),
+        ({"msg_count": 200}, "BasicSafetyMessage.coreData.msgCnt"),
+        ({"transmission": "bogus"}, "Bsm.core.transmission"),
+        ({"heading_deg": math.inf}, "Bsm.core.heading_deg"),
+    ],
+)
+def test_encode_error_field_for_schema_constraints(change: dict[str, object], field: str) -> None:
+    bsm = rig_bsm()
+    with pytest.raises(EncodeError) as info:
+        encode_frame(dataclasses.replace(bsm, core=dataclasses.replace(bsm.core, **change)))
+    assert info.value.field == field

@@ -8,9 +8,11 @@ from datetime import UTC, datetime
 import pytest
 from j2735_testdata import INTEROP_DIR, frame_table, sample_bytes
 
+from rlrws.j2735.canonical import to_canonical
 from rlrws.j2735.codec import decode_frame, encode_frame
 from rlrws.j2735.errors import DecodeError
 from rlrws.j2735.examples import four_leg_map, rig_bsm, rig_spat
+from rlrws.j2735.frame import decode_raw
 
 SEEDS = [
     encode_frame(rig_spat(datetime(2026, 12, 14, 21, 30, tzinfo=UTC))),
@@ -37,8 +39,11 @@ def mutate(rng: random.Random, data: bytes) -> bytes:
 
 
 def decode_or_decode_error(data: bytes) -> bool:
+    """True if the frame decodes (typed and canonical), False on DecodeError; anything
+    else propagates and fails the test."""
     try:
         decode_frame(data)
+        to_canonical(decode_raw(data))
     except DecodeError:
         return False
     return True
