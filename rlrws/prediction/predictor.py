@@ -23,15 +23,20 @@ Vehicles. The ego and lead trajectories start from their measured state (moved t
 measured speed when the stamp is older) and follow x_{k+1} = x_k + dt v_k,
 v_{k+1} = y(x_{k+1}) with y the interpolated cell speed of the predicted traffic state.
 
-Lead sigma. Propagating all 101 sigma points over 100 steps costs about three times the
-mean alone, which does not fit the 5 ms cycle. The lead's position at the horizon depends on
+Lead sigma. Propagating all 105 sigma points (2n + 1 at n = 52) over 100 steps costs about
+2.5 times the mean alone (measured 30 vs 12 us per PW step), which does not fit the 5 ms
+cycle. The lead's position at the horizon depends on
 the state mostly through g^T x, with g the sensitivity of sum_k dt y(x_lead + v_lead t_k) to
 the cell speeds along its constant-speed path. A one-dimensional sigma set along the
 covariance-weighted direction d = P g / sqrt(g^T P g) (points mean +- d, the 1-sigma points of
 g^T x, weights 1/2) is propagated through the nonlinear model together with the mean in one
 (3, N) batch, and the lead's sigma at each time is half the spread of the two trajectories.
 It captures the uncertainty of the speeds the lead drives through (with their correlation
-to the densities) at the cost of two extra rows, not of 100.
+to the densities) at the cost of two extra rows, not of 104. It is the spread caused by the
+filter's present uncertainty only (no process noise is added along the horizon), so it is
+small, well under a metre, in free flow, where the speed relaxation (tau = 1 s) pulls every
+point back to V_e = v0; it grows where the density is uncertain around the critical density
+(queues, discharge).
 """
 
 from __future__ import annotations
