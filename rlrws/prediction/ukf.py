@@ -12,9 +12,9 @@ equally weighted sample, Wc = Wm. Why not the alternatives:
   W0 = lambda / (n + lambda) ~ -1e6 with Wi ~ +1e4: the mean and covariance become
   differences of huge numbers, and any nonlinearity (here the clipping to the physical range
   and the kinks of the fundamental diagram) is amplified a millionfold into P.
-- Julier's kappa = 3 - n (-47 at n = 50) gives W0 = (3 - n)/3 = -15.7: still a negative centre
-  weight (so kappa < 0 is rejected by the settings), and P can
-  lose positive definiteness whenever the centre point moves differently from the others.
+- Julier's kappa = 3 - n (-47 at n = 50) gives W0 = (3 - n)/3 = -15.7: still a negative
+  centre weight, and P can lose positive definiteness whenever the centre point moves
+  differently from the others. The settings therefore reject kappa < 0.
 - With every weight >= 0 the predicted covariance is a weighted sum of outer products plus Q,
   hence positive definite by construction, and the predicted mean is a convex combination of
   propagated sigma points. Since the transition maps every point into the physical box
