@@ -9,7 +9,6 @@ logged, never raised, so the warner keeps running on whatever it still has.
 from __future__ import annotations
 
 import logging
-import math
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.output import no_advice
 from rlrws.bus import dbc
 from rlrws.core.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.warner import WarnerDiagnostics
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import movement_timing, spat_year
@@ -41,6 +41,9 @@ class WarnerCore(Protocol):
     def observe_connected(self, vehicles: tuple[VehicleState, ...]) -> None: ...
     def predict(self, now_s: float) -> Any: ...
     def warn(self, now_s: float) -> WarningOutput: ...
+
+    @property
+    def diagnostics(self) -> WarnerDiagnostics: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -286,24 +289,18 @@ class WarnerShell:
         }
 
     def warn(self, now_s: float) -> Cycle:
-        """The 1 s timer: the core's warning, or a flagged no-advice when it cannot be trusted."""
+        """The 1 s timer: the core's warning, or an uncoloured no-advice when the inputs are
+        stale or the ego is not on an ingress lane (the core would reuse its last ego)."""
         stale = self.freshness.stale(now_s)
-        spat_stamp = self._timing.stamp_s if self._timing else self._spat_arrived_s
         diagnostics = self._diagnostics(now_s)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_stamp)
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
         elif self._ego_state is None:
             reason = (self._match.reason if self._match else None) or "no ego state"
-            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_stamp)
-        elif self._timing is None:
-            reason = "no SPaT timing for the ego's signal group"
-            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_stamp)
+            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, self._spat_arrived_s)
         else:
             out = self._core.warn(now_s)
-            reason = str(out.status)
-            if not math.isfinite(out.value):
-                self.counters["core.nonfinite"] += 1
-                out = no_advice(now_s, WarningStatus.INVALID_INPUT, self._algorithm, spat_stamp)
+            reason = self._core.diagnostics.reason
         self.counters[f"warning.{out.status}"] += 1
         return Cycle(output=out, reason=reason, diagnostics=diagnostics)

@@ -13,6 +13,7 @@ from rlrws.app.output import NO_COLOR
 from rlrws.app.shell import WarnerShell
 from rlrws.bus import dbc
 from rlrws.core.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.warner import Warner, WarnerDiagnostics, WarnerSettings
 from rlrws.j2735 import (
     Bsm,
     BsmCore,
@@ -53,6 +54,7 @@ class RecordingCore:
     connected: list[tuple[VehicleState, ...]] = field(default_factory=list)
     signals: list[SignalTiming | None] = field(default_factory=list)
     predicted: list[float] = field(default_factory=list)
+    diagnostics: WarnerDiagnostics = WarnerDiagnostics("fixed", None, None, None)
 
     def observe_signal(self, timing: SignalTiming | None) -> None:
         self.signals.append(timing)
@@ -166,6 +168,7 @@ def test_inputs_become_observations_on_the_stop_bar_frame() -> None:
     assert timing.events[0].end_s() == pytest.approx(10.0)  # across the UTC hour, t = 5 s
     cycle = s.warn(2.0)
     assert cycle.output.status is WarningStatus.OK and cycle.output.value == 30.0
+    assert cycle.reason == "fixed"
 
 
 def test_stale_spat_degrades_and_never_shows_green() -> None:
@@ -232,3 +235,17 @@ def test_ego_off_the_map_gives_no_advice_with_the_reason() -> None:
     cycle = s.warn(0.1)
     assert cycle.output.status is WarningStatus.NO_SPAT
     assert "ingress" in cycle.reason
+
+
+@pytest.mark.parametrize("algorithm", ["rlrws", "baseline"])
+def test_the_real_core_warns_from_the_shells_observations(algorithm: str) -> None:
+    core = Warner(WarnerSettings(algorithm=algorithm))
+    s = WarnerShell(core, algorithm, StalenessSettings(), utc_at=utc_at, to_clock_s=to_clock_s)
+    for k in range(6):
+        t = 0.2 * k
+        feed_all(s, now_s=t)
+        s.predict(t)
+    cycle = s.warn(1.0)
+    assert cycle.output.algorithm == algorithm
+    assert cycle.output.status in (WarningStatus.OK, WarningStatus.FALLBACK), cycle.reason
+    assert cycle.output.value > 10.0  # a red for 8 s more, 100 m ahead at 11.5 m/s: brake
