@@ -10,7 +10,7 @@ from __future__ import annotations
 import io
 import json
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +104,14 @@ def _rows(decel: float, lead: bool, run_red: bool) -> list[TrajectoryRow]:
     return rows
 
 
+def _shown(row: TrajectoryRow, warnings: list[WarningRecord]) -> TrajectoryRow:
+    """The row with the latest warning received by its time, as the rig records it."""
+    latest = [w for w in warnings if w.t_s <= row.t_s]
+    if not latest:
+        return row
+    return replace(row, u=latest[-1].value, color=latest[-1].color)
+
+
 class FakeRig:
     """Stands in for hil.rig.run_scenario with known outcomes per scenario and warner."""
 
@@ -137,6 +145,7 @@ class FakeRig:
                 WarningRecord(float(t), 10.0 * t, "yellow", "ok", t - 0.05, 20.0)
                 for t in range(2, 10)
             ]
+        rows = [_shown(r, warnings) for r in rows]
         driver_name = driver or (
             "ignore-until" if scenario.name == "single-ignore" else "compliant"
         )
