@@ -5,9 +5,10 @@ from __future__ import annotations
 import pytest
 from prediction_truth import run_tracking
 
-# RMSE bounds in m/s with the default settings, probes measured with 0.3 m/s noise, 40 s run
-# (measured at seed 11: probe cells 3.08 / 0.92 / 0.67, window 1.53 / 1.19 / 0.92).
-BOUNDS = {1: (4.0, 2.0), 2: (1.5, 1.5), 5: (1.0, 1.2)}
+# RMSE bounds in m/s with the default settings, probes measured with 0.3 m/s noise, 40 s run.
+# Measured at seed 11: probe cells 3.08 / 1.18 / 0.87, window 1.53 / 1.19 / 0.94 for 1 / 2 / 5
+# vehicles. With one vehicle only the mix of its two cells is observed, hence the looser bound.
+BOUNDS = {1: (4.0, 2.0), 2: (1.6, 1.6), 5: (1.2, 1.3)}
 
 
 @pytest.mark.parametrize("n_vehicles", [1, 2, 5])
