@@ -149,13 +149,30 @@ class IngressLane:
 
 
 def ingress_lanes(intersection: IntersectionGeometry) -> list[IngressLane]:
-    """The intersection's ingress lanes with at least two nodes."""
-    out = []
+    """The intersection's ingress lanes; ValueError if one cannot be placed."""
+    lanes, problems = ingress_lanes_checked(intersection)
+    if problems:
+        raise ValueError("; ".join(problems))
+    return lanes
+
+
+def ingress_lanes_checked(
+    intersection: IntersectionGeometry,
+) -> tuple[list[IngressLane], list[str]]:
+    """The ingress lanes that can be placed, and why the others cannot (a receiver keeps
+    working with the rest of a MAP that has one bad lane)."""
+    out: list[IngressLane] = []
+    problems: list[str] = []
     for lane in intersection.lanes:
         if not lane.is_ingress:
             continue
-        points = lane_xy(intersection, lane)
+        try:
+            points = lane_xy(intersection, lane)
+        except ValueError as exc:
+            problems.append(f"intersection {intersection.id} lane {lane.lane_id}: {exc}")
+            continue
         if len(points) < 2:
+            problems.append(f"intersection {intersection.id} lane {lane.lane_id}: < 2 nodes")
             continue
         out.append(
             IngressLane(
@@ -163,11 +180,11 @@ def ingress_lanes(intersection: IntersectionGeometry) -> list[IngressLane]:
                 lane_id=lane.lane_id,
                 approach_id=lane.ingress_approach,
                 points_xy=points,
-                widths_m=lane_widths_m(intersection, lane) or [DEFAULT_LANE_WIDTH_M] * len(points),
+                widths_m=lane_widths_m(intersection, lane),  # one per node, as points
                 connections=list(lane.connections),
             )
         )
-    return out
+    return out, problems
 
 
 # --- the rig's MAP builder --------------------------------------------------------------------

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes
+from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes_checked
 from rlrws.j2735.messages import AllowedManeuvers, Connection, IntersectionGeometry, MapData
 
 
@@ -88,8 +88,11 @@ class MapMatcher:
         self.settings = settings or MatcherSettings()
         self._lanes: list[_LaneInfo] = []
         self._by_intersection: list[_Segments] = []
+        #: Why parts of the MAP could not be used (the rest still matches).
+        self.problems: list[str] = []
         for intersection in map_data.intersections:
             if intersection.ref_lat_deg is None or intersection.ref_lon_deg is None:
+                self.problems.append(f"intersection {intersection.id}: no reference position")
                 continue
             segments = self._segments(intersection)
             if segments is not None:
@@ -97,7 +100,9 @@ class MapMatcher:
 
     def _segments(self, intersection: IntersectionGeometry) -> _Segments | None:
         rows: list[tuple[float, ...]] = []
-        for lane in ingress_lanes(intersection):
+        lanes, problems = ingress_lanes_checked(intersection)
+        self.problems.extend(problems)
+        for lane in lanes:
             lane_index = len(self._lanes)
             self._lanes.append(
                 _LaneInfo(
@@ -129,9 +134,16 @@ class MapMatcher:
         cols = np.array(rows, dtype=float).T
         return _Segments(frame_of(intersection), *cols[:11], lane=cols[11].astype(int))
 
-    def match(self, lat_deg: float, lon_deg: float, heading_deg: float | None) -> MatchResult:
-        """Match one fix. `heading_deg` clockwise from north; None skips the heading test."""
-        if not (math.isfinite(lat_deg) and math.isfinite(lon_deg)):
+    def match(
+        self, lat_deg: float | None, lon_deg: float | None, heading_deg: float | None
+    ) -> MatchResult:
+        """Match one fix. `heading_deg` clockwise from north; None (unavailable) skips the
+        heading test. A missing or non-finite position is answered, not raised."""
+        if (
+            lat_deg is None
+            or lon_deg is None
+            or not (math.isfinite(lat_deg) and math.isfinite(lon_deg))
+        ):
             return MatchResult(False, reason=f"invalid position ({lat_deg}, {lon_deg})")
         if heading_deg is not None and not math.isfinite(heading_deg):
             heading_deg = None

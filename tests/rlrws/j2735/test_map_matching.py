@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -11,7 +12,7 @@ from rlrws.j2735.codec import decode_frame
 from rlrws.j2735.examples import four_leg_map
 from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes
 from rlrws.j2735.matching import MapMatcher, MatcherSettings
-from rlrws.j2735.messages import MapData
+from rlrws.j2735.messages import ComputedLane, GenericLane, LaneDirection, MapData
 
 RIG = four_leg_map()
 GEOMETRY = RIG.intersections[0]
@@ -124,3 +125,21 @@ def test_real_geometry_of_map_05() -> None:
     assert lane2.signal_groups == (4,)
     far = matcher.match(*frame.to_latlon(500.0, 500.0), 0.0)
     assert not far.on_ingress and far.reason
+
+
+def test_a_broken_lane_is_reported_and_the_rest_still_matches() -> None:
+    broken = GenericLane(
+        99,
+        [],
+        directional_use=LaneDirection.INGRESS_PATH,
+        computed=ComputedLane(reference_lane_id=77, offset_x_m=3.5, offset_y_m=0.0),
+    )
+    geometry = dataclasses.replace(GEOMETRY, lanes=[*GEOMETRY.lanes, broken])
+    matcher = MapMatcher(MapData([geometry]))
+    assert len(matcher.problems) == 1 and "lane 99" in matcher.problems[0]
+    assert matcher.match(*fix(1.75, -55.0), 0.0).lane_id == 5
+
+
+def test_missing_position_is_answered_not_raised() -> None:
+    result = MATCHER.match(None, None, None)
+    assert not result.on_ingress and "invalid position" in (result.reason or "")
