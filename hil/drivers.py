@@ -133,22 +133,36 @@ def validate_driver_params(name: str, params: Mapping[str, Any]) -> _Params:
         raise ValueError(f"driver {name!r}: {bad}") from None
 
 
-def respond(
-    p: ResponseParams, baseline: bool, ego: VehicleTruth, w: DriverWarning | None
-) -> float | None:
-    """The full response to one warning, or None when it gives no advice."""
-    if w is None or w.status in _NO_ADVICE:
-        return None
-    if not baseline:
-        return -w.value / PAPER_GAIN
-    if w.value <= 0 or ego.x_m is None or ego.x_m >= 0:
-        return None  # not warned, or nothing left to stop for
-    v = ego.speed_mps
-    if v <= 0.0:
-        return 0.0  # stopped and still warned: stay
-    room_m = max(-ego.x_m - p.stop_margin_m, 0.1)
-    needed = v * v / (2.0 * room_m)
-    return -needed if needed >= p.baseline_decel_mps2 else None
+class Response:
+    """How a following driver turns a warning into an acceleration (None: no advice).
+
+    To the rlrws warning: a = -u / 20. To the baseline's step warning: keep driving until a
+    stop at `baseline_decel_mps2` would end `stop_margin_m` before the bar, then brake at that
+    rate (or harder, if re-aiming at that point needs more) until stopped or the warning
+    ends; a warning too late for the comfortable rate gets the harder one needed.
+    """
+
+    def __init__(self, params: ResponseParams, baseline: bool) -> None:
+        self.params = params
+        self.baseline = baseline
+        self._stopping = False
+
+    def __call__(self, ego: VehicleTruth, w: DriverWarning | None) -> float | None:
+        if w is None or w.status in _NO_ADVICE:
+            self._stopping = False
+            return None
+        if not self.baseline:
+            return -w.value / PAPER_GAIN
+        if w.value <= 0 or ego.x_m is None or ego.x_m >= 0:
+            self._stopping = False  # not warned, or nothing left to stop for
+            return None
+        v = ego.speed_mps
+        if v <= 0.0:
+            return 0.0  # stopped and still warned: stay
+        room_m = max(-ego.x_m - self.params.stop_margin_m, 0.1)
+        needed = v * v / (2.0 * room_m)
+        self._stopping = self._stopping or needed >= self.params.baseline_decel_mps2
+        return -max(needed, self.params.baseline_decel_mps2) if self._stopping else None
 
 
 class Compliant:
@@ -157,11 +171,10 @@ class Compliant:
     obeys_signals = False
 
     def __init__(self, params: ResponseParams, baseline: bool) -> None:
-        self.params = params
-        self.baseline = baseline
+        self.respond = Response(params, baseline)
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
-        return respond(self.params, self.baseline, ego, warning)
+        return self.respond(ego, warning)
 
 
 class IgnoreUntil:
@@ -172,7 +185,7 @@ class IgnoreUntil:
 
     def __init__(self, params: IgnoreUntilParams, baseline: bool) -> None:
         self.params = params
-        self.baseline = baseline
+        self.respond = Response(params, baseline)
         self.triggered_s: float | None = None
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
@@ -186,7 +199,7 @@ class IgnoreUntil:
             if not (near or red):
                 return None
             self.triggered_s = now_s
-        return respond(self.params, self.baseline, ego, warning)
+        return self.respond(ego, warning)
 
 
 class ReactionDelay:
@@ -196,7 +209,7 @@ class ReactionDelay:
 
     def __init__(self, params: ReactionDelayParams, baseline: bool) -> None:
         self.params = params
-        self.baseline = baseline
+        self.respond = Response(params, baseline)
         self._seen: deque[tuple[float, DriverWarning | None]] = deque()
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
@@ -205,7 +218,7 @@ class ReactionDelay:
         while len(self._seen) > 1 and self._seen[1][0] <= cutoff_s:
             self._seen.popleft()  # the head is now the last warning shown by the cutoff
         t_s, delayed = self._seen[0]
-        return respond(self.params, self.baseline, ego, delayed if t_s <= cutoff_s else None)
+        return self.respond(ego, delayed if t_s <= cutoff_s else None)
 
 
 class Partial:
@@ -215,10 +228,10 @@ class Partial:
 
     def __init__(self, params: PartialParams, baseline: bool) -> None:
         self.params = params
-        self.baseline = baseline
+        self.respond = Response(params, baseline)
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
-        a = respond(self.params, self.baseline, ego, warning)
+        a = self.respond(ego, warning)
         return None if a is None else self.params.fraction * a
 
 

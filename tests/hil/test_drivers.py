@@ -54,6 +54,22 @@ def test_compliant_with_baseline_brakes_at_fixed_decel_just_in_time() -> None:
     assert d.accel(0.0, ego(-3, 0.0), warn(100.0)) == 0.0  # stopped and warned: stays
 
 
+def test_baseline_stop_is_smooth_and_ends_just_before_the_bar() -> None:
+    d = make_driver("compliant", {}, "baseline")
+    x, v, accels = -400.0, 24.6, []
+    for k in range(400):
+        a = d.accel(0.1 * k, ego(x, v), warn(100.0))
+        if accels and a is None:
+            pytest.fail(f"the stop was abandoned at x = {x:.1f} m")
+        if a is not None:
+            accels.append(a)
+        v_next = max(0.0, v + (a or 0.0) * 0.1)
+        x += 0.5 * (v + v_next) * 0.1
+        v = v_next
+    assert v == 0.0 and -2.0 < x < 0.0
+    assert min(accels) == pytest.approx(-3.0, abs=0.1)  # about constant, comfortable
+
+
 def test_ignore_until_distance_then_latched() -> None:
     d = make_driver("ignore-until", {"distance_m": 100.0, "on_red": False}, "rlrws")
     assert d.accel(0.0, ego(-300), warn(90.0)) is None  # red, but on_red is off
