@@ -76,16 +76,25 @@ class WarnerDiagnostics:
 class Warner:
     """One ego's warner. Not thread-safe; time only comes in through the arguments."""
 
-    def __init__(self, settings: WarnerSettings | None = None) -> None:
+    def __init__(
+        self, settings: WarnerSettings | None = None, predictor: TrafficPredictor | None = None
+    ) -> None:
+        """`predictor` replaces the one built from the settings (the benchmark times it)."""
         self.settings = settings or WarnerSettings()
         self._mpc = MpcWarner(self.settings.mpc)
-        self._predictor = TrafficPredictor(self.settings.traffic, self.settings.predictor)
+        self._predictor = predictor or TrafficPredictor(
+            self.settings.traffic, self.settings.predictor
+        )
         self._timing: SignalTiming | None = None
         self._ego: VehicleState | None = None
         self._lead: VehicleState | None = None
         self._connected: tuple[VehicleState, ...] = ()
         self._prediction: TrafficPrediction | None = None
         self.diagnostics = WarnerDiagnostics("no warning yet", None, None, None)
+
+    def prepare(self) -> None:
+        """Build the MPC solvers now; call once at startup so no warning pays for it."""
+        self._mpc.prepare()
 
     # --- observations ---------------------------------------------------------------------
 

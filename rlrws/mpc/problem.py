@@ -40,7 +40,6 @@ QP_OPTIONS: dict[str, dict[str, object]] = {
             "eps_abs": 1e-9,
             "eps_rel": 1e-9,
             "max_iter": 50000,
-            "polishing": True,
         },
     },
     "qpoases": {"printLevel": "none"},

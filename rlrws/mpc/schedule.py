@@ -25,12 +25,17 @@ PAPER_SCHEDULE: tuple[HorizonStage, ...] = (
 FAR_STAGE = HorizonStage(float("inf"), 10.0, 20.0)
 
 
+def stages(far_horizon_s: float = 10.0) -> tuple[HorizonStage, ...]:
+    """Every stage, nearest first; the far one has the configured horizon."""
+    return (
+        *PAPER_SCHEDULE,
+        HorizonStage(FAR_STAGE.from_distance_m, far_horizon_s, FAR_STAGE.d_tl_m),
+    )
+
+
 def horizon_stage(distance_to_bar_m: float, far_horizon_s: float = 10.0) -> HorizonStage:
     """The stage for an ego `distance_to_bar_m` before the bar (the first one it is within)."""
-    for stage in PAPER_SCHEDULE:
-        if distance_to_bar_m <= stage.from_distance_m:
-            return stage
-    return HorizonStage(FAR_STAGE.from_distance_m, far_horizon_s, FAR_STAGE.d_tl_m)
+    return next(s for s in stages(far_horizon_s) if distance_to_bar_m <= s.from_distance_m)
 
 
 def horizon_steps(horizon_s: float, dt_s: float) -> int:

@@ -18,7 +18,7 @@ from rlrws.core.types import SignalTiming, TrafficPrediction, VehicleState
 from rlrws.mpc.cases import X_TL_M, PlanCase, plan_case
 from rlrws.mpc.driver_models import driver_model, warning_for_accel
 from rlrws.mpc.problem import N_SLACKS, MpcProblem, RawSolution
-from rlrws.mpc.schedule import horizon_stage, horizon_steps
+from rlrws.mpc.schedule import horizon_stage, horizon_steps, stages
 from rlrws.mpc.settings import MpcSettings
 
 FALLBACK_SOLVER = "fallback"
@@ -72,6 +72,13 @@ class MpcWarner:
         if n_steps not in self._problems:
             self._problems[n_steps] = MpcProblem(n_steps, self.driver, self.settings)
         return self._problems[n_steps]
+
+    def prepare(self) -> None:
+        """Build the solver of every horizon stage now (at startup) rather than in the first
+        warning of each stage, which would then take tens to hundreds of milliseconds."""
+        prm = self.settings.params
+        for stage in stages(prm.horizon_s):
+            self.problem(horizon_steps(stage.horizon_s, prm.dt_s)).solver(self.path)
 
     def reset(self) -> None:
         """Forget the previous plan (a new approach)."""
