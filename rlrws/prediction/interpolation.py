@@ -15,6 +15,8 @@ edge value is used: v_{-1} is the upstream ghost cell (= v_0, the inflow boundar
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 
@@ -28,10 +30,23 @@ def interpolation_indices(
 
 
 def vehicle_speed(v_cells: np.ndarray, rows: np.ndarray, s_cells: np.ndarray) -> np.ndarray:
-    """Interpolated speed of vehicles at `s_cells`, each read from row `rows` of v (M, N)."""
-    lo, hi, alpha = interpolation_indices(s_cells, v_cells.shape[-1])
-    v_lo = v_cells[rows, lo]
-    return v_lo + alpha * (v_cells[rows, hi] - v_lo)
+    """Interpolated speed of vehicles at `s_cells`, each read from row `rows` of v (M, N).
+
+    Cell J's speed sits at node s = J + 1 (its downstream edge) and np.interp holds the end
+    values outside [1, N], which is exactly the reading above (v_{-1} = v_0 for s < 1, the
+    last cell beyond N). All rows are laid end to end with a gap, so one np.interp call serves
+    every vehicle of every row (the 10 s rollout calls this 100 times).
+    """
+    m, n = v_cells.shape
+    x = rows * (n + 2) + np.minimum(np.maximum(s_cells, 1.0), float(n))
+    return np.interp(x, _nodes(m, n), v_cells.ravel())
+
+
+@cache
+def _nodes(m: int, n: int) -> np.ndarray:
+    nodes = (np.arange(m)[:, None] * (n + 2) + np.arange(1, n + 1)[None, :]).astype(float).ravel()
+    nodes.flags.writeable = False
+    return nodes
 
 
 def measurement_matrix(s_cells: np.ndarray, n_cells: int) -> np.ndarray:
