@@ -119,3 +119,14 @@ def test_the_predictors_filter_uses_the_non_negative_weights() -> None:
     assert kf.x.shape == (52,)  # 26 cells: the cell behind the ego and 500 m ahead
     assert np.all(kf.Wm >= 0.0) and np.all(kf.Wc >= 0.0)
     assert kf.Wm.max() == np.float64(1.0 / 104.0)
+
+
+def test_rollout_interpolation_equals_the_measurement_matrix_on_every_row() -> None:
+    rng = np.random.default_rng(9)
+    v = np.asfortranarray(rng.uniform(0.0, 24.6, (3, 26)))  # the rollout's layout
+    rows = rng.integers(0, 3, 200)
+    s = rng.uniform(-2.0, 28.0, 200)
+    h = measurement_matrix(s, 26)
+    states = np.concatenate((np.zeros((3, 26)), v), axis=1)
+    expected = np.einsum("ij,ij->i", h, states[rows])
+    np.testing.assert_allclose(vehicle_speed(v, rows, s), expected, atol=1e-12)
