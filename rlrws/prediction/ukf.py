@@ -97,7 +97,11 @@ def unscented_transform(
     mean_fn: Callable | None = None,
     residual_fn: Callable | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted mean and covariance of sigma points (filterpy's UT without the diag matmul)."""
+    """Weighted mean and covariance of sigma points (filterpy's UT without the diag matmul).
+
+    Same signature as filterpy's `unscented_transform` so it plugs into its `UT=` hook; the
+    state is a plain vector, so mean_fn and residual_fn are not needed and not used.
+    """
     x = wm @ sigmas
     y = sigmas - x
     p = (y.T * wc) @ y
