@@ -1,0 +1,108 @@
+"""The rig's child processes: started through the same entry points a user runs.
+
+The rig never imports the warner: it starts `rlrws-warner --config FILE` (and the simulators,
+the recorder) as separate processes, keeps their output in log files, and turns a process that
+dies into an error naming it and quoting the end of its log, so a run fails with the reason
+instead of hanging.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+class ProcessDied(RuntimeError):
+    """A child process exited while the run still needed it."""
+
+
+def entry_point(name: str) -> list[str]:
+    """argv prefix for a console script of this project, from the running interpreter's venv.
+
+    Falls back to `python -m` of the module so a checkout without installed scripts works.
+    """
+    script = Path(sys.executable).with_name(name)
+    if script.exists():
+        return [str(script)]
+    modules = {
+        "rlrws-warner": "rlrws.app.main",
+        "rsu-sim": "rsu_sim.main",
+        "obu-sim": "obu_sim.main",
+        "rlrws-record": "rlrws.bus.recorder",
+    }
+    return [sys.executable, "-m", modules[name]]
+
+
+@dataclass
+class ManagedProcess:
+    """One child process with its log file."""
+
+    name: str
+    argv: list[str]
+    log_path: Path
+    env: dict[str, str] = field(default_factory=dict)
+    _proc: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> None:
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        log = self.log_path.open("wb")
+        env = {**os.environ, **self.env, "PYTHONUNBUFFERED": "1"}
+        self._proc = subprocess.Popen(
+            self.argv, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
+        )
+        log.close()
+
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def log_tail(self, lines: int = 15) -> str:
+        try:
+            text = self.log_path.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return "(no log)"
+        return "\n".join(text.splitlines()[-lines:])
+
+    def check(self) -> None:
+        """Raise ProcessDied if the process has exited."""
+        if self._proc is not None and self._proc.poll() is not None:
+            raise ProcessDied(
+                f"{self.name} exited with code {self._proc.returncode}; "
+                f"end of {self.log_path}:\n{self.log_tail()}"
+            )
+
+    def stop(self, timeout_s: float = 3.0) -> int | None:
+        """SIGTERM, then SIGKILL after `timeout_s`; returns the exit code."""
+        if self._proc is None:
+            return None
+        if self._proc.poll() is None:
+            self._proc.send_signal(signal.SIGTERM)
+            deadline = time.monotonic() + timeout_s
+            while self._proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.02)
+            if self._proc.poll() is None:
+                self._proc.kill()
+                self._proc.wait()
+        return self._proc.returncode
+
+
+@dataclass
+class ProcessGroup:
+    """The processes of one run: started together, checked together, stopped in reverse."""
+
+    processes: list[ManagedProcess] = field(default_factory=list)
+
+    def start(self, proc: ManagedProcess) -> None:
+        proc.start()
+        self.processes.append(proc)
+
+    def check(self) -> None:
+        for proc in self.processes:
+            proc.check()
+
+    def stop(self) -> dict[str, int | None]:
+        return {p.name: p.stop() for p in reversed(self.processes)}
