@@ -5,8 +5,9 @@ SEQUENCE -> object (absent OPTIONAL members absent); SEQUENCE OF -> array; CHOIC
 ENUMERATED -> identifier; open types -> {"TypeName": value}.
 
 The conversion walks the compiled asn1tools type tree, so it follows the schema exactly and
-needs no per-message code. Open types this project does not model (BSM Part II contents,
-regional extensions) stay undecoded: {"TypeName": "<hex of the inner encoding>"}, with
+needs no per-message code. BSM Part II VehicleSafetyExtensions (path history and prediction)
+is decoded; the open types this project does not model (the other Part II contents, regional
+extensions) stay undecoded: {"TypeName": "<hex of the inner encoding>"}, with
 "undecoded" as the name where the standard's id does not name one. Encoding accepts that same
 form back, so a decoded frame re-encodes to its own bytes.
 """
@@ -19,7 +20,7 @@ from asn1tools.codecs import per, uper
 
 from rlrws.j2735.errors import EncodeError
 from rlrws.j2735.frame import RawMessage
-from rlrws.j2735.schema import MESSAGE_TYPES, spec
+from rlrws.j2735.schema import MESSAGE_TYPES, decode_type, encode_type, spec
 
 #: Names of BSM Part II contents by partII-Id (J2735 BSMpartIIExtension).
 PART_II_NAMES: dict[int, str] = {
@@ -31,10 +32,13 @@ UNDECODED = "undecoded"
 #: Name given to an extension addition of a later edition that this schema does not know.
 UNKNOWN_EXTENSION = "unknownExtension"
 _OPEN_TYPE_MEMBERS = frozenset({"partII-Value", "regExtValue"})
+#: Part II contents this schema models: decoded into the canonical form, encoded back.
+DECODED_PART_II = frozenset({"VehicleSafetyExtensions"})
 
 
 def to_canonical(raw: RawMessage) -> dict[str, Any]:
-    """The canonical JSON object of a decoded frame."""
+    """The canonical JSON object of a decoded frame (DecodeError if the content of a decoded
+    open type, a VehicleSafetyExtensions, is corrupt)."""
     type_ = spec().types[raw.type_name].type
     return {"messageId": raw.message_id, "value": {raw.type_name: _out(type_, raw.value)}}
 
@@ -84,7 +88,12 @@ def _out_sequence(type_: Any, value: dict[str, Any]) -> dict[str, Any]:
             continue
         v = value[member.name]
         if member.name in _OPEN_TYPE_MEMBERS:
-            out[member.name] = {_open_type_name(member.name, value): bytes(v).hex()}
+            name = _open_type_name(member.name, value)
+            if name in DECODED_PART_II:
+                content = _out(spec().types[name].type, decode_type(name, bytes(v)))
+            else:
+                content = bytes(v).hex()
+            out[member.name] = {name: content}
         else:
             out[member.name] = _out(member, v)
     return out
@@ -143,12 +152,16 @@ def _in_sequence(type_: Any, obj: Any, path: str) -> dict[str, Any]:
         if name in _OPEN_TYPE_MEMBERS:
             _expect(isinstance(v, dict) and len(v) == 1, sub, "expected {TypeName: hex}")
             ((type_name, content),) = v.items()
+            if isinstance(content, str):
+                out[name] = _hex(content, f"{sub}.{type_name}")
+                continue
             _expect(
-                isinstance(content, str),
+                type_name in DECODED_PART_II and name == "partII-Value",
                 f"{sub}.{type_name}",
                 "content not modelled by this codec: give the encoded open type as hex",
             )
-            out[name] = _hex(content, f"{sub}.{type_name}")
+            type_ = spec().types[type_name].type
+            out[name] = encode_type(type_name, _in(type_, content, f"{sub}.{type_name}"))
         else:
             out[name] = _in(members[name], v, sub)
     return out

@@ -39,24 +39,19 @@ def expected_json(name: str) -> dict[str, Any]:
     return json.loads((INTEROP_DIR / "expected" / f"{name}.json").read_text())
 
 
-def mask_open_types(obj: Any) -> Any:
-    """Open types reduced to their type name: what is compared when one side is undecoded."""
-    if isinstance(obj, dict):
-        return {
-            k: sorted(v) if k in OPEN_TYPE_MEMBERS else mask_open_types(v) for k, v in obj.items()
-        }
-    if isinstance(obj, list):
-        return [mask_open_types(v) for v in obj]
-    return obj
-
-
-def graft_open_types(expected: Any, decoded: Any) -> Any:
-    """`expected` with each open type's value replaced by the decoder's (undecoded) one."""
+def graft_undecoded(expected: Any, decoded: Any) -> Any:
+    """`expected` with each open type the decoder left undecoded ({"Name": "hex"}) replaced by
+    the decoder's value; open types it decodes are kept, so they are compared in full."""
     if isinstance(expected, dict):
-        return {
-            k: decoded[k] if k in OPEN_TYPE_MEMBERS else graft_open_types(v, decoded[k])
-            for k, v in expected.items()
-        }
-    if isinstance(expected, list):
-        return [graft_open_types(e, d) for e, d in zip(expected, decoded, strict=True)]
+        out = {}
+        for k, v in expected.items():
+            mine = decoded[k] if isinstance(decoded, dict) and k in decoded else None
+            undecoded = isinstance(mine, dict) and any(isinstance(c, str) for c in mine.values())
+            if k in OPEN_TYPE_MEMBERS and undecoded:
+                out[k] = mine
+            else:
+                out[k] = graft_undecoded(v, mine)
+        return out
+    if isinstance(expected, list) and isinstance(decoded, list):
+        return [graft_undecoded(e, d) for e, d in zip(expected, decoded, strict=False)]
     return expected

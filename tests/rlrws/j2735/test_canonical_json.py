@@ -17,7 +17,7 @@ from rlrws.j2735.errors import EncodeError
 from rlrws.j2735.examples import rig_bsm, rig_spat
 from rlrws.j2735.frame import decode_raw, encode_raw, split_frame
 from rlrws.j2735.messages import Bsm, PartII
-from rlrws.j2735.schema import SCHEMA_PATH
+from rlrws.j2735.schema import SCHEMA_PATH, encode_type
 
 SPAT = rig_spat(datetime(2026, 12, 14, 21, 30, tzinfo=UTC))
 
@@ -60,24 +60,28 @@ def test_extension_additions_of_a_later_edition_are_skipped(tmp_path: Path) -> N
     assert decode_frame(bytes(frame)) == SPAT
 
 
-def test_undecoded_part_ii_round_trips_as_hex() -> None:
-    bsm = Bsm(rig_bsm().core, [PartII(0, b"\x01\x02"), PartII(9, b"\xff")])
+def test_part_ii_vehicle_safety_is_decoded_and_others_stay_hex() -> None:
+    prediction = {"pathPrediction": {"radiusOfCurve": 32767, "confidence": 200}}
+    safety = encode_type("VehicleSafetyExtensions", prediction)
+    bsm = Bsm(rig_bsm().core, [PartII(0, safety), PartII(2, b"\x01\x02"), PartII(9, b"\xff")])
     canonical = to_canonical(decode_raw(encode_frame(bsm)))
     part_ii = canonical["value"]["BasicSafetyMessage"]["partII"]
     assert part_ii == [
-        {"partII-Id": 0, "partII-Value": {"VehicleSafetyExtensions": "0102"}},
+        {"partII-Id": 0, "partII-Value": {"VehicleSafetyExtensions": prediction}},
+        {"partII-Id": 2, "partII-Value": {"SupplementalVehicleExtensions": "0102"}},
         {"partII-Id": 9, "partII-Value": {"undecoded": "ff"}},
     ]
     raw = from_canonical(canonical)
     assert encode_raw(raw.message_id, raw.value) == encode_frame(bsm)
 
 
-def test_decoded_part_ii_content_is_refused_with_a_clear_error() -> None:
-    canonical = to_canonical(decode_raw(encode_frame(Bsm(rig_bsm().core, [PartII(0, b"\x01")]))))
+def test_unmodelled_part_ii_content_is_refused_with_a_clear_error() -> None:
+    bsm = Bsm(rig_bsm().core, [PartII(2, b"\x01")])
+    canonical = to_canonical(decode_raw(encode_frame(bsm)))
     canonical["value"]["BasicSafetyMessage"]["partII"][0]["partII-Value"] = {
-        "VehicleSafetyExtensions": {"pathHistory": {}}
+        "SupplementalVehicleExtensions": {"classification": 0}
     }
-    with pytest.raises(EncodeError, match="partII-Value.VehicleSafetyExtensions: content not"):
+    with pytest.raises(EncodeError, match="SupplementalVehicleExtensions: content not modelled"):
         from_canonical(canonical)
 
 

@@ -1,5 +1,6 @@
 """Every shared interop sample decodes to its expected canonical JSON and re-encodes to the
-frame's own bytes."""
+frame's own bytes. Open types the codec leaves undecoded (Part II contents other than
+VehicleSafetyExtensions, regional extensions) are compared by type name only."""
 
 from __future__ import annotations
 
@@ -7,8 +8,7 @@ import pytest
 from j2735_testdata import (
     expected_json,
     frame_table,
-    graft_open_types,
-    mask_open_types,
+    graft_undecoded,
     needs_interop,
     sample_bytes,
 )
@@ -30,14 +30,14 @@ def test_every_sample_is_listed() -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_sample_decodes_to_expected_json(name: str) -> None:
     decoded = to_canonical(decode_raw(sample_bytes(name)))
-    assert mask_open_types(decoded) == mask_open_types(expected_json(name))
+    assert decoded == graft_undecoded(expected_json(name), decoded)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_expected_json_reencodes_to_frame_bytes(name: str) -> None:
     data = sample_bytes(name)
     decoded = to_canonical(decode_raw(data))
-    raw = from_canonical(graft_open_types(expected_json(name), decoded))
+    raw = from_canonical(graft_undecoded(expected_json(name), decoded))
     assert encode_raw(raw.message_id, raw.value) == data[: FRAMES[name]]
 
 

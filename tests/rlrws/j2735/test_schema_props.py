@@ -15,12 +15,27 @@ from hypothesis import strategies as st
 
 from rlrws.j2735.canonical import from_canonical, to_canonical
 from rlrws.j2735.frame import RawMessage, decode_raw, encode_raw
-from rlrws.j2735.schema import MESSAGE_TYPES, spec
+from rlrws.j2735.schema import MESSAGE_TYPES, encode_type, spec
 
 MAX_LIST = 2  # keeps examples small; sizes above the minimum are still exercised
+PART_II = ["partII-Id", "partII-Value"]
+
+
+def part_ii_contents() -> st.SearchStrategy[dict[str, Any]]:
+    """Part II 0 carries a real VehicleSafetyExtensions (canonical JSON decodes it); other
+    ids carry any octets (they stay undecoded)."""
+    safety = values_of(spec().types["VehicleSafetyExtensions"].type).map(
+        lambda v: {"partII-Id": 0, "partII-Value": encode_type("VehicleSafetyExtensions", v)}
+    )
+    other = st.fixed_dictionaries(
+        {"partII-Id": st.integers(1, 63), "partII-Value": st.binary(min_size=1, max_size=12)}
+    )
+    return safety | other
 
 
 def values_of(type_: Any) -> st.SearchStrategy[Any]:
+    if isinstance(type_, per.Sequence) and [m.name for m in type_.root_members] == PART_II:
+        return part_ii_contents()
     if isinstance(type_, per.Sequence):
         members = {
             m.name: st.tuples(st.booleans() if m.optional else st.just(True), values_of(m))
