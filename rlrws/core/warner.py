@@ -160,7 +160,7 @@ class Warner:
                 return self._baseline(now_s, ego, timing, status, reason)
             return self._rlrws(now_s, ego, timing, status, reason)
         except Exception as exc:  # a bug or odd input must not silence the warning
-            value = self._mpc.stop_value(ego) if current.phase is not Phase.GREEN else 0.0
+            value = self._error_fallback_value(ego, current.phase)
             self.diagnostics = WarnerDiagnostics(
                 f"{type(exc).__name__}: {exc}", self._prediction, None, None
             )
@@ -222,6 +222,16 @@ class Warner:
             "warn" if decision.warn else "no_warn",
             solve_ms,
         )
+
+    def _error_fallback_value(self, ego: VehicleState, phase: Phase) -> float:
+        """Braking to stop before the bar (or d_min behind an observed lead) unless green."""
+        stop_x_m = X_TL_M - self.settings.mpc.stop_margin_m
+        lead = self._lead
+        if lead is not None and lead.is_finite():
+            stop_x_m = min(stop_x_m, lead.x_m - self.settings.mpc.params.d_min_m)
+        if phase is Phase.GREEN and stop_x_m == X_TL_M - self.settings.mpc.stop_margin_m:
+            return 0.0
+        return self._mpc.stop_value(ego, stop_x_m)
 
     # --- outputs --------------------------------------------------------------------------
 

@@ -4,10 +4,10 @@ From the predicted trajectories and the SPaT timing:
 - the ego is predicted to cross the bar while the light is not red: no red-light or terminal
   constraint, v_ref is the free-flow speed;
 - otherwise the ego has to stop: x <= x_tl - v tau_tl at every red step, v_ref falls to zero
-  before the bar, and
+  before the bar (or d_min behind where a preceding vehicle that also stops will stop), and
   - without a preceding vehicle, or when that vehicle is predicted to clear, the terminal stop
     (v(t_f) = gamma_v, x(t_f) + gamma_x >= x_tl - d_tl) holds when the light is red at t_f and
-    the ego (following v_ref) is within d_tl of the bar at t_f;
+    the ego, following v_ref, has stopped within d_tl of the bar by t_f;
   - when both have to stop, both spacing constraints and no terminal constraint;
   - when only the preceding vehicle clears, only the minimum spacing.
 With a preceding vehicle the minimum spacing always holds; the maximum spacing holds while
@@ -33,6 +33,8 @@ X_TL_M = 0.0
 GO_PHASES = (Phase.GREEN, Phase.YELLOW)
 _NEXT_PHASE = {Phase.GREEN: Phase.RED, Phase.YELLOW: Phase.RED, Phase.RED: Phase.GREEN}
 MIN_CROSSING_SPEED_MPS = 0.1
+LEAD_STOP_DECEL_MPS2 = 2.0
+"""Braking up to which a uniform stop behind a stopping lead keeps the minimum time gap."""
 REFERENCE_STOPPED_MPS = 0.5
 """The terminal stop applies once the reference has stopped within d_tl by t_f: asking for
 v(t_f) = 0 while the reference still rolls at t_f would brake harder than the stop needs."""
@@ -49,6 +51,7 @@ class PlanCase:
     lead_present: bool
     lead_clears: bool
     terminal: bool
+    stop_x_m: float
     x_ref_m: np.ndarray
 
 
@@ -86,6 +89,23 @@ def _stops_before_bar(timing: SignalTiming, crossing_s: float) -> bool:
     return math.isinf(crossing_s) or planning_phase(timing, crossing_s) not in GO_PHASES
 
 
+def _lead_stop_x_m(
+    lead_x_m: np.ndarray, lead_v_mps: np.ndarray, sigma_end_m: float, settings: MpcSettings
+) -> float:
+    """Where the ego should stop behind a lead that stops before the bar: d_min (plus beta
+    sigma) behind the lead's stop, plus the room that lets a uniform stop keep the time gap
+    (gap >= d_min + h_min v holds along a stop braking at b when the extra room is
+    b h_min^2 / 2). The lead's stop is estimated both from the lead's state now and
+    from the end of its prediction (braking at the reference deceleration from there); the
+    nearer one counts, so a prediction that lets a standing lead creep on is not trusted."""
+    prm = settings.params
+    b = 2.0 * settings.ref_decel_mps2
+    from_now = lead_x_m[0] + max(lead_v_mps[0], 0.0) ** 2 / b
+    from_end = lead_x_m[-1] + max(lead_v_mps[-1], 0.0) ** 2 / b
+    headway_room_m = 0.5 * LEAD_STOP_DECEL_MPS2 * prm.h_min_s**2
+    return min(X_TL_M, from_now, from_end) - prm.beta * sigma_end_m - prm.d_min_m - headway_room_m
+
+
 def resample(times_s: np.ndarray, values: np.ndarray, t_s: np.ndarray, rate: float) -> np.ndarray:
     """Linear interpolation, extended past the end at `rate` per second (last speed)."""
     out = np.interp(t_s, times_s, values)
@@ -119,6 +139,7 @@ def plan_case(
     inf = np.full(n_steps, np.inf)
     gap_min_ub, gap_max_lb = inf, -inf
     lead_present = lead_clears = False
+    stop_x_m = X_TL_M - settings.stop_margin_m
     if prediction is not None and prediction.lead_x_m is not None:
         lead_present = True
         lead_v = prediction.lead_v_mps
@@ -136,12 +157,12 @@ def plan_case(
         following = float(prediction.lead_x_m[0]) - x0_m <= prm.d_max_m
         if following and not (lead_clears and ego_stops):
             gap_max_lb = lead_x + margin - prm.d_max_m
+        if not lead_clears:
+            stop_x_m = min(
+                stop_x_m, _lead_stop_x_m(prediction.lead_x_m, lead_v, sigma[-1], settings)
+            )
 
-    stop = (
-        (X_TL_M - settings.stop_margin_m, settings.ref_decel_mps2, settings.ref_blend_mps)
-        if ego_stops
-        else None
-    )
+    stop = (stop_x_m, settings.ref_decel_mps2, settings.ref_blend_mps) if ego_stops else None
     x_ref, v_ref = reference_trajectory(x0_m, v0_mps, n_steps, prm.dt_s, settings.v_free_mps, stop)
     red_steps = np.array([planning_phase(timing, t) not in GO_PHASES for t in t_steps])
     red_ub = np.where(red_steps, X_TL_M, np.inf) if ego_stops else inf
@@ -171,5 +192,6 @@ def plan_case(
         lead_present=lead_present,
         lead_clears=lead_clears,
         terminal=terminal,
+        stop_x_m=stop_x_m,
         x_ref_m=x_ref,
     )

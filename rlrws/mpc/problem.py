@@ -1,10 +1,15 @@
 """The MPC problem of Section 3.2 in CasADi, built once per horizon length, solved many times.
 
-Single shooting on the warning values: the decision vector is u_0..u_{N-1} plus five slacks
-(gamma_v and gamma_x of the terminal stop, one on the red-light constraint, one on each
-spacing constraint); positions and speeds are the Euler (dt 0.2 s) roll-out through the
-driver model. Everything that changes between solves is numeric input: the initial state, the
-previous acceleration (for the first jerk) and v_ref are parameters; which constraints hold
+Single shooting on the warning values: the decision vector is one warning value per warning
+period (1 s: the display holds a value that long, so the plan does too; 10 values for the
+10 s horizon) plus five slacks (gamma_v and gamma_x of the terminal stop, one on the
+red-light constraint, one on each spacing constraint); positions and speeds are the Euler
+(dt 0.2 s) roll-out through the driver model. Letting u change every 0.2 s would plan moves
+the driver never sees: the first 0.2 s of such a plan, held for 1 s, overshoots when the
+plan rides a constraint (following a lead that stops) and the warning then oscillates.
+
+Everything that changes between solves is numeric input: the initial state, the previous
+acceleration (for the first jerk) and v_ref are parameters; which constraints hold
 is set by their bounds (an inactive constraint gets an infinite bound), so the structure, the
 sparsity and the solver never change and a warm start stays meaningful.
 
@@ -71,7 +76,8 @@ class ProblemData:
 
 @dataclass(frozen=True, slots=True)
 class RawSolution:
-    """Solver output. x_m/v_mps have N + 1 entries (k = 0 is the initial state)."""
+    """Solver output. u has N entries (one per step, each move repeated over its period),
+    x_m/v_mps N + 1 (k = 0 is the initial state); decision is the solver's vector."""
 
     u: np.ndarray
     x_m: np.ndarray
@@ -89,12 +95,14 @@ class MpcProblem:
 
     def __init__(self, n_steps: int, driver: DriverModel, settings: MpcSettings) -> None:
         self.n_steps = n_steps
+        self.hold_steps = max(1, round(settings.params.update_period_s / settings.params.dt_s))
+        self.n_moves = -(-n_steps // self.hold_steps)
         self.driver = driver
         self.settings = settings
         prm, w = settings.params, settings.weights
         n, dt = n_steps, prm.dt_s
 
-        u = ca.SX.sym("u", n)
+        u = ca.SX.sym("u", self.n_moves)
         slack = ca.SX.sym("slack", N_SLACKS)
         p = ca.SX.sym("p", N_FIXED_PARAMS + n)
         x_k, v_k, a_prev = p[0], p[1], p[2]
@@ -102,7 +110,7 @@ class MpcProblem:
         xs, vs, accels = [x_k], [v_k], []
         cost = 0
         for k in range(n):
-            a_k = driver.accel(u[k], x_k, v_k)
+            a_k = driver.accel(u[k // self.hold_steps], x_k, v_k)
             x_k, v_k = x_k + dt * v_k, v_k + dt * a_k
             jerk = (a_k - a_prev) / dt
             cost += dt * (w.accel * a_k**2 + w.jerk * jerk**2 + w.speed * (v_k - v_ref[k]) ** 2)
@@ -129,13 +137,13 @@ class MpcProblem:
         )
         self._nlp = {"x": ca.vertcat(u, slack), "p": p, "f": cost, "g": g}
         self._rollout = ca.Function("rollout", [u, p], [x_all, v_all, a_all])
-        self._lbx = np.concatenate([np.full(n, prm.u_min), np.zeros(N_SLACKS)])
-        self._ubx = np.concatenate([np.full(n, prm.u_max), np.full(N_SLACKS, np.inf)])
+        self._lbx = np.concatenate([np.full(self.n_moves, prm.u_min), np.zeros(N_SLACKS)])
+        self._ubx = np.concatenate([np.full(self.n_moves, prm.u_max), np.full(N_SLACKS, np.inf)])
         self._solvers: dict[str, ca.Function] = {}
 
     @property
     def n_decision(self) -> int:
-        return self.n_steps + N_SLACKS
+        return self.n_moves + N_SLACKS
 
     def solver(self, path: str) -> ca.Function:
         """'ipopt' or a QP backend name; built on first use and cached."""
@@ -208,15 +216,15 @@ class MpcProblem:
         solve_ms = 1e3 * (time.perf_counter() - t0)
         stats = solver.stats()
         z = np.asarray(res["x"]).ravel()
-        u = z[: self.n_steps]
-        x_m, v_mps, a_mps2 = (np.asarray(arr).ravel() for arr in self._rollout(u, p))
+        moves = z[: self.n_moves]
+        x_m, v_mps, a_mps2 = (np.asarray(arr).ravel() for arr in self._rollout(moves, p))
         success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(z)))
         return RawSolution(
-            u=u,
+            u=np.repeat(moves, self.hold_steps)[: self.n_steps],
             x_m=x_m,
             v_mps=v_mps,
             a_mps2=a_mps2,
-            slacks=z[self.n_steps :],
+            slacks=z[self.n_moves :],
             decision=z,
             success=success,
             status=str(stats.get("return_status", stats.get("unified_return_status", ""))),

@@ -17,7 +17,7 @@ import numpy as np
 from rlrws.core.types import SignalTiming, TrafficPrediction, VehicleState
 from rlrws.mpc.cases import X_TL_M, PlanCase, plan_case
 from rlrws.mpc.driver_models import driver_model, warning_for_accel
-from rlrws.mpc.problem import N_SLACKS, MpcProblem, RawSolution
+from rlrws.mpc.problem import MpcProblem, RawSolution
 from rlrws.mpc.schedule import horizon_stage, horizon_steps, stages
 from rlrws.mpc.settings import MpcSettings
 
@@ -132,14 +132,16 @@ class MpcWarner:
         )
 
     def _warm_start(self, now_s: float, n_steps: int) -> np.ndarray:
-        """The previous decision shifted by the elapsed steps, last value repeated."""
+        """The previous decision shifted by the elapsed warning periods, last move repeated."""
+        problem = self.problem(n_steps)
         prev = self._previous
         if prev is None or prev.n_steps != n_steps or now_s < prev.t_s:
-            return np.zeros(n_steps + N_SLACKS)
-        shift = min(round((now_s - prev.t_s) / self.settings.params.dt_s), n_steps - 1)
-        u = prev.decision[:n_steps]
-        shifted = np.concatenate([u[shift:], np.full(shift, u[-1])])
-        return np.concatenate([shifted, prev.decision[n_steps:]])
+            return np.zeros(problem.n_decision)
+        period_s = problem.hold_steps * self.settings.params.dt_s
+        shift = min(round((now_s - prev.t_s) / period_s), problem.n_moves - 1)
+        moves = prev.decision[: problem.n_moves]
+        shifted = np.concatenate([moves[shift:], np.full(shift, moves[-1])])
+        return np.concatenate([shifted, prev.decision[problem.n_moves :]])
 
     def _fallback(
         self,
@@ -150,7 +152,10 @@ class MpcWarner:
         path: str,
         solve_ms: float = 0.0,
     ) -> MpcResult:
-        value = self.stop_value(ego) if case.ego_stops else self._previous_value(now_s)
+        if case.ego_stops:
+            value = self.stop_value(ego, case.stop_x_m)
+        else:
+            value = self._previous_value(now_s)
         return MpcResult(
             ok=False,
             value=value,
@@ -162,11 +167,13 @@ class MpcWarner:
             reason=reason,
         )
 
-    def stop_value(self, ego: VehicleState) -> float:
-        """The warning whose braking (through the driver model) stops the ego at the stop
-        point: the safe value when there is no plan to trust."""
+    def stop_value(self, ego: VehicleState, stop_x_m: float | None = None) -> float:
+        """The warning whose braking (through the driver model) stops the ego at stop_x_m
+        (default: the stop margin before the bar): the safe value without a plan to trust."""
         prm = self.settings.params
-        room_m = max(X_TL_M - self.settings.stop_margin_m - ego.x_m, MIN_STOP_ROOM_M)
+        if stop_x_m is None:
+            stop_x_m = X_TL_M - self.settings.stop_margin_m
+        room_m = max(stop_x_m - ego.x_m, MIN_STOP_ROOM_M)
         accel = -(ego.v_mps**2) / (2.0 * room_m)
         return warning_for_accel(self.driver, accel, ego.x_m, ego.v_mps, prm.u_min, prm.u_max)
 

@@ -220,3 +220,32 @@ def test_settings_reject_unknown_keys_and_algorithms() -> None:
         WarnerSettings.model_validate({"algorithm": "magic"})
     with pytest.raises(ValueError, match="qp_backend"):
         WarnerSettings.model_validate({"mpc": {"qp_backend": "gurobi"}})
+
+
+def test_ego_behind_a_lead_that_stops_for_the_red_keeps_its_distance() -> None:
+    lead_x0, v0 = -210.0, 24.6
+    decel = v0**2 / (2 * (-2.5 - lead_x0))  # the lead stops 2.5 m before the bar
+
+    def lead_at(t: float) -> VehicleState:
+        t_b = min(t, v0 / decel)
+        return VehicleState(t, lead_x0 + v0 * t_b - 0.5 * decel * t_b**2, v0 - decel * t_b)
+
+    warner = _warner()
+
+    def on_step(t: float, ego: VehicleState) -> None:
+        warner.observe_ego(ego)
+        warner.observe_lead(lead_at(t))
+        warner.observe_connected((lead_at(t),))
+        if round(t * 10) % 2 == 0:
+            warner.predict(t)
+
+    def warn(t: float, ego: VehicleState) -> float:
+        out = warner.warn(t)
+        assert out.status is WarningStatus.OK
+        return out.value
+
+    trace = simulate(warn, -250.0, v0, 30.0, on_step=on_step)
+    lead_x = np.array([lead_at(t).x_m for t in trace.t_s])
+    assert np.min(lead_x - trace.x_m) >= 2.5  # d_min, never closer
+    assert trace.v_mps[-1] < 0.05
+    assert trace.peak_decel_mps2() < 2.0  # the lead itself brakes at 1.46 m/s^2

@@ -188,3 +188,9 @@ def test_lead_clears_but_ego_does_not_keeps_min_spacing_and_terminal() -> None:
     # the spacing bound is the lead's position minus beta*sigma, d_min and the time gap term
     lead_x_1 = -20.0 + 15.0 * 0.2
     assert case.data.gap_min_ub_m[0] == pytest.approx(lead_x_1 - 0.5 - SETTINGS.params.d_min_m)
+
+
+def test_ego_behind_a_stopping_lead_aims_behind_the_lead() -> None:
+    case = _case(-50.0, 10.0, RED_LONG, lead=(-10.0, 0.0))  # lead standing 10 m before the bar
+    assert case.stop_x_m < -10.0 - SETTINGS.params.d_min_m
+    assert case.x_ref_m[-1] <= case.stop_x_m + 1e-9

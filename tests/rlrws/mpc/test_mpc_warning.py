@@ -133,3 +133,11 @@ def test_green_fallback_reuses_the_previous_plan(monkeypatch: pytest.MonkeyPatch
     result = warner.solve(1.0, ego, constant_speed_prediction(1.0, ego), green)
     assert not result.ok
     assert result.value == pytest.approx(first.plan_u[5])
+
+
+def test_plan_holds_each_warning_for_one_warning_period() -> None:
+    ego = VehicleState(0.0, -200.0, 22.0)
+    result = MpcWarner().solve(0.0, ego, constant_speed_prediction(0.0, ego), RED_LIGHT)
+    blocks = np.array(result.plan_u).reshape(-1, 5)
+    assert np.all(blocks == blocks[:, :1])
+    assert len(set(blocks[:, 0].round(6))) > 1  # the moves themselves differ
