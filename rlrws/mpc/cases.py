@@ -70,6 +70,21 @@ def planning_phase(timing: SignalTiming, t_s: float) -> Phase:
     return _NEXT_PHASE.get(last, Phase.UNKNOWN)
 
 
+def stop_steps(timing: SignalTiming, t_s: np.ndarray) -> np.ndarray:
+    """planning_phase(t) is not green/yellow, for an array of times (one pass per event)."""
+    go = np.zeros(t_s.shape, dtype=bool)
+    open_ = np.ones(t_s.shape, dtype=bool)
+    last = Phase.UNKNOWN
+    for event in timing.events:
+        end_s = event.end_s()
+        here = open_ if end_s is None else open_ & (t_s < end_s)
+        go |= here & (event.phase in GO_PHASES)
+        open_ &= ~here
+        last = event.phase
+    go |= open_ & (_NEXT_PHASE.get(last, Phase.UNKNOWN) in GO_PHASES)
+    return ~go
+
+
 def crossing_time_s(times_s: np.ndarray, x_m: np.ndarray, v_mps: np.ndarray) -> float:
     """First time the trajectory reaches the bar, extrapolated at its last speed; inf if never."""
     at_bar = np.flatnonzero(x_m >= X_TL_M)
@@ -164,7 +179,7 @@ def plan_case(
 
     stop = (stop_x_m, settings.ref_decel_mps2, settings.ref_blend_mps) if ego_stops else None
     x_ref, v_ref = reference_trajectory(x0_m, v0_mps, n_steps, prm.dt_s, settings.v_free_mps, stop)
-    red_steps = np.array([planning_phase(timing, t) not in GO_PHASES for t in t_steps])
+    red_steps = stop_steps(timing, t_steps)
     red_ub = np.where(red_steps, X_TL_M, np.inf) if ego_stops else inf
     terminal = (
         ego_stops

@@ -125,10 +125,10 @@ class MpcWarner:
             solver_status=raw.status,
             solve_ms=raw.solve_ms,
             case=case,
-            plan_t_s=tuple(float(t) for t in now_s + dt * np.arange(case.n_steps + 1)),
-            plan_u=tuple(float(u) for u in raw.u),
-            plan_x_m=tuple(float(x) for x in raw.x_m),
-            plan_v_mps=tuple(float(v) for v in raw.v_mps),
+            plan_t_s=tuple((now_s + dt * np.arange(case.n_steps + 1)).tolist()),
+            plan_u=tuple(raw.u.tolist()),
+            plan_x_m=tuple(raw.x_m.tolist()),
+            plan_v_mps=tuple(raw.v_mps.tolist()),
         )
 
     def _warm_start(self, now_s: float, n_steps: int) -> np.ndarray:

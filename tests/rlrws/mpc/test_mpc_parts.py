@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
-from rlrws.mpc.cases import plan_case, planning_phase
+from rlrws.mpc.cases import plan_case, planning_phase, stop_steps
 from rlrws.mpc.driver_models import DRIVER_MODELS, driver_model, warning_for_accel
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import horizon_stage, horizon_steps
@@ -194,3 +194,20 @@ def test_ego_behind_a_stopping_lead_aims_behind_the_lead() -> None:
     case = _case(-50.0, 10.0, RED_LONG, lead=(-10.0, 0.0))  # lead standing 10 m before the bar
     assert case.stop_x_m < -10.0 - SETTINGS.params.d_min_m
     assert case.x_ref_m[-1] <= case.stop_x_m + 1e-9
+
+
+@pytest.mark.parametrize(
+    "timing",
+    [
+        GREEN_LONG,
+        RED_LONG,
+        YELLOW_SOON,
+        SignalTiming(0.0, (PhaseEvent(Phase.GREEN),)),
+        SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=3.0),)),
+        SignalTiming(0.0, ()),
+    ],
+)
+def test_stop_steps_matches_planning_phase(timing: SignalTiming) -> None:
+    t = np.linspace(-1.0, 70.0, 300)
+    expected = [planning_phase(timing, ti) not in (Phase.GREEN, Phase.YELLOW) for ti in t]
+    assert stop_steps(timing, t).tolist() == expected
