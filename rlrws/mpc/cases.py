@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.core.types import Phase, SignalTiming, TrafficPrediction
+from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
 from rlrws.mpc.problem import ProblemData
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import HorizonStage
@@ -55,15 +55,30 @@ class PlanCase:
     x_ref_m: np.ndarray
 
 
+def planning_end_s(event: PhaseEvent) -> float | None:
+    """When the MPC plans a phase to end, on the safe side of the SPaT's min/max/likely times:
+    a green or yellow at its earliest given end (it may end at its min end), a red at its
+    latest (it may last to its max end). None when no end is given (the phase lasts)."""
+    ends = [
+        t
+        for t in (event.min_end_s, event.likely_end_s, event.max_end_s)
+        if t is not None and math.isfinite(t)
+    ]
+    if not ends:
+        return None
+    return min(ends) if event.phase in GO_PHASES else max(ends)
+
+
 def planning_phase(timing: SignalTiming, t_s: float) -> Phase:
-    """Phase at t_s; past the last known end the cycle goes on (green/yellow -> red -> green).
+    """Phase at t_s with the ends of `planning_end_s`; past the last known end the cycle goes
+    on (green/yellow -> red -> green).
 
     A green or yellow whose successor is not given is assumed to end in red (the
     conservative side); an UNKNOWN phase is planned like a red.
     """
     last = Phase.UNKNOWN
     for event in timing.events:
-        end_s = event.end_s()
+        end_s = planning_end_s(event)
         if end_s is None or t_s < end_s:
             return event.phase
         last = event.phase
@@ -76,7 +91,7 @@ def stop_steps(timing: SignalTiming, t_s: np.ndarray) -> np.ndarray:
     open_ = np.ones(t_s.shape, dtype=bool)
     last = Phase.UNKNOWN
     for event in timing.events:
-        end_s = event.end_s()
+        end_s = planning_end_s(event)
         here = open_ if end_s is None else open_ & (t_s < end_s)
         go |= here & (event.phase in GO_PHASES)
         open_ &= ~here

@@ -211,3 +211,22 @@ def test_stop_steps_matches_planning_phase(timing: SignalTiming) -> None:
     t = np.linspace(-1.0, 70.0, 300)
     expected = [planning_phase(timing, ti) not in (Phase.GREEN, Phase.YELLOW) for ti in t]
     assert stop_steps(timing, t).tolist() == expected
+
+
+def test_phases_are_planned_on_the_safe_side_of_min_max_likely() -> None:
+    timing = SignalTiming(
+        0.0,
+        (
+            PhaseEvent(Phase.GREEN, min_end_s=3.0, likely_end_s=8.0, max_end_s=12.0),
+            PhaseEvent(Phase.RED, min_end_s=20.0, likely_end_s=25.0, max_end_s=30.0),
+        ),
+    )
+    assert planning_phase(timing, 2.9) is Phase.GREEN
+    assert planning_phase(timing, 3.1) is Phase.RED  # a green may end at its min end
+    assert planning_phase(timing, 29.0) is Phase.RED  # a red may last to its max end
+    assert planning_phase(timing, 31.0) is Phase.GREEN
+
+
+def test_ego_arriving_between_min_and_likely_green_end_must_stop() -> None:
+    timing = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, min_end_s=3.0, likely_end_s=9.0),))
+    assert _case(-100.0, 20.0, timing).ego_stops  # crosses at 5 s: after the min end
