@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.baseline import BaselineDecision, BaselineSettings, baseline_decision
@@ -37,10 +38,10 @@ from rlrws.core.types import (
 )
 from rlrws.display import warning_cue
 from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
+from rlrws.mpc.cases import X_TL_M
 from rlrws.params import PAPER_TRAFFIC, ColorBands, TrafficParams
 from rlrws.prediction import PredictorSettings, TrafficPredictor
 
-X_TL_M = 0.0
 BASELINE_SOLVER = "baseline"
 
 
@@ -142,6 +143,7 @@ class Warner:
             return self._flagged(now_s, WarningStatus.INVALID_INPUT, f"unusable ego {ego}")
         ego = _at(ego, now_s)
         if ego.x_m >= X_TL_M:
+            self._mpc.reset()  # the next approach starts without this one's plan
             return self._flagged(now_s, WarningStatus.PASSED, "ego past the stop bar")
         timing = self._timing
         if timing is None:
@@ -182,6 +184,7 @@ class Warner:
         prediction = self._prediction
         if prediction is not None and not (
             0.0 <= now_s - prediction.t0_s <= self.settings.prediction_max_age_s
+            and _finite_prediction(prediction)
         ):
             prediction = None
         result = self._mpc.solve(now_s, ego, prediction, timing)
@@ -277,6 +280,18 @@ def _at(ego: VehicleState, now_s: float) -> VehicleState:
     if age_s <= 0.0:
         return ego
     return VehicleState(now_s, ego.x_m + ego.v_mps * age_s, ego.v_mps, ego.a_mps2)
+
+
+def _finite_prediction(prediction: TrafficPrediction) -> bool:
+    """The trajectories the MPC reads are all finite (else it plans without the prediction)."""
+    arrays = (
+        prediction.ego_x_m,
+        prediction.ego_v_mps,
+        prediction.lead_x_m,
+        prediction.lead_v_mps,
+        prediction.lead_x_std_m,
+    )
+    return all(a is None or bool(np.all(np.isfinite(a))) for a in arrays)
 
 
 def _current_event(timing: SignalTiming, now_s: float) -> PhaseEvent | None:

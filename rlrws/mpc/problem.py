@@ -177,7 +177,9 @@ class MpcProblem:
         return ca.qpsol(name, path, self._nlp, opts)
 
     def bounds(self, data: ProblemData) -> tuple[np.ndarray, np.ndarray]:
-        """lbg, ubg for one solve (the constraint order of __init__)."""
+        """lbg, ubg for one solve (the constraint order of __init__). The speed bound is
+        raised to the initial speed of an ego already above v_max, so a speeding ego still
+        gets a (braking) plan instead of an infeasible problem."""
         prm, n = self.settings.params, self.n_steps
         inf = np.full(n, np.inf)
         term_v = (0.0, 0.0) if data.terminal_stop else (-np.inf, np.inf)
@@ -194,7 +196,7 @@ class MpcProblem:
         ubg = np.concatenate(
             [
                 np.full(n, prm.a_max_mps2),
-                np.full(n, prm.v_max_mps),
+                np.full(n, max(prm.v_max_mps, data.v0_mps)),
                 data.red_ub_m,
                 data.gap_min_ub_m,
                 inf,

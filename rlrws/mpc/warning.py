@@ -81,7 +81,7 @@ class MpcWarner:
             self.problem(horizon_steps(stage.horizon_s, prm.dt_s)).solver(self.path)
 
     def reset(self) -> None:
-        """Forget the previous plan (a new approach)."""
+        """Forget the previous plan (the ego passed the bar: a new approach comes next)."""
         self._previous = None
 
     def solve(

@@ -1,5 +1,6 @@
 """The warner core end to end: observations in, WarningOutput out, on the real prediction."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -249,3 +250,17 @@ def test_ego_behind_a_lead_that_stops_for_the_red_keeps_its_distance() -> None:
     assert np.min(lead_x - trace.x_m) >= 2.5  # d_min, never closer
     assert trace.v_mps[-1] < 0.05
     assert trace.peak_decel_mps2() < 2.0  # the lead itself brakes at 1.46 m/s^2
+
+
+def test_non_finite_prediction_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    warner = _warner()
+    ego = VehicleState(0.0, -150.0, 20.0)
+    warner.observe_ego(ego)
+    good = warner.predict(0.0)
+    assert good is not None
+    broken = dataclasses.replace(good, ego_x_m=np.full_like(good.ego_x_m, math.nan))
+    monkeypatch.setattr(warner._predictor, "predict", lambda *a, **k: broken)
+    warner.predict(0.0)
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.OK and math.isfinite(out.value) and out.value > 10.0
+    assert warner.diagnostics.prediction is None

@@ -91,14 +91,22 @@ def test_qp_solver_with_a_nonlinear_model_is_refused() -> None:
         MpcWarner(MpcSettings(solver="qp", driver_model="proximity"))
 
 
-def test_infeasible_start_falls_back_to_the_braking_needed_to_stop() -> None:
-    ego = VehicleState(0.0, -60.0, 40.0)  # above v_max: no plan keeps v <= v_max
-    result = MpcWarner().solve(0.0, ego, constant_speed_prediction(0.0, ego), RED_LIGHT)
+def test_failed_solve_falls_back_to_the_braking_needed_to_stop() -> None:
+    warner = MpcWarner(MpcSettings(solver="ipopt", ipopt_max_iter=1))  # cannot converge
+    ego = VehicleState(0.0, -60.0, 20.0)
+    result = warner.solve(0.0, ego, constant_speed_prediction(0.0, ego), RED_LIGHT)
     assert not result.ok
     assert result.solver == "fallback"
-    assert "solver" in result.reason
-    assert result.value == 100.0  # 40 m/s in 57.5 m needs more than full scale
-    assert result.advised_accel_mps2 < 0.0
+    assert "Maximum_Iterations_Exceeded" in result.reason
+    expected_accel = -(20.0**2) / (2 * (60.0 - 2.5))
+    assert result.advised_accel_mps2 == pytest.approx(expected_accel)
+
+
+def test_speeding_ego_still_gets_a_braking_plan() -> None:
+    ego = VehicleState(0.0, -150.0, 35.0)  # above v_max = 29.5 m/s
+    result = MpcWarner().solve(0.0, ego, constant_speed_prediction(0.0, ego), RED_LIGHT)
+    assert result.ok
+    assert result.value > 60.0  # 35 m/s in 147.5 m needs about 4.2 m/s^2: red
 
 
 def test_solver_exception_becomes_a_flagged_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
