@@ -27,7 +27,11 @@ MIN_STOP_ROOM_M = 0.5
 
 @dataclass(frozen=True, slots=True)
 class MpcResult:
-    """One warning decision. `ok` is False for a fallback; `reason` says why."""
+    """One warning decision. `ok` is False for a fallback; `reason` says why.
+
+    `slacks` are the solved gamma_v, gamma_x, red, min-gap and max-gap slacks (the order of
+    rlrws.mpc.problem.SLACK_*): a red slack above 0 means the ego can no longer keep
+    x <= x_tl - v tau_tl, i.e. it cannot stop in time any more."""
 
     ok: bool
     value: float
@@ -40,6 +44,7 @@ class MpcResult:
     plan_u: tuple[float, ...] = ()
     plan_x_m: tuple[float, ...] = ()
     plan_v_mps: tuple[float, ...] = ()
+    slacks: tuple[float, ...] = ()
     reason: str = ""
 
 
@@ -129,6 +134,7 @@ class MpcWarner:
             plan_u=tuple(raw.u.tolist()),
             plan_x_m=tuple(raw.x_m.tolist()),
             plan_v_mps=tuple(raw.v_mps.tolist()),
+            slacks=tuple(raw.slacks.tolist()),
         )
 
     def _warm_start(self, now_s: float, n_steps: int) -> np.ndarray:

@@ -8,6 +8,7 @@ from rlrws.display import RED, YELLOW, warning_color
 from rlrws.mpc import MpcSettings, MpcWarner
 from rlrws.mpc.closed_loop import ClosedLoopTrace, constant_speed_prediction, simulate
 from rlrws.mpc.driver_models import driver_model
+from rlrws.mpc.problem import SLACK_RED
 
 RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
 
@@ -149,3 +150,14 @@ def test_plan_holds_each_warning_for_one_warning_period() -> None:
     blocks = np.array(result.plan_u).reshape(-1, 5)
     assert np.all(blocks == blocks[:, :1])
     assert len(set(blocks[:, 0].round(6))) > 1  # the moves themselves differ
+
+
+def test_red_slack_shows_when_the_ego_can_no_longer_stop() -> None:
+    warner = MpcWarner()
+    early, late = VehicleState(0.0, -200.0, 20.0), VehicleState(0.0, -30.0, 24.0)
+    calm = warner.solve(0.0, early, constant_speed_prediction(0.0, early), RED_LIGHT)
+    warner.reset()
+    hopeless = warner.solve(0.0, late, constant_speed_prediction(0.0, late), RED_LIGHT)
+    assert calm.slacks[SLACK_RED] == pytest.approx(0.0, abs=1e-6)
+    assert hopeless.slacks[SLACK_RED] > 1.0
+    assert hopeless.value == pytest.approx(90.0)  # full braking at the 4.5 m/s^2 bound
