@@ -1,0 +1,139 @@
+"""One config model for every Zenoh session of the project.
+
+Every process of a run talks over loopback only: multicast scouting is off, endpoints are
+explicit `tcp/127.0.0.1:PORT` (or `tcp/[::1]:PORT`) and keys live under one prefix per run, so
+runs in parallel never meet. The topology is a star: one session (the rig, or a standalone
+`python -m rlrws.bus.hub`) listens as a Zenoh *router*; every other session connects to it as a
+client. A router forwards between its clients, so no peer ever needs to discover another one,
+which is what multicast scouting would otherwise be for.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any, Literal
+
+import zenoh
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+DEFAULT_PORT = 7447
+_ENDPOINT_RE = re.compile(r"^tcp/(?:127\.0\.0\.1|\[::1\]):(\d{1,5})$")
+_RUN_ID_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+
+def check_endpoint(endpoint: str) -> str:
+    """Return `endpoint` if it is a loopback TCP endpoint with a port, else raise ValueError."""
+    match = _ENDPOINT_RE.match(endpoint)
+    if match is None or not 1 <= int(match.group(1)) <= 65535:
+        raise ValueError(
+            f"endpoint {endpoint!r} is not allowed: use tcp/127.0.0.1:PORT or tcp/[::1]:PORT "
+            "with PORT in 1..65535 (the rig talks over loopback only)"
+        )
+    return endpoint
+
+
+class BusSettings(BaseModel):
+    """Where a process's Zenoh session listens or connects, and the run it belongs to."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    run_id: str = Field("default", description="names the run; keys live under rlrws/<run_id>")
+    endpoints: list[str] = Field(
+        default_factory=lambda: [f"tcp/127.0.0.1:{DEFAULT_PORT}"],
+        min_length=1,
+        description="listen on these (listen=True) or connect to them",
+    )
+    listen: bool = Field(False, description="True for the hub session that others connect to")
+    mode: Literal["client", "peer", "router"] = Field(
+        "client", description="Zenoh mode; the hub is a router, everyone else a client"
+    )
+    connect_timeout_s: float = Field(
+        10.0, gt=0, description="how long a connecting session retries before failing"
+    )
+
+    @field_validator("run_id")
+    @classmethod
+    def _check_run_id(cls, run_id: str) -> str:
+        if not _RUN_ID_RE.match(run_id):
+            raise ValueError(f"run_id {run_id!r} must be 1-64 characters of [A-Za-z0-9_-]")
+        return run_id
+
+    @field_validator("endpoints")
+    @classmethod
+    def _check_endpoints(cls, endpoints: list[str]) -> list[str]:
+        return [check_endpoint(e) for e in endpoints]
+
+    @model_validator(mode="after")
+    def _check_mode(self) -> BusSettings:
+        if self.listen and self.mode == "client":
+            raise ValueError("a client session cannot listen: use mode='router' for the hub")
+        return self
+
+    @property
+    def prefix(self) -> str:
+        """The key prefix of the run: `rlrws/<run_id>`."""
+        return f"rlrws/{self.run_id}"
+
+    @classmethod
+    def hub(cls, run_id: str, port: int = DEFAULT_PORT) -> BusSettings:
+        """Settings of the session every other process of the run connects to."""
+        return cls(run_id=run_id, endpoints=[f"tcp/127.0.0.1:{port}"], listen=True, mode="router")
+
+    def connecting(self, mode: Literal["client", "peer"] = "client") -> BusSettings:
+        """Settings for a session that connects to this one's endpoints."""
+        return self.model_copy(update={"listen": False, "mode": mode})
+
+
+def zenoh_config(settings: BusSettings) -> zenoh.Config:
+    """Build the Zenoh config of a session: loopback endpoints only, no multicast, no gossip.
+
+    Gossip is off too: in a star every session learns routes from the router, and gossip would
+    only make peers try to connect to one another.
+    """
+    config = zenoh.Config()
+    listen = list(settings.endpoints) if settings.listen else []
+    connect = [] if settings.listen else list(settings.endpoints)
+    timeout_ms = int(settings.connect_timeout_s * 1000)
+    _insert(config, "mode", settings.mode)
+    _insert(config, "scouting/multicast/enabled", False)
+    _insert(config, "scouting/gossip/enabled", False)
+    _insert(config, "listen/endpoints", listen)
+    _insert(config, "listen/exit_on_failure", True)
+    _insert(config, "connect/endpoints", connect)
+    if connect:
+        _insert(config, "connect/timeout_ms", timeout_ms)
+        _insert(config, "connect/exit_on_failure", True)
+    check_loopback_only(config)
+    return config
+
+
+def check_loopback_only(config: zenoh.Config) -> None:
+    """Raise ValueError unless `config` has multicast scouting off and loopback endpoints only.
+
+    Tests call it on every config the project builds; `zenoh_config` calls it on its result.
+    """
+    multicast = json.loads(config.get_json("scouting/multicast/enabled"))
+    if multicast is not False:
+        raise ValueError(f"multicast scouting must be disabled, got {multicast!r}")
+    for section in ("listen", "connect"):
+        endpoints = json.loads(config.get_json(f"{section}/endpoints"))
+        if isinstance(endpoints, dict):  # Zenoh's per-mode defaults were left in place
+            raise ValueError(f"{section}/endpoints must be set explicitly, got {endpoints!r}")
+        for endpoint in endpoints:
+            check_endpoint(endpoint)
+
+
+def open_session(settings: BusSettings) -> zenoh.Session:
+    """Open a Zenoh session from `settings`; a clear error if the hub cannot be reached."""
+    try:
+        return zenoh.open(zenoh_config(settings))
+    except zenoh.ZError as err:
+        role = "listen on" if settings.listen else "connect to"
+        raise ConnectionError(
+            f"cannot {role} {settings.endpoints} ({settings.mode}) for run {settings.run_id}: {err}"
+        ) from err
+
+
+def _insert(config: zenoh.Config, path: str, value: Any) -> None:
+    config.insert_json5(path, json.dumps(value))

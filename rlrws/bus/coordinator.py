@@ -1,0 +1,206 @@
+"""The rig's side of lockstep: grants simulated time and waits for every participant.
+
+`advance_to(T)` runs rounds: each grants t = min(T, earliest pending event of the run) with the
+sent counts of every participant, runs the rig's own due events (so the rig reads what was
+delivered to it, e.g. warnings, at their exact times), and waits for all acks. An event can only
+cause events at or after its own time, so granting the run's earliest event time never lets a
+node pass a time at which a message could still arrive for it. Rounds at the same time repeat
+(superdense time) while a hop relays with zero delay; it ends with a round at exactly T.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from collections.abc import Sequence
+
+import zenoh
+
+from rlrws.bus import envelope as env_codec
+from rlrws.bus import keys
+from rlrws.bus.lockstep import Ack, Counts, Grant, LockstepError
+from rlrws.bus.node import Node
+
+MAX_ROUNDS_PER_INSTANT = 10_000
+
+
+class NodeDiedError(LockstepError):
+    """A participant's liveliness token went away (the process exited or crashed)."""
+
+
+class AckTimeoutError(LockstepError):
+    """A participant did not ack a grant in time."""
+
+
+class LockstepCoordinator:
+    """Drives a lockstep run from the rig's node (which must be in lockstep mode)."""
+
+    def __init__(
+        self,
+        node: Node,
+        participants: Sequence[str],
+        ack_timeout_s: float = 10.0,
+        resend_period_s: float = 1.0,
+    ) -> None:
+        if not node.lockstep:
+            raise ValueError("the coordinator's node must have time_mode='lockstep'")
+        if node.name in participants:
+            raise ValueError(f"the coordinator {node.name!r} cannot be its own participant")
+        self.node = node
+        self.participants = tuple(keys.check_name(p) for p in participants)
+        self.ack_timeout_s = ack_timeout_s
+        self.resend_period_s = resend_period_s
+        self.rounds = 0
+        self._cv = threading.Condition()
+        self._acks: dict[str, Ack] = {}
+        self._sent: dict[str, dict[str, int]] = {p: {} for p in self.participants}
+        self._alive: set[str] = set()
+        self._died: set[str] = set()
+        self._seq = 0
+        self._next_s = node.clock.now_s()
+        session = node._session
+        self._subs = [
+            session.declare_subscriber(
+                keys.full_key(node.prefix, keys.CLOCK_ACK_ALL), self._on_ack
+            ),
+            session.liveliness().declare_subscriber(
+                keys.full_key(node.prefix, keys.NODE_ALIVE_ALL), self._on_alive, history=True
+            ),
+        ]
+        self._status: dict[str, dict[str, object]] = {}
+        self._subs.append(
+            session.declare_subscriber(
+                keys.full_key(node.prefix, keys.NODE_STATUS_ALL), self._on_status
+            )
+        )
+        node._coordinated = True
+        node.start()
+
+    # ---- callbacks (Zenoh threads) --------------------------------------------------------
+
+    def _on_ack(self, sample: zenoh.Sample) -> None:
+        try:
+            ack = Ack.from_json(sample.payload.to_bytes())
+        except ValueError:
+            self.node.counters["malformed"] += 1
+            return
+        with self._cv:
+            if ack.name in self._sent and ack.seq == self._seq:
+                self._acks[ack.name] = ack
+                self._cv.notify_all()
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        parts = str(sample.key_expr).split("/")
+        name = parts[-2] if len(parts) >= 2 else ""
+        with self._cv:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive.add(name)
+            else:
+                self._alive.discard(name)
+                if name in self._sent:
+                    self._died.add(name)
+            self._cv.notify_all()
+
+    def _on_status(self, sample: zenoh.Sample) -> None:
+        try:
+            body = json.loads(sample.payload.to_bytes())
+            env_codec.decode(sample.attachment.to_bytes() if sample.attachment else None)
+            self._status[str(body["name"])] = body
+        except (ValueError, KeyError, TypeError):
+            self.node.counters["malformed"] += 1
+
+    # ---- driving --------------------------------------------------------------------------
+
+    def wait_ready(self, timeout_s: float = 30.0) -> None:
+        """Block until every participant is alive; LockstepError naming those that are not."""
+        deadline = time.monotonic() + timeout_s
+        with self._cv:
+            while not set(self.participants) <= self._alive:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    missing = sorted(set(self.participants) - self._alive)
+                    raise LockstepError(f"participants not alive after {timeout_s} s: {missing}")
+                self._cv.wait(min(left, 0.1))
+
+    def advance_to(self, t_s: float) -> None:
+        """Run the whole system up to simulated time `t_s` (inclusive), exactly."""
+        clock = self.node.clock
+        if t_s < clock.now_s():
+            raise ValueError(f"cannot advance to {t_s}: the run is already at {clock.now_s()}")
+        done_at, same = math.nan, 0
+        while True:
+            own_sent, own_earliest = self.node.take_sent()
+            self._next_s = min(self._next_s, own_earliest)
+            pending_s = min(self._next_s, self.node.next_event_s())
+            if done_at == t_s and pending_s > t_s:
+                return
+            grant_t = max(min(t_s, pending_s), clock.now_s())
+            same = same + 1 if grant_t == done_at else 0
+            if same > MAX_ROUNDS_PER_INSTANT:
+                raise LockstepError(
+                    f"more than {MAX_ROUNDS_PER_INSTANT} rounds at t={grant_t}: some nodes keep "
+                    "relaying messages with zero delay to each other"
+                )
+            self._next_s = self._round(grant_t, own_sent)
+            done_at = grant_t
+
+    def _round(self, grant_t: float, own_sent: dict[str, int]) -> float:
+        with self._cv:
+            self._seq += 1
+            self._acks.clear()
+            counts: Counts = {name: dict(sent) for name, sent in self._sent.items()}
+        counts[self.node.name] = own_sent
+        grant = Grant(self._seq, grant_t, counts)
+        payload = grant.to_json()
+        self.node._put_control(keys.CLOCK_GRANT, payload)
+        self.rounds += 1
+        while not self.node.process_grant(grant):
+            self.node.pump(0.01)
+        acks = self._wait_acks(grant, payload)
+        next_s = math.inf
+        with self._cv:
+            for ack in acks:
+                self._sent[ack.name] = ack.sent
+                next_s = min(next_s, ack.next_event_s, ack.sent_min_deliver_at_s)
+        return next_s
+
+    def _wait_acks(self, grant: Grant, payload: bytes) -> list[Ack]:
+        start = time.monotonic()
+        resend_at = start + self.resend_period_s
+        with self._cv:
+            while True:
+                if self._died & set(self.participants):
+                    dead = sorted(self._died)
+                    raise NodeDiedError(
+                        f"participant(s) {dead} died (liveliness gone) at grant t={grant.t_s}"
+                    )
+                missing = [p for p in self.participants if p not in self._acks]
+                if not missing:
+                    return [self._acks[p] for p in self.participants]
+                now = time.monotonic()
+                if now - start > self.ack_timeout_s:
+                    raise AckTimeoutError(self._describe_timeout(grant, missing))
+                if now >= resend_at:
+                    self.node._put_control(keys.CLOCK_GRANT, payload)
+                    resend_at = now + self.resend_period_s
+                self._cv.wait(min(resend_at - now, 0.1))
+
+    def _describe_timeout(self, grant: Grant, missing: list[str]) -> str:
+        parts = []
+        for name in missing:
+            status = self._status.get(name)
+            alive = "alive" if name in self._alive else "no liveliness token"
+            waiting = status.get("waiting_for") if status else None
+            state = status.get("state") if status else "no status seen"
+            parts.append(f"{name} ({alive}, state {state}, waiting for {waiting})")
+        return (
+            f"no ack within {self.ack_timeout_s} s for grant #{grant.seq} t={grant.t_s}"
+            f" from: {'; '.join(parts)}"
+        )
+
+    def close(self) -> None:
+        """Undeclare the coordinator's subscriptions (the node is closed by its owner)."""
+        for sub in self._subs:
+            sub.undeclare()

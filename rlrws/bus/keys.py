@@ -1,0 +1,74 @@
+"""Key builders for every key of the architecture table, as suffixes under the run prefix.
+
+Nodes address keys by suffix (`truth/signal`); `full_key` puts the run prefix in front. The
+`clock/` and `node/` keys are control keys of the runtime: they are never counted by the
+lockstep barrier.
+"""
+
+from __future__ import annotations
+
+import re
+
+TRUTH_SIGNAL = "truth/signal"
+TRUTH_VEHICLES = "truth/vehicles"
+V2X_AIR = "v2x/air"
+OBU_V2X = "obu/v2x"
+OBU_GNSS = "obu/gnss"
+WARNER_WARNING = "warner/warning"
+CLOCK_GRANT = "clock/grant"
+CLOCK_ACK_ALL = "clock/ack/*"
+NODE_STATUS_ALL = "node/*/status"
+NODE_ALIVE_ALL = "node/*/alive"
+CONTROL_ROOTS = ("clock", "node")
+V2X_KEYS = (V2X_AIR, OBU_V2X, OBU_GNSS)
+
+_CHUNK_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+
+
+def _chunk(what: str, value: str) -> str:
+    if not _CHUNK_RE.match(value):
+        raise ValueError(f"{what} {value!r} must be 1-64 characters of [A-Za-z0-9_.-]")
+    return value
+
+
+def can(channel: str) -> str:
+    """`can/<channel>`: one CAN frame per sample (see `rlrws.bus.can_zenoh`)."""
+    return f"can/{_chunk('CAN channel', channel)}"
+
+
+def node_status(name: str) -> str:
+    """`node/<name>/status`: the node's JSON heartbeat."""
+    return f"node/{_chunk('node name', name)}/status"
+
+
+def node_alive(name: str) -> str:
+    """`node/<name>/alive`: the node's liveliness token (gone when the process is)."""
+    return f"node/{_chunk('node name', name)}/alive"
+
+
+def clock_ack(name: str) -> str:
+    """`clock/ack/<name>`: the node's lockstep acknowledgement."""
+    return f"clock/ack/{_chunk('node name', name)}"
+
+
+def check_name(name: str) -> str:
+    """Return a node name if it can be a key chunk, else raise ValueError."""
+    return _chunk("node name", name)
+
+
+def full_key(prefix: str, suffix: str) -> str:
+    """The absolute key of `suffix` in the run under `prefix`."""
+    return f"{prefix}/{suffix}"
+
+
+def suffix_of(prefix: str, key: str) -> str:
+    """The suffix of an absolute key under `prefix`; ValueError if it is not under it."""
+    head = prefix + "/"
+    if not key.startswith(head):
+        raise ValueError(f"key {key!r} is not under {prefix!r}")
+    return key[len(head) :]
+
+
+def is_control(suffix: str) -> bool:
+    """True for the runtime's own keys (grants, acks, heartbeats), never counted by lockstep."""
+    return suffix.split("/", 1)[0] in CONTROL_ROOTS

@@ -1,0 +1,526 @@
+"""The node runtime every process of a run is built on.
+
+A node owns one Zenoh session, its subscriptions, timers and publishers, a status heartbeat and
+a clock. All handlers run in one thread (the one calling `run`, or the coordinator's), so a
+node is deterministic in lockstep and never needs locks in its handlers.
+
+- realtime: handlers run on arrival and timers from the wall clock; a publisher's emulated
+  link delay is real: a delay thread puts each message at its `deliver_at_s`.
+- lockstep: a publisher puts at once with `deliver_at_s` in the envelope; the node holds each
+  message until a grant counts it and its clock reaches `deliver_at_s` (see `lockstep`).
+
+A malformed sample (bad attachment) is counted and dropped; an exception in a handler is
+logged and counted; neither stops the node.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import heapq
+import itertools
+import json
+import logging
+import math
+import signal
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from datetime import datetime
+from typing import Any, Literal
+
+import zenoh
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from rlrws.bus import envelope as env_codec
+from rlrws.bus import keys
+from rlrws.bus.clock import Clock, SimClock, Timer, WallClock
+from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.envelope import Envelope, EnvelopeError
+from rlrws.bus.link import LinkEmulator, LinkSettings
+from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
+
+log = logging.getLogger(__name__)
+
+Handler = Callable[[bytes, Envelope], None]
+TimerHandler = Callable[[float], None]
+State = Literal["starting", "ok", "degraded", "stopping"]
+_POLL_S = 0.05
+
+
+class NodeSettings(BaseModel):
+    """Everything a node needs: who it is, where the bus is and which clock it runs on."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str
+    bus: BusSettings = Field(default_factory=BusSettings)
+    time_mode: Literal["realtime", "lockstep"] = "realtime"
+    utc_epoch: datetime | None = Field(None, description="UTC of clock time 0")
+    epoch_unix_s: float = Field(0.0, ge=0, description="realtime: Unix time of clock time 0")
+    heartbeat_period_s: float = Field(1.0, gt=0)
+
+    @model_validator(mode="after")
+    def _check(self) -> NodeSettings:
+        keys.check_name(self.name)
+        if self.utc_epoch is not None and self.utc_epoch.utcoffset() is None:
+            raise ValueError("utc_epoch must be timezone-aware (e.g. 2026-06-01T12:00:00Z)")
+        return self
+
+    def make_clock(self) -> Clock:
+        """The clock of this node: simulated in lockstep, wall time otherwise."""
+        if self.time_mode == "lockstep":
+            return SimClock(self.utc_epoch) if self.utc_epoch else SimClock()
+        return WallClock(self.utc_epoch, self.epoch_unix_s)
+
+
+class _Subscription:
+    def __init__(self, index: int, suffix: str, full: str, handler: Handler) -> None:
+        self.index = index
+        self.suffix = suffix
+        self.key_expr = zenoh.KeyExpr(full)
+        self.handler = handler
+        self._prefix = full[: len(full) - len(suffix)]
+        self._cache: dict[str, bool] = {}
+
+    def wants(self, suffix: str) -> bool:
+        """True if this subscription matches the key `suffix` (cached: called per grant)."""
+        hit = self._cache.get(suffix)
+        if hit is None:
+            hit = self._cache[suffix] = self.key_expr.intersects(
+                zenoh.KeyExpr(self._prefix + suffix)
+            )
+        return hit
+
+
+class Publisher:
+    """Puts messages on one key through an optional emulated link."""
+
+    def __init__(self, node: Node, suffix: str, link: LinkSettings | None) -> None:
+        self._node = node
+        self.key = suffix
+        self._zpub = node._session.declare_publisher(
+            keys.full_key(node.prefix, suffix),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+            express=True,
+        )
+        self.link = LinkEmulator(link, f"{node.name}/{suffix}") if link is not None else None
+        self._seq = itertools.count()
+
+    def put(self, payload: bytes, created_s: float | None = None) -> int:
+        """Emit `payload` created at `created_s` (default: now); returns its sequence number.
+
+        The link decides the deliveries (none if lost, two if duplicated). Each carries the
+        same seq, so a receiver sees gaps for losses and repeats for duplicates.
+        """
+        if created_s is None:
+            created_s = self._node.clock.now_s()
+        if not math.isfinite(created_s):
+            raise ValueError(f"created_s must be finite, got {created_s}")
+        seq = next(self._seq)
+        deliveries = self.link.apply(payload, created_s) if self.link else [(payload, created_s)]
+        for data, deliver_at_s in deliveries:
+            envelope = Envelope(self._node.name, seq, created_s, deliver_at_s, self.key)
+            self._node._emit(self, data, envelope)
+        return seq
+
+    def _put_now(self, payload: bytes, envelope: Envelope) -> None:
+        self._zpub.put(payload, attachment=env_codec.encode(envelope))
+
+
+class _Delayer(threading.Thread):
+    """Realtime link delay: puts each message when the wall clock reaches its deliver_at_s.
+
+    It sleeps on a condition until 1 ms before the target and spins (yielding) the rest, which
+    keeps the delivery error well under a millisecond without burning a core.
+    """
+
+    SPIN_S = 0.001
+
+    def __init__(self, clock: WallClock) -> None:
+        super().__init__(name="bus-delayer", daemon=True)
+        self._clock = clock
+        self._heap: list[tuple[float, int, Publisher, bytes, Envelope]] = []
+        self._cv = threading.Condition()
+        self._order = itertools.count()
+        self._stopped = False
+        self.discarded = 0
+
+    def schedule(self, publisher: Publisher, payload: bytes, envelope: Envelope) -> None:
+        wall_s = self._clock.wall_unix_at(envelope.deliver_at_s)
+        with self._cv:
+            heapq.heappush(self._heap, (wall_s, next(self._order), publisher, payload, envelope))
+            self._cv.notify()
+
+    def stop(self) -> None:
+        with self._cv:
+            self._stopped = True
+            self.discarded = len(self._heap)
+            self._cv.notify()
+
+    def run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._stopped and (
+                    not self._heap or self._heap[0][0] - time.time() > self.SPIN_S
+                ):
+                    timeout = self._heap[0][0] - time.time() - self.SPIN_S if self._heap else None
+                    self._cv.wait(timeout)
+                if self._stopped:
+                    return
+                wall_s, _, publisher, payload, envelope = heapq.heappop(self._heap)
+            while time.time() < wall_s:
+                time.sleep(0)
+            try:
+                publisher._put_now(payload, envelope)
+            except zenoh.ZError as err:  # the session is closing
+                log.warning("delayed put on %s failed: %s", publisher.key, err)
+
+
+class Node:
+    """One process's presence on the bus. Declare subscriptions, timers and publishers, then
+    `run()` (participants) or hand it to a `LockstepCoordinator` (the rig)."""
+
+    def __init__(self, settings: NodeSettings, clock: Clock | None = None) -> None:
+        self.settings = settings
+        self.name = settings.name
+        self.prefix = settings.bus.prefix
+        self.clock = clock if clock is not None else settings.make_clock()
+        self.lockstep = settings.time_mode == "lockstep"
+        if self.lockstep and not isinstance(self.clock, SimClock):
+            raise ValueError("a lockstep node needs a SimClock")
+        if not self.lockstep and not isinstance(self.clock, WallClock):
+            raise ValueError("a realtime node needs a WallClock")
+        self.counters: dict[str, int] = {
+            "received": 0,
+            "malformed": 0,
+            "foreign": 0,
+            "late": 0,
+            "handler_errors": 0,
+            "sent": 0,
+        }
+        self._user_counters: dict[str, Any] = {}
+        self._state: State = "starting"
+        self._session = open_session(settings.bus)
+        self._subs: list[_Subscription] = []
+        self._zsubs: list[zenoh.Subscriber[None]] = []
+        self._timers: list[Timer] = []
+        self._queue = EventQueue()
+        self._inbox: deque[tuple[str, Any]] = deque()
+        self._cv = threading.Condition()
+        self._stop = threading.Event()
+        self._started = False
+        self._closed = False
+        self._sent: dict[str, int] = {}
+        self._sent_min_deliver_at_s = math.inf
+        self._last_ack: tuple[int, bytes] | None = None
+        self._pending_grant: Grant | None = None
+        self._control_seq = itertools.count()
+        self._token: zenoh.LivelinessToken | None = None
+        self._heartbeat: threading.Thread | None = None
+        self._delayer = _Delayer(self.clock) if isinstance(self.clock, WallClock) else None
+        self._send_lock = threading.Lock()
+        self.waiting_for: list[Missing] = []
+        self._coordinated = False  # set by LockstepCoordinator: grants come from us
+
+    # ---- declaration -------------------------------------------------------------------
+
+    def subscribe(self, key_suffix: str, handler: Handler) -> None:
+        """Call `handler(payload, envelope)` for every message on keys matching `key_suffix`.
+
+        Wildcards (`*`, `**`) are allowed. Control keys (`clock/...`, `node/...`) are handed
+        over on arrival in both modes; they are not part of the lockstep barrier.
+        """
+        self._check_not_started("subscribe")
+        sub = _Subscription(
+            len(self._subs), key_suffix, keys.full_key(self.prefix, key_suffix), handler
+        )
+        self._subs.append(sub)
+        self._zsubs.append(
+            self._session.declare_subscriber(
+                sub.key_expr, lambda sample, sub=sub: self._on_sample(sub, sample)
+            )
+        )
+
+    def timer(self, period_s: float, handler: TimerHandler, phase_s: float = 0.0) -> None:
+        """Call `handler(now_s)` at phase_s + k * period_s on the node's clock."""
+        self._check_not_started("timer")
+        timer = Timer(period_s, handler, phase_s)
+        self._timers.append(timer)
+        if self.lockstep:
+            self._queue.add_timer(timer)
+
+    def publisher(self, key_suffix: str, link: LinkSettings | None = None) -> Publisher:
+        """A publisher on `key_suffix`, through an emulated `link` (None: no delay, no faults)."""
+        if any(c in key_suffix for c in "*$?#"):
+            raise ValueError(f"cannot publish on a key expression with wildcards: {key_suffix!r}")
+        return Publisher(self, key_suffix, link)
+
+    def _check_not_started(self, what: str) -> None:
+        if self._started:
+            raise RuntimeError(f"{what}() must be called before the node starts")
+
+    # ---- status ------------------------------------------------------------------------
+
+    def status(self, state: State, **counters: Any) -> None:
+        """Set the node's state and counters and publish a heartbeat now."""
+        self._state = state
+        self._user_counters.update(counters)
+        self._publish_status()
+
+    def _publish_status(self) -> None:
+        body = {
+            "name": self.name,
+            "state": self._state,
+            "t_s": self.clock.now_s(),
+            "wall_unix_s": time.time(),
+            "counters": {**self.counters, **self._user_counters},
+            "waiting_for": [f"{m.publisher}/{m.key} {m.have}/{m.need}" for m in self.waiting_for],
+        }
+        self._put_control(keys.node_status(self.name), json.dumps(body).encode())
+
+    def _put_control(self, suffix: str, payload: bytes) -> None:
+        now_s = self.clock.now_s()
+        envelope = Envelope(self.name, next(self._control_seq), now_s, now_s, suffix)
+        with contextlib.suppress(zenoh.ZError):  # the session is closing
+            self._session.put(
+                keys.full_key(self.prefix, suffix),
+                payload,
+                attachment=env_codec.encode(envelope),
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                express=True,
+            )
+
+    def _heartbeat_loop(self) -> None:
+        while not self._stop.wait(self.settings.heartbeat_period_s):
+            self._publish_status()
+
+    # ---- lifecycle ---------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start timers, the heartbeat and the liveliness token (run() calls it)."""
+        if self._started:
+            return
+        self._started = True
+        if self.lockstep and not self._coordinated:
+            self._zsubs.append(
+                self._session.declare_subscriber(
+                    keys.full_key(self.prefix, keys.CLOCK_GRANT), self._on_grant_sample
+                )
+            )
+        now_s = self.clock.now_s()
+        for timer in self._timers:
+            timer.start_at(now_s)
+        if self._delayer is not None:
+            self._delayer.start()
+        self._token = self._session.liveliness().declare_token(
+            keys.full_key(self.prefix, keys.node_alive(self.name))
+        )
+        self._heartbeat = threading.Thread(
+            target=self._heartbeat_loop, name="bus-heartbeat", daemon=True
+        )
+        self._heartbeat.start()
+        self.status("ok")
+
+    def stop(self) -> None:
+        """Ask `run()` to return; safe from any thread and from a signal handler."""
+        self._stop.set()
+        with self._cv:
+            self._cv.notify_all()
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def run(self) -> None:
+        """Process messages and timers until SIGTERM/SIGINT or `stop()`, then close."""
+        previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                previous[sig] = signal.signal(sig, lambda *_: self.stop())
+        try:
+            self.start()
+            if self.lockstep:
+                self._run_lockstep()
+            else:
+                self._run_realtime()
+        finally:
+            self.close()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    def close(self) -> None:
+        """Say `stopping`, drop the liveliness token and close the session (well under 2 s)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._stop.set()
+        if self._started:
+            self._state = "stopping"
+            self._publish_status()
+        if self._delayer is not None and self._delayer.is_alive():
+            self._delayer.stop()
+            self._delayer.join(1.0)
+        if self._token is not None:
+            self._token.undeclare()
+        for zsub in self._zsubs:
+            zsub.undeclare()
+        self._session.close()
+
+    def __enter__(self) -> Node:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    # ---- receiving ---------------------------------------------------------------------
+
+    def _on_sample(self, sub: _Subscription, sample: zenoh.Sample) -> None:
+        """Zenoh callback thread: parse and queue, never raise."""
+        try:
+            suffix = keys.suffix_of(self.prefix, str(sample.key_expr))
+            attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
+            envelope = env_codec.decode(attachment, suffix)
+            item = ("control" if keys.is_control(suffix) else "data", (sub, envelope))
+            payload = sample.payload.to_bytes()
+        except (EnvelopeError, ValueError) as err:
+            self.counters["malformed"] += 1
+            log.warning("%s: dropped malformed sample on %s: %s", self.name, sample.key_expr, err)
+            return
+        self._push((item[0], (*item[1], payload)))
+
+    def _on_grant_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            grant = Grant.from_json(sample.payload.to_bytes())
+        except ValueError as err:
+            self.counters["malformed"] += 1
+            log.warning("%s: dropped %s", self.name, err)
+            return
+        self._push(("grant", grant))
+
+    def _push(self, item: tuple[str, Any]) -> None:
+        with self._cv:
+            self._inbox.append(item)
+            self._cv.notify()
+
+    def _take(self, timeout_s: float | None) -> list[tuple[str, Any]]:
+        with self._cv:
+            if not self._inbox and not self._stop.is_set():
+                self._cv.wait(timeout_s)
+            items = list(self._inbox)
+            self._inbox.clear()
+        return items
+
+    def _call(self, sub: _Subscription, payload: bytes, envelope: Envelope) -> None:
+        self.counters["received"] += 1
+        try:
+            sub.handler(payload, envelope)
+        except Exception:  # a bad message must not take the process down
+            self.counters["handler_errors"] += 1
+            log.exception("%s: handler for %s failed", self.name, envelope.key)
+
+    def _fire(self, timer: Timer, now_s: float) -> None:
+        try:
+            timer.handler(now_s)
+        except Exception:
+            self.counters["handler_errors"] += 1
+            log.exception("%s: timer handler failed", self.name)
+
+    # ---- sending -----------------------------------------------------------------------
+
+    def _emit(self, publisher: Publisher, payload: bytes, envelope: Envelope) -> None:
+        with self._send_lock:
+            self._sent[publisher.key] = self._sent.get(publisher.key, 0) + 1
+            self._sent_min_deliver_at_s = min(self._sent_min_deliver_at_s, envelope.deliver_at_s)
+            self.counters["sent"] += 1
+        if self._delayer is not None and envelope.deliver_at_s > self.clock.now_s():
+            self._delayer.schedule(publisher, payload, envelope)
+        else:
+            publisher._put_now(payload, envelope)
+
+    def take_sent(self) -> tuple[dict[str, int], float]:
+        """Cumulative sent counts per key, and the earliest deliver_at_s since the last call."""
+        with self._send_lock:
+            sent, earliest = dict(self._sent), self._sent_min_deliver_at_s
+            self._sent_min_deliver_at_s = math.inf
+        return sent, earliest
+
+    # ---- realtime ----------------------------------------------------------------------
+
+    def _run_realtime(self) -> None:
+        while not self._stop.is_set():
+            now_s = self.clock.now_s()
+            next_s = min((t.due_s for t in self._timers), default=math.inf)
+            for kind, item in self._take(min(max(next_s - now_s, 0.0), _POLL_S)):
+                if kind in ("data", "control"):
+                    self._call(*item)
+            now_s = self.clock.now_s()
+            for timer in self._timers:
+                if timer.due_s <= now_s:
+                    self._fire(timer, timer.due_s)
+                    timer.fired()
+                    if timer.due_s < now_s:  # overran whole periods: skip them, do not burst
+                        self.counters["timer_overruns"] = self.counters.get("timer_overruns", 0) + 1
+                        timer.start_at(now_s)
+
+    # ---- lockstep participant ---------------------------------------------------------
+
+    def _run_lockstep(self) -> None:
+        while not self._stop.is_set():
+            self.pump(_POLL_S)
+            grant = self._pending_grant
+            if grant is None:
+                continue
+            if self.process_grant(grant):
+                self._pending_grant = None
+                sent, earliest = self.take_sent()
+                ack = Ack(self.name, grant.seq, sent, self._queue.next_event_s(), earliest)
+                self._last_ack = (grant.seq, ack.to_json())
+                self._put_control(keys.clock_ack(self.name), self._last_ack[1])
+
+    def pump(self, timeout_s: float | None) -> None:
+        """Move arrivals into the event queue and hand over control messages (lockstep)."""
+        for kind, item in self._take(timeout_s):
+            if kind == "data":
+                sub, envelope, payload = item
+                self._queue.add(sub.index, envelope, payload)
+            elif kind == "control":
+                self._call(*item)
+            elif kind == "grant":
+                self._on_grant(item)
+
+    def _on_grant(self, grant: Grant) -> None:
+        if self._last_ack is not None and grant.seq <= self._last_ack[0]:
+            if grant.seq == self._last_ack[0]:  # the coordinator did not get our ack: resend
+                self._put_control(keys.clock_ack(self.name), self._last_ack[1])
+            return
+        self._pending_grant = grant
+
+    def process_grant(self, grant: Grant) -> bool:
+        """Release what `grant` counts; if all of it is here, run events up to grant.t_s.
+
+        Returns False while counted messages are still in flight (call again after `pump`).
+        """
+        self.waiting_for = self._queue.release(grant.counts, [s.wants for s in self._subs])
+        self.counters["foreign"] = self._queue.foreign_dropped
+        if self.waiting_for:
+            return False
+        clock = self.clock
+        assert isinstance(clock, SimClock)
+        for event in self._queue.pop_due(grant.t_s):
+            if isinstance(event, Timer):
+                clock.advance_to(event.due_s)
+                self._fire(event, event.due_s)
+                event.fired()
+            else:
+                if event.t_s < clock.now_s():
+                    self.counters["late"] += 1
+                clock.advance_to(max(event.t_s, clock.now_s()))
+                self._call(self._subs[event.stream], event.payload, event.envelope)
+        clock.advance_to(max(grant.t_s, clock.now_s()))
+        return True
+
+    def next_event_s(self) -> float:
+        """The earliest pending event of this node (lockstep)."""
+        return self._queue.next_event_s()
