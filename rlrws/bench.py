@@ -39,7 +39,9 @@ from rlrws.mpc.closed_loop import simulate
 from rlrws.mpc.settings import QpBackend
 from rlrws.prediction import TrafficPredictor
 
-PREDICT_PERIOD_STEPS = 2  # 0.2 s at the 0.1 s simulation step
+SIM_DT_S = 0.1
+PREDICT_PERIOD_STEPS = 2  # 0.2 s
+WARNING_PERIOD_STEPS = 10  # 1 s
 DURATION_S = 30.0
 
 
@@ -88,8 +90,8 @@ class Problem:
 class _TimedPredictor(TrafficPredictor):
     """The real predictor, timing each update and prediction."""
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, settings: WarnerSettings) -> None:
+        super().__init__(settings.traffic, settings.predictor)
         self.update_ms: list[float] = []
         self.predict_ms: list[float] = []
 
@@ -132,27 +134,27 @@ def _lead_state(approach: Approach, t_s: float) -> VehicleState | None:
         return None
     x0, v0 = approach.x0_m + approach.lead_gap_m, approach.v0_mps
     decel = v0**2 / (2.0 * (-2.5 - x0))
-    t = min(t_s, v0 / decel)
-    return VehicleState(t_s, x0 + v0 * t - 0.5 * decel * t**2, v0 - decel * t, -decel)
+    t_stop_s = v0 / decel
+    t = min(t_s, t_stop_s)
+    accel = -decel if t_s < t_stop_s else 0.0
+    return VehicleState(t_s, x0 + v0 * t - 0.5 * decel * t**2, v0 - decel * t, accel)
 
 
 def _run(approach: Approach, settings: WarnerSettings, runs: _Runs) -> None:
-    predictor = _TimedPredictor()
+    predictor = _TimedPredictor(settings)
     warner = Warner(settings, predictor=predictor)
     warner.prepare()
     warner.observe_signal(approach.timing)
     problems: list[Problem] = []
-    step = {"i": 0}
 
     def on_step(t_s: float, ego: VehicleState) -> None:
         lead = _lead_state(approach, t_s)
         warner.observe_ego(ego)
         warner.observe_lead(lead)
         warner.observe_connected(() if lead is None else (lead,))
-        is_warning_tick = step["i"] % round(1.0 / 0.1) == 0
-        if step["i"] % PREDICT_PERIOD_STEPS == 0 and not is_warning_tick:
-            warner.predict(t_s)
-        step["i"] += 1
+        tick = round(t_s / SIM_DT_S)
+        if tick % PREDICT_PERIOD_STEPS == 0 and tick % WARNING_PERIOD_STEPS != 0:
+            warner.predict(t_s)  # warning ticks predict inside the timed cycle
 
     def warn(t_s: float, ego: VehicleState) -> float:
         t0 = time.perf_counter()
@@ -169,6 +171,8 @@ def _run(approach: Approach, settings: WarnerSettings, runs: _Runs) -> None:
         approach.x0_m,
         approach.v0_mps,
         DURATION_S,
+        warn_period_s=WARNING_PERIOD_STEPS * SIM_DT_S,
+        sim_dt_s=SIM_DT_S,
         ignore_until_x_m=approach.ignore_until_x_m,
         on_step=on_step,
     )
