@@ -92,6 +92,8 @@ class Warner:
         self._connected: tuple[VehicleState, ...] = ()
         self._prediction: TrafficPrediction | None = None
         self.diagnostics = WarnerDiagnostics("no warning yet", None, None, None)
+        # why the last `predict` gave no prediction, when the predictor raised
+        self.prediction_error: str | None = None
 
     def prepare(self) -> None:
         """Build the MPC solvers now; call once at startup so no warning pays for it."""
@@ -115,7 +117,9 @@ class Warner:
     # --- timers ---------------------------------------------------------------------------
 
     def predict(self, now_s: float) -> TrafficPrediction | None:
-        """The 0.2 s timer: UKF update and 10 s prediction; None without a usable ego."""
+        """The 0.2 s timer: UKF update and 10 s prediction; None without a usable ego or when
+        the predictor fails (`prediction_error` says why; the MPC then assumes constant
+        speed). Never raises."""
         ego = self._ego
         if ego is None or not ego.is_finite() or not math.isfinite(now_s):
             self._prediction = None
@@ -129,8 +133,10 @@ class Warner:
         try:
             self._predictor.update(now_s, ego, lead, connected, self._timing)
             self._prediction = self._predictor.predict(now_s, ego, lead, self._timing)
-        except ValueError:
+            self.prediction_error = None
+        except Exception as exc:  # a filter failure must not stop the timer; MPC goes on
             self._prediction = None
+            self.prediction_error = f"{type(exc).__name__}: {exc}"
         return self._prediction
 
     def warn(self, now_s: float) -> WarningOutput:

@@ -264,3 +264,18 @@ def test_non_finite_prediction_is_not_used(monkeypatch: pytest.MonkeyPatch) -> N
     out = warner.warn(0.0)
     assert out.status is WarningStatus.OK and math.isfinite(out.value) and out.value > 10.0
     assert warner.diagnostics.prediction is None
+
+
+def test_predictor_failure_is_recorded_and_the_warning_goes_on(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    warner = _warner()
+    warner.observe_ego(VehicleState(0.0, -150.0, 20.0))
+
+    def singular(*args: object, **kwargs: object) -> None:
+        raise np.linalg.LinAlgError("covariance not positive definite")
+
+    monkeypatch.setattr(warner._predictor, "update", singular)
+    assert warner.predict(0.0) is None
+    assert "positive definite" in (warner.prediction_error or "")
+    assert warner.warn(0.0).status is WarningStatus.OK
