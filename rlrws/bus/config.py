@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import json
 import re
-from typing import Any, Literal
+import tomllib
+from pathlib import Path
+from typing import Any, Literal, TypeVar
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 DEFAULT_PORT = 7447
+M = TypeVar("M", bound=BaseModel)
 _ENDPOINT_RE = re.compile(r"^tcp/(?:127\.0\.0\.1|\[::1\]):(\d{1,5})$")
 _RUN_ID_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
@@ -137,3 +140,24 @@ def open_session(settings: BusSettings) -> zenoh.Session:
 
 def _insert(config: zenoh.Config, path: str, value: Any) -> None:
     config.insert_json5(path, json.dumps(value))
+
+
+class SettingsFileError(ValueError):
+    """A settings file that is missing, unreadable or does not match its model."""
+
+
+def load_settings_file(model: type[M], path: str | Path) -> M:
+    """Read a settings model from a .json or .toml file; errors name the file and the field."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise SettingsFileError(f"cannot read settings file {path}: {err.strerror}") from None
+    try:
+        raw = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
+        raise SettingsFileError(f"settings file {path} is not valid {path.suffix}: {err}") from None
+    try:
+        return model.model_validate(raw)
+    except ValidationError as err:
+        raise SettingsFileError(f"settings file {path}: {err}") from None

@@ -220,6 +220,8 @@ class Node:
         self._token: zenoh.LivelinessToken | None = None
         self._heartbeat: threading.Thread | None = None
         self._delayer = _Delayer(self.clock) if isinstance(self.clock, WallClock) else None
+        if self._delayer is not None:  # publishers work before (or without) run()
+            self._delayer.start()
         self._send_lock = threading.Lock()
         self.waiting_for: list[Missing] = []
         self._coordinated = False  # set by LockstepCoordinator: grants come from us
@@ -312,8 +314,6 @@ class Node:
         now_s = self.clock.now_s()
         for timer in self._timers:
             timer.start_at(now_s)
-        if self._delayer is not None:
-            self._delayer.start()
         self._token = self._session.liveliness().declare_token(
             keys.full_key(self.prefix, keys.node_alive(self.name))
         )
@@ -382,13 +382,12 @@ class Node:
             suffix = keys.suffix_of(self.prefix, str(sample.key_expr))
             attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
             envelope = env_codec.decode(attachment, suffix)
-            item = ("control" if keys.is_control(suffix) else "data", (sub, envelope))
             payload = sample.payload.to_bytes()
         except (EnvelopeError, ValueError) as err:
             self.counters["malformed"] += 1
             log.warning("%s: dropped malformed sample on %s: %s", self.name, sample.key_expr, err)
             return
-        self._push((item[0], (*item[1], payload)))
+        self._push(("control" if keys.is_control(suffix) else "data", (sub, payload, envelope)))
 
     def _on_grant_sample(self, sample: zenoh.Sample) -> None:
         try:
@@ -483,7 +482,7 @@ class Node:
         """Move arrivals into the event queue and hand over control messages (lockstep)."""
         for kind, item in self._take(timeout_s):
             if kind == "data":
-                sub, envelope, payload = item
+                sub, payload, envelope = item
                 self._queue.add(sub.index, envelope, payload)
             elif kind == "control":
                 self._call(*item)

@@ -1,0 +1,119 @@
+"""Benchmark of the bus: realtime link-delay accuracy and lockstep round cost.
+
+`python -m rlrws.bus.bench` prints JSON. The realtime error is the receiver's wall clock at the
+handler minus the message's deliver_at_s: emulated delay error plus Zenoh transport plus Python
+scheduling, which is what a realtime HIL run sees.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+
+import numpy as np
+
+from rlrws.bus.config import BusSettings
+from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.envelope import Envelope
+from rlrws.bus.link import LinkSettings
+from rlrws.bus.node import Node, NodeSettings
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free right now."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def realtime_latency_errors_ms(
+    n_messages: int = 400, period_s: float = 0.01, latency_s: float = 0.150
+) -> np.ndarray:
+    """Send at `period_s` over a `latency_s` link between two nodes; errors in ms."""
+    hub = BusSettings.hub(f"bench-rt-{free_port()}", free_port())
+    epoch = time.time()
+    sender = Node(NodeSettings(name="sender", bus=hub, epoch_unix_s=epoch))
+    receiver = Node(NodeSettings(name="receiver", bus=hub.connecting(), epoch_unix_s=epoch))
+    errors: list[float] = []
+    done = threading.Event()
+
+    def on_message(_payload: bytes, meta: Envelope) -> None:
+        errors.append((receiver.clock.now_s() - meta.deliver_at_s) * 1000)
+        if len(errors) >= n_messages:
+            done.set()
+
+    receiver.subscribe("bench/rt", on_message)
+    pub = sender.publisher("bench/rt", LinkSettings(latency_s=latency_s))
+    sent = [0]
+
+    def tick(_now_s: float) -> None:
+        if sent[0] < n_messages:
+            pub.put(b"x" * 64)
+            sent[0] += 1
+
+    sender.timer(period_s, tick)
+    threads = [threading.Thread(target=n.run, daemon=True) for n in (sender, receiver)]
+    for thread in threads:
+        thread.start()
+    done.wait(n_messages * period_s + latency_s + 10)
+    for node in (sender, receiver):
+        node.stop()
+    for thread in threads:
+        thread.join(3)
+    if not errors:
+        raise RuntimeError("realtime bench: no message reached the receiver")
+    return np.array(errors)
+
+
+def lockstep_step_ms(n_steps: int = 200) -> tuple[float, float]:
+    """Mean wall ms per 0.1 s step and rounds per step for a rig + 2 nodes relaying."""
+    hub = BusSettings.hub(f"bench-ls-{free_port()}", free_port())
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
+    rsu = Node(NodeSettings(name="rsu", bus=hub.connecting(), time_mode="lockstep"))
+    obu = Node(NodeSettings(name="obu", bus=hub.connecting(), time_mode="lockstep"))
+    air = rsu.publisher("v2x/air", LinkSettings())
+    rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
+    relay = obu.publisher("obu/v2x")
+    obu.subscribe("v2x/air", lambda payload, _meta: relay.put(payload))
+    truth = rig.publisher("truth/signal")
+    threads = [threading.Thread(target=n.run, daemon=True) for n in (rsu, obu)]
+    for thread in threads:
+        thread.start()
+    coordinator = LockstepCoordinator(rig, ["rsu", "obu"])
+    coordinator.wait_ready(10)
+    start = time.perf_counter()
+    for k in range(1, n_steps + 1):
+        truth.put(b"{}", created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1)
+    elapsed_ms = (time.perf_counter() - start) * 1000
+    for node in (rsu, obu):
+        node.stop()
+    for thread in threads:
+        thread.join(3)
+    coordinator.close()
+    rig.close()
+    return elapsed_ms / n_steps, coordinator.rounds / n_steps
+
+
+def run_bus_bench() -> dict[str, float]:
+    """The bus numbers the rig's benchmark reports."""
+    errors = realtime_latency_errors_ms()
+    step_ms, rounds = lockstep_step_ms()
+    return {
+        "realtime_latency_error_ms_p50": float(np.percentile(errors, 50)),
+        "realtime_latency_error_ms_p99": float(np.percentile(np.abs(errors), 99)),
+        "realtime_latency_error_ms_max": float(np.max(np.abs(errors))),
+        "realtime_messages": float(len(errors)),
+        "lockstep_wall_ms_per_step": step_ms,
+        "lockstep_rounds_per_step": rounds,
+    }
+
+
+def main() -> None:
+    print(json.dumps(run_bus_bench(), indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,110 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import zenoh
+from pydantic import ValidationError
+
+from rlrws.bus.config import (
+    BusSettings,
+    SettingsFileError,
+    check_loopback_only,
+    load_settings_file,
+    open_session,
+    zenoh_config,
+)
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def _json(config: zenoh.Config, path: str) -> object:
+    return json.loads(config.get_json(path))
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        BusSettings(),
+        BusSettings.hub("r1", 7500),
+        BusSettings(endpoints=["tcp/[::1]:7501"], mode="peer"),
+        BusSettings.hub("r2", 7502).connecting("peer"),
+    ],
+)
+def test_every_config_is_loopback_without_multicast(settings: BusSettings) -> None:
+    config = zenoh_config(settings)
+    assert _json(config, "scouting/multicast/enabled") is False
+    assert _json(config, "scouting/gossip/enabled") is False
+    listen, connect = _json(config, "listen/endpoints"), _json(config, "connect/endpoints")
+    assert (listen, connect) == (
+        (settings.endpoints, []) if settings.listen else ([], settings.endpoints)
+    )
+    for endpoint in [*listen, *connect]:
+        assert endpoint.startswith(("tcp/127.0.0.1:", "tcp/[::1]:"))
+    assert _json(config, "mode") == settings.mode
+
+
+@pytest.mark.parametrize(
+    "endpoint",
+    ["tcp/0.0.0.0:7447", "tcp/localhost:7447", "udp/127.0.0.1:7447", "tcp/127.0.0.1",
+     "tcp/127.0.0.1:0", "tcp/127.0.0.1:70000", "tcp/[::]:7447", "tcp/10.0.0.1:7447"],
+)
+def test_non_loopback_endpoints_are_rejected(endpoint: str) -> None:
+    with pytest.raises(ValidationError, match="not allowed"):
+        BusSettings(endpoints=[endpoint])
+
+
+def test_settings_reject_bad_fields() -> None:
+    with pytest.raises(ValidationError, match="extra"):
+        BusSettings(endpoint="tcp/127.0.0.1:1")  # type: ignore[call-arg]
+    with pytest.raises(ValidationError, match="run_id"):
+        BusSettings(run_id="a/b")
+    with pytest.raises(ValidationError, match="client session cannot listen"):
+        BusSettings(listen=True)
+
+
+def test_prefix_is_per_run() -> None:
+    assert BusSettings(run_id="abc").prefix == "rlrws/abc"
+
+
+def test_zenoh_default_config_is_refused() -> None:
+    with pytest.raises(ValueError, match="multicast"):
+        check_loopback_only(zenoh.Config())
+
+
+def test_unreachable_hub_is_a_clear_error() -> None:
+    from rlrws.bus.bench import free_port
+
+    settings = BusSettings(endpoints=[f"tcp/127.0.0.1:{free_port()}"], connect_timeout_s=0.2)
+    with pytest.raises(ConnectionError, match="cannot connect to"):
+        open_session(settings)
+
+
+def test_settings_file_errors_name_the_problem(tmp_path: Path) -> None:
+    good = tmp_path / "bus.toml"
+    good.write_text('run_id = "x"\nendpoints = ["tcp/127.0.0.1:7600"]\n')
+    assert load_settings_file(BusSettings, good).endpoints == ["tcp/127.0.0.1:7600"]
+    bad = tmp_path / "bus.json"
+    bad.write_text('{"run_id": "x", "endpoints": ["tcp/0.0.0.0:1"]}')
+    with pytest.raises(SettingsFileError, match="(?s)bus.json.*not allowed"):
+        load_settings_file(BusSettings, bad)
+    with pytest.raises(SettingsFileError, match="cannot read"):
+        load_settings_file(BusSettings, tmp_path / "missing.json")
+    broken = tmp_path / "broken.json"
+    broken.write_text("{")
+    with pytest.raises(SettingsFileError, match="not valid"):
+        load_settings_file(BusSettings, broken)
+
+
+def test_only_the_bus_config_opens_sessions() -> None:
+    """Every session of the project is built by rlrws.bus.config (so it is loopback-only)."""
+    offenders = []
+    for package in ("rlrws", "rsu_sim", "obu_sim", "hil"):
+        for path in (REPO / package).rglob("*.py"):
+            if path == REPO / "rlrws/bus/config.py":
+                continue
+            text = path.read_text(encoding="utf-8")
+            if "zenoh.open(" in text or "zenoh.Config(" in text:
+                offenders.append(str(path.relative_to(REPO)))
+    assert offenders == []

@@ -1,0 +1,216 @@
+"""The node runtime and lockstep coordinator, with nodes in threads of this process."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+
+from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.coordinator import AckTimeoutError, LockstepCoordinator, NodeDiedError
+from rlrws.bus.envelope import Envelope
+from rlrws.bus.link import LinkSettings
+from rlrws.bus.lockstep import LockstepError
+from rlrws.bus.node import Node, NodeSettings
+
+
+class Run:
+    """A rig node (the hub) plus participant nodes running in threads."""
+
+    def __init__(self, hub: BusSettings, time_mode: str = "lockstep") -> None:
+        self.hub = hub
+        self.mode = time_mode
+        self.rig = Node(NodeSettings(name="rig", bus=hub, time_mode=time_mode))
+        self.nodes: list[Node] = []
+        self.threads: list[threading.Thread] = []
+
+    def node(self, name: str) -> Node:
+        node = Node(NodeSettings(name=name, bus=self.hub.connecting(), time_mode=self.mode))
+        self.nodes.append(node)
+        return node
+
+    def start(self) -> None:
+        for node in self.nodes:
+            thread = threading.Thread(target=node.run, daemon=True)
+            thread.start()
+            self.threads.append(thread)
+
+    def close(self) -> None:
+        for node in self.nodes:
+            node.stop()
+        for thread in self.threads:
+            thread.join(3)
+        self.rig.close()
+
+
+@pytest.fixture
+def run(hub: BusSettings) -> Iterator[Run]:
+    the_run = Run(hub)
+    yield the_run
+    the_run.close()
+
+
+def _relay_chain(run: Run, air_link: LinkSettings) -> list[tuple[float, Envelope, bytes]]:
+    """rig truth -> rsu (air link) -> obu (no delay relay) -> rig; returns what the rig got."""
+    rsu, obu = run.node("rsu"), run.node("obu")
+    air = rsu.publisher("v2x/air", air_link)
+    rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
+    relay = obu.publisher("obu/v2x")
+    obu.subscribe("v2x/air", lambda payload, _meta: relay.put(payload))
+    got: list[tuple[float, Envelope, bytes]] = []
+    run.rig.subscribe("obu/v2x", lambda p, meta: got.append((run.rig.clock.now_s(), meta, p)))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["rsu", "obu"])
+    coordinator.wait_ready(10)
+    for k in range(1, 41):
+        truth.put(str(k).encode(), created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1)
+    coordinator.close()
+    return got
+
+
+def test_lockstep_latency_is_exact_through_a_zero_delay_relay(run: Run) -> None:
+    got = _relay_chain(run, LinkSettings(latency_s=0.150))
+    assert len(got) == 38  # truth after t=3.85 is still on the air link at t=4.0
+    for now_s, meta, payload in got:
+        sent_s = int(payload) * 0.1
+        assert meta.created_s == sent_s + 0.150  # the obu relayed at its delivery time
+        assert now_s == meta.deliver_at_s == sent_s + 0.150
+    assert [m.seq for _, m, _ in got] == list(range(38))
+
+
+def test_lockstep_with_faults_is_reproducible(hub: BusSettings) -> None:
+    link = LinkSettings(
+        distribution="normal", jitter_s=0.03, loss_p=0.2, duplicate_p=0.2, seed=3
+    )
+    logs = []
+    for attempt in range(2):
+        run = Run(hub.model_copy(update={"run_id": f"{hub.run_id}-{attempt}"}))
+        try:
+            logs.append([(t, m.seq, m.deliver_at_s, p) for t, m, p in _relay_chain(run, link)])
+        finally:
+            run.close()
+    assert logs[0] == logs[1]
+    assert 15 < len(logs[0]) < 60
+    assert all(t == at for t, _, at, _ in logs[0])
+
+
+def test_timers_run_on_simulated_time_in_order_with_messages(run: Run) -> None:
+    node = run.node("ticker")
+    events: list[tuple[str, float]] = []
+    node.timer(0.2, lambda now_s: events.append(("tick", now_s)), phase_s=0.05)
+    node.subscribe("truth/signal", lambda _p, _m: events.append(("truth", node.clock.now_s())))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["ticker"])
+    coordinator.wait_ready(10)
+    for k in range(1, 6):
+        truth.put(b"{}", created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1)
+    coordinator.close()
+    assert events == [
+        ("tick", 0.05),
+        ("truth", 0.1),
+        ("truth", 0.2),
+        ("tick", 0.05 + 0.2),
+        ("truth", 3 * 0.1),
+        ("truth", 0.4),
+        ("tick", 0.05 + 2 * 0.2),
+        ("truth", 0.5),
+    ]
+
+
+def test_a_node_that_dies_is_named(run: Run) -> None:
+    victim = run.node("victim")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["victim"], ack_timeout_s=5)
+    coordinator.wait_ready(10)
+    coordinator.advance_to(0.1)
+    victim.stop()
+    run.threads[0].join(3)
+    with pytest.raises(NodeDiedError, match="victim"):
+        for k in range(2, 50):
+            coordinator.advance_to(k * 0.1)
+            time.sleep(0.05)
+    coordinator.close()
+
+
+def test_a_node_that_does_not_ack_is_named(run: Run) -> None:
+    slow = run.node("slow")
+    release = threading.Event()
+    slow.subscribe("truth/signal", lambda _p, _m: release.wait(5))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["slow"], ack_timeout_s=0.3, resend_period_s=0.1)
+    coordinator.wait_ready(10)
+    truth.put(b"{}", created_s=0.1)
+    with pytest.raises(AckTimeoutError, match="slow"):
+        coordinator.advance_to(0.1)
+    release.set()
+    coordinator.close()
+
+
+def test_missing_participant_is_named(run: Run) -> None:
+    coordinator = LockstepCoordinator(run.rig, ["ghost"])
+    with pytest.raises(LockstepError, match="ghost"):
+        coordinator.wait_ready(0.3)
+    coordinator.close()
+
+
+def test_garbage_and_failing_handlers_do_not_stop_a_node(hub: BusSettings) -> None:
+    run = Run(hub, time_mode="realtime")
+    try:
+        node = run.node("victim")
+        got: list[bytes] = []
+
+        def handler(payload: bytes, _meta: Envelope) -> None:
+            if payload == b"boom":
+                raise RuntimeError("bad message")
+            got.append(payload)
+
+        node.subscribe("demo/x", handler)
+        run.start()
+        raw = open_session(hub.connecting())
+        key = f"{hub.prefix}/demo/x"
+        raw.put(key, b"no attachment")
+        raw.put(key, b"bad attachment", attachment=b"\x00\x01garbage")
+        pub = run.rig.publisher("demo/x")
+        time.sleep(0.3)  # let the subscription reach the hub before publishing
+        raw.put(key, b"no attachment")
+        raw.put(key, b"bad attachment", attachment=b"\x00\x01garbage")
+        pub.put(b"boom")
+        pub.put(b"fine")
+        deadline = time.monotonic() + 5
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.01)
+        raw.close()
+        assert got == [b"fine"]
+        assert node.counters["malformed"] >= 2
+        assert node.counters["handler_errors"] == 1
+    finally:
+        run.close()
+
+
+def test_realtime_link_delivers_not_before_deliver_at(hub: BusSettings) -> None:
+    run = Run(hub, time_mode="realtime")
+    try:
+        receiver = run.node("receiver")
+        got: list[tuple[float, Envelope]] = []
+        receiver.subscribe("demo/y", lambda _p, meta: got.append((receiver.clock.now_s(), meta)))
+        pub = run.rig.publisher("demo/y", LinkSettings(latency_s=0.05))
+        run.start()
+        time.sleep(0.3)
+        for _ in range(5):
+            pub.put(b"x")
+        deadline = time.monotonic() + 5
+        while len(got) < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert [m.seq for _, m in got] == [0, 1, 2, 3, 4]
+        for now_s, meta in got:
+            assert meta.deliver_at_s == meta.created_s + 0.05
+            assert now_s >= meta.deliver_at_s
+    finally:
+        run.close()
