@@ -47,8 +47,16 @@ def test_every_config_is_loopback_without_multicast(settings: BusSettings) -> No
 
 @pytest.mark.parametrize(
     "endpoint",
-    ["tcp/0.0.0.0:7447", "tcp/localhost:7447", "udp/127.0.0.1:7447", "tcp/127.0.0.1",
-     "tcp/127.0.0.1:0", "tcp/127.0.0.1:70000", "tcp/[::]:7447", "tcp/10.0.0.1:7447"],
+    [
+        "tcp/0.0.0.0:7447",
+        "tcp/localhost:7447",
+        "udp/127.0.0.1:7447",
+        "tcp/127.0.0.1",
+        "tcp/127.0.0.1:0",
+        "tcp/127.0.0.1:70000",
+        "tcp/[::]:7447",
+        "tcp/10.0.0.1:7447",
+    ],
 )
 def test_non_loopback_endpoints_are_rejected(endpoint: str) -> None:
     with pytest.raises(ValidationError, match="not allowed"):

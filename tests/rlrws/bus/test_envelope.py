@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import contextlib
 import math
 
 import pytest
@@ -17,10 +18,8 @@ def test_round_trip_keeps_exact_times() -> None:
 
 @given(st.binary(max_size=80))
 def test_garbage_only_ever_raises_envelope_error(data: bytes) -> None:
-    try:
+    with contextlib.suppress(EnvelopeError):
         decode(data)
-    except EnvelopeError:
-        pass
 
 
 @pytest.mark.parametrize(

@@ -5,8 +5,10 @@ from pydantic import ValidationError
 
 from rlrws.bus.link import GilbertElliott, LinkEmulator, LinkSettings
 
+Deliveries = list[list[tuple[bytes, float]]]
 
-def _run(settings: LinkSettings, n: int = 5000, stream: str = "s") -> list[list[tuple[bytes, float]]]:
+
+def _run(settings: LinkSettings, n: int = 5000, stream: str = "s") -> Deliveries:
     emulator = LinkEmulator(settings, stream)
     return [emulator.apply(b"\x00" * 8, k * 0.1) for k in range(n)]
 
@@ -32,7 +34,7 @@ def test_jitter_distributions_centre_on_latency(distribution: str) -> None:
     expected = 0.160 if distribution == "exponential" else 0.150
     assert mean == pytest.approx(expected, abs=0.001)
     if distribution == "uniform":
-        assert 0.140 <= min(delays) and max(delays) <= 0.160
+        assert min(delays) >= 0.140 and max(delays) <= 0.160
     if distribution == "exponential":
         assert min(delays) >= 0.150
 

@@ -74,5 +74,7 @@ def test_grant_and_ack_round_trip_and_reject_garbage() -> None:
         with pytest.raises(ValueError, match="malformed grant"):
             Grant.from_json(garbage)
     with pytest.raises(ValueError, match="malformed ack"):
-        Ack.from_json(b'{"name": "a", "seq": 1, "sent": {}, "next_event_s": NaN,'
-                      b' "sent_min_deliver_at_s": null}')
+        Ack.from_json(
+            b'{"name": "a", "seq": 1, "sent": {}, "next_event_s": NaN,'
+            b' "sent_min_deliver_at_s": null}'
+        )

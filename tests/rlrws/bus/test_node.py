@@ -83,9 +83,7 @@ def test_lockstep_latency_is_exact_through_a_zero_delay_relay(run: Run) -> None:
 
 
 def test_lockstep_with_faults_is_reproducible(hub: BusSettings) -> None:
-    link = LinkSettings(
-        distribution="normal", jitter_s=0.03, loss_p=0.2, duplicate_p=0.2, seed=3
-    )
+    link = LinkSettings(distribution="normal", jitter_s=0.03, loss_p=0.2, duplicate_p=0.2, seed=3)
     logs = []
     for attempt in range(2):
         run = Run(hub.model_copy(update={"run_id": f"{hub.run_id}-{attempt}"}))
