@@ -1,0 +1,412 @@
+"""The closed loop: SUMO ground truth, the bus, the simulators and the unmodified warner.
+
+`run_scenario` starts, for one run, a Zenoh hub in this process (the rig's node), then the
+recorder, `rsu-sim`, `obu-sim` and `rlrws-warner` as separate processes through the entry
+points a user runs, each from a TOML config written into the run's folder. Every SUMO step
+(0.1 s) the rig publishes truth, advances the whole system to the step's time (lockstep: a
+grant; realtime: the wall clock), reads the warnings delivered to it, lets the simulated
+driver act on the ego, and feeds the oracle and trajectory. With warner `none` (the SUMO
+default comparison) no process is started: the ego's driver ignores every warning anyway.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import threading
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import tomli_w
+
+from hil.drivers import DriverWarning, make_driver
+from hil.metrics import RunInfo, WarningRecord
+from hil.oracle import Oracle
+from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
+from hil.report import finish_run
+from hil.scenarios.model import DriverSpec, Scenario
+from hil.sumo_sim import STEP_S, SumoWorld, Truth
+from hil.trajectory import TrajectoryRow, TrajectoryWriter, row_from_step
+from rlrws.bus.config import BusSettings
+from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.lockstep import LockstepError
+from rlrws.bus.node import Node, NodeSettings
+
+Mode = Literal["lockstep", "realtime"]
+WARNING_KEY = "warner/warning"
+PARTICIPANTS = ("recorder", "rsu-sim", "obu-sim", "rlrws-warner")
+SUBJECT_NAME = "rlrws-warner"
+
+
+class RigError(RuntimeError):
+    """A run could not be carried out (a process died, the bus stalled, bad settings)."""
+
+
+@dataclass
+class RunResult:
+    """What a run left: its verdict and where its files are. `ok` False means it did not run
+    to the end (the error says why); a run that ran but failed its checks is `ok`."""
+
+    ok: bool
+    out_dir: Path
+    metrics: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    wall_s: float = 0.0
+    pacing_error_ms: list[float] = field(default_factory=list)
+
+
+def free_port() -> int:
+    """A free TCP port on loopback for the run's hub."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def effective_scenario(
+    scenario: Scenario, *, warner: str, driver: str | None, seed: int | None
+) -> Scenario:
+    """The scenario with the run's overrides applied (driver params kept if the name stays)."""
+    update: dict[str, Any] = {"warner": warner if warner != "none" else scenario.warner}
+    if driver is not None and driver != scenario.driver.name:
+        update["driver"] = DriverSpec(name=driver)
+    if seed is not None:
+        update["seed"] = seed
+    return scenario.model_copy(update=update)
+
+
+class _WarningInbox:
+    """The warnings delivered to the rig: the latest for the driver, all for the metrics."""
+
+    def __init__(self) -> None:
+        self.latest: DriverWarning | None = None
+        self.records: list[WarningRecord] = []
+        self.malformed = 0
+        self._lock = threading.Lock()
+
+    def on_warning(self, payload: bytes, _meta: Any) -> None:
+        try:
+            body = json.loads(payload)
+            warning = DriverWarning.from_json(body)
+            record = WarningRecord.from_json(body)
+        except (ValueError, TypeError, KeyError):
+            self.malformed += 1
+            return
+        with self._lock:
+            self.latest = warning
+            self.records.append(record)
+
+    def shown(self) -> DriverWarning | None:
+        with self._lock:
+            return self.latest
+
+
+def _write_toml(path: Path, data: dict[str, Any]) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(tomli_w.dumps(_drop_none(data)).encode())
+    return path
+
+
+def _drop_none(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _drop_none(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_drop_none(v) for v in value]
+    return value
+
+
+@dataclass
+class _Bus:
+    """The rig's side of the bus for one run: hub node, publishers, the children."""
+
+    node: Node
+    coordinator: LockstepCoordinator | None
+    processes: ProcessGroup
+    inbox: _WarningInbox
+    publish_truth: Callable[[Truth], None]
+    epoch_unix_s: float
+    realtime_thread: threading.Thread | None = None
+
+    def close(self) -> dict[str, int | None]:
+        codes = self.processes.stop()
+        if self.coordinator is not None:
+            self.coordinator.close()
+        self.node.stop()
+        if self.realtime_thread is not None:
+            self.realtime_thread.join(3.0)
+        self.node.close()
+        return codes
+
+
+def _node_table(
+    name: str, run_id: str, port: int, mode: Mode, scenario: Scenario, epoch_unix_s: float
+) -> dict[str, Any]:
+    return {
+        "name": name,
+        "time_mode": mode,
+        "utc_epoch": scenario.utc_t0,
+        "epoch_unix_s": epoch_unix_s,
+        "bus": {"run_id": run_id, "endpoints": [f"tcp/127.0.0.1:{port}"]},
+    }
+
+
+def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) -> _Bus:
+    run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
+    port = free_port()
+    epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
+    rig_settings = NodeSettings(
+        name="rig",
+        bus=BusSettings.hub(run_id, port),
+        time_mode=mode,
+        utc_epoch=scenario.utc_t0,
+        epoch_unix_s=epoch_unix_s,
+    )
+    node = Node(rig_settings)
+    inbox = _WarningInbox()
+    node.subscribe(WARNING_KEY, inbox.on_warning)
+    pub_signal = node.publisher("truth/signal")
+    pub_vehicles = node.publisher("truth/vehicles")
+
+    def publish_truth(truth: Truth) -> None:
+        pub_signal.put(json.dumps(truth.signal_json()).encode(), created_s=truth.t_s)
+        pub_vehicles.put(json.dumps(truth.vehicles_json()).encode(), created_s=truth.t_s)
+
+    cfg_dir = out_dir / "config"
+    geometry_file = cfg_dir / "geometry.json"
+    geometry_file.parent.mkdir(parents=True, exist_ok=True)
+    geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
+    link = dict(scenario.link)
+
+    def table(name: str) -> dict[str, Any]:
+        return _node_table(name, run_id, port, mode, scenario, epoch_unix_s)
+
+    configs = {
+        "rsu-sim": {"node": table("rsu-sim"), "geometry_file": str(geometry_file), "air": link},
+        "obu-sim": {
+            "node": table("obu-sim"),
+            "geometry_file": str(geometry_file),
+            "v2x_range_m": scenario.v2x_range_m,
+            "radar_range_m": scenario.radar_range_m,
+            "radar_enabled": scenario.lead_info == "radar",
+            "seed": scenario.seed,
+            "gnss": link,
+            "v2x": {"latency_s": 0.0},
+        },
+        "rlrws-warner": {
+            "node": table("rlrws-warner"),
+            "warner": {"algorithm": scenario.warner},
+        },
+    }
+    processes = ProcessGroup()
+    coordinator: LockstepCoordinator | None = None
+    try:
+        if mode == "lockstep":
+            coordinator = LockstepCoordinator(node, PARTICIPANTS)
+        for name, cfg in configs.items():
+            path = _write_toml(cfg_dir / f"{name}.toml", cfg)
+            processes.start(
+                ManagedProcess(
+                    name,
+                    [*entry_point(name), "--config", str(path)],
+                    out_dir / "logs" / f"{name}.log",
+                )
+            )
+        processes.start(
+            ManagedProcess(
+                "recorder",
+                [
+                    *entry_point("rlrws-record"),
+                    "--run-id",
+                    run_id,
+                    "--endpoint",
+                    f"tcp/127.0.0.1:{port}",
+                    "--out",
+                    str(out_dir / "recording.mcap"),
+                    "--time-mode",
+                    mode,
+                    "--utc-epoch",
+                    scenario.utc_t0.isoformat(),
+                ],
+                out_dir / "logs" / "recorder.log",
+            )
+        )
+        realtime_thread = None
+        if coordinator is not None:
+            _wait_ready(coordinator, processes)
+        else:
+            realtime_thread = threading.Thread(target=node.run, name="rig-node", daemon=True)
+            realtime_thread.start()
+            _wait_alive_realtime(node, processes, epoch_unix_s)
+    except BaseException:
+        processes.stop()
+        node.close()
+        raise
+    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s, realtime_thread)
+
+
+def _wait_ready(
+    coordinator: LockstepCoordinator, processes: ProcessGroup, timeout_s: float = 60.0
+) -> None:
+    """Wait until every participant is alive, failing early if one of them exits."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        processes.check()
+        try:
+            coordinator.wait_ready(timeout_s=0.5)
+            return
+        except LockstepError:
+            if time.monotonic() > deadline:
+                raise
+
+
+def _wait_alive_realtime(node: Node, processes: ProcessGroup, epoch_unix_s: float) -> None:
+    """Realtime: the children must be up before t = 0 on the wall clock."""
+    while time.time() < epoch_unix_s - 0.2:
+        processes.check()
+        time.sleep(0.05)
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    warner: str,
+    driver: str | None,
+    mode: str,
+    seed: int | None,
+    out_dir: Path,
+) -> RunResult:
+    """Run one scenario end to end and write its files into `out_dir`."""
+    if mode not in ("lockstep", "realtime"):
+        raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
+    if warner not in ("rlrws", "baseline", "none"):
+        raise ValueError(f"warner must be 'rlrws', 'baseline' or 'none', got {warner!r}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
+    drv = make_driver(sc.driver.name, sc.driver.params, warner)
+    info = RunInfo(sc.name, warner, sc.driver.name, mode, sc.seed)
+    started = time.monotonic()
+    oracle = Oracle()
+    rows: list[TrajectoryRow] = []
+    pacing_ms: list[float] = []
+    bus: _Bus | None = None
+    error: str | None = None
+    with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals) as world:
+        try:
+            if warner != "none":
+                bus = _start_bus(sc, world, mode, out_dir)  # type: ignore[arg-type]
+            n_steps = round(sc.duration_s / STEP_S)
+            with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
+                for k in range(n_steps):
+                    truth = world.step()
+                    if bus is not None:
+                        if mode == "realtime":
+                            pacing_ms.append(_pace(bus.epoch_unix_s + truth.t_s))
+                            bus.publish_truth(truth)
+                        else:
+                            bus.publish_truth(truth)
+                            assert bus.coordinator is not None
+                            bus.coordinator.advance_to(truth.t_s)
+                        if k % 10 == 0:
+                            bus.processes.check()
+                    shown = bus.inbox.shown() if bus is not None else None
+                    quantities = oracle.update(truth)
+                    if quantities is not None and quantities.x_m is not None:
+                        row = row_from_step(
+                            quantities,
+                            shown.value if shown else None,
+                            shown.color if shown else None,
+                        )
+                        writer.write(row)
+                        rows.append(row)
+                    if truth.ego is None:
+                        if rows:
+                            break  # the ego has left the network
+                        continue
+                    world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
+        except (ProcessDied, LockstepError, ConnectionError) as err:
+            error = f"{type(err).__name__}: {err}"
+        finally:
+            if bus is not None:
+                codes = bus.close()
+                bad = {n: c for n, c in codes.items() if c not in (0, None)}
+                if bad and error is None:
+                    error = f"processes exited with errors: {bad}"
+    if error is not None:
+        return RunResult(
+            False,
+            out_dir,
+            error=error,
+            wall_s=time.monotonic() - started,
+            pacing_error_ms=pacing_ms,
+        )
+    records = bus.inbox.records if bus is not None else []
+    metrics = finish_run(out_dir, rows, records, oracle.result(), info, sc.acceptance)
+    if mode == "realtime":
+        _write_pacing(out_dir, pacing_ms)
+    return RunResult(
+        True, out_dir, metrics=metrics, wall_s=time.monotonic() - started, pacing_error_ms=pacing_ms
+    )
+
+
+def _pace(target_unix_s: float) -> float:
+    """Sleep until `target_unix_s`; return how late we are after waking, in ms."""
+    delay = target_unix_s - time.time()
+    if delay > 0.002:
+        time.sleep(delay - 0.001)
+    while time.time() < target_unix_s:
+        pass
+    return (time.time() - target_unix_s) * 1000.0
+
+
+def _write_pacing(out_dir: Path, pacing_ms: list[float]) -> None:
+    arr = np.asarray(pacing_ms) if pacing_ms else np.zeros(1)
+    body = {
+        "pacing_error_ms_p50": round(float(np.percentile(arr, 50)), 3),
+        "pacing_error_ms_p99": round(float(np.percentile(arr, 99)), 3),
+        "pacing_error_ms_max": round(float(arr.max()), 3),
+        "steps": len(pacing_ms),
+    }
+    (out_dir / "pacing.json").write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
+
+
+def run_rig_bench(out_root: Path) -> dict[str, float]:
+    """`lockstep_realtime_factor` (single-red, processes and start-up included) and
+    `realtime_pacing_error_ms_p99` (single-red in realtime)."""
+    from hil.scenarios import load_scenario
+
+    scenario = load_scenario("single-red")
+    start = time.monotonic()
+    res = run_scenario(
+        scenario,
+        warner="rlrws",
+        driver=None,
+        mode="lockstep",
+        seed=None,
+        out_dir=out_root / "lockstep",
+    )
+    wall = time.monotonic() - start
+    if not res.ok:
+        raise RigError(f"bench lockstep run failed: {res.error}")
+    short = scenario.model_copy(update={"duration_s": 20.0})
+    rt = run_scenario(
+        short,
+        warner="rlrws",
+        driver=None,
+        mode="realtime",
+        seed=None,
+        out_dir=out_root / "realtime",
+    )
+    if not rt.ok:
+        raise RigError(f"bench realtime run failed: {rt.error}")
+    pacing = np.asarray(rt.pacing_error_ms) if rt.pacing_error_ms else np.array([math.nan])
+    return {
+        "lockstep_realtime_factor": round(scenario.duration_s / wall, 2),
+        "lockstep_wall_s": round(wall, 2),
+        "realtime_pacing_error_ms_p99": round(float(np.percentile(pacing, 99)), 3),
+    }
