@@ -19,6 +19,7 @@ import can
 
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.output import no_advice
+from rlrws.app.rejects import reject
 from rlrws.bus import dbc
 from rlrws.core.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.warner import WarnerDiagnostics
@@ -27,9 +28,6 @@ from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import movement_timing, spat_year
 
 log = logging.getLogger(__name__)
-
-LOG_EVERY = 100
-"""After the first few, only every LOG_EVERY-th rejected input of a kind is logged."""
 
 
 class WarnerCore(Protocol):
@@ -113,11 +111,7 @@ class WarnerShell:
     # --- inputs ---------------------------------------------------------------------------
 
     def _reject(self, kind: str, why: str) -> None:
-        key = f"{kind}.rejected"
-        self.counters[key] += 1
-        n = self.counters[key]
-        if n <= 5 or n % LOG_EVERY == 0:
-            log.warning("rejected %s input (%d so far): %s", kind, n, why)
+        reject(self.counters, kind, why, log)
 
     def _decode(self, kind: str, payload: bytes) -> Spat | MapData | Bsm | None:
         self.counters[f"{kind}.received"] += 1

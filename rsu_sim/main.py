@@ -1,0 +1,62 @@
+"""`rsu-sim --config FILE`: the roadside unit process.
+
+Reads the controller truth on `P/truth/signal`, broadcasts SPaT every `spat_period_s` and the
+MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER MessageFrames.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from collections.abc import Sequence
+
+from rlrws.app.config import EXIT_CONFIG, settings_from_argv
+from rlrws.bus import Envelope, Node, keys
+from rsu_sim.mapdata import GeometryError, load_geometry_file
+from rsu_sim.rsu import Rsu
+from rsu_sim.settings import RsuSettings
+
+log = logging.getLogger("rsu_sim")
+
+
+def build(settings: RsuSettings) -> Node:
+    """The RSU node, wired and not started. GeometryError if the geometry file is bad."""
+    geometry = load_geometry_file(settings.geometry_file)
+    node = Node(settings.node)
+    rsu = Rsu(settings, geometry, node.clock.utc_at)
+    air = node.publisher(keys.V2X_AIR, settings.air)
+
+    def on_truth(payload: bytes, _meta: Envelope) -> None:
+        rsu.on_truth(payload, node.clock.now_s())
+
+    def on_spat(now_s: float) -> None:
+        frame = rsu.spat_frame(now_s)
+        if frame is not None:
+            air.put(frame, created_s=now_s)
+
+    def on_map(now_s: float) -> None:
+        air.put(rsu.map_frame, created_s=now_s)
+        rsu.counters["map.sent"] += 1
+        node.status("ok" if rsu.truth_fresh(now_s) else "degraded", **rsu.counters)
+
+    node.subscribe(keys.TRUTH_SIGNAL, on_truth)
+    node.timer(settings.spat_period_s, on_spat)
+    node.timer(settings.map_period_s, on_map)
+    return node
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    settings = settings_from_argv(argv, RsuSettings, "rsu-sim", __doc__.splitlines()[0])
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s rsu-sim %(levelname)s %(message)s")
+    try:
+        node = build(settings)
+    except (GeometryError, ConnectionError) as exc:
+        print(f"rsu-sim: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    log.info("intersection %s, run %s", settings.intersection_id, settings.node.bus.run_id)
+    node.run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""The roadside unit's logic: latest controller truth in, SPaT and MAP frames out.
+
+Pure (no bus): the process hands it each truth sample with its arrival time and asks it for
+the frame to broadcast on its timers. A truth that does not parse is counted and logged; a
+controller that went quiet (no truth for `truth_max_age_s`) gets no SPaT at all, the way a
+real RSU stops broadcasting what it no longer knows.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from collections.abc import Callable
+from datetime import datetime
+
+from pydantic import ValidationError
+
+from rlrws.app.rejects import reject
+from rlrws.j2735 import EncodeError, encode_frame
+from rsu_sim.mapdata import build_map
+from rsu_sim.settings import RsuSettings
+from rsu_sim.spat import SpatBuilder
+from rsu_sim.truth import SignalTruth, WorldGeometry
+
+log = logging.getLogger(__name__)
+
+
+class Rsu:
+    """One RSU: the MAP encoded once from the geometry, a SPaT per call from the truth."""
+
+    def __init__(
+        self,
+        settings: RsuSettings,
+        geometry: WorldGeometry,
+        utc_at: Callable[[float], datetime],
+    ) -> None:
+        self.intersection_id = (
+            settings.intersection_id
+            if settings.intersection_id is not None
+            else geometry.intersection_id
+        )
+        self.map_frame = encode_frame(
+            build_map(geometry.model_copy(update={"intersection_id": self.intersection_id}))
+        )
+        self._truth_max_age_s = settings.truth_max_age_s
+        self._spat = SpatBuilder(self.intersection_id, utc_at, settings.max_events)
+        self._truth: SignalTruth | None = None
+        self._truth_arrived_s: float | None = None
+        self.counters: Counter[str] = Counter()
+
+    def on_truth(self, payload: bytes, now_s: float) -> None:
+        self.counters["truth.received"] += 1
+        try:
+            self._truth = SignalTruth.model_validate_json(payload)
+        except ValidationError as exc:
+            reject(self.counters, "truth", str(exc), log)
+            return
+        self._truth_arrived_s = now_s
+
+    def truth_fresh(self, now_s: float) -> bool:
+        arrived = self._truth_arrived_s
+        return arrived is not None and now_s - arrived <= self._truth_max_age_s
+
+    def spat_frame(self, now_s: float) -> bytes | None:
+        """The SPaT to send now, or None (no fresh truth, or it does not encode)."""
+        if self._truth is None or not self.truth_fresh(now_s):
+            self.counters["spat.withheld"] += 1
+            return None
+        try:
+            frame = encode_frame(self._spat.build(self._truth, now_s))
+        except EncodeError as exc:
+            self.counters["spat.encode_errors"] += 1
+            log.warning("SPaT does not encode: %s", exc)
+            return None
+        self.counters["spat.sent"] += 1
+        return frame

@@ -1,0 +1,28 @@
+"""Settings of `rsu-sim`, read from its `--config FILE` (TOML)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from rlrws.bus import LinkSettings, NodeSettings
+
+
+class RsuSettings(BaseModel):
+    """One roadside unit: where its geometry comes from, its rates and its air link."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    node: NodeSettings
+    geometry_file: Path = Field(description="`python -m hil.world geometry` JSON")
+    intersection_id: int | None = Field(
+        None, ge=0, le=65535, description="IntersectionReferenceID; default: the geometry's"
+    )
+    spat_period_s: float = Field(0.1, gt=0)
+    map_period_s: float = Field(1.0, gt=0)
+    max_events: int = Field(3, ge=1, le=16, description="phases per signal group in a SPaT")
+    truth_max_age_s: float = Field(
+        0.5, gt=0, description="no SPaT from a controller truth older than this"
+    )
+    air: LinkSettings = LinkSettings(latency_s=0.150)
