@@ -1,0 +1,185 @@
+"""CAN frames over Zenoh: a python-can interface plugin and the frame codec.
+
+Each sample on `rlrws/<run_id>/can/<channel>` is one CAN frame with the usual envelope in its
+attachment. The plugin is registered as the python-can interface `zenoh` (entry point group
+`can.interface`), so any python-can tool works on the rig's vehicle network::
+
+    bus = can.Bus(interface="zenoh", channel="vehicle",
+                  endpoint="tcp/127.0.0.1:7447", run_id="RUN")
+
+    python -m can.logger -i zenoh -c vehicle \\
+        --bus-kwargs endpoint=tcp/127.0.0.1:7447 run_id=RUN -f vehicle.log
+
+    python -m can.viewer -i zenoh -c vehicle --bus-kwargs endpoint=tcp/127.0.0.1:7447 run_id=RUN
+
+Bus keyword arguments: `endpoint` (the hub, loopback only; default tcp/127.0.0.1:7447),
+`run_id` (default "default"), `name` (publisher name in the envelope; default
+`can-<pid>-<n>`), `receive_own_messages` (default False), `epoch_unix_s` (the clock of the
+envelope's created_s: Unix time minus this; default 0), `connect_timeout_s` (default 10).
+python-can's logger also accepts them as `--endpoint=...` extra arguments.
+
+Received messages carry `timestamp` = wall time of reception, as a hardware interface would.
+A lockstep node does not use the plugin: it subscribes to `can/<channel>` like any key (so the
+barrier counts the frames) and turns each payload into a `can.Message` with
+`can_message_from_payload`, whose timestamp is the delivery time on the node's clock.
+
+Frame layout (little endian): version u8 = 1, flags u8 (bit 0 extended id, 1 remote, 2 error,
+3 FD, 4 bitrate switch, 5 error state indicator), arbitration id u32, dlc u8, sender timestamp
+f64, then the data bytes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import queue
+import struct
+import time
+from typing import Any
+
+import can
+import zenoh
+
+from rlrws.bus import envelope as env_codec
+from rlrws.bus import keys
+from rlrws.bus.config import DEFAULT_PORT, BusSettings, open_session
+from rlrws.bus.envelope import Envelope, EnvelopeError
+
+log = logging.getLogger(__name__)
+
+_VERSION = 1
+_HEAD = struct.Struct("<BBIBd")
+_FLAGS = (
+    "is_extended_id",
+    "is_remote_frame",
+    "is_error_frame",
+    "is_fd",
+    "bitrate_switch",
+    "error_state_indicator",
+)
+_names = itertools.count()
+
+
+class CanFrameError(ValueError):
+    """A payload that is not a valid encoded CAN frame."""
+
+
+def encode_can_frame(msg: can.Message) -> bytes:
+    """The payload of one CAN frame on a `can/<channel>` key."""
+    flags = sum(1 << bit for bit, attr in enumerate(_FLAGS) if getattr(msg, attr))
+    head = _HEAD.pack(_VERSION, flags, msg.arbitration_id, msg.dlc, msg.timestamp)
+    return head + bytes(msg.data)
+
+
+def decode_can_frame(payload: bytes) -> can.Message:
+    """Parse a frame payload (timestamp = the sender's); CanFrameError naming the defect."""
+    if len(payload) < _HEAD.size:
+        raise CanFrameError(f"CAN frame of {len(payload)} bytes is shorter than {_HEAD.size}")
+    version, flags, arbitration_id, dlc, timestamp = _HEAD.unpack_from(payload)
+    if version != _VERSION:
+        raise CanFrameError(f"CAN frame version {version} is not {_VERSION}")
+    if flags >> len(_FLAGS):
+        raise CanFrameError(f"CAN frame has unknown flag bits {flags:#04x}")
+    attrs = {attr: bool(flags >> bit & 1) for bit, attr in enumerate(_FLAGS)}
+    data = payload[_HEAD.size :]
+    try:
+        return can.Message(
+            timestamp=timestamp,
+            arbitration_id=arbitration_id,
+            dlc=dlc,
+            data=None if attrs["is_remote_frame"] and not data else data,
+            check=True,
+            **attrs,
+        )
+    except (ValueError, TypeError) as err:
+        raise CanFrameError(f"invalid CAN frame: {err}") from None
+
+
+def can_message_from_payload(payload: bytes, meta: Envelope, channel: str = "") -> can.Message:
+    """A `can.Message` for a node handler: timestamp is the delivery time on the node's clock."""
+    msg = decode_can_frame(payload)
+    msg.timestamp = meta.deliver_at_s
+    msg.is_rx = True
+    msg.channel = channel or meta.key.removeprefix("can/")
+    return msg
+
+
+class ZenohCanBus(can.BusABC):
+    """python-can bus whose channel is the key `rlrws/<run_id>/can/<channel>`."""
+
+    def __init__(
+        self,
+        channel: Any,
+        can_filters: can.typechecking.CanFilters | None = None,
+        endpoint: str = f"tcp/127.0.0.1:{DEFAULT_PORT}",
+        run_id: Any = "default",
+        name: str | None = None,
+        receive_own_messages: bool = False,
+        epoch_unix_s: float = 0.0,
+        connect_timeout_s: float = 10.0,
+        **kwargs: Any,
+    ) -> None:
+        if channel is None:
+            raise can.CanInitializationError("the zenoh interface needs a channel, e.g. vehicle")
+        self.channel = str(channel)
+        self.name = keys.check_name(name or f"can-{os.getpid()}-{next(_names)}")
+        self._receive_own = receive_own_messages
+        self._epoch_unix_s = float(epoch_unix_s)
+        try:
+            settings = BusSettings(
+                run_id=str(run_id), endpoints=[str(endpoint)], connect_timeout_s=connect_timeout_s
+            )
+            self._key = keys.full_key(settings.prefix, keys.can(self.channel))
+            self._session = open_session(settings)
+        except (ValueError, ConnectionError) as err:
+            raise can.CanInitializationError(f"zenoh CAN bus {channel!r}: {err}") from err
+        self.channel_info = f"zenoh {self._key} via {endpoint}"
+        self._rx: queue.Queue[can.Message] = queue.Queue()
+        self._seq = itertools.count()
+        self.malformed = 0
+        self._publisher = self._session.declare_publisher(
+            self._key, congestion_control=zenoh.CongestionControl.BLOCK, express=True
+        )
+        self._subscriber = self._session.declare_subscriber(self._key, self._on_sample)
+        super().__init__(channel=channel, can_filters=can_filters, **kwargs)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        """Zenoh thread: decode and queue; count and drop what is malformed."""
+        try:
+            attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
+            meta = env_codec.decode(attachment)
+            if meta.publisher == self.name and not self._receive_own:
+                return
+            msg = decode_can_frame(sample.payload.to_bytes())
+        except (EnvelopeError, CanFrameError) as err:
+            self.malformed += 1
+            log.warning("%s: dropped malformed CAN sample: %s", self.channel_info, err)
+            return
+        msg.timestamp = time.time()
+        msg.is_rx = True
+        msg.channel = self.channel
+        self._rx.put(msg)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        try:
+            return self._rx.get(timeout=timeout), False
+        except queue.Empty:
+            return None, False
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        """Put one frame; created_s is now on this bus's clock (Unix time minus epoch)."""
+        now_s = time.time() - self._epoch_unix_s
+        meta = Envelope(self.name, next(self._seq), now_s, now_s)
+        try:
+            self._publisher.put(encode_can_frame(msg), attachment=env_codec.encode(meta))
+        except zenoh.ZError as err:
+            raise can.CanOperationError(f"{self.channel_info}: send failed: {err}") from err
+
+    def shutdown(self) -> None:
+        if self._is_shutdown:
+            return
+        super().shutdown()
+        self._subscriber.undeclare()
+        self._publisher.undeclare()
+        self._session.close()

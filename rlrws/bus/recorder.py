@@ -1,0 +1,221 @@
+"""The recorder: every message under a run's prefix, written to MCAP.
+
+Each (publisher, key) gets a raw channel (topic = the full key, encoding `octet-stream`, the
+payload as sent) and a decoded channel (topic = key + `.json`, encoding `json`): the envelope
+fields plus the message as JSON (V2X keys: the canonical J2735 JSON of `rlrws.j2735`; CAN keys:
+the frame fields; JSON payloads: the JSON itself; anything undecodable: hex and the reason).
+
+Times are the run's clock in nanoseconds: publish_time = the emitter's created_s, log_time =
+the delivery time (the recorder's clock when it handles the message: exactly deliver_at_s in
+lockstep, the real arrival in realtime). The `rlrws` metadata record gives run_id, time_mode
+and utc_epoch, so t_s = time / 1e9 maps back to UTC.
+
+In lockstep the recorder is an ordinary participant (name `recorder` unless told otherwise):
+the rig lists it among the participants, and the barrier counts what it records. Control keys
+(`clock/...`, `node/...`) are recorded on arrival, at the clock's current time.
+
+    rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep]
+    rlrws-record --config recorder.json      # RecorderSettings
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from mcap.writer import CompressionType, Writer
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from rlrws.bus import keys
+from rlrws.bus.can_zenoh import CanFrameError, decode_can_frame
+from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
+from rlrws.bus.envelope import Envelope
+from rlrws.bus.node import Node, NodeSettings
+
+log = logging.getLogger(__name__)
+CHUNK_BYTES = 64 * 1024  # a killed recorder loses at most about this much
+
+
+class RecorderSettings(BaseModel):
+    """The recorder's settings file: its node and the output file."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    node: NodeSettings
+    out: Path
+
+
+def _j2735_decoder() -> Callable[[bytes], Any] | None:
+    """The canonical-JSON decoder of rlrws.j2735, imported lazily (None if unavailable)."""
+    try:
+        from rlrws.j2735.canonical import to_canonical
+        from rlrws.j2735.frame import decode_raw
+    except ImportError as err:
+        log.warning("rlrws.j2735 unavailable (%s): V2X payloads recorded as hex", err)
+        return None
+    return lambda data: to_canonical(decode_raw(data))
+
+
+def _json_default(value: object) -> object:
+    return value.hex() if isinstance(value, bytes | bytearray) else str(value)
+
+
+class Recorder:
+    """A node that subscribes to everything of its run and writes it to an MCAP file."""
+
+    def __init__(self, settings: RecorderSettings) -> None:
+        self.settings = settings
+        self.node = Node(settings.node)
+        self._file = settings.out.open("wb")
+        self._writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="rlrws-record")
+        self._writer.add_metadata(
+            "rlrws",
+            {
+                "run_id": settings.node.bus.run_id,
+                "time_mode": settings.node.time_mode,
+                "utc_epoch": self.node.clock.utc_epoch.isoformat(),
+                "time_unit": "ns of run clock seconds",
+            },
+        )
+        self._channels: dict[tuple[str, str], tuple[int, int]] = {}
+        self._j2735: Callable[[bytes], Any] | None | bool = False  # False: not imported yet
+        self.recorded = 0
+        self.clamped = 0
+        self._finished = False
+        self.node.subscribe("**", self._on_message)
+
+    def run(self) -> None:
+        """Record until SIGTERM/SIGINT or `stop()`, then finish the file."""
+        try:
+            self.node.run()
+        finally:
+            self.finish()
+
+    def stop(self) -> None:
+        self.node.stop()
+
+    def finish(self) -> None:
+        """Write the MCAP summary and close the file (idempotent)."""
+        if self._finished:
+            return
+        self._finished = True
+        self._writer.finish()
+        self._file.close()
+
+    def _channel_ids(self, meta: Envelope) -> tuple[int, int]:
+        ident = (meta.publisher, meta.key)
+        ids = self._channels.get(ident)
+        if ids is None:
+            topic = keys.full_key(self.node.prefix, meta.key)
+            info = {"publisher": meta.publisher, "key": meta.key}
+            ids = (
+                self._writer.register_channel(topic, "octet-stream", 0, info),
+                self._writer.register_channel(topic + ".json", "json", 0, info),
+            )
+            self._channels[ident] = ids
+        return ids
+
+    def _ns(self, t_s: float) -> int:
+        if t_s < 0:
+            self.clamped += 1
+            return 0
+        return round(t_s * 1e9)
+
+    def _on_message(self, payload: bytes, meta: Envelope) -> None:
+        raw_id, json_id = self._channel_ids(meta)
+        log_ns = self._ns(self.node.clock.now_s())
+        publish_ns = self._ns(meta.created_s)
+        sequence = meta.seq & 0xFFFFFFFF
+        decoded = {
+            "publisher": meta.publisher,
+            "seq": meta.seq,
+            "created_s": meta.created_s,
+            "deliver_at_s": meta.deliver_at_s,
+            **self.decode(meta.key, payload),
+        }
+        self._writer.add_message(raw_id, log_ns, payload, publish_ns, sequence)
+        data = json.dumps(decoded, default=_json_default).encode()
+        self._writer.add_message(json_id, log_ns, data, publish_ns, sequence)
+        self.recorded += 1
+        if self.recorded % 1000 == 0:
+            self.node.status("ok", recorded=self.recorded)
+
+    def decode(self, key: str, payload: bytes) -> dict[str, Any]:
+        """{"decoder": ..., "message": ...} for a payload on `key`; hex plus "error" if not."""
+        try:
+            if key in keys.V2X_KEYS:
+                if self._j2735 is False:
+                    self._j2735 = _j2735_decoder()
+                if not callable(self._j2735):
+                    return {"decoder": "hex", "message": payload.hex()}
+                return {"decoder": "j2735", "message": self._j2735(payload)}
+            if key.startswith("can/"):
+                msg = decode_can_frame(payload)
+                return {
+                    "decoder": "can",
+                    "message": {
+                        "arbitration_id": msg.arbitration_id,
+                        "is_extended_id": msg.is_extended_id,
+                        "is_fd": msg.is_fd,
+                        "is_remote_frame": msg.is_remote_frame,
+                        "dlc": msg.dlc,
+                        "data": bytes(msg.data).hex(),
+                        "timestamp": msg.timestamp,
+                    },
+                }
+            return {"decoder": "json", "message": json.loads(payload)}
+        except (CanFrameError, ValueError, UnicodeDecodeError) as err:
+            return {"decoder": "hex", "message": payload.hex(), "error": str(err)}
+        except Exception as err:  # a decoder bug must not stop the recording
+            return {"decoder": "hex", "message": payload.hex(), "error": repr(err)}
+
+
+def _parse(argv: list[str] | None) -> RecorderSettings:
+    parser = argparse.ArgumentParser(prog="rlrws-record", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", help="RecorderSettings as .json or .toml")
+    parser.add_argument("--run-id", help="the run to record (keys rlrws/<run-id>/**)")
+    parser.add_argument("--endpoint", action="append", help="hub endpoint, tcp/127.0.0.1:PORT")
+    parser.add_argument("--out", type=Path, help="output .mcap file")
+    parser.add_argument("--name", default="recorder", help="node name (lockstep participant)")
+    parser.add_argument("--lockstep", action="store_true", help="take part in lockstep")
+    parser.add_argument("--epoch-unix-s", type=float, default=0.0, help="realtime run epoch")
+    parser.add_argument("--utc-epoch", help="UTC of clock time 0 (ISO 8601)")
+    args = parser.parse_args(argv)
+    if args.config:
+        return load_settings_file(RecorderSettings, args.config)
+    if not (args.run_id and args.out):
+        parser.error("give --config FILE, or --run-id and --out")
+    bus: dict[str, Any] = {"run_id": args.run_id}
+    if args.endpoint:
+        bus["endpoints"] = args.endpoint
+    node = {
+        "name": args.name,
+        "bus": BusSettings.model_validate(bus),
+        "time_mode": "lockstep" if args.lockstep else "realtime",
+        "epoch_unix_s": args.epoch_unix_s,
+        "utc_epoch": args.utc_epoch,
+    }
+    return RecorderSettings(node=NodeSettings.model_validate(node), out=args.out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    try:
+        settings = _parse(argv)
+        recorder = Recorder(settings)
+    except (SettingsFileError, ValidationError, ConnectionError, OSError) as err:
+        print(f"rlrws-record: {err}", file=sys.stderr)
+        return 2
+    recorder.run()
+    log.info("recorded %d messages to %s", recorder.recorded, settings.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
