@@ -8,14 +8,20 @@ scheduling, which is what a realtime HIL run sees.
 from __future__ import annotations
 
 import json
+import signal
 import socket
+import subprocess
+import sys
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.demo import DemoSettings
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.node import Node, NodeSettings
@@ -31,39 +37,53 @@ def free_port() -> int:
 def realtime_latency_errors_ms(
     n_messages: int = 400, period_s: float = 0.01, latency_s: float = 0.150
 ) -> np.ndarray:
-    """Send at `period_s` over a `latency_s` link between two nodes; errors in ms."""
+    """Errors in ms of a `latency_s` link from a demo node in its own process to this one.
+
+    This process pings every `period_s`; the demo node answers each ping through the link;
+    the error of a pong is this process's clock at the handler minus the pong's deliver_at_s.
+    """
     hub = BusSettings.hub(f"bench-rt-{free_port()}", free_port())
     epoch = time.time()
-    sender = Node(NodeSettings(name="sender", bus=hub, epoch_unix_s=epoch))
-    receiver = Node(NodeSettings(name="receiver", bus=hub.connecting(), epoch_unix_s=epoch))
+    here = Node(NodeSettings(name="bench", bus=hub, epoch_unix_s=epoch))
     errors: list[float] = []
     done = threading.Event()
 
-    def on_message(_payload: bytes, meta: Envelope) -> None:
-        errors.append((receiver.clock.now_s() - meta.deliver_at_s) * 1000)
+    def on_pong(_payload: bytes, meta: Envelope) -> None:
+        errors.append((here.clock.now_s() - meta.deliver_at_s) * 1000)
         if len(errors) >= n_messages:
             done.set()
 
-    receiver.subscribe("bench/rt", on_message)
-    pub = sender.publisher("bench/rt", LinkSettings(latency_s=latency_s))
-    sent = [0]
-
-    def tick(_now_s: float) -> None:
-        if sent[0] < n_messages:
-            pub.put(b"x" * 64)
-            sent[0] += 1
-
-    sender.timer(period_s, tick)
-    threads = [threading.Thread(target=n.run, daemon=True) for n in (sender, receiver)]
-    for thread in threads:
+    here.subscribe("demo/echo/pong", on_pong)
+    ping = here.publisher("demo/ping")
+    echo = DemoSettings(
+        node=NodeSettings(name="echo", bus=hub.connecting(), epoch_unix_s=epoch),
+        tick_period_s=1.0,
+        pong_link=LinkSettings(latency_s=latency_s),
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        config = Path(tmp) / "echo.json"
+        config.write_text(echo.model_dump_json())
+        proc = subprocess.Popen([sys.executable, "-m", "rlrws.bus.demo", "--config", str(config)])
+        thread = threading.Thread(target=here.run, daemon=True)
         thread.start()
-    done.wait(n_messages * period_s + latency_s + 10)
-    for node in (sender, receiver):
-        node.stop()
-    for thread in threads:
-        thread.join(3)
+        try:
+            deadline = time.monotonic() + 20
+            while not errors and time.monotonic() < deadline:  # until the echo is up
+                ping.put(b"warm-up")
+                time.sleep(0.05)
+            time.sleep(latency_s + 0.05)
+            errors.clear()
+            for _ in range(n_messages):
+                ping.put(b"ping")
+                time.sleep(period_s)
+            done.wait(latency_s + 5)
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(10)
+            here.stop()
+            thread.join(3)
     if not errors:
-        raise RuntimeError("realtime bench: no message reached the receiver")
+        raise RuntimeError("realtime bench: no pong reached this process")
     return np.array(errors)
 
 
@@ -106,6 +126,7 @@ def run_bus_bench() -> dict[str, float]:
         "realtime_latency_error_ms_p99": float(np.percentile(np.abs(errors), 99)),
         "realtime_latency_error_ms_max": float(np.max(np.abs(errors))),
         "realtime_messages": float(len(errors)),
+        "realtime_latency_s": 0.150,
         "lockstep_wall_ms_per_step": step_ms,
         "lockstep_rounds_per_step": rounds,
     }
