@@ -25,6 +25,7 @@ def build(settings: RsuSettings) -> Node:
     node = Node(settings.node)
     rsu = Rsu(settings, geometry, node.clock.utc_at)
     air = node.publisher(keys.V2X_AIR, settings.air)
+    log.info("intersection %d, run %s", rsu.intersection_id, settings.node.bus.run_id)
 
     def on_truth(payload: bytes, _meta: Envelope) -> None:
         rsu.on_truth(payload, node.clock.now_s())
@@ -53,7 +54,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (GeometryError, ConnectionError) as exc:
         print(f"rsu-sim: {exc}", file=sys.stderr)
         return EXIT_CONFIG
-    log.info("intersection %s, run %s", settings.intersection_id, settings.node.bus.run_id)
     node.run()
     return 0
 

@@ -110,15 +110,20 @@ class WarnerShell:
 
     # --- inputs ---------------------------------------------------------------------------
 
-    def _reject(self, kind: str, why: str) -> None:
+    def reject(self, kind: str, why: str) -> None:
         reject(self.counters, kind, why, log)
+
+    def on_can_error(self, why: str) -> None:
+        """A CAN payload that is not even a frame (the transport could not decode it)."""
+        self.counters["can.received"] += 1
+        self.reject("can", why)
 
     def _decode(self, kind: str, payload: bytes) -> Spat | MapData | Bsm | None:
         self.counters[f"{kind}.received"] += 1
         try:
             return decode_frame(payload)
         except DecodeError as exc:
-            self._reject(kind, str(exc))
+            self.reject(kind, str(exc))
             return None
 
     def on_v2x(self, payload: bytes, now_s: float) -> None:
@@ -137,7 +142,7 @@ class WarnerShell:
             case Bsm():
                 fix = _fix(msg, now_s)
                 if fix is None:
-                    self._reject("v2x", "connected BSM without a position")
+                    self.reject("v2x", "connected BSM without a position")
                     return
                 self._connected[msg.core.temp_id] = fix
             case None:
@@ -150,11 +155,11 @@ class WarnerShell:
         if msg is None:
             return
         if not isinstance(msg, Bsm):
-            self._reject("gnss", f"expected a BSM, got {type(msg).__name__}")
+            self.reject("gnss", f"expected a BSM, got {type(msg).__name__}")
             return
         fix = _fix(msg, now_s)
         if fix is None:
-            self._reject("gnss", "BSM without a position")
+            self.reject("gnss", "BSM without a position")
             return
         self._ego = fix
         self.freshness.seen(Input.GNSS, now_s)
@@ -166,7 +171,7 @@ class WarnerShell:
         try:
             frame = dbc.decode(msg)
         except dbc.DbcError as exc:
-            self._reject("can", str(exc))
+            self.reject("can", str(exc))
             return
         match frame:
             case dbc.VehicleDynamics():

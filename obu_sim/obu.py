@@ -1,0 +1,127 @@
+"""The on-board unit's logic: vehicle truth in; GNSS BSM, CAN frames, relayed V2X out.
+
+Pure (no bus): the process hands it each truth sample and asks it, on its timers, for the
+frame to emit. A truth that does not parse is counted and logged; a truth that stopped
+arriving (`truth_max_age_s`) or lacks the ego makes the OBU emit nothing, like a unit whose
+vehicle network went quiet, so the warner sees its inputs go stale.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from collections.abc import Callable
+from datetime import datetime
+from typing import TypeVar
+
+import can
+from pydantic import ValidationError
+
+from obu_sim.bsm import BsmBuilder
+from obu_sim.settings import ObuSettings
+from obu_sim.state import GnssNoise, ObuState
+from obu_sim.truth import VehiclesTruth
+from rlrws.app.rejects import reject
+from rlrws.bus import dbc
+from rlrws.j2735 import EncodeError, encode_frame
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+
+class Obu:
+    """One OBU riding in `settings.ego_id`, the RSU at (rsu_lat_deg, rsu_lon_deg)."""
+
+    def __init__(
+        self,
+        settings: ObuSettings,
+        rsu_lat_deg: float,
+        rsu_lon_deg: float,
+        utc_at: Callable[[float], datetime],
+    ) -> None:
+        self._settings = settings
+        self.state = ObuState(
+            settings.ego_id,
+            rsu_lat_deg,
+            rsu_lon_deg,
+            relay_range_m=settings.v2x_range_m,
+            radar_range_m=settings.radar_range_m,
+        )
+        seed = settings.seed if settings.seed is not None else 0
+        self._noise = GnssNoise(settings.gnss_sigma_m, seed)
+        self._bsm = BsmBuilder(utc_at, position_sigma_m=settings.gnss_sigma_m)
+        self._truth_arrived_s: float | None = None
+        self.counters: Counter[str] = Counter()
+
+    def on_truth(self, payload: bytes, now_s: float) -> None:
+        self.counters["truth.received"] += 1
+        try:
+            truth = VehiclesTruth.model_validate_json(payload)
+        except ValidationError as exc:
+            reject(self.counters, "truth", str(exc), log)
+            return
+        if not self.state.update(truth):
+            self.counters["truth.no_ego"] += 1
+        self._truth_arrived_s = now_s
+
+    def live(self, now_s: float) -> bool:
+        """The ego is in a truth no older than truth_max_age_s: only then is anything sent."""
+        arrived = self._truth_arrived_s
+        return (
+            arrived is not None
+            and now_s - arrived <= self._settings.truth_max_age_s
+            and self.state.ego is not None
+        )
+
+    def _encode(self, kind: str, build: Callable[[], T]) -> T | None:
+        try:
+            frame = build()
+        except (EncodeError, dbc.DbcError) as exc:
+            self.counters[f"{kind}.encode_errors"] += 1
+            log.warning("%s does not encode: %s", kind, exc)
+            return None
+        self.counters[f"{kind}.sent"] += 1
+        return frame
+
+    def gnss_frame(self, now_s: float) -> bytes | None:
+        """The ego's BSM carrying its (noisy) GNSS fix."""
+        ego = self.state.ego
+        if ego is None or not self.live(now_s):
+            return None
+        return self._encode(
+            "gnss", lambda: encode_frame(self._bsm.build(ego, self._noise.fix(ego), now_s))
+        )
+
+    def connected_frames(self, now_s: float) -> list[bytes]:
+        """BSMs of the connected vehicles (each with its own GNSS noise)."""
+        if not self.live(now_s):
+            return []
+        frames = []
+        for v in self.state.connected_vehicles():
+            frame = self._encode(
+                "bsm", lambda v=v: encode_frame(self._bsm.build(v, self._noise.fix(v), now_s))
+            )
+            if frame is not None:
+                frames.append(frame)
+        return frames
+
+    def dynamics_frame(self, now_s: float) -> can.Message | None:
+        dynamics = self.state.dynamics()
+        if dynamics is None or not self.live(now_s):
+            return None
+        return self._encode("can", lambda: dbc.encode(dynamics, now_s))
+
+    def radar_frame(self, now_s: float) -> can.Message | None:
+        """RADAR_LEAD, only while a lead is within radar range (and the radar is fitted)."""
+        if not self._settings.radar_enabled or not self.live(now_s):
+            return None
+        lead = self.state.radar_lead()
+        if lead is None:
+            return None
+        return self._encode("radar", lambda: dbc.encode(lead, now_s))
+
+    def relays(self) -> bool:
+        """Whether a frame heard over the air is handed on now (ego within V2X range)."""
+        relay = self.state.in_rsu_range()
+        self.counters["air.relayed" if relay else "air.out_of_range"] += 1
+        return relay

@@ -1,0 +1,50 @@
+"""Settings of `obu-sim`, read from its `--config FILE` (TOML)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from rlrws.bus import LinkSettings, NodeSettings
+
+NO_DELAY = LinkSettings(latency_s=0.0)
+
+
+class ObuSettings(BaseModel):
+    """One on-board unit and its vehicle network: which vehicle, what it emits, how often.
+
+    The RSU's position comes from the intersection geometry file (its reference point) unless
+    `rsu_lat_deg`/`rsu_lon_deg` are given.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    node: NodeSettings
+    ego_id: str = Field("ego", min_length=1, description="the vehicle this OBU rides in")
+    geometry_file: Path | None = Field(None, description="`python -m hil.world geometry` JSON")
+    rsu_lat_deg: float | None = Field(None, ge=-90, le=90)
+    rsu_lon_deg: float | None = Field(None, ge=-180, le=180)
+    v2x_range_m: float = Field(500.0, gt=0, description="V2X relayed only this close to the RSU")
+    radar_enabled: bool = True
+    radar_range_m: float = Field(150.0, gt=0, description="lead reported only this close")
+    gnss_sigma_m: float = Field(0.1, ge=0, description="horizontal GNSS noise per axis")
+    seed: int | None = Field(0, description="GNSS noise seed (None: the default 0)")
+    gnss_period_s: float = Field(0.1, gt=0, description="ego BSM (GNSS fix) period")
+    bsm_period_s: float = Field(0.1, gt=0, description="connected vehicles' BSM period")
+    can_period_s: float = Field(0.02, gt=0, description="VEHICLE_DYNAMICS period (50 Hz)")
+    radar_period_s: float = Field(0.05, gt=0, description="RADAR_LEAD period (20 Hz)")
+    truth_max_age_s: float = Field(0.5, gt=0, description="emit nothing from older truth")
+    can_channel: str = "vehicle"
+    gnss: LinkSettings = NO_DELAY
+    v2x: LinkSettings = NO_DELAY
+    can: LinkSettings = NO_DELAY
+
+    @model_validator(mode="after")
+    def _rsu_position(self) -> ObuSettings:
+        explicit = (self.rsu_lat_deg, self.rsu_lon_deg)
+        if None in explicit and self.geometry_file is None:
+            raise ValueError("give geometry_file, or both rsu_lat_deg and rsu_lon_deg")
+        if explicit.count(None) == 1:
+            raise ValueError("rsu_lat_deg and rsu_lon_deg go together")
+        return self

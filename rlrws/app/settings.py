@@ -1,0 +1,32 @@
+"""Settings of `rlrws-warner`, read from its `--config FILE` (TOML).
+
+This file is the only thing that differs between the warner in the rig and in a vehicle:
+bus endpoints, clock source, algorithm, staleness limits.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from rlrws.app.freshness import StalenessSettings
+from rlrws.bus import LinkSettings, NodeSettings
+from rlrws.core.warner import WarnerSettings
+from rlrws.j2735.matching import MatcherSettings
+from rlrws.params import PAPER_MPC, PAPER_TRAFFIC
+
+
+class WarnerAppSettings(BaseModel):
+    """The warner process: its node, its core (algorithm inside), its input limits."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    node: NodeSettings
+    warner: WarnerSettings = WarnerSettings()
+    staleness: StalenessSettings = StalenessSettings()
+    matcher: MatcherSettings = MatcherSettings()
+    can_channel: str = Field("vehicle", description="vehicle CAN in, cluster frame out")
+    predict_period_s: float = Field(PAPER_TRAFFIC.update_period_s, gt=0)
+    warn_period_s: float = Field(PAPER_MPC.update_period_s, gt=0)
+    output: LinkSettings = Field(
+        LinkSettings(latency_s=0.0), description="link of the warning key and the cluster frame"
+    )
