@@ -43,8 +43,8 @@ class ObuSettings(BaseModel):
     @model_validator(mode="after")
     def _rsu_position(self) -> ObuSettings:
         explicit = (self.rsu_lat_deg, self.rsu_lon_deg)
-        if None in explicit and self.geometry_file is None:
-            raise ValueError("give geometry_file, or both rsu_lat_deg and rsu_lon_deg")
         if explicit.count(None) == 1:
             raise ValueError("rsu_lat_deg and rsu_lon_deg go together")
+        if None in explicit and self.geometry_file is None:
+            raise ValueError("give geometry_file, or both rsu_lat_deg and rsu_lon_deg")
         return self

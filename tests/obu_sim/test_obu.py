@@ -1,0 +1,108 @@
+"""Obu: what the OBU emits from the latest truth, and when it emits nothing."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+import pytest
+
+from obu_sim.obu import Obu
+from obu_sim.settings import ObuSettings
+from rlrws.bus import NodeSettings, dbc
+from rlrws.j2735 import Bsm, decode_frame
+
+RSU = (44.7474, -93.3988)
+M_PER_DEG_LAT = 111_132.0
+T0 = datetime(2026, 6, 1, 12, tzinfo=UTC)
+
+
+def settings(**kw: Any) -> ObuSettings:
+    return ObuSettings(
+        node=NodeSettings(name="obu-sim"), rsu_lat_deg=RSU[0], rsu_lon_deg=RSU[1], **kw
+    )
+
+
+def obu(**kw: Any) -> Obu:
+    return Obu(settings(**kw), *RSU, utc_at=lambda t: T0 + timedelta(seconds=t))
+
+
+def truth(ego_south_m: float, lead_gap_m: float | None = 30.0) -> bytes:
+    def vehicle(vid: str, south_m: float) -> dict[str, Any]:
+        return {
+            "id": vid,
+            "connected": vid != "ego",
+            "lat_deg": RSU[0] - south_m / M_PER_DEG_LAT,
+            "lon_deg": RSU[1],
+            "heading_deg": 0.0,
+            "speed_mps": 10.0,
+            "accel_mps2": -1.0,
+            "length_m": 5.0,
+        }
+
+    ego = vehicle("ego", ego_south_m)
+    lead = None if lead_gap_m is None else {"id": "cv", "gap_m": lead_gap_m, "speed_mps": 9.0}
+    return json.dumps(
+        {
+            "t_s": 0.0,
+            "ego_id": "ego",
+            "ego": ego,
+            "lead": lead,
+            "vehicles": [ego, vehicle("cv", ego_south_m - 35.0)],
+        }
+    ).encode()
+
+
+def test_emits_every_stream_from_a_fresh_truth() -> None:
+    o = obu()
+    o.on_truth(truth(300.0), now_s=1.0)
+    gnss = o.gnss_frame(1.1)
+    assert gnss is not None and isinstance(decode_frame(gnss), Bsm)
+    assert len(o.connected_frames(1.1)) == 1
+    dyn = o.dynamics_frame(1.1)
+    assert dyn is not None and dbc.decode(dyn) == dbc.VehicleDynamics(10.0, -1.0, True)
+    radar = o.radar_frame(1.1)
+    assert radar is not None
+    lead = dbc.decode(radar)
+    assert isinstance(lead, dbc.RadarLead) and lead.range_m == pytest.approx(30.0)
+    assert o.relays()
+
+
+def test_nothing_from_an_old_truth() -> None:
+    o = obu()
+    o.on_truth(truth(300.0), now_s=1.0)
+    assert o.gnss_frame(1.6) is None and o.dynamics_frame(1.6) is None
+    assert o.radar_frame(1.6) is None and o.connected_frames(1.6) == []
+
+
+def test_no_relay_beyond_v2x_range_and_no_radar_without_a_lead_or_a_radar() -> None:
+    o = obu()
+    o.on_truth(truth(600.0, lead_gap_m=None), now_s=0.0)
+    assert not o.relays() and o.counters["air.out_of_range"] == 1
+    assert o.radar_frame(0.0) is None
+    o = obu(radar_enabled=False)
+    o.on_truth(truth(300.0), now_s=0.0)
+    assert o.radar_frame(0.0) is None
+
+
+@pytest.mark.parametrize("payload", [b"", b"{", b'{"t_s": 0}', truth(1.0).replace(b"10.0", b"NaN")])
+def test_bad_truth_is_counted_and_the_last_good_one_kept(payload: bytes) -> None:
+    o = obu()
+    o.on_truth(truth(300.0), now_s=0.0)
+    o.on_truth(payload, now_s=0.1)
+    assert o.counters["truth.rejected"] == 1
+    assert o.gnss_frame(0.2) is not None
+
+
+def test_a_truth_without_the_ego_is_counted() -> None:
+    o = obu(ego_id="someone-else")
+    o.on_truth(truth(300.0), now_s=0.0)
+    assert o.counters["truth.no_ego"] == 1 and o.gnss_frame(0.0) is None
+
+
+def test_settings_need_an_rsu_position() -> None:
+    with pytest.raises(ValueError, match="geometry_file"):
+        ObuSettings(node=NodeSettings(name="obu-sim"))
+    with pytest.raises(ValueError, match="together"):
+        ObuSettings(node=NodeSettings(name="obu-sim"), rsu_lat_deg=1.0)

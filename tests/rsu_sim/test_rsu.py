@@ -1,0 +1,80 @@
+"""Rsu: SPaT only from a fresh controller truth; bad truth counted; MAP encoded once."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime, timedelta
+
+import pytest
+
+from rlrws.bus import NodeSettings
+from rlrws.j2735 import MapData, Spat, decode_frame
+from rsu_sim.rsu import Rsu
+from rsu_sim.settings import RsuSettings
+from rsu_sim.truth import WorldGeometry
+
+T0 = datetime(2026, 6, 1, 12, tzinfo=UTC)
+GEOMETRY = WorldGeometry.model_validate(
+    {
+        "intersection_id": 7,
+        "ref_lat_deg": 44.7474,
+        "ref_lon_deg": -93.3988,
+        "ingress": [
+            {
+                "map_lane_id": 1,
+                "approach_id": 1,
+                "width_m": 3.6,
+                "nodes_latlon": [[44.7473, -93.3988], [44.7440, -93.3988]],
+                "links": [{"egress_map_lane_id": 15, "signal_group": 2}],
+            }
+        ],
+    }
+)
+TRUTH = json.dumps(
+    {
+        "t_s": 0.0,
+        "signal_groups": {
+            "2": {"state": "G", "min_end_s": 5.0, "max_end_s": 5.0, "likely_end_s": 5.0}
+        },
+    }
+).encode()
+
+
+def rsu(**kw: object) -> Rsu:
+    settings = RsuSettings.model_validate(
+        {"node": NodeSettings(name="rsu-sim"), "geometry_file": "unused.json", **kw}
+    )
+    return Rsu(settings, GEOMETRY, lambda t: T0 + timedelta(seconds=t))
+
+
+def test_spat_from_a_fresh_truth_and_the_map_of_the_geometry() -> None:
+    r = rsu()
+    r.on_truth(TRUTH, now_s=0.0)
+    frame = r.spat_frame(0.1)
+    assert frame is not None
+    spat = decode_frame(frame)
+    assert isinstance(spat, Spat) and spat.intersections[0].id == 7
+    m = decode_frame(r.map_frame)
+    assert isinstance(m, MapData) and m.intersections[0].id == 7
+
+
+def test_intersection_id_from_the_config_wins() -> None:
+    r = rsu(intersection_id=1821)
+    m = decode_frame(r.map_frame)
+    assert isinstance(m, MapData) and m.intersections[0].id == 1821
+
+
+def test_no_spat_without_or_from_an_old_truth() -> None:
+    r = rsu()
+    assert r.spat_frame(0.0) is None
+    r.on_truth(TRUTH, now_s=0.0)
+    assert r.spat_frame(0.5) is not None
+    assert r.spat_frame(0.6) is None
+    assert r.counters["spat.withheld"] == 2 and not r.truth_fresh(0.6)
+
+
+@pytest.mark.parametrize("payload", [b"", b"[]", b'{"t_s": 0, "signal_groups": {}}', b"\xff"])
+def test_bad_truth_is_counted(payload: bytes) -> None:
+    r = rsu()
+    r.on_truth(payload, now_s=0.0)
+    assert r.counters["truth.rejected"] == 1 and r.spat_frame(0.0) is None
