@@ -163,3 +163,40 @@ def test_lockstep_across_processes_is_exact(
         assert [proc.wait(timeout=10) for proc in procs] == [0, 0]
     finally:
         rig.close()
+
+
+def test_a_killed_participant_is_detected(
+    tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]]
+) -> None:
+    from rlrws.bus.coordinator import NodeDiedError
+
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
+    try:
+        node = NodeSettings(name="doomed", bus=hub.connecting(), time_mode="lockstep")
+        procs.append(_start(tmp_path, DemoSettings(node=node)))
+        coordinator = LockstepCoordinator(rig, ["doomed"], ack_timeout_s=20)
+        coordinator.wait_ready(20)
+        coordinator.advance_to(0.1)
+        procs[0].kill()
+        procs[0].wait()
+        with pytest.raises(NodeDiedError, match="doomed"):
+            for k in range(2, 10_000):
+                coordinator.advance_to(k * 0.1)
+        coordinator.close()
+    finally:
+        rig.close()
+
+
+def test_a_client_stops_cleanly_after_the_hub_is_gone(
+    tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]]
+) -> None:
+    procs.append(_start(tmp_path, DemoSettings(node=NodeSettings(name="hub", bus=hub))))
+    time.sleep(0.5)
+    client = NodeSettings(name="orphan", bus=hub.connecting())
+    procs.append(_start(tmp_path, DemoSettings(node=client)))
+    time.sleep(1.0)
+    procs[0].kill()
+    procs[0].wait()
+    time.sleep(0.3)
+    procs[1].send_signal(signal.SIGTERM)
+    assert procs[1].wait(timeout=10) == 0
