@@ -78,7 +78,10 @@ class _Subscription:
     def __init__(self, index: int, suffix: str, full: str, handler: Handler) -> None:
         self.index = index
         self.suffix = suffix
-        self.key_expr = zenoh.KeyExpr(full)
+        try:
+            self.key_expr = zenoh.KeyExpr(full)
+        except zenoh.ZError as err:
+            raise ValueError(f"invalid key expression {suffix!r}: {err}") from None
         self.handler = handler
         self._prefix = full[: len(full) - len(suffix)]
         self._cache: dict[str, bool] = {}
@@ -99,8 +102,12 @@ class Publisher:
     def __init__(self, node: Node, suffix: str, link: LinkSettings | None) -> None:
         self._node = node
         self.key = suffix
+        try:
+            key_expr = zenoh.KeyExpr(keys.full_key(node.prefix, suffix))
+        except zenoh.ZError as err:
+            raise ValueError(f"invalid key {suffix!r}: {err}") from None
         self._zpub = node._session.declare_publisher(
-            keys.full_key(node.prefix, suffix),
+            key_expr,
             congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE,
             express=True,
@@ -356,12 +363,15 @@ class Node:
             return
         self._closed = True
         self._stop.set()
-        if self._started:
-            self._state = "stopping"
-            self._publish_status()
         if self._delayer is not None and self._delayer.is_alive():
             self._delayer.stop()
             self._delayer.join(1.0)
+            self.counters["discarded_on_stop"] = self._delayer.discarded
+        if self._heartbeat is not None:
+            self._heartbeat.join(0.5)
+        if self._started:
+            self._state = "stopping"
+            self._publish_status()
         if self._token is not None:
             self._token.undeclare()
         for zsub in self._zsubs:

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from rlrws.bus.clock import WallClock
 from rlrws.bus.config import BusSettings, open_session
 from rlrws.bus.coordinator import AckTimeoutError, LockstepCoordinator, NodeDiedError
 from rlrws.bus.envelope import Envelope
@@ -212,3 +213,18 @@ def test_realtime_link_delivers_not_before_deliver_at(hub: BusSettings) -> None:
             assert now_s >= meta.deliver_at_s
     finally:
         run.close()
+
+
+def test_declarations_are_checked(hub: BusSettings) -> None:
+    with Node(NodeSettings(name="n", bus=hub)) as node:
+        with pytest.raises(ValueError, match="invalid key expression"):
+            node.subscribe("a//b", lambda _p, _m: None)
+        with pytest.raises(ValueError, match="wildcards"):
+            node.publisher("a/*")
+        with pytest.raises(ValueError, match="finite"):
+            node.publisher("a/b").put(b"x", created_s=float("nan"))
+        node.start()
+        with pytest.raises(RuntimeError, match="before the node starts"):
+            node.timer(0.1, lambda _t: None)
+    with pytest.raises(ValueError, match="lockstep node needs a SimClock"):
+        Node(NodeSettings(name="m", bus=hub, time_mode="lockstep"), clock=WallClock())

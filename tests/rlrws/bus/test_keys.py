@@ -1,0 +1,46 @@
+from __future__ import annotations
+
+import pytest
+
+from rlrws.bus import keys
+
+
+def test_keys_of_the_architecture_table() -> None:
+    prefix = "rlrws/run1"
+    built = [
+        keys.TRUTH_SIGNAL,
+        keys.TRUTH_VEHICLES,
+        keys.V2X_AIR,
+        keys.OBU_V2X,
+        keys.OBU_GNSS,
+        keys.can("vehicle"),
+        keys.WARNER_WARNING,
+        keys.node_status("warner"),
+        keys.CLOCK_GRANT,
+        keys.clock_ack("warner"),
+    ]
+    assert [keys.full_key(prefix, k) for k in built] == [
+        "rlrws/run1/truth/signal",
+        "rlrws/run1/truth/vehicles",
+        "rlrws/run1/v2x/air",
+        "rlrws/run1/obu/v2x",
+        "rlrws/run1/obu/gnss",
+        "rlrws/run1/can/vehicle",
+        "rlrws/run1/warner/warning",
+        "rlrws/run1/node/warner/status",
+        "rlrws/run1/clock/grant",
+        "rlrws/run1/clock/ack/warner",
+    ]
+    assert keys.suffix_of(prefix, "rlrws/run1/can/vehicle") == "can/vehicle"
+    assert [keys.is_control(k) for k in built].count(True) == 3
+
+
+@pytest.mark.parametrize("bad", ["", "a/b", "*", "x" * 65, "café"])
+def test_bad_chunks_are_refused(bad: str) -> None:
+    with pytest.raises(ValueError, match="must be 1-64 characters"):
+        keys.can(bad)
+
+
+def test_foreign_key_is_refused() -> None:
+    with pytest.raises(ValueError, match="not under"):
+        keys.suffix_of("rlrws/a", "rlrws/ab/x")
