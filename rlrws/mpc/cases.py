@@ -1,10 +1,13 @@
 """Which constraints hold in one solve: the case logic of Section 3.2.3.
 
-From the predicted trajectories and the SPaT timing:
-- the ego is predicted to cross the bar while the light is not red: no red-light or terminal
+From the predicted trajectories and the SPaT timing, for the first red at or after now
+(`red_interval`: its onset, now if red now, and its end):
+- the ego is predicted to have crossed the bar at the red onset: no red-light or terminal
   constraint, v_ref is the free-flow speed;
-- otherwise the ego has to stop: x <= x_tl - v tau_tl at every red step, v_ref falls to zero
-  before the bar (or d_min behind where a preceding vehicle that also stops will stop), and
+- otherwise the red-light constraint x <= x_tl - v tau_tl holds at every step of that red,
+  and the ego has to stop when it could reach the bar before the red ends (`has_to_stop`).
+  Then v_ref falls to zero before the bar (or d_min behind where a preceding vehicle that
+  also stops will stop), and
   - without a preceding vehicle, or when that vehicle is predicted to clear, the terminal stop
     (v(t_f) = gamma_v, x(t_f) + gamma_x >= x_tl - d_tl) holds when the light is red at t_f and
     the ego, following v_ref, has stopped within d_tl of the bar by t_f;
@@ -12,6 +15,19 @@ From the predicted trajectories and the SPaT timing:
   - when only the preceding vehicle clears, only the minimum spacing.
 With a preceding vehicle the minimum spacing always holds; the maximum spacing holds while
 the vehicle is within d_max (beyond it the ego is not following it).
+
+Deviation from the paper's wording ("whether the ego vehicle will cross the stop bar as the
+traffic signal turns red"), made explicit: a vehicle before the bar at the onset is asked to
+stop only if it can get to the bar while it is still red, judged by its earliest arrival
+(accelerating at a_max to the free-flow speed), not by its predicted crossing time. The PW
+prediction brings a vehicle nearing a red to a creep in the red cell, so its predicted
+crossing, extrapolated past the horizon, falls after the red ends, and a stopped vehicle
+never crosses at all: testing that crossing against the signal released a slowed or stopped
+ego (and took a waiting lead for one that clears) in the middle of the red. The predicted
+position is still what decides whether a vehicle clears before the onset (the red cell does
+not act before it), which is where the prediction matters (a slower platoon ahead).
+The red-light constraint is kept over the red also when no stop is needed (it is inactive
+there): no plan may cross on red, whatever the case logic concluded.
 """
 
 from __future__ import annotations
@@ -32,7 +48,6 @@ X_TL_M = 0.0
 
 GO_PHASES = (Phase.GREEN, Phase.YELLOW)
 _NEXT_PHASE = {Phase.GREEN: Phase.RED, Phase.YELLOW: Phase.RED, Phase.RED: Phase.GREEN}
-MIN_CROSSING_SPEED_MPS = 0.1
 LEAD_STOP_DECEL_MPS2 = 2.0
 """Braking up to which a uniform stop behind a stopping lead keeps the minimum time gap."""
 REFERENCE_STOPPED_MPS = 0.5
@@ -85,38 +100,67 @@ def planning_phase(timing: SignalTiming, t_s: float) -> Phase:
     return _NEXT_PHASE.get(last, Phase.UNKNOWN)
 
 
-def stop_steps(timing: SignalTiming, t_s: np.ndarray) -> np.ndarray:
-    """planning_phase(t) is not green/yellow, for an array of times (one pass per event)."""
-    go = np.zeros(t_s.shape, dtype=bool)
-    open_ = np.ones(t_s.shape, dtype=bool)
+def red_interval(timing: SignalTiming, now_s: float) -> tuple[float, float] | None:
+    """(onset, end) of the first stop interval (planning phase not green/yellow) at or after
+    now_s, with the ends of `planning_end_s`; onset is now_s when it is red now, end is inf
+    when the red's end is not known. None when no red follows (a green of unknown end)."""
+    onset: float | None = None
+    start_s = now_s
     last = Phase.UNKNOWN
     for event in timing.events:
         end_s = planning_end_s(event)
-        here = open_ if end_s is None else open_ & (t_s < end_s)
-        go |= here & (event.phase in GO_PHASES)
-        open_ &= ~here
-        last = event.phase
-    go |= open_ & (_NEXT_PHASE.get(last, Phase.UNKNOWN) in GO_PHASES)
-    return ~go
+        if end_s is not None and end_s <= now_s:
+            last = event.phase
+            continue  # already over
+        stop = event.phase not in GO_PHASES
+        if stop and onset is None:
+            onset = max(start_s, now_s)
+        elif not stop and onset is not None:
+            return onset, start_s
+        if end_s is None:
+            return None if onset is None else (onset, math.inf)
+        start_s, last = end_s, event.phase
+    follows_go = _NEXT_PHASE.get(last, Phase.UNKNOWN) in GO_PHASES
+    if onset is not None:
+        return (onset, start_s) if follows_go else (onset, math.inf)
+    return None if follows_go else (start_s, math.inf)
 
 
-def crossing_time_s(times_s: np.ndarray, x_m: np.ndarray, v_mps: np.ndarray) -> float:
-    """First time the trajectory reaches the bar, extrapolated at its last speed; inf if never."""
-    at_bar = np.flatnonzero(x_m >= X_TL_M)
-    if at_bar.size:
-        i = int(at_bar[0])
-        if i == 0:
-            return float(times_s[0])
-        share = (X_TL_M - x_m[i - 1]) / (x_m[i] - x_m[i - 1])
-        return float(times_s[i - 1] + share * (times_s[i] - times_s[i - 1]))
-    if v_mps[-1] < MIN_CROSSING_SPEED_MPS:
-        return math.inf
-    return float(times_s[-1] + (X_TL_M - x_m[-1]) / v_mps[-1])
+def position_at_s(times_s: np.ndarray, x_m: np.ndarray, v_mps: np.ndarray, t_s: float) -> float:
+    """A trajectory's position at t_s; before it starts its first position, past its end
+    extrapolated at its last speed."""
+    if t_s <= times_s[-1]:
+        return float(np.interp(t_s, times_s, x_m))
+    return float(x_m[-1] + max(float(v_mps[-1]), 0.0) * (t_s - times_s[-1]))
 
 
-def _stops_before_bar(timing: SignalTiming, crossing_s: float) -> bool:
-    """Not predicted to cross at all, or predicted to cross when the light is not green/yellow."""
-    return math.isinf(crossing_s) or planning_phase(timing, crossing_s) not in GO_PHASES
+def earliest_arrival_s(x0_m: float, v0_mps: float, accel_mps2: float, v_cap_mps: float) -> float:
+    """Soonest time from now a vehicle at x0 with speed v0 can reach the bar: accelerating at
+    accel_mps2 up to max(v0, v_cap). The lower bound on its arrival that a stopped or slowed
+    vehicle needs: extrapolating its speed would say it never arrives."""
+    d = X_TL_M - x0_m
+    if d <= 0.0:
+        return 0.0
+    v0 = max(v0_mps, 0.0)
+    v_top = max(v0, v_cap_mps)
+    t_acc = (v_top - v0) / accel_mps2
+    d_acc = v0 * t_acc + 0.5 * accel_mps2 * t_acc**2
+    if d >= d_acc:
+        return t_acc + (d - d_acc) / v_top
+    return (-v0 + math.sqrt(v0 * v0 + 2.0 * accel_mps2 * d)) / accel_mps2
+
+
+def has_to_stop(
+    red: tuple[float, float] | None, now_s: float, x_at_onset_m: float, arrival_lb_s: float
+) -> bool:
+    """The case test of Section 3.2.3: a vehicle has to stop for the red when it is still
+    before the bar at the red onset (predicted; its position now when it is red now) and it
+    can reach the bar before the red ends (`arrival_lb_s`, seconds from now, a lower bound
+    on its arrival). A red that ends before the vehicle can get there asks for no stop."""
+    if red is None:
+        return False
+    _, end_s = red
+    return x_at_onset_m < X_TL_M and now_s + arrival_lb_s < end_s
 
 
 def _lead_stop_x_m(
@@ -159,12 +203,17 @@ def plan_case(
     prm = settings.params
     t_steps = now_s + prm.dt_s * np.arange(1, n_steps + 1)
 
+    red = red_interval(timing, now_s)
+    onset_s = now_s if red is None else red[0]
+    v_cap = settings.v_free_mps
     if prediction is not None:
         pred_t = prediction.times_s()
-        ego_cross_s = crossing_time_s(pred_t, prediction.ego_x_m, prediction.ego_v_mps)
+        ego_x_onset = position_at_s(pred_t, prediction.ego_x_m, prediction.ego_v_mps, onset_s)
     else:
-        ego_cross_s = now_s - x0_m / v0_mps if v0_mps > MIN_CROSSING_SPEED_MPS else math.inf
-    ego_stops = _stops_before_bar(timing, ego_cross_s)
+        ego_x_onset = x0_m + max(v0_mps, 0.0) * (onset_s - now_s)
+    ego_stops = has_to_stop(
+        red, now_s, ego_x_onset, earliest_arrival_s(x0_m, v0_mps, prm.a_max_mps2, v_cap)
+    )
 
     inf = np.full(n_steps, np.inf)
     gap_min_ub, gap_max_lb = inf, -inf
@@ -180,9 +229,11 @@ def plan_case(
             sigma = np.zeros_like(prediction.lead_x_m)
         lead_x = resample(pred_t, prediction.lead_x_m, t_steps, float(lead_v[-1]))
         margin = prm.beta * resample(pred_t, sigma, t_steps, 0.0)
-        lead_clears = bool(prediction.lead_x_m[0] >= X_TL_M) or not _stops_before_bar(
-            timing, crossing_time_s(pred_t, prediction.lead_x_m, lead_v)
+        lead_x_onset = position_at_s(pred_t, prediction.lead_x_m, lead_v, onset_s)
+        lead_arrival_s = earliest_arrival_s(
+            float(prediction.lead_x_m[0]), float(lead_v[0]), prm.a_max_mps2, v_cap
         )
+        lead_clears = not has_to_stop(red, now_s, lead_x_onset, lead_arrival_s)
         gap_min_ub = lead_x - margin - prm.d_min_m
         following = float(prediction.lead_x_m[0]) - x0_m <= prm.d_max_m
         if following and not (lead_clears and ego_stops):
@@ -194,8 +245,13 @@ def plan_case(
 
     stop = (stop_x_m, settings.ref_decel_mps2, settings.ref_blend_mps) if ego_stops else None
     x_ref, v_ref = reference_trajectory(x0_m, v0_mps, n_steps, prm.dt_s, settings.v_free_mps, stop)
-    red_steps = stop_steps(timing, t_steps)
-    red_ub = np.where(red_steps, X_TL_M, np.inf) if ego_stops else inf
+    # the red-light constraint holds over this red whenever the ego is before the bar at its
+    # onset, also when it is not expected to get there before the red ends: there it is
+    # inactive, and it keeps a plan (a stopped ego's too) from ever crossing on red
+    red_steps = np.zeros(n_steps, dtype=bool)
+    if red is not None and ego_x_onset < X_TL_M:
+        red_steps = (t_steps >= red[0]) & (t_steps < red[1])
+    red_ub = np.where(red_steps, X_TL_M, np.inf)
     terminal = (
         ego_stops
         and (not lead_present or lead_clears)

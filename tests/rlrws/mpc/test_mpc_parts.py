@@ -1,11 +1,13 @@
 """Driver models, horizon schedule, reference speed and case logic of the MPC."""
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
-from rlrws.mpc.cases import plan_case, planning_phase, stop_steps
+from rlrws.mpc.cases import earliest_arrival_s, plan_case, planning_phase, red_interval
 from rlrws.mpc.driver_models import DRIVER_MODELS, driver_model, warning_for_accel
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import horizon_stage, horizon_steps
@@ -207,10 +209,72 @@ def test_ego_behind_a_stopping_lead_aims_behind_the_lead() -> None:
         SignalTiming(0.0, ()),
     ],
 )
-def test_stop_steps_matches_planning_phase(timing: SignalTiming) -> None:
-    t = np.linspace(-1.0, 70.0, 300)
-    expected = [planning_phase(timing, ti) not in (Phase.GREEN, Phase.YELLOW) for ti in t]
-    assert stop_steps(timing, t).tolist() == expected
+def test_red_interval_matches_planning_phase(timing: SignalTiming) -> None:
+    for now_s in (-1.0, 0.0, 2.0, 10.0, 30.0, 70.0):
+        red = red_interval(timing, now_s)
+        t = np.linspace(now_s, now_s + 100.0, 1001)
+        stop = np.array([planning_phase(timing, ti) not in (Phase.GREEN, Phase.YELLOW) for ti in t])
+        if red is None:
+            assert not stop.any()
+            continue
+        onset_s, end_s = red
+        inside = (t >= onset_s) & (t < end_s)
+        first_stop = int(np.argmax(stop)) if stop.any() else len(t)
+        assert np.all(stop[inside])  # the interval is red throughout
+        assert not stop[:first_stop].any() and t[first_stop] == pytest.approx(onset_s, abs=0.11)
+        if math.isfinite(end_s) and end_s < t[-1]:
+            assert planning_phase(timing, end_s + 1e-6) in (Phase.GREEN, Phase.YELLOW)
+
+
+def test_earliest_arrival_accelerates_to_the_free_speed() -> None:
+    assert earliest_arrival_s(-246.0, 24.6, 2.6, 24.6) == pytest.approx(10.0)
+    # from standstill 2.6 m before the bar: 0.5 * 2.6 t^2 = 2.6 -> t = sqrt(2)
+    assert earliest_arrival_s(-2.6, 0.0, 2.6, 24.6) == pytest.approx(math.sqrt(2.0))
+    assert earliest_arrival_s(1.0, 5.0, 2.6, 24.6) == 0.0
+
+
+def _creeping_prediction(x0: float, v0: float, creep_v: float) -> TrafficPrediction:
+    """What the PW model predicts for a vehicle nearing the red cell: it slows to a creep."""
+    t = 0.1 * np.arange(101)
+    v = np.maximum(v0 - 2.0 * t, creep_v)
+    x = x0 + np.concatenate([[0.0], np.cumsum(0.1 * v[:-1])])
+    return TrafficPrediction(
+        0.0, 0.1, x, v, None, None, None, np.array([0.0, 20.0]), np.zeros(1), np.zeros(1)
+    )
+
+
+def test_ego_predicted_to_creep_up_to_the_bar_past_the_red_end_still_stops() -> None:
+    # single-red at 50 m: the PW prediction slows the ego in the red cell and extrapolating its
+    # creep says it crosses after the red ends; it can get there long before, so it must stop
+    timing = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=20.0),))
+    stage = horizon_stage(50.0)
+    n = horizon_steps(stage.horizon_s, 0.2)
+    pred = _creeping_prediction(-50.0, 9.8, 1.1)
+    case = plan_case(0.0, -50.0, 9.8, 0.0, pred, timing, stage, n, SETTINGS)
+    assert case.ego_stops
+    assert np.all(case.data.red_ub_m == 0.0)
+
+
+def test_stopped_ego_before_a_red_keeps_the_red_constraint() -> None:
+    case = _case(-2.8, 0.0, RED_LONG)
+    assert case.ego_stops
+    assert np.all(case.data.red_ub_m == 0.0)
+
+
+def test_red_ending_before_the_ego_can_arrive_asks_for_no_stop() -> None:
+    timing = SignalTiming(
+        0.0, (PhaseEvent(Phase.RED, likely_end_s=5.0), PhaseEvent(Phase.GREEN, likely_end_s=50.0))
+    )
+    case = _case(-400.0, 24.6, timing)
+    assert not case.ego_stops and not case.terminal
+    assert np.all(case.data.v_ref_mps == SETTINGS.v_free_mps)
+    red_steps = np.isfinite(case.data.red_ub_m)  # held over the red, inactive so far out
+    assert red_steps[:24].all() and not red_steps[25:].any()
+
+
+def test_lead_waiting_at_the_red_does_not_clear() -> None:
+    case = _case(-60.0, 10.0, RED_LONG, lead=(-8.0, 0.0))
+    assert case.lead_present and not case.lead_clears
 
 
 def test_phases_are_planned_on_the_safe_side_of_min_max_likely() -> None:

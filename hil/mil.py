@@ -1,0 +1,239 @@
+"""Model in the loop: one scenario in SUMO with the warner core called in this process.
+
+No bus, no J2735, no processes: each SUMO step's truth is turned straight into the core's
+observation types (`VehicleState`, `SignalTiming`), so an algorithm change can be judged in
+seconds on the same scenarios, drivers and oracle the rig uses. What it keeps of the real
+chain is what shapes the algorithm's inputs:
+
+- latency: the SPaT and the vehicle observations (ego fix, radar lead) the warner holds at
+  time T are the truth of the last step created at or before T - latency_s (0.15 s, the
+  paper's), stamped with their arrival time, as the warner process stamps a delivered
+  message (so the core sees them as current, like in the rig);
+- SPaT only within `v2x_range_m` of the bar, with the current phase and the next two (what
+  rsu-sim's SpatBuilder carries); the lead only within `radar_range_m` and with radar on;
+- the process shell's timers: prediction every 0.2 s, warning every 1 s; the warning shown
+  to the driver is the latest one, from the step after it was computed on.
+
+What it leaves out (the rig's job): encoding, link loss and jitter, GNSS map matching, CAN
+quantisation, compute time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from hil.drivers import Driver, DriverWarning, make_driver
+from hil.oracle import Oracle, OracleResult
+from hil.scenarios import ScenarioError, load_scenario
+from hil.scenarios.model import DriverSpec, Scenario
+from hil.sumo_sim import STEP_S, SumoWorld, Truth
+from hil.world.reference import EGO_LEG
+from rlrws.core.types import PhaseEvent, SignalTiming, VehicleState, WarningOutput
+from rlrws.core.warner import Warner, WarnerSettings
+from rlrws.params import ColorBands
+
+WarnerName = Literal["rlrws", "baseline"]
+PREDICT_PERIOD_S = 0.2
+WARN_PERIOD_S = 1.0
+SPAT_EVENTS = 3
+"""Events per signal group in a SPaT: the current phase and the next two (rsu-sim's)."""
+_EPS = 1e-6
+
+
+@dataclass(frozen=True, slots=True)
+class MilWarning:
+    """One warning decision with the ego's truth at its time (one per second)."""
+
+    t_s: float
+    x_m: float | None
+    speed_mps: float
+    value: float
+    color: str
+    status: str
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class MilRun:
+    """The oracle's verdict and the per-second warning log of one model-in-the-loop run."""
+
+    scenario: str
+    warner: WarnerName
+    driver: str
+    result: OracleResult
+    warnings: tuple[MilWarning, ...]
+
+    def first_warning_t_s(self, yellow_from: float = ColorBands().yellow_from) -> float | None:
+        """Time of the first yellow-or-red warning (u >= yellow_from), as the metrics define."""
+        return next((w.t_s for w in self.warnings if w.value >= yellow_from), None)
+
+
+def timing_from_truth(truth: Truth, stamp_s: float) -> SignalTiming:
+    """The ego's signal group as a SPaT carries it: current phase and the next ones."""
+    group = truth.signal_groups[EGO_LEG.signal_group]
+    events = [PhaseEvent(group.state, group.min_end_s, group.max_end_s, group.likely_end_s)]
+    events += [PhaseEvent(e.state, e.end_s, e.end_s, e.end_s) for e in group.next]
+    return SignalTiming(stamp_s, tuple(events[:SPAT_EVENTS]))
+
+
+class _Observations:
+    """What the warner holds at a time: the truths delivered `latency_s` after creation."""
+
+    def __init__(self, scenario: Scenario, latency_s: float) -> None:
+        self.scenario = scenario
+        self.latency_s = latency_s
+        self._in_flight: deque[Truth] = deque()
+        self._delivered: Truth | None = None
+
+    def push(self, truth: Truth) -> None:
+        self._in_flight.append(truth)
+
+    def feed(self, warner: Warner, now_s: float) -> None:
+        """Deliver what has arrived by now_s and hand the latest to the warner."""
+        while self._in_flight and self._in_flight[0].t_s + self.latency_s <= now_s + _EPS:
+            self._delivered = self._in_flight.popleft()
+        truth = self._delivered
+        if truth is None or truth.ego is None or truth.ego.x_m is None:
+            return
+        arrived_s = truth.t_s + self.latency_s
+        ego = truth.ego
+        warner.observe_ego(VehicleState(arrived_s, ego.x_m, ego.speed_mps, ego.accel_mps2))
+        sc = self.scenario
+        lead = truth.lead
+        if sc.lead_info == "radar" and lead is not None and lead.gap_m <= sc.radar_range_m:
+            warner.observe_lead(VehicleState(arrived_s, ego.x_m + lead.gap_m, lead.speed_mps))
+        else:
+            warner.observe_lead(None)
+        if -ego.x_m <= sc.v2x_range_m:
+            warner.observe_signal(timing_from_truth(truth, arrived_s))
+
+
+def run_mil(
+    scenario: Scenario | str,
+    warner: WarnerName = "rlrws",
+    driver: str | None = None,
+    latency_s: float = 0.15,
+    settings: WarnerSettings | None = None,
+    out_dir: Path | None = None,
+) -> MilRun:
+    """Run `scenario` (a Scenario, a built-in name or a TOML path) with the warner in-process.
+
+    `driver` replaces the scenario's driver (None: the scenario's own, with its params);
+    `settings` replaces the warner's defaults (its algorithm must be `warner`); SUMO's input
+    files go to `out_dir` (a temporary folder when None).
+    """
+    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+    if warner not in ("rlrws", "baseline"):
+        raise ValueError(f"warner must be 'rlrws' or 'baseline', got {warner!r}")
+    if not latency_s >= 0.0:
+        raise ValueError(f"latency_s must be >= 0, got {latency_s}")
+    settings = settings or WarnerSettings(algorithm=warner)
+    if settings.algorithm != warner:
+        raise ValueError(f"settings.algorithm is {settings.algorithm!r}, the run's is {warner!r}")
+    if driver is not None and driver != sc.driver.name:
+        sc = sc.model_copy(update={"driver": DriverSpec(name=driver)})
+    drv = make_driver(sc.driver.name, sc.driver.params, warner)
+    core = Warner(settings)
+    core.prepare()
+    if out_dir is None:
+        with tempfile.TemporaryDirectory(prefix=f"mil-{sc.name}-") as tmp:
+            return _loop(sc, warner, drv, core, latency_s, Path(tmp))
+    return _loop(sc, warner, drv, core, latency_s, Path(out_dir))
+
+
+def _loop(
+    sc: Scenario, warner: WarnerName, drv: Driver, core: Warner, latency_s: float, out: Path
+) -> MilRun:
+    oracle = Oracle()
+    observations = _Observations(sc, latency_s)
+    log: list[MilWarning] = []
+    shown: DriverWarning | None = None
+    predict_every = round(PREDICT_PERIOD_S / STEP_S)
+    warn_every = round(WARN_PERIOD_S / STEP_S)
+    driving = False
+    with SumoWorld(sc, out, ego_obeys_signals=drv.obeys_signals) as world:
+        for k in range(round(sc.duration_s / STEP_S)):
+            truth = world.step()
+            oracle.update(truth)
+            if truth.ego is None:
+                if driving:
+                    break  # the ego has left the network
+                continue
+            driving = True
+            observations.push(truth)
+            if k % predict_every == 0 or k % warn_every == 0:
+                observations.feed(core, truth.t_s)
+            if k % predict_every == 0:
+                core.predict(truth.t_s)
+            if k % warn_every == 0:
+                out_w = core.warn(truth.t_s)
+                log.append(_record(out_w, truth, core.diagnostics.reason))
+                shown = DriverWarning.from_output(out_w)
+            world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
+    return MilRun(sc.name, warner, sc.driver.name, oracle.result(), tuple(log))
+
+
+def _record(out: WarningOutput, truth: Truth, reason: str) -> MilWarning:
+    ego = truth.ego
+    assert ego is not None
+    return MilWarning(
+        t_s=out.t_s,
+        x_m=ego.x_m,
+        speed_mps=ego.speed_mps,
+        value=out.value,
+        color=out.color,
+        status=str(out.status),
+        reason=reason,
+    )
+
+
+def summary_line(run: MilRun) -> str:
+    """One line with the oracle's verdict and the first warning (what the suite compares)."""
+    r = run.result
+
+    def num(value: float | None, fmt: str = ".2f") -> str:
+        return "-" if value is None else format(value, fmt)
+
+    return (
+        f"{run.scenario} {run.warner} driver={run.driver}: "
+        f"violation={r.red_light_violation} collision={r.collision} "
+        f"stopped={r.stopped_before_bar} stop_gap_m={num(r.stop_gap_m)} "
+        f"peak_decel_mps2={num(r.peak_decel_mps2)} min_headway_s={num(r.min_time_headway_s)} "
+        f"first_warning_t_s={num(run.first_warning_t_s(), '.1f')}"
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`python -m hil.mil SCENARIO [--warner rlrws|baseline] [--driver NAME] [-v]`."""
+    parser = argparse.ArgumentParser(prog="python -m hil.mil", description=__doc__.split("\n")[0])
+    parser.add_argument("scenario", help="built-in scenario name or TOML file")
+    parser.add_argument("--warner", choices=("rlrws", "baseline"), default="rlrws")
+    parser.add_argument("--driver", default=None, help="replace the scenario's driver")
+    parser.add_argument("--latency-s", type=float, default=0.15)
+    parser.add_argument("-v", "--verbose", action="store_true", help="print every warning")
+    args = parser.parse_args(argv)
+    try:
+        run = run_mil(args.scenario, args.warner, args.driver, args.latency_s)
+    except (ScenarioError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if args.verbose:
+        for w in run.warnings:
+            x = "-" if w.x_m is None else f"{w.x_m:8.1f}"
+            print(
+                f"t={w.t_s:6.1f} x={x} v={w.speed_mps:5.1f} u={w.value:6.1f} "
+                f"{w.color:6} {w.status:13} {w.reason}"
+            )
+    print(summary_line(run))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""Model in the loop: SUMO with the warner core in-process (libsumo: one world at a time)."""
+
+from __future__ import annotations
+
+import pytest
+
+from hil.mil import MilRun, main, run_mil
+from hil.scenarios import ScenarioError
+
+
+@pytest.fixture(scope="module")
+def single_red() -> MilRun:
+    return run_mil("single-red", "rlrws")
+
+
+def test_rlrws_stops_the_lone_ego_before_the_red_gently(single_red: MilRun) -> None:
+    r = single_red.result
+    assert not r.red_light_violation and not r.collision
+    assert r.stopped_before_bar and r.stop_gap_m is not None and 0.0 < r.stop_gap_m < 5.0
+    assert r.peak_decel_mps2 <= 1.25  # the paper: 72.2 % below SUMO default's 4.5
+
+
+def test_warning_log_has_one_decision_per_second_and_never_accelerates_on_red(
+    single_red: MilRun,
+) -> None:
+    times = [w.t_s for w in single_red.warnings]
+    assert times == pytest.approx([0.1 + k for k in range(len(times))])
+    # SPaT is sent from 500 m (t = 12.2 s) and arrives 0.15 s later: no advice before that
+    early = [w.status for w in single_red.warnings if w.t_s < 12.3]
+    assert set(early) <= {"invalid_input", "no_spat"}
+    first = single_red.first_warning_t_s()
+    assert first is not None and 12.3 < first < 30.0
+    # red until t = 55 s: once slowing for it, no accelerating (negative) warning until the
+    # ego cannot reach the bar before the green any more (from 2.6 m: 1.4 s at a_max)
+    assert all(w.value > -1.0 for w in single_red.warnings if first <= w.t_s < 53.5)
+
+
+def test_baseline_warns_as_soon_as_spat_arrives() -> None:
+    run = run_mil("single-red", "baseline")
+    assert run.first_warning_t_s() == pytest.approx(13.1)
+    assert not run.result.red_light_violation and run.result.stopped_before_bar
+
+
+def test_bad_arguments_name_what_was_wrong() -> None:
+    with pytest.raises(ValueError, match="warner"):
+        run_mil("single-red", "none")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="latency_s"):
+        run_mil("single-red", latency_s=-0.1)
+    with pytest.raises(ScenarioError):
+        run_mil("no-such-scenario")
+
+
+def test_command_reports_an_unknown_scenario(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["no-such-scenario"]) == 2
+    assert "no-such-scenario" in capsys.readouterr().err
