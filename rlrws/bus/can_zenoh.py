@@ -16,7 +16,9 @@ Bus keyword arguments: `endpoint` (the hub, loopback only; default tcp/127.0.0.1
 `run_id` (default "default"), `name` (publisher name in the envelope; default
 `can-<pid>-<n>`), `receive_own_messages` (default False), `epoch_unix_s` (the clock of the
 envelope's created_s: Unix time minus this; default 0), `connect_timeout_s` (default 10).
-python-can's logger also accepts them as `--endpoint=...` extra arguments.
+With python-can 4.6 they must go through `--bus-kwargs KEY=VALUE ...` (no spaces in a value):
+the logger hands other `--key=value` arguments to its log writer, not to the bus. Without a
+reachable hub the bus retries for `connect_timeout_s`, then fails naming the endpoint.
 
 Received messages carry `timestamp` = wall time of reception, as a hardware interface would.
 A lockstep node does not use the plugin: it subscribes to `can/<channel>` like any key (so the
