@@ -18,7 +18,6 @@ from collections.abc import Sequence
 
 import zenoh
 
-from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
 from rlrws.bus.lockstep import Ack, Counts, Grant, LockstepError
 from rlrws.bus.node import Node
@@ -60,21 +59,19 @@ class LockstepCoordinator:
         self._died: set[str] = set()
         self._seq = 0
         self._next_s = node.clock.now_s()
+        self._status: dict[str, dict[str, object]] = {}
         session = node._session
         self._subs = [
             session.declare_subscriber(
                 keys.full_key(node.prefix, keys.CLOCK_ACK_ALL), self._on_ack
             ),
+            session.declare_subscriber(
+                keys.full_key(node.prefix, keys.NODE_STATUS_ALL), self._on_status
+            ),
             session.liveliness().declare_subscriber(
                 keys.full_key(node.prefix, keys.NODE_ALIVE_ALL), self._on_alive, history=True
             ),
         ]
-        self._status: dict[str, dict[str, object]] = {}
-        self._subs.append(
-            session.declare_subscriber(
-                keys.full_key(node.prefix, keys.NODE_STATUS_ALL), self._on_status
-            )
-        )
         node._coordinated = True
         node.start()
 
@@ -106,7 +103,6 @@ class LockstepCoordinator:
     def _on_status(self, sample: zenoh.Sample) -> None:
         try:
             body = json.loads(sample.payload.to_bytes())
-            env_codec.decode(sample.attachment.to_bytes() if sample.attachment else None)
             self._status[str(body["name"])] = body
         except (ValueError, KeyError, TypeError):
             self.node.counters["malformed"] += 1
