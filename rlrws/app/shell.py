@@ -107,6 +107,8 @@ class WarnerShell:
         self._match: MatchResult | None = None
         self._timing: SignalTiming | None = None
         self._ego_state: VehicleState | None = None
+        self._lead_state: VehicleState | None = None
+        self._connected_states: tuple[VehicleState, ...] = ()
 
     # --- inputs ---------------------------------------------------------------------------
 
@@ -266,11 +268,14 @@ class WarnerShell:
         ego = self._ego_observation(now_s)
         self._ego_state = ego
         self._timing = self._signal_observation()
+        self._lead_state, self._connected_states = None, ()
         if ego is None or not ego.is_finite():
             return
+        self._lead_state = self._lead_observation(ego, now_s)
+        self._connected_states = self._connected_observations(now_s)
         self._core.observe_ego(ego)
-        self._core.observe_lead(self._lead_observation(ego, now_s))
-        self._core.observe_connected(self._connected_observations(now_s))
+        self._core.observe_lead(self._lead_state)
+        self._core.observe_connected(self._connected_states)
         self._core.observe_signal(self._timing)
         self._core.predict(now_s)
 
@@ -284,6 +289,8 @@ class WarnerShell:
             "match": m.reason if m and not m.on_ingress else None,
             "ego_x_m": ego.x_m if ego else None,
             "ego_v_mps": ego.v_mps if ego else None,
+            "lead_x_m": self._lead_state.x_m if self._lead_state else None,
+            "connected_on_lane": len(self._connected_states),
             "phase_now": str(self._timing.phase_at(now_s)) if self._timing else None,
         }
 

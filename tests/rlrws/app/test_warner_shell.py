@@ -169,6 +169,8 @@ def test_inputs_become_observations_on_the_stop_bar_frame() -> None:
     cycle = s.warn(2.0)
     assert cycle.output.status is WarningStatus.OK and cycle.output.value == 30.0
     assert cycle.reason == "fixed"
+    assert cycle.diagnostics["connected_on_lane"] == 1
+    assert cycle.diagnostics["lead_x_m"] == pytest.approx(ego.x_m + 40.0)
 
 
 def test_stale_spat_degrades_and_never_shows_green() -> None:
