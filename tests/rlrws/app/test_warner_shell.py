@@ -203,7 +203,15 @@ def test_without_can_the_bsm_speed_is_used() -> None:
     assert core.leads[-1] is None  # and the radar too
 
 
-GARBAGE = [b"", b"\x00", b"\xff" * 7, b"\x13\x37" * 300, bsm_frame(0.0, 1.0)[:5]]
+GARBAGE = [
+    b"",
+    b"\x00",
+    b"\xff" * 7,
+    b"\x13\x37" * 300,
+    bsm_frame(0.0, 1.0)[:5],  # truncated frames of every kind the warner takes
+    spat_frame(0.0, 5.0)[:-3],
+    map_frame()[: len(map_frame()) // 2],
+]
 
 
 @pytest.mark.parametrize("payload", GARBAGE)
