@@ -47,8 +47,7 @@ class Obu:
             relay_range_m=settings.v2x_range_m,
             radar_range_m=settings.radar_range_m,
         )
-        seed = settings.seed if settings.seed is not None else 0
-        self._noise = GnssNoise(settings.gnss_sigma_m, seed)
+        self._noise = GnssNoise(settings.gnss_sigma_m, settings.seed)
         self._bsm = BsmBuilder(utc_at, position_sigma_m=settings.gnss_sigma_m)
         self._truth_arrived_s: float | None = None
         self.counters: Counter[str] = Counter()

@@ -29,7 +29,7 @@ class ObuSettings(BaseModel):
     radar_enabled: bool = True
     radar_range_m: float = Field(150.0, gt=0, description="lead reported only this close")
     gnss_sigma_m: float = Field(0.1, ge=0, description="horizontal GNSS noise per axis")
-    seed: int | None = Field(0, description="GNSS noise seed (None: the default 0)")
+    seed: int = Field(0, description="GNSS noise seed")
     gnss_period_s: float = Field(0.1, gt=0, description="ego BSM (GNSS fix) period")
     bsm_period_s: float = Field(0.1, gt=0, description="connected vehicles' BSM period")
     can_period_s: float = Field(0.02, gt=0, description="VEHICLE_DYNAMICS period (50 Hz)")
