@@ -50,6 +50,8 @@ GO_PHASES = (Phase.GREEN, Phase.YELLOW)
 _NEXT_PHASE = {Phase.GREEN: Phase.RED, Phase.YELLOW: Phase.RED, Phase.RED: Phase.GREEN}
 LEAD_STOP_DECEL_MPS2 = 2.0
 """Braking up to which a uniform stop behind a stopping lead keeps the minimum time gap."""
+STANDING_MPS = 0.5
+"""A lead slower than this and not braking is standing: it stops where it is."""
 REFERENCE_STOPPED_MPS = 0.5
 """The terminal stop applies once the reference has stopped within d_tl by t_f: asking for
 v(t_f) = 0 while the reference still rolls at t_f would brake harder than the stop needs."""
@@ -164,20 +166,54 @@ def has_to_stop(
 
 
 def _lead_stop_x_m(
-    lead_x_m: np.ndarray, lead_v_mps: np.ndarray, sigma_end_m: float, settings: MpcSettings
+    lead_x_m: np.ndarray,
+    lead_v_mps: np.ndarray,
+    sigma_end_m: float,
+    lead_decel_mps2: float,
+    settings: MpcSettings,
 ) -> float:
-    """Where the ego should stop behind a lead that stops before the bar: d_min (plus beta
-    sigma) behind the lead's stop, plus the room that lets a uniform stop keep the time gap
-    (gap >= d_min + h_min v holds along a stop braking at b when the extra room is
-    b h_min^2 / 2). The lead's stop is estimated both from the lead's state now and
-    from the end of its prediction (braking at the reference deceleration from there); the
-    nearer one counts, so a prediction that lets a standing lead creep on is not trusted."""
+    """Where the ego should stop behind a lead that stops before the bar: d_min behind the
+    lead's stop, plus the room that lets a uniform stop keep the time gap (gap >= d_min +
+    h_min v holds along a stop braking at b when the extra room is b h_min^2 / 2). The
+    nearest of three estimates of the lead's stop counts:
+    - the bar (a lead that stops for the red stops before it);
+    - from its measured state now, braking at the deceleration it was seen braking at
+      (`lead_decel_mps2`; a standing lead stands): a lead that brakes for a queue the warner
+      cannot see stops well before the bar, and only its braking tells. Measured, so no
+      sigma margin (a standing lead's stop does not move with the prediction's uncertainty);
+      a cruising lead gives no estimate here;
+    - from the end of its prediction, braking at the reference deceleration from there, beta
+      sigma closer (a prediction that lets a standing lead creep on is not trusted by the min).
+    """
     prm = settings.params
-    b = 2.0 * settings.ref_decel_mps2
-    from_now = lead_x_m[0] + max(lead_v_mps[0], 0.0) ** 2 / b
-    from_end = lead_x_m[-1] + max(lead_v_mps[-1], 0.0) ** 2 / b
+    v_now = max(float(lead_v_mps[0]), 0.0)
+    if lead_decel_mps2 > 0.0:
+        from_now = float(lead_x_m[0]) + v_now**2 / (2.0 * lead_decel_mps2)
+    else:
+        from_now = float(lead_x_m[0]) if v_now < STANDING_MPS else math.inf
+    from_end = (
+        float(lead_x_m[-1])
+        + max(float(lead_v_mps[-1]), 0.0) ** 2 / (2.0 * settings.ref_decel_mps2)
+        - prm.beta * sigma_end_m
+    )
     headway_room_m = 0.5 * LEAD_STOP_DECEL_MPS2 * prm.h_min_s**2
-    return min(X_TL_M, from_now, from_end) - prm.beta * sigma_end_m - prm.d_min_m - headway_room_m
+    return min(X_TL_M, from_now, from_end) - prm.d_min_m - headway_room_m
+
+
+def capped_trajectory(
+    times_s: np.ndarray, x_m: np.ndarray, v_mps: np.ndarray, cap_mps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A predicted trajectory whose speed never exceeds cap_mps (positions re-integrated).
+
+    The PW model relaxes every cell to its equilibrium speed, v0 at any density below the
+    critical one, within tau = 1 s, so a vehicle driving steadily below v0 in light traffic
+    (a slow platoon, a truck) is predicted to speed up to v0 at once. Its own recent top
+    speed is a better bound on where it will be."""
+    if not math.isfinite(cap_mps) or float(np.max(v_mps)) <= cap_mps:
+        return x_m, v_mps
+    v = np.minimum(v_mps, cap_mps)
+    steps = np.diff(times_s) * 0.5 * (v[:-1] + v[1:])
+    return float(x_m[0]) + np.concatenate([[0.0], np.cumsum(steps)]), v
 
 
 def resample(times_s: np.ndarray, values: np.ndarray, t_s: np.ndarray, rate: float) -> np.ndarray:
@@ -198,8 +234,12 @@ def plan_case(
     stage: HorizonStage,
     n_steps: int,
     settings: MpcSettings,
+    lead_decel_mps2: float = 0.0,
+    lead_speed_cap_mps: float = math.inf,
 ) -> PlanCase:
-    """Turn the situation into ProblemData for an N-step horizon."""
+    """Turn the situation into ProblemData for an N-step horizon. `lead_decel_mps2` is the
+    braking the lead was last seen doing (positive; 0 when unknown), `lead_speed_cap_mps` the
+    top speed it was seen driving at (inf when unknown): see `capped_trajectory`."""
     prm = settings.params
     t_steps = now_s + prm.dt_s * np.arange(1, n_steps + 1)
 
@@ -211,37 +251,50 @@ def plan_case(
         ego_x_onset = position_at_s(pred_t, prediction.ego_x_m, prediction.ego_v_mps, onset_s)
     else:
         ego_x_onset = x0_m + max(v0_mps, 0.0) * (onset_s - now_s)
-    ego_stops = has_to_stop(
-        red, now_s, ego_x_onset, earliest_arrival_s(x0_m, v0_mps, prm.a_max_mps2, v_cap)
-    )
 
     inf = np.full(n_steps, np.inf)
     gap_min_ub, gap_max_lb = inf, -inf
     lead_present = lead_clears = False
-    stop_x_m = X_TL_M - settings.stop_margin_m
+    lead_stop_x_m = X_TL_M
     if prediction is not None and prediction.lead_x_m is not None:
         lead_present = True
-        lead_v = prediction.lead_v_mps
-        if lead_v is None:
+        if prediction.lead_v_mps is None:
             raise ValueError("prediction has lead_x_m but no lead_v_mps")
+        pred_lead_x, lead_v = capped_trajectory(
+            pred_t, prediction.lead_x_m, prediction.lead_v_mps, lead_speed_cap_mps
+        )
         sigma = prediction.lead_x_std_m
         if sigma is None:
-            sigma = np.zeros_like(prediction.lead_x_m)
-        lead_x = resample(pred_t, prediction.lead_x_m, t_steps, float(lead_v[-1]))
+            sigma = np.zeros_like(pred_lead_x)
+        lead_x = resample(pred_t, pred_lead_x, t_steps, float(lead_v[-1]))
         margin = prm.beta * resample(pred_t, sigma, t_steps, 0.0)
-        lead_x_onset = position_at_s(pred_t, prediction.lead_x_m, lead_v, onset_s)
+        lead_x_onset = position_at_s(pred_t, pred_lead_x, lead_v, onset_s)
         lead_arrival_s = earliest_arrival_s(
-            float(prediction.lead_x_m[0]), float(lead_v[0]), prm.a_max_mps2, v_cap
+            float(pred_lead_x[0]), float(lead_v[0]), prm.a_max_mps2, v_cap
         )
         lead_clears = not has_to_stop(red, now_s, lead_x_onset, lead_arrival_s)
+        # the ego cannot be ahead of the minimum spacing behind its lead at the onset
+        lead_v_onset = float(np.interp(onset_s, pred_t, lead_v))
+        ego_x_onset = min(
+            ego_x_onset, lead_x_onset - prm.d_min_m - prm.h_min_s * max(lead_v_onset, 0.0)
+        )
         gap_min_ub = lead_x - margin - prm.d_min_m
-        following = float(prediction.lead_x_m[0]) - x0_m <= prm.d_max_m
+        if not lead_clears:
+            lead_stop_x_m = _lead_stop_x_m(
+                pred_lead_x, lead_v, sigma[-1], lead_decel_mps2, settings
+            )
+    ego_stops = has_to_stop(
+        red, now_s, ego_x_onset, earliest_arrival_s(x0_m, v0_mps, prm.a_max_mps2, v_cap)
+    )
+    if lead_present:
+        following = float(pred_lead_x[0]) - x0_m <= prm.d_max_m
         if following and not (lead_clears and ego_stops):
             gap_max_lb = lead_x + margin - prm.d_max_m
-        if not lead_clears:
-            stop_x_m = min(
-                stop_x_m, _lead_stop_x_m(prediction.lead_x_m, lead_v, sigma[-1], settings)
-            )
+    stop_x_m = min(X_TL_M - settings.stop_margin_m, lead_stop_x_m)
+    if ego_stops:
+        # the maximum spacing never asks the ego to pass where it has to stop: a lead that is
+        # predicted to stop but clears on the last of the yellow would drag it over the bar
+        gap_max_lb = np.minimum(gap_max_lb, stop_x_m)
 
     stop = (stop_x_m, settings.ref_decel_mps2, settings.ref_blend_mps) if ego_stops else None
     x_ref, v_ref = reference_trajectory(x0_m, v0_mps, n_steps, prm.dt_s, settings.v_free_mps, stop)

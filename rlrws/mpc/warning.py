@@ -23,6 +23,12 @@ from rlrws.mpc.settings import MpcSettings
 
 FALLBACK_SOLVER = "fallback"
 MIN_STOP_ROOM_M = 0.5
+LEAD_SAME_TOL_M = 5.0
+"""A lead seen this far from where the last one would be now is another vehicle."""
+LEAD_MAX_GAP_S = 2.5
+"""Lead speeds further apart than this give no braking estimate."""
+LEAD_CAP_MIN_MPS = 5.0
+"""A lead seen no faster than this (leaving a queue) tells nothing about its desired speed."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,6 +55,14 @@ class MpcResult:
 
 
 @dataclass(frozen=True, slots=True)
+class _LeadSeen:
+    t_s: float
+    x_m: float
+    v_mps: float
+    top_mps: float  # the highest speed this lead was seen at
+
+
+@dataclass(frozen=True, slots=True)
 class _Previous:
     t_s: float
     n_steps: int
@@ -72,6 +86,7 @@ class MpcWarner:
         self.path = self.settings.qp_backend if use_qp else "ipopt"
         self._problems: dict[int, MpcProblem] = {}
         self._previous: _Previous | None = None
+        self._lead_seen: _LeadSeen | None = None
 
     def problem(self, n_steps: int) -> MpcProblem:
         if n_steps not in self._problems:
@@ -88,6 +103,33 @@ class MpcWarner:
     def reset(self) -> None:
         """Forget the previous plan (the ego passed the bar: a new approach comes next)."""
         self._previous = None
+        self._lead_seen = None
+
+    def _observe_lead(
+        self, now_s: float, prediction: TrafficPrediction | None
+    ) -> tuple[float, float]:
+        """(braking, speed cap) of the lead from its measured states at the start of the
+        predictions: its braking over the last warning period (0 for a new lead), and the top
+        speed it was seen at, when that says something about its desired speed (at least
+        LEAD_CAP_MIN_MPS; else inf). The prediction carries no acceleration, and the PW model
+        lets a lead braking for a queue it cannot see roll on to the bar and a lead cruising
+        below v0 speed up to v0 (see rlrws.mpc.cases.capped_trajectory)."""
+        if prediction is None or prediction.lead_x_m is None or prediction.lead_v_mps is None:
+            self._lead_seen = None
+            return 0.0, math.inf
+        x_m, v_mps = float(prediction.lead_x_m[0]), float(prediction.lead_v_mps[0])
+        last = self._lead_seen
+        decel = 0.0
+        same = last is not None and 0.0 < now_s - last.t_s <= LEAD_MAX_GAP_S
+        if last is not None and same:
+            dt = now_s - last.t_s
+            expected_x = last.x_m + 0.5 * (last.v_mps + v_mps) * dt
+            same = abs(x_m - expected_x) <= LEAD_SAME_TOL_M
+            if same:
+                decel = max((last.v_mps - v_mps) / dt, 0.0)
+        top = max(v_mps, last.top_mps) if last is not None and same else v_mps
+        self._lead_seen = _LeadSeen(now_s, x_m, v_mps, top)
+        return decel, top if top >= LEAD_CAP_MIN_MPS else math.inf
 
     def solve(
         self,
@@ -103,8 +145,19 @@ class MpcWarner:
         stage = horizon_stage(X_TL_M - ego.x_m, prm.horizon_s)
         n_steps = horizon_steps(stage.horizon_s, prm.dt_s)
         a0 = ego.a_mps2 if math.isfinite(ego.a_mps2) else 0.0
+        lead_decel, lead_cap = self._observe_lead(now_s, prediction)
         case = plan_case(
-            now_s, ego.x_m, ego.v_mps, a0, prediction, timing, stage, n_steps, self.settings
+            now_s,
+            ego.x_m,
+            ego.v_mps,
+            a0,
+            prediction,
+            timing,
+            stage,
+            n_steps,
+            self.settings,
+            lead_decel_mps2=lead_decel,
+            lead_speed_cap_mps=lead_cap,
         )
         try:
             problem = self.problem(n_steps)

@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
-from rlrws.mpc.cases import earliest_arrival_s, plan_case, planning_phase, red_interval
+from rlrws.mpc.cases import (
+    capped_trajectory,
+    earliest_arrival_s,
+    plan_case,
+    planning_phase,
+    red_interval,
+)
 from rlrws.mpc.driver_models import DRIVER_MODELS, driver_model, warning_for_accel
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import horizon_stage, horizon_steps
@@ -294,3 +300,50 @@ def test_phases_are_planned_on_the_safe_side_of_min_max_likely() -> None:
 def test_ego_arriving_between_min_and_likely_green_end_must_stop() -> None:
     timing = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, min_end_s=3.0, likely_end_s=9.0),))
     assert _case(-100.0, 20.0, timing).ego_stops  # crosses at 5 s: after the min end
+
+
+def test_capped_trajectory_keeps_a_slow_lead_at_its_top_speed() -> None:
+    t = 0.1 * np.arange(101)
+    v = np.minimum(16.2 + 8.0 * t, 24.4)  # PW: relaxes to v0 within about a second
+    x = -340.0 + np.concatenate([[0.0], np.cumsum(0.05 * (v[:-1] + v[1:]))])
+    x_cap, v_cap = capped_trajectory(t, x, v, 16.2)
+    assert np.all(v_cap <= 16.2) and x_cap[-1] == pytest.approx(-340.0 + 162.0)
+    same_x, same_v = capped_trajectory(t, x, v, math.inf)
+    assert same_x is x and same_v is v
+
+
+def test_slow_lead_that_reaches_the_bar_after_the_yellow_makes_the_ego_stop() -> None:
+    # platoon-green-to-red: the lead cruises at 16.2 m/s and the PW prediction speeds it to v0
+    timing = SignalTiming(
+        0.0, (PhaseEvent(Phase.YELLOW, likely_end_s=20.0), PhaseEvent(Phase.RED, likely_end_s=80.0))
+    )
+    t = 0.1 * np.arange(101)
+    ego = _prediction(-480.0, 24.6, None)
+    lead_v = np.minimum(16.2 + 8.0 * t, 24.4)
+    lead_x = -340.0 + np.concatenate([[0.0], np.cumsum(0.05 * (lead_v[:-1] + lead_v[1:]))])
+    pred = TrafficPrediction(
+        0.0, 0.1, ego.ego_x_m, ego.ego_v_mps, lead_x, lead_v, np.zeros(101),
+        np.array([0.0, 20.0]), np.zeros(1), np.zeros(1),
+    )  # fmt: skip
+    stage = horizon_stage(480.0)
+    n = horizon_steps(stage.horizon_s, 0.2)
+    trusting = plan_case(0.0, -480.0, 24.6, 0.0, pred, timing, stage, n, SETTINGS)
+    assert trusting.lead_clears and not trusting.ego_stops  # what the raw prediction says
+    capped = plan_case(
+        0.0, -480.0, 24.6, 0.0, pred, timing, stage, n, SETTINGS, lead_speed_cap_mps=16.2
+    )
+    assert not capped.lead_clears and capped.ego_stops
+    assert np.all(capped.data.gap_max_lb_m <= capped.stop_x_m)  # never pulled over the bar
+
+
+def test_lead_seen_braking_moves_the_stop_point_back() -> None:
+    calm = _case(-120.0, 14.0, RED_LONG, lead=(-80.0, 10.0))
+    stage = horizon_stage(120.0)
+    n = horizon_steps(stage.horizon_s, 0.2)
+    pred = _prediction(-120.0, 14.0, (-80.0, 10.0))
+    braking = plan_case(
+        0.0, -120.0, 14.0, 0.0, pred, RED_LONG, stage, n, SETTINGS, lead_decel_mps2=2.0
+    )
+    # braking at 2 m/s^2 from 10 m/s the lead stops 25 m on, at -55 m
+    assert braking.stop_x_m == pytest.approx(-55.0 - 2.5 - 0.5 * 2.0 * 1.5**2)
+    assert braking.stop_x_m < calm.stop_x_m
