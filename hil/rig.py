@@ -194,8 +194,7 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
             "radar_range_m": scenario.radar_range_m,
             "radar_enabled": scenario.lead_info == "radar",
             "seed": scenario.seed,
-            "gnss": link,
-            "v2x": {"latency_s": 0.0},
+            "gnss": link,  # the OBU's GNSS fix reaches the warner through the same latency
         },
         "rlrws-warner": {
             "node": table("rlrws-warner"),
@@ -227,8 +226,9 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
                     f"tcp/127.0.0.1:{port}",
                     "--out",
                     str(out_dir / "recording.mcap"),
-                    "--time-mode",
-                    mode,
+                    *(["--lockstep"] if mode == "lockstep" else []),
+                    "--epoch-unix-s",
+                    str(epoch_unix_s),
                     "--utc-epoch",
                     scenario.utc_t0.isoformat(),
                 ],

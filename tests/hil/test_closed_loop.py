@@ -1,0 +1,128 @@
+"""The HIL suite in CI: every built-in scenario end to end with real processes.
+
+One module-scoped run of the suite's matrix (the proposed warner, the baseline, the SUMO
+default and the red runner, in lockstep), exactly what `rlrws-hil suite` runs; the tests then
+judge its outcomes. Each run starts the recorder, rsu-sim, obu-sim and the unmodified
+rlrws-warner as separate processes and talks to them only over the bus.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from hil.report import evaluate_targets
+from hil.rig import run_scenario
+from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
+from hil.suite import RunOutcome, run_matrix
+
+pytestmark = pytest.mark.hil
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], RunOutcome]:
+    out = tmp_path_factory.mktemp("suite")
+    scenarios = [load_scenario(name) for name in BUILTIN_SCENARIOS]
+    outcomes = run_matrix(scenarios, run_scenario, out, mode="lockstep")
+    return {(o.spec.scenario, o.spec.variant.name): o for o in outcomes}
+
+
+def test_every_run_completes(suite: dict[tuple[str, str], RunOutcome]) -> None:
+    failed = {k: o.error for k, o in suite.items() if not o.ok}
+    assert not failed, failed
+
+
+@pytest.mark.parametrize("scenario", BUILTIN_SCENARIOS)
+def test_proposed_warner_passes_acceptance(
+    suite: dict[tuple[str, str], RunOutcome], scenario: str
+) -> None:
+    outcome = suite[(scenario, "proposed")]
+    assert outcome.ok, outcome.error
+    assert outcome.metrics is not None
+    assert outcome.metrics["red_light_violation"] is False
+    assert outcome.metrics["collision"] is False
+    assert outcome.acceptance_passed, outcome.failure()
+
+
+def test_red_runner_is_caught(suite: dict[tuple[str, str], RunOutcome]) -> None:
+    outcome = suite[("single-red", "red-runner")]
+    assert outcome.ok, outcome.error
+    assert outcome.metrics is not None
+    assert outcome.metrics["red_light_violation"] is True
+
+
+def test_reproduction_targets(suite: dict[tuple[str, str], RunOutcome]) -> None:
+    targets = evaluate_targets(list(suite.values()))
+    assert targets
+    failed = [f"{t.name}: {t.value} (limit {t.limit})" for t in targets if not t.passed]
+    assert not failed, "\n".join(failed)
+
+
+def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome]) -> None:
+    """The SPaT behind each decision is at least the injected 0.150 s old and not stale."""
+    metrics = suite[("single-red", "proposed")].metrics
+    assert metrics is not None
+    assert 150.0 <= metrics["spat_age_ms_p50"] <= 400.0
+
+
+def test_lockstep_is_deterministic(tmp_path: Path) -> None:
+    scenario = load_scenario("platoon-green-to-red")
+    outs = []
+    for i in range(2):
+        res = run_scenario(
+            scenario,
+            warner="rlrws",
+            driver=None,
+            mode="lockstep",
+            seed=None,
+            out_dir=tmp_path / str(i),
+        )
+        assert res.ok, res.error
+        outs.append(tmp_path / str(i))
+    for name in ("trajectory.csv", "metrics.json"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+
+
+def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:
+    scenario = load_scenario("single-red")
+    me = psutil.Process()
+
+    def kill_warner_when_up() -> None:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            for child in me.children(recursive=True):
+                try:
+                    if any("rlrws-warner" in part for part in child.cmdline()):
+                        time.sleep(3.0)  # let the run get going
+                        child.kill()
+                        return
+                except psutil.Error:
+                    continue
+            time.sleep(0.1)
+
+    killer = threading.Thread(target=kill_warner_when_up, daemon=True)
+    killer.start()
+    start = time.monotonic()
+    res = run_scenario(
+        scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
+    )
+    killer.join(5)
+    assert not res.ok
+    assert res.error is not None and "rlrws-warner" in res.error
+    assert time.monotonic() - start < 60  # it failed, it did not hang
+
+
+def test_realtime_run_completes_and_reports_pacing(tmp_path: Path) -> None:
+    scenario = load_scenario("single-red").model_copy(update={"duration_s": 15.0})
+    res = run_scenario(
+        scenario, warner="rlrws", driver=None, mode="realtime", seed=None, out_dir=tmp_path
+    )
+    assert res.ok, res.error
+    assert (tmp_path / "pacing.json").exists()
+    assert res.metrics["mode"] == "realtime"
+    assert res.metrics["warning_count"] >= 10  # one warning a second reached the rig
+    assert len(res.pacing_error_ms) == 150
