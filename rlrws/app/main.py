@@ -1,8 +1,9 @@
 """`rlrws-warner --config FILE`: the red light running warner, the device under test.
 
 Decodes SPaT/MAP/BSM from `P/obu/v2x`, the ego's GNSS BSM from `P/obu/gnss` and the vehicle
-CAN from `P/can/<channel>`; predicts every `predict_period_s`, warns every `warn_period_s`;
-publishes each warning as JSON on `P/warner/warning` and as RLRWS_WARNING on the CAN channel.
+CAN from `P/can/<channel>` (or a python-can interface such as socketcan); predicts every
+`predict_period_s`, warns every `warn_period_s`; publishes each warning as JSON on
+`P/warner/warning` and as RLRWS_WARNING on the vehicle CAN.
 """
 
 from __future__ import annotations
@@ -12,20 +13,22 @@ import sys
 from collections.abc import Sequence
 from datetime import datetime
 
+import can
+
+from rlrws.app.canport import BusKeyPort, CanPort, PythonCanPort
 from rlrws.app.config import EXIT_CONFIG, settings_from_argv
 from rlrws.app.output import cluster_frame, warning_json
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
-from rlrws.bus import Envelope, Node, dbc, keys
-from rlrws.bus.can_zenoh import CanFrameError, can_message_from_payload, encode_can_frame
+from rlrws.bus import Node, dbc, keys
 from rlrws.core.types import WarningStatus
 from rlrws.core.warner import Warner
 
 log = logging.getLogger("rlrws.app")
 
 
-def build(settings: WarnerAppSettings) -> Node:
-    """The warner node, wired and not started."""
+def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
+    """The warner node, wired and not started, and its CAN port (close it after the run)."""
     node = Node(settings.node)
     clock = node.clock
     epoch = clock.utc_epoch
@@ -41,17 +44,16 @@ def build(settings: WarnerAppSettings) -> Node:
         to_clock_s=to_clock_s,
         matcher=settings.matcher,
     )
-    can_key = keys.can(settings.can_channel)
     warning_pub = node.publisher(keys.WARNER_WARNING, settings.output)
-    cluster_pub = node.publisher(can_key, settings.output)
-
-    def on_can(payload: bytes, meta: Envelope) -> None:
+    port: CanPort
+    if settings.can.interface is None:
+        port = BusKeyPort(node, settings.can, settings.output, shell.on_can, shell.on_can_error)
+    else:
         try:
-            msg = can_message_from_payload(payload, meta)
-        except CanFrameError as exc:
-            shell.on_can_error(str(exc))
-            return
-        shell.on_can(msg, clock.now_s())
+            port = PythonCanPort(node, settings.can, shell.on_can)
+        except (can.CanError, OSError):
+            node.close()
+            raise
 
     def on_warn(now_s: float) -> None:
         cycle = shell.warn(now_s)
@@ -67,21 +69,18 @@ def build(settings: WarnerAppSettings) -> Node:
             created_s=now_s,
         )
         try:
-            cluster = encode_can_frame(dbc.encode(cluster_frame(out), timestamp_s=now_s))
-        except dbc.DbcError as exc:
-            shell.counters["cluster.encode_errors"] += 1
-            log.warning("cluster frame does not encode: %s", exc)
-        else:
-            cluster_pub.put(cluster, created_s=now_s)
+            port.send(dbc.encode(cluster_frame(out), timestamp_s=now_s), now_s)
+        except (dbc.DbcError, can.CanError) as exc:
+            shell.counters["cluster.send_errors"] += 1
+            log.warning("cluster frame not sent: %s", exc)
         state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
         node.status(state, **shell.counters)
 
     node.subscribe(keys.OBU_V2X, lambda payload, _m: shell.on_v2x(payload, clock.now_s()))
     node.subscribe(keys.OBU_GNSS, lambda payload, _m: shell.on_gnss(payload, clock.now_s()))
-    node.subscribe(can_key, on_can)
     node.timer(settings.predict_period_s, shell.predict)
     node.timer(settings.warn_period_s, on_warn)
-    return node
+    return node, port
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -90,8 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.INFO, format="%(asctime)s rlrws-warner %(levelname)s %(message)s"
     )
     try:
-        node = build(settings)
-    except ConnectionError as exc:
+        node, port = build(settings)
+    except (ConnectionError, can.CanError, OSError) as exc:
         print(f"rlrws-warner: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     log.info(
@@ -100,7 +99,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         settings.node.time_mode,
         settings.node.bus.run_id,
     )
-    node.run()
+    try:
+        node.run()
+    finally:
+        port.close()
     return 0
 
 

@@ -6,8 +6,9 @@ bus endpoints, clock source, algorithm, staleness limits.
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
 from rlrws.bus import LinkSettings, NodeSettings
 from rlrws.core.warner import WarnerSettings
@@ -24,9 +25,18 @@ class WarnerAppSettings(BaseModel):
     warner: WarnerSettings = WarnerSettings()
     staleness: StalenessSettings = StalenessSettings()
     matcher: MatcherSettings = MatcherSettings()
-    can_channel: str = Field("vehicle", description="vehicle CAN in, cluster frame out")
+    can: CanSettings = Field(CanSettings(), description="vehicle CAN in, cluster frame out")
     predict_period_s: float = Field(PAPER_TRAFFIC.update_period_s, gt=0)
     warn_period_s: float = Field(PAPER_MPC.update_period_s, gt=0)
     output: LinkSettings = Field(
         LinkSettings(latency_s=0.0), description="link of the warning key and the cluster frame"
     )
+
+    @model_validator(mode="after")
+    def _real_can_runs_on_the_wall_clock(self) -> WarnerAppSettings:
+        if self.can.interface is not None and self.node.time_mode == "lockstep":
+            raise ValueError(
+                f"can.interface {self.can.interface!r} is a real bus: it needs "
+                "node.time_mode = 'realtime' (leave can.interface out to use the bus key)"
+            )
+        return self

@@ -1,0 +1,89 @@
+"""Where the warner's vehicle CAN comes from and its cluster frame goes to.
+
+On the rig (and whenever the vehicle network is the bus) CAN is the key `P/can/<channel>`,
+subscribed through the node so that lockstep counts the frames. In a vehicle it is any
+python-can interface (`socketcan` on `vcan0` or a real adapter), polled from a node timer so
+every handler still runs in the node's one thread. The warner's logic sees `can.Message`s
+either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import can
+from pydantic import BaseModel, ConfigDict, Field
+
+from rlrws.bus import Envelope, LinkSettings, Node, keys
+from rlrws.bus.can_zenoh import CanFrameError, can_message_from_payload, encode_can_frame
+
+
+class CanSettings(BaseModel):
+    """`interface` None: the bus key `can/<channel>`; else a python-can interface name
+    (realtime only: a real bus runs on the wall clock)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    interface: str | None = None
+    channel: str = "vehicle"
+    poll_period_s: float = Field(0.005, gt=0, description="python-can interfaces only")
+
+
+class CanPort(Protocol):
+    def send(self, msg: can.Message, now_s: float) -> None: ...
+    def close(self) -> None: ...
+
+
+OnFrame = Callable[[can.Message, float], None]
+OnError = Callable[[str], None]
+
+
+class BusKeyPort:
+    """CAN as the bus key `can/<channel>`, through the node (counted by lockstep)."""
+
+    def __init__(
+        self,
+        node: Node,
+        settings: CanSettings,
+        link: LinkSettings,
+        on_frame: OnFrame,
+        on_error: OnError,
+    ) -> None:
+        key = keys.can(settings.channel)
+        self._pub = node.publisher(key, link)
+
+        def on_sample(payload: bytes, meta: Envelope) -> None:
+            try:
+                msg = can_message_from_payload(payload, meta)
+            except CanFrameError as exc:
+                on_error(str(exc))
+                return
+            on_frame(msg, node.clock.now_s())
+
+        node.subscribe(key, on_sample)
+
+    def send(self, msg: can.Message, now_s: float) -> None:
+        self._pub.put(encode_can_frame(msg), created_s=now_s)
+
+    def close(self) -> None:
+        """The node closes the publisher and the subscription."""
+
+
+class PythonCanPort:
+    """CAN on a python-can interface, drained on a node timer."""
+
+    def __init__(self, node: Node, settings: CanSettings, on_frame: OnFrame) -> None:
+        self._bus = can.Bus(interface=settings.interface, channel=settings.channel)
+
+        def poll(now_s: float) -> None:
+            while (msg := self._bus.recv(0.0)) is not None:
+                on_frame(msg, now_s)
+
+        node.timer(settings.poll_period_s, poll)
+
+    def send(self, msg: can.Message, now_s: float) -> None:
+        self._bus.send(msg)
+
+    def close(self) -> None:
+        self._bus.shutdown()

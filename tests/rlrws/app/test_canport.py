@@ -1,0 +1,75 @@
+"""The warner on a python-can interface (as in a vehicle): CAN in and the cluster frame out."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import can
+import pytest
+
+from rlrws.app.main import build
+from rlrws.app.settings import WarnerAppSettings
+from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, dbc, keys
+from rlrws.bus.bench import free_port
+from rlrws.core.types import WarningStatus
+
+WAIT_S = 30.0
+
+
+def test_vehicle_can_on_a_python_can_interface() -> None:
+    hub = BusSettings.hub(f"canport-{free_port()}", free_port())
+    rig = Node(NodeSettings(name="rig", bus=hub))
+    warnings: list[dict[str, object]] = []
+
+    def on_warning(payload: bytes, _meta: Envelope) -> None:
+        warnings.append(json.loads(payload))
+
+    rig.subscribe(keys.WARNER_WARNING, on_warning)
+    channel = f"vcan-test-{free_port()}"
+    settings = WarnerAppSettings.model_validate(
+        {
+            "node": {"name": "rlrws-warner", "bus": hub.connecting().model_dump()},
+            "can": {"interface": "virtual", "channel": channel},
+        }
+    )
+    vehicle = can.Bus(interface="virtual", channel=channel)
+    node, port = build(settings)
+    threads = [threading.Thread(target=n.run, daemon=True) for n in (rig, node)]
+    for thread in threads:
+        thread.start()
+    try:
+        cluster: list[dbc.ClusterWarning] = []
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline and not (cluster and warnings):
+            vehicle.send(dbc.encode(dbc.VehicleDynamics(12.0, -0.5, False)))
+            while (msg := vehicle.recv(0.0)) is not None:
+                frame = dbc.decode(msg)
+                if isinstance(frame, dbc.ClusterWarning):
+                    cluster.append(frame)
+            time.sleep(0.02)
+        assert cluster, "no RLRWS_WARNING on the vehicle CAN"
+        assert cluster[-1].status is WarningStatus.DEGRADED  # no SPaT, no GNSS: never green
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline and not warnings[-1]["counters"].get("can.decoded"):
+            vehicle.send(dbc.encode(dbc.VehicleDynamics(12.0, -0.5, False)))
+            time.sleep(0.02)
+        assert warnings[-1]["counters"]["can.decoded"] > 0
+    finally:
+        node.stop()
+        rig.stop()
+        for thread in threads:
+            thread.join(5.0)
+        port.close()
+        vehicle.shutdown()
+
+
+def test_a_real_can_bus_needs_the_wall_clock() -> None:
+    with pytest.raises(ValueError, match="realtime"):
+        WarnerAppSettings.model_validate(
+            {
+                "node": {"name": "w", "time_mode": "lockstep"},
+                "can": {"interface": "socketcan", "channel": "vcan0"},
+            }
+        )
