@@ -25,7 +25,7 @@ from rlrws.core.types import SignalTiming, VehicleState, WarningOutput, WarningS
 from rlrws.core.warner import WarnerDiagnostics
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
-from rlrws.j2735.timing import movement_timing, spat_year
+from rlrws.j2735.timing import movement_timing, spat_reference_utc, spat_year
 
 log = logging.getLogger(__name__)
 
@@ -260,8 +260,22 @@ class WarnerShell:
             match.signal_group,
             year,
             self._to_clock_s,
-            stamp_s=arrived_s,
+            stamp_s=self._spat_created_s(spat, match.intersection_id, year, arrived_s),
         )
+
+    def _spat_created_s(
+        self, spat: Spat, intersection_id: int, year: int, arrived_s: float
+    ) -> float:
+        """When the RSU made this SPaT: its own moy + timeStamp on our clock (the arrival time
+        when it carries none). The age of the signal data at a decision is measured from it."""
+        for inter in spat.intersections:
+            if inter.id == intersection_id:
+                made = spat_reference_utc(inter, year, spat.timestamp_moy)
+                if made is not None:
+                    created_s = self._to_clock_s(made)
+                    # a sender clock ahead of ours must not make data look younger than now
+                    return min(created_s, arrived_s)
+        return arrived_s
 
     def predict(self, now_s: float) -> None:
         """The 0.2 s timer: refresh every observation, then run the core's prediction."""
