@@ -42,6 +42,7 @@ from rlrws.mpc.problem import ProblemData
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import HorizonStage
 from rlrws.mpc.settings import MpcSettings
+from rlrws.params import MpcParams
 
 X_TL_M = 0.0
 """Positions are relative to the stop bar (rlrws.core.types)."""
@@ -50,6 +51,10 @@ GO_PHASES = (Phase.GREEN, Phase.YELLOW)
 _NEXT_PHASE = {Phase.GREEN: Phase.RED, Phase.YELLOW: Phase.RED, Phase.RED: Phase.GREEN}
 LEAD_STOP_DECEL_MPS2 = 2.0
 """Braking up to which a uniform stop behind a stopping lead keeps the minimum time gap."""
+SPACING_RECOVERY_S = 5.0
+"""Time over which a minimum-spacing deficit present now is to be won back."""
+LEAD_ACCEL_MPS2 = 1.0
+"""The fastest a lead is expected to gain speed (a comfortable acceleration)."""
 STANDING_MPS = 0.5
 """A lead slower than this and not braking is standing: it stops where it is."""
 REFERENCE_STOPPED_MPS = 0.5
@@ -203,17 +208,42 @@ def _lead_stop_x_m(
 def capped_trajectory(
     times_s: np.ndarray, x_m: np.ndarray, v_mps: np.ndarray, cap_mps: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A predicted trajectory whose speed never exceeds cap_mps (positions re-integrated).
+    """The predicted lead trajectory with its speed bounded (positions re-integrated): never
+    above cap_mps, and never rising faster than LEAD_ACCEL_MPS2 from its measured speed.
 
     The PW model relaxes every cell to its equilibrium speed, v0 at any density below the
-    critical one, within tau = 1 s, so a vehicle driving steadily below v0 in light traffic
-    (a slow platoon, a truck) is predicted to speed up to v0 at once. Its own recent top
-    speed is a better bound on where it will be."""
-    if not math.isfinite(cap_mps) or float(np.max(v_mps)) <= cap_mps:
+    critical one, within tau = 1 s. So a vehicle driving steadily below v0 in light traffic
+    (a slow platoon, a truck) is predicted to speed up to v0 at once, and so is a lead that
+    has just braked for a queue the warner cannot see, at 3 m/s^2 and more, which is what
+    loosens the spacing constraint exactly when the lead closes in. Its own recent top speed
+    and a comfortable acceleration bound where it will be."""
+    v0 = max(float(v_mps[0]), 0.0)
+    bound = np.minimum(cap_mps, v0 + LEAD_ACCEL_MPS2 * (times_s - times_s[0]))
+    if bool(np.all(v_mps <= bound)):
         return x_m, v_mps
-    v = np.minimum(v_mps, cap_mps)
+    v = np.minimum(v_mps, bound)
     steps = np.diff(times_s) * 0.5 * (v[:-1] + v[1:])
     return float(x_m[0]) + np.concatenate([[0.0], np.cumsum(steps)]), v
+
+
+def spacing_relief_m(
+    x0_m: float, v0_mps: float, lead_x0_m: float, t_s: np.ndarray, prm: MpcParams
+) -> np.ndarray:
+    """How much the minimum spacing is relaxed at times t_s from now: the ego's deficit now
+    (how far it already is inside d_min + h_min v of the lead, 0 when it is not), fading
+    linearly to 0 over SPACING_RECOVERY_S.
+
+    Deviation from the paper's hard (slacked) constraint: a lead that brakes for something
+    the warner cannot see puts the ego inside the minimum spacing before any warning can
+    act (a warning period plus the latency). With the bound unchanged, the unavoidable
+    violation in the first steps sets the slack, and the cheapest way to shrink it is full
+    braking (u = 90 and more for a lead braking at 2.5 m/s^2). Starting the bound at the
+    present deficit asks for no more than matching the lead and then winning the gap back
+    within a few seconds; the ego never gets closer than it already is."""
+    deficit_m = x0_m + prm.h_min_s * v0_mps - (lead_x0_m - prm.d_min_m)
+    if deficit_m <= 0.0:
+        return np.zeros_like(t_s)
+    return deficit_m * np.clip(1.0 - t_s / SPACING_RECOVERY_S, 0.0, 1.0)
 
 
 def resample(times_s: np.ndarray, values: np.ndarray, t_s: np.ndarray, rate: float) -> np.ndarray:
@@ -278,7 +308,9 @@ def plan_case(
         ego_x_onset = min(
             ego_x_onset, lead_x_onset - prm.d_min_m - prm.h_min_s * max(lead_v_onset, 0.0)
         )
-        gap_min_ub = lead_x - margin - prm.d_min_m
+        gap_min_ub = lead_x - margin - prm.d_min_m + spacing_relief_m(
+            x0_m, v0_mps, float(pred_lead_x[0]) - float(margin[0]), t_steps - now_s, prm
+        )
         if not lead_clears:
             lead_stop_x_m = _lead_stop_x_m(
                 pred_lead_x, lead_v, sigma[-1], lead_decel_mps2, settings

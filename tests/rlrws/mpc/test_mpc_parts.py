@@ -8,11 +8,13 @@ import pytest
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
 from rlrws.mpc.cases import (
+    LEAD_ACCEL_MPS2,
     capped_trajectory,
     earliest_arrival_s,
     plan_case,
     planning_phase,
     red_interval,
+    spacing_relief_m,
 )
 from rlrws.mpc.driver_models import DRIVER_MODELS, driver_model, warning_for_accel
 from rlrws.mpc.reference import reference_trajectory
@@ -308,8 +310,12 @@ def test_capped_trajectory_keeps_a_slow_lead_at_its_top_speed() -> None:
     x = -340.0 + np.concatenate([[0.0], np.cumsum(0.05 * (v[:-1] + v[1:]))])
     x_cap, v_cap = capped_trajectory(t, x, v, 16.2)
     assert np.all(v_cap <= 16.2) and x_cap[-1] == pytest.approx(-340.0 + 162.0)
-    same_x, same_v = capped_trajectory(t, x, v, math.inf)
-    assert same_x is x and same_v is v
+    # without a top speed it still gains speed no faster than a comfortable acceleration
+    _, v_free = capped_trajectory(t, x, v, math.inf)
+    assert np.all(np.diff(v_free) <= 0.1 * LEAD_ACCEL_MPS2 + 1e-9) and v_free[-1] > 24.0
+    steady_x = -100.0 + 10.0 * t
+    same_x, _ = capped_trajectory(t, steady_x, np.full(101, 10.0), math.inf)
+    assert same_x is steady_x
 
 
 def test_slow_lead_that_reaches_the_bar_after_the_yellow_makes_the_ego_stop() -> None:
@@ -347,3 +353,14 @@ def test_lead_seen_braking_moves_the_stop_point_back() -> None:
     # braking at 2 m/s^2 from 10 m/s the lead stops 25 m on, at -55 m
     assert braking.stop_x_m == pytest.approx(-55.0 - 2.5 - 0.5 * 2.0 * 1.5**2)
     assert braking.stop_x_m < calm.stop_x_m
+
+
+def test_spacing_deficit_now_is_relieved_and_fades_out() -> None:
+    prm = SETTINGS.params
+    t = np.array([0.2, 2.5, 5.0, 8.0])
+    # ego 37 m behind a lead at 24.4 m/s: d_min + h_min v = 39.1 m, a 2.1 m deficit
+    relief = spacing_relief_m(-213.8, 24.4, -176.8, t, prm)
+    deficit = -213.8 + prm.h_min_s * 24.4 - (-176.8 - prm.d_min_m)
+    assert relief[0] == pytest.approx(deficit * (1 - 0.2 / 5.0))
+    assert relief[1] == pytest.approx(deficit / 2) and relief[2] == relief[3] == 0.0
+    assert np.all(spacing_relief_m(-260.0, 24.4, -176.8, t, prm) == 0.0)  # far enough back
