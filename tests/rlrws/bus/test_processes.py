@@ -192,9 +192,13 @@ def test_a_client_stops_cleanly_after_the_hub_is_gone(
 ) -> None:
     procs.append(_start(tmp_path, DemoSettings(node=NodeSettings(name="hub", bus=hub))))
     time.sleep(0.5)
-    client = NodeSettings(name="orphan", bus=hub.connecting())
+    client = NodeSettings(name="orphan", bus=hub.connecting(), heartbeat_period_s=0.2)
     procs.append(_start(tmp_path, DemoSettings(node=client)))
-    time.sleep(1.0)
+    watch = StatusWatch(hub.connecting())
+    try:  # SIGTERM before run() installs its handler would kill the process (rc -15)
+        watch.wait_for(lambda latest: latest.get("orphan", {}).get("state") == "ok")
+    finally:
+        watch.close()
     procs[0].kill()
     procs[0].wait()
     time.sleep(0.3)
