@@ -1,9 +1,11 @@
 """The HIL suite in CI: every built-in scenario end to end with real processes.
 
-One module-scoped run of the suite's matrix (the proposed warner, the baseline, the SUMO
-default and the red runner, in lockstep), exactly what `rlrws-hil suite` runs; the tests then
-judge its outcomes. Each run starts the recorder, rsu-sim, obu-sim and the unmodified
-rlrws-warner as separate processes and talks to them only over the bus.
+One module-scoped run of the suite's machinery in lockstep: the proposed warner on every
+built-in scenario, plus the comparison runs the reproduction targets need (the baseline where
+the paper compares warning times, the SUMO default on single-red, the red runner); `rlrws-hil
+suite` runs the full matrix. The tests then judge the outcomes. Each run starts the recorder,
+rsu-sim, obu-sim and the unmodified rlrws-warner as separate processes and talks to them only
+over the bus.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import pytest
 from hil.report import evaluate_targets
 from hil.rig import run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
-from hil.suite import RunOutcome, run_matrix
+from hil.suite import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
 
 pytestmark = pytest.mark.hil
 
@@ -27,7 +29,16 @@ pytestmark = pytest.mark.hil
 def suite(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], RunOutcome]:
     out = tmp_path_factory.mktemp("suite")
     scenarios = [load_scenario(name) for name in BUILTIN_SCENARIOS]
-    outcomes = run_matrix(scenarios, run_scenario, out, mode="lockstep")
+    comparisons = [
+        ("single-red", SUMO_DEFAULT),
+        ("single-red", BASELINE),
+        ("single-green-to-red", BASELINE),
+        ("platoon-green-to-red", BASELINE),
+        ("single-red", RED_RUNNER),
+    ]
+    outcomes = run_matrix(
+        scenarios, run_scenario, out, mode="lockstep", variants=(PROPOSED,), extra=comparisons
+    )
     return {(o.spec.scenario, o.spec.variant.name): o for o in outcomes}
 
 
