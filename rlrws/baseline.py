@@ -5,6 +5,11 @@ t_veh = d_int / v_veh, exceeds the remaining green-plus-yellow time t_rem before
 onset. The output is a step: value 100 while warning, 0 otherwise, which is what the paper's
 figures show for the baseline. It advises a fixed comfortable deceleration while warning
 (the baseline has no model of how hard to brake).
+
+Addition to Gelbal's rule (it is silent about a car at rest, where t_veh = d / v is
+infinite and would warn for ever, also on green, so a driver following it never drives
+off): an ego slower than `stopped_below_mps` is warned while its light is red or yellow and
+not warned once it is green.
 """
 
 from __future__ import annotations
@@ -24,6 +29,9 @@ class BaselineSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     decel_mps2: float = Field(3.0, gt=0, description="advised deceleration while warning")
+    stopped_below_mps: float = Field(
+        0.5, ge=0, description="slower than this the ego is at rest: warned unless green"
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,7 +72,10 @@ def baseline_decision(
     d_int_m = -ego.x_m
     t_veh_s = d_int_m / ego.v_mps if ego.v_mps > 0 else math.inf
     t_rem_s = remaining_go_time_s(timing, now_s)
-    warn = t_rem_s is not None and t_veh_s > t_rem_s
+    if ego.v_mps < settings.stopped_below_mps:
+        warn = t_rem_s is not None and timing.phase_at(now_s) is not Phase.GREEN
+    else:
+        warn = t_rem_s is not None and t_veh_s > t_rem_s
     return BaselineDecision(
         warn=warn,
         t_veh_s=t_veh_s,

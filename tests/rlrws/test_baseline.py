@@ -61,6 +61,18 @@ def test_red_now_warns_even_a_stopped_ego() -> None:
     assert math.isinf(decision.t_veh_s)
 
 
+def test_stopped_ego_is_released_on_green_and_held_on_yellow() -> None:
+    stopped = VehicleState(NOW, -3.0, 0.0)
+    on_green = baseline_decision(NOW, stopped, GREEN_THEN_RED, BaselineSettings())
+    assert not on_green.warn and on_green.value == 0.0  # t_veh is infinite, yet it may go
+    on_yellow = baseline_decision(NOW + 6.0, stopped, GREEN_THEN_RED, BaselineSettings())
+    assert on_yellow.warn
+    creeping = VehicleState(NOW, -3.0, 0.3)
+    assert not baseline_decision(NOW, creeping, GREEN_THEN_RED, BaselineSettings()).warn
+    rolling = VehicleState(NOW, -200.0, 1.0)  # moving: Gelbal's rule (200 s > 8 s)
+    assert baseline_decision(NOW, rolling, GREEN_THEN_RED, BaselineSettings()).warn
+
+
 def test_settings_reject_unknown_keys() -> None:
     with pytest.raises(ValueError, match="extra"):
         BaselineSettings.model_validate({"decel": 3.0})
