@@ -104,5 +104,13 @@ class ProcessGroup:
         for proc in self.processes:
             proc.check()
 
-    def stop(self) -> dict[str, int | None]:
-        return {p.name: p.stop() for p in reversed(self.processes)}
+    def stop(self, last: str | None = None, drain_s: float = 0.0) -> dict[str, int | None]:
+        """Stop in reverse start order; `last` after the others and `drain_s` of grace (a
+        recorder still writing what was in flight)."""
+        ordered = [p for p in reversed(self.processes) if p.name != last]
+        tail = [p for p in self.processes if p.name == last]
+        codes = {p.name: p.stop() for p in ordered}
+        if tail and drain_s > 0:
+            time.sleep(drain_s)
+        codes.update({p.name: p.stop() for p in tail})
+        return codes

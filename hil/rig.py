@@ -40,7 +40,8 @@ from rlrws.bus.node import Node, NodeSettings
 
 Mode = Literal["lockstep", "realtime"]
 WARNING_KEY = "warner/warning"
-PARTICIPANTS = ("recorder", "rsu-sim", "obu-sim", "rlrws-warner")
+PARTICIPANTS = ("rsu-sim", "obu-sim", "rlrws-warner")
+"""Lockstep participants; the recorder observes from outside the barrier."""
 SUBJECT_NAME = "rlrws-warner"
 
 
@@ -133,7 +134,8 @@ class _Bus:
     realtime_thread: threading.Thread | None = None
 
     def close(self) -> dict[str, int | None]:
-        codes = self.processes.stop()
+        """Stop the children (the recorder last, after a moment to drain) and the hub."""
+        codes = self.processes.stop(last="recorder", drain_s=0.3)
         if self.coordinator is not None:
             self.coordinator.close()
         self.node.stop()
@@ -206,15 +208,6 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
     try:
         if mode == "lockstep":
             coordinator = LockstepCoordinator(node, PARTICIPANTS)
-        for name, cfg in configs.items():
-            path = _write_toml(cfg_dir / f"{name}.toml", cfg)
-            processes.start(
-                ManagedProcess(
-                    name,
-                    [*entry_point(name), "--config", str(path)],
-                    out_dir / "logs" / f"{name}.log",
-                )
-            )
         processes.start(
             ManagedProcess(
                 "recorder",
@@ -226,7 +219,7 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
                     f"tcp/127.0.0.1:{port}",
                     "--out",
                     str(out_dir / "recording.mcap"),
-                    *(["--lockstep"] if mode == "lockstep" else []),
+                    *(["--observe"] if mode == "lockstep" else []),
                     "--epoch-unix-s",
                     str(epoch_unix_s),
                     "--utc-epoch",
@@ -235,6 +228,15 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
                 out_dir / "logs" / "recorder.log",
             )
         )
+        for name, cfg in configs.items():
+            path = _write_toml(cfg_dir / f"{name}.toml", cfg)
+            processes.start(
+                ManagedProcess(
+                    name,
+                    [*entry_point(name), "--config", str(path)],
+                    out_dir / "logs" / f"{name}.log",
+                )
+            )
         realtime_thread = None
         if coordinator is not None:
             _wait_ready(coordinator, processes)
@@ -257,7 +259,7 @@ def _wait_ready(
     while True:
         processes.check()
         try:
-            coordinator.wait_ready(timeout_s=0.5)
+            coordinator.wait_ready(timeout_s=0.5, observers=("recorder",))
             return
         except LockstepError:
             if time.monotonic() > deadline:

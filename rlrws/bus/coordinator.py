@@ -109,14 +109,16 @@ class LockstepCoordinator:
 
     # ---- driving --------------------------------------------------------------------------
 
-    def wait_ready(self, timeout_s: float = 30.0) -> None:
-        """Block until every participant is alive; LockstepError naming those that are not."""
+    def wait_ready(self, timeout_s: float = 30.0, observers: Sequence[str] = ()) -> None:
+        """Block until every participant (and every named observer, a node outside the
+        barrier such as a recorder) is alive; LockstepError naming those that are not."""
         deadline = time.monotonic() + timeout_s
+        wanted = set(self.participants) | set(observers)
         with self._cv:
-            while not set(self.participants) <= self._alive:
+            while not wanted <= self._alive:
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    missing = sorted(set(self.participants) - self._alive)
+                    missing = sorted(wanted - self._alive)
                     raise LockstepError(f"participants not alive after {timeout_s} s: {missing}")
                 self._cv.wait(min(left, 0.1))
 

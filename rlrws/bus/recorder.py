@@ -10,11 +10,16 @@ the delivery time (the recorder's clock when it handles the message: exactly del
 lockstep, the real arrival in realtime). The `rlrws` metadata record gives run_id, time_mode
 and utc_epoch, so t_s = time / 1e9 maps back to UTC.
 
-In lockstep the recorder is an ordinary participant (name `recorder` unless told otherwise):
-the rig lists it among the participants, and the barrier counts what it records. Control keys
-(`clock/...`, `node/...`) are recorded on arrival, at the clock's current time.
+A lockstep run can be recorded two ways. As an ordinary participant (`--lockstep`, name
+`recorder` unless told otherwise) the rig lists it among the participants and the barrier
+waits for it at every round. As an observer (`--observe`, what the rig does) it stays out of
+the barrier, so decoding and writing never slow the run down, and stamps each message's
+log_time with its envelope's `deliver_at_s`, which in lockstep is exactly when it was delivered;
+it writes in arrival order (MCAP readers order by log_time). Control keys (`clock/...`,
+`node/...`) are recorded on arrival, at the clock's current time (observer: at their
+`deliver_at_s` too).
 
-    rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep]
+    rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep|--observe]
     rlrws-record --config recorder.json      # RecorderSettings
 """
 
@@ -26,10 +31,10 @@ import logging
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from mcap.writer import CompressionType, Writer
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from rlrws.bus import keys
 from rlrws.bus.can_zenoh import CanFrameError, decode_can_frame
@@ -48,6 +53,11 @@ class RecorderSettings(BaseModel):
 
     node: NodeSettings
     out: Path
+    log_time: Literal["clock", "delivery"] = Field(
+        "clock",
+        description="log_time from the recorder's clock on handling, or from the envelope's "
+        "deliver_at_s (observing a lockstep run from outside its barrier)",
+    )
 
 
 def _j2735_decoder() -> Callable[[bytes], Any] | None:
@@ -79,6 +89,7 @@ class Recorder:
             {
                 "run_id": settings.node.bus.run_id,
                 "time_mode": settings.node.time_mode,
+                "log_time": settings.log_time,
                 "utc_epoch": self.node.clock.utc_epoch.isoformat(),
                 "time_unit": "ns of run clock seconds",
             },
@@ -129,7 +140,10 @@ class Recorder:
 
     def _on_message(self, payload: bytes, meta: Envelope) -> None:
         raw_id, json_id = self._channel_ids(meta)
-        log_ns = self._ns(self.node.clock.now_s())
+        delivered_s = (
+            meta.deliver_at_s if self.settings.log_time == "delivery" else self.node.clock.now_s()
+        )
+        log_ns = self._ns(delivered_s)
         publish_ns = self._ns(meta.created_s)
         sequence = meta.seq & 0xFFFFFFFF
         decoded = {
@@ -183,7 +197,13 @@ def _parse(argv: list[str] | None) -> RecorderSettings:
     parser.add_argument("--endpoint", action="append", help="hub endpoint, tcp/127.0.0.1:PORT")
     parser.add_argument("--out", type=Path, help="output .mcap file")
     parser.add_argument("--name", default="recorder", help="node name (lockstep participant)")
-    parser.add_argument("--lockstep", action="store_true", help="take part in lockstep")
+    role = parser.add_mutually_exclusive_group()
+    role.add_argument("--lockstep", action="store_true", help="take part in lockstep")
+    role.add_argument(
+        "--observe",
+        action="store_true",
+        help="record a lockstep run from outside its barrier (log_time = delivery time)",
+    )
     parser.add_argument("--epoch-unix-s", type=float, default=0.0, help="realtime run epoch")
     parser.add_argument("--utc-epoch", help="UTC of clock time 0 (ISO 8601)")
     args = parser.parse_args(argv)
@@ -201,7 +221,11 @@ def _parse(argv: list[str] | None) -> RecorderSettings:
         "epoch_unix_s": args.epoch_unix_s,
         "utc_epoch": args.utc_epoch,
     }
-    return RecorderSettings(node=NodeSettings.model_validate(node), out=args.out)
+    return RecorderSettings(
+        node=NodeSettings.model_validate(node),
+        out=args.out,
+        log_time="delivery" if args.observe else "clock",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
