@@ -377,10 +377,13 @@ def _write_pacing(out_dir: Path, pacing_ms: list[float]) -> None:
     (out_dir / "pacing.json").write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
 
 
-def run_rig_bench(out_root: Path) -> dict[str, float]:
+def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
     """`lockstep_realtime_factor` (single-red, processes and start-up included) and
-    `realtime_pacing_error_ms_p99` (single-red in realtime)."""
+    `realtime_pacing_error_ms_p99` (20 s of single-red in realtime). Runs go to `out_root`
+    (default out/bench-rig)."""
     from hil.scenarios import load_scenario
+
+    out_root = Path("out/bench-rig") if out_root is None else out_root
 
     scenario = load_scenario("single-red")
     start = time.monotonic()
