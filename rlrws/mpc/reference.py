@@ -12,6 +12,11 @@ sigmoid smooths the onset of braking of an early ego (cruise, then brake); for a
 stopping branch starts at its own state and a blend would only make it lag, so v_ref is the
 sharp minimum there.
 
+On red the reference also never rises above the ego's current speed: the paper's v_ref
+"gradually drops to zero", and an ego already slower than the stopping profile (it braked
+for a queue or a lead, or it is standing behind one) would otherwise be asked to speed up
+towards the bar on red, u = -20 at standstill behind a queue the warner cannot see.
+
 v_ref is a parameter of the MPC, evaluated per step along the reference trajectory (the
 ego following v_ref from its current position), so the objective stays quadratic.
 """
@@ -70,13 +75,14 @@ def reference_trajectory(
     decel = stopping_decel_mps2(x0_m, v0_mps, stop_x_m, ref_decel_mps2)
     if decel > ref_decel_mps2:  # late: the stopping branch starts at the ego's own state
         blend_mps = 0.0
+    v_top = min(v_free_mps, max(v0_mps, 0.0))
     x_ref = np.empty(n_steps)
     v_ref = np.empty(n_steps)
     x = x0_m
-    v = stop_speed_mps(x, stop_x_m, decel, v_free_mps, blend_mps)
+    v = min(v_top, stop_speed_mps(x, stop_x_m, decel, v_free_mps, blend_mps))
     for k in range(n_steps):
         x = max(x, min(x + dt_s * v, stop_x_m))
-        v = stop_speed_mps(x, stop_x_m, decel, v_free_mps, blend_mps)
+        v = min(v_top, stop_speed_mps(x, stop_x_m, decel, v_free_mps, blend_mps))
         x_ref[k] = x
         v_ref[k] = v
     return x_ref, v_ref

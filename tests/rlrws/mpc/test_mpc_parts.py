@@ -96,6 +96,13 @@ def test_late_ego_reference_starts_at_its_state_with_uniform_braking() -> None:
     assert decel[:20] == pytest.approx(np.full(20, 24.6**2 / (2 * 247.5)), rel=0.02)
 
 
+def test_red_reference_never_asks_a_slow_or_standing_ego_to_speed_up() -> None:
+    _, v_ref = reference_trajectory(-39.0, 0.0, 50, 0.2, 24.6, (-2.5, 1.0, 1.0))
+    assert np.all(v_ref == 0.0)  # standing behind a queue the warner cannot see: stay
+    _, v_ref = reference_trajectory(-150.0, 8.0, 50, 0.2, 24.6, (-2.5, 1.0, 1.0))
+    assert np.all(v_ref <= 8.0) and np.all(np.diff(v_ref) <= 1e-12)
+
+
 def test_early_ego_cruises_then_brakes_comfortably() -> None:
     _, v_ref = reference_trajectory(-480.0, 24.6, 50, 0.2, 24.6, (-2.5, 1.0, 1.0))
     assert v_ref[0] == pytest.approx(24.6, abs=1e-3)  # 480 m is far enough to cruise first
