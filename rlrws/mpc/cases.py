@@ -315,7 +315,9 @@ def plan_case(
             lead_stop_x_m = _lead_stop_x_m(
                 pred_lead_x, lead_v, sigma[-1], lead_decel_mps2, settings
             )
-    ego_stops = has_to_stop(
+    # behind a lead that has to stop for this red the ego has to stop too, also when on its
+    # own it could not reach the bar before the red ends (it would close up on the lead)
+    ego_stops = (lead_present and not lead_clears) or has_to_stop(
         red, now_s, ego_x_onset, earliest_arrival_s(x0_m, v0_mps, prm.a_max_mps2, v_cap)
     )
     if lead_present:

@@ -53,3 +53,17 @@ def test_bad_arguments_name_what_was_wrong() -> None:
 def test_command_reports_an_unknown_scenario(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["no-such-scenario"]) == 2
     assert "no-such-scenario" in capsys.readouterr().err
+
+
+def test_behind_a_slow_platoon_rlrws_warns_before_the_baseline() -> None:
+    # platoon-green-to-red: alone the ego would make the yellow; behind the 16.2 m/s platoon
+    # it cannot. The baseline only sees its own speed and warns once it has slowed down.
+    rlrws = run_mil("platoon-green-to-red", "rlrws")
+    baseline = run_mil("platoon-green-to-red", "baseline")
+    for run in (rlrws, baseline):
+        assert not run.result.red_light_violation and not run.result.collision
+    assert rlrws.result.stopped_before_bar
+    assert rlrws.result.min_time_headway_s is not None and rlrws.result.min_time_headway_s > 1.0
+    assert rlrws.result.peak_decel_mps2 < 2.0
+    first, late = rlrws.first_warning_t_s(), baseline.first_warning_t_s()
+    assert first is not None and (late is None or first < late - 2.0)

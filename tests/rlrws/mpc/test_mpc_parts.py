@@ -371,3 +371,12 @@ def test_spacing_deficit_now_is_relieved_and_fades_out() -> None:
     assert relief[0] == pytest.approx(deficit * (1 - 0.2 / 5.0))
     assert relief[1] == pytest.approx(deficit / 2) and relief[2] == relief[3] == 0.0
     assert np.all(spacing_relief_m(-260.0, 24.4, -176.8, t, prm) == 0.0)  # far enough back
+
+
+def test_ego_behind_a_lead_held_by_the_red_stops_even_if_it_could_not_reach_the_bar() -> None:
+    # red for 5 s more: from rest 34 m out the ego cannot reach the bar before it ends, but
+    # its lead, standing 28.5 m out, could: the lead has to stop, so the ego stays behind it
+    timing = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=5.0),))
+    case = _case(-34.0, 0.0, timing, lead=(-28.5, 0.0))
+    assert not case.lead_clears and case.ego_stops
+    assert np.all(case.data.v_ref_mps == 0.0)
