@@ -15,7 +15,8 @@ SolverChoice = Literal["auto", "qp", "ipopt"]
 
 class MpcWeights(BaseModel):
     """Objective weights. The paper tunes w1..w3 empirically and gives no values; these were
-    tuned on the closed-loop single-red scenario (tests/rlrws/mpc/test_closed_loop.py)."""
+    tuned on the closed-loop single-red scenario (tests/rlrws/mpc/test_mpc_warning.py) and
+    checked in SUMO on the built-in scenarios (hil.mil, docs/performance.md)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
