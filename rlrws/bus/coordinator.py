@@ -59,6 +59,15 @@ class LockstepCoordinator:
         self._died: set[str] = set()
         self._seq = 0
         self._next_s = node.clock.now_s()
+        # Per participant: its next pending event (-inf until its first ack: it is in every
+        # round until then), the counts of the last grant it took part in, and what its data
+        # subscriptions match, so a round goes only to those with something to do.
+        self._next_of: dict[str, float] = {p: -math.inf for p in self.participants}
+        self._seen: dict[str, Counts] = {p: {} for p in self.participants}
+        self._subs_of: dict[str, tuple[zenoh.KeyExpr, ...] | None] = {
+            p: None for p in self.participants
+        }
+        self._match: dict[tuple[str, str], bool] = {}
         self._status: dict[str, dict[str, object]] = {}
         session = node._session
         self._subs = [
@@ -144,39 +153,75 @@ class LockstepCoordinator:
             self._next_s = self._round(grant_t, own_sent)
             done_at = grant_t
 
+    def _check_alive(self, t_s: float) -> None:
+        """A participant that died fails the run even while it has nothing to do."""
+        if self._died & set(self.participants):
+            dead = sorted(self._died)
+            raise NodeDiedError(f"participant(s) {dead} died (liveliness gone) at grant t={t_s}")
+
     def _round(self, grant_t: float, own_sent: dict[str, int]) -> float:
         with self._cv:
+            self._check_alive(grant_t)
             self._seq += 1
             self._acks.clear()
             counts: Counts = {name: dict(sent) for name, sent in self._sent.items()}
         counts[self.node.name] = own_sent
-        grant = Grant(self._seq, grant_t, counts)
+        to = tuple(p for p in self.participants if self._needs_round(p, grant_t, counts))
+        grant = Grant(self._seq, grant_t, counts, to)
         payload = grant.to_json()
-        self.node._put_control(keys.CLOCK_GRANT, payload)
+        if to:
+            self.node._put_control(keys.CLOCK_GRANT, payload)
         self.rounds += 1
         while not self.node.process_grant(grant):
             self.node.pump(0.01)
-        acks = self._wait_acks(grant, payload)
+        acks = self._wait_acks(grant, payload) if to else []
         next_s = math.inf
         with self._cv:
             for ack in acks:
                 self._sent[ack.name] = ack.sent
-                next_s = min(next_s, ack.next_event_s, ack.sent_min_deliver_at_s)
-        return next_s
+                self._next_of[ack.name] = ack.next_event_s
+                self._seen[ack.name] = counts
+                if self._subs_of[ack.name] is None:
+                    self._subs_of[ack.name] = tuple(
+                        zenoh.KeyExpr(keys.full_key(self.node.prefix, sub))
+                        for sub in ack.subscriptions
+                    )
+                next_s = min(next_s, ack.sent_min_deliver_at_s)
+        return min(next_s, *self._next_of.values())
+
+    def _needs_round(self, name: str, t_s: float, counts: Counts) -> bool:
+        """Whether `name` has an event due by t_s or may receive a message it has not seen.
+
+        A participant left out keeps its clock and queue; since counts are cumulative, the
+        next grant it takes part in releases everything it missed, in order."""
+        if self._next_of[name] <= t_s or self._subs_of[name] is None:
+            return True
+        seen = self._seen[name]
+        for publisher, per_key in counts.items():
+            before = seen.get(publisher, {})
+            for key, n in per_key.items():
+                if n > before.get(key, 0) and self._subscribed(name, key):
+                    return True
+        return False
+
+    def _subscribed(self, name: str, key: str) -> bool:
+        hit = self._match.get((name, key))
+        if hit is None:
+            full = zenoh.KeyExpr(keys.full_key(self.node.prefix, key))
+            hit = any(full.intersects(sub) for sub in self._subs_of[name] or ())
+            self._match[(name, key)] = hit
+        return hit
 
     def _wait_acks(self, grant: Grant, payload: bytes) -> list[Ack]:
         start = time.monotonic()
         resend_at = start + self.resend_period_s
         with self._cv:
             while True:
-                if self._died & set(self.participants):
-                    dead = sorted(self._died)
-                    raise NodeDiedError(
-                        f"participant(s) {dead} died (liveliness gone) at grant t={grant.t_s}"
-                    )
-                missing = [p for p in self.participants if p not in self._acks]
+                self._check_alive(grant.t_s)
+                wanted = grant.to if grant.to is not None else self.participants
+                missing = [p for p in wanted if p not in self._acks]
                 if not missing:
-                    return [self._acks[p] for p in self.participants]
+                    return [self._acks[p] for p in wanted]
                 now = time.monotonic()
                 if now - start > self.ack_timeout_s:
                     raise AckTimeoutError(self._describe_timeout(grant, missing))

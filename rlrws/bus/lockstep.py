@@ -51,9 +51,17 @@ class Grant:
     seq: int
     t_s: float
     counts: Counts
+    to: tuple[str, ...] | None = None
+    """The participants this round is for (None: all). The others have nothing due by t_s and
+    nothing new to receive, so they sit the round out: no processing, no ack."""
+
+    def addressed_to(self, name: str) -> bool:
+        return self.to is None or name in self.to
 
     def to_json(self) -> bytes:
-        return json.dumps({"seq": self.seq, "t_s": self.t_s, "counts": self.counts}).encode()
+        to = None if self.to is None else list(self.to)
+        body = {"seq": self.seq, "t_s": self.t_s, "counts": self.counts, "to": to}
+        return json.dumps(body).encode()
 
     @classmethod
     def from_json(cls, data: bytes) -> Grant:
@@ -63,7 +71,9 @@ class Grant:
                 str(pub): {str(k): int(n) for k, n in per_key.items()}
                 for pub, per_key in raw["counts"].items()
             }
-            return cls(int(raw["seq"]), _time(raw["t_s"], "t_s"), counts)
+            to = raw.get("to")
+            names = None if to is None else tuple(str(n) for n in to)
+            return cls(int(raw["seq"]), _time(raw["t_s"], "t_s"), counts, names)
         except (ValueError, KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"malformed grant: {err!r}") from None
 
@@ -77,6 +87,8 @@ class Ack:
     sent: dict[str, int]
     next_event_s: float = math.inf
     sent_min_deliver_at_s: float = math.inf
+    subscriptions: tuple[str, ...] = ()
+    """Key suffixes (expressions) the node's data subscriptions match: who needs a round."""
 
     def to_json(self) -> bytes:
         return json.dumps(
@@ -86,6 +98,7 @@ class Ack:
                 "sent": self.sent,
                 "next_event_s": _opt_time(self.next_event_s),
                 "sent_min_deliver_at_s": _opt_time(self.sent_min_deliver_at_s),
+                "subscriptions": list(self.subscriptions),
             }
         ).encode()
 
@@ -99,6 +112,7 @@ class Ack:
                 {str(k): int(n) for k, n in raw["sent"].items()},
                 _time(raw["next_event_s"], "next_event_s"),
                 _time(raw["sent_min_deliver_at_s"], "sent_min_deliver_at_s"),
+                tuple(str(k) for k in raw.get("subscriptions", ())),
             )
         except (ValueError, KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"malformed ack: {err!r}") from None

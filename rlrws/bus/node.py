@@ -484,7 +484,14 @@ class Node:
             if self.process_grant(grant):
                 self._pending_grant = None
                 sent, earliest = self.take_sent()
-                ack = Ack(self.name, grant.seq, sent, self._queue.next_event_s(), earliest)
+                ack = Ack(
+                    self.name,
+                    grant.seq,
+                    sent,
+                    self._queue.next_event_s(),
+                    earliest,
+                    tuple(sub.suffix for sub in self._subs),
+                )
                 self._last_ack = (grant.seq, ack.to_json())
                 self._put_control(keys.clock_ack(self.name), self._last_ack[1])
 
@@ -500,6 +507,8 @@ class Node:
                 self._on_grant(item)
 
     def _on_grant(self, grant: Grant) -> None:
+        if not grant.addressed_to(self.name):
+            return
         if self._last_ack is not None and grant.seq <= self._last_ack[0]:
             if grant.seq == self._last_ack[0]:  # the coordinator did not get our ack: resend
                 self._put_control(keys.clock_ack(self.name), self._last_ack[1])
