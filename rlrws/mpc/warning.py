@@ -5,6 +5,10 @@ with the QP path (linear driver model, solver 'auto' or 'qp') or IPOPT, warm-sta
 previous plan shifted by the elapsed time. A failed solve, or any error inside it, gives a
 result flagged `ok=False` whose value is a safe fallback: the braking needed to stop before
 the bar when the ego has to stop, else the previous plan's value at this time.
+
+Besides the previous plan it remembers the lead's measured state from one warning to the next
+(the start of each prediction): the braking the lead was seen doing and its top speed, which
+the case logic uses where the PW prediction cannot know them (rlrws.mpc.cases).
 """
 
 from __future__ import annotations
