@@ -1,5 +1,7 @@
 """The MPC warning in closed loop, its two solver paths and its fallbacks."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -161,3 +163,30 @@ def test_red_slack_shows_when_the_ego_can_no_longer_stop() -> None:
     assert calm.slacks[SLACK_RED] == pytest.approx(0.0, abs=1e-6)
     assert hopeless.slacks[SLACK_RED] > 1.0
     assert hopeless.value == pytest.approx(90.0)  # full braking at the 4.5 m/s^2 bound
+
+
+def _with_lead(now_s: float, ego: VehicleState, lead_x_m: float, lead_v_mps: float):
+    pred = constant_speed_prediction(now_s, ego)
+    t = pred.dt_s * np.arange(pred.ego_x_m.shape[0])
+    return dataclasses.replace(
+        pred,
+        lead_x_m=lead_x_m + lead_v_mps * t,
+        lead_v_mps=np.full(t.shape, lead_v_mps),
+        lead_x_std_m=np.zeros(t.shape),
+    )
+
+
+def test_lead_seen_braking_between_warnings_moves_the_stop_point_back() -> None:
+    warner = MpcWarner()
+    first = warner.solve(0.0, VehicleState(0.0, -120.0, 14.0), _with_lead(
+        0.0, VehicleState(0.0, -120.0, 14.0), -80.0, 10.0), RED_LIGHT)  # fmt: skip
+    ego = VehicleState(1.0, -106.0, 14.0)
+    braked = warner.solve(1.0, ego, _with_lead(1.0, ego, -71.0, 8.0), RED_LIGHT)
+    # seen braking at 2 m/s^2 from 8 m/s: stops 16 m on, at -55 m
+    assert braked.case.stop_x_m == pytest.approx(-55.0 - 2.5 - 0.5 * 2.0 * 1.5**2)
+    assert braked.case.stop_x_m < first.case.stop_x_m
+    other = MpcWarner()
+    other.solve(0.0, VehicleState(0.0, -120.0, 14.0), _with_lead(
+        0.0, VehicleState(0.0, -120.0, 14.0), -80.0, 10.0), RED_LIGHT)  # fmt: skip
+    jumped = other.solve(1.0, ego, _with_lead(1.0, ego, -40.0, 8.0), RED_LIGHT)
+    assert jumped.case.stop_x_m > braked.case.stop_x_m  # another vehicle: no braking seen
