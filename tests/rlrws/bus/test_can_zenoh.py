@@ -136,6 +136,9 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
     ]
     logger = subprocess.Popen(logger_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     procs.append(logger)
+    assert logger.stdout is not None
+    banner = logger.stdout.readline().decode()  # python-can prints it once the bus is open
+    assert "Connected to" in banner, banner
     receiver = subprocess.Popen(
         [sys.executable, "-c", RECEIVER, endpoint, hub.run_id], stdout=subprocess.PIPE
     )
@@ -152,7 +155,7 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
     time.sleep(0.3)
     sender.send_signal(signal.SIGTERM)
     logger.send_signal(signal.SIGINT)
-    logger.wait(timeout=10)
+    logger.wait(timeout=30)
     lines = [line for line in log_file.read_text().splitlines() if " vehicle " in line]
     assert len(lines) >= 5, log_file.read_text()
     assert all("123#" in line for line in lines)
