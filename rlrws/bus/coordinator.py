@@ -68,6 +68,8 @@ class LockstepCoordinator:
             p: None for p in self.participants
         }
         self._match: dict[tuple[str, str], bool] = {}
+        self._pubs_of: dict[str, tuple[str, ...]] = {p: () for p in self.participants}
+        self._order: list[tuple[str, ...]] | None = None  # [] once a cycle was found
         self._status: dict[str, dict[str, object]] = {}
         session = node._session
         self._subs = [
@@ -136,6 +138,10 @@ class LockstepCoordinator:
         clock = self.node.clock
         if t_s < clock.now_s():
             raise ValueError(f"cannot advance to {t_s}: the run is already at {clock.now_s()}")
+        levels = self._levels()
+        if levels is not None:
+            self._sweep(t_s, levels)
+            return
         done_at, same = math.nan, 0
         while True:
             own_sent, own_earliest = self.node.take_sent()
@@ -153,26 +159,75 @@ class LockstepCoordinator:
             self._next_s = self._round(grant_t, own_sent)
             done_at = grant_t
 
+    def _sweep(self, t_s: float, levels: list[tuple[str, ...]]) -> None:
+        """One round per level, all at t_s: upstream participants finish t_s before those
+        that hear them. A node that has run every event up to t_s with all its inputs up to
+        t_s counted can only send messages due after t_s from then on, so its downstream
+        gets, in its grant, everything due by t_s: as exact as granting every event time."""
+        for level in levels:
+            own_sent, own_earliest = self.node.take_sent()
+            next_s = self._round(t_s, own_sent, among=level, local=False)
+            self._next_s = min(next_s, own_earliest)
+        own_sent, _ = self.node.take_sent()
+        self._next_s = self._round(t_s, own_sent, among=())  # the rig hears every level
+
+    def _levels(self) -> list[tuple[str, ...]] | None:
+        """The participants in dependency order (who publishes what who subscribes to), or
+        None while some have not acked yet or the dependencies have a cycle (then rounds go
+        event by event, which is exact for any topology)."""
+        if self._order is not None:
+            return self._order or None
+        if any(subs is None for subs in self._subs_of.values()):
+            return None
+        upstream = {
+            p: {
+                q
+                for q in self.participants
+                if q != p and any(self._subscribed(p, key) for key in self._pubs_of[q])
+            }
+            for p in self.participants
+        }
+        levels: list[tuple[str, ...]] = []
+        done: set[str] = set()
+        while len(done) < len(self.participants):
+            ready = tuple(p for p in self.participants if p not in done and upstream[p] <= done)
+            if not ready:
+                self._order = []  # a cycle: event by event from now on
+                return None
+            levels.append(ready)
+            done |= set(ready)
+        self._order = levels
+        return levels
+
     def _check_alive(self, t_s: float) -> None:
         """A participant that died fails the run even while it has nothing to do."""
         if self._died & set(self.participants):
             dead = sorted(self._died)
             raise NodeDiedError(f"participant(s) {dead} died (liveliness gone) at grant t={t_s}")
 
-    def _round(self, grant_t: float, own_sent: dict[str, int]) -> float:
+    def _round(
+        self,
+        grant_t: float,
+        own_sent: dict[str, int],
+        among: Sequence[str] | None = None,
+        local: bool = True,
+    ) -> float:
+        """One grant at grant_t to those of `among` (default: all) that need it; `local`: the
+        coordinator's own node runs its events up to grant_t too."""
         with self._cv:
             self._check_alive(grant_t)
             self._seq += 1
             self._acks.clear()
             counts: Counts = {name: dict(sent) for name, sent in self._sent.items()}
         counts[self.node.name] = own_sent
-        to = tuple(p for p in self.participants if self._needs_round(p, grant_t, counts))
+        candidates = self.participants if among is None else among
+        to = tuple(p for p in candidates if self._needs_round(p, grant_t, counts))
         grant = Grant(self._seq, grant_t, counts, to)
         payload = grant.to_json()
         if to:
             self.node._put_control(keys.CLOCK_GRANT, payload)
         self.rounds += 1
-        while not self.node.process_grant(grant):
+        while local and not self.node.process_grant(grant):
             self.node.pump(0.01)
         acks = self._wait_acks(grant, payload) if to else []
         next_s = math.inf
@@ -186,6 +241,7 @@ class LockstepCoordinator:
                         zenoh.KeyExpr(keys.full_key(self.node.prefix, sub))
                         for sub in ack.subscriptions
                     )
+                    self._pubs_of[ack.name] = ack.publishes
                 next_s = min(next_s, ack.sent_min_deliver_at_s)
         return min(next_s, *self._next_of.values())
 

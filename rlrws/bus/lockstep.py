@@ -89,6 +89,8 @@ class Ack:
     sent_min_deliver_at_s: float = math.inf
     subscriptions: tuple[str, ...] = ()
     """Key suffixes (expressions) the node's data subscriptions match: who needs a round."""
+    publishes: tuple[str, ...] = ()
+    """Key suffixes the node has publishers on: whom it may send to within a step."""
 
     def to_json(self) -> bytes:
         return json.dumps(
@@ -99,6 +101,7 @@ class Ack:
                 "next_event_s": _opt_time(self.next_event_s),
                 "sent_min_deliver_at_s": _opt_time(self.sent_min_deliver_at_s),
                 "subscriptions": list(self.subscriptions),
+                "publishes": list(self.publishes),
             }
         ).encode()
 
@@ -113,6 +116,7 @@ class Ack:
                 _time(raw["next_event_s"], "next_event_s"),
                 _time(raw["sent_min_deliver_at_s"], "sent_min_deliver_at_s"),
                 tuple(str(k) for k in raw.get("subscriptions", ())),
+                tuple(str(k) for k in raw.get("publishes", ())),
             )
         except (ValueError, KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"malformed ack: {err!r}") from None

@@ -211,6 +211,7 @@ class Node:
         self._state: State = "starting"
         self._session = open_session(settings.bus)
         self._subs: list[_Subscription] = []
+        self._pub_keys: list[str] = []
         self._zsubs: list[zenoh.Subscriber[None]] = []
         self._timers: list[Timer] = []
         self._queue = EventQueue()
@@ -264,6 +265,7 @@ class Node:
         """A publisher on `key_suffix`, through an emulated `link` (None: no delay, no faults)."""
         if any(c in key_suffix for c in "*$?#"):
             raise ValueError(f"cannot publish on a key expression with wildcards: {key_suffix!r}")
+        self._pub_keys.append(key_suffix)
         return Publisher(self, key_suffix, link)
 
     def _check_not_started(self, what: str) -> None:
@@ -397,6 +399,8 @@ class Node:
             self.counters["malformed"] += 1
             log.warning("%s: dropped malformed sample on %s: %s", self.name, sample.key_expr, err)
             return
+        if envelope.publisher == self.name:
+            return  # a node never hears itself (as on CAN): no zero-delay loop back into it
         self._push(("control" if keys.is_control(suffix) else "data", (sub, payload, envelope)))
 
     def _on_grant_sample(self, sample: zenoh.Sample) -> None:
@@ -491,6 +495,7 @@ class Node:
                     self._queue.next_event_s(),
                     earliest,
                     tuple(sub.suffix for sub in self._subs),
+                    tuple(dict.fromkeys(self._pub_keys)),
                 )
                 self._last_ack = (grant.seq, ack.to_json())
                 self._put_control(keys.clock_ack(self.name), self._last_ack[1])
@@ -520,7 +525,8 @@ class Node:
 
         Returns False while counted messages are still in flight (call again after `pump`).
         """
-        self.waiting_for = self._queue.release(grant.counts, [s.wants for s in self._subs])
+        others = {pub: n for pub, n in grant.counts.items() if pub != self.name}
+        self.waiting_for = self._queue.release(others, [s.wants for s in self._subs])
         self.counters["foreign"] = self._queue.foreign_dropped
         if self.waiting_for:
             return False
