@@ -171,6 +171,10 @@ class LockstepCoordinator:
         own_sent, _ = self.node.take_sent()
         self._next_s = self._round(t_s, own_sent, among=())  # the rig hears every level
 
+    def dependency_levels(self) -> list[tuple[str, ...]] | None:
+        """The sweep order in use (None: event-by-event grants)."""
+        return self._levels()
+
     def _levels(self) -> list[tuple[str, ...]] | None:
         """The participants in dependency order (who publishes what who subscribes to), or
         None while some have not acked yet or the dependencies have a cycle (then rounds go

@@ -83,6 +83,30 @@ def test_lockstep_latency_is_exact_through_a_zero_delay_relay(run: Run) -> None:
     assert [m.seq for _, m, _ in got] == list(range(38))
 
 
+def test_lockstep_sweeps_the_relay_chain_in_dependency_order(run: Run) -> None:
+    rsu, obu = run.node("rsu"), run.node("obu")
+    air = rsu.publisher("v2x/air", LinkSettings(latency_s=0.150))
+    rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
+    relay = obu.publisher("obu/v2x")
+    obu.subscribe("v2x/air", lambda payload, _meta: relay.put(payload))
+    got: list[float] = []
+    run.rig.subscribe("obu/v2x", lambda _p, meta: got.append(meta.deliver_at_s))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["obu", "rsu"])
+    coordinator.wait_ready(10)
+    truth.put(b"1", created_s=0.1)
+    coordinator.advance_to(0.1)  # first acks: subscriptions and publishers become known
+    assert coordinator.dependency_levels() == [("rsu",), ("obu",)]
+    before = coordinator.rounds
+    for k in range(2, 21):
+        truth.put(str(k).encode(), created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1)
+    coordinator.close()
+    assert coordinator.rounds - before <= 3 * 19  # two levels and the rig, per step
+    assert got == [pytest.approx(k * 0.1 + 0.150) for k in range(1, 19)]
+
+
 def test_lockstep_with_faults_is_reproducible(hub: BusSettings) -> None:
     link = LinkSettings(distribution="normal", jitter_s=0.03, loss_p=0.2, duplicate_p=0.2, seed=3)
     logs = []
