@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import signal
 import sys
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -233,6 +235,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(
     argv: Sequence[str] | None = None,
     *,
@@ -241,6 +247,8 @@ def main(
 ) -> int:
     args = build_parser().parse_args(argv)
     console = console or wide_console()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _interrupt)  # stop a run's processes, as Ctrl-C does
     try:
         return int(args.handler(args, run_fn, console))
     except CliError as exc:

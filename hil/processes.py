@@ -8,6 +8,7 @@ instead of hanging.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -15,6 +16,19 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM when the rig dies (Linux), so a killed rig
+    never leaves a run's processes waiting for grants that will not come."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:  # not Linux: the rig's own shutdown path still stops its children
+        pass
+
+
+_PR_SET_PDEATHSIG = 1
 
 
 class ProcessDied(RuntimeError):
@@ -53,7 +67,12 @@ class ManagedProcess:
         log = self.log_path.open("wb")
         env = {**os.environ, **self.env, "PYTHONUNBUFFERED": "1"}
         self._proc = subprocess.Popen(
-            self.argv, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
+            self.argv,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=env,
+            start_new_session=True,
+            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
         )
         log.close()
 
