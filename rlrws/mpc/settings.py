@@ -16,12 +16,16 @@ SolverChoice = Literal["auto", "qp", "ipopt"]
 class MpcWeights(BaseModel):
     """Objective weights. The paper tunes w1..w3 empirically and gives no values; these were
     tuned on the closed-loop single-red scenario (tests/rlrws/mpc/test_mpc_warning.py) and
-    checked in SUMO on the built-in scenarios (hil.mil, docs/performance.md)."""
+    checked in SUMO on the built-in scenarios (hil.mil, docs/performance.md). The jerk weight
+    was then raised from 0.005 to 0.5 on the full HIL runs (real processes, 0.150 s links):
+    with 0.005 the last warning before the stop spiked (single-red peak 1.28 m/s^2 against
+    the 1.25 target), with 0.5 it stays level (1.10) and every built-in scenario still passes.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     accel: float = Field(1.0, ge=0, description="w1 on a^2")
-    jerk: float = Field(0.005, ge=0, description="w2 on jerk^2")
+    jerk: float = Field(0.5, ge=0, description="w2 on jerk^2")
     speed: float = Field(10.0, ge=0, description="w3 on (v - v_ref)^2")
     terminal_speed: float = Field(1e4, gt=0, description="w_v on gamma_v^2")
     terminal_position: float = Field(1e3, gt=0, description="w_x on gamma_x^2")
