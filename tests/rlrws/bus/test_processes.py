@@ -92,12 +92,15 @@ def test_three_processes_meet_through_the_hub_and_stop_on_sigterm(
         watch.wait_for(
             lambda latest: all(_heard(latest, a, b) > 3 for a in names for b in names if a != b)
         )
-        for proc in procs:
+        hub_proc, clients = procs[0], procs[1:]
+        for proc in clients:
             proc.send_signal(signal.SIGTERM)
-        codes = [proc.wait(timeout=10) for proc in procs]
-        assert codes == [0, 0, 0], [p.stdout.read() if p.stdout else b"" for p in procs]
-        # the clients said goodbye before the hub went away
+        codes = [proc.wait(timeout=10) for proc in clients]
+        # the clients said goodbye through the hub, which is still up
         watch.wait_for(lambda latest: latest["alpha"]["state"] == "stopping", 5)
+        hub_proc.send_signal(signal.SIGTERM)
+        codes.append(hub_proc.wait(timeout=10))
+        assert codes == [0, 0, 0], [p.stdout.read() if p.stdout else b"" for p in procs]
     finally:
         watch.close()
 
