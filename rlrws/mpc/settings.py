@@ -40,7 +40,12 @@ class MpcSettings(BaseModel):
     weights: MpcWeights = MpcWeights()
     v_free_mps: float = Field(PAPER_TRAFFIC.v0_mps, gt=0, description="v_ref on green")
     ref_decel_mps2: float = Field(
-        1.0, gt=0, description="braking of the red v_ref profile when there is room for it"
+        0.6,
+        gt=0,
+        description="braking of the red v_ref profile when there is room for it; 0.6 starts "
+        "a stop from 24.6 m/s about 500 m out, where SPaT arrives, so the warning begins as "
+        "early as the paper's (before the yellow in single-green-to-red); 1.0 waited until "
+        "about 300 m",
     )
     ref_blend_mps: float = Field(
         1.0, gt=0, description="width of the sigmoid blending free-flow and stopping speed"
