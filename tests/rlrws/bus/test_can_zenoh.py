@@ -134,11 +134,14 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
         "-f",
         str(log_file),
     ]
-    logger = subprocess.Popen(logger_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    out_file = tmp_path / "logger.out"  # a file, not a pipe: a full pipe would block it
+    with out_file.open("wb") as out:
+        logger = subprocess.Popen(logger_cmd, stdout=out, stderr=subprocess.STDOUT)
     procs.append(logger)
-    assert logger.stdout is not None
-    banner = logger.stdout.readline().decode()  # python-can prints it once the bus is open
-    assert "Connected to" in banner, banner
+    deadline = time.monotonic() + 30
+    while "Connected to" not in out_file.read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)  # python-can prints it once the bus is open
+    assert "Connected to" in out_file.read_text(), out_file.read_text()
     receiver = subprocess.Popen(
         [sys.executable, "-c", RECEIVER, endpoint, hub.run_id], stdout=subprocess.PIPE
     )
@@ -164,5 +167,5 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
         logger.kill()
         logger.wait(timeout=5)
     lines = [line for line in log_file.read_text().splitlines() if " vehicle " in line]
-    assert len(lines) >= 5, log_file.read_text()
+    assert len(lines) >= 5, (log_file.read_text(), out_file.read_text())
     assert all("123#" in line for line in lines)
