@@ -32,13 +32,11 @@ f64, then the data bytes.
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import logging
 import os
 import queue
 import struct
-import threading
 import time
 from typing import Any
 
@@ -51,7 +49,6 @@ from rlrws.bus.config import DEFAULT_PORT, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
 
 log = logging.getLogger(__name__)
-SHUTDOWN_WAIT_S = 2.0
 
 _VERSION = 1
 _HEAD = struct.Struct("<BBIBd")
@@ -182,25 +179,9 @@ class ZenohCanBus(can.BusABC):
             raise can.CanOperationError(f"{self.channel_info}: send failed: {err}") from err
 
     def shutdown(self) -> None:
-        """Close the Zenoh side within SHUTDOWN_WAIT_S.
-
-        A subscriber's undeclare waits for callbacks in flight; a frame arriving during
-        shutdown has been seen to stall it. python-can's logger writes its file only after
-        `shutdown()` returns, so the close runs in a helper thread and is left to process
-        exit if it stalls, rather than losing the recording."""
         if self._is_shutdown:
             return
         super().shutdown()
-        closer = threading.Thread(target=self._close_session, name="zenoh-can-close", daemon=True)
-        closer.start()
-        closer.join(SHUTDOWN_WAIT_S)
-        if closer.is_alive():
-            log.warning(
-                "%s: Zenoh session still closing after %.0f s", self.channel_info, SHUTDOWN_WAIT_S
-            )
-
-    def _close_session(self) -> None:
-        with contextlib.suppress(zenoh.ZError):
-            self._subscriber.undeclare()
-            self._publisher.undeclare()
-            self._session.close()
+        self._subscriber.undeclare()
+        self._publisher.undeclare()
+        self._session.close()

@@ -136,7 +136,14 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
     ]
     out_file = tmp_path / "logger.out"  # a file, not a pipe: a full pipe would block it
     with out_file.open("wb") as out:
-        logger = subprocess.Popen(logger_cmd, stdout=out, stderr=subprocess.STDOUT)
+        # python-can's logger stops on KeyboardInterrupt only; a test run started in the
+        # background inherits SIGINT ignored, and Python then installs no handler for it.
+        logger = subprocess.Popen(
+            logger_cmd,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
     procs.append(logger)
     deadline = time.monotonic() + 30
     while "Connected to" not in out_file.read_text() and time.monotonic() < deadline:
@@ -158,14 +165,7 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
     time.sleep(0.3)
     sender.send_signal(signal.SIGTERM)
     logger.send_signal(signal.SIGINT)
-    try:
-        logger.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        # Seen twice in full CI runs, never alone: the logger did not end after SIGINT. Its
-        # bus's shutdown() returns within 2 s even if Zenoh's close stalls, so the file is
-        # written; what this test is about is the recording. The stuck exit is in the notes.
-        logger.kill()
-        logger.wait(timeout=5)
+    logger.wait(timeout=15)
     lines = [line for line in log_file.read_text().splitlines() if " vehicle " in line]
     assert len(lines) >= 5, (log_file.read_text(), out_file.read_text())
     assert all("123#" in line for line in lines)
