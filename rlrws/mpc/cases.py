@@ -308,8 +308,13 @@ def plan_case(
         ego_x_onset = min(
             ego_x_onset, lead_x_onset - prm.d_min_m - prm.h_min_s * max(lead_v_onset, 0.0)
         )
-        gap_min_ub = lead_x - margin - prm.d_min_m + spacing_relief_m(
-            x0_m, v0_mps, float(pred_lead_x[0]) - float(margin[0]), t_steps - now_s, prm
+        gap_min_ub = (
+            lead_x
+            - margin
+            - prm.d_min_m
+            + spacing_relief_m(
+                x0_m, v0_mps, float(pred_lead_x[0]) - float(margin[0]), t_steps - now_s, prm
+            )
         )
         if not lead_clears:
             lead_stop_x_m = _lead_stop_x_m(
