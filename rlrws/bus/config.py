@@ -101,6 +101,7 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
     _insert(config, "mode", settings.mode)
     _insert(config, "scouting/multicast/enabled", False)
     _insert(config, "scouting/gossip/enabled", False)
+    _insert(config, "scouting/delay", 0)  # nothing to scout for: a router waited 0.5 s in open
     _insert(config, "listen/endpoints", listen)
     _insert(config, "listen/exit_on_failure", True)
     _insert(config, "connect/endpoints", connect)
