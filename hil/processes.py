@@ -94,18 +94,22 @@ class ManagedProcess:
                 f"end of {self.log_path}:\n{self.log_tail()}"
             )
 
+    def terminate(self) -> None:
+        """Send SIGTERM (no wait): `stop` then waits, so a group stops all at once."""
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.send_signal(signal.SIGTERM)
+
     def stop(self, timeout_s: float = 3.0) -> int | None:
         """SIGTERM, then SIGKILL after `timeout_s`; returns the exit code."""
         if self._proc is None:
             return None
+        self.terminate()
+        deadline = time.monotonic() + timeout_s
+        while self._proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
         if self._proc.poll() is None:
-            self._proc.send_signal(signal.SIGTERM)
-            deadline = time.monotonic() + timeout_s
-            while self._proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.02)
-            if self._proc.poll() is None:
-                self._proc.kill()
-                self._proc.wait()
+            self._proc.kill()
+            self._proc.wait()
         return self._proc.returncode
 
 
@@ -123,13 +127,13 @@ class ProcessGroup:
         for proc in self.processes:
             proc.check()
 
-    def stop(self, last: str | None = None, drain_s: float = 0.0) -> dict[str, int | None]:
-        """Stop in reverse start order; `last` after the others and `drain_s` of grace (a
-        recorder still writing what was in flight)."""
+    def stop(self, last: str | None = None) -> dict[str, int | None]:
+        """Stop every process at once, then `last` (a recorder, which drains what is still
+        in flight itself before it closes its file)."""
         ordered = [p for p in reversed(self.processes) if p.name != last]
         tail = [p for p in self.processes if p.name == last]
+        for proc in ordered:
+            proc.terminate()
         codes = {p.name: p.stop() for p in ordered}
-        if tail and drain_s > 0:
-            time.sleep(drain_s)
         codes.update({p.name: p.stop() for p in tail})
         return codes

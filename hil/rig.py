@@ -134,8 +134,8 @@ class _Bus:
     realtime_thread: threading.Thread | None = None
 
     def close(self) -> dict[str, int | None]:
-        """Stop the children (the recorder last, after a moment to drain) and the hub."""
-        codes = self.processes.stop(last="recorder", drain_s=0.3)
+        """Stop the children (the recorder last: it drains what is in flight) and the hub."""
+        codes = self.processes.stop(last="recorder")
         if self.coordinator is not None:
             self.coordinator.close()
         self.node.stop()
@@ -220,6 +220,7 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
                     "--out",
                     str(out_dir / "recording.mcap"),
                     *(["--observe"] if mode == "lockstep" else []),
+                    "--raw-only",  # `rlrws-record --decode-from` adds the decoded view
                     "--epoch-unix-s",
                     str(epoch_unix_s),
                     "--utc-epoch",

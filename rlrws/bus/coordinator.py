@@ -247,7 +247,7 @@ class LockstepCoordinator:
                     )
                     self._pubs_of[ack.name] = ack.publishes
                 next_s = min(next_s, ack.sent_min_deliver_at_s)
-        return min(next_s, *self._next_of.values())
+        return min([next_s, *self._next_of.values()])  # no participants: only our own
 
     def _needs_round(self, name: str, t_s: float, counts: Counts) -> bool:
         """Whether `name` has an event due by t_s or may receive a message it has not seen.

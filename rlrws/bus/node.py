@@ -342,8 +342,12 @@ class Node:
     def stopping(self) -> bool:
         return self._stop.is_set()
 
-    def run(self) -> None:
-        """Process messages and timers until SIGTERM/SIGINT or `stop()`, then close."""
+    def run(self, linger_s: float = 0.0) -> None:
+        """Process messages and timers until SIGTERM/SIGINT or `stop()`, then close.
+
+        `linger_s` > 0 (realtime): after the stop, go on handling messages until none came for
+        that long (at most 2 s), so a recorder stopped after the others keeps what was still
+        in flight to it."""
         previous = {}
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGTERM, signal.SIGINT):
@@ -354,6 +358,8 @@ class Node:
                 self._run_lockstep()
             else:
                 self._run_realtime()
+                if linger_s > 0:
+                    self._linger(linger_s)
         finally:
             self.close()
             for sig, handler in previous.items():
@@ -476,6 +482,20 @@ class Node:
                     if timer.due_s < now_s:  # overran whole periods: skip them, do not burst
                         self.counters["timer_overruns"] = self.counters.get("timer_overruns", 0) + 1
                         timer.start_at(now_s)
+
+    def _linger(self, quiet_s: float, max_s: float = 2.0) -> None:
+        deadline = time.monotonic() + max_s
+        while time.monotonic() < deadline:
+            with self._cv:
+                if not self._inbox:
+                    self._cv.wait(quiet_s)
+                items = list(self._inbox)
+                self._inbox.clear()
+            if not items:
+                return
+            for kind, item in items:
+                if kind in ("data", "control"):
+                    self._call(*item)
 
     # ---- lockstep participant ---------------------------------------------------------
 

@@ -150,3 +150,84 @@ def test_record_command_rejects_bad_arguments(tmp_path: Path) -> None:
     ]
     proc = subprocess.run(cmd, capture_output=True, timeout=30)
     assert proc.returncode == 2 and b"not allowed" in proc.stderr
+
+
+def test_raw_only_recording_decodes_afterwards_as_live(tmp_path: Path, hub: BusSettings) -> None:
+    """`decode` off writes raw channels only; `decode_recording` adds the same decoded view a
+    live recorder writes (times to the nanosecond), and leaves nothing behind on bad input."""
+    from rlrws.bus.recorder import decode_recording
+
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
+    air = rig.publisher("v2x/air", LinkSettings(latency_s=0.150))
+    truth = rig.publisher("truth/signal")
+    spat = _spat_frame()
+    outs = {True: tmp_path / "live.mcap", False: tmp_path / "raw.mcap"}
+    recorders = [
+        Recorder(
+            RecorderSettings(
+                node=NodeSettings(name=f"rec-{live}", bus=hub.connecting()),
+                out=out,
+                log_time="delivery",
+                decode=live,
+            )
+        )
+        for live, out in outs.items()
+    ]
+    threads = [threading.Thread(target=r.run, daemon=True) for r in recorders]
+    for thread in threads:
+        thread.start()
+    coordinator = LockstepCoordinator(rig, [])
+    try:
+        coordinator.wait_ready(10, observers=[r.node.name for r in recorders])
+        for k in range(1, 6):
+            air.put(spat, created_s=k * 0.1)
+            air.put(b"\xff\x00junk", created_s=k * 0.1)
+            truth.put(json.dumps({"k": k}).encode(), created_s=k * 0.1)
+            coordinator.advance_to(k * 0.1)
+    finally:
+        for recorder in recorders:
+            recorder.stop()
+        for thread in threads:
+            thread.join(5)
+        coordinator.close()
+        rig.close()
+    raw = _read(outs[False])
+    assert raw and not any(r[0].endswith(".json") for r in raw)
+    decoded_path = tmp_path / "decoded.mcap"
+    assert decode_recording(outs[False], decoded_path) == len(raw)
+
+    def view(path: Path) -> list[tuple[str, int, int, dict[str, object]]]:
+        rows = []
+        for topic, _meta, pub, log_ns, data in _read(path):
+            if topic.endswith(".json") and "/node/" not in topic:  # data, not heartbeats
+                body = json.loads(data)
+                body.pop("created_s")
+                body.pop("deliver_at_s")
+                rows.append((topic, pub, log_ns, body))
+        return sorted(rows, key=repr)
+
+    live_view = view(outs[True])
+    assert len(live_view) == 15
+    assert {row[3]["decoder"] for row in live_view} == {"j2735", "hex", "json"}
+    assert view(decoded_path) == live_view
+    (tmp_path / "bad.mcap").write_bytes(b"not an mcap file")
+    with pytest.raises(Exception, match="[Mm]agic|mcap|MCAP"):
+        decode_recording(tmp_path / "bad.mcap", tmp_path / "never.mcap")
+    assert not list(tmp_path.glob("never.mcap*"))
+
+
+def test_record_command_decode_from_reports_bad_input(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "rlrws.bus.recorder", "--decode-from"]
+    missing = subprocess.run(
+        [*cmd, str(tmp_path / "none.mcap"), "--out", str(tmp_path / "o.mcap")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert missing.returncode == 2
+    assert "none.mcap" in missing.stderr
+    no_out = subprocess.run(
+        [*cmd, str(tmp_path / "none.mcap")], capture_output=True, text=True, timeout=60
+    )
+    assert no_out.returncode == 2 and "--out" in no_out.stderr
+    assert not (tmp_path / "o.mcap").exists()
