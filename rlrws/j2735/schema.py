@@ -8,7 +8,12 @@ UPER field of 16 bits holds 65535 even when the type stops at 36111).
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
+import marshal
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +52,40 @@ MAX_FRAME_BYTES = 8192
 @functools.cache
 def spec() -> Any:
     """The compiled UPER specification (compiled on first use, then shared)."""
-    return asn1tools.compile_files(str(SCHEMA_PATH), "uper")
+    return asn1tools.compile_dict(_parsed_module(), "uper")
+
+
+def cache_dir() -> Path:
+    """Where parsed schemas are kept: $RLRWS_CACHE_DIR, else the user's cache directory."""
+    if env := os.environ.get("RLRWS_CACHE_DIR"):
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rlrws"
+
+
+def _parsed_module() -> dict[str, Any]:
+    """The parsed ASN.1 module, from the cache when this exact text was parsed before.
+
+    Parsing (pyparsing) is 0.2 to 0.9 s of every process's start-up, compiling the parsed
+    form 15 ms. The cache is keyed by the module text and the asn1tools and Python versions
+    and holds plain data (marshal); an unreadable or corrupt entry is parsed anew and an
+    unwritable cache only costs the parse.
+    """
+    text = SCHEMA_PATH.read_bytes()
+    tag = f"{asn1tools.__version__} {sys.version}".encode()
+    path = cache_dir() / f"j2735-{hashlib.sha256(text + tag).hexdigest()[:20]}.marshal"
+    try:
+        parsed = marshal.loads(path.read_bytes())
+        if isinstance(parsed, dict):
+            return parsed
+    except (OSError, ValueError, EOFError, TypeError):
+        pass
+    parsed = asn1tools.parse_string(text.decode())
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part = path.with_name(f"{path.name}.{os.getpid()}.part")
+        part.write_bytes(marshal.dumps(parsed))
+        part.replace(path)  # atomic: a concurrent reader sees all of it or nothing
+    return parsed
 
 
 def decode_type(type_name: str, data: bytes) -> Any:
