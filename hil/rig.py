@@ -170,7 +170,7 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
     )
     node = Node(rig_settings)
     inbox = _WarningInbox()
-    node.subscribe(WARNING_KEY, inbox.on_warning)
+    node.subscribe(WARNING_KEY, inbox.on_warning, sends=False)
     pub_signal = node.publisher("truth/signal")
     pub_vehicles = node.publisher("truth/vehicles")
 
@@ -314,7 +314,7 @@ def run_scenario(
                         else:
                             bus.publish_truth(truth)
                             assert bus.coordinator is not None
-                            bus.coordinator.advance_to(truth.t_s)
+                            bus.coordinator.advance_to(truth.t_s, sync=False)
                         if k % 10 == 0:
                             bus.processes.check()
                     shown = bus.inbox.shown() if bus is not None else None
@@ -332,6 +332,9 @@ def run_scenario(
                             break  # the ego has left the network
                         continue
                     world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
+            if bus is not None and bus.coordinator is not None:
+                # the participants finish the last step too (counters, recording)
+                bus.coordinator.advance_to(bus.node.clock.now_s(), sync=True)
         except (ProcessDied, LockstepError, ConnectionError) as err:
             error = f"{type(err).__name__}: {err}"
         finally:

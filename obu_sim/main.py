@@ -67,7 +67,7 @@ def build(settings: ObuSettings) -> Node:
     def on_status(now_s: float) -> None:
         node.status("ok" if obu.live(now_s) else "degraded", **obu.counters)
 
-    node.subscribe(keys.TRUTH_VEHICLES, on_truth)
+    node.subscribe(keys.TRUTH_VEHICLES, on_truth, sends=False)
     node.subscribe(keys.V2X_AIR, on_air)
     node.timer(settings.gnss_period_s, on_gnss)
     node.timer(settings.bsm_period_s, on_bsm)

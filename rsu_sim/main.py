@@ -40,7 +40,7 @@ def build(settings: RsuSettings) -> Node:
         rsu.counters["map.sent"] += 1
         node.status("ok" if rsu.truth_fresh(now_s) else "degraded", **rsu.counters)
 
-    node.subscribe(keys.TRUTH_SIGNAL, on_truth)
+    node.subscribe(keys.TRUTH_SIGNAL, on_truth, sends=False)  # SPaT goes out on its timer
     node.timer(settings.spat_period_s, on_spat)
     node.timer(settings.map_period_s, on_map)
     return node

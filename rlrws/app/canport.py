@@ -61,7 +61,7 @@ class BusKeyPort:
                 return
             on_frame(msg, node.clock.now_s())
 
-        node.subscribe(key, on_sample)
+        node.subscribe(key, on_sample, sends=False)  # frames only update the shell
 
     def send(self, msg: can.Message, now_s: float) -> None:
         self._pub.put(encode_can_frame(msg), created_s=now_s)
@@ -80,7 +80,7 @@ class PythonCanPort:
             while (msg := self._bus.recv(0.0)) is not None:
                 on_frame(msg, now_s)
 
-        node.timer(settings.poll_period_s, poll)
+        node.timer(settings.poll_period_s, poll, sends=False)
 
     def send(self, msg: can.Message, now_s: float) -> None:
         self._bus.send(msg)

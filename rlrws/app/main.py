@@ -20,7 +20,7 @@ from rlrws.app.config import EXIT_CONFIG, settings_from_argv
 from rlrws.app.output import cluster_frame, warning_json
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
-from rlrws.bus import Node, dbc, keys
+from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.core.types import WarningStatus
 from rlrws.core.warner import Warner
 
@@ -76,9 +76,17 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
         state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
         node.status(state, **shell.counters)
 
-    node.subscribe(keys.OBU_V2X, lambda payload, _m: shell.on_v2x(payload, clock.now_s()))
-    node.subscribe(keys.OBU_GNSS, lambda payload, _m: shell.on_gnss(payload, clock.now_s()))
-    node.timer(settings.predict_period_s, shell.predict)
+    # Inputs and the prediction only update the shell; the warning timer is the one output.
+    # Declared so, the warner is quiet between warnings and lockstep runs it alongside SUMO.
+    def on_v2x(payload: bytes, _meta: Envelope) -> None:
+        shell.on_v2x(payload, clock.now_s())
+
+    def on_gnss(payload: bytes, _meta: Envelope) -> None:
+        shell.on_gnss(payload, clock.now_s())
+
+    node.subscribe(keys.OBU_V2X, on_v2x, sends=False)
+    node.subscribe(keys.OBU_GNSS, on_gnss, sends=False)
+    node.timer(settings.predict_period_s, shell.predict, sends=False)
     node.timer(settings.warn_period_s, on_warn)
     return node, port
 

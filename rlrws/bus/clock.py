@@ -100,6 +100,9 @@ class Timer:
     handler: Callable[[float], None]
     phase_s: float = 0.0
     k: int = field(default=0)
+    sends: bool = True
+    """False: the handler never publishes (lockstep then knows the node is silent until its
+    next sending timer; publishing anyway is refused)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.period_s) and self.period_s > 0):

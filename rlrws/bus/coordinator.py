@@ -1,11 +1,27 @@
-"""The rig's side of lockstep: grants simulated time and waits for every participant.
+"""The rig's side of lockstep: grants simulated time to the participants, exactly.
 
-`advance_to(T)` runs rounds: each grants t = min(T, earliest pending event of the run) with the
-sent counts of every participant, runs the rig's own due events (so the rig reads what was
-delivered to it, e.g. warnings, at their exact times), and waits for all acks. An event can only
-cause events at or after its own time, so granting the run's earliest event time never lets a
-node pass a time at which a message could still arrive for it. Rounds at the same time repeat
-(superdense time) while a hop relays with zero delay; it ends with a round at exactly T.
+Until every participant has acked once (and whenever the zero-delay links form a cycle) rounds
+go event by event: each grants t = min(T, earliest pending event of the run) to all with the
+sent counts of every participant and waits for all acks. An event can only cause events at or
+after its own time, so this never lets a node pass a time at which a message could still
+arrive for it. Rounds at the same time repeat (superdense time) while a hop relays with zero
+delay.
+
+Once the graph is known the coordinator runs the participants as a pipeline (conservative
+parallel simulation with lookahead). Each participant q may be granted any t up to the bound
+of each of its upstream participants u, the time up to which every message u will ever send
+to q has been counted:
+
+- u acked time d_u: what it sends from then on is created after d_u, so it arrives after
+  d_u + delay(u->q), the least delay of u's links to q;
+- u is quiet (no message handler publishes) and its next sending timer is due at n_u: it sends
+  nothing created before n_u, so nothing from it arrives before n_u + delay(u->q);
+- the rig itself: after `advance_to(T)` it publishes only messages created after T.
+
+Grants go out without waiting for the acks, so the RSU, the OBU and the warner work at the
+same time as each other and as SUMO; `advance_to(T)` waits only until the rig's own inputs up to
+T are complete (the warner is quiet between its warnings, so the rig waits for it once per
+warning period), or, with `sync`, until every participant has finished T.
 """
 
 from __future__ import annotations
@@ -23,6 +39,8 @@ from rlrws.bus.lockstep import Ack, Counts, Grant, LockstepError
 from rlrws.bus.node import Node
 
 MAX_ROUNDS_PER_INSTANT = 10_000
+EPS_S = 1e-9
+"""Times closer than this count as equal (a bound that excludes its end is moved in by it)."""
 
 
 class NodeDiedError(LockstepError):
@@ -42,6 +60,7 @@ class LockstepCoordinator:
         participants: Sequence[str],
         ack_timeout_s: float = 10.0,
         resend_period_s: float = 1.0,
+        max_lag_s: float = 2.0,
     ) -> None:
         if not node.lockstep:
             raise ValueError("the coordinator's node must have time_mode='lockstep'")
@@ -51,7 +70,10 @@ class LockstepCoordinator:
         self.participants = tuple(keys.check_name(p) for p in participants)
         self.ack_timeout_s = ack_timeout_s
         self.resend_period_s = resend_period_s
+        self.max_lag_s = max_lag_s
+        """How far (simulated) a participant may fall behind the rig before the rig waits."""
         self.rounds = 0
+        """Grant messages sent (a round to several participants counts once)."""
         self._cv = threading.Condition()
         self._acks: dict[str, Ack] = {}
         self._sent: dict[str, dict[str, int]] = {p: {} for p in self.participants}
@@ -68,9 +90,21 @@ class LockstepCoordinator:
             p: None for p in self.participants
         }
         self._match: dict[tuple[str, str], bool] = {}
-        self._pubs_of: dict[str, tuple[str, ...]] = {p: () for p in self.participants}
-        self._order: list[tuple[str, ...]] | None = None  # [] once a cycle was found
+        self._pubs_of: dict[str, dict[str, float]] = {p: {} for p in self.participants}
         self._status: dict[str, dict[str, object]] = {}
+        # The pipeline: the upstream links of each participant, what it has finished, what it
+        # was granted, its next sending time if it is quiet, and the grants still unacked.
+        self._graph: dict[str, dict[str, float]] | None = None  # {} once a cycle was found
+        self._done_s: dict[str, float] = {p: -math.inf for p in self.participants}
+        self._granted_s: dict[str, float] = {p: -math.inf for p in self.participants}
+        self._quiet_until: dict[str, float] = {p: -math.inf for p in self.participants}
+        self._outstanding: dict[str, dict[int, tuple[float, bytes]]] = {
+            p: {} for p in self.participants
+        }
+        self._order: tuple[str, ...] = ()  # participants, upstream before downstream
+        self._inbox: list[Ack] = []
+        self._rig_bound_s = -math.inf
+        self._resent_at = 0.0
         session = node._session
         self._subs = [
             session.declare_subscriber(
@@ -95,8 +129,8 @@ class LockstepCoordinator:
             self.node.counters["malformed"] += 1
             return
         with self._cv:
-            if ack.name in self._sent and ack.seq == self._seq:
-                self._acks[ack.name] = ack
+            if ack.name in self._sent:
+                self._inbox.append(ack)
                 self._cv.notify_all()
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
@@ -133,15 +167,31 @@ class LockstepCoordinator:
                     raise LockstepError(f"participants not alive after {timeout_s} s: {missing}")
                 self._cv.wait(min(left, 0.1))
 
-    def advance_to(self, t_s: float) -> None:
-        """Run the whole system up to simulated time `t_s` (inclusive), exactly."""
+    def advance_to(self, t_s: float, sync: bool = True) -> None:
+        """Run the system up to simulated time `t_s` (inclusive), exactly.
+
+        On return the rig's node has run every message delivered to it up to t_s. With
+        `sync` every participant has also finished t_s; without, participants the rig does
+        not hear from by t_s may still be working on it (they get their grants as their
+        inputs complete, here or in a later call). Afterwards the caller publishes only
+        messages created after t_s.
+        """
         clock = self.node.clock
         if t_s < clock.now_s():
             raise ValueError(f"cannot advance to {t_s}: the run is already at {clock.now_s()}")
-        levels = self._levels()
-        if levels is not None:
-            self._sweep(t_s, levels)
-            return
+        graph = self._dependencies()
+        if graph is None:
+            self._event_by_event(t_s)
+        else:
+            self._pipeline(t_s, graph, sync)
+
+    def dependency_graph(self) -> dict[str, dict[str, float]] | None:
+        """Upstream participants of each participant with the least link delay from each
+        (None: not known yet, or a zero-delay cycle: rounds go event by event)."""
+        return self._dependencies()
+
+    def _event_by_event(self, t_s: float) -> None:
+        clock = self.node.clock
         done_at, same = math.nan, 0
         while True:
             own_sent, own_earliest = self.node.take_sent()
@@ -159,49 +209,149 @@ class LockstepCoordinator:
             self._next_s = self._round(grant_t, own_sent)
             done_at = grant_t
 
-    def _sweep(self, t_s: float, levels: list[tuple[str, ...]]) -> None:
-        """One round per level, all at t_s: upstream participants finish t_s before those
-        that hear them. A node that has run every event up to t_s with all its inputs up to
-        t_s counted can only send messages due after t_s from then on, so its downstream
-        gets, in its grant, everything due by t_s: as exact as granting every event time."""
-        for level in levels:
-            own_sent, own_earliest = self.node.take_sent()
-            next_s = self._round(t_s, own_sent, among=level, local=False)
-            self._next_s = min(next_s, own_earliest)
+    # ---- the pipeline ---------------------------------------------------------------------
+
+    def _pipeline(self, t_s: float, graph: dict[str, dict[str, float]], sync: bool) -> None:
+        """Grant every participant as far as its upstream bounds allow (never beyond t_s),
+        waiting for acks only until the rig's own inputs up to t_s are complete (and, with
+        `sync`, every participant has finished t_s)."""
+        self._rig_bound_s = t_s
+        own_upstream = self._upstream_of_rig()
+        start = time.monotonic()
+        while True:
+            with self._cv:
+                self._check_alive(t_s)
+                acks, self._inbox = self._inbox, []
+            progressed = self._take_acks(acks)
+            progressed |= self._issue_grants(t_s, graph)
+            rig_ready = all(self._bound(u, d) >= t_s for u, d in own_upstream.items())
+            lag_ok = all(done >= t_s - self.max_lag_s for done in self._done_s.values())
+            if rig_ready and lag_ok and (not sync or self._all_done(t_s)):
+                break
+            if progressed:
+                start = time.monotonic()
+            self._wait_for_acks(start, t_s)
         own_sent, _ = self.node.take_sent()
-        self._next_s = self._round(t_s, own_sent, among=())  # the rig hears every level
+        counts = self._counts(own_sent)
+        grant = Grant(self._seq, t_s, counts, ())
+        while not self.node.process_grant(grant):
+            self.node.pump(0.01)
 
-    def dependency_levels(self) -> list[tuple[str, ...]] | None:
-        """The sweep order in use (None: event-by-event grants)."""
-        return self._levels()
+    def _take_acks(self, acks: list[Ack]) -> bool:
+        progressed = False
+        for ack in acks:
+            pending = self._outstanding[ack.name]
+            if ack.seq not in pending:
+                continue  # a repeat of an ack already taken
+            t_s, _payload = pending[ack.seq]
+            for seq in [s for s in pending if s <= ack.seq]:
+                del pending[seq]  # the node skipped to the newest grant it had
+            self._done_s[ack.name] = max(self._done_s[ack.name], t_s)
+            self._sent[ack.name] = ack.sent
+            self._next_of[ack.name] = ack.next_event_s
+            self._quiet_until[ack.name] = ack.next_send_s if ack.quiet else -math.inf
+            progressed = True
+        return progressed
 
-    def _levels(self) -> list[tuple[str, ...]] | None:
-        """The participants in dependency order (who publishes what who subscribes to), or
-        None while some have not acked yet or the dependencies have a cycle (then rounds go
-        event by event, which is exact for any topology)."""
-        if self._order is not None:
-            return self._order or None
+    def _issue_grants(self, t_s: float, graph: dict[str, dict[str, float]]) -> bool:
+        """Grant each participant the furthest time its inputs are complete for; one that
+        has nothing due and nothing new to hear by then is done there without a message."""
+        progressed = False
+        for name in self._order:
+            bound = min([t_s, *(self._bound(u, d) for u, d in graph[name].items())])
+            if bound <= self._granted_s[name] + EPS_S:
+                continue
+            own_sent, _ = self.node.take_sent()
+            counts = self._counts(own_sent)
+            idle = not self._outstanding[name] and not self._needs_round(name, bound, counts)
+            self._granted_s[name] = bound
+            progressed = True
+            if idle:
+                self._done_s[name] = bound
+                continue
+            self._seq += 1
+            grant = Grant(self._seq, bound, counts, (name,))
+            payload = grant.to_json()
+            self._outstanding[name][self._seq] = (bound, payload)
+            self._seen[name] = counts
+            self.node._put_control(keys.CLOCK_GRANT, payload)
+            self.rounds += 1
+        return progressed
+
+    def _bound(self, upstream: str, delay_s: float) -> float:
+        """Up to when everything `upstream` will send (with at least `delay_s`) is counted."""
+        if upstream == self.node.name:
+            return self._rig_bound_s + delay_s
+        done = self._done_s[upstream] + delay_s
+        quiet = self._quiet_until[upstream] + delay_s - EPS_S
+        return max(done, quiet)
+
+    def _all_done(self, t_s: float) -> bool:
+        return all(done >= t_s for done in self._done_s.values())
+
+    def _wait_for_acks(self, since: float, t_s: float) -> None:
+        with self._cv:
+            if self._inbox or self._died:
+                return
+            now = time.monotonic()
+            if now - since > self.ack_timeout_s:
+                late = [p for p in self.participants if self._outstanding[p]]
+                raise AckTimeoutError(self._describe_timeout(self._seq, t_s, late))
+            self._cv.wait(min(self.resend_period_s, 0.1))
+            now = time.monotonic()
+            if self._inbox or min(now - since, now - self._resent_at) < self.resend_period_s:
+                return
+            self._resent_at = now  # a node may have missed its grant (e.g. just subscribed)
+            for pending in self._outstanding.values():
+                if pending:
+                    self.node._put_control(keys.CLOCK_GRANT, pending[max(pending)][1])
+
+    def _counts(self, own_sent: dict[str, int]) -> Counts:
+        with self._cv:
+            counts: Counts = {name: dict(sent) for name, sent in self._sent.items()}
+        counts[self.node.name] = own_sent
+        return counts
+
+    def _upstream_of_rig(self) -> dict[str, float]:
+        """The participants the rig's node hears, with their least link delay to it."""
+        return {
+            p: min(d for key, d in self._pubs_of[p].items() if self.node.subscribed_to(key))
+            for p in self.participants
+            if any(self.node.subscribed_to(key) for key in self._pubs_of[p])
+        }
+
+    def _dependencies(self) -> dict[str, dict[str, float]] | None:
+        """Who hears whom (upstream -> least link delay), or None while some participant
+        has not acked yet or the zero-delay links have a cycle (event by event then)."""
+        if self._graph is not None:
+            return self._graph or None
         if any(subs is None for subs in self._subs_of.values()):
             return None
-        upstream = {
-            p: {
-                q
-                for q in self.participants
-                if q != p and any(self._subscribed(p, key) for key in self._pubs_of[q])
-            }
-            for p in self.participants
-        }
-        levels: list[tuple[str, ...]] = []
-        done: set[str] = set()
-        while len(done) < len(self.participants):
-            ready = tuple(p for p in self.participants if p not in done and upstream[p] <= done)
+        graph: dict[str, dict[str, float]] = {}
+        for p in self.participants:
+            upstream = {self.node.name: 0.0}
+            for q in self.participants:
+                delays = [d for key, d in self._pubs_of[q].items() if self._subscribed(p, key)]
+                if q != p and delays:
+                    upstream[q] = min(delays)
+            graph[p] = upstream
+        order: list[str] = []
+        while len(order) < len(graph):
+            ready = [
+                p
+                for p in self.participants
+                if p not in order
+                and all(u in order or d > 0 for u, d in graph[p].items() if u != self.node.name)
+            ]
             if not ready:
-                self._order = []  # a cycle: event by event from now on
+                self._graph = {}  # a zero-delay cycle
                 return None
-            levels.append(ready)
-            done |= set(ready)
-        self._order = levels
-        return levels
+            order += ready
+        self._order = tuple(order)
+        for p in self.participants:  # the event-by-event rounds so far have finished here
+            self._done_s[p] = self._granted_s[p] = self.node.clock.now_s()
+        self._graph = graph
+        return graph
 
     def _check_alive(self, t_s: float) -> None:
         """A participant that died fails the run even while it has nothing to do."""
@@ -209,44 +359,36 @@ class LockstepCoordinator:
             dead = sorted(self._died)
             raise NodeDiedError(f"participant(s) {dead} died (liveliness gone) at grant t={t_s}")
 
-    def _round(
-        self,
-        grant_t: float,
-        own_sent: dict[str, int],
-        among: Sequence[str] | None = None,
-        local: bool = True,
-    ) -> float:
-        """One grant at grant_t to those of `among` (default: all) that need it; `local`: the
-        coordinator's own node runs its events up to grant_t too."""
+    # ---- event-by-event rounds ------------------------------------------------------------
+
+    def _round(self, grant_t: float, own_sent: dict[str, int]) -> float:
+        """One grant at grant_t to those that need it; the coordinator's own node runs its
+        events up to grant_t too. Returns the next event time of the run."""
         with self._cv:
             self._check_alive(grant_t)
             self._seq += 1
-            self._acks.clear()
-            counts: Counts = {name: dict(sent) for name, sent in self._sent.items()}
-        counts[self.node.name] = own_sent
-        candidates = self.participants if among is None else among
-        to = tuple(p for p in candidates if self._needs_round(p, grant_t, counts))
+        counts = self._counts(own_sent)
+        to = tuple(p for p in self.participants if self._needs_round(p, grant_t, counts))
         grant = Grant(self._seq, grant_t, counts, to)
         payload = grant.to_json()
         if to:
             self.node._put_control(keys.CLOCK_GRANT, payload)
-        self.rounds += 1
-        while local and not self.node.process_grant(grant):
+            self.rounds += 1
+        while not self.node.process_grant(grant):
             self.node.pump(0.01)
         acks = self._wait_acks(grant, payload) if to else []
         next_s = math.inf
-        with self._cv:
-            for ack in acks:
-                self._sent[ack.name] = ack.sent
-                self._next_of[ack.name] = ack.next_event_s
-                self._seen[ack.name] = counts
-                if self._subs_of[ack.name] is None:
-                    self._subs_of[ack.name] = tuple(
-                        zenoh.KeyExpr(keys.full_key(self.node.prefix, sub))
-                        for sub in ack.subscriptions
-                    )
-                    self._pubs_of[ack.name] = ack.publishes
-                next_s = min(next_s, ack.sent_min_deliver_at_s)
+        for ack in acks:
+            self._sent[ack.name] = ack.sent
+            self._next_of[ack.name] = ack.next_event_s
+            self._quiet_until[ack.name] = ack.next_send_s if ack.quiet else -math.inf
+            self._seen[ack.name] = counts
+            if self._subs_of[ack.name] is None:
+                self._subs_of[ack.name] = tuple(
+                    zenoh.KeyExpr(keys.full_key(self.node.prefix, sub)) for sub in ack.subscriptions
+                )
+                self._pubs_of[ack.name] = ack.publishes
+            next_s = min(next_s, ack.sent_min_deliver_at_s)
         return min([next_s, *self._next_of.values()])  # no participants: only our own
 
     def _needs_round(self, name: str, t_s: float, counts: Counts) -> bool:
@@ -275,22 +417,28 @@ class LockstepCoordinator:
     def _wait_acks(self, grant: Grant, payload: bytes) -> list[Ack]:
         start = time.monotonic()
         resend_at = start + self.resend_period_s
+        wanted = grant.to if grant.to is not None else self.participants
         with self._cv:
             while True:
                 self._check_alive(grant.t_s)
-                wanted = grant.to if grant.to is not None else self.participants
+                for ack in self._inbox:
+                    if ack.seq == grant.seq:
+                        self._acks[ack.name] = ack
+                self._inbox.clear()
                 missing = [p for p in wanted if p not in self._acks]
                 if not missing:
-                    return [self._acks[p] for p in wanted]
+                    acks = [self._acks[p] for p in wanted]
+                    self._acks.clear()
+                    return acks
                 now = time.monotonic()
                 if now - start > self.ack_timeout_s:
-                    raise AckTimeoutError(self._describe_timeout(grant, missing))
+                    raise AckTimeoutError(self._describe_timeout(grant.seq, grant.t_s, missing))
                 if now >= resend_at:
                     self.node._put_control(keys.CLOCK_GRANT, payload)
                     resend_at = now + self.resend_period_s
                 self._cv.wait(min(resend_at - now, 0.1))
 
-    def _describe_timeout(self, grant: Grant, missing: list[str]) -> str:
+    def _describe_timeout(self, seq: int, t_s: float, missing: list[str]) -> str:
         parts = []
         for name in missing:
             status = self._status.get(name)
@@ -299,7 +447,7 @@ class LockstepCoordinator:
             state = status.get("state") if status else "no status seen"
             parts.append(f"{name} ({alive}, state {state}, waiting for {waiting})")
         return (
-            f"no ack within {self.ack_timeout_s} s for grant #{grant.seq} t={grant.t_s}"
+            f"no ack within {self.ack_timeout_s} s for grant #{seq} t={t_s}"
             f" from: {'; '.join(parts)}"
         )
 

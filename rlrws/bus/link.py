@@ -50,6 +50,17 @@ class LinkSettings(BaseModel):
             raise ValueError("reorder_p > 0 needs reorder_delay_s > 0 to reorder anything")
         return self
 
+    @property
+    def min_delay_s(self) -> float:
+        """The least delay any delivery can have: what lockstep may look ahead by."""
+        match self.distribution:
+            case "normal":
+                return 0.0  # unbounded below, clipped at zero
+            case "uniform":
+                return max(0.0, self.latency_s - self.jitter_s)
+            case _:
+                return self.latency_s
+
 
 class LinkEmulator:
     """Turns one emitted message into zero or more (payload, deliver_at_s) deliveries."""

@@ -44,6 +44,13 @@ def _time(value: Any, what: str) -> float:
     return float(value)
 
 
+def _delay(value: Any, what: str) -> float:
+    delay = _time(value, what)
+    if not 0 <= delay < math.inf:
+        raise ValueError(f"{what} must be a delay >= 0, got {value!r}")
+    return delay
+
+
 @dataclass(frozen=True, slots=True)
 class Grant:
     """ "Advance to t_s": `seq` numbers grants; `counts[publisher][key]` = messages sent so far."""
@@ -89,8 +96,14 @@ class Ack:
     sent_min_deliver_at_s: float = math.inf
     subscriptions: tuple[str, ...] = ()
     """Key suffixes (expressions) the node's data subscriptions match: who needs a round."""
-    publishes: tuple[str, ...] = ()
-    """Key suffixes the node has publishers on: whom it may send to within a step."""
+    publishes: dict[str, float] = field(default_factory=dict)
+    """Key suffix of each publisher -> the least delay of its link: whom the node may send
+    to, and how far ahead of the node's own time that can arrive."""
+    next_send_s: float = math.inf
+    """The next time a timer that may publish is due."""
+    quiet: bool = False
+    """True if no message handler of the node publishes: then it sends nothing before
+    `next_send_s`, whatever it receives."""
 
     def to_json(self) -> bytes:
         return json.dumps(
@@ -101,7 +114,9 @@ class Ack:
                 "next_event_s": _opt_time(self.next_event_s),
                 "sent_min_deliver_at_s": _opt_time(self.sent_min_deliver_at_s),
                 "subscriptions": list(self.subscriptions),
-                "publishes": list(self.publishes),
+                "publishes": self.publishes,
+                "next_send_s": _opt_time(self.next_send_s),
+                "quiet": self.quiet,
             }
         ).encode()
 
@@ -116,7 +131,12 @@ class Ack:
                 _time(raw["next_event_s"], "next_event_s"),
                 _time(raw["sent_min_deliver_at_s"], "sent_min_deliver_at_s"),
                 tuple(str(k) for k in raw.get("subscriptions", ())),
-                tuple(str(k) for k in raw.get("publishes", ())),
+                {
+                    str(k): _delay(d, f"publishes[{k!r}]")
+                    for k, d in raw.get("publishes", {}).items()
+                },
+                _time(raw.get("next_send_s"), "next_send_s"),
+                bool(raw.get("quiet", False)),
             )
         except (ValueError, KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"malformed ack: {err!r}") from None

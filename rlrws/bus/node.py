@@ -75,9 +75,10 @@ class NodeSettings(BaseModel):
 
 
 class _Subscription:
-    def __init__(self, index: int, suffix: str, full: str, handler: Handler) -> None:
+    def __init__(self, index: int, suffix: str, full: str, handler: Handler, sends: bool) -> None:
         self.index = index
         self.suffix = suffix
+        self.sends = sends
         try:
             self.key_expr = zenoh.KeyExpr(full)
         except zenoh.ZError as err:
@@ -113,6 +114,7 @@ class Publisher:
             express=True,
         )
         self.link = LinkEmulator(link, f"{node.name}/{suffix}") if link is not None else None
+        self.min_delay_s = link.min_delay_s if link is not None else 0.0
         self._seq = itertools.count()
 
     def put(self, payload: bytes, created_s: float | None = None) -> int:
@@ -211,7 +213,8 @@ class Node:
         self._state: State = "starting"
         self._session = open_session(settings.bus)
         self._subs: list[_Subscription] = []
-        self._pub_keys: list[str] = []
+        self._pub_delays: dict[str, float] = {}
+        self._may_send = True  # False while a handler declared sends=False runs
         self._zsubs: list[zenoh.Subscriber[None]] = []
         self._timers: list[Timer] = []
         self._queue = EventQueue()
@@ -236,15 +239,18 @@ class Node:
 
     # ---- declaration -------------------------------------------------------------------
 
-    def subscribe(self, key_suffix: str, handler: Handler) -> None:
+    def subscribe(self, key_suffix: str, handler: Handler, sends: bool = True) -> None:
         """Call `handler(payload, envelope)` for every message on keys matching `key_suffix`.
 
         Wildcards (`*`, `**`) are allowed. Control keys (`clock/...`, `node/...`) are handed
-        over on arrival in both modes; they are not part of the lockstep barrier.
+        over on arrival in both modes; they are not part of the lockstep barrier. `sends`
+        False promises the handler never publishes (it only updates state): a node whose
+        handlers are all like that is silent between its sending timers, which lets lockstep
+        run it concurrently with the rig. A publish from such a handler is refused.
         """
         self._check_not_started("subscribe")
         sub = _Subscription(
-            len(self._subs), key_suffix, keys.full_key(self.prefix, key_suffix), handler
+            len(self._subs), key_suffix, keys.full_key(self.prefix, key_suffix), handler, sends
         )
         self._subs.append(sub)
         self._zsubs.append(
@@ -253,20 +259,29 @@ class Node:
             )
         )
 
-    def timer(self, period_s: float, handler: TimerHandler, phase_s: float = 0.0) -> None:
-        """Call `handler(now_s)` at phase_s + k * period_s on the node's clock."""
+    def timer(
+        self, period_s: float, handler: TimerHandler, phase_s: float = 0.0, sends: bool = True
+    ) -> None:
+        """Call `handler(now_s)` at phase_s + k * period_s on the node's clock (`sends`: as
+        for `subscribe`)."""
         self._check_not_started("timer")
-        timer = Timer(period_s, handler, phase_s)
+        timer = Timer(period_s, handler, phase_s, sends=sends)
         self._timers.append(timer)
         if self.lockstep:
             self._queue.add_timer(timer)
+
+    def subscribed_to(self, key_suffix: str) -> bool:
+        """Whether one of this node's subscriptions matches the key `key_suffix`."""
+        return any(sub.wants(key_suffix) for sub in self._subs)
 
     def publisher(self, key_suffix: str, link: LinkSettings | None = None) -> Publisher:
         """A publisher on `key_suffix`, through an emulated `link` (None: no delay, no faults)."""
         if any(c in key_suffix for c in "*$?#"):
             raise ValueError(f"cannot publish on a key expression with wildcards: {key_suffix!r}")
-        self._pub_keys.append(key_suffix)
-        return Publisher(self, key_suffix, link)
+        publisher = Publisher(self, key_suffix, link)
+        delay = min(self._pub_delays.get(key_suffix, math.inf), publisher.min_delay_s)
+        self._pub_delays[key_suffix] = delay
+        return publisher
 
     def _check_not_started(self, what: str) -> None:
         if self._started:
@@ -421,7 +436,11 @@ class Node:
     def _push(self, item: tuple[str, Any]) -> None:
         with self._cv:
             self._inbox.append(item)
-            self._cv.notify()
+            # In lockstep a data message only matters at the next grant: waking the node for
+            # each one cost a context switch per message. It wakes for grants, control
+            # messages, and data while a grant waits for messages still in flight.
+            if item[0] != "data" or not self.lockstep or self.waiting_for:
+                self._cv.notify()
 
     def _take(self, timeout_s: float | None) -> list[tuple[str, Any]]:
         with self._cv:
@@ -433,22 +452,32 @@ class Node:
 
     def _call(self, sub: _Subscription, payload: bytes, envelope: Envelope) -> None:
         self.counters["received"] += 1
+        self._may_send = sub.sends
         try:
             sub.handler(payload, envelope)
         except Exception:  # a bad message must not take the process down
             self.counters["handler_errors"] += 1
             log.exception("%s: handler for %s failed", self.name, envelope.key)
+        finally:
+            self._may_send = True
 
     def _fire(self, timer: Timer, now_s: float) -> None:
+        self._may_send = timer.sends
         try:
             timer.handler(now_s)
         except Exception:
             self.counters["handler_errors"] += 1
             log.exception("%s: timer handler failed", self.name)
+        finally:
+            self._may_send = True
 
     # ---- sending -----------------------------------------------------------------------
 
     def _emit(self, publisher: Publisher, payload: bytes, envelope: Envelope) -> None:
+        if not self._may_send:
+            raise RuntimeError(
+                f"{self.name}: a handler declared sends=False published on {publisher.key}"
+            )
         with self._send_lock:
             self._sent[publisher.key] = self._sent.get(publisher.key, 0) + 1
             self._sent_min_deliver_at_s = min(self._sent_min_deliver_at_s, envelope.deliver_at_s)
@@ -515,7 +544,9 @@ class Node:
                     self._queue.next_event_s(),
                     earliest,
                     tuple(sub.suffix for sub in self._subs),
-                    tuple(dict.fromkeys(self._pub_keys)),
+                    dict(self._pub_delays),
+                    min((t.due_s for t in self._timers if t.sends), default=math.inf),
+                    not any(sub.sends for sub in self._subs),
                 )
                 self._last_ack = (grant.seq, ack.to_json())
                 self._put_control(keys.clock_ack(self.name), self._last_ack[1])

@@ -70,6 +70,13 @@ def test_grant_and_ack_round_trip_and_reject_garbage() -> None:
     assert Grant.from_json(grant.to_json()) == grant
     ack = Ack("rsu", 3, {"v2x/air": 2}, math.inf, 0.45)
     assert Ack.from_json(ack.to_json()) == ack
+    full = Ack("rsu", 4, {"v2x/air": 3}, 0.5, 0.6, ("truth/*",), {"v2x/air": 0.15}, 0.5, True)
+    assert Ack.from_json(full.to_json()) == full
+    with pytest.raises(ValueError, match="publishes"):
+        Ack.from_json(
+            b'{"name": "a", "seq": 1, "sent": {}, "next_event_s": null,'
+            b' "sent_min_deliver_at_s": null, "publishes": {"k": -1}}'
+        )
     for garbage in (b"", b"{}", b'{"seq": "x", "t_s": 1, "counts": {}}', b"[1]"):
         with pytest.raises(ValueError, match="malformed grant"):
             Grant.from_json(garbage)

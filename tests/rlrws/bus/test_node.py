@@ -83,7 +83,7 @@ def test_lockstep_latency_is_exact_through_a_zero_delay_relay(run: Run) -> None:
     assert [m.seq for _, m, _ in got] == list(range(38))
 
 
-def test_lockstep_sweeps_the_relay_chain_in_dependency_order(run: Run) -> None:
+def test_lockstep_pipelines_the_relay_chain_with_its_link_delays(run: Run) -> None:
     rsu, obu = run.node("rsu"), run.node("obu")
     air = rsu.publisher("v2x/air", LinkSettings(latency_s=0.150))
     rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
@@ -97,14 +97,72 @@ def test_lockstep_sweeps_the_relay_chain_in_dependency_order(run: Run) -> None:
     coordinator.wait_ready(10)
     truth.put(b"1", created_s=0.1)
     coordinator.advance_to(0.1)  # first acks: subscriptions and publishers become known
-    assert coordinator.dependency_levels() == [("rsu",), ("obu",)]
+    assert coordinator.dependency_graph() == {
+        "obu": {"rig": 0.0, "rsu": 0.150},
+        "rsu": {"rig": 0.0},
+    }
     before = coordinator.rounds
     for k in range(2, 21):
         truth.put(str(k).encode(), created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1, sync=False)
+        # the rig hears the obu with no delay and the obu relays from its handler: the rig
+        # has everything the obu delivered by now
+        assert got == [pytest.approx(j * 0.1 + 0.150) for j in range(1, k - 1)]
+    coordinator.advance_to(2.0)
+    coordinator.close()
+    assert coordinator.rounds - before <= 3 * 19  # one or two grants per node and step
+    assert got == [pytest.approx(k * 0.1 + 0.150) for k in range(1, 19)]
+
+
+def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run) -> None:
+    """A node whose handlers never publish sends only from its sending timers: the rig does
+    not wait for it in between, and what it computes is the same as in step-by-step runs."""
+    warner = run.node("warner")
+    heard: list[tuple[float, int]] = []
+    out = warner.publisher("warner/warning")
+    warner.subscribe(
+        "truth/signal", lambda p, _m: heard.append((warner.clock.now_s(), int(p))), sends=False
+    )
+    warner.timer(0.2, lambda now_s: heard.append((now_s, -1)), sends=False)
+    warner.timer(1.0, lambda now_s: out.put(repr((now_s, len(heard))).encode()))
+    got: list[tuple[float, bytes]] = []
+    run.rig.subscribe("warner/warning", lambda p, meta: got.append((meta.deliver_at_s, p)))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["warner"])
+    coordinator.wait_ready(10)
+    for k in range(1, 36):
+        truth.put(str(k).encode(), created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1, sync=False)
+        # at each full second the warning of that second is there, computed from all input
+        assert [t for t, _ in got] == [pytest.approx(float(s)) for s in range(k // 10 + 1)]
+    coordinator.advance_to(3.5)
+    coordinator.close()
+    assert [p for _, p in got] == [
+        repr((0.0, 1)).encode(),  # the 0.2 s tick at t=0 came first (timers in order)
+        repr((1.0, 16)).encode(),  # ticks at 0..1.0 (6) and truths 1..10
+        repr((2.0, 31)).encode(),
+        repr((3.0, 46)).encode(),
+    ]
+    assert heard[-1] == (pytest.approx(3.5), 35)
+
+
+def test_a_quiet_handler_that_publishes_is_refused(run: Run) -> None:
+    liar = run.node("liar")
+    out = liar.publisher("warner/warning")
+    liar.subscribe("truth/signal", lambda p, _m: out.put(p), sends=False)
+    got: list[bytes] = []
+    run.rig.subscribe("warner/warning", lambda p, _m: got.append(p))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["liar"])
+    coordinator.wait_ready(10)
+    for k in range(1, 4):
+        truth.put(b"x", created_s=k * 0.1)
         coordinator.advance_to(k * 0.1)
     coordinator.close()
-    assert coordinator.rounds - before <= 3 * 19  # two levels and the rig, per step
-    assert got == [pytest.approx(k * 0.1 + 0.150) for k in range(1, 19)]
+    assert got == []
+    assert liar.counters["handler_errors"] == 3 and liar.counters["sent"] == 0
 
 
 def test_lockstep_with_faults_is_reproducible(hub: BusSettings) -> None:
