@@ -90,9 +90,11 @@ def plot_four_panel(series: Sequence[FigureSeries], out_path: Path, title: str) 
     """Draw the figure to `out_path` (PNG). The first series' signal colours the stop bar."""
     if not series:
         raise ValueError(f"{title}: no runs to draw")
-    fig = Figure(figsize=(8.0, 10.0), layout="constrained")
+    fig = Figure(figsize=(8.0, 10.0))
     FigureCanvasAgg(fig)
     axes = fig.subplots(4, 1, sharex=True)
+    # fixed margins: a constrained layout took half of the figure's 0.7 s, every run
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.05, top=0.95, hspace=0.1)
     _space_time(axes[0], series)
     _kinematic(axes[1], series, "v_mps", "speed (m/s)")
     _kinematic(axes[2], series, "a_mps2", "acceleration (m/s²)")

@@ -61,6 +61,7 @@ class ManagedProcess:
     log_path: Path
     env: dict[str, str] = field(default_factory=dict)
     _proc: subprocess.Popen[bytes] | None = None
+    _terminated: bool = False
 
     def start(self) -> None:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
@@ -95,8 +96,11 @@ class ManagedProcess:
             )
 
     def terminate(self) -> None:
-        """Send SIGTERM (no wait): `stop` then waits, so a group stops all at once."""
-        if self._proc is not None and self._proc.poll() is None:
+        """Send SIGTERM once (no wait): `stop` then waits, so a group stops all at once. A
+        second SIGTERM could land after the child restored the default handler on its way
+        out and kill it mid-exit."""
+        if self._proc is not None and not self._terminated and self._proc.poll() is None:
+            self._terminated = True
             self._proc.send_signal(signal.SIGTERM)
 
     def stop(self, timeout_s: float = 3.0) -> int | None:

@@ -133,6 +133,15 @@ class _Bus:
     epoch_unix_s: float
     realtime_thread: threading.Thread | None = None
 
+    def wait_ready(self) -> None:
+        """Until the children are up (lockstep) or t = 0 is near on the wall clock."""
+        if self.coordinator is not None:
+            _wait_ready(self.coordinator, self.processes)
+            return
+        self.realtime_thread = threading.Thread(target=self.node.run, name="rig-node", daemon=True)
+        self.realtime_thread.start()
+        _wait_alive_realtime(self.node, self.processes, self.epoch_unix_s)
+
     def close(self) -> dict[str, int | None]:
         """Stop the children (the recorder last: it drains what is in flight) and the hub."""
         codes = self.processes.stop(last="recorder")
@@ -238,18 +247,11 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
                     out_dir / "logs" / f"{name}.log",
                 )
             )
-        realtime_thread = None
-        if coordinator is not None:
-            _wait_ready(coordinator, processes)
-        else:
-            realtime_thread = threading.Thread(target=node.run, name="rig-node", daemon=True)
-            realtime_thread.start()
-            _wait_alive_realtime(node, processes, epoch_unix_s)
     except BaseException:
         processes.stop()
         node.close()
         raise
-    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s, realtime_thread)
+    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s)
 
 
 def _wait_ready(
@@ -299,10 +301,13 @@ def run_scenario(
     pacing_ms: list[float] = []
     bus: _Bus | None = None
     error: str | None = None
-    with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals) as world:
+    with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
         try:
-            if warner != "none":
+            if warner != "none":  # the processes boot while SUMO starts
                 bus = _start_bus(sc, world, mode, out_dir)  # type: ignore[arg-type]
+            world.start()
+            if bus is not None:
+                bus.wait_ready()
             n_steps = round(sc.duration_s / STEP_S)
             with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
                 for k in range(n_steps):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from datetime import timedelta
 from pathlib import Path
 from typing import Any
@@ -118,7 +118,7 @@ class Truth:
             "tls_id": TLS_ID,
             "phase_index": self.phase_index,
             "ego_signal_group": EGO_LEG.signal_group,
-            "signal_groups": {str(sg): asdict(g) for sg, g in self.signal_groups.items()},
+            "signal_groups": {str(sg): _plain(g) for sg, g in self.signal_groups.items()},
         }
 
     def vehicles_json(self) -> dict[str, Any]:
@@ -127,11 +127,27 @@ class Truth:
             "t_s": self.t_s,
             "utc": self.utc,
             "ego_id": EGO_ID,
-            "ego": asdict(self.ego) if self.ego else None,
-            "lead": asdict(self.lead) if self.lead else None,
-            "vehicles": [asdict(v) for v in self.vehicles],
-            "collisions": [asdict(c) for c in self.collisions],
+            "ego": _plain(self.ego),
+            "lead": _plain(self.lead),
+            "vehicles": [_plain(v) for v in self.vehicles],
+            "collisions": [_plain(c) for c in self.collisions],
         }
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _plain(value: Any) -> Any:
+    """A truth dataclass as JSON-ready dicts and lists. What `dataclasses.asdict` gives, in a
+    quarter of the time (no deep copies): truth is serialised every step."""
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    names = _FIELDS.get(type(value))
+    if names is None:
+        if not hasattr(value, "__dataclass_fields__"):
+            return value
+        names = _FIELDS[type(value)] = tuple(f.name for f in fields(value))
+    return {name: _plain(getattr(value, name)) for name in names}
 
 
 def _vtype_xml(type_id: str, k: KraussParams, color: str) -> str:
@@ -165,7 +181,10 @@ class SumoWorld:
         *,
         ego_obeys_signals: bool | None = None,
         build_dir: Path | None = None,
+        start: bool = True,
     ) -> None:
+        """Prepare the scenario's SUMO inputs and, unless `start` is False (then call
+        `start()`: the rig boots its processes meanwhile), start libsumo."""
         global _active
         if _active is not None:
             raise SumoWorldError(
@@ -194,14 +213,27 @@ class SumoWorld:
         self._connected[EGO_ID] = scenario.ego.connected
         self._route_file, self._add_file = self._write_inputs()
         self._write_sumocfg()
+        self._closed = True  # until start()
+        _active = self
+        if start:
+            self.start()
 
+    def start(self) -> None:
+        """Start the simulation (once)."""
+        global _active
+        if not self._closed or hasattr(self, "_traci"):
+            raise SumoWorldError("this SumoWorld was started already")
+        scenario = self.scenario
         os.environ.update(sumo_env_vars())  # libsumo's PROJ reads these at start
         import libsumo
 
         self._traci = libsumo
+        try:
+            libsumo.start(self._sumo_args())
+        except Exception:
+            _active = None
+            raise
         self._closed = False
-        libsumo.start(self._sumo_args())
-        _active = self
         try:
             self._init_signal()
             self._lengths: dict[str, float] = {}
@@ -483,6 +515,8 @@ class SumoWorld:
         """End the simulation; safe to call twice."""
         global _active
         if self._closed:
+            if _active is self:
+                _active = None  # prepared, never started
             return
         self._closed = True
         try:
