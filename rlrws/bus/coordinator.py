@@ -257,12 +257,13 @@ class LockstepCoordinator:
         """Grant each participant the furthest time its inputs are complete for; one that
         has nothing due and nothing new to hear by then is done there without a message."""
         progressed = False
+        counts: Counts | None = None  # as of now: the acks taken and the rig's own sends
         for name in self._order:
             bound = min([t_s, *(self._bound(u, d) for u, d in graph[name].items())])
             if bound <= self._granted_s[name] + EPS_S:
                 continue
-            own_sent, _ = self.node.take_sent()
-            counts = self._counts(own_sent)
+            if counts is None:
+                counts = self._counts(self.node.take_sent()[0])
             idle = not self._outstanding[name] and not self._needs_round(name, bound, counts)
             self._granted_s[name] = bound
             progressed = True
