@@ -99,6 +99,7 @@ class WarnerShell:
         self._spat: Spat | None = None
         self._spat_arrived_s: float | None = None
         self._map: MapData | None = None
+        self._map_frame: bytes | None = None
         self._matcher: MapMatcher | None = None
         self._ego: _Fix | None = None
         self._dynamics: dbc.VehicleDynamics | None = None
@@ -130,6 +131,11 @@ class WarnerShell:
 
     def on_v2x(self, payload: bytes, now_s: float) -> None:
         """A frame the OBU handed on: SPaT, MAP or a connected vehicle's BSM."""
+        if payload == self._map_frame:  # an RSU repeats the same MAP bytes every second:
+            self.counters["v2x.received"] += 1  # decoding it (a few ms) would change nothing
+            self.freshness.seen(Input.MAP, now_s)
+            self.counters["v2x.decoded"] += 1
+            return
         msg = self._decode("v2x", payload)
         match msg:
             case Spat():
@@ -140,6 +146,7 @@ class WarnerShell:
                     self._map = msg
                     self._matcher = MapMatcher(msg, self._matcher_settings)
                     self.counters["map.changed"] += 1
+                self._map_frame = payload
                 self.freshness.seen(Input.MAP, now_s)
             case Bsm():
                 fix = _fix(msg, now_s)

@@ -236,6 +236,9 @@ class Node:
         self._send_lock = threading.Lock()
         self.waiting_for: list[Missing] = []
         self._coordinated = False  # set by LockstepCoordinator: grants come from us
+        self.batch_arrivals = False
+        """Realtime: handle arrivals every 50 ms in one go instead of waking per message (a
+        recorder, which needs no reaction time: thousands of wake-ups saved per run)."""
 
     # ---- declaration -------------------------------------------------------------------
 
@@ -438,8 +441,10 @@ class Node:
             self._inbox.append(item)
             # In lockstep a data message only matters at the next grant: waking the node for
             # each one cost a context switch per message. It wakes for grants, control
-            # messages, and data while a grant waits for messages still in flight.
-            if item[0] != "data" or not self.lockstep or self.waiting_for:
+            # messages, and data while a grant waits for messages still in flight; in
+            # realtime for every message unless it batches arrivals.
+            realtime_wake = not self.lockstep and not self.batch_arrivals
+            if item[0] != "data" or self.waiting_for or realtime_wake:
                 self._cv.notify()
 
     def _take(self, timeout_s: float | None) -> list[tuple[str, Any]]:

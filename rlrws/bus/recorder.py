@@ -198,6 +198,8 @@ class Recorder:
             settings.decode,
         )
         self.recorded = 0
+        # observing a lockstep run, log_time is the envelope's: nothing to react to on time
+        self.node.batch_arrivals = settings.log_time == "delivery"
         self.node.subscribe("**", self._on_message)
 
     def run(self) -> None:

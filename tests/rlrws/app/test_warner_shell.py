@@ -261,3 +261,28 @@ def test_the_real_core_warns_from_the_shells_observations(algorithm: str) -> Non
     assert out.status in (WarningStatus.OK, WarningStatus.FALLBACK), cycle.reason
     assert -20.0 <= out.value <= 100.0 and out.color in ("green", "yellow", "red")
     assert out.spat_stamp_s == pytest.approx(1.0)  # the timing the core used came from SPaT
+
+
+def test_a_repeated_map_frame_is_not_decoded_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    import rlrws.app.shell as shell_module
+
+    decoded: list[int] = []
+    real = shell_module.decode_frame
+
+    def counting(payload: bytes):  # type: ignore[no-untyped-def]
+        decoded.append(len(payload))
+        return real(payload)
+
+    monkeypatch.setattr(shell_module, "decode_frame", counting)
+    s = shell()
+    frame = map_frame()
+    for t in (0.0, 1.0, 2.0):
+        s.on_v2x(frame, t)
+    assert len(decoded) == 1
+    assert s.counters["v2x.received"] == s.counters["v2x.decoded"] == 3
+    assert s.counters["map.changed"] == 1
+    assert s.freshness.ages(2.5)["map"] == pytest.approx(0.5)
+    s.on_v2x(frame[:-3], 3.0)  # other bytes: decoded (and rejected), the MAP is kept
+    assert len(decoded) == 2 and s.counters["v2x.rejected"] == 1
+    s.on_v2x(frame, 4.0)
+    assert len(decoded) == 2 and s.counters["map.changed"] == 1
