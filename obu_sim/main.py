@@ -16,7 +16,7 @@ import can
 
 from obu_sim.obu import Obu
 from obu_sim.settings import ObuSettings
-from rlrws.app.config import EXIT_CONFIG, settings_from_argv
+from rlrws.app.config import nothing_to_close, process_main
 from rlrws.bus import Envelope, Node, keys
 from rlrws.bus.can_zenoh import encode_can_frame
 from rsu_sim.mapdata import GeometryError, load_geometry_file
@@ -78,16 +78,15 @@ def build(settings: ObuSettings) -> Node:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    settings = settings_from_argv(argv, ObuSettings, "obu-sim", __doc__.splitlines()[0])
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s obu-sim %(levelname)s %(message)s")
-    try:
-        node = build(settings)
-    except (GeometryError, ConnectionError) as exc:
-        print(f"obu-sim: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
-    log.info("ego %s, run %s", settings.ego_id, settings.node.bus.run_id)
-    node.run()
-    return 0
+    return process_main(
+        argv,
+        ObuSettings,
+        "obu-sim",
+        __doc__.splitlines()[0],
+        lambda settings: (build(settings), nothing_to_close),
+        (GeometryError, ConnectionError),
+        lambda settings: f"ego {settings.ego_id}, run {settings.node.bus.run_id}",
+    )
 
 
 if __name__ == "__main__":

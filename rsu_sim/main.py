@@ -10,7 +10,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from rlrws.app.config import EXIT_CONFIG, settings_from_argv
+from rlrws.app.config import nothing_to_close, process_main
 from rlrws.bus import Envelope, Node, keys
 from rsu_sim.mapdata import GeometryError, load_geometry_file
 from rsu_sim.rsu import Rsu
@@ -47,15 +47,14 @@ def build(settings: RsuSettings) -> Node:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    settings = settings_from_argv(argv, RsuSettings, "rsu-sim", __doc__.splitlines()[0])
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s rsu-sim %(levelname)s %(message)s")
-    try:
-        node = build(settings)
-    except (GeometryError, ConnectionError) as exc:
-        print(f"rsu-sim: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
-    node.run()
-    return 0
+    return process_main(
+        argv,
+        RsuSettings,
+        "rsu-sim",
+        __doc__.splitlines()[0],
+        lambda settings: (build(settings), nothing_to_close),
+        (GeometryError, ConnectionError),
+    )
 
 
 if __name__ == "__main__":

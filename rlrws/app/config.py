@@ -1,20 +1,22 @@
 """Command line of a process: `--config FILE` (TOML or JSON) into one pydantic settings model.
 
 Shared by the warner and the simulators so that every process fails the same way on a bad
-config: a message naming the file and the bad key, exit code 2, no traceback. Reading and
-validating the file is the bus's `load_settings_file`.
+config or an unreachable bus: a message naming the file and the bad key (or the endpoint),
+exit code 2, no traceback. Reading and validating the file is the bus's `load_settings_file`.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 from pydantic import BaseModel
 
 from rlrws.bus.config import SettingsFileError, load_settings_file
+from rlrws.bus.node import Node
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -35,3 +37,35 @@ def settings_from_argv(
     except SettingsFileError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         raise SystemExit(EXIT_CONFIG) from None
+
+
+def process_main(
+    argv: Sequence[str] | None,
+    model: type[M],
+    prog: str,
+    description: str,
+    build: Callable[[M], tuple[Node, Callable[[], None]]],
+    build_errors: tuple[type[Exception], ...],
+    describe: Callable[[M], str] | None = None,
+) -> int:
+    """The whole `main` of a bus process: settings, logging, `build` (the node, wired, and
+    what to close after it), run until SIGTERM/SIGINT. A `build_errors` exception (a bad
+    geometry file, a bus that cannot be reached) exits 2 with its message."""
+    settings = settings_from_argv(argv, model, prog, description)
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {prog} %(levelname)s %(message)s")
+    try:
+        node, close = build(settings)
+    except build_errors as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    if describe is not None:
+        logging.getLogger(prog).info(describe(settings))
+    try:
+        node.run()
+    finally:
+        close()
+    return 0
+
+
+def nothing_to_close() -> None:
+    """For `process_main`: a process whose node is all it has to close."""

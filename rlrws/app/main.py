@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import datetime
 
 import can
 
 from rlrws.app.canport import BusKeyPort, CanPort, PythonCanPort
-from rlrws.app.config import EXIT_CONFIG, settings_from_argv
+from rlrws.app.config import process_main
 from rlrws.app.output import cluster_frame, warning_json
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
@@ -92,26 +92,21 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    settings = settings_from_argv(argv, WarnerAppSettings, "rlrws-warner", __doc__.splitlines()[0])
-    logging.basicConfig(
-        level=logging.INFO, format="%(asctime)s rlrws-warner %(levelname)s %(message)s"
-    )
-    try:
+    def start(settings: WarnerAppSettings) -> tuple[Node, Callable[[], None]]:
         node, port = build(settings)
-    except (ConnectionError, can.CanError, OSError) as exc:
-        print(f"rlrws-warner: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
-    log.info(
-        "algorithm %s, %s clock, run %s",
-        settings.warner.algorithm,
-        settings.node.time_mode,
-        settings.node.bus.run_id,
+        return node, port.close
+
+    return process_main(
+        argv,
+        WarnerAppSettings,
+        "rlrws-warner",
+        __doc__.splitlines()[0],
+        start,
+        (ConnectionError, can.CanError, OSError),
+        lambda s: (
+            f"algorithm {s.warner.algorithm}, {s.node.time_mode} clock, run {s.node.bus.run_id}"
+        ),
     )
-    try:
-        node.run()
-    finally:
-        port.close()
-    return 0
 
 
 if __name__ == "__main__":
