@@ -14,7 +14,7 @@ from rlrws.bus.coordinator import AckTimeoutError, LockstepCoordinator, NodeDied
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.lockstep import LockstepError
-from rlrws.bus.node import Node, NodeSettings
+from rlrws.bus.node import Node, NodeSettings, Publisher
 
 
 class Run:
@@ -310,3 +310,61 @@ def test_declarations_are_checked(hub: BusSettings) -> None:
             node.timer(0.1, lambda _t: None)
     with pytest.raises(ValueError, match="lockstep node needs a SimClock"):
         Node(NodeSettings(name="m", bus=hub, time_mode="lockstep"), clock=WallClock())
+
+
+def _ping_pong(
+    run: Run, a_to_b: LinkSettings | None
+) -> tuple[list[tuple[str, float, int]], dict[str, dict[str, float]] | None]:
+    """a answers b and b answers a, each with the count plus one, until 6; the rig starts it.
+    Returns (who, when, count) of every answer, in the order they were handled."""
+    log: list[tuple[str, float, int]] = []
+    a, b = run.node("a"), run.node("b")
+    to_b = a.publisher("x/a", a_to_b)
+    to_a = b.publisher("x/b")
+
+    def answer(node: Node, out: Publisher) -> None:
+        def on(payload: bytes, _meta: Envelope) -> None:
+            n = int(payload)
+            log.append((node.name, node.clock.now_s(), n))
+            if n < 6:
+                out.put(str(n + 1).encode())
+
+        node.subscribe("x/b" if node is a else "x/a", on)
+
+    answer(a, to_b)
+    answer(b, to_a)
+    a.subscribe("truth/signal", lambda p, _m: to_b.put(p))
+    truth = run.rig.publisher("truth/signal")
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["a", "b"])
+    coordinator.wait_ready(10)
+    coordinator.advance_to(0.1)
+    truth.put(b"1", created_s=0.2)
+    for k in range(2, 8):
+        coordinator.advance_to(round(k * 0.1, 9), sync=False)
+    coordinator.advance_to(0.7)
+    graph = coordinator.dependency_graph()
+    coordinator.close()
+    return log, graph
+
+
+def test_a_zero_delay_cycle_runs_event_by_event_exactly(run: Run) -> None:
+    log, graph = _ping_pong(run, None)
+    assert graph is None  # no order exists: every round goes to all, instant by instant
+    assert log == [
+        ("b", 0.2, 1),
+        ("a", 0.2, 2),
+        ("b", 0.2, 3),
+        ("a", 0.2, 4),
+        ("b", 0.2, 5),
+        ("a", 0.2, 6),
+    ]
+
+
+def test_a_cycle_with_a_delay_on_one_link_is_pipelined_exactly(run: Run) -> None:
+    log, graph = _ping_pong(run, LinkSettings(latency_s=0.05))
+    assert graph == {"a": {"rig": 0.0, "b": 0.0}, "b": {"rig": 0.0, "a": 0.05}}
+    # each answer of a takes 0.05 s to reach b; b answers at once
+    answers = [("b", 1), ("a", 2), ("b", 3), ("a", 4), ("b", 5), ("a", 6)]
+    assert [(who, n) for who, _t, n in log] == answers
+    assert [t for _w, t, _n in log] == pytest.approx([0.25, 0.25, 0.30, 0.30, 0.35, 0.35])
