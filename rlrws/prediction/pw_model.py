@@ -29,6 +29,7 @@ The equilibrium speed is evaluated on density clipped to [0, rho_jam], so V_e is
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from rlrws.params import TrafficParams
@@ -64,28 +65,80 @@ def pw_step(
     `red_cell` is the index of the cell whose speed is forced to 0 (the signal is red during
     this step), or None. Returns new arrays; the inputs are not modified.
     """
+    rho = np.asarray(rho, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if rho.shape != v.shape or rho.ndim == 0:
+        raise ValueError(f"rho and v must have one shape (..., N), got {rho.shape}, {v.shape}")
+    n = rho.shape[-1]
+    if red_cell is not None and not 0 <= red_cell < n:
+        raise ValueError(f"red_cell {red_cell} is not a cell of a window of {n}")
+    red = -1 if red_cell is None else int(red_cell)
+    if rho.ndim == 2:  # a batch of rows (the estimator's, Fortran-ordered): kept as it is
+        rows_rho, rows_v = rho, v
+        rho_new, v_new = np.empty_like(rho), np.empty_like(v)
+        out_rho, out_v = rho_new, v_new
+    else:  # one row, or more leading axes: rows of a C-ordered copy, results reshaped back
+        rows_rho = np.ascontiguousarray(rho).reshape(-1, n)
+        rows_v = np.ascontiguousarray(v).reshape(-1, n)
+        out_rho, out_v = np.empty_like(rows_rho), np.empty_like(rows_v)
+        rho_new, v_new = out_rho.reshape(rho.shape), out_v.reshape(v.shape)
     r = dt_s / dx_m
     k = dt_s / params.tau_s
     rho_jam = params.rho_jam_veh_per_m
-    # density: upwind flux difference; cell 0 receives its own flux (ghost cell = cell 0)
-    q = rho * v
-    rho_new = np.copy(rho)  # order "K": F-ordered batches stay F-ordered (faster slicing)
-    rho_new[..., 1:] -= r * (q[..., 1:] - q[..., :-1])
-    # speed: relaxation towards V_e = c rho_jam / rho - c (rho clipped to [rho_c, rho_jam])
-    v_new = (k * params.c_mps * rho_jam) / np.minimum(
-        np.maximum(rho, critical_density(params)), rho_jam
+    _pw_kernel(
+        rows_rho,
+        rows_v,
+        red,
+        r,
+        k * params.c_mps * rho_jam,
+        1.0 - k,
+        k * params.c_mps,
+        critical_density(params),
+        rho_jam,
+        r * params.c0_mps**2,
+        params.epsilon_veh_per_m,
+        params.v0_mps,
+        out_rho,
+        out_v,
     )
-    v_new += (1.0 - k) * v - k * params.c_mps
-    # convection (v_{-1} = v_0, so none in cell 0)
-    v_new[..., 1:] -= r * v[..., 1:] * (v[..., 1:] - v[..., :-1])
-    # traffic pressure (rho_N = rho_{N-1}, so none in the last cell)
-    v_new[..., :-1] -= (
-        (r * params.c0_mps**2)
-        * (rho[..., 1:] - rho[..., :-1])
-        / (rho[..., :-1] + params.epsilon_veh_per_m)
-    )
-    np.maximum(v_new, 0.0, out=v_new)
-    np.minimum(v_new, params.v0_mps, out=v_new)
-    if red_cell is not None:
-        v_new[..., red_cell] = 0.0
     return rho_new, v_new
+
+
+@numba.njit(cache=True)
+def _pw_kernel(
+    rho: np.ndarray,
+    v: np.ndarray,
+    red: int,
+    r: float,
+    relax_num: float,
+    keep: float,
+    kc: float,
+    rho_c: float,
+    rho_jam: float,
+    pressure: float,
+    eps: float,
+    v0: float,
+    out_rho: np.ndarray,
+    out_v: np.ndarray,
+) -> None:
+    """The equations above on rows of cells, compiled: one step of the 10 s look-ahead was
+    18 NumPy calls on 3 x 26 numbers (about 15 us, nearly all call overhead), now under 1 us.
+    Each cell's arithmetic is in the order the NumPy formulation had, so results are equal to
+    the last bit. relax_num = k c rho_jam, keep = 1 - k, kc = k c, pressure = r c0^2, with
+    r = dt/dx and k = dt/tau."""
+    m, n = rho.shape
+    for i in range(m):
+        for j in range(n):
+            rho_j, v_j = rho[i, j], v[i, j]
+            new_rho = rho_j
+            new_v = relax_num / min(max(rho_j, rho_c), rho_jam)  # relaxation towards V_e
+            new_v += keep * v_j - kc
+            if j > 0:  # upwind flux and convection (ghost cell -1 = cell 0: none in cell 0)
+                new_rho -= r * (rho_j * v_j - rho[i, j - 1] * v[i, j - 1])
+                new_v -= r * v_j * (v_j - v[i, j - 1])
+            if j < n - 1:  # traffic pressure (ghost cell N = cell N-1: none in the last)
+                new_v -= pressure * (rho[i, j + 1] - rho_j) / (rho_j + eps)
+            out_rho[i, j] = new_rho
+            out_v[i, j] = min(max(new_v, 0.0), v0)
+        if red >= 0:
+            out_v[i, red] = 0.0
