@@ -2,7 +2,7 @@
 
 Cells are indexed j = 0..N-1 in the driving direction (j = 0 is the upstream end).
 One call of `pw_step` advances every cell of every leading-axis entry (for instance every
-sigma point of the UKF) by one time step with a fixed number of NumPy operations:
+sigma point of the UKF) by one time step, in one compiled loop (`_pw_kernel`):
 
     rho_j(k+1) = rho_j - dt/dx [rho_j v_j - rho_{j-1} v_{j-1}]
     v_j(k+1)   = v_j - dt/dx v_j [v_j - v_{j-1}] + dt [V_e(rho_j) - v_j] / tau
