@@ -214,7 +214,9 @@ class Node:
         self._session = open_session(settings.bus)
         self._subs: list[_Subscription] = []
         self._pub_delays: dict[str, float] = {}
-        self._may_send = True  # False while a handler declared sends=False runs
+        # the thread running a handler declared sends=False (its publishes are refused; other
+        # threads, e.g. the realtime rig's main loop, publish as they like meanwhile)
+        self._quiet_thread: int | None = None
         self._zsubs: list[zenoh.Subscriber[None]] = []
         self._timers: list[Timer] = []
         self._queue = EventQueue()
@@ -457,29 +459,29 @@ class Node:
 
     def _call(self, sub: _Subscription, payload: bytes, envelope: Envelope) -> None:
         self.counters["received"] += 1
-        self._may_send = sub.sends
+        self._quiet_thread = None if sub.sends else threading.get_ident()
         try:
             sub.handler(payload, envelope)
         except Exception:  # a bad message must not take the process down
             self.counters["handler_errors"] += 1
             log.exception("%s: handler for %s failed", self.name, envelope.key)
         finally:
-            self._may_send = True
+            self._quiet_thread = None
 
     def _fire(self, timer: Timer, now_s: float) -> None:
-        self._may_send = timer.sends
+        self._quiet_thread = None if timer.sends else threading.get_ident()
         try:
             timer.handler(now_s)
         except Exception:
             self.counters["handler_errors"] += 1
             log.exception("%s: timer handler failed", self.name)
         finally:
-            self._may_send = True
+            self._quiet_thread = None
 
     # ---- sending -----------------------------------------------------------------------
 
     def _emit(self, publisher: Publisher, payload: bytes, envelope: Envelope) -> None:
-        if not self._may_send:
+        if self._quiet_thread == threading.get_ident():
             raise RuntimeError(
                 f"{self.name}: a handler declared sends=False published on {publisher.key}"
             )

@@ -368,3 +368,39 @@ def test_a_cycle_with_a_delay_on_one_link_is_pipelined_exactly(run: Run) -> None
     answers = [("b", 1), ("a", 2), ("b", 3), ("a", 4), ("b", 5), ("a", 6)]
     assert [(who, n) for who, _t, n in log] == answers
     assert [t for _w, t, _n in log] == pytest.approx([0.25, 0.25, 0.30, 0.30, 0.35, 0.35])
+
+
+def test_a_quiet_handler_does_not_gag_other_threads(hub: BusSettings) -> None:
+    """The refusal is for the handler's own thread: the realtime rig's main loop publishes
+    truth while its node's thread runs the (quiet) warning handler."""
+    run = Run(hub, time_mode="realtime")
+    try:
+        node = run.node("rig2")
+        inside, release = threading.Event(), threading.Event()
+
+        def slow_quiet(_payload: bytes, _meta: Envelope) -> None:
+            inside.set()
+            release.wait(5)
+
+        node.subscribe("warner/warning", slow_quiet, sends=False)
+        out = node.publisher("truth/signal")
+        got: list[bytes] = []
+        run.rig.subscribe("truth/signal", lambda p, _m: got.append(p))
+        warning = run.rig.publisher("warner/warning")
+        rig_thread = threading.Thread(target=run.rig.run, daemon=True)
+        rig_thread.start()
+        run.start()
+        deadline = time.monotonic() + 10
+        while not inside.is_set():
+            warning.put(b"{}")
+            assert time.monotonic() < deadline
+            inside.wait(0.1)
+        out.put(b"from the main thread")  # while the quiet handler runs in the node's thread
+        release.set()
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert got == [b"from the main thread"]
+        assert node.counters["handler_errors"] == 0
+    finally:
+        run.rig.stop()
+        run.close()
