@@ -102,6 +102,7 @@ class LockstepCoordinator:
             p: {} for p in self.participants
         }
         self._order: tuple[str, ...] = ()  # participants, upstream before downstream
+        self._rig_upstream: dict[str, float] = {}  # whom the rig's node hears, least delay
         self._inbox: list[Ack] = []
         self._rig_bound_s = -math.inf
         self._resent_at = 0.0
@@ -216,7 +217,7 @@ class LockstepCoordinator:
         waiting for acks only until the rig's own inputs up to t_s are complete (and, with
         `sync`, every participant has finished t_s)."""
         self._rig_bound_s = t_s
-        own_upstream = self._upstream_of_rig()
+        own_upstream = self._rig_upstream
         start = time.monotonic()
         while True:
             with self._cv:
@@ -349,6 +350,7 @@ class LockstepCoordinator:
                 return None
             order += ready
         self._order = tuple(order)
+        self._rig_upstream = self._upstream_of_rig()
         for p in self.participants:  # the event-by-event rounds so far have finished here
             self._done_s[p] = self._granted_s[p] = self.node.clock.now_s()
         self._graph = graph

@@ -4,10 +4,11 @@ A grant says "advance to t_s" and carries, for every participant, how many messa
 on every key so far. A node releases exactly that many messages of each (publisher, key) it
 subscribes to, waiting for those still in flight (the barrier accounts for messages, not only
 for acks), runs every released message and timer due at or before t_s in time order, and acks
-with its own sent counts, the time of its next pending event and the earliest delivery time of
-what it sent. The coordinator grants the next event time of the whole run, never beyond the
-step it is asked for, so no message can arrive for a time a node has already passed: latency
-is exact even for a hop that relays within the same instant.
+with its own sent counts, the time of its next pending event, the earliest delivery time of
+what it sent, and (for the pipeline) what it subscribes to and publishes on with the least
+link delays, its next sending timer and whether its handlers are quiet. The coordinator
+(`rlrws.bus.coordinator`) never grants a node a time for which a message could still arrive
+for it: latency is exact even for a hop that relays within the same instant.
 
 `EventQueue` is pure (no I/O, no threads) so the ordering rules are unit-tested directly.
 """
