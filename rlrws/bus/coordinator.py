@@ -276,7 +276,7 @@ class LockstepCoordinator:
             payload = grant.to_json()
             self._outstanding[name][self._seq] = (bound, payload)
             self._seen[name] = counts
-            self.node._put_control(keys.CLOCK_GRANT, payload)
+            self.node._put_control(keys.clock_grant(name), payload)
             self.rounds += 1
         return progressed
 
@@ -304,9 +304,9 @@ class LockstepCoordinator:
             if self._inbox or min(now - since, now - self._resent_at) < self.resend_period_s:
                 return
             self._resent_at = now  # a node may have missed its grant (e.g. just subscribed)
-            for pending in self._outstanding.values():
+            for name, pending in self._outstanding.items():
                 if pending:
-                    self.node._put_control(keys.CLOCK_GRANT, pending[max(pending)][1])
+                    self.node._put_control(keys.clock_grant(name), pending[max(pending)][1])
 
     def _counts(self, own_sent: dict[str, int]) -> Counts:
         with self._cv:

@@ -46,6 +46,12 @@ def node_alive(name: str) -> str:
     return f"node/{_chunk('node name', name)}/alive"
 
 
+def clock_grant(name: str) -> str:
+    """`clock/grant/<name>`: grants for that node alone (the pipeline's); `clock/grant` holds
+    the rounds to several nodes at once."""
+    return f"clock/grant/{_chunk('node name', name)}"
+
+
 def clock_ack(name: str) -> str:
     """`clock/ack/<name>`: the node's lockstep acknowledgement."""
     return f"clock/ack/{_chunk('node name', name)}"

@@ -335,11 +335,12 @@ class Node:
             return
         self._started = True
         if self.lockstep and not self._coordinated:
-            self._zsubs.append(
-                self._session.declare_subscriber(
-                    keys.full_key(self.prefix, keys.CLOCK_GRANT), self._on_grant_sample
+            for key in (keys.CLOCK_GRANT, keys.clock_grant(self.name)):
+                self._zsubs.append(
+                    self._session.declare_subscriber(
+                        keys.full_key(self.prefix, key), self._on_grant_sample
+                    )
                 )
-            )
         now_s = self.clock.now_s()
         for timer in self._timers:
             timer.start_at(now_s)

@@ -17,6 +17,7 @@ def test_keys_of_the_architecture_table() -> None:
         keys.WARNER_WARNING,
         keys.node_status("warner"),
         keys.CLOCK_GRANT,
+        keys.clock_grant("warner"),
         keys.clock_ack("warner"),
     ]
     assert [keys.full_key(prefix, k) for k in built] == [
@@ -29,10 +30,11 @@ def test_keys_of_the_architecture_table() -> None:
         "rlrws/run1/warner/warning",
         "rlrws/run1/node/warner/status",
         "rlrws/run1/clock/grant",
+        "rlrws/run1/clock/grant/warner",
         "rlrws/run1/clock/ack/warner",
     ]
     assert keys.suffix_of(prefix, "rlrws/run1/can/vehicle") == "can/vehicle"
-    assert [keys.is_control(k) for k in built].count(True) == 3
+    assert [keys.is_control(k) for k in built].count(True) == 4
 
 
 @pytest.mark.parametrize("bad", ["", "a/b", "*", "x" * 65, "café"])
