@@ -9,8 +9,8 @@ V2X range of the RSU, and puts the connected vehicles' BSMs on `P/obu/v2x`.
 from __future__ import annotations
 
 import logging
-import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 import can
 
@@ -19,6 +19,7 @@ from obu_sim.settings import ObuSettings
 from rlrws.app.config import nothing_to_close, process_main
 from rlrws.bus import Envelope, Node, keys
 from rlrws.bus.can_zenoh import encode_can_frame
+from rlrws.bus.process_exit import exit_after
 from rsu_sim.mapdata import GeometryError, load_geometry_file
 
 log = logging.getLogger("obu_sim")
@@ -89,5 +90,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
 
+def cli() -> NoReturn:
+    """The `obu-sim` console script: `main`, then a quick exit (see `process_exit`)."""
+    exit_after(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

@@ -7,11 +7,12 @@ MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER Me
 from __future__ import annotations
 
 import logging
-import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from rlrws.app.config import nothing_to_close, process_main
 from rlrws.bus import Envelope, Node, keys
+from rlrws.bus.process_exit import exit_after
 from rsu_sim.mapdata import GeometryError, load_geometry_file
 from rsu_sim.rsu import Rsu
 from rsu_sim.settings import RsuSettings
@@ -57,5 +58,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
 
+def cli() -> NoReturn:
+    """The `rsu-sim` console script: `main`, then a quick exit (see `process_exit`)."""
+    exit_after(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

@@ -9,9 +9,9 @@ CAN from `P/can/<channel>` (or a python-can interface such as socketcan); predic
 from __future__ import annotations
 
 import logging
-import sys
 from collections.abc import Callable, Sequence
 from datetime import datetime
+from typing import NoReturn
 
 import can
 
@@ -21,6 +21,7 @@ from rlrws.app.output import cluster_frame, warning_json
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
 from rlrws.bus import Envelope, Node, dbc, keys
+from rlrws.bus.process_exit import exit_after
 from rlrws.core.types import WarningStatus
 from rlrws.core.warner import Warner
 
@@ -109,5 +110,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
 
+def cli() -> NoReturn:
+    """The `rlrws-warner` console script: `main`, then a quick exit (see `process_exit`)."""
+    exit_after(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

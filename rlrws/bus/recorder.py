@@ -36,7 +36,7 @@ import logging
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -48,6 +48,7 @@ from rlrws.bus.can_zenoh import CanFrameError, decode_can_frame
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.node import Node, NodeSettings
+from rlrws.bus.process_exit import exit_after
 
 log = logging.getLogger(__name__)
 CHUNK_BYTES = 64 * 1024  # a killed recorder loses at most about this much
@@ -341,5 +342,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def cli() -> NoReturn:
+    """The `rlrws-record` console script: `main`, then a quick exit (see `process_exit`)."""
+    exit_after(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()
