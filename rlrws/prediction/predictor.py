@@ -49,9 +49,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.core.types import Phase, SignalTiming, TrafficPrediction, VehicleState
 from rlrws.params import PAPER_TRAFFIC, TrafficParams
-from rlrws.prediction.interpolation import measurement_matrix, vehicle_speed
+from rlrws.prediction.interpolation import measurement_matrix
 from rlrws.prediction.pw_model import critical_density
-from rlrws.prediction.ukf import TrafficUKF, advance
+from rlrws.prediction.rollout import rollout
+from rlrws.prediction.ukf import TrafficUKF
 
 
 class PredictorSettings(BaseModel):
@@ -228,19 +229,10 @@ class TrafficPredictor:
             spd[1:] = max(lead.v_mps, 0.0)
 
         red = [self._red_cell(signal, t_f + k * dt, first) for k in range(1, lag + horizon + 1)]
-        for k in range(lag):
-            rho, v = advance(rho, v, red[k], p, dt)
-        traj_rho = np.empty((horizon + 1, *rho.shape))
-        traj_v = np.empty_like(traj_rho)
-        traj_s = np.empty((horizon + 1, veh_rows.shape[0]))
-        traj_spd = np.empty_like(traj_s)
-        traj_rho[0], traj_v[0], traj_s[0], traj_spd[0] = rho, v, veh_s, spd
-        dt_cells = dt / p.cell_m
-        for k in range(1, horizon + 1):
-            rho, v = advance(rho, v, red[lag + k - 1], p, dt)
-            veh_s = veh_s + dt_cells * spd
-            spd = vehicle_speed(v, veh_rows, veh_s)
-            traj_rho[k], traj_v[k], traj_s[k], traj_spd[k] = rho, v, veh_s, spd
+        red_cells = np.array([-1 if c is None else c for c in red], dtype=np.int64)
+        traj_rho, traj_v, traj_s, traj_spd = rollout(
+            rho, v, red_cells, lag, veh_rows, veh_s, spd, p, dt
+        )
         veh_x = x_start + p.cell_m * traj_s
         veh_x[0] = ego_x if not has_lead else (ego_x, lead_x, lead_x, lead_x)  # exact start
 

@@ -2,7 +2,7 @@
 
 Cells are indexed j = 0..N-1 in the driving direction (j = 0 is the upstream end).
 One call of `pw_step` advances every cell of every leading-axis entry (for instance every
-sigma point of the UKF) by one time step, in one compiled loop (`_pw_kernel`):
+sigma point of the UKF) by one time step, in one compiled loop (`pw_kernel`):
 
     rho_j(k+1) = rho_j - dt/dx [rho_j v_j - rho_{j-1} v_{j-1}]
     v_j(k+1)   = v_j - dt/dx v_j [v_j - v_{j-1}] + dt [V_e(rho_j) - v_j] / tau
@@ -82,13 +82,21 @@ def pw_step(
         rows_v = np.ascontiguousarray(v).reshape(-1, n)
         out_rho, out_v = np.empty_like(rows_rho), np.empty_like(rows_v)
         rho_new, v_new = out_rho.reshape(rho.shape), out_v.reshape(v.shape)
+    pw_kernel(rows_rho, rows_v, red, *kernel_constants(params, dt_s, dx_m), out_rho, out_v)
+    return rho_new, v_new
+
+
+KernelConstants = tuple[float, float, float, float, float, float, float, float, float]
+"""r, relax_num, keep, kc, rho_c, rho_jam, pressure, eps, v0: the arguments of `pw_kernel`
+between the red cell and the outputs."""
+
+
+def kernel_constants(params: TrafficParams, dt_s: float, dx_m: float) -> KernelConstants:
+    """The step's constants as `pw_kernel` takes them (see its docstring)."""
     r = dt_s / dx_m
     k = dt_s / params.tau_s
     rho_jam = params.rho_jam_veh_per_m
-    _pw_kernel(
-        rows_rho,
-        rows_v,
-        red,
+    return (
         r,
         k * params.c_mps * rho_jam,
         1.0 - k,
@@ -98,14 +106,11 @@ def pw_step(
         r * params.c0_mps**2,
         params.epsilon_veh_per_m,
         params.v0_mps,
-        out_rho,
-        out_v,
     )
-    return rho_new, v_new
 
 
 @numba.njit(cache=True)
-def _pw_kernel(
+def pw_kernel(
     rho: np.ndarray,
     v: np.ndarray,
     red: int,
