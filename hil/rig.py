@@ -25,7 +25,7 @@ from typing import Any, Literal
 import numpy as np
 import tomli_w
 
-from hil.drivers import DriverWarning, make_driver
+from hil.drivers import Driver, DriverWarning, make_driver
 from hil.metrics import RunInfo, WarningRecord
 from hil.oracle import Oracle
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
@@ -196,7 +196,11 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
     def table(name: str) -> dict[str, Any]:
         return _node_table(name, run_id, port, mode, scenario, epoch_unix_s)
 
-    configs = {
+    configs = {  # the warner first: its start-up (imports) is the longest
+        "rlrws-warner": {
+            "node": table("rlrws-warner"),
+            "warner": {"algorithm": scenario.warner},
+        },
         "rsu-sim": {"node": table("rsu-sim"), "geometry_file": str(geometry_file), "air": link},
         "obu-sim": {
             "node": table("obu-sim"),
@@ -206,10 +210,6 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
             "radar_enabled": scenario.lead_info == "radar",
             "seed": scenario.seed,
             "gnss": link,  # the OBU's GNSS fix reaches the warner through the same latency
-        },
-        "rlrws-warner": {
-            "node": table("rlrws-warner"),
-            "warner": {"algorithm": scenario.warner},
         },
     }
     processes = ProcessGroup()
@@ -301,54 +301,34 @@ def run_scenario(
     pacing_ms: list[float] = []
     bus: _Bus | None = None
     error: str | None = None
-    with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
-        try:
-            if warner != "none":  # the processes boot while SUMO starts
-                bus = _start_bus(sc, world, mode, out_dir)  # type: ignore[arg-type]
-            world.start()
-            if bus is not None:
-                bus.wait_ready()
-            n_steps = round(sc.duration_s / STEP_S)
-            with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
-                for k in range(n_steps):
-                    truth = world.step()
-                    if bus is not None:
-                        if mode == "realtime":
-                            pacing_ms.append(_pace(bus.epoch_unix_s + truth.t_s))
-                            bus.publish_truth(truth)
-                        else:
-                            bus.publish_truth(truth)
-                            assert bus.coordinator is not None
-                            bus.coordinator.advance_to(truth.t_s, sync=False)
-                        if k % 10 == 0:
-                            bus.processes.check()
-                    shown = bus.inbox.shown() if bus is not None else None
-                    quantities = oracle.update(truth)
-                    if quantities is not None and quantities.x_m is not None:
-                        row = row_from_step(
-                            quantities,
-                            shown.value if shown else None,
-                            shown.color if shown else None,
-                        )
-                        writer.write(row)
-                        rows.append(row)
-                    if truth.ego is None:
-                        if rows:
-                            break  # the ego has left the network
-                        continue
-                    world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
-            if bus is not None and bus.coordinator is not None:
-                # the participants finish the last step too (counters, recording)
-                bus.coordinator.advance_to(bus.node.clock.now_s(), sync=True)
-        except (ProcessDied, LockstepError, ConnectionError) as err:
-            error = f"{type(err).__name__}: {err}"
-        finally:
-            if bus is not None:
-                codes = bus.close()
-                bad = {n: c for n, c in codes.items() if c not in (0, None)}
-                if bad and error is None:
-                    error = f"processes exited with errors: {bad}"
+    closing: _Closing | None = None
+    metrics: dict[str, Any] = {}
+    try:
+        with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
+            try:
+                if warner != "none":  # the processes boot while SUMO starts
+                    bus = _start_bus(sc, world, mode, out_dir)  # type: ignore[arg-type]
+                world.start()
+                if bus is not None:
+                    bus.wait_ready()
+                _drive(sc, world, bus, drv, oracle, rows, pacing_ms, out_dir, mode)
+            except (ProcessDied, LockstepError, ConnectionError) as err:
+                error = f"{type(err).__name__}: {err}"
+            finally:
+                if bus is not None:
+                    closing = _Closing(bus)
+        if error is None:  # written while the children exit
+            records = bus.inbox.records if bus is not None else []
+            metrics = finish_run(out_dir, rows, records, oracle.result(), info, sc.acceptance)
+            if mode == "realtime":
+                _write_pacing(out_dir, pacing_ms)
+    finally:
+        codes = closing.codes() if closing is not None else {}
+    bad = {n: c for n, c in codes.items() if c not in (0, None)}
+    if bad and error is None:
+        error = f"processes exited with errors: {bad}"
     if error is not None:
+        _discard_write_up(out_dir)
         return RunResult(
             False,
             out_dir,
@@ -356,13 +336,89 @@ def run_scenario(
             wall_s=time.monotonic() - started,
             pacing_error_ms=pacing_ms,
         )
-    records = bus.inbox.records if bus is not None else []
-    metrics = finish_run(out_dir, rows, records, oracle.result(), info, sc.acceptance)
-    if mode == "realtime":
-        _write_pacing(out_dir, pacing_ms)
     return RunResult(
         True, out_dir, metrics=metrics, wall_s=time.monotonic() - started, pacing_error_ms=pacing_ms
     )
+
+
+def _drive(
+    sc: Scenario,
+    world: SumoWorld,
+    bus: _Bus | None,
+    drv: Driver,
+    oracle: Oracle,
+    rows: list[TrajectoryRow],
+    pacing_ms: list[float],
+    out_dir: Path,
+    mode: str,
+) -> None:
+    """The closed loop itself: SUMO step, truth out, time on, warning in, driver on the ego."""
+    n_steps = round(sc.duration_s / STEP_S)
+    with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
+        for k in range(n_steps):
+            truth = world.step()
+            if bus is not None:
+                if mode == "realtime":
+                    pacing_ms.append(_pace(bus.epoch_unix_s + truth.t_s))
+                    bus.publish_truth(truth)
+                else:
+                    bus.publish_truth(truth)
+                    assert bus.coordinator is not None
+                    bus.coordinator.advance_to(truth.t_s, sync=False)
+                if k % 10 == 0:
+                    bus.processes.check()
+            shown = bus.inbox.shown() if bus is not None else None
+            quantities = oracle.update(truth)
+            if quantities is not None and quantities.x_m is not None:
+                row = row_from_step(
+                    quantities,
+                    shown.value if shown else None,
+                    shown.color if shown else None,
+                )
+                writer.write(row)
+                rows.append(row)
+            if truth.ego is None:
+                if rows:
+                    break  # the ego has left the network
+                continue
+            world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
+    if bus is not None and bus.coordinator is not None:
+        # the participants finish the last step too (counters, recording)
+        bus.coordinator.advance_to(bus.node.clock.now_s(), sync=True)
+
+
+class _Closing:
+    """`_Bus.close` in a thread: the children exit (0.1-0.3 s, nearly all of it waiting) while
+    the rig writes the run up; `codes` waits for it and re-raises what it raised."""
+
+    def __init__(self, bus: _Bus) -> None:
+        self._bus = bus
+        self._codes: dict[str, int | None] = {}
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._close, name="rig-close")
+        self._thread.start()
+
+    def _close(self) -> None:
+        try:
+            self._codes = self._bus.close()
+        except BaseException as exc:  # handed to the rig's thread by `codes`
+            self._error = exc
+
+    def codes(self) -> dict[str, int | None]:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._codes
+
+
+WRITE_UP = ("metrics.json", "timing.json", "figure.png", "pacing.json")
+"""What `finish_run` (and realtime pacing) adds to a run's folder: removed again when a
+process then turns out to have exited with an error, so a failed run has no metrics."""
+
+
+def _discard_write_up(out_dir: Path) -> None:
+    for name in WRITE_UP:
+        (out_dir / name).unlink(missing_ok=True)
 
 
 def _pace(target_unix_s: float) -> float:

@@ -101,14 +101,18 @@ def test_lockstep_is_deterministic(tmp_path: Path) -> None:
 def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:
     scenario = load_scenario("single-red")
     me = psutil.Process()
+    (tmp_path / "metrics.json").write_text("{}")  # an earlier run's: a failed run has none
+    trajectory = tmp_path / "trajectory.csv"
+
+    def running() -> bool:  # the closed loop has written some steps
+        return trajectory.exists() and trajectory.stat().st_size > 2000
 
     def kill_warner_when_up() -> None:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             for child in me.children(recursive=True):
                 try:
-                    if any("rlrws-warner" in part for part in child.cmdline()):
-                        time.sleep(3.0)  # let the run get going
+                    if any("rlrws-warner" in part for part in child.cmdline()) and running():
                         child.kill()
                         return
                 except psutil.Error:
@@ -125,6 +129,8 @@ def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:
     assert not res.ok
     assert res.error is not None and "rlrws-warner" in res.error
     assert time.monotonic() - start < 60  # it failed, it did not hang
+    assert not (tmp_path / "metrics.json").exists()
+    assert not (tmp_path / "figure.png").exists()
 
 
 def test_realtime_run_completes_and_reports_pacing(tmp_path: Path) -> None:
