@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv suite test lint bench clean
+.PHONY: venv suite test lint bench clean bytecode
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -14,14 +14,19 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-suite: $(STAMP)  ## the main job: the HIL suite on every built-in scenario
+# Every run starts five Python processes; with PYTHONDONTWRITEBYTECODE set (as on some CI
+# machines) each would compile the project's modules again. Incremental: only stale files.
+bytecode: $(STAMP)
+	$(BIN)/python -m compileall -q rlrws hil rsu_sim obu_sim
+
+suite: bytecode  ## the main job: the HIL suite on every built-in scenario
 	$(BIN)/rlrws-hil suite --out out/suite
 
-test: $(STAMP)  ## unit, integration and HIL tests
+test: bytecode  ## unit, integration and HIL tests
 	$(BIN)/ruff check .
 	$(BIN)/pytest -q
 
-bench: $(STAMP)
+bench: bytecode
 	$(BIN)/rlrws-hil bench --json out/bench.json
 
 clean:
