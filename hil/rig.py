@@ -201,10 +201,11 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
             "node": table("rlrws-warner"),
             "warner": {"algorithm": scenario.warner},
         },
-        "rsu-sim": {"node": table("rsu-sim"), "geometry_file": str(geometry_file), "air": link},
+        # relative to the config files beside it: a run's folder can be moved and re-run
+        "rsu-sim": {"node": table("rsu-sim"), "geometry_file": geometry_file.name, "air": link},
         "obu-sim": {
             "node": table("obu-sim"),
-            "geometry_file": str(geometry_file),
+            "geometry_file": geometry_file.name,
             "v2x_range_m": scenario.v2x_range_m,
             "radar_range_m": scenario.radar_range_m,
             "radar_enabled": scenario.lead_info == "radar",

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rlrws.bus import LinkSettings, NodeSettings
+from rlrws.bus.config import SettingsPath
 
 NO_DELAY = LinkSettings(latency_s=0.0)
 
@@ -22,7 +21,9 @@ class ObuSettings(BaseModel):
 
     node: NodeSettings
     ego_id: str = Field("ego", min_length=1, description="the vehicle this OBU rides in")
-    geometry_file: Path | None = Field(None, description="`python -m hil.world geometry` JSON")
+    geometry_file: SettingsPath | None = Field(
+        None, description="`python -m hil.world geometry` JSON (relative: to this file)"
+    )
     rsu_lat_deg: float | None = Field(None, ge=-90, le=90)
     rsu_lon_deg: float | None = Field(None, ge=-180, le=180)
     v2x_range_m: float = Field(500.0, gt=0, description="V2X relayed only this close to the RSU")

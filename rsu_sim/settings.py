@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.bus import LinkSettings, NodeSettings
+from rlrws.bus.config import SettingsPath
 
 
 class RsuSettings(BaseModel):
@@ -15,7 +14,9 @@ class RsuSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     node: NodeSettings
-    geometry_file: Path = Field(description="`python -m hil.world geometry` JSON")
+    geometry_file: SettingsPath = Field(
+        description="`python -m hil.world geometry` JSON (relative: to this file)"
+    )
     intersection_id: int | None = Field(
         None, ge=0, le=65535, description="IntersectionReferenceID; default: the geometry's"
     )

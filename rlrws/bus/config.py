@@ -14,10 +14,19 @@ import json
 import re
 import tomllib
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 DEFAULT_PORT = 7447
 M = TypeVar("M", bound=BaseModel)
@@ -147,8 +156,27 @@ class SettingsFileError(ValueError):
     """A settings file that is missing, unreadable or does not match its model."""
 
 
+SETTINGS_DIR = "settings_dir"
+"""Validation context key: the folder of the settings file being read (`load_settings_file`)."""
+
+
+def _from_settings_dir(path: Path, info: ValidationInfo) -> Path:
+    base = (info.context or {}).get(SETTINGS_DIR)
+    if base is None or path.is_absolute():
+        return path
+    return Path(base) / path
+
+
+SettingsPath = Annotated[Path, AfterValidator(_from_settings_dir)]
+"""A file named in a settings file. A relative path is relative to the folder of the settings
+file, as in most configuration formats, so `rsu-sim --config runs/a/rsu.toml` with
+`geometry_file = "geometry.json"` reads runs/a/geometry.json wherever it is started from.
+Settings built in Python (no file) keep the path as given."""
+
+
 def load_settings_file(model: type[M], path: str | Path) -> M:
-    """Read a settings model from a .json or .toml file; errors name the file and the field."""
+    """Read a settings model from a .json or .toml file; errors name the file and the field.
+    Relative `SettingsPath` fields are resolved against the file's folder."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -159,6 +187,6 @@ def load_settings_file(model: type[M], path: str | Path) -> M:
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
         raise SettingsFileError(f"settings file {path} is not valid {path.suffix}: {err}") from None
     try:
-        return model.model_validate(raw)
+        return model.model_validate(raw, context={SETTINGS_DIR: path.parent})
     except ValidationError as err:
         raise SettingsFileError(f"settings file {path}: {err}") from None

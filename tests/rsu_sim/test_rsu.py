@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 from datetime import UTC, datetime, timedelta
+from pathlib import Path
 
 import pytest
 
 from rlrws.bus import NodeSettings
+from rlrws.bus.config import load_settings_file
 from rlrws.j2735 import MapData, Spat, decode_frame
 from rsu_sim.rsu import Rsu
 from rsu_sim.settings import RsuSettings
@@ -78,3 +80,9 @@ def test_bad_truth_is_counted(payload: bytes) -> None:
     r = rsu()
     r.on_truth(payload, now_s=0.0)
     assert r.counters["truth.rejected"] == 1 and r.spat_frame(0.0) is None
+
+
+def test_rsu_settings_read_the_geometry_beside_their_file(tmp_path: Path) -> None:
+    cfg = tmp_path / "rsu.toml"
+    cfg.write_text('geometry_file = "geometry.json"\n[node]\nname = "rsu-sim"\n')
+    assert load_settings_file(RsuSettings, cfg).geometry_file == tmp_path / "geometry.json"

@@ -5,11 +5,12 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from rlrws.bus.config import (
     BusSettings,
     SettingsFileError,
+    SettingsPath,
     check_loopback_only,
     load_settings_file,
     open_session,
@@ -116,3 +117,21 @@ def test_only_the_bus_config_opens_sessions() -> None:
             if "zenoh.open(" in text or "zenoh.Config(" in text:
                 offenders.append(str(path.relative_to(REPO)))
     assert offenders == []
+
+
+class _WithFiles(BaseModel):
+    data: SettingsPath
+    other: SettingsPath | None = None
+
+
+def test_relative_paths_in_a_settings_file_are_relative_to_the_file(tmp_path: Path) -> None:
+    folder = tmp_path / "run" / "config"
+    folder.mkdir(parents=True)
+    absolute = tmp_path / "elsewhere.json"
+    cfg = folder / "node.toml"
+    cfg.write_text(f'data = "geometry.json"\nother = "{absolute}"\n')
+    loaded = load_settings_file(_WithFiles, cfg)
+    assert loaded.data == folder / "geometry.json"
+    assert loaded.other == absolute
+    # built in Python there is no settings file: the path stays as given
+    assert _WithFiles(data=Path("geometry.json")).data == Path("geometry.json")
