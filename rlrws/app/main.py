@@ -20,6 +20,7 @@ from rlrws.app.config import process_main
 from rlrws.app.output import cluster_frame, warning_json
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
+from rlrws.app.warmup import WarmedCore
 from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.bus.process_exit import exit_after
 from rlrws.core.types import WarningStatus
@@ -37,8 +38,9 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
     def to_clock_s(utc: datetime) -> float:
         return (utc - epoch).total_seconds()
 
+    core = WarmedCore(Warner(settings.warner))  # warms up once the run has begun
     shell = WarnerShell(
-        Warner(settings.warner),
+        core,
         settings.warner.algorithm,
         settings.staleness,
         utc_at=clock.utc_at,
@@ -56,7 +58,12 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
             node.close()
             raise
 
+    def on_predict(now_s: float) -> None:
+        core.start()
+        shell.predict(now_s)
+
     def on_warn(now_s: float) -> None:
+        core.start()
         cycle = shell.warn(now_s)
         out = cycle.output
         warning_pub.put(
@@ -87,7 +94,7 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
 
     node.subscribe(keys.OBU_V2X, on_v2x, sends=False)
     node.subscribe(keys.OBU_GNSS, on_gnss, sends=False)
-    node.timer(settings.predict_period_s, shell.predict, sends=False)
+    node.timer(settings.predict_period_s, on_predict, sends=False)
     node.timer(settings.warn_period_s, on_warn)
     return node, port
 
