@@ -207,6 +207,7 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
             "node": table("obu-sim"),
             "geometry_file": geometry_file.name,
             "v2x_range_m": scenario.v2x_range_m,
+            "v2v_range_m": scenario.v2v_range_m,
             "radar_range_m": scenario.radar_range_m,
             "radar_enabled": scenario.lead_info == "radar",
             "seed": scenario.seed,

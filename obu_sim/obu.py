@@ -46,6 +46,7 @@ class Obu:
             rsu_lon_deg,
             relay_range_m=settings.v2x_range_m,
             radar_range_m=settings.radar_range_m,
+            v2v_range_m=settings.v2v_range_m,
         )
         self._noise = GnssNoise(settings.gnss_sigma_m, settings.seed)
         self._bsm = BsmBuilder(utc_at, position_sigma_m=settings.gnss_sigma_m)

@@ -27,6 +27,9 @@ class ObuSettings(BaseModel):
     rsu_lat_deg: float | None = Field(None, ge=-90, le=90)
     rsu_lon_deg: float | None = Field(None, ge=-180, le=180)
     v2x_range_m: float = Field(500.0, gt=0, description="V2X relayed only this close to the RSU")
+    v2v_range_m: float = Field(
+        500.0, gt=0, description="connected vehicles' BSMs heard only this close to the ego"
+    )
     radar_enabled: bool = True
     radar_range_m: float = Field(150.0, gt=0, description="lead reported only this close")
     gnss_sigma_m: float = Field(0.1, ge=0, description="horizontal GNSS noise per axis")

@@ -65,11 +65,13 @@ class ObuState:
         rsu_lon_deg: float,
         relay_range_m: float,
         radar_range_m: float,
+        v2v_range_m: float = math.inf,
     ) -> None:
         self._ego_id = ego_id
         self._rsu = (rsu_lat_deg, rsu_lon_deg)
         self._relay_range_m = relay_range_m
         self._radar_range_m = radar_range_m
+        self._v2v_range_m = v2v_range_m
         self._truth: VehiclesTruth | None = None
         self._ego: VehicleTruth | None = None
 
@@ -117,8 +119,15 @@ class ObuState:
         )
 
     def connected_vehicles(self) -> tuple[VehicleTruth, ...]:
-        """Other vehicles that broadcast BSMs (the ego's own BSM is its GNSS output)."""
-        if self._truth is None:
+        """Other vehicles that broadcast BSMs and are within V2V radio range of the ego (the
+        ego's own BSM is its GNSS output)."""
+        ego = self._ego
+        if self._truth is None or ego is None:
             return ()
-        others = (v for v in self._truth.vehicles if v.id != self._ego_id)
-        return tuple(v for v in others if v.connected)
+        others = (v for v in self._truth.vehicles if v.id != self._ego_id and v.connected)
+        return tuple(
+            v
+            for v in others
+            if ground_distance_m(ego.lat_deg, ego.lon_deg, v.lat_deg, v.lon_deg)
+            <= self._v2v_range_m
+        )

@@ -131,6 +131,7 @@ class Scenario(_Strict):
     )
     radar_range_m: float = Field(150.0, gt=0)
     v2x_range_m: float = Field(500.0, gt=0)
+    v2v_range_m: float = Field(500.0, gt=0)
     lead_info: Literal["radar", "none"] = "radar"
     acceptance: list[Check] = Field(default_factory=list)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from rlrws.params import TrafficParams
 from rlrws.prediction.interpolation import speeds_into
-from rlrws.prediction.pw_model import kernel_constants, pw_kernel
+from rlrws.prediction.pw_model import KernelConstants, kernel_constants, pw_kernel
 
 
 def rollout(
@@ -83,7 +83,7 @@ def _rollout_kernel(
     veh_s: np.ndarray,
     veh_v: np.ndarray,
     dt_cells: float,
-    constants: tuple[float, float, float, float, float, float, float, float, float],
+    constants: KernelConstants,
     traj_rho: np.ndarray,
     traj_v: np.ndarray,
     traj_s: np.ndarray,
@@ -109,7 +109,7 @@ def _advance(
     rho: np.ndarray,
     v: np.ndarray,
     red: int,
-    constants: tuple[float, float, float, float, float, float, float, float, float],
+    constants: KernelConstants,
     out_rho: np.ndarray,
     out_v: np.ndarray,
 ) -> None:

@@ -86,6 +86,13 @@ def test_no_relay_beyond_v2x_range_and_no_radar_without_a_lead_or_a_radar() -> N
     assert o.radar_frame(0.0) is None
 
 
+@pytest.mark.parametrize(("v2v_range_m", "heard"), [(34.0, 0), (36.0, 1)])
+def test_connected_vehicles_are_heard_only_within_v2v_range(v2v_range_m: float, heard: int) -> None:
+    o = obu(v2v_range_m=v2v_range_m)
+    o.on_truth(truth(300.0), now_s=0.0)  # the connected vehicle is 35 m ahead of the ego
+    assert len(o.connected_frames(0.0)) == heard
+
+
 @pytest.mark.parametrize("payload", [b"", b"{", b'{"t_s": 0}', truth(1.0).replace(b"10.0", b"NaN")])
 def test_bad_truth_is_counted_and_the_last_good_one_kept(payload: bytes) -> None:
     o = obu()
