@@ -29,6 +29,10 @@ from pydantic import (
 )
 
 DEFAULT_PORT = 7447
+MAX_PAYLOAD_BYTES = 60_000
+"""The largest payload a node sends: the LowLatency transport does not fragment, so a message
+with its key and attachment must fit one 65,535-byte batch (the largest here, a MAP or the
+truth of a long platoon, is a few kB)."""
 M = TypeVar("M", bound=BaseModel)
 _ENDPOINT_RE = re.compile(r"^tcp/(?:127\.0\.0\.1|\[::1\]):(\d{1,5})$")
 _RUN_ID_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
@@ -62,6 +66,11 @@ class BusSettings(BaseModel):
     )
     connect_timeout_s: float = Field(
         10.0, gt=0, description="how long a connecting session retries before failing"
+    )
+    lowlatency: bool = Field(
+        True,
+        description="Zenoh's LowLatency unicast transport (no batching queue, no QoS "
+        "priorities, which nothing here uses; payloads up to MAX_PAYLOAD_BYTES)",
     )
 
     @field_validator("run_id")
@@ -98,7 +107,11 @@ class BusSettings(BaseModel):
 
 
 def zenoh_config(settings: BusSettings) -> zenoh.Config:
-    """Build the Zenoh config of a session: loopback endpoints only, no multicast, no gossip.
+    """Build the Zenoh config of a session: loopback endpoints only, no multicast, no gossip,
+    and (by default) the LowLatency transport: every message is written at once instead of
+    going through the batching queue and its task, which costs the hub, through which every
+    message of a run passes, a good part of its CPU (single-red lockstep: 4.24 s against
+    4.62 s, the mean of 7 alternating runs).
 
     Gossip is off too: in a star every session learns routes from the router, and gossip would
     only make peers try to connect to one another.
@@ -117,6 +130,11 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
     if connect:
         _insert(config, "connect/timeout_ms", timeout_ms)
         _insert(config, "connect/exit_on_failure", True)
+    if settings.lowlatency:
+        # Zenoh asks for QoS off with it. A session that does not offer it still connects:
+        # the transport is agreed when the session is established.
+        _insert(config, "transport/unicast/lowlatency", True)
+        _insert(config, "transport/unicast/qos/enabled", False)
     check_loopback_only(config)
     return config
 

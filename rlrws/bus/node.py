@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
 from rlrws.bus.clock import Clock, SimClock, Timer, WallClock
-from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
 from rlrws.bus.link import LinkEmulator, LinkSettings
 from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
@@ -127,6 +127,11 @@ class Publisher:
             created_s = self._node.clock.now_s()
         if not math.isfinite(created_s):
             raise ValueError(f"created_s must be finite, got {created_s}")
+        if len(payload) > MAX_PAYLOAD_BYTES:
+            raise ValueError(
+                f"payload of {len(payload)} bytes on {self.key} is over the bus limit of "
+                f"{MAX_PAYLOAD_BYTES} bytes (one unfragmented Zenoh batch)"
+            )
         seq = next(self._seq)
         deliveries = self.link.apply(payload, created_s) if self.link else [(payload, created_s)]
         for data, deliver_at_s in deliveries:

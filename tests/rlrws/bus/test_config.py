@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -135,3 +136,31 @@ def test_relative_paths_in_a_settings_file_are_relative_to_the_file(tmp_path: Pa
     assert loaded.other == absolute
     # built in Python there is no settings file: the path stays as given
     assert _WithFiles(data=Path("geometry.json")).data == Path("geometry.json")
+
+
+def test_sessions_use_the_lowlatency_transport_unless_told_not_to() -> None:
+    config = zenoh_config(BusSettings())
+    assert _json(config, "transport/unicast/lowlatency") is True
+    assert _json(config, "transport/unicast/qos/enabled") is False  # Zenoh requires it off
+    plain = zenoh_config(BusSettings(lowlatency=False))
+    assert _json(plain, "transport/unicast/lowlatency") is False
+    assert _json(plain, "transport/unicast/qos/enabled") is True
+
+
+@pytest.mark.parametrize("client_lowlatency", [True, False])
+def test_a_session_without_lowlatency_still_talks_to_the_hub(
+    hub: BusSettings, client_lowlatency: bool
+) -> None:
+    got: list[bytes] = []
+    with open_session(hub) as server:
+        sub = server.declare_subscriber(
+            f"{hub.prefix}/x", lambda s: got.append(s.payload.to_bytes())
+        )
+        client_settings = hub.connecting().model_copy(update={"lowlatency": client_lowlatency})
+        with open_session(client_settings) as client:
+            deadline = time.monotonic() + 10
+            while not got and time.monotonic() < deadline:
+                client.put(f"{hub.prefix}/x", b"hello")
+                time.sleep(0.05)
+        sub.undeclare()
+    assert got and got[0] == b"hello"

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import pytest
 
 from rlrws.bus.clock import WallClock
-from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
 from rlrws.bus.coordinator import AckTimeoutError, LockstepCoordinator, NodeDiedError
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
@@ -404,3 +404,11 @@ def test_a_quiet_handler_does_not_gag_other_threads(hub: BusSettings) -> None:
     finally:
         run.rig.stop()
         run.close()
+
+
+def test_a_payload_over_the_bus_limit_is_refused_by_name(hub: BusSettings) -> None:
+    with Node(NodeSettings(name="big", bus=hub)) as node:
+        pub = node.publisher("demo/big")
+        assert pub.put(b"x" * MAX_PAYLOAD_BYTES, created_s=0.0) == 0
+        with pytest.raises(ValueError, match=r"demo/big.*over the bus limit"):
+            pub.put(b"x" * (MAX_PAYLOAD_BYTES + 1), created_s=0.0)
