@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv suite test lint bench clean bytecode
+.PHONY: venv suite test lint bench clean compiled
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -15,18 +15,20 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # Every run starts five Python processes; with PYTHONDONTWRITEBYTECODE set (as on some CI
-# machines) each would compile the project's modules again. Incremental: only stale files.
-bytecode: $(STAMP)
+# machines) each would compile the project's modules again, and the warner's first run after
+# a change would compile its numba kernels inside a lockstep grant. Both are incremental.
+compiled: $(STAMP)
 	$(BIN)/python -m compileall -q rlrws hil rsu_sim obu_sim
+	$(BIN)/python -m rlrws.app.warmup
 
-suite: bytecode  ## the main job: the HIL suite on every built-in scenario
+suite: compiled  ## the main job: the HIL suite on every built-in scenario
 	$(BIN)/rlrws-hil suite --out out/suite
 
-test: bytecode  ## unit, integration and HIL tests
+test: compiled  ## unit, integration and HIL tests
 	$(BIN)/ruff check .
 	$(BIN)/pytest -q
 
-bench: bytecode
+bench: compiled
 	$(BIN)/rlrws-hil bench --json out/bench.json
 
 clean:

@@ -43,6 +43,8 @@ WARNING_KEY = "warner/warning"
 PARTICIPANTS = ("rsu-sim", "obu-sim", "rlrws-warner")
 """Lockstep participants; the recorder observes from outside the barrier."""
 SUBJECT_NAME = "rlrws-warner"
+ACK_TIMEOUT_S = 30.0
+"""How long the rig waits for a participant that is alive but acks nothing (see `_start_bus`)."""
 
 
 class RigError(RuntimeError):
@@ -218,7 +220,9 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
     coordinator: LockstepCoordinator | None = None
     try:
         if mode == "lockstep":
-            coordinator = LockstepCoordinator(node, PARTICIPANTS)
+            # a dead child is seen at once (liveliness); the timeout is for a live one that
+            # stopped answering, and leaves room for a first run compiling numba kernels
+            coordinator = LockstepCoordinator(node, PARTICIPANTS, ack_timeout_s=ACK_TIMEOUT_S)
         processes.start(
             ManagedProcess(
                 "recorder",

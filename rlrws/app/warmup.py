@@ -19,7 +19,9 @@ changes nothing else (the first cycles then load what they need themselves).
 from __future__ import annotations
 
 import logging
+import sys
 import threading
+import time
 
 from rlrws.core.types import (
     Phase,
@@ -103,3 +105,17 @@ class WarmedCore:
     @property
     def diagnostics(self) -> WarnerDiagnostics:
         return self.warner.diagnostics
+
+
+def main() -> int:
+    """`python -m rlrws.app.warmup`: compile the warner's kernels into numba's on-disk cache
+    now (the bootstrap does it, `make compiled`), so that no run pays the first compile: about
+    5 s here, inside the first prediction of a lockstep run, where a grant waits for it."""
+    started = time.monotonic()
+    warm_up_prediction(Warner())
+    print(f"warner kernels ready in {time.monotonic() - started:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
