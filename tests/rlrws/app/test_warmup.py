@@ -66,3 +66,8 @@ def test_the_throwaway_prediction_leaves_the_warner_alone() -> None:
     warm_up_prediction(warner)
     assert warner.diagnostics == Warner().diagnostics
     assert approach(warner) == approach(Warner())
+
+
+def test_the_command_compiles_ahead_and_says_so(capsys: pytest.CaptureFixture[str]) -> None:
+    assert warmup.main() == 0
+    assert "warner kernels ready in" in capsys.readouterr().out
