@@ -9,6 +9,7 @@ The rig's `run_scenario` is looked up only when a command needs it and can be in
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import math
 import signal
@@ -16,7 +17,7 @@ import sys
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from rich.console import Console
 from rich.table import Table
@@ -26,6 +27,7 @@ from hil.metrics import dumps_json
 from hil.report import finish_suite
 from hil.scenarios.loader import BUILTIN_SCENARIOS, ScenarioError, load_scenario
 from hil.suite import RunFn, run_matrix, wide_console
+from rlrws.bus.process_exit import exit_after
 
 WARNERS = ("rlrws", "baseline", "none")
 MODES = ("lockstep", "realtime")
@@ -259,5 +261,13 @@ def main(
         return 130
 
 
+def cli() -> NoReturn:
+    """The `rlrws-hil` console script: `main` with everything imported frozen out of the cyclic
+    GC (a full collection walked the rig's 100,000 objects in 0.18 s, once a run) and a quick
+    exit (`rlrws.bus.process_exit`)."""
+    gc.freeze()
+    exit_after(main)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    cli()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import json
+import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -187,3 +189,17 @@ def test_help_lists_the_commands(capsys: pytest.CaptureFixture[str]) -> None:
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert all(cmd in out for cmd in ("run", "suite", "bench"))
+
+
+def test_the_console_script_exits_with_mains_code(tmp_path: Path) -> None:
+    script = Path(sys.executable).with_name("rlrws-hil")
+    argv = [str(script)] if script.exists() else [sys.executable, "-m", "hil.cli"]
+    res = subprocess.run(
+        [*argv, "run", "no-such-scenario", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert res.returncode == 2, res.stderr
+    assert "no-such-scenario" in res.stderr
