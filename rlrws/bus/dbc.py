@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 
 import can
@@ -104,21 +104,30 @@ def _signals(value: VehicleFrame) -> dict[str, float | int | str]:
 
 def encode(value: VehicleFrame, timestamp_s: float = 0.0) -> can.Message:
     """Encode a typed value as its DBC frame; out-of-range or non-finite values raise DbcError."""
+    frame_id, data = _encode(value)
+    return can.Message(
+        timestamp=timestamp_s, arbitration_id=frame_id, is_extended_id=False, data=data
+    )
+
+
+# The bytes of a frame depend on its (frozen, hashable) value only, the value of a frame on its
+# id and bytes only, and a vehicle repeats most frames unchanged (in single-red 85 % of the
+# CAN frames equal the one before with the same id): the last few of each are kept rather
+# than run through cantools again. Errors are not cached: a bad value raises every time.
+_CACHED_FRAMES = 64
+
+
+@lru_cache(maxsize=_CACHED_FRAMES)
+def _encode(value: VehicleFrame) -> tuple[int, bytes]:
     signals = _signals(value)
     for name, sig in signals.items():
         if isinstance(sig, float) and not math.isfinite(sig):
             raise DbcError(f"{_NAMES[type(value)]}.{name} is not finite: {sig}")
     message = vehicle_dbc().get_message_by_name(_NAMES[type(value)])
     try:
-        data = message.encode(signals, strict=True)
+        return message.frame_id, bytes(message.encode(signals, strict=True))
     except (cantools.database.EncodeError, KeyError, ValueError) as exc:
         raise DbcError(f"{message.name}: {exc}") from exc
-    return can.Message(
-        timestamp=timestamp_s,
-        arbitration_id=message.frame_id,
-        is_extended_id=False,
-        data=data,
-    )
 
 
 def decode(msg: can.Message) -> VehicleFrame | None:
@@ -126,15 +135,20 @@ def decode(msg: can.Message) -> VehicleFrame | None:
 
     A known id with bytes that do not fit (too short, undefined enum value) raises DbcError.
     """
+    return _decode(msg.arbitration_id, msg.is_extended_id, bytes(msg.data))
+
+
+@lru_cache(maxsize=_CACHED_FRAMES)
+def _decode(arbitration_id: int, is_extended_id: bool, data: bytes) -> VehicleFrame | None:
     db = vehicle_dbc()
     try:
-        message = db.get_message_by_frame_id(msg.arbitration_id)
+        message = db.get_message_by_frame_id(arbitration_id)
     except KeyError:
         return None
-    if msg.is_extended_id != message.is_extended_frame:
+    if is_extended_id != message.is_extended_frame:
         return None
     try:
-        s = message.decode(bytes(msg.data), decode_choices=True, scaling=True)
+        s = message.decode(data, decode_choices=True, scaling=True)
     except (cantools.database.DecodeError, ValueError, KeyError) as exc:
         raise DbcError(f"{message.name}: {exc}") from exc
     try:

@@ -77,3 +77,19 @@ def test_undefined_status_is_a_dbc_error() -> None:
 def test_bad_values_do_not_encode(speed: float) -> None:
     with pytest.raises(DbcError, match="VEHICLE_DYNAMICS"):
         encode(VehicleDynamics(speed_mps=speed, accel_mps2=0.0, brake_pressed=False))
+
+
+def test_repeated_frames_keep_their_own_timestamps_and_errors_repeat() -> None:
+    value = VehicleDynamics(speed_mps=12.5, accel_mps2=-0.8, brake_pressed=True)
+    first, again = encode(value, timestamp_s=1.0), encode(value, timestamp_s=1.02)
+    assert (first.timestamp, again.timestamp) == (1.0, 1.02)
+    assert first.data == again.data and decode(again) == decode(first)
+    assert decode(first) == VehicleDynamics(12.5, -0.8, True)
+    bad = VehicleDynamics(speed_mps=float("nan"), accel_mps2=0.0, brake_pressed=False)
+    for _ in range(2):  # a failure is never remembered as a result
+        with pytest.raises(DbcError, match="not finite"):
+            encode(bad)
+    short = can.Message(arbitration_id=first.arbitration_id, data=b"\x01", is_extended_id=False)
+    for _ in range(2):
+        with pytest.raises(DbcError):
+            decode(short)
