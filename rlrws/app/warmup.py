@@ -3,17 +3,16 @@
 The first prediction loads the compiled PW kernels from numba's on-disk cache (about 0.2 s of
 CPU: numba sets up its compiler the first time), and the first warning of each horizon stage
 builds its QP solver. Paid in the first cycles that need them, that is a late first
-prediction in a vehicle and, in a lockstep run, a pause of the whole rig. `Warmup` does both
-in a thread started with the first timer (once the process is up and the run has begun),
-while the warner has nothing to predict yet: a
-throwaway `TrafficPredictor` runs one update and one look-ahead with a lead in front of a red
-(the same array types as the real calls, so the same compiled code is loaded) and the real
-warner builds its solvers (`Warner.prepare`).
+prediction in a vehicle and, in a lockstep run, a pause of the whole rig. `WarmedCore` does
+both in a thread started with the first timer (once the process is up and the run has begun),
+while the warner has nothing to predict yet: a throwaway `TrafficPredictor` runs one update
+and one look-ahead with a lead in front of a red (the same array types as the real calls, so
+the same compiled code is loaded) and the real warner builds its solvers (`Warner.prepare`).
 
 `WarmedCore` stands for the core in the shell; its `predict` and `warn` wait for the thread
 first, so the warner's own predictor and MPC are never used while it runs: results do not
-depend on when it finishes. A failure in it is logged and
-changes nothing else (the first cycles then load what they need themselves).
+depend on when it finishes. A failure in it is logged and changes nothing else (the first
+cycles then load what they need themselves).
 """
 
 from __future__ import annotations
@@ -60,15 +59,11 @@ class WarmedCore:
         self.warner = warner
         self.error: str | None = None
         self._thread = threading.Thread(target=self._run, name="warner-warmup", daemon=True)
-        self._lock = threading.Lock()
-        self._started = False
 
     def start(self) -> None:
-        """Begin the warm-up (idempotent)."""
-        with self._lock:
-            if not self._started:
-                self._started = True
-                self._thread.start()
+        """Begin the warm-up (idempotent; called from the node's thread only)."""
+        if self._thread.ident is None:
+            self._thread.start()
 
     def _run(self) -> None:
         try:

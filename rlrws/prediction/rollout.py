@@ -49,6 +49,8 @@ def rollout(
         raise ValueError("rollout: rho and v must be (M, N), the vehicle arrays of one shape")
     if lag < 0 or horizon < 0:
         raise ValueError(f"rollout: lag {lag} and {red_cells.shape[0]} red cells")
+    if np.any((veh_rows < 0) | (veh_rows >= m)):  # the compiled loop checks no bounds
+        raise ValueError(f"rollout: vehicle rows {veh_rows} are not rows of {m}")
     if np.any((red_cells < -1) | (red_cells >= n)):
         raise ValueError(f"rollout: red cells {red_cells} are not cells of a window of {n}")
     traj_rho = np.empty((horizon + 1, m, n))

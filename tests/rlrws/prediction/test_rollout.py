@@ -92,6 +92,12 @@ def test_rollout_rejects_what_it_cannot_run(reds: list[int], lag: int, message: 
         rollout(rho, rho, np.array(reds), lag, np.array([0]), np.ones(1), np.ones(1), P, P.dt_s)
 
 
+def test_rollout_rejects_vehicles_on_rows_it_does_not_have() -> None:
+    rho = np.zeros((1, N))
+    with pytest.raises(ValueError, match="vehicle rows"):
+        rollout(rho, rho, np.array([-1]), 0, np.array([1]), np.ones(1), np.ones(1), P, P.dt_s)
+
+
 def test_vehicle_speed_rejects_rows_outside_v() -> None:
     with pytest.raises(ValueError, match="rows"):
         vehicle_speed(np.zeros((2, N)), np.array([2]), np.array([3.0]))
