@@ -26,6 +26,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.types import (
     Phase,
     PhaseEvent,
@@ -33,11 +34,11 @@ from rlrws.core.types import (
     TrafficPrediction,
     VehicleState,
 )
-from rlrws.core.warner import Warner, WarnerSettings
+from rlrws.core.warner import Warner
 from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
 from rlrws.mpc.closed_loop import simulate
 from rlrws.mpc.settings import QpBackend
-from rlrws.prediction import TrafficPredictor
+from rlrws.prediction.predictor import TrafficPredictor
 
 SIM_DT_S = 0.1
 PREDICT_PERIOD_STEPS = 2  # 0.2 s

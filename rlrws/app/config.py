@@ -45,13 +45,14 @@ def process_main(
     model: type[M],
     prog: str,
     description: str,
-    build: Callable[[M], tuple[Node, Callable[[], None]]],
+    build: Callable[[M], tuple[Node, Callable[[], int | None]]],
     build_errors: tuple[type[Exception], ...],
     describe: Callable[[M], str] | None = None,
 ) -> int:
     """The whole `main` of a bus process: settings, logging, `build` (the node, wired, and
-    what to close after it), run until SIGTERM/SIGINT. A `build_errors` exception (a bad
-    geometry file, a bus that cannot be reached) exits 2 with its message."""
+    what to close after it, which may return an exit code), run until SIGTERM/SIGINT or the
+    node is stopped. A `build_errors` exception (a bad geometry file, a bus that cannot be
+    reached) exits 2 with its message."""
     settings = settings_from_argv(argv, model, prog, description)
     logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {prog} %(levelname)s %(message)s")
     try:
@@ -68,8 +69,8 @@ def process_main(
     try:
         node.run()
     finally:
-        close()
-    return 0
+        code = close()
+    return code or 0
 
 
 def nothing_to_close() -> None:

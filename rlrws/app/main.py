@@ -20,17 +20,24 @@ from rlrws.app.config import process_main
 from rlrws.app.output import cluster_frame, warning_json
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
-from rlrws.app.warmup import WarmedCore
+from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.bus.process_exit import exit_after
 from rlrws.core.types import WarningStatus
-from rlrws.core.warner import Warner
 
 log = logging.getLogger("rlrws.app")
 
 
-def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
-    """The warner node, wired and not started, and its CAN port (close it after the run)."""
+EXIT_CORE_FAILED = 1
+
+
+def build(
+    settings: WarnerAppSettings, failures: list[CoreLoadError] | None = None
+) -> tuple[Node, CanPort]:
+    """The warner node, wired and not started, and its CAN port (close it after the run).
+
+    The core loads in the background from here on (`BackgroundCore`); if it cannot be built
+    the error is logged, appended to `failures` and the node stopped."""
     node = Node(settings.node)
     clock = node.clock
     epoch = clock.utc_epoch
@@ -38,7 +45,14 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
     def to_clock_s(utc: datetime) -> float:
         return (utc - epoch).total_seconds()
 
-    core = WarmedCore(Warner(settings.warner))  # warms up once the run has begun
+    def core_failed(err: CoreLoadError) -> None:
+        log.error("%s: stopping", err)
+        if failures is not None:
+            failures.append(err)
+        node.stop()
+
+    core = BackgroundCore(settings.warner, on_failure=core_failed)
+    core.start()  # while the node connects and the first inputs come in
     shell = WarnerShell(
         core,
         settings.warner.algorithm,
@@ -59,11 +73,9 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
             raise
 
     def on_predict(now_s: float) -> None:
-        core.start()
         shell.predict(now_s)
 
     def on_warn(now_s: float) -> None:
-        core.start()
         cycle = shell.warn(now_s)
         out = cycle.output
         warning_pub.put(
@@ -100,9 +112,16 @@ def build(settings: WarnerAppSettings) -> tuple[Node, CanPort]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    def start(settings: WarnerAppSettings) -> tuple[Node, Callable[[], None]]:
-        node, port = build(settings)
-        return node, port.close
+    failures: list[CoreLoadError] = []
+
+    def start(settings: WarnerAppSettings) -> tuple[Node, Callable[[], int | None]]:
+        node, port = build(settings, failures)
+
+        def close() -> int | None:
+            port.close()
+            return EXIT_CORE_FAILED if failures else None
+
+        return node, close
 
     return process_main(
         argv,

@@ -11,7 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
 from rlrws.bus import LinkSettings, NodeSettings
-from rlrws.core.warner import WarnerSettings
+from rlrws.core.settings import WarnerSettings
 from rlrws.j2735.matching import MatcherSettings
 from rlrws.params import PAPER_MPC, PAPER_TRAFFIC
 

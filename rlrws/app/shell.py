@@ -13,7 +13,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import can
 
@@ -22,10 +22,12 @@ from rlrws.app.output import no_advice
 from rlrws.app.rejects import reject
 from rlrws.bus import dbc
 from rlrws.core.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
-from rlrws.core.warner import WarnerDiagnostics
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import movement_timing, spat_reference_utc, spat_year
+
+if TYPE_CHECKING:  # the core's module imports the filter stack, which the process loads later
+    from rlrws.core.warner import WarnerDiagnostics
 
 log = logging.getLogger(__name__)
 

@@ -1,18 +1,26 @@
-"""Start-up work of the warner process, done in a thread while the first inputs come in.
+"""The warner core, loaded and warmed up in a thread while the process already serves the bus.
 
-The first prediction loads the compiled PW kernels from numba's on-disk cache (about 0.2 s of
-CPU: numba sets up its compiler the first time), and the first warning of each horizon stage
-builds its QP solver. Paid in the first cycles that need them, that is a late first
-prediction in a vehicle and, in a lockstep run, a pause of the whole rig. `WarmedCore` does
-both in a thread started with the first timer (once the process is up and the run has begun),
-while the warner has nothing to predict yet: a throwaway `TrafficPredictor` runs one update
-and one look-ahead with a lead in front of a red (the same array types as the real calls, so
-the same compiled code is loaded) and the real warner builds its solvers (`Warner.prepare`).
+Most of the warner process's start-up is the core's: importing the traffic prediction's filter
+stack (filterpy imports every subpackage, with them scipy.stats; numba) is about 0.7 s of CPU,
+loading the compiled PW kernels from numba's on-disk cache 0.2 s more, and building the MPC's
+QP solvers the rest. Done before the node is up, all of it delays the first message the
+process can take, and a lockstep rig waits for it with every other process idle. Done in the
+first cycles that need it, it is a late first prediction in a vehicle and a pause of the rig.
 
-`WarmedCore` stands for the core in the shell; its `predict` and `warn` wait for the thread
-first, so the warner's own predictor and MPC are never used while it runs: results do not
-depend on when it finishes. A failure in it is logged and changes nothing else (the first
-cycles then load what they need themselves).
+`BackgroundCore` stands for the core in the shell and does that work in a thread started with
+the process: it imports `rlrws.core.warner`, builds the `Warner`, runs a throwaway
+`TrafficPredictor` through one update and one look-ahead with a lead in front of a red (the
+same array types as the real calls, so the same compiled code is loaded) and builds the
+solvers (`Warner.prepare`). Until the core is ready its observations and predictions (the
+shell uses no prediction's return value) are kept in call order; the first call after that,
+or `warn`, which waits for the core, replays them first. All of it happens in the caller's
+thread, so the core sees exactly the calls, in the same order and with the same times, that a
+core built up front would have seen: results do not depend on when the thread finishes. The
+warnings that need no core (stale inputs, no ego) are given while it loads.
+
+A failed warm-up is logged and changes nothing else (the first cycles then load what they
+need themselves). A core that cannot be built at all (an import error) fails the `warn` that
+needs it with `CoreLoadError`, and `on_failure` is told once, from the thread, at once.
 """
 
 from __future__ import annotations
@@ -21,7 +29,10 @@ import logging
 import sys
 import threading
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.types import (
     Phase,
     PhaseEvent,
@@ -30,14 +41,21 @@ from rlrws.core.types import (
     VehicleState,
     WarningOutput,
 )
-from rlrws.core.warner import Warner, WarnerDiagnostics
-from rlrws.prediction.predictor import TrafficPredictor
+
+if TYPE_CHECKING:
+    from rlrws.core.warner import Warner, WarnerDiagnostics
 
 log = logging.getLogger("rlrws.app")
 
 
+class CoreLoadError(RuntimeError):
+    """The warner core could not be built (its modules failed to import, or `Warner` raised)."""
+
+
 def warm_up_prediction(warner: Warner) -> None:
     """One update and one look-ahead of a throwaway predictor with the warner's settings."""
+    from rlrws.prediction.predictor import TrafficPredictor
+
     settings = warner.settings
     predictor = TrafficPredictor(settings.traffic, settings.predictor)
     red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=30.0), PhaseEvent(Phase.GREEN)))
@@ -50,51 +68,126 @@ def warm_up_prediction(warner: Warner) -> None:
     predictor.predict(t, ego, lead, red)
 
 
-class WarmedCore:
-    """The warner core with its warm-up: `start()` runs `warm_up_prediction` and
-    `Warner.prepare` in a daemon thread; `predict` and `warn` wait for it to end (and start
-    it themselves if nobody did). Observations pass straight through."""
+def build_warner(settings: WarnerSettings) -> Warner:
+    """The core itself; its module is imported here, not at the top, to keep it off the
+    process's start-up."""
+    from rlrws.core.warner import Warner
 
-    def __init__(self, warner: Warner) -> None:
-        self.warner = warner
-        self.error: str | None = None
-        self._thread = threading.Thread(target=self._run, name="warner-warmup", daemon=True)
+    return Warner(settings)
+
+
+class BackgroundCore:
+    """The warner core, built in a thread (`start`); see the module docstring.
+
+    Called from one thread only (the node's): observations and `predict` are queued until the
+    core is ready, `warn` and `diagnostics` wait for it.
+    """
+
+    def __init__(
+        self,
+        settings: WarnerSettings,
+        build: Callable[[WarnerSettings], Warner] | None = None,
+        on_failure: Callable[[CoreLoadError], None] | None = None,
+    ) -> None:
+        self.settings = settings
+        self.warmup_error: str | None = None
+        """Why the warm-up failed (the core still works), None if it did not."""
+        self._build = build
+        """Builds the core (default `build_warner`)."""
+        self._on_failure = on_failure
+        self._warner: Warner | None = None
+        self._load_error: CoreLoadError | None = None
+        self._loaded = threading.Event()
+        self._pending: list[tuple[str, tuple[Any, ...]]] = []
+        self._thread = threading.Thread(target=self._load, name="warner-core", daemon=True)
 
     def start(self) -> None:
-        """Begin the warm-up (idempotent; called from the node's thread only)."""
+        """Begin loading the core (idempotent)."""
         if self._thread.ident is None:
             self._thread.start()
 
-    def _run(self) -> None:
+    def _load(self) -> None:
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(0.0005)
         try:
-            warm_up_prediction(self.warner)
-            self.warner.prepare()
-        except Exception as exc:  # the first cycles then load what they need themselves
-            self.error = f"{type(exc).__name__}: {exc}"
-            log.warning("warm-up failed (the first cycles will be slower): %s", self.error)
+            self._load_core()
+        finally:
+            sys.setswitchinterval(interval)
 
-    def _ready(self) -> None:
-        self.start()
-        self._thread.join()
+    def _load_core(self) -> None:
+        try:
+            warner = (self._build or build_warner)(self.settings)
+        except Exception as exc:  # reported through `warn` and `on_failure`, not lost here
+            self._load_error = CoreLoadError(
+                f"the warner core could not be built: {type(exc).__name__}: {exc}"
+            )
+            self._load_error.__cause__ = exc
+            self._loaded.set()
+            if self._on_failure is not None:
+                self._on_failure(self._load_error)
+            return
+        try:
+            warm_up_prediction(warner)
+            warner.prepare()
+        except Exception as exc:  # the first cycles then load what they need themselves
+            self.warmup_error = f"{type(exc).__name__}: {exc}"
+            log.warning("warm-up failed (the first cycles will be slower): %s", self.warmup_error)
+        self._warner = warner
+        self._loaded.set()
+
+    @property
+    def ready(self) -> bool:
+        """Whether the core is built (or failed to be)."""
+        return self._loaded.is_set()
+
+    def _core(self, wait: bool) -> Warner | None:
+        """The core with every queued call applied; None if not ready and not `wait`."""
+        if wait:
+            self.start()
+            self._loaded.wait()
+        elif not self._loaded.is_set():
+            return None
+        if self._load_error is not None:
+            raise self._load_error
+        warner = self._warner
+        assert warner is not None
+        pending, self._pending = self._pending, []
+        for name, args in pending:
+            getattr(warner, name)(*args)
+        return warner
+
+    def _call(self, name: str, *args: Any) -> Any:
+        warner = self._core(wait=False)
+        if warner is None:
+            self._pending.append((name, args))
+            return None
+        return getattr(warner, name)(*args)
+
+    @property
+    def warner(self) -> Warner:
+        """The core itself, once ready (waits for it)."""
+        warner = self._core(wait=True)
+        assert warner is not None
+        return warner
 
     def observe_signal(self, timing: SignalTiming | None) -> None:
-        self.warner.observe_signal(timing)
+        self._call("observe_signal", timing)
 
     def observe_ego(self, ego: VehicleState) -> None:
-        self.warner.observe_ego(ego)
+        self._call("observe_ego", ego)
 
     def observe_lead(self, lead: VehicleState | None) -> None:
-        self.warner.observe_lead(lead)
+        self._call("observe_lead", lead)
 
     def observe_connected(self, vehicles: tuple[VehicleState, ...]) -> None:
-        self.warner.observe_connected(vehicles)
+        self._call("observe_connected", vehicles)
 
     def predict(self, now_s: float) -> TrafficPrediction | None:
-        self._ready()
-        return self.warner.predict(now_s)
+        """The core's prediction, or None while it loads (then it is made once it is ready)."""
+        prediction: TrafficPrediction | None = self._call("predict", now_s)
+        return prediction
 
     def warn(self, now_s: float) -> WarningOutput:
-        self._ready()
         return self.warner.warn(now_s)
 
     @property
@@ -107,7 +200,7 @@ def main() -> int:
     now (the bootstrap does it, `make compiled`), so that no run pays the first compile: about
     5 s here, inside the first prediction of a lockstep run, where a grant waits for it."""
     started = time.monotonic()
-    warm_up_prediction(Warner())
+    warm_up_prediction(build_warner(WarnerSettings()))
     print(f"warner kernels ready in {time.monotonic() - started:.2f} s")
     return 0
 

@@ -21,12 +21,11 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
-from rlrws.baseline import BaselineDecision, BaselineSettings, baseline_decision
+from rlrws.baseline import BaselineDecision, baseline_decision
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.types import (
     Phase,
     PhaseEvent,
@@ -37,31 +36,11 @@ from rlrws.core.types import (
     WarningStatus,
 )
 from rlrws.display import warning_cue
-from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
+from rlrws.mpc import MpcResult, MpcWarner
 from rlrws.mpc.cases import X_TL_M
-from rlrws.params import PAPER_TRAFFIC, ColorBands, TrafficParams
-from rlrws.prediction import PredictorSettings, TrafficPredictor
+from rlrws.prediction.predictor import TrafficPredictor
 
 BASELINE_SOLVER = "baseline"
-
-
-class WarnerSettings(BaseModel):
-    """Everything the core is configured with; validated once at the edge."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    algorithm: Literal["rlrws", "baseline"] = "rlrws"
-    mpc: MpcSettings = MpcSettings()
-    baseline: BaselineSettings = BaselineSettings()
-    traffic: TrafficParams = PAPER_TRAFFIC
-    predictor: PredictorSettings = PredictorSettings()
-    colors: ColorBands = ColorBands()
-    connected_max_age_s: float = Field(
-        1.0, gt=0, description="connected vehicles not seen for longer are dropped"
-    )
-    prediction_max_age_s: float = Field(
-        1.0, gt=0, description="an older prediction is not used; the MPC assumes constant speed"
-    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,15 +1,6 @@
-"""Traffic prediction: Payne-Whitham model, UKF state estimation, 10 s look-ahead."""
+"""Traffic prediction: Payne-Whitham model, UKF state estimation, 10 s look-ahead.
 
-from rlrws.prediction.predictor import PredictorSettings, TrafficPredictor
-from rlrws.prediction.pw_model import critical_density, equilibrium_speed, pw_step
-from rlrws.prediction.timing import PredictionTimings, time_prediction
-
-__all__ = [
-    "PredictionTimings",
-    "PredictorSettings",
-    "TrafficPredictor",
-    "critical_density",
-    "equilibrium_speed",
-    "pw_step",
-    "time_prediction",
-]
+The package imports none of its modules: `rlrws.prediction.settings` must load without the
+filter stack of `predictor` (filterpy, scipy.stats, numba), so import from the modules
+themselves (`rlrws.prediction.predictor.TrafficPredictor`).
+"""

@@ -45,42 +45,14 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.core.types import Phase, SignalTiming, TrafficPrediction, VehicleState
 from rlrws.params import PAPER_TRAFFIC, TrafficParams
 from rlrws.prediction.interpolation import measurement_matrix
 from rlrws.prediction.pw_model import critical_density
 from rlrws.prediction.rollout import rollout
+from rlrws.prediction.settings import PredictorSettings
 from rlrws.prediction.ukf import TrafficUKF
-
-
-class PredictorSettings(BaseModel):
-    """Filter tuning of the traffic prediction (the traffic model is `TrafficParams`).
-
-    Process noise is per model step (0.1 s). Measurement noise covers the sensor and, mostly,
-    the gap between one vehicle's speed and the cell-average speed of the model.
-    """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    sigma_kappa: float = Field(
-        0.0, ge=0.0, description="Merwe alpha=1, beta=0 set; kappa >= 0 keeps all weights >= 0"
-    )
-    process_std_density_veh_per_m: float = Field(0.001, gt=0)
-    process_std_speed_mps: float = Field(0.5, gt=0)
-    initial_std_density_veh_per_m: float = Field(0.015, gt=0)
-    initial_std_speed_mps: float = Field(4.0, gt=0)
-    free_flow_density_veh_per_m: float = Field(
-        0.015, ge=0.0, description="prior density of unknown cells (<= the critical density)"
-    )
-    ego_speed_std_mps: float = Field(0.8, gt=0)
-    lead_speed_std_mps: float = Field(1.0, gt=0)
-    connected_speed_std_mps: float = Field(1.0, gt=0)
-    max_measurement_age_s: float = Field(
-        1.0, gt=0, description="older vehicle states are not used as measurements"
-    )
-    max_gap_s: float = Field(5.0, gt=0, description="a longer gap between updates resets")
 
 
 class TrafficPredictor:

@@ -1,21 +1,27 @@
-"""The warner's warm-up: same warnings as without it, safe to skip, a failure only logged."""
+"""The warner's background core: same warnings as a core built up front, whenever it is ready;
+a failed warm-up only logged; a core that cannot be built fails loudly."""
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import subprocess
+import sys
+import threading
+from pathlib import Path
 
 import pytest
 
 from rlrws.app import warmup
-from rlrws.app.warmup import WarmedCore, warm_up_prediction
+from rlrws.app.warmup import BackgroundCore, CoreLoadError, build_warner, warm_up_prediction
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningOutput
 from rlrws.core.warner import Warner
 
 RED = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=40.0), PhaseEvent(Phase.GREEN)))
 
 
-def approach(core: Warner | WarmedCore) -> list[WarningOutput]:
+def approach(core: Warner | BackgroundCore, warn: bool = True) -> list[WarningOutput]:
     """A lone car 250 m before a red at 24.6 m/s, observed at 10 Hz, 8 s of it."""
     out = []
     core.observe_signal(RED)
@@ -26,24 +32,46 @@ def approach(core: Warner | WarmedCore) -> list[WarningOutput]:
         core.observe_connected(())
         if k % 2 == 0:
             core.predict(t)
-        if k % 10 == 0:  # compute time aside, every field must be equal
+        if warn and k % 10 == 0:  # compute time aside, every field must be equal
             out.append(dataclasses.replace(core.warn(t), solve_ms=0.0))
     return out
 
 
-def test_warnings_are_those_of_the_bare_core() -> None:
-    warmed = WarmedCore(Warner())
-    warmed.start()
-    warmed.start()  # idempotent
-    got = approach(warmed)
-    assert warmed.error is None
+def test_warnings_are_those_of_a_core_built_up_front() -> None:
+    core = BackgroundCore(WarnerSettings())
+    core.start()
+    core.start()  # idempotent
+    got = approach(core)
+    assert core.warmup_error is None
     assert got == approach(Warner())
-    assert warmed.diagnostics == warmed.warner.diagnostics
+    assert core.diagnostics == core.warner.diagnostics
 
 
-def test_a_core_never_started_warms_up_at_its_first_use() -> None:
-    warmed = WarmedCore(Warner())
-    assert approach(warmed) == approach(Warner())
+def test_a_core_never_started_is_built_at_its_first_warning() -> None:
+    core = BackgroundCore(WarnerSettings())
+    assert approach(core) == approach(Warner())
+
+
+def test_calls_made_while_it_loads_are_replayed_in_order() -> None:
+    release = threading.Event()
+
+    def slow_build(settings: WarnerSettings) -> Warner:
+        release.wait(10.0)
+        return build_warner(settings)
+
+    core = BackgroundCore(WarnerSettings(), build=slow_build)
+    core.start()
+    approach(core, warn=False)  # 8 s of observations and 41 predictions, all queued
+    assert not core.ready
+    assert core.predict(8.0) is None
+    release.set()
+    got = dataclasses.replace(core.warn(8.0), solve_ms=0.0)
+
+    bare = Warner()
+    approach(bare, warn=False)
+    bare.predict(8.0)
+    assert got == dataclasses.replace(bare.warn(8.0), solve_ms=0.0)
+    assert core.diagnostics.reason == bare.diagnostics.reason
 
 
 def test_a_failing_warm_up_is_logged_and_changes_nothing(
@@ -53,12 +81,38 @@ def test_a_failing_warm_up_is_logged_and_changes_nothing(
         raise RuntimeError("no cache here")
 
     monkeypatch.setattr(warmup, "warm_up_prediction", broken)
-    warmed = WarmedCore(Warner())
+    core = BackgroundCore(WarnerSettings())
     with caplog.at_level(logging.WARNING, logger="rlrws.app"):
-        got = approach(warmed)
-    assert warmed.error == "RuntimeError: no cache here"
+        got = approach(core)
+    assert core.warmup_error == "RuntimeError: no cache here"
     assert "warm-up failed" in caplog.text
     assert got == approach(Warner())
+
+
+def test_a_core_that_cannot_be_built_fails_its_warning_and_tells_once() -> None:
+    told: list[CoreLoadError] = []
+
+    def broken(_settings: WarnerSettings) -> Warner:
+        raise ImportError("No module named 'filterpy'")
+
+    core = BackgroundCore(WarnerSettings(), build=broken, on_failure=told.append)
+    core.start()
+    with pytest.raises(CoreLoadError, match="could not be built: ImportError: No module named"):
+        core.warn(0.0)
+    with pytest.raises(CoreLoadError):
+        core.observe_ego(VehicleState(0.1, -98.0, 20.0))
+    assert len(told) == 1
+    assert isinstance(told[0].__cause__, ImportError)
+
+
+def test_the_process_starts_without_the_filter_stack() -> None:
+    """The point of the background core: none of it is imported with the process's code."""
+    code = (
+        "import sys, rlrws.app.main; "
+        "print(sorted(m for m in ('filterpy', 'scipy.stats', 'numba') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_the_throwaway_prediction_leaves_the_warner_alone() -> None:
@@ -71,3 +125,32 @@ def test_the_throwaway_prediction_leaves_the_warner_alone() -> None:
 def test_the_command_compiles_ahead_and_says_so(capsys: pytest.CaptureFixture[str]) -> None:
     assert warmup.main() == 0
     assert "warner kernels ready in" in capsys.readouterr().out
+
+
+def test_the_warner_process_stops_with_an_error_when_its_core_cannot_be_built(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    from rlrws.app import main as warner_main
+    from rlrws.bus.bench import free_port
+    from rlrws.bus.config import BusSettings
+    from rlrws.bus.node import Node, NodeSettings
+
+    def broken(_settings: WarnerSettings) -> Warner:
+        raise ImportError("No module named 'filterpy'")
+
+    monkeypatch.setattr(warmup, "build_warner", broken)
+    hub = BusSettings.hub(f"core-fail-{free_port()}", free_port())
+    endpoint = hub.endpoints[0]
+    config = tmp_path / "warner.toml"
+    config.write_text(
+        f'[node]\nname = "rlrws-warner"\n[node.bus]\nrun_id = "{hub.run_id}"\n'
+        f'endpoints = ["{endpoint}"]\n'
+    )
+    hub_node = Node(NodeSettings(name="hub", bus=hub))
+    try:
+        with caplog.at_level(logging.ERROR, logger="rlrws.app"):
+            code = warner_main.main(["--config", str(config)])
+    finally:
+        hub_node.close()
+    assert code == warner_main.EXIT_CORE_FAILED
+    assert "warner core could not be built: ImportError" in caplog.text

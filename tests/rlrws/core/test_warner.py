@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.types import (
     Phase,
     PhaseEvent,
@@ -14,7 +15,7 @@ from rlrws.core.types import (
     WarningOutput,
     WarningStatus,
 )
-from rlrws.core.warner import Warner, WarnerSettings
+from rlrws.core.warner import Warner
 from rlrws.display import RED, warning_cue
 from rlrws.mpc.closed_loop import ClosedLoopTrace, simulate
 

@@ -15,8 +15,9 @@ import numpy as np
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.params import PAPER_TRAFFIC
-from rlrws.prediction import PredictorSettings, TrafficPredictor
 from rlrws.prediction.interpolation import vehicle_speed
+from rlrws.prediction.predictor import TrafficPredictor
+from rlrws.prediction.settings import PredictorSettings
 from rlrws.prediction.ukf import advance
 
 P = PAPER_TRAFFIC

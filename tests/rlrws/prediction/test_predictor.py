@@ -10,7 +10,8 @@ from pydantic import ValidationError
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.params import PAPER_TRAFFIC, TrafficParams
-from rlrws.prediction import PredictorSettings, TrafficPredictor
+from rlrws.prediction.predictor import TrafficPredictor
+from rlrws.prediction.settings import PredictorSettings
 
 P = PAPER_TRAFFIC
 RED_LONG = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=100.0),))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from prediction_truth import run_tracking
 
-from rlrws.prediction import PredictorSettings
+from rlrws.prediction.settings import PredictorSettings
 
 # RMSE bounds in m/s with the default settings, probes measured with 0.3 m/s noise, 40 s run.
 # Measured at seed 11: probe cells 3.08 / 1.18 / 0.87, window 1.53 / 1.19 / 0.94 for 1 / 2 / 5

@@ -6,8 +6,8 @@ import numpy as np
 
 from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.params import PAPER_TRAFFIC
-from rlrws.prediction import TrafficPredictor
 from rlrws.prediction.interpolation import measurement_matrix, vehicle_speed
+from rlrws.prediction.predictor import TrafficPredictor
 from rlrws.prediction.ukf import BatchSigmaPoints, robust_sqrt
 
 P = PAPER_TRAFFIC
