@@ -1,8 +1,14 @@
 """Key builders for every key of the architecture table, as suffixes under the run prefix.
 
 Nodes address keys by suffix (`truth/signal`); `full_key` puts the run prefix in front. The
-`clock/` and `node/` keys are control keys of the runtime: they are never counted by the
+`@clock/` and `node/` keys are control keys of the runtime: they are never counted by the
 lockstep barrier.
+
+The lockstep protocol's keys start with a verbatim chunk (`@clock`): Zenoh's wildcards never
+match a chunk that begins with `@`, so a subscription to `**` (a recorder, a monitor) gets
+the run's data and heartbeats but not the grants and acks, 30 % of a lockstep run's messages.
+They are addressed explicitly by the nodes and the coordinator, and `CLOCK_ALL` names them
+for whoever wants them too (`rlrws-record --with-clock`).
 """
 
 from __future__ import annotations
@@ -15,11 +21,13 @@ V2X_AIR = "v2x/air"
 OBU_V2X = "obu/v2x"
 OBU_GNSS = "obu/gnss"
 WARNER_WARNING = "warner/warning"
-CLOCK_GRANT = "clock/grant"
-CLOCK_ACK_ALL = "clock/ack/*"
+CLOCK_ROOT = "@clock"
+CLOCK_GRANT = f"{CLOCK_ROOT}/grant"
+CLOCK_ACK_ALL = f"{CLOCK_ROOT}/ack/*"
+CLOCK_ALL = f"{CLOCK_ROOT}/**"
 NODE_STATUS_ALL = "node/*/status"
 NODE_ALIVE_ALL = "node/*/alive"
-CONTROL_ROOTS = ("clock", "node")
+CONTROL_ROOTS = (CLOCK_ROOT, "node")
 V2X_KEYS = (V2X_AIR, OBU_V2X, OBU_GNSS)
 
 _CHUNK_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
@@ -47,14 +55,14 @@ def node_alive(name: str) -> str:
 
 
 def clock_grant(name: str) -> str:
-    """`clock/grant/<name>`: grants for that node alone (the pipeline's); `clock/grant` holds
-    the rounds to several nodes at once."""
-    return f"clock/grant/{_chunk('node name', name)}"
+    """`@clock/grant/<name>`: grants for that node alone (the pipeline's); `@clock/grant`
+    holds the rounds to several nodes at once."""
+    return f"{CLOCK_GRANT}/{_chunk('node name', name)}"
 
 
 def clock_ack(name: str) -> str:
-    """`clock/ack/<name>`: the node's lockstep acknowledgement."""
-    return f"clock/ack/{_chunk('node name', name)}"
+    """`@clock/ack/<name>`: the node's lockstep acknowledgement."""
+    return f"{CLOCK_ROOT}/ack/{_chunk('node name', name)}"
 
 
 def check_name(name: str) -> str:

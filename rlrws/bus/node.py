@@ -252,7 +252,7 @@ class Node:
     def subscribe(self, key_suffix: str, handler: Handler, sends: bool = True) -> None:
         """Call `handler(payload, envelope)` for every message on keys matching `key_suffix`.
 
-        Wildcards (`*`, `**`) are allowed. Control keys (`clock/...`, `node/...`) are handed
+        Wildcards (`*`, `**`) are allowed. Control keys (`@clock/...`, `node/...`) are handed
         over on arrival in both modes; they are not part of the lockstep barrier. `sends`
         False promises the handler never publishes (it only updates state): a node whose
         handlers are all like that is silent between its sending timers, which lets lockstep

@@ -15,11 +15,14 @@ A lockstep run can be recorded two ways. As an ordinary participant (`--lockstep
 waits for it at every round. As an observer (`--observe`, what the rig does) it stays out of
 the barrier, so decoding and writing never slow the run down, and stamps each message's
 log_time with its envelope's `deliver_at_s`, which in lockstep is exactly when it was delivered;
-it writes in arrival order (MCAP readers order by log_time). Control keys (`clock/...`,
-`node/...`) are recorded on arrival, at the clock's current time (observer: at their
-`deliver_at_s` too).
+it writes in arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are
+recorded on arrival, at the clock's current time (observer: at their `deliver_at_s` too).
+The lockstep protocol's own grants and acks (`@clock/...`, 30 % of a lockstep run's messages,
+out of reach of the `**` subscription) are recorded the same way with `--with-clock`, for
+debugging the protocol.
 
     rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep|--observe]
+                 [--with-clock]
     rlrws-record --config recorder.json      # RecorderSettings
     rlrws-record --decode-from raw.mcap --out decoded.mcap
 
@@ -72,6 +75,11 @@ class RecorderSettings(BaseModel):
         True,
         description="also write the decoded JSON channel of every message as it comes; off: "
         "raw channels only (half the recorder's CPU), `--decode-from` adds them afterwards",
+    )
+    record_clock: bool = Field(
+        False,
+        description="also record the lockstep grants and acks (`@clock/**`): for debugging "
+        "the protocol; a third of a lockstep run's messages",
     )
 
 
@@ -202,6 +210,8 @@ class Recorder:
         # observing a lockstep run, log_time is the envelope's: nothing to react to on time
         self.node.batch_arrivals = settings.log_time == "delivery"
         self.node.subscribe("**", self._on_message)
+        if settings.record_clock:
+            self.node.subscribe(keys.CLOCK_ALL, self._on_message)
 
     def run(self) -> None:
         """Record until SIGTERM/SIGINT or `stop()` and what is in flight has come, then finish
@@ -289,6 +299,11 @@ def _parser() -> argparse.ArgumentParser:
         metavar="IN.mcap",
         help="no recording: copy IN.mcap to --out with the decoded JSON channels added",
     )
+    parser.add_argument(
+        "--with-clock",
+        action="store_true",
+        help="also record the lockstep protocol's grants and acks (@clock/**)",
+    )
     parser.add_argument("--epoch-unix-s", type=float, default=0.0, help="realtime run epoch")
     parser.add_argument("--utc-epoch", help="UTC of clock time 0 (ISO 8601)")
     return parser
@@ -314,6 +329,7 @@ def _settings(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Reco
         out=args.out,
         log_time="delivery" if args.observe else "clock",
         decode=not args.raw_only,
+        record_clock=args.with_clock,
     )
 
 

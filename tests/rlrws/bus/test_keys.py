@@ -29,9 +29,9 @@ def test_keys_of_the_architecture_table() -> None:
         "rlrws/run1/can/vehicle",
         "rlrws/run1/warner/warning",
         "rlrws/run1/node/warner/status",
-        "rlrws/run1/clock/grant",
-        "rlrws/run1/clock/grant/warner",
-        "rlrws/run1/clock/ack/warner",
+        "rlrws/run1/@clock/grant",
+        "rlrws/run1/@clock/grant/warner",
+        "rlrws/run1/@clock/ack/warner",
     ]
     assert keys.suffix_of(prefix, "rlrws/run1/can/vehicle") == "can/vehicle"
     assert [keys.is_control(k) for k in built].count(True) == 4
@@ -46,3 +46,17 @@ def test_bad_chunks_are_refused(bad: str) -> None:
 def test_foreign_key_is_refused() -> None:
     with pytest.raises(ValueError, match="not under"):
         keys.suffix_of("rlrws/a", "rlrws/ab/x")
+
+
+def test_the_lockstep_keys_are_out_of_reach_of_wildcards() -> None:
+    """A `**` subscriber (the recorder) gets data and heartbeats, not grants and acks."""
+    import zenoh
+
+    everything = zenoh.KeyExpr(keys.full_key("rlrws/run1", "**"))
+    clock = zenoh.KeyExpr(keys.full_key("rlrws/run1", keys.CLOCK_ALL))
+    for suffix in (keys.CLOCK_GRANT, keys.clock_grant("warner"), keys.clock_ack("warner")):
+        key = zenoh.KeyExpr(keys.full_key("rlrws/run1", suffix))
+        assert not everything.intersects(key)
+        assert clock.includes(key)
+    for suffix in (keys.TRUTH_SIGNAL, keys.node_status("warner"), keys.can("vehicle")):
+        assert everything.includes(zenoh.KeyExpr(keys.full_key("rlrws/run1", suffix)))

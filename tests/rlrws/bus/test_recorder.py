@@ -94,6 +94,46 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     assert [c["message"]["arbitration_id"] for c in cans] == [0x123, 0x123, 0x123]  # 0, .5, 1
     truth_logs = [r[3] for r in records if r[0] == f"{prefix}/truth/signal"]
     assert truth_logs == [round(k * 0.1 * 1e9) for k in range(1, 11)]
+    assert records and not any("@clock" in r[0] for r in records)  # grants, acks: not asked
+
+
+@pytest.mark.parametrize("record_clock", [False, True])
+def test_the_lockstep_protocol_is_recorded_when_asked(
+    tmp_path: Path, hub: BusSettings, record_clock: bool
+) -> None:
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
+    rsu = Node(NodeSettings(name="rsu", bus=hub.connecting(), time_mode="lockstep"))
+    rsu.subscribe("truth/signal", lambda _p, _m: None)
+    out = tmp_path / "run.mcap"
+    node = NodeSettings(name="recorder", bus=hub.connecting(), time_mode="realtime")
+    recorder = Recorder(
+        RecorderSettings(node=node, out=out, log_time="delivery", record_clock=record_clock)
+    )
+    threads = [threading.Thread(target=n, daemon=True) for n in (rsu.run, recorder.run)]
+    for thread in threads:
+        thread.start()
+    truth = rig.publisher("truth/signal")
+    coordinator = LockstepCoordinator(rig, ["rsu"])
+    try:
+        coordinator.wait_ready(10, observers=("recorder",))
+        for k in range(1, 4):
+            truth.put(b"{}", created_s=k * 0.1)
+            coordinator.advance_to(k * 0.1)
+    finally:
+        coordinator.close()
+        rsu.stop()
+        time.sleep(0.2)  # what is in flight to the recorder
+        recorder.stop()
+        for thread in threads:
+            thread.join(5)
+        rig.close()
+    topics = {r[0].removeprefix(hub.prefix + "/") for r in _read(out)}
+    assert "truth/signal" in topics
+    clock = {t for t in topics if t.startswith("@clock/")}
+    assert bool(clock) is record_clock
+    if record_clock:
+        assert {"@clock/ack/rsu", "@clock/ack/rsu.json"} <= clock
+        assert {"@clock/grant", "@clock/grant/rsu"} & clock
 
 
 def test_record_command_runs_alone_and_stops_on_sigterm(tmp_path: Path, hub: BusSettings) -> None:
