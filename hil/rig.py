@@ -198,7 +198,7 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
     def table(name: str) -> dict[str, Any]:
         return _node_table(name, run_id, port, mode, scenario, epoch_unix_s)
 
-    configs = {  # the warner first: its start-up (imports) is the longest
+    configs = {
         "rlrws-warner": {
             "node": table("rlrws-warner"),
             "warner": {"algorithm": scenario.warner},
@@ -223,36 +223,28 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
             # a dead child is seen at once (liveliness); the timeout is for a live one that
             # stopped answering, and leaves room for a first run compiling numba kernels
             coordinator = LockstepCoordinator(node, PARTICIPANTS, ack_timeout_s=ACK_TIMEOUT_S)
-        processes.start(
-            ManagedProcess(
-                "recorder",
-                [
-                    *entry_point("rlrws-record"),
-                    "--run-id",
-                    run_id,
-                    "--endpoint",
-                    f"tcp/127.0.0.1:{port}",
-                    "--out",
-                    str(out_dir / "recording.mcap"),
-                    *(["--observe"] if mode == "lockstep" else []),
-                    "--raw-only",  # `rlrws-record --decode-from` adds the decoded view
-                    "--epoch-unix-s",
-                    str(epoch_unix_s),
-                    "--utc-epoch",
-                    scenario.utc_t0.isoformat(),
-                ],
-                out_dir / "logs" / "recorder.log",
-            )
-        )
-        for name, cfg in configs.items():
-            path = _write_toml(cfg_dir / f"{name}.toml", cfg)
-            processes.start(
-                ManagedProcess(
-                    name,
-                    [*entry_point(name), "--config", str(path)],
-                    out_dir / "logs" / f"{name}.log",
-                )
-            )
+        commands = {
+            name: [*entry_point(name), "--config", str(_write_toml(cfg_dir / f"{name}.toml", cfg))]
+            for name, cfg in configs.items()
+        }
+        commands["recorder"] = [
+            *entry_point("rlrws-record"),
+            "--run-id",
+            run_id,
+            "--endpoint",
+            f"tcp/127.0.0.1:{port}",
+            "--out",
+            str(out_dir / "recording.mcap"),
+            *(["--observe"] if mode == "lockstep" else []),
+            "--raw-only",  # `rlrws-record --decode-from` adds the decoded view
+            "--epoch-unix-s",
+            str(epoch_unix_s),
+            "--utc-epoch",
+            scenario.utc_t0.isoformat(),
+        ]
+        # the warner first: its start-up is the longest; the recorder must be up by t = 0 too
+        for name in ("rlrws-warner", "recorder", "rsu-sim", "obu-sim"):
+            processes.start(ManagedProcess(name, commands[name], out_dir / "logs" / f"{name}.log"))
     except BaseException:
         processes.stop()
         node.close()

@@ -64,13 +64,13 @@ def proj_env() -> dict[str, str]:
 
 
 def input_hash() -> str:
-    """Hash of the plain files, the options and the netconvert version: the cache key."""
+    """Hash of the plain files, the options and the netconvert binary: the cache key."""
     digest = hashlib.sha256()
     for flag, name in INPUTS.items():
         digest.update(flag.encode())
         digest.update((WORLD_DIR / name).read_bytes())
     digest.update("\0".join(OPTIONS).encode())
-    digest.update(_netconvert_version().encode())
+    digest.update(_netconvert_identity().encode())
     return digest.hexdigest()[:16]
 
 
@@ -78,12 +78,13 @@ def _netconvert() -> str:
     return sumolib.checkBinary("netconvert")
 
 
-def _netconvert_version() -> str:
-    out = subprocess.run(
-        [_netconvert(), "--version"], capture_output=True, text=True, env=proj_env(), check=False
-    )
-    first = out.stdout.splitlines()[0] if out.stdout else ""
-    return first.strip()
+def _netconvert_identity() -> str:
+    """The netconvert binary as its real path, size and modification time: another SUMO (an
+    upgrade, another install) is another key. Asking it `--version` instead started a process
+    at every run, 70 ms before the rig could spawn its own."""
+    path = Path(_netconvert()).resolve()
+    stat = path.stat()
+    return f"{path}\0{stat.st_size}\0{stat.st_mtime_ns}"
 
 
 def default_build_dir() -> Path:
