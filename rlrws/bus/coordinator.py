@@ -36,7 +36,7 @@ import zenoh
 
 from rlrws.bus import keys
 from rlrws.bus.lockstep import Ack, Counts, Grant, LockstepError
-from rlrws.bus.node import Node
+from rlrws.bus.node import Node, direct_callback
 
 MAX_ROUNDS_PER_INSTANT = 10_000
 EPS_S = 1e-9
@@ -109,10 +109,10 @@ class LockstepCoordinator:
         session = node._session
         self._subs = [
             session.declare_subscriber(
-                keys.full_key(node.prefix, keys.CLOCK_ACK_ALL), self._on_ack
+                keys.full_key(node.prefix, keys.CLOCK_ACK_ALL), direct_callback(self._on_ack)
             ),
             session.declare_subscriber(
-                keys.full_key(node.prefix, keys.NODE_STATUS_ALL), self._on_status
+                keys.full_key(node.prefix, keys.NODE_STATUS_ALL), direct_callback(self._on_status)
             ),
             session.liveliness().declare_subscriber(
                 keys.full_key(node.prefix, keys.NODE_ALIVE_ALL), self._on_alive, history=True

@@ -42,6 +42,19 @@ from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
 
 log = logging.getLogger(__name__)
 
+
+def direct_callback(callback: Callable[[zenoh.Sample], None]) -> zenoh.handlers.Callback:
+    """A subscriber callback run in Zenoh's receiving thread itself.
+
+    By default zenoh-python hands every sample to a Python thread of its own per subscriber
+    and runs the callback there: one more thread wake-up per message, on a run of 10,000
+    messages on two cores. The node's callbacks only parse the envelope and queue the
+    message under a lock (they never block, and never call Zenoh), which is what running in
+    the network thread asks of them.
+    """
+    return zenoh.handlers.Callback(callback, indirect=False)
+
+
 Handler = Callable[[bytes, Envelope], None]
 TimerHandler = Callable[[float], None]
 State = Literal["starting", "ok", "degraded", "stopping"]
@@ -265,7 +278,7 @@ class Node:
         self._subs.append(sub)
         self._zsubs.append(
             self._session.declare_subscriber(
-                sub.key_expr, lambda sample, sub=sub: self._on_sample(sub, sample)
+                sub.key_expr, direct_callback(lambda sample, sub=sub: self._on_sample(sub, sample))
             )
         )
 
@@ -343,7 +356,7 @@ class Node:
             for key in (keys.CLOCK_GRANT, keys.clock_grant(self.name)):
                 self._zsubs.append(
                     self._session.declare_subscriber(
-                        keys.full_key(self.prefix, key), self._on_grant_sample
+                        keys.full_key(self.prefix, key), direct_callback(self._on_grant_sample)
                     )
                 )
         now_s = self.clock.now_s()

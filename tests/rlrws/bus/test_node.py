@@ -412,3 +412,33 @@ def test_a_payload_over_the_bus_limit_is_refused_by_name(hub: BusSettings) -> No
         assert pub.put(b"x" * MAX_PAYLOAD_BYTES, created_s=0.0) == 0
         with pytest.raises(ValueError, match=r"demo/big.*over the bus limit"):
             pub.put(b"x" * (MAX_PAYLOAD_BYTES + 1), created_s=0.0)
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_direct_callbacks_run_in_zenohs_own_thread(hub: BusSettings, direct: bool) -> None:
+    """zenoh-python's default runs a callback in a Python thread of its own per subscriber
+    (one more wake-up per message); the node's callbacks run in the receiving thread."""
+    import zenoh
+
+    from rlrws.bus.node import direct_callback
+
+    router, client = open_session(hub), open_session(hub.connecting())
+    names: list[str] = []
+    got = threading.Event()
+
+    def on_sample(_sample: zenoh.Sample) -> None:
+        names.append(threading.current_thread().name)
+        got.set()
+
+    handler = direct_callback(on_sample) if direct else on_sample
+    try:
+        client.declare_subscriber(f"{hub.prefix}/t", handler)
+        deadline = time.monotonic() + 5.0
+        while not got.is_set() and time.monotonic() < deadline:
+            router.put(f"{hub.prefix}/t", b"x")
+            got.wait(0.05)
+    finally:
+        client.close()
+        router.close()
+    assert names
+    assert ("pyo3-closure" in names[0]) is not direct
