@@ -45,6 +45,10 @@ PARTICIPANTS = ("rsu-sim", "obu-sim", "rlrws-warner")
 SUBJECT_NAME = "rlrws-warner"
 ACK_TIMEOUT_S = 30.0
 """How long the rig waits for a participant that is alive but acks nothing (see `_start_bus`)."""
+GRANT_STEP_S = 0.3
+"""While the rig does not wait for a participant, it grants it at least this much simulated
+time at once (`LockstepCoordinator.min_grant_s`): a third of the rounds, whose messages and
+wake-ups were a tenth of a run's CPU; results are the same (byte-identical suite)."""
 
 
 class RigError(RuntimeError):
@@ -222,7 +226,9 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
         if mode == "lockstep":
             # a dead child is seen at once (liveliness); the timeout is for a live one that
             # stopped answering, and leaves room for a first run compiling numba kernels
-            coordinator = LockstepCoordinator(node, PARTICIPANTS, ack_timeout_s=ACK_TIMEOUT_S)
+            coordinator = LockstepCoordinator(
+                node, PARTICIPANTS, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
+            )
         commands = {
             name: [*entry_point(name), "--config", str(_write_toml(cfg_dir / f"{name}.toml", cfg))]
             for name, cfg in configs.items()

@@ -61,6 +61,7 @@ class LockstepCoordinator:
         ack_timeout_s: float = 10.0,
         resend_period_s: float = 1.0,
         max_lag_s: float = 2.0,
+        min_grant_s: float = 0.0,
     ) -> None:
         if not node.lockstep:
             raise ValueError("the coordinator's node must have time_mode='lockstep'")
@@ -72,6 +73,9 @@ class LockstepCoordinator:
         self.resend_period_s = resend_period_s
         self.max_lag_s = max_lag_s
         """How far (simulated) a participant may fall behind the rig before the rig waits."""
+        self.min_grant_s = min_grant_s
+        """While the rig need not wait, a participant is granted only once its bound has moved
+        this far past its last grant (0: at every call): fewer rounds, each covering more."""
         self.rounds = 0
         """Grant messages sent (a round to several participants counts once)."""
         self._cv = threading.Condition()
@@ -224,10 +228,11 @@ class LockstepCoordinator:
                 self._check_alive(t_s)
                 acks, self._inbox = self._inbox, []
             progressed = self._take_acks(acks)
-            progressed |= self._issue_grants(t_s, graph)
             rig_ready = all(self._bound(u, d) >= t_s for u, d in own_upstream.items())
             lag_ok = all(done >= t_s - self.max_lag_s for done in self._done_s.values())
-            if rig_ready and lag_ok and (not sync or self._all_done(t_s)):
+            finished = rig_ready and lag_ok and (not sync or self._all_done(t_s))
+            progressed |= self._issue_grants(t_s, graph, eager=not finished)
+            if finished:
                 break
             if progressed:
                 start = time.monotonic()
@@ -254,14 +259,19 @@ class LockstepCoordinator:
             progressed = True
         return progressed
 
-    def _issue_grants(self, t_s: float, graph: dict[str, dict[str, float]]) -> bool:
+    def _issue_grants(
+        self, t_s: float, graph: dict[str, dict[str, float]], eager: bool = True
+    ) -> bool:
         """Grant each participant the furthest time its inputs are complete for; one that
-        has nothing due and nothing new to hear by then is done there without a message."""
+        has nothing due and nothing new to hear by then is done there without a message.
+        Not `eager` (the rig is not waiting), a bound less than `min_grant_s` past the last
+        grant waits for a later call."""
         progressed = False
         counts: Counts | None = None  # as of now: the acks taken and the rig's own sends
         for name in self._order:
             bound = min([t_s, *(self._bound(u, d) for u, d in graph[name].items())])
-            if bound <= self._granted_s[name] + EPS_S:
+            step = self.min_grant_s if not eager else 0.0
+            if bound <= self._granted_s[name] + max(step, EPS_S):
                 continue
             if counts is None:
                 counts = self._counts(self.node.take_sent()[0])

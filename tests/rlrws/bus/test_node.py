@@ -114,9 +114,11 @@ def test_lockstep_pipelines_the_relay_chain_with_its_link_delays(run: Run) -> No
     assert got == [pytest.approx(k * 0.1 + 0.150) for k in range(1, 19)]
 
 
-def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run) -> None:
+@pytest.mark.parametrize("min_grant_s", [0.0, 0.3])
+def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run, min_grant_s: float) -> None:
     """A node whose handlers never publish sends only from its sending timers: the rig does
-    not wait for it in between, and what it computes is the same as in step-by-step runs."""
+    not wait for it in between, and what it computes is the same as in step-by-step runs,
+    also when it is granted at least 0.3 s at a time while the rig does not wait for it."""
     warner = run.node("warner")
     heard: list[tuple[float, int]] = []
     out = warner.publisher("warner/warning")
@@ -129,7 +131,7 @@ def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run) -> None:
     run.rig.subscribe("warner/warning", lambda p, meta: got.append((meta.deliver_at_s, p)))
     truth = run.rig.publisher("truth/signal")
     run.start()
-    coordinator = LockstepCoordinator(run.rig, ["warner"])
+    coordinator = LockstepCoordinator(run.rig, ["warner"], min_grant_s=min_grant_s)
     coordinator.wait_ready(10)
     for k in range(1, 36):
         truth.put(str(k).encode(), created_s=k * 0.1)
@@ -145,6 +147,9 @@ def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run) -> None:
         repr((3.0, 46)).encode(),
     ]
     assert heard[-1] == (pytest.approx(3.5), 35)
+    # granted at every step (36 rounds), or every third step and at each second (13)
+    assert coordinator.rounds <= (36 if min_grant_s == 0 else 13)
+    assert coordinator.rounds >= 13
 
 
 def test_a_quiet_handler_that_publishes_is_refused(run: Run) -> None:
