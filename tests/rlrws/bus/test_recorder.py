@@ -271,3 +271,12 @@ def test_record_command_decode_from_reports_bad_input(tmp_path: Path) -> None:
     )
     assert no_out.returncode == 2 and "--out" in no_out.stderr
     assert not (tmp_path / "o.mcap").exists()
+
+
+@pytest.mark.parametrize(("flags", "expected"), [([], False), (["--with-clock"], True)])
+def test_record_command_records_the_clock_only_when_asked(flags: list[str], expected: bool) -> None:
+    from rlrws.bus.recorder import _parser, _settings
+
+    parser = _parser()
+    args = parser.parse_args(["--run-id", "r1", "--out", "x.mcap", "--observe", *flags])
+    assert _settings(args, parser).record_clock is expected
