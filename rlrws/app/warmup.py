@@ -1,9 +1,9 @@
 """The warner core, loaded and warmed up in a thread while the process already serves the bus.
 
 Most of the warner process's start-up is the core's: importing the traffic prediction's filter
-stack (filterpy imports every subpackage, with them scipy.stats; numba) is about 0.7 s of CPU,
+stack (filterpy imports every subpackage, with them scipy.stats; numba) is about 0.5 s of CPU,
 loading the compiled PW kernels from numba's on-disk cache 0.2 s more, and building the MPC's
-QP solvers the rest. Done before the node is up, all of it delays the first message the
+QP solvers 0.1 s. Done before the node is up, all of it delays the first message the
 process can take, and a lockstep rig waits for it with every other process idle. Done in the
 first cycles that need it, it is a late first prediction in a vehicle and a pause of the rig.
 
@@ -107,6 +107,8 @@ class BackgroundCore:
             self._thread.start()
 
     def _load(self) -> None:
+        # Imports hold the GIL for long stretches: with the default 5 ms switch interval the
+        # node's thread would wait up to that long for every message and grant meanwhile.
         interval = sys.getswitchinterval()
         sys.setswitchinterval(0.0005)
         try:
