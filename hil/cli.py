@@ -148,6 +148,11 @@ def run_benches(
     `error` with why."""
     out: dict[str, dict[str, Any]] = {}
     for name, module, function in BENCHES if benches is None else benches:
+        # Each bench starts from a collected heap: the objects the ones before it leave (the
+        # core bench's CasADi and NumPy objects) made the cyclic GC's full collections during
+        # the rig's 70 s run cost it 0.5 s of its 4 s.
+        gc.collect()
+        gc.freeze()
         try:
             fn = _import_bench(module, function)
             if isinstance(fn, str):

@@ -183,6 +183,25 @@ def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.Monk
     assert "good.nested.n" in buf.getvalue()
 
 
+def test_each_bench_starts_from_a_collected_heap(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Cyclic garbage one bench leaves is not the next one's to collect (it cost the rig 0.5 s)."""
+    module = tmp_path / "gc_bench_mod.py"
+    module.write_text(
+        "import gc\n"
+        "def litter():\n"
+        "    for _ in range(5000):\n"
+        "        a = []; a.append(a)\n"
+        "    return {}\n"
+        "def sweep():\n"
+        "    return {'found': gc.collect()}\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    benches = cli.run_benches([("a", "gc_bench_mod", "litter"), ("b", "gc_bench_mod", "sweep")])
+    assert benches["b"]["results"]["found"] < 100
+
+
 def test_help_lists_the_commands(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         cli.main(["--help"])
