@@ -77,6 +77,13 @@ class ManagedProcess:
         )
         log.close()
 
+    @property
+    def pid(self) -> int:
+        """The running process's id (RuntimeError before `start`)."""
+        if self._proc is None:
+            raise RuntimeError(f"{self.name} has not been started")
+        return self._proc.pid
+
     def alive(self) -> bool:
         return self._proc is not None and self._proc.poll() is None
 

@@ -54,13 +54,18 @@ def finish_run(
     info: RunInfo,
     checks: Sequence[Check],
     settings: MetricsSettings | None = None,
+    placement: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
-    timing.json and the run's own four-panel figure.png. Returns the metrics."""
+    timing.json (with the CPU `placement`, `DutCore.summary`, if given) and the run's own
+    four-panel figure.png. Returns the metrics."""
     metrics = compute_metrics(rows, warnings, verdict, info, settings)
     metrics["acceptance"] = evaluate_acceptance(metrics, checks)
     write_json(out_dir / "metrics.json", metrics)
-    write_json(out_dir / "timing.json", compute_timing(warnings, settings))
+    timing = compute_timing(warnings, settings)
+    if placement is not None:
+        timing["cpu_placement"] = dict(placement)
+    write_json(out_dir / "timing.json", timing)
     label = f"{info.warner}, {info.driver}"
     series = [FigureSeries(label, rows, PROPOSED.color, show_lead=True)]
     plot_four_panel(series, out_dir / "figure.png", f"{info.scenario} ({label}, {info.mode})")

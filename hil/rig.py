@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 import tomli_w
 
+from hil.cpus import DutCore, machine_split
 from hil.drivers import Driver, DriverWarning, make_driver
 from hil.metrics import RunInfo, WarningRecord
 from hil.oracle import Oracle
@@ -137,6 +138,7 @@ class _Bus:
     inbox: _WarningInbox
     publish_truth: Callable[[Truth], None]
     epoch_unix_s: float
+    dut_core: DutCore
     realtime_thread: threading.Thread | None = None
 
     def wait_ready(self) -> None:
@@ -150,6 +152,7 @@ class _Bus:
 
     def close(self) -> dict[str, int | None]:
         """Stop the children (the recorder last: it drains what is in flight) and the hub."""
+        self.dut_core.release()
         codes = self.processes.stop(last="recorder")
         if self.coordinator is not None:
             self.coordinator.close()
@@ -172,7 +175,9 @@ def _node_table(
     }
 
 
-def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) -> _Bus:
+def _start_bus(
+    scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path, dut_core: bool
+) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
@@ -184,6 +189,8 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
         epoch_unix_s=epoch_unix_s,
     )
     node = Node(rig_settings)
+    placement = DutCore(SUBJECT_NAME, machine_split() if dut_core else None)
+    node.watch_status(placement.on_status)
     inbox = _WarningInbox()
     node.subscribe(WARNING_KEY, inbox.on_warning, sends=False)
     pub_signal = node.publisher("truth/signal")
@@ -249,13 +256,17 @@ def _start_bus(scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path) 
             scenario.utc_t0.isoformat(),
         ]
         # the warner first: its start-up is the longest; the recorder must be up by t = 0 too
+        placement.isolate()
         for name in ("rlrws-warner", "recorder", "rsu-sim", "obu-sim"):
-            processes.start(ManagedProcess(name, commands[name], out_dir / "logs" / f"{name}.log"))
+            proc = ManagedProcess(name, commands[name], out_dir / "logs" / f"{name}.log")
+            processes.start(proc)
+            placement.place(name, proc.pid)
     except BaseException:
+        placement.release()
         processes.stop()
         node.close()
         raise
-    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s)
+    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s, placement)
 
 
 def _wait_ready(
@@ -288,8 +299,11 @@ def run_scenario(
     mode: str,
     seed: int | None,
     out_dir: Path,
+    dut_core: bool = True,
 ) -> RunResult:
-    """Run one scenario end to end and write its files into `out_dir`."""
+    """Run one scenario end to end and write its files into `out_dir`.
+
+    `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`)."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
     if warner not in ("rlrws", "baseline", "none"):
@@ -311,7 +325,7 @@ def run_scenario(
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != "none":  # the processes boot while SUMO starts
-                    bus = _start_bus(sc, world, mode, out_dir)  # type: ignore[arg-type]
+                    bus = _start_bus(sc, world, mode, out_dir, dut_core)  # type: ignore[arg-type]
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
@@ -323,7 +337,10 @@ def run_scenario(
                     closing = _Closing(bus)
         if error is None:  # written while the children exit
             records = bus.inbox.records if bus is not None else []
-            metrics = finish_run(out_dir, rows, records, oracle.result(), info, sc.acceptance)
+            placement = bus.dut_core.summary() if bus is not None else None
+            metrics = finish_run(
+                out_dir, rows, records, oracle.result(), info, sc.acceptance, placement=placement
+            )
             if mode == "realtime":
                 _write_pacing(out_dir, pacing_ms)
     finally:

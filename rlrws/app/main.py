@@ -51,7 +51,12 @@ def build(
             failures.append(err)
         node.stop()
 
-    core = BackgroundCore(settings.warner, on_failure=core_failed)
+    # Not ready until the core is built: a rig gives the process a CPU core of its own until
+    # then (`hil.cpus`), a monitor sees a warner still starting up.
+    node.set_ready(False)
+    core = BackgroundCore(
+        settings.warner, on_failure=core_failed, on_ready=lambda: node.set_ready(True)
+    )
     core.start()  # while the node connects and the first inputs come in
     shell = WarnerShell(
         core,

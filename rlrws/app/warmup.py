@@ -20,7 +20,8 @@ warnings that need no core (stale inputs, no ego) are given while it loads.
 
 A failed warm-up is logged and changes nothing else (the first cycles then load what they
 need themselves). A core that cannot be built at all (an import error) fails the `warn` that
-needs it with `CoreLoadError`, and `on_failure` is told once, from the thread, at once.
+needs it with `CoreLoadError`, and `on_failure` is told once, from the thread, at once; a core
+that is built, `on_ready` (the process then says `"ready": true` in its heartbeat).
 """
 
 from __future__ import annotations
@@ -88,6 +89,7 @@ class BackgroundCore:
         settings: WarnerSettings,
         build: Callable[[WarnerSettings], Warner] | None = None,
         on_failure: Callable[[CoreLoadError], None] | None = None,
+        on_ready: Callable[[], None] | None = None,
     ) -> None:
         self.settings = settings
         self.warmup_error: str | None = None
@@ -95,6 +97,8 @@ class BackgroundCore:
         self._build = build
         """Builds the core (default `build_warner`)."""
         self._on_failure = on_failure
+        self._on_ready = on_ready
+        """Told once, from the thread, when the core is built (warm-up done or failed)."""
         self._warner: Warner | None = None
         self._load_error: CoreLoadError | None = None
         self._loaded = threading.Event()
@@ -136,6 +140,8 @@ class BackgroundCore:
             log.warning("warm-up failed (the first cycles will be slower): %s", self.warmup_error)
         self._warner = warner
         self._loaded.set()
+        if self._on_ready is not None:
+            self._on_ready()
 
     @property
     def ready(self) -> bool:

@@ -229,6 +229,8 @@ class Node:
         }
         self._user_counters: dict[str, Any] = {}
         self._state: State = "starting"
+        self._ready = True
+        self._status_lock = threading.Lock()
         self._session = open_session(settings.bus)
         self._subs: list[_Subscription] = []
         self._pub_delays: dict[str, float] = {}
@@ -318,16 +320,50 @@ class Node:
         self._user_counters.update(counters)
         self._publish_status()
 
+    def set_ready(self, ready: bool) -> None:
+        """Whether the node can do all its work yet (`"ready"` in its heartbeat; True unless
+        told otherwise). The warner says False until its core is built: the state tells how
+        its outputs are, this whether it is still starting up. Safe from any thread; a
+        started node publishes the change at once."""
+        self._ready = ready
+        if self._started:
+            self._publish_status()
+
+    def watch_status(self, callback: Callable[[dict[str, Any]], None]) -> None:
+        """Call `callback` with every node's heartbeat (the parsed JSON, which has at least
+        `name`, `state` and `ready`), in Zenoh's receiving thread: it must not block. A
+        heartbeat that is not such JSON is counted as malformed."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                body = json.loads(sample.payload.to_bytes())
+                if not isinstance(body, dict) or not {"name", "state", "ready"} <= body.keys():
+                    raise ValueError("not a heartbeat")
+            except ValueError:
+                self.counters["malformed"] += 1
+                return
+            callback(body)
+
+        self._zsubs.append(
+            self._session.declare_subscriber(
+                keys.full_key(self.prefix, keys.NODE_STATUS_ALL), direct_callback(on_sample)
+            )
+        )
+
     def _publish_status(self) -> None:
-        body = {
-            "name": self.name,
-            "state": self._state,
-            "t_s": self.clock.now_s(),
-            "wall_unix_s": time.time(),
-            "counters": {**self.counters, **self._user_counters},
-            "waiting_for": [f"{m.publisher}/{m.key} {m.have}/{m.need}" for m in self.waiting_for],
-        }
-        self._put_control(keys.node_status(self.name), json.dumps(body).encode())
+        with self._status_lock:  # a heartbeat never overtakes a newer one of another thread
+            body = {
+                "name": self.name,
+                "state": self._state,
+                "ready": self._ready,
+                "t_s": self.clock.now_s(),
+                "wall_unix_s": time.time(),
+                "counters": {**self.counters, **self._user_counters},
+                "waiting_for": [
+                    f"{m.publisher}/{m.key} {m.have}/{m.need}" for m in self.waiting_for
+                ],
+            }
+            self._put_control(keys.node_status(self.name), json.dumps(body).encode())
 
     def _put_control(self, suffix: str, payload: bytes) -> None:
         now_s = self.clock.now_s()

@@ -10,6 +10,8 @@ over the bus.
 
 from __future__ import annotations
 
+import json
+import os
 import threading
 import time
 from pathlib import Path
@@ -17,6 +19,7 @@ from pathlib import Path
 import psutil
 import pytest
 
+from hil.cpus import affinity_of, machine_split
 from hil.report import evaluate_targets
 from hil.rig import run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
@@ -80,10 +83,12 @@ def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome
     assert 150.0 <= metrics["spat_age_ms_p50"] <= 400.0
 
 
-def test_lockstep_is_deterministic(tmp_path: Path) -> None:
+def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path: Path) -> None:
+    """Also: the rig's CPUs are its own again after a run that gave the warner a core."""
     scenario = load_scenario("platoon-green-to-red")
+    rig_cpus = affinity_of(os.getpid())
     outs = []
-    for i in range(2):
+    for i, dut_core in enumerate((True, False)):
         res = run_scenario(
             scenario,
             warner="rlrws",
@@ -91,11 +96,19 @@ def test_lockstep_is_deterministic(tmp_path: Path) -> None:
             mode="lockstep",
             seed=None,
             out_dir=tmp_path / str(i),
+            dut_core=dut_core,
         )
         assert res.ok, res.error
         outs.append(tmp_path / str(i))
+        assert set(affinity_of(os.getpid()).values()) <= set(rig_cpus.values())
     for name in ("trajectory.csv", "metrics.json"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    placed = json.loads((outs[0] / "timing.json").read_text())["cpu_placement"]
+    shared = json.loads((outs[1] / "timing.json").read_text())["cpu_placement"]
+    assert shared == {"dut_cpus": None, "dut_ready_after_s": None}
+    if machine_split() is not None:  # the warner said it was ready, and was let go then
+        assert placed["dut_cpus"] == [min(os.sched_getaffinity(0))]
+        assert placed["dut_ready_after_s"] > 0
 
 
 def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:

@@ -8,6 +8,7 @@ import logging
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -154,3 +155,87 @@ def test_the_warner_process_stops_with_an_error_when_its_core_cannot_be_built(
         hub_node.close()
     assert code == warner_main.EXIT_CORE_FAILED
     assert "warner core could not be built: ImportError" in caplog.text
+
+
+def test_ready_is_told_once_when_the_core_is_built_and_never_for_a_broken_one() -> None:
+    release = threading.Event()
+
+    def slow_build(settings: WarnerSettings) -> Warner:
+        release.wait(10.0)
+        return build_warner(settings)
+
+    told: list[str] = []
+    core = BackgroundCore(WarnerSettings(), build=slow_build, on_ready=lambda: told.append("ok"))
+    core.start()
+    approach(core, warn=False)
+    assert told == []
+    release.set()
+    core.warn(8.0)
+    assert told == ["ok"]
+
+    def broken(_settings: WarnerSettings) -> Warner:
+        raise ImportError("No module named 'numba'")
+
+    failed = BackgroundCore(WarnerSettings(), build=broken, on_ready=lambda: told.append("bad"))
+    failed.start()
+    with pytest.raises(CoreLoadError):
+        failed.warn(0.0)
+    assert told == ["ok"]
+
+
+def test_the_warner_process_says_ready_only_once_its_core_is_built(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Its heartbeat: `"ready": false` while the core loads (a rig gives it a CPU core of its
+    own meanwhile, `hil.cpus`), true after."""
+    from rlrws.app import main as warner_main
+    from rlrws.bus.bench import free_port
+    from rlrws.bus.config import BusSettings
+    from rlrws.bus.node import Node, NodeSettings
+
+    release = threading.Event()
+
+    def slow_build(settings: WarnerSettings) -> Warner:
+        release.wait(20.0)
+        return build_warner(settings)
+
+    monkeypatch.setattr(warmup, "build_warner", slow_build)
+    hub = BusSettings.hub(f"core-ready-{free_port()}", free_port())
+    hub_node = Node(NodeSettings(name="hub", bus=hub, time_mode="realtime", epoch_unix_s=0.0))
+    seen: list[bool] = []
+    got_one = threading.Event()
+
+    def on_status(body: dict[str, object]) -> None:
+        if body["name"] == "rlrws-warner" and body["state"] != "stopping":
+            seen.append(bool(body["ready"]))
+            got_one.set()
+
+    hub_node.watch_status(on_status)
+    settings = warner_main.WarnerAppSettings.model_validate(
+        {
+            "node": {
+                "name": "rlrws-warner",
+                "time_mode": "realtime",
+                "epoch_unix_s": 0.0,
+                "bus": {"run_id": hub.run_id, "endpoints": list(hub.endpoints)},
+            }
+        }
+    )
+    node, port = warner_main.build(settings)
+    runner = threading.Thread(target=node.run, daemon=True)
+    try:
+        runner.start()
+        assert got_one.wait(10.0), "no heartbeat from the warner"
+        assert seen[0] is False
+        release.set()
+        deadline = time.monotonic() + 20.0
+        while True not in seen and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert seen[-1] is True
+        assert seen == sorted(seen)  # never ready, then not ready again
+    finally:
+        release.set()
+        node.stop()
+        runner.join(5.0)
+        port.close()
+        hub_node.close()

@@ -447,3 +447,32 @@ def test_direct_callbacks_run_in_zenohs_own_thread(hub: BusSettings, direct: boo
         router.close()
     assert names
     assert ("pyo3-closure" in names[0]) is not direct
+
+
+def test_heartbeats_say_whether_the_node_is_ready_and_garbage_is_counted(
+    hub: BusSettings,
+) -> None:
+    run = Run(hub, time_mode="realtime")
+    try:
+        seen: list[tuple[str, bool]] = []
+        run.rig.watch_status(lambda body: seen.append((body["name"], body["ready"])))
+        node = run.node("slow")
+        node.set_ready(False)
+        run.start()
+        raw = open_session(hub.connecting())
+        time.sleep(0.3)  # the subscription reaches the hub
+        raw.put(f"{hub.prefix}/node/bogus/status", b"{not json")
+        raw.put(f"{hub.prefix}/node/bogus/status", b'{"name": "bogus"}')
+        deadline = time.monotonic() + 5
+        while ("slow", False) not in seen and time.monotonic() < deadline:
+            time.sleep(0.01)
+        node.set_ready(True)
+        while ("slow", True) not in seen and time.monotonic() < deadline:
+            time.sleep(0.01)
+        raw.close()
+        ours = [ready for name, ready in seen if name == "slow"]
+        assert ours[0] is False and ours[-1] is True
+        assert all(name == "slow" for name, _ in seen)
+        assert run.rig.counters["malformed"] == 2
+    finally:
+        run.close()

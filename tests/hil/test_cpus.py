@@ -1,0 +1,105 @@
+"""CPU placement of a run's processes (`hil.cpus`), on real child processes."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+
+import pytest
+
+from hil.cpus import CpuSplit, DutCore, affinity_of, machine_split, split_cpus
+
+CPUS = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else frozenset()
+several_cpus = pytest.mark.skipif(len(CPUS) < 2, reason="placement needs two CPUs or more")
+
+
+def test_the_lowest_cpu_is_the_dut_s_and_one_cpu_is_no_split() -> None:
+    three = CpuSplit(frozenset({1}), frozenset({2, 3}), frozenset({1, 2, 3}))
+    assert split_cpus([3, 1, 2]) == three
+    assert split_cpus([0, 1]) == CpuSplit(frozenset({0}), frozenset({1}), frozenset({0, 1}))
+    assert split_cpus([5]) is None
+    assert split_cpus([]) is None
+
+
+def test_without_a_split_nothing_is_touched() -> None:
+    before = affinity_of(os.getpid())
+    core = DutCore("rlrws-warner", None)
+    core.isolate()
+    core.place("rlrws-warner", os.getpid())
+    core.on_status({"name": "rlrws-warner", "ready": True})
+    core.release()
+    assert affinity_of(os.getpid()) == before
+    assert core.summary() == {"dut_cpus": None, "dut_ready_after_s": None}
+
+
+@pytest.fixture
+def children() -> Iterator[dict[str, subprocess.Popen[bytes]]]:
+    """Two idle Python children with a second thread each, and the test process restored."""
+    code = "import threading, time; threading.Thread(target=time.sleep, args=(30,)).start()"
+    procs = {name: subprocess.Popen([sys.executable, "-c", code]) for name in ("dut", "sim")}
+    mine = affinity_of(os.getpid())
+    try:
+        yield procs
+    finally:
+        for proc in procs.values():
+            proc.kill()
+            proc.wait()
+        for tid, cpus in mine.items():
+            with contextlib.suppress(ProcessLookupError):
+                os.sched_setaffinity(tid, cpus)
+
+
+def _cpus_of(pid: int) -> set[frozenset[int]]:
+    return set(affinity_of(pid).values())
+
+
+@several_cpus
+def test_the_dut_runs_alone_until_it_says_ready_then_everyone_has_every_cpu(
+    children: dict[str, subprocess.Popen[bytes]],
+) -> None:
+    split = machine_split()
+    assert split is not None and split.full == CPUS
+    core = DutCore("dut", split)
+    core.isolate()
+    for name, proc in children.items():
+        core.place(name, proc.pid)
+    assert _cpus_of(children["dut"].pid) == {split.dut}
+    assert _cpus_of(children["sim"].pid) == {split.rest}
+    assert _cpus_of(os.getpid()) == {split.rest}  # every thread of the rig, not one
+
+    core.on_status({"name": "sim", "state": "ok", "ready": True})  # not the DUT
+    core.on_status({"name": "dut", "state": "ok", "ready": False})  # still starting
+    assert _cpus_of(children["dut"].pid) == {split.dut}
+    assert core.ready_after_s is None
+
+    core.on_status({"name": "dut", "state": "ok", "ready": True})
+    for pid in (children["dut"].pid, children["sim"].pid, os.getpid()):
+        assert _cpus_of(pid) == {split.full}
+    assert core.ready_after_s is not None and core.ready_after_s >= 0
+    summary = core.summary()
+    assert summary["dut_cpus"] == sorted(split.dut)
+
+    core.place("sim", children["sim"].pid)  # a child started after the release: left alone
+    assert _cpus_of(children["sim"].pid) == {split.full}
+
+
+@several_cpus
+def test_a_release_without_ready_restores_every_cpu(
+    children: dict[str, subprocess.Popen[bytes]],
+) -> None:
+    split = machine_split()
+    assert split is not None
+    core = DutCore("dut", split)
+    core.isolate()
+    core.place("dut", children["dut"].pid)
+    children["sim"].kill()
+    children["sim"].wait()
+    core.place("sim", children["sim"].pid)  # gone already: skipped
+    core.release()
+    core.release()
+    assert _cpus_of(children["dut"].pid) == {split.full}
+    assert _cpus_of(os.getpid()) == {split.full}
+    assert core.summary()["dut_ready_after_s"] is None
