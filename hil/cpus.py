@@ -30,14 +30,16 @@ def set_affinity(pid: int, cpus: Iterable[int]) -> None:
     """Allow every thread of process `pid` (threads started later inherit it) only `cpus`.
 
     `sched_setaffinity` of a pid moves that one thread; the others are listed in
-    /proc/PID/task. A thread or process that is gone meanwhile is skipped."""
+    /proc/PID/task. Placement is a matter of speed, never a reason to fail a run: a thread
+    or process gone meanwhile is skipped, and a mask the system refuses (a CPU taken away
+    from the rig's cpuset since) leaves that thread where it was."""
     mask = set(cpus)
     try:
         tids = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
     except OSError:
         tids = [pid]
     for tid in tids:
-        with contextlib.suppress(ProcessLookupError, PermissionError):
+        with contextlib.suppress(OSError):
             os.sched_setaffinity(tid, mask)
 
 

@@ -10,7 +10,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from hil.cpus import CpuSplit, DutCore, affinity_of, machine_split, split_cpus
+from hil.cpus import CpuSplit, DutCore, affinity_of, machine_split, set_affinity, split_cpus
 
 CPUS = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else frozenset()
 several_cpus = pytest.mark.skipif(len(CPUS) < 2, reason="placement needs two CPUs or more")
@@ -103,3 +103,14 @@ def test_a_release_without_ready_restores_every_cpu(
     assert _cpus_of(children["dut"].pid) == {split.full}
     assert _cpus_of(os.getpid()) == {split.full}
     assert core.summary()["dut_ready_after_s"] is None
+
+
+@several_cpus
+def test_a_mask_the_system_refuses_leaves_the_threads_where_they_were(
+    children: dict[str, subprocess.Popen[bytes]],
+) -> None:
+    pid = children["sim"].pid
+    before = _cpus_of(pid)
+    set_affinity(pid, {max(CPUS) + 4096})  # no such CPU: EINVAL, not an exception here
+    assert _cpus_of(pid) == before
+    set_affinity(2**22 + 12345, CPUS)  # no such process
