@@ -47,7 +47,6 @@ from mcap.writer import CompressionType, Writer
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from rlrws.bus import keys
-from rlrws.bus.can_zenoh import CanFrameError, decode_can_frame
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.node import Node, NodeSettings
@@ -161,6 +160,9 @@ class McapSink:
                     return {"decoder": "hex", "message": payload.hex()}
                 return {"decoder": "j2735", "message": self._j2735(payload)}
             if key.startswith("can/"):
+                # python-can is imported only to decode: a raw-only recorder starts without it
+                from rlrws.bus.can_zenoh import decode_can_frame
+
                 msg = decode_can_frame(payload)
                 return {
                     "decoder": "can",
@@ -175,7 +177,7 @@ class McapSink:
                     },
                 }
             return {"decoder": "json", "message": json.loads(payload)}
-        except (CanFrameError, ValueError, UnicodeDecodeError) as err:
+        except ValueError as err:  # CanFrameError, bad JSON or UTF-8 among them
             return {"decoder": "hex", "message": payload.hex(), "error": str(err)}
         except Exception as err:  # a decoder bug must not stop the recording
             return {"decoder": "hex", "message": payload.hex(), "error": repr(err)}

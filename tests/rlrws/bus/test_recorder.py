@@ -280,3 +280,11 @@ def test_record_command_records_the_clock_only_when_asked(flags: list[str], expe
     parser = _parser()
     args = parser.parse_args(["--run-id", "r1", "--out", "x.mcap", "--observe", *flags])
     assert _settings(args, parser).record_clock is expected
+
+
+def test_the_recorder_starts_without_python_can() -> None:
+    """A raw-only recorder (the rig's) never decodes a CAN frame: python-can, 30-40 ms of its
+    start-up, is imported only by the decoding path."""
+    code = "import sys, rlrws.bus.recorder; print('can' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
