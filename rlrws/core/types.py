@@ -11,8 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # only the prediction's arrays are NumPy: rsu-sim starts without it
+    import numpy as np
 
 
 class Phase(StrEnum):
@@ -96,6 +98,8 @@ class TrafficPrediction:
     speed_mps: np.ndarray
 
     def times_s(self) -> np.ndarray:
+        import numpy as np
+
         return self.t0_s + self.dt_s * np.arange(self.ego_x_m.shape[0])
 
 
