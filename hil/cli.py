@@ -97,6 +97,7 @@ def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -
             mode=args.mode,
             seed=args.seed,
             out_dir=out_dir,
+            dut_core=not args.shared_cpus,
         )
     except Exception as exc:  # noqa: BLE001 - the rig's failure is the run's failure
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
@@ -218,6 +219,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--mode", choices=MODES, default="lockstep")
     run.add_argument("--seed", type=int, help="default: the scenario's seed")
     run.add_argument("--out", type=Path, help="output folder (default out/<scenario>)")
+    run.add_argument(
+        "--shared-cpus",
+        action="store_true",
+        help="do not give the warner a CPU of its own while it starts (see hil.cpus)",
+    )
     run.set_defaults(handler=_cmd_run)
 
     suite = sub.add_parser(

@@ -53,11 +53,12 @@ def _console() -> tuple[Console, io.StringIO]:
 def test_run_passes_options_to_the_rig(tmp_path: Path) -> None:
     fake, (console, buf) = FakeRun(), _console()
     argv = ["run", "single-red", "--warner", "baseline", "--driver", "partial",
-            "--mode", "realtime", "--seed", "4", "--out", str(tmp_path)]  # fmt: skip
+            "--mode", "realtime", "--seed", "4", "--out", str(tmp_path),
+            "--shared-cpus"]  # fmt: skip
     assert cli.main(argv, run_fn=fake, console=console) == 0
     assert fake.calls == [
         {"scenario": "single-red", "warner": "baseline", "driver": "partial",
-         "mode": "realtime", "seed": 4, "out_dir": tmp_path}
+         "mode": "realtime", "seed": 4, "out_dir": tmp_path, "dut_core": False}
     ]  # fmt: skip
     text = buf.getvalue()
     assert "peak_decel_mps2" in text and "1.1" in text and "accepted" in text
@@ -72,6 +73,7 @@ def test_run_defaults_come_from_the_scenario(
     call = fake.calls[0]
     assert call["warner"] == "rlrws" and call["driver"] is None and call["seed"] is None
     assert call["mode"] == "lockstep" and call["out_dir"] == Path("out") / "single-red"
+    assert call["dut_core"] is True
 
 
 def test_unknown_scenario_exits_2_with_the_names(capsys: pytest.CaptureFixture[str]) -> None:
