@@ -466,7 +466,8 @@ def _write_pacing(out_dir: Path, pacing_ms: list[float]) -> None:
 def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
     """`lockstep_realtime_factor` (single-red, processes and start-up included) and
     `realtime_pacing_error_ms_p99` (20 s of single-red in realtime). Runs go to `out_root`
-    (default out/bench-rig)."""
+    (default out/bench-rig). With the warner on a CPU of its own while it starts (`hil.cpus`),
+    `lockstep_warner_ready_s` says when it was ready, seconds after the spawn."""
     from hil.scenarios import load_scenario
 
     out_root = Path("out/bench-rig") if out_root is None else out_root
@@ -496,8 +497,13 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
     if not rt.ok:
         raise RigError(f"bench realtime run failed: {rt.error}")
     pacing = np.asarray(rt.pacing_error_ms) if rt.pacing_error_ms else np.array([math.nan])
-    return {
+    numbers = {
         "lockstep_realtime_factor": round(scenario.duration_s / wall, 2),
         "lockstep_wall_s": round(wall, 2),
         "realtime_pacing_error_ms_p99": round(float(np.percentile(pacing, 99)), 3),
     }
+    timing = json.loads((out_root / "lockstep" / "timing.json").read_text(encoding="utf-8"))
+    ready_s = timing["cpu_placement"]["dut_ready_after_s"]
+    if ready_s is not None:
+        numbers["lockstep_warner_ready_s"] = ready_s
+    return numbers
