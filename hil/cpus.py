@@ -1,13 +1,14 @@
 """Where a run's processes run: the device under test has a CPU core to itself until it is ready.
 
 A run starts five processes at once. The warner's start-up (its imports, numba's kernels, the
-MPC's solvers: about 1.4 s of CPU) is one thread's work under one GIL, and a lockstep rig
-waits for it at the first warning that needs the core. Shared fairly with the four others on
-two cores, it took about 2 s of wall, while the rig and the simulators reached that warning at
+MPC's solvers: about 1.4 s of CPU) is one thread's work under one GIL, and a lockstep rig waits
+for it at the first warning that needs the core. Shared fairly with the four others on two
+cores, it took about 2 s of wall, while the rig and the simulators reached that warning at
 1.3-1.5 s and then idled. On a HIL bench the device under test is an ECU of its own; here it
-gets the first CPU of the rig's set to itself and everything else (the rig, the simulators,
-the recorder) shares the rest, until the warner says it is ready (`"ready": true` in its
-heartbeat, `Node.set_ready`). Then every process gets the whole set back.
+gets one CPU of the rig's set to itself (picked by the rig's process id) and everything else
+(the rig, the simulators, the recorder) shares the rest, until the warner says it is ready
+(`"ready": true` in its heartbeat, `Node.set_ready`). Then every process gets the whole set
+back.
 
 Placement changes when things run, never what they compute: lockstep results stay
 byte-identical, realtime runs start before t = 0. Linux only (`sched_setaffinity`); with fewer
@@ -61,19 +62,23 @@ class CpuSplit:
     full: frozenset[int]
 
 
-def split_cpus(available: Iterable[int]) -> CpuSplit | None:
-    """The lowest CPU for the device under test, the others for the rest; None below two."""
+def split_cpus(available: Iterable[int], pick: int = 0) -> CpuSplit | None:
+    """CPU number `pick` (modulo their count, in ascending order) for the device under test,
+    the others for the rest; None below two CPUs."""
     cpus = sorted(set(available))
     if len(cpus) < 2:
         return None
-    return CpuSplit(frozenset(cpus[:1]), frozenset(cpus[1:]), frozenset(cpus))
+    dut = cpus[pick % len(cpus)]
+    return CpuSplit(frozenset({dut}), frozenset(cpus) - {dut}, frozenset(cpus))
 
 
 def machine_split() -> CpuSplit | None:
-    """`split_cpus` of the CPUs this process may use; None where affinity cannot be set."""
+    """`split_cpus` of the CPUs this process may use, picked by its process id: rigs side by
+    side (a campaign's workers) then start their warners on different CPUs, not all on the
+    first. None where affinity cannot be set."""
     if not hasattr(os, "sched_setaffinity") or not Path("/proc/self/task").is_dir():
         return None
-    return split_cpus(os.sched_getaffinity(0))
+    return split_cpus(os.sched_getaffinity(0), pick=os.getpid())
 
 
 class DutCore:

@@ -107,7 +107,8 @@ def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path:
     shared = json.loads((outs[1] / "timing.json").read_text())["cpu_placement"]
     assert shared == {"dut_cpus": None, "dut_ready_after_s": None}
     if machine_split() is not None:  # the warner said it was ready, and was let go then
-        assert placed["dut_cpus"] == [min(os.sched_getaffinity(0))]
+        cpus = sorted(os.sched_getaffinity(0))
+        assert placed["dut_cpus"] == [cpus[os.getpid() % len(cpus)]]
         assert placed["dut_ready_after_s"] > 0
 
 

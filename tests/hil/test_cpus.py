@@ -16,12 +16,24 @@ CPUS = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") el
 several_cpus = pytest.mark.skipif(len(CPUS) < 2, reason="placement needs two CPUs or more")
 
 
-def test_the_lowest_cpu_is_the_dut_s_and_one_cpu_is_no_split() -> None:
+def test_the_dut_s_cpu_is_picked_in_order_and_one_cpu_is_no_split() -> None:
     three = CpuSplit(frozenset({1}), frozenset({2, 3}), frozenset({1, 2, 3}))
     assert split_cpus([3, 1, 2]) == three
-    assert split_cpus([0, 1]) == CpuSplit(frozenset({0}), frozenset({1}), frozenset({0, 1}))
+    assert split_cpus([3, 1, 2], pick=2) == CpuSplit(
+        frozenset({3}), frozenset({1, 2}), frozenset({1, 2, 3})
+    )
+    assert split_cpus([0, 1], pick=7) == CpuSplit(frozenset({1}), frozenset({0}), frozenset({0, 1}))
     assert split_cpus([5]) is None
     assert split_cpus([]) is None
+
+
+def test_rigs_side_by_side_pick_by_their_process_id() -> None:
+    split = machine_split()
+    if len(CPUS) < 2:
+        assert split is None
+        return
+    assert split is not None
+    assert split.dut == {sorted(CPUS)[os.getpid() % len(CPUS)]} and split.full == CPUS
 
 
 def test_without_a_split_nothing_is_touched() -> None:
