@@ -189,7 +189,9 @@ def _start_bus(
         epoch_unix_s=epoch_unix_s,
     )
     node = Node(rig_settings)
-    placement = DutCore(SUBJECT_NAME, machine_split() if dut_core else None)
+    placement = DutCore(
+        SUBJECT_NAME, machine_split() if dut_core else None, batch=mode == "lockstep"
+    )
     node.watch_status(placement.on_status)
     inbox = _WarningInbox()
     node.subscribe(WARNING_KEY, inbox.on_warning, sends=False)

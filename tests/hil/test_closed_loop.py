@@ -26,6 +26,7 @@ from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
 from hil.suite import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
 
 pytestmark = pytest.mark.hil
+SCHED_BATCH = hasattr(os, "SCHED_BATCH")
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +106,8 @@ def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path:
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     placed = json.loads((outs[0] / "timing.json").read_text())["cpu_placement"]
     shared = json.loads((outs[1] / "timing.json").read_text())["cpu_placement"]
-    assert shared == {"dut_cpus": None, "dut_ready_after_s": None}
+    assert shared == {"dut_cpus": None, "dut_ready_after_s": None, "batch": SCHED_BATCH}
+    assert placed["batch"] is SCHED_BATCH  # lockstep: throughput, not latency
     if machine_split() is not None:  # the warner said it was ready, and was let go then
         cpus = sorted(os.sched_getaffinity(0))
         assert placed["dut_cpus"] == [cpus[os.getpid() % len(cpus)]]
@@ -157,3 +159,5 @@ def test_realtime_run_completes_and_reports_pacing(tmp_path: Path) -> None:
     assert res.metrics["mode"] == "realtime"
     assert res.metrics["warning_count"] >= 10  # one warning a second reached the rig
     assert len(res.pacing_error_ms) == 150
+    placement = json.loads((tmp_path / "timing.json").read_text())["cpu_placement"]
+    assert placement["batch"] is False  # realtime keeps the latencies it measures

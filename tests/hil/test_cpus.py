@@ -10,7 +10,15 @@ from collections.abc import Iterator
 
 import pytest
 
-from hil.cpus import CpuSplit, DutCore, affinity_of, machine_split, set_affinity, split_cpus
+from hil.cpus import (
+    CpuSplit,
+    DutCore,
+    affinity_of,
+    machine_split,
+    set_affinity,
+    set_batch,
+    split_cpus,
+)
 
 CPUS = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else frozenset()
 several_cpus = pytest.mark.skipif(len(CPUS) < 2, reason="placement needs two CPUs or more")
@@ -44,7 +52,7 @@ def test_without_a_split_nothing_is_touched() -> None:
     core.on_status({"name": "rlrws-warner", "ready": True})
     core.release()
     assert affinity_of(os.getpid()) == before
-    assert core.summary() == {"dut_cpus": None, "dut_ready_after_s": None}
+    assert core.summary() == {"dut_cpus": None, "dut_ready_after_s": None, "batch": False}
 
 
 @pytest.fixture
@@ -126,3 +134,33 @@ def test_a_mask_the_system_refuses_leaves_the_threads_where_they_were(
     set_affinity(pid, {max(CPUS) + 4096})  # no such CPU: EINVAL, not an exception here
     assert _cpus_of(pid) == before
     set_affinity(2**22 + 12345, CPUS)  # no such process
+    assert set_batch(2**22 + 12345) is hasattr(os, "SCHED_BATCH")  # skipped as well
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="no SCHED_BATCH here")
+def test_batch_covers_every_thread_and_the_threads_started_after() -> None:
+    code = (
+        "import os, sys, threading, time\n"
+        "threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n"
+        "sys.stdin.readline()\n"  # the parent has set the policy: start one more thread
+        "threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n"
+        "print(sorted({os.sched_getscheduler(int(t)) for t in os.listdir('/proc/self/task')}),"
+        " flush=True)\n"
+        "sys.stdin.readline()\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdin is not None and proc.stdout is not None
+        while len(os.listdir(f"/proc/{proc.pid}/task")) < 2:
+            pass  # the first extra thread is up
+        core = DutCore("dut", None, batch=True)
+        core.place("sim", proc.pid)
+        proc.stdin.write("\n")
+        proc.stdin.flush()
+        assert proc.stdout.readline().strip() == f"[{os.SCHED_BATCH}]"
+        assert core.summary()["batch"] is True
+    finally:
+        proc.kill()
+        proc.wait()
