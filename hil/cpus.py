@@ -139,7 +139,9 @@ class DutCore:
             set_affinity(pid, self.split.dut if name == self.dut_name else self.split.rest)
 
     def on_status(self, body: Mapping[str, Any]) -> None:
-        if body.get("name") == self.dut_name and body.get("ready") is True:
+        """A heartbeat: the device under test's says whether it is ready (one without a
+        `ready` field, from a warner that does not say, counts as ready)."""
+        if body.get("name") == self.dut_name and body.get("ready", True) is True:
             if self.ready_after_s is None:
                 self.ready_after_s = round(time.monotonic() - self._started, 3)
             self.release()

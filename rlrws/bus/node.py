@@ -331,13 +331,13 @@ class Node:
 
     def watch_status(self, callback: Callable[[dict[str, Any]], None]) -> None:
         """Call `callback` with every node's heartbeat (the parsed JSON, which has at least
-        `name`, `state` and `ready`), in Zenoh's receiving thread: it must not block. A
-        heartbeat that is not such JSON is counted as malformed."""
+        `name` and `state`; ours also `ready`), in Zenoh's receiving thread: it must not
+        block. A heartbeat that is not such JSON is counted as malformed."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             try:
                 body = json.loads(sample.payload.to_bytes())
-                if not isinstance(body, dict) or not {"name", "state", "ready"} <= body.keys():
+                if not isinstance(body, dict) or not {"name", "state"} <= body.keys():
                     raise ValueError("not a heartbeat")
             except ValueError:
                 self.counters["malformed"] += 1

@@ -137,6 +137,21 @@ def test_a_mask_the_system_refuses_leaves_the_threads_where_they_were(
     assert set_batch(2**22 + 12345) is hasattr(os, "SCHED_BATCH")  # skipped as well
 
 
+@several_cpus
+def test_a_warner_whose_heartbeat_does_not_say_is_ready_at_its_first(
+    children: dict[str, subprocess.Popen[bytes]],
+) -> None:
+    split = machine_split()
+    assert split is not None
+    core = DutCore("dut", split)
+    core.isolate()
+    core.place("dut", children["dut"].pid)
+    assert _cpus_of(children["dut"].pid) == {split.dut}
+    core.on_status({"name": "dut", "state": "ok"})
+    assert _cpus_of(children["dut"].pid) == {split.full}
+    assert core.ready_after_s is not None
+
+
 @pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="no SCHED_BATCH here")
 def test_batch_covers_every_thread_and_the_threads_started_after() -> None:
     code = (

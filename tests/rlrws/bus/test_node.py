@@ -462,7 +462,7 @@ def test_heartbeats_say_whether_the_node_is_ready_and_garbage_is_counted(
         raw = open_session(hub.connecting())
         time.sleep(0.3)  # the subscription reaches the hub
         raw.put(f"{hub.prefix}/node/bogus/status", b"{not json")
-        raw.put(f"{hub.prefix}/node/bogus/status", b'{"name": "bogus"}')
+        raw.put(f"{hub.prefix}/node/bogus/status", b'{"name": "bogus"}')  # no state
         deadline = time.monotonic() + 5
         while ("slow", False) not in seen and time.monotonic() < deadline:
             time.sleep(0.01)
