@@ -6,6 +6,7 @@ import contextlib
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -168,8 +169,10 @@ def test_batch_covers_every_thread_and_the_threads_started_after() -> None:
     )
     try:
         assert proc.stdin is not None and proc.stdout is not None
-        while len(os.listdir(f"/proc/{proc.pid}/task")) < 2:
-            pass  # the first extra thread is up
+        deadline = time.monotonic() + 10.0
+        while len(os.listdir(f"/proc/{proc.pid}/task")) < 2:  # the first extra thread is up
+            assert proc.poll() is None and time.monotonic() < deadline, "the child did not start"
+            time.sleep(0.005)
         core = DutCore("dut", None, batch=True)
         core.place("sim", proc.pid)
         proc.stdin.write("\n")
