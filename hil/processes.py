@@ -8,7 +8,6 @@ instead of hanging.
 
 from __future__ import annotations
 
-import ctypes
 import os
 import signal
 import subprocess
@@ -17,18 +16,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
-def _die_with_parent() -> None:
-    """In the child, before exec: get SIGTERM when the rig dies (Linux), so a killed rig
-    never leaves a run's processes waiting for grants that will not come."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    except OSError:  # not Linux: the rig's own shutdown path still stops its children
-        pass
-
-
-_PR_SET_PDEATHSIG = 1
+from rlrws.bus.process_exit import PARENT_ENV
 
 
 class ProcessDied(RuntimeError):
@@ -66,14 +54,16 @@ class ManagedProcess:
     def start(self) -> None:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         log = self.log_path.open("wb")
-        env = {**os.environ, **self.env, "PYTHONUNBUFFERED": "1"}
+        # The child dies with the rig (it arms that itself: `die_with_parent`). No
+        # preexec_fn, so the spawn can use vfork instead of copying the rig's address space.
+        env = {
+            **os.environ,
+            **self.env,
+            "PYTHONUNBUFFERED": "1",
+            PARENT_ENV: str(os.getpid()),
+        }
         self._proc = subprocess.Popen(
-            self.argv,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            env=env,
-            start_new_session=True,
-            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            self.argv, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
         )
         log.close()
 

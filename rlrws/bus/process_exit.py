@@ -8,17 +8,52 @@ then the exit handlers, flush what is buffered, and end the process with `os._ex
 
 `main` itself still returns its exit code, so tests and other callers in the same interpreter
 are not affected. An uncaught exception is left to Python (traceback, code 1, full teardown).
+
+A process started by a rig also dies with it (`die_with_parent`): the rig names itself in
+`RLRWS_DIE_WITH_PARENT`, so a killed rig never leaves a run's processes waiting for grants
+that will not come.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import ctypes
 import logging
 import os
+import signal
 import sys
 from collections.abc import Callable
 from typing import NoReturn
+
+PARENT_ENV = "RLRWS_DIE_WITH_PARENT"
+"""The parent's process id, set by a rig for its children (`die_with_parent`)."""
+EXIT_PARENT_GONE = 1
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """If `RLRWS_DIE_WITH_PARENT` names this process's parent: get SIGTERM when the parent
+    dies (Linux), and if it has died already (while this process imported), leave now.
+
+    The child arms it itself, after its imports. The rig used to do it between fork and exec
+    (`preexec_fn`), which rules out vfork: each spawn was then a fork of the rig, a large
+    threaded process, 16 ms apiece plus a copy-on-write fault for every page the rig wrote
+    to afterwards. The variable is removed, so no grandchild takes it for its own parent."""
+    value = os.environ.pop(PARENT_ENV, None)
+    if not value:
+        return
+    try:
+        parent = int(value)
+    except ValueError:
+        print(f"{PARENT_ENV}={value!r} is not a process id: ignored", file=sys.stderr)
+        return
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:  # checked after arming: no death falls between the two
+        print(f"parent process {parent} is gone: not starting", file=sys.stderr)
+        os._exit(EXIT_PARENT_GONE)
 
 
 def exit_code(exc: SystemExit) -> int:
@@ -32,7 +67,9 @@ def exit_code(exc: SystemExit) -> int:
 
 
 def exit_after(main: Callable[[], int]) -> NoReturn:
-    """Run `main` and end the process with its code, skipping the module teardown."""
+    """Run `main` and end the process with its code, skipping the module teardown (and
+    first, for a rig's child, `die_with_parent`)."""
+    die_with_parent()
     try:
         code = main()
     except SystemExit as exc:

@@ -1,12 +1,19 @@
-"""exit_after: the exit code, buffered output and exit handlers survive the quick exit."""
+"""exit_after: the exit code, buffered output and exit handlers survive the quick exit; a rig's
+child dies with the rig."""
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
+from pathlib import Path
 
 import pytest
+
+from rlrws.bus.process_exit import EXIT_PARENT_GONE
 
 
 def run_script(body: str) -> subprocess.CompletedProcess[str]:
@@ -71,3 +78,61 @@ def test_an_uncaught_error_keeps_its_traceback() -> None:
     )
     assert res.returncode == 1
     assert "RuntimeError: boom" in res.stderr
+
+
+CHILD = textwrap.dedent(
+    """
+    import os, signal, sys, time
+    from rlrws.bus.process_exit import exit_after
+    def main():
+        signal.signal(signal.SIGTERM, lambda *_: (print("got SIGTERM", flush=True), os._exit(7)))
+        print("child up", os.environ.get("RLRWS_DIE_WITH_PARENT"), flush=True)
+        time.sleep(30)
+        return 0
+    exit_after(main)
+    """
+)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_rigs_child_gets_sigterm_when_the_rig_dies(tmp_path: Path) -> None:
+    """The rig (here a stand-in process) names itself; killed with SIGKILL, it cannot stop its
+    children, and the child is told by the kernel instead."""
+    out = tmp_path / "child.out"
+    rig = textwrap.dedent(
+        f"""
+        import os, subprocess, sys, time
+        env = dict(os.environ, RLRWS_DIE_WITH_PARENT=str(os.getpid()))
+        subprocess.Popen([sys.executable, "-c", {CHILD!r}], env=env,
+                         stdout=open({str(out)!r}, "w"))
+        time.sleep(30)
+        """
+    )
+    def said() -> str:
+        return out.read_text() if out.exists() else ""
+
+    stand_in = subprocess.Popen([sys.executable, "-c", rig])
+    try:
+        deadline = time.monotonic() + 20
+        while "child up" not in said():
+            assert time.monotonic() < deadline, "the child did not start"
+            time.sleep(0.02)
+        assert said().startswith("child up None")  # the variable is not passed on
+        stand_in.send_signal(signal.SIGKILL)
+        stand_in.wait()
+        while "got SIGTERM" not in said():
+            assert time.monotonic() < deadline, "the child outlived the rig"
+            time.sleep(0.02)
+    finally:
+        stand_in.kill()
+        stand_in.wait()
+
+
+def test_a_child_whose_rig_is_gone_does_not_start() -> None:
+    env = dict(os.environ, RLRWS_DIE_WITH_PARENT="1")  # pid 1 is not our parent
+    res = subprocess.run(
+        [sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, timeout=60
+    )
+    assert res.returncode == EXIT_PARENT_GONE
+    assert "parent process 1 is gone: not starting" in res.stderr
+    assert "child up" not in res.stdout
