@@ -27,42 +27,40 @@ import contextlib
 import os
 import threading
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 
-def set_affinity(pid: int, cpus: Iterable[int]) -> None:
-    """Allow every thread of process `pid` (threads started later inherit it) only `cpus`.
-
-    `sched_setaffinity` of a pid moves that one thread; the others are listed in
-    /proc/PID/task. Placement is a matter of speed, never a reason to fail a run: a thread
-    or process gone meanwhile is skipped, and a mask the system refuses (a CPU taken away
-    from the rig's cpuset since) leaves that thread where it was."""
-    mask = set(cpus)
+def _each_thread(pid: int, call: Callable[[int], object]) -> None:
+    """`call(tid)` for every thread of process `pid` (listed in /proc/PID/task; the pid alone
+    if that cannot be read). Placement is a matter of speed, never a reason to fail a run: a
+    thread or process gone meanwhile is skipped, and a setting the system refuses (a CPU
+    taken away from the rig's cpuset since) leaves that thread as it was."""
     try:
         tids = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
     except OSError:
         tids = [pid]
     for tid in tids:
         with contextlib.suppress(OSError):
-            os.sched_setaffinity(tid, mask)
+            call(tid)
+
+
+def set_affinity(pid: int, cpus: Iterable[int]) -> None:
+    """Allow every thread of process `pid` (threads started later inherit it) only `cpus`;
+    `sched_setaffinity` of a pid alone would move that one thread."""
+    mask = set(cpus)
+    _each_thread(pid, lambda tid: os.sched_setaffinity(tid, mask))
 
 
 def set_batch(pid: int) -> bool:
     """Put every thread of `pid` (threads started later inherit it) under SCHED_BATCH; False
-    where there is no such policy. As `set_affinity`, never a reason to fail a run."""
+    where there is no such policy."""
     policy = getattr(os, "SCHED_BATCH", None)
     if policy is None:
         return False
-    try:
-        tids = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
-    except OSError:
-        tids = [pid]
-    for tid in tids:
-        with contextlib.suppress(OSError):
-            os.sched_setscheduler(tid, policy, os.sched_param(0))
+    _each_thread(pid, lambda tid: os.sched_setscheduler(tid, policy, os.sched_param(0)))
     return True
 
 

@@ -77,16 +77,23 @@ def _cpus_of(pid: int) -> set[frozenset[int]]:
     return set(affinity_of(pid).values())
 
 
+def _placed(procs: dict[str, subprocess.Popen[bytes]], *names: str) -> tuple[DutCore, CpuSplit]:
+    """A placement on this machine's CPUs with the rig isolated and `names` placed."""
+    split = machine_split()
+    assert split is not None
+    core = DutCore("dut", split)
+    core.isolate()
+    for name in names:
+        core.place(name, procs[name].pid)
+    return core, split
+
+
 @several_cpus
 def test_the_dut_runs_alone_until_it_says_ready_then_everyone_has_every_cpu(
     children: dict[str, subprocess.Popen[bytes]],
 ) -> None:
-    split = machine_split()
-    assert split is not None and split.full == CPUS
-    core = DutCore("dut", split)
-    core.isolate()
-    for name, proc in children.items():
-        core.place(name, proc.pid)
+    core, split = _placed(children, "dut", "sim")
+    assert split.full == CPUS
     assert _cpus_of(children["dut"].pid) == {split.dut}
     assert _cpus_of(children["sim"].pid) == {split.rest}
     assert _cpus_of(os.getpid()) == {split.rest}  # every thread of the rig, not one
@@ -111,11 +118,7 @@ def test_the_dut_runs_alone_until_it_says_ready_then_everyone_has_every_cpu(
 def test_a_release_without_ready_restores_every_cpu(
     children: dict[str, subprocess.Popen[bytes]],
 ) -> None:
-    split = machine_split()
-    assert split is not None
-    core = DutCore("dut", split)
-    core.isolate()
-    core.place("dut", children["dut"].pid)
+    core, split = _placed(children, "dut")
     children["sim"].kill()
     children["sim"].wait()
     core.place("sim", children["sim"].pid)  # gone already: skipped
@@ -142,11 +145,7 @@ def test_a_mask_the_system_refuses_leaves_the_threads_where_they_were(
 def test_a_warner_whose_heartbeat_does_not_say_is_ready_at_its_first(
     children: dict[str, subprocess.Popen[bytes]],
 ) -> None:
-    split = machine_split()
-    assert split is not None
-    core = DutCore("dut", split)
-    core.isolate()
-    core.place("dut", children["dut"].pid)
+    core, split = _placed(children, "dut")
     assert _cpus_of(children["dut"].pid) == {split.dut}
     core.on_status({"name": "dut", "state": "ok"})
     assert _cpus_of(children["dut"].pid) == {split.full}

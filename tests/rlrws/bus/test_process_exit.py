@@ -108,6 +108,7 @@ def test_a_rigs_child_gets_sigterm_when_the_rig_dies(tmp_path: Path) -> None:
         time.sleep(30)
         """
     )
+
     def said() -> str:
         return out.read_text() if out.exists() else ""
 
