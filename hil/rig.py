@@ -67,6 +67,8 @@ class RunResult:
     error: str | None = None
     wall_s: float = 0.0
     pacing_error_ms: list[float] = field(default_factory=list)
+    placement: dict[str, Any] = field(default_factory=dict)
+    """The CPU placement, as in timing.json (`hil.cpus.DutCore.summary`); {} without a bus."""
 
 
 def free_port() -> int:
@@ -323,6 +325,7 @@ def run_scenario(
     error: str | None = None
     closing: _Closing | None = None
     metrics: dict[str, Any] = {}
+    placement: dict[str, Any] | None = None
     try:
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
@@ -360,7 +363,12 @@ def run_scenario(
             pacing_error_ms=pacing_ms,
         )
     return RunResult(
-        True, out_dir, metrics=metrics, wall_s=time.monotonic() - started, pacing_error_ms=pacing_ms
+        True,
+        out_dir,
+        metrics=metrics,
+        wall_s=time.monotonic() - started,
+        pacing_error_ms=pacing_ms,
+        placement=placement or {},
     )
 
 
@@ -504,8 +512,7 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
         "lockstep_wall_s": round(wall, 2),
         "realtime_pacing_error_ms_p99": round(float(np.percentile(pacing, 99)), 3),
     }
-    timing = json.loads((out_root / "lockstep" / "timing.json").read_text(encoding="utf-8"))
-    ready_s = timing["cpu_placement"]["dut_ready_after_s"]
+    ready_s = res.placement.get("dut_ready_after_s")
     if ready_s is not None:
         numbers["lockstep_warner_ready_s"] = ready_s
     return numbers

@@ -28,7 +28,6 @@ grant: fewer rounds, each covering more; what the participants compute is the sa
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 import time
@@ -117,13 +116,11 @@ class LockstepCoordinator:
             session.declare_subscriber(
                 keys.full_key(node.prefix, keys.CLOCK_ACK_ALL), direct_callback(self._on_ack)
             ),
-            session.declare_subscriber(
-                keys.full_key(node.prefix, keys.NODE_STATUS_ALL), direct_callback(self._on_status)
-            ),
             session.liveliness().declare_subscriber(
                 keys.full_key(node.prefix, keys.NODE_ALIVE_ALL), self._on_alive, history=True
             ),
         ]
+        node.watch_status(self._on_status)
         node._coordinated = True
         node.start()
 
@@ -152,12 +149,8 @@ class LockstepCoordinator:
                     self._died.add(name)
             self._cv.notify_all()
 
-    def _on_status(self, sample: zenoh.Sample) -> None:
-        try:
-            body = json.loads(sample.payload.to_bytes())
-            self._status[str(body["name"])] = body
-        except (ValueError, KeyError, TypeError):
-            self.node.counters["malformed"] += 1
+    def _on_status(self, body: dict[str, object]) -> None:
+        self._status[str(body["name"])] = body
 
     # ---- driving --------------------------------------------------------------------------
 
