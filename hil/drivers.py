@@ -20,8 +20,8 @@ from typing import Any, Protocol
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from hil.sumo_sim import VehicleTruth
-from rlrws.core.types import WarningOutput, WarningStatus
-from rlrws.params import ColorBands
+from rlrws.common.params import ColorBands
+from rlrws.common.types import WarningOutput, WarningStatus
 
 PAPER_GAIN = 20.0
 """a = -u / PAPER_GAIN: the paper's linear driver model."""

@@ -16,7 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from hil.trajectory import TrajectoryRow
-from rlrws.params import ColorBands
+from rlrws.common.params import ColorBands
 
 SIGNAL_COLORS = {"G": "tab:green", "Y": "gold", "R": "tab:red"}
 SPACE_TIME_BEYOND_M = 100.0

@@ -48,8 +48,8 @@ from hil.oracle import OracleResult
 from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
 from rlrws.app.output import NO_COLOR
-from rlrws.core.types import WarningStatus
-from rlrws.params import ColorBands, MpcParams
+from rlrws.common.params import ColorBands, MpcParams
+from rlrws.common.types import WarningStatus
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
 TIMING_SCHEMA = "rlrws-hil/timing/1"

@@ -35,10 +35,10 @@ from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.model import DriverSpec, Scenario
 from hil.sumo_sim import STEP_S, SumoWorld, Truth
 from hil.world.reference import EGO_LEG
+from rlrws.common.params import ColorBands
+from rlrws.common.types import PhaseEvent, SignalTiming, VehicleState, WarningOutput
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import PhaseEvent, SignalTiming, VehicleState, WarningOutput
 from rlrws.core.warner import Warner
-from rlrws.params import ColorBands
 
 WarnerName = Literal["rlrws", "baseline"]
 PREDICT_PERIOD_S = 0.2

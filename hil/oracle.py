@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from hil.sumo_sim import EGO_ID, STEP_S, Truth
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 STOPPED_MPS = 0.1
 """Below this the ego counts as stopped."""

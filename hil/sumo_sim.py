@@ -21,7 +21,7 @@ from hil.scenarios.signal import GroupInterval
 from hil.world.geometry import WorldGeometry, load_geometry
 from hil.world.network import build_network, sumo_env_vars
 from hil.world.reference import EGO_LEG, EGO_ROUTE, LEGS, TLS_ID, through_route
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 STEP_S = 0.1
 EGO_ID = "ego"

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from rlrws.core.types import Phase, SignalTiming, VehicleState
+from rlrws.common.types import Phase, SignalTiming, VehicleState
 
 WARNING_VALUE = 100.0
 """The step height: full-scale warning, as in the paper's baseline traces."""

@@ -26,14 +26,14 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import (
+from rlrws.common.types import (
     Phase,
     PhaseEvent,
     SignalTiming,
     TrafficPrediction,
     VehicleState,
 )
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.warner import Warner
 from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
 from rlrws.mpc.closed_loop import simulate

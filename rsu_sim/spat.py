@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from datetime import datetime
 
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 from rlrws.j2735 import (
     IntersectionState,
     IntersectionStatus,

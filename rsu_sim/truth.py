@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 
 class _Truth(BaseModel):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 _EPS = 1e-9
 

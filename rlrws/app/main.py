@@ -23,7 +23,7 @@ from rlrws.app.shell import WarnerShell
 from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.bus.process_exit import exit_after
-from rlrws.core.types import WarningStatus
+from rlrws.common.types import WarningStatus
 
 log = logging.getLogger("rlrws.app")
 

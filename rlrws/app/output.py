@@ -13,7 +13,7 @@ from dataclasses import asdict
 from typing import Any
 
 from rlrws.bus.dbc import ClusterWarning
-from rlrws.core.types import WarningOutput, WarningStatus
+from rlrws.common.types import WarningOutput, WarningStatus
 
 NO_COLOR = "none"
 """The colour of a warning that gives no advice (the DBC's `none`)."""

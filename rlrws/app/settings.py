@@ -11,9 +11,9 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
 from rlrws.bus import LinkSettings, NodeSettings
+from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
 from rlrws.core.settings import WarnerSettings
 from rlrws.j2735.matching import MatcherSettings
-from rlrws.params import PAPER_MPC, PAPER_TRAFFIC
 
 
 class WarnerAppSettings(BaseModel):

@@ -21,7 +21,7 @@ from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.output import no_advice
 from rlrws.app.rejects import reject
 from rlrws.bus import dbc
-from rlrws.core.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import movement_timing, spat_reference_utc, spat_year

@@ -33,8 +33,7 @@ import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import (
+from rlrws.common.types import (
     Phase,
     PhaseEvent,
     SignalTiming,
@@ -42,6 +41,7 @@ from rlrws.core.types import (
     VehicleState,
     WarningOutput,
 )
+from rlrws.core.settings import WarnerSettings
 
 if TYPE_CHECKING:
     from rlrws.core.warner import Warner, WarnerDiagnostics

@@ -16,7 +16,7 @@ import can
 import cantools
 from cantools.database.can import Database
 
-from rlrws.core.types import WarningStatus
+from rlrws.common.types import WarningStatus
 
 DBC_RESOURCE = "vehicle.dbc"
 

@@ -12,8 +12,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.baseline import BaselineSettings
+from rlrws.common.params import PAPER_TRAFFIC, ColorBands, TrafficParams
 from rlrws.mpc.settings import MpcSettings
-from rlrws.params import PAPER_TRAFFIC, ColorBands, TrafficParams
 from rlrws.prediction.settings import PredictorSettings
 
 

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rlrws.baseline import BaselineDecision, baseline_decision
-from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import (
+from rlrws.common.display import warning_cue
+from rlrws.common.types import (
+    X_TL_M,
     Phase,
     PhaseEvent,
     SignalTiming,
@@ -35,9 +36,8 @@ from rlrws.core.types import (
     WarningOutput,
     WarningStatus,
 )
-from rlrws.display import warning_cue
+from rlrws.core.settings import WarnerSettings
 from rlrws.mpc import MpcResult, MpcWarner
-from rlrws.mpc.cases import X_TL_M
 from rlrws.prediction.predictor import TrafficPredictor
 
 BASELINE_SOLVER = "baseline"

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from datetime import datetime
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming
 from rlrws.j2735.messages import IntersectionState, IntersectionStatus, MovementPhaseState, Spat
 from rlrws.j2735.timefields import moy_dsecond_to_utc, resolve_year, time_mark_to_utc
 

@@ -37,15 +37,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
+from rlrws.common.params import MpcParams
+from rlrws.common.types import X_TL_M, Phase, PhaseEvent, SignalTiming, TrafficPrediction
 from rlrws.mpc.problem import ProblemData
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import HorizonStage
 from rlrws.mpc.settings import MpcSettings
-from rlrws.params import MpcParams
-
-X_TL_M = 0.0
-"""Positions are relative to the stop bar (rlrws.core.types)."""
 
 GO_PHASES = (Phase.GREEN, Phase.YELLOW)
 _NEXT_PHASE = {Phase.GREEN: Phase.RED, Phase.YELLOW: Phase.RED, Phase.RED: Phase.GREEN}

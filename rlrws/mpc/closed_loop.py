@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.core.types import TrafficPrediction, VehicleState
+from rlrws.common.types import TrafficPrediction, VehicleState
 from rlrws.mpc.driver_models import DriverModel, driver_model
 
 WarnFn = Callable[[float, VehicleState], float]

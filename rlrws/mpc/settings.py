@@ -6,8 +6,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC, MpcParams
 from rlrws.mpc.driver_models import driver_model
-from rlrws.params import PAPER_MPC, PAPER_TRAFFIC, MpcParams
 
 QpBackend = Literal["qrqp", "proxqp", "piqp", "osqp", "qpoases"]
 SolverChoice = Literal["auto", "qp", "ipopt"]

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.core.types import SignalTiming, TrafficPrediction, VehicleState
-from rlrws.mpc.cases import X_TL_M, PlanCase, plan_case
+from rlrws.common.types import X_TL_M, SignalTiming, TrafficPrediction, VehicleState
+from rlrws.mpc.cases import PlanCase, plan_case
 from rlrws.mpc.driver_models import driver_model, warning_for_accel
 from rlrws.mpc.problem import MpcProblem, RawSolution
 from rlrws.mpc.schedule import horizon_stage, horizon_steps, stages

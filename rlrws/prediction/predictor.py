@@ -46,8 +46,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rlrws.core.types import Phase, SignalTiming, TrafficPrediction, VehicleState
-from rlrws.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.types import Phase, SignalTiming, TrafficPrediction, VehicleState
 from rlrws.prediction.interpolation import measurement_matrix
 from rlrws.prediction.pw_model import critical_density
 from rlrws.prediction.rollout import rollout

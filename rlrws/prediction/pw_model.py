@@ -32,7 +32,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from rlrws.params import TrafficParams
+from rlrws.common.params import TrafficParams
 
 
 def critical_density(params: TrafficParams) -> float:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from rlrws.params import TrafficParams
+from rlrws.common.params import TrafficParams
 from rlrws.prediction.interpolation import speeds_into
 from rlrws.prediction.pw_model import KernelConstants, kernel_constants, pw_kernel
 

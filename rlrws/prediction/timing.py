@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
-from rlrws.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.prediction.predictor import PredictorSettings, TrafficPredictor
 
 

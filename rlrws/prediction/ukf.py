@@ -50,7 +50,7 @@ import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from scipy.linalg import LinAlgError, cholesky
 
-from rlrws.params import TrafficParams
+from rlrws.common.params import TrafficParams
 from rlrws.prediction.interpolation import measurement_matrix
 from rlrws.prediction.pw_model import pw_step
 

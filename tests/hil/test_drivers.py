@@ -6,7 +6,7 @@ import pytest
 
 from hil.drivers import DriverWarning, make_driver, validate_driver_params
 from hil.sumo_sim import VehicleTruth
-from rlrws.core.types import WarningStatus
+from rlrws.common.types import WarningStatus
 
 
 def ego(x_m: float, speed_mps: float = 24.6) -> VehicleTruth:

@@ -24,7 +24,7 @@ from hil.oracle import Oracle, OracleResult
 from hil.scenarios.model import Check
 from hil.sumo_sim import LeadTruth, Truth, VehicleTruth
 from hil.trajectory import TrajectoryRow
-from rlrws.core.types import Phase, WarningStatus
+from rlrws.common.types import Phase, WarningStatus
 
 ISSUE_KEYS = {
     "scenario", "warner", "driver", "mode", "seed", "red_light_violation", "collision",

@@ -6,7 +6,7 @@ import pytest
 
 from hil.oracle import Oracle
 from hil.sumo_sim import CollisionTruth, LeadTruth, Truth, VehicleTruth
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 
 def truth(

@@ -45,7 +45,7 @@ from hil.suite import (
     run_matrix,
 )
 from hil.trajectory import TrajectoryRow, write_trajectory
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 NAMES = ("single-red", "single-green-to-red", "platoon-green-to-red", "single-ignore")
 CHECKS = [

@@ -9,7 +9,7 @@ import pytest
 from hil.scenarios.loader import BUILTIN_DIR, BUILTIN_SCENARIOS, ScenarioError, load_scenario
 from hil.scenarios.model import Check
 from hil.scenarios.signal import SignalPhase, SignalPlan
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 FREE_FLOW_MPS = 24.6
 

@@ -14,7 +14,7 @@ from hil.scenarios.loader import load_scenario
 from hil.scenarios.model import Scenario, VehicleSpec
 from hil.sumo_sim import SumoWorld, SumoWorldError, Truth
 from hil.world import REF_LAT_DEG, REF_LON_DEG
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 
 
 @pytest.fixture(scope="module")

@@ -103,7 +103,7 @@ def test_reader_missing_file(tmp_path: Path) -> None:
 def test_row_from_oracle_step() -> None:
     from hil.oracle import StepQuantities
     from hil.trajectory import row_from_step
-    from rlrws.core.types import Phase
+    from rlrws.common.types import Phase
 
     step = StepQuantities(2.5, -40.0, 12.0, -1.0, Phase.YELLOW, "lead1", 18.5, 11.0, 1.54)
     row = row_from_step(step, u=25.0, color="yellow")

@@ -8,7 +8,7 @@ from rlrws.baseline import (
     baseline_decision,
     remaining_go_time_s,
 )
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 
 NOW = 100.0
 GREEN_THEN_RED = SignalTiming(

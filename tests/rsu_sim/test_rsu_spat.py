@@ -7,7 +7,7 @@ from datetime import UTC, datetime, timedelta
 import pytest
 from pydantic import ValidationError
 
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 from rlrws.j2735 import Spat, decode_frame, encode_frame
 from rlrws.j2735.timing import movement_timing
 from rsu_sim.spat import SpatBuilder

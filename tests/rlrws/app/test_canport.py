@@ -13,7 +13,7 @@ from rlrws.app.main import build
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, dbc, keys
 from rlrws.bus.bench import free_port
-from rlrws.core.types import WarningStatus
+from rlrws.common.types import WarningStatus
 
 WAIT_S = 30.0
 

@@ -15,8 +15,8 @@ import pytest
 
 from rlrws.app import warmup
 from rlrws.app.warmup import BackgroundCore, CoreLoadError, build_warner, warm_up_prediction
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningOutput
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningOutput
 from rlrws.core.warner import Warner
 
 RED = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=40.0), PhaseEvent(Phase.GREEN)))

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 from rlrws.app.output import NO_COLOR, cluster_frame, no_advice, warning_json
 from rlrws.bus.dbc import decode, encode
-from rlrws.core.types import WarningStatus
+from rlrws.common.types import WarningStatus
 
 
 def test_no_advice_is_uncoloured_and_keeps_its_status() -> None:

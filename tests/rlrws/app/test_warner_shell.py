@@ -12,8 +12,8 @@ from rlrws.app.freshness import StalenessSettings
 from rlrws.app.output import NO_COLOR
 from rlrws.app.shell import WarnerShell
 from rlrws.bus import dbc
+from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.warner import Warner, WarnerDiagnostics
 from rlrws.j2735 import (
     Bsm,

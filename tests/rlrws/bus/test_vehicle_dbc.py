@@ -17,7 +17,7 @@ from rlrws.bus.dbc import (
     frame_id,
     vehicle_dbc,
 )
-from rlrws.core.types import WarningStatus
+from rlrws.common.types import WarningStatus
 
 
 def test_dbc_defines_the_three_frames_with_their_cycle_times() -> None:

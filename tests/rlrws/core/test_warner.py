@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from rlrws.core.settings import WarnerSettings
-from rlrws.core.types import (
+from rlrws.common.display import RED, warning_cue
+from rlrws.common.types import (
     Phase,
     PhaseEvent,
     SignalTiming,
@@ -15,8 +15,8 @@ from rlrws.core.types import (
     WarningOutput,
     WarningStatus,
 )
+from rlrws.core.settings import WarnerSettings
 from rlrws.core.warner import Warner
-from rlrws.display import RED, warning_cue
 from rlrws.mpc.closed_loop import ClosedLoopTrace, simulate
 
 RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))

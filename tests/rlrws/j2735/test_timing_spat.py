@@ -6,7 +6,7 @@ from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from rlrws.core.types import Phase
+from rlrws.common.types import Phase
 from rlrws.j2735.examples import RIG_INTERSECTION_ID, rig_spat
 from rlrws.j2735.messages import (
     IntersectionState,

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction
 from rlrws.mpc.cases import (
     LEAD_ACCEL_MPS2,
     capped_trajectory,

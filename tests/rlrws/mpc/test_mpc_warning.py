@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
-from rlrws.display import RED, YELLOW, warning_color
+from rlrws.common.display import RED, YELLOW, warning_color
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.mpc import MpcSettings, MpcWarner
 from rlrws.mpc.closed_loop import ClosedLoopTrace, constant_speed_prediction, simulate
 from rlrws.mpc.driver_models import driver_model

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
-from rlrws.params import PAPER_TRAFFIC
+from rlrws.common.params import PAPER_TRAFFIC
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.prediction.interpolation import vehicle_speed
 from rlrws.prediction.predictor import TrafficPredictor
 from rlrws.prediction.settings import PredictorSettings

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
-from rlrws.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.prediction.predictor import TrafficPredictor
 from rlrws.prediction.settings import PredictorSettings
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rlrws.params import PAPER_TRAFFIC, TrafficParams
+from rlrws.common.params import PAPER_TRAFFIC, TrafficParams
 from rlrws.prediction.pw_model import critical_density, equilibrium_speed, pw_step
 
 P = PAPER_TRAFFIC

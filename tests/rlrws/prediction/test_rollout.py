@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rlrws.params import PAPER_TRAFFIC
+from rlrws.common.params import PAPER_TRAFFIC
 from rlrws.prediction.interpolation import vehicle_speed
 from rlrws.prediction.rollout import rollout
 from rlrws.prediction.ukf import advance

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rlrws.core.types import Phase, PhaseEvent, SignalTiming, VehicleState
-from rlrws.params import PAPER_TRAFFIC
+from rlrws.common.params import PAPER_TRAFFIC
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 from rlrws.prediction.interpolation import measurement_matrix, vehicle_speed
 from rlrws.prediction.predictor import TrafficPredictor
 from rlrws.prediction.ukf import BatchSigmaPoints, robust_sqrt

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rlrws.params import PAPER_MPC, ColorBands
+from rlrws.common.params import PAPER_MPC, ColorBands
 
 GREEN = "green"
 YELLOW = "yellow"

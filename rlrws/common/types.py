@@ -16,6 +16,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # only the prediction's arrays are NumPy: rsu-sim starts without it
     import numpy as np
 
+X_TL_M = 0.0
+"""The stop bar's position x_TL (the paper's): the origin of every along-lane position."""
+
 
 class Phase(StrEnum):
     """Signal phase of one movement, reduced to what the warner reasons about."""
@@ -118,7 +121,7 @@ class WarningStatus(StrEnum):
 class WarningOutput:
     """What the warner shows and publishes each warning cycle.
 
-    `value` is u in [-20, 100]; `color` and `diameter` come from `rlrws.display`.
+    `value` is u in [-20, 100]; `color` and `diameter` come from `rlrws.common.display`.
     `spat_stamp_s` is the creation time of the SPaT the decision used (for its age).
     """
 

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from rlrws.display import GREEN, RED, YELLOW, warning_color, warning_cue, warning_diameter
+from rlrws.common.display import GREEN, RED, YELLOW, warning_color, warning_cue, warning_diameter
 
 
 @pytest.mark.parametrize(
