@@ -26,10 +26,11 @@ from hil.drivers import PARAMS as DRIVER_PARAMS
 from hil.metrics import dumps_json
 from hil.report import finish_suite
 from hil.scenarios.loader import BUILTIN_SCENARIOS, ScenarioError, load_scenario
-from hil.suite import RunFn, run_matrix, wide_console
+from hil.suite import PROPOSED, RunFn, run_matrix, wide_console, with_proposed
+from hil.warners import warner_choices
 from rlrws.bus.process_exit import exit_after
+from rlrws.core.registry import warner_names
 
-WARNERS = ("rlrws", "baseline", "none")
 MODES = ("lockstep", "realtime")
 BENCH_SCHEMA = "rlrws-hil/bench/1"
 
@@ -122,8 +123,16 @@ def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -
 def _cmd_suite(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenarios = [_load(name) for name in (args.scenario or BUILTIN_SCENARIOS)]
     run_fn = run_fn or _rig_run_fn()
+    variants, extra = with_proposed(args.warner)
     outcomes = run_matrix(
-        scenarios, run_fn, args.out, mode=args.mode, seed=args.seed, console=console
+        scenarios,
+        run_fn,
+        args.out,
+        mode=args.mode,
+        seed=args.seed,
+        variants=variants,
+        extra=extra,
+        console=console,
     )
     result = finish_suite(outcomes, args.out, junit_path=args.junit, console=console)
     console.print(f"report: {result.report_path}")
@@ -212,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SCENARIO_OR_FILE",
         help=f"a built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario .toml file",
     )
-    run.add_argument("--warner", choices=WARNERS, help="default: the scenario's warner")
+    run.add_argument("--warner", choices=warner_choices(), help="default: the scenario's warner")
     run.add_argument(
         "--driver", choices=sorted(DRIVER_PARAMS), help="default: the scenario's driver"
     )
@@ -235,6 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
     suite.add_argument("--junit", type=Path, help="write JUnit XML here")
     suite.add_argument("--mode", choices=MODES, default="lockstep")
     suite.add_argument("--seed", type=int, help="default: each scenario's seed")
+    suite.add_argument(
+        "--warner",
+        choices=warner_names(),
+        default=PROPOSED.warner,
+        help="the registered warner in the proposed warner's columns (default: %(default)s)",
+    )
     suite.add_argument(
         "--scenario", action="append", metavar="NAME", help="only these (repeatable)"
     )

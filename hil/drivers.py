@@ -2,10 +2,12 @@
 
 A driver is pure: the time, the ego's truth and the latest warning in, an acceleration out
 (None: the driver is not acting on the warning and SUMO's Krauss model drives, which with the
-rig's speed mode runs red lights). The reaction to a warning depends on the warner:
+rig's speed mode runs red lights). The reaction depends on the kind of warning, which every
+warning carries (`graded`, from the warner's plugin), never on the name of the warner:
 
-- rlrws: the paper's driver model a = -u / 20 (Section 3.2.2); positive u brakes.
-- baseline (a single-stage warning): once warned, brake at a fixed comfortable deceleration,
+- graded (the proposed warner's u in [-20, 100]): the paper's driver model a = -u / 20
+  (Section 3.2.2, `rlrws.mpc.driver_models.linear_accel`); positive u brakes.
+- step (the baseline's warn-or-not): once warned, brake at a fixed comfortable deceleration,
   starting when that deceleration stops the car just before the bar (harder if warned too late
   for it); until then keep driving.
 """
@@ -22,9 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from hil.sumo_sim import VehicleTruth
 from rlrws.common.params import ColorBands
 from rlrws.common.types import WarningOutput, WarningStatus
-
-PAPER_GAIN = 20.0
-"""a = -u / PAPER_GAIN: the paper's linear driver model."""
+from rlrws.mpc.driver_models import linear_accel
 
 _NO_ADVICE = {WarningStatus.NO_SPAT, WarningStatus.PASSED, WarningStatus.INVALID_INPUT}
 _RED_ABOVE = ColorBands().red_above
@@ -32,7 +32,8 @@ _RED_ABOVE = ColorBands().red_above
 
 @dataclass(frozen=True, slots=True)
 class DriverWarning:
-    """What the driver sees of a warning: its value u, colour, advice, status, who made it."""
+    """What the driver sees of a warning: its value u, colour, advice, status, who made it,
+    and whether u is graded (a braking request) or a step (warn or not)."""
 
     t_s: float
     value: float
@@ -40,10 +41,11 @@ class DriverWarning:
     advised_accel_mps2: float
     status: WarningStatus
     algorithm: str
+    graded: bool
 
     @classmethod
-    def from_output(cls, w: WarningOutput) -> DriverWarning:
-        return cls(w.t_s, w.value, w.color, w.advised_accel_mps2, w.status, w.algorithm)
+    def from_output(cls, w: WarningOutput, graded: bool) -> DriverWarning:
+        return cls(w.t_s, w.value, w.color, w.advised_accel_mps2, w.status, w.algorithm, graded)
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> DriverWarning:
@@ -56,6 +58,7 @@ class DriverWarning:
                 advised_accel_mps2=float(d["advised_accel_mps2"]),
                 status=WarningStatus(d["status"]),
                 algorithm=str(d["algorithm"]),
+                graded=bool(d.get("graded", True)),
             )
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"not a warning payload: {err!r}") from None
@@ -84,9 +87,9 @@ class ResponseParams(_Params):
     """How a driver who follows the warning acts on it."""
 
     baseline_decel_mps2: float = Field(
-        3.0, gt=0, description="fixed comfortable deceleration for a baseline (step) warning"
+        3.0, gt=0, description="fixed comfortable deceleration for a step warning (baseline)"
     )
-    stop_margin_m: float = Field(1.0, ge=0, description="where a baseline stop aims, before 0")
+    stop_margin_m: float = Field(1.0, ge=0, description="where a step-warning stop aims, before 0")
 
 
 class IgnoreUntilParams(ResponseParams):
@@ -136,23 +139,22 @@ def validate_driver_params(name: str, params: Mapping[str, Any]) -> _Params:
 class Response:
     """How a following driver turns a warning into an acceleration (None: no advice).
 
-    To the rlrws warning: a = -u / 20. To the baseline's step warning: keep driving until a
+    To a graded warning: a = -u / 20. To a step warning: keep driving until a
     stop at `baseline_decel_mps2` would end `stop_margin_m` before the bar, then brake at that
     rate (or harder, if re-aiming at that point needs more) until stopped or the warning
     ends; a warning too late for the comfortable rate gets the harder one needed.
     """
 
-    def __init__(self, params: ResponseParams, baseline: bool) -> None:
+    def __init__(self, params: ResponseParams) -> None:
         self.params = params
-        self.baseline = baseline
         self._stopping = False
 
     def __call__(self, ego: VehicleTruth, w: DriverWarning | None) -> float | None:
         if w is None or w.status in _NO_ADVICE:
             self._stopping = False
             return None
-        if not self.baseline:
-            return -w.value / PAPER_GAIN
+        if w.graded:
+            return float(linear_accel(w.value, ego.x_m, ego.speed_mps))
         if w.value <= 0 or ego.x_m is None or ego.x_m >= 0:
             self._stopping = False  # not warned, or nothing left to stop for
             return None
@@ -170,8 +172,8 @@ class Compliant:
 
     obeys_signals = False
 
-    def __init__(self, params: ResponseParams, baseline: bool) -> None:
-        self.respond = Response(params, baseline)
+    def __init__(self, params: ResponseParams) -> None:
+        self.respond = Response(params)
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
         return self.respond(ego, warning)
@@ -183,9 +185,9 @@ class IgnoreUntil:
 
     obeys_signals = False
 
-    def __init__(self, params: IgnoreUntilParams, baseline: bool) -> None:
+    def __init__(self, params: IgnoreUntilParams) -> None:
         self.params = params
-        self.respond = Response(params, baseline)
+        self.respond = Response(params)
         self.triggered_s: float | None = None
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
@@ -207,9 +209,9 @@ class ReactionDelay:
 
     obeys_signals = False
 
-    def __init__(self, params: ReactionDelayParams, baseline: bool) -> None:
+    def __init__(self, params: ReactionDelayParams) -> None:
         self.params = params
-        self.respond = Response(params, baseline)
+        self.respond = Response(params)
         self._seen: deque[tuple[float, DriverWarning | None]] = deque()
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
@@ -226,9 +228,9 @@ class Partial:
 
     obeys_signals = False
 
-    def __init__(self, params: PartialParams, baseline: bool) -> None:
+    def __init__(self, params: PartialParams) -> None:
         self.params = params
-        self.respond = Response(params, baseline)
+        self.respond = Response(params)
 
     def accel(self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None) -> float | None:
         a = self.respond(ego, warning)
@@ -253,21 +255,17 @@ class RedRunner:
         return None
 
 
-def make_driver(name: str, params: Mapping[str, Any], warner: str) -> Driver:
-    """Build a driver by scenario name. `warner` ("rlrws", "baseline", "none") picks the
-    reaction: a = -u/20 to the rlrws warning, a timed fixed-deceleration stop to the baseline."""
-    if warner not in ("rlrws", "baseline", "none"):
-        raise ValueError(f"unknown warner {warner!r}; known: rlrws, baseline, none")
+def make_driver(name: str, params: Mapping[str, Any]) -> Driver:
+    """Build a driver by scenario name; it reacts to each warning by its kind (`Response`)."""
     p = validate_driver_params(name, params)
-    baseline = warner == "baseline"
     if isinstance(p, IgnoreUntilParams):
-        return IgnoreUntil(p, baseline)
+        return IgnoreUntil(p)
     if isinstance(p, ReactionDelayParams):
-        return ReactionDelay(p, baseline)
+        return ReactionDelay(p)
     if isinstance(p, PartialParams):
-        return Partial(p, baseline)
+        return Partial(p)
     if isinstance(p, ResponseParams):
-        return Compliant(p, baseline)
+        return Compliant(p)
     if name == "sumo-default":
         return SumoDefault()
     return RedRunner()

@@ -27,20 +27,20 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from hil.drivers import Driver, DriverWarning, make_driver
 from hil.oracle import Oracle, OracleResult
 from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.model import DriverSpec, Scenario
 from hil.sumo_sim import STEP_S, SumoWorld, Truth
+from hil.warners import check_warner
 from hil.world.reference import EGO_LEG
 from rlrws.common.params import ColorBands
 from rlrws.common.types import PhaseEvent, SignalTiming, VehicleState, WarningOutput
+from rlrws.core.protocol import WarnerCore, WarnerPlugin
+from rlrws.core.registry import warner_names, warner_plugin
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.warner import Warner
 
-WarnerName = Literal["rlrws", "baseline"]
 PREDICT_PERIOD_S = 0.2
 WARN_PERIOD_S = 1.0
 SPAT_EVENTS = 3
@@ -66,7 +66,7 @@ class MilRun:
     """The oracle's verdict and the per-second warning log of one model-in-the-loop run."""
 
     scenario: str
-    warner: WarnerName
+    warner: str
     driver: str
     result: OracleResult
     warnings: tuple[MilWarning, ...]
@@ -96,7 +96,7 @@ class _Observations:
     def push(self, truth: Truth) -> None:
         self._in_flight.append(truth)
 
-    def feed(self, warner: Warner, now_s: float) -> None:
+    def feed(self, warner: WarnerCore, now_s: float) -> None:
         """Deliver what has arrived by now_s and hand the latest to the warner."""
         while self._in_flight and self._in_flight[0].t_s + self.latency_s <= now_s + _EPS:
             self._delivered = self._in_flight.popleft()
@@ -118,7 +118,7 @@ class _Observations:
 
 def run_mil(
     scenario: Scenario | str,
-    warner: WarnerName = "rlrws",
+    warner: str = "rlrws",
     driver: str | None = None,
     latency_s: float = 0.15,
     settings: WarnerSettings | None = None,
@@ -131,8 +131,7 @@ def run_mil(
     files go to `out_dir` (a temporary folder when None).
     """
     sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
-    if warner not in ("rlrws", "baseline"):
-        raise ValueError(f"warner must be 'rlrws' or 'baseline', got {warner!r}")
+    plugin = warner_plugin(check_warner(warner, allow_none=False))
     if not latency_s >= 0.0:
         raise ValueError(f"latency_s must be >= 0, got {latency_s}")
     settings = settings or WarnerSettings(algorithm=warner)
@@ -140,17 +139,22 @@ def run_mil(
         raise ValueError(f"settings.algorithm is {settings.algorithm!r}, the run's is {warner!r}")
     if driver is not None and driver != sc.driver.name:
         sc = sc.model_copy(update={"driver": DriverSpec(name=driver)})
-    drv = make_driver(sc.driver.name, sc.driver.params, warner)
-    core = Warner(settings)
+    drv = make_driver(sc.driver.name, sc.driver.params)
+    core = plugin.build(settings)
     core.prepare()
     if out_dir is None:
         with tempfile.TemporaryDirectory(prefix=f"mil-{sc.name}-") as tmp:
-            return _loop(sc, warner, drv, core, latency_s, Path(tmp))
-    return _loop(sc, warner, drv, core, latency_s, Path(out_dir))
+            return _loop(sc, plugin, drv, core, latency_s, Path(tmp))
+    return _loop(sc, plugin, drv, core, latency_s, Path(out_dir))
 
 
 def _loop(
-    sc: Scenario, warner: WarnerName, drv: Driver, core: Warner, latency_s: float, out: Path
+    sc: Scenario,
+    plugin: WarnerPlugin,
+    drv: Driver,
+    core: WarnerCore,
+    latency_s: float,
+    out: Path,
 ) -> MilRun:
     oracle = Oracle()
     observations = _Observations(sc, latency_s)
@@ -176,9 +180,9 @@ def _loop(
             if k % warn_every == 0:
                 out_w = core.warn(truth.t_s)
                 log.append(_record(out_w, truth, core.diagnostics.reason))
-                shown = DriverWarning.from_output(out_w)
+                shown = DriverWarning.from_output(out_w, plugin.graded)
             world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
-    return MilRun(sc.name, warner, sc.driver.name, oracle.result(), tuple(log))
+    return MilRun(sc.name, plugin.name, sc.driver.name, oracle.result(), tuple(log))
 
 
 def _record(out: WarningOutput, truth: Truth, reason: str) -> MilWarning:
@@ -215,7 +219,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """`python -m hil.mil SCENARIO [--warner rlrws|baseline] [--driver NAME] [-v]`."""
     parser = argparse.ArgumentParser(prog="python -m hil.mil", description=__doc__.split("\n")[0])
     parser.add_argument("scenario", help="built-in scenario name or TOML file")
-    parser.add_argument("--warner", choices=("rlrws", "baseline"), default="rlrws")
+    parser.add_argument("--warner", choices=warner_names(), default="rlrws")
     parser.add_argument("--driver", default=None, help="replace the scenario's driver")
     parser.add_argument("--latency-s", type=float, default=0.15)
     parser.add_argument("-v", "--verbose", action="store_true", help="print every warning")

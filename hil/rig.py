@@ -34,6 +34,7 @@ from hil.report import finish_run
 from hil.scenarios.model import DriverSpec, Scenario
 from hil.sumo_sim import STEP_S, SumoWorld, Truth
 from hil.trajectory import TrajectoryRow, TrajectoryWriter, row_from_step
+from hil.warners import NO_WARNER, check_warner
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
@@ -82,7 +83,7 @@ def effective_scenario(
     scenario: Scenario, *, warner: str, driver: str | None, seed: int | None
 ) -> Scenario:
     """The scenario with the run's overrides applied (driver params kept if the name stays)."""
-    update: dict[str, Any] = {"warner": warner if warner != "none" else scenario.warner}
+    update: dict[str, Any] = {"warner": warner if warner != NO_WARNER else scenario.warner}
     if driver is not None and driver != scenario.driver.name:
         update["driver"] = DriverSpec(name=driver)
     if seed is not None:
@@ -310,12 +311,11 @@ def run_scenario(
     `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`)."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
-    if warner not in ("rlrws", "baseline", "none"):
-        raise ValueError(f"warner must be 'rlrws', 'baseline' or 'none', got {warner!r}")
+    check_warner(warner)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
-    drv = make_driver(sc.driver.name, sc.driver.params, warner)
+    drv = make_driver(sc.driver.name, sc.driver.params)
     info = RunInfo(sc.name, warner, sc.driver.name, mode, sc.seed)
     started = time.monotonic()
     oracle = Oracle()
@@ -329,7 +329,7 @@ def run_scenario(
     try:
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
-                if warner != "none":  # the processes boot while SUMO starts
+                if warner != NO_WARNER:  # the processes boot while SUMO starts
                     bus = _start_bus(sc, world, mode, out_dir, dut_core)  # type: ignore[arg-type]
                 world.start()
                 if bus is not None:

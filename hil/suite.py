@@ -9,7 +9,7 @@ sequentially with a progress bar. Judging and writing up the outcomes is hil.rep
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hil.metrics import Mode
+from hil.warners import NO_WARNER, check_warner
 
 SUMMARY_WIDTH = 140
 SUMO_DEFAULT_DRIVER = "sumo-default"
@@ -69,12 +70,24 @@ class Variant:
 PROPOSED = Variant("proposed", "rlrws", None, "tab:blue", True, True, gating=True)
 BASELINE = Variant("baseline", "baseline", None, "tab:orange", False, True, gating=False)
 SUMO_DEFAULT = Variant(
-    "sumo-default", "none", SUMO_DEFAULT_DRIVER, "tab:purple", True, False, gating=False
+    "sumo-default", NO_WARNER, SUMO_DEFAULT_DRIVER, "tab:purple", True, False, gating=False
 )
 RED_RUNNER = Variant("red-runner", "rlrws", "red-runner", "tab:brown", False, False, gating=False)
 SUITE_VARIANTS = (PROPOSED, BASELINE, SUMO_DEFAULT)
 EXTRA_RUNS: tuple[tuple[str, Variant], ...] = (("single-red", RED_RUNNER),)
 """Runs beyond the matrix: a driver who runs the red, so the oracle must see a violation."""
+
+
+def with_proposed(
+    warner: str,
+) -> tuple[tuple[Variant, ...], tuple[tuple[str, Variant], ...]]:
+    """The matrix and extra runs with `warner` (any registered warner) in the proposed
+    warner's place: its columns are judged by the same checks and reproduction targets."""
+    check_warner(warner, allow_none=False)
+    proposed = replace(PROPOSED, warner=warner)
+    variants = tuple(proposed if v is PROPOSED else v for v in SUITE_VARIANTS)
+    extra = tuple((name, replace(v, warner=warner)) for name, v in EXTRA_RUNS)
+    return variants, extra
 
 
 @dataclass(frozen=True, slots=True)

@@ -34,7 +34,7 @@ from rlrws.common.types import (
     VehicleState,
 )
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.warner import Warner
+from rlrws.core.warner import ProposedWarner
 from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
 from rlrws.mpc.closed_loop import simulate
 from rlrws.mpc.settings import QpBackend
@@ -143,7 +143,7 @@ def _lead_state(approach: Approach, t_s: float) -> VehicleState | None:
 
 def _run(approach: Approach, settings: WarnerSettings, runs: _Runs) -> None:
     predictor = _TimedPredictor(settings)
-    warner = Warner(settings, predictor=predictor)
+    warner = ProposedWarner(settings, predictor=predictor)
     warner.prepare()
     warner.observe_signal(approach.timing)
     problems: list[Problem] = []

@@ -12,12 +12,12 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from hil.scenarios.signal import SignalPlan
+from hil.warners import check_warner
 from hil.world.reference import LEGS
 
 DriverName = Literal[
     "compliant", "ignore-until", "reaction-delay", "partial", "sumo-default", "red-runner"
 ]
-WarnerName = Literal["rlrws", "baseline", "none"]
 LegName = Literal["south", "east", "north", "west"]
 Role = Literal["lead", "platoon", "queue", "cross", "other"]
 CheckOp = Literal["<", "<=", ">", ">=", "==", "!="]
@@ -124,7 +124,7 @@ class Scenario(_Strict):
     ego: EgoSpec = EgoSpec()
     vehicles: list[VehicleSpec] = Field(default_factory=list)
     driver: DriverSpec = DriverSpec()
-    warner: WarnerName = "rlrws"
+    warner: str = Field("rlrws", description="a registered warner, or none (hil.warners)")
     link: dict[str, Any] = Field(
         default_factory=lambda: {"latency_s": 0.150},
         description="link emulation settings, passed on to rlrws.bus.link.LinkSettings",
@@ -134,6 +134,11 @@ class Scenario(_Strict):
     v2v_range_m: float = Field(500.0, gt=0)
     lead_info: Literal["radar", "none"] = "radar"
     acceptance: list[Check] = Field(default_factory=list)
+
+    @field_validator("warner")
+    @classmethod
+    def _registered(cls, name: str) -> str:
+        return check_warner(name)
 
     @field_validator("utc_t0")
     @classmethod

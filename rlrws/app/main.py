@@ -24,6 +24,7 @@ from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.bus.process_exit import exit_after
 from rlrws.common.types import WarningStatus
+from rlrws.core.registry import warner_plugin
 
 log = logging.getLogger("rlrws.app")
 
@@ -54,10 +55,11 @@ def build(
     # Not ready until the core is built: a rig gives the process a CPU core of its own until
     # then (`hil.cpus`), a monitor sees a warner still starting up.
     node.set_ready(False)
+    graded = warner_plugin(settings.warner.algorithm).graded
     core = BackgroundCore(
         settings.warner, on_failure=core_failed, on_ready=lambda: node.set_ready(True)
     )
-    core.start()  # while the node connects and the first inputs come in
+    core.prepare()  # while the node connects and the first inputs come in
     shell = WarnerShell(
         core,
         settings.warner.algorithm,
@@ -90,6 +92,7 @@ def build(
                 shell.freshness.ages(now_s),
                 dict(shell.counters),
                 cycle.diagnostics,
+                graded,
             ),
             created_s=now_s,
         )

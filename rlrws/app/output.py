@@ -69,9 +69,17 @@ def warning_json(
     inputs_age_s: dict[str, float | None],
     counters: dict[str, int],
     diagnostics: dict[str, Any],
+    graded: bool,
 ) -> bytes:
-    """The `P/warner/warning` payload: the WarningOutput fields plus why, input ages, counters."""
+    """The `P/warner/warning` payload: the WarningOutput fields plus why, input ages, counters,
+    and whether the value is graded (the warner's `WarnerPlugin.graded`)."""
     body = asdict(out)
     body["status"] = str(out.status)
-    body.update(reason=reason, inputs=inputs_age_s, counters=counters, diagnostics=diagnostics)
+    body.update(
+        reason=reason,
+        inputs=inputs_age_s,
+        counters=counters,
+        diagnostics=diagnostics,
+        graded=graded,
+    )
     return json.dumps(_json_safe(body), separators=(",", ":"), allow_nan=False).encode()

@@ -13,7 +13,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any
 
 import can
 
@@ -22,28 +22,12 @@ from rlrws.app.output import no_advice
 from rlrws.app.rejects import reject
 from rlrws.bus import dbc
 from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.protocol import WarnerCore
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import movement_timing, spat_reference_utc, spat_year
 
-if TYPE_CHECKING:  # the core's module imports the filter stack, which the process loads later
-    from rlrws.core.warner import WarnerDiagnostics
-
 log = logging.getLogger(__name__)
-
-
-class WarnerCore(Protocol):
-    """What the shell needs of `rlrws.core.warner.Warner` (the pure core)."""
-
-    def observe_signal(self, timing: SignalTiming | None) -> None: ...
-    def observe_ego(self, ego: VehicleState) -> None: ...
-    def observe_lead(self, lead: VehicleState | None) -> None: ...
-    def observe_connected(self, vehicles: tuple[VehicleState, ...]) -> None: ...
-    def predict(self, now_s: float) -> Any: ...
-    def warn(self, now_s: float) -> WarningOutput: ...
-
-    @property
-    def diagnostics(self) -> WarnerDiagnostics: ...
 
 
 @dataclass(frozen=True, slots=True)

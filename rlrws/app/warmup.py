@@ -8,11 +8,11 @@ process can take, and a lockstep rig waits for it with every other process idle.
 first cycles that need it, it is a late first prediction in a vehicle and a pause of the rig.
 
 `BackgroundCore` stands for the core in the shell and does that work in a thread started with
-the process: it imports `rlrws.core.warner`, builds the `Warner`, runs a throwaway
-`TrafficPredictor` through one update and one look-ahead with a lead in front of a red (the
-same array types as the real calls, so the same compiled code is loaded) and builds the
-solvers (`Warner.prepare`). Until the core is ready its observations and predictions (the
-shell uses no prediction's return value) are kept in call order; the first call after that,
+the process: it builds the registered warner named by `WarnerSettings.algorithm` (its plugin
+imports the core's modules then) and calls its `prepare` (for the proposed warner: a
+throwaway prediction that loads the compiled kernels, and the solvers). Until the core is
+ready its observations and predictions (the shell uses no prediction's return value) are kept
+in call order; the first call after that,
 or `warn`, which waits for the core, replays them first. All of it happens in the caller's
 thread, so the core sees exactly the calls, in the same order and with the same times, that a
 core built up front would have seen: results do not depend on when the thread finishes. The
@@ -31,54 +31,33 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from rlrws.common.types import (
-    Phase,
-    PhaseEvent,
     SignalTiming,
     TrafficPrediction,
     VehicleState,
     WarningOutput,
 )
+from rlrws.core.protocol import Diagnostics, WarnerCore
+from rlrws.core.registry import warner_plugin
 from rlrws.core.settings import WarnerSettings
-
-if TYPE_CHECKING:
-    from rlrws.core.warner import Warner, WarnerDiagnostics
 
 log = logging.getLogger("rlrws.app")
 
 
 class CoreLoadError(RuntimeError):
-    """The warner core could not be built (its modules failed to import, or `Warner` raised)."""
+    """The warner core could not be built (its modules failed to import, or building it raised)."""
 
 
-def warm_up_prediction(warner: Warner) -> None:
-    """One update and one look-ahead of a throwaway predictor with the warner's settings."""
-    from rlrws.prediction.predictor import TrafficPredictor
-
-    settings = warner.settings
-    predictor = TrafficPredictor(settings.traffic, settings.predictor)
-    red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=30.0), PhaseEvent(Phase.GREEN)))
-    dt = settings.traffic.dt_s
-    for k in range(2):  # the first update starts the filter, the second steps it
-        t = 2 * k * dt
-        ego = VehicleState(t, -200.0 + 20.0 * t, 20.0)
-        lead = VehicleState(t, -150.0 + 18.0 * t, 18.0)
-        predictor.update(t, ego, lead, [lead], red)
-    predictor.predict(t, ego, lead, red)
-
-
-def build_warner(settings: WarnerSettings) -> Warner:
-    """The core itself; its module is imported here, not at the top, to keep it off the
-    process's start-up."""
-    from rlrws.core.warner import Warner
-
-    return Warner(settings)
+def build_warner(settings: WarnerSettings) -> WarnerCore:
+    """The core of the registered warner `settings.algorithm` (its plugin imports the core's
+    modules only now, off the process's start-up)."""
+    return warner_plugin(settings.algorithm).build(settings)
 
 
 class BackgroundCore:
-    """The warner core, built in a thread (`start`); see the module docstring.
+    """The warner core, built in a thread (`prepare`); see the module docstring.
 
     Called from one thread only (the node's): observations and `predict` are queued until the
     core is ready, `warn` and `diagnostics` wait for it.
@@ -87,7 +66,7 @@ class BackgroundCore:
     def __init__(
         self,
         settings: WarnerSettings,
-        build: Callable[[WarnerSettings], Warner] | None = None,
+        build: Callable[[WarnerSettings], WarnerCore] | None = None,
         on_failure: Callable[[CoreLoadError], None] | None = None,
         on_ready: Callable[[], None] | None = None,
     ) -> None:
@@ -99,14 +78,14 @@ class BackgroundCore:
         self._on_failure = on_failure
         self._on_ready = on_ready
         """Told once, from the thread, when the core is built (warm-up done or failed)."""
-        self._warner: Warner | None = None
+        self._warner: WarnerCore | None = None
         self._load_error: CoreLoadError | None = None
         self._loaded = threading.Event()
         self._pending: list[tuple[str, tuple[Any, ...]]] = []
         self._thread = threading.Thread(target=self._load, name="warner-core", daemon=True)
 
-    def start(self) -> None:
-        """Begin loading the core (idempotent)."""
+    def prepare(self) -> None:
+        """Begin loading the core, in the thread (idempotent): the one-off work of a core."""
         if self._thread.ident is None:
             self._thread.start()
 
@@ -133,7 +112,6 @@ class BackgroundCore:
                 self._on_failure(self._load_error)
             return
         try:
-            warm_up_prediction(warner)
             warner.prepare()
         except Exception as exc:  # the first cycles then load what they need themselves
             self.warmup_error = f"{type(exc).__name__}: {exc}"
@@ -148,10 +126,10 @@ class BackgroundCore:
         """Whether the core is built (or failed to be)."""
         return self._loaded.is_set()
 
-    def _core(self, wait: bool) -> Warner | None:
+    def _core(self, wait: bool) -> WarnerCore | None:
         """The core with every queued call applied; None if not ready and not `wait`."""
         if wait:
-            self.start()
+            self.prepare()
             self._loaded.wait()
         elif not self._loaded.is_set():
             return None
@@ -172,7 +150,7 @@ class BackgroundCore:
         return getattr(warner, name)(*args)
 
     @property
-    def warner(self) -> Warner:
+    def warner(self) -> WarnerCore:
         """The core itself, once ready (waits for it)."""
         warner = self._core(wait=True)
         assert warner is not None
@@ -199,7 +177,7 @@ class BackgroundCore:
         return self.warner.warn(now_s)
 
     @property
-    def diagnostics(self) -> WarnerDiagnostics:
+    def diagnostics(self) -> Diagnostics:
         return self.warner.diagnostics
 
 
@@ -208,7 +186,7 @@ def main() -> int:
     now (the bootstrap does it, `make compiled`), so that no run pays the first compile: about
     5 s here, inside the first prediction of a lockstep run, where a grant waits for it."""
     started = time.monotonic()
-    warm_up_prediction(build_warner(WarnerSettings()))
+    build_warner(WarnerSettings()).prepare()
     print(f"warner kernels ready in {time.monotonic() - started:.2f} s")
     return 0
 

@@ -48,6 +48,22 @@ class MpcParams(BaseModel):
     update_period_s: float = Field(1.0, gt=0, description="warning update period")
 
 
+class BaselineSettings(BaseModel):
+    """The single-stage baseline of Section 5.1 (Gelbal et al. 2020; `rlrws.baseline`).
+
+    `decel_mps2` is the fixed comfortable deceleration the baseline advises (it has no model
+    of how hard to brake); `stopped_below_mps` is this project's addition for a car at rest,
+    where Gelbal's t_veh = d / v is infinite.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    decel_mps2: float = Field(3.0, gt=0, description="advised deceleration while warning")
+    stopped_below_mps: float = Field(
+        0.5, ge=0, description="slower than this the ego is at rest: warned unless green"
+    )
+
+
 class ColorBands(BaseModel):
     """Display colour thresholds (Table 1 of Section 3.3)."""
 

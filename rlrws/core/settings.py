@@ -7,12 +7,10 @@ of CPU at start-up); `rlrws.app.warmup` loads the core in the background.
 
 from __future__ import annotations
 
-from typing import Literal
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from pydantic import BaseModel, ConfigDict, Field
-
-from rlrws.baseline import BaselineSettings
-from rlrws.common.params import PAPER_TRAFFIC, ColorBands, TrafficParams
+from rlrws.common.params import PAPER_TRAFFIC, BaselineSettings, ColorBands, TrafficParams
+from rlrws.core.registry import warner_names
 from rlrws.mpc.settings import MpcSettings
 from rlrws.prediction.settings import PredictorSettings
 
@@ -22,7 +20,9 @@ class WarnerSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    algorithm: Literal["rlrws", "baseline"] = "rlrws"
+    algorithm: str = Field(
+        "rlrws", description="the registered warner to run (entry-point group rlrws.warners)"
+    )
     mpc: MpcSettings = MpcSettings()
     baseline: BaselineSettings = BaselineSettings()
     traffic: TrafficParams = PAPER_TRAFFIC
@@ -34,3 +34,10 @@ class WarnerSettings(BaseModel):
     prediction_max_age_s: float = Field(
         1.0, gt=0, description="an older prediction is not used; the MPC assumes constant speed"
     )
+
+    @field_validator("algorithm")
+    @classmethod
+    def _registered(cls, name: str) -> str:
+        if name not in warner_names():
+            raise ValueError(f"unknown warner {name!r}; registered: {', '.join(warner_names())}")
+        return name

@@ -1,31 +1,20 @@
-"""The warner core: timestamped observations and time in, one warning out. No I/O.
+"""The proposed warner (registered as `rlrws`): traffic prediction and the MPC warning.
 
-The shell feeds the latest observations (SPaT timing of the ego's signal group, ego, lead,
-connected vehicles), calls `predict` on its 0.2 s timer (UKF update + 10 s traffic
-prediction) and `warn` on its 1 s timer. `warn` never raises: every input it cannot use
-gives a flagged output (status), and a failed solve gives a FALLBACK with a safe value.
-
-Statuses `warn` gives, checked in this order:
-- INVALID_INPUT: no ego state yet, a non-finite time or state, or a negative speed;
-- PASSED: the ego (moved to now at its speed) is at or past the stop bar;
-- NO_SPAT: no timing, or the current phase or its end time is unknown. The value is 0
-  (green) except under a red of unknown end, where it is still the stop advice (the red is
-  planned to last): a flag, never a silent green;
-- FALLBACK: the MPC failed (see `rlrws.mpc.warning`); OK otherwise.
-The baseline gives NO_SPAT when its remaining green/yellow time is unknown.
+It composes the paper's two stages on the shared observations and checks of
+`rlrws.core.gate`: `predict` (the 0.2 s timer) runs the UKF update and the 10 s
+Payne-Whitham prediction (`rlrws.prediction`), `warn` (the 1 s timer) the MPC
+(`rlrws.mpc`) against that prediction and the SPaT timing. A failed solve gives a FALLBACK
+with a safe value (see `rlrws.mpc.warning`); a prediction older than `prediction_max_age_s`
+or not finite is not used (the MPC then assumes constant speed).
 """
 
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from rlrws.baseline import BaselineDecision, baseline_decision
-from rlrws.common.display import warning_cue
 from rlrws.common.types import (
     X_TL_M,
     Phase,
@@ -36,64 +25,47 @@ from rlrws.common.types import (
     WarningOutput,
     WarningStatus,
 )
+from rlrws.core.gate import GatedWarner
 from rlrws.core.settings import WarnerSettings
 from rlrws.mpc import MpcResult, MpcWarner
 from rlrws.prediction.predictor import TrafficPredictor
 
-BASELINE_SOLVER = "baseline"
-
 
 @dataclass(frozen=True, slots=True)
-class WarnerDiagnostics:
+class ProposedDiagnostics:
     """What the last `warn` decided from, beyond WarningOutput (for logs and figures)."""
 
     reason: str
     prediction: TrafficPrediction | None
     mpc: MpcResult | None
-    baseline: BaselineDecision | None
 
 
-class Warner:
-    """One ego's warner. Not thread-safe; time only comes in through the arguments."""
+class ProposedWarner(GatedWarner):
+    """One ego's proposed warner. Not thread-safe; time only comes in through the arguments."""
 
     def __init__(
         self, settings: WarnerSettings | None = None, predictor: TrafficPredictor | None = None
     ) -> None:
         """`predictor` replaces the one built from the settings (the benchmark times it)."""
-        self.settings = settings or WarnerSettings()
+        super().__init__(settings or WarnerSettings())
         self._mpc = MpcWarner(self.settings.mpc)
         self._predictor = predictor or TrafficPredictor(
             self.settings.traffic, self.settings.predictor
         )
-        self._timing: SignalTiming | None = None
-        self._ego: VehicleState | None = None
-        self._lead: VehicleState | None = None
-        self._connected: tuple[VehicleState, ...] = ()
         self._prediction: TrafficPrediction | None = None
-        self.diagnostics = WarnerDiagnostics("no warning yet", None, None, None)
+        self._diagnostics = ProposedDiagnostics("no warning yet", None, None)
         # why the last `predict` gave no prediction, when the predictor raised
         self.prediction_error: str | None = None
 
+    @property
+    def diagnostics(self) -> ProposedDiagnostics:
+        return self._diagnostics
+
     def prepare(self) -> None:
-        """Build the MPC solvers now; call once at startup so no warning pays for it."""
+        """Load the compiled prediction kernels and build the MPC solvers now, so that no
+        prediction or warning pays for it."""
+        warm_up_prediction(self.settings)
         self._mpc.prepare()
-
-    # --- observations ---------------------------------------------------------------------
-
-    def observe_signal(self, timing: SignalTiming | None) -> None:
-        self._timing = timing
-
-    def observe_ego(self, ego: VehicleState) -> None:
-        self._ego = ego
-
-    def observe_lead(self, lead: VehicleState | None) -> None:
-        self._lead = lead
-
-    def observe_connected(self, vehicles: Sequence[VehicleState]) -> None:
-        """The connected vehicles on the ego's lane now (replaces the previous set)."""
-        self._connected = tuple(vehicles)
-
-    # --- timers ---------------------------------------------------------------------------
 
     def predict(self, now_s: float) -> TrafficPrediction | None:
         """The 0.2 s timer: UKF update and 10 s prediction; None without a usable ego or when
@@ -118,47 +90,7 @@ class Warner:
             self.prediction_error = f"{type(exc).__name__}: {exc}"
         return self._prediction
 
-    def warn(self, now_s: float) -> WarningOutput:
-        """The 1 s timer: the current warning; never raises."""
-        algorithm = self.settings.algorithm
-        ego = self._ego
-        if ego is None:
-            return self._flagged(now_s, WarningStatus.INVALID_INPUT, "no ego state yet")
-        if not math.isfinite(now_s) or not ego.is_finite() or ego.v_mps < 0.0:
-            return self._flagged(now_s, WarningStatus.INVALID_INPUT, f"unusable ego {ego}")
-        ego = _at(ego, now_s)
-        if ego.x_m >= X_TL_M:
-            self._mpc.reset()  # the next approach starts without this one's plan
-            return self._flagged(now_s, WarningStatus.PASSED, "ego past the stop bar")
-        timing = self._timing
-        if timing is None:
-            return self._flagged(now_s, WarningStatus.NO_SPAT, "no SPaT timing")
-        current = _current_event(timing, now_s)
-        if current is None or current.phase is Phase.UNKNOWN:
-            return self._flagged(now_s, WarningStatus.NO_SPAT, "no known current phase")
-        status, reason = WarningStatus.OK, "ok"
-        end_s = current.end_s()
-        if end_s is None or not math.isfinite(end_s):
-            if current.phase is not Phase.RED:
-                return self._flagged(now_s, WarningStatus.NO_SPAT, "phase end unknown")
-            status, reason = WarningStatus.NO_SPAT, "red of unknown end, planned to last"
-        try:
-            if algorithm == "baseline":
-                return self._baseline(now_s, ego, timing, status, reason)
-            return self._rlrws(now_s, ego, timing, status, reason)
-        except Exception as exc:  # a bug or odd input must not silence the warning
-            value = self._error_fallback_value(ego, current.phase)
-            self.diagnostics = WarnerDiagnostics(
-                f"{type(exc).__name__}: {exc}", self._prediction, None, None
-            )
-            accel = float(self._mpc.driver.accel(value, ego.x_m, ego.v_mps))
-            return self._output(
-                now_s, value, accel, WarningStatus.FALLBACK, "fallback", "error", 0.0
-            )
-
-    # --- algorithms -----------------------------------------------------------------------
-
-    def _rlrws(
+    def _decide(
         self,
         now_s: float,
         ego: VehicleState,
@@ -175,7 +107,7 @@ class Warner:
         result = self._mpc.solve(now_s, ego, prediction, timing)
         if not result.ok:
             status, reason = WarningStatus.FALLBACK, result.reason
-        self.diagnostics = WarnerDiagnostics(reason, prediction, result, None)
+        self._diagnostics = ProposedDiagnostics(reason, prediction, result)
         return self._output(
             now_s,
             result.value,
@@ -187,84 +119,38 @@ class Warner:
             plan=(result.plan_t_s, result.plan_u, result.plan_x_m, result.plan_v_mps),
         )
 
-    def _baseline(
-        self,
-        now_s: float,
-        ego: VehicleState,
-        timing: SignalTiming,
-        status: WarningStatus,
-        reason: str,
-    ) -> WarningOutput:
-        t0 = time.perf_counter()
-        decision = baseline_decision(now_s, ego, timing, self.settings.baseline)
-        solve_ms = 1e3 * (time.perf_counter() - t0)
-        if decision.t_rem_s is None:
-            status, reason = WarningStatus.NO_SPAT, "remaining green/yellow time unknown"
-        self.diagnostics = WarnerDiagnostics(reason, self._prediction, None, decision)
-        return self._output(
-            now_s,
-            decision.value,
-            decision.advised_accel_mps2,
-            status,
-            BASELINE_SOLVER,
-            "warn" if decision.warn else "no_warn",
-            solve_ms,
-        )
-
-    def _error_fallback_value(self, ego: VehicleState, phase: Phase) -> float:
+    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
         """Braking to stop before the bar (or d_min behind an observed lead) unless green."""
         stop_x_m = X_TL_M - self.settings.mpc.stop_margin_m
         lead = self._lead
         if lead is not None and lead.is_finite():
             stop_x_m = min(stop_x_m, lead.x_m - self.settings.mpc.params.d_min_m)
         if phase is Phase.GREEN and stop_x_m == X_TL_M - self.settings.mpc.stop_margin_m:
-            return 0.0
-        return self._mpc.stop_value(ego, stop_x_m)
+            value = 0.0
+        else:
+            value = self._mpc.stop_value(ego, stop_x_m)
+        return value, float(self._mpc.driver.accel(value, ego.x_m, ego.v_mps))
 
-    # --- outputs --------------------------------------------------------------------------
+    def _flag(self, reason: str) -> None:
+        self._diagnostics = ProposedDiagnostics(reason, self._prediction, None)
 
-    def _flagged(self, now_s: float, status: WarningStatus, reason: str) -> WarningOutput:
-        """No advice: value 0 with its display cue, the status tells why."""
-        self.diagnostics = WarnerDiagnostics(reason, self._prediction, None, None)
-        return self._output(now_s, 0.0, 0.0, status, "none", "not_run", 0.0)
-
-    def _output(
-        self,
-        now_s: float,
-        value: float,
-        advised_accel_mps2: float,
-        status: WarningStatus,
-        solver: str,
-        solver_status: str,
-        solve_ms: float,
-        plan: tuple[tuple[float, ...], ...] = ((), (), (), ()),
-    ) -> WarningOutput:
-        cue = warning_cue(value, self.settings.colors)
-        return WarningOutput(
-            t_s=now_s,
-            value=value,
-            color=cue.color,
-            diameter=cue.diameter,
-            advised_accel_mps2=advised_accel_mps2,
-            status=status,
-            algorithm=self.settings.algorithm,
-            solver=solver,
-            solver_status=solver_status,
-            solve_ms=solve_ms,
-            spat_stamp_s=self._timing.stamp_s if self._timing is not None else None,
-            plan_t_s=plan[0],
-            plan_u=plan[1],
-            plan_x_m=plan[2],
-            plan_v_mps=plan[3],
-        )
+    def _passed(self) -> None:
+        self._mpc.reset()  # the next approach starts without this one's plan
 
 
-def _at(ego: VehicleState, now_s: float) -> VehicleState:
-    """The ego moved to now at its measured speed (observations arrive up to a period old)."""
-    age_s = now_s - ego.stamp_s
-    if age_s <= 0.0:
-        return ego
-    return VehicleState(now_s, ego.x_m + ego.v_mps * age_s, ego.v_mps, ego.a_mps2)
+def warm_up_prediction(settings: WarnerSettings) -> None:
+    """One update and one look-ahead of a throwaway predictor with these settings, with a
+    lead in front of a red: the same array types as the real calls, so the same compiled
+    code is loaded (or, the first time, compiled into numba's on-disk cache)."""
+    predictor = TrafficPredictor(settings.traffic, settings.predictor)
+    red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=30.0), PhaseEvent(Phase.GREEN)))
+    dt = settings.traffic.dt_s
+    for k in range(2):  # the first update starts the filter, the second steps it
+        t = 2 * k * dt
+        ego = VehicleState(t, -200.0 + 20.0 * t, 20.0)
+        lead = VehicleState(t, -150.0 + 18.0 * t, 18.0)
+        predictor.update(t, ego, lead, [lead], red)
+    predictor.predict(t, ego, lead, red)
 
 
 def _finite_prediction(prediction: TrafficPrediction) -> bool:
@@ -277,12 +163,3 @@ def _finite_prediction(prediction: TrafficPrediction) -> bool:
         prediction.lead_x_std_m,
     )
     return all(a is None or bool(np.all(np.isfinite(a))) for a in arrays)
-
-
-def _current_event(timing: SignalTiming, now_s: float) -> PhaseEvent | None:
-    """The event covering now_s: the first one not known to be over."""
-    for event in timing.events:
-        end_s = event.end_s()
-        if end_s is None or now_s < end_s:
-            return event
-    return None

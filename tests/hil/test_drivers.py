@@ -26,13 +26,23 @@ def ego(x_m: float, speed_mps: float = 24.6) -> VehicleTruth:
     )
 
 
-def warn(value: float, t_s: float = 0.0, status: WarningStatus = WarningStatus.OK) -> DriverWarning:
+def warn(
+    value: float,
+    t_s: float = 0.0,
+    status: WarningStatus = WarningStatus.OK,
+    graded: bool = True,
+) -> DriverWarning:
     color = "red" if value > 60 else "yellow" if value >= 10 else "green"
-    return DriverWarning(t_s, value, color, -value / 20, status, "mpc")
+    return DriverWarning(t_s, value, color, -value / 20, status, "any-warner", graded)
+
+
+def step(value: float) -> DriverWarning:
+    """A step warning (warn or not), as the baseline gives."""
+    return warn(value, graded=False)
 
 
 def test_compliant_follows_the_paper_model() -> None:
-    d = make_driver("compliant", {}, "rlrws")
+    d = make_driver("compliant", {})
     assert d.accel(0.0, ego(-300), warn(30.0)) == pytest.approx(-1.5)
     assert d.accel(0.0, ego(-300), warn(-20.0)) == pytest.approx(1.0)
     assert d.accel(0.0, ego(-300), None) is None
@@ -42,23 +52,23 @@ def test_compliant_follows_the_paper_model() -> None:
 
 
 def test_compliant_with_baseline_brakes_at_fixed_decel_just_in_time() -> None:
-    d = make_driver("compliant", {"baseline_decel_mps2": 3.0, "stop_margin_m": 1.0}, "baseline")
+    d = make_driver("compliant", {"baseline_decel_mps2": 3.0, "stop_margin_m": 1.0})
     v = 24.6
     brake_from_m = v * v / (2 * 3.0) + 1.0  # 101.9 m
-    assert d.accel(0.0, ego(-400, v), warn(100.0)) is None  # warned, too early to brake
-    a = d.accel(0.0, ego(-brake_from_m + 0.5, v), warn(100.0))
+    assert d.accel(0.0, ego(-400, v), step(100.0)) is None  # warned, too early to brake
+    a = d.accel(0.0, ego(-brake_from_m + 0.5, v), step(100.0))
     assert a is not None and a == pytest.approx(-3.0, rel=0.02)
-    assert d.accel(0.0, ego(-brake_from_m + 0.5, v), warn(0.0)) is None  # not warned
-    late = d.accel(0.0, ego(-40, v), warn(100.0))
+    assert d.accel(0.0, ego(-brake_from_m + 0.5, v), step(0.0)) is None  # not warned
+    late = d.accel(0.0, ego(-40, v), step(100.0))
     assert late is not None and late < -7.0  # warned late: brakes harder than comfortable
-    assert d.accel(0.0, ego(-3, 0.0), warn(100.0)) == 0.0  # stopped and warned: stays
+    assert d.accel(0.0, ego(-3, 0.0), step(100.0)) == 0.0  # stopped and warned: stays
 
 
 def test_baseline_stop_is_smooth_and_ends_just_before_the_bar() -> None:
-    d = make_driver("compliant", {}, "baseline")
+    d = make_driver("compliant", {})
     x, v, accels = -400.0, 24.6, []
     for k in range(400):
-        a = d.accel(0.1 * k, ego(x, v), warn(100.0))
+        a = d.accel(0.1 * k, ego(x, v), step(100.0))
         if accels and a is None:
             pytest.fail(f"the stop was abandoned at x = {x:.1f} m")
         if a is not None:
@@ -71,21 +81,21 @@ def test_baseline_stop_is_smooth_and_ends_just_before_the_bar() -> None:
 
 
 def test_ignore_until_distance_then_latched() -> None:
-    d = make_driver("ignore-until", {"distance_m": 100.0, "on_red": False}, "rlrws")
+    d = make_driver("ignore-until", {"distance_m": 100.0, "on_red": False})
     assert d.accel(0.0, ego(-300), warn(90.0)) is None  # red, but on_red is off
     assert d.accel(1.0, ego(-99), warn(40.0)) == pytest.approx(-2.0)
     assert d.accel(2.0, ego(-300), warn(40.0)) == pytest.approx(-2.0)  # latched
 
 
 def test_ignore_until_red_warning() -> None:
-    d = make_driver("ignore-until", {"on_red": True}, "rlrws")
+    d = make_driver("ignore-until", {"on_red": True})
     assert d.accel(0.0, ego(-300), warn(60.0)) is None  # 60 is still yellow
     assert d.accel(1.0, ego(-250), warn(61.0)) == pytest.approx(-3.05)
     assert d.accel(2.0, ego(-200), warn(20.0)) == pytest.approx(-1.0)
 
 
 def test_reaction_delay_acts_on_the_warning_shown_delay_earlier() -> None:
-    d = make_driver("reaction-delay", {"delay_s": 1.0}, "rlrws")
+    d = make_driver("reaction-delay", {"delay_s": 1.0})
     seen = []
     for k in range(30):
         t = 0.1 * k
@@ -98,14 +108,14 @@ def test_reaction_delay_acts_on_the_warning_shown_delay_earlier() -> None:
 
 
 def test_partial_applies_a_fraction() -> None:
-    d = make_driver("partial", {"fraction": 0.25}, "rlrws")
+    d = make_driver("partial", {"fraction": 0.25})
     assert d.accel(0.0, ego(-300), warn(80.0)) == pytest.approx(-1.0)
     assert d.accel(0.0, ego(-300), None) is None
 
 
 def test_sumo_default_and_red_runner_never_act() -> None:
-    default = make_driver("sumo-default", {}, "rlrws")
-    runner = make_driver("red-runner", {}, "baseline")
+    default = make_driver("sumo-default", {})
+    runner = make_driver("red-runner", {})
     assert default.obeys_signals and not runner.obeys_signals
     for d in (default, runner):
         assert d.accel(0.0, ego(-50), warn(100.0)) is None
@@ -126,9 +136,13 @@ def test_bad_params_are_named(name: str, params: dict[str, object], match: str) 
         validate_driver_params(name, params)
 
 
-def test_bad_warner_and_payload_are_named() -> None:
-    with pytest.raises(ValueError, match="unknown warner"):
-        make_driver("compliant", {}, "magic")
+def test_a_step_warning_is_answered_by_a_timed_stop_whoever_sends_it() -> None:
+    d = make_driver("compliant", {})
+    assert d.accel(0.0, ego(-400), warn(100.0)) == pytest.approx(-5.0)  # graded: -u/20
+    assert d.accel(0.0, ego(-400), step(100.0)) is None  # step: too early to brake
+
+
+def test_bad_payload_is_named() -> None:
     with pytest.raises(ValueError, match="not a warning payload"):
         DriverWarning.from_json({"t_s": 1.0, "value": 3.0})
     w = DriverWarning.from_json(
@@ -142,4 +156,4 @@ def test_bad_warner_and_payload_are_named() -> None:
             "extra": 1,
         }
     )
-    assert w.is_red and w.status is WarningStatus.OK
+    assert w.is_red and w.status is WarningStatus.OK and w.graded

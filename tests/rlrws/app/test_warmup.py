@@ -14,15 +14,17 @@ from pathlib import Path
 import pytest
 
 from rlrws.app import warmup
-from rlrws.app.warmup import BackgroundCore, CoreLoadError, build_warner, warm_up_prediction
+from rlrws.app.warmup import BackgroundCore, CoreLoadError, build_warner
+from rlrws.baseline.warner import BaselineWarner
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningOutput
+from rlrws.core import warner as proposed
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.warner import Warner
+from rlrws.core.warner import ProposedWarner, warm_up_prediction
 
 RED = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=40.0), PhaseEvent(Phase.GREEN)))
 
 
-def approach(core: Warner | BackgroundCore, warn: bool = True) -> list[WarningOutput]:
+def approach(core: ProposedWarner | BackgroundCore, warn: bool = True) -> list[WarningOutput]:
     """A lone car 250 m before a red at 24.6 m/s, observed at 10 Hz, 8 s of it."""
     out = []
     core.observe_signal(RED)
@@ -40,35 +42,35 @@ def approach(core: Warner | BackgroundCore, warn: bool = True) -> list[WarningOu
 
 def test_warnings_are_those_of_a_core_built_up_front() -> None:
     core = BackgroundCore(WarnerSettings())
-    core.start()
-    core.start()  # idempotent
+    core.prepare()
+    core.prepare()  # idempotent
     got = approach(core)
     assert core.warmup_error is None
-    assert got == approach(Warner())
+    assert got == approach(ProposedWarner())
     assert core.diagnostics == core.warner.diagnostics
 
 
 def test_a_core_never_started_is_built_at_its_first_warning() -> None:
     core = BackgroundCore(WarnerSettings())
-    assert approach(core) == approach(Warner())
+    assert approach(core) == approach(ProposedWarner())
 
 
 def test_calls_made_while_it_loads_are_replayed_in_order() -> None:
     release = threading.Event()
 
-    def slow_build(settings: WarnerSettings) -> Warner:
+    def slow_build(settings: WarnerSettings) -> ProposedWarner:
         release.wait(10.0)
         return build_warner(settings)
 
     core = BackgroundCore(WarnerSettings(), build=slow_build)
-    core.start()
+    core.prepare()
     approach(core, warn=False)  # 8 s of observations and 41 predictions, all queued
     assert not core.ready
     assert core.predict(8.0) is None
     release.set()
     got = dataclasses.replace(core.warn(8.0), solve_ms=0.0)
 
-    bare = Warner()
+    bare = ProposedWarner()
     approach(bare, warn=False)
     bare.predict(8.0)
     assert got == dataclasses.replace(bare.warn(8.0), solve_ms=0.0)
@@ -78,26 +80,26 @@ def test_calls_made_while_it_loads_are_replayed_in_order() -> None:
 def test_a_failing_warm_up_is_logged_and_changes_nothing(
     monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    def broken(_warner: Warner) -> None:
+    def broken(_settings: WarnerSettings) -> None:
         raise RuntimeError("no cache here")
 
-    monkeypatch.setattr(warmup, "warm_up_prediction", broken)
+    monkeypatch.setattr(proposed, "warm_up_prediction", broken)
     core = BackgroundCore(WarnerSettings())
     with caplog.at_level(logging.WARNING, logger="rlrws.app"):
         got = approach(core)
     assert core.warmup_error == "RuntimeError: no cache here"
     assert "warm-up failed" in caplog.text
-    assert got == approach(Warner())
+    assert got == approach(ProposedWarner())
 
 
 def test_a_core_that_cannot_be_built_fails_its_warning_and_tells_once() -> None:
     told: list[CoreLoadError] = []
 
-    def broken(_settings: WarnerSettings) -> Warner:
+    def broken(_settings: WarnerSettings) -> ProposedWarner:
         raise ImportError("No module named 'filterpy'")
 
     core = BackgroundCore(WarnerSettings(), build=broken, on_failure=told.append)
-    core.start()
+    core.prepare()
     with pytest.raises(CoreLoadError, match="could not be built: ImportError: No module named"):
         core.warn(0.0)
     with pytest.raises(CoreLoadError):
@@ -117,10 +119,15 @@ def test_the_process_starts_without_the_filter_stack() -> None:
 
 
 def test_the_throwaway_prediction_leaves_the_warner_alone() -> None:
-    warner = Warner()
-    warm_up_prediction(warner)
-    assert warner.diagnostics == Warner().diagnostics
-    assert approach(warner) == approach(Warner())
+    warner = ProposedWarner()
+    warm_up_prediction(warner.settings)
+    assert warner.diagnostics == ProposedWarner().diagnostics
+    assert approach(warner) == approach(ProposedWarner())
+
+
+def test_the_registered_warner_is_built() -> None:
+    assert isinstance(build_warner(WarnerSettings(algorithm="baseline")), BaselineWarner)
+    assert isinstance(build_warner(WarnerSettings()), ProposedWarner)
 
 
 def test_the_command_compiles_ahead_and_says_so(capsys: pytest.CaptureFixture[str]) -> None:
@@ -136,7 +143,7 @@ def test_the_warner_process_stops_with_an_error_when_its_core_cannot_be_built(
     from rlrws.bus.config import BusSettings
     from rlrws.bus.node import Node, NodeSettings
 
-    def broken(_settings: WarnerSettings) -> Warner:
+    def broken(_settings: WarnerSettings) -> ProposedWarner:
         raise ImportError("No module named 'filterpy'")
 
     monkeypatch.setattr(warmup, "build_warner", broken)
@@ -160,24 +167,24 @@ def test_the_warner_process_stops_with_an_error_when_its_core_cannot_be_built(
 def test_ready_is_told_once_when_the_core_is_built_and_never_for_a_broken_one() -> None:
     release = threading.Event()
 
-    def slow_build(settings: WarnerSettings) -> Warner:
+    def slow_build(settings: WarnerSettings) -> ProposedWarner:
         release.wait(10.0)
         return build_warner(settings)
 
     told: list[str] = []
     core = BackgroundCore(WarnerSettings(), build=slow_build, on_ready=lambda: told.append("ok"))
-    core.start()
+    core.prepare()
     approach(core, warn=False)
     assert told == []
     release.set()
     core.warn(8.0)
     assert told == ["ok"]
 
-    def broken(_settings: WarnerSettings) -> Warner:
+    def broken(_settings: WarnerSettings) -> ProposedWarner:
         raise ImportError("No module named 'numba'")
 
     failed = BackgroundCore(WarnerSettings(), build=broken, on_ready=lambda: told.append("bad"))
-    failed.start()
+    failed.prepare()
     with pytest.raises(CoreLoadError):
         failed.warn(0.0)
     assert told == ["ok"]
@@ -195,7 +202,7 @@ def test_the_warner_process_says_ready_only_once_its_core_is_built(
 
     release = threading.Event()
 
-    def slow_build(settings: WarnerSettings) -> Warner:
+    def slow_build(settings: WarnerSettings) -> ProposedWarner:
         release.wait(20.0)
         return build_warner(settings)
 

@@ -27,6 +27,7 @@ def test_json_has_output_fields_status_inputs_and_counters() -> None:
             inputs_age_s={"spat": 1.5, "gnss": None},
             counters={"v2x.rejected": 2},
             diagnostics={"x_m": float("nan")},
+            graded=False,
         )
     )
     assert body["status"] == "degraded" and body["algorithm"] == "baseline"
@@ -34,6 +35,7 @@ def test_json_has_output_fields_status_inputs_and_counters() -> None:
     assert body["counters"] == {"v2x.rejected": 2}
     assert body["diagnostics"] == {"x_m": None}
     assert body["reason"] == "stale: spat" and body["t_s"] == 5.0
+    assert body["graded"] is False
 
 
 def test_unknown_colour_goes_on_can_as_none() -> None:

@@ -13,8 +13,9 @@ from rlrws.app.output import NO_COLOR
 from rlrws.app.shell import WarnerShell
 from rlrws.bus import dbc
 from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.registry import warner_plugin
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.warner import Warner, WarnerDiagnostics
+from rlrws.core.warner import ProposedDiagnostics
 from rlrws.j2735 import (
     Bsm,
     BsmCore,
@@ -55,7 +56,7 @@ class RecordingCore:
     connected: list[tuple[VehicleState, ...]] = field(default_factory=list)
     signals: list[SignalTiming | None] = field(default_factory=list)
     predicted: list[float] = field(default_factory=list)
-    diagnostics: WarnerDiagnostics = WarnerDiagnostics("fixed", None, None, None)
+    diagnostics: ProposedDiagnostics = ProposedDiagnostics("fixed", None, None)
 
     def observe_signal(self, timing: SignalTiming | None) -> None:
         self.signals.append(timing)
@@ -250,7 +251,7 @@ def test_ego_off_the_map_gives_no_advice_with_the_reason() -> None:
 
 @pytest.mark.parametrize("algorithm", ["rlrws", "baseline"])
 def test_the_real_core_warns_from_the_shells_observations(algorithm: str) -> None:
-    core = Warner(WarnerSettings(algorithm=algorithm))
+    core = warner_plugin(algorithm).build(WarnerSettings(algorithm=algorithm))
     s = WarnerShell(core, algorithm, StalenessSettings(), utc_at=utc_at, to_clock_s=to_clock_s)
     for k in range(6):
         t = 0.2 * k

@@ -2,12 +2,12 @@ import math
 
 import pytest
 
-from rlrws.baseline import (
+from rlrws.baseline.rule import (
     WARNING_VALUE,
-    BaselineSettings,
     baseline_decision,
     remaining_go_time_s,
 )
+from rlrws.common.params import BaselineSettings
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
 
 NOW = 100.0

@@ -16,13 +16,13 @@ from rlrws.common.types import (
     WarningStatus,
 )
 from rlrws.core.settings import WarnerSettings
-from rlrws.core.warner import Warner
+from rlrws.core.warner import ProposedWarner
 from rlrws.mpc.closed_loop import ClosedLoopTrace, simulate
 
 RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
 
 
-def _closed_loop(warner: Warner, ignore_until_x_m: float | None = None):
+def _closed_loop(warner: ProposedWarner, ignore_until_x_m: float | None = None):
     """Ego observed every 0.1 s, prediction every 0.2 s, warning every 1 s."""
     outputs: list[WarningOutput] = []
 
@@ -39,8 +39,8 @@ def _closed_loop(warner: Warner, ignore_until_x_m: float | None = None):
     return trace, outputs
 
 
-def _warner(timing: SignalTiming | None = RED_LIGHT, **settings: object) -> Warner:
-    warner = Warner(WarnerSettings.model_validate(settings))
+def _warner(timing: SignalTiming | None = RED_LIGHT, **settings: object) -> ProposedWarner:
+    warner = ProposedWarner(WarnerSettings.model_validate(settings))
     warner.observe_signal(timing)
     return warner
 
@@ -90,26 +90,6 @@ def test_driver_ignoring_the_warning_gets_a_growing_warning_that_turns_red() -> 
     assert len(rising) >= 5 and np.all(np.diff(rising) > 0.0)
     assert approach[0].color != RED
     assert rising[-1] > 60.0 and approach[len(rising) - 1].color == RED
-
-
-def test_baseline_gives_a_step_warning() -> None:
-    timing = SignalTiming(
-        0.0,
-        (
-            PhaseEvent(Phase.GREEN, likely_end_s=4.0),
-            PhaseEvent(Phase.YELLOW, likely_end_s=7.0),
-            PhaseEvent(Phase.RED, likely_end_s=60.0),
-        ),
-    )
-    warner = _warner(timing, algorithm="baseline")
-    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))  # 5 s to the bar, 7 s left
-    calm = warner.warn(0.0)
-    warner.observe_ego(VehicleState(1.0, -200.0, 20.0))  # 10 s to the bar, 6 s left
-    warned = warner.warn(1.0)
-    assert (calm.value, calm.color, calm.status) == (0.0, "green", WarningStatus.OK)
-    assert (warned.value, warned.color) == (100.0, RED)
-    assert warned.advised_accel_mps2 == -3.0
-    assert warned.algorithm == "baseline" and warned.plan_u == ()
 
 
 @pytest.mark.parametrize(

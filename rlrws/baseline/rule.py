@@ -17,21 +17,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field
-
+from rlrws.common.params import BaselineSettings
 from rlrws.common.types import Phase, SignalTiming, VehicleState
 
 WARNING_VALUE = 100.0
 """The step height: full-scale warning, as in the paper's baseline traces."""
-
-
-class BaselineSettings(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    decel_mps2: float = Field(3.0, gt=0, description="advised deceleration while warning")
-    stopped_below_mps: float = Field(
-        0.5, ge=0, description="slower than this the ego is at rest: warned unless green"
-    )
 
 
 @dataclass(frozen=True, slots=True)

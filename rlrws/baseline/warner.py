@@ -1,0 +1,76 @@
+"""The baseline as a warner core (registered as `baseline`): Gelbal's rule behind the shared
+checks of `rlrws.core.gate`. It has no traffic prediction; its warning is a step."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from rlrws.baseline.rule import WARNING_VALUE, BaselineDecision, baseline_decision
+from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.gate import GatedWarner
+from rlrws.core.protocol import WarnerPlugin
+from rlrws.core.settings import WarnerSettings
+
+SOLVER = "baseline"
+
+
+@dataclass(frozen=True, slots=True)
+class BaselineDiagnostics:
+    """Why the last `warn` decided what it did, and Gelbal's quantities when it decided."""
+
+    reason: str
+    decision: BaselineDecision | None
+
+
+class BaselineWarner(GatedWarner):
+    """One ego's baseline warner."""
+
+    def __init__(self, settings: WarnerSettings | None = None) -> None:
+        super().__init__(settings or WarnerSettings(algorithm="baseline"))
+        self._diagnostics = BaselineDiagnostics("no warning yet", None)
+
+    @property
+    def diagnostics(self) -> BaselineDiagnostics:
+        return self._diagnostics
+
+    def _decide(
+        self,
+        now_s: float,
+        ego: VehicleState,
+        timing: SignalTiming,
+        status: WarningStatus,
+        reason: str,
+    ) -> WarningOutput:
+        t0 = time.perf_counter()
+        decision = baseline_decision(now_s, ego, timing, self.settings.baseline)
+        solve_ms = 1e3 * (time.perf_counter() - t0)
+        if decision.t_rem_s is None:
+            status, reason = WarningStatus.NO_SPAT, "remaining green/yellow time unknown"
+        self._diagnostics = BaselineDiagnostics(reason, decision)
+        return self._output(
+            now_s,
+            decision.value,
+            decision.advised_accel_mps2,
+            status,
+            SOLVER,
+            "warn" if decision.warn else "no_warn",
+            solve_ms,
+        )
+
+    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
+        """The full warning and its deceleration, unless green (then no warning)."""
+        if phase is Phase.GREEN:
+            return 0.0, 0.0
+        return WARNING_VALUE, -self.settings.baseline.decel_mps2
+
+    def _flag(self, reason: str) -> None:
+        self._diagnostics = BaselineDiagnostics(reason, None)
+
+
+BASELINE = WarnerPlugin(
+    name="baseline",
+    graded=False,
+    summary="Gelbal et al. 2020: warn (100) when t_veh = d / v exceeds the green left",
+    build=BaselineWarner,
+)

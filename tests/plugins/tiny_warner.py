@@ -1,0 +1,52 @@
+"""A third-party warner in one module, registered by its distribution's entry points.
+
+It asks for the constant deceleration that stops the ego 3 m before the bar (a graded
+warning, u = 20 a, the paper's driver model) whenever the light is not green. The tests register it
+through `tests/plugins` on the path (with PYTHONPATH for the rig's processes).
+"""
+
+from __future__ import annotations
+
+from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.gate import GatedWarner
+from rlrws.core.protocol import WarnerPlugin
+from rlrws.core.settings import WarnerSettings
+
+
+class TinyDiagnostics:
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+
+
+class TinyWarner(GatedWarner):
+    def __init__(self, settings: WarnerSettings) -> None:
+        super().__init__(settings)
+        self._diagnostics = TinyDiagnostics("no warning yet")
+
+    @property
+    def diagnostics(self) -> TinyDiagnostics:
+        return self._diagnostics
+
+    def _decide(
+        self,
+        now_s: float,
+        ego: VehicleState,
+        timing: SignalTiming,
+        status: WarningStatus,
+        reason: str,
+    ) -> WarningOutput:
+        value = 0.0
+        if timing.phase_at(now_s) is not Phase.GREEN and ego.v_mps > 0.0:
+            value = min(20.0 * ego.v_mps**2 / (2.0 * max(-ego.x_m - 3.0, 0.5)), 100.0)
+        self._diagnostics = TinyDiagnostics(reason)
+        return self._output(now_s, value, -value / 20.0, status, "tiny", "ok", 0.0)
+
+    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
+        return (0.0, 0.0) if phase is Phase.GREEN else (100.0, -5.0)
+
+    def _flag(self, reason: str) -> None:
+        self._diagnostics = TinyDiagnostics(reason)
+
+
+PLUGIN = WarnerPlugin(name="tiny", graded=True, summary="stop at the bar", build=TinyWarner)
+NOT_A_PLUGIN = TinyWarner

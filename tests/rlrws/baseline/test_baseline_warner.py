@@ -1,0 +1,62 @@
+"""The baseline as a warner core: Gelbal's step behind the shared checks."""
+
+import pytest
+
+from rlrws.baseline.warner import BASELINE, BaselineWarner
+from rlrws.common.display import RED
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningStatus
+from rlrws.core.settings import WarnerSettings
+
+GREEN_YELLOW_RED = SignalTiming(
+    0.0,
+    (
+        PhaseEvent(Phase.GREEN, likely_end_s=4.0),
+        PhaseEvent(Phase.YELLOW, likely_end_s=7.0),
+        PhaseEvent(Phase.RED, likely_end_s=60.0),
+    ),
+)
+
+
+def _warner(timing: SignalTiming = GREEN_YELLOW_RED) -> BaselineWarner:
+    warner = BaselineWarner(WarnerSettings(algorithm="baseline"))
+    warner.observe_signal(timing)
+    return warner
+
+
+def test_baseline_gives_a_step_warning() -> None:
+    warner = _warner()
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))  # 5 s to the bar, 7 s left
+    calm = warner.warn(0.0)
+    warner.observe_ego(VehicleState(1.0, -200.0, 20.0))  # 10 s to the bar, 6 s left
+    warned = warner.warn(1.0)
+    assert (calm.value, calm.color, calm.status) == (0.0, "green", WarningStatus.OK)
+    assert (warned.value, warned.color) == (100.0, RED)
+    assert warned.advised_accel_mps2 == -3.0
+    assert warned.algorithm == "baseline" and warned.plan_u == ()
+    assert warner.diagnostics.decision is not None and warner.diagnostics.decision.warn
+
+
+def test_it_predicts_nothing_and_is_registered_as_a_step_warning() -> None:
+    warner = _warner()
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    assert warner.predict(0.0) is None
+    assert BASELINE.name == "baseline" and not BASELINE.graded
+    assert isinstance(BASELINE.build(WarnerSettings(algorithm="baseline")), BaselineWarner)
+
+
+@pytest.mark.parametrize(("phase", "value"), [(Phase.RED, 100.0), (Phase.GREEN, 0.0)])
+def test_an_error_in_the_rule_warns_unless_green(
+    monkeypatch: pytest.MonkeyPatch, phase: Phase, value: float
+) -> None:
+    import rlrws.baseline.warner as module
+
+    def broken(*args: object) -> None:
+        raise RuntimeError("bug")
+
+    monkeypatch.setattr(module, "baseline_decision", broken)
+    warner = _warner(SignalTiming(0.0, (PhaseEvent(phase, likely_end_s=30.0),)))
+    warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    out = warner.warn(0.0)
+    assert out.status is WarningStatus.FALLBACK and out.value == value
+    assert out.advised_accel_mps2 == (-3.0 if value else 0.0)
+    assert "bug" in warner.diagnostics.reason
