@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv suite test lint bench clean compiled
+.PHONY: venv suite test test-fast lint bench clean compiled
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -27,6 +27,10 @@ suite: compiled  ## the main job: the HIL suite on every built-in scenario
 test: compiled  ## unit, integration and HIL tests
 	$(BIN)/ruff check .
 	$(BIN)/pytest -q
+
+test-fast: compiled  ## the tests that start no process: unit and in-process integration
+	$(BIN)/ruff check .
+	$(BIN)/pytest -q -m "not hil and not processes"
 
 bench: compiled
 	$(BIN)/rlrws-hil bench --json out/bench.json

@@ -10,6 +10,8 @@ import pytest
 
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup
 
+pytestmark = pytest.mark.processes
+
 # Handles SIGTERM like a node: finish up, put the default handler back, then exit 0. A second
 # SIGTERM after the restore would kill it (-15).
 GRACEFUL = """

@@ -212,6 +212,7 @@ def test_help_lists_the_commands(capsys: pytest.CaptureFixture[str]) -> None:
     assert all(cmd in out for cmd in ("run", "suite", "bench"))
 
 
+@pytest.mark.processes
 def test_the_console_script_exits_with_mains_code(tmp_path: Path) -> None:
     script = Path(sys.executable).with_name("rlrws-hil")
     argv = [str(script)] if script.exists() else [sys.executable, "-m", "hil.cli"]

@@ -21,6 +21,8 @@ from hil.cpus import (
     split_cpus,
 )
 
+pytestmark = pytest.mark.processes
+
 CPUS = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else frozenset()
 several_cpus = pytest.mark.skipif(len(CPUS) < 2, reason="placement needs two CPUs or more")
 

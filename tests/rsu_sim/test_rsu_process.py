@@ -5,6 +5,10 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = pytest.mark.processes
+
 
 def test_rsu_sim_starts_without_numpy() -> None:
     """Nothing rsu-sim does needs NumPy (the core's types import it only to check types): not

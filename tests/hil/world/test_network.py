@@ -59,6 +59,7 @@ def test_build_is_cached_and_deterministic(net_file: Path, tmp_path: Path) -> No
     assert other.read_bytes() == net_file.read_bytes()
 
 
+@pytest.mark.processes
 def test_cli_build_prints_the_network_path(tmp_path: Path) -> None:
     out = subprocess.run(
         [sys.executable, "-m", "hil.world", "build", "--out", str(tmp_path)],

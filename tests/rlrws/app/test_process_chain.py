@@ -26,6 +26,8 @@ from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_spat
 
+pytestmark = pytest.mark.processes
+
 T0 = datetime(2026, 12, 31, 23, 59, 57, tzinfo=UTC)  # hour and year roll over at t = 3 s
 WAIT_S = 60.0  # generous: three interpreters start on two cores
 ADVICE = ("ok", "fallback")

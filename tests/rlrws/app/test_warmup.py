@@ -108,6 +108,7 @@ def test_a_core_that_cannot_be_built_fails_its_warning_and_tells_once() -> None:
     assert isinstance(told[0].__cause__, ImportError)
 
 
+@pytest.mark.processes
 def test_the_process_starts_without_the_filter_stack() -> None:
     """The point of the background core: none of it is imported with the process's code."""
     code = (
@@ -190,6 +191,7 @@ def test_ready_is_told_once_when_the_core_is_built_and_never_for_a_broken_one() 
     assert told == ["ok"]
 
 
+@pytest.mark.processes
 def test_the_warner_process_says_ready_only_once_its_core_is_built(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -26,7 +26,7 @@ from rlrws.bus.can_zenoh import (
 from rlrws.bus.config import BusSettings
 from rlrws.bus.envelope import Envelope
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 
 
 @pytest.mark.parametrize(

@@ -15,6 +15,8 @@ import pytest
 
 from rlrws.bus.process_exit import EXIT_PARENT_GONE
 
+pytestmark = pytest.mark.processes
+
 
 def run_script(body: str) -> subprocess.CompletedProcess[str]:
     code = textwrap.dedent(

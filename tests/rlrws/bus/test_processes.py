@@ -20,7 +20,7 @@ from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.node import Node, NodeSettings
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 
 
 def _start(tmp_path: Path, settings: DemoSettings) -> subprocess.Popen[bytes]:

@@ -21,7 +21,7 @@ from rlrws.bus.link import LinkSettings
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recorder import Recorder, RecorderSettings
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 
 
 def _spat_frame() -> bytes:
