@@ -225,7 +225,7 @@ def test_record_from_warning_json_sample() -> None:
     from rlrws.app.output import no_advice, warning_json
 
     sample = json.loads(
-        warning_json(no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None), "x", {}, {}, {})
+        warning_json(no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None), "x", {}, {}, {}, True)
     )
     rec = WarningRecord.from_json(sample)
     assert rec.status == "no_spat" and rec.spat_stamp_s is None and not rec.solved
