@@ -150,8 +150,8 @@ def run_benches(
     out: dict[str, dict[str, Any]] = {}
     for name, module, function in BENCHES if benches is None else benches:
         # Each bench starts from a collected heap: the objects the ones before it leave (the
-        # core bench's CasADi and NumPy objects) made the cyclic GC's full collections during
-        # the rig's 70 s run cost it 0.5 s of its 4 s.
+        # core bench's CasADi and NumPy objects) would make the cyclic GC's full collections
+        # during the rig's 70 s run cost it 0.5 s of its 4 s.
         gc.collect()
         gc.freeze()
         try:
@@ -274,7 +274,7 @@ def main(
 
 def cli() -> NoReturn:
     """The `rlrws-hil` console script: `main` with everything imported frozen out of the cyclic
-    GC (a full collection walked the rig's 100,000 objects in 0.18 s, once a run) and a quick
+    GC (a full collection walks the rig's 100,000 objects in 0.18 s, once a run) and a quick
     exit (`rlrws.bus.process_exit`)."""
     gc.freeze()
     exit_after(main)

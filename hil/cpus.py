@@ -3,8 +3,8 @@
 A run starts five processes at once. The warner's start-up (its imports, numba's kernels, the
 MPC's solvers: about 1.4 s of CPU) is one thread's work under one GIL, and a lockstep rig waits
 for it at the first warning that needs the core. Shared fairly with the four others on two
-cores, it took about 2 s of wall, while the rig and the simulators reached that warning at
-1.3-1.5 s and then idled. On a HIL bench the device under test is an ECU of its own; here it
+cores, it takes 1.6-1.9 s of wall, while the rig and the simulators reach that warning at
+1.2-1.5 s and then idle. On a HIL bench the device under test is an ECU of its own; here it
 gets one CPU of the rig's set to itself (picked by the rig's process id) and everything else
 (the rig, the simulators, the recorder) shares the rest, until the warner says it is ready
 (`"ready": true` in its heartbeat, `Node.set_ready`). Then every process gets the whole set
@@ -13,7 +13,7 @@ back.
 In lockstep the children also run under `SCHED_BATCH` (`set_batch`): nobody's latency
 matters there, only the run's throughput, and a batch task does not preempt the one that woke
 it: under the normal policy a message preempts its sender mid-step to wake the receiver.
-Single-red took 3.40 s against 3.62 s with it (8 alternating runs, every pair faster).
+Single-red takes 3.40 s with it against 3.62 s without (docs/performance.md).
 Realtime runs keep the normal policy: their wake-up latencies are what they measure.
 
 Placement and policy change when things run, never what they compute: lockstep results stay

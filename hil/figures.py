@@ -93,7 +93,7 @@ def plot_four_panel(series: Sequence[FigureSeries], out_path: Path, title: str) 
     fig = Figure(figsize=(8.0, 10.0))
     FigureCanvasAgg(fig)
     axes = fig.subplots(4, 1, sharex=True)
-    # fixed margins: a constrained layout took half of the figure's 0.7 s, every run
+    # fixed margins: a constrained layout would take half of the figure's 0.7 s, every run
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.05, top=0.95, hspace=0.1)
     _space_time(axes[0], series)
     _kinematic(axes[1], series, "v_mps", "speed (m/s)")

@@ -49,7 +49,7 @@ ACK_TIMEOUT_S = 30.0
 GRANT_STEP_S = 0.3
 """While the rig does not wait for a participant, it grants it at least this much simulated
 time at once (`LockstepCoordinator.min_grant_s`): a third of the rounds, whose messages and
-wake-ups were a tenth of a run's CPU; results are the same (byte-identical suite)."""
+wake-ups would be a tenth of a run's CPU; results are the same (byte-identical suite)."""
 
 
 class RigError(RuntimeError):

@@ -64,7 +64,7 @@ def process_main(
         logging.getLogger(prog).info(describe(settings))
     # What exists now (modules, settings, the node) lives as long as the process. Frozen, the
     # cyclic GC stops walking it in every full collection: the warner holds about 180,000
-    # such objects, and its full collections during a run took 0.12 s, now 0.04 s.
+    # such objects, which would make its full collections during a run 0.12 s instead of 0.04 s.
     gc.freeze()
     try:
         node.run()

@@ -110,8 +110,8 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
     """Build the Zenoh config of a session: loopback endpoints only, no multicast, no gossip,
     and (by default) the LowLatency transport: every message is written at once instead of
     going through the batching queue and its task, which costs the hub, through which every
-    message of a run passes, a good part of its CPU (single-red lockstep: 4.24 s against
-    4.62 s, the mean of 7 alternating runs).
+    message of a run passes, a good part of its CPU (single-red in lockstep: about 8 % of the
+    wall time, docs/performance.md).
 
     Gossip is off too: in a star every session learns routes from the router, and gossip would
     only make peers try to connect to one another.

@@ -1,6 +1,6 @@
 """The envelope every sample carries in its Zenoh attachment.
 
-Layout (little endian, 27 bytes + name): magic `RW`, version u8, seq u64, created_s f64,
+Layout (little endian, 29 bytes + name): magic `RW`, version u8, seq u64, created_s f64,
 deliver_at_s f64, name length u16, publisher name UTF-8. Binary so that a 10 Hz SPaT does not
 pay a JSON parse per hop; the key is not in it because Zenoh carries the key.
 """

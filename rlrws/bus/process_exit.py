@@ -36,9 +36,9 @@ def die_with_parent() -> None:
     """If `RLRWS_DIE_WITH_PARENT` names this process's parent: get SIGTERM when the parent
     dies (Linux), and if it has died already (while this process imported), leave now.
 
-    The child arms it itself, after its imports. The rig used to do it between fork and exec
-    (`preexec_fn`), which rules out vfork: each spawn was then a fork of the rig, a large
-    threaded process, 16 ms apiece plus a copy-on-write fault for every page the rig wrote
+    The child arms it itself, after its imports: arming it between fork and exec
+    (`preexec_fn`) would rule out vfork and make each spawn a fork of the rig, a large
+    threaded process, 16 ms apiece plus a copy-on-write fault for every page the rig writes
     to afterwards. The variable is removed, so no grandchild takes it for its own parent."""
     value = os.environ.pop(PARENT_ENV, None)
     if not value:

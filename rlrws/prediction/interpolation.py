@@ -53,8 +53,8 @@ def speeds_into(
 
     Cell J's speed sits at node s = J + 1 (its downstream edge) and the end values hold
     outside [1, N], which is exactly the reading above (v_{-1} = v_0 for s < 1, the last cell
-    beyond N). It was `np.interp` over all rows laid end to end with a gap of two (row i's
-    nodes at i (N + 2) + 1 .. N); this is that computation step for step (the same positions,
+    beyond N). It equals `np.interp` over all rows laid end to end with a gap of two (row i's
+    nodes at i (N + 2) + 1 .. N), step for step (the same positions,
     the same node found, NumPy's formula and its NaN rules), so results are equal to the last
     bit.
     """

@@ -126,11 +126,11 @@ def pw_kernel(
     out_rho: np.ndarray,
     out_v: np.ndarray,
 ) -> None:
-    """The equations above on rows of cells, compiled: one step of the 10 s look-ahead was
-    18 NumPy calls on 3 x 26 numbers (about 15 us, nearly all call overhead), now under 1 us.
-    Each cell's arithmetic is in the order the NumPy formulation had, so results are equal to
-    the last bit. relax_num = k c rho_jam, keep = 1 - k, kc = k c, pressure = r c0^2, with
-    r = dt/dx and k = dt/tau."""
+    """The equations above on rows of cells, compiled: as NumPy, one step of the 10 s
+    look-ahead is 18 calls on 3 x 26 numbers (about 15 us, nearly all call overhead); compiled
+    it is under 1 us. Each cell's arithmetic is in the order of the NumPy formulation, so
+    results are equal to it to the last bit. relax_num = k c rho_jam, keep = 1 - k, kc = k c,
+    pressure = r c0^2, with r = dt/dx and k = dt/tau."""
     m, n = rho.shape
     for i in range(m):
         for j in range(n):

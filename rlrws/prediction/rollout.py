@@ -3,7 +3,7 @@
 `TrafficPredictor.predict` runs, every 0.2 s, `lag` catch-up steps and then 100 look-ahead
 steps of the estimator's transition (`ukf.advance`: one PW step, density capped at jam) on a
 (rows, N) batch, and drives the ego and lead through each step's speeds (x += dt v,
-v = interpolated cell speed, `interpolation`). As a Python loop that was about 300 NumPy calls
+v = interpolated cell speed, `interpolation`). As a Python loop that is about 300 NumPy calls
 on a few dozen numbers each, about 1 ms of call overhead per prediction on the warner's
 critical path; here it is one call of compiled code built from the same two kernels
 (`pw_model.pw_kernel`, `interpolation.speeds_into`) with the cap written the way
