@@ -3,14 +3,18 @@
 A violation is the ego's front crossing its stop line (x from < 0 to >= 0) during a step whose
 signal, as SUMO ran it, was red. (`Truth.ego_signal` at t is the state that governed the step
 ending at t.) A collision is a SUMO collision involving the ego, or a bumper gap <= 0 to its
-lead. The per-step quantities are what the metrics need (time headway, gap, deceleration).
+lead. The per-step quantities are what the metrics need (time headway, gap, deceleration),
+and each step's ground truth of need (`hil.need`), which the warning quality is scored on.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
-from hil.sumo_sim import EGO_ID, STEP_S, Truth
+from hil.need import Need, NeedSettings, need_at
+from hil.sumo_sim import EGO_ID, STEP_S, SignalGroupTruth, Truth
+from hil.world.reference import EGO_LEG
 from rlrws.common.types import Phase
 
 STOPPED_MPS = 0.1
@@ -68,6 +72,8 @@ class OracleResult:
     min_time_headway_s: float | None
     min_gap_m: float | None
     steps: int = 0
+    needs: tuple[tuple[float, Need], ...] = ()
+    """(t_s, need) of every step the ego drove, in order."""
 
     @property
     def red_light_violation(self) -> bool:
@@ -78,9 +84,12 @@ class OracleResult:
         return bool(self.collisions)
 
     def to_json_dict(self) -> dict[str, object]:
-        """Every field, plus the booleans `red_light_violation` and `collision`."""
+        """Every field but the per-step needs, plus the booleans `red_light_violation` and
+        `collision`."""
+        fields = asdict(self)
+        del fields["needs"]
         return {
-            **asdict(self),
+            **fields,
             "red_light_violation": self.red_light_violation,
             "collision": self.collision,
         }
@@ -100,6 +109,8 @@ class Oracle:
     _min_headway_s: float | None = None
     _min_gap_m: float | None = None
     _steps: int = 0
+    need_settings: NeedSettings = field(default_factory=NeedSettings)
+    _needs: list[tuple[float, Need]] = field(default_factory=list)
 
     def update(self, truth: Truth) -> StepQuantities | None:
         """Judge one step; returns the ego's quantities (None while the ego is not driving)."""
@@ -135,6 +146,7 @@ class Oracle:
                 if self._min_headway_s is None or headway < self._min_headway_s:
                     self._min_headway_s = headway
         self._prev_x_m = x
+        self._needs.append((truth.t_s, self._need(truth, x, ego.speed_mps)))
         return StepQuantities(
             t_s=truth.t_s,
             x_m=x,
@@ -146,6 +158,13 @@ class Oracle:
             lead_speed_mps=lead.speed_mps if lead else None,
             time_headway_s=headway,
         )
+
+    def _need(self, truth: Truth, x_m: float | None, v_mps: float) -> Need:
+        group = truth.signal_groups.get(EGO_LEG.signal_group)
+        if group is None:
+            return Need.NONE  # no plan of the ego's light: nothing to judge against
+        onset_s, end_s = red_window(group, truth.t_s)
+        return need_at(truth.t_s, x_m, v_mps, onset_s, end_s, self.need_settings)
 
     def _cross(self, truth: Truth, x0_m: float, x1_m: float, speed_mps: float) -> None:
         t_s = truth.t_s - STEP_S + STEP_S * (-x0_m) / (x1_m - x0_m)
@@ -178,4 +197,16 @@ class Oracle:
             min_time_headway_s=self._min_headway_s,
             min_gap_m=self._min_gap_m,
             steps=self._steps,
+            needs=tuple(self._needs),
         )
+
+
+def red_window(group: SignalGroupTruth, t_s: float) -> tuple[float, float]:
+    """(onset, end) of the signal group's next red in the controller's plan (onset <= t_s:
+    red now); (inf, inf) when the plan holds no red."""
+    if group.state is Phase.RED:
+        return t_s, group.likely_end_s
+    for event in group.next:
+        if event.state is Phase.RED:
+            return event.start_s, event.end_s
+    return math.inf, math.inf

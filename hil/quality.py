@@ -1,0 +1,106 @@
+"""Warning quality: every warning scored against the ground truth of need (`hil.need`).
+
+The oracle of violations judges what happened at the bar; this judges what the driver was
+shown on the way: a stop needed and not warned, a warning where none was needed, advice to
+accelerate while a stop was needed, a green while a stop was needed, a colour that goes back
+and forth. Scores are computed per step of the run (0.1 s, the warning the driver saw at
+that step) and per decision of the warner; `docs/oracle.md` defines each one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hil.need import Need, NeedSettings, stop_margin_s
+from rlrws.common.params import ColorBands
+from rlrws.common.types import WarningStatus
+
+NO_ADVICE_COLOR = "none"
+COLOR_LEVEL = {"green": 0, "yellow": 1, "red": 2}
+
+
+class QualitySettings(BaseModel):
+    """Thresholds of the scores."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    warning_from: float = Field(ColorBands().yellow_from, description="u of a warning")
+    moving_mps: float = Field(0.1, ge=0, description="slower than this the ego stands")
+    false_green_above_mps: float = Field(2.0, ge=0, description="green counts above this")
+    need: NeedSettings = NeedSettings()
+
+
+@dataclass(frozen=True, slots=True)
+class NeedStep:
+    """One step of the ego with its need and the warning it was shown then (None: none
+    shown yet; colour `none`: a warning without advice)."""
+
+    t_s: float
+    x_m: float | None
+    v_mps: float
+    need: Need
+    shown_value: float | None
+    shown_color: str | None
+    dt_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """One warner decision as the quality scores need it."""
+
+    t_s: float
+    value: float
+    color: str
+    status: str
+
+
+def _advised(step: NeedStep) -> bool:
+    return step.shown_color not in (None, NO_ADVICE_COLOR) and step.shown_value is not None
+
+
+def flip_flops(colors: Sequence[str]) -> int:
+    """Reversals of the colour's direction: yellow -> green -> yellow is one, as is
+    red -> yellow -> red; a colour that only rises, or only falls, never flips."""
+    levels = [COLOR_LEVEL[c] for c in colors if c in COLOR_LEVEL]
+    directions = [b - a for a, b in zip(levels, levels[1:], strict=False) if b != a]
+    return sum(1 for a, b in zip(directions, directions[1:], strict=False) if (a > 0) != (b > 0))
+
+
+def warning_quality(
+    steps: Sequence[NeedStep],
+    decisions: Sequence[Decision],
+    settings: QualitySettings | None = None,
+) -> dict[str, float | int | bool | None]:
+    """The per-run scores (unrounded; `hil.metrics` rounds them for metrics.json)."""
+    s = settings or QualitySettings()
+    warned = [st for st in steps if _advised(st) and st.shown_value >= s.warning_from]  # type: ignore[operator]
+    stop_steps = [st for st in steps if st.need is Need.STOP]
+    warned_in_stop = [st for st in warned if st.need is Need.STOP]
+    lead_time_s = None
+    if warned_in_stop:
+        first = warned_in_stop[0]
+        lead_time_s = stop_margin_s(first.x_m, first.v_mps, s.need)  # type: ignore[arg-type]
+    moving_stop = [st for st in steps if st.need.stop_needed and st.v_mps > s.moving_mps]
+    advised_decisions = [d for d in decisions if d.color != NO_ADVICE_COLOR]
+    degraded = sum(1 for d in decisions if d.status == WarningStatus.DEGRADED)
+    return {
+        "stop_needed": bool(stop_steps),
+        "missed": bool(stop_steps) and not warned_in_stop,
+        "lead_time_s": lead_time_s,
+        "nuisance_s": sum(st.dt_s for st in warned if st.need is Need.GO),
+        "accel_advice_when_stop_needed_s": sum(
+            st.dt_s
+            for st in moving_stop
+            if _advised(st) and st.shown_value < 0.0  # type: ignore[operator]
+        ),
+        "false_green_s": sum(
+            st.dt_s
+            for st in moving_stop
+            if st.shown_color == "green" and st.v_mps > s.false_green_above_mps
+        ),
+        "flip_flops": flip_flops([d.color for d in advised_decisions]),
+        "degraded_share": degraded / len(decisions) if decisions else None,
+    }
