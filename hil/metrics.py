@@ -30,6 +30,8 @@ Computed here from the trajectory and the warnings:
 - spat_age_ms_p50: median over decisions of the decision time minus the creation time of
   the SPaT it used.
 - cycle_ms_p50/p99, deadline_misses: over decisions where the solver ran (ok, fallback).
+- warning_quality: every step's shown warning scored against the ground truth of need
+  (hil.quality, docs/oracle.md), plus warn_after_spat_s (= first_warning_after_spat_s).
 """
 
 from __future__ import annotations
@@ -44,7 +46,9 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hil.need import Need
 from hil.oracle import OracleResult
+from hil.quality import Decision, NeedStep, QualitySettings, warning_quality
 from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
 from rlrws.app.output import NO_COLOR
@@ -72,6 +76,7 @@ class MetricsSettings(BaseModel):
     cycle_deadline_ms: float = Field(
         1000.0 * MpcParams().update_period_s, gt=0, description="one warning period"
     )
+    quality: QualitySettings = QualitySettings()
 
 
 @dataclass(frozen=True, slots=True)
@@ -215,10 +220,37 @@ def compute_metrics(
         "first_warning_lead_s": _round(diff(bar_event_t, first_warning_t)),
         "spat_age_ms_p50": _round(_percentile(spat_ages_ms, 50)),
     }
+    quality = compute_warning_quality(rows, warnings, verdict, settings.quality)
+    quality["warn_after_spat_s"] = metrics["first_warning_after_spat_s"]
+    metrics["warning_quality"] = quality
     timing = compute_timing(warnings, settings)
     for key in TIMING_KEYS:
         metrics[key] = timing[key] if info.mode == "realtime" else None
     return metrics
+
+
+def need_steps(rows: Sequence[TrajectoryRow], verdict: OracleResult) -> list[NeedStep]:
+    """The trajectory's steps with the oracle's need at each and the warning shown then."""
+    needs = dict(verdict.needs)
+    times = [row.t_s for row in rows]
+    dts = [b - a for a, b in zip(times, times[1:], strict=False)]
+    dts.append(dts[-1] if dts else 0.0)  # the last step lasts as long as the one before
+    return [
+        NeedStep(r.t_s, r.x_m, r.v_mps, needs.get(r.t_s, Need.NONE), r.u, r.color, dt_s)
+        for r, dt_s in zip(rows, dts, strict=True)
+    ]
+
+
+def compute_warning_quality(
+    rows: Sequence[TrajectoryRow],
+    warnings: Sequence[WarningRecord],
+    verdict: OracleResult,
+    settings: QualitySettings,
+) -> dict[str, Any]:
+    """`warning_quality` of metrics.json: hil.quality's scores, floats rounded."""
+    decisions = [Decision(w.t_s, w.value, w.color, w.status) for w in warnings]
+    scores = warning_quality(need_steps(rows, verdict), decisions, settings)
+    return {k: _round(v) if isinstance(v, float) else v for k, v in scores.items()}
 
 
 def compute_timing(
@@ -242,7 +274,7 @@ def compute_timing(
     }
 
 
-def _lookup(metrics: Mapping[str, Any], dotted: str) -> tuple[bool, Any]:
+def lookup_metric(metrics: Mapping[str, Any], dotted: str) -> tuple[bool, Any]:
     """(found, value) of a metric name; dots reach into sub-objects (`timing.x`)."""
     value: Any = metrics
     for part in dotted.split("."):
@@ -261,7 +293,7 @@ def evaluate_acceptance(metrics: Mapping[str, Any], checks: Sequence[Check]) -> 
     """
     results: list[dict[str, Any]] = []
     for check in checks:
-        found, value = _lookup(metrics, check.metric)
+        found, value = lookup_metric(metrics, check.metric)
         result: dict[str, Any] = {
             "name": check.name,
             "metric": check.metric,

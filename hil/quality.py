@@ -9,6 +9,7 @@ that step) and per decision of the warner; `docs/oracle.md` defines each one.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -39,7 +40,7 @@ class NeedStep:
     shown yet; colour `none`: a warning without advice)."""
 
     t_s: float
-    x_m: float | None
+    x_m: float
     v_mps: float
     need: Need
     shown_value: float | None
@@ -57,8 +58,9 @@ class Decision:
     status: str
 
 
-def _advised(step: NeedStep) -> bool:
-    return step.shown_color not in (None, NO_ADVICE_COLOR) and step.shown_value is not None
+def _advice(step: NeedStep) -> float | None:
+    """The value shown at the step, None when nothing with advice was shown."""
+    return None if step.shown_color in (None, NO_ADVICE_COLOR) else step.shown_value
 
 
 def flip_flops(colors: Sequence[str]) -> int:
@@ -76,13 +78,13 @@ def warning_quality(
 ) -> dict[str, float | int | bool | None]:
     """The per-run scores (unrounded; `hil.metrics` rounds them for metrics.json)."""
     s = settings or QualitySettings()
-    warned = [st for st in steps if _advised(st) and st.shown_value >= s.warning_from]  # type: ignore[operator]
+    warned = [st for st in steps if (u := _advice(st)) is not None and u >= s.warning_from]
     stop_steps = [st for st in steps if st.need is Need.STOP]
     warned_in_stop = [st for st in warned if st.need is Need.STOP]
     lead_time_s = None
     if warned_in_stop:
         first = warned_in_stop[0]
-        lead_time_s = stop_margin_s(first.x_m, first.v_mps, s.need)  # type: ignore[arg-type]
+        lead_time_s = stop_margin_s(first.x_m, first.v_mps, s.need)
     moving_stop = [st for st in steps if st.need.stop_needed and st.v_mps > s.moving_mps]
     advised_decisions = [d for d in decisions if d.color != NO_ADVICE_COLOR]
     degraded = sum(1 for d in decisions if d.status == WarningStatus.DEGRADED)
@@ -90,17 +92,25 @@ def warning_quality(
         "stop_needed": bool(stop_steps),
         "missed": bool(stop_steps) and not warned_in_stop,
         "lead_time_s": lead_time_s,
-        "nuisance_s": sum(st.dt_s for st in warned if st.need is Need.GO),
+        "nuisance_s": sum((st.dt_s for st in warned if st.need is Need.GO), 0.0),
         "accel_advice_when_stop_needed_s": sum(
-            st.dt_s
-            for st in moving_stop
-            if _advised(st) and st.shown_value < 0.0  # type: ignore[operator]
+            (st.dt_s for st in moving_stop if (u := _advice(st)) is not None and u < 0.0),
+            0.0,
         ),
         "false_green_s": sum(
-            st.dt_s
-            for st in moving_stop
-            if st.shown_color == "green" and st.v_mps > s.false_green_above_mps
+            (
+                st.dt_s
+                for st in moving_stop
+                if st.shown_color == "green" and st.v_mps > s.false_green_above_mps
+            ),
+            0.0,
         ),
         "flip_flops": flip_flops([d.color for d in advised_decisions]),
         "degraded_share": degraded / len(decisions) if decisions else None,
     }
+
+
+def need_at_time(needs: Sequence[tuple[float, Need]], t_s: float) -> Need:
+    """The need of the last step at or before `t_s` (NONE before the first one)."""
+    k = bisect_right([t for t, _ in needs], t_s + 1e-9)
+    return needs[k - 1][1] if k else Need.NONE

@@ -20,6 +20,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from hil.decisions import write_decisions
 from hil.figures import FigureSeries, plot_four_panel
 from hil.metrics import (
     MetricsSettings,
@@ -29,6 +30,7 @@ from hil.metrics import (
     compute_timing,
     dumps_json,
     evaluate_acceptance,
+    lookup_metric,
     write_json,
 )
 from hil.oracle import OracleResult
@@ -57,8 +59,9 @@ def finish_run(
     placement: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
-    timing.json (with the CPU `placement`, `DutCore.summary`, if given) and the run's own
-    four-panel figure.png. Returns the metrics."""
+    warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
+    `placement`, `DutCore.summary`, if given) and the run's own four-panel figure.png.
+    Returns the metrics."""
     metrics = compute_metrics(rows, warnings, verdict, info, settings)
     metrics["acceptance"] = evaluate_acceptance(metrics, checks)
     write_json(out_dir / "metrics.json", metrics)
@@ -66,6 +69,7 @@ def finish_run(
     if placement is not None:
         timing["cpu_placement"] = dict(placement)
     write_json(out_dir / "timing.json", timing)
+    write_decisions(out_dir / "warnings.csv", warnings, verdict.needs)
     label = f"{info.warner}, {info.driver}"
     series = [FigureSeries(label, rows, PROPOSED.color, show_lead=True)]
     plot_four_panel(series, out_dir / "figure.png", f"{info.scenario} ({label}, {info.mode})")
@@ -263,6 +267,20 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 
 
+QUALITY_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("warning_quality.stop_needed", "stop needed"),
+    ("warning_quality.missed", "missed"),
+    ("warning_quality.lead_time_s", "lead time s"),
+    ("warning_quality.nuisance_s", "nuisance s"),
+    ("warning_quality.accel_advice_when_stop_needed_s", "accel advice s"),
+    ("warning_quality.false_green_s", "false green s"),
+    ("warning_quality.flip_flops", "flip-flops"),
+    ("warning_quality.warn_after_spat_s", "warn after SPaT s"),
+    ("warning_quality.degraded_share", "degraded share"),
+)
+"""The warning-quality scores (docs/oracle.md) of a run, as the report's second table."""
+
+
 TERMINAL_COLUMNS: tuple[tuple[str, str], ...] = (
     ("red_light_violation", "viol"),
     ("collision", "coll"),
@@ -278,7 +296,7 @@ def _run_cells(o: RunOutcome, keys: Sequence[str]) -> list[str]:
     result = "PASS" if o.passed else "FAIL"
     driver = m.get("driver", o.spec.variant.driver or "scenario's")
     head = [o.spec.scenario, o.spec.variant.name, o.spec.variant.warner, str(driver), result]
-    return head + [_fmt(m.get(key)) for key in keys]
+    return head + [_fmt(lookup_metric(m, key)[1]) for key in keys]
 
 
 def _run_headers(columns: Sequence[tuple[str, str]]) -> list[str]:
@@ -328,6 +346,16 @@ def render_markdown(
         *_md_table(
             _run_headers(RUN_COLUMNS),
             [_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
+        ),
+        "",
+        "## Warning quality",
+        "",
+        "Every warning the driver was shown, scored against the ground truth of need",
+        "(`docs/oracle.md`): what a stop needed got, and what was shown when none was.",
+        "",
+        *_md_table(
+            _run_headers(QUALITY_COLUMNS),
+            [_run_cells(o, [k for k, _ in QUALITY_COLUMNS]) for o in outcomes if o.metrics],
         ),
         "",
     ]

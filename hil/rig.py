@@ -442,7 +442,7 @@ class _Closing:
         return self._codes
 
 
-WRITE_UP = ("metrics.json", "timing.json", "figure.png", "pacing.json")
+WRITE_UP = ("metrics.json", "warnings.csv", "timing.json", "figure.png", "pacing.json")
 """What `finish_run` (and realtime pacing) adds to a run's folder: removed again when a
 process then turns out to have exited with an error, so a failed run has no metrics."""
 

@@ -248,3 +248,29 @@ def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:
     assert m["warning_color_changes"] == 0 and m["warning_max"] == 6.0
     only_no_advice = _metrics(_braking_rows(), [warnings[0], warnings[2]])
     assert only_no_advice["warning_max"] is None and only_no_advice["first_warning_t_s"] is None
+
+
+def test_warning_quality_is_scored_on_the_oracles_need_and_checks_name_it() -> None:
+    from dataclasses import replace
+
+    from hil.sumo_sim import SignalGroupTruth
+    from hil.world.reference import EGO_LEG
+
+    rows = _braking_rows()
+    red = {EGO_LEG.signal_group: SignalGroupTruth(Phase.RED, 60.0, 60.0, 60.0, ())}
+    oracle = Oracle()
+    for r in rows:
+        ego = VehicleTruth("ego", "ego", True, 45.0, -93.0, 0.0, r.v_mps, r.a_mps2,
+                           "s_in_0", 0.0, r.x_m, 5.0)  # fmt: skip
+        oracle.update(Truth(r.t_s, "", ego, Phase.RED, None, (ego,), red, 0))
+    shown = [replace(r, u=-5.0, color="green") for r in rows]  # accelerate, on a red
+    m = compute_metrics(shown, [_warning(0.0, -5.0, "green")], oracle.result(), INFO)
+    q = m["warning_quality"]
+    assert q["stop_needed"] and q["missed"] and q["lead_time_s"] is None
+    assert q["accel_advice_when_stop_needed_s"] == pytest.approx(11.0, abs=0.15)
+    assert q["false_green_s"] == pytest.approx(10.0, abs=0.15)  # faster than 2 m/s to t = 10 s
+    checks = [
+        Check(name="flips", metric="warning_quality.flip_flops", op="<=", limit=1),
+        Check(name="warned", metric="warning_quality.missed", op="==", limit=False),
+    ]
+    assert [c["passed"] for c in evaluate_acceptance(m, checks)["checks"]] == [True, False]
