@@ -26,8 +26,8 @@ from hil.drivers import PARAMS as DRIVER_PARAMS
 from hil.metrics import dumps_json
 from hil.report import finish_suite
 from hil.scenarios.loader import BUILTIN_SCENARIOS, ScenarioError, load_scenario
+from hil.scenarios.warners import warner_choices
 from hil.suite import PROPOSED, RunFn, run_matrix, wide_console, with_proposed
-from hil.warners import warner_choices
 from rlrws.bus.process_exit import exit_after
 from rlrws.core.registry import warner_names
 

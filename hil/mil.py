@@ -32,8 +32,8 @@ from hil.drivers import Driver, DriverWarning, make_driver
 from hil.oracle import Oracle, OracleResult
 from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.model import DriverSpec, Scenario
+from hil.scenarios.warners import check_warner
 from hil.sumo_sim import STEP_S, SumoWorld, Truth
-from hil.warners import check_warner
 from hil.world.reference import EGO_LEG
 from rlrws.common.params import ColorBands
 from rlrws.common.types import PhaseEvent, SignalTiming, VehicleState, WarningOutput

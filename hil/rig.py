@@ -32,9 +32,9 @@ from hil.oracle import Oracle
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
 from hil.report import finish_run
 from hil.scenarios.model import DriverSpec, Scenario
+from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sumo_sim import STEP_S, SumoWorld, Truth
 from hil.trajectory import TrajectoryRow, TrajectoryWriter, row_from_step
-from hil.warners import NO_WARNER, check_warner
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError

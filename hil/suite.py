@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hil.metrics import Mode
-from hil.warners import NO_WARNER, check_warner
+from hil.scenarios.warners import NO_WARNER, check_warner
 
 SUMMARY_WIDTH = 140
 SUMO_DEFAULT_DRIVER = "sumo-default"

@@ -12,7 +12,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from hil.scenarios.signal import SignalPlan
-from hil.warners import check_warner
+from hil.scenarios.warners import check_warner
 from hil.world.reference import LEGS
 
 DriverName = Literal[
@@ -124,7 +124,7 @@ class Scenario(_Strict):
     ego: EgoSpec = EgoSpec()
     vehicles: list[VehicleSpec] = Field(default_factory=list)
     driver: DriverSpec = DriverSpec()
-    warner: str = Field("rlrws", description="a registered warner, or none (hil.warners)")
+    warner: str = Field("rlrws", description="a registered warner, or none (hil.scenarios.warners)")
     link: dict[str, Any] = Field(
         default_factory=lambda: {"latency_s": 0.150},
         description="link emulation settings, passed on to rlrws.bus.link.LinkSettings",
