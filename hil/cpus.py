@@ -27,10 +27,12 @@ import contextlib
 import os
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from rlrws.messages.heartbeat import Heartbeat
 
 
 def _each_thread(pid: int, call: Callable[[int], object]) -> None:
@@ -136,10 +138,10 @@ class DutCore:
             self._pids.append(pid)
             set_affinity(pid, self.split.dut if name == self.dut_name else self.split.rest)
 
-    def on_status(self, body: Mapping[str, Any]) -> None:
+    def on_status(self, heartbeat: Heartbeat) -> None:
         """A heartbeat: the device under test's says whether it is ready (one without a
         `ready` field, from a warner that does not say, counts as ready)."""
-        if body.get("name") == self.dut_name and body.get("ready", True) is True:
+        if heartbeat.name == self.dut_name and heartbeat.ready:
             if self.ready_after_s is None:
                 self.ready_after_s = round(time.monotonic() - self._started, 3)
             self.release()

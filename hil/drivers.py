@@ -19,9 +19,10 @@ from typing import Any, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from hil.sumo_sim import VehicleTruth
 from rlrws.common.params import ColorBands
 from rlrws.common.types import WarningOutput, WarningStatus
+from rlrws.messages.truth import VehicleTruth
+from rlrws.messages.warning import WarningMessage
 
 PAPER_GAIN = 20.0
 """a = -u / PAPER_GAIN: the paper's linear driver model."""
@@ -46,19 +47,13 @@ class DriverWarning:
         return cls(w.t_s, w.value, w.color, w.advised_accel_mps2, w.status, w.algorithm)
 
     @classmethod
+    def from_message(cls, m: WarningMessage) -> DriverWarning:
+        return cls(m.t_s, m.value, m.color, m.advised_accel_mps2, m.status, m.algorithm)
+
+    @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> DriverWarning:
-        """From the `P/warner/warning` payload (extra keys ignored, missing keys raise)."""
-        try:
-            return cls(
-                t_s=float(d["t_s"]),
-                value=float(d["value"]),
-                color=str(d["color"]),
-                advised_accel_mps2=float(d["advised_accel_mps2"]),
-                status=WarningStatus(d["status"]),
-                algorithm=str(d["algorithm"]),
-            )
-        except (KeyError, TypeError, ValueError) as err:
-            raise ValueError(f"not a warning payload: {err!r}") from None
+        """From the decoded `P/warner/warning` payload; ValueError naming the bad field."""
+        return cls.from_message(WarningMessage.model_validate(d))
 
     @property
     def is_red(self) -> bool:

@@ -50,6 +50,7 @@ from hil.trajectory import TrajectoryRow
 from rlrws.app.output import NO_COLOR
 from rlrws.common.params import ColorBands, MpcParams
 from rlrws.common.types import WarningStatus
+from rlrws.messages.warning import WarningMessage
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
 TIMING_SCHEMA = "rlrws-hil/timing/1"
@@ -86,23 +87,13 @@ class WarningRecord:
     solve_ms: float
 
     @classmethod
+    def from_message(cls, m: WarningMessage) -> WarningRecord:
+        return cls(m.t_s, m.value, m.color, str(m.status), m.spat_stamp_s, m.solve_ms)
+
+    @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> WarningRecord:
-        """From a `P/warner/warning` sample (rlrws.app.output.warning_json), decoded."""
-        missing = [k for k in ("t_s", "value", "color", "status", "solve_ms") if k not in data]
-        if missing:
-            raise ValueError(f"warning sample lacks {', '.join(missing)}")
-        for key in ("t_s", "value", "solve_ms"):
-            if not isinstance(data[key], int | float) or isinstance(data[key], bool):
-                raise ValueError(f"warning sample at t_s={data['t_s']}: {key} is {data[key]!r}")
-        stamp = data.get("spat_stamp_s")
-        return cls(
-            t_s=float(data["t_s"]),
-            value=float(data["value"]),
-            color=str(data["color"]),
-            status=str(data["status"]),
-            spat_stamp_s=None if stamp is None else float(stamp),
-            solve_ms=float(data["solve_ms"]),
-        )
+        """From the decoded `P/warner/warning` payload; ValueError naming the bad field."""
+        return cls.from_message(WarningMessage.model_validate(data))
 
     @property
     def solved(self) -> bool:

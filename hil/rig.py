@@ -208,7 +208,7 @@ def _start_bus(
     geometry_file = cfg_dir / "geometry.json"
     geometry_file.parent.mkdir(parents=True, exist_ok=True)
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
-    link = dict(scenario.link)
+    link = scenario.link.model_dump(exclude_unset=True)
 
     def table(name: str) -> dict[str, Any]:
         return _node_table(name, run_id, port, mode, scenario, epoch_unix_s)

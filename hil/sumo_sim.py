@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from datetime import timedelta
 from pathlib import Path
 from typing import Any
@@ -18,10 +18,20 @@ from xml.sax.saxutils import quoteattr
 
 from hil.scenarios.model import KraussParams, Scenario
 from hil.scenarios.signal import GroupInterval
-from hil.world.geometry import WorldGeometry, load_geometry
+from hil.world.geometry import load_geometry
 from hil.world.network import build_network, sumo_env_vars
 from hil.world.reference import EGO_LEG, EGO_ROUTE, LEGS, TLS_ID, through_route
 from rlrws.common.types import Phase
+from rlrws.messages.geometry import WorldGeometry
+from rlrws.messages.truth import (
+    CollisionTruth,
+    LeadTruth,
+    PhaseInterval,
+    SignalGroupTruth,
+    SignalTruth,
+    VehiclesTruth,
+    VehicleTruth,
+)
 
 STEP_S = 0.1
 EGO_ID = "ego"
@@ -45,60 +55,9 @@ class SumoWorldError(RuntimeError):
 
 
 @dataclass(frozen=True, slots=True)
-class VehicleTruth:
-    """One vehicle at one step. `x_m` is None off the ego's approach route."""
-
-    id: str
-    role: str
-    connected: bool
-    lat_deg: float
-    lon_deg: float
-    heading_deg: float  # 0 = north, clockwise (SUMO and J2735 agree)
-    speed_mps: float
-    accel_mps2: float
-    lane_id: str
-    lane_pos_m: float
-    x_m: float | None
-    length_m: float
-
-
-@dataclass(frozen=True, slots=True)
-class LeadTruth:
-    """The nearest vehicle ahead of the ego in its lane: bumper-to-bumper gap."""
-
-    id: str
-    gap_m: float
-    speed_mps: float
-
-
-@dataclass(frozen=True, slots=True)
-class SignalEvent:
-    state: Phase
-    start_s: float
-    end_s: float
-
-
-@dataclass(frozen=True, slots=True)
-class SignalGroupTruth:
-    """A signal group: its state in SUMO now and the plan's end times (fixed time: all equal)."""
-
-    state: Phase
-    min_end_s: float
-    max_end_s: float
-    likely_end_s: float
-    next: tuple[SignalEvent, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class CollisionTruth:
-    collider: str
-    victim: str
-    kind: str
-
-
-@dataclass(frozen=True, slots=True)
 class Truth:
-    """Everything SUMO knows at `t_s` (scenario seconds); JSON-serialisable via the helpers."""
+    """Everything SUMO knows at `t_s` (scenario seconds): what the rig publishes on
+    `P/truth/signal` and `P/truth/vehicles`, and what only the rig judges by (`ego_signal`)."""
 
     t_s: float
     utc: str
@@ -110,44 +69,36 @@ class Truth:
     phase_index: int
     collisions: tuple[CollisionTruth, ...] = field(default=())
 
+    def signal_message(self) -> SignalTruth:
+        """The `P/truth/signal` sample."""
+        return SignalTruth.model_construct(
+            t_s=self.t_s,
+            utc=self.utc,
+            tls_id=TLS_ID,
+            phase_index=self.phase_index,
+            ego_signal_group=EGO_LEG.signal_group,
+            signal_groups=self.signal_groups,
+        )
+
+    def vehicles_message(self) -> VehiclesTruth:
+        """The `P/truth/vehicles` sample."""
+        return VehiclesTruth.model_construct(
+            t_s=self.t_s,
+            utc=self.utc,
+            ego_id=EGO_ID,
+            ego=self.ego,
+            lead=self.lead,
+            vehicles=self.vehicles,
+            collisions=self.collisions,
+        )
+
     def signal_json(self) -> dict[str, Any]:
-        """Payload of `P/truth/signal`."""
-        return {
-            "t_s": self.t_s,
-            "utc": self.utc,
-            "tls_id": TLS_ID,
-            "phase_index": self.phase_index,
-            "ego_signal_group": EGO_LEG.signal_group,
-            "signal_groups": {str(sg): _plain(g) for sg, g in self.signal_groups.items()},
-        }
+        """The `P/truth/signal` sample as JSON-ready dicts."""
+        return self.signal_message().model_dump(mode="json")
 
     def vehicles_json(self) -> dict[str, Any]:
-        """Payload of `P/truth/vehicles`."""
-        return {
-            "t_s": self.t_s,
-            "utc": self.utc,
-            "ego_id": EGO_ID,
-            "ego": _plain(self.ego),
-            "lead": _plain(self.lead),
-            "vehicles": [_plain(v) for v in self.vehicles],
-            "collisions": [_plain(c) for c in self.collisions],
-        }
-
-
-_FIELDS: dict[type, tuple[str, ...]] = {}
-
-
-def _plain(value: Any) -> Any:
-    """A truth dataclass as JSON-ready dicts and lists. What `dataclasses.asdict` gives, in a
-    quarter of the time (no deep copies): truth is serialised every step."""
-    if isinstance(value, tuple | list):
-        return [_plain(v) for v in value]
-    names = _FIELDS.get(type(value))
-    if names is None:
-        if not hasattr(value, "__dataclass_fields__"):
-            return value
-        names = _FIELDS[type(value)] = tuple(f.name for f in fields(value))
-    return {name: _plain(getattr(value, name)) for name in names}
+        """The `P/truth/vehicles` sample as JSON-ready dicts."""
+        return self.vehicles_message().model_dump(mode="json")
 
 
 def _vtype_xml(type_id: str, k: KraussParams, color: str) -> str:
@@ -446,7 +397,7 @@ class SumoWorld:
         lon, lat = t.simulation.convertGeo(x, y)
         if vid not in self._lengths:
             self._lengths[vid] = t.vehicle.getLength(vid)
-        return VehicleTruth(
+        return VehicleTruth.model_construct(
             id=vid,
             role=self._roles.get(vid, "other"),
             connected=self._connected.get(vid, False),
@@ -470,7 +421,7 @@ class SumoWorld:
             found = t.vehicle.getLeader(EGO_ID, 2000.0)
             if found and found[0]:
                 lead_id, gap = found
-                lead = LeadTruth(
+                lead = LeadTruth.model_construct(
                     id=lead_id,
                     gap_m=gap + self.scenario.ego.krauss.min_gap_m,
                     speed_mps=t.vehicle.getSpeed(lead_id),
@@ -484,7 +435,7 @@ class SumoWorld:
                 _phase(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
             )
         collisions = tuple(
-            CollisionTruth(collider=c.collider, victim=c.victim, kind=c.type)
+            CollisionTruth.model_construct(collider=c.collider, victim=c.victim, kind=c.type)
             for c in t.simulation.getCollisions()
         )
         utc = self.scenario.utc_t0 + timedelta(seconds=t_s)
@@ -503,12 +454,15 @@ class SumoWorld:
     @staticmethod
     def _group_truth(state: Phase, intervals: list[GroupInterval]) -> SignalGroupTruth:
         now = intervals[0]
-        return SignalGroupTruth(
+        return SignalGroupTruth.model_construct(
             state=state,
             min_end_s=now.end_s,
             max_end_s=now.end_s,
             likely_end_s=now.end_s,
-            next=tuple(SignalEvent(iv.state, iv.start_s, iv.end_s) for iv in intervals[1:]),
+            next=tuple(
+                PhaseInterval.model_construct(state=iv.state, start_s=iv.start_s, end_s=iv.end_s)
+                for iv in intervals[1:]
+            ),
         )
 
     def close(self) -> None:

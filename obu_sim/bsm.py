@@ -11,9 +11,9 @@ from collections.abc import Callable
 from datetime import datetime
 
 from obu_sim.state import GnssFix
-from obu_sim.truth import VehicleTruth
 from rlrws.j2735 import Bsm, BsmCore, TransmissionState
 from rlrws.j2735.timefields import moy_and_dsecond
+from rlrws.messages.truth import VehicleTruth
 
 MSG_COUNT_MODULO = 128
 

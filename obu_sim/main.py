@@ -16,11 +16,11 @@ import can
 
 from obu_sim.obu import Obu
 from obu_sim.settings import ObuSettings
-from rlrws.app.config import nothing_to_close, process_main
 from rlrws.bus import Envelope, Node, keys
 from rlrws.bus.can_zenoh import encode_can_frame
+from rlrws.bus.process import nothing_to_close, process_main
 from rlrws.bus.process_exit import exit_after
-from rsu_sim.mapdata import GeometryError, load_geometry_file
+from rlrws.messages.geometry import GeometryError, load_geometry_file
 
 log = logging.getLogger("obu_sim")
 STATUS_PERIOD_S = 1.0

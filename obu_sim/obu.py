@@ -20,10 +20,10 @@ from pydantic import ValidationError
 from obu_sim.bsm import BsmBuilder
 from obu_sim.settings import ObuSettings
 from obu_sim.state import GnssNoise, ObuState
-from obu_sim.truth import VehiclesTruth
-from rlrws.app.rejects import reject
 from rlrws.bus import dbc
+from rlrws.bus.rejects import reject
 from rlrws.j2735 import EncodeError, encode_frame
+from rlrws.messages.truth import VehiclesTruth
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")

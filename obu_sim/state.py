@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from obu_sim.truth import VehiclesTruth, VehicleTruth
-from rlrws.bus.dbc import RadarLead, VehicleDynamics
+from rlrws.messages.can_frames import RadarLead, VehicleDynamics
+from rlrws.messages.truth import VehiclesTruth, VehicleTruth
 
 EARTH_RADIUS_M = 6_371_008.8
 BRAKE_DECEL_MPS2 = 0.5

@@ -10,10 +10,10 @@ import logging
 from collections.abc import Sequence
 from typing import NoReturn
 
-from rlrws.app.config import nothing_to_close, process_main
 from rlrws.bus import Envelope, Node, keys
+from rlrws.bus.process import nothing_to_close, process_main
 from rlrws.bus.process_exit import exit_after
-from rsu_sim.mapdata import GeometryError, load_geometry_file
+from rlrws.messages.geometry import GeometryError, load_geometry_file
 from rsu_sim.rsu import Rsu
 from rsu_sim.settings import RsuSettings
 

@@ -15,12 +15,13 @@ from datetime import datetime
 
 from pydantic import ValidationError
 
-from rlrws.app.rejects import reject
+from rlrws.bus.rejects import reject
 from rlrws.j2735 import EncodeError, encode_frame
+from rlrws.messages.geometry import WorldGeometry
+from rlrws.messages.truth import SignalTruth
 from rsu_sim.mapdata import build_map
 from rsu_sim.settings import RsuSettings
 from rsu_sim.spat import SpatBuilder
-from rsu_sim.truth import SignalTruth, WorldGeometry
 
 log = logging.getLogger(__name__)
 

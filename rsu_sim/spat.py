@@ -22,7 +22,7 @@ from rlrws.j2735 import (
 )
 from rlrws.j2735.timefields import ROLLOVER_WINDOW, TIME_MARK_UNKNOWN_2016, moy_and_dsecond
 from rlrws.j2735.timefields import time_mark as to_time_mark
-from rsu_sim.truth import GroupTruth, SignalTruth
+from rlrws.messages.truth import SignalGroupTruth, SignalTruth
 
 #: The controller's phase -> the J2735 state a protected through movement shows.
 PHASE_STATE: dict[Phase, MovementPhaseState] = {
@@ -55,7 +55,7 @@ class SpatBuilder:
             return TIME_MARK_UNKNOWN_2016
         return to_time_mark(self._utc_at(end_s))
 
-    def _events(self, group: GroupTruth, now_s: float) -> list[MovementEvent]:
+    def _events(self, group: SignalGroupTruth, now_s: float) -> list[MovementEvent]:
         if group.state is Phase.UNKNOWN:
             return [MovementEvent(phase=MovementPhaseState.UNAVAILABLE)]
         events = [

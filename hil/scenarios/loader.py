@@ -29,11 +29,14 @@ class ScenarioError(ValueError):
 
 
 def _format(err: ValidationError) -> str:
+    """One error on the line of its file; several, one per line below it."""
     lines = []
     for e in err.errors():
         key = ".".join(str(p) for p in e["loc"]) or "(top level)"
-        lines.append(f"  {key}: {e['msg']}")
-    return "\n".join(lines)
+        lines.append(f"{key}: {e['msg']}")
+    if len(lines) == 1:
+        return f" {lines[0]}"
+    return "".join(f"\n  {line}" for line in lines)
 
 
 def scenario_from_dict(data: dict[str, object], source: str) -> Scenario:
@@ -41,7 +44,7 @@ def scenario_from_dict(data: dict[str, object], source: str) -> Scenario:
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(f"invalid scenario {source}:\n{_format(err)}") from None
+        raise ScenarioError(f"invalid scenario {source}:{_format(err)}") from None
     from hil.drivers import validate_driver_params  # drivers do not import scenarios
 
     try:

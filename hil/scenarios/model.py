@@ -7,12 +7,13 @@ Times are scenario seconds (t = 0 is `utc_t0`). Unknown keys are errors (extra="
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from hil.scenarios.signal import SignalPlan
 from hil.world.reference import LEGS
+from rlrws.bus.link import LinkSettings
 
 DriverName = Literal[
     "compliant", "ignore-until", "reaction-delay", "partial", "sumo-default", "red-runner"
@@ -125,9 +126,10 @@ class Scenario(_Strict):
     vehicles: list[VehicleSpec] = Field(default_factory=list)
     driver: DriverSpec = DriverSpec()
     warner: WarnerName = "rlrws"
-    link: dict[str, Any] = Field(
-        default_factory=lambda: {"latency_s": 0.150},
-        description="link emulation settings, passed on to rlrws.bus.link.LinkSettings",
+    link: LinkSettings = Field(
+        default_factory=lambda: LinkSettings(latency_s=0.150),
+        description="the emulated link of the V2X air and the GNSS fix; the rig writes the keys "
+        "the scenario sets into the processes' configs (the default sets latency_s)",
     )
     radar_range_m: float = Field(150.0, gt=0)
     v2x_range_m: float = Field(500.0, gt=0)

@@ -1,6 +1,6 @@
 """The SUMO world: the paper's intersection as plain files, its build, and its lane geometry."""
 
-from hil.world.geometry import EgressLane, IngressLane, LaneLink, WorldGeometry, load_geometry
+from hil.world.geometry import load_geometry
 from hil.world.network import NetworkBuildError, build_network, default_build_dir
 from hil.world.reference import (
     EGO_LEG,
@@ -23,12 +23,8 @@ __all__ = [
     "REF_LAT_DEG",
     "REF_LON_DEG",
     "TLS_ID",
-    "EgressLane",
-    "IngressLane",
-    "LaneLink",
     "Leg",
     "NetworkBuildError",
-    "WorldGeometry",
     "build_network",
     "default_build_dir",
     "load_geometry",

@@ -1,4 +1,5 @@
-"""Lane geometry of the built network in latitude / longitude, for the RSU's J2735 MAP.
+"""Lane geometry of the built network in latitude / longitude, for the RSU's J2735 MAP: the
+world geometry message (`rlrws.messages.geometry.WorldGeometry`) the rig writes.
 
 Read from the `.net.xml` with sumolib (geo conversion by pyproj from the network's
 `<location>`), so the MAP and the GNSS fixes come from the same projection SUMO uses.
@@ -9,83 +10,12 @@ start at the junction and run away from it. Link indices come from the built net
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import sumolib
 
 from hil.world.reference import INTERSECTION_ID, LEGS, REF_LAT_DEG, REF_LON_DEG, TLS_ID
-
-LatLon = tuple[float, float]
-
-
-@dataclass(frozen=True, slots=True)
-class LaneLink:
-    """One movement from an ingress lane: where it goes and which signal group governs it."""
-
-    egress_lane_id: str
-    egress_map_lane_id: int
-    signal_group: int
-    link_index: int
-    direction: str  # SUMO dir: "s" through, "r" right, "l" left
-
-
-@dataclass(frozen=True, slots=True)
-class IngressLane:
-    """An approach lane ending at a stop bar. `nodes_latlon[0]` is the stop bar centre."""
-
-    lane_id: str
-    map_lane_id: int
-    leg: str
-    approach_id: int
-    signal_group: int
-    length_m: float
-    width_m: float
-    nodes_latlon: tuple[LatLon, ...]
-    links: tuple[LaneLink, ...]
-
-    @property
-    def link_indices(self) -> tuple[int, ...]:
-        return tuple(link.link_index for link in self.links)
-
-    @property
-    def connects_to(self) -> list[tuple[int, int]]:
-        """(egress MAP lane id, signal group) pairs, the shape `LaneSpec.connects_to` takes."""
-        return [(link.egress_map_lane_id, link.signal_group) for link in self.links]
-
-
-@dataclass(frozen=True, slots=True)
-class EgressLane:
-    """A lane leaving the junction; `nodes_latlon[0]` is at the junction edge."""
-
-    lane_id: str
-    map_lane_id: int
-    leg: str
-    approach_id: int
-    width_m: float
-    nodes_latlon: tuple[LatLon, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class WorldGeometry:
-    """Everything a MAP builder needs, with SUMO ids kept alongside the MAP lane ids."""
-
-    net_file: str
-    intersection_id: int
-    ref_lat_deg: float
-    ref_lon_deg: float
-    tls_id: str
-    ingress: tuple[IngressLane, ...]
-    egress: tuple[EgressLane, ...]
-
-    def ingress_lane(self, lane_id: str) -> IngressLane:
-        for lane in self.ingress:
-            if lane.lane_id == lane_id:
-                return lane
-        raise KeyError(f"no ingress lane {lane_id!r}; known: {[x.lane_id for x in self.ingress]}")
-
-    def to_json_dict(self) -> dict[str, object]:
-        return asdict(self)
+from rlrws.messages.geometry import EgressLane, IngressLane, LaneLink, LatLon, WorldGeometry
 
 
 def _densify(points: list[tuple[float, float]], max_segment_m: float) -> list[tuple[float, float]]:

@@ -16,14 +16,15 @@ from typing import NoReturn
 import can
 
 from rlrws.app.canport import BusKeyPort, CanPort, PythonCanPort
-from rlrws.app.config import process_main
-from rlrws.app.output import cluster_frame, warning_json
+from rlrws.app.output import cluster_frame
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
 from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
+from rlrws.bus.process import process_main
 from rlrws.bus.process_exit import exit_after
 from rlrws.common.types import WarningStatus
+from rlrws.messages.warning import WarningMessage
 
 log = logging.getLogger("rlrws.app")
 
@@ -84,13 +85,13 @@ def build(
         cycle = shell.warn(now_s)
         out = cycle.output
         warning_pub.put(
-            warning_json(
+            WarningMessage.from_output(
                 out,
                 cycle.reason,
                 shell.freshness.ages(now_s),
                 dict(shell.counters),
                 cycle.diagnostics,
-            ),
+            ).to_json_bytes(),
             created_s=now_s,
         )
         try:

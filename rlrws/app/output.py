@@ -1,4 +1,5 @@
-"""The warner's two outputs: the JSON sample on `P/warner/warning` and the cluster CAN frame.
+"""The warner's two outputs: the cluster CAN frame and (`rlrws.messages.warning`) the JSON
+sample on `P/warner/warning`.
 
 Both come from one WarningOutput so the display on the key and the display on CAN can never
 disagree. A warning the shell could not compute (stale or missing inputs) is built here too,
@@ -7,13 +8,8 @@ with no colour, so nothing downstream can mistake it for a green.
 
 from __future__ import annotations
 
-import json
-import math
-from dataclasses import asdict
-from typing import Any
-
-from rlrws.bus.dbc import ClusterWarning
 from rlrws.common.types import WarningOutput, WarningStatus
+from rlrws.messages.can_frames import ClusterWarning
 
 NO_COLOR = "none"
 """The colour of a warning that gives no advice (the DBC's `none`)."""
@@ -50,28 +46,3 @@ def cluster_frame(out: WarningOutput) -> ClusterWarning:
         status=out.status,
         algorithm=out.algorithm,
     )
-
-
-def _json_safe(value: Any) -> Any:
-    """NaN and infinities are not JSON: they become null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    return value
-
-
-def warning_json(
-    out: WarningOutput,
-    reason: str,
-    inputs_age_s: dict[str, float | None],
-    counters: dict[str, int],
-    diagnostics: dict[str, Any],
-) -> bytes:
-    """The `P/warner/warning` payload: the WarningOutput fields plus why, input ages, counters."""
-    body = asdict(out)
-    body["status"] = str(out.status)
-    body.update(reason=reason, inputs=inputs_age_s, counters=counters, diagnostics=diagnostics)
-    return json.dumps(_json_safe(body), separators=(",", ":"), allow_nan=False).encode()

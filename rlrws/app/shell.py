@@ -19,12 +19,13 @@ import can
 
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.output import no_advice
-from rlrws.app.rejects import reject
 from rlrws.bus import dbc
+from rlrws.bus.rejects import reject
 from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import movement_timing, spat_reference_utc, spat_year
+from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
 if TYPE_CHECKING:  # the core's module imports the filter stack, which the process loads later
     from rlrws.core.warner import WarnerDiagnostics
@@ -104,8 +105,8 @@ class WarnerShell:
         self._map_frame: bytes | None = None
         self._matcher: MapMatcher | None = None
         self._ego: _Fix | None = None
-        self._dynamics: dbc.VehicleDynamics | None = None
-        self._radar: dbc.RadarLead | None = None
+        self._dynamics: VehicleDynamics | None = None
+        self._radar: RadarLead | None = None
         self._connected: dict[bytes, _Fix] = {}
         self._match: MatchResult | None = None
         self._timing: SignalTiming | None = None
@@ -185,10 +186,10 @@ class WarnerShell:
             self.reject("can", str(exc))
             return
         match frame:
-            case dbc.VehicleDynamics():
+            case VehicleDynamics():
                 self._dynamics = frame
                 self.freshness.seen(Input.CAN, now_s)
-            case dbc.RadarLead():
+            case RadarLead():
                 self._radar = frame
                 self.freshness.seen(Input.RADAR, now_s)
             case _:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.demo import DemoSettings
@@ -93,11 +94,11 @@ def lockstep_step_ms(n_steps: int = 200) -> tuple[float, float]:
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
     rsu = Node(NodeSettings(name="rsu", bus=hub.connecting(), time_mode="lockstep"))
     obu = Node(NodeSettings(name="obu", bus=hub.connecting(), time_mode="lockstep"))
-    air = rsu.publisher("v2x/air", LinkSettings())
-    rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
-    relay = obu.publisher("obu/v2x")
-    obu.subscribe("v2x/air", lambda payload, _meta: relay.put(payload))
-    truth = rig.publisher("truth/signal")
+    air = rsu.publisher(keys.V2X_AIR, LinkSettings())
+    rsu.subscribe(keys.TRUTH_SIGNAL, lambda payload, _meta: air.put(payload))
+    relay = obu.publisher(keys.OBU_V2X)
+    obu.subscribe(keys.V2X_AIR, lambda payload, _meta: relay.put(payload))
+    truth = rig.publisher(keys.TRUTH_SIGNAL)
     threads = [threading.Thread(target=n.run, daemon=True) for n in (rsu, obu)]
     for thread in threads:
         thread.start()

@@ -38,6 +38,7 @@ import zenoh
 from rlrws.bus import keys
 from rlrws.bus.lockstep import Ack, Counts, Grant, LockstepError
 from rlrws.bus.node import Node, direct_callback
+from rlrws.messages.heartbeat import Heartbeat
 
 MAX_ROUNDS_PER_INSTANT = 10_000
 EPS_S = 1e-9
@@ -96,7 +97,7 @@ class LockstepCoordinator:
         }
         self._match: dict[tuple[str, str], bool] = {}
         self._pubs_of: dict[str, dict[str, float]] = {p: {} for p in self.participants}
-        self._status: dict[str, dict[str, object]] = {}
+        self._status: dict[str, Heartbeat] = {}
         # The pipeline: the upstream links of each participant, what it has finished, what it
         # was granted, its next sending time if it is quiet, and the grants still unacked.
         self._graph: dict[str, dict[str, float]] | None = None  # {} once a cycle was found
@@ -149,8 +150,8 @@ class LockstepCoordinator:
                     self._died.add(name)
             self._cv.notify_all()
 
-    def _on_status(self, body: dict[str, object]) -> None:
-        self._status[str(body["name"])] = body
+    def _on_status(self, heartbeat: Heartbeat) -> None:
+        self._status[heartbeat.name] = heartbeat
 
     # ---- driving --------------------------------------------------------------------------
 
@@ -451,8 +452,8 @@ class LockstepCoordinator:
         for name in missing:
             status = self._status.get(name)
             alive = "alive" if name in self._alive else "no liveliness token"
-            waiting = status.get("waiting_for") if status else None
-            state = status.get("state") if status else "no status seen"
+            waiting = status.waiting_for if status else None
+            state = status.state if status else "no status seen"
             parts.append(f"{name} ({alive}, state {state}, waiting for {waiting})")
         return (
             f"no ack within {self.ack_timeout_s} s for grant #{seq} t={t_s}"

@@ -1,14 +1,14 @@
 """The vehicle network's signals, defined once in `vehicle.dbc` and read with cantools.
 
 The DBC file is the contract with the vehicle (and with any CAN tool pointed at the bus);
-this module only loads it and turns its three frames into typed values and back, so no
-process spells a frame id, scale or bit position itself.
+this module only loads it and turns its three frames into their typed values
+(`rlrws.messages.can_frames`) and back, so no process spells a frame id, scale or bit
+position itself.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import cache, lru_cache
 from importlib import resources
 
@@ -17,6 +17,7 @@ import cantools
 from cantools.database.can import Database
 
 from rlrws.common.types import WarningStatus
+from rlrws.messages.can_frames import ClusterWarning, RadarLead, VehicleDynamics, VehicleFrame
 
 DBC_RESOURCE = "vehicle.dbc"
 
@@ -24,38 +25,6 @@ DBC_RESOURCE = "vehicle.dbc"
 class DbcError(ValueError):
     """A frame that claims a DBC id but whose bytes or values do not fit the DBC."""
 
-
-@dataclass(frozen=True, slots=True)
-class VehicleDynamics:
-    """Ego longitudinal dynamics (VEHICLE_DYNAMICS, 50 Hz)."""
-
-    speed_mps: float
-    accel_mps2: float
-    brake_pressed: bool
-
-
-@dataclass(frozen=True, slots=True)
-class RadarLead:
-    """Forward radar's lead target (RADAR_LEAD, 20 Hz); range and rate mean nothing if not valid."""
-
-    range_m: float
-    range_rate_mps: float
-    valid: bool
-
-
-@dataclass(frozen=True, slots=True)
-class ClusterWarning:
-    """The warner's output for the cluster display (RLRWS_WARNING, once per warning cycle)."""
-
-    value: float
-    advised_accel_mps2: float
-    diameter: float
-    color: str
-    status: WarningStatus
-    algorithm: str
-
-
-VehicleFrame = VehicleDynamics | RadarLead | ClusterWarning
 
 _NAMES: dict[type, str] = {
     VehicleDynamics: "VEHICLE_DYNAMICS",

@@ -18,7 +18,6 @@ from __future__ import annotations
 import contextlib
 import heapq
 import itertools
-import json
 import logging
 import math
 import signal
@@ -30,7 +29,7 @@ from datetime import datetime
 from typing import Any, Literal
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
@@ -39,6 +38,7 @@ from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
 from rlrws.bus.link import LinkEmulator, LinkSettings
 from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
+from rlrws.messages.heartbeat import Heartbeat, NodeState
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +57,6 @@ def direct_callback(callback: Callable[[zenoh.Sample], None]) -> zenoh.handlers.
 
 Handler = Callable[[bytes, Envelope], None]
 TimerHandler = Callable[[float], None]
-State = Literal["starting", "ok", "degraded", "stopping"]
 _POLL_S = 0.05
 
 
@@ -228,7 +227,7 @@ class Node:
             "sent": 0,
         }
         self._user_counters: dict[str, Any] = {}
-        self._state: State = "starting"
+        self._state: NodeState = "starting"
         self._ready = True
         self._status_lock = threading.Lock()
         self._session = open_session(settings.bus)
@@ -314,7 +313,7 @@ class Node:
 
     # ---- status ------------------------------------------------------------------------
 
-    def status(self, state: State, **counters: Any) -> None:
+    def status(self, state: NodeState, **counters: Any) -> None:
         """Set the node's state and counters and publish a heartbeat now."""
         self._state = state
         self._user_counters.update(counters)
@@ -329,20 +328,17 @@ class Node:
         if self._started:
             self._publish_status()
 
-    def watch_status(self, callback: Callable[[dict[str, Any]], None]) -> None:
-        """Call `callback` with every node's heartbeat (the parsed JSON, which has at least
-        `name` and `state`; ours also `ready`), in Zenoh's receiving thread: it must not
-        block. A heartbeat that is not such JSON is counted as malformed."""
+    def watch_status(self, callback: Callable[[Heartbeat], None]) -> None:
+        """Call `callback` with every node's heartbeat, parsed, in Zenoh's receiving thread:
+        it must not block. A sample that is not a Heartbeat is counted as malformed."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             try:
-                body = json.loads(sample.payload.to_bytes())
-                if not isinstance(body, dict) or not {"name", "state"} <= body.keys():
-                    raise ValueError("not a heartbeat")
-            except ValueError:
+                heartbeat = Heartbeat.model_validate_json(sample.payload.to_bytes())
+            except ValidationError:
                 self.counters["malformed"] += 1
                 return
-            callback(body)
+            callback(heartbeat)
 
         self._zsubs.append(
             self._session.declare_subscriber(
@@ -352,18 +348,16 @@ class Node:
 
     def _publish_status(self) -> None:
         with self._status_lock:  # a heartbeat never overtakes a newer one of another thread
-            body = {
-                "name": self.name,
-                "state": self._state,
-                "ready": self._ready,
-                "t_s": self.clock.now_s(),
-                "wall_unix_s": time.time(),
-                "counters": {**self.counters, **self._user_counters},
-                "waiting_for": [
-                    f"{m.publisher}/{m.key} {m.have}/{m.need}" for m in self.waiting_for
-                ],
-            }
-            self._put_control(keys.node_status(self.name), json.dumps(body).encode())
+            heartbeat = Heartbeat.model_construct(
+                name=self.name,
+                state=self._state,
+                ready=self._ready,
+                t_s=self.clock.now_s(),
+                wall_unix_s=time.time(),
+                counters={**self.counters, **self._user_counters},
+                waiting_for=[f"{m.publisher}/{m.key} {m.have}/{m.need}" for m in self.waiting_for],
+            )
+            self._put_control(keys.node_status(self.name), heartbeat.to_json_bytes())
 
     def _put_control(self, suffix: str, payload: bytes) -> None:
         now_s = self.clock.now_s()

@@ -20,6 +20,7 @@ from hil.cpus import (
     set_batch,
     split_cpus,
 )
+from rlrws.messages.heartbeat import Heartbeat
 
 CPUS = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else frozenset()
 several_cpus = pytest.mark.skipif(len(CPUS) < 2, reason="placement needs two CPUs or more")
@@ -50,7 +51,7 @@ def test_without_a_split_nothing_is_touched() -> None:
     core = DutCore("rlrws-warner", None)
     core.isolate()
     core.place("rlrws-warner", os.getpid())
-    core.on_status({"name": "rlrws-warner", "ready": True})
+    core.on_status(Heartbeat(name="rlrws-warner", state="ok", ready=True))
     core.release()
     assert affinity_of(os.getpid()) == before
     assert core.summary() == {"dut_cpus": None, "dut_ready_after_s": None, "batch": False}
@@ -98,12 +99,12 @@ def test_the_dut_runs_alone_until_it_says_ready_then_everyone_has_every_cpu(
     assert _cpus_of(children["sim"].pid) == {split.rest}
     assert _cpus_of(os.getpid()) == {split.rest}  # every thread of the rig, not one
 
-    core.on_status({"name": "sim", "state": "ok", "ready": True})  # not the DUT
-    core.on_status({"name": "dut", "state": "ok", "ready": False})  # still starting
+    core.on_status(Heartbeat(name="sim", state="ok", ready=True))  # not the DUT
+    core.on_status(Heartbeat(name="dut", state="ok", ready=False))  # still starting
     assert _cpus_of(children["dut"].pid) == {split.dut}
     assert core.ready_after_s is None
 
-    core.on_status({"name": "dut", "state": "ok", "ready": True})
+    core.on_status(Heartbeat(name="dut", state="ok", ready=True))
     for pid in (children["dut"].pid, children["sim"].pid, os.getpid()):
         assert _cpus_of(pid) == {split.full}
     assert core.ready_after_s is not None and core.ready_after_s >= 0
@@ -147,7 +148,7 @@ def test_a_warner_whose_heartbeat_does_not_say_is_ready_at_its_first(
 ) -> None:
     core, split = _placed(children, "dut")
     assert _cpus_of(children["dut"].pid) == {split.dut}
-    core.on_status({"name": "dut", "state": "ok"})
+    core.on_status(Heartbeat.model_validate_json(b'{"name": "dut", "state": "ok"}'))
     assert _cpus_of(children["dut"].pid) == {split.full}
     assert core.ready_after_s is not None
 

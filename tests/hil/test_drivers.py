@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from hil.drivers import DriverWarning, make_driver, validate_driver_params
-from hil.sumo_sim import VehicleTruth
 from rlrws.common.types import WarningStatus
+from rlrws.messages.truth import VehicleTruth
 
 
 def ego(x_m: float, speed_mps: float = 24.6) -> VehicleTruth:
@@ -129,16 +129,20 @@ def test_bad_params_are_named(name: str, params: dict[str, object], match: str) 
 def test_bad_warner_and_payload_are_named() -> None:
     with pytest.raises(ValueError, match="unknown warner"):
         make_driver("compliant", {}, "magic")
-    with pytest.raises(ValueError, match="not a warning payload"):
+    with pytest.raises(ValueError, match="color"):
         DriverWarning.from_json({"t_s": 1.0, "value": 3.0})
     w = DriverWarning.from_json(
         {
             "t_s": 1.0,
             "value": 70.0,
             "color": "red",
+            "diameter": 1.0,
             "advised_accel_mps2": -3.5,
             "status": "ok",
             "algorithm": "mpc",
+            "solver": "qp",
+            "solver_status": "solved",
+            "solve_ms": 4.0,
             "extra": 1,
         }
     )

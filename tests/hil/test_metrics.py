@@ -22,9 +22,11 @@ from hil.metrics import (
 )
 from hil.oracle import Oracle, OracleResult
 from hil.scenarios.model import Check
-from hil.sumo_sim import LeadTruth, Truth, VehicleTruth
+from hil.sumo_sim import Truth
 from hil.trajectory import TrajectoryRow
 from rlrws.common.types import Phase, WarningStatus
+from rlrws.messages.truth import LeadTruth, VehicleTruth
+from rlrws.messages.warning import WarningMessage
 
 ISSUE_KEYS = {
     "scenario", "warner", "driver", "mode", "seed", "red_light_violation", "collision",
@@ -39,11 +41,23 @@ def _judge(rows: list[TrajectoryRow]) -> OracleResult:
     """The real oracle's verdict on the rows, fed as SUMO truth."""
     oracle = Oracle()
     for r in rows:
-        ego = VehicleTruth("ego", "ego", True, 45.0, -93.0, 0.0, r.v_mps, r.a_mps2,
-                           "s_in_0", 0.0, r.x_m, 5.0)  # fmt: skip
+        ego = VehicleTruth(
+            id="ego",
+            role="ego",
+            connected=True,
+            lat_deg=45.0,
+            lon_deg=-93.0,
+            heading_deg=0.0,
+            speed_mps=r.v_mps,
+            accel_mps2=r.a_mps2,
+            lane_id="s_in_0",
+            lane_pos_m=0.0,
+            x_m=r.x_m,
+            length_m=5.0,
+        )
         lead = None
         if r.lead_x_m is not None and r.lead_v_mps is not None:
-            lead = LeadTruth("lead1", r.lead_x_m - r.x_m, r.lead_v_mps)
+            lead = LeadTruth(id="lead1", gap_m=r.lead_x_m - r.x_m, speed_mps=r.lead_v_mps)
         oracle.update(Truth(r.t_s, "", ego, Phase(r.signal), lead, (ego,), {}, 0))
     return oracle.result()
 
@@ -222,16 +236,15 @@ def test_every_builtin_scenario_check_names_a_metric() -> None:
 
 
 def test_record_from_warning_json_sample() -> None:
-    from rlrws.app.output import no_advice, warning_json
+    from rlrws.app.output import no_advice
 
-    sample = json.loads(
-        warning_json(no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None), "x", {}, {}, {})
-    )
+    out = no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None)
+    sample = json.loads(WarningMessage.from_output(out, "x", {}, {}, {}).to_json_bytes())
     rec = WarningRecord.from_json(sample)
-    assert rec.status == "no_spat" and rec.spat_stamp_s is None and not rec.solved
-    with pytest.raises(ValueError, match="lacks value"):
-        WarningRecord.from_json({"t_s": 1.0, "color": "red", "status": "ok", "solve_ms": 1.0})
-    with pytest.raises(ValueError, match="t_s=1.0: value is None"):
+    assert rec == WarningRecord(1.5, 0.0, "none", "no_spat", None, 0.0) and not rec.solved
+    with pytest.raises(ValueError, match="value"):
+        WarningRecord.from_json({k: v for k, v in sample.items() if k != "value"})
+    with pytest.raises(ValueError, match="value"):
         WarningRecord.from_json({**sample, "t_s": 1.0, "value": None})
 
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 
 from hil.oracle import Oracle
-from hil.sumo_sim import CollisionTruth, LeadTruth, Truth, VehicleTruth
+from hil.sumo_sim import Truth
 from rlrws.common.types import Phase
+from rlrws.messages.truth import CollisionTruth, LeadTruth, VehicleTruth
 
 
 def truth(
@@ -22,7 +23,18 @@ def truth(
         None
         if x_m is None
         else VehicleTruth(
-            "ego", "ego", True, 44.7, -93.4, 0.0, v_mps, a_mps2, "S2C_0", 0.0, x_m, 5.0
+            id="ego",
+            role="ego",
+            connected=True,
+            lat_deg=44.7,
+            lon_deg=-93.4,
+            heading_deg=0.0,
+            speed_mps=v_mps,
+            accel_mps2=a_mps2,
+            lane_id="S2C_0",
+            lane_pos_m=0.0,
+            x_m=x_m,
+            length_m=5.0,
         )
     )
     return Truth(
@@ -74,12 +86,19 @@ def test_stop_before_the_bar_records_the_gap_and_peak_decel() -> None:
 
 def test_gap_collision_and_sumo_collision_are_reported_once_each() -> None:
     oracle = Oracle()
-    lead = LeadTruth("lead", gap_m=10.0, speed_mps=10.0)
+    lead = LeadTruth(id="lead", gap_m=10.0, speed_mps=10.0)
     oracle.update(truth(0.0, -100.0, 20.0, Phase.GREEN, lead=lead))
     assert oracle.result().min_time_headway_s == pytest.approx(0.5)
-    oracle.update(truth(0.1, -99.0, 20.0, Phase.GREEN, lead=LeadTruth("lead", -0.1, 10.0)))
-    oracle.update(truth(0.2, -98.0, 20.0, Phase.GREEN, lead=LeadTruth("lead", -0.3, 10.0)))
-    hit = (CollisionTruth("ego", "queue1", "collision"), CollisionTruth("a", "b", "collision"))
+    oracle.update(
+        truth(0.1, -99.0, 20.0, Phase.GREEN, lead=LeadTruth(id="lead", gap_m=-0.1, speed_mps=10.0))
+    )
+    oracle.update(
+        truth(0.2, -98.0, 20.0, Phase.GREEN, lead=LeadTruth(id="lead", gap_m=-0.3, speed_mps=10.0))
+    )
+    hit = (
+        CollisionTruth(collider="ego", victim="queue1", kind="collision"),
+        CollisionTruth(collider="a", victim="b", kind="collision"),
+    )
     oracle.update(truth(0.3, -97.0, 20.0, Phase.GREEN, collisions=hit))
     result = oracle.result()
     assert result.collision
@@ -93,7 +112,9 @@ def test_gap_collision_and_sumo_collision_are_reported_once_each() -> None:
 def test_steps_without_ego_are_skipped_and_quantities_returned() -> None:
     oracle = Oracle()
     assert oracle.update(truth(0.0, None, 0.0, Phase.RED)) is None
-    q = oracle.update(truth(0.1, -50.0, 0.5, Phase.RED, lead=LeadTruth("l", 5.0, 0.0)))
+    q = oracle.update(
+        truth(0.1, -50.0, 0.5, Phase.RED, lead=LeadTruth(id="l", gap_m=5.0, speed_mps=0.0))
+    )
     assert q is not None and q.time_headway_s is None  # too slow for a headway
     assert q.lead_gap_m == 5.0 and q.signal is Phase.RED
     assert oracle.result().steps == 1

@@ -18,7 +18,7 @@ FREE_FLOW_MPS = 24.6
 def test_builtin_loads_with_defaults_from_the_paper(name: str) -> None:
     sc = load_scenario(name)
     assert sc.name == name
-    assert sc.link["latency_s"] == pytest.approx(0.150)
+    assert sc.link.latency_s == pytest.approx(0.150)
     assert sc.v2x_range_m == 500.0 and sc.radar_range_m == 150.0
     assert sc.utc_t0.utcoffset() is not None
     metrics = {c.metric for c in sc.acceptance}
@@ -49,6 +49,33 @@ def test_unknown_key_is_named(tmp_path: Path) -> None:
     path = _write(tmp_path, _base().replace("speed_mps = 24.6", "speedd_mps = 24.6"))
     with pytest.raises(ScenarioError, match=r"ego\.speedd_mps: Extra inputs"):
         load_scenario(path)
+
+
+def test_misspelt_link_key_fails_at_load_on_one_line(tmp_path: Path) -> None:
+    text = _base().replace("link = { latency_s = 0.150 }", "link = { latecny_s = 0.15 }")
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(_write(tmp_path, text))
+    message = str(err.value)
+    assert "link.latecny_s: Extra inputs" in message and "\n" not in message
+
+
+def test_bad_link_value_is_named(tmp_path: Path) -> None:
+    text = _base().replace("link = { latency_s = 0.150 }", "link = { loss_p = 7 }")
+    with pytest.raises(ScenarioError, match=r"link\.loss_p: .*less than or equal to 1"):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_the_link_config_is_the_keys_the_scenario_sets(tmp_path: Path) -> None:
+    for name in BUILTIN_SCENARIOS:
+        assert load_scenario(name).link.model_dump(exclude_unset=True) == {"latency_s": 0.150}
+    text = _base().replace("link = { latency_s = 0.150 }\n", "")
+    default = load_scenario(_write(tmp_path, text)).link
+    assert default.model_dump(exclude_unset=True) == {"latency_s": 0.150}
+    jittery = _base().replace("latency_s = 0.150", 'distribution = "normal", jitter_s = 0.01')
+    assert load_scenario(_write(tmp_path, jittery)).link.model_dump(exclude_unset=True) == {
+        "distribution": "normal",
+        "jitter_s": 0.01,
+    }
 
 
 def test_bad_driver_param_is_named(tmp_path: Path) -> None:

@@ -12,6 +12,7 @@ from obu_sim.obu import Obu
 from obu_sim.settings import ObuSettings
 from rlrws.bus import NodeSettings, dbc
 from rlrws.j2735 import Bsm, decode_frame
+from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
 RSU = (44.7474, -93.3988)
 M_PER_DEG_LAT = 111_132.0
@@ -32,12 +33,16 @@ def truth(ego_south_m: float, lead_gap_m: float | None = 30.0) -> bytes:
     def vehicle(vid: str, south_m: float) -> dict[str, Any]:
         return {
             "id": vid,
+            "role": "ego" if vid == "ego" else "lead",
             "connected": vid != "ego",
             "lat_deg": RSU[0] - south_m / M_PER_DEG_LAT,
             "lon_deg": RSU[1],
             "heading_deg": 0.0,
             "speed_mps": 10.0,
             "accel_mps2": -1.0,
+            "lane_id": "S2C_0",
+            "lane_pos_m": 400.0 - south_m,
+            "x_m": -south_m,
             "length_m": 5.0,
         }
 
@@ -46,6 +51,7 @@ def truth(ego_south_m: float, lead_gap_m: float | None = 30.0) -> bytes:
     return json.dumps(
         {
             "t_s": 0.0,
+            "utc": T0.isoformat(),
             "ego_id": "ego",
             "ego": ego,
             "lead": lead,
@@ -61,11 +67,11 @@ def test_emits_every_stream_from_a_fresh_truth() -> None:
     assert gnss is not None and isinstance(decode_frame(gnss), Bsm)
     assert len(o.connected_frames(1.1)) == 1
     dyn = o.dynamics_frame(1.1)
-    assert dyn is not None and dbc.decode(dyn) == dbc.VehicleDynamics(10.0, -1.0, True)
+    assert dyn is not None and dbc.decode(dyn) == VehicleDynamics(10.0, -1.0, True)
     radar = o.radar_frame(1.1)
     assert radar is not None
     lead = dbc.decode(radar)
-    assert isinstance(lead, dbc.RadarLead) and lead.range_m == pytest.approx(30.0)
+    assert isinstance(lead, RadarLead) and lead.range_m == pytest.approx(30.0)
     assert o.relays()
 
 

@@ -8,8 +8,8 @@ import pytest
 
 from obu_sim.bsm import BsmBuilder, temp_id
 from obu_sim.state import GnssNoise
-from obu_sim.truth import VehicleTruth
 from rlrws.j2735 import Bsm, decode_frame, encode_frame
+from rlrws.messages.truth import VehicleTruth
 
 T0 = datetime(2026, 6, 1, 12, 0, 0, tzinfo=UTC)
 
@@ -21,11 +21,16 @@ def utc_at(t_s: float) -> datetime:
 def vehicle(vid: str) -> VehicleTruth:
     return VehicleTruth(
         id=vid,
+        role="ego",
+        connected=True,
         lat_deg=44.74,
         lon_deg=-93.3988,
         heading_deg=359.99,
         speed_mps=13.4,
         accel_mps2=-2.5,
+        lane_id="S2C_0",
+        lane_pos_m=100.0,
+        x_m=-250.0,
         length_m=4.8,
     )
 

@@ -9,7 +9,7 @@ import pytest
 from pydantic import ValidationError
 
 from obu_sim.state import GnssNoise, ObuState, ground_distance_m
-from obu_sim.truth import VehiclesTruth, VehicleTruth
+from rlrws.messages.truth import VehiclesTruth, VehicleTruth
 
 RSU_LAT, RSU_LON = 44.7474, -93.3988
 M_PER_DEG_LAT = 111_195.0

@@ -10,7 +10,8 @@ import pytest
 
 from rlrws.j2735 import MapData, decode_frame, encode_frame
 from rlrws.j2735.matching import MapMatcher
-from rsu_sim.mapdata import GeometryError, build_map, load_geometry_file
+from rlrws.messages.geometry import GeometryError, load_geometry_file
+from rsu_sim.mapdata import build_map
 
 REF = (44.7474, -93.3988)
 M_PER_DEG_LAT = 111_132.0

@@ -10,8 +10,8 @@ from pydantic import ValidationError
 from rlrws.common.types import Phase
 from rlrws.j2735 import Spat, decode_frame, encode_frame
 from rlrws.j2735.timing import movement_timing
+from rlrws.messages.truth import SignalTruth
 from rsu_sim.spat import SpatBuilder
-from rsu_sim.truth import SignalTruth
 
 T0 = datetime(2026, 12, 31, 23, 59, 50, tzinfo=UTC)  # the hour and the year roll over at t=10
 
@@ -22,6 +22,10 @@ def utc_at(t_s: float) -> datetime:
 
 def to_clock_s(utc: datetime) -> float:
     return (utc - T0).total_seconds()
+
+
+HEADER = {"t_s": 0.0, "utc": T0.isoformat(), "tls_id": "C", "phase_index": 0, "ego_signal_group": 2}
+"""The fields of a signal truth besides its groups, at t = 0."""
 
 
 def signal_truth(t_s: float) -> SignalTruth:
@@ -77,7 +81,7 @@ def test_revision_counts_modulo_128() -> None:
 def test_far_end_times_are_unknown_not_wrapped() -> None:
     truth = SignalTruth.model_validate(
         {
-            "t_s": 0.0,
+            **HEADER,
             "signal_groups": {
                 "2": {
                     "state": "R",
@@ -97,7 +101,7 @@ def test_far_end_times_are_unknown_not_wrapped() -> None:
 def test_unknown_state_carries_no_timing() -> None:
     truth = SignalTruth.model_validate(
         {
-            "t_s": 0.0,
+            **HEADER,
             "signal_groups": {
                 "2": {"state": "?", "min_end_s": 1.0, "max_end_s": 1.0, "likely_end_s": 1.0}
             },

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 import sumolib
 
 from hil.world import EGO_LEG, LEGS, TLS_ID, build_network, load_geometry
-from hil.world.geometry import WorldGeometry
+from rlrws.messages.geometry import WorldGeometry, load_geometry_file
 
 
 @pytest.fixture(scope="module")
@@ -62,6 +63,14 @@ def test_links_match_the_built_network(geometry: WorldGeometry) -> None:
 def test_geometry_is_json_ready(geometry: WorldGeometry) -> None:
     data = json.loads(json.dumps(geometry.to_json_dict()))
     assert data["ingress"][0]["nodes_latlon"][0] == list(geometry.ingress[0].nodes_latlon[0])
+
+
+def test_the_written_file_reads_back_as_the_same_geometry(
+    geometry: WorldGeometry, tmp_path: Path
+) -> None:
+    path = tmp_path / "geometry.json"
+    path.write_text(json.dumps(geometry.to_json_dict(), indent=1))
+    assert load_geometry_file(path) == geometry
 
 
 def test_unknown_lane_names_the_known_ones(geometry: WorldGeometry) -> None:

@@ -12,79 +12,117 @@ import subprocess
 import sys
 import threading
 from dataclasses import dataclass, field
-from datetime import datetime
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, keys
+from rlrws.common.types import Phase
+from rlrws.messages.geometry import EgressLane, IngressLane, LaneLink, WorldGeometry
+from rlrws.messages.truth import (
+    LeadTruth,
+    SignalGroupTruth,
+    SignalTruth,
+    VehiclesTruth,
+    VehicleTruth,
+)
 
 REF = (44.7474, -93.3988)
 M_PER_DEG_LAT = 111_132.0
+
+
+UTC_T0 = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
+"""The `utc` the truth carries (the processes take their time from their own clocks)."""
 
 
 def lat_south(m: float) -> float:
     return REF[0] - m / M_PER_DEG_LAT
 
 
-def geometry() -> dict[str, Any]:
+def geometry() -> WorldGeometry:
     """One northbound ingress lane (stop bar 10 m south of the reference), one egress lane."""
-    return {
-        "intersection_id": 1821,
-        "ref_lat_deg": REF[0],
-        "ref_lon_deg": REF[1],
-        "ingress": [
-            {
-                "map_lane_id": 1,
-                "approach_id": 1,
-                "width_m": 3.6,
-                "nodes_latlon": [[lat_south(10.0), REF[1]], [lat_south(700.0), REF[1]]],
-                "links": [{"egress_map_lane_id": 15, "signal_group": 2}],
-            }
-        ],
-        "egress": [
-            {
-                "map_lane_id": 15,
-                "approach_id": 3,
-                "width_m": 3.6,
-                "nodes_latlon": [[lat_south(-10.0), REF[1]], [lat_south(-300.0), REF[1]]],
-            }
-        ],
-    }
+    return WorldGeometry(
+        net_file="chain.net.xml",
+        intersection_id=1821,
+        ref_lat_deg=REF[0],
+        ref_lon_deg=REF[1],
+        tls_id="C",
+        ingress=(
+            IngressLane(
+                lane_id="S2C_0",
+                map_lane_id=1,
+                leg="south",
+                approach_id=1,
+                signal_group=2,
+                length_m=690.0,
+                width_m=3.6,
+                nodes_latlon=((lat_south(10.0), REF[1]), (lat_south(700.0), REF[1])),
+                links=(
+                    LaneLink(
+                        egress_lane_id="C2N_0",
+                        egress_map_lane_id=15,
+                        signal_group=2,
+                        link_index=0,
+                        direction="s",
+                    ),
+                ),
+            ),
+        ),
+        egress=(
+            EgressLane(
+                lane_id="C2N_0",
+                map_lane_id=15,
+                leg="north",
+                approach_id=3,
+                width_m=3.6,
+                nodes_latlon=((lat_south(-10.0), REF[1]), (lat_south(-300.0), REF[1])),
+            ),
+        ),
+    )
 
 
 def signal_truth(t_s: float) -> bytes:
     """Group 2 red until t = 600 s."""
-    group = {"state": "R", "min_end_s": 600.0, "max_end_s": 600.0, "likely_end_s": 600.0}
-    return json.dumps({"t_s": t_s, "signal_groups": {"2": group}}).encode()
+    group = SignalGroupTruth(state=Phase.RED, min_end_s=600.0, max_end_s=600.0, likely_end_s=600.0)
+    return SignalTruth(
+        t_s=t_s,
+        utc=UTC_T0.isoformat(),
+        tls_id="C",
+        phase_index=0,
+        ego_signal_group=2,
+        signal_groups={2: group},
+    ).to_json_bytes()
 
 
 def vehicles_truth(t_s: float) -> bytes:
     """The ego 300 m before the bar at t = 0, closing at 5 m/s; a connected lead 40 m ahead."""
     ego_m = max(20.0, 310.0 - 5.0 * t_s)
 
-    def vehicle(vid: str, south_m: float, connected: bool) -> dict[str, Any]:
-        return {
-            "id": vid,
-            "connected": connected,
-            "lat_deg": lat_south(south_m),
-            "lon_deg": REF[1],
-            "heading_deg": 0.0,
-            "speed_mps": 5.0,
-            "accel_mps2": 0.0,
-            "length_m": 5.0,
-        }
+    def vehicle(vid: str, south_m: float) -> VehicleTruth:
+        return VehicleTruth(
+            id=vid,
+            role="ego" if vid == "ego" else "lead",
+            connected=True,
+            lat_deg=lat_south(south_m),
+            lon_deg=REF[1],
+            heading_deg=0.0,
+            speed_mps=5.0,
+            accel_mps2=0.0,
+            lane_id="S2C_0",
+            lane_pos_m=700.0 - south_m,
+            x_m=10.0 - south_m,
+            length_m=5.0,
+        )
 
-    ego = vehicle("ego", ego_m, connected=True)
-    lead = vehicle("cv1", ego_m - 45.0, connected=True)
-    return json.dumps(
-        {
-            "t_s": t_s,
-            "ego_id": "ego",
-            "ego": ego,
-            "lead": {"id": "cv1", "gap_m": 40.0, "speed_mps": 5.0},
-            "vehicles": [ego, lead],
-        }
-    ).encode()
+    ego = vehicle("ego", ego_m)
+    return VehiclesTruth(
+        t_s=t_s,
+        utc=UTC_T0.isoformat(),
+        ego_id="ego",
+        ego=ego,
+        lead=LeadTruth(id="cv1", gap_m=40.0, speed_mps=5.0),
+        vehicles=(ego, vehicle("cv1", ego_m - 45.0)),
+    ).to_json_bytes()
 
 
 PROCESSES = {"rsu-sim": "rsu_sim.main", "obu-sim": "obu_sim.main", "rlrws-warner": "rlrws.app.main"}
@@ -129,7 +167,7 @@ def start_chain(
 ) -> Chain:
     """The rig node (from `node_settings`, a hub) listening to warnings and heartbeats, and the
     three processes started with configs in `tmp` connecting to it, in the same time mode."""
-    (tmp / "geometry.json").write_text(json.dumps(geometry()))
+    (tmp / "geometry.json").write_text(json.dumps(geometry().to_json_dict()))
     node = Node(node_settings)
     chain = Chain(node, node_settings.bus)
 

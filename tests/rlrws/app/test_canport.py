@@ -14,6 +14,7 @@ from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, dbc, keys
 from rlrws.bus.bench import free_port
 from rlrws.common.types import WarningStatus
+from rlrws.messages.can_frames import ClusterWarning, VehicleDynamics
 
 WAIT_S = 30.0
 
@@ -40,20 +41,20 @@ def test_vehicle_can_on_a_python_can_interface() -> None:
     for thread in threads:
         thread.start()
     try:
-        cluster: list[dbc.ClusterWarning] = []
+        cluster: list[ClusterWarning] = []
         deadline = time.monotonic() + WAIT_S
         while time.monotonic() < deadline and not (cluster and warnings):
-            vehicle.send(dbc.encode(dbc.VehicleDynamics(12.0, -0.5, False)))
+            vehicle.send(dbc.encode(VehicleDynamics(12.0, -0.5, False)))
             while (msg := vehicle.recv(0.0)) is not None:
                 frame = dbc.decode(msg)
-                if isinstance(frame, dbc.ClusterWarning):
+                if isinstance(frame, ClusterWarning):
                     cluster.append(frame)
             time.sleep(0.02)
         assert cluster, "no RLRWS_WARNING on the vehicle CAN"
         assert cluster[-1].status is WarningStatus.DEGRADED  # no SPaT, no GNSS: never green
         deadline = time.monotonic() + WAIT_S
         while time.monotonic() < deadline and not warnings[-1]["counters"].get("can.decoded"):
-            vehicle.send(dbc.encode(dbc.VehicleDynamics(12.0, -0.5, False)))
+            vehicle.send(dbc.encode(VehicleDynamics(12.0, -0.5, False)))
             time.sleep(0.02)
         assert warnings[-1]["counters"]["can.decoded"] > 0
     finally:

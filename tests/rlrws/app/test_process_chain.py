@@ -25,6 +25,7 @@ from rlrws.bus.bench import free_port
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_spat
+from rlrws.messages.can_frames import RadarLead
 
 T0 = datetime(2026, 12, 31, 23, 59, 57, tzinfo=UTC)  # hour and year roll over at t = 3 s
 WAIT_S = 60.0  # generous: three interpreters start on two cores
@@ -107,7 +108,7 @@ def test_garbage_on_every_input_key_is_counted_and_the_warner_keeps_running(
     before = chain.last_warning()["counters"]
     input_keys = (keys.OBU_V2X, keys.OBU_GNSS, keys.can("vehicle"))
     pubs = [chain.node.publisher(k) for k in input_keys]
-    radar = encode_can_frame(dbc.encode(dbc.RadarLead(10.0, 0.0, True)))
+    radar = encode_can_frame(dbc.encode(RadarLead(10.0, 0.0, True)))
     spat = encode_frame(rig_spat(T0))
     garbage = [b"", b"\x00", b"\xff" * 9, b"\x30\x14" * 200, radar[:-4], spat[: len(spat) // 2]]
     raw: zenoh.Session = open_session(chain.hub.connecting())

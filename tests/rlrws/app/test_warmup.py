@@ -18,6 +18,7 @@ from rlrws.app.warmup import BackgroundCore, CoreLoadError, build_warner, warm_u
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningOutput
 from rlrws.core.settings import WarnerSettings
 from rlrws.core.warner import Warner
+from rlrws.messages.heartbeat import Heartbeat
 
 RED = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=40.0), PhaseEvent(Phase.GREEN)))
 
@@ -205,9 +206,9 @@ def test_the_warner_process_says_ready_only_once_its_core_is_built(
     seen: list[bool] = []
     got_one = threading.Event()
 
-    def on_status(body: dict[str, object]) -> None:
-        if body["name"] == "rlrws-warner" and body["state"] != "stopping":
-            seen.append(bool(body["ready"]))
+    def on_status(heartbeat: Heartbeat) -> None:
+        if heartbeat.name == "rlrws-warner" and heartbeat.state != "stopping":
+            seen.append(heartbeat.ready)
             got_one.set()
 
     hub_node.watch_status(on_status)

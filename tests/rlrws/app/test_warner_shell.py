@@ -27,6 +27,7 @@ from rlrws.j2735 import (
 )
 from rlrws.j2735.geometry import LaneSpec, build_intersection_map
 from rlrws.j2735.timefields import moy_and_dsecond, time_mark
+from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
 T0 = datetime(2026, 6, 1, 11, 59, 55, tzinfo=UTC)  # the UTC hour rolls over at t = 5 s
 REF = (44.7474, -93.3988)
@@ -147,8 +148,8 @@ def feed_all(s: WarnerShell, now_s: float) -> None:
     s.on_v2x(spat_frame(now_s, red_end_s=now_s + 8.0), now_s)
     s.on_v2x(bsm_frame(60.0, 9.0, temp_id=b"CV01"), now_s)
     s.on_gnss(bsm_frame(110.0, 12.0), now_s)
-    s.on_can(dbc.encode(dbc.VehicleDynamics(11.5, -1.25, True)), now_s)
-    s.on_can(dbc.encode(dbc.RadarLead(range_m=40.0, range_rate_mps=-2.0, valid=True)), now_s)
+    s.on_can(dbc.encode(VehicleDynamics(11.5, -1.25, True)), now_s)
+    s.on_can(dbc.encode(RadarLead(range_m=40.0, range_rate_mps=-2.0, valid=True)), now_s)
 
 
 def test_inputs_become_observations_on_the_stop_bar_frame() -> None:
@@ -222,7 +223,7 @@ def test_garbage_on_every_input_is_counted_and_changes_nothing(payload: bytes) -
     s.on_v2x(payload, 0.1)
     s.on_gnss(payload, 0.1)
     s.on_gnss(map_frame(), 0.1)  # a well-formed frame of the wrong type
-    radar_id = dbc.frame_id(dbc.RadarLead)
+    radar_id = dbc.frame_id(RadarLead)
     s.on_can(can.Message(arbitration_id=radar_id, data=payload[:3], is_extended_id=False), 0.1)
     assert s.counters["v2x.rejected"] == 1
     assert s.counters["gnss.rejected"] == 2

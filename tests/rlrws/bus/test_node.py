@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from rlrws.bus import keys
 from rlrws.bus.clock import WallClock
 from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
 from rlrws.bus.coordinator import AckTimeoutError, LockstepCoordinator, NodeDiedError
@@ -56,13 +57,13 @@ def run(hub: BusSettings) -> Iterator[Run]:
 def _relay_chain(run: Run, air_link: LinkSettings) -> list[tuple[float, Envelope, bytes]]:
     """rig truth -> rsu (air link) -> obu (no delay relay) -> rig; returns what the rig got."""
     rsu, obu = run.node("rsu"), run.node("obu")
-    air = rsu.publisher("v2x/air", air_link)
-    rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
-    relay = obu.publisher("obu/v2x")
-    obu.subscribe("v2x/air", lambda payload, _meta: relay.put(payload))
+    air = rsu.publisher(keys.V2X_AIR, air_link)
+    rsu.subscribe(keys.TRUTH_SIGNAL, lambda payload, _meta: air.put(payload))
+    relay = obu.publisher(keys.OBU_V2X)
+    obu.subscribe(keys.V2X_AIR, lambda payload, _meta: relay.put(payload))
     got: list[tuple[float, Envelope, bytes]] = []
-    run.rig.subscribe("obu/v2x", lambda p, meta: got.append((run.rig.clock.now_s(), meta, p)))
-    truth = run.rig.publisher("truth/signal")
+    run.rig.subscribe(keys.OBU_V2X, lambda p, meta: got.append((run.rig.clock.now_s(), meta, p)))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["rsu", "obu"])
     coordinator.wait_ready(10)
@@ -85,13 +86,13 @@ def test_lockstep_latency_is_exact_through_a_zero_delay_relay(run: Run) -> None:
 
 def test_lockstep_pipelines_the_relay_chain_with_its_link_delays(run: Run) -> None:
     rsu, obu = run.node("rsu"), run.node("obu")
-    air = rsu.publisher("v2x/air", LinkSettings(latency_s=0.150))
-    rsu.subscribe("truth/signal", lambda payload, _meta: air.put(payload))
-    relay = obu.publisher("obu/v2x")
-    obu.subscribe("v2x/air", lambda payload, _meta: relay.put(payload))
+    air = rsu.publisher(keys.V2X_AIR, LinkSettings(latency_s=0.150))
+    rsu.subscribe(keys.TRUTH_SIGNAL, lambda payload, _meta: air.put(payload))
+    relay = obu.publisher(keys.OBU_V2X)
+    obu.subscribe(keys.V2X_AIR, lambda payload, _meta: relay.put(payload))
     got: list[float] = []
-    run.rig.subscribe("obu/v2x", lambda _p, meta: got.append(meta.deliver_at_s))
-    truth = run.rig.publisher("truth/signal")
+    run.rig.subscribe(keys.OBU_V2X, lambda _p, meta: got.append(meta.deliver_at_s))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["obu", "rsu"])
     coordinator.wait_ready(10)
@@ -121,15 +122,15 @@ def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run, min_grant_
     also when it is granted at least 0.3 s at a time while the rig does not wait for it."""
     warner = run.node("warner")
     heard: list[tuple[float, int]] = []
-    out = warner.publisher("warner/warning")
+    out = warner.publisher(keys.WARNER_WARNING)
     warner.subscribe(
-        "truth/signal", lambda p, _m: heard.append((warner.clock.now_s(), int(p))), sends=False
+        keys.TRUTH_SIGNAL, lambda p, _m: heard.append((warner.clock.now_s(), int(p))), sends=False
     )
     warner.timer(0.2, lambda now_s: heard.append((now_s, -1)), sends=False)
     warner.timer(1.0, lambda now_s: out.put(repr((now_s, len(heard))).encode()))
     got: list[tuple[float, bytes]] = []
-    run.rig.subscribe("warner/warning", lambda p, meta: got.append((meta.deliver_at_s, p)))
-    truth = run.rig.publisher("truth/signal")
+    run.rig.subscribe(keys.WARNER_WARNING, lambda p, meta: got.append((meta.deliver_at_s, p)))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["warner"], min_grant_s=min_grant_s)
     coordinator.wait_ready(10)
@@ -154,11 +155,11 @@ def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run, min_grant_
 
 def test_a_quiet_handler_that_publishes_is_refused(run: Run) -> None:
     liar = run.node("liar")
-    out = liar.publisher("warner/warning")
-    liar.subscribe("truth/signal", lambda p, _m: out.put(p), sends=False)
+    out = liar.publisher(keys.WARNER_WARNING)
+    liar.subscribe(keys.TRUTH_SIGNAL, lambda p, _m: out.put(p), sends=False)
     got: list[bytes] = []
-    run.rig.subscribe("warner/warning", lambda p, _m: got.append(p))
-    truth = run.rig.publisher("truth/signal")
+    run.rig.subscribe(keys.WARNER_WARNING, lambda p, _m: got.append(p))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["liar"])
     coordinator.wait_ready(10)
@@ -188,8 +189,8 @@ def test_timers_run_on_simulated_time_in_order_with_messages(run: Run) -> None:
     node = run.node("ticker")
     events: list[tuple[str, float]] = []
     node.timer(0.2, lambda now_s: events.append(("tick", now_s)), phase_s=0.05)
-    node.subscribe("truth/signal", lambda _p, _m: events.append(("truth", node.clock.now_s())))
-    truth = run.rig.publisher("truth/signal")
+    node.subscribe(keys.TRUTH_SIGNAL, lambda _p, _m: events.append(("truth", node.clock.now_s())))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["ticker"])
     coordinator.wait_ready(10)
@@ -227,8 +228,8 @@ def test_a_node_that_dies_is_named(run: Run) -> None:
 def test_a_node_that_does_not_ack_is_named(run: Run) -> None:
     slow = run.node("slow")
     release = threading.Event()
-    slow.subscribe("truth/signal", lambda _p, _m: release.wait(5))
-    truth = run.rig.publisher("truth/signal")
+    slow.subscribe(keys.TRUTH_SIGNAL, lambda _p, _m: release.wait(5))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["slow"], ack_timeout_s=0.3, resend_period_s=0.1)
     coordinator.wait_ready(10)
@@ -338,8 +339,8 @@ def _ping_pong(
 
     answer(a, to_b)
     answer(b, to_a)
-    a.subscribe("truth/signal", lambda p, _m: to_b.put(p))
-    truth = run.rig.publisher("truth/signal")
+    a.subscribe(keys.TRUTH_SIGNAL, lambda p, _m: to_b.put(p))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
     run.start()
     coordinator = LockstepCoordinator(run.rig, ["a", "b"])
     coordinator.wait_ready(10)
@@ -387,11 +388,11 @@ def test_a_quiet_handler_does_not_gag_other_threads(hub: BusSettings) -> None:
             inside.set()
             release.wait(5)
 
-        node.subscribe("warner/warning", slow_quiet, sends=False)
-        out = node.publisher("truth/signal")
+        node.subscribe(keys.WARNER_WARNING, slow_quiet, sends=False)
+        out = node.publisher(keys.TRUTH_SIGNAL)
         got: list[bytes] = []
-        run.rig.subscribe("truth/signal", lambda p, _m: got.append(p))
-        warning = run.rig.publisher("warner/warning")
+        run.rig.subscribe(keys.TRUTH_SIGNAL, lambda p, _m: got.append(p))
+        warning = run.rig.publisher(keys.WARNER_WARNING)
         rig_thread = threading.Thread(target=run.rig.run, daemon=True)
         rig_thread.start()
         run.start()
@@ -455,7 +456,7 @@ def test_heartbeats_say_whether_the_node_is_ready_and_garbage_is_counted(
     run = Run(hub, time_mode="realtime")
     try:
         seen: list[tuple[str, bool]] = []
-        run.rig.watch_status(lambda body: seen.append((body["name"], body["ready"])))
+        run.rig.watch_status(lambda hb: seen.append((hb.name, hb.ready)))
         node = run.node("slow")
         node.set_ready(False)
         run.start()

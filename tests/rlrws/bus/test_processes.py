@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.demo import DemoSettings
@@ -51,7 +52,7 @@ class StatusWatch:
         self.latest: dict[str, dict[str, object]] = {}
         self.states: dict[str, list[str]] = {}
         self._cv = threading.Condition()
-        self.node.subscribe("node/*/status", self._on_status)
+        self.node.subscribe(keys.NODE_STATUS_ALL, self._on_status)
         self.thread = threading.Thread(target=self.node.run, daemon=True)
         self.thread.start()
 

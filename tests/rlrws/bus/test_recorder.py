@@ -14,6 +14,7 @@ import can
 import pytest
 from mcap.reader import make_reader
 
+from rlrws.bus import keys
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
@@ -48,9 +49,9 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
     rsu = Node(NodeSettings(name="rsu", bus=hub.connecting(), time_mode="lockstep"))
     spat = _spat_frame()
-    air = rsu.publisher("v2x/air", LinkSettings(latency_s=0.150))
-    can_pub = rsu.publisher("can/vehicle")
-    rsu.subscribe("truth/signal", lambda _p, _m: (air.put(spat), air.put(b"\xff\x00junk")))
+    air = rsu.publisher(keys.V2X_AIR, LinkSettings(latency_s=0.150))
+    can_pub = rsu.publisher(keys.can("vehicle"))
+    rsu.subscribe(keys.TRUTH_SIGNAL, lambda _p, _m: (air.put(spat), air.put(b"\xff\x00junk")))
     frame = can.Message(arbitration_id=0x123, data=[1, 2], is_extended_id=False)
     rsu.timer(0.5, lambda now_s: can_pub.put(encode_can_frame(frame)))
     out = tmp_path / "run.mcap"
@@ -59,7 +60,7 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     threads = [threading.Thread(target=n, daemon=True) for n in (rsu.run, recorder.run)]
     for thread in threads:
         thread.start()
-    truth = rig.publisher("truth/signal")
+    truth = rig.publisher(keys.TRUTH_SIGNAL)
     coordinator = LockstepCoordinator(rig, ["rsu", "recorder"])
     try:
         coordinator.wait_ready(10)
@@ -78,7 +79,7 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     air_raw = [r for r in records if r[0] == f"{prefix}/v2x/air"]
     assert len(air_raw) == 2 * 8  # truth after t=0.85 is still in the air at t=1.0
     for _topic, meta, publish_ns, log_ns, _data in air_raw:
-        assert meta == {"publisher": "rsu", "key": "v2x/air"}
+        assert meta == {"publisher": "rsu", "key": keys.V2X_AIR}
         assert log_ns - publish_ns in (150_000_000, 150_000_001, 149_999_999)
     assert {r[4] for r in air_raw} == {spat, b"\xff\x00junk"}
     decoded = [json.loads(r[4]) for r in records if r[0] == f"{prefix}/v2x/air.json"]
@@ -103,7 +104,7 @@ def test_the_lockstep_protocol_is_recorded_when_asked(
 ) -> None:
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
     rsu = Node(NodeSettings(name="rsu", bus=hub.connecting(), time_mode="lockstep"))
-    rsu.subscribe("truth/signal", lambda _p, _m: None)
+    rsu.subscribe(keys.TRUTH_SIGNAL, lambda _p, _m: None)
     out = tmp_path / "run.mcap"
     node = NodeSettings(name="recorder", bus=hub.connecting(), time_mode="realtime")
     recorder = Recorder(
@@ -112,7 +113,7 @@ def test_the_lockstep_protocol_is_recorded_when_asked(
     threads = [threading.Thread(target=n, daemon=True) for n in (rsu.run, recorder.run)]
     for thread in threads:
         thread.start()
-    truth = rig.publisher("truth/signal")
+    truth = rig.publisher(keys.TRUTH_SIGNAL)
     coordinator = LockstepCoordinator(rig, ["rsu"])
     try:
         coordinator.wait_ready(10, observers=("recorder",))
@@ -128,7 +129,7 @@ def test_the_lockstep_protocol_is_recorded_when_asked(
             thread.join(5)
         rig.close()
     topics = {r[0].removeprefix(hub.prefix + "/") for r in _read(out)}
-    assert "truth/signal" in topics
+    assert keys.TRUTH_SIGNAL in topics
     clock = {t for t in topics if t.startswith("@clock/")}
     assert bool(clock) is record_clock
     if record_clock:
@@ -139,8 +140,8 @@ def test_the_lockstep_protocol_is_recorded_when_asked(
 def test_record_command_runs_alone_and_stops_on_sigterm(tmp_path: Path, hub: BusSettings) -> None:
     rig = Node(NodeSettings(name="rig", bus=hub))
     recorder_up = threading.Event()
-    rig.subscribe("node/recorder/status", lambda _p, _m: recorder_up.set())
-    warning = rig.publisher("warner/warning")
+    rig.subscribe(keys.node_status("recorder"), lambda _p, _m: recorder_up.set())
+    warning = rig.publisher(keys.WARNER_WARNING)
     probe = rig.publisher("probe")
     thread = threading.Thread(target=rig.run, daemon=True)
     thread.start()
@@ -198,8 +199,8 @@ def test_raw_only_recording_decodes_afterwards_as_live(tmp_path: Path, hub: BusS
     from rlrws.bus.recorder import decode_recording
 
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
-    air = rig.publisher("v2x/air", LinkSettings(latency_s=0.150))
-    truth = rig.publisher("truth/signal")
+    air = rig.publisher(keys.V2X_AIR, LinkSettings(latency_s=0.150))
+    truth = rig.publisher(keys.TRUTH_SIGNAL)
     spat = _spat_frame()
     outs = {True: tmp_path / "live.mcap", False: tmp_path / "raw.mcap"}
     recorders = [

@@ -7,17 +7,9 @@ import math
 import can
 import pytest
 
-from rlrws.bus.dbc import (
-    ClusterWarning,
-    DbcError,
-    RadarLead,
-    VehicleDynamics,
-    decode,
-    encode,
-    frame_id,
-    vehicle_dbc,
-)
+from rlrws.bus.dbc import DbcError, decode, encode, frame_id, vehicle_dbc
 from rlrws.common.types import WarningStatus
+from rlrws.messages.can_frames import ClusterWarning, RadarLead, VehicleDynamics
 
 
 def test_dbc_defines_the_three_frames_with_their_cycle_times() -> None:

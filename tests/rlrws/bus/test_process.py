@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from pydantic import BaseModel, ConfigDict, Field
 
-from rlrws.app.config import settings_from_argv
+from rlrws.bus.process import settings_from_argv
 
 
 class Inner(BaseModel):
