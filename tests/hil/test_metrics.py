@@ -235,7 +235,7 @@ def test_every_builtin_scenario_check_names_a_metric() -> None:
     assert not unknown, f"scenario checks name metrics that metrics.json does not have: {unknown}"
 
 
-def test_record_from_warning_json_sample() -> None:
+def test_record_from_a_warning_sample() -> None:
     from rlrws.app.output import no_advice
 
     out = no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None)
