@@ -1,4 +1,5 @@
-"""Command line of a process: `--config FILE` (TOML or JSON) into one pydantic settings model.
+"""The `main` of a bus process: `--config FILE` (TOML or JSON) into one pydantic settings
+model, logging, the process's node built and run until it is stopped.
 
 Shared by the warner and the simulators so that every process fails the same way on a bad
 config or an unreachable bus: a message naming the file and the bad key (or the endpoint),
