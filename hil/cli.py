@@ -22,9 +22,9 @@ from typing import Any, NoReturn
 from rich.console import Console
 from rich.table import Table
 
-from hil.drivers import PARAMS as DRIVER_PARAMS
 from hil.metrics import dumps_json
 from hil.report import finish_suite
+from hil.scenarios.driver_params import PARAMS as DRIVER_PARAMS
 from hil.scenarios.loader import BUILTIN_SCENARIOS, ScenarioError, load_scenario
 from hil.scenarios.warners import warner_choices
 from hil.suite import PROPOSED, RunFn, run_matrix, wide_console, with_proposed

@@ -19,11 +19,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
-
-from hil.sumo_sim import VehicleTruth
+from hil.scenarios.driver_params import (
+    IgnoreUntilParams,
+    PartialParams,
+    ReactionDelayParams,
+    ResponseParams,
+    validate_driver_params,
+)
 from rlrws.common.params import ColorBands
 from rlrws.common.types import WarningOutput, WarningStatus
+from rlrws.messages.truth import VehicleTruth
+from rlrws.messages.warning import WarningMessage
 from rlrws.mpc.driver_models import linear_accel
 
 _NO_ADVICE = {WarningStatus.NO_SPAT, WarningStatus.PASSED, WarningStatus.INVALID_INPUT}
@@ -48,20 +54,13 @@ class DriverWarning:
         return cls(w.t_s, w.value, w.color, w.advised_accel_mps2, w.status, w.algorithm, graded)
 
     @classmethod
+    def from_message(cls, m: WarningMessage) -> DriverWarning:
+        return cls(m.t_s, m.value, m.color, m.advised_accel_mps2, m.status, m.algorithm, m.graded)
+
+    @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> DriverWarning:
-        """From the `P/warner/warning` payload (extra keys ignored, missing keys raise)."""
-        try:
-            return cls(
-                t_s=float(d["t_s"]),
-                value=float(d["value"]),
-                color=str(d["color"]),
-                advised_accel_mps2=float(d["advised_accel_mps2"]),
-                status=WarningStatus(d["status"]),
-                algorithm=str(d["algorithm"]),
-                graded=bool(d.get("graded", True)),
-            )
-        except (KeyError, TypeError, ValueError) as err:
-            raise ValueError(f"not a warning payload: {err!r}") from None
+        """From the decoded `P/warner/warning` payload; ValueError naming the bad field."""
+        return cls.from_message(WarningMessage.model_validate(d))
 
     @property
     def is_red(self) -> bool:
@@ -77,63 +76,6 @@ class Driver(Protocol):
     def accel(
         self, now_s: float, ego: VehicleTruth, warning: DriverWarning | None
     ) -> float | None: ...
-
-
-class _Params(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-class ResponseParams(_Params):
-    """How a driver who follows the warning acts on it."""
-
-    baseline_decel_mps2: float = Field(
-        3.0, gt=0, description="fixed comfortable deceleration for a step warning (baseline)"
-    )
-    stop_margin_m: float = Field(1.0, ge=0, description="where a step-warning stop aims, before 0")
-
-
-class IgnoreUntilParams(ResponseParams):
-    distance_m: float | None = Field(None, gt=0, description="start following this close")
-    on_red: bool = Field(True, description="start following at the first red warning")
-
-    @model_validator(mode="after")
-    def _trigger(self) -> IgnoreUntilParams:
-        if self.distance_m is None and not self.on_red:
-            raise ValueError("ignore-until needs distance_m or on_red = true, or it never acts")
-        return self
-
-
-class ReactionDelayParams(ResponseParams):
-    delay_s: float = Field(1.0, ge=0, description="the driver acts on the warning this late")
-
-
-class PartialParams(ResponseParams):
-    fraction: float = Field(0.5, ge=0, le=1, description="share of the response applied")
-
-
-class _NoParams(_Params):
-    pass
-
-
-PARAMS: dict[str, type[_Params]] = {
-    "compliant": ResponseParams,
-    "ignore-until": IgnoreUntilParams,
-    "reaction-delay": ReactionDelayParams,
-    "partial": PartialParams,
-    "sumo-default": _NoParams,
-    "red-runner": _NoParams,
-}
-
-
-def validate_driver_params(name: str, params: Mapping[str, Any]) -> _Params:
-    """Validate a driver's params; ValueError naming the driver and the bad key."""
-    if name not in PARAMS:
-        raise ValueError(f"unknown driver {name!r}; known: {', '.join(PARAMS)}")
-    try:
-        return PARAMS[name].model_validate(dict(params))
-    except ValidationError as err:
-        bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
-        raise ValueError(f"driver {name!r}: {bad}") from None
 
 
 class Response:

@@ -13,9 +13,10 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from hil.need import Need, NeedSettings, need_at
-from hil.sumo_sim import EGO_ID, STEP_S, SignalGroupTruth, Truth
+from hil.sumo_sim import EGO_ID, STEP_S, Truth
 from hil.world.reference import EGO_LEG
 from rlrws.common.types import Phase
+from rlrws.messages.truth import SignalGroupTruth
 
 STOPPED_MPS = 0.1
 """Below this the ego counts as stopped."""

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from hil.drivers import DriverWarning, make_driver, validate_driver_params
-from hil.sumo_sim import VehicleTruth
+from hil.drivers import DriverWarning, make_driver
+from hil.scenarios.driver_params import validate_driver_params
 from rlrws.common.types import WarningStatus
+from rlrws.messages.truth import VehicleTruth
 
 
 def ego(x_m: float, speed_mps: float = 24.6) -> VehicleTruth:
@@ -143,16 +144,20 @@ def test_a_step_warning_is_answered_by_a_timed_stop_whoever_sends_it() -> None:
 
 
 def test_bad_payload_is_named() -> None:
-    with pytest.raises(ValueError, match="not a warning payload"):
+    with pytest.raises(ValueError, match="color"):
         DriverWarning.from_json({"t_s": 1.0, "value": 3.0})
     w = DriverWarning.from_json(
         {
             "t_s": 1.0,
             "value": 70.0,
             "color": "red",
+            "diameter": 1.0,
             "advised_accel_mps2": -3.5,
             "status": "ok",
             "algorithm": "mpc",
+            "solver": "qp",
+            "solver_status": "solved",
+            "solve_ms": 4.0,
             "extra": 1,
         }
     )
