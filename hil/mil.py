@@ -15,7 +15,8 @@ chain is what shapes the algorithm's inputs:
   to the driver is the latest one, from the step after it was computed on.
 
 What it leaves out (the rig's job): encoding, link loss and jitter, GNSS map matching, CAN
-quantisation, compute time.
+quantisation, compute time. The loop itself (SUMO, driver, oracle) is the rig's, `hil.loop`:
+MIL only brings its own warning source, the core behind the latency model.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 from typing import Literal
 
 from hil.drivers import Driver, DriverWarning, make_driver
+from hil.loop import run_loop
 from hil.oracle import Oracle, OracleResult
 from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.model import DriverSpec, Scenario
@@ -149,36 +151,49 @@ def run_mil(
     return _loop(sc, warner, drv, core, latency_s, Path(out_dir))
 
 
+class _CoreSource:
+    """MIL's warning source: the core fed the truth behind the latency model on the warner
+    process's timers (prediction every 0.2 s, warning every 1 s); the warning shown is the
+    latest the core computed, and each one is logged with the ego's truth at its time."""
+
+    def __init__(self, sc: Scenario, core: Warner, latency_s: float) -> None:
+        self._core = core
+        self._observations = _Observations(sc, latency_s)
+        self._predict_every = round(PREDICT_PERIOD_S / STEP_S)
+        self._warn_every = round(WARN_PERIOD_S / STEP_S)
+        self._shown: DriverWarning | None = None
+        self.log: list[MilWarning] = []
+
+    def step(self, k: int, truth: Truth) -> None:
+        if truth.ego is None:
+            return
+        core = self._core
+        self._observations.push(truth)
+        predict, warn = k % self._predict_every == 0, k % self._warn_every == 0
+        if predict or warn:
+            self._observations.feed(core, truth.t_s)
+        if predict:
+            core.predict(truth.t_s)
+        if warn:
+            out_w = core.warn(truth.t_s)
+            self.log.append(_record(out_w, truth, core.diagnostics.reason))
+            self._shown = DriverWarning.from_output(out_w)
+
+    def shown(self) -> DriverWarning | None:
+        return self._shown
+
+    def finish(self) -> None:
+        """The core holds nothing to flush."""
+
+
 def _loop(
     sc: Scenario, warner: WarnerName, drv: Driver, core: Warner, latency_s: float, out: Path
 ) -> MilRun:
     oracle = Oracle()
-    observations = _Observations(sc, latency_s)
-    log: list[MilWarning] = []
-    shown: DriverWarning | None = None
-    predict_every = round(PREDICT_PERIOD_S / STEP_S)
-    warn_every = round(WARN_PERIOD_S / STEP_S)
-    driving = False
+    source = _CoreSource(sc, core, latency_s)
     with SumoWorld(sc, out, ego_obeys_signals=drv.obeys_signals) as world:
-        for k in range(round(sc.duration_s / STEP_S)):
-            truth = world.step()
-            oracle.update(truth)
-            if truth.ego is None:
-                if driving:
-                    break  # the ego has left the network
-                continue
-            driving = True
-            observations.push(truth)
-            if k % predict_every == 0 or k % warn_every == 0:
-                observations.feed(core, truth.t_s)
-            if k % predict_every == 0:
-                core.predict(truth.t_s)
-            if k % warn_every == 0:
-                out_w = core.warn(truth.t_s)
-                log.append(_record(out_w, truth, core.diagnostics.reason))
-                shown = DriverWarning.from_output(out_w)
-            world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
-    return MilRun(sc.name, warner, sc.driver.name, oracle.result(), tuple(log))
+        run_loop(world, sc.duration_s, source, drv, oracle)
+    return MilRun(sc.name, warner, sc.driver.name, oracle.result(), tuple(source.log))
 
 
 def _record(out: WarningOutput, truth: Truth, reason: str) -> MilWarning:

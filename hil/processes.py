@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,21 +24,15 @@ class ProcessDied(RuntimeError):
     """A child process exited while the run still needed it."""
 
 
-def entry_point(name: str) -> list[str]:
+def entry_point(script: str, module: str) -> list[str]:
     """argv prefix for a console script of this project, from the running interpreter's venv.
 
-    Falls back to `python -m` of the module so a checkout without installed scripts works.
+    Falls back to `python -m module` so a checkout without installed scripts works.
     """
-    script = Path(sys.executable).with_name(name)
-    if script.exists():
-        return [str(script)]
-    modules = {
-        "rlrws-warner": "rlrws.app.main",
-        "rsu-sim": "rsu_sim.main",
-        "obu-sim": "obu_sim.main",
-        "rlrws-record": "rlrws.bus.recorder",
-    }
-    return [sys.executable, "-m", modules[name]]
+    path = Path(sys.executable).with_name(script)
+    if path.exists():
+        return [str(path)]
+    return [sys.executable, "-m", module]
 
 
 @dataclass
@@ -128,11 +123,11 @@ class ProcessGroup:
         for proc in self.processes:
             proc.check()
 
-    def stop(self, last: str | None = None) -> dict[str, int | None]:
-        """Stop every process at once, then `last` (a recorder, which drains what is still
-        in flight itself before it closes its file)."""
-        ordered = [p for p in reversed(self.processes) if p.name != last]
-        tail = [p for p in self.processes if p.name == last]
+    def stop(self, last: Collection[str] = ()) -> dict[str, int | None]:
+        """Stop every process at once, then those named in `last` (a recorder, which drains
+        what is still in flight itself before it closes its file)."""
+        ordered = [p for p in reversed(self.processes) if p.name not in last]
+        tail = [p for p in self.processes if p.name in last]
         for proc in ordered:
             proc.terminate()
         codes = {p.name: p.stop() for p in ordered}

@@ -3,10 +3,11 @@
 `run_scenario` starts, for one run, a Zenoh hub in this process (the rig's node), then the
 recorder, `rsu-sim`, `obu-sim` and `rlrws-warner` as separate processes through the entry
 points a user runs, each from a TOML config written into the run's folder. Every SUMO step
-(0.1 s) the rig publishes truth, advances the whole system to the step's time (lockstep: a
-grant; realtime: the wall clock), reads the warnings delivered to it, lets the simulated
-driver act on the ego, and feeds the oracle and trajectory. With warner `none` (the SUMO
-default comparison) no process is started: the ego's driver ignores every warning anyway.
+(0.1 s) the closed loop (`hil.loop`) hands the truth to the bus, which publishes it and
+advances the whole system to the step's time (lockstep: a grant; realtime: the wall clock) and
+shows the driver the latest warning delivered to the rig. The processes, their settings and
+their lockstep roles are the table of `hil.participants`. With warner `none` (the SUMO default
+comparison) no process is started: the ego's driver ignores every warning anyway.
 """
 
 from __future__ import annotations
@@ -20,30 +21,40 @@ import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import tomli_w
 
 from hil.cpus import DutCore, machine_split
-from hil.drivers import Driver, DriverWarning, make_driver
+from hil.drivers import DriverWarning, make_driver
+from hil.loop import NoWarnings, WarningSource, run_loop
 from hil.metrics import RunInfo, WarningRecord
 from hil.oracle import Oracle
+from hil.participants import (
+    GEOMETRY_FILE,
+    PARTICIPANTS,
+    Mode,
+    Participant,
+    ParticipantSettingsError,
+    RunContext,
+    build_settings,
+    lockstep_order,
+    observers,
+    settings_toml,
+    subject_of,
+)
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
 from hil.report import finish_run
 from hil.scenarios.model import DriverSpec, Scenario
-from hil.sumo_sim import STEP_S, SumoWorld, Truth
-from hil.trajectory import TrajectoryRow, TrajectoryWriter, row_from_step
+from hil.sumo_sim import SumoWorld, Truth
+from hil.trajectory import TrajectoryRow, TrajectoryWriter
+from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
 
-Mode = Literal["lockstep", "realtime"]
-WARNING_KEY = "warner/warning"
-PARTICIPANTS = ("rsu-sim", "obu-sim", "rlrws-warner")
-"""Lockstep participants; the recorder observes from outside the barrier."""
-SUBJECT_NAME = "rlrws-warner"
 ACK_TIMEOUT_S = 30.0
 """How long the rig waits for a participant that is alive but acks nothing (see `_start_bus`)."""
 GRANT_STEP_S = 0.3
@@ -118,21 +129,53 @@ class _WarningInbox:
 
 def _write_toml(path: Path, data: dict[str, Any]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(tomli_w.dumps(_drop_none(data)).encode())
+    path.write_bytes(tomli_w.dumps(data).encode())
     return path
 
 
-def _drop_none(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _drop_none(v) for k, v in value.items() if v is not None}
-    if isinstance(value, list):
-        return [_drop_none(v) for v in value]
-    return value
+@dataclass(frozen=True, slots=True)
+class LaunchPlan:
+    """What the rig derives from a participant table for one run, before starting anything:
+    each process's command line with its validated settings, the launch order, the lockstep
+    participants in dependency order, the observers and the process under test."""
+
+    settings: dict[str, Any]
+    commands: dict[str, list[str]]
+    launch: tuple[str, ...]
+    lockstep: tuple[str, ...]
+    observers: tuple[str, ...]
+    subject: str
+
+
+def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) -> LaunchPlan:
+    """Validate every process's settings (RigError naming the process and the field), write
+    them to `cfg_dir/<name>.toml` and derive the rest from the table."""
+    try:
+        settings = build_settings(table, ctx)
+    except ParticipantSettingsError as err:
+        raise RigError(str(err)) from None
+    commands = {
+        p.name: [
+            *entry_point(p.script, p.module),
+            "--config",
+            str(_write_toml(cfg_dir / f"{p.name}.toml", settings_toml(settings[p.name]))),
+        ]
+        for p in table
+    }
+    return LaunchPlan(
+        settings=settings,
+        commands=commands,
+        launch=tuple(p.name for p in table),
+        lockstep=lockstep_order(table),
+        observers=observers(table),
+        subject=subject_of(table),
+    )
 
 
 @dataclass
 class _Bus:
-    """The rig's side of the bus for one run: hub node, publishers, the children."""
+    """The rig's side of the bus for one run (hub node, publishers, the children) and the
+    closed loop's warning source: truth out, time on, the latest delivered warning in."""
 
     node: Node
     coordinator: LockstepCoordinator | None
@@ -141,21 +184,44 @@ class _Bus:
     publish_truth: Callable[[Truth], None]
     epoch_unix_s: float
     dut_core: DutCore
+    plan: LaunchPlan
     realtime_thread: threading.Thread | None = None
+    pacing_ms: list[float] = field(default_factory=list)
+
+    def step(self, k: int, truth: Truth) -> None:
+        """Publish the step's truth and bring the system to its time (lockstep: a grant;
+        realtime: first the wall clock, then the truth)."""
+        if self.coordinator is None:
+            self.pacing_ms.append(_pace(self.epoch_unix_s + truth.t_s))
+            self.publish_truth(truth)
+        else:
+            self.publish_truth(truth)
+            self.coordinator.advance_to(truth.t_s, sync=False)
+        if k % 10 == 0:
+            self.processes.check()
+
+    def shown(self) -> DriverWarning | None:
+        return self.inbox.shown()
+
+    def finish(self) -> None:
+        """Lockstep: the participants finish the last step too (counters, recording)."""
+        if self.coordinator is not None:
+            self.coordinator.advance_to(self.node.clock.now_s(), sync=True)
 
     def wait_ready(self) -> None:
         """Until the children are up (lockstep) or t = 0 is near on the wall clock."""
         if self.coordinator is not None:
-            _wait_ready(self.coordinator, self.processes)
+            _wait_ready(self.coordinator, self.processes, self.plan.observers)
             return
         self.realtime_thread = threading.Thread(target=self.node.run, name="rig-node", daemon=True)
         self.realtime_thread.start()
         _wait_alive_realtime(self.node, self.processes, self.epoch_unix_s)
 
     def close(self) -> dict[str, int | None]:
-        """Stop the children (the recorder last: it drains what is in flight) and the hub."""
+        """Stop the children (the observers last: a recorder drains what is in flight) and
+        the hub."""
         self.dut_core.release()
-        codes = self.processes.stop(last="recorder")
+        codes = self.processes.stop(last=self.plan.observers)
         if self.coordinator is not None:
             self.coordinator.close()
         self.node.stop()
@@ -165,24 +231,23 @@ class _Bus:
         return codes
 
 
-def _node_table(
-    name: str, run_id: str, port: int, mode: Mode, scenario: Scenario, epoch_unix_s: float
-) -> dict[str, Any]:
-    return {
-        "name": name,
-        "time_mode": mode,
-        "utc_epoch": scenario.utc_t0,
-        "epoch_unix_s": epoch_unix_s,
-        "bus": {"run_id": run_id, "endpoints": [f"tcp/127.0.0.1:{port}"]},
-    }
-
-
 def _start_bus(
-    scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path, dut_core: bool
+    scenario: Scenario,
+    world: SumoWorld,
+    mode: Mode,
+    out_dir: Path,
+    dut_core: bool,
+    table: tuple[Participant, ...] = PARTICIPANTS,
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
+    cfg_dir = out_dir / "config"
+    link = dict(scenario.link)
+    ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir, link)
+    plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    geometry_file = cfg_dir / GEOMETRY_FILE
+    geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
     rig_settings = NodeSettings(
         name="rig",
         bus=BusSettings.hub(run_id, port),
@@ -192,45 +257,18 @@ def _start_bus(
     )
     node = Node(rig_settings)
     placement = DutCore(
-        SUBJECT_NAME, machine_split() if dut_core else None, batch=mode == "lockstep"
+        plan.subject, machine_split() if dut_core else None, batch=mode == "lockstep"
     )
     node.watch_status(placement.on_status)
     inbox = _WarningInbox()
-    node.subscribe(WARNING_KEY, inbox.on_warning, sends=False)
-    pub_signal = node.publisher("truth/signal")
-    pub_vehicles = node.publisher("truth/vehicles")
+    node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
+    pub_signal = node.publisher(keys.TRUTH_SIGNAL)
+    pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
 
     def publish_truth(truth: Truth) -> None:
         pub_signal.put(json.dumps(truth.signal_json()).encode(), created_s=truth.t_s)
         pub_vehicles.put(json.dumps(truth.vehicles_json()).encode(), created_s=truth.t_s)
 
-    cfg_dir = out_dir / "config"
-    geometry_file = cfg_dir / "geometry.json"
-    geometry_file.parent.mkdir(parents=True, exist_ok=True)
-    geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
-    link = dict(scenario.link)
-
-    def table(name: str) -> dict[str, Any]:
-        return _node_table(name, run_id, port, mode, scenario, epoch_unix_s)
-
-    configs = {
-        "rlrws-warner": {
-            "node": table("rlrws-warner"),
-            "warner": {"algorithm": scenario.warner},
-        },
-        # relative to the config files beside it: a run's folder can be moved and re-run
-        "rsu-sim": {"node": table("rsu-sim"), "geometry_file": geometry_file.name, "air": link},
-        "obu-sim": {
-            "node": table("obu-sim"),
-            "geometry_file": geometry_file.name,
-            "v2x_range_m": scenario.v2x_range_m,
-            "v2v_range_m": scenario.v2v_range_m,
-            "radar_range_m": scenario.radar_range_m,
-            "radar_enabled": scenario.lead_info == "radar",
-            "seed": scenario.seed,
-            "gnss": link,  # the OBU's GNSS fix reaches the warner through the same latency
-        },
-    }
     processes = ProcessGroup()
     coordinator: LockstepCoordinator | None = None
     try:
@@ -238,31 +276,11 @@ def _start_bus(
             # a dead child is seen at once (liveliness); the timeout is for a live one that
             # stopped answering, and leaves room for a first run compiling numba kernels
             coordinator = LockstepCoordinator(
-                node, PARTICIPANTS, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
+                node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
             )
-        commands = {
-            name: [*entry_point(name), "--config", str(_write_toml(cfg_dir / f"{name}.toml", cfg))]
-            for name, cfg in configs.items()
-        }
-        commands["recorder"] = [
-            *entry_point("rlrws-record"),
-            "--run-id",
-            run_id,
-            "--endpoint",
-            f"tcp/127.0.0.1:{port}",
-            "--out",
-            str(out_dir / "recording.mcap"),
-            *(["--observe"] if mode == "lockstep" else []),
-            "--raw-only",  # `rlrws-record --decode-from` adds the decoded view
-            "--epoch-unix-s",
-            str(epoch_unix_s),
-            "--utc-epoch",
-            scenario.utc_t0.isoformat(),
-        ]
-        # the warner first: its start-up is the longest; the recorder must be up by t = 0 too
         placement.isolate()
-        for name in ("rlrws-warner", "recorder", "rsu-sim", "obu-sim"):
-            proc = ManagedProcess(name, commands[name], out_dir / "logs" / f"{name}.log")
+        for name in plan.launch:
+            proc = ManagedProcess(name, plan.commands[name], out_dir / "logs" / f"{name}.log")
             processes.start(proc)
             placement.place(name, proc.pid)
     except BaseException:
@@ -270,18 +288,21 @@ def _start_bus(
         processes.stop()
         node.close()
         raise
-    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s, placement)
+    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s, placement, plan)
 
 
 def _wait_ready(
-    coordinator: LockstepCoordinator, processes: ProcessGroup, timeout_s: float = 60.0
+    coordinator: LockstepCoordinator,
+    processes: ProcessGroup,
+    observers: tuple[str, ...],
+    timeout_s: float = 60.0,
 ) -> None:
-    """Wait until every participant is alive, failing early if one of them exits."""
+    """Wait until every participant and observer is alive, failing early if one exits."""
     deadline = time.monotonic() + timeout_s
     while True:
         processes.check()
         try:
-            coordinator.wait_ready(timeout_s=0.5, observers=("recorder",))
+            coordinator.wait_ready(timeout_s=0.5, observers=observers)
             return
         except LockstepError:
             if time.monotonic() > deadline:
@@ -320,7 +341,6 @@ def run_scenario(
     started = time.monotonic()
     oracle = Oracle()
     rows: list[TrajectoryRow] = []
-    pacing_ms: list[float] = []
     bus: _Bus | None = None
     error: str | None = None
     closing: _Closing | None = None
@@ -334,7 +354,9 @@ def run_scenario(
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
-                _drive(sc, world, bus, drv, oracle, rows, pacing_ms, out_dir, mode)
+                source: WarningSource = bus if bus is not None else NoWarnings()
+                with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
+                    rows = run_loop(world, sc.duration_s, source, drv, oracle, writer)
             except (ProcessDied, LockstepError, ConnectionError) as err:
                 error = f"{type(err).__name__}: {err}"
             finally:
@@ -347,9 +369,10 @@ def run_scenario(
                 out_dir, rows, records, oracle.result(), info, sc.acceptance, placement=placement
             )
             if mode == "realtime":
-                _write_pacing(out_dir, pacing_ms)
+                _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
     finally:
         codes = closing.codes() if closing is not None else {}
+    pacing_ms = bus.pacing_ms if bus is not None else []
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:
         error = f"processes exited with errors: {bad}"
@@ -370,52 +393,6 @@ def run_scenario(
         pacing_error_ms=pacing_ms,
         placement=placement or {},
     )
-
-
-def _drive(
-    sc: Scenario,
-    world: SumoWorld,
-    bus: _Bus | None,
-    drv: Driver,
-    oracle: Oracle,
-    rows: list[TrajectoryRow],
-    pacing_ms: list[float],
-    out_dir: Path,
-    mode: str,
-) -> None:
-    """The closed loop itself: SUMO step, truth out, time on, warning in, driver on the ego."""
-    n_steps = round(sc.duration_s / STEP_S)
-    with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
-        for k in range(n_steps):
-            truth = world.step()
-            if bus is not None:
-                if mode == "realtime":
-                    pacing_ms.append(_pace(bus.epoch_unix_s + truth.t_s))
-                    bus.publish_truth(truth)
-                else:
-                    bus.publish_truth(truth)
-                    assert bus.coordinator is not None
-                    bus.coordinator.advance_to(truth.t_s, sync=False)
-                if k % 10 == 0:
-                    bus.processes.check()
-            shown = bus.inbox.shown() if bus is not None else None
-            quantities = oracle.update(truth)
-            if quantities is not None and quantities.x_m is not None:
-                row = row_from_step(
-                    quantities,
-                    shown.value if shown else None,
-                    shown.color if shown else None,
-                )
-                writer.write(row)
-                rows.append(row)
-            if truth.ego is None:
-                if rows:
-                    break  # the ego has left the network
-                continue
-            world.apply_ego_accel(drv.accel(truth.t_s, truth.ego, shown))
-    if bus is not None and bus.coordinator is not None:
-        # the participants finish the last step too (counters, recording)
-        bus.coordinator.advance_to(bus.node.clock.now_s(), sync=True)
 
 
 class _Closing:

@@ -45,7 +45,7 @@ def test_group_stops_everyone_at_once_with_one_sigterm_each(tmp_path: Path) -> N
         group.start(proc)
     _wait_up(procs)
     started = time.monotonic()
-    codes = group.stop(last="p0")
+    codes = group.stop(last=("p0",))
     assert codes == {"p0": 0, "p1": 0, "p2": 0}
     assert time.monotonic() - started < 1.0 + 0.2 + 0.1 + 0.5  # p1 and p2 overlapped
 

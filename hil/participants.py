@@ -1,0 +1,225 @@
+"""The processes of one rig run, as data: one `Participant` entry per process.
+
+An entry names the process, its console script (and the module `python -m` runs where the
+script is not installed), how it takes part in lockstep, the keys it reads and writes, and how
+its settings are built from the run, with the process's own settings model. The rig derives
+everything else from the table: the configs (validated before any process starts), the launch
+order (the table's), the lockstep participants in dependency order (from the keys), the
+observers the rig waits for and stops last, the process under test. A new process of a run (a
+fault injector, a shadow warner, a display) is one more entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ValidationError
+
+from hil.scenarios.model import Scenario
+from obu_sim.settings import ObuSettings
+from rlrws.app.settings import WarnerAppSettings
+from rlrws.bus import keys
+from rlrws.bus.recorder import RecorderSettings
+from rsu_sim.settings import RsuSettings
+
+Mode = Literal["lockstep", "realtime"]
+Role = Literal["participant", "observer"]
+"""A participant is granted simulated time and acks it (the barrier waits for it); an
+observer sees the run from outside the barrier and never holds it up."""
+GEOMETRY_FILE = "geometry.json"
+"""The intersection geometry, beside the configs; relative, so a run's folder can be moved
+and re-run."""
+
+
+class ParticipantSettingsError(ValueError):
+    """A participant's settings, built for a run, do not validate (names the process and
+    the field)."""
+
+
+@dataclass(frozen=True, slots=True)
+class RunContext:
+    """What a participant's settings are built from: the run's scenario (overrides applied),
+    its bus and its clock."""
+
+    scenario: Scenario
+    mode: Mode
+    run_id: str
+    port: int
+    epoch_unix_s: float
+    out_dir: Path
+    link: Any
+    """The scenario's link settings (as `Scenario.link` holds them)."""
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.port}"
+
+    def node(self, name: str, time_mode: Mode | None = None) -> dict[str, Any]:
+        """The `node` table of a process called `name` (time_mode: the run's by default)."""
+        return {
+            "name": name,
+            "time_mode": time_mode or self.mode,
+            "utc_epoch": self.scenario.utc_t0,
+            "epoch_unix_s": self.epoch_unix_s,
+            "bus": {"run_id": self.run_id, "endpoints": [self.endpoint]},
+        }
+
+
+SettingsBuilder = Callable[[RunContext], dict[str, Any]]
+
+
+@dataclass(frozen=True, slots=True)
+class Participant:
+    """One process of a run. `settings` builds its config as a dict, validated with `model`
+    and handed to the process as `--config FILE`; `under_test`: the device under test (gets a
+    CPU core of its own while it starts, `hil.cpus`)."""
+
+    name: str
+    script: str
+    module: str
+    role: Role
+    model: type[BaseModel]
+    settings: SettingsBuilder
+    reads: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+    under_test: bool = False
+
+
+def _warner(ctx: RunContext) -> dict[str, Any]:
+    return {"node": ctx.node("rlrws-warner"), "warner": {"algorithm": ctx.scenario.warner}}
+
+
+def _recorder(ctx: RunContext) -> dict[str, Any]:
+    return {
+        # outside the barrier its clock is the wall's; log_time is the delivery time
+        "node": ctx.node("recorder", time_mode="realtime"),
+        "out": ctx.out_dir / "recording.mcap",
+        "log_time": "delivery" if ctx.mode == "lockstep" else "clock",
+        "decode": False,  # `rlrws-record --decode-from` adds the decoded view
+    }
+
+
+def _rsu(ctx: RunContext) -> dict[str, Any]:
+    return {"node": ctx.node("rsu-sim"), "geometry_file": GEOMETRY_FILE, "air": ctx.link}
+
+
+def _obu(ctx: RunContext) -> dict[str, Any]:
+    sc = ctx.scenario
+    return {
+        "node": ctx.node("obu-sim"),
+        "geometry_file": GEOMETRY_FILE,
+        "v2x_range_m": sc.v2x_range_m,
+        "v2v_range_m": sc.v2v_range_m,
+        "radar_range_m": sc.radar_range_m,
+        "radar_enabled": sc.lead_info == "radar",
+        "seed": sc.seed,
+        "gnss": ctx.link,  # the OBU's GNSS fix reaches the warner through the same latency
+    }
+
+
+VEHICLE_CAN = keys.can("vehicle")
+
+PARTICIPANTS: tuple[Participant, ...] = (
+    # launch order: the warner first (its start-up is the longest); the recorder must be up
+    # by t = 0 too
+    Participant(
+        "rlrws-warner",
+        "rlrws-warner",
+        "rlrws.app.main",
+        "participant",
+        WarnerAppSettings,
+        _warner,
+        reads=(keys.OBU_V2X, keys.OBU_GNSS, VEHICLE_CAN),
+        writes=(keys.WARNER_WARNING, VEHICLE_CAN),
+        under_test=True,
+    ),
+    Participant(
+        "recorder",
+        "rlrws-record",
+        "rlrws.bus.recorder",
+        "observer",
+        RecorderSettings,
+        _recorder,
+        reads=("**",),
+    ),  # fmt: skip
+    Participant(
+        "rsu-sim",
+        "rsu-sim",
+        "rsu_sim.main",
+        "participant",
+        RsuSettings,
+        _rsu,
+        reads=(keys.TRUTH_SIGNAL,),
+        writes=(keys.V2X_AIR,),
+    ),
+    Participant(
+        "obu-sim",
+        "obu-sim",
+        "obu_sim.main",
+        "participant",
+        ObuSettings,
+        _obu,
+        reads=(keys.TRUTH_VEHICLES, keys.V2X_AIR),
+        writes=(keys.OBU_GNSS, keys.OBU_V2X, VEHICLE_CAN),
+    ),
+)
+"""Every process of a rig run, in launch order."""
+
+
+def build_settings(table: Sequence[Participant], ctx: RunContext) -> dict[str, BaseModel]:
+    """Each process's settings, validated with its model; ParticipantSettingsError naming the
+    process and the field on the first that does not validate (nothing has started yet)."""
+    built: dict[str, BaseModel] = {}
+    for p in table:
+        try:
+            built[p.name] = p.model.model_validate(p.settings(ctx))
+        except ValidationError as err:
+            raise ParticipantSettingsError(f"{p.name} settings: {err}") from None
+    return built
+
+
+def settings_toml(settings: BaseModel) -> dict[str, Any]:
+    """The settings as the TOML file gives them: what was set, paths as text, no None."""
+    return _toml_ready(settings.model_dump(exclude_unset=True))
+
+
+def _toml_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _toml_ready(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_toml_ready(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def lockstep_order(table: Sequence[Participant]) -> tuple[str, ...]:
+    """The lockstep participants, each after those writing a key it reads (table order
+    among equals; a cycle is broken in table order)."""
+    todo = [p for p in table if p.role == "participant"]
+    order: list[Participant] = []
+    while todo:
+        ready = [p for p in todo if not any(_feeds(u, p) for u in todo if u is not p)]
+        nxt = ready[0] if ready else todo[0]
+        order.append(nxt)
+        todo.remove(nxt)
+    return tuple(p.name for p in order)
+
+
+def _feeds(upstream: Participant, downstream: Participant) -> bool:
+    return bool(set(upstream.writes) & set(downstream.reads))
+
+
+def observers(table: Sequence[Participant]) -> tuple[str, ...]:
+    """The processes outside the barrier: waited for before t = 0, stopped last (a recorder
+    drains what is still in flight)."""
+    return tuple(p.name for p in table if p.role == "observer")
+
+
+def subject_of(table: Sequence[Participant]) -> str:
+    """The name of the one process under test."""
+    (subject,) = (p.name for p in table if p.under_test)
+    return subject
