@@ -1,0 +1,120 @@
+"""The participant table: the configs, launch order and lockstep roles the rig derives from it.
+
+No process is started here; `test_closed_loop.py` runs the real table end to end."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import pytest
+from pydantic import BaseModel, ConfigDict
+
+from hil.participants import PARTICIPANTS, Participant, RunContext, build_settings
+from hil.rig import RigError, plan_launch
+from hil.scenarios import load_scenario
+from obu_sim.settings import ObuSettings
+from rlrws.app.settings import WarnerAppSettings
+from rlrws.bus import keys
+from rlrws.bus.config import load_settings_file
+from rlrws.bus.node import NodeSettings
+from rlrws.bus.recorder import RecorderSettings
+from rsu_sim.settings import RsuSettings
+
+
+def _ctx(tmp_path: Path, mode: str = "lockstep") -> RunContext:
+    sc = load_scenario("platoon-red")
+    return RunContext(sc, mode, "run-1", 7999, 0.0, tmp_path, dict(sc.link))  # type: ignore[arg-type]
+
+
+def _by_name(name: str) -> Participant:
+    return next(p for p in PARTICIPANTS if p.name == name)
+
+
+def test_the_rig_table_gives_todays_launch_and_lockstep_order(tmp_path: Path) -> None:
+    plan = plan_launch(PARTICIPANTS, _ctx(tmp_path), tmp_path / "config")
+    assert plan.launch == ("rlrws-warner", "recorder", "rsu-sim", "obu-sim")
+    assert plan.lockstep == ("rsu-sim", "obu-sim", "rlrws-warner")
+    assert plan.observers == ("recorder",)
+    assert plan.subject == "rlrws-warner"
+    models = {name: type(s) for name, s in plan.settings.items()}
+    assert models == {
+        "rlrws-warner": WarnerAppSettings,
+        "recorder": RecorderSettings,
+        "rsu-sim": RsuSettings,
+        "obu-sim": ObuSettings,
+    }
+    for name, argv in plan.commands.items():
+        assert argv[-2:] == ["--config", str(tmp_path / "config" / f"{name}.toml")]
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_written_toml_gives_the_processes_the_settings_built(tmp_path: Path, mode: str) -> None:
+    ctx = _ctx(tmp_path, mode)
+    plan = plan_launch(PARTICIPANTS, ctx, tmp_path / "config")
+    for p in PARTICIPANTS:
+        loaded = load_settings_file(p.model, tmp_path / "config" / f"{p.name}.toml")
+        built = plan.settings[p.name]
+        if hasattr(built, "geometry_file"):  # relative to the config file, as a process reads it
+            built = built.model_copy(
+                update={"geometry_file": tmp_path / "config" / built.geometry_file}
+            )
+        assert loaded == built, p.name
+    obu = plan.settings["obu-sim"]
+    assert isinstance(obu, ObuSettings)
+    assert (obu.radar_enabled, obu.seed) == (ctx.scenario.lead_info == "radar", ctx.scenario.seed)
+    assert obu.node.bus.endpoints == ["tcp/127.0.0.1:7999"] and obu.node.time_mode == mode
+    recorder = plan.settings["recorder"]
+    assert isinstance(recorder, RecorderSettings)
+    assert recorder.node.time_mode == "realtime" and not recorder.decode
+    assert recorder.log_time == ("delivery" if mode == "lockstep" else "clock")
+
+
+def test_a_bad_value_fails_before_any_process_with_the_field_named(tmp_path: Path) -> None:
+    obu = _by_name("obu-sim")
+    broken = dataclasses.replace(obu, settings=lambda ctx: {**obu.settings(ctx), "seed": "x"})
+    table = tuple(broken if p is obu else p for p in PARTICIPANTS)
+    with pytest.raises(RigError, match=r"obu-sim settings(.|\n)*seed"):
+        plan_launch(table, _ctx(tmp_path), tmp_path / "config")
+    assert not (tmp_path / "config").exists()  # validated before anything is written
+
+
+class _ShadowSettings(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    node: NodeSettings
+    label: str
+
+
+def _shadow(ctx: RunContext) -> dict[str, Any]:
+    return {"node": ctx.node("shadow"), "label": "trivial"}
+
+
+def test_one_more_entry_is_one_more_process_in_every_list(tmp_path: Path) -> None:
+    # listed first (launched first), yet downstream of obu-sim in lockstep: it reads its keys
+    shadow = Participant(
+        "shadow",
+        "shadow-warner",
+        "shadow.main",
+        "participant",
+        _ShadowSettings,
+        _shadow,
+        reads=(keys.OBU_V2X, keys.OBU_GNSS),
+        writes=("shadow/warning",),
+    )
+    display = Participant(
+        "display", "rlrws-display", "display.main", "observer", _ShadowSettings,
+        lambda ctx: {"node": ctx.node("display"), "label": "x"}, reads=(keys.WARNER_WARNING,),
+    )  # fmt: skip
+    table = (shadow, *PARTICIPANTS, display)
+    plan = plan_launch(table, _ctx(tmp_path), tmp_path / "config")
+    assert plan.launch == ("shadow", "rlrws-warner", "recorder", "rsu-sim", "obu-sim", "display")
+    assert plan.lockstep == ("rsu-sim", "obu-sim", "shadow", "rlrws-warner")
+    assert plan.observers == ("recorder", "display")
+    assert plan.subject == "rlrws-warner"
+    assert plan.commands["shadow"][-1] == str(tmp_path / "config" / "shadow.toml")
+    written = tomllib.loads((tmp_path / "config" / "shadow.toml").read_text())
+    assert written["label"] == "trivial" and written["node"]["name"] == "shadow"
+    assert build_settings(table, _ctx(tmp_path)).keys() == set(plan.launch)
