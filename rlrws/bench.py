@@ -1,8 +1,11 @@
 """Benchmark of the warner core: `python -m rlrws.bench --json FILE`.
 
-A benchmark set of closed-loop approaches (a lone car on red, following and ignoring the
-warning; green to red; a green pass; behind a lead that stops for the red) runs through the
-real `Warner` (UKF + 10 s prediction + MPC) with the driver following a = -u/20. Measured:
+A benchmark set of scripted approaches (a lone car stopping for a red, and one keeping its
+speed through it; green to red; a green pass; behind a lead that stops for the red) runs
+through the real `Warner` (UKF + 10 s prediction + MPC). The ego's path is scripted (a
+uniform stop before the bar, or its speed kept), not driven by the warning: the closed loop
+is the rig's (`hil.loop`), and the benchmark needs the MPC problems such approaches pose, the
+same every run. Measured:
 - ukf_update_ms / prediction_10s_ms: every prediction timer tick (0.2 s) of those runs;
 - cycle_ms: one UKF update + the 10 s prediction + one warning (MPC solve), back to back,
   at every warning tick;
@@ -36,7 +39,6 @@ from rlrws.common.types import (
 from rlrws.core.settings import WarnerSettings
 from rlrws.core.warner import Warner
 from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
-from rlrws.mpc.closed_loop import simulate
 from rlrws.mpc.settings import QpBackend
 from rlrws.prediction.predictor import TrafficPredictor
 
@@ -46,15 +48,20 @@ WARNING_PERIOD_STEPS = 10  # 1 s
 DURATION_S = 30.0
 
 
+STOP_X_M = -2.5
+"""Where a car stopping for the red stops (2.5 m before the bar, the MPC's margin)."""
+
+
 @dataclass(frozen=True, slots=True)
 class Approach:
-    """One closed-loop run: the ego from x0 at v0, optionally behind a lead that stops."""
+    """One scripted run: the ego from x0 at v0, stopping uniformly at `ego_stop_x_m` (None:
+    keeping its speed), optionally behind a lead `lead_gap_m` ahead that stops at STOP_X_M."""
 
     name: str
     timing: SignalTiming
     x0_m: float = -250.0
     v0_mps: float = 24.6
-    ignore_until_x_m: float | None = None
+    ego_stop_x_m: float | None = STOP_X_M
     lead_gap_m: float | None = None
 
 
@@ -71,10 +78,10 @@ GREEN = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, likely_end_s=100.0),))
 
 APPROACHES: tuple[Approach, ...] = (
     Approach("single-red", RED),
-    Approach("single-red-ignore", RED, ignore_until_x_m=-40.0),
+    Approach("single-red-ignore", RED, ego_stop_x_m=None),
     Approach("green-to-red", GREEN_TO_RED),
-    Approach("green-pass", GREEN, x0_m=-200.0),
-    Approach("lead-red", RED, lead_gap_m=40.0),
+    Approach("green-pass", GREEN, x0_m=-200.0, ego_stop_x_m=None),
+    Approach("lead-red", RED, ego_stop_x_m=STOP_X_M - 40.0, lead_gap_m=40.0),
 )
 
 
@@ -129,16 +136,17 @@ class _Runs:
     cycle_ms: list[float] = field(default_factory=list)
 
 
-def _lead_state(approach: Approach, t_s: float) -> VehicleState | None:
-    """A lead that brakes uniformly from the start to stop 2.5 m before the bar."""
-    if approach.lead_gap_m is None:
-        return None
-    x0, v0 = approach.x0_m + approach.lead_gap_m, approach.v0_mps
-    decel = v0**2 / (2.0 * (-2.5 - x0))
-    t_stop_s = v0 / decel
-    t = min(t_s, t_stop_s)
-    accel = -decel if t_s < t_stop_s else 0.0
-    return VehicleState(t_s, x0 + v0 * t - 0.5 * decel * t**2, v0 - decel * t, accel)
+def stopping_state(x0_m: float, v0_mps: float, stop_x_m: float | None, t_s: float) -> VehicleState:
+    """A car from x0 at v0 braking uniformly from t = 0 to stop at `stop_x_m` (None: keeping
+    its speed), at time t_s."""
+    if stop_x_m is None:
+        return VehicleState(t_s, x0_m + v0_mps * t_s, v0_mps)
+    decel = v0_mps**2 / (2.0 * (stop_x_m - x0_m))
+    if t_s >= v0_mps / decel:
+        return VehicleState(t_s, stop_x_m, 0.0)  # stopped (no rounding below zero speed)
+    return VehicleState(
+        t_s, x0_m + v0_mps * t_s - 0.5 * decel * t_s**2, v0_mps - decel * t_s, -decel
+    )
 
 
 def _run(approach: Approach, settings: WarnerSettings, runs: _Runs) -> None:
@@ -147,36 +155,27 @@ def _run(approach: Approach, settings: WarnerSettings, runs: _Runs) -> None:
     warner.prepare()
     warner.observe_signal(approach.timing)
     problems: list[Problem] = []
-
-    def on_step(t_s: float, ego: VehicleState) -> None:
-        lead = _lead_state(approach, t_s)
+    for tick in range(round(DURATION_S / SIM_DT_S)):
+        t_s = tick * SIM_DT_S
+        ego = stopping_state(approach.x0_m, approach.v0_mps, approach.ego_stop_x_m, t_s)
+        lead = None
+        if approach.lead_gap_m is not None:
+            lead_x0_m = approach.x0_m + approach.lead_gap_m
+            lead = stopping_state(lead_x0_m, approach.v0_mps, STOP_X_M, t_s)
         warner.observe_ego(ego)
         warner.observe_lead(lead)
         warner.observe_connected(() if lead is None else (lead,))
-        tick = round(t_s / SIM_DT_S)
-        if tick % PREDICT_PERIOD_STEPS == 0 and tick % WARNING_PERIOD_STEPS != 0:
-            warner.predict(t_s)  # warning ticks predict inside the timed cycle
-
-    def warn(t_s: float, ego: VehicleState) -> float:
+        if tick % WARNING_PERIOD_STEPS != 0:
+            if tick % PREDICT_PERIOD_STEPS == 0:
+                warner.predict(t_s)  # warning ticks predict inside the timed cycle
+            continue
         t0 = time.perf_counter()
         prediction = warner.predict(t_s)
-        out = warner.warn(t_s)
+        warner.warn(t_s)
         cycle_ms = 1e3 * (time.perf_counter() - t0)
         if warner.diagnostics.mpc is not None:
             runs.cycle_ms.append(cycle_ms)
             problems.append(Problem(t_s, ego, prediction, approach.timing))
-        return out.value
-
-    simulate(
-        warn,
-        approach.x0_m,
-        approach.v0_mps,
-        DURATION_S,
-        warn_period_s=WARNING_PERIOD_STEPS * SIM_DT_S,
-        sim_dt_s=SIM_DT_S,
-        ignore_until_x_m=approach.ignore_until_x_m,
-        on_step=on_step,
-    )
     runs.problems.append(problems)
     runs.update_ms += predictor.update_ms
     runs.predict_ms += predictor.predict_ms

@@ -67,3 +67,20 @@ def test_behind_a_slow_platoon_rlrws_warns_before_the_baseline() -> None:
     assert rlrws.result.peak_decel_mps2 < 2.0
     first, late = rlrws.first_warning_t_s(), baseline.first_warning_t_s()
     assert first is not None and (late is None or first < late - 2.0)
+
+
+def test_driver_ignoring_the_warning_gets_a_growing_warning_that_turns_red() -> None:
+    run = run_mil("single-ignore", "rlrws")
+    approach = [w for w in run.warnings if w.status == "ok"]
+    values = [w.value for w in approach]
+    rising = values[: values.index(max(values)) + 1]
+    assert len(rising) >= 5 and all(b > a for a, b in zip(rising, rising[1:], strict=False))
+    assert approach[0].color != "red" and approach[len(rising) - 1].color == "red"
+    assert not run.result.red_light_violation and run.result.stopped_before_bar
+
+
+def test_ego_behind_a_platoon_stopping_for_the_red_keeps_its_distance() -> None:
+    r = run_mil("platoon-red", "rlrws").result
+    assert not r.red_light_violation and not r.collision and r.stopped_before_bar
+    assert r.min_time_headway_s is not None and r.min_time_headway_s > 1.0
+    assert r.peak_decel_mps2 < 2.0

@@ -1,11 +1,16 @@
-"""The warner core end to end: observations in, WarningOutput out, on the real prediction."""
+"""The warner core end to end: observations in, WarningOutput out, on the real prediction.
+
+The ego's path is scripted (a uniform stop, or its speed kept); the warner in closed loop with
+SUMO and the driver is tested in MIL and the rig (tests/hil)."""
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 
+from rlrws.bench import STOP_X_M, stopping_state
 from rlrws.common.display import RED, warning_cue
 from rlrws.common.types import (
     Phase,
@@ -17,26 +22,32 @@ from rlrws.common.types import (
 )
 from rlrws.core.settings import WarnerSettings
 from rlrws.core.warner import Warner
-from rlrws.mpc.closed_loop import ClosedLoopTrace, simulate
 
 RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
 
 
-def _closed_loop(warner: Warner, ignore_until_x_m: float | None = None):
-    """Ego observed every 0.1 s, prediction every 0.2 s, warning every 1 s."""
-    outputs: list[WarningOutput] = []
-
-    def on_step(t: float, ego: VehicleState) -> None:
+def _approach(
+    warner: Warner,
+    stop_x_m: float | None,
+    lead: Callable[[float], VehicleState] | None = None,
+    duration_s: float = 40.0,
+) -> list[tuple[VehicleState, WarningOutput]]:
+    """The ego from -250 m at 24.6 m/s stopping uniformly at stop_x_m (None: keeping its
+    speed), observed every 0.1 s (with `lead`'s state), prediction every 0.2 s, warning every
+    1 s: each warning with the ego's state at its time."""
+    outputs: list[tuple[VehicleState, WarningOutput]] = []
+    for tick in range(round(duration_s * 10)):
+        t = tick / 10
+        ego = stopping_state(-250.0, 24.6, stop_x_m, t)
         warner.observe_ego(ego)
-        if round(t * 10) % 2 == 0:
+        if lead is not None:
+            warner.observe_lead(lead(t))
+            warner.observe_connected((lead(t),))
+        if tick % 2 == 0:
             warner.predict(t)
-
-    def warn(t: float, ego: VehicleState) -> float:
-        outputs.append(warner.warn(t))
-        return outputs[-1].value
-
-    trace = simulate(warn, -250.0, 24.6, 40.0, ignore_until_x_m=ignore_until_x_m, on_step=on_step)
-    return trace, outputs
+        if tick % 10 == 0:
+            outputs.append((ego, warner.warn(t)))
+    return outputs
 
 
 def _warner(timing: SignalTiming | None = RED_LIGHT, **settings: object) -> Warner:
@@ -46,22 +57,20 @@ def _warner(timing: SignalTiming | None = RED_LIGHT, **settings: object) -> Warn
 
 
 @pytest.fixture(scope="module")
-def follow() -> tuple[ClosedLoopTrace, list[WarningOutput]]:
-    return _closed_loop(_warner())
+def follow() -> list[tuple[VehicleState, WarningOutput]]:
+    return _approach(_warner(), STOP_X_M)
 
 
-def test_lone_car_on_red_stops_before_the_bar_with_gentle_braking(follow) -> None:
-    trace, outputs = follow
-    assert trace.x_m.max() < 0.0
-    assert trace.x_m[-1] > -5.0
-    assert trace.v_mps[-1] < 1e-3
-    assert trace.peak_decel_mps2() <= 1.25  # SUMO's Krauss ego brakes at 4.5 here
-    assert all(o.status is WarningStatus.OK for o in outputs)
+def test_lone_car_stopping_gently_on_red_is_advised_about_that_braking(follow) -> None:
+    assert all(o.status is WarningStatus.OK for _, o in follow)
+    moving = [o.advised_accel_mps2 for ego, o in follow if ego.v_mps > 1.0]
+    assert len(moving) > 15
+    assert np.median(moving) == pytest.approx(-(24.6**2) / (2 * (STOP_X_M + 250.0)), abs=0.05)
+    assert min(moving) > -1.5  # SUMO's Krauss ego brakes at 4.5 here
 
 
 def test_outputs_carry_display_cue_plan_and_solver(follow) -> None:
-    _, outputs = follow
-    first = outputs[0]
+    first = follow[0][1]
     cue = warning_cue(first.value)
     assert (first.color, first.diameter) == (cue.color, cue.diameter)
     assert first.advised_accel_mps2 == pytest.approx(-first.value / 20.0)
@@ -83,8 +92,8 @@ def test_diagnostics_hold_the_prediction_and_the_mpc_case() -> None:
 
 
 def test_driver_ignoring_the_warning_gets_a_growing_warning_that_turns_red() -> None:
-    _, outputs = _closed_loop(_warner(), ignore_until_x_m=-40.0)
-    approach = [o for o in outputs if o.status is WarningStatus.OK]
+    outputs = _approach(_warner(), None)
+    approach = [o for _, o in outputs if o.status is WarningStatus.OK]
     values = np.array([o.value for o in approach])
     rising = values[: int(np.argmax(values)) + 1]
     assert len(rising) >= 5 and np.all(np.diff(rising) > 0.0)
@@ -224,33 +233,16 @@ def test_settings_reject_unknown_keys_and_algorithms() -> None:
         WarnerSettings.model_validate({"mpc": {"qp_backend": "gurobi"}})
 
 
-def test_ego_behind_a_lead_that_stops_for_the_red_keeps_its_distance() -> None:
-    lead_x0, v0 = -210.0, 24.6
-    decel = v0**2 / (2 * (-2.5 - lead_x0))  # the lead stops 2.5 m before the bar
-
+def test_ego_behind_a_lead_that_stops_for_the_red_is_told_to_brake_as_it_does() -> None:
+    # lead 40 m ahead stops 2.5 m before the bar; the ego, braking alike, 40 m behind it
     def lead_at(t: float) -> VehicleState:
-        t_b = min(t, v0 / decel)
-        return VehicleState(t, lead_x0 + v0 * t_b - 0.5 * decel * t_b**2, v0 - decel * t_b)
+        return stopping_state(-210.0, 24.6, STOP_X_M, t)
 
-    warner = _warner()
-
-    def on_step(t: float, ego: VehicleState) -> None:
-        warner.observe_ego(ego)
-        warner.observe_lead(lead_at(t))
-        warner.observe_connected((lead_at(t),))
-        if round(t * 10) % 2 == 0:
-            warner.predict(t)
-
-    def warn(t: float, ego: VehicleState) -> float:
-        out = warner.warn(t)
-        assert out.status is WarningStatus.OK
-        return out.value
-
-    trace = simulate(warn, -250.0, v0, 30.0, on_step=on_step)
-    lead_x = np.array([lead_at(t).x_m for t in trace.t_s])
-    assert np.min(lead_x - trace.x_m) >= 2.5  # d_min, never closer
-    assert trace.v_mps[-1] < 0.05
-    assert trace.peak_decel_mps2() < 2.0  # the lead itself brakes at 1.46 m/s^2
+    outputs = _approach(_warner(), STOP_X_M - 40.0, lead=lead_at, duration_s=30.0)
+    assert all(o.status is WarningStatus.OK for _, o in outputs)
+    moving = [o.advised_accel_mps2 for ego, o in outputs if ego.v_mps > 1.0]
+    assert len(moving) > 15 and max(moving) < 0.0
+    assert min(moving) > -2.0  # the lead itself brakes at 1.46 m/s^2
 
 
 def test_non_finite_prediction_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:

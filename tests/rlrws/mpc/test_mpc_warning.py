@@ -1,48 +1,63 @@
-"""The MPC warning in closed loop, its two solver paths and its fallbacks."""
+"""The MPC warning along scripted approaches, its two solver paths and its fallbacks.
+
+The ego's path is scripted (a uniform stop, or its speed kept) and the prediction is that of
+an empty road, so each test poses the MPC the same problems; the warning in closed loop with
+SUMO and the driver is tested in MIL and the rig (tests/hil)."""
 
 import dataclasses
 
 import numpy as np
 import pytest
+from empty_road import constant_speed_prediction
 
+from rlrws.bench import STOP_X_M, stopping_state
 from rlrws.common.display import RED, YELLOW, warning_color
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
-from rlrws.mpc import MpcSettings, MpcWarner
-from rlrws.mpc.closed_loop import ClosedLoopTrace, constant_speed_prediction, simulate
-from rlrws.mpc.driver_models import driver_model
+from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
 from rlrws.mpc.problem import SLACK_RED
 
 RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
+FOLLOWER_DECEL_MPS2 = 24.6**2 / (2 * (STOP_X_M + 250.0))
+"""The uniform stop from 24.6 m/s at 250 m, 2.5 m before the bar: 1.22 m/s^2."""
 
 
-def _run(warner: MpcWarner, ignore_until_x_m: float | None = None) -> ClosedLoopTrace:
-    def warn(now_s: float, ego: VehicleState) -> float:
-        return warner.solve(now_s, ego, constant_speed_prediction(now_s, ego), RED_LIGHT).value
-
-    return simulate(warn, -250.0, 24.6, 40.0, ignore_until_x_m=ignore_until_x_m)
+def _approach(
+    warner: MpcWarner, stop_x_m: float | None, duration_s: float = 40.0
+) -> list[tuple[VehicleState, MpcResult]]:
+    """One solve a second along the ego's scripted path from -250 m at 24.6 m/s (stop_x_m
+    None: it keeps its speed, as a driver ignoring the warning does), until the bar."""
+    out = []
+    for t in range(round(duration_s)):
+        ego = stopping_state(-250.0, 24.6, stop_x_m, float(t))
+        if ego.x_m >= 0.0:
+            break
+        out.append((ego, warner.solve(float(t), ego, constant_speed_prediction(t, ego), RED_LIGHT)))
+    return out
 
 
 @pytest.fixture(scope="module")
-def follow_trace() -> ClosedLoopTrace:
-    return _run(MpcWarner())
+def follower() -> list[tuple[VehicleState, MpcResult]]:
+    return _approach(MpcWarner(), STOP_X_M)
 
 
-def test_single_red_follower_stops_before_the_bar_gently(follow_trace: ClosedLoopTrace) -> None:
-    assert follow_trace.x_m.max() < 0.0
-    assert follow_trace.x_m[-1] > -5.0  # stops near the bar, not far before it
-    assert follow_trace.v_mps[-1] == pytest.approx(0.0, abs=1e-6)
-    # a uniform stop from 24.6 m/s in 247.5 m needs 1.22 m/s^2; the design target is 1.25
-    assert follow_trace.peak_decel_mps2() <= 1.25
+def test_along_a_gentle_stop_the_warning_advises_about_that_braking(follower) -> None:
+    moving = [(ego, r) for ego, r in follower if ego.v_mps > 1.0]
+    assert len(moving) > 15 and all(r.ok for _, r in moving)
+    advised = np.array([r.advised_accel_mps2 for _, r in moving])
+    assert np.all(advised < 0.0)
+    assert np.median(advised) == pytest.approx(-FOLLOWER_DECEL_MPS2, abs=0.02)
+    # the last seconds ask a little more: the scripted stop does not bend to the plan
+    assert np.all(advised >= -1.4)
 
 
-def test_follower_warning_stays_moderate(follow_trace: ClosedLoopTrace) -> None:
-    assert follow_trace.warning_value.max() < 30.0
-    assert {warning_color(v) for v in follow_trace.warning_value} <= {"green", YELLOW}
+def test_follower_warning_stays_moderate(follower) -> None:
+    values = [r.value for _, r in follower]
+    assert max(values) < 30.0
+    assert {warning_color(v) for v in values} <= {"green", YELLOW}
 
 
 def test_ignoring_driver_gets_a_growing_warning_that_turns_red() -> None:
-    trace = _run(MpcWarner(), ignore_until_x_m=-40.0)
-    before = trace.warning_value[trace.warning_t_s < 8.0]
+    before = [r.value for ego, r in _approach(MpcWarner(), None, 8.0)]
     assert np.all(np.diff(before) > 0.0)
     assert warning_color(before[0]) == YELLOW
     assert warning_color(before[-1]) == RED
@@ -50,16 +65,12 @@ def test_ignoring_driver_gets_a_growing_warning_that_turns_red() -> None:
 
 def _situations() -> list[tuple[float, VehicleState]]:
     """States a follower and an ignoring driver go through before the bar."""
-    states = []
-    for ignore in (None, -40.0):
-        warner = MpcWarner()
-
-        def warn(now_s: float, ego: VehicleState, warner: MpcWarner = warner) -> float:
-            states.append((now_s, ego))
-            return warner.solve(now_s, ego, constant_speed_prediction(now_s, ego), RED_LIGHT).value
-
-        simulate(warn, -250.0, 24.6, 12.0, ignore_until_x_m=ignore)
-    return [(t, s) for t, s in states if s.x_m < 0.0]
+    return [
+        (ego.stamp_s, ego)
+        for stop_x_m in (STOP_X_M, None)
+        for t in range(12)
+        if (ego := stopping_state(-250.0, 24.6, stop_x_m, float(t))).x_m < 0.0
+    ]
 
 
 def test_qp_and_ipopt_paths_agree_on_the_linear_model() -> None:
@@ -75,18 +86,13 @@ def test_qp_and_ipopt_paths_agree_on_the_linear_model() -> None:
     assert worst <= 1e-3
 
 
-def test_nonlinear_driver_model_solves_with_ipopt_and_stops() -> None:
-    settings = MpcSettings(driver_model="proximity")
-    warner = MpcWarner(settings)
+def test_nonlinear_driver_model_solves_with_ipopt_and_brakes_gently() -> None:
+    warner = MpcWarner(MpcSettings(driver_model="proximity"))
     assert warner.path == "ipopt"
-
-    def warn(now_s: float, ego: VehicleState) -> float:
-        return warner.solve(now_s, ego, constant_speed_prediction(now_s, ego), RED_LIGHT).value
-
-    trace = simulate(warn, -250.0, 24.6, 35.0, driver=driver_model("proximity"))
-    assert trace.x_m.max() < 0.0
-    assert trace.v_mps[-1] < 0.05
-    assert trace.peak_decel_mps2() < 2.0
+    moving = [(ego, r) for ego, r in _approach(warner, STOP_X_M) if ego.v_mps > 1.0]
+    assert moving and all(r.ok for _, r in moving)
+    advised = [r.advised_accel_mps2 for _, r in moving]
+    assert max(advised) < 0.0 and min(advised) > -2.0
 
 
 def test_qp_solver_with_a_nonlinear_model_is_refused() -> None:
