@@ -1,7 +1,7 @@
 """Driver models a = f(u, x, v): how a driver turns a warning value into acceleration.
 
 Each model is written once with plain arithmetic so the same function runs on floats and
-NumPy arrays (closed-loop simulations, the advised acceleration) and on CasADi symbols (the
+NumPy arrays (the advised acceleration, the fallbacks) and on CasADi symbols (the
 MPC). `is_linear` tells the MPC whether the problem is a QP (linear in u, x, v with constant
 coefficients); nonlinear models need the IPOPT path.
 """
