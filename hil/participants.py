@@ -50,8 +50,8 @@ class RunContext:
     port: int
     epoch_unix_s: float
     out_dir: Path
-    link: Any
-    """The scenario's link settings (as `Scenario.link` holds them)."""
+    link: dict[str, Any]
+    """The scenario's link settings: the RSU's air link and the OBU's GNSS fix."""
 
     @property
     def endpoint(self) -> str:
@@ -121,6 +121,7 @@ def _obu(ctx: RunContext) -> dict[str, Any]:
 
 
 VEHICLE_CAN = keys.can("vehicle")
+"""The vehicle CAN key of the simulators' and the warner's default channel."""
 
 PARTICIPANTS: tuple[Participant, ...] = (
     # launch order: the warner first (its start-up is the longest); the recorder must be up
@@ -144,7 +145,7 @@ PARTICIPANTS: tuple[Participant, ...] = (
         RecorderSettings,
         _recorder,
         reads=("**",),
-    ),  # fmt: skip
+    ),
     Participant(
         "rsu-sim",
         "rsu-sim",

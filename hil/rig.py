@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import tomli_w
+from pydantic import BaseModel
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
@@ -139,7 +140,7 @@ class LaunchPlan:
     each process's command line with its validated settings, the launch order, the lockstep
     participants in dependency order, the observers and the process under test."""
 
-    settings: dict[str, Any]
+    settings: dict[str, BaseModel]
     commands: dict[str, list[str]]
     launch: tuple[str, ...]
     lockstep: tuple[str, ...]
@@ -237,7 +238,6 @@ def _start_bus(
     mode: Mode,
     out_dir: Path,
     dut_core: bool,
-    table: tuple[Participant, ...] = PARTICIPANTS,
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
@@ -245,7 +245,7 @@ def _start_bus(
     cfg_dir = out_dir / "config"
     link = dict(scenario.link)
     ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir, link)
-    plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    plan = plan_launch(PARTICIPANTS, ctx, cfg_dir)  # every config validated before anything starts
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
     rig_settings = NodeSettings(

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 from pydantic import BaseModel, ConfigDict
 
-from hil.participants import PARTICIPANTS, Participant, RunContext, build_settings
+from hil.participants import PARTICIPANTS, Mode, Participant, RunContext, build_settings
 from hil.rig import RigError, plan_launch
 from hil.scenarios import load_scenario
 from obu_sim.settings import ObuSettings
@@ -24,9 +24,9 @@ from rlrws.bus.recorder import RecorderSettings
 from rsu_sim.settings import RsuSettings
 
 
-def _ctx(tmp_path: Path, mode: str = "lockstep") -> RunContext:
+def _ctx(tmp_path: Path, mode: Mode = "lockstep") -> RunContext:
     sc = load_scenario("platoon-red")
-    return RunContext(sc, mode, "run-1", 7999, 0.0, tmp_path, dict(sc.link))  # type: ignore[arg-type]
+    return RunContext(sc, mode, "run-1", 7999, 0.0, tmp_path, dict(sc.link))
 
 
 def _by_name(name: str) -> Participant:
@@ -51,7 +51,7 @@ def test_the_rig_table_gives_todays_launch_and_lockstep_order(tmp_path: Path) ->
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_written_toml_gives_the_processes_the_settings_built(tmp_path: Path, mode: str) -> None:
+def test_written_toml_gives_the_processes_the_settings_built(tmp_path: Path, mode: Mode) -> None:
     ctx = _ctx(tmp_path, mode)
     plan = plan_launch(PARTICIPANTS, ctx, tmp_path / "config")
     for p in PARTICIPANTS:
@@ -105,9 +105,14 @@ def test_one_more_entry_is_one_more_process_in_every_list(tmp_path: Path) -> Non
         writes=("shadow/warning",),
     )
     display = Participant(
-        "display", "rlrws-display", "display.main", "observer", _ShadowSettings,
-        lambda ctx: {"node": ctx.node("display"), "label": "x"}, reads=(keys.WARNER_WARNING,),
-    )  # fmt: skip
+        "display",
+        "rlrws-display",
+        "display.main",
+        "observer",
+        _ShadowSettings,
+        lambda ctx: {"node": ctx.node("display"), "label": "x"},
+        reads=(keys.WARNER_WARNING,),
+    )
     table = (shadow, *PARTICIPANTS, display)
     plan = plan_launch(table, _ctx(tmp_path), tmp_path / "config")
     assert plan.launch == ("shadow", "rlrws-warner", "recorder", "rsu-sim", "obu-sim", "display")
