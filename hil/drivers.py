@@ -57,11 +57,6 @@ class DriverWarning:
     def from_message(cls, m: WarningMessage) -> DriverWarning:
         return cls(m.t_s, m.value, m.color, m.advised_accel_mps2, m.status, m.algorithm, m.graded)
 
-    @classmethod
-    def from_json(cls, d: Mapping[str, Any]) -> DriverWarning:
-        """From the decoded `P/warner/warning` payload; ValueError naming the bad field."""
-        return cls.from_message(WarningMessage.model_validate(d))
-
     @property
     def is_red(self) -> bool:
         return self.value > _RED_ABOVE

@@ -95,11 +95,6 @@ class WarningRecord:
     def from_message(cls, m: WarningMessage) -> WarningRecord:
         return cls(m.t_s, m.value, m.color, str(m.status), m.spat_stamp_s, m.solve_ms)
 
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> WarningRecord:
-        """From the decoded `P/warner/warning` payload; ValueError naming the bad field."""
-        return cls.from_message(WarningMessage.model_validate(data))
-
     @property
     def solved(self) -> bool:
         """The solver ran for this decision (its compute time is a cycle time)."""

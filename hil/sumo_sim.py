@@ -13,7 +13,6 @@ import os
 from dataclasses import dataclass, field
 from datetime import timedelta
 from pathlib import Path
-from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from hil.scenarios.model import KraussParams, Scenario
@@ -91,14 +90,6 @@ class Truth:
             vehicles=self.vehicles,
             collisions=self.collisions,
         )
-
-    def signal_json(self) -> dict[str, Any]:
-        """The `P/truth/signal` sample as JSON-ready dicts."""
-        return self.signal_message().model_dump(mode="json")
-
-    def vehicles_json(self) -> dict[str, Any]:
-        """The `P/truth/vehicles` sample as JSON-ready dicts."""
-        return self.vehicles_message().model_dump(mode="json")
 
 
 def _vtype_xml(type_id: str, k: KraussParams, color: str) -> str:

@@ -8,6 +8,7 @@ from hil.drivers import DriverWarning, make_driver
 from hil.scenarios.driver_params import validate_driver_params
 from rlrws.common.types import WarningStatus
 from rlrws.messages.truth import VehicleTruth
+from rlrws.messages.warning import WarningMessage
 
 
 def ego(x_m: float, speed_mps: float = 24.6) -> VehicleTruth:
@@ -143,22 +144,22 @@ def test_a_step_warning_is_answered_by_a_timed_stop_whoever_sends_it() -> None:
     assert d.accel(0.0, ego(-400), step(100.0)) is None  # step: too early to brake
 
 
-def test_bad_payload_is_named() -> None:
-    with pytest.raises(ValueError, match="color"):
-        DriverWarning.from_json({"t_s": 1.0, "value": 3.0})
-    w = DriverWarning.from_json(
-        {
-            "t_s": 1.0,
-            "value": 70.0,
-            "color": "red",
-            "diameter": 1.0,
-            "advised_accel_mps2": -3.5,
-            "status": "ok",
-            "algorithm": "mpc",
-            "solver": "qp",
-            "solver_status": "solved",
-            "solve_ms": 4.0,
-            "extra": 1,
-        }
+def test_the_driver_reads_the_warning_message() -> None:
+    w = DriverWarning.from_message(
+        WarningMessage.model_validate(
+            {
+                "t_s": 1.0,
+                "value": 70.0,
+                "color": "red",
+                "diameter": 1.0,
+                "advised_accel_mps2": -3.5,
+                "status": "ok",
+                "algorithm": "mpc",
+                "solver": "qp",
+                "solver_status": "solved",
+                "solve_ms": 4.0,
+                "extra": 1,
+            }
+        )
     )
     assert w.is_red and w.status is WarningStatus.OK and w.graded

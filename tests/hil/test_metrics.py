@@ -244,12 +244,12 @@ def test_record_from_a_warning_sample() -> None:
 
     out = no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None)
     sample = json.loads(WarningMessage.from_output(out, "x", {}, {}, {}, True).to_json_bytes())
-    rec = WarningRecord.from_json(sample)
+    rec = WarningRecord.from_message(WarningMessage.model_validate(sample))
     assert rec == WarningRecord(1.5, 0.0, "none", "no_spat", None, 0.0) and not rec.solved
     with pytest.raises(ValueError, match="value"):
-        WarningRecord.from_json({k: v for k, v in sample.items() if k != "value"})
+        WarningMessage.model_validate({k: v for k, v in sample.items() if k != "value"})
     with pytest.raises(ValueError, match="value"):
-        WarningRecord.from_json({**sample, "t_s": 1.0, "value": None})
+        WarningMessage.model_validate({**sample, "t_s": 1.0, "value": None})
 
 
 def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:

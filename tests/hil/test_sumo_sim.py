@@ -112,8 +112,8 @@ def test_truth_is_geo_referenced_and_json_serialisable(build_dir: Path, tmp_path
     assert truth.ego.lat_deg == pytest.approx(REF_LAT_DEG - 812.0 / 111_120.0, abs=2e-4)
     assert truth.ego.lon_deg == pytest.approx(REF_LON_DEG, abs=2e-4)
     assert truth.ego.heading_deg == pytest.approx(0.0, abs=0.5)
-    signal = json.loads(json.dumps(truth.signal_json()))
-    vehicles = json.loads(json.dumps(truth.vehicles_json()))
+    signal = json.loads(truth.signal_message().to_json_bytes())
+    vehicles = json.loads(truth.vehicles_message().to_json_bytes())
     assert signal["signal_groups"]["2"]["state"] == "R"
     assert {v["id"] for v in vehicles["vehicles"]} >= {"ego", "lead", "platoon4"}
     assert signal["utc"].startswith("2026-06-15T14:30:00.1")
@@ -174,7 +174,7 @@ def _trace(sc: Scenario, out_dir: Path, build_dir: Path) -> list[str]:
     with SumoWorld(sc, out_dir, build_dir=build_dir) as world:
         out = []
         while world.time_s < 30.0 - 1e-9:
-            out.append(json.dumps(world.step().vehicles_json(), sort_keys=True))
+            out.append(world.step().vehicles_message().to_json_bytes().decode())
             world.apply_ego_accel(None)
     return out
 
