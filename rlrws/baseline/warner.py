@@ -7,8 +7,8 @@ import time
 from dataclasses import dataclass
 
 from rlrws.baseline.rule import WARNING_VALUE, BaselineDecision, baseline_decision
-from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
-from rlrws.core.gate import GatedWarner
+from rlrws.common.types import Phase, VehicleState, WarningOutput, WarningStatus
+from rlrws.core.gate import GatedWarner, Situation
 from rlrws.core.protocol import WarnerPlugin
 from rlrws.core.settings import WarnerSettings
 
@@ -34,16 +34,10 @@ class BaselineWarner(GatedWarner):
     def diagnostics(self) -> BaselineDiagnostics:
         return self._diagnostics
 
-    def _decide(
-        self,
-        now_s: float,
-        ego: VehicleState,
-        timing: SignalTiming,
-        status: WarningStatus,
-        reason: str,
-    ) -> WarningOutput:
+    def _decide(self, situation: Situation) -> WarningOutput:
+        now_s, status, reason = situation.now_s, situation.status, situation.reason
         t0 = time.perf_counter()
-        decision = baseline_decision(now_s, ego, timing, self.settings.baseline)
+        decision = baseline_decision(now_s, situation.ego, situation.timing, self.settings.baseline)
         solve_ms = 1e3 * (time.perf_counter() - t0)
         if decision.t_rem_s is None:
             status, reason = WarningStatus.NO_SPAT, "remaining green/yellow time unknown"

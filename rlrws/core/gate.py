@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from rlrws.common.display import warning_cue
 from rlrws.common.types import (
@@ -32,6 +33,19 @@ from rlrws.common.types import (
 )
 from rlrws.core.protocol import Diagnostics
 from rlrws.core.settings import WarnerSettings
+
+
+@dataclass(frozen=True, slots=True)
+class Situation:
+    """What the checks hand to a decision: an ego before the bar (moved to `now_s`) and the
+    timing of a known phase; `status` and `reason` are what the checks found (OK, or NO_SPAT
+    for a red of unknown end, which the decision keeps unless it fails)."""
+
+    now_s: float
+    ego: VehicleState
+    timing: SignalTiming
+    status: WarningStatus
+    reason: str
 
 
 class GatedWarner(ABC):
@@ -100,7 +114,7 @@ class GatedWarner(ABC):
                 return self._flagged(now_s, WarningStatus.NO_SPAT, "phase end unknown")
             status, reason = WarningStatus.NO_SPAT, "red of unknown end, planned to last"
         try:
-            return self._decide(now_s, ego, timing, status, reason)
+            return self._decide(Situation(now_s, ego, timing, status, reason))
         except Exception as exc:  # a bug or odd input must not silence the warning
             value, accel = self._error_value(ego, current.phase)
             self._failed(f"{type(exc).__name__}: {exc}")
@@ -109,16 +123,8 @@ class GatedWarner(ABC):
             )
 
     @abstractmethod
-    def _decide(
-        self,
-        now_s: float,
-        ego: VehicleState,
-        timing: SignalTiming,
-        status: WarningStatus,
-        reason: str,
-    ) -> WarningOutput:
-        """The warner's own decision for an ego before the bar with a known phase; `status`
-        and `reason` are what the checks found (OK, or NO_SPAT for a red of unknown end)."""
+    def _decide(self, situation: Situation) -> WarningOutput:
+        """The warner's own decision where the checks let one be made."""
 
     @abstractmethod
     def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:

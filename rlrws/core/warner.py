@@ -25,7 +25,7 @@ from rlrws.common.types import (
     WarningOutput,
     WarningStatus,
 )
-from rlrws.core.gate import GatedWarner
+from rlrws.core.gate import GatedWarner, Situation
 from rlrws.core.settings import WarnerSettings
 from rlrws.mpc import MpcResult, MpcWarner
 from rlrws.prediction.predictor import TrafficPredictor
@@ -90,21 +90,15 @@ class ProposedWarner(GatedWarner):
             self.prediction_error = f"{type(exc).__name__}: {exc}"
         return self._prediction
 
-    def _decide(
-        self,
-        now_s: float,
-        ego: VehicleState,
-        timing: SignalTiming,
-        status: WarningStatus,
-        reason: str,
-    ) -> WarningOutput:
+    def _decide(self, situation: Situation) -> WarningOutput:
+        now_s, status, reason = situation.now_s, situation.status, situation.reason
         prediction = self._prediction
         if prediction is not None and not (
             0.0 <= now_s - prediction.t0_s <= self.settings.prediction_max_age_s
             and _finite_prediction(prediction)
         ):
             prediction = None
-        result = self._mpc.solve(now_s, ego, prediction, timing)
+        result = self._mpc.solve(now_s, situation.ego, prediction, situation.timing)
         if not result.ok:
             status, reason = WarningStatus.FALLBACK, result.reason
         self._diagnostics = ProposedDiagnostics(reason, prediction, result)

@@ -7,8 +7,8 @@ through `tests/plugins` on the path (with PYTHONPATH for the rig's processes).
 
 from __future__ import annotations
 
-from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
-from rlrws.core.gate import GatedWarner
+from rlrws.common.types import Phase, VehicleState, WarningOutput
+from rlrws.core.gate import GatedWarner, Situation
 from rlrws.core.protocol import WarnerPlugin
 from rlrws.core.settings import WarnerSettings
 
@@ -27,19 +27,13 @@ class TinyWarner(GatedWarner):
     def diagnostics(self) -> TinyDiagnostics:
         return self._diagnostics
 
-    def _decide(
-        self,
-        now_s: float,
-        ego: VehicleState,
-        timing: SignalTiming,
-        status: WarningStatus,
-        reason: str,
-    ) -> WarningOutput:
+    def _decide(self, situation: Situation) -> WarningOutput:
+        now_s, ego = situation.now_s, situation.ego
         value = 0.0
-        if timing.phase_at(now_s) is not Phase.GREEN and ego.v_mps > 0.0:
+        if situation.timing.phase_at(now_s) is not Phase.GREEN and ego.v_mps > 0.0:
             value = min(20.0 * ego.v_mps**2 / (2.0 * max(-ego.x_m - 3.0, 0.5)), 100.0)
-        self._diagnostics = TinyDiagnostics(reason)
-        return self._output(now_s, value, -value / 20.0, status, "tiny", "ok", 0.0)
+        self._diagnostics = TinyDiagnostics(situation.reason)
+        return self._output(now_s, value, -value / 20.0, situation.status, "tiny", "ok", 0.0)
 
     def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
         return (0.0, 0.0) if phase is Phase.GREEN else (100.0, -5.0)
