@@ -26,9 +26,9 @@ debugging the protocol.
     rlrws-record --config recorder.json      # RecorderSettings
     rlrws-record --decode-from raw.mcap --out decoded.mcap
 
-`--raw-only` (what the rig uses) skips the live decoding, which is half the recorder's CPU and
-on a small machine competes with the run; `--decode-from` adds the decoded channels later,
-through the same decoders.
+`--raw-only` (`decode = false` in a config file, as the rig runs it) skips the live
+decoding, which is half the recorder's CPU and on a small machine competes with the run;
+`--decode-from` adds the decoded channels later, through the same decoders.
 """
 
 from __future__ import annotations
