@@ -14,7 +14,12 @@ From the predicted trajectories and the SPaT timing, for the first red at or aft
   - when both have to stop, both spacing constraints and no terminal constraint;
   - when only the preceding vehicle clears, only the minimum spacing.
 With a preceding vehicle the minimum spacing always holds; the maximum spacing holds while
-the vehicle is within d_max (beyond it the ego is not following it).
+the vehicle is within d_max (beyond it the ego is not following it), and for an ego that has
+to stop it never asks for more than the ego's stop reference (x(t) >= min(x_lead - d_max,
+x_ref(t))): the lead's trajectory is its prediction, which rolls on at the lead's speed also
+when the case logic has it stop for the red, and keeping up with it would take accelerating
+now and a hard stop later. The stop reference never speeds up, so a plan that has to stop is
+never asked to accelerate by the spacing constraints.
 
 Deviation from the paper's wording ("whether the ego vehicle will cross the stop bar as the
 traffic signal turns red"), made explicit: a vehicle before the bar at the onset is asked to
@@ -327,13 +332,13 @@ def plan_case(
         if following and not (lead_clears and ego_stops):
             gap_max_lb = lead_x + margin - prm.d_max_m
     stop_x_m = min(X_TL_M - settings.stop_margin_m, lead_stop_x_m)
-    if ego_stops:
-        # the maximum spacing never asks the ego to pass where it has to stop: a lead that is
-        # predicted to stop but clears on the last of the yellow would drag it over the bar
-        gap_max_lb = np.minimum(gap_max_lb, stop_x_m)
-
     stop = (stop_x_m, settings.ref_decel_mps2, settings.ref_blend_mps) if ego_stops else None
     x_ref, v_ref = reference_trajectory(x0_m, v0_mps, n_steps, prm.dt_s, settings.v_free_mps, stop)
+    if ego_stops:
+        # the maximum spacing never asks a stopping ego to be further on than its stop
+        # reference (see the module docstring): it would pull it after a lead predicted to
+        # roll on through the bar, and over the bar itself
+        gap_max_lb = np.minimum(gap_max_lb, x_ref)
     # the red-light constraint holds over this red whenever the ego is before the bar at its
     # onset, also when it is not expected to get there before the red ends: there it is
     # inactive, and it keeps a plan (a stopped ego's too) from ever crossing on red

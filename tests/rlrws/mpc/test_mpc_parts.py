@@ -380,3 +380,18 @@ def test_ego_behind_a_lead_held_by_the_red_stops_even_if_it_could_not_reach_the_
     case = _case(-34.0, 0.0, timing, lead=(-28.5, 0.0))
     assert not case.lead_clears and case.ego_stops
     assert np.all(case.data.v_ref_mps == 0.0)
+
+
+def test_max_spacing_never_asks_a_stopping_ego_to_outrun_its_stop_reference() -> None:
+    # platoon-green-to-red at t = 29 s: the lead, 0.9 m short of the bar at the red onset,
+    # has to stop, but its predicted trajectory rolls on at 16.2 m/s through the bar
+    timing = SignalTiming(
+        0.0,
+        (PhaseEvent(Phase.YELLOW, likely_end_s=4.9), PhaseEvent(Phase.RED, likely_end_s=64.9)),
+    )
+    case = _case(-169.9, 15.0, timing, lead=(-80.3, 16.2))
+    assert case.ego_stops and not case.lead_clears
+    assert np.all(np.isfinite(case.data.gap_max_lb_m))  # both stop: the max spacing holds
+    assert np.all(case.data.gap_max_lb_m <= case.x_ref_m)
+    # the stop reference never speeds up: following it satisfies the bound without accelerating
+    assert np.all(np.diff(case.data.v_ref_mps) <= 1e-9) and case.data.v_ref_mps[0] <= 15.0

@@ -190,3 +190,28 @@ def test_lead_seen_braking_between_warnings_moves_the_stop_point_back() -> None:
         0.0, VehicleState(0.0, -120.0, 14.0), -80.0, 10.0), RED_LIGHT)  # fmt: skip
     jumped = other.solve(1.0, ego, _with_lead(1.0, ego, -40.0, 8.0), RED_LIGHT)
     assert jumped.case.stop_x_m > braked.case.stop_x_m  # another vehicle: no braking seen
+
+
+# platoon-green-to-red at t = 29 s: yellow until 4.9 s from now, red for a minute after. The
+# lead (90 m ahead at 16.2 m/s) is 0.9 m short of the bar at the red onset, so it has to stop;
+# the ego (170 m out at 15 m/s, braking at 0.6 m/s^2) cannot reach the bar before the red.
+YELLOW_ENDING = SignalTiming(
+    0.0,
+    (
+        PhaseEvent(Phase.YELLOW, min_end_s=4.9, likely_end_s=4.9),
+        PhaseEvent(Phase.RED, likely_end_s=64.9),
+    ),
+)
+BEHIND_PLATOON = VehicleState(0.0, -169.9, 15.0, -0.6)
+
+
+def test_ego_behind_a_lead_that_must_stop_is_not_told_to_accelerate() -> None:
+    warner = MpcWarner()
+    pred = _with_lead(0.0, BEHIND_PLATOON, -80.3, 16.2)
+    result = warner.solve(0.0, BEHIND_PLATOON, pred, YELLOW_ENDING)
+    assert result.ok and result.case.ego_stops and not result.case.lead_clears
+    # the lead's trajectory rolls on through the bar; the maximum spacing must not make the
+    # ego keep up with it: the plan brakes all the way, as the stop 165 m on needs
+    assert min(result.plan_u) >= 0.0
+    assert result.value >= 10.0  # it stays a warning (yellow), as it was before
+    assert float(result.plan_v_mps[-1]) < BEHIND_PLATOON.v_mps
