@@ -21,8 +21,12 @@ BUILTIN_SCENARIOS: tuple[str, ...] = (
     "road-red-queue",
     "road-green-to-red-late",
     "road-red-ignore",
+    "single-green-go",
+    "single-dilemma",
 )
-"""The paper's six simulations (Sections 5.3, 5.4) and its three road tests (Section 6)."""
+"""The paper's six simulations (Sections 5.3, 5.4) and its three road tests (Section 6), then
+two that test "only when necessary": a green pass with time to spare, and a yellow that
+begins in the dilemma zone."""
 
 
 class ScenarioError(ValueError):
