@@ -102,7 +102,7 @@ def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path:
         assert res.ok, res.error
         outs.append(tmp_path / str(i))
         assert set(affinity_of(os.getpid()).values()) <= set(rig_cpus.values())
-    for name in ("trajectory.csv", "metrics.json"):
+    for name in ("trajectory.csv", "metrics.json", "warnings.csv"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     placed = json.loads((outs[0] / "timing.json").read_text())["cpu_placement"]
     shared = json.loads((outs[1] / "timing.json").read_text())["cpu_placement"]
