@@ -129,14 +129,17 @@ def run_mil(
     """Run `scenario` (a Scenario, a built-in name or a TOML path) with the warner in-process.
 
     `driver` replaces the scenario's driver (None: the scenario's own, with its params);
-    `settings` replaces the warner's defaults (its algorithm must be `warner`); SUMO's input
-    files go to `out_dir` (a temporary folder when None).
+    `settings` replaces the warner's settings (default: the scenario's `warner_settings`; its
+    algorithm must be `warner`); SUMO's input files go to `out_dir` (a temporary folder when
+    None).
     """
     sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
     plugin = warner_plugin(check_warner(warner, allow_none=False))
     if not latency_s >= 0.0:
         raise ValueError(f"latency_s must be >= 0, got {latency_s}")
-    settings = settings or WarnerSettings(algorithm=warner)
+    settings = settings or WarnerSettings.model_validate(
+        {**sc.warner_settings, "algorithm": warner}
+    )
     if settings.algorithm != warner:
         raise ValueError(f"settings.algorithm is {settings.algorithm!r}, the run's is {warner!r}")
     if driver is not None and driver != sc.driver.name:

@@ -38,6 +38,7 @@ from hil.scenarios.model import Check
 from hil.suite import (
     BASELINE,
     PROPOSED,
+    PROPOSED_PAPER,
     RED_RUNNER,
     SUMO_DEFAULT,
     RunOutcome,
@@ -310,6 +311,31 @@ def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str
     return [line(headers), line(["---"] * len(headers)), *(line(r) for r in rows)]
 
 
+def _targets_table(targets: Sequence[TargetResult]) -> list[str]:
+    return _md_table(
+        ("target", "value", "limit", "result", "detail"),
+        [(t.name, t.value, t.limit, "PASS" if t.passed else "FAIL", t.detail) for t in targets],
+    )
+
+
+def _paper_formulation(outcomes: Sequence[RunOutcome]) -> list[str]:
+    """The reproduction targets again, judged on the proposed warner without this project's
+    tuning (`PROPOSED_PAPER`), when the suite ran it: reported, not gating."""
+    if not any(o.spec.variant.name == PROPOSED_PAPER.name for o in outcomes):
+        return []
+    targets = evaluate_targets(outcomes, ReproductionSettings(proposed=PROPOSED_PAPER.name))
+    return [
+        "## The same targets with the paper's formulation",
+        "",
+        "The proposed warner without this project's tuning of what the paper leaves open "
+        "(`hil.suite.PAPER_FORMULATION`: v_ref braking 1.0 m/s², jerk weight 0.005, no "
+        "lead-speed cap; the paper gives no values for these). Reported, not gating.",
+        "",
+        *_targets_table(targets),
+        "",
+    ]
+
+
 def render_markdown(
     outcomes: Sequence[RunOutcome],
     targets: Sequence[TargetResult],
@@ -333,11 +359,9 @@ def render_markdown(
         "",
         "## Reproduction targets",
         "",
-        *_md_table(
-            ("target", "value", "limit", "result", "detail"),
-            [(t.name, t.value, t.limit, "PASS" if t.passed else "FAIL", t.detail) for t in targets],
-        ),
+        *_targets_table(targets),
         "",
+        *_paper_formulation(outcomes),
         "## Runs",
         "",
         "A comparison variant (baseline, SUMO default) passes when it completes; the proposed",

@@ -18,7 +18,7 @@ import socket
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -326,16 +326,20 @@ def run_scenario(
     seed: int | None,
     out_dir: Path,
     dut_core: bool = True,
+    warner_settings: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
-    `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`)."""
+    `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`).
+    `warner_settings`: overrides of the warner's settings, merged into the scenario's."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
     check_warner(warner)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
+    if warner_settings:
+        sc = sc.with_warner_settings(warner_settings)
     drv = make_driver(sc.driver.name, sc.driver.params)
     info = RunInfo(sc.name, warner, sc.driver.name, mode, sc.seed)
     started = time.monotonic()

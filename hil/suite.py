@@ -9,7 +9,7 @@ sequentially with a progress bar. Judging and writing up the outcomes is hil.rep
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -47,7 +47,8 @@ class RunResultLike(Protocol):
 
 
 RunFn = Callable[..., RunResultLike]
-"""`run_fn(scenario, *, warner, driver, mode, seed, out_dir) -> RunResult` (hil.rig)."""
+"""`run_fn(scenario, *, warner, driver, mode, seed, out_dir[, warner_settings]) -> RunResult`
+(hil.rig); `warner_settings` only for a variant that overrides the warner's settings."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,15 +66,36 @@ class Variant:
     kinematics: bool
     warning: bool
     gating: bool
+    warner_settings: Mapping[str, Any] = field(default_factory=dict)
+    """Overrides of the warner's settings on top of the scenario's (`warner_settings`)."""
 
+
+PAPER_FORMULATION: Mapping[str, Any] = {
+    "mpc": {"ref_decel_mps2": 1.0, "weights": {"jerk": 0.005}, "lead_speed_cap": False}
+}
+"""The proposed warner without this project's tuning of what the paper leaves open. The paper
+gives no values for the reference braking or the weights ("selected through an empirical
+tuning process"): this is the formulation as first built here (v_ref braking 1.0 m/s^2, jerk
+weight w2 = 0.005) and without the lead-speed cap, which the paper does not have. The
+project's tuning (`rlrws.mpc.settings`): 0.6 m/s^2, 0.5, the cap on."""
 
 PROPOSED = Variant("proposed", "rlrws", None, "tab:blue", True, True, gating=True)
+PROPOSED_PAPER = Variant(
+    "proposed-paper",
+    "rlrws",
+    None,
+    "tab:cyan",
+    True,
+    True,
+    gating=False,
+    warner_settings=PAPER_FORMULATION,
+)
 BASELINE = Variant("baseline", "baseline", None, "tab:orange", False, True, gating=False)
 SUMO_DEFAULT = Variant(
     "sumo-default", NO_WARNER, SUMO_DEFAULT_DRIVER, "tab:purple", True, False, gating=False
 )
 RED_RUNNER = Variant("red-runner", "rlrws", "red-runner", "tab:brown", False, False, gating=False)
-SUITE_VARIANTS = (PROPOSED, BASELINE, SUMO_DEFAULT)
+SUITE_VARIANTS = (PROPOSED, PROPOSED_PAPER, BASELINE, SUMO_DEFAULT)
 EXTRA_RUNS: tuple[tuple[str, Variant], ...] = (("single-red", RED_RUNNER),)
 """Runs beyond the matrix: a driver who runs the red, so the oracle must see a violation."""
 
@@ -82,10 +104,15 @@ def with_proposed(
     warner: str,
 ) -> tuple[tuple[Variant, ...], tuple[tuple[str, Variant], ...]]:
     """The matrix and extra runs with `warner` (any registered warner) in the proposed
-    warner's place: its columns are judged by the same checks and reproduction targets."""
+    warner's place: its columns are judged by the same checks and reproduction targets (the
+    paper-formulation column belongs to the proposed warner: it is left out for another)."""
     check_warner(warner, allow_none=False)
+    if warner == PROPOSED.warner:
+        return SUITE_VARIANTS, EXTRA_RUNS
     proposed = replace(PROPOSED, warner=warner)
-    variants = tuple(proposed if v is PROPOSED else v for v in SUITE_VARIANTS)
+    variants = tuple(
+        proposed if v is PROPOSED else v for v in SUITE_VARIANTS if v is not PROPOSED_PAPER
+    )
     extra = tuple((name, replace(v, warner=warner)) for name, v in EXTRA_RUNS)
     return variants, extra
 
@@ -158,6 +185,9 @@ def plan_suite(
 
 def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOutcome:
     """Run one spec; an exception in the rig becomes a failed outcome with its reason."""
+    overrides = (
+        {"warner_settings": spec.variant.warner_settings} if spec.variant.warner_settings else {}
+    )
     try:
         result = run_fn(
             scenario,
@@ -166,6 +196,7 @@ def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOut
             mode=spec.mode,
             seed=spec.seed,
             out_dir=spec.out_dir,
+            **overrides,
         )
     except Exception as exc:  # noqa: BLE001 - any rig failure is this run's failure
         return RunOutcome(spec, False, f"{type(exc).__name__}: {exc}", None)

@@ -6,15 +6,25 @@ Times are scenario seconds (t = 0 is `utc_t0`). Unknown keys are errors (extra="
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from datetime import datetime
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from hil.scenarios.signal import SignalPlan
-from hil.scenarios.warners import check_warner
+from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import LEGS
 from rlrws.bus.link import LinkSettings
+from rlrws.core.settings import WarnerSettings
 
 DriverName = Literal[
     "compliant", "ignore-until", "reaction-delay", "partial", "sumo-default", "red-runner"
@@ -131,6 +141,11 @@ class Scenario(_Strict):
         description="the emulated link of the V2X air and the GNSS fix; the rig writes the keys "
         "the scenario sets into the processes' configs (the default sets latency_s)",
     )
+    warner_settings: dict[str, Any] = Field(
+        default_factory=dict,
+        description="overrides of the warner core's settings (rlrws.core.settings.WarnerSettings, "
+        "e.g. { mpc = { ref_decel_mps2 = 1.0 } }), validated at load",
+    )
     radar_range_m: float = Field(150.0, gt=0)
     v2x_range_m: float = Field(500.0, gt=0)
     v2v_range_m: float = Field(500.0, gt=0)
@@ -141,6 +156,18 @@ class Scenario(_Strict):
     @classmethod
     def _registered(cls, name: str) -> str:
         return check_warner(name)
+
+    @field_validator("warner_settings")
+    @classmethod
+    def _valid_warner_settings(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        warner = info.data.get("warner", NO_WARNER)
+        algorithm = "rlrws" if warner == NO_WARNER else warner
+        try:
+            WarnerSettings.model_validate({**value, "algorithm": algorithm})
+        except ValidationError as err:
+            bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
+            raise ValueError(bad) from None
+        return value
 
     @field_validator("utc_t0")
     @classmethod
@@ -164,6 +191,14 @@ class Scenario(_Strict):
             raise ValueError("acceptance check names must be unique")
         return self
 
+    def with_warner_settings(self, overrides: Mapping[str, Any]) -> Scenario:
+        """This scenario with `overrides` merged into its warner settings (a nested table
+        merged key by key), validated as a scenario file's are."""
+        merged = _merge(self.warner_settings, overrides)
+        return Scenario.model_validate(
+            {**self.model_dump(exclude_unset=True), "warner_settings": merged}
+        )
+
     def vehicle_ids(self) -> list[str]:
         """Ids of `vehicles`, in order: the given id, else `<role><n>` counted per role."""
         counts: dict[str, int] = {}
@@ -175,3 +210,14 @@ class Scenario(_Strict):
             dup = sorted({x for x in out if out.count(x) > 1})
             raise ValueError(f"vehicle ids collide: {dup}")
         return out
+
+
+def _merge(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        old = out.get(key)
+        if isinstance(old, Mapping) and isinstance(value, Mapping):
+            out[key] = _merge(old, value)
+        else:
+            out[key] = value
+    return out

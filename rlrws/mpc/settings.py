@@ -51,6 +51,11 @@ class MpcSettings(BaseModel):
         1.0, gt=0, description="width of the sigmoid blending free-flow and stopping speed"
     )
     stop_margin_m: float = Field(2.5, ge=0, description="where v_ref stops, before the bar")
+    lead_speed_cap: bool = Field(
+        True,
+        description="cap the lead's predicted speed at the top speed it was seen at (this "
+        "project's addition: the PW prediction lets a lead below v0 speed up to v0)",
+    )
     solver: SolverChoice = "auto"
     qp_backend: QpBackend = Field(
         "qpoases", description="fastest accurate backend measured by rlrws.bench (docs)"

@@ -161,7 +161,7 @@ class MpcWarner:
             n_steps,
             self.settings,
             lead_decel_mps2=lead_decel,
-            lead_speed_cap_mps=lead_cap,
+            lead_speed_cap_mps=lead_cap if self.settings.lead_speed_cap else math.inf,
         )
         try:
             problem = self.problem(n_steps)

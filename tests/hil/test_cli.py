@@ -15,6 +15,7 @@ from rich.console import Console
 
 from hil import cli
 from hil.scenarios.loader import BUILTIN_SCENARIOS
+from hil.suite import PAPER_FORMULATION
 
 
 @dataclass
@@ -144,10 +145,13 @@ def test_suite_runs_the_selected_scenarios_and_writes_junit(tmp_path: Path) -> N
         "single-red",
     ]
     code = cli.main(argv, run_fn=fake, console=console)
-    # single-red: proposed, baseline, sumo-default and the red-runner run
+    # single-red: proposed (tuned, then the paper's formulation), baseline, sumo-default and
+    # the red-runner run
     assert [(c["warner"], c["driver"]) for c in fake.calls] == [
-        ("rlrws", None), ("baseline", None), ("none", "sumo-default"), ("rlrws", "red-runner"),
+        ("rlrws", None), ("rlrws", None), ("baseline", None), ("none", "sumo-default"),
+        ("rlrws", "red-runner"),
     ]  # fmt: skip
+    assert [c.get("warner_settings") for c in fake.calls][:2] == [None, PAPER_FORMULATION]
     assert code == 1  # the fake's metrics cannot meet the reproduction targets
     assert junit.is_file() and (tmp_path / "s" / "report.md").is_file()
     assert "reproduction targets" in buf.getvalue()

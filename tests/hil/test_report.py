@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import json
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -122,7 +123,7 @@ class FakeRig:
 
     def __call__(
         self, scenario: Scenario, *, warner: str, driver: str | None, mode: str,
-        seed: int | None, out_dir: Path,
+        seed: int | None, out_dir: Path, warner_settings: Mapping[str, Any] | None = None,
     ) -> Result:  # fmt: skip
         self.calls.append((scenario.name, warner, driver, mode, seed))
         if (scenario.name, warner) == self.fail:
@@ -174,8 +175,8 @@ def _suite(tmp_path: Path, rig: FakeRig, junit: bool = True) -> tuple[SuiteResul
 def test_plan_runs_every_scenario_with_every_variant(tmp_path: Path) -> None:
     specs = plan_suite(["a", "b"], tmp_path, seed=5)
     assert [(s.scenario, s.variant.name) for s in specs] == [
-        ("a", "proposed"), ("a", "baseline"), ("a", "sumo-default"),
-        ("b", "proposed"), ("b", "baseline"), ("b", "sumo-default"),
+        ("a", "proposed"), ("a", "proposed-paper"), ("a", "baseline"), ("a", "sumo-default"),
+        ("b", "proposed"), ("b", "proposed-paper"), ("b", "baseline"), ("b", "sumo-default"),
     ]  # fmt: skip
     with_red = plan_suite(["single-red"], tmp_path)
     assert [(s.variant.name, s.variant.driver) for s in with_red][-1] == (
@@ -190,7 +191,7 @@ def test_plan_runs_every_scenario_with_every_variant(tmp_path: Path) -> None:
 def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
     rig = FakeRig()
     result, text = _suite(tmp_path, rig)
-    assert len(rig.calls) == 13
+    assert len(rig.calls) == 17  # 4 scenarios x 4 variants, and the red runner
     assert ("single-red", "none", "sumo-default", "lockstep", 3) in rig.calls
     assert ("single-red", "rlrws", None, "lockstep", 3) in rig.calls
     targets = {t.name: t for t in result.targets}
@@ -209,7 +210,7 @@ def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
     report = (out / "report.md").read_text()
     assert "**PASS**" in report and "![single-red](single-red/figure.png)" in report
     summary = json.loads((out / "suite.json").read_text())
-    assert summary["passed"] is True and len(summary["runs"]) == 13
+    assert summary["passed"] is True and len(summary["runs"]) == 17
     assert "suite PASS" in text and "reproduction targets" in text
 
 
@@ -226,14 +227,14 @@ def test_too_hard_braking_fails_the_targets(tmp_path: Path) -> None:
 def test_a_failed_run_is_reported_and_the_suite_goes_on(tmp_path: Path) -> None:
     rig = FakeRig(fail=("single-red", "none"))
     result, text = _suite(tmp_path, rig)
-    assert len(rig.calls) == 13  # the rest still ran
+    assert len(rig.calls) == 17  # the rest still ran
     bad = [o for o in result.outcomes if not o.ok]
     assert len(bad) == 1 and "RuntimeError: rlrws-warner exited with code 1: boom" in bad[0].error
     target = {t.name: t for t in result.targets}["single-red: peak decel reduction vs sumo-default"]
     assert not target.passed and "single-red/sumo-default" in target.detail
     assert "boom" in text and not result.passed
     root = ET.parse(tmp_path / "junit.xml").getroot()
-    assert root.get("tests") == str(13 + len(result.targets))
+    assert root.get("tests") == str(17 + len(result.targets))
     runs = root.find("testsuite[@name='runs']")
     assert runs is not None and runs.get("failures") == "1"
     failure = runs.find("testcase[@classname='runs.single-red'][@name='sumo-default']/failure")

@@ -180,3 +180,13 @@ def test_plan_rejects_a_group_in_two_phases_and_a_position_past_the_cycle() -> N
 def test_check_ops(op: str, value: float | bool, ok: bool) -> None:
     limit: float | bool = False if isinstance(value, bool) else 1.25 if op == "<=" else 1.0
     assert Check(name="c", metric="m", op=op, limit=limit).passes(value) is ok
+
+
+def test_warner_settings_overrides_are_validated_and_merged() -> None:
+    sc = load_scenario("single-red")
+    tuned = sc.with_warner_settings({"mpc": {"ref_decel_mps2": 1.0}})
+    merged = tuned.with_warner_settings({"mpc": {"lead_speed_cap": False}})
+    assert merged.warner_settings == {"mpc": {"ref_decel_mps2": 1.0, "lead_speed_cap": False}}
+    assert merged.link == sc.link and sc.warner_settings == {}
+    with pytest.raises(ValueError, match=r"mpc\.ref_decl_mps2"):
+        sc.with_warner_settings({"mpc": {"ref_decl_mps2": 1.0}})

@@ -221,3 +221,20 @@ def test_ego_behind_a_lead_that_must_stop_is_not_told_to_accelerate() -> None:
     assert min(result.plan_u) >= 0.0
     assert result.value >= 10.0  # it stays a warning (yellow), as it was before
     assert float(result.plan_v_mps[-1]) < BEHIND_PLATOON.v_mps
+
+
+@pytest.mark.parametrize("cap", [True, False])
+def test_the_lead_speed_cap_is_a_setting(monkeypatch: pytest.MonkeyPatch, cap: bool) -> None:
+    import rlrws.mpc.warning as module
+
+    seen: list[float] = []
+    real = module.plan_case
+
+    def spy(*args: object, **kwargs: object):  # type: ignore[no-untyped-def]
+        seen.append(kwargs["lead_speed_cap_mps"])  # type: ignore[arg-type]
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "plan_case", spy)
+    warner = MpcWarner(MpcSettings(lead_speed_cap=cap))
+    warner.solve(0.0, BEHIND_PLATOON, _with_lead(0.0, BEHIND_PLATOON, -80.3, 16.2), YELLOW_ENDING)
+    assert (seen[0] == pytest.approx(16.2)) if cap else seen[0] == float("inf")
