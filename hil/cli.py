@@ -99,6 +99,7 @@ def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -
             seed=args.seed,
             out_dir=out_dir,
             dut_core=not args.shared_cpus,
+            shadows=tuple(args.shadow or ()),
         )
     except Exception as exc:  # noqa: BLE001 - the rig's failure is the run's failure
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
@@ -115,6 +116,13 @@ def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -
     for check in acceptance["checks"]:
         mark = "[green]PASS[/]" if check["passed"] else "[red]FAIL[/]"
         console.print(f"{mark} {check['name']}: {check['value']} (limit {check['limit']})")
+    for name, shadow in metrics.get("shadows", {}).items():
+        quality = shadow["warning_quality"]
+        console.print(
+            f"shadow {name}: first warning {shadow['first_warning_t_s']} s, "
+            f"flip-flops {quality['flip_flops']}, nuisance {quality['nuisance_s']} s, "
+            f"missed {quality['missed']} (files in {result.out_dir / 'shadow' / name})"
+        )
     verdict = "[green]accepted[/]" if acceptance["passed"] else "[red]not accepted[/]"
     console.print(f"{verdict}; files in {result.out_dir}")
     return 0 if acceptance["passed"] else 1
@@ -222,6 +230,14 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"a built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario .toml file",
     )
     run.add_argument("--warner", choices=warner_choices(), help="default: the scenario's warner")
+    run.add_argument(
+        "--shadow",
+        action="append",
+        choices=warner_names(),
+        metavar="WARNER",
+        help="also run this registered warner on the same inputs, recorded and scored but never "
+        "shown to the driver (repeatable)",
+    )
     run.add_argument(
         "--driver", choices=sorted(DRIVER_PARAMS), help="default: the scenario's driver"
     )

@@ -39,7 +39,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -167,18 +167,9 @@ def compute_metrics(
     if bad:
         raise ValueError(f"run {info.scenario}: warning value not finite at t_s={bad[0]}")
 
-    advice = [w for w in warnings if w.color != NO_COLOR]
-    warned = [w for w in advice if w.value >= settings.yellow_from]
-    with_spat = [w for w in warnings if w.spat_stamp_s is not None]
-    first_warning_t = warned[0].t_s if warned else None
-    first_spat_t = with_spat[0].t_s if with_spat else None
+    summary, first_warning_t = _warning_summary(warnings, settings)
     bar_events = [t for t in (verdict.crossed_bar_s, verdict.stop_t_s) if t is not None]
     bar_event_t = min(bar_events) if bar_events else None
-    spat_ages_ms = [1000.0 * (w.t_s - w.spat_stamp_s) for w in with_spat]  # type: ignore[operator]
-
-    def diff(a: float | None, b: float | None) -> float | None:
-        return None if a is None or b is None else a - b
-
     metrics: dict[str, Any] = {
         "schema": METRICS_SCHEMA,
         "scenario": info.scenario,
@@ -197,22 +188,84 @@ def compute_metrics(
         "min_time_headway_s": _round(verdict.min_time_headway_s),
         "min_ttc_s": _round(_min_ttc_s(rows, settings)),
         "has_lead": any(r.has_lead for r in rows),
+        **summary,
+        "first_warning_lead_s": _round(_diff(bar_event_t, first_warning_t)),
+        "warning_quality": _quality(rows, warnings, verdict, settings, summary),
+    }
+    timing = compute_timing(warnings, settings)
+    for key in TIMING_KEYS:
+        metrics[key] = timing[key] if info.mode == "realtime" else None
+    return metrics
+
+
+def _diff(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else a - b
+
+
+def _warning_summary(
+    warnings: Sequence[WarningRecord], settings: MetricsSettings
+) -> tuple[dict[str, Any], float | None]:
+    """The warning metrics that need no trajectory (sorted warnings in), and the time of the
+    first warning unrounded."""
+    advice = [w for w in warnings if w.color != NO_COLOR]
+    warned = [w for w in advice if w.value >= settings.yellow_from]
+    with_spat = [w for w in warnings if w.spat_stamp_s is not None]
+    first_warning_t = warned[0].t_s if warned else None
+    first_spat_t = with_spat[0].t_s if with_spat else None
+    spat_ages_ms = [1000.0 * (w.t_s - w.spat_stamp_s) for w in with_spat]  # type: ignore[operator]
+    summary = {
         "warning_count": len(warnings),
         "warning_max": _round(max(w.value for w in advice)) if advice else None,
         "warning_color_changes": _color_changes(advice),
         "first_warning_t_s": _round(first_warning_t),
         "first_spat_t_s": _round(first_spat_t),
-        "first_warning_after_spat_s": _round(diff(first_warning_t, first_spat_t)),
-        "first_warning_lead_s": _round(diff(bar_event_t, first_warning_t)),
+        "first_warning_after_spat_s": _round(_diff(first_warning_t, first_spat_t)),
         "spat_age_ms_p50": _round(_percentile(spat_ages_ms, 50)),
     }
+    return summary, first_warning_t
+
+
+def _quality(
+    rows: Sequence[TrajectoryRow],
+    warnings: Sequence[WarningRecord],
+    verdict: OracleResult,
+    settings: MetricsSettings,
+    summary: Mapping[str, Any],
+) -> dict[str, Any]:
     quality = compute_warning_quality(rows, warnings, verdict, settings.quality)
-    quality["warn_after_spat_s"] = metrics["first_warning_after_spat_s"]
-    metrics["warning_quality"] = quality
-    timing = compute_timing(warnings, settings)
-    for key in TIMING_KEYS:
-        metrics[key] = timing[key] if info.mode == "realtime" else None
-    return metrics
+    quality["warn_after_spat_s"] = summary["first_warning_after_spat_s"]
+    return quality
+
+
+def shadow_metrics(
+    rows: Sequence[TrajectoryRow],
+    warnings: Sequence[WarningRecord],
+    verdict: OracleResult,
+    settings: MetricsSettings | None = None,
+) -> dict[str, Any]:
+    """A shadow warner's metrics along the run's trajectory (which it did not drive): its
+    warning metrics and their quality, scored as if its warnings had been shown."""
+    settings = settings or MetricsSettings()
+    warnings = sorted(warnings, key=lambda w: w.t_s)
+    summary, _ = _warning_summary(warnings, settings)
+    shown = shown_rows(rows, warnings)
+    return {**summary, "warning_quality": _quality(shown, warnings, verdict, settings, summary)}
+
+
+def shown_rows(
+    rows: Sequence[TrajectoryRow], warnings: Sequence[WarningRecord]
+) -> list[TrajectoryRow]:
+    """The trajectory with each step's u and colour taken from `warnings` (sorted): the
+    latest one at or before the step, as the rig shows the driver the latest it received."""
+    out: list[TrajectoryRow] = []
+    latest: WarningRecord | None = None
+    k = 0
+    for row in rows:
+        while k < len(warnings) and warnings[k].t_s <= row.t_s + 1e-9:
+            latest, k = warnings[k], k + 1
+        u, color = (latest.value, latest.color) if latest else (None, None)
+        out.append(replace(row, u=u, color=color))
+    return out
 
 
 def need_steps(rows: Sequence[TrajectoryRow], verdict: OracleResult) -> list[NeedStep]:

@@ -92,8 +92,12 @@ class Participant:
     under_test: bool = False
 
 
+WARNER = "rlrws-warner"
+"""The process of the warner under test."""
+
+
 def _warner(ctx: RunContext) -> dict[str, Any]:
-    return {"node": ctx.node("rlrws-warner"), "warner": {"algorithm": ctx.scenario.warner}}
+    return {"node": ctx.node(WARNER), "warner": {"algorithm": ctx.scenario.warner}}
 
 
 def _recorder(ctx: RunContext) -> dict[str, Any]:
@@ -126,18 +130,20 @@ def _obu(ctx: RunContext) -> dict[str, Any]:
 
 VEHICLE_CAN = keys.can("vehicle")
 """The vehicle CAN key of the simulators' and the warner's default channel."""
+WARNER_READS = (keys.OBU_V2X, keys.OBU_GNSS, VEHICLE_CAN)
+"""What every warner process hears: the OBU's V2X and GNSS, the vehicle CAN."""
 
 PARTICIPANTS: tuple[Participant, ...] = (
     # launch order: the warner first (its start-up is the longest); the recorder must be up
     # by t = 0 too
     Participant(
-        "rlrws-warner",
+        WARNER,
         "rlrws-warner",
         "rlrws.app.main",
         "participant",
         WarnerAppSettings,
         _warner,
-        reads=(keys.OBU_V2X, keys.OBU_GNSS, VEHICLE_CAN),
+        reads=WARNER_READS,
         writes=(keys.WARNER_WARNING, VEHICLE_CAN),
         under_test=True,
     ),
@@ -172,6 +178,33 @@ PARTICIPANTS: tuple[Participant, ...] = (
     ),
 )
 """Every process of a rig run, in launch order."""
+
+
+def shadow(warner: str) -> Participant:
+    """A shadow warner: the registered warner `warner` as a warner process of its own on the
+    same inputs, publishing on `shadow/<warner>/warning` and sending no cluster frame. The rig
+    records, scores and draws its warnings; no driver ever sees them."""
+    name = f"shadow-{warner}"
+    key = keys.shadow_warning(warner)
+
+    def settings(ctx: RunContext) -> dict[str, Any]:
+        return {
+            "node": ctx.node(name),
+            "warner": {"algorithm": warner},
+            "warning_key": key,
+            "cluster_frame": False,
+        }
+
+    return Participant(
+        name,
+        "rlrws-warner",
+        "rlrws.app.main",
+        "participant",
+        WarnerAppSettings,
+        settings,
+        reads=WARNER_READS,
+        writes=(key,),
+    )
 
 
 def build_settings(table: Sequence[Participant], ctx: RunContext) -> dict[str, BaseModel]:

@@ -31,6 +31,8 @@ from hil.metrics import (
     dumps_json,
     evaluate_acceptance,
     lookup_metric,
+    shadow_metrics,
+    shown_rows,
     write_json,
 )
 from hil.oracle import OracleResult
@@ -48,6 +50,11 @@ from hil.trajectory import TrajectoryFormatError, TrajectoryRow, read_trajectory
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
 
+SHADOW_DIR = "shadow"
+"""The run folder's sub-folder of the shadow warners, one folder each."""
+SHADOW_COLORS = ("tab:orange", "tab:green", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
 def finish_run(
     out_dir: Path,
     rows: Sequence[TrajectoryRow],
@@ -57,12 +64,21 @@ def finish_run(
     checks: Sequence[Check],
     settings: MetricsSettings | None = None,
     placement: Mapping[str, Any] | None = None,
+    shadows: Mapping[str, Sequence[WarningRecord]] | None = None,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
     warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
     `placement`, `DutCore.summary`, if given) and the run's own four-panel figure.png.
+    Each shadow warner gets `shadow/<name>/warnings.csv`, its metrics along this trajectory
+    under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
     Returns the metrics."""
+    shadows = shadows or {}
     metrics = compute_metrics(rows, warnings, verdict, info, settings)
+    if shadows:
+        metrics["shadows"] = {
+            name: shadow_metrics(rows, records, verdict, settings)
+            for name, records in shadows.items()
+        }
     metrics["acceptance"] = evaluate_acceptance(metrics, checks)
     write_json(out_dir / "metrics.json", metrics)
     timing = compute_timing(warnings, settings)
@@ -72,6 +88,10 @@ def finish_run(
     write_decisions(out_dir / "warnings.csv", warnings, verdict.needs)
     label = f"{info.warner}, {info.driver}"
     series = [FigureSeries(label, rows, PROPOSED.color, show_lead=True)]
+    for (name, records), color in zip(shadows.items(), SHADOW_COLORS, strict=False):
+        write_decisions(out_dir / SHADOW_DIR / name / "warnings.csv", records, verdict.needs)
+        shown = shown_rows(rows, sorted(records, key=lambda w: w.t_s))
+        series.append(FigureSeries(f"shadow {name}", shown, color, kinematics=False))
     plot_four_panel(series, out_dir / "figure.png", f"{info.scenario} ({label}, {info.mode})")
     return metrics
 

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import socket
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,10 +44,11 @@ from hil.participants import (
     lockstep_order,
     observers,
     settings_toml,
+    shadow,
     subject_of,
 )
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
-from hil.report import finish_run
+from hil.report import SHADOW_DIR, finish_run
 from hil.scenarios.model import DriverSpec, Scenario
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sumo_sim import SumoWorld, Truth
@@ -188,6 +190,8 @@ class _Bus:
     epoch_unix_s: float
     dut_core: DutCore
     plan: LaunchPlan
+    shadows: dict[str, _WarningInbox] = field(default_factory=dict)
+    """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
     pacing_ms: list[float] = field(default_factory=list)
 
@@ -240,13 +244,15 @@ def _start_bus(
     mode: Mode,
     out_dir: Path,
     dut_core: bool,
+    shadows: Sequence[str] = (),
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     cfg_dir = out_dir / "config"
     ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
-    plan = plan_launch(PARTICIPANTS, ctx, cfg_dir)  # every config validated before anything starts
+    table = (*PARTICIPANTS, *(shadow(name) for name in shadows))
+    plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
     rig_settings = NodeSettings(
@@ -263,6 +269,9 @@ def _start_bus(
     node.watch_status(placement.on_status)
     inbox = _WarningInbox()
     node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
+    shadow_inboxes = {name: _WarningInbox() for name in shadows}
+    for name, shadow_inbox in shadow_inboxes.items():
+        node.subscribe(keys.shadow_warning(name), shadow_inbox.on_warning, sends=False)
     pub_signal = node.publisher(keys.TRUTH_SIGNAL)
     pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
 
@@ -289,7 +298,17 @@ def _start_bus(
         processes.stop()
         node.close()
         raise
-    return _Bus(node, coordinator, processes, inbox, publish_truth, epoch_unix_s, placement, plan)
+    return _Bus(
+        node,
+        coordinator,
+        processes,
+        inbox,
+        publish_truth,
+        epoch_unix_s,
+        placement,
+        plan,
+        shadow_inboxes,
+    )
 
 
 def _wait_ready(
@@ -326,13 +345,23 @@ def run_scenario(
     seed: int | None,
     out_dir: Path,
     dut_core: bool = True,
+    shadows: Sequence[str] = (),
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
-    `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`)."""
+    `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`).
+    `shadows`: registered warners that run beside it on the same bus inputs as processes of
+    their own (`hil.participants.shadow`); their warnings are recorded, scored and drawn, never
+    shown to the driver."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
     check_warner(warner)
+    for name in shadows:
+        check_warner(name, allow_none=False)
+    if shadows and warner == NO_WARNER:
+        raise ValueError("shadow warners run beside a warner: the run's warner is none")
+    if len(set(shadows)) != len(shadows):
+        raise ValueError(f"a shadow warner is named twice: {list(shadows)}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
@@ -350,7 +379,7 @@ def run_scenario(
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
-                    bus = _start_bus(sc, world, mode, out_dir, dut_core)  # type: ignore[arg-type]
+                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows)  # type: ignore[arg-type]
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
@@ -366,7 +395,14 @@ def run_scenario(
             records = bus.inbox.records if bus is not None else []
             placement = bus.dut_core.summary() if bus is not None else None
             metrics = finish_run(
-                out_dir, rows, records, oracle.result(), info, sc.acceptance, placement=placement
+                out_dir,
+                rows,
+                records,
+                oracle.result(),
+                info,
+                sc.acceptance,
+                placement=placement,
+                shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
             )
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
@@ -420,13 +456,15 @@ class _Closing:
 
 
 WRITE_UP = ("metrics.json", "warnings.csv", "timing.json", "figure.png", "pacing.json")
-"""What `finish_run` (and realtime pacing) adds to a run's folder: removed again when a
-process then turns out to have exited with an error, so a failed run has no metrics."""
+"""What `finish_run` (and realtime pacing) adds to a run's folder, with the shadow warners'
+folder: removed again when a process then turns out to have exited with an error, so a
+failed run has no metrics."""
 
 
 def _discard_write_up(out_dir: Path) -> None:
     for name in WRITE_UP:
         (out_dir / name).unlink(missing_ok=True)
+    shutil.rmtree(out_dir / SHADOW_DIR, ignore_errors=True)
 
 
 def _pace(target_unix_s: float) -> float:

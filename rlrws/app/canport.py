@@ -40,18 +40,20 @@ OnError = Callable[[str], None]
 
 
 class BusKeyPort:
-    """CAN as the bus key `can/<channel>`, through the node (counted by lockstep)."""
+    """CAN as the bus key `can/<channel>`, through the node (counted by lockstep). `link`
+    None: listen only (a shadow warner sends no frame, and declares no publisher, so lockstep
+    sees no path from it to the vehicle CAN)."""
 
     def __init__(
         self,
         node: Node,
         settings: CanSettings,
-        link: LinkSettings,
+        link: LinkSettings | None,
         on_frame: OnFrame,
         on_error: OnError,
     ) -> None:
         key = keys.can(settings.channel)
-        self._pub = node.publisher(key, link)
+        self._pub = node.publisher(key, link) if link is not None else None
 
         def on_sample(payload: bytes, meta: Envelope) -> None:
             try:
@@ -64,6 +66,8 @@ class BusKeyPort:
         node.subscribe(key, on_sample, sends=False)  # frames only update the shell
 
     def send(self, msg: can.Message, now_s: float) -> None:
+        if self._pub is None:
+            raise can.CanOperationError("this port listens only")
         self._pub.put(encode_can_frame(msg), created_s=now_s)
 
     def close(self) -> None:

@@ -69,10 +69,11 @@ def build(
         to_clock_s=to_clock_s,
         matcher=settings.matcher,
     )
-    warning_pub = node.publisher(keys.WARNER_WARNING, settings.output)
+    warning_pub = node.publisher(settings.warning_key, settings.output)
     port: CanPort
     if settings.can.interface is None:
-        port = BusKeyPort(node, settings.can, settings.output, shell.on_can, shell.on_can_error)
+        link = settings.output if settings.cluster_frame else None
+        port = BusKeyPort(node, settings.can, link, shell.on_can, shell.on_can_error)
     else:
         try:
             port = PythonCanPort(node, settings.can, shell.on_can)
@@ -97,11 +98,12 @@ def build(
             ).to_json_bytes(),
             created_s=now_s,
         )
-        try:
-            port.send(dbc.encode(cluster_frame(out), timestamp_s=now_s), now_s)
-        except (dbc.DbcError, can.CanError) as exc:
-            shell.counters["cluster.send_errors"] += 1
-            log.warning("cluster frame not sent: %s", exc)
+        if settings.cluster_frame:
+            try:
+                port.send(dbc.encode(cluster_frame(out), timestamp_s=now_s), now_s)
+            except (dbc.DbcError, can.CanError) as exc:
+                shell.counters["cluster.send_errors"] += 1
+                log.warning("cluster frame not sent: %s", exc)
         state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
         node.status(state, **shell.counters)
 

@@ -6,11 +6,11 @@ bus endpoints, clock source, algorithm, staleness limits.
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
-from rlrws.bus import LinkSettings, NodeSettings
+from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
 from rlrws.core.settings import WarnerSettings
 from rlrws.j2735.matching import MatcherSettings
@@ -31,6 +31,18 @@ class WarnerAppSettings(BaseModel):
     output: LinkSettings = Field(
         LinkSettings(latency_s=0.0), description="link of the warning key and the cluster frame"
     )
+    warning_key: str = Field(
+        keys.WARNER_WARNING,
+        description="key of the warning samples (a shadow warner's: shadow/<name>/warning)",
+    )
+    cluster_frame: bool = Field(
+        True, description="send RLRWS_WARNING on the vehicle CAN (off: a shadow drives no display)"
+    )
+
+    @field_validator("warning_key")
+    @classmethod
+    def _key(cls, key: str) -> str:
+        return keys.check_suffix(key)
 
     @model_validator(mode="after")
     def _real_can_runs_on_the_wall_clock(self) -> WarnerAppSettings:

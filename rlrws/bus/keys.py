@@ -39,6 +39,19 @@ def _chunk(what: str, value: str) -> str:
     return value
 
 
+def shadow_warning(warner: str) -> str:
+    """`shadow/<warner>/warning`: the warnings of a shadow warner (recorded and scored by the
+    rig, shown to nobody)."""
+    return f"shadow/{_chunk('warner name', warner)}/warning"
+
+
+def check_suffix(key: str) -> str:
+    """Return a key suffix (chunks of [A-Za-z0-9_.-] joined by /) if valid, else ValueError."""
+    for chunk in key.split("/"):
+        _chunk("key chunk", chunk)
+    return key
+
+
 def can(channel: str) -> str:
     """`can/<channel>`: one CAN frame per sample (see `rlrws.bus.can_zenoh`)."""
     return f"can/{_chunk('CAN channel', channel)}"
