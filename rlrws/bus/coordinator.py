@@ -266,8 +266,10 @@ class LockstepCoordinator:
         counts: Counts | None = None  # as of now: the acks taken and the rig's own sends
         for name in self._order:
             bound = min([t_s, *(self._bound(u, d) for u, d in graph[name].items())])
+            # strictly past the last grant: a bound that excludes its end (1 ns in, below a
+            # quiet upstream's next send) is followed by one that includes it
             step = self.min_grant_s if not eager else 0.0
-            if bound <= self._granted_s[name] + max(step, EPS_S):
+            if bound <= self._granted_s[name] + step:
                 continue
             if counts is None:
                 counts = self._counts(self.node.take_sent()[0])
