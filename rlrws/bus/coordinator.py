@@ -109,6 +109,7 @@ class LockstepCoordinator:
         }
         self._order: tuple[str, ...] = ()  # participants, upstream before downstream
         self._rig_upstream: dict[str, float] = {}  # whom the rig's node hears, least delay
+        self._before: dict[str, frozenset[str]] | None = None  # see _instant_upstream
         self._inbox: list[Ack] = []
         self._rig_bound_s = -math.inf
         self._resent_at = 0.0
@@ -330,13 +331,9 @@ class LockstepCoordinator:
             if any(self.node.subscribed_to(key) for key in self._pubs_of[p])
         }
 
-    def _dependencies(self) -> dict[str, dict[str, float]] | None:
-        """Who hears whom (upstream -> least link delay), or None while some participant
-        has not acked yet or the zero-delay links have a cycle (event by event then)."""
-        if self._graph is not None:
-            return self._graph or None
-        if any(subs is None for subs in self._subs_of.values()):
-            return None
+    def _links(self) -> dict[str, dict[str, float]]:
+        """Who hears whom: each participant's upstream (the rig's node included) with the
+        least link delay from each (every participant has acked once)."""
         graph: dict[str, dict[str, float]] = {}
         for p in self.participants:
             upstream = {self.node.name: 0.0}
@@ -345,6 +342,16 @@ class LockstepCoordinator:
                 if q != p and delays:
                     upstream[q] = min(delays)
             graph[p] = upstream
+        return graph
+
+    def _dependencies(self) -> dict[str, dict[str, float]] | None:
+        """Who hears whom (upstream -> least link delay), or None while some participant
+        has not acked yet or the zero-delay links have a cycle (event by event then)."""
+        if self._graph is not None:
+            return self._graph or None
+        if any(subs is None for subs in self._subs_of.values()):
+            return None
+        graph = self._links()
         order: list[str] = []
         while len(order) < len(graph):
             ready = [
@@ -364,6 +371,25 @@ class LockstepCoordinator:
         self._graph = graph
         return graph
 
+    def _instant_upstream(self) -> dict[str, frozenset[str]] | None:
+        """Per participant, those that must finish an instant before it starts it: its
+        upstream over zero-delay links, transitively, except those on a zero-delay cycle
+        with it (they share the instant's rounds). None until every participant has acked."""
+        if self._before is None and all(subs is not None for subs in self._subs_of.values()):
+            links = self._links()
+            reach: dict[str, set[str]] = {p: set() for p in self.participants}
+            for p, found in reach.items():
+                todo = [p]
+                while todo:
+                    for u, d in links[todo.pop()].items():
+                        if d == 0 and u != self.node.name and u not in found:
+                            found.add(u)
+                            todo.append(u)
+            self._before = {
+                p: frozenset(u for u in found if p not in reach[u]) for p, found in reach.items()
+            }
+        return self._before
+
     def _check_alive(self, t_s: float) -> None:
         """A participant that died fails the run even while it has nothing to do."""
         if self._died & set(self.participants):
@@ -379,7 +405,12 @@ class LockstepCoordinator:
             self._check_alive(grant_t)
             self._seq += 1
         counts = self._counts(own_sent)
-        to = tuple(p for p in self.participants if self._needs_round(p, grant_t, counts))
+        due = [p for p in self.participants if self._needs_round(p, grant_t, counts)]
+        before = self._instant_upstream()
+        # a participant waits while one that can still send it something due at grant_t
+        # has work at grant_t: it then handles those messages before its own timers of the
+        # instant, as in the pipeline
+        to = tuple(p for p in due if before is None or before[p].isdisjoint(due))
         grant = Grant(self._seq, grant_t, counts, to)
         payload = grant.to_json()
         if to:

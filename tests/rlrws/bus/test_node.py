@@ -477,3 +477,43 @@ def test_heartbeats_say_whether_the_node_is_ready_and_garbage_is_counted(
         assert run.rig.counters["malformed"] == 2
     finally:
         run.close()
+
+
+@pytest.mark.parametrize("cycle", [False, True])
+def test_a_zero_delay_input_is_handled_before_a_timer_of_the_same_instant(
+    run: Run, cycle: bool
+) -> None:
+    """A sensor's reading at t reaches a consumer with no delay; the consumer's sending timer
+    at t uses it (messages before timers at equal times), whether the coordinator pipelines
+    or, because the consumer and a listener declare zero-delay links to each other (as a
+    warner and a shadow warner on the vehicle CAN), goes event by event: adding a node that
+    never sends to the consumer does not change what it computes."""
+    sensor, consumer = run.node("sensor"), run.node("consumer")
+    reading = sensor.publisher("x/reading")
+    sensor.timer(0.1, lambda now_s: reading.put(str(round(now_s * 10)).encode()))
+    heard: list[int] = []
+    consumer.subscribe("x/reading", lambda p, _m: heard.append(int(p)), sends=False)
+    out = consumer.publisher("x/out")
+    consumer.timer(0.5, lambda now_s: out.put(repr((now_s, heard[-1:])).encode()))
+    names = ["sensor", "consumer"]
+    if cycle:
+        listener = run.node("listener")
+        listener.publisher("x/listener")  # declared, never used
+        listener.subscribe("x/out", lambda _p, _m: None, sends=False)
+        consumer.subscribe("x/listener", lambda _p, _m: None, sends=False)
+        names.append("listener")
+    got: list[bytes] = []
+    run.rig.subscribe("x/out", lambda p, _m: got.append(p), sends=False)
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, names)
+    coordinator.wait_ready(10)
+    for k in range(21):
+        coordinator.advance_to(round(k * 0.1, 9), sync=False)
+    graph = coordinator.dependency_graph()
+    coordinator.advance_to(2.0)
+    coordinator.close()
+    assert (graph is None) == cycle
+    assert got == [
+        repr((0.0, [])).encode(),  # the first round: no one's links are known yet
+        *(repr((s / 2, [5 * s])).encode() for s in range(1, 5)),
+    ]
