@@ -5,7 +5,10 @@ go event by event: each grants t = min(T, earliest pending event of the run) to 
 sent counts of every participant and waits for all acks. An event can only cause events at or
 after its own time, so this never lets a node pass a time at which a message could still
 arrive for it. Rounds at the same time repeat (superdense time) while a hop relays with zero
-delay.
+delay. Once the links are known, a participant sits out a round at t while one that can still
+send it something due at t (zero-delay upstream, not on a cycle with it) has work at t: it
+handles the instant's inputs before its own timers of the instant, exactly as in the pipeline,
+so both give the same outputs.
 
 Once the graph is known the coordinator runs the participants as a pipeline (conservative
 parallel simulation with lookahead). Each participant q may be granted any t up to the bound

@@ -54,14 +54,34 @@ def test_run_passes_options_to_the_rig(tmp_path: Path) -> None:
     fake, (console, buf) = FakeRun(), _console()
     argv = ["run", "single-red", "--warner", "baseline", "--driver", "partial",
             "--mode", "realtime", "--seed", "4", "--out", str(tmp_path),
-            "--shared-cpus"]  # fmt: skip
+            "--shared-cpus", "--shadow", "rlrws", "--shadow", "baseline"]  # fmt: skip
     assert cli.main(argv, run_fn=fake, console=console) == 0
     assert fake.calls == [
         {"scenario": "single-red", "warner": "baseline", "driver": "partial",
-         "mode": "realtime", "seed": 4, "out_dir": tmp_path, "dut_core": False}
+         "mode": "realtime", "seed": 4, "out_dir": tmp_path, "dut_core": False,
+         "shadows": ("rlrws", "baseline")}
     ]  # fmt: skip
     text = buf.getvalue()
     assert "peak_decel_mps2" in text and "1.1" in text and "accepted" in text
+
+
+def test_run_names_each_shadow_with_its_first_warning(tmp_path: Path) -> None:
+    quality = {"flip_flops": 0, "nuisance_s": 5.0, "missed": False}
+    shadow = {"first_warning_t_s": 14.0, "warning_quality": quality}
+
+    @dataclass
+    class ShadowRun(FakeRun):
+        def __call__(self, scenario: Any, **kwargs: Any) -> Result:
+            result = super().__call__(scenario, **kwargs)
+            result.metrics["shadows"] = {"baseline": shadow}
+            return result
+
+    console, buf = _console()
+    argv = ["run", "single-red", "--shadow", "baseline", "--out", str(tmp_path)]
+    assert cli.main(argv, run_fn=ShadowRun(), console=console) == 0
+    assert "shadow baseline: first warning 14.0 s, flip-flops 0, nuisance 5.0 s" in buf.getvalue()
+    with pytest.raises(SystemExit):  # argparse: a registered warner only
+        cli.main([*argv[:2], "--shadow", "nobody"], run_fn=FakeRun(), console=console)
 
 
 def test_run_defaults_come_from_the_scenario(

@@ -18,6 +18,8 @@ from hil.metrics import (
     dumps_json,
     evaluate_acceptance,
     read_metrics,
+    shadow_metrics,
+    shown_rows,
     write_json,
 )
 from hil.oracle import Oracle, OracleResult
@@ -286,3 +288,41 @@ def test_warning_quality_is_scored_on_the_oracles_need_and_checks_name_it() -> N
         Check(name="warned", metric="warning_quality.missed", op="==", limit=False),
     ]
     assert [c["passed"] for c in evaluate_acceptance(m, checks)["checks"]] == [True, False]
+
+
+def test_shown_rows_give_each_step_the_latest_warning_at_or_before_it() -> None:
+    rows = [
+        TrajectoryRow(round(k * 0.1, 1), k * 1.0, 10.0, 0.0, "R", 80.0, "red") for k in range(15)
+    ]
+    shown = shown_rows(rows, [_warning(0.5, 12.0, "yellow"), _warning(1.0, 0.0, "green")])
+    assert [(r.u, r.color) for r in shown] == [
+        *[(None, None)] * 5,
+        *[(12.0, "yellow")] * 5,
+        *[(0.0, "green")] * 5,
+    ]
+    kinematics = [(r.t_s, r.x_m, r.v_mps, r.a_mps2, r.signal) for r in rows]
+    assert [(r.t_s, r.x_m, r.v_mps, r.a_mps2, r.signal) for r in shown] == kinematics
+
+
+def test_a_shadow_is_scored_on_its_own_warnings_along_the_runs_trajectory() -> None:
+    from dataclasses import replace
+
+    from hil.world.reference import EGO_LEG
+
+    red = SignalGroupTruth(state=Phase.RED, min_end_s=60.0, max_end_s=60.0, likely_end_s=60.0)
+    driven = [replace(r, u=50.0, color="red") for r in _braking_rows()]  # the driving warner's
+    verdict = _judge(driven, {EGO_LEG.signal_group: red})
+    shadow = [_warning(3.0, 40.0, "red", stamp=2.5), _warning(0.0, -5.0, "green", stamp=0.0)]
+    m = shadow_metrics(driven, shadow, verdict)
+    assert set(m) == {
+        "warning_count", "warning_max", "warning_color_changes", "first_warning_t_s",
+        "first_spat_t_s", "first_warning_after_spat_s", "spat_age_ms_p50", "warning_quality",
+    }  # fmt: skip
+    assert (m["warning_count"], m["warning_max"], m["first_warning_t_s"]) == (2, 40.0, 3.0)
+    assert m["first_warning_after_spat_s"] == 3.0 and m["warning_color_changes"] == 1
+    q = m["warning_quality"]
+    assert q["accel_advice_when_stop_needed_s"] == pytest.approx(3.0, abs=0.15)  # to t = 3 s
+    assert q["false_green_s"] == pytest.approx(3.0, abs=0.15) and not q["missed"]
+    assert q["warn_after_spat_s"] == 3.0
+    own = compute_metrics(driven, [_warning(0.0, 50.0, "red")], verdict, INFO)
+    assert own["warning_quality"]["accel_advice_when_stop_needed_s"] == 0.0

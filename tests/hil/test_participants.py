@@ -12,7 +12,14 @@ from typing import Any
 import pytest
 from pydantic import BaseModel, ConfigDict
 
-from hil.participants import PARTICIPANTS, Mode, Participant, RunContext, build_settings
+from hil.participants import (
+    PARTICIPANTS,
+    Mode,
+    Participant,
+    RunContext,
+    build_settings,
+    shadow,
+)
 from hil.rig import RigError, plan_launch
 from hil.scenarios import load_scenario
 from obu_sim.settings import ObuSettings
@@ -94,7 +101,7 @@ def _shadow(ctx: RunContext) -> dict[str, Any]:
 
 def test_one_more_entry_is_one_more_process_in_every_list(tmp_path: Path) -> None:
     # listed first (launched first), yet downstream of obu-sim in lockstep: it reads its keys
-    shadow = Participant(
+    extra = Participant(
         "shadow",
         "shadow-warner",
         "shadow.main",
@@ -113,7 +120,7 @@ def test_one_more_entry_is_one_more_process_in_every_list(tmp_path: Path) -> Non
         lambda ctx: {"node": ctx.node("display"), "label": "x"},
         reads=(keys.WARNER_WARNING,),
     )
-    table = (shadow, *PARTICIPANTS, display)
+    table = (extra, *PARTICIPANTS, display)
     plan = plan_launch(table, _ctx(tmp_path), tmp_path / "config")
     assert plan.launch == ("shadow", "rlrws-warner", "recorder", "rsu-sim", "obu-sim", "display")
     assert plan.lockstep == ("rsu-sim", "obu-sim", "shadow", "rlrws-warner")
@@ -123,3 +130,27 @@ def test_one_more_entry_is_one_more_process_in_every_list(tmp_path: Path) -> Non
     written = tomllib.loads((tmp_path / "config" / "shadow.toml").read_text())
     assert written["label"] == "trivial" and written["node"]["name"] == "shadow"
     assert build_settings(table, _ctx(tmp_path)).keys() == set(plan.launch)
+
+
+def test_a_shadow_warner_hears_what_the_warner_hears_and_drives_nothing(tmp_path: Path) -> None:
+    table = (*PARTICIPANTS, shadow("baseline"))
+    plan = plan_launch(table, _ctx(tmp_path), tmp_path / "config")
+    assert plan.launch[-1] == "shadow-baseline" and plan.subject == "rlrws-warner"
+    assert plan.lockstep == ("rsu-sim", "obu-sim", "rlrws-warner", "shadow-baseline")
+    assert plan.commands["shadow-baseline"][:-2] == plan.commands["rlrws-warner"][:-2]
+    settings = plan.settings["shadow-baseline"]
+    assert isinstance(settings, WarnerAppSettings)
+    assert settings.node.name == "shadow-baseline" and settings.warner.algorithm == "baseline"
+    assert settings.warning_key == "shadow/baseline/warning" and not settings.cluster_frame
+    written = tomllib.loads((tmp_path / "config" / "shadow-baseline.toml").read_text())
+    assert written["warning_key"] == "shadow/baseline/warning"
+    assert written["cluster_frame"] is False
+    entry = shadow("baseline")
+    assert entry.reads == _by_name("rlrws-warner").reads
+    assert entry.writes == ("shadow/baseline/warning",)  # not the vehicle CAN
+    assert not entry.under_test
+
+
+def test_a_warning_key_is_checked_like_any_key() -> None:
+    with pytest.raises(ValueError, match="key chunk"):
+        WarnerAppSettings(node=NodeSettings(name="w"), warning_key="shadow/a b/warning")
