@@ -517,3 +517,33 @@ def test_a_zero_delay_input_is_handled_before_a_timer_of_the_same_instant(
         repr((0.0, [])).encode(),  # the first round: no one's links are known yet
         *(repr((s / 2, [5 * s])).encode() for s in range(1, 5)),
     ]
+
+
+def test_a_listener_behind_a_quiet_node_is_granted_up_to_its_next_send(run: Run) -> None:
+    """A warner is quiet until its next warning (the bound it gives is 1 ns short of it); a
+    shadow warner hears it and sends its own warning at the same instant. Once the warner has
+    finished that instant, the shadow is granted the last nanosecond and the rig gets both."""
+    warner, shadow = run.node("warner"), run.node("shadow")
+    frame = warner.publisher("x/can")
+    warning = warner.publisher("x/warning")
+    warner.subscribe(keys.TRUTH_SIGNAL, lambda _p, _m: None, sends=False)
+    warner.timer(1.0, lambda now_s: (frame.put(b"f"), warning.put(repr(now_s).encode())))
+    shadow_warning = shadow.publisher("x/shadow")
+    shadow.subscribe("x/can", lambda _p, _m: None, sends=False)
+    shadow.timer(1.0, lambda now_s: shadow_warning.put(repr(now_s).encode()))
+    got: list[tuple[str, float]] = []
+    for key in ("x/warning", "x/shadow"):
+        run.rig.subscribe(key, lambda _p, m: got.append((m.key, m.deliver_at_s)), sends=False)
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["warner", "shadow"], ack_timeout_s=3)
+    coordinator.wait_ready(10)
+    for k in range(21):
+        truth.put(str(k).encode(), created_s=k * 0.1)
+        coordinator.advance_to(round(k * 0.1, 9), sync=False)
+    coordinator.close()
+    assert coordinator.dependency_graph() == {
+        "warner": {"rig": 0.0},
+        "shadow": {"rig": 0.0, "warner": 0.0},
+    }
+    assert sorted(got) == [(key, float(s)) for key in ("x/shadow", "x/warning") for s in range(3)]
