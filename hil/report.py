@@ -36,6 +36,7 @@ from hil.metrics import (
     write_json,
 )
 from hil.oracle import OracleResult
+from hil.scenarios.driver_params import ResponseParams
 from hil.scenarios.model import Check
 from hil.suite import (
     BASELINE,
@@ -323,6 +324,53 @@ def _run_headers(columns: Sequence[tuple[str, str]]) -> list[str]:
     return ["scenario", "variant", "warner", "driver", "result", *(h for _, h in columns)]
 
 
+def _baseline_both_ways(outcomes: Sequence[RunOutcome]) -> list[str]:
+    """The report's table of the baseline's first warning in its own closed loop and as a
+    shadow of the proposed warner, per scenario that has both ([] if none has)."""
+    own = {o.spec.scenario: o.metrics for o in outcomes if o.spec.variant.name == BASELINE.name}
+    rows = []
+    for o in outcomes:
+        shadow = ((o.metrics or {}).get("shadows") or {}).get(BASELINE.warner)
+        mine = own.get(o.spec.scenario)
+        if o.spec.variant.name != PROPOSED.name or shadow is None or not mine:
+            continue
+        rows.append(
+            [
+                o.spec.scenario,
+                _fmt(mine.get("first_warning_t_s")),
+                _fmt(mine.get("peak_decel_mps2")),
+                _fmt(shadow.get("first_warning_t_s")),
+                _fmt(o.metrics.get("first_warning_t_s") if o.metrics else None),
+                _fmt(lookup_metric(shadow, "warning_quality.nuisance_s")[1]),
+            ]
+        )
+    if not rows:
+        return []
+    decel = ResponseParams.model_fields["baseline_decel_mps2"].default
+    return [
+        "## The baseline both ways",
+        "",
+        "In its own closed loop the baseline warns with a step and its assumed driver, once",
+        f"warned, brakes at a fixed {decel:g} m/s² (more if warned too late for that), so its",
+        "run's kinematics are that driver's, not the paper's. As a shadow it runs beside the",
+        "proposed warner on the same inputs, along the proposed warner's trajectory, and is",
+        "never shown (the paper's comparison: it activates after the ego has begun to slow).",
+        "",
+        *_md_table(
+            (
+                "scenario",
+                "own loop: first warning s",
+                "own loop: peak decel m/s²",
+                "as a shadow: first warning s",
+                "proposed: first warning s",
+                "as a shadow: nuisance s",
+            ),
+            rows,
+        ),
+        "",
+    ]
+
+
 def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     def line(cells: Sequence[str]) -> str:
         return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
@@ -378,6 +426,7 @@ def render_markdown(
             [_run_cells(o, [k for k, _ in QUALITY_COLUMNS]) for o in outcomes if o.metrics],
         ),
         "",
+        *_baseline_both_ways(outcomes),
     ]
     if failed_runs:
         lines += ["## Failures", ""]

@@ -47,7 +47,8 @@ class RunResultLike(Protocol):
 
 
 RunFn = Callable[..., RunResultLike]
-"""`run_fn(scenario, *, warner, driver, mode, seed, out_dir) -> RunResult` (hil.rig)."""
+"""`run_fn(scenario, *, warner, driver, mode, seed, out_dir, shadows) -> RunResult`
+(hil.rig)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +57,8 @@ class Variant:
 
     `driver` None keeps the scenario's own driver. `gating` variants must pass their
     acceptance checks for the suite to pass; comparison variants only have to complete.
+    `shadows`: registered warners run beside it as shadows (`hil.participants.shadow`), so
+    the report shows their warnings along this variant's trajectory too.
     """
 
     name: str
@@ -65,9 +68,14 @@ class Variant:
     kinematics: bool
     warning: bool
     gating: bool
+    shadows: tuple[str, ...] = ()
 
 
-PROPOSED = Variant("proposed", "rlrws", None, "tab:blue", True, True, gating=True)
+PROPOSED = Variant(
+    "proposed", "rlrws", None, "tab:blue", True, True, gating=True, shadows=("baseline",)
+)
+"""The proposed warner, with the baseline as a shadow (the paper's comparison: the
+baseline's warning along the proposed system's trajectory)."""
 BASELINE = Variant("baseline", "baseline", None, "tab:orange", False, True, gating=False)
 SUMO_DEFAULT = Variant(
     "sumo-default", NO_WARNER, SUMO_DEFAULT_DRIVER, "tab:purple", True, False, gating=False
@@ -166,6 +174,7 @@ def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOut
             mode=spec.mode,
             seed=spec.seed,
             out_dir=spec.out_dir,
+            shadows=spec.variant.shadows,
         )
     except Exception as exc:  # noqa: BLE001 - any rig failure is this run's failure
         return RunOutcome(spec, False, f"{type(exc).__name__}: {exc}", None)

@@ -22,6 +22,7 @@ from hil.metrics import (
     WarningRecord,
     compute_metrics,
     evaluate_acceptance,
+    shadow_metrics,
     write_json,
 )
 from hil.oracle import OracleResult, Violation
@@ -112,6 +113,21 @@ def _shown(row: TrajectoryRow, warnings: list[WarningRecord]) -> TrajectoryRow:
     return replace(row, u=latest[-1].value, color=latest[-1].color)
 
 
+def _warnings(scenario: str, warner: str, delay_s: float = 0.0) -> list[WarningRecord]:
+    """A warner's decisions in the fake runs; a shadow baseline warns `delay_s` later than
+    in its own loop."""
+    if warner == "none":
+        return []
+    if warner == "baseline":
+        t_warn = (6.0 if scenario.startswith("platoon") else 2.0) + delay_s
+        return [
+            WarningRecord(float(t), 100.0 if t >= t_warn else 0.0,
+                          "red" if t >= t_warn else "green", "ok", t - 0.05, 1.0)
+            for t in range(2, 10)
+        ]  # fmt: skip
+    return [WarningRecord(float(t), 10.0 * t, "yellow", "ok", t - 0.05, 20.0) for t in range(2, 10)]
+
+
 class FakeRig:
     """Stands in for hil.rig.run_scenario with known outcomes per scenario and warner."""
 
@@ -119,38 +135,32 @@ class FakeRig:
         self.proposed_decel = proposed_decel
         self.fail = fail
         self.calls: list[tuple[str, str, str | None, str, int | None]] = []
+        self.shadows: dict[tuple[str, str, str | None], tuple[str, ...]] = {}
 
     def __call__(
         self, scenario: Scenario, *, warner: str, driver: str | None, mode: str,
-        seed: int | None, out_dir: Path,
+        seed: int | None, out_dir: Path, shadows: tuple[str, ...],
     ) -> Result:  # fmt: skip
         self.calls.append((scenario.name, warner, driver, mode, seed))
+        self.shadows[(scenario.name, warner, driver)] = shadows
         if (scenario.name, warner) == self.fail:
             raise RuntimeError("rlrws-warner exited with code 1: boom")
         decel = {"rlrws": self.proposed_decel, "baseline": 3.0, "none": 4.5}[warner]
         run_red = driver == "red-runner"
         rows = _rows(decel, lead=scenario.name.startswith("platoon"), run_red=run_red)
-        first_spat = 2.0
-        if warner == "none":
-            warnings: list[WarningRecord] = []
-        elif warner == "baseline":
-            t_warn = 6.0 if scenario.name.startswith("platoon") else first_spat
-            warnings = [
-                WarningRecord(float(t), 100.0 if t >= t_warn else 0.0,
-                              "red" if t >= t_warn else "green", "ok", t - 0.05, 1.0)
-                for t in range(2, 10)
-            ]  # fmt: skip
-        else:
-            warnings = [
-                WarningRecord(float(t), 10.0 * t, "yellow", "ok", t - 0.05, 20.0)
-                for t in range(2, 10)
-            ]
+        warnings = _warnings(scenario.name, warner)
         rows = [_shown(r, warnings) for r in rows]
         driver_name = driver or (
             "ignore-until" if scenario.name == "single-ignore" else "compliant"
         )
         info = RunInfo(scenario.name, warner, driver_name, "lockstep", seed)  # type: ignore[arg-type]
-        metrics = compute_metrics(rows, warnings, _verdict(rows, run_red), info)
+        verdict = _verdict(rows, run_red)
+        metrics = compute_metrics(rows, warnings, verdict, info)
+        if shadows:
+            metrics["shadows"] = {
+                name: shadow_metrics(rows, _warnings(scenario.name, name, delay_s=1.0), verdict)
+                for name in shadows
+            }
         metrics["acceptance"] = evaluate_acceptance(metrics, [] if run_red else CHECKS)
         write_trajectory(out_dir / "trajectory.csv", rows)
         write_json(out_dir / "metrics.json", metrics)
@@ -208,6 +218,18 @@ def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
         assert (out / name / "figure.png").stat().st_size > 10_000
     report = (out / "report.md").read_text()
     assert "**PASS**" in report and "![single-red](single-red/figure.png)" in report
+    # the proposed warner's runs carry the baseline as a shadow, no other run has one
+    assert rig.shadows[("single-red", "rlrws", None)] == ("baseline",)
+    assert rig.shadows[("single-red", "baseline", None)] == ()
+    both_ways = report[report.index("## The baseline both ways") :].split("\n\n")
+    assert "brakes at a fixed 3 m/s²" in both_ways[1].replace("\n", " ")
+    table = both_ways[2].splitlines()
+    assert len(table) == 2 + len(NAMES)
+    # own loop 6 s, as a shadow 7 s (it warns a second later there), proposed 2 s
+    assert (
+        "| platoon-green-to-red | 6.00 | 3.00 | 7.00 | 2.00 |"
+        in table[2 + NAMES.index("platoon-green-to-red")]
+    )
     summary = json.loads((out / "suite.json").read_text())
     assert summary["passed"] is True and len(summary["runs"]) == 13
     assert "suite PASS" in text and "reproduction targets" in text
@@ -290,6 +312,25 @@ def test_targets_survive_metrics_without_the_keys(tmp_path: Path) -> None:
     targets = {t.name: t for t in evaluate_targets([outcome])}
     assert not targets["single-red: peak decel"].passed
     assert not targets["single-red: compliant driver safe"].passed
+
+
+def test_finish_run_writes_each_shadows_decisions_and_metrics(tmp_path: Path) -> None:
+    from hil.report import finish_run
+
+    rows = _rows(1.2, lead=False, run_red=False)
+    warnings = [WarningRecord(float(t), 20.0, "yellow", "ok", t - 0.1, 5.0) for t in range(9)]
+    shadow = [WarningRecord(float(t), 100.0, "red", "ok", t - 0.1, 1.0) for t in range(3, 9)]
+    info = RunInfo("single-red", "rlrws", "compliant", "lockstep", 1)
+    verdict = _verdict(rows, False)
+    metrics = finish_run(tmp_path, rows, warnings, verdict, info, CHECKS, shadows={"b": shadow})
+    assert metrics["shadows"]["b"] == shadow_metrics(rows, shadow, verdict)
+    assert metrics["shadows"]["b"]["first_warning_t_s"] == 3.0
+    assert metrics["first_warning_t_s"] == 0.0  # the run's own warner's
+    lines = (tmp_path / "shadow" / "b" / "warnings.csv").read_text().splitlines()
+    assert lines[0] == "t_s,u,color,status,need" and len(lines) == 7
+    assert lines[1].startswith("3.000,100.000,red,ok,")
+    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    assert on_disk["shadows"]["b"]["warning_count"] == 6
 
 
 def test_finish_run_writes_deterministic_metrics_timing_and_figure(tmp_path: Path) -> None:
