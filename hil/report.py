@@ -31,9 +31,12 @@ from hil.metrics import (
     dumps_json,
     evaluate_acceptance,
     lookup_metric,
+    shadow_metrics,
+    shown_rows,
     write_json,
 )
 from hil.oracle import OracleResult
+from hil.scenarios.driver_params import ResponseParams
 from hil.scenarios.model import Check
 from hil.suite import (
     BASELINE,
@@ -49,6 +52,11 @@ from hil.trajectory import TrajectoryFormatError, TrajectoryRow, read_trajectory
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
 
+SHADOW_DIR = "shadow"
+"""The run folder's sub-folder of the shadow warners, one folder each."""
+SHADOW_COLORS = ("tab:orange", "tab:green", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
 def finish_run(
     out_dir: Path,
     rows: Sequence[TrajectoryRow],
@@ -58,12 +66,21 @@ def finish_run(
     checks: Sequence[Check],
     settings: MetricsSettings | None = None,
     placement: Mapping[str, Any] | None = None,
+    shadows: Mapping[str, Sequence[WarningRecord]] | None = None,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
     warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
     `placement`, `DutCore.summary`, if given) and the run's own four-panel figure.png.
+    Each shadow warner gets `shadow/<name>/warnings.csv`, its metrics along this trajectory
+    under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
     Returns the metrics."""
+    shadows = shadows or {}
     metrics = compute_metrics(rows, warnings, verdict, info, settings)
+    if shadows:
+        metrics["shadows"] = {
+            name: shadow_metrics(rows, records, verdict, settings)
+            for name, records in shadows.items()
+        }
     metrics["acceptance"] = evaluate_acceptance(metrics, checks)
     write_json(out_dir / "metrics.json", metrics)
     timing = compute_timing(warnings, settings)
@@ -73,6 +90,10 @@ def finish_run(
     write_decisions(out_dir / "warnings.csv", warnings, verdict.needs)
     label = f"{info.warner}, {info.driver}"
     series = [FigureSeries(label, rows, PROPOSED.color, show_lead=True)]
+    for (name, records), color in zip(shadows.items(), SHADOW_COLORS, strict=False):
+        write_decisions(out_dir / SHADOW_DIR / name / "warnings.csv", records, verdict.needs)
+        shown = shown_rows(rows, sorted(records, key=lambda w: w.t_s))
+        series.append(FigureSeries(f"shadow {name}", shown, color, kinematics=False))
     plot_four_panel(series, out_dir / "figure.png", f"{info.scenario} ({label}, {info.mode})")
     return metrics
 
@@ -304,6 +325,53 @@ def _run_headers(columns: Sequence[tuple[str, str]]) -> list[str]:
     return ["scenario", "variant", "warner", "driver", "result", *(h for _, h in columns)]
 
 
+def _baseline_both_ways(outcomes: Sequence[RunOutcome]) -> list[str]:
+    """The report's table of the baseline's first warning in its own closed loop and as a
+    shadow of the proposed warner, per scenario that has both ([] if none has)."""
+    own = {o.spec.scenario: o.metrics for o in outcomes if o.spec.variant.name == BASELINE.name}
+    rows = []
+    for o in outcomes:
+        shadow = ((o.metrics or {}).get("shadows") or {}).get(BASELINE.warner)
+        mine = own.get(o.spec.scenario)
+        if o.spec.variant.name != PROPOSED.name or shadow is None or not mine:
+            continue
+        rows.append(
+            [
+                o.spec.scenario,
+                _fmt(mine.get("first_warning_t_s")),
+                _fmt(mine.get("peak_decel_mps2")),
+                _fmt(shadow.get("first_warning_t_s")),
+                _fmt(o.metrics.get("first_warning_t_s") if o.metrics else None),
+                _fmt(lookup_metric(shadow, "warning_quality.nuisance_s")[1]),
+            ]
+        )
+    if not rows:
+        return []
+    decel = ResponseParams.model_fields["baseline_decel_mps2"].default
+    return [
+        "## The baseline both ways",
+        "",
+        "In its own closed loop the baseline warns with a step and its assumed driver, once",
+        f"warned, brakes at a fixed {decel:g} m/s² (more if warned too late for that), so its",
+        "run's kinematics are that driver's, not the paper's. As a shadow it runs beside the",
+        "proposed warner on the same inputs, along the proposed warner's trajectory, and is",
+        "never shown (the paper's comparison: it activates after the ego has begun to slow).",
+        "",
+        *_md_table(
+            (
+                "scenario",
+                "own loop: first warning s",
+                "own loop: peak decel m/s²",
+                "as a shadow: first warning s",
+                "proposed: first warning s",
+                "as a shadow: nuisance s",
+            ),
+            rows,
+        ),
+        "",
+    ]
+
+
 def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     def line(cells: Sequence[str]) -> str:
         return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
@@ -382,6 +450,7 @@ def render_markdown(
             [_run_cells(o, [k for k, _ in QUALITY_COLUMNS]) for o in outcomes if o.metrics],
         ),
         "",
+        *_baseline_both_ways(outcomes),
     ]
     if failed_runs:
         lines += ["## Failures", ""]

@@ -47,8 +47,8 @@ class RunResultLike(Protocol):
 
 
 RunFn = Callable[..., RunResultLike]
-"""`run_fn(scenario, *, warner, driver, mode, seed, out_dir[, warner_settings]) -> RunResult`
-(hil.rig); `warner_settings` only for a variant that overrides the warner's settings."""
+"""`run_fn(scenario, *, warner, driver, mode, seed, out_dir, shadows, warner_settings) ->
+RunResult` (hil.rig)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +57,8 @@ class Variant:
 
     `driver` None keeps the scenario's own driver. `gating` variants must pass their
     acceptance checks for the suite to pass; comparison variants only have to complete.
+    `shadows`: registered warners run beside it as shadows (`hil.participants.shadow`), so
+    the report shows their warnings along this variant's trajectory too.
     """
 
     name: str
@@ -66,6 +68,7 @@ class Variant:
     kinematics: bool
     warning: bool
     gating: bool
+    shadows: tuple[str, ...] = ()
     warner_settings: Mapping[str, Any] = field(default_factory=dict)
     """Overrides of the warner's settings on top of the scenario's (`warner_settings`)."""
 
@@ -79,7 +82,9 @@ tuning process"): this is the formulation as first built here (v_ref braking 1.0
 weight w2 = 0.005) and without the lead-speed cap, which the paper does not have. The
 project's tuning (`rlrws.mpc.settings`): 0.6 m/s^2, 0.5, the cap on."""
 
-PROPOSED = Variant("proposed", "rlrws", None, "tab:blue", True, True, gating=True)
+PROPOSED = Variant(
+    "proposed", "rlrws", None, "tab:blue", True, True, gating=True, shadows=("baseline",)
+)
 PROPOSED_PAPER = Variant(
     "proposed-paper",
     "rlrws",
@@ -185,9 +190,6 @@ def plan_suite(
 
 def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOutcome:
     """Run one spec; an exception in the rig becomes a failed outcome with its reason."""
-    overrides = (
-        {"warner_settings": spec.variant.warner_settings} if spec.variant.warner_settings else {}
-    )
     try:
         result = run_fn(
             scenario,
@@ -196,7 +198,8 @@ def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOut
             mode=spec.mode,
             seed=spec.seed,
             out_dir=spec.out_dir,
-            **overrides,
+            shadows=spec.variant.shadows,
+            warner_settings=spec.variant.warner_settings,
         )
     except Exception as exc:  # noqa: BLE001 - any rig failure is this run's failure
         return RunOutcome(spec, False, f"{type(exc).__name__}: {exc}", None)
