@@ -97,7 +97,8 @@ WARNER = "rlrws-warner"
 
 
 def _warner(ctx: RunContext) -> dict[str, Any]:
-    return {"node": ctx.node(WARNER), "warner": {"algorithm": ctx.scenario.warner}}
+    sc = ctx.scenario
+    return {"node": ctx.node(WARNER), "warner": {**sc.warner_settings, "algorithm": sc.warner}}
 
 
 def _recorder(ctx: RunContext) -> dict[str, Any]:

@@ -18,6 +18,7 @@ from hil.participants import (
     Participant,
     RunContext,
     build_settings,
+    settings_toml,
     shadow,
 )
 from hil.rig import RigError, plan_launch
@@ -154,3 +155,13 @@ def test_a_shadow_warner_hears_what_the_warner_hears_and_drives_nothing(tmp_path
 def test_a_warning_key_is_checked_like_any_key() -> None:
     with pytest.raises(ValueError, match="key chunk"):
         WarnerAppSettings(node=NodeSettings(name="w"), warning_key="shadow/a b/warning")
+
+
+def test_the_scenarios_warner_settings_reach_the_warners_config(tmp_path: Path) -> None:
+    ctx = _ctx(tmp_path)
+    sc = ctx.scenario.with_warner_settings({"mpc": {"ref_decel_mps2": 1.0}})
+    ctx = RunContext(sc, "lockstep", "run-1", 7999, 0.0, tmp_path)
+    warner = build_settings((_by_name("rlrws-warner"),), ctx)["rlrws-warner"]
+    assert isinstance(warner, WarnerAppSettings)
+    assert warner.warner.mpc.ref_decel_mps2 == 1.0 and warner.warner.algorithm == "rlrws"
+    assert settings_toml(warner)["warner"] == {"mpc": {"ref_decel_mps2": 1.0}, "algorithm": "rlrws"}
