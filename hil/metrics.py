@@ -23,6 +23,7 @@ Computed here from the trajectory and the warnings:
 - warning_color_changes: changes of the shown colour between consecutive decisions.
 - first_warning_t_s: the first decision with a yellow-or-red value (u >= yellow_from).
 - first_spat_t_s: the first decision that used a SPaT (the warner had signal timing).
+- first_yellow_t_s: the first step whose ego signal (as SUMO ran it) was yellow.
 - first_warning_after_spat_s: first_warning_t_s - first_spat_t_s ("warns as soon as SPaT").
 - first_warning_lead_s: from the first yellow-or-red warning to the ego's stop-bar event, the
   earlier of its crossing of the bar and its stop before it (the oracle's times); positive
@@ -188,6 +189,7 @@ def compute_metrics(
         "min_time_headway_s": _round(verdict.min_time_headway_s),
         "min_ttc_s": _round(_min_ttc_s(rows, settings)),
         "has_lead": any(r.has_lead for r in rows),
+        "first_yellow_t_s": _round(next((r.t_s for r in rows if r.signal == "Y"), None)),
         **summary,
         "first_warning_lead_s": _round(_diff(bar_event_t, first_warning_t)),
         "warning_quality": _quality(rows, warnings, verdict, settings, summary),

@@ -237,6 +237,17 @@ def _warning_time_targets(runs: _Runs, cfg: ReproductionSettings) -> list[Target
         after = base.get("first_warning_after_spat_s")
         ok = after is not None and after <= cfg.spat_warning_tolerance_s
         out.append(TargetResult(name, ok, f"{_fmt(after)} s", limit))
+    sg = cfg.single_green_to_red
+    name = f"{sg}: the proposed warning begins before the yellow"
+    limit = "proposed first warning before the ego's light turns yellow (the paper, 5.3.2: it begins decelerating even before the yellow appears)"
+    prop = runs.get(sg, cfg.proposed)
+    if not prop:
+        out.append(_missing(name, limit, runs, (sg, cfg.proposed)))
+    else:
+        t_warn, t_yellow = prop.get("first_warning_t_s"), prop.get("first_yellow_t_s")
+        ok = t_warn is not None and t_yellow is not None and t_warn < t_yellow
+        value = f"warning {_fmt(t_warn)} s, yellow {_fmt(t_yellow)} s"
+        out.append(TargetResult(name, ok, value, limit))
     pg = cfg.platoon_green_to_red
     name = f"{pg}: proposed warns earlier than the baseline"
     limit = "proposed first warning before the baseline's (or the baseline never warns)"

@@ -89,7 +89,8 @@ class Result:
 
 
 def _rows(decel: float, lead: bool, run_red: bool) -> list[TrajectoryRow]:
-    """20 m/s from -250 m; brakes at `decel` to a stop (or keeps going when run_red)."""
+    """20 m/s from -250 m; brakes at `decel` to a stop (or keeps going when run_red); the
+    light is green to 3 s, yellow to 5 s, then red."""
     rows, x, v = [], -250.0, 20.0
     brake_x = -250.0 if run_red else -(20.0**2) / (2 * decel) - 2.0
     for k in range(300):
@@ -100,7 +101,14 @@ def _rows(decel: float, lead: bool, run_red: bool) -> list[TrajectoryRow]:
         lead_x = x + 40.0 if lead else None
         rows.append(
             TrajectoryRow(
-                k / 10, x, v, a, "R", u=None, lead_x_m=lead_x, lead_v_mps=v if lead else None
+                k / 10,
+                x,
+                v,
+                a,
+                "G" if k < 30 else "Y" if k < 50 else "R",
+                u=None,
+                lead_x_m=lead_x,
+                lead_v_mps=v if lead else None,
             )
         )
     return rows
