@@ -52,7 +52,7 @@ from hil.oracle import OracleResult
 from hil.quality import Decision, NeedStep, QualitySettings, warning_quality
 from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
-from rlrws.app.output import NO_COLOR
+from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands, MpcParams
 from rlrws.common.types import WarningStatus
 from rlrws.messages.warning import WarningMessage

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 from pydantic import BaseModel, ConfigDict, Field
 
 from hil.need import Need, NeedSettings, stop_margin_s
+from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands
 from rlrws.common.types import WarningStatus
 
-NO_ADVICE_COLOR = "none"
 COLOR_LEVEL = {"green": 0, "yellow": 1, "red": 2}
 
 
@@ -60,7 +60,7 @@ class Decision:
 
 def _advice(step: NeedStep) -> float | None:
     """The value shown at the step, None when nothing with advice was shown."""
-    return None if step.shown_color in (None, NO_ADVICE_COLOR) else step.shown_value
+    return None if step.shown_color in (None, NO_COLOR) else step.shown_value
 
 
 def flip_flops(colors: Sequence[str]) -> int:
@@ -86,7 +86,7 @@ def warning_quality(
         first = warned_in_stop[0]
         lead_time_s = stop_margin_s(first.x_m, first.v_mps, s.need)
     moving_stop = [st for st in steps if st.need.stop_needed and st.v_mps > s.moving_mps]
-    advised_decisions = [d for d in decisions if d.color != NO_ADVICE_COLOR]
+    advised_decisions = [d for d in decisions if d.color != NO_COLOR]
     degraded = sum(1 for d in decisions if d.status == WarningStatus.DEGRADED)
     return {
         "stop_needed": bool(stop_steps),

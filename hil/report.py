@@ -239,7 +239,7 @@ def _warning_time_targets(runs: _Runs, cfg: ReproductionSettings) -> list[Target
         out.append(TargetResult(name, ok, f"{_fmt(after)} s", limit))
     sg = cfg.single_green_to_red
     name = f"{sg}: the proposed warning begins before the yellow"
-    limit = "proposed first warning before the ego's light turns yellow (the paper, 5.3.2: it begins decelerating even before the yellow appears)"
+    limit = "proposed first warning before the ego's light turns yellow (the paper, 5.3.2)"
     prop = runs.get(sg, cfg.proposed)
     if not prop:
         out.append(_missing(name, limit, runs, (sg, cfg.proposed)))

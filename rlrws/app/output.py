@@ -8,11 +8,9 @@ with no colour, so nothing downstream can mistake it for a green.
 
 from __future__ import annotations
 
+from rlrws.common.display import NO_COLOR
 from rlrws.common.types import WarningOutput, WarningStatus
 from rlrws.messages.can_frames import ClusterWarning
-
-NO_COLOR = "none"
-"""The colour of a warning that gives no advice (the DBC's `none`)."""
 
 DBC_COLORS = frozenset({"green", "yellow", "red", NO_COLOR})
 

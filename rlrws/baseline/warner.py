@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass
 
 from rlrws.baseline.rule import WARNING_VALUE, BaselineDecision, baseline_decision
+from rlrws.common.display import NO_CUE
 from rlrws.common.types import Phase, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.gate import GatedWarner, Situation
 from rlrws.core.protocol import WarnerPlugin
@@ -39,7 +40,8 @@ class BaselineWarner(GatedWarner):
         t0 = time.perf_counter()
         decision = baseline_decision(now_s, situation.ego, situation.timing, self.settings.baseline)
         solve_ms = 1e3 * (time.perf_counter() - t0)
-        if decision.t_rem_s is None:
+        unknown = decision.t_rem_s is None  # no advice possible: nothing is shown
+        if unknown:
             status, reason = WarningStatus.NO_SPAT, "remaining green/yellow time unknown"
         self._diagnostics = BaselineDiagnostics(reason, decision)
         return self._output(
@@ -50,6 +52,7 @@ class BaselineWarner(GatedWarner):
             SOLVER,
             "warn" if decision.warn else "no_warn",
             solve_ms,
+            cue=NO_CUE if unknown else None,
         )
 
     def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:

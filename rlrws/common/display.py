@@ -18,6 +18,9 @@ from rlrws.common.params import PAPER_MPC, ColorBands
 GREEN = "green"
 YELLOW = "yellow"
 RED = "red"
+NO_COLOR = "none"
+"""The display of a warning that gives no advice (no SPaT, past the bar, stale or invalid
+inputs): no circle at all, so nobody can take it for a green."""
 
 MIN_DIAMETER_FRACTION = 0.2
 """The circle at the lowest value (u_min) still has to be visible."""
@@ -56,6 +59,10 @@ def warning_diameter(
 def warning_cue(value: float, bands: ColorBands | None = None) -> DisplayCue:
     """The one mapping every display uses."""
     return DisplayCue(color=warning_color(value, bands), diameter=warning_diameter(value))
+
+
+NO_CUE = DisplayCue(color=NO_COLOR, diameter=0.0)
+"""What a display shows for a warning without advice: nothing."""
 
 
 def _check_finite(value: float) -> None:

@@ -4,6 +4,8 @@ The checks are the domain's safety rules, so they are written once and every war
 builds on `GatedWarner` keeps them: a warning that does not apply is flagged by its status
 and carries no advice. `warn` gives, checked in this order:
 
+Flagged outputs carry no colour (`rlrws.common.display.NO_CUE`): a display shows nothing.
+
 - INVALID_INPUT: no ego state yet, a non-finite time or state, or a negative speed;
 - PASSED: the ego (moved to now at its speed) is at or past the stop bar;
 - NO_SPAT: no timing, or the current phase or its end time is unknown. The value is 0
@@ -20,7 +22,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from rlrws.common.display import warning_cue
+from rlrws.common.display import NO_CUE, DisplayCue, warning_cue
 from rlrws.common.types import (
     X_TL_M,
     Phase,
@@ -144,9 +146,9 @@ class GatedWarner(ABC):
     # --- outputs --------------------------------------------------------------------------
 
     def _flagged(self, now_s: float, status: WarningStatus, reason: str) -> WarningOutput:
-        """No advice: value 0 with its display cue, the status tells why."""
+        """No advice: value 0 and no circle at all (never a green), the status tells why."""
         self._flag(reason)
-        return self._output(now_s, 0.0, 0.0, status, "none", "not_run", 0.0)
+        return self._output(now_s, 0.0, 0.0, status, "none", "not_run", 0.0, cue=NO_CUE)
 
     def _output(
         self,
@@ -158,8 +160,10 @@ class GatedWarner(ABC):
         solver_status: str,
         solve_ms: float,
         plan: tuple[tuple[float, ...], ...] = ((), (), (), ()),
+        cue: DisplayCue | None = None,
     ) -> WarningOutput:
-        cue = warning_cue(value, self.settings.colors)
+        """A decision's output; `cue` replaces the display cue of the value (NO_CUE)."""
+        cue = cue or warning_cue(value, self.settings.colors)
         return WarningOutput(
             t_s=now_s,
             value=value,

@@ -118,13 +118,15 @@ def test_single_red_is_red_until_55_s() -> None:
 
 def test_single_green_to_red_turns_red_before_the_ego_arrives() -> None:
     sc = load_scenario("single-green-to-red")
-    assert _at(sc.signal, 0.1) == (Phase.GREEN, 18.0)
-    assert _at(sc.signal, 18.1) == (Phase.YELLOW, 23.0)
-    assert _at(sc.signal, 23.1) == (Phase.RED, 82.0)
+    assert _at(sc.signal, 0.1) == (Phase.GREEN, 24.0)
+    assert _at(sc.signal, 24.1) == (Phase.YELLOW, 29.0)
+    assert _at(sc.signal, 29.1) == (Phase.RED, 88.0)
     t_spat_s = (sc.ego.distance_to_stop_bar_m - sc.v2x_range_m) / FREE_FLOW_MPS
     # Baseline condition at SPaT reception: trip time exceeds the green + yellow left.
-    assert sc.v2x_range_m / FREE_FLOW_MPS > 23.0 - t_spat_s
-    assert t_spat_s < 18.0  # SPaT arrives while still green: rlrws can brake before yellow
+    assert sc.v2x_range_m / FREE_FLOW_MPS > 29.0 - t_spat_s
+    # at free flow the ego would arrive in the red, 3.5 s after its onset
+    assert sc.ego.distance_to_stop_bar_m / FREE_FLOW_MPS == pytest.approx(29.0 + 3.5, abs=0.05)
+    assert t_spat_s < 24.0  # SPaT arrives while still green: rlrws can brake before yellow
 
 
 def test_platoon_green_to_red_lead_clears_on_yellow_ego_alone_would_too() -> None:

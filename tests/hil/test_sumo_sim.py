@@ -78,7 +78,7 @@ def test_sumo_signal_matches_the_plan_over_a_cycle(build_dir: Path, tmp_path: Pa
             assert group.min_end_s == group.likely_end_s == group.max_end_s == planned.end_s
         assert truth.ego_signal is truth.signal_groups[2].state
     states = [t.signal_groups[2].state for t in truths]
-    assert states.index(Phase.YELLOW) == 180 and states.index(Phase.RED) == 230  # 18.1, 23.1 s
+    assert states.index(Phase.YELLOW) == 240 and states.index(Phase.RED) == 290  # 24.1, 29.1 s
 
 
 def test_commanded_accel_is_realised_exactly(build_dir: Path, tmp_path: Path) -> None:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from rlrws.app.output import NO_COLOR, cluster_frame, no_advice
+from rlrws.app.output import cluster_frame, no_advice
 from rlrws.bus.dbc import decode, encode
+from rlrws.common.display import NO_COLOR
 from rlrws.common.types import WarningStatus
 
 

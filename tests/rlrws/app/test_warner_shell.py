@@ -9,9 +9,9 @@ import can
 import pytest
 
 from rlrws.app.freshness import StalenessSettings
-from rlrws.app.output import NO_COLOR
 from rlrws.app.shell import WarnerShell
 from rlrws.bus import dbc
+from rlrws.common.display import NO_COLOR
 from rlrws.common.types import Phase, SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.registry import warner_plugin
 from rlrws.core.settings import WarnerSettings

@@ -5,6 +5,7 @@ import math
 
 import pytest
 
+from rlrws.common.display import NO_COLOR
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningStatus
 from rlrws.core.gate import GatedWarner
 from rlrws.core.registry import warner_names, warner_plugin
@@ -46,6 +47,7 @@ def test_every_warner_flags_what_it_cannot_decide(
     out = core.warn(0.0)
     assert out.status is status
     assert (out.value, out.advised_accel_mps2, out.solver) == (0.0, 0.0, "none")
+    assert (out.color, out.diameter) == (NO_COLOR, 0.0)  # never a green circle
     assert out.algorithm == name
     assert core.diagnostics.reason
 

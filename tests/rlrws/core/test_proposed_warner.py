@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rlrws.bench import STOP_X_M, stopping_state
-from rlrws.common.display import RED, warning_cue
+from rlrws.common.display import NO_COLOR, RED, warning_cue
 from rlrws.common.types import (
     Phase,
     PhaseEvent,
@@ -118,7 +118,7 @@ def test_odd_ego_states_are_flagged(ego: VehicleState, status: WarningStatus) ->
     warner.predict(0.0)
     out = warner.warn(0.0)
     assert out.status is status
-    assert out.value == 0.0 and out.color == "green"
+    assert out.value == 0.0 and (out.color, out.diameter) == (NO_COLOR, 0.0)  # no circle
 
 
 def test_no_ego_yet_and_nan_time_are_flagged() -> None:
@@ -142,7 +142,7 @@ def test_no_spat_yet_is_flagged_not_a_silent_green() -> None:
     warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
     out = warner.warn(0.0)
     assert out.status is WarningStatus.NO_SPAT
-    assert out.value == 0.0 and out.color == "green"
+    assert out.value == 0.0 and (out.color, out.diameter) == (NO_COLOR, 0.0)
 
 
 @pytest.mark.parametrize(
