@@ -108,7 +108,11 @@ def can_message_from_payload(payload: bytes, meta: Envelope, channel: str = "") 
 
 
 class ZenohCanBus(can.BusABC):
-    """python-can bus whose channel is the key `rlrws/<run_id>/can/<channel>`."""
+    """python-can bus whose channel is the key `rlrws/<run_id>/can/<channel>`.
+
+    The constructor returns once the bus is matched with every plugin bus already open on the
+    channel (see `_handshake`), so a frame sent right after opening reaches all of them.
+    """
 
     def __init__(
         self,
@@ -124,15 +128,17 @@ class ZenohCanBus(can.BusABC):
     ) -> None:
         if channel is None:
             raise can.CanInitializationError("the zenoh interface needs a channel, e.g. vehicle")
-        self.channel = str(channel)
+        self.channel = channel  # as given: received messages carry it, as on python-can's buses
         self.name = keys.check_name(name or f"can-{os.getpid()}-{next(_names)}")
         self._receive_own = receive_own_messages
         self._epoch_unix_s = float(epoch_unix_s)
+        self._can_protocol = can.CanProtocol.CAN_FD  # classic and FD frames alike
         try:
             settings = BusSettings(
                 run_id=str(run_id), endpoints=[str(endpoint)], connect_timeout_s=connect_timeout_s
             )
-            self._key = keys.full_key(settings.prefix, keys.can(self.channel))
+            self._key = keys.full_key(settings.prefix, keys.can(str(channel)))
+            self._ready_key = keys.full_key(settings.prefix, keys.can_ready(str(channel)))
             self._session = open_session(settings)
         except (ValueError, ConnectionError) as err:
             raise can.CanInitializationError(f"zenoh CAN bus {channel!r}: {err}") from err
@@ -140,28 +146,72 @@ class ZenohCanBus(can.BusABC):
         self._rx: queue.Queue[can.Message] = queue.Queue()
         self._seq = itertools.count()
         self.malformed = 0
-        self._publisher = self._session.declare_publisher(
-            self._key, congestion_control=zenoh.CongestionControl.BLOCK, express=True
+        # Remote only: a bus never hears itself through Zenoh; send() queues its own echo.
+        self._subscriber = self._session.declare_subscriber(
+            self._key, self._on_sample, allowed_origin=zenoh.Locality.REMOTE
         )
-        self._subscriber = self._session.declare_subscriber(self._key, self._on_sample)
+        self._publisher = self._session.declare_publisher(
+            self._key,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            express=True,
+            allowed_destination=zenoh.Locality.REMOTE,
+        )
+        self._queryable = self._session.declare_queryable(
+            self._ready_key, self._on_ready_query, allowed_origin=zenoh.Locality.REMOTE
+        )
+        try:
+            self._handshake(settings.connect_timeout_s)
+        except can.CanInitializationError:
+            self._session.close()
+            raise
         super().__init__(channel=channel, can_filters=can_filters, **kwargs)
+
+    def _handshake(self, timeout_s: float) -> None:
+        """Query every plugin bus open on the channel and wait for all their answers.
+
+        Zenoh delivers a session's messages in order over each link, and the hub routes them in
+        that order. So when a bus answers, it has already seen this bus's subscriber (declared
+        before the query), and the answers come after the hub's reply to this publisher's
+        interest, which lists the subscribers already there: past the handshake, frames flow
+        both ways. Without it, the declarations would still be on their way when the
+        constructor returns and the first frames would be dropped.
+        """
+        replies = self._session.get(
+            self._ready_key,
+            target=zenoh.QueryTarget.ALL,
+            consolidation=zenoh.ConsolidationMode.NONE,
+            timeout=timeout_s,
+            allowed_destination=zenoh.Locality.REMOTE,
+        )
+        for reply in replies:
+            if reply.err is not None:
+                raise can.CanInitializationError(
+                    f"{self.channel_info}: the buses open on the channel did not all answer the "
+                    f"handshake within {timeout_s} s ({reply.err.payload.to_string()})"
+                )
+
+    def _on_ready_query(self, query: zenoh.Query) -> None:
+        """Zenoh thread: answer a new bus's handshake (its subscriber is known here by now)."""
+        query.reply(self._ready_key, self.name)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         """Zenoh thread: decode and queue; count and drop what is malformed."""
         try:
             attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
-            meta = env_codec.decode(attachment)
-            if meta.publisher == self.name and not self._receive_own:
-                return
+            env_codec.decode(attachment)
             msg = decode_can_frame(sample.payload.to_bytes())
         except (EnvelopeError, CanFrameError) as err:
             self.malformed += 1
             log.warning("%s: dropped malformed CAN sample: %s", self.channel_info, err)
             return
+        self._rx.put(self._received(msg, is_rx=True))
+
+    def _received(self, msg: can.Message, is_rx: bool) -> can.Message:
+        """A frame as this bus hands it out: stamped now (as hardware would), on its channel."""
         msg.timestamp = time.time()
-        msg.is_rx = True
+        msg.is_rx = is_rx
         msg.channel = self.channel
-        self._rx.put(msg)
+        return msg
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         try:
@@ -170,18 +220,30 @@ class ZenohCanBus(can.BusABC):
             return None, False
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        """Put one frame; created_s is now on this bus's clock (Unix time minus epoch)."""
+        """Put one frame; created_s is now on this bus's clock (Unix time minus epoch).
+
+        A frame that no receiver would accept (`can.Message`'s own checks: an FD remote frame,
+        an id out of range, data not matching the dlc) raises `can.CanOperationError` here.
+        """
+        try:
+            payload = encode_can_frame(msg)
+            echo = decode_can_frame(payload)
+        except (struct.error, CanFrameError) as err:
+            raise can.CanOperationError(f"{self.channel_info}: invalid frame: {err}") from err
         now_s = time.time() - self._epoch_unix_s
         meta = Envelope(self.name, next(self._seq), now_s, now_s)
         try:
-            self._publisher.put(encode_can_frame(msg), attachment=env_codec.encode(meta))
+            self._publisher.put(payload, attachment=env_codec.encode(meta))
         except zenoh.ZError as err:
             raise can.CanOperationError(f"{self.channel_info}: send failed: {err}") from err
+        if self._receive_own:
+            self._rx.put(self._received(echo, is_rx=False))
 
     def shutdown(self) -> None:
         if self._is_shutdown:
             return
         super().shutdown()
+        self._queryable.undeclare()
         self._subscriber.undeclare()
         self._publisher.undeclare()
         self._session.close()

@@ -44,6 +44,12 @@ def can(channel: str) -> str:
     return f"can/{_chunk('CAN channel', channel)}"
 
 
+def can_ready(channel: str) -> str:
+    """`can/<channel>/@ready`: the opening handshake of the python-can plugin's buses on that
+    channel (queries only; `@` keeps it out of every wildcard)."""
+    return f"{can(channel)}/@ready"
+
+
 def node_status(name: str) -> str:
     """`node/<name>/status`: the node's JSON heartbeat."""
     return f"node/{_chunk('node name', name)}/status"

@@ -60,3 +60,13 @@ def test_the_lockstep_keys_are_out_of_reach_of_wildcards() -> None:
         assert clock.includes(key)
     for suffix in (keys.TRUTH_SIGNAL, keys.node_status("warner"), keys.can("vehicle")):
         assert everything.includes(zenoh.KeyExpr(keys.full_key("rlrws/run1", suffix)))
+
+
+def test_the_can_handshake_key_is_out_of_reach_of_wildcards() -> None:
+    """A `**` subscriber or a `can/*` one never sees the plugin's handshake key."""
+    import zenoh
+
+    ready = zenoh.KeyExpr(keys.full_key("rlrws/run1", keys.can_ready("vehicle")))
+    assert str(ready) == "rlrws/run1/can/vehicle/@ready"
+    for pattern in ("**", "can/**", "can/vehicle/*"):
+        assert not zenoh.KeyExpr(keys.full_key("rlrws/run1", pattern)).intersects(ready)
