@@ -20,7 +20,16 @@ With python-can 4.6 they must go through `--bus-kwargs KEY=VALUE ...` (no spaces
 the logger hands other `--key=value` arguments to its log writer, not to the bus. Without a
 reachable hub the bus retries for `connect_timeout_s`, then fails naming the endpoint.
 
-Received messages carry `timestamp` = wall time of reception, as a hardware interface would.
+The bus carries classic and FD frames (`protocol` is `CAN_FD`). `send()` refuses with
+`can.CanOperationError` a frame that `can.Message`'s checks reject, which every receiver would
+drop. The constructor returns once the bus is matched with every plugin bus already open on the
+channel (a handshake on `can/<channel>/@ready`, bounded by `connect_timeout_s`), so frames sent
+right after opening are not lost.
+
+Received messages carry `timestamp` = wall time of reception, as a hardware interface would,
+and the channel as passed to the bus; its own frames (`receive_own_messages`) have
+`is_rx=False`, as on python-can's interfaces.
+
 A lockstep node does not use the plugin: it subscribes to `can/<channel>` like any key (so the
 barrier counts the frames) and turns each payload into a `can.Message` with
 `can_message_from_payload`, whose timestamp is the delivery time on the node's clock.

@@ -1,4 +1,5 @@
-"""CAN over Zenoh: the frame codec, the python-can plugin across processes, can.logger."""
+"""CAN over Zenoh: the frame codec, the python-can plugin (checks, echo, handshake), across
+processes, can.logger."""
 
 from __future__ import annotations
 
@@ -13,9 +14,11 @@ from pathlib import Path
 
 import can
 import pytest
+import zenoh
 from hypothesis import given
 from hypothesis import strategies as st
 
+from rlrws.bus import keys
 from rlrws.bus.can_zenoh import (
     CanFrameError,
     ZenohCanBus,
@@ -23,7 +26,7 @@ from rlrws.bus.can_zenoh import (
     decode_can_frame,
     encode_can_frame,
 )
-from rlrws.bus.config import BusSettings
+from rlrws.bus.config import BusSettings, open_session
 from rlrws.bus.envelope import Envelope
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
@@ -66,8 +69,6 @@ def test_node_helper_stamps_the_delivery_time() -> None:
 
 
 def test_plugin_resolves_through_the_entry_point(hub: BusSettings) -> None:
-    from rlrws.bus.config import open_session
-
     session = open_session(hub)
     try:
         endpoint = hub.endpoints[0]
@@ -79,6 +80,72 @@ def test_plugin_resolves_through_the_entry_point(hub: BusSettings) -> None:
             can.Bus(interface="zenoh", channel="vehicle", endpoint="tcp/0.0.0.0:7447")
     finally:
         session.close()
+
+
+@pytest.fixture
+def hub_session(hub: BusSettings) -> Iterator[zenoh.Session]:
+    """The hub's router session on 127.0.0.1, in this process."""
+    session = open_session(hub)
+    yield session
+    session.close()
+
+
+def open_bus(hub: BusSettings, channel: object = "vehicle", **kwargs: object) -> ZenohCanBus:
+    return ZenohCanBus(channel, endpoint=hub.endpoints[0], run_id=hub.run_id, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "msg",
+    [
+        can.Message(arbitration_id=0x7FF, is_remote_frame=True, is_fd=True),
+        can.Message(arbitration_id=1 << 29, is_extended_id=True),
+        can.Message(arbitration_id=1 << 32, is_extended_id=True),
+        can.Message(arbitration_id=0x800, is_extended_id=False),
+        can.Message(arbitration_id=0x10, data=bytes(9)),
+    ],
+)
+@pytest.mark.usefixtures("hub_session")
+def test_invalid_frames_fail_at_send(hub: BusSettings, msg: can.Message) -> None:
+    with open_bus(hub) as sender, open_bus(hub) as receiver:
+        with pytest.raises(can.CanOperationError, match="invalid frame"):
+            sender.send(msg)
+        assert receiver.recv(0.05) is None
+
+
+@pytest.mark.usefixtures("hub_session")
+def test_the_bus_carries_fd_and_keeps_its_channel_as_given(hub: BusSettings) -> None:
+    with open_bus(hub, 0) as bus0, open_bus(hub, 0, receive_own_messages=True) as own:
+        assert bus0.protocol is can.CanProtocol.CAN_FD
+        fd = can.Message(arbitration_id=0x10, data=bytes(range(64)), is_fd=True, channel=0)
+        own.send(fd)
+        echo, received = own.recv(1), bus0.recv(1)
+        assert (echo.channel, echo.is_rx) == (0, False)  # python-can's convention
+        assert (received.channel, received.is_rx) == (0, True)
+        assert received.equals(fd, timestamp_delta=None) and echo is not fd
+        assert own.recv(0.05) is None  # the echo once, not again through Zenoh
+
+
+@pytest.mark.usefixtures("hub_session")
+def test_a_frame_sent_right_after_opening_reaches_every_bus(hub: BusSettings) -> None:
+    for i in range(20):
+        with open_bus(hub, f"c{i}") as first, open_bus(hub, f"c{i}") as second:
+            sender, receiver = (first, second) if i % 2 else (second, first)
+            sender.send(can.Message(arbitration_id=i, is_extended_id=False))
+            got = receiver.recv(1)
+            assert got is not None and got.arbitration_id == i
+
+
+def test_a_bus_that_does_not_answer_the_handshake_fails_the_open(
+    hub: BusSettings, hub_session: zenoh.Session
+) -> None:
+    ready_key = keys.full_key(hub.prefix, keys.can_ready("vehicle"))
+    held: list[zenoh.Query] = []  # a query is answered in full once dropped: hold it, mute
+    mute = hub_session.declare_queryable(ready_key, held.append)
+    try:
+        with pytest.raises(can.CanInitializationError, match="did not all answer the handshake"):
+            open_bus(hub, connect_timeout_s=0.5)
+    finally:
+        mute.undeclare()
 
 
 SENDER = textwrap.dedent(
@@ -96,6 +163,7 @@ RECEIVER = textwrap.dedent(
     import sys, can
     endpoint, run_id = sys.argv[1], sys.argv[2]
     with can.Bus(interface="zenoh", channel="vehicle", endpoint=endpoint, run_id=run_id) as bus:
+        print("open", flush=True)
         got = [bus.recv(10) for _ in range(5)]
     print(" ".join(f"{m.arbitration_id:x}:{m.data.hex()}" for m in got if m is not None))
     """
@@ -153,15 +221,14 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
         [sys.executable, "-c", RECEIVER, endpoint, hub.run_id], stdout=subprocess.PIPE
     )
     procs.append(receiver)
-    time.sleep(1.0)  # both are subscribed before frames flow
+    assert receiver.stdout is not None
+    assert receiver.stdout.readline() == b"open\n"  # its bus is open, hence matched
     sender = subprocess.Popen([sys.executable, "-c", SENDER, endpoint, hub.run_id])
     procs.append(sender)
     out, _ = receiver.communicate(timeout=30)
     frames = out.decode().split()
-    assert len(frames) == 5
-    assert all(f.startswith("123:") and f.endswith("ab") for f in frames)
-    counters = [int(f[4:6], 16) for f in frames]
-    assert counters == sorted(counters)  # in order, from one sender
+    # the sender's first frames, sent as soon as its bus is open: none lost, in order
+    assert frames == [f"123:{i:02x}ab" for i in range(5)]
     time.sleep(0.3)
     sender.send_signal(signal.SIGTERM)
     logger.send_signal(signal.SIGINT)
@@ -169,3 +236,4 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
     lines = [line for line in log_file.read_text().splitlines() if " vehicle " in line]
     assert len(lines) >= 5, (log_file.read_text(), out_file.read_text())
     assert all("123#" in line for line in lines)
+    assert "123#00AB" in lines[0]  # the logger, open before the sender, got its first frame
