@@ -207,7 +207,7 @@ class ZenohCanBus(can.BusABC):
         """Zenoh thread: decode and queue; count and drop what is malformed."""
         try:
             attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
-            env_codec.decode(attachment)
+            env_codec.decode(attachment)  # a sample without a valid envelope is malformed
             msg = decode_can_frame(sample.payload.to_bytes())
         except (EnvelopeError, CanFrameError) as err:
             self.malformed += 1
