@@ -9,12 +9,16 @@ from __future__ import annotations
 
 
 class DecodeError(Exception):
-    """A frame could not be decoded. `message_type` is e.g. "SPAT", or "MessageFrame"."""
+    """A frame could not be decoded. `message_type` is e.g. "SPAT", or "MessageFrame";
+    `field` is the dotted path of the member that is bad or unsupported where the decoder
+    knows it (e.g. "MapData.intersections.laneSet.nodeList.nodes.delta.node-XY5.y"), else the
+    message type."""
 
-    def __init__(self, message_type: str, reason: str) -> None:
+    def __init__(self, message_type: str, reason: str, field: str | None = None) -> None:
         super().__init__(f"{message_type}: {reason}")
         self.message_type = message_type
         self.reason = reason
+        self.field = field or message_type
 
 
 class UnsupportedMessage(DecodeError):

@@ -50,7 +50,9 @@ def split_frame(data: bytes) -> tuple[int, bytes]:
             name = MESSAGE_TYPES.get(peeked) or OTHER_MESSAGE_NAMES.get(peeked)
         if name is None:
             raise
-        raise DecodeError(name, f"bad MessageFrame (messageId {peeked}): {exc.reason}") from exc
+        raise DecodeError(
+            name, f"bad MessageFrame (messageId {peeked}): {exc.reason}", exc.field
+        ) from exc
     return frame["messageId"], frame["value"]
 
 

@@ -262,6 +262,10 @@ class GenericLane:
     egress_approach: int | None = None
     lane_type: str = "vehicle"
     lane_type_bits: int = 0
+    #: Bits the lane type attributes were sent in where that is more than both the type's root
+    #: size and the set flags need (an extended LaneAttributes-Vehicle with trailing 0 bits);
+    #: None: the root size, or as many bits as the flags need.
+    lane_type_n_bits: int | None = None
     shared_with: int = 0
     maneuvers: AllowedManeuvers | None = None
     connections: list[Connection] = field(default_factory=list)

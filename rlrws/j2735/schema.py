@@ -19,8 +19,9 @@ from typing import Any
 
 import asn1tools
 
-from rlrws.j2735.constraints import Checker, build_checker
+from rlrws.j2735.constraints import Checker, ConstraintViolation, build_checker
 from rlrws.j2735.errors import DecodeError, EncodeError
+from rlrws.j2735.uper_compiler import compile_dict
 
 SCHEMA_PATH = Path(__file__).with_name("rlrws-j2735.asn")
 
@@ -51,8 +52,9 @@ MAX_FRAME_BYTES = 8192
 
 @functools.cache
 def spec() -> Any:
-    """The compiled UPER specification (compiled on first use, then shared)."""
-    return asn1tools.compile_dict(_parsed_module(), "uper")
+    """The compiled UPER specification (compiled on first use, then shared), with the
+    extensible BIT STRINGs asn1tools leaves out (`rlrws.j2735.uper_compiler`)."""
+    return compile_dict(_parsed_module())
 
 
 def cache_dir() -> Path:
@@ -98,7 +100,15 @@ def decode_type(type_name: str, data: bytes) -> Any:
             check(value)
         return value
     except Exception as exc:  # asn1tools raises many kinds; a receiver must see one
-        raise DecodeError(type_name, _reason(exc)) from exc
+        raise DecodeError(type_name, _reason(exc), _decode_field(type_name, exc)) from exc
+
+
+def _decode_field(type_name: str, exc: Exception) -> str:
+    """The dotted path of the member a decoding failure is in, as far as it is known."""
+    if isinstance(exc, ConstraintViolation):
+        return type_name + "".join(reversed(exc.path))
+    location = getattr(exc, "location_str", None)  # asn1tools' errors carry the member path
+    return location if isinstance(location, str) and location else type_name
 
 
 @functools.cache

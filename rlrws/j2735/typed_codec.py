@@ -217,6 +217,16 @@ def _speed_limit(v: Raw) -> SpeedLimit:
     return SpeedLimit(type=v["type"], speed_mps=u.VELOCITY.to_si(v["speed"]))
 
 
+def _extended_size(lane_type: str | None, bits: tuple[bytes, int]) -> int | None:
+    """The bit count of lane type attributes sent in more bits than both their root size and
+    their flags need (trailing 0 bits of an extended LaneAttributes-Vehicle), else None: kept
+    so that the lane re-encodes to the bits it came in."""
+    if lane_type is None:
+        return None
+    needed = max(LANE_TYPE_BITS.get(lane_type, 0), bits_to_int(bits).bit_length())
+    return bits[1] if bits[1] > needed else None
+
+
 def _lane(v: Raw) -> GenericLane:
     attrs = v["laneAttributes"]
     lane_type, lane_bits = attrs["laneType"]
@@ -233,6 +243,7 @@ def _lane(v: Raw) -> GenericLane:
         shared_with=bits_to_int(attrs["sharedWith"]),
         lane_type=lane_type or "unknownExtension",
         lane_type_bits=bits_to_int(lane_bits) if lane_type else 0,
+        lane_type_n_bits=_extended_size(lane_type, lane_bits),
         maneuvers=AllowedManeuvers(bits_to_int(maneuvers)) if maneuvers else None,
         nodes=nodes,
         computed=computed,
@@ -455,7 +466,7 @@ def _lane_out(lane: GenericLane, path: str) -> Raw:
     n_type_bits = LANE_TYPE_BITS.get(lane.lane_type)
     if n_type_bits is None:
         raise EncodeError(f"{path}.lane_type", f"unknown lane type {lane.lane_type!r}")
-    n_type_bits = max(n_type_bits, int(lane.lane_type_bits).bit_length())
+    n_type_bits = lane.lane_type_n_bits or max(n_type_bits, int(lane.lane_type_bits).bit_length())
     out["laneAttributes"] = {
         "directionalUse": int_to_bits(int(lane.directional_use), 2, f"{path}.directional_use"),
         "sharedWith": int_to_bits(lane.shared_with, 10, f"{path}.shared_with"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import random
 from datetime import UTC, datetime
 
@@ -14,10 +15,21 @@ from rlrws.j2735.errors import DecodeError
 from rlrws.j2735.examples import four_leg_map, rig_bsm, rig_spat
 from rlrws.j2735.frame import decode_raw
 
+
+def map_with_extended_lane_attributes() -> bytes:
+    """The rig's MAP with one LaneAttributes-Vehicle sent past its root size (X.691 16.6)."""
+    base = four_leg_map()
+    geometry = base.intersections[0]
+    lane = dataclasses.replace(geometry.lanes[0], lane_type_bits=1 << 11, lane_type_n_bits=24)
+    geometry = dataclasses.replace(geometry, lanes=[lane, *geometry.lanes[1:]])
+    return encode_frame(dataclasses.replace(base, intersections=[geometry]))
+
+
 SEEDS = [
     encode_frame(rig_spat(datetime(2026, 12, 14, 21, 30, tzinfo=UTC))),
     encode_frame(rig_bsm()),
     encode_frame(four_leg_map()),
+    map_with_extended_lane_attributes(),
 ] + [sample_bytes(name) for name in ("SPAT_01", "BSM_17", "MAP_05") if name in frame_table()]
 
 

@@ -166,7 +166,8 @@ lanes = st.builds(
     ingress_approach=st.none() | st.integers(0, 15),
     egress_approach=st.none() | st.integers(0, 15),
     lane_type=st.just("vehicle"),
-    lane_type_bits=st.integers(0, 255),
+    lane_type_bits=st.integers(0, (1 << 16) - 1),  # past bit 7: an extended Vehicle
+    lane_type_n_bits=st.none() | st.integers(17, 40),  # trailing 0 bits past the flags
     shared_with=st.integers(0, 1023),
     maneuvers=maneuvers,
     connections=st.lists(connections, max_size=4),
