@@ -25,7 +25,7 @@ from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, Warnin
 from rlrws.core.protocol import WarnerCore
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
-from rlrws.j2735.timing import movement_timing, spat_reference_utc, spat_year
+from rlrws.j2735.timing import SpatReference, SpatTimeSource, movement_timing, spat_reference
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
 log = logging.getLogger(__name__)
@@ -94,6 +94,7 @@ class WarnerShell:
         self._connected: dict[bytes, _Fix] = {}
         self._match: MatchResult | None = None
         self._timing: SignalTiming | None = None
+        self._spat_time_source: SpatTimeSource | None = None
         self._ego_state: VehicleState | None = None
         self._lead_state: VehicleState | None = None
         self._connected_states: tuple[VehicleState, ...] = ()
@@ -240,42 +241,40 @@ class WarnerShell:
             )
         return tuple(sorted(out, key=lambda v: v.x_m))
 
-    def _signal_observation(self) -> SignalTiming | None:
+    def _signal_observation(self) -> tuple[SignalTiming | None, SpatTimeSource | None]:
+        """The ego's signal group's timing, and where the hour of its TimeMarks came from."""
         spat, match = self._spat, self._match
         arrived_s = self._spat_arrived_s
         if spat is None or arrived_s is None or match is None or not match.on_ingress:
-            return None
+            return None, None
         if match.intersection_id is None or match.signal_group is None:
-            return None
-        year = spat_year(spat, match.intersection_id, self._utc_at(arrived_s))
-        return movement_timing(
+            return None, None
+        reference = spat_reference(spat, match.intersection_id, self._utc_at(arrived_s))
+        if reference is None:
+            return None, None
+        timing = movement_timing(
             spat,
             match.intersection_id,
             match.signal_group,
-            year,
+            reference.utc,
             self._to_clock_s,
-            stamp_s=self._spat_created_s(spat, match.intersection_id, year, arrived_s),
+            stamp_s=self._spat_created_s(reference, arrived_s),
         )
+        return timing, reference.source if timing is not None else None
 
-    def _spat_created_s(
-        self, spat: Spat, intersection_id: int, year: int, arrived_s: float
-    ) -> float:
+    def _spat_created_s(self, reference: SpatReference, arrived_s: float) -> float:
         """When the RSU made this SPaT: its own moy + timeStamp on our clock (the arrival time
         when it carries none). The age of the signal data at a decision is measured from it."""
-        for inter in spat.intersections:
-            if inter.id == intersection_id:
-                made = spat_reference_utc(inter, year, spat.timestamp_moy)
-                if made is not None:
-                    created_s = self._to_clock_s(made)
-                    # a sender clock ahead of ours must not make data look younger than now
-                    return min(created_s, arrived_s)
-        return arrived_s
+        if reference.source is not SpatTimeSource.MOY:
+            return arrived_s
+        # a sender clock ahead of ours must not make data look younger than now
+        return min(self._to_clock_s(reference.utc), arrived_s)
 
     def predict(self, now_s: float) -> None:
         """The 0.2 s timer: refresh every observation, then run the core's prediction."""
         ego = self._ego_observation(now_s)
         self._ego_state = ego
-        self._timing = self._signal_observation()
+        self._timing, self._spat_time_source = self._signal_observation()
         self._lead_state, self._connected_states = None, ()
         if ego is None or not ego.is_finite():
             return
@@ -300,6 +299,9 @@ class WarnerShell:
             "lead_x_m": self._lead_state.x_m if self._lead_state else None,
             "connected_on_lane": len(self._connected_states),
             "phase_now": str(self._timing.phase_at(now_s)) if self._timing else None,
+            # "moy": TimeMarks resolved by the SPaT's own time; "local_clock": it carries
+            # none, so by this warner's UTC clock
+            "spat_time_source": self._spat_time_source,
         }
 
     def warn(self, now_s: float) -> Cycle:

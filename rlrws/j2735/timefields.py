@@ -6,8 +6,9 @@
   receiver's clock, so a SPaT stamped 31 Dec 23:59 and read at 1 Jan 00:00:02 keeps its year).
 - DSecond: milliseconds in the minute; 60000..60999 is a leap second, 65535 unavailable.
 - TimeMark: tenths of a second in the hour (0..35999). The hour is NOT on the wire: it is
-  resolved from a reference instant, the message's own moy/DSecond, never the receiver's
-  clock, taking the hour that puts the instant within +-30 minutes of the reference.
+  resolved from a reference instant, the message's own moy/DSecond where it carries them,
+  else the receiver's clock (`rlrws.j2735.timing.spat_reference`), taking the hour that puts
+  the instant within +-30 minutes of the reference.
   36000 is the leap second (2020 edition: 36000..36009; the 2016 edition used 36000 for
   "beyond this hour"); 36001 is "unknown" (2016 edition, as deployed) and 36111 "unknown"
   (2020 edition); both, and the reserved 36010..36110, give None. Python datetimes have no
@@ -67,7 +68,8 @@ def time_mark(utc: datetime) -> int:
 
 def time_mark_to_utc(tm: int, reference_utc: datetime) -> datetime | None:
     """The instant a TimeMark names, in the hour that puts it within +-30 min of the reference
-    (the message's own time). None for unknown (36001, 36111) and reserved values."""
+    (the message's own time, else the receiver's clock). None for unknown (36001, 36111) and
+    reserved values."""
     if tm == TIME_MARK_UNKNOWN_2016 or not 0 <= tm <= TIME_MARK_LEAP_LAST:
         return None
     tenths = min(tm, TENTHS_PER_HOUR)  # leap second: folded onto the end of the hour

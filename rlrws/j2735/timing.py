@@ -1,13 +1,19 @@
 """SPaT -> the warner's SignalTiming: one signal group's events on the warner's clock.
 
-The hour of every TimeMark is resolved from the SPaT's own time fields (the intersection's
-moy and DSecond, else the SPAT-level MinuteOfTheYear), never from the receiver's clock.
+A TimeMark is tenths of a second within an hour that is not on the wire. The hour comes from
+the SPaT's own time fields (the intersection's moy and DSecond, else the SPAT-level
+MinuteOfTheYear) where it has them; a SPaT without any (CDOT's default sender) is resolved
+against the receiver's own UTC clock at arrival, as J2735 intends, the TimeMark taken in the
+hour that puts it within +-30 min of that clock (hour rollover). `SpatReference.source` says
+which, for the warner's diagnostics.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import datetime
+from enum import StrEnum
 
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming
 from rlrws.j2735.messages import IntersectionState, IntersectionStatus, MovementPhaseState, Spat
@@ -30,43 +36,59 @@ PHASE_OF: dict[MovementPhaseState, Phase] = {
 }
 
 
-def spat_reference_utc(
-    intersection: IntersectionState, year: int, spat_moy: int | None = None
-) -> datetime | None:
-    """The instant the intersection's SPaT speaks of: its moy + DSecond in `year` (falling
-    back to the SPAT-level MinuteOfTheYear). `year` is the year of that minute: take it from
-    the receiver's clock with `resolve_year`/`spat_year`. None when no minute is known."""
-    moy = intersection.moy if intersection.moy is not None else spat_moy
-    return moy_dsecond_to_utc(moy, intersection.timestamp_ms, year)
+class SpatTimeSource(StrEnum):
+    """Where the hour of a SPaT's TimeMarks comes from."""
+
+    MOY = "moy"  # the SPaT's own MinuteOfTheYear (and DSecond)
+    LOCAL_CLOCK = "local_clock"  # the receiver's UTC clock: the SPaT carries no valid minute
 
 
-def spat_year(spat: Spat, intersection_id: int, receiver_utc: datetime) -> int:
-    """The year of the SPaT's MinuteOfTheYear, from the receiver's clock date only."""
+@dataclass(frozen=True, slots=True)
+class SpatReference:
+    """The instant a SPaT's TimeMarks are resolved against, and where it came from."""
+
+    utc: datetime
+    source: SpatTimeSource
+
+
+def spat_reference(
+    spat: Spat, intersection_id: int, receiver_utc: datetime
+) -> SpatReference | None:
+    """The reference instant of the intersection's TimeMarks: its moy + DSecond (falling
+    back to the SPAT-level MinuteOfTheYear; the year from the receiver's clock, New Year
+    rollover included), else `receiver_utc`, the receiver's clock when the SPaT arrived.
+    None when the SPaT has no such intersection."""
     inter = _intersection(spat, intersection_id)
-    moy = inter.moy if inter is not None and inter.moy is not None else spat.timestamp_moy
-    return resolve_year(moy, receiver_utc) if moy is not None else receiver_utc.year
+    if inter is None:
+        return None
+    moy = inter.moy if inter.moy is not None else spat.timestamp_moy
+    if moy is not None:
+        made = moy_dsecond_to_utc(moy, inter.timestamp_ms, resolve_year(moy, receiver_utc))
+        if made is not None:
+            return SpatReference(made, SpatTimeSource.MOY)
+    return SpatReference(receiver_utc, SpatTimeSource.LOCAL_CLOCK)
 
 
 def movement_timing(
     spat: Spat,
     intersection_id: int,
     signal_group: int,
-    year: int,
+    reference_utc: datetime,
     to_clock_s: Callable[[datetime], float],
     stamp_s: float,
 ) -> SignalTiming | None:
-    """The signal group's events with end times on the warner's clock, or None when the SPaT
-    has no such intersection/group, no time reference, or says SPaT is not valid now."""
+    """The signal group's events with end times on the warner's clock, each TimeMark taken in
+    the hour nearest `reference_utc` (`spat_reference`), or None when the SPaT has no such
+    intersection/group or says SPaT is not valid now."""
     inter = _intersection(spat, intersection_id)
     if inter is None or inter.status & IntersectionStatus.NO_VALID_SPAT_IS_AVAILABLE_AT_THIS_TIME:
         return None
     state = next((s for s in inter.states if s.signal_group == signal_group), None)
-    reference = spat_reference_utc(inter, year, spat.timestamp_moy)
-    if state is None or reference is None:
+    if state is None:
         return None
 
     def clock_s(tm: int | None) -> float | None:
-        utc = time_mark_to_utc(tm, reference) if tm is not None else None
+        utc = time_mark_to_utc(tm, reference_utc) if tm is not None else None
         return to_clock_s(utc) if utc is not None else None
 
     events = tuple(

@@ -9,7 +9,7 @@ from pydantic import ValidationError
 
 from rlrws.common.types import Phase
 from rlrws.j2735 import Spat, decode_frame, encode_frame
-from rlrws.j2735.timing import movement_timing
+from rlrws.j2735.timing import SpatTimeSource, movement_timing, spat_reference
 from rlrws.messages.truth import SignalTruth
 from rsu_sim.spat import SpatBuilder
 
@@ -58,7 +58,9 @@ def test_spat_round_trip_across_the_new_year_hour() -> None:
     builder = SpatBuilder(intersection_id=1821, utc_at=utc_at)
     msg = decode_frame(encode_frame(builder.build(signal_truth(8.0), now_s=8.0)))
     assert isinstance(msg, Spat)
-    timing = movement_timing(msg, 1821, 2, year=2026, to_clock_s=to_clock_s, stamp_s=8.0)
+    reference = spat_reference(msg, 1821, receiver_utc=utc_at(8.0))
+    assert reference is not None and reference.source is SpatTimeSource.MOY
+    timing = movement_timing(msg, 1821, 2, reference.utc, to_clock_s=to_clock_s, stamp_s=8.0)
     assert timing is not None
     phases = [ev.phase for ev in timing.events]
     assert phases == [Phase.RED, Phase.GREEN, Phase.YELLOW]  # max_events = 3
@@ -94,7 +96,7 @@ def test_far_end_times_are_unknown_not_wrapped() -> None:
     )
     msg = decode_frame(encode_frame(SpatBuilder(1, utc_at).build(truth, now_s=0.0)))
     assert isinstance(msg, Spat)
-    timing = movement_timing(msg, 1, 2, year=2026, to_clock_s=to_clock_s, stamp_s=0.0)
+    timing = movement_timing(msg, 1, 2, utc_at(0.0), to_clock_s=to_clock_s, stamp_s=0.0)
     assert timing is not None and timing.events[0].end_s() is None
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
+from pathlib import Path
 
 import can
 import pytest
@@ -29,6 +30,7 @@ from rlrws.j2735 import (
 from rlrws.j2735.geometry import LaneSpec, build_intersection_map
 from rlrws.j2735.timefields import moy_and_dsecond, time_mark
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
+from rlrws.messages.warning import WarningMessage
 
 T0 = datetime(2026, 6, 1, 11, 59, 55, tzinfo=UTC)  # the UTC hour rolls over at t = 5 s
 REF = (44.7474, -93.3988)
@@ -90,7 +92,7 @@ class RecordingCore:
         )
 
 
-def map_frame() -> bytes:
+def map_frame(intersection: int = INTERSECTION) -> bytes:
     bar = lat_south(10.0)
     lane = LaneSpec(
         lane_id=1,
@@ -106,18 +108,22 @@ def map_frame() -> bytes:
         approach_id=3,
         nodes_latlon=[(REF[0] + 10 / M_PER_DEG_LAT, REF[1]), (REF[0] + 0.003, REF[1])],
     )
-    return encode_frame(build_intersection_map(INTERSECTION, *REF, [lane, out]))
+    return encode_frame(build_intersection_map(intersection, *REF, [lane, out]))
 
 
-def spat_frame(now_s: float, red_end_s: float) -> bytes:
+def spat_frame(now_s: float, red_end_s: float, with_moy: bool = True) -> bytes:
+    """The SPaT sent at `now_s`; without moy, as CDOT's default sender makes it."""
     moy, ms = moy_and_dsecond(utc_at(now_s))
     tm = time_mark(utc_at(red_end_s))
     event = MovementEvent(
         MovementPhaseState.STOP_AND_REMAIN, min_end=tm, max_end=tm, likely_time=tm
     )
     state = MovementState(signal_group=2, events=[event])
-    inter = IntersectionState(id=INTERSECTION, revision=0, states=[state], moy=moy, timestamp_ms=ms)
-    return encode_frame(Spat(intersections=[inter], timestamp_moy=moy))
+    minute = moy if with_moy else None
+    inter = IntersectionState(
+        id=INTERSECTION, revision=0, states=[state], moy=minute, timestamp_ms=ms
+    )
+    return encode_frame(Spat(intersections=[inter], timestamp_moy=minute))
 
 
 def bsm_frame(south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!") -> bytes:
@@ -174,6 +180,64 @@ def test_inputs_become_observations_on_the_stop_bar_frame() -> None:
     assert cycle.reason == "fixed"
     assert cycle.diagnostics["connected_on_lane"] == 1
     assert cycle.diagnostics["lead_x_m"] == pytest.approx(ego.x_m + 40.0)
+    assert cycle.diagnostics["spat_time_source"] == "moy"
+
+
+def test_a_spat_without_moy_is_timed_by_the_warner_clock_across_the_hour() -> None:
+    core = RecordingCore()
+    s = shell(core)
+    feed_all(s, now_s=2.0)  # 11:59:57 UTC
+    s.on_v2x(spat_frame(2.0, red_end_s=8.0, with_moy=False), 2.0)  # TimeMark 30: 12:00:03
+    s.predict(2.0)
+    timing = core.signals[-1]
+    assert timing is not None and timing.events[0].end_s() == pytest.approx(8.0)
+    assert timing.stamp_s == 2.0  # no time of its own: its age counts from its arrival
+    cycle = s.warn(2.0)
+    assert cycle.diagnostics["spat_time_source"] == "local_clock"
+    body = WarningMessage.from_output(cycle.output, cycle.reason, {}, {}, cycle.diagnostics, True)
+    assert b'"spat_time_source":"local_clock"' in body.to_json_bytes()
+
+
+def test_no_timing_has_no_time_source() -> None:
+    s = shell()
+    s.on_v2x(spat_frame(0.0, red_end_s=8.0, with_moy=False), 0.0)
+    s.predict(0.0)  # no MAP, no ego: no timing
+    assert s.warn(0.0).diagnostics["spat_time_source"] is None
+
+
+INTEROP_SAMPLES = Path(__file__).resolve().parents[3].parent / "shared/interop/j2735/samples"
+
+
+@pytest.mark.skipif(
+    not INTEROP_SAMPLES.is_dir(), reason=f"interop vectors not found at {INTEROP_SAMPLES}"
+)
+@pytest.mark.parametrize(
+    ("name", "intersection", "green_min_end_s"),
+    [("SPAT_17", 12111, 2212.0), ("SPAT_18", 8804, 1802.4)],  # group 2's minEndTime / 10
+)
+def test_shared_spats_without_moy_give_timing_through_the_shell(
+    name: str, intersection: int, green_min_end_s: float
+) -> None:
+    hour = datetime(2026, 6, 1, 11, tzinfo=UTC)
+    start = hour + timedelta(minutes=29, seconds=50)  # t = 0 on the warner's clock
+    core = RecordingCore()
+    s = WarnerShell(
+        core,
+        "rlrws",
+        StalenessSettings(),
+        utc_at=lambda t: start + timedelta(seconds=t),
+        to_clock_s=lambda utc: (utc - start).total_seconds(),
+    )
+    s.on_v2x(map_frame(intersection), 0.0)
+    s.on_v2x(bytes.fromhex((INTEROP_SAMPLES / f"{name}.hex").read_text().strip()), 0.0)
+    s.on_gnss(bsm_frame(110.0, 12.0), 0.0)
+    s.predict(0.0)
+    assert s.counters["v2x.rejected"] == 0
+    timing = core.signals[-1]
+    assert timing is not None and timing.phase_at(1.0) is Phase.GREEN
+    expected_s = (hour + timedelta(seconds=green_min_end_s) - start).total_seconds()
+    assert timing.events[0].min_end_s == pytest.approx(expected_s)
+    assert s.warn(0.0).diagnostics["spat_time_source"] == "local_clock"
 
 
 def test_stale_spat_degrades_and_never_shows_green() -> None:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from datetime import UTC, datetime, timedelta
 
 import pytest
+from j2735_testdata import needs_interop, sample_bytes
 
 from rlrws.common.types import Phase
+from rlrws.j2735.codec import decode_frame
 from rlrws.j2735.examples import RIG_INTERSECTION_ID, rig_spat
 from rlrws.j2735.messages import (
     IntersectionState,
@@ -16,8 +19,14 @@ from rlrws.j2735.messages import (
     MovementState,
     Spat,
 )
-from rlrws.j2735.timefields import moy_and_dsecond, time_mark
-from rlrws.j2735.timing import PHASE_OF, movement_timing, spat_reference_utc, spat_year
+from rlrws.j2735.timefields import MOY_INVALID, moy_and_dsecond, time_mark
+from rlrws.j2735.timing import (
+    PHASE_OF,
+    SpatReference,
+    SpatTimeSource,
+    movement_timing,
+    spat_reference,
+)
 
 T0 = datetime(2026, 12, 14, 21, 0, 0, tzinfo=UTC)
 
@@ -57,7 +66,9 @@ def test_every_phase_state_is_mapped() -> None:
 def test_rig_spat_timing_on_the_warner_clock() -> None:
     now = T0 + timedelta(minutes=30, seconds=5, milliseconds=250)
     spat = rig_spat(now)
-    timing = movement_timing(spat, RIG_INTERSECTION_ID, 2, 2026, clock_s, stamp_s=1805.25)
+    reference = spat_reference(spat, RIG_INTERSECTION_ID, receiver_utc=now)
+    assert reference is not None and reference.source is SpatTimeSource.MOY
+    timing = movement_timing(spat, RIG_INTERSECTION_ID, 2, reference.utc, clock_s, 1805.25)
     assert timing is not None
     assert timing.stamp_s == 1805.25
     (event,) = timing.events
@@ -73,44 +84,106 @@ def test_end_time_across_the_hour_comes_from_the_spat_not_the_receiver() -> None
     end = now + timedelta(seconds=5)  # 22:00:03: TimeMark 30
     events = [MovementEvent(MovementPhaseState.STOP_AND_REMAIN, min_end=time_mark(end))]
     spat = one_group_spat(now, events)
-    timing = movement_timing(spat, 7, 3, 2026, clock_s, stamp_s=0.0)
+    # a receiver clock 25 min ahead would put TimeMark 30 in 22:00, but the SPaT says 21:59
+    reference = spat_reference(spat, 7, receiver_utc=now + timedelta(minutes=25))
+    assert reference == SpatReference(now, SpatTimeSource.MOY)
+    timing = movement_timing(spat, 7, 3, reference.utc, clock_s, stamp_s=0.0)
     assert timing is not None and time_mark(end) == 30
     assert timing.events[0].min_end_s == pytest.approx(clock_s(end))
+
+
+def no_moy_spat(min_end: int) -> Spat:
+    """A SPaT as CDOT's default sender makes it: TimeMarks, no MinuteOfTheYear."""
+    event = MovementEvent(MovementPhaseState.STOP_AND_REMAIN, min_end=min_end, max_end=min_end)
+    return Spat([IntersectionState(7, 0, [MovementState(3, [event])], timestamp_ms=58_000)])
+
+
+@pytest.mark.parametrize(
+    ("received", "min_end", "expected"),
+    [
+        # in the receiver's hour
+        (datetime(2026, 12, 14, 21, 20, 0, tzinfo=UTC), 12_345, (21, 20, 34.5)),
+        # just past the hour rollover: TimeMark 30 received at 21:59:58 is 22:00:03
+        (datetime(2026, 12, 14, 21, 59, 58, tzinfo=UTC), 30, (22, 0, 3.0)),
+        # received just after the hour, a TimeMark of the hour before
+        (datetime(2026, 12, 14, 22, 0, 1, tzinfo=UTC), 35_950, (21, 59, 55.0)),
+    ],
+)
+def test_spat_without_moy_is_resolved_against_the_local_clock_hour(
+    received: datetime, min_end: int, expected: tuple[int, int, float]
+) -> None:
+    spat = no_moy_spat(min_end)
+    reference = spat_reference(spat, 7, receiver_utc=received)
+    assert reference == SpatReference(received, SpatTimeSource.LOCAL_CLOCK)
+    timing = movement_timing(spat, 7, 3, reference.utc, clock_s, stamp_s=0.0)
+    assert timing is not None
+    hour, minute, second = expected
+    end = datetime(2026, 12, 14, hour, minute, tzinfo=UTC) + timedelta(seconds=second)
+    assert timing.events[0].min_end_s == pytest.approx(clock_s(end))
+    assert timing.events[0].max_end_s == pytest.approx(clock_s(end))
+
+
+def test_an_invalid_minute_of_the_year_falls_back_to_the_local_clock() -> None:
+    spat = dataclasses.replace(no_moy_spat(100), timestamp_moy=MOY_INVALID)
+    received = datetime(2026, 12, 14, 21, 0, 5, tzinfo=UTC)
+    assert spat_reference(spat, 7, received) == SpatReference(received, SpatTimeSource.LOCAL_CLOCK)
 
 
 def test_unknown_end_times_become_none() -> None:
     now = T0 + timedelta(minutes=3)
     events = [MovementEvent(MovementPhaseState.STOP_AND_REMAIN, min_end=36_001, max_end=36_111)]
-    timing = movement_timing(one_group_spat(now, events), 7, 3, 2026, clock_s, 0.0)
+    timing = movement_timing(one_group_spat(now, events), 7, 3, now, clock_s, 0.0)
     assert timing is not None
     assert timing.events[0].min_end_s is None and timing.events[0].max_end_s is None
 
 
-def test_missing_intersection_group_or_time_reference_gives_none() -> None:
+def test_missing_intersection_or_group_gives_none() -> None:
     now = T0 + timedelta(minutes=3)
     spat = one_group_spat(now, [MovementEvent(MovementPhaseState.DARK)])
-    assert movement_timing(spat, 8, 3, 2026, clock_s, 0.0) is None
-    assert movement_timing(spat, 7, 4, 2026, clock_s, 0.0) is None
-    no_time = Spat(
-        [IntersectionState(7, 0, [MovementState(3, [MovementEvent(MovementPhaseState.DARK)])])]
-    )
-    assert movement_timing(no_time, 7, 3, 2026, clock_s, 0.0) is None
+    assert spat_reference(spat, 8, now) is None
+    assert movement_timing(spat, 8, 3, now, clock_s, 0.0) is None
+    assert movement_timing(spat, 7, 4, now, clock_s, 0.0) is None
 
 
 def test_no_valid_spat_flag_gives_none() -> None:
     now = T0 + timedelta(minutes=3)
     flag = IntersectionStatus.NO_VALID_SPAT_IS_AVAILABLE_AT_THIS_TIME
     spat = one_group_spat(now, [MovementEvent(MovementPhaseState.DARK)], status=flag)
-    assert movement_timing(spat, 7, 3, 2026, clock_s, 0.0) is None
+    assert movement_timing(spat, 7, 3, now, clock_s, 0.0) is None
 
 
 def test_spat_level_minute_is_the_fallback_reference() -> None:
     state = IntersectionState(7, 0, [], timestamp_ms=30_000)
-    assert spat_reference_utc(state, 2026, spat_moy=1) == datetime(2026, 1, 1, 0, 1, 30, tzinfo=UTC)
-    assert spat_reference_utc(state, 2026) is None
+    received = datetime(2026, 1, 1, 0, 1, 40, tzinfo=UTC)
+    reference = spat_reference(Spat([state], timestamp_moy=1), 7, received)
+    assert reference == SpatReference(
+        datetime(2026, 1, 1, 0, 1, 30, tzinfo=UTC), SpatTimeSource.MOY
+    )
 
 
-def test_spat_year_at_new_year() -> None:
+def test_the_minute_keeps_its_year_at_new_year() -> None:
     stamped = datetime(2026, 12, 31, 23, 59, 59, tzinfo=UTC)
-    spat = rig_spat(stamped)
-    assert spat_year(spat, RIG_INTERSECTION_ID, stamped + timedelta(seconds=3)) == 2026
+    reference = spat_reference(
+        rig_spat(stamped), RIG_INTERSECTION_ID, stamped + timedelta(seconds=3)
+    )
+    assert reference == SpatReference(stamped, SpatTimeSource.MOY)
+
+
+@needs_interop
+@pytest.mark.parametrize(
+    ("name", "intersection_id", "green_min_end_s"),
+    [("SPAT_17", 12111, 2212.0), ("SPAT_18", 8804, 1802.4)],  # group 2's minEndTime / 10
+)
+def test_shared_spats_without_moy_are_timed_by_the_local_clock(
+    name: str, intersection_id: int, green_min_end_s: float
+) -> None:
+    spat = decode_frame(sample_bytes(name))
+    assert isinstance(spat, Spat) and spat.timestamp_moy is None
+    assert spat.intersections[0].moy is None
+    received = datetime(2026, 12, 14, 21, 30, 0, tzinfo=UTC)
+    reference = spat_reference(spat, intersection_id, received)
+    assert reference == SpatReference(received, SpatTimeSource.LOCAL_CLOCK)
+    timing = movement_timing(spat, intersection_id, 2, reference.utc, clock_s, 0.0)
+    assert timing is not None and timing.events[0].phase is Phase.GREEN
+    end = datetime(2026, 12, 14, 21, tzinfo=UTC) + timedelta(seconds=green_min_end_s)
+    assert timing.events[0].min_end_s == pytest.approx(clock_s(end))
