@@ -70,7 +70,11 @@ class Compiler(uper.Compiler):
 
     def compile_type(self, name: str, type_descriptor: dict[str, Any], module_name: str) -> Any:
         compiled = super().compile_type(name, type_descriptor, module_name)
-        if type(compiled) is uper.BitString and compiled.has_extension_marker:
+        if (
+            type(compiled) is uper.BitString
+            and compiled.has_extension_marker
+            and compiled.maximum is not None  # a bounded root: SIZE(n, ...) or SIZE(n..m, ...)
+        ):
             compiled.__class__ = ExtensibleBitString
         elif type(compiled) is per.Sequence and compiled.additions is not None:
             compiled.__class__ = ExtensibleSequence

@@ -66,8 +66,12 @@ def test_out_of_range_time_mark_names_the_field() -> None:
     value = spec().decode("SPAT", inner)
     value["intersections"][0]["states"][1]["state-time-speed"][0]["timing"]["minEndTime"] = 65535
     frame = spec().encode("MessageFrame", {"messageId": 19, "value": spec().encode("SPAT", value)})
-    with pytest.raises(DecodeError, match=r"states\[1\].*minEndTime: 65535 outside 0..36111"):
+    with pytest.raises(
+        DecodeError, match=r"states\[1\].*minEndTime: 65535 outside 0..36111"
+    ) as info:
         decode_frame(bytes(frame))
+    field = "SPAT.intersections[0].states[1].state-time-speed[0].timing.minEndTime"
+    assert info.value.field == field
 
 
 def test_out_of_range_size_is_a_decode_error() -> None:
