@@ -29,6 +29,9 @@ Mode = Literal["lockstep", "realtime"]
 Role = Literal["participant", "observer"]
 """A participant is granted simulated time and acks it (the barrier waits for it); an
 observer sees the run from outside the barrier and never holds it up."""
+RECORDING_FILE = "recording.mcap"
+"""The run's recording, in the run's folder: raw while the run goes, its decoded channels
+added by the rig once every process has exited (`rlrws.bus.recording_views`)."""
 GEOMETRY_FILE = "geometry.json"
 """The intersection geometry, beside the configs; relative, so a run's folder can be moved
 and re-run."""
@@ -100,9 +103,9 @@ def _recorder(ctx: RunContext) -> dict[str, Any]:
     return {
         # outside the barrier its clock is the wall's; log_time is the delivery time
         "node": ctx.node("recorder", time_mode="realtime"),
-        "out": ctx.out_dir / "recording.mcap",
+        "out": ctx.out_dir / RECORDING_FILE,
         "log_time": "delivery" if ctx.mode == "lockstep" else "clock",
-        "decode": False,  # `rlrws-record --decode-from` adds the decoded view
+        "decode": False,  # the rig adds the decoded view after the run: the recorder exits at once
     }
 
 

@@ -35,6 +35,7 @@ from hil.oracle import Oracle
 from hil.participants import (
     GEOMETRY_FILE,
     PARTICIPANTS,
+    RECORDING_FILE,
     Mode,
     Participant,
     ParticipantSettingsError,
@@ -56,6 +57,7 @@ from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
+from rlrws.bus.recording_views import add_decoded_channels
 from rlrws.messages.warning import WarningMessage
 
 ACK_TIMEOUT_S = 30.0
@@ -372,6 +374,8 @@ def run_scenario(
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
     finally:
         codes = closing.codes() if closing is not None else {}
+        if bus is not None:  # every process has exited: the raw recording is complete
+            add_decoded_channels(out_dir / RECORDING_FILE)
     pacing_ms = bus.pacing_ms if bus is not None else []
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:

@@ -1,34 +1,37 @@
 """The recorder: every message under a run's prefix, written to MCAP.
 
-Each (publisher, key) gets a raw channel (topic = the full key, encoding `octet-stream`, the
-payload as sent) and a decoded channel (topic = key + `.json`, encoding `json`): the envelope
-fields plus the message as JSON (V2X keys: the canonical J2735 JSON of `rlrws.j2735`; CAN keys:
-the frame fields; JSON payloads: the JSON itself; anything undecodable: hex and the reason).
+Each (publisher, key) gets a raw channel, `/raw/<publisher>/<key>`: the payload as sent, in
+the layout of `rlrws.bus.mcap_format` (registered `json` encoding, `jsonschema` schema, the
+payload as base64). When the recording ends, `rlrws.bus.recording_views` adds the decoded view
+of every channel (`/<publisher>/<key>`, with a schema every message is valid against) and
+the GNSS fixes of the BSMs as `foxglove.LocationFix` (`/fix/<vehicle>`), so the file opens in
+Foxglove or Lichtblick as it is. Decoding after the recording keeps it off the run's CPU.
 
-Times are the run's clock in nanoseconds: publish_time = the emitter's created_s, log_time =
-the delivery time (the recorder's clock when it handles the message: exactly deliver_at_s in
-lockstep, the real arrival in realtime). The `rlrws` metadata record gives run_id, time_mode
-and utc_epoch, so t_s = time / 1e9 maps back to UTC.
+Times are UTC nanoseconds (time = utc_epoch + t on the run clock): publish_time = the
+emitter's created_s, log_time = the delivery time (the recorder's clock when it handles the
+message: exactly deliver_at_s in lockstep, the real arrival in realtime). The `rlrws` metadata
+record gives run_id, time_mode (the run's), log_time and utc_epoch.
 
 A lockstep run can be recorded two ways. As an ordinary participant (`--lockstep`, name
 `recorder` unless told otherwise) the rig lists it among the participants and the barrier
 waits for it at every round. As an observer (`--observe`, what the rig does) it stays out of
-the barrier, so decoding and writing never slow the run down, and stamps each message's
-log_time with its envelope's `deliver_at_s`, which in lockstep is exactly when it was delivered;
-it writes in arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are
-recorded on arrival, at the clock's current time (observer: at their `deliver_at_s` too).
-The lockstep protocol's own grants and acks (`@clock/...`, 30 % of a lockstep run's messages,
-out of reach of the `**` subscription) are recorded the same way with `--with-clock`, for
-debugging the protocol.
+the barrier, so writing never slows the run down, and stamps each message's log_time with its
+envelope's `deliver_at_s`, which in lockstep is exactly when it was delivered; it writes in
+arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are recorded on
+arrival, at the clock's current time (observer: at their `deliver_at_s` too). The lockstep
+protocol's own grants and acks (`@clock/...`, 30 % of a lockstep run's messages, out of reach
+of the `**` subscription) are recorded the same way with `--with-clock`, for debugging the
+protocol.
 
     rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep|--observe]
-                 [--with-clock]
+                 [--with-clock] [--raw-only]
     rlrws-record --config recorder.json      # RecorderSettings
     rlrws-record --decode-from raw.mcap --out decoded.mcap
 
-`--raw-only` (`decode = false` in a config file, as the rig runs it) skips the live
-decoding, which is half the recorder's CPU and on a small machine competes with the run;
-`--decode-from` adds the decoded channels later, through the same decoders.
+`--raw-only` (`decode = false` in a config file, as the rig runs it) leaves the decoded
+channels out, so the recorder exits at once when stopped; the rig then adds them to
+`recording.mcap` itself once every process has exited. `--decode-from` does the same for any
+recording (`--out` may be the input: it is replaced only once the new file is complete).
 """
 
 from __future__ import annotations
@@ -37,16 +40,14 @@ import argparse
 import json
 import logging
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, NoReturn
 
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from rlrws.bus import keys
+from rlrws.bus import keys, mcap_format
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.node import Node, NodeSettings
@@ -72,8 +73,8 @@ class RecorderSettings(BaseModel):
     )
     decode: bool = Field(
         True,
-        description="also write the decoded JSON channel of every message as it comes; off: "
-        "raw channels only (half the recorder's CPU), `--decode-from` adds them afterwards",
+        description="add the decoded channels and GNSS fixes when the recording ends; off: "
+        "raw channels only, for whoever adds them afterwards (the rig, `--decode-from`)",
     )
     record_clock: bool = Field(
         False,
@@ -81,106 +82,58 @@ class RecorderSettings(BaseModel):
         "the protocol; a third of a lockstep run's messages",
     )
 
-
-def _j2735_decoder() -> Callable[[bytes], Any] | None:
-    """The canonical-JSON decoder of rlrws.j2735, imported lazily (None if unavailable)."""
-    try:
-        from rlrws.j2735.canonical import to_canonical
-        from rlrws.j2735.frame import decode_raw
-    except ImportError as err:
-        log.warning("rlrws.j2735 unavailable (%s): V2X payloads recorded as hex", err)
-        return None
-    return lambda data: to_canonical(decode_raw(data))
-
-
-def _json_default(value: object) -> object:
-    return value.hex() if isinstance(value, bytes | bytearray) else str(value)
+    @property
+    def run_time_mode(self) -> str:
+        """The run's time mode: an observer (log_time = delivery) records a lockstep run
+        while its own node runs on the wall clock."""
+        return "lockstep" if self.log_time == "delivery" else self.node.time_mode
 
 
 class McapSink:
-    """The MCAP file of a recording: a raw channel per (publisher, key) and, if `decode`, its
-    decoded JSON channel. Both the live recorder and `--decode-from` write through it."""
+    """The MCAP file of a recording as it is made: a raw channel per (publisher, key)."""
 
-    def __init__(self, out: Path, metadata: dict[str, str], decode: bool) -> None:
+    def __init__(self, out: Path, metadata: dict[str, str], epoch_ns: int) -> None:
         self._file = out.open("wb")
         self._writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="rlrws-record")
-        self._writer.add_metadata("rlrws", metadata)
-        self._decode = decode
-        self._channels: dict[tuple[str, str], tuple[int, int | None]] = {}
-        self._j2735: Callable[[bytes], Any] | None | bool = False  # False: not imported yet
+        self._writer.add_metadata(mcap_format.METADATA_NAME, metadata)
+        self._schema_id = self._writer.register_schema(
+            mcap_format.RAW_SCHEMA_NAME,
+            mcap_format.SCHEMA_ENCODING,
+            json.dumps(mcap_format.RAW_SCHEMA).encode(),
+        )
+        self._epoch_ns = epoch_ns
+        self._channels: dict[tuple[str, str], int] = {}
         self.clamped = 0
         self._finished = False
 
-    def _channel_ids(self, topic: str, publisher: str, key: str) -> tuple[int, int | None]:
-        ids = self._channels.get((publisher, key))
-        if ids is None:
-            info = {"publisher": publisher, "key": key}
-            raw = self._writer.register_channel(topic, "octet-stream", 0, info)
-            decoded = (
-                self._writer.register_channel(topic + ".json", "json", 0, info)
-                if self._decode
-                else None
+    def _channel_id(self, publisher: str, key: str) -> int:
+        channel = self._channels.get((publisher, key))
+        if channel is None:
+            channel = self._channels[(publisher, key)] = self._writer.register_channel(
+                mcap_format.raw_topic(publisher, key),
+                mcap_format.MESSAGE_ENCODING,
+                self._schema_id,
+                {"publisher": publisher, "key": key},
             )
-            ids = self._channels[(publisher, key)] = (raw, decoded)
-        return ids
+        return channel
 
     def _ns(self, t_s: float) -> int:
-        if t_s < 0:
+        ns = self._epoch_ns + round(t_s * 1e9)
+        if ns < 0:
             self.clamped += 1
             return 0
-        return round(t_s * 1e9)
+        return ns
 
-    def write(self, topic: str, meta: Envelope, delivered_s: float, payload: bytes) -> None:
-        """One message: raw, and decoded with the envelope's fields if this sink decodes."""
-        raw_id, json_id = self._channel_ids(topic, meta.publisher, meta.key)
-        log_ns = self._ns(delivered_s)
-        publish_ns = self._ns(meta.created_s)
-        sequence = meta.seq & 0xFFFFFFFF
-        self._writer.add_message(raw_id, log_ns, payload, publish_ns, sequence)
-        if json_id is None:
-            return
-        decoded = {
-            "publisher": meta.publisher,
-            "seq": meta.seq,
-            "created_s": meta.created_s,
-            "deliver_at_s": meta.deliver_at_s,
-            **self.decode(meta.key, payload),
-        }
-        data = json.dumps(decoded, default=_json_default).encode()
-        self._writer.add_message(json_id, log_ns, data, publish_ns, sequence)
-
-    def decode(self, key: str, payload: bytes) -> dict[str, Any]:
-        """{"decoder": ..., "message": ...} for a payload on `key`; hex plus "error" if not."""
-        try:
-            if key in keys.V2X_KEYS:
-                if self._j2735 is False:
-                    self._j2735 = _j2735_decoder()
-                if not callable(self._j2735):
-                    return {"decoder": "hex", "message": payload.hex()}
-                return {"decoder": "j2735", "message": self._j2735(payload)}
-            if key.startswith("can/"):
-                # python-can is imported only to decode: a raw-only recorder starts without it
-                from rlrws.bus.can_zenoh import decode_can_frame
-
-                msg = decode_can_frame(payload)
-                return {
-                    "decoder": "can",
-                    "message": {
-                        "arbitration_id": msg.arbitration_id,
-                        "is_extended_id": msg.is_extended_id,
-                        "is_fd": msg.is_fd,
-                        "is_remote_frame": msg.is_remote_frame,
-                        "dlc": msg.dlc,
-                        "data": bytes(msg.data).hex(),
-                        "timestamp": msg.timestamp,
-                    },
-                }
-            return {"decoder": "json", "message": json.loads(payload)}
-        except ValueError as err:  # CanFrameError, bad JSON or UTF-8 among them
-            return {"decoder": "hex", "message": payload.hex(), "error": str(err)}
-        except Exception as err:  # a decoder bug must not stop the recording
-            return {"decoder": "hex", "message": payload.hex(), "error": repr(err)}
+    def write(self, meta: Envelope, delivered_s: float, payload: bytes) -> None:
+        """One message, raw, at its delivery (log) and creation (publish) times."""
+        self._writer.add_message(
+            self._channel_id(meta.publisher, meta.key),
+            self._ns(delivered_s),
+            mcap_format.raw_message(payload),
+            self._ns(meta.created_s),
+            meta.seq & 0xFFFFFFFF,
+        )
 
     def finish(self) -> None:
         """Write the MCAP summary and close the file (idempotent)."""
@@ -197,16 +150,19 @@ class Recorder:
     def __init__(self, settings: RecorderSettings) -> None:
         self.settings = settings
         self.node = Node(settings.node)
+        utc_epoch = self.node.clock.utc_epoch
+        epoch_ns = mcap_format.epoch_ns(utc_epoch)
         self.sink = McapSink(
             settings.out,
             {
                 "run_id": settings.node.bus.run_id,
-                "time_mode": settings.node.time_mode,
+                "time_mode": settings.run_time_mode,
                 "log_time": settings.log_time,
-                "utc_epoch": self.node.clock.utc_epoch.isoformat(),
-                "time_unit": "ns of run clock seconds",
+                "utc_epoch": utc_epoch.isoformat(),
+                "utc_epoch_ns": str(epoch_ns),
+                "time_unit": "ns since the Unix epoch (UTC); run clock t = time - utc_epoch",
             },
-            settings.decode,
+            epoch_ns,
         )
         self.recorded = 0
         # observing a lockstep run, log_time is the envelope's: nothing to react to on time
@@ -217,11 +173,16 @@ class Recorder:
 
     def run(self) -> None:
         """Record until SIGTERM/SIGINT or `stop()` and what is in flight has come, then finish
-        the file."""
+        the file (with its decoded channels, if `decode`)."""
         try:
             self.node.run(linger_s=LINGER_S)
         finally:
             self.finish()
+        if self.settings.decode:
+            # imported here: the decoders (J2735, python-can, cantools) would slow the start
+            from rlrws.bus.recording_views import add_decoded_channels
+
+            add_decoded_channels(self.settings.out)
 
     def stop(self) -> None:
         self.node.stop()
@@ -234,46 +195,10 @@ class Recorder:
         delivered_s = (
             meta.deliver_at_s if self.settings.log_time == "delivery" else self.node.clock.now_s()
         )
-        self.sink.write(keys.full_key(self.node.prefix, meta.key), meta, delivered_s, payload)
+        self.sink.write(meta, delivered_s, payload)
         self.recorded += 1
         if self.recorded % 1000 == 0:
             self.node.status("ok", recorded=self.recorded)
-
-
-def decode_recording(src: Path, out: Path) -> int:
-    """Copy the raw recording `src` to `out` with a decoded JSON channel per raw channel (a
-    recording made with `decode` off); returns the number of messages. Times are those of
-    the file, to the nanosecond. `out` appears only once complete."""
-    if out.resolve() == src.resolve():
-        raise OSError(f"{out} is the input itself: give another --out")
-    part = out.with_name(out.name + ".part")
-    try:
-        with src.open("rb") as stream:
-            reader = make_reader(stream)
-            metadata = next(
-                (dict(m.metadata) for m in reader.iter_metadata() if m.name == "rlrws"), {}
-            )
-            sink = McapSink(part, {**metadata, "decoded_from": src.name}, decode=True)
-            count = 0
-            try:
-                for _schema, channel, msg in reader.iter_messages(log_time_order=False):
-                    if channel.message_encoding != "octet-stream":
-                        continue  # already a decoded channel
-                    meta = Envelope(
-                        channel.metadata.get("publisher", ""),
-                        msg.sequence,
-                        msg.publish_time / 1e9,
-                        msg.log_time / 1e9,
-                        channel.metadata.get("key", ""),
-                    )
-                    sink.write(channel.topic, meta, meta.deliver_at_s, msg.data)
-                    count += 1
-            finally:
-                sink.finish()
-        part.replace(out)
-    finally:
-        part.unlink(missing_ok=True)
-    return count
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -293,13 +218,14 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--raw-only",
         action="store_true",
-        help="write raw channels only (no live decoding); --decode-from adds them later",
+        help="write raw channels only (no decoded channels at the end); --decode-from adds them",
     )
     parser.add_argument(
         "--decode-from",
         type=Path,
         metavar="IN.mcap",
-        help="no recording: copy IN.mcap to --out with the decoded JSON channels added",
+        help="no recording: IN.mcap with its decoded channels and GNSS fixes to --out (may be "
+        "IN.mcap itself)",
     )
     parser.add_argument(
         "--with-clock",
@@ -342,6 +268,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.decode_from is not None:
         if args.out is None:
             parser.error("--decode-from needs --out")
+        from rlrws.bus.recording_views import decode_recording
+
         try:
             count = decode_recording(args.decode_from, args.out)
         except (OSError, McapError) as err:

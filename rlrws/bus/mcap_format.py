@@ -1,0 +1,77 @@
+"""The layout of a run's MCAP recording: topics, encodings and times, in one place for the
+recorder (which writes the raw channels live) and `rlrws.bus.recording_views` (which adds the
+decoded channels after the run).
+
+Every channel uses MCAP's registered `json` message encoding with a `jsonschema` schema, the
+pair Foxglove and Lichtblick both read. A raw channel keeps the payload exactly as sent, as
+base64 in `{"data": ...}` with `contentEncoding: base64` (Foxglove's convention for bytes in
+JSON); no registered encoding carries opaque bytes as they are.
+
+Topics hold the publisher and the key but not the run id, so one layout file
+(`docs/foxglove-layout.json`) fits every run, and two publishers of one key (the simulator's
+and the warner's `can/vehicle`) are two topics:
+
+    /<publisher>/<key>        the decoded view (J2735 JSON, CAN frame and signals, JSON)
+    /raw/<publisher>/<key>    the payload as sent
+    /fix/<vehicle>            foxglove.LocationFix of a BSM: `ego`, or a connected vehicle's
+                              TemporaryID in hex
+
+Times are UTC nanoseconds: the run clock's t = 0 is the scenario's `utc_t0`, so
+time = utc_t0 + t (to the nanosecond in lockstep, whatever the wall clock said).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+RAW_SCHEMA_NAME = "rlrws.RawPayload"
+RAW_SCHEMA: dict[str, Any] = {
+    "title": RAW_SCHEMA_NAME,
+    "description": "a bus payload exactly as sent",
+    "type": "object",
+    "properties": {"data": {"type": "string", "contentEncoding": "base64"}},
+    "required": ["data"],
+}
+MESSAGE_ENCODING = "json"
+SCHEMA_ENCODING = "jsonschema"
+METADATA_NAME = "rlrws"
+_UNIX_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+
+
+def raw_topic(publisher: str, key: str) -> str:
+    return f"/raw/{publisher}/{key}"
+
+
+def decoded_topic(publisher: str, key: str) -> str:
+    return f"/{publisher}/{key}"
+
+
+def fix_topic(vehicle: str) -> str:
+    return f"/fix/{vehicle}"
+
+
+def raw_message(payload: bytes) -> bytes:
+    """The JSON message of a raw channel (`RAW_SCHEMA`)."""
+    return b'{"data":"' + base64.b64encode(payload) + b'"}'
+
+
+def raw_payload(message: bytes) -> bytes:
+    """The payload back from a raw channel's message (ValueError if it is not one)."""
+    body = json.loads(message)
+    if not isinstance(body, dict) or not isinstance(body.get("data"), str):
+        raise ValueError("not a raw payload message")
+    return base64.b64decode(body["data"], validate=True)
+
+
+def epoch_ns(utc_epoch: datetime) -> int:
+    """UTC nanoseconds of the run clock's t = 0 (exact: datetimes are whole microseconds)."""
+    return (utc_epoch - _UNIX_EPOCH) // timedelta(microseconds=1) * 1000
+
+
+def stamp(time_ns: int) -> dict[str, int]:
+    """A Foxglove `time` ({sec, nsec}) of UTC nanoseconds."""
+    sec, nsec = divmod(time_ns, 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}

@@ -1,0 +1,337 @@
+"""The decoded views of a recording, added after it was made: what Foxglove and Lichtblick show.
+
+From the raw channels of a recording (`rlrws.bus.mcap_format`), `decode_recording` writes a
+new file with, besides those raw channels:
+
+- per raw channel, its decoded channel `/<publisher>/<key>`: the envelope (publisher, seq,
+  created_s, deliver_at_s on the run clock) and `decoder` plus the message as JSON: the
+  canonical J2735 JSON of `rlrws.j2735` for the V2X keys, the frame fields and the DBC's signals
+  for `can/*`, the JSON object itself otherwise; when a payload does not decode, `hex` and
+  `error` instead of `message`. Its `jsonschema` schema is inferred from all its messages
+  (`rlrws.bus.json_schema`), so every message is valid against it;
+- per vehicle with a BSM, `foxglove.LocationFix` messages for the map panel: `/fix/ego` from
+  the ego's GNSS BSMs (`obu/gnss`), `/fix/<TemporaryID>` from the connected vehicles' BSMs the
+  OBU hands on (`obu/v2x`).
+
+Decoding needs the whole channel before its schema, so it runs once the recording is complete:
+live, the recorder only writes the payloads. A recording whose recorder was killed (no summary,
+a torn last chunk) is read as far as it goes, so the rewritten file is complete and indexed.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import cantools.database
+from mcap.exceptions import McapError
+from mcap.records import Channel, McapRecord, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from rlrws.bus import keys, mcap_format
+from rlrws.bus.can_zenoh import decode_can_frame
+from rlrws.bus.dbc import vehicle_dbc
+from rlrws.bus.json_schema import SchemaBuilder
+from rlrws.j2735.canonical import to_canonical
+from rlrws.j2735.frame import decode_raw
+from rlrws.j2735.messages import Bsm, BsmCore
+from rlrws.j2735.typed_codec import message_from_raw
+
+log = logging.getLogger(__name__)
+CHUNK_BYTES = 1024 * 1024
+FIX_SOURCES = {keys.OBU_GNSS: "ego", keys.OBU_V2X: None}
+"""Keys whose BSMs become LocationFix messages: the ego's GNSS (frame `ego`), the connected
+vehicles' (None: frame = their TemporaryID). `v2x/air` is left out: what the OBU relays of it
+is on `obu/v2x` already."""
+COVARIANCE_APPROXIMATED = 1
+COVARIANCE_UNKNOWN = 0
+LOCATION_FIX_SCHEMA: dict[str, Any] = {
+    # the field names and types of foxglove's published JSON schema (foxglove/schemas)
+    "title": "foxglove.LocationFix",
+    "description": "A navigation satellite fix for any Global Navigation Satellite System",
+    "type": "object",
+    "properties": {
+        "timestamp": {
+            "type": "object",
+            "title": "time",
+            "properties": {
+                "sec": {"type": "integer", "minimum": 0},
+                "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
+            },
+        },
+        "frame_id": {"type": "string"},
+        "latitude": {"type": "number"},
+        "longitude": {"type": "number"},
+        "altitude": {"type": "number"},
+        "position_covariance": {
+            "type": "array",
+            "items": {"type": "number"},
+            "minItems": 9,
+            "maxItems": 9,
+        },
+        "position_covariance_type": {
+            "title": "foxglove.PositionCovarianceType",
+            "oneOf": [
+                {"title": "UNKNOWN", "const": 0},
+                {"title": "APPROXIMATED", "const": 1},
+                {"title": "DIAGONAL_KNOWN", "const": 2},
+                {"title": "KNOWN", "const": 3},
+            ],
+        },
+    },
+}
+
+
+@dataclass(frozen=True, slots=True)
+class _Message:
+    log_ns: int
+    publish_ns: int
+    sequence: int
+    data: bytes
+
+
+@dataclass(slots=True)
+class _Channel:
+    topic: str
+    metadata: dict[str, str]
+    messages: list[_Message] = field(default_factory=list)
+    schema: SchemaBuilder | None = None  # None: a fixed schema (raw, LocationFix)
+
+
+def _json_default(value: object) -> object:
+    return value.hex() if isinstance(value, bytes | bytearray) else str(value)
+
+
+def _finite(value: Any) -> Any:
+    """NaN and infinities as null: JSON has no spelling for them that Foxglove parses."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _dumps(body: dict[str, Any]) -> bytes:
+    try:
+        return json.dumps(body, default=_json_default, allow_nan=False).encode()
+    except ValueError:
+        return json.dumps(_finite(body), default=_json_default, allow_nan=False).encode()
+
+
+def _can_message(payload: bytes) -> dict[str, Any]:
+    msg = decode_can_frame(payload)
+    frame: dict[str, Any] = {
+        "arbitration_id": msg.arbitration_id,
+        "is_extended_id": msg.is_extended_id,
+        "is_fd": msg.is_fd,
+        "is_remote_frame": msg.is_remote_frame,
+        "dlc": msg.dlc,
+        "data": bytes(msg.data).hex(),
+        "timestamp": msg.timestamp,
+    }
+    try:
+        dbc_message = vehicle_dbc().get_message_by_frame_id(msg.arbitration_id)
+    except KeyError:
+        return frame  # not a frame of the DBC: the bytes only
+    try:
+        frame["name"] = dbc_message.name
+        frame["signals"] = dict(dbc_message.decode(bytes(msg.data), decode_choices=False))
+    except cantools.database.DecodeError as err:
+        frame["signals_error"] = str(err)
+    return frame
+
+
+def decode_payload(key: str, payload: bytes) -> tuple[dict[str, Any], BsmCore | None]:
+    """{"decoder", "message"} of a payload on `key` (or {"decoder": "hex", "hex", "error"}),
+    and the BSM's core data if it is a BSM."""
+    try:
+        if key in keys.V2X_KEYS:
+            raw = decode_raw(payload)
+            body = {"decoder": "j2735", "message": to_canonical(raw)}
+            if raw.type_name == "BasicSafetyMessage":
+                typed = message_from_raw(raw.type_name, raw.value)
+                return body, typed.core if isinstance(typed, Bsm) else None
+            return body, None
+        if key.startswith("can/"):
+            return {"decoder": "can", "message": _can_message(payload)}, None
+        message = json.loads(payload)
+        if not isinstance(message, dict):
+            raise ValueError(f"JSON {type(message).__name__}, not an object")
+        return {"decoder": "json", "message": message}, None
+    except ValueError as err:  # DecodeError, CanFrameError, bad JSON or UTF-8 among them
+        return {"decoder": "hex", "hex": payload.hex(), "error": str(err)}, None
+    except Exception as err:  # a decoder bug must not lose the recording
+        return {"decoder": "hex", "hex": payload.hex(), "error": repr(err)}, None
+
+
+def location_fix(core: BsmCore, stamp_ns: int, frame_id: str) -> dict[str, Any] | None:
+    """The foxglove.LocationFix of a BSM's position (None without one). The covariance is
+    approximated from the positional accuracy's semi-major axis, east and north alike."""
+    if core.lat_deg is None or core.lon_deg is None:
+        return None
+    covariance = [0.0] * 9
+    kind = COVARIANCE_UNKNOWN
+    if core.semi_major_m is not None:
+        covariance[0] = covariance[4] = core.semi_major_m**2
+        kind = COVARIANCE_APPROXIMATED
+    return {
+        "timestamp": mcap_format.stamp(stamp_ns),
+        "frame_id": frame_id,
+        "latitude": core.lat_deg,
+        "longitude": core.lon_deg,
+        "altitude": core.elev_m if core.elev_m is not None else 0.0,
+        "position_covariance": covariance,
+        "position_covariance_type": kind,
+    }
+
+
+def _records(stream: IO[bytes]) -> Iterator[McapRecord]:
+    """The records of a recording in file order, chunks opened, as far as it can be read: a
+    torn end (a killed recorder) ends it quietly, a file that is no MCAP raises."""
+    started = False
+    try:
+        for record in StreamReader(stream, validate_crcs=True).records:
+            started = True
+            yield record
+    except (McapError, ValueError) as err:  # EndOfFile, a bad CRC or record
+        if not started:
+            raise
+        log.warning("recording ends early (%s): decoding what precedes it", err)
+
+
+class _Views:
+    """The channels of the output file, filled from the raw messages of the input."""
+
+    def __init__(self) -> None:
+        self.metadata: dict[str, str] = {}
+        self._schemas: dict[int, str] = {}
+        self._channels: dict[int, Channel] = {}
+        self.count = 0
+        self.raw: dict[tuple[str, str], _Channel] = {}
+        self.decoded: dict[tuple[str, str], _Channel] = {}
+        self.fixes: dict[str, _Channel] = {}
+
+    def read(self, record: McapRecord) -> None:
+        """One record of the input, in file order."""
+        if isinstance(record, Metadata) and record.name == mcap_format.METADATA_NAME:
+            self.metadata = dict(record.metadata)
+        elif isinstance(record, Schema):
+            self._schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            self._channels[record.id] = record
+        elif isinstance(record, Message):
+            channel = self._channels[record.channel_id]
+            if self._schemas.get(channel.schema_id) != mcap_format.RAW_SCHEMA_NAME:
+                return  # a decoded channel or a fix: made anew
+            msg = _Message(record.log_time, record.publish_time, record.sequence, record.data)
+            self._add(channel.metadata["publisher"], channel.metadata["key"], msg)
+            self.count += 1
+
+    def _add(self, publisher: str, key: str, msg: _Message) -> None:
+        # the metadata record comes before any message
+        epoch_ns = int(self.metadata.get("utc_epoch_ns", "0"))
+        meta = {"publisher": publisher, "key": key}
+        raw = self.raw.setdefault(
+            (publisher, key), _Channel(mcap_format.raw_topic(publisher, key), meta)
+        )
+        raw.messages.append(msg)
+        decoded = self.decoded.setdefault(
+            (publisher, key),
+            _Channel(mcap_format.decoded_topic(publisher, key), meta, schema=SchemaBuilder()),
+        )
+        body, bsm = decode_payload(key, mcap_format.raw_payload(msg.data))
+        envelope = {
+            "publisher": publisher,
+            "seq": msg.sequence,
+            "created_s": (msg.publish_ns - epoch_ns) / 1e9,
+            "deliver_at_s": (msg.log_ns - epoch_ns) / 1e9,
+            **body,
+        }
+        data = _dumps(envelope)
+        assert decoded.schema is not None
+        decoded.schema.observe(json.loads(data))
+        decoded.messages.append(_Message(msg.log_ns, msg.publish_ns, msg.sequence, data))
+        if bsm is not None and key in FIX_SOURCES:
+            self._add_fix(bsm, FIX_SOURCES[key], key, msg)
+
+    def _add_fix(self, core: BsmCore, frame: str | None, key: str, msg: _Message) -> None:
+        frame_id = frame or core.temp_id.hex()
+        fix = location_fix(core, msg.publish_ns, frame_id)
+        if fix is None:
+            return
+        channel = self.fixes.setdefault(
+            frame_id,
+            _Channel(mcap_format.fix_topic(frame_id), {"vehicle": frame_id, "key": key}),
+        )
+        channel.messages.append(_Message(msg.log_ns, msg.publish_ns, msg.sequence, _dumps(fix)))
+
+    def write(self, out: Path, metadata: dict[str, str]) -> None:
+        with out.open("wb") as stream:
+            writer = Writer(stream, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+            writer.start(profile="", library="rlrws-record")
+            writer.add_metadata(mcap_format.METADATA_NAME, metadata)
+            raw_schema = self._schema(writer, mcap_format.RAW_SCHEMA)
+            fix_schema = self._schema(writer, LOCATION_FIX_SCHEMA)
+            timeline: list[tuple[int, _Message]] = []
+            channels = [*self.raw.values(), *self.decoded.values(), *self.fixes.values()]
+            topics = [c.topic for c in channels]
+            if len(set(topics)) != len(topics):
+                raise ValueError(f"two channels of one topic among {sorted(topics)}")
+            for channel in channels:
+                if channel.schema is not None:
+                    # one name per channel: Foxglove keys the datatypes by schema name
+                    title = f"rlrws:{channel.metadata['publisher']}/{channel.metadata['key']}"
+                    schema_id = self._schema(writer, channel.schema.schema(title))
+                else:
+                    schema_id = raw_schema if channel in self.raw.values() else fix_schema
+                channel_id = writer.register_channel(
+                    channel.topic, mcap_format.MESSAGE_ENCODING, schema_id, channel.metadata
+                )
+                timeline.extend((channel_id, m) for m in channel.messages)
+            timeline.sort(key=lambda item: item[1].log_ns)  # stable: file order among equals
+            for channel_id, m in timeline:
+                writer.add_message(channel_id, m.log_ns, m.data, m.publish_ns, m.sequence)
+            writer.finish()
+
+    @staticmethod
+    def _schema(writer: Writer, schema: dict[str, Any]) -> int:
+        return writer.register_schema(
+            schema["title"], mcap_format.SCHEMA_ENCODING, json.dumps(schema).encode()
+        )
+
+
+def decode_recording(src: Path, out: Path) -> int:
+    """Write `src`'s raw channels to `out` with their decoded channels and the GNSS fixes
+    (any decoded channels `src` has are made anew); returns the number of raw messages.
+    `out` may be `src`: it is replaced only once the new file is complete."""
+    part = out.with_name(out.name + ".part")
+    try:
+        views = _Views()
+        with src.open("rb") as stream:
+            for record in _records(stream):
+                views.read(record)
+        views.write(part, {**views.metadata, "decoded": "true"})
+        part.replace(out)
+    finally:
+        part.unlink(missing_ok=True)
+    return views.count
+
+
+def add_decoded_channels(recording: Path) -> bool:
+    """`decode_recording` in place, for the end of a run: never raises. On any failure the
+    recording stays as it was (raw, readable) and the reason is logged; False then."""
+    try:
+        count = decode_recording(recording, recording)
+    except Exception as err:  # the run's raw recording must survive a decoder's failure
+        log.warning("no decoded channels added to %s: %r", recording, err)
+        return False
+    log.info("decoded %d messages of %s", count, recording)
+    return True
