@@ -1,4 +1,5 @@
-"""The recorder: a lockstep participant in-process, and the rlrws-record command."""
+"""The recorder: a lockstep participant in-process, the rlrws-record command, and the
+recording's layout for Foxglove (encodings, schemas, LocationFix, UTC times)."""
 
 from __future__ import annotations
 
@@ -8,13 +9,15 @@ import subprocess
 import sys
 import threading
 import time
+from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import can
 import pytest
 from mcap.reader import make_reader
 
-from rlrws.bus import keys
+from rlrws.bus import keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
@@ -23,11 +26,10 @@ from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recorder import Recorder, RecorderSettings
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
+UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
 
 
 def _spat_frame() -> bytes:
-    from datetime import UTC, datetime
-
     from rlrws.j2735 import encode_frame
     from rlrws.j2735.examples import rig_spat
 
@@ -35,12 +37,26 @@ def _spat_frame() -> bytes:
 
 
 def _read(path: Path) -> list[tuple[str, dict[str, str], int, int, bytes]]:
+    """(topic, channel metadata, publish_time, log_time, data) of every message; data is the
+    payload as sent for raw channels, the JSON message otherwise."""
     with path.open("rb") as stream:
         reader = make_reader(stream)
         return [
-            (channel.topic, dict(channel.metadata), msg.publish_time, msg.log_time, msg.data)
-            for _schema, channel, msg in reader.iter_messages(log_time_order=False)
+            (
+                channel.topic,
+                dict(channel.metadata),
+                msg.publish_time,
+                msg.log_time,
+                mcap_format.raw_payload(msg.data)
+                if schema.name == mcap_format.RAW_SCHEMA_NAME
+                else msg.data,
+            )
+            for schema, channel, msg in reader.iter_messages(log_time_order=False)
         ]
+
+
+def _decoded(records: list[tuple[str, dict[str, str], int, int, bytes]], topic: str) -> list[Any]:
+    return [json.loads(r[4]) for r in records if r[0] == topic]
 
 
 def test_lockstep_recording_has_exact_times_and_decoded_channels(
@@ -55,7 +71,9 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     frame = can.Message(arbitration_id=0x123, data=[1, 2], is_extended_id=False)
     rsu.timer(0.5, lambda now_s: can_pub.put(encode_can_frame(frame)))
     out = tmp_path / "run.mcap"
-    node = NodeSettings(name="recorder", bus=hub.connecting(), time_mode="lockstep")
+    node = NodeSettings(
+        name="recorder", bus=hub.connecting(), time_mode="lockstep", utc_epoch=UTC_EPOCH
+    )
     recorder = Recorder(RecorderSettings(node=node, out=out))
     threads = [threading.Thread(target=n, daemon=True) for n in (rsu.run, recorder.run)]
     for thread in threads:
@@ -75,26 +93,26 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
             thread.join(5)
         rig.close()
     records = _read(out)
-    prefix = hub.prefix
-    air_raw = [r for r in records if r[0] == f"{prefix}/v2x/air"]
+    air_raw = [r for r in records if r[0] == "/raw/rsu/v2x/air"]
     assert len(air_raw) == 2 * 8  # truth after t=0.85 is still in the air at t=1.0
     for _topic, meta, publish_ns, log_ns, _data in air_raw:
         assert meta == {"publisher": "rsu", "key": keys.V2X_AIR}
         assert log_ns - publish_ns in (150_000_000, 150_000_001, 149_999_999)
     assert {r[4] for r in air_raw} == {spat, b"\xff\x00junk"}
-    decoded = [json.loads(r[4]) for r in records if r[0] == f"{prefix}/v2x/air.json"]
+    decoded = _decoded(records, "/rsu/v2x/air")
     good = [d for d in decoded if d["decoder"] == "j2735"]
     bad = [d for d in decoded if d["decoder"] == "hex"]
     assert len(good) == len(bad) == 8
     assert "SPAT" in good[0]["message"]["value"]
-    assert bad[0]["message"] == "ff006a756e6b" and bad[0]["error"]
-    truths = [json.loads(r[4]) for r in records if r[0] == f"{prefix}/truth/signal.json"]
+    assert bad[0]["hex"] == "ff006a756e6b" and bad[0]["error"] and "message" not in bad[0]
+    truths = _decoded(records, "/rig/truth/signal")
     assert [t["message"]["k"] for t in truths] == list(range(1, 11))
     assert all(t["created_s"] == t["deliver_at_s"] for t in truths)
-    cans = [json.loads(r[4]) for r in records if r[0] == f"{prefix}/can/vehicle.json"]
+    cans = _decoded(records, "/rsu/can/vehicle")
     assert [c["message"]["arbitration_id"] for c in cans] == [0x123, 0x123, 0x123]  # 0, .5, 1
-    truth_logs = [r[3] for r in records if r[0] == f"{prefix}/truth/signal"]
-    assert truth_logs == [round(k * 0.1 * 1e9) for k in range(1, 11)]
+    truth_logs = [r[3] for r in records if r[0] == "/raw/rig/truth/signal"]
+    epoch_ns = 1_781_533_800_000_000_000  # the run's utc_epoch: 2026-06-15T14:30:00Z
+    assert truth_logs == [epoch_ns + round(k * 0.1 * 1e9) for k in range(1, 11)]
     assert records and not any("@clock" in r[0] for r in records)  # grants, acks: not asked
 
 
@@ -128,12 +146,13 @@ def test_the_lockstep_protocol_is_recorded_when_asked(
         for thread in threads:
             thread.join(5)
         rig.close()
-    topics = {r[0].removeprefix(hub.prefix + "/") for r in _read(out)}
-    assert keys.TRUTH_SIGNAL in topics
-    clock = {t for t in topics if t.startswith("@clock/")}
+    records = _read(out)
+    recorded = {r[1]["key"] for r in records}
+    assert keys.TRUTH_SIGNAL in recorded
+    clock = {k for k in recorded if k.startswith("@clock/")}
     assert bool(clock) is record_clock
     if record_clock:
-        assert {"@clock/ack/rsu", "@clock/ack/rsu.json"} <= clock
+        assert {"/raw/rsu/@clock/ack/rsu", "/rsu/@clock/ack/rsu"} <= {r[0] for r in records}
         assert {"@clock/grant", "@clock/grant/rsu"} & clock
 
 
@@ -167,9 +186,9 @@ def test_record_command_runs_alone_and_stops_on_sigterm(tmp_path: Path, hub: Bus
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=10) == 0, proc.stdout.read() if proc.stdout else ""
         records = _read(out)
-        warnings = [json.loads(r[4]) for r in records if r[0].endswith("warner/warning.json")]
+        warnings = _decoded(records, "/rig/warner/warning")
         assert [w["message"] for w in warnings] == [{"value": 12.5}] * 3
-        probes = [json.loads(r[4]) for r in records if r[0].endswith("/probe.json")]
+        probes = _decoded(records, "/rig/probe")
         assert [p["decoder"] for p in probes] == ["hex"] * 3
         assert all(r[3] >= r[2] for r in records)
     finally:
@@ -193,10 +212,13 @@ def test_record_command_rejects_bad_arguments(tmp_path: Path) -> None:
     assert proc.returncode == 2 and b"not allowed" in proc.stderr
 
 
-def test_raw_only_recording_decodes_afterwards_as_live(tmp_path: Path, hub: BusSettings) -> None:
+def test_raw_only_recording_decodes_afterwards_as_at_its_end(
+    tmp_path: Path, hub: BusSettings
+) -> None:
     """`decode` off writes raw channels only; `decode_recording` adds the same decoded view a
-    live recorder writes (times to the nanosecond), and leaves nothing behind on bad input."""
-    from rlrws.bus.recorder import decode_recording
+    recorder adds when it stops (times to the nanosecond), in place too, and leaves nothing
+    behind on bad input."""
+    from rlrws.bus.recording_views import decode_recording
 
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
     air = rig.publisher(keys.V2X_AIR, LinkSettings(latency_s=0.150))
@@ -233,14 +255,15 @@ def test_raw_only_recording_decodes_afterwards_as_live(tmp_path: Path, hub: BusS
         coordinator.close()
         rig.close()
     raw = _read(outs[False])
-    assert raw and not any(r[0].endswith(".json") for r in raw)
+    assert raw and all(r[0].startswith("/raw/") for r in raw)
     decoded_path = tmp_path / "decoded.mcap"
     assert decode_recording(outs[False], decoded_path) == len(raw)
+    assert _read(outs[False]) == raw  # the input is left as it was
 
     def view(path: Path) -> list[tuple[str, int, int, dict[str, object]]]:
         rows = []
         for topic, _meta, pub, log_ns, data in _read(path):
-            if topic.endswith(".json") and "/node/" not in topic:  # data, not heartbeats
+            if not topic.startswith("/raw/") and "/node/" not in topic:  # data, not heartbeats
                 body = json.loads(data)
                 body.pop("created_s")
                 body.pop("deliver_at_s")
@@ -251,6 +274,10 @@ def test_raw_only_recording_decodes_afterwards_as_live(tmp_path: Path, hub: BusS
     assert len(live_view) == 15
     assert {row[3]["decoder"] for row in live_view} == {"j2735", "hex", "json"}
     assert view(decoded_path) == live_view
+    assert decode_recording(outs[False], outs[False]) == len(raw)  # in place
+    assert view(outs[False]) == live_view
+    assert decode_recording(outs[False], outs[False]) == len(raw)  # again: made anew
+    assert view(outs[False]) == live_view
     (tmp_path / "bad.mcap").write_bytes(b"not an mcap file")
     with pytest.raises(Exception, match="[Mm]agic|mcap|MCAP"):
         decode_recording(tmp_path / "bad.mcap", tmp_path / "never.mcap")
