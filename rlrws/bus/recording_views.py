@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -201,7 +202,7 @@ def _records(stream: IO[bytes]) -> Iterator[McapRecord]:
         for record in StreamReader(stream, validate_crcs=True).records:
             started = True
             yield record
-    except (McapError, ValueError) as err:  # EndOfFile, a bad CRC or record
+    except (McapError, ValueError, struct.error) as err:  # EndOfFile, a bad CRC, a cut record
         if not started:
             raise
         log.warning("recording ends early (%s): decoding what precedes it", err)

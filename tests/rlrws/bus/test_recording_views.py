@@ -1,0 +1,219 @@
+"""The decoded views of a recording, as Foxglove and Lichtblick read them: registered
+encodings, a schema per channel that every message is valid against, LocationFix of the BSMs,
+UTC times, and a torn recording decoded as far as it goes."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import can
+import jsonschema
+import pytest
+from mcap.reader import make_reader
+from mcap.well_known import MessageEncoding, SchemaEncoding
+
+from rlrws.bus import dbc, keys, mcap_format
+from rlrws.bus.can_zenoh import encode_can_frame
+from rlrws.bus.envelope import Envelope
+from rlrws.bus.node import NodeSettings
+from rlrws.bus.recorder import McapSink, RecorderSettings
+from rlrws.bus.recording_views import add_decoded_channels, decode_recording
+from rlrws.j2735 import encode_frame
+from rlrws.j2735.examples import rig_bsm, rig_spat
+from rlrws.messages.can_frames import VehicleDynamics
+
+UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
+EPOCH_NS = mcap_format.epoch_ns(UTC_EPOCH)
+Payload = tuple[str, str, float, bytes]  # publisher, key, t_s, payload
+
+
+def _record(path: Path, payloads: list[Payload], finish: bool = True) -> None:
+    """A raw recording as the recorder writes it, each message delivered 0.1 s after it was
+    created."""
+    sink = McapSink(path, {"utc_epoch_ns": str(EPOCH_NS)}, EPOCH_NS)
+    for seq, (publisher, key, t_s, payload) in enumerate(payloads):
+        sink.write(Envelope(publisher, seq, t_s, t_s + 0.1, key), t_s + 0.1, payload)
+    if finish:
+        sink.finish()
+
+
+def _can(value: VehicleDynamics) -> bytes:
+    return encode_can_frame(dbc.encode(value))
+
+
+def _run_payloads() -> list[Payload]:
+    spat = encode_frame(rig_spat(UTC_EPOCH))
+    ego, other = rig_bsm(), rig_bsm(dsecond_ms=500)
+    warning = {"value": 3.5, "color": "yellow", "spat_stamp_s": None, "plan_u": []}
+    frame = can.Message(arbitration_id=0x7FF, data=[1], is_extended_id=False)
+    return [
+        ("rsu-sim", keys.V2X_AIR, 0.0, spat),
+        ("rsu-sim", keys.V2X_AIR, 0.05, encode_frame(other)),  # on the air: not a fix
+        ("obu-sim", keys.OBU_GNSS, 0.1, encode_frame(ego)),
+        ("obu-sim", keys.OBU_V2X, 0.1, encode_frame(other)),
+        ("obu-sim", keys.OBU_V2X, 0.2, b"\xff\x00junk"),
+        ("obu-sim", "can/vehicle", 0.2, _can(VehicleDynamics(12.5, -0.5, False))),
+        ("obu-sim", "can/vehicle", 0.3, encode_can_frame(frame)),  # not in the DBC
+        ("rlrws-warner", "can/vehicle", 0.3, b"\x00short"),
+        ("rlrws-warner", keys.WARNER_WARNING, 0.3, json.dumps(warning).encode()),
+        ("rlrws-warner", keys.WARNER_WARNING, 0.4, json.dumps({**warning, "value": 4}).encode()),
+        ("rig", keys.TRUTH_SIGNAL, 0.4, b'{"t_s": NaN, "state": "R"}'),
+        ("rig", "probe", 0.5, b"[1, 2]"),  # JSON, but not an object
+    ]
+
+
+def _messages(path: Path) -> list[tuple[Any, Any, Any]]:
+    with path.open("rb") as stream:
+        return list(make_reader(stream).iter_messages(log_time_order=False))
+
+
+def _foxglove_problems(schema: dict[str, Any], where: str = "") -> list[str]:
+    """What Foxglove's and Lichtblick's JSON Schema parser (`parseJsonSchema` of
+    @lichtblick/mcap-support) refuses: an object without properties, a property without one
+    supported type, an untyped or nested array item."""
+    if schema.get("type") != "object" or not isinstance(schema.get("properties"), dict):
+        return [f"{where}: not an object with properties"]
+    problems = []
+    for name, prop in schema["properties"].items():
+        at = f"{where}.{name}"
+        if "oneOf" in prop:
+            if not all(isinstance(alt.get("const"), int) for alt in prop["oneOf"]):
+                problems.append(f"{at}: oneOf of other than numbers")
+        elif prop.get("type") == "object":
+            problems += _foxglove_problems(prop, at)
+        elif prop.get("type") == "array":
+            item_type = prop.get("items", {}).get("type")
+            if item_type == "object":
+                problems += _foxglove_problems(prop["items"], at + "[]")
+            elif item_type not in ("boolean", "string", "number", "integer"):
+                problems.append(f"{at}: array of {item_type!r}")
+        elif prop.get("type") not in ("boolean", "string", "number", "integer"):
+            problems.append(f"{at}: type {prop.get('type')!r}")
+    return problems
+
+
+@pytest.fixture(scope="module")
+def decoded(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("views") / "run.mcap"
+    _record(path, _run_payloads())
+    assert decode_recording(path, path) == len(_run_payloads())
+    return path
+
+
+def test_every_channel_has_registered_encodings_and_a_foxglove_schema(decoded: Path) -> None:
+    with decoded.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    for channel in summary.channels.values():
+        assert channel.message_encoding == MessageEncoding.JSON, channel.topic
+        schema = summary.schemas[channel.schema_id]
+        assert schema.encoding == SchemaEncoding.JSONSchema, channel.topic
+        assert _foxglove_problems(json.loads(schema.data)) == [], channel.topic
+    names = [s.name for s in summary.schemas.values()]
+    assert len(names) == len(set(names))  # Foxglove keys its datatypes by schema name
+
+
+def test_every_message_is_valid_against_its_channel_s_schema(decoded: Path) -> None:
+    messages = _messages(decoded)
+    assert len(messages) > 2 * len(_run_payloads())  # raw, decoded and the fixes
+    for schema, channel, msg in messages:
+        body = json.loads(msg.data, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+        jsonschema.validate(body, json.loads(schema.data), jsonschema.Draft202012Validator)
+        assert channel.topic  # (validate raises on the first invalid message)
+
+
+def test_topics_are_one_per_publisher_and_key_and_hold_no_run_id(decoded: Path) -> None:
+    topics = {c.topic for _s, c, _m in _messages(decoded)}
+    assert {"/obu-sim/can/vehicle", "/rlrws-warner/can/vehicle"} <= topics
+    assert {"/raw/obu-sim/can/vehicle", "/raw/rlrws-warner/can/vehicle"} <= topics
+    assert {"/fix/ego", "/fix/12345678"} == {t for t in topics if t.startswith("/fix/")}
+
+
+def test_bsms_become_location_fixes_of_the_ego_and_the_connected_vehicles(
+    decoded: Path,
+) -> None:
+    fixes = {
+        c.topic: (json.loads(m.data), m.log_time)
+        for _s, c, m in _messages(decoded)
+        if c.topic.startswith("/fix/")
+    }
+    ego, log_ns = fixes["/fix/ego"]
+    core = rig_bsm().core
+    assert ego["latitude"] == pytest.approx(core.lat_deg, abs=1e-7)
+    assert ego["longitude"] == pytest.approx(core.lon_deg, abs=1e-7)
+    assert ego["altitude"] == pytest.approx(270.3)
+    assert ego["frame_id"] == "ego"
+    assert ego["position_covariance"] == pytest.approx([2.25, 0, 0, 0, 2.25, 0, 0, 0, 0])
+    assert ego["position_covariance_type"] == 1  # APPROXIMATED
+    assert ego["timestamp"] == {"sec": EPOCH_NS // 10**9, "nsec": 100_000_000}  # created
+    assert log_ns == EPOCH_NS + 200_000_000  # delivered
+    assert fixes["/fix/12345678"][0]["frame_id"] == "12345678"
+
+
+def test_times_are_utc_nanoseconds_of_the_run_clock(decoded: Path) -> None:
+    for _schema, channel, msg in _messages(decoded):
+        assert msg.log_time >= EPOCH_NS, channel.topic
+        if channel.topic == "/rlrws-warner/warner/warning":
+            body = json.loads(msg.data)
+            assert msg.log_time == EPOCH_NS + round(body["deliver_at_s"] * 1e9)
+            assert msg.publish_time == EPOCH_NS + round(body["created_s"] * 1e9)
+
+
+def test_payloads_are_decoded_or_kept_as_hex_with_the_reason(decoded: Path) -> None:
+    bodies = {}
+    for _s, channel, msg in _messages(decoded):
+        if not channel.topic.startswith(("/raw/", "/fix/")):
+            bodies.setdefault(channel.topic, []).append(json.loads(msg.data))
+    dynamics, foreign = bodies["/obu-sim/can/vehicle"]
+    assert dynamics["message"]["name"] == "VEHICLE_DYNAMICS"
+    assert dynamics["message"]["signals"]["WheelSpeed"] == pytest.approx(12.5, abs=0.01)
+    assert "signals" not in foreign["message"] and foreign["message"]["arbitration_id"] == 0x7FF
+    (short,) = bodies["/rlrws-warner/can/vehicle"]
+    assert short["decoder"] == "hex" and short["hex"] == b"\x00short".hex() and short["error"]
+    assert [w["message"]["value"] for w in bodies["/rlrws-warner/warner/warning"]] == [3.5, 4]
+    assert bodies["/rig/truth/signal"][0]["message"] == {"t_s": None, "state": "R"}
+    assert bodies["/rig/probe"][0]["decoder"] == "hex"
+    assert "not an object" in bodies["/rig/probe"][0]["error"]
+
+
+def test_a_torn_recording_is_decoded_as_far_as_it_goes(tmp_path: Path) -> None:
+    """A killed recorder leaves no summary and maybe half a chunk: the rewritten file is
+    complete, with every message before the tear."""
+    path = tmp_path / "torn.mcap"
+    payloads = [("rig", keys.TRUTH_SIGNAL, k * 0.1, b'{"k": %d}' % k) for k in range(3000)]
+    _record(path, payloads, finish=False)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) - 100])
+    assert add_decoded_channels(path)
+    with path.open("rb") as stream:
+        assert make_reader(stream).get_summary() is not None
+    kept = [m for _s, c, m in _messages(path) if c.topic == "/rig/truth/signal"]
+    assert 0 < len(kept) < len(payloads)
+
+
+def test_a_recording_that_does_not_decode_is_left_as_it_was(tmp_path: Path) -> None:
+    path = tmp_path / "recording.mcap"
+    path.write_bytes(b"not an mcap file")
+    assert not add_decoded_channels(path)
+    assert path.read_bytes() == b"not an mcap file"
+    assert [p.name for p in tmp_path.iterdir()] == ["recording.mcap"]
+    assert not add_decoded_channels(tmp_path / "missing.mcap")
+
+
+@pytest.mark.parametrize(
+    ("time_mode", "log_time", "run_mode"),
+    [("realtime", "delivery", "lockstep"), ("lockstep", "clock", "lockstep")]
+    + [("realtime", "clock", "realtime")],
+)
+def test_the_metadata_names_the_run_s_time_mode(
+    time_mode: str, log_time: str, run_mode: str
+) -> None:
+    """An observer of a lockstep run runs its own node on the wall clock."""
+    node = NodeSettings.model_validate(
+        {"name": "recorder", "bus": {"run_id": "r"}, "time_mode": time_mode}
+    )
+    settings = RecorderSettings(node=node, out=Path("x.mcap"), log_time=log_time)  # type: ignore[arg-type]
+    assert settings.run_time_mode == run_mode
