@@ -16,14 +16,17 @@ import threading
 import time
 from pathlib import Path
 
+import jsonschema
 import psutil
 import pytest
+from mcap.reader import make_reader
 
 from hil.cpus import affinity_of, machine_split
 from hil.report import evaluate_targets
 from hil.rig import run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
 from hil.suite import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
+from rlrws.bus import mcap_format
 
 pytestmark = pytest.mark.hil
 SCHED_BATCH = hasattr(os, "SCHED_BATCH")
@@ -82,6 +85,28 @@ def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome
     metrics = suite[("single-red", "proposed")].metrics
     assert metrics is not None
     assert 150.0 <= metrics["spat_age_ms_p50"] <= 400.0
+
+
+def test_the_recording_opens_in_foxglove(suite: dict[tuple[str, str], RunOutcome]) -> None:
+    """recording.mcap, decoded after the run: registered encodings, every message valid against
+    its channel's schema, LocationFix of the ego and of the platoon, UTC times from utc_t0, and
+    the run's time mode."""
+    outcome = suite[("platoon-green-to-red", "proposed")]
+    t0_ns = mcap_format.epoch_ns(load_scenario("platoon-green-to-red").utc_t0)
+    schemas: dict[int, dict[str, object]] = {}
+    fixes: set[str] = set()
+    with (outcome.spec.out_dir / "recording.mcap").open("rb") as stream:
+        reader = make_reader(stream)
+        (meta,) = [m.metadata for m in reader.iter_metadata() if m.name == "rlrws"]
+        for schema, channel, msg in reader.iter_messages(log_time_order=False):
+            assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema")
+            body = json.loads(msg.data)
+            jsonschema.validate(body, schemas.setdefault(schema.id, json.loads(schema.data)))
+            assert msg.log_time >= t0_ns
+            if schema.name == "foxglove.LocationFix":
+                fixes.add(channel.topic)
+    assert meta["time_mode"] == "lockstep" and meta["decoded"] == "true"
+    assert "/fix/ego" in fixes and len(fixes) >= 3  # the ego and the connected platoon
 
 
 def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path: Path) -> None:
@@ -147,6 +172,9 @@ def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:
     assert time.monotonic() - start < 60  # it failed, it did not hang
     assert not (tmp_path / "metrics.json").exists()
     assert not (tmp_path / "figure.png").exists()
+    with (tmp_path / "recording.mcap").open("rb") as stream:  # what there was of the run
+        topics = {c.topic for _s, c, _m in make_reader(stream).iter_messages()}
+    assert {"/raw/rig/truth/signal", "/rig/truth/signal", "/fix/ego"} <= topics
 
 
 def test_realtime_run_completes_and_reports_pacing(tmp_path: Path) -> None:
