@@ -87,26 +87,34 @@ def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome
     assert 150.0 <= metrics["spat_age_ms_p50"] <= 400.0
 
 
-def test_the_recording_opens_in_foxglove(suite: dict[tuple[str, str], RunOutcome]) -> None:
+def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
     """recording.mcap, decoded after the run: registered encodings, every message valid against
-    its channel's schema, LocationFix of the ego and of the platoon, UTC times from utc_t0, and
-    the run's time mode."""
-    outcome = suite[("platoon-green-to-red", "proposed")]
-    t0_ns = mcap_format.epoch_ns(load_scenario("platoon-green-to-red").utc_t0)
-    schemas: dict[int, dict[str, object]] = {}
+    its channel's schema, LocationFix of the ego and of the connected platoon, UTC times from
+    utc_t0, and the run's time mode."""
+    base = load_scenario("platoon-green-to-red")
+    platoon = [v.model_copy(update={"connected": True}) for v in base.vehicles]
+    scenario = base.model_copy(update={"vehicles": platoon, "duration_s": 20.0})
+    res = run_scenario(
+        scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
+    )
+    assert res.ok, res.error
+    t0_ns = mcap_format.epoch_ns(scenario.utc_t0)
+    validators: dict[int, jsonschema.Draft202012Validator] = {}
     fixes: set[str] = set()
-    with (outcome.spec.out_dir / "recording.mcap").open("rb") as stream:
+    with (tmp_path / "recording.mcap").open("rb") as stream:
         reader = make_reader(stream)
         (meta,) = [m.metadata for m in reader.iter_metadata() if m.name == "rlrws"]
         for schema, channel, msg in reader.iter_messages(log_time_order=False):
             assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema")
             body = json.loads(msg.data)
-            jsonschema.validate(body, schemas.setdefault(schema.id, json.loads(schema.data)))
+            if schema.id not in validators:
+                validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+            validators[schema.id].validate(body)
             assert msg.log_time >= t0_ns
             if schema.name == "foxglove.LocationFix":
                 fixes.add(channel.topic)
     assert meta["time_mode"] == "lockstep" and meta["decoded"] == "true"
-    assert "/fix/ego" in fixes and len(fixes) >= 3  # the ego and the connected platoon
+    assert "/fix/ego" in fixes and len(fixes) == 1 + len(platoon)
 
 
 def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path: Path) -> None:

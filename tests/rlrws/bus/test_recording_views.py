@@ -111,6 +111,7 @@ def test_every_channel_has_registered_encodings_and_a_foxglove_schema(decoded: P
         assert channel.message_encoding == MessageEncoding.JSON, channel.topic
         schema = summary.schemas[channel.schema_id]
         assert schema.encoding == SchemaEncoding.JSONSchema, channel.topic
+        jsonschema.Draft202012Validator.check_schema(json.loads(schema.data))
         assert _foxglove_problems(json.loads(schema.data)) == [], channel.topic
     names = [s.name for s in summary.schemas.values()]
     assert len(names) == len(set(names))  # Foxglove keys its datatypes by schema name
@@ -121,8 +122,8 @@ def test_every_message_is_valid_against_its_channel_s_schema(decoded: Path) -> N
     assert len(messages) > 2 * len(_run_payloads())  # raw, decoded and the fixes
     for schema, channel, msg in messages:
         body = json.loads(msg.data, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
-        jsonschema.validate(body, json.loads(schema.data), jsonschema.Draft202012Validator)
-        assert channel.topic  # (validate raises on the first invalid message)
+        validator = jsonschema.Draft202012Validator(json.loads(schema.data))
+        assert [e.message for e in validator.iter_errors(body)] == [], channel.topic
 
 
 def test_topics_are_one_per_publisher_and_key_and_hold_no_run_id(decoded: Path) -> None:
