@@ -15,6 +15,7 @@ import os
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import jsonschema
 import psutil
@@ -100,6 +101,7 @@ def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
     assert res.ok, res.error
     t0_ns = mcap_format.epoch_ns(scenario.utc_t0)
     validators: dict[int, jsonschema.Draft202012Validator] = {}
+    schemas: dict[str, Any] = {}  # by topic
     fixes: set[str] = set()
     with (tmp_path / "recording.mcap").open("rb") as stream:
         reader = make_reader(stream)
@@ -108,13 +110,24 @@ def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
             assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema")
             body = json.loads(msg.data)
             if schema.id not in validators:
-                validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+                schemas[channel.topic] = json.loads(schema.data)
+                validators[schema.id] = jsonschema.Draft202012Validator(schemas[channel.topic])
             validators[schema.id].validate(body)
             assert msg.log_time >= t0_ns
             if schema.name == "foxglove.LocationFix":
                 fixes.add(channel.topic)
     assert meta["time_mode"] == "lockstep" and meta["decoded"] == "true"
     assert "/fix/ego" in fixes and len(fixes) == 1 + len(platoon)
+    layout = json.loads((Path(__file__).parents[2] / "docs" / "foxglove-layout.json").read_text())
+    panels = layout["configById"]
+    assert panels["map!rlrws"]["followTopic"] in fixes
+    paths = [p["value"] for c in panels.values() for p in c.get("paths", [])]
+    for path in paths:  # every field the layout shows is declared in its channel's schema
+        topic, *fields = path.split(".")
+        node = schemas[topic]
+        for name in fields:
+            node = node["properties"][name]
+        assert node["type"] in ("number", "integer", "string"), path
 
 
 def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path: Path) -> None:

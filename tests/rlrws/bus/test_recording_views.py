@@ -18,7 +18,6 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from rlrws.bus import dbc, keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.envelope import Envelope
-from rlrws.bus.node import NodeSettings
 from rlrws.bus.recorder import McapSink, RecorderSettings
 from rlrws.bus.recording_views import add_decoded_channels, decode_recording
 from rlrws.j2735 import encode_frame
@@ -206,15 +205,21 @@ def test_a_recording_that_does_not_decode_is_left_as_it_was(tmp_path: Path) -> N
 
 @pytest.mark.parametrize(
     ("time_mode", "log_time", "run_mode"),
-    [("realtime", "delivery", "lockstep"), ("lockstep", "clock", "lockstep")]
-    + [("realtime", "clock", "realtime")],
+    [
+        ("realtime", "delivery", "lockstep"),  # the rig's observer of a lockstep run
+        ("lockstep", "clock", "lockstep"),
+        ("realtime", "clock", "realtime"),
+    ],
 )
 def test_the_metadata_names_the_run_s_time_mode(
     time_mode: str, log_time: str, run_mode: str
 ) -> None:
     """An observer of a lockstep run runs its own node on the wall clock."""
-    node = NodeSettings.model_validate(
-        {"name": "recorder", "bus": {"run_id": "r"}, "time_mode": time_mode}
+    settings = RecorderSettings.model_validate(
+        {
+            "node": {"name": "recorder", "bus": {"run_id": "r"}, "time_mode": time_mode},
+            "out": "x.mcap",
+            "log_time": log_time,
+        }
     )
-    settings = RecorderSettings(node=node, out=Path("x.mcap"), log_time=log_time)  # type: ignore[arg-type]
     assert settings.run_time_mode == run_mode
