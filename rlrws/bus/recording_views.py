@@ -101,8 +101,8 @@ class _Message:
 class _Channel:
     topic: str
     metadata: dict[str, str]
+    schema: SchemaBuilder | dict[str, Any]  # a decoded channel's is inferred; others fixed
     messages: list[_Message] = field(default_factory=list)
-    schema: SchemaBuilder | None = None  # None: a fixed schema (raw, LocationFix)
 
 
 def _json_default(value: object) -> object:
@@ -241,12 +241,13 @@ class _Views:
         epoch_ns = int(self.metadata.get("utc_epoch_ns", "0"))
         meta = {"publisher": publisher, "key": key}
         raw = self.raw.setdefault(
-            (publisher, key), _Channel(mcap_format.raw_topic(publisher, key), meta)
+            (publisher, key),
+            _Channel(mcap_format.raw_topic(publisher, key), meta, mcap_format.RAW_SCHEMA),
         )
         raw.messages.append(msg)
         decoded = self.decoded.setdefault(
             (publisher, key),
-            _Channel(mcap_format.decoded_topic(publisher, key), meta, schema=SchemaBuilder()),
+            _Channel(mcap_format.decoded_topic(publisher, key), meta, SchemaBuilder()),
         )
         body, bsm = decode_payload(key, mcap_format.raw_payload(msg.data))
         envelope = {
@@ -257,8 +258,8 @@ class _Views:
             **body,
         }
         data = _dumps(envelope)
-        assert decoded.schema is not None
-        decoded.schema.observe(json.loads(data))
+        if isinstance(decoded.schema, SchemaBuilder):
+            decoded.schema.observe(json.loads(data))
         decoded.messages.append(_Message(msg.log_ns, msg.publish_ns, msg.sequence, data))
         if bsm is not None and key in FIX_SOURCES:
             self._add_fix(bsm, FIX_SOURCES[key], key, msg)
@@ -270,7 +271,11 @@ class _Views:
             return
         channel = self.fixes.setdefault(
             frame_id,
-            _Channel(mcap_format.fix_topic(frame_id), {"vehicle": frame_id, "key": key}),
+            _Channel(
+                mcap_format.fix_topic(frame_id),
+                {"vehicle": frame_id, "key": key},
+                LOCATION_FIX_SCHEMA,
+            ),
         )
         channel.messages.append(_Message(msg.log_ns, msg.publish_ns, msg.sequence, _dumps(fix)))
 
@@ -279,34 +284,33 @@ class _Views:
             writer = Writer(stream, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
             writer.start(profile="", library="rlrws-record")
             writer.add_metadata(mcap_format.METADATA_NAME, metadata)
-            raw_schema = self._schema(writer, mcap_format.RAW_SCHEMA)
-            fix_schema = self._schema(writer, LOCATION_FIX_SCHEMA)
+            schema_ids: dict[str, int] = {}
             timeline: list[tuple[int, _Message]] = []
             channels = [*self.raw.values(), *self.decoded.values(), *self.fixes.values()]
             topics = [c.topic for c in channels]
             if len(set(topics)) != len(topics):
                 raise ValueError(f"two channels of one topic among {sorted(topics)}")
             for channel in channels:
-                if channel.schema is not None:
+                schema = channel.schema
+                if isinstance(schema, SchemaBuilder):
                     # one name per channel: Foxglove keys the datatypes by schema name
-                    title = f"rlrws:{channel.metadata['publisher']}/{channel.metadata['key']}"
-                    schema_id = self._schema(writer, channel.schema.schema(title))
-                else:
-                    schema_id = raw_schema if channel in self.raw.values() else fix_schema
+                    meta = channel.metadata
+                    schema = schema.schema(f"rlrws:{meta['publisher']}/{meta['key']}")
+                if schema["title"] not in schema_ids:
+                    schema_ids[schema["title"]] = writer.register_schema(
+                        schema["title"], mcap_format.SCHEMA_ENCODING, json.dumps(schema).encode()
+                    )
                 channel_id = writer.register_channel(
-                    channel.topic, mcap_format.MESSAGE_ENCODING, schema_id, channel.metadata
+                    channel.topic,
+                    mcap_format.MESSAGE_ENCODING,
+                    schema_ids[schema["title"]],
+                    channel.metadata,
                 )
                 timeline.extend((channel_id, m) for m in channel.messages)
             timeline.sort(key=lambda item: item[1].log_ns)  # stable: file order among equals
             for channel_id, m in timeline:
                 writer.add_message(channel_id, m.log_ns, m.data, m.publish_ns, m.sequence)
             writer.finish()
-
-    @staticmethod
-    def _schema(writer: Writer, schema: dict[str, Any]) -> int:
-        return writer.register_schema(
-            schema["title"], mcap_format.SCHEMA_ENCODING, json.dumps(schema).encode()
-        )
 
 
 def decode_recording(src: Path, out: Path) -> int:
