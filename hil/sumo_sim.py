@@ -4,15 +4,20 @@ libsumo runs in this process and allows one simulation at a time: a second `Sumo
 one is open raises. The ego's speed mode lets it run red lights (the paper's modification),
 except for a driver that obeys signals (sumo-default). Positions along the ego's approach are
 front-bumper metres relative to the ego's stop bar (negative before it), the warner's frame.
+Besides the inputs it loads, a world writes a replay of itself into its folder
+(`scenario.sumocfg`, see `_write_replay`): plain sumo or sumo-gui, opened from any copy of the
+folder, shows the run's signal program and vehicles, the ego on its recorded trajectory.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import shutil
 from dataclasses import dataclass, field
 from datetime import timedelta
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from hil.scenarios.model import KraussParams, Scenario
@@ -35,6 +40,14 @@ from rlrws.messages.truth import (
 STEP_S = 0.1
 EGO_ID = "ego"
 PROGRAM_ID = "scenario"
+EGO_FCD_FILE = "ego.fcd.xml"  # the ego's trajectory as SUMO records it during the run
+REPLAY_CFG_FILE = "scenario.sumocfg"
+REPLAY_ROUTE_FILE = "replay.rou.xml"  # the other vehicles; the ego comes from EGO_FCD_FILE
+REPLAY_TYPES_FILE = "replay.types.add.xml"  # fcd-replay needs the ego's vType before routes
+
+# LC2013 settings of the replay's vTypes: no lane change of any kind. The run keeps every
+# vehicle in its lane through TraCI (lane change mode 0), which a plain sumo has not.
+_KEEP_LANE = {"lcStrategic": -1, "lcCooperative": -1, "lcSpeedGain": 0, "lcKeepRight": 0}
 
 # SUMO speed mode bits: 0 safe speed, 1 max accel, 2 max decel, 3 right of way, 4 brake hard
 # for red, 5 disregard right of way inside the junction.
@@ -92,8 +105,8 @@ class Truth:
         )
 
 
-def _vtype_xml(type_id: str, k: KraussParams, color: str) -> str:
-    attrs = {
+def _vtype_xml(type_id: str, k: KraussParams, color: str, *, keep_lane: bool = False) -> str:
+    attrs: dict[str, object] = {
         "id": type_id,
         "carFollowModel": "Krauss",
         "accel": k.accel_mps2,
@@ -110,7 +123,38 @@ def _vtype_xml(type_id: str, k: KraussParams, color: str) -> str:
     }
     if k.drive_after_yellow_s is not None:
         attrs["jmDriveAfterYellowTime"] = k.drive_after_yellow_s
+    if keep_lane:
+        attrs.update(_KEEP_LANE)
     return "<vType " + " ".join(f"{a}={quoteattr(str(v))}" for a, v in attrs.items()) + "/>"
+
+
+@dataclass(frozen=True, slots=True)
+class EgoRoute:
+    """The ego's approach route in a running SUMO (libsumo or traci): x along it, the frame
+    of every `x_m` (front bumper, metres from the ego's stop bar, negative before it)."""
+
+    traci: Any  # the libsumo or traci module
+    stop_bar_pos_m: float  # the ego's ingress lane's length: its stop bar
+    junction_len_m: float  # stop bar to the egress edge, through the junction
+
+    @classmethod
+    def of(cls, traci: Any, ingress_lane_id: str) -> EgoRoute:
+        links = traci.lane.getLinks(ingress_lane_id)
+        through = next(lk for lk in links if lk[0].startswith(EGO_ROUTE[1]))
+        return cls(traci, traci.lane.getLength(ingress_lane_id), float(through[7]))
+
+    def x_m(self, vid: str) -> float | None:
+        """Vehicle `vid` along the ego's route; None when it is on another route."""
+        veh = self.traci.vehicle
+        road = veh.getRoadID(vid)
+        if road == EGO_ROUTE[0]:
+            return veh.getLanePosition(vid) - self.stop_bar_pos_m
+        if road == EGO_ROUTE[1]:
+            return self.junction_len_m + veh.getLanePosition(vid)
+        if road.startswith(":") and tuple(veh.getRoute(vid)) == EGO_ROUTE:
+            remaining = veh.getDrivingDistance(vid, EGO_ROUTE[1], 0.0)
+            return self.junction_len_m - remaining
+        return None
 
 
 class SumoWorld:
@@ -154,7 +198,7 @@ class SumoWorld:
         }
         self._connected[EGO_ID] = scenario.ego.connected
         self._route_file, self._add_file = self._write_inputs()
-        self._write_sumocfg()
+        self._write_replay()
         self._closed = True  # until start()
         _active = self
         if start:
@@ -182,10 +226,7 @@ class SumoWorld:
             self._ego_seen = False
             self._ego_command: float | None = None
             self._commanded_mode: int | None = None
-            self._stop_bar_pos_m = libsumo.lane.getLength(self._ego_lane.lane_id)
-            links = libsumo.lane.getLinks(self._ego_lane.lane_id)
-            through = next(lk for lk in links if lk[0].startswith(EGO_ROUTE[1]))
-            self._junction_len_m = float(through[7])  # stop bar to the egress edge
+            self._route = EgoRoute.of(libsumo, self._ego_lane.lane_id)
             self._pending: dict[str, float] = {EGO_ID: scenario.ego.depart_s}
             self._pending.update(
                 {vid: v.depart_s for vid, v in zip(self._ids, scenario.vehicles, strict=True)}
@@ -209,26 +250,32 @@ class SumoWorld:
         return lane_len - distance_m
 
     def _write_inputs(self) -> tuple[Path, Path]:
+        """The run's route file (vTypes, routes, every vehicle) and signal program; the
+        replay's route file (the same without the ego) and vTypes (lane keeping, see
+        `_KEEP_LANE`), written from the same lines."""
         sc = self.scenario
-        lines = ["<routes>"]
-        for name, leg in LEGS.items():
-            lines.append(f'    <route id="r_{name}" edges="{" ".join(through_route(leg))}"/>')
-        entries: list[tuple[float, str, str]] = []
         ego = sc.ego
-        lines.append("    " + _vtype_xml("vt_ego", ego.krauss, "0,200,0"))
+        routes = [
+            f'    <route id="r_{name}" edges="{" ".join(through_route(leg))}"/>'
+            for name, leg in LEGS.items()
+        ]
+        types = [("vt_ego", ego.krauss, "0,200,0")]
+        types += [
+            (f"vt_{vid}", v.krauss, "255,200,0")
+            for vid, v in zip(self._ids, sc.vehicles, strict=True)
+        ]
         pos = self._depart_pos(
             EGO_ID, "south", ego.lane, ego.distance_to_stop_bar_m, ego.krauss.length_m
         )
-        entries.append(
+        entries: list[tuple[float, str, str]] = [
             (
                 ego.depart_s,
                 EGO_ID,
                 f'<vehicle id="ego" type="vt_ego" route="r_south" depart="{ego.depart_s}" '
                 f'departLane="{ego.lane}" departPos="{pos}" departSpeed="{ego.speed_mps}"/>',
             )
-        )
+        ]
         for vid, v in zip(self._ids, sc.vehicles, strict=True):
-            lines.append("    " + _vtype_xml(f"vt_{vid}", v.krauss, "255,200,0"))
             pos = self._depart_pos(vid, v.leg, v.lane, v.distance_to_stop_bar_m, v.krauss.length_m)
             entries.append(
                 (
@@ -238,18 +285,39 @@ class SumoWorld:
                     f'departLane="{v.lane}" departPos="{pos}" departSpeed="{v.speed_mps}"/>',
                 )
             )
-        lines += ["    " + e[2] for e in sorted(entries, key=lambda e: (e[0], e[1]))]
-        lines.append("</routes>")
+        entries.sort(key=lambda e: (e[0], e[1]))
         route_file = self.out_dir / "scenario.rou.xml"
-        route_file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        _write_xml(
+            route_file,
+            "routes",
+            routes + ["    " + _vtype_xml(*t) for t in types] + ["    " + e[2] for e in entries],
+        )
+        _write_xml(
+            self.out_dir / REPLAY_ROUTE_FILE,
+            "routes",
+            routes + ["    " + e[2] for e in entries if e[1] != EGO_ID],
+        )
+        _write_xml(
+            self.out_dir / REPLAY_TYPES_FILE,
+            "additional",
+            ["    " + _vtype_xml(*t, keep_lane=True) for t in types],
+        )
+        add_file = self.out_dir / "signal.add.xml"
+        _write_xml(add_file, "additional", self._signal_program())
+        return route_file, add_file
 
+    def _signal_program(self) -> list[str]:
+        """The scenario's program as a SUMO tlLogic. Its offset puts the program where the
+        plan is at t = 0 (SUMO starts a program `-offset` into its cycle), as the run's
+        `_init_signal` does through TraCI, so a replay without TraCI shows the same lights."""
         link_groups: dict[int, tuple[int, str]] = {}
         for lane in self.geometry.ingress:
             for link in lane.links:
                 link_groups[link.link_index] = (link.signal_group, link.direction)
         n_links = max(link_groups) + 1
         phases = []
-        for states, duration in sc.signal.steps():
+        plan = self.scenario.signal
+        for states, duration in plan.steps():
             chars = []
             for index in range(n_links):
                 sg, direction = link_groups[index]
@@ -259,16 +327,24 @@ class SumoWorld:
                 else:
                     chars.append("y" if state is Phase.YELLOW else "r")
             phases.append(f'        <phase duration="{duration}" state="{"".join(chars)}"/>')
-        add = [
-            "<additional>",
-            f'    <tlLogic id="{TLS_ID}" type="static" programID="{PROGRAM_ID}" offset="0">',
+        offset_s = (plan.cycle_s - plan.cycle_position_at_t0_s) % plan.cycle_s
+        return [
+            f'    <tlLogic id="{TLS_ID}" type="static" programID="{PROGRAM_ID}" '
+            f'offset="{offset_s:g}">',
             *phases,
             "    </tlLogic>",
-            "</additional>",
         ]
-        add_file = self.out_dir / "signal.add.xml"
-        add_file.write_text("\n".join(add) + "\n", encoding="utf-8")
-        return route_file, add_file
+
+    def _shared_options(self) -> dict[str, str]:
+        """SUMO options of the run that its replay shares: step, seed, collisions."""
+        return {
+            "step-length": str(STEP_S),
+            "seed": str(self.scenario.seed),
+            "collision.action": "warn",
+            "collision.check-junctions": "true",
+            "collision.mingap-factor": "0",
+            "time-to-teleport": "-1",
+        }
 
     def _sumo_args(self) -> list[str]:
         return [
@@ -276,31 +352,31 @@ class SumoWorld:
             "--net-file", str(self.net_file),
             "--route-files", str(self._route_file),
             "--additional-files", str(self._add_file),
-            "--step-length", str(STEP_S),
-            "--seed", str(self.scenario.seed),
-            "--collision.action", "warn",
-            "--collision.check-junctions", "true",
-            "--collision.mingap-factor", "0",
-            "--time-to-teleport", "-1",
+            *(arg for name, v in self._shared_options().items() for arg in (f"--{name}", v)),
             "--no-step-log", "true",
             "--duration-log.disable", "true",
+            "--fcd-output", str(self.out_dir / EGO_FCD_FILE),
+            "--device.fcd.explicit", EGO_ID,
         ]  # fmt: skip
 
-    def _write_sumocfg(self) -> None:
-        """A config to watch the scenario in sumo-gui (every vehicle Krauss-driven there)."""
-        cfg = (
-            "<configuration>\n"
-            "    <input>\n"
-            f'        <net-file value="{self.net_file}"/>\n'
-            f'        <route-files value="{self._route_file.name}"/>\n'
-            f'        <additional-files value="{self._add_file.name}"/>\n'
-            "    </input>\n"
-            f'    <time><step-length value="{STEP_S}"/><end value="{self.scenario.duration_s}"/>'
-            "</time>\n"
-            f'    <random_number><seed value="{self.scenario.seed}"/></random_number>\n'
-            "</configuration>\n"
-        )
-        (self.out_dir / "scenario.sumocfg").write_text(cfg, encoding="utf-8")
+    def _write_replay(self) -> None:
+        """`scenario.sumocfg`, self-contained in the run folder (the network copied beside it,
+        every path relative): the run's signal program, its other vehicles driven by Krauss as
+        in the run, and the ego moved along the trajectory SUMO recorded of it during the run
+        (`ego.fcd.xml`, SUMO's fcd-replay device)."""
+        net_copy = self.out_dir / self.net_file.name
+        shutil.copyfile(self.net_file, net_copy)
+        values = {
+            "net-file": net_copy.name,
+            "route-files": REPLAY_ROUTE_FILE,
+            "additional-files": f"{REPLAY_TYPES_FILE},{self._add_file.name}",
+            "device.fcd-replay.files": EGO_FCD_FILE,
+            "device.fcd-replay.explicit": EGO_ID,
+            "end": str(self.scenario.duration_s),
+        }
+        values.update(self._shared_options())
+        lines = [f"    <{key} value={quoteattr(value)}/>" for key, value in values.items()]
+        _write_xml(self.out_dir / REPLAY_CFG_FILE, "configuration", lines)
 
     def _init_signal(self) -> None:
         """Switch to the scenario's program and put it at the plan's position for t = 0."""
@@ -370,18 +446,6 @@ class SumoWorld:
             self.apply_ego_accel(None)
         return self._truth(t_s, present)
 
-    def _x_along_ego_route(self, vid: str) -> float | None:
-        veh = self._traci.vehicle
-        road = veh.getRoadID(vid)
-        if road == EGO_ROUTE[0]:
-            return veh.getLanePosition(vid) - self._stop_bar_pos_m
-        if road == EGO_ROUTE[1]:
-            return self._junction_len_m + veh.getLanePosition(vid)
-        if road.startswith(":") and tuple(veh.getRoute(vid)) == EGO_ROUTE:
-            remaining = veh.getDrivingDistance(vid, EGO_ROUTE[1], 0.0)
-            return self._junction_len_m - remaining
-        return None
-
     def _vehicle(self, vid: str) -> VehicleTruth:
         t = self._traci
         x, y = t.vehicle.getPosition(vid)
@@ -399,7 +463,7 @@ class SumoWorld:
             accel_mps2=t.vehicle.getAcceleration(vid),
             lane_id=t.vehicle.getLaneID(vid),
             lane_pos_m=t.vehicle.getLanePosition(vid),
-            x_m=self._x_along_ego_route(vid),
+            x_m=self._route.x_m(vid),
             length_m=self._lengths[vid],
         )
 
@@ -423,7 +487,7 @@ class SumoWorld:
             lane = self.geometry.ingress_lane(f"{leg.ingress_edge}_0")
             link = next(lk.link_index for lk in lane.links if lk.direction == "s")
             groups[leg.signal_group] = self._group_truth(
-                _phase(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
+                phase_of(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
             )
         collisions = tuple(
             CollisionTruth.model_construct(collider=c.collider, victim=c.victim, kind=c.type)
@@ -434,7 +498,7 @@ class SumoWorld:
             t_s=t_s,
             utc=utc.isoformat(),
             ego=ego,
-            ego_signal=_phase(state[self._ego_link]),
+            ego_signal=phase_of(state[self._ego_link]),
             lead=lead,
             vehicles=vehicles,
             signal_groups=groups,
@@ -476,7 +540,12 @@ class SumoWorld:
         self.close()
 
 
-def _phase(char: str) -> Phase:
+def _write_xml(path: Path, root: str, lines: list[str]) -> None:
+    path.write_text("\n".join([f"<{root}>", *lines, f"</{root}>"]) + "\n", encoding="utf-8")
+
+
+def phase_of(char: str) -> Phase:
+    """The phase a SUMO signal character shows."""
     if char in _SUMO_STATE:
         return _SUMO_STATE[char]
     return Phase.RED if char in _RED else Phase.UNKNOWN

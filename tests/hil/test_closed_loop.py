@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import threading
 import time
 from pathlib import Path
@@ -20,10 +21,12 @@ import psutil
 import pytest
 
 from hil.cpus import affinity_of, machine_split
+from hil.replay import compare
 from hil.report import evaluate_targets
 from hil.rig import run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
 from hil.suite import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
+from hil.trajectory import read_trajectory
 
 pytestmark = pytest.mark.hil
 SCHED_BATCH = hasattr(os, "SCHED_BATCH")
@@ -112,6 +115,31 @@ def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path:
         cpus = sorted(os.sched_getaffinity(0))
         assert placed["dut_cpus"] == [cpus[os.getpid() % len(cpus)]]
         assert placed["dut_ready_after_s"] > 0
+
+
+def test_a_copied_run_folder_replays_the_run_in_plain_sumo(tmp_path: Path) -> None:
+    """The ego, warned, stops at the red behind its lead: signal, ego and lead per step of
+    `trajectory.csv` come back from the folder's scenario.sumocfg, copied elsewhere."""
+    run_dir = tmp_path / "run"
+    res = run_scenario(
+        load_scenario("platoon-green-to-red"),
+        warner="rlrws",
+        driver=None,
+        mode="lockstep",
+        seed=None,
+        out_dir=run_dir,
+    )
+    assert res.ok, res.error
+    copy = tmp_path / "copied" / "run"
+    shutil.copytree(run_dir, copy)
+    shutil.rmtree(run_dir)
+    result = compare(copy)
+    rows = read_trajectory(copy / "trajectory.csv")
+    assert result.steps == len(rows) and not result.missing
+    assert result.signal_mismatches == ()
+    assert result.max_x_error_m < 0.02
+    assert result.lead_mismatches == () and result.max_lead_x_error_m < 0.02
+    assert {row.signal for row in rows} >= {"G", "Y", "R"}
 
 
 def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:

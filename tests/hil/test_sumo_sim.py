@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
 
 from hil.oracle import Oracle, OracleResult
+from hil.replay import replay_ego
 from hil.scenarios.loader import load_scenario
 from hil.scenarios.model import Scenario, VehicleSpec
 from hil.sumo_sim import SumoWorld, SumoWorldError, Truth
@@ -184,3 +186,39 @@ def test_same_seed_same_truth_other_seed_other_truth(build_dir: Path, tmp_path: 
     first = _trace(sc, tmp_path / "a", build_dir)
     assert _trace(sc, tmp_path / "b", build_dir) == first
     assert _trace(_variant(sc, seed=sc.seed + 1), tmp_path / "c", build_dir) != first
+
+
+def test_a_copied_run_folder_replays_the_signal_and_the_ego(
+    build_dir: Path, tmp_path: Path
+) -> None:
+    sc = load_scenario("single-red")  # red until 55 s: the program starts 39 s into its cycle
+    run_dir = tmp_path / "run"
+    recorded: dict[float, tuple[float, str]] = {}
+    with SumoWorld(sc, run_dir, build_dir=build_dir) as world:
+        while world.time_s < 60.0 - 1e-9:
+            truth = world.step()
+            assert truth.ego is not None and truth.ego.x_m is not None
+            recorded[round(truth.t_s, 1)] = (truth.ego.x_m, str(truth.ego_signal))
+            # Not what Krauss would drive: brake to a standstill far out, wait, pull away.
+            world.apply_ego_accel(-3.0 if truth.t_s < 56.0 else 2.0)
+    copy = tmp_path / "elsewhere" / "copy"
+    shutil.copytree(run_dir, copy)
+    shutil.rmtree(run_dir)
+    config = (copy / "scenario.sumocfg").read_text()
+    assert str(tmp_path) not in config and str(build_dir) not in config  # all inside the copy
+    replayed = {round(s.t_s, 1): s for s in replay_ego(copy, 60.0)}
+    assert set(replayed) == set(recorded)
+    for t_s, (x_m, signal) in recorded.items():
+        assert replayed[t_s].signal == signal, t_s
+        assert replayed[t_s].x_m == pytest.approx(x_m, abs=0.02), t_s
+    assert {s for _, s in recorded.values()} == {"R", "G"}
+    assert recorded[50.0] == recorded[40.0] and recorded[50.0][0] < -650.0  # stopped far out
+
+
+def test_the_signal_program_starts_where_the_plan_is_at_t0(build_dir: Path, tmp_path: Path) -> None:
+    sc = load_scenario("single-red")
+    SumoWorld(sc, tmp_path, build_dir=build_dir, start=False).close()
+    program = (tmp_path / "signal.add.xml").read_text()
+    position_s = sc.signal.cycle_position_at_t0_s
+    assert position_s > 0
+    assert f'offset="{sc.signal.cycle_s - position_s:g}"' in program
