@@ -92,6 +92,7 @@ class WarnerShell:
         self._dynamics: VehicleDynamics | None = None
         self._radar: RadarLead | None = None
         self._connected: dict[bytes, _Fix] = {}
+        self._connected_matches: dict[bytes, MatchResult] = {}  # their last, for hysteresis
         self._match: MatchResult | None = None
         self._timing: SignalTiming | None = None
         self._ego_state: VehicleState | None = None
@@ -185,11 +186,11 @@ class WarnerShell:
 
     def _ego_observation(self, now_s: float) -> VehicleState | None:
         """The ego on its ingress lane: x from the MAP match, speed/accel from CAN if fresh."""
-        ego, matcher = self._ego, self._matcher
+        ego, matcher, last = self._ego, self._matcher, self._match
         self._match = None
         if ego is None or matcher is None:
             return None
-        self._match = matcher.match(ego.lat_deg, ego.lon_deg, ego.heading_deg)
+        self._match = matcher.match(ego.lat_deg, ego.lon_deg, ego.heading_deg, ego.speed_mps, last)
         if not self._match.on_ingress or self._match.distance_to_stop_bar_m is None:
             return None
         if self._dynamics is not None and self.freshness.fresh(Input.CAN, now_s):
@@ -224,8 +225,12 @@ class WarnerShell:
         if self._matcher is None or self._match is None or not self._match.on_ingress:
             return ()
         out = []
-        for fix in self._connected.values():
-            m = self._matcher.match(fix.lat_deg, fix.lon_deg, fix.heading_deg)
+        lasts, self._connected_matches = self._connected_matches, {}
+        for key, fix in self._connected.items():
+            m = self._matcher.match(
+                fix.lat_deg, fix.lon_deg, fix.heading_deg, fix.speed_mps, lasts.get(key)
+            )
+            self._connected_matches[key] = m
             if m.lane_id != self._match.lane_id or m.distance_to_stop_bar_m is None:
                 continue
             if fix.speed_mps is None:

@@ -3,8 +3,14 @@
 Every ingress lane is a polyline from its stop bar (first node) outwards; a vehicle on it
 travels towards the bar. A fix matches a lane when its perpendicular offset is within half
 the lane width plus a margin and its heading is within a tolerance of the lane's direction of
-travel; among matches the smallest offset wins. The first segment is extended a little past
-the bar so a vehicle that has just crossed it still matches, with a negative distance.
+travel; among matches the smallest offset wins. The first segment is extended `past_bar_m`
+past the bar so a vehicle that has just crossed it still matches, with a negative distance:
+the true one, also for a fix within reach of the extension's end (a little beyond it).
+
+GNSS heading is noise at standstill (a stopped car reports anything), so the heading is tested
+only at `heading_min_speed_mps` or faster. And a vehicle keeps its lane: a fix within the
+width of the lane its previous fix matched (`last`) matches that lane again, even where another
+lane is nearer, so a queue at the bar does not flicker between lanes.
 Segments of all ingress lanes are held in NumPy arrays, so one match is a few vector ops.
 """
 
@@ -26,10 +32,17 @@ class MatcherSettings:
 
     lateral_margin_m: float = 1.0  # beyond half the lane width
     max_heading_error_deg: float = 45.0
-    past_bar_m: float = 10.0  # how far beyond the stop bar a fix still matches
+    past_bar_m: float = 10.0  # how far beyond the stop bar the lane is extended for matching
+    # Below this speed the heading is not tested. GNSS heading is the direction of the
+    # measured velocity, noise once the car stops: the real BSMs of ../shared/interop/j2735
+    # at 0-0.3 m/s report 191 to 322 deg whatever the road (SAE J2945/1 wants senders to hold
+    # the heading at low speed; not every sender does). 2 m/s (7 km/h) leaves room for a car
+    # creeping up in a queue.
+    heading_min_speed_mps: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("lateral_margin_m", "max_heading_error_deg", "past_bar_m"):
+        names = ("lateral_margin_m", "max_heading_error_deg", "past_bar_m")
+        for name in (*names, "heading_min_speed_mps"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"MatcherSettings.{name} must be a finite number >= 0: {value!r}")
@@ -87,6 +100,7 @@ class MapMatcher:
     def __init__(self, map_data: MapData, settings: MatcherSettings | None = None) -> None:
         self.settings = settings or MatcherSettings()
         self._lanes: list[_LaneInfo] = []
+        self._lane_index: dict[tuple[int, int], int] = {}  # (intersection, lane) -> _lanes
         self._by_intersection: list[_Segments] = []
         #: Why parts of the MAP could not be used (the rest still matches).
         self.problems: list[str] = []
@@ -104,6 +118,7 @@ class MapMatcher:
         self.problems.extend(problems)
         for lane in lanes:
             lane_index = len(self._lanes)
+            self._lane_index[(lane.intersection_id, lane.lane_id)] = lane_index
             self._lanes.append(
                 _LaneInfo(
                     intersection_id=lane.intersection_id,
@@ -135,10 +150,18 @@ class MapMatcher:
         return _Segments(frame_of(intersection), *cols[:11], lane=cols[11].astype(int))
 
     def match(
-        self, lat_deg: float | None, lon_deg: float | None, heading_deg: float | None
+        self,
+        lat_deg: float | None,
+        lon_deg: float | None,
+        heading_deg: float | None,
+        speed_mps: float | None = None,
+        last: MatchResult | None = None,
     ) -> MatchResult:
         """Match one fix. `heading_deg` clockwise from north; None (unavailable) skips the
-        heading test. A missing or non-finite position is answered, not raised."""
+        heading test, and so does a `speed_mps` below `heading_min_speed_mps` (None: unknown,
+        the heading is tested). `last`: this vehicle's previous match, which it keeps while
+        the fix is within that lane's width (module docstring). A missing or non-finite
+        position is answered, not raised."""
         if (
             lat_deg is None
             or lon_deg is None
@@ -147,10 +170,15 @@ class MapMatcher:
             return MatchResult(False, reason=f"invalid position ({lat_deg}, {lon_deg})")
         if heading_deg is not None and not math.isfinite(heading_deg):
             heading_deg = None
+        if speed_mps is not None and speed_mps < self.settings.heading_min_speed_mps:
+            heading_deg = None
         if not self._by_intersection:
             return MatchResult(False, reason="the MAP has no ingress lane")
+        kept = -1
+        if last is not None and last.on_ingress and last.lane_id is not None:
+            kept = self._lane_index.get((last.intersection_id or 0, last.lane_id), -1)
         best: MatchResult | None = None
-        best_dist = math.inf
+        best_key = (True, math.inf)  # (not the kept lane, offset): the kept lane first
         nearest_lateral: tuple[float, int] | None = None
         nearest_heading: tuple[float, int] | None = None
         for seg in self._by_intersection:
@@ -160,6 +188,8 @@ class MapMatcher:
             t = np.clip(t_raw, seg.t_min, np.minimum(seg.t_max, 1.0))
             # Past the mapped end of a lane (t_raw > 1 on its last segment): no match.
             valid = t_raw <= seg.t_max
+            # Along the lane: the true position, past the end of the extension too.
+            t_along = np.where((seg.t_min < 0) & (t_raw < seg.t_min), t_raw, t)
             ex, ey = rx - t * seg.dx, ry - t * seg.dy
             dist = np.hypot(ex, ey)
             # Right of travel (travel runs b -> a, i.e. along -d) is positive.
@@ -182,10 +212,12 @@ class MapMatcher:
             ok = within & aligned
             if not ok.any():
                 continue
-            k = int(np.argmin(np.where(ok, dist, np.inf)))
-            if dist[k] >= best_dist:
+            keeps = ok & (seg.lane == kept) & (dist <= half_width)
+            k = int(np.argmin(np.where(keeps if keeps.any() else ok, dist, np.inf)))
+            key = (not keeps.any(), float(dist[k]))
+            if key >= best_key:
                 continue
-            best_dist = float(dist[k])
+            best_key = key
             info = self._lanes[int(seg.lane[k])]
             best = MatchResult(
                 on_ingress=True,
@@ -194,7 +226,7 @@ class MapMatcher:
                 approach_id=info.approach_id,
                 signal_group=info.signal_group,
                 signal_groups=info.signal_groups,
-                distance_to_stop_bar_m=float(seg.along_start[k] + t[k] * seg.length[k]),
+                distance_to_stop_bar_m=float(seg.along_start[k] + t_along[k] * seg.length[k]),
                 lateral_offset_m=float(lateral[k]),
                 heading_error_deg=float(heading_err[k]),
             )

@@ -1,4 +1,5 @@
-"""Map matching on the rig's four-leg MAP and on the real geometry of MAP_05."""
+"""Map matching on the rig's four-leg MAP, on the real geometry of MAP_05 and with the real
+BSMs of the shared interop set sent at standstill."""
 
 from __future__ import annotations
 
@@ -6,13 +7,13 @@ import dataclasses
 import math
 
 import pytest
-from j2735_testdata import needs_interop, sample_bytes
+from j2735_testdata import INTEROP_DIR, needs_interop, sample_bytes
 
 from rlrws.j2735.codec import decode_frame
 from rlrws.j2735.examples import four_leg_map
 from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes
 from rlrws.j2735.matching import MapMatcher, MatcherSettings
-from rlrws.j2735.messages import ComputedLane, GenericLane, LaneDirection, MapData
+from rlrws.j2735.messages import Bsm, ComputedLane, GenericLane, LaneDirection, MapData
 
 RIG = four_leg_map()
 GEOMETRY = RIG.intersections[0]
@@ -143,3 +144,91 @@ def test_a_broken_lane_is_reported_and_the_rest_still_matches() -> None:
 def test_missing_position_is_answered_not_raised() -> None:
     result = MATCHER.match(None, None, None)
     assert not result.on_ingress and "invalid position" in (result.reason or "")
+
+
+# --- standstill, hysteresis, past the bar -------------------------------------------------
+
+WEST_LANE = 7  # eastbound: its direction of travel is 90 deg
+NEAR_WEST_BAR = fix(-17.0, -1.75)  # 2 m before the west stop bar (x = -15)
+
+
+def test_heading_at_standstill_is_not_tested() -> None:
+    for heading in (270.0, 315.0):
+        stopped = MATCHER.match(*NEAR_WEST_BAR, heading, speed_mps=0.3)
+        assert stopped.on_ingress and stopped.lane_id == WEST_LANE, stopped.reason
+        assert stopped.distance_to_stop_bar_m == pytest.approx(2.0, abs=0.02)
+        moving = MATCHER.match(*NEAR_WEST_BAR, heading, speed_mps=5.0)
+        assert not moving.on_ingress
+        assert "heading differs" in (moving.reason or "")
+
+
+def test_heading_is_tested_from_the_configured_speed_and_when_speed_is_unknown() -> None:
+    matcher = MapMatcher(RIG, MatcherSettings(heading_min_speed_mps=0.5))
+    assert not matcher.match(*NEAR_WEST_BAR, 270.0, speed_mps=0.6).on_ingress
+    assert matcher.match(*NEAR_WEST_BAR, 270.0, speed_mps=0.4).on_ingress
+    assert not MATCHER.match(*NEAR_WEST_BAR, 270.0, speed_mps=None).on_ingress
+    with pytest.raises(ValueError, match="heading_min_speed_mps"):
+        MatcherSettings(heading_min_speed_mps=-1.0)
+
+
+@needs_interop
+def test_real_standstill_bsms_keep_the_lane() -> None:
+    """The shared real BSMs sent at standstill, their heading and speed placed at the bar of
+    a lane heading 90 deg: none loses the lane, though some headings are far off."""
+    stopped = []
+    for path in sorted(INTEROP_DIR.glob("samples/BSM*.hex")):
+        bsm = decode_frame(bytes.fromhex(path.read_text().strip()))
+        assert isinstance(bsm, Bsm)
+        core = bsm.core
+        if core.speed_mps is not None and core.speed_mps < 0.8 and core.heading_deg is not None:
+            stopped.append((path.stem, core.heading_deg, core.speed_mps))
+    assert len(stopped) >= 10
+    off = [name for name, heading, _ in stopped if abs((heading - 90.0 + 180) % 360 - 180) > 45]
+    assert len(off) >= 5  # headings the moving-vehicle test rejects (270, 315, ...)
+    for name, heading, speed in stopped:
+        result = MATCHER.match(*NEAR_WEST_BAR, heading, speed_mps=speed)
+        assert result.on_ingress and result.lane_id == WEST_LANE, (name, heading, result.reason)
+
+
+# Lane 9 overlaps lane 5 (a taper): its centre is 2.25 m east of lane 5's, both 3.5 m wide.
+OVERLAPPING = MapMatcher(
+    MapData(
+        [
+            dataclasses.replace(
+                GEOMETRY,
+                lanes=[
+                    *GEOMETRY.lanes,
+                    GenericLane(
+                        9,
+                        [],
+                        directional_use=LaneDirection.INGRESS_PATH,
+                        computed=ComputedLane(reference_lane_id=5, offset_x_m=2.25, offset_y_m=0),
+                    ),
+                ],
+            )
+        ]
+    )
+)
+
+
+def test_a_fix_within_the_last_lane_keeps_it() -> None:
+    between = fix(3.0, -40.0)  # 1.25 m from lane 5's centre, 1.0 m from lane 9's
+    fresh = OVERLAPPING.match(*between, 0.0, speed_mps=0.0)
+    assert fresh.lane_id == 9  # the nearer
+    on_5 = OVERLAPPING.match(*fix(1.75, -40.0), 0.0, speed_mps=0.0)
+    assert on_5.lane_id == 5
+    kept = OVERLAPPING.match(*between, 0.0, speed_mps=0.0, last=on_5)
+    assert kept.lane_id == 5 and kept.lateral_offset_m == pytest.approx(1.25, abs=0.02)
+    # Out of lane 5's width (1.75 m from its centre), the nearer lane wins again.
+    left = OVERLAPPING.match(*fix(3.6, -40.0), 0.0, speed_mps=0.0, last=on_5)
+    assert left.lane_id == 9
+    # A kept lane must still agree with a heading worth testing.
+    assert OVERLAPPING.match(*between, 180.0, speed_mps=5.0, last=on_5).on_ingress is False
+
+
+def test_past_the_extension_the_true_distance_is_reported() -> None:
+    for beyond_m in (9.5, 10.3, 11.9):  # the extension ends 10 m past the bar
+        result = MATCHER.match(*fix(1.75, -15.0 + beyond_m), 0.0, speed_mps=0.0)
+        assert result.on_ingress and result.lane_id == 5
+        assert result.distance_to_stop_bar_m == pytest.approx(-beyond_m, abs=0.02)
+    assert not MATCHER.match(*fix(1.75, -1.0), 0.0).on_ingress  # 14 m past: out of reach
