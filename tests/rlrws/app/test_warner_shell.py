@@ -120,7 +120,9 @@ def spat_frame(now_s: float, red_end_s: float) -> bytes:
     return encode_frame(Spat(intersections=[inter], timestamp_moy=moy))
 
 
-def bsm_frame(south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!") -> bytes:
+def bsm_frame(
+    south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!", heading_deg: float = 0.0
+) -> bytes:
     core = BsmCore(
         msg_count=0,
         temp_id=temp_id,
@@ -128,7 +130,7 @@ def bsm_frame(south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!")
         lat_deg=lat_south(south_of_ref_m),
         lon_deg=REF[1],
         speed_mps=speed_mps,
-        heading_deg=0.0,
+        heading_deg=heading_deg,
         accel_long_mps2=-0.5,
     )
     return encode_frame(Bsm(core=core))
@@ -174,6 +176,28 @@ def test_inputs_become_observations_on_the_stop_bar_frame() -> None:
     assert cycle.reason == "fixed"
     assert cycle.diagnostics["connected_on_lane"] == 1
     assert cycle.diagnostics["lead_x_m"] == pytest.approx(ego.x_m + 40.0)
+
+
+def test_stopped_at_the_bar_with_a_meaningless_heading_the_lane_is_kept() -> None:
+    """Real BSMs at standstill report headings such as 270 deg on a northbound lane."""
+    core = RecordingCore()
+    s = shell(core)
+    for i, heading in enumerate((0.0, 270.0, 315.0, 178.0)):
+        now_s = 1.0 + 0.2 * i
+        s.on_v2x(map_frame(), now_s)
+        s.on_v2x(spat_frame(now_s, red_end_s=now_s + 8.0), now_s)
+        s.on_v2x(bsm_frame(18.0, 0.0, temp_id=b"CV01", heading_deg=heading), now_s)  # queued
+        s.on_gnss(bsm_frame(25.0, 0.3, heading_deg=heading), now_s)
+        s.on_can(dbc.encode(VehicleDynamics(0.3, 0.0, True)), now_s)
+        s.predict(now_s)
+        assert s.warn(now_s).diagnostics["match"] is None, heading
+        assert core.egos[-1].x_m == pytest.approx(-15.0, abs=0.5)
+        (cv,) = core.connected[-1]
+        assert cv.x_m == pytest.approx(-8.0, abs=0.5)
+    moving = bsm_frame(25.0, 5.0, heading_deg=178.0)  # the same heading while driving: wrong way
+    s.on_gnss(moving, 2.0)
+    s.predict(2.0)
+    assert "heading differs by 178" in s.warn(2.0).diagnostics["match"]
 
 
 def test_stale_spat_degrades_and_never_shows_green() -> None:
