@@ -35,7 +35,7 @@ class MatcherSettings:
     past_bar_m: float = 10.0  # how far beyond the stop bar the lane is extended for matching
     # Below this speed the heading is not tested. GNSS heading is the direction of the
     # measured velocity, noise once the car stops: the real BSMs of ../shared/interop/j2735
-    # at 0-0.3 m/s report 191 to 322 deg whatever the road (SAE J2945/1 wants senders to hold
+    # at 0-0.3 m/s report anything from 0 to 322 deg (SAE J2945/1 wants senders to hold
     # the heading at low speed; not every sender does). 2 m/s (7 km/h) leaves room for a car
     # creeping up in a queue.
     heading_min_speed_mps: float = 2.0
