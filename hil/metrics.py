@@ -47,6 +47,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hil.metric_names import TIMING_KEYS
 from hil.need import Need
 from hil.oracle import OracleResult
 from hil.quality import Decision, NeedStep, QualitySettings, warning_quality
@@ -59,7 +60,6 @@ from rlrws.messages.warning import WarningMessage
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
 TIMING_SCHEMA = "rlrws-hil/timing/1"
-TIMING_KEYS = ("cycle_ms_p50", "cycle_ms_p99", "deadline_misses")
 FLOAT_DECIMALS = 4
 SOLVED_STATUSES = frozenset({str(WarningStatus.OK), str(WarningStatus.FALLBACK)})
 

@@ -36,6 +36,7 @@ from hil.metrics import (
     write_json,
 )
 from hil.oracle import OracleResult
+from hil.run_folder import SHADOW_DIR
 from hil.scenarios.driver_params import ResponseParams
 from hil.scenarios.model import Check
 from hil.suite import (
@@ -52,8 +53,6 @@ from hil.trajectory import TrajectoryFormatError, TrajectoryRow, read_trajectory
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
 
-SHADOW_DIR = "shadow"
-"""The run folder's sub-folder of the shadow warners, one folder each."""
 SHADOW_COLORS = ("tab:orange", "tab:green", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import socket
 import threading
 import time
@@ -49,8 +48,16 @@ from hil.participants import (
     subject_of,
 )
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
-from hil.report import SHADOW_DIR, finish_run
-from hil.scenarios.model import DriverSpec, Scenario
+from hil.report import finish_run
+from hil.run_folder import (
+    TRAJECTORY_FILE,
+    Status,
+    claim_run_folder,
+    clear_earlier_run,
+    discard_write_up,
+    write_run_json,
+)
+from hil.scenarios.model import DriverSpec, Scenario, check_seed
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sumo_sim import SumoWorld, Truth
 from hil.trajectory import TrajectoryRow, TrajectoryWriter
@@ -104,7 +111,7 @@ def effective_scenario(
     if driver is not None and driver != scenario.driver.name:
         update["driver"] = DriverSpec(name=driver)
     if seed is not None:
-        update["seed"] = seed
+        update["seed"] = check_seed(seed)
     return scenario.model_copy(update=update)
 
 
@@ -352,6 +359,8 @@ def run_scenario(
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
+    The folder is the run's alone while it runs (`hil.run_folder`: RunFolderInUse at once if
+    another run holds it) and says how the run ended in `run.json`, also when this raises.
     `dut_core`: the warner has a CPU core to itself until it is ready (`hil.cpus`).
     `shadows`: registered warners that run beside it on the same bus inputs as processes of
     their own (`hil.participants.shadow`); their warnings are recorded, scored and drawn, never
@@ -366,11 +375,54 @@ def run_scenario(
         raise ValueError("shadow warners run beside a warner: the run's warner is none")
     if len(set(shadows)) != len(shadows):
         raise ValueError(f"a shadow warner is named twice: {list(shadows)}")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
         sc = sc.with_warner_settings(warner_settings)
+    out_dir = Path(out_dir)
+    lock = claim_run_folder(out_dir)
+    identity = {
+        "scenario": sc.name,
+        "warner": warner,
+        "driver": sc.driver.name,
+        "mode": mode,
+        "seed": sc.seed,
+        "shadows": list(shadows),
+    }
+    try:
+        clear_earlier_run(out_dir)
+        (out_dir / RECORDING_FILE).unlink(missing_ok=True)
+        result = _run(sc, warner, mode, out_dir, dut_core, shadows)  # type: ignore[arg-type]
+        write_run_json(out_dir, *_verdict(result), **identity)
+        return result
+    except BaseException as exc:
+        discard_write_up(out_dir)
+        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{exc!r}"
+        write_run_json(out_dir, "error", f"the rig raised: {reason}", **identity)
+        raise
+    finally:
+        lock.release()
+
+
+def _verdict(result: RunResult) -> tuple[Status, str]:
+    """run.json's status and reason of a run that returned."""
+    if not result.ok:
+        return "error", result.error or "no reason given"
+    checks = result.metrics.get("acceptance", {}).get("checks", [])
+    failed = [c["name"] for c in checks if not c["passed"]]
+    if failed:
+        return "failed", f"acceptance failed: {', '.join(failed)}"
+    return "passed", f"all {len(checks)} acceptance checks passed"
+
+
+def _run(
+    sc: Scenario,
+    warner: str,
+    mode: Mode,
+    out_dir: Path,
+    dut_core: bool,
+    shadows: Sequence[str],
+) -> RunResult:
+    """`run_scenario` in a folder it holds, cleared of an earlier run's results."""
     drv = make_driver(sc.driver.name, sc.driver.params)
     info = RunInfo(sc.name, warner, sc.driver.name, mode, sc.seed)
     started = time.monotonic()
@@ -381,16 +433,17 @@ def run_scenario(
     closing: _Closing | None = None
     metrics: dict[str, Any] = {}
     placement: dict[str, Any] | None = None
+    codes: dict[str, int | None] = {}
     try:
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
-                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows)  # type: ignore[arg-type]
+                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows)
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
                 source: WarningSource = bus if bus is not None else NoWarnings()
-                with TrajectoryWriter(out_dir / "trajectory.csv") as writer:
+                with TrajectoryWriter(out_dir / TRAJECTORY_FILE) as writer:
                     rows = run_loop(world, sc.duration_s, source, drv, oracle, writer)
             except (ProcessDied, LockstepError, ConnectionError) as err:
                 error = f"{type(err).__name__}: {err}"
@@ -413,15 +466,18 @@ def run_scenario(
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
     finally:
-        codes = closing.codes() if closing is not None else {}
-        if bus is not None:  # every process has exited: the raw recording is complete
-            add_decoded_channels(out_dir / RECORDING_FILE)
+        try:
+            codes = closing.codes() if closing is not None else {}
+        finally:
+            recording = out_dir / RECORDING_FILE
+            if recording.exists():  # every process has exited: the raw recording is complete
+                add_decoded_channels(recording)  # and whole again if the recorder was killed
     pacing_ms = bus.pacing_ms if bus is not None else []
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:
         error = f"processes exited with errors: {bad}"
     if error is not None:
-        _discard_write_up(out_dir)
+        discard_write_up(out_dir)
         return RunResult(
             False,
             out_dir,
@@ -461,18 +517,6 @@ class _Closing:
         if self._error is not None:
             raise self._error
         return self._codes
-
-
-WRITE_UP = ("metrics.json", "warnings.csv", "timing.json", "figure.png", "pacing.json")
-"""What `finish_run` (and realtime pacing) adds to a run's folder, with the shadow warners'
-folder: removed again when a process then turns out to have exited with an error, so a
-failed run has no metrics."""
-
-
-def _discard_write_up(out_dir: Path) -> None:
-    for name in WRITE_UP:
-        (out_dir / name).unlink(missing_ok=True)
-    shutil.rmtree(out_dir / SHADOW_DIR, ignore_errors=True)
 
 
 def _pace(target_unix_s: float) -> float:

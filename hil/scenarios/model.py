@@ -1,25 +1,31 @@
 """The scenario file model: everything one run of the rig fixes, validated at load time.
 
 Distances are to the vehicle's own stop bar (front bumper), in metres, positive upstream.
-Times are scenario seconds (t = 0 is `utc_t0`). Unknown keys are errors (extra="forbid").
+Times are scenario seconds (t = 0 is `utc_t0`). Unknown keys are errors (extra="forbid"),
+and so is every number that is not finite (NaN, infinities), the free tables of driver
+parameters and warner settings included: a bad number is refused here, naming its key, and not
+deep in a run.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    TypeAdapter,
     ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
 )
 
+from hil.metric_names import is_metric_name
 from hil.scenarios.signal import SignalPlan
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import LEGS
@@ -33,9 +39,36 @@ LegName = Literal["south", "east", "north", "west"]
 Role = Literal["lead", "platoon", "queue", "cross", "other"]
 CheckOp = Literal["<", "<=", ">", ">=", "==", "!="]
 
+SEED_LIMIT = 2**31
+"""Seeds are 0 <= seed < 2^31: SUMO reads `--seed` as a C int (2^31 is a command-line error)
+and NumPy's generators take no negative seed."""
+Seed = Annotated[int, Field(ge=0, lt=SEED_LIMIT)]
+MAX_DURATION_S = 3600.0
+"""The longest run: an hour of 0.1 s steps, the trajectory of each held in memory."""
+
+
+def check_seed(seed: int) -> int:
+    """`seed` if SUMO and NumPy both take it, else ValueError saying the range."""
+    try:
+        return TypeAdapter(Seed).validate_python(seed)
+    except ValidationError:
+        raise ValueError(f"seed must be 0 <= seed < 2^31 ({SEED_LIMIT}), got {seed}") from None
+
+
+def check_finite_numbers(value: Any, where: str = "") -> None:
+    """ValueError naming the first number in a nested table that is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{where or 'value'}: {value} is not a finite number")
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            check_finite_numbers(item, f"{where}.{key}" if where else str(key))
+    elif isinstance(value, list | tuple):
+        for k, item in enumerate(value):
+            check_finite_numbers(item, f"{where}[{k}]")
+
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class KraussParams(_Strict):
@@ -101,6 +134,12 @@ class DriverSpec(_Strict):
     name: DriverName = "compliant"
     params: dict[str, float | bool | str] = Field(default_factory=dict)
 
+    @field_validator("params")
+    @classmethod
+    def _finite(cls, value: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
+        check_finite_numbers(value)
+        return value
+
 
 class Check(_Strict):
     """One acceptance criterion: `metric op limit` on the run's metrics."""
@@ -130,8 +169,8 @@ class Scenario(_Strict):
     network: Literal["csah18-csah21"] = "csah18-csah21"
     signal: SignalPlan
     utc_t0: datetime
-    duration_s: float = Field(gt=0)
-    seed: int = Field(0, ge=0)
+    duration_s: float = Field(gt=0, le=MAX_DURATION_S)
+    seed: Seed = 0
     ego: EgoSpec = EgoSpec()
     vehicles: list[VehicleSpec] = Field(default_factory=list)
     driver: DriverSpec = DriverSpec()
@@ -162,6 +201,7 @@ class Scenario(_Strict):
     def _valid_warner_settings(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
         warner = info.data.get("warner", NO_WARNER)
         algorithm = "rlrws" if warner == NO_WARNER else warner
+        check_finite_numbers(value)
         try:
             WarnerSettings.model_validate({**value, "algorithm": algorithm})
         except ValidationError as err:
@@ -189,6 +229,16 @@ class Scenario(_Strict):
         names = [c.name for c in self.acceptance]
         if len(set(names)) != len(names):
             raise ValueError("acceptance check names must be unique")
+        for check in self.acceptance:
+            if not is_metric_name(check.metric):
+                raise ValueError(
+                    f"acceptance check {check.name!r}: no metric {check.metric!r} "
+                    "(hil.metric_names lists them)"
+                )
+        if self.ego.depart_s >= self.duration_s:
+            raise ValueError(
+                f"ego.depart_s {self.ego.depart_s} is not before duration_s {self.duration_s}"
+            )
         return self
 
     def with_warner_settings(self, overrides: Mapping[str, Any]) -> Scenario:

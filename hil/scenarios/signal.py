@@ -21,7 +21,7 @@ _EPS = 1e-9
 class SignalPhase(BaseModel):
     """One phase: its signal groups get green, then yellow; then every group is red."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     signal_groups: list[int] = Field(min_length=1)
     green_s: float = Field(gt=0)
@@ -46,7 +46,7 @@ class SignalPlan(BaseModel):
     """A fixed-time cycle. `cycle_position_at_t0_s` is how far into the cycle the controller is
     at scenario t = 0 (0 = start of the first phase's green)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     phases: list[SignalPhase] = Field(min_length=1)
     cycle_position_at_t0_s: float = Field(0.0, ge=0)
