@@ -26,6 +26,7 @@ from hil.metrics import dumps_json
 from hil.report import finish_suite
 from hil.scenarios.driver_params import PARAMS as DRIVER_PARAMS
 from hil.scenarios.loader import BUILTIN_SCENARIOS, ScenarioError, load_scenario
+from hil.scenarios.model import check_seed
 from hil.scenarios.warners import warner_choices
 from hil.suite import PROPOSED, RunFn, run_matrix, wide_console, with_proposed
 from rlrws.bus.process_exit import exit_after
@@ -68,6 +69,18 @@ class CliError(Exception):
     def __init__(self, message: str, code: int) -> None:
         super().__init__(message)
         self.code = code
+
+
+def _seed(text: str) -> int:
+    """argparse type of `--seed`: an integer SUMO and NumPy both take (`check_seed`)."""
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    try:
+        return check_seed(seed)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _rig_run_fn() -> RunFn:
@@ -242,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--driver", choices=sorted(DRIVER_PARAMS), help="default: the scenario's driver"
     )
     run.add_argument("--mode", choices=MODES, default="lockstep")
-    run.add_argument("--seed", type=int, help="default: the scenario's seed")
+    run.add_argument("--seed", type=_seed, help="default: the scenario's seed")
     run.add_argument("--out", type=Path, help="output folder (default out/<scenario>)")
     run.add_argument(
         "--shared-cpus",
@@ -259,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     suite.add_argument("--out", type=Path, default=Path("out/suite"))
     suite.add_argument("--junit", type=Path, help="write JUnit XML here")
     suite.add_argument("--mode", choices=MODES, default="lockstep")
-    suite.add_argument("--seed", type=int, help="default: each scenario's seed")
+    suite.add_argument("--seed", type=_seed, help="default: each scenario's seed")
     suite.add_argument(
         "--warner",
         choices=warner_names(),

@@ -134,10 +134,10 @@ class DriverSpec(_Strict):
     name: DriverName = "compliant"
     params: dict[str, float | bool | str] = Field(default_factory=dict)
 
-    @field_validator("params")
+    @field_validator("params", mode="before")
     @classmethod
-    def _finite(cls, value: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
-        check_finite_numbers(value)
+    def _finite(cls, value: Any) -> Any:
+        check_finite_numbers(value)  # before the union, which would give one error per type
         return value
 
 

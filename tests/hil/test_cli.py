@@ -152,6 +152,26 @@ def test_bad_arguments_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert "invalid choice: 'magic'" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("seed", "message"),
+    [
+        ("-5", "seed must be 0 <= seed < 2^31"),
+        ("2147483648", "seed must be 0 <= seed < 2^31"),
+        ("1.5", "not an integer: '1.5'"),
+    ],
+)
+@pytest.mark.parametrize("command", ["run", "suite"])
+def test_a_seed_sumo_or_numpy_would_refuse_exits_2(
+    command: str, seed: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = FakeRun()
+    args = [command, "single-red"] if command == "run" else [command]
+    with pytest.raises(SystemExit) as exc:
+        cli.main([*args, "--seed", seed], run_fn=fake)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err and not fake.calls
+
+
 def test_suite_runs_the_selected_scenarios_and_writes_junit(tmp_path: Path) -> None:
     fake, (console, buf) = FakeRun(), _console()
     junit = tmp_path / "junit.xml"
@@ -249,3 +269,13 @@ def test_the_console_script_exits_with_mains_code(tmp_path: Path) -> None:
     )
     assert res.returncode == 2, res.stderr
     assert "no-such-scenario" in res.stderr
+    res = subprocess.run(
+        [*argv, "run", "single-red", "--seed", "-5", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert res.returncode == 2, res.stderr
+    assert "argument --seed: seed must be 0 <= seed < 2^31" in res.stderr
+    assert "Traceback" not in res.stderr and not any(tmp_path.iterdir())

@@ -326,3 +326,31 @@ def test_a_shadow_is_scored_on_its_own_warnings_along_the_runs_trajectory() -> N
     assert q["warn_after_spat_s"] == 3.0
     own = compute_metrics(driven, [_warning(0.0, 50.0, "red")], verdict, INFO)
     assert own["warning_quality"]["accel_advice_when_stop_needed_s"] == 0.0
+
+
+def _dotted(tree: dict[str, Any], prefix: str = "") -> set[str]:
+    out: set[str] = set()
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        out |= _dotted(value, f"{name}.") if isinstance(value, dict) else {name}
+    return out
+
+
+def test_the_declared_metric_names_are_the_keys_compute_metrics_produces() -> None:
+    from hil.metric_names import (
+        QUALITY_METRICS,
+        RUN_METRICS,
+        SUMMARY_METRICS,
+        TIMING_KEYS,
+        is_metric_name,
+    )
+
+    rows = _braking_rows(lead=True)
+    produced = _dotted(_metrics(rows, [_warning(1.0, 20.0, "red", stamp=0.5)]))
+    quality = {f"warning_quality.{q}" for q in QUALITY_METRICS}
+    assert produced == {*RUN_METRICS, *SUMMARY_METRICS, *TIMING_KEYS, *quality}
+    shadow = _dotted(shadow_metrics(rows, [], _judge(rows)))
+    assert shadow == {*SUMMARY_METRICS, *quality}
+    assert all(is_metric_name(name) for name in produced)
+    assert all(is_metric_name(f"shadows.baseline.{name}") for name in shadow)
+    assert not is_metric_name("shadows.baseline.red_light_violation")  # the run's, not a shadow's

@@ -192,3 +192,75 @@ def test_warner_settings_overrides_are_validated_and_merged() -> None:
     assert merged.link == sc.link and sc.warner_settings == {}
     with pytest.raises(ValueError, match=r"mpc\.ref_decl_mps2"):
         sc.with_warner_settings({"mpc": {"ref_decl_mps2": 1.0}})
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("duration_s = 70.0", "duration_s = inf", r"duration_s: Input should be a finite number"),
+        ("duration_s = 70.0", "duration_s = nan", r"duration_s: Input should be a finite number"),
+        ("duration_s = 70.0", "duration_s = 1e9", r"duration_s: .*less than or equal to 3600"),
+        ("seed = 1", "seed = -5", r"seed: Input should be greater than or equal to 0"),
+        ("seed = 1", "seed = 9223372036854775808", r"seed: Input should be less than 2147483648"),
+        ("seed = 1", "seed = 2147483648", r"seed: Input should be less than 2147483648"),
+        ("speed_mps = 24.6", "speed_mps = inf", r"ego\.speed_mps: Input should be a finite"),
+        ("green_s = ", "green_s = nan #", r"signal\.phases\.0\.green_s: Input should be a finite"),
+    ],
+)
+def test_bad_numbers_are_refused_at_load_naming_the_field(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    assert old in _base()
+    with pytest.raises(ScenarioError, match=message) as err:
+        load_scenario(_write(tmp_path, _base().replace(old, new, 1)))
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "\n[signal]",
+            "warner_settings = { mpc = { ref_decel_mps2 = inf } }\n[signal]",
+            r"warner_settings: .*mpc\.ref_decel_mps2: inf is not a finite number",
+        ),
+        (
+            'name = "compliant"',
+            'name = "reaction-delay"\nparams = { delay_s = nan }',
+            r"driver\.params: .*delay_s: nan is not a finite number",
+        ),
+    ],
+)
+def test_free_tables_hold_only_finite_numbers(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    assert old in _base()
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(_write(tmp_path, _base().replace(old, new, 1)))
+
+
+def test_an_ego_departing_after_the_end_is_refused(tmp_path: Path) -> None:
+    text = _base().replace("[ego]\n", "[ego]\ndepart_s = 80.0\n", 1)
+    with pytest.raises(ScenarioError, match="ego.depart_s 80.0 is not before duration_s 70.0"):
+        load_scenario(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    "metric",
+    ["violation", "warning_quality.flipflops", "shadows.rlrws.nope", "shadows.x.warning_max"],
+)
+def test_a_check_on_a_metric_that_does_not_exist_is_refused_at_load(
+    tmp_path: Path, metric: str
+) -> None:
+    text = _base().replace('metric = "red_light_violation"', f'metric = "{metric}"', 1)
+    with pytest.raises(ScenarioError, match=f"no metric '{metric}'"):
+        load_scenario(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    "metric",
+    ["cycle_ms_p99", "warning_quality.flip_flops", "shadows.baseline.warning_quality.missed"],
+)
+def test_checks_may_name_nested_and_shadow_metrics(tmp_path: Path, metric: str) -> None:
+    text = _base().replace('metric = "red_light_violation"', f'metric = "{metric}"', 1)
+    assert load_scenario(_write(tmp_path, text)).acceptance[0].metric == metric
