@@ -188,42 +188,63 @@ def test_a_copied_run_folder_replays_the_run_in_plain_sumo(tmp_path: Path) -> No
     assert {row.signal for row in rows} >= {"G", "Y", "R"}
 
 
-def test_a_dying_warner_fails_the_run_with_its_name(tmp_path: Path) -> None:
-    scenario = load_scenario("single-red")
+def _kill_when_running(script: str, trajectory: Path) -> threading.Thread:
+    """SIGKILL the rig's child started as `script` once the closed loop has written steps."""
     me = psutil.Process()
-    (tmp_path / "metrics.json").write_text("{}")  # an earlier run's: a failed run has none
-    trajectory = tmp_path / "trajectory.csv"
 
-    def running() -> bool:  # the closed loop has written some steps
-        return trajectory.exists() and trajectory.stat().st_size > 2000
-
-    def kill_warner_when_up() -> None:
+    def kill() -> None:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
+            running = trajectory.exists() and trajectory.stat().st_size > 2000
             for child in me.children(recursive=True):
                 try:
-                    if any("rlrws-warner" in part for part in child.cmdline()) and running():
+                    if running and any(script in part for part in child.cmdline()):
                         child.kill()
                         return
                 except psutil.Error:
                     continue
             time.sleep(0.1)
 
-    killer = threading.Thread(target=kill_warner_when_up, daemon=True)
+    killer = threading.Thread(target=kill, daemon=True)
     killer.start()
+    return killer
+
+
+def _assert_ended_in_error(out: Path, name: str) -> None:
+    """The folder of a run one of whose processes died: it says so and keeps what it had."""
+    assert not (out / "metrics.json").exists()
+    assert not (out / "figure.png").exists()
+    assert not (out / "trajectory.csv").exists() and (out / "trajectory.partial.csv").exists()
+    body = json.loads((out / "run.json").read_text())
+    assert body["status"] == "error" and name in body["reason"]
+    assert "trajectory.partial.csv" in {f["name"] for f in body["files"]}
+    with (out / "recording.mcap").open("rb") as stream:  # what there was of the run
+        reader = make_reader(stream)
+        topics = {c.topic for _s, c, _m in reader.iter_messages()}
+        assert reader.get_summary() is not None  # complete and indexed
+    assert {"/raw/rig/truth/signal", "/rig/truth/signal", "/fix/ego"} <= topics
+
+
+@pytest.mark.parametrize(
+    ("script", "name"), [("rlrws-warner", "rlrws-warner"), ("rlrws-record", "recorder")]
+)
+def test_a_killed_process_fails_the_run_with_its_name(
+    tmp_path: Path, script: str, name: str
+) -> None:
+    """SIGKILL of the warner or of the recorder (a torn recording): the run fails at once
+    naming it, and its folder says so, with a recording make_reader reads."""
+    scenario = load_scenario("single-red")
+    (tmp_path / "metrics.json").write_text("{}")  # an earlier run's: a failed run has none
+    killer = _kill_when_running(script, tmp_path / "trajectory.csv")
     start = time.monotonic()
     res = run_scenario(
         scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
     )
     killer.join(5)
     assert not res.ok
-    assert res.error is not None and "rlrws-warner" in res.error
+    assert res.error is not None and name in res.error
     assert time.monotonic() - start < 60  # it failed, it did not hang
-    assert not (tmp_path / "metrics.json").exists()
-    assert not (tmp_path / "figure.png").exists()
-    with (tmp_path / "recording.mcap").open("rb") as stream:  # what there was of the run
-        topics = {c.topic for _s, c, _m in make_reader(stream).iter_messages()}
-    assert {"/raw/rig/truth/signal", "/rig/truth/signal", "/fix/ego"} <= topics
+    _assert_ended_in_error(tmp_path, name)
 
 
 def test_realtime_run_completes_and_reports_pacing(tmp_path: Path) -> None:
