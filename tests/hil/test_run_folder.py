@@ -144,3 +144,24 @@ def test_a_second_run_on_the_same_out_is_refused_at_once(tmp_path: Path) -> None
     body = json.loads((out / RUN_FILE).read_text())
     assert body["status"] == "passed" and body["reason"] == "all 6 acceptance checks passed"
     assert {"metrics.json", TRAJECTORY_FILE, "recording.mcap"} <= {f["name"] for f in body["files"]}
+
+
+@pytest.mark.processes
+def test_a_run_that_ran_but_failed_its_checks_says_failed_naming_them(tmp_path: Path) -> None:
+    """SUMO alone (warner none), 3 s: the ego cannot have stopped before the bar yet."""
+    scenario = load_scenario("single-red").model_copy(update={"duration_s": 3.0})
+    (tmp_path / PARTIAL_TRAJECTORY_FILE).write_text("x")  # an earlier run's
+    res = run_scenario(
+        scenario, warner="none", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
+    )
+    assert res.ok and not res.metrics["acceptance"]["passed"]
+    failed = [c["name"] for c in res.metrics["acceptance"]["checks"] if not c["passed"]]
+    body = json.loads((tmp_path / RUN_FILE).read_text())
+    assert body["status"] == "failed"
+    assert body["reason"] == f"acceptance failed: {', '.join(failed)}"
+    assert (body["scenario"], body["warner"], body["seed"]) == ("single-red", "none", 1)
+    names = [f["name"] for f in body["files"]]
+    assert names == sorted(names) and {TRAJECTORY_FILE, "metrics.json"} <= set(names)
+    assert PARTIAL_TRAJECTORY_FILE not in names
+    sizes = {f["name"]: f["size_bytes"] for f in body["files"]}
+    assert sizes["metrics.json"] == (tmp_path / "metrics.json").stat().st_size
