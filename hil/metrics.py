@@ -47,10 +47,10 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from hil.metric_names import TIMING_KEYS
 from hil.need import Need
 from hil.oracle import OracleResult
 from hil.quality import Decision, NeedStep, QualitySettings, warning_quality
+from hil.scenarios.metric_names import TIMING_KEYS
 from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
 from rlrws.common.display import NO_COLOR

@@ -25,7 +25,7 @@ from pydantic import (
     model_validator,
 )
 
-from hil.metric_names import is_metric_name
+from hil.scenarios.metric_names import is_metric_name
 from hil.scenarios.signal import SignalPlan
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import LEGS
@@ -233,7 +233,7 @@ class Scenario(_Strict):
             if not is_metric_name(check.metric):
                 raise ValueError(
                     f"acceptance check {check.name!r}: no metric {check.metric!r} "
-                    "(hil.metric_names lists them)"
+                    "(hil.scenarios.metric_names lists them)"
                 )
         if self.ego.depart_s >= self.duration_s:
             raise ValueError(

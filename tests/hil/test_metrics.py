@@ -337,7 +337,7 @@ def _dotted(tree: dict[str, Any], prefix: str = "") -> set[str]:
 
 
 def test_the_declared_metric_names_are_the_keys_compute_metrics_produces() -> None:
-    from hil.metric_names import (
+    from hil.scenarios.metric_names import (
         QUALITY_METRICS,
         RUN_METRICS,
         SUMMARY_METRICS,
