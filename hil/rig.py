@@ -12,6 +12,7 @@ comparison) no process is started: the ego's driver ignores every warning anyway
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import socket
@@ -395,9 +396,10 @@ def run_scenario(
         write_run_json(out_dir, *_verdict(result), **identity)
         return result
     except BaseException as exc:
-        discard_write_up(out_dir)
-        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{exc!r}"
-        write_run_json(out_dir, "error", f"the rig raised: {reason}", **identity)
+        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"the rig raised: {exc!r}"
+        with contextlib.suppress(OSError):  # a full disk must not hide why the run ended
+            discard_write_up(out_dir)
+            write_run_json(out_dir, "error", reason, **identity)
         raise
     finally:
         lock.release()

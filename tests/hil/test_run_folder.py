@@ -91,24 +91,31 @@ def test_a_seed_sumo_would_refuse_is_refused_before_the_folder_is_touched(
 
 
 @pytest.mark.processes
+@pytest.mark.parametrize(
+    ("exc", "reason"),
+    [
+        (RuntimeError("write-up broke"), "the rig raised: RuntimeError('write-up broke')"),
+        (KeyboardInterrupt(), "interrupted"),  # Ctrl-C, or SIGTERM to rlrws-hil
+    ],
+)
 def test_a_run_the_rig_raises_in_says_error_and_releases_its_folder(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, exc: BaseException, reason: str
 ) -> None:
     """SUMO alone (warner none): the write-up raises after the loop has run."""
 
     def broken(*_args: object, **_kwargs: object) -> None:
-        raise RuntimeError("write-up broke")
+        raise exc
 
     monkeypatch.setattr(hil.rig, "finish_run", broken)
     scenario = load_scenario("single-red").model_copy(update={"duration_s": 3.0})
     (tmp_path / "metrics.json").write_text("{}")  # an earlier run's
-    with pytest.raises(RuntimeError, match="write-up broke"):
+    with pytest.raises(type(exc)):
         run_scenario(
             scenario, warner="none", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
         )
     body = json.loads((tmp_path / RUN_FILE).read_text())
     assert body["status"] == "error"
-    assert body["reason"] == "the rig raised: RuntimeError('write-up broke')"
+    assert body["reason"] == reason
     names = {f["name"] for f in body["files"]}
     assert PARTIAL_TRAJECTORY_FILE in names and TRAJECTORY_FILE not in names
     assert "metrics.json" not in names and not (tmp_path / "metrics.json").exists()
