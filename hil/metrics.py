@@ -50,6 +50,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from hil.need import Need
 from hil.oracle import OracleResult
 from hil.quality import Decision, NeedStep, QualitySettings, warning_quality
+from hil.scenarios.metric_names import TIMING_KEYS
 from hil.scenarios.model import Check
 from hil.trajectory import TrajectoryRow
 from rlrws.common.display import NO_COLOR
@@ -59,7 +60,6 @@ from rlrws.messages.warning import WarningMessage
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
 TIMING_SCHEMA = "rlrws-hil/timing/1"
-TIMING_KEYS = ("cycle_ms_p50", "cycle_ms_p99", "deadline_misses")
 FLOAT_DECIMALS = 4
 SOLVED_STATUSES = frozenset({str(WarningStatus.OK), str(WarningStatus.FALLBACK)})
 
