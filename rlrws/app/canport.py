@@ -15,7 +15,7 @@ from typing import Protocol
 import can
 from pydantic import BaseModel, ConfigDict, Field
 
-from rlrws.bus import Envelope, LinkSettings, Node, keys
+from rlrws.bus import Backlog, Envelope, LinkSettings, Node, keys
 from rlrws.bus.can_zenoh import CanFrameError, can_message_from_payload, encode_can_frame
 
 
@@ -51,6 +51,7 @@ class BusKeyPort:
         link: LinkSettings | None,
         on_frame: OnFrame,
         on_error: OnError,
+        backlog: Backlog | None = None,
     ) -> None:
         key = keys.can(settings.channel)
         self._pub = node.publisher(key, link) if link is not None else None
@@ -61,9 +62,10 @@ class BusKeyPort:
             except CanFrameError as exc:
                 on_error(str(exc))
                 return
-            on_frame(msg, node.clock.now_s())
+            on_frame(msg, meta.arrived_s if meta.arrived_s is not None else node.clock.now_s())
 
-        node.subscribe(key, on_sample, sends=False)  # frames only update the shell
+        # frames only update the shell; realtime, `backlog` bounds those waiting for it
+        node.subscribe(key, on_sample, sends=False, backlog=backlog)
 
     def send(self, msg: can.Message, now_s: float) -> None:
         if self._pub is None:

@@ -16,6 +16,7 @@ from typing import NoReturn
 import can
 
 from rlrws.app.canport import BusKeyPort, CanPort, PythonCanPort
+from rlrws.app.inputs import BacklogLosses
 from rlrws.app.output import cluster_frame
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
@@ -68,12 +69,16 @@ def build(
         utc_at=clock.utc_at,
         to_clock_s=to_clock_s,
         matcher=settings.matcher,
+        inputs=settings.inputs,
+        plausibility=settings.plausibility,
     )
     warning_pub = node.publisher(settings.warning_key, settings.output)
     port: CanPort
     if settings.can.interface is None:
         link = settings.output if settings.cluster_frame else None
-        port = BusKeyPort(node, settings.can, link, shell.on_can, shell.on_can_error)
+        port = BusKeyPort(
+            node, settings.can, link, shell.on_can, shell.on_can_error, settings.inputs.can()
+        )
     else:
         try:
             port = PythonCanPort(node, settings.can, shell.on_can)
@@ -84,8 +89,10 @@ def build(
     def on_predict(now_s: float) -> None:
         shell.predict(now_s)
 
+    losses = BacklogLosses(settings.inputs.max_replaced_per_cycle)
+
     def on_warn(now_s: float) -> None:
-        cycle = shell.warn(now_s)
+        cycle = shell.warn(now_s, losses.lost(node.dropped()))
         out = cycle.output
         warning_pub.put(
             WarningMessage.from_output(
@@ -105,18 +112,21 @@ def build(
                 shell.counters["cluster.send_errors"] += 1
                 log.warning("cluster frame not sent: %s", exc)
         state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
-        node.status(state, **shell.counters)
+        node.status(state, cycle.reason if state == "degraded" else None, **shell.counters)
 
     # Inputs and the prediction only update the shell; the warning timer is the one output.
     # Declared so, the warner is quiet between warnings and lockstep runs it alongside SUMO.
-    def on_v2x(payload: bytes, _meta: Envelope) -> None:
-        shell.on_v2x(payload, clock.now_s())
+    def on_v2x(payload: bytes, meta: Envelope) -> None:
+        shell.on_v2x(payload, arrived_s(meta))
 
-    def on_gnss(payload: bytes, _meta: Envelope) -> None:
-        shell.on_gnss(payload, clock.now_s())
+    def on_gnss(payload: bytes, meta: Envelope) -> None:
+        shell.on_gnss(payload, arrived_s(meta))
 
-    node.subscribe(keys.OBU_V2X, on_v2x, sends=False)
-    node.subscribe(keys.OBU_GNSS, on_gnss, sends=False)
+    def arrived_s(meta: Envelope) -> float:
+        return meta.arrived_s if meta.arrived_s is not None else clock.now_s()
+
+    node.subscribe(keys.OBU_V2X, on_v2x, sends=False, backlog=settings.inputs.v2x())
+    node.subscribe(keys.OBU_GNSS, on_gnss, sends=False, backlog=settings.inputs.gnss())
     node.timer(settings.predict_period_s, on_predict, sends=False)
     node.timer(settings.warn_period_s, on_warn)
     return node, port

@@ -1,7 +1,7 @@
 """Settings of `rlrws-warner`, read from its `--config FILE` (TOML).
 
 This file is the only thing that differs between the warner in the rig and in a vehicle:
-bus endpoints, clock source, algorithm, staleness limits.
+bus endpoints, clock source, algorithm, staleness limits, input bounds and plausibility.
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
+from rlrws.app.inputs import InputSettings
+from rlrws.app.plausibility import PlausibilitySettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
 from rlrws.core.settings import WarnerSettings
@@ -24,6 +26,8 @@ class WarnerAppSettings(BaseModel):
     node: NodeSettings
     warner: WarnerSettings = WarnerSettings()
     staleness: StalenessSettings = StalenessSettings()
+    inputs: InputSettings = InputSettings()
+    plausibility: PlausibilitySettings = PlausibilitySettings()
     matcher: MatcherSettings = MatcherSettings()
     can: CanSettings = Field(CanSettings(), description="vehicle CAN in, cluster frame out")
     predict_period_s: float = Field(PAPER_TRAFFIC.update_period_s, gt=0)

@@ -1,14 +1,16 @@
 """The warner's shell logic: decoded bus inputs -> core observations -> one warning per cycle.
 
 No bus and no clock here: the process hands every payload with its arrival time on the
-warner's clock, and calls `predict`/`warn` on its timers. Everything that can be wrong with
-an input (undecodable bytes, a message of the wrong type, a fix off the map) is counted and
-logged, never raised, so the warner keeps running on whatever it still has.
+warner's clock (when it arrived, not when it is handled: an input's age counts from there),
+and calls `predict`/`warn` on its timers. Everything that can be wrong with an input
+(undecodable bytes, a message of the wrong type, an implausible value, a fix off the map) is
+counted and logged, never raised, so the warner keeps running on whatever it still has.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +20,9 @@ from typing import Any
 import can
 
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
+from rlrws.app.inputs import InputSettings
 from rlrws.app.output import no_advice
+from rlrws.app.plausibility import PlausibilitySettings, gnss_jump, map_change
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
 from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
@@ -74,6 +78,8 @@ class WarnerShell:
         utc_at: Callable[[float], datetime],
         to_clock_s: Callable[[datetime], float],
         matcher: MatcherSettings | None = None,
+        inputs: InputSettings | None = None,
+        plausibility: PlausibilitySettings | None = None,
     ) -> None:
         self._core = core
         self._algorithm = algorithm
@@ -81,6 +87,9 @@ class WarnerShell:
         self._utc_at = utc_at
         self._to_clock_s = to_clock_s
         self._matcher_settings = matcher
+        self._max_connected = (inputs or InputSettings()).max_connected
+        self._plausibility = plausibility or PlausibilitySettings()
+        self._evicted = 0  # connected vehicles dropped by the cap since the last warning
         self.freshness = Freshness(staleness)
         self.counters: Counter[str] = Counter()
         self._spat: Spat | None = None
@@ -99,6 +108,12 @@ class WarnerShell:
         self._ego_state: VehicleState | None = None
         self._lead_state: VehicleState | None = None
         self._connected_states: tuple[VehicleState, ...] = ()
+
+    @property
+    def connected_tracked(self) -> int:
+        """How many connected vehicles the shell holds (at most twice `max_connected` between
+        two predictions, at most `max_connected` after one)."""
+        return len(self._connected)
 
     # --- inputs ---------------------------------------------------------------------------
 
@@ -131,6 +146,10 @@ class WarnerShell:
                 self._spat, self._spat_arrived_s = msg, now_s
                 self.freshness.seen(Input.SPAT, now_s)
             case MapData():
+                why = map_change(self._map, msg, self.freshness.fresh(Input.MAP, now_s))
+                if why is not None:
+                    self.reject("v2x", f"MAP not taken: {why}")
+                    return
                 if msg != self._map:
                     self._map = msg
                     self._matcher = MapMatcher(msg, self._matcher_settings)
@@ -143,6 +162,8 @@ class WarnerShell:
                     self.reject("v2x", "connected BSM without a position")
                     return
                 self._connected[msg.core.temp_id] = fix
+                if len(self._connected) > 2 * self._max_connected:  # pruned in bulk: cheap
+                    self._keep_nearest_connected()
             case None:
                 return
         self.counters["v2x.decoded"] += 1
@@ -158,6 +179,15 @@ class WarnerShell:
         fix = _fix(msg, now_s)
         if fix is None:
             self.reject("gnss", "BSM without a position")
+            return
+        last = self._ego
+        why = gnss_jump(
+            self._plausibility,
+            (last.arrived_s, last.lat_deg, last.lon_deg, last.speed_mps) if last else None,
+            (fix.arrived_s, fix.lat_deg, fix.lon_deg, fix.speed_mps),
+        )
+        if why is not None:
+            self.reject("gnss", f"implausible fix: {why}")
             return
         self._ego = fix
         self.freshness.seen(Input.GNSS, now_s)
@@ -217,12 +247,38 @@ class WarnerShell:
             v_mps=max(0.0, ego.v_mps + radar.range_rate_mps),
         )
 
-    def _connected_observations(self, now_s: float) -> tuple[VehicleState, ...]:
-        """Connected vehicles matched on the ego's lane, from BSMs no older than GNSS's limit."""
+    def _expire_connected(self, now_s: float) -> None:
+        """Forget connected vehicles not heard within GNSS's age limit, keep the nearest."""
         limit_s = self._staleness.gnss_max_age_s
         self._connected = {
             k: f for k, f in self._connected.items() if now_s - f.arrived_s <= limit_s
         }
+        self._connected_matches = {
+            k: m for k, m in self._connected_matches.items() if k in self._connected
+        }
+        if len(self._connected) > self._max_connected:
+            self._keep_nearest_connected()
+
+    def _keep_nearest_connected(self) -> None:
+        """The `max_connected` nearest to the ego (without an ego fix: the latest heard)."""
+        ego = self._ego
+        if ego is None:
+            ranked = sorted(self._connected.items(), key=lambda kv: -kv[1].arrived_s)
+        else:
+            scale = math.cos(math.radians(ego.lat_deg)) ** 2
+            ranked = sorted(
+                self._connected.items(),
+                key=lambda kv: (
+                    (kv[1].lat_deg - ego.lat_deg) ** 2 + scale * (kv[1].lon_deg - ego.lon_deg) ** 2
+                ),
+            )
+        evicted = len(ranked) - self._max_connected
+        self._connected = dict(ranked[: self._max_connected])
+        self._evicted += evicted
+        self.counters["connected.evicted"] += evicted
+
+    def _connected_observations(self, now_s: float) -> tuple[VehicleState, ...]:
+        """Connected vehicles matched on the ego's lane, from BSMs no older than GNSS's limit."""
         if self._matcher is None or self._match is None or not self._match.on_ingress:
             return ()
         out = []
@@ -277,6 +333,7 @@ class WarnerShell:
 
     def predict(self, now_s: float) -> None:
         """The 0.2 s timer: refresh every observation, then run the core's prediction."""
+        self._expire_connected(now_s)
         ego = self._ego_observation(now_s)
         self._ego_state = ego
         self._timing, self._spat_time_source = self._signal_observation()
@@ -309,13 +366,20 @@ class WarnerShell:
             "spat_time_source": self._spat_time_source,
         }
 
-    def warn(self, now_s: float) -> Cycle:
+    def warn(self, now_s: float, dropped: str | None = None) -> Cycle:
         """The 1 s timer: the core's warning, or an uncoloured no-advice when the inputs are
-        stale or the ego is not on an ingress lane (the core would reuse its last ego)."""
+        stale, when inputs were lost since the last warning (`dropped`: what the node's
+        backlogs lost; or vehicles beyond the tracked cap) or when the ego is not on an
+        ingress lane (the core would reuse its last ego)."""
         stale = self.freshness.stale(now_s)
         diagnostics = self._diagnostics(now_s)
+        overload = self._overload(dropped)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
+        elif overload is not None:
+            reason = overload
+            self.counters["overload"] += 1
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
         elif self._ego_state is None:
             reason = (self._match.reason if self._match else None) or "no ego state"
@@ -325,3 +389,11 @@ class WarnerShell:
             reason = self._core.diagnostics.reason
         self.counters[f"warning.{out.status}"] += 1
         return Cycle(output=out, reason=reason, diagnostics=diagnostics)
+
+    def _overload(self, dropped: str | None) -> str | None:
+        """Why this cycle's inputs are incomplete (None: they are not), and reset the count."""
+        parts = [dropped] if dropped else []
+        if self._evicted:
+            parts.append(f"{self._evicted} connected vehicles beyond the {self._max_connected}")
+        self._evicted = 0
+        return "overload: " + ", ".join(parts) if parts else None

@@ -9,12 +9,14 @@ position itself.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from functools import cache, lru_cache
 from importlib import resources
 
 import can
 import cantools
-from cantools.database.can import Database
+from cantools.database.can import Database, Message
+from cantools.database.namedsignalvalue import NamedSignalValue
 
 from rlrws.common.types import WarningStatus
 from rlrws.messages.can_frames import ClusterWarning, RadarLead, VehicleDynamics, VehicleFrame
@@ -102,9 +104,25 @@ def _encode(value: VehicleFrame) -> tuple[int, bytes]:
 def decode(msg: can.Message) -> VehicleFrame | None:
     """Decode a frame of the DBC; None for an id the DBC does not define.
 
-    A known id with bytes that do not fit (too short, undefined enum value) raises DbcError.
+    A known id with bytes that do not fit (too short, undefined enum value), a physical
+    signal saying "not available" or a value outside the DBC's range raises DbcError: such a
+    frame carries nothing the warner may use.
     """
     return _decode(msg.arbitration_id, msg.is_extended_id, bytes(msg.data))
+
+
+def _check_values(message: Message, values: Mapping[str, object]) -> None:
+    """Physical signals (those with a unit) must be numbers within their [min|max]."""
+    for sig in message.signals:
+        if not sig.unit:
+            continue
+        value = values[sig.name]
+        if isinstance(value, NamedSignalValue):
+            raise DbcError(f"{message.name}.{sig.name}: {value.name}")
+        assert isinstance(value, int | float)
+        low, high = sig.minimum, sig.maximum
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise DbcError(f"{message.name}.{sig.name} {value:g} outside [{low:g}|{high:g}]")
 
 
 @lru_cache(maxsize=_CACHED_FRAMES)
@@ -120,6 +138,7 @@ def _decode(arbitration_id: int, is_extended_id: bool, data: bytes) -> VehicleFr
         s = message.decode(data, decode_choices=True, scaling=True)
     except (cantools.database.DecodeError, ValueError, KeyError) as exc:
         raise DbcError(f"{message.name}: {exc}") from exc
+    _check_values(message, s)
     try:
         match message.name:
             case "VEHICLE_DYNAMICS":

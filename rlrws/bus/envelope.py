@@ -27,7 +27,9 @@ class Envelope:
 
     `created_s` is stamped by the emitter before any link delay; `deliver_at_s` is created plus
     the emulated link delay. `key` is the key suffix under the run prefix; it is filled in from
-    the sample's key on receipt and is not part of the attachment bytes.
+    the sample's key on receipt and is not part of the attachment bytes. So is `arrived_s`, the
+    receiving node's clock when the message arrived (lockstep: when its barrier released it):
+    an input's age counts from it, not from when a handler got round to it.
     """
 
     publisher: str
@@ -35,6 +37,7 @@ class Envelope:
     created_s: float
     deliver_at_s: float
     key: str = ""
+    arrived_s: float | None = None
 
 
 def encode(envelope: Envelope) -> bytes:

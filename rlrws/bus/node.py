@@ -11,6 +11,11 @@ node is deterministic in lockstep and never needs locks in its handlers.
 
 A malformed sample (bad attachment) is counted and dropped; an exception in a handler is
 logged and counted; neither stops the node.
+
+Realtime, a subscription can bound what waits for its handler (`Backlog`): a flood then drops
+the oldest messages instead of building a backlog the handler works through seconds late. The
+drops are counted per key (`Node.dropped`). Lockstep ignores the bound: its barrier releases
+exactly the messages a grant counts, and a handler sees every one of them.
 """
 
 from __future__ import annotations
@@ -23,8 +28,9 @@ import math
 import signal
 import threading
 import time
-from collections import deque
-from collections.abc import Callable
+from collections import OrderedDict, deque
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, replace
 from datetime import datetime
 from typing import Any, Literal
 
@@ -86,11 +92,74 @@ class NodeSettings(BaseModel):
         return WallClock(self.utc_epoch, self.epoch_unix_s)
 
 
+@dataclass(frozen=True, slots=True)
+class Backlog:
+    """Realtime: at most `max_messages` of a subscription's messages wait for its handler; a
+    new one beyond that drops the oldest. `slot_of(payload)` names what a message is the
+    latest of (None: nothing, it only queues): a newer message of the same slot replaces the
+    waiting one (latest wins), so with max_messages 1 and no slot_of the newest always wins."""
+
+    max_messages: int
+    slot_of: Callable[[bytes], Hashable | None] | None = None
+
+    def __post_init__(self) -> None:
+        if self.max_messages < 1:
+            raise ValueError(f"max_messages must be at least 1, got {self.max_messages}")
+
+
+@dataclass(frozen=True, slots=True)
+class Drops:
+    """What a bounded subscription did not hand to its handler: `overflowed` were pushed out
+    by newer messages of a full backlog (lost), `replaced` by a newer one of their slot."""
+
+    overflowed: int = 0
+    replaced: int = 0
+
+
+class _Pending:
+    """The messages of one bounded subscription waiting for its handler, oldest first."""
+
+    def __init__(self, backlog: Backlog) -> None:
+        self._backlog = backlog
+        self._items: OrderedDict[Hashable, tuple[Any, ...]] = OrderedDict()
+        self._unslotted = itertools.count()
+        self.overflowed = 0
+        self.replaced = 0
+
+    def push(self, payload: bytes, item: tuple[Any, ...]) -> None:
+        slot_of = self._backlog.slot_of
+        slot = slot_of(payload) if slot_of is not None else None
+        key: Hashable = ("slot", slot) if slot is not None else next(self._unslotted)
+        if self._items.pop(key, None) is not None:
+            self.replaced += 1
+        self._items[key] = item
+        if len(self._items) > self._backlog.max_messages:
+            self._items.popitem(last=False)
+            self.overflowed += 1
+
+    def drain(self) -> list[tuple[Any, ...]]:
+        items = list(self._items.values())
+        self._items.clear()
+        return items
+
+    def __bool__(self) -> bool:
+        return bool(self._items)
+
+
 class _Subscription:
-    def __init__(self, index: int, suffix: str, full: str, handler: Handler, sends: bool) -> None:
+    def __init__(
+        self,
+        index: int,
+        suffix: str,
+        full: str,
+        handler: Handler,
+        sends: bool,
+        pending: _Pending | None,
+    ) -> None:
         self.index = index
         self.suffix = suffix
         self.sends = sends
+        self.pending = pending
         try:
             self.key_expr = zenoh.KeyExpr(full)
         except zenoh.ZError as err:
@@ -228,6 +297,7 @@ class Node:
         }
         self._user_counters: dict[str, Any] = {}
         self._state: NodeState = "starting"
+        self._reason: str | None = None
         self._ready = True
         self._status_lock = threading.Lock()
         self._session = open_session(settings.bus)
@@ -263,19 +333,26 @@ class Node:
 
     # ---- declaration -------------------------------------------------------------------
 
-    def subscribe(self, key_suffix: str, handler: Handler, sends: bool = True) -> None:
+    def subscribe(
+        self,
+        key_suffix: str,
+        handler: Handler,
+        sends: bool = True,
+        backlog: Backlog | None = None,
+    ) -> None:
         """Call `handler(payload, envelope)` for every message on keys matching `key_suffix`.
 
         Wildcards (`*`, `**`) are allowed. Control keys (`@clock/...`, `node/...`) are handed
         over on arrival in both modes; they are not part of the lockstep barrier. `sends`
         False promises the handler never publishes (it only updates state): a node whose
         handlers are all like that is silent between its sending timers, which lets lockstep
-        run it concurrently with the rig. A publish from such a handler is refused.
+        run it concurrently with the rig. A publish from such a handler is refused. `backlog`
+        bounds the messages waiting for the handler in realtime (None: unbounded).
         """
         self._check_not_started("subscribe")
-        sub = _Subscription(
-            len(self._subs), key_suffix, keys.full_key(self.prefix, key_suffix), handler, sends
-        )
+        pending = _Pending(backlog) if backlog is not None and not self.lockstep else None
+        full = keys.full_key(self.prefix, key_suffix)
+        sub = _Subscription(len(self._subs), key_suffix, full, handler, sends, pending)
         self._subs.append(sub)
         self._zsubs.append(
             self._session.declare_subscriber(
@@ -293,6 +370,22 @@ class Node:
         self._timers.append(timer)
         if self.lockstep:
             self._queue.add_timer(timer)
+
+    def dropped(self) -> dict[str, Drops]:
+        """Realtime: what each bounded subscription dropped so far, by its key."""
+        with self._cv:
+            return {
+                s.suffix: Drops(s.pending.overflowed, s.pending.replaced)
+                for s in self._subs
+                if s.pending is not None
+            }
+
+    def _drop_counters(self) -> dict[str, int]:
+        return {
+            f"{what}.{key}": n
+            for key, drops in self.dropped().items()
+            for what, n in (("lost", drops.overflowed), ("replaced", drops.replaced))
+        }
 
     def subscribed_to(self, key_suffix: str) -> bool:
         """Whether one of this node's subscriptions matches the key `key_suffix`."""
@@ -313,9 +406,11 @@ class Node:
 
     # ---- status ------------------------------------------------------------------------
 
-    def status(self, state: NodeState, **counters: Any) -> None:
-        """Set the node's state and counters and publish a heartbeat now."""
+    def status(self, state: NodeState, reason: str | None = None, **counters: Any) -> None:
+        """Set the node's state (and why, if it is not `ok`) and counters, and publish a
+        heartbeat now."""
         self._state = state
+        self._reason = reason
         self._user_counters.update(counters)
         self._publish_status()
 
@@ -351,10 +446,11 @@ class Node:
             heartbeat = Heartbeat.model_construct(
                 name=self.name,
                 state=self._state,
+                reason=self._reason,
                 ready=self._ready,
                 t_s=self.clock.now_s(),
                 wall_unix_s=time.time(),
-                counters={**self.counters, **self._user_counters},
+                counters={**self.counters, **self._drop_counters(), **self._user_counters},
                 waiting_for=[f"{m.publisher}/{m.key} {m.have}/{m.need}" for m in self.waiting_for],
             )
             self._put_control(keys.node_status(self.name), heartbeat.to_json_bytes())
@@ -476,7 +572,17 @@ class Node:
             return
         if envelope.publisher == self.name:
             return  # a node never hears itself (as on CAN): no zero-delay loop back into it
-        self._push(("control" if keys.is_control(suffix) else "data", (sub, payload, envelope)))
+        envelope = replace(envelope, arrived_s=self.clock.now_s())  # lockstep data: on release
+        item = (sub, payload, envelope)
+        if keys.is_control(suffix):
+            self._push(("control", item))
+        elif sub.pending is not None:
+            with self._cv:
+                sub.pending.push(payload, item)
+                if not self.batch_arrivals:
+                    self._cv.notify()
+        else:
+            self._push(("data", item))
 
     def _on_grant_sample(self, sample: zenoh.Sample) -> None:
         try:
@@ -500,10 +606,20 @@ class Node:
 
     def _take(self, timeout_s: float | None) -> list[tuple[str, Any]]:
         with self._cv:
-            if not self._inbox and not self._stop.is_set():
+            if not self._has_arrivals() and not self._stop.is_set():
                 self._cv.wait(timeout_s)
-            items = list(self._inbox)
-            self._inbox.clear()
+            return self._drain_locked()
+
+    def _has_arrivals(self) -> bool:
+        return bool(self._inbox) or any(s.pending for s in self._subs if s.pending is not None)
+
+    def _drain_locked(self) -> list[tuple[str, Any]]:
+        """Everything that arrived: the inbox in order, then each bounded subscription's."""
+        items = list(self._inbox)
+        self._inbox.clear()
+        for sub in self._subs:
+            if sub.pending:
+                items.extend(("data", item) for item in sub.pending.drain())
         return items
 
     def _call(self, sub: _Subscription, payload: bytes, envelope: Envelope) -> None:
@@ -572,10 +688,9 @@ class Node:
         deadline = time.monotonic() + max_s
         while time.monotonic() < deadline:
             with self._cv:
-                if not self._inbox:
+                if not self._has_arrivals():
                     self._cv.wait(quiet_s)
-                items = list(self._inbox)
-                self._inbox.clear()
+                items = self._drain_locked()
             if not items:
                 return
             for kind, item in items:
@@ -648,7 +763,8 @@ class Node:
                 if event.t_s < clock.now_s():
                     self.counters["late"] += 1
                 clock.advance_to(max(event.t_s, clock.now_s()))
-                self._call(self._subs[event.stream], event.payload, event.envelope)
+                envelope = replace(event.envelope, arrived_s=clock.now_s())
+                self._call(self._subs[event.stream], event.payload, envelope)
         clock.advance_to(max(grant.t_s, clock.now_s()))
         return True
 

@@ -29,6 +29,12 @@ class RawMessage:
     value: Any
 
 
+def peek_message_id(data: bytes) -> int | None:
+    """The messageId of a MessageFrame without decoding it (it sits in the first two bytes,
+    after the extension bit); None for fewer than two bytes. Says nothing about the rest."""
+    return ((data[0] & 0x7F) << 8 | data[1]) if len(data) >= 2 else None
+
+
 def split_frame(data: bytes) -> tuple[int, bytes]:
     """Check the size and decode the MessageFrame: (messageId, encoded inner message)."""
     if not isinstance(data, bytes | bytearray | memoryview):
@@ -42,9 +48,8 @@ def split_frame(data: bytes) -> tuple[int, bytes]:
     try:
         frame = decode_type("MessageFrame", bytes(data))
     except DecodeError as exc:
-        # The messageId sits in the first two bytes (after the extension bit): name the
-        # message in the error even when the frame around it is cut short.
-        peeked = ((data[0] & 0x7F) << 8 | data[1]) if len(data) >= 2 else None
+        # name the message in the error even when the frame around it is cut short
+        peeked = peek_message_id(bytes(data))
         name = None
         if peeked is not None:
             name = MESSAGE_TYPES.get(peeked) or OTHER_MESSAGE_NAMES.get(peeked)

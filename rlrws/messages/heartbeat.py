@@ -15,11 +15,13 @@ NodeState = Literal["starting", "ok", "degraded", "stopping"]
 
 
 class Heartbeat(Message):
-    """`t_s` is the node's clock, `wall_unix_s` the machine's; `waiting_for` lists the
-    lockstep inputs (`publisher/key have/need`) the node is still waiting for."""
+    """`t_s` is the node's clock, `wall_unix_s` the machine's; `reason` says why a node is
+    `degraded` (None: it does not say); `waiting_for` lists the lockstep inputs
+    (`publisher/key have/need`) the node is still waiting for."""
 
     name: str
     state: NodeState
+    reason: str | None = None
     ready: bool = True
     t_s: float | None = None
     wall_unix_s: float | None = None

@@ -108,6 +108,7 @@ def test_garbage_on_every_input_key_is_counted_and_the_warner_keeps_running(
 ) -> None:
     chain = rig.chain
     before = chain.last_warning()["counters"]
+    replaced_before = chain.status["rlrws-warner"]["counters"].get("replaced.obu/gnss", 0)
     input_keys = (keys.OBU_V2X, keys.OBU_GNSS, keys.can("vehicle"))
     pubs = [chain.node.publisher(k) for k in input_keys]
     radar = encode_can_frame(dbc.encode(RadarLead(10.0, 0.0, True)))
@@ -123,10 +124,14 @@ def test_garbage_on_every_input_key_is_counted_and_the_warner_keeps_running(
         raw.close()
 
     def counted(c: Chain) -> bool:
+        """Every garbage payload rejected; on GNSS, or replaced by a newer one before the
+        warner got to it (only the latest fix waits)."""
         now = c.warnings[-1]["counters"]
-        return all(
+        replaced = c.status["rlrws-warner"]["counters"].get("replaced.obu/gnss", 0)
+        gnss = now.get("gnss.rejected", 0) + replaced - replaced_before
+        return gnss >= before.get("gnss.rejected", 0) + len(garbage) and all(
             now.get(f"{k}.rejected", 0) >= before.get(f"{k}.rejected", 0) + len(garbage)
-            for k in ("v2x", "gnss", "can")
+            for k in ("v2x", "can")
         )
 
     rig.wait_for("the garbage to be counted", counted)

@@ -330,7 +330,8 @@ def test_unknown_can_ids_are_ignored() -> None:
 
 def test_ego_off_the_map_gives_no_advice_with_the_reason() -> None:
     s = shell()
-    feed_all(s, now_s=0.0)
+    s.on_v2x(map_frame(), 0.0)
+    s.on_v2x(spat_frame(0.0, red_end_s=8.0), 0.0)
     s.on_gnss(bsm_frame(-300.0, 12.0), 0.1)  # 300 m north, past the junction
     s.predict(0.1)
     cycle = s.warn(0.1)
