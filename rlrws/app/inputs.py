@@ -25,6 +25,11 @@ def v2x_slot(payload: bytes) -> int | None:
     return message_id if message_id in _LATEST_WINS else None
 
 
+def _the_fix(_payload: bytes) -> str:
+    """Every ego fix is the latest of one slot."""
+    return "fix"
+
+
 class InputSettings(BaseModel):
     """Bounds of the warner's inputs (realtime backlogs; the tracked vehicles in both modes)."""
 
@@ -47,7 +52,7 @@ class InputSettings(BaseModel):
     @staticmethod
     def gnss() -> Backlog:
         """The ego's fix: only the newest counts, an older one waiting is simply replaced."""
-        return Backlog(1)
+        return Backlog(1, _the_fix)
 
     def can(self) -> Backlog:
         return Backlog(self.can_backlog)

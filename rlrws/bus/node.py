@@ -97,7 +97,7 @@ class Backlog:
     """Realtime: at most `max_messages` of a subscription's messages wait for its handler; a
     new one beyond that drops the oldest. `slot_of(payload)` names what a message is the
     latest of (None: nothing, it only queues): a newer message of the same slot replaces the
-    waiting one (latest wins), so with max_messages 1 and no slot_of the newest always wins."""
+    waiting one (latest wins). Without slot_of, a full backlog loses its oldest (overflow)."""
 
     max_messages: int
     slot_of: Callable[[bytes], Hashable | None] | None = None

@@ -1,0 +1,153 @@
+"""The warner under floods: bounded backlogs, the newest inputs, honest ages, overload said.
+
+The issue's floods, scaled down: 20k SPaTs (and 2k fixes) onto a stalled warner node, and
+10k connected BSMs with new ids. The warner's handlers are held on an event while the
+SPaT flood arrives, so what they see does not depend on how fast anything runs; waits are
+bounded by deadlines and nothing asserts a timing.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator
+
+import pytest
+from test_warner_shell import (
+    RecordingCore,
+    bsm_frame,
+    feed_all,
+    map_frame,
+    shell,
+    spat_frame,
+)
+
+from rlrws.app.freshness import Input
+from rlrws.app.inputs import BacklogLosses, InputSettings
+from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, keys
+from rlrws.bus.bench import free_port
+from rlrws.common.display import NO_COLOR
+from rlrws.common.types import WarningStatus
+
+WAIT_S = 60.0
+
+
+def wait_until(what: str, cond: Callable[[], bool]) -> None:
+    deadline = time.monotonic() + WAIT_S
+    while not cond():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out waiting for {what}")
+        time.sleep(0.01)
+
+
+@pytest.fixture
+def hub() -> BusSettings:
+    return BusSettings.hub(f"inputs-{os.getpid()}", free_port())
+
+
+@pytest.fixture
+def rig(hub: BusSettings) -> Iterator[Node]:
+    node = Node(NodeSettings(name="rig", bus=hub, time_mode="realtime"))
+    yield node
+    node.close()
+
+
+def test_a_spat_flood_leaves_the_newest_spat_its_true_age_and_an_overload(
+    hub: BusSettings, rig: Node
+) -> None:
+    inputs = InputSettings()
+    warner = Node(NodeSettings(name="warner", bus=hub.connecting(), time_mode="realtime"))
+    s = shell()
+    gate = threading.Event()
+    handled: dict[str, list[Envelope]] = {"v2x": [], "gnss": []}
+
+    def on_v2x(payload: bytes, meta: Envelope) -> None:
+        gate.wait(WAIT_S)  # a warner stuck (or slow) while the flood arrives
+        assert meta.arrived_s is not None
+        s.on_v2x(payload, meta.arrived_s)
+        handled["v2x"].append(meta)
+
+    def on_gnss(payload: bytes, meta: Envelope) -> None:
+        gate.wait(WAIT_S)
+        assert meta.arrived_s is not None
+        s.on_gnss(payload, meta.arrived_s)
+        handled["gnss"].append(meta)
+
+    warner.subscribe(keys.OBU_V2X, on_v2x, sends=False, backlog=inputs.v2x())
+    warner.subscribe(keys.OBU_GNSS, on_gnss, sends=False, backlog=inputs.gnss())
+    thread = threading.Thread(target=warner.run, daemon=True)
+    thread.start()
+    n_spat, n_gnss = 20_000, 2_000
+    try:
+        v2x, gnss = rig.publisher(keys.OBU_V2X), rig.publisher(keys.OBU_GNSS)
+        time.sleep(0.3)  # let the subscriptions reach the hub
+        v2x.put(map_frame())
+        spat, fix = spat_frame(0.0, red_end_s=8.0), bsm_frame(110.0, 12.0)
+        for k in range(n_spat):
+            v2x.put(spat)
+            if k % 10 == 0:
+                gnss.put(fix)
+
+        def arrived() -> bool:
+            d = warner.dropped()
+            return (
+                d[keys.OBU_V2X].replaced >= n_spat - 2 and d[keys.OBU_GNSS].replaced >= n_gnss - 2
+            )
+
+        wait_until("the flood to arrive", arrived)
+        gate.set()
+        wait_until("the last SPaT", lambda: any(m.seq == n_spat for m in handled["v2x"]))
+        wait_until("the last fix", lambda: any(m.seq == n_gnss - 1 for m in handled["gnss"]))
+        drops = warner.dropped()
+        now_s = warner.clock.now_s()
+    finally:
+        gate.set()
+        warner.stop()
+        thread.join(5.0)
+    # bounded: what waited was one of each kind, whatever the flood
+    assert len(handled["v2x"]) <= 3 and len(handled["gnss"]) <= 2
+    assert drops[keys.OBU_V2X].overflowed == 0
+    assert len(handled["v2x"]) + drops[keys.OBU_V2X].replaced == n_spat + 1
+    # the newest SPaT and fix are what the warner holds, with their ages since arrival
+    last_spat, last_fix = handled["v2x"][-1], handled["gnss"][-1]
+    assert last_spat.seq == n_spat and last_fix.seq == n_gnss - 1
+    assert last_spat.arrived_s is not None and last_fix.arrived_s is not None
+    assert s.freshness.age_s(Input.SPAT, now_s) == pytest.approx(now_s - last_spat.arrived_s)
+    assert s.freshness.age_s(Input.GNSS, now_s) == pytest.approx(now_s - last_fix.arrived_s)
+    # and the warning says it was overloaded (at its own clock: inputs as fresh as they are)
+    lost = BacklogLosses(inputs.max_replaced_per_cycle).lost(drops)
+    assert lost is not None and "replaced by newer on obu/v2x" in lost
+    t_s = max(last_spat.arrived_s, last_fix.arrived_s)
+    s.predict(t_s)
+    cycle = s.warn(t_s, lost)
+    assert cycle.output.status is WarningStatus.DEGRADED and cycle.output.color == NO_COLOR
+    assert cycle.reason.startswith("overload: ") and s.counters["overload"] == 1
+
+
+def test_a_flood_of_new_connected_vehicles_is_capped_and_said_and_passes() -> None:
+    core = RecordingCore()
+    s = shell(core)
+    cap = InputSettings().max_connected
+    feed_all(s, now_s=0.0)  # with one real connected vehicle 50 m ahead on the lane
+    s.predict(0.0)
+    assert s.warn(0.0).output.status is WarningStatus.OK
+    most = 0
+    for k in range(10_000):  # phantoms 1 to 11 km south, each with a new id
+        s.on_v2x(bsm_frame(1_000.0 + k, 10.0, temp_id=(k + 1).to_bytes(4, "big")), 0.1)
+        most = max(most, s.connected_tracked)
+    assert most <= 2 * cap
+    s.on_gnss(bsm_frame(109.0, 12.0), 0.1)
+    s.predict(0.1)
+    assert s.connected_tracked == cap
+    assert s.counters["connected.evicted"] == 10_000 + 1 - cap
+    (cv,) = core.connected[-1]  # the real one is among the nearest, and the only one on lane
+    assert cv.x_m == pytest.approx(-50.0, abs=0.5)
+    cycle = s.warn(0.1)
+    assert cycle.output.status is WarningStatus.DEGRADED
+    assert f"connected vehicles beyond the {cap}" in cycle.reason
+    for t in (0.2, 0.4, 0.6, 0.8):  # the phantoms stop: they expire, the warner recovers
+        feed_all(s, now_s=t)
+        s.predict(t)
+    assert s.connected_tracked == 1
+    assert s.warn(0.8).output.status is WarningStatus.OK
