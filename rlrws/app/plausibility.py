@@ -37,20 +37,26 @@ class PlausibilitySettings(BaseModel):
     )
 
 
+def implausible_speed(settings: PlausibilitySettings, speed_mps: float | None) -> str | None:
+    """Why a reported speed cannot be a vehicle's (None: unknown, or plausible)."""
+    if speed_mps is not None and not 0.0 <= speed_mps <= settings.max_speed_mps:
+        return f"speed {speed_mps:.2f} m/s outside 0..{settings.max_speed_mps:g}"
+    return None
+
+
 def gnss_jump(
     settings: PlausibilitySettings,
     last: tuple[float, float, float, float | None] | None,
     fix: tuple[float, float, float, float | None],
 ) -> str | None:
-    """Why the fix `(arrived_s, lat, lon, speed)` cannot follow `last`, or None.
+    """Why the fix `(arrived_s, lat, lon, speed)` cannot follow `last` (or be any vehicle's
+    at all), or None.
 
     The distance allowed is the faster of the two speeds (unknown: the maximum) over the
     time between them, plus `gnss_tolerance_m`."""
     t_s, lat, lon, speed = fix
-    if speed is not None and not 0.0 <= speed <= settings.max_speed_mps:
-        return f"speed {speed:.2f} m/s outside 0..{settings.max_speed_mps:g}"
-    if last is None:
-        return None
+    if (why := implausible_speed(settings, speed)) is not None or last is None:
+        return why
     last_t_s, last_lat, last_lon, last_speed = last
     dt_s = t_s - last_t_s
     if not 0.0 <= dt_s <= settings.gnss_compare_s:

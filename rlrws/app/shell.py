@@ -22,7 +22,12 @@ import can
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.output import no_advice
-from rlrws.app.plausibility import PlausibilitySettings, gnss_jump, map_change
+from rlrws.app.plausibility import (
+    PlausibilitySettings,
+    gnss_jump,
+    implausible_speed,
+    map_change,
+)
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
 from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
@@ -160,6 +165,10 @@ class WarnerShell:
                 fix = _fix(msg, now_s)
                 if fix is None:
                     self.reject("v2x", "connected BSM without a position")
+                    return
+                why = implausible_speed(self._plausibility, fix.speed_mps)
+                if why is not None:
+                    self.reject("v2x", f"implausible connected BSM: {why}")
                     return
                 self._connected[msg.core.temp_id] = fix
                 if len(self._connected) > 2 * self._max_connected:  # pruned in bulk: cheap
@@ -366,14 +375,14 @@ class WarnerShell:
             "spat_time_source": self._spat_time_source,
         }
 
-    def warn(self, now_s: float, dropped: str | None = None) -> Cycle:
+    def warn(self, now_s: float, lost: str | None = None) -> Cycle:
         """The 1 s timer: the core's warning, or an uncoloured no-advice when the inputs are
-        stale, when inputs were lost since the last warning (`dropped`: what the node's
+        stale, when inputs were lost since the last warning (`lost`: what the node's
         backlogs lost; or vehicles beyond the tracked cap) or when the ego is not on an
         ingress lane (the core would reuse its last ego)."""
         stale = self.freshness.stale(now_s)
         diagnostics = self._diagnostics(now_s)
-        overload = self._overload(dropped)
+        overload = self._overload(lost)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
@@ -390,9 +399,9 @@ class WarnerShell:
         self.counters[f"warning.{out.status}"] += 1
         return Cycle(output=out, reason=reason, diagnostics=diagnostics)
 
-    def _overload(self, dropped: str | None) -> str | None:
+    def _overload(self, lost: str | None) -> str | None:
         """Why this cycle's inputs are incomplete (None: they are not), and reset the count."""
-        parts = [dropped] if dropped else []
+        parts = [lost] if lost else []
         if self._evicted:
             parts.append(f"{self._evicted} connected vehicles beyond the {self._max_connected}")
         self._evicted = 0

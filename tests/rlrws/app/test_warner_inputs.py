@@ -31,6 +31,7 @@ from rlrws.common.display import NO_COLOR
 from rlrws.common.types import WarningStatus
 
 WAIT_S = 60.0
+PROBE = b"probe"
 
 
 def wait_until(what: str, cond: Callable[[], bool]) -> None:
@@ -60,15 +61,22 @@ def test_a_spat_flood_leaves_the_newest_spat_its_true_age_and_an_overload(
     warner = Node(NodeSettings(name="warner", bus=hub.connecting(), time_mode="realtime"))
     s = shell()
     gate = threading.Event()
+    probed = {keys.OBU_V2X: threading.Event(), keys.OBU_GNSS: threading.Event()}
     handled: dict[str, list[Envelope]] = {"v2x": [], "gnss": []}
 
     def on_v2x(payload: bytes, meta: Envelope) -> None:
+        if payload == PROBE:
+            probed[keys.OBU_V2X].set()
+            return
         gate.wait(WAIT_S)  # a warner stuck (or slow) while the flood arrives
         assert meta.arrived_s is not None
         s.on_v2x(payload, meta.arrived_s)
         handled["v2x"].append(meta)
 
     def on_gnss(payload: bytes, meta: Envelope) -> None:
+        if payload == PROBE:
+            probed[keys.OBU_GNSS].set()
+            return
         gate.wait(WAIT_S)
         assert meta.arrived_s is not None
         s.on_gnss(payload, meta.arrived_s)
@@ -81,24 +89,28 @@ def test_a_spat_flood_leaves_the_newest_spat_its_true_age_and_an_overload(
     n_spat, n_gnss = 20_000, 2_000
     try:
         v2x, gnss = rig.publisher(keys.OBU_V2X), rig.publisher(keys.OBU_GNSS)
-        time.sleep(0.3)  # let the subscriptions reach the hub
+        for pub, key in ((v2x, keys.OBU_V2X), (gnss, keys.OBU_GNSS)):
+            while not probed[key].wait(0.05):  # until the subscription has reached the hub
+                pub.put(PROBE)
+        base = warner.dropped()  # a probe may have replaced another
         v2x.put(map_frame())
         spat, fix = spat_frame(0.0, red_end_s=8.0), bsm_frame(110.0, 12.0)
         for k in range(n_spat):
-            v2x.put(spat)
+            last_spat_seq = v2x.put(spat)
             if k % 10 == 0:
-                gnss.put(fix)
+                last_fix_seq = gnss.put(fix)
+
+        def replaced(key: str) -> int:
+            return warner.dropped()[key].replaced - base[key].replaced
 
         def arrived() -> bool:
-            d = warner.dropped()
-            return (
-                d[keys.OBU_V2X].replaced >= n_spat - 2 and d[keys.OBU_GNSS].replaced >= n_gnss - 2
-            )
+            return replaced(keys.OBU_V2X) >= n_spat - 2 and replaced(keys.OBU_GNSS) >= n_gnss - 2
 
         wait_until("the flood to arrive", arrived)
         gate.set()
-        wait_until("the last SPaT", lambda: any(m.seq == n_spat for m in handled["v2x"]))
-        wait_until("the last fix", lambda: any(m.seq == n_gnss - 1 for m in handled["gnss"]))
+        wait_until("the last SPaT", lambda: any(m.seq == last_spat_seq for m in handled["v2x"]))
+        wait_until("the last fix", lambda: any(m.seq == last_fix_seq for m in handled["gnss"]))
+        v2x_replaced = replaced(keys.OBU_V2X)
         drops = warner.dropped()
         now_s = warner.clock.now_s()
     finally:
@@ -108,10 +120,10 @@ def test_a_spat_flood_leaves_the_newest_spat_its_true_age_and_an_overload(
     # bounded: what waited was one of each kind, whatever the flood
     assert len(handled["v2x"]) <= 3 and len(handled["gnss"]) <= 2
     assert drops[keys.OBU_V2X].overflowed == 0
-    assert len(handled["v2x"]) + drops[keys.OBU_V2X].replaced == n_spat + 1
+    assert len(handled["v2x"]) + v2x_replaced == n_spat + 1
     # the newest SPaT and fix are what the warner holds, with their ages since arrival
     last_spat, last_fix = handled["v2x"][-1], handled["gnss"][-1]
-    assert last_spat.seq == n_spat and last_fix.seq == n_gnss - 1
+    assert last_spat.seq == last_spat_seq and last_fix.seq == last_fix_seq
     assert last_spat.arrived_s is not None and last_fix.arrived_s is not None
     assert s.freshness.age_s(Input.SPAT, now_s) == pytest.approx(now_s - last_spat.arrived_s)
     assert s.freshness.age_s(Input.GNSS, now_s) == pytest.approx(now_s - last_fix.arrived_s)

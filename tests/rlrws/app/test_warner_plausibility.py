@@ -116,6 +116,10 @@ def test_the_jump_bound_is_the_speed_over_the_gap_plus_the_tolerance(
 
 def test_a_speed_no_vehicle_drives_is_rejected() -> None:
     assert "speed" in (gnss_jump(SETTINGS, None, (0.0, 44.0, -93.0, 150.0)) or "")
+    s = shell()
+    feed_all(s, 0.0)
+    s.on_v2x(bsm_frame(60.0, 150.0, temp_id=b"CV02"), 0.1)
+    assert s.counters["v2x.rejected"] == 1 and s.connected_tracked == 1
 
 
 def _map(revision: int = 0, msg_issue_revision: int = 0, shift_m: float = 0.0) -> MapData:

@@ -13,8 +13,10 @@ from collections.abc import Callable
 import pytest
 
 from rlrws.bus import Backlog, BusSettings, Drops, Envelope, Node, NodeSettings
+from rlrws.messages.heartbeat import Heartbeat
 
 WAIT_S = 60.0
+PROBE = b"probe"
 
 
 def wait_until(what: str, cond: Callable[[], bool]) -> None:
@@ -32,10 +34,13 @@ def flood(
     it handled, what its subscription dropped, and its clock when the handler was freed."""
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="realtime"))
     node = Node(NodeSettings(name="warner", bus=hub.connecting(), time_mode="realtime"))
-    gate = threading.Event()
+    gate, probed = threading.Event(), threading.Event()
     got: list[tuple[bytes, Envelope]] = []
 
     def handler(payload: bytes, meta: Envelope) -> None:
+        if payload == PROBE:
+            probed.set()
+            return
         gate.wait(WAIT_S)
         got.append((payload, meta))
 
@@ -44,7 +49,8 @@ def flood(
     thread.start()
     try:
         pub = rig.publisher("obu/v2x")
-        time.sleep(0.3)  # let the subscription reach the hub before publishing
+        while not probed.wait(0.05):  # until the subscription has reached the hub
+            pub.put(PROBE)
         for payload in payloads:
             pub.put(payload)
 
@@ -89,6 +95,27 @@ def test_latest_wins_per_slot_and_unslotted_messages_queue(hub: BusSettings) -> 
     handled = [p for p, _ in got]
     assert drops.overflowed == 0 and drops.replaced == len(payloads) - len(handled)
     assert handled[1:] == [b"map 1", b"spat 01999", b"bsm 1", b"bsm 2"]
+
+
+def test_the_heartbeat_says_why_a_node_is_degraded_and_what_it_dropped(
+    hub: BusSettings,
+) -> None:
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="realtime"))
+    node = Node(NodeSettings(name="warner", bus=hub.connecting(), time_mode="realtime"))
+    seen: list[Heartbeat] = []
+    try:
+        rig.watch_status(seen.append)
+        node.subscribe("obu/v2x", lambda _p, _m: None, backlog=Backlog(4))
+        time.sleep(0.3)  # the subscription reaches the hub
+        node.start()
+        node.status("degraded", "overload: 3 lost on obu/v2x", **{"overload": 1})
+        wait_until("the heartbeat", lambda: any(h.state == "degraded" for h in seen))
+        (beat,) = [h for h in seen if h.state == "degraded"]
+        assert beat.reason == "overload: 3 lost on obu/v2x"
+        assert beat.counters["lost.obu/v2x"] == 0 and beat.counters["overload"] == 1
+    finally:
+        node.close()
+        rig.close()
 
 
 def test_lockstep_bounds_nothing(hub: BusSettings) -> None:

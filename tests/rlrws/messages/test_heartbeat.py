@@ -12,6 +12,7 @@ def test_round_trip() -> None:
     sent = Heartbeat.model_construct(
         name="rsu-sim",
         state="degraded",
+        reason="overload: 12 lost on obu/v2x",
         ready=False,
         t_s=1.5,
         wall_unix_s=1.8e9,
