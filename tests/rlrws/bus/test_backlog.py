@@ -1,7 +1,8 @@
-"""Bounded realtime backlogs: a flood onto a stalled handler leaves only the newest messages.
+"""Bounded realtime backlogs: a flood onto a node not yet handling leaves only the newest.
 
-The handler is held on an event while the flood arrives, so what it sees afterwards does not
-depend on how fast anything runs; waits are bounded by deadlines, nothing asserts a timing.
+The receiving node's subscription is live before the node runs, so the whole flood arrives
+into its backlog first and is handled afterwards: what the handler sees does not depend on
+how fast anything runs. Waits are bounded by deadlines; nothing asserts a timing.
 """
 
 from __future__ import annotations
@@ -16,71 +17,65 @@ from rlrws.bus import Backlog, BusSettings, Drops, Envelope, Node, NodeSettings
 from rlrws.messages.heartbeat import Heartbeat
 
 WAIT_S = 60.0
-PROBE = b"probe"
 
 
-def wait_until(what: str, cond: Callable[[], bool]) -> None:
+def wait_until(what: str, cond: Callable[[], bool], state: Callable[[], object] = str) -> None:
     deadline = time.monotonic() + WAIT_S
     while not cond():
         if time.monotonic() > deadline:
-            pytest.fail(f"timed out waiting for {what}")
+            pytest.fail(f"timed out waiting for {what}: {state()}")
         time.sleep(0.01)
 
 
 def flood(
-    hub: BusSettings, backlog: Backlog, payloads: list[bytes]
-) -> tuple[list[tuple[bytes, Envelope]], Drops, float]:
-    """Publish `payloads` while the receiver's handler is stuck on the first; returns what
-    it handled, what its subscription dropped, and its clock when the handler was freed."""
+    hub: BusSettings,
+    backlog: Backlog,
+    payloads: list[bytes],
+    expected: Drops,
+    handled: int,
+) -> tuple[list[tuple[bytes, Envelope]], float]:
+    """Publish `payloads` once the subscription has reached the hub, wait for the drops
+    `expected`, then run the node until it has handled `handled` messages: those, and the
+    node's clock when it started handling."""
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="realtime"))
     node = Node(NodeSettings(name="warner", bus=hub.connecting(), time_mode="realtime"))
-    gate, probed = threading.Event(), threading.Event()
     got: list[tuple[bytes, Envelope]] = []
 
-    def handler(payload: bytes, meta: Envelope) -> None:
-        if payload == PROBE:
-            probed.set()
-            return
-        gate.wait(WAIT_S)
-        got.append((payload, meta))
-
-    node.subscribe("obu/v2x", handler, backlog=backlog)
+    node.subscribe("obu/v2x", lambda p, m: got.append((p, m)), backlog=backlog)
+    # declared after it on the same session: once a probe is here, so is the flood
+    node.subscribe("probe", lambda _p, _m: None, backlog=Backlog(1, lambda _p: "probe"))
     thread = threading.Thread(target=node.run, daemon=True)
-    thread.start()
+
+    def drops() -> Drops:
+        return node.dropped()["obu/v2x"]
+
     try:
-        pub = rig.publisher("obu/v2x")
-        while not probed.wait(0.05):  # until the subscription has reached the hub
-            pub.put(PROBE)
+        pub, probe = rig.publisher("obu/v2x"), rig.publisher("probe")
+        while node.dropped()["probe"].replaced == 0:  # two probes arrived, none handled
+            probe.put(b"")
+            time.sleep(0.01)
         for payload in payloads:
             pub.put(payload)
-
-        def all_accounted() -> bool:
-            d = node.dropped()["obu/v2x"]
-            return d.overflowed + d.replaced + backlog.max_messages + 1 >= len(payloads)
-
-        wait_until("the flood to arrive", all_accounted)
-        released_s = node.clock.now_s()
-        gate.set()
-        drops = node.dropped()["obu/v2x"]
-        handled = len(payloads) - drops.overflowed - drops.replaced
-        wait_until("the backlog to be handled", lambda: len(got) >= handled)
-        return got, node.dropped()["obu/v2x"], released_s
+        wait_until("the flood", lambda: drops() == expected, drops)
+        started_s = node.clock.now_s()
+        thread.start()
+        wait_until("the backlog handled", lambda: len(got) >= handled, lambda: len(got))
+        return got, started_s
     finally:
-        gate.set()
         node.stop()
-        thread.join(5.0)
+        if thread.is_alive():
+            thread.join(5.0)
+        else:
+            node.close()
         rig.close()
 
 
 def test_a_full_backlog_drops_the_oldest_and_ages_count_from_arrival(hub: BusSettings) -> None:
     payloads = [b"bsm %05d" % k for k in range(3000)]
-    got, drops, released_s = flood(hub, Backlog(16), payloads)
-    assert drops.replaced == 0 and drops.overflowed >= len(payloads) - 17
-    assert len(got) == len(payloads) - drops.overflowed <= 17  # bounded, whatever the flood
-    handled = [p for p, _ in got]
-    assert handled[1:] == payloads[-len(handled) + 1 :]  # the newest, in order
-    for _, meta in got[1:]:  # queued while the handler was stuck: arrived before its release
-        assert meta.arrived_s is not None and meta.arrived_s <= released_s
+    got, started_s = flood(hub, Backlog(16), payloads, Drops(overflowed=3000 - 16), handled=16)
+    assert [p for p, _ in got] == payloads[-16:]  # the newest, in order: bounded, whatever came
+    for _, meta in got:  # queued before the node handled anything: aged from their arrival
+        assert meta.arrived_s is not None and meta.arrived_s <= started_s
 
 
 def test_latest_wins_per_slot_and_unslotted_messages_queue(hub: BusSettings) -> None:
@@ -91,10 +86,9 @@ def test_latest_wins_per_slot_and_unslotted_messages_queue(hub: BusSettings) -> 
     payloads = [b"spat %05d" % k for k in range(2000)]
     payloads[1000] = b"map 1"
     payloads += [b"bsm 1", b"bsm 2"]
-    got, drops, _ = flood(hub, Backlog(8, slot_of), payloads)
-    handled = [p for p, _ in got]
-    assert drops.overflowed == 0 and drops.replaced == len(payloads) - len(handled)
-    assert handled[1:] == [b"map 1", b"spat 01999", b"bsm 1", b"bsm 2"]
+    # one SPaT, the MAP and the two BSMs wait; 1998 SPaTs were replaced by a newer one
+    got, _ = flood(hub, Backlog(8, slot_of), payloads, Drops(replaced=1998), handled=4)
+    assert [p for p, _ in got] == [b"map 1", b"spat 01999", b"bsm 1", b"bsm 2"]
 
 
 def test_the_heartbeat_says_why_a_node_is_degraded_and_what_it_dropped(
@@ -106,11 +100,10 @@ def test_the_heartbeat_says_why_a_node_is_degraded_and_what_it_dropped(
     try:
         rig.watch_status(seen.append)
         node.subscribe("obu/v2x", lambda _p, _m: None, backlog=Backlog(4))
-        time.sleep(0.3)  # the subscription reaches the hub
-        node.start()
+        node.start()  # a heartbeat each second: one reaches the rig, whenever it subscribed
         node.status("degraded", "overload: 3 lost on obu/v2x", **{"overload": 1})
         wait_until("the heartbeat", lambda: any(h.state == "degraded" for h in seen))
-        (beat,) = [h for h in seen if h.state == "degraded"]
+        beat = next(h for h in seen if h.state == "degraded")
         assert beat.reason == "overload: 3 lost on obu/v2x"
         assert beat.counters["lost.obu/v2x"] == 0 and beat.counters["overload"] == 1
     finally:
