@@ -13,7 +13,7 @@ from pathlib import Path
 
 from hil.metrics import WarningRecord
 from hil.need import Need
-from hil.quality import need_at_time
+from hil.quality import needs_at
 from hil.trajectory import format_float
 
 COLUMNS = ("t_s", "u", "color", "status", "need")
@@ -27,8 +27,8 @@ def write_decisions(
     with path.open("w", encoding="utf-8", newline="") as f:
         writer = csv.writer(f, lineterminator="\n")
         writer.writerow(COLUMNS)
-        for w in sorted(warnings, key=lambda w: w.t_s):
-            need = need_at_time(needs, w.t_s)
+        ordered = sorted(warnings, key=lambda w: w.t_s)
+        for w, need in zip(ordered, needs_at(needs, [w.t_s for w in ordered]), strict=True):
             writer.writerow(
                 (format_float(w.t_s, 3), format_float(w.value, 3), w.color, w.status, need)
             )

@@ -9,7 +9,6 @@ that step) and per decision of the warner; `docs/oracle.md` defines each one.
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -110,7 +109,13 @@ def warning_quality(
     }
 
 
-def need_at_time(needs: Sequence[tuple[float, Need]], t_s: float) -> Need:
-    """The need of the last step at or before `t_s` (NONE before the first one)."""
-    k = bisect_right([t for t, _ in needs], t_s + 1e-9)
-    return needs[k - 1][1] if k else Need.NONE
+def needs_at(needs: Sequence[tuple[float, Need]], times_s: Sequence[float]) -> list[Need]:
+    """The need of the last step at or before each of `times_s` (both in time order; NONE
+    before the first step), in one walk over the steps."""
+    out: list[Need] = []
+    k, need = 0, Need.NONE
+    for t_s in times_s:
+        while k < len(needs) and needs[k][0] <= t_s + 1e-9:
+            need, k = needs[k][1], k + 1
+        out.append(need)
+    return out

@@ -119,7 +119,7 @@ class GatedWarner(ABC):
             return self._decide(Situation(now_s, ego, timing, status, reason))
         except Exception as exc:  # a bug or odd input must not silence the warning
             value, accel = self._error_value(ego, current.phase)
-            self._failed(f"{type(exc).__name__}: {exc}")
+            self._flag(f"{type(exc).__name__}: {exc}")
             return self._output(
                 now_s, value, accel, WarningStatus.FALLBACK, "fallback", "error", 0.0
             )
@@ -134,11 +134,8 @@ class GatedWarner(ABC):
 
     @abstractmethod
     def _flag(self, reason: str) -> None:
-        """Record the reason of a flagged output (no decision made) in the diagnostics."""
-
-    def _failed(self, reason: str) -> None:
-        """Record why `_decide` raised (default: as for a flagged output)."""
-        self._flag(reason)
+        """Record the reason of an output without a decision (flagged, or `_decide` raised)
+        in the diagnostics."""
 
     def _passed(self) -> None:  # noqa: B027 - a hook: a warner without approach state
         """The ego is past the bar: forget what belonged to this approach (default: nothing)."""
