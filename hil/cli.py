@@ -60,6 +60,8 @@ RUN_SUMMARY_KEYS = (
     "cycle_ms_p50",
     "cycle_ms_p99",
     "deadline_misses",
+    "warning_age_ms_p99",
+    "late_warnings",
 )
 
 

@@ -10,6 +10,10 @@ warning carries (`graded`, from the warner's plugin), never on the name of the w
 - step (the baseline's warn-or-not): once warned, brake at a fixed comfortable deceleration,
   starting when that deceleration stops the car just before the bar (harder if warned too late
   for it); until then keep driving.
+
+Every driver sees only a fresh warning: one older than `MAX_WARNING_AGE_S` when the driver
+would act on it (from its creation, on the run's clock) is handed to it as no warning at all
+(`hil.loop.WarningAges`), in both time modes.
 """
 
 from __future__ import annotations
@@ -34,12 +38,18 @@ from rlrws.mpc.driver_models import linear_accel
 
 _NO_ADVICE = {WarningStatus.NO_SPAT, WarningStatus.PASSED, WarningStatus.INVALID_INPUT}
 _RED_ABOVE = ColorBands().red_above
+MAX_WARNING_AGE_S = 1.5
+"""A warning older than this when the driver would act on it is no warning: a driver does not
+follow a display that has stopped updating. The warner warns every second, so this is half a
+period of slack for compute and transport: a warning that comes late counts, a missed one
+does not (`late_warnings` in metrics.json counts the steps without a fresh one)."""
 
 
 @dataclass(frozen=True, slots=True)
 class DriverWarning:
     """What the driver sees of a warning: its value u, colour, advice, status, who made it,
-    and whether u is graded (a braking request) or a step (warn or not)."""
+    whether u is graded (a braking request) or a step (warn or not), and when it was created
+    on the run's clock (the bus envelope's `created_s`; MIL: the decision time)."""
 
     t_s: float
     value: float
@@ -48,14 +58,28 @@ class DriverWarning:
     status: WarningStatus
     algorithm: str
     graded: bool
+    created_s: float
 
     @classmethod
     def from_output(cls, w: WarningOutput, graded: bool) -> DriverWarning:
-        return cls(w.t_s, w.value, w.color, w.advised_accel_mps2, w.status, w.algorithm, graded)
+        """A decision made in-process: created when it was decided."""
+        return cls(
+            w.t_s, w.value, w.color, w.advised_accel_mps2, w.status, w.algorithm, graded, w.t_s
+        )
 
     @classmethod
-    def from_message(cls, m: WarningMessage) -> DriverWarning:
-        return cls(m.t_s, m.value, m.color, m.advised_accel_mps2, m.status, m.algorithm, m.graded)
+    def from_message(cls, m: WarningMessage, created_s: float) -> DriverWarning:
+        """A warning from the bus, created at `created_s` (its envelope's)."""
+        return cls(
+            m.t_s,
+            m.value,
+            m.color,
+            m.advised_accel_mps2,
+            m.status,
+            m.algorithm,
+            m.graded,
+            created_s,
+        )
 
     @property
     def is_red(self) -> bool:

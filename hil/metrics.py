@@ -31,6 +31,16 @@ Computed here from the trajectory and the warnings:
 - spat_age_ms_p50: median over decisions of the decision time minus the creation time of
   the SPaT it used.
 - cycle_ms_p50/p99, deadline_misses: over decisions where the solver ran (ok, fallback).
+- warning age at a step: the run's clock when the simulated driver acts on the step (lockstep:
+  the step's time; realtime: the wall clock on the run's epoch, read just before the driver
+  acts) minus the creation time (`created_s`, on the same clock) of the latest warning
+  delivered to the rig. Taken at every step the driver acts (the ego in the network) from the
+  first warning delivered on (hil.loop.WarningAges). Deterministic in lockstep, so defined in
+  both modes.
+- warning_age_ms_p99: the 99th percentile of those ages, in ms (null without a warning).
+- late_warnings: the number of those steps (0.1 s each) at which the warning was older than
+  `max_warning_age_s` (hil.drivers.MAX_WARNING_AGE_S, 1.5 s): the driver had no fresh warning
+  and drove as without one. A warner that stalls for 5 s gives about 40 such steps.
 - warning_quality: every step's shown warning scored against the ground truth of need
   (hil.quality, docs/oracle.md), plus warn_after_spat_s (= first_warning_after_spat_s).
 """
@@ -47,6 +57,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hil.drivers import MAX_WARNING_AGE_S
 from hil.need import Need
 from hil.oracle import OracleResult
 from hil.quality import Decision, NeedStep, QualitySettings, warning_quality
@@ -77,6 +88,9 @@ class MetricsSettings(BaseModel):
     yellow_from: float = Field(ColorBands().yellow_from, description="first yellow value of u")
     cycle_deadline_ms: float = Field(
         1000.0 * MpcParams().update_period_s, gt=0, description="one warning period"
+    )
+    max_warning_age_s: float = Field(
+        MAX_WARNING_AGE_S, gt=0, description="an older warning is late (the driver's limit)"
     )
     quality: QualitySettings = QualitySettings()
 
@@ -158,8 +172,11 @@ def compute_metrics(
     verdict: OracleResult,
     info: RunInfo,
     settings: MetricsSettings | None = None,
+    warning_ages_s: Sequence[float | None] | None = None,
 ) -> dict[str, Any]:
-    """The metrics of one run (without `acceptance`, added by `evaluate_acceptance`)."""
+    """The metrics of one run (without `acceptance`, added by `evaluate_acceptance`).
+    `warning_ages_s`: the age of the warning at each step the driver acted
+    (`hil.loop.WarningAges`; None: not measured, the age metrics are null)."""
     settings = settings or MetricsSettings()
     if not rows:
         raise ValueError(f"run {info.scenario}: the trajectory has no rows")
@@ -193,11 +210,26 @@ def compute_metrics(
         **summary,
         "first_warning_lead_s": _round(_diff(bar_event_t, first_warning_t)),
         "warning_quality": _quality(rows, warnings, verdict, settings, summary),
+        **_warning_age(warning_ages_s, settings),
     }
     timing = compute_timing(warnings, settings)
     for key in TIMING_KEYS:
         metrics[key] = timing[key] if info.mode == "realtime" else None
     return metrics
+
+
+def _warning_age(
+    ages_s: Sequence[float | None] | None, settings: MetricsSettings
+) -> dict[str, Any]:
+    """warning_age_ms_p99 and late_warnings over the steps the driver had a warning."""
+    if ages_s is None:
+        return {"warning_age_ms_p99": None, "late_warnings": None}
+    shown = [a for a in ages_s if a is not None]
+    p99_s = _percentile(shown, 99)
+    return {
+        "warning_age_ms_p99": _round(None if p99_s is None else 1000.0 * p99_s),
+        "late_warnings": sum(1 for a in shown if a > settings.max_warning_age_s),
+    }
 
 
 def _diff(a: float | None, b: float | None) -> float | None:
@@ -313,6 +345,34 @@ def compute_timing(
         "cycle_ms_max": _round(max(cycle_ms)) if cycle_ms else None,
         "deadline_misses": sum(1 for c in cycle_ms if c > settings.cycle_deadline_ms),
     }
+
+
+REALTIME_CHECKS = (
+    Check(
+        name="the driver always had a fresh warning (realtime)",
+        metric="late_warnings",
+        op="==",
+        limit=0,
+    ),
+    Check(
+        name="warnings at most 1.25 s old at the driver, p99 (realtime)",
+        metric="warning_age_ms_p99",
+        op="<=",
+        limit=1250.0,
+    ),
+)
+"""What every realtime run is also judged on: a warner that stalls, or whose warnings come late,
+fails the run. 1.25 s is the 1 s warning period plus room for its compute and transport."""
+
+
+def run_checks(checks: Sequence[Check], realtime_warner: bool) -> tuple[Check, ...]:
+    """A run's acceptance checks: the scenario's, and for a realtime run with a warner each of
+    `REALTIME_CHECKS` on a metric the scenario does not check itself (lockstep, and a run
+    without a warner, keep the scenario's alone)."""
+    if not realtime_warner:
+        return tuple(checks)
+    own = {c.metric for c in checks}
+    return (*checks, *(c for c in REALTIME_CHECKS if c.metric not in own))
 
 
 def lookup_metric(metrics: Mapping[str, Any], dotted: str) -> tuple[bool, Any]:

@@ -187,6 +187,9 @@ class _CoreSource:
     def shown(self) -> DriverWarning | None:
         return self._shown
 
+    def clock_s(self, t_s: float) -> float:
+        return t_s
+
     def finish(self) -> None:
         """The core holds nothing to flush."""
 

@@ -66,15 +66,17 @@ def finish_run(
     settings: MetricsSettings | None = None,
     placement: Mapping[str, Any] | None = None,
     shadows: Mapping[str, Sequence[WarningRecord]] | None = None,
+    warning_ages_s: Sequence[float | None] | None = None,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
     warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
     `placement`, `DutCore.summary`, if given) and the run's own four-panel figure.png.
     Each shadow warner gets `shadow/<name>/warnings.csv`, its metrics along this trajectory
     under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
+    `warning_ages_s`: the warning's age at each step the driver acted (`compute_metrics`).
     Returns the metrics."""
     shadows = shadows or {}
-    metrics = compute_metrics(rows, warnings, verdict, info, settings)
+    metrics = compute_metrics(rows, warnings, verdict, info, settings, warning_ages_s)
     if shadows:
         metrics["shadows"] = {
             name: shadow_metrics(rows, records, verdict, settings)

@@ -30,8 +30,8 @@ from pydantic import BaseModel, ValidationError
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
-from hil.loop import NoWarnings, WarningSource, run_loop
-from hil.metrics import RunInfo, WarningRecord
+from hil.loop import NoWarnings, WarningAges, WarningSource, run_loop
+from hil.metrics import RunInfo, WarningRecord, run_checks
 from hil.oracle import Oracle
 from hil.participants import (
     GEOMETRY_FILE,
@@ -65,6 +65,7 @@ from hil.trajectory import TrajectoryRow, TrajectoryWriter
 from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.envelope import Envelope
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recording_views import add_decoded_channels
@@ -125,13 +126,13 @@ class _WarningInbox:
         self.malformed = 0
         self._lock = threading.Lock()
 
-    def on_warning(self, payload: bytes, _meta: Any) -> None:
+    def on_warning(self, payload: bytes, meta: Envelope) -> None:
         try:
             message = WarningMessage.model_validate_json(payload)
         except ValidationError:
             self.malformed += 1
             return
-        warning = DriverWarning.from_message(message)
+        warning = DriverWarning.from_message(message, meta.created_s)
         record = WarningRecord.from_message(message)
         with self._lock:
             self.latest = warning
@@ -219,6 +220,10 @@ class _Bus:
 
     def shown(self) -> DriverWarning | None:
         return self.inbox.shown()
+
+    def clock_s(self, t_s: float) -> float:
+        """Lockstep: the step's time, which the rig owns; realtime: the wall clock now."""
+        return t_s if self.coordinator is not None else self.node.clock.now_s()
 
     def finish(self) -> None:
         """Lockstep: the participants finish the last step too (counters, recording)."""
@@ -430,6 +435,7 @@ def _run(
     started = time.monotonic()
     oracle = Oracle()
     rows: list[TrajectoryRow] = []
+    ages = WarningAges()
     bus: _Bus | None = None
     error: str | None = None
     closing: _Closing | None = None
@@ -446,7 +452,7 @@ def _run(
                     bus.wait_ready()
                 source: WarningSource = bus if bus is not None else NoWarnings()
                 with TrajectoryWriter(out_dir / TRAJECTORY_FILE) as writer:
-                    rows = run_loop(world, sc.duration_s, source, drv, oracle, writer)
+                    rows = run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
             except (ProcessDied, LockstepError, ConnectionError) as err:
                 error = f"{type(err).__name__}: {err}"
             finally:
@@ -461,9 +467,10 @@ def _run(
                 records,
                 oracle.result(),
                 info,
-                sc.acceptance,
+                run_checks(sc.acceptance, realtime_warner=mode == "realtime" and bus is not None),
                 placement=placement,
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
+                warning_ages_s=ages.ages_s,
             )
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])

@@ -31,8 +31,11 @@ RUN_METRICS = (
     "has_lead",
     "first_yellow_t_s",
     "first_warning_lead_s",
+    "warning_age_ms_p99",
+    "late_warnings",
 )
-"""The top-level metrics of the run's own trajectory and verdict."""
+"""The top-level metrics of the run's own trajectory and verdict (the warning's age is taken
+at the driver, so it is the driving warner's alone)."""
 SUMMARY_METRICS = (
     "warning_count",
     "warning_max",

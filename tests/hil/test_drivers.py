@@ -35,7 +35,7 @@ def warn(
     graded: bool = True,
 ) -> DriverWarning:
     color = "red" if value > 60 else "yellow" if value >= 10 else "green"
-    return DriverWarning(t_s, value, color, -value / 20, status, "any-warner", graded)
+    return DriverWarning(t_s, value, color, -value / 20, status, "any-warner", graded, t_s)
 
 
 def step(value: float) -> DriverWarning:
@@ -160,6 +160,8 @@ def test_the_driver_reads_the_warning_message() -> None:
                 "solve_ms": 4.0,
                 "extra": 1,
             }
-        )
+        ),
+        created_s=1.25,
     )
     assert w.is_red and w.status is WarningStatus.OK and w.graded
+    assert w.created_s == 1.25  # the envelope's, not the message's t_s

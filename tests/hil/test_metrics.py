@@ -6,10 +6,12 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
 from hil.metrics import (
+    REALTIME_CHECKS,
     MetricsSettings,
     RunInfo,
     WarningRecord,
@@ -18,6 +20,7 @@ from hil.metrics import (
     dumps_json,
     evaluate_acceptance,
     read_metrics,
+    run_checks,
     shadow_metrics,
     shown_rows,
     write_json,
@@ -171,6 +174,42 @@ def test_lockstep_metrics_hold_no_timing_realtime_do() -> None:
     timing = compute_timing(warnings, settings)
     assert timing["cycles"] == 5 and timing["cycle_ms_max"] == 9.0
     assert timing["cycle_ms_p99"] == pytest.approx(8.96)
+
+
+def test_the_warning_age_at_the_driver_counts_the_steps_without_a_fresh_warning() -> None:
+    """Ages of a warner that warns every second and then stalls: 0.0-0.9 s, then 5 s
+    without a warning; the steps over 1.5 s are late, the ones before the first warning are
+    not counted."""
+    rows = _braking_rows()
+    normal = [0.1 * (k % 10) for k in range(100)]
+    stalled = [1.0 + 0.1 * k for k in range(50)]  # 1.0 .. 5.9 s
+    ages = [None, None, *normal, *stalled]
+    m = compute_metrics(rows, [], _judge(rows), INFO, None, ages)
+    assert m["late_warnings"] == sum(1 for a in stalled if a > 1.5) == 44
+    assert m["warning_age_ms_p99"] == pytest.approx(
+        1000 * float(np.percentile(normal + stalled, 99))
+    )
+    fresh = compute_metrics(rows, [], _judge(rows), INFO, None, [None, *normal])
+    assert fresh["late_warnings"] == 0 and fresh["warning_age_ms_p99"] == pytest.approx(900.0)
+    never = compute_metrics(rows, [], _judge(rows), INFO, None, [None, None])
+    assert never["late_warnings"] == 0 and never["warning_age_ms_p99"] is None
+    unmeasured = _metrics(rows)
+    assert unmeasured["late_warnings"] is None and unmeasured["warning_age_ms_p99"] is None
+
+
+def test_a_realtime_run_is_also_judged_on_the_warning_s_age() -> None:
+    own = Check(name="mine", metric="late_warnings", op="<=", limit=3)
+    assert run_checks([own], realtime_warner=False) == (own,)
+    checks = run_checks([own], realtime_warner=True)
+    assert checks[0] == own  # the scenario's own check on late_warnings replaces the default
+    assert [c.metric for c in checks[1:]] == ["warning_age_ms_p99"]
+    stalled = {"late_warnings": 44, "warning_age_ms_p99": 5800.0}
+    verdict = evaluate_acceptance(stalled, run_checks([], realtime_warner=True))
+    assert not verdict["passed"]
+    assert [c["metric"] for c in verdict["checks"]] == [c.metric for c in REALTIME_CHECKS]
+    assert evaluate_acceptance({"late_warnings": 0, "warning_age_ms_p99": 1010.0}, REALTIME_CHECKS)[
+        "passed"
+    ]
 
 
 def test_metrics_json_is_deterministic_and_sorted(tmp_path: Path) -> None:
