@@ -3,7 +3,9 @@
 The rig never imports the warner: it starts `rlrws-warner --config FILE` (and the simulators,
 the recorder) as separate processes, keeps their output in log files, and turns a process that
 dies into an error naming it and quoting the end of its log, so a run fails with the reason
-instead of hanging.
+instead of hanging. It also tells the lockstep coordinator what the OS says of a child
+(`ProcessGroup.state_of`): a frozen process loses its bus session like a dead one, and only
+the OS tells them apart.
 """
 
 from __future__ import annotations
@@ -17,7 +19,26 @@ from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rlrws.bus.coordinator import ProcessState
 from rlrws.bus.process_exit import PARENT_ENV
+
+_STOPPED = frozenset("Tt")  # /proc/PID/stat: stopped by a signal, stopped by a tracer
+_GONE = frozenset("ZX")  # zombie, dead
+
+
+def os_state(pid: int) -> ProcessState:
+    """What Linux says of process `pid` (/proc/PID/stat's state); RUNNING where there is no
+    /proc to ask and the process has not been reaped."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text(encoding="ascii", errors="replace")
+    except FileNotFoundError:
+        return ProcessState.EXITED if Path("/proc/self/stat").exists() else ProcessState.RUNNING
+    except OSError:
+        return ProcessState.UNKNOWN
+    state = stat[stat.rfind(")") + 2 : stat.rfind(")") + 3]  # the name may hold ')' itself
+    if state in _STOPPED:
+        return ProcessState.STOPPED
+    return ProcessState.EXITED if state in _GONE else ProcessState.RUNNING
 
 
 class ProcessDied(RuntimeError):
@@ -72,6 +93,14 @@ class ManagedProcess:
     def alive(self) -> bool:
         return self._proc is not None and self._proc.poll() is None
 
+    def state(self) -> ProcessState:
+        """Running, stopped (SIGSTOP), exited or (not started) unknown."""
+        if self._proc is None:
+            return ProcessState.UNKNOWN
+        if self._proc.poll() is not None:
+            return ProcessState.EXITED
+        return os_state(self._proc.pid)
+
     def log_tail(self, lines: int = 15) -> str:
         try:
             text = self.log_path.read_text(encoding="utf-8", errors="replace")
@@ -122,6 +151,11 @@ class ProcessGroup:
     def check(self) -> None:
         for proc in self.processes:
             proc.check()
+
+    def state_of(self, name: str) -> ProcessState:
+        """The OS state of the process named `name` (unknown if there is none)."""
+        proc = next((p for p in self.processes if p.name == name), None)
+        return proc.state() if proc is not None else ProcessState.UNKNOWN
 
     def stop(self, last: Collection[str] = ()) -> dict[str, int | None]:
         """Stop every process at once, then those named in `last` (a recorder, which drains

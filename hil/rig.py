@@ -298,10 +298,15 @@ def _start_bus(
     coordinator: LockstepCoordinator | None = None
     try:
         if mode == "lockstep":
-            # a dead child is seen at once (liveliness); the timeout is for a live one that
-            # stopped answering, and leaves room for a first run compiling numba kernels
+            # a dead child is seen at once (liveliness), a frozen one once its session's lease
+            # runs out (about 10 s); the timeout is for a live one that stopped answering, and
+            # leaves room for a first run compiling numba kernels
             coordinator = LockstepCoordinator(
-                node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
+                node,
+                plan.lockstep,
+                ack_timeout_s=ACK_TIMEOUT_S,
+                min_grant_s=GRANT_STEP_S,
+                process_state=processes.state_of,  # stalled or dead: the OS tells
             )
         placement.isolate()
         for name in plan.launch:

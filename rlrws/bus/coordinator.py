@@ -27,6 +27,15 @@ T are complete (the warner is quiet between its warnings, so the rig waits for i
 warning period), or, with `sync`, until every participant has finished T. While it need not
 wait, a participant is granted only once its bound has moved `min_grant_s` past its last
 grant: fewer rounds, each covering more; what the participants compute is the same.
+
+A participant that stops answering is named for what it is. Its liveliness token also goes
+when the process is frozen (SIGSTOP, a debugger, a machine that stops scheduling it): Zenoh's
+router drops a session that answers no keep-alive within its lease (10 s), exactly as for a
+process that died. So before it names the cause the coordinator asks the OS through the
+caller's `process_state` (the rig knows its children's pids): a process still there is
+`stalled` (NodeStalledError, naming the grant it has not answered and for how long), one
+that exited `died` (NodeDiedError). A grant unanswered for `ack_timeout_s` by a participant
+that is still alive is a stall too (AckTimeoutError).
 """
 
 from __future__ import annotations
@@ -34,7 +43,8 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from enum import StrEnum
 
 import zenoh
 
@@ -48,12 +58,40 @@ EPS_S = 1e-9
 """Times closer than this count as equal (a bound that excludes its end is moved in by it)."""
 
 
+EXIT_GRACE_S = 2.0
+"""A process whose liveliness token went while it still runs may be on its way out (a node
+closes its session before the process exits): it has this long to exit before it is named
+stalled."""
+
+
+class ProcessState(StrEnum):
+    """What the OS says of a participant's process (`LockstepCoordinator.process_state`)."""
+
+    RUNNING = "running"
+    """There, and not stopped (running, sleeping, in I/O)."""
+    STOPPED = "stopped"
+    """Stopped by a signal (SIGSTOP, SIGTSTP) or a debugger: frozen, not dead."""
+    EXITED = "exited"
+    UNKNOWN = "unknown"
+    """Not a process the caller knows (e.g. a node in a thread), or no way to tell."""
+
+
+ProcessProbe = Callable[[str], ProcessState]
+
+
 class NodeDiedError(LockstepError):
-    """A participant's liveliness token went away (the process exited or crashed)."""
+    """A participant's liveliness token went away and its process is gone (or unknown)."""
 
 
-class AckTimeoutError(LockstepError):
-    """A participant did not ack a grant in time."""
+class NodeStalledError(LockstepError):
+    """A participant that is still there stopped answering: frozen, or alive but not acking."""
+
+
+class AckTimeoutError(NodeStalledError):
+    """A participant did not ack a grant within `ack_timeout_s`."""
+
+
+_THERE = (ProcessState.RUNNING, ProcessState.STOPPED)
 
 
 class LockstepCoordinator:
@@ -67,6 +105,7 @@ class LockstepCoordinator:
         resend_period_s: float = 1.0,
         max_lag_s: float = 2.0,
         min_grant_s: float = 0.0,
+        process_state: ProcessProbe | None = None,
     ) -> None:
         if not node.lockstep:
             raise ValueError("the coordinator's node must have time_mode='lockstep'")
@@ -81,6 +120,9 @@ class LockstepCoordinator:
         self.min_grant_s = min_grant_s
         """While the rig need not wait, a participant is granted only once its bound has moved
         this far past its last grant (0: at every call): fewer rounds, each covering more."""
+        self.process_state: ProcessProbe = process_state or (lambda _name: ProcessState.UNKNOWN)
+        """The OS's word on a participant's process, asked before a stall or a death is named
+        (default: unknown, and a participant whose liveliness went is named dead)."""
         self.rounds = 0
         """Grant messages sent (a round to several participants counts once)."""
         self._cv = threading.Condition()
@@ -107,9 +149,11 @@ class LockstepCoordinator:
         self._done_s: dict[str, float] = {p: -math.inf for p in self.participants}
         self._granted_s: dict[str, float] = {p: -math.inf for p in self.participants}
         self._quiet_until: dict[str, float] = {p: -math.inf for p in self.participants}
-        self._outstanding: dict[str, dict[int, tuple[float, bytes]]] = {
+        # seq -> (granted time, payload, monotonic time it was first sent)
+        self._outstanding: dict[str, dict[int, tuple[float, bytes, float]]] = {
             p: {} for p in self.participants
         }
+        self._round_open: tuple[Grant, float] | None = None  # an event-by-event round's, and when
         self._order: tuple[str, ...] = ()  # participants, upstream before downstream
         self._rig_upstream: dict[str, float] = {}  # whom the rig's node hears, least delay
         self._before: dict[str, frozenset[str]] | None = None  # see _instant_upstream
@@ -249,7 +293,7 @@ class LockstepCoordinator:
             pending = self._outstanding[ack.name]
             if ack.seq not in pending:
                 continue  # a repeat of an ack already taken
-            t_s, _payload = pending[ack.seq]
+            t_s, _payload, _sent_at = pending[ack.seq]
             for seq in [s for s in pending if s <= ack.seq]:
                 del pending[seq]  # the node skipped to the newest grant it had
             self._done_s[ack.name] = max(self._done_s[ack.name], t_s)
@@ -286,7 +330,7 @@ class LockstepCoordinator:
             self._seq += 1
             grant = Grant(self._seq, bound, counts, (name,))
             payload = grant.to_json()
-            self._outstanding[name][self._seq] = (bound, payload)
+            self._outstanding[name][self._seq] = (bound, payload, time.monotonic())
             self._seen[name] = counts
             self.node._put_control(keys.clock_grant(name), payload)
             self.rounds += 1
@@ -310,7 +354,7 @@ class LockstepCoordinator:
             now = time.monotonic()
             if now - since > self.ack_timeout_s:
                 late = [p for p in self.participants if self._outstanding[p]]
-                raise AckTimeoutError(self._describe_timeout(self._seq, t_s, late))
+                raise self._timeout_error(late)
             self._cv.wait(min(self.resend_period_s, 0.1))
             now = time.monotonic()
             if self._inbox or min(now - since, now - self._resent_at) < self.resend_period_s:
@@ -394,10 +438,78 @@ class LockstepCoordinator:
         return self._before
 
     def _check_alive(self, t_s: float) -> None:
-        """A participant that died fails the run even while it has nothing to do."""
-        if self._died & set(self.participants):
-            dead = sorted(self._died)
-            raise NodeDiedError(f"participant(s) {dead} died (liveliness gone) at grant t={t_s}")
+        """A participant whose liveliness went fails the run even while it has nothing to do:
+        as stalled if its process is still there, else as dead. Called holding `_cv`."""
+        gone = sorted(self._died & set(self.participants))
+        if not gone:
+            return
+        states = {name: self._state_after_grace(name) for name in gone}
+        stalled = [n for n, state in states.items() if state in _THERE]
+        if stalled:
+            raise NodeStalledError(
+                "; ".join(
+                    f"{self._unanswered(n)} (process {states[n]}; its bus session was dropped: "
+                    "a process that answers no keep-alive loses it after the lease)"
+                    for n in stalled
+                )
+            )
+        how = (
+            "process exited"
+            if all(s is ProcessState.EXITED for s in states.values())
+            else ("liveliness gone")
+        )
+        raise NodeDiedError(f"participant(s) {gone} died ({how}) at grant t={t_s}")
+
+    def _state_after_grace(self, name: str) -> ProcessState:
+        """The OS state of `name`'s process; one that still runs gets `EXIT_GRACE_S` to exit
+        (its node closes before it exits). Waits on `_cv`, so callbacks go on meanwhile."""
+        deadline = time.monotonic() + EXIT_GRACE_S
+        state = self.process_state(name)
+        while state is ProcessState.RUNNING and time.monotonic() < deadline:
+            self._cv.wait(0.05)
+            state = self.process_state(name)
+        return state
+
+    def _unanswered(self, name: str) -> str:
+        """'stalled: <name> has not answered grant #N (t=T) for X s', from its oldest grant
+        without an ack (or, with none outstanding, since its last grant)."""
+        now = time.monotonic()
+        pending = self._outstanding[name]
+        if pending:
+            seq = min(pending)
+            t_s, _payload, sent_at = pending[seq]
+        elif self._round_open is not None and name not in self._acks:
+            grant, sent_at = self._round_open
+            if not grant.addressed_to(name):
+                return f"stalled: {name} has no grant outstanding"
+            seq, t_s = grant.seq, grant.t_s
+        else:
+            return f"stalled: {name} has no grant outstanding"
+        return f"stalled: {name} has not answered grant #{seq} (t={t_s}) for {now - sent_at:.1f} s"
+
+    def _timeout_error(self, late: list[str]) -> LockstepError:
+        """The error of participants that did not ack within `ack_timeout_s`: each named by
+        the OS's state of its process, its liveliness and heartbeat (a dead one makes it a
+        NodeDiedError)."""
+        states = {name: self.process_state(name) for name in late}
+        parts = []
+        for name in late:
+            status = self._status.get(name)
+            alive = "alive" if name in self._alive else "no liveliness token"
+            state = status.state if status else "no status seen"
+            waiting = status.waiting_for if status else None
+            head = (
+                f"died: {name} (process exited)"
+                if states[name] is ProcessState.EXITED
+                else self._unanswered(name)
+            )
+            parts.append(
+                f"{head} (process {states[name]}; {alive}, state {state}, waiting for {waiting})"
+            )
+        message = f"no ack within {self.ack_timeout_s} s: {'; '.join(parts)}"
+        if late and all(s is ProcessState.EXITED for s in states.values()):
+            return NodeDiedError(message)
+        return AckTimeoutError(message)
 
     # ---- event-by-event rounds ------------------------------------------------------------
 
@@ -421,7 +533,11 @@ class LockstepCoordinator:
             self.rounds += 1
         while not self.node.process_grant(grant):
             self.node.pump(0.01)
-        acks = self._wait_acks(grant, payload) if to else []
+        self._round_open = (grant, time.monotonic())
+        try:
+            acks = self._wait_acks(grant, payload) if to else []
+        finally:
+            self._round_open = None
         next_s = math.inf
         for ack in acks:
             self._sent[ack.name] = ack.sent
@@ -477,24 +593,11 @@ class LockstepCoordinator:
                     return acks
                 now = time.monotonic()
                 if now - start > self.ack_timeout_s:
-                    raise AckTimeoutError(self._describe_timeout(grant.seq, grant.t_s, missing))
+                    raise self._timeout_error(missing)
                 if now >= resend_at:
                     self.node._put_control(keys.CLOCK_GRANT, payload)
                     resend_at = now + self.resend_period_s
                 self._cv.wait(min(resend_at - now, 0.1))
-
-    def _describe_timeout(self, seq: int, t_s: float, missing: list[str]) -> str:
-        parts = []
-        for name in missing:
-            status = self._status.get(name)
-            alive = "alive" if name in self._alive else "no liveliness token"
-            waiting = status.waiting_for if status else None
-            state = status.state if status else "no status seen"
-            parts.append(f"{name} ({alive}, state {state}, waiting for {waiting})")
-        return (
-            f"no ack within {self.ack_timeout_s} s for grant #{seq} t={t_s}"
-            f" from: {'; '.join(parts)}"
-        )
 
     def close(self) -> None:
         """Undeclare the coordinator's subscriptions (the node is closed by its owner)."""

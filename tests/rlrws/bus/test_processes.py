@@ -8,18 +8,25 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import psutil
 import pytest
 
 from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
-from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.coordinator import (
+    AckTimeoutError,
+    LockstepCoordinator,
+    NodeDiedError,
+    NodeStalledError,
+    ProcessState,
+)
 from rlrws.bus.demo import DemoSettings
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
-from rlrws.bus.node import Node, NodeSettings
+from rlrws.bus.node import Node, NodeSettings, Publisher
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 
@@ -172,8 +179,6 @@ def test_lockstep_across_processes_is_exact(
 def test_a_killed_participant_is_detected(
     tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]]
 ) -> None:
-    from rlrws.bus.coordinator import NodeDiedError
-
     rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
     try:
         node = NodeSettings(name="doomed", bus=hub.connecting(), time_mode="lockstep")
@@ -186,6 +191,84 @@ def test_a_killed_participant_is_detected(
         with pytest.raises(NodeDiedError, match="doomed"):
             for k in range(2, 10_000):
                 coordinator.advance_to(k * 0.1)
+        coordinator.close()
+    finally:
+        rig.close()
+
+
+def _probe(procs: dict[str, subprocess.Popen[bytes]]) -> Callable[[str], ProcessState]:
+    """What the OS says of each child, as the rig tells the coordinator."""
+
+    def state(name: str) -> ProcessState:
+        proc = procs[name]
+        if proc.poll() is not None:
+            return ProcessState.EXITED
+        stopped = psutil.Process(proc.pid).status() == psutil.STATUS_STOPPED
+        return ProcessState.STOPPED if stopped else ProcessState.RUNNING
+
+    return state
+
+
+def _advance_until_error(coordinator: LockstepCoordinator, ping: Publisher) -> None:
+    for k in range(2, 100_000):
+        ping.put(b"p", created_s=k * 0.1)
+        coordinator.advance_to(k * 0.1)
+
+
+def test_a_killed_participant_is_named_dead_when_the_os_says_it_exited(
+    tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]]
+) -> None:
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
+    try:
+        node = NodeSettings(name="doomed", bus=hub.connecting(), time_mode="lockstep")
+        procs.append(_start(tmp_path, DemoSettings(node=node)))
+        ping = rig.publisher("demo/ping")
+        probe = _probe({"doomed": procs[0]})
+        coordinator = LockstepCoordinator(rig, ["doomed"], ack_timeout_s=20, process_state=probe)
+        coordinator.wait_ready(20)
+        coordinator.advance_to(0.1)
+        procs[0].kill()
+        procs[0].wait()
+        with pytest.raises(NodeDiedError, match=r"\['doomed'\] died \(process exited\)"):
+            _advance_until_error(coordinator, ping)
+        coordinator.close()
+    finally:
+        rig.close()
+
+
+@pytest.mark.parametrize("lease", [False, True], ids=["ack-timeout", "session-lease"])
+def test_a_frozen_participant_is_named_stalled_not_dead(
+    tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]], lease: bool
+) -> None:
+    """SIGSTOP a participant. With a short ack timeout the grant it does not answer names it;
+    with a long one the router drops its session once the lease is out (about 10 s) and its
+    liveliness token goes, as for a dead process: the OS says it is stopped, so it is named
+    stalled either way, with the grant it has not answered."""
+    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
+    try:
+        node = NodeSettings(name="frozen", bus=hub.connecting(), time_mode="lockstep")
+        procs.append(_start(tmp_path, DemoSettings(node=node)))
+        ping = rig.publisher("demo/ping")
+        rig.subscribe("demo/*/pong", lambda _p, _m: None)  # the rig waits for frozen's answers
+        coordinator = LockstepCoordinator(
+            rig,
+            ["frozen"],
+            ack_timeout_s=60 if lease else 2,
+            process_state=_probe({"frozen": procs[0]}),
+        )
+        coordinator.wait_ready(20)
+        coordinator.advance_to(0.1)
+        procs[0].send_signal(signal.SIGSTOP)
+        error = AckTimeoutError if not lease else NodeStalledError
+        try:
+            with pytest.raises(error) as caught:
+                _advance_until_error(coordinator, ping)
+        finally:
+            procs[0].send_signal(signal.SIGCONT)
+        message = str(caught.value)
+        assert "stalled: frozen has not answered grant #" in message
+        assert "process stopped" in message and "died" not in message
+        assert ("bus session was dropped" in message) == lease
         coordinator.close()
     finally:
         rig.close()
