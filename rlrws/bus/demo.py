@@ -7,16 +7,15 @@ emulated link. `python -m rlrws.bus.demo --config FILE.json` runs it until SIGTE
 
 from __future__ import annotations
 
-import argparse
-import logging
 import sys
+from collections.abc import Callable
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from rlrws.bus.config import SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.node import Node, NodeSettings
+from rlrws.bus.process import nothing_to_close, process_main
 
 
 class DemoSettings(BaseModel):
@@ -47,19 +46,15 @@ def build(settings: DemoSettings) -> Node:
     return node
 
 
+def _build(settings: DemoSettings) -> tuple[Node, Callable[[], None]]:
+    return build(settings), nothing_to_close
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", required=True, help="DemoSettings as .json or .toml")
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-    try:
-        settings = load_settings_file(DemoSettings, args.config)
-        node = build(settings)
-    except (SettingsFileError, ConnectionError) as err:
-        print(f"demo: {err}", file=sys.stderr)
-        return 2
-    node.run()
-    return 0
+    """Run a demo node as every bus process runs (`rlrws.bus.process.process_main`)."""
+    return process_main(
+        argv, DemoSettings, "demo", __doc__.splitlines()[0], _build, (ConnectionError,)
+    )
 
 
 if __name__ == "__main__":

@@ -12,6 +12,11 @@ node is deterministic in lockstep and never needs locks in its handlers.
 A malformed sample (bad attachment) is counted and dropped; an exception in a handler is
 logged and counted; neither stops the node.
 
+A name is one process's on a run: before a node declares its liveliness token it asks the bus
+for a token of its name under the run's prefix, and refuses to start (`NameInUseError`) if
+another process holds one. Two nodes of one name started within the query's round trip of
+each other can both pass; the check is for the mistake of starting a process twice.
+
 Realtime, a subscription can bound what waits for its handler (`Backlog`): a flood then drops
 the oldest messages instead of building a backlog the handler works through seconds late. The
 drops are counted per key (`Node.dropped`). Lockstep ignores the bound: its barrier releases
@@ -64,6 +69,13 @@ def direct_callback(callback: Callable[[zenoh.Sample], None]) -> zenoh.handlers.
 Handler = Callable[[bytes, Envelope], None]
 TimerHandler = Callable[[float], None]
 _POLL_S = 0.05
+NAME_QUERY_TIMEOUT_S = 2.0
+"""How long a starting node waits for the answer to 'is my name taken on this run?' (the hub
+answers from its table at once; this bounds a hub that does not)."""
+
+
+class NameInUseError(RuntimeError):
+    """Another process of the run holds a node of this name (its liveliness token is there)."""
 
 
 class NodeSettings(BaseModel):
@@ -474,9 +486,11 @@ class Node:
     # ---- lifecycle ---------------------------------------------------------------------
 
     def start(self) -> None:
-        """Start timers, the heartbeat and the liveliness token (run() calls it)."""
+        """Start timers, the heartbeat and the liveliness token (run() calls it).
+        NameInUseError, with nothing started, if the run has a node of this name already."""
         if self._started:
             return
+        self._check_name_free()
         self._started = True
         if self.lockstep and not self._coordinated:
             for key in (keys.CLOCK_GRANT, keys.clock_grant(self.name)):
@@ -496,6 +510,16 @@ class Node:
         )
         self._heartbeat.start()
         self.status("ok")
+
+    def _check_name_free(self) -> None:
+        alive = keys.full_key(self.prefix, keys.node_alive(self.name))
+        replies = self._session.liveliness().get(alive, timeout=NAME_QUERY_TIMEOUT_S)
+        if any(reply.ok is not None for reply in replies):
+            raise NameInUseError(
+                f"a node named {self.name!r} is already on run {self.settings.bus.run_id!r} "
+                f"(its liveliness token {alive} is there): each process of a run needs a name "
+                "of its own"
+            )
 
     def stop(self) -> None:
         """Ask `run()` to return; safe from any thread and from a signal handler."""

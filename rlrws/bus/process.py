@@ -18,7 +18,7 @@ from typing import TypeVar
 from pydantic import BaseModel
 
 from rlrws.bus.config import SettingsFileError, load_settings_file
-from rlrws.bus.node import Node
+from rlrws.bus.node import NameInUseError, Node
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -53,7 +53,8 @@ def process_main(
     """The whole `main` of a bus process: settings, logging, `build` (the node, wired, and
     what to close after it, which may return an exit code), run until SIGTERM/SIGINT or the
     node is stopped. A `build_errors` exception (a bad geometry file, a bus that cannot be
-    reached) exits 2 with its message."""
+    reached), or a node name the run has already (`NameInUseError`), exits 2 with its
+    message."""
     settings = settings_from_argv(argv, model, prog, description)
     logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {prog} %(levelname)s %(message)s")
     try:
@@ -67,11 +68,15 @@ def process_main(
     # cyclic GC stops walking it in every full collection: the warner holds about 180,000
     # such objects, which would make its full collections during a run 0.12 s instead of 0.04 s.
     gc.freeze()
+    refused = False
     try:
         node.run()
+    except NameInUseError as exc:  # a second process of one name: it never started
+        print(f"{prog}: {exc}", file=sys.stderr)
+        refused = True
     finally:
         code = close()
-    return code or 0
+    return EXIT_CONFIG if refused else code or 0
 
 
 def nothing_to_close() -> None:

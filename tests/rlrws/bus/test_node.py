@@ -15,7 +15,7 @@ from rlrws.bus.coordinator import AckTimeoutError, LockstepCoordinator, NodeDied
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.lockstep import LockstepError
-from rlrws.bus.node import Node, NodeSettings, Publisher
+from rlrws.bus.node import NameInUseError, Node, NodeSettings, Publisher
 
 
 class Run:
@@ -208,6 +208,36 @@ def test_timers_run_on_simulated_time_in_order_with_messages(run: Run) -> None:
         ("tick", 0.05 + 2 * 0.2),
         ("truth", 0.5),
     ]
+
+
+def test_a_second_node_of_one_name_refuses_to_start(hub: BusSettings) -> None:
+    """Two sessions on one loopback hub, both named "twin": the second refuses to start with
+    nothing declared; once the first has gone, the name is free again. The same name on
+    another run is another node."""
+    with Node(NodeSettings(name="rig", bus=hub)) as rig:
+        rig.start()
+        first = Node(NodeSettings(name="twin", bus=hub.connecting()))
+        first.start()
+        second = Node(NodeSettings(name="twin", bus=hub.connecting()))
+        with pytest.raises(NameInUseError, match=f"'twin' is already on run '{hub.run_id}'"):
+            second.start()
+        assert not second._started and second._token is None
+        second.close()
+        other_run = hub.model_copy(update={"run_id": f"{hub.run_id}-b"}).connecting()
+        with Node(NodeSettings(name="twin", bus=other_run)) as elsewhere:
+            elsewhere.start()
+        first.close()
+        deadline = time.monotonic() + 5
+        while True:  # the hub forgets the first's token as its session closes
+            again = Node(NodeSettings(name="twin", bus=hub.connecting()))
+            try:
+                again.start()
+                break
+            except NameInUseError:
+                assert time.monotonic() < deadline
+                time.sleep(0.1)
+            finally:
+                again.close()
 
 
 def test_a_node_that_dies_is_named(run: Run) -> None:

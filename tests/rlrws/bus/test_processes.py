@@ -133,6 +133,29 @@ def test_demo_node_stops_on_sigint_and_sigterm(
         watch.close()
 
 
+def test_a_second_process_of_one_name_refuses_to_start(
+    tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]]
+) -> None:
+    procs.append(_start(tmp_path, DemoSettings(node=NodeSettings(name="hub", bus=hub))))
+    time.sleep(0.5)
+    watch = StatusWatch(hub.connecting())
+    try:
+        node = NodeSettings(name="twin", bus=hub.connecting(), heartbeat_period_s=0.2)
+        procs.append(_start(tmp_path, DemoSettings(node=node)))
+        watch.wait_for(lambda latest: latest.get("twin", {}).get("state") == "ok")
+        second = _start(tmp_path, DemoSettings(node=node))
+        procs.append(second)
+        assert second.wait(timeout=30) == 2
+        out = (second.stdout.read() if second.stdout else b"").decode()
+        refusal = [line for line in out.splitlines() if "already on run" in line]
+        assert len(refusal) == 1 and "Traceback" not in out, out
+        assert refusal[0].startswith("demo: a node named 'twin' is already on run")
+        assert procs[1].poll() is None  # the first goes on
+        assert watch.states["twin"].count("stopping") == 0  # the refused one said nothing
+    finally:
+        watch.close()
+
+
 def test_bad_config_file_is_a_clear_error(tmp_path: Path) -> None:
     config = tmp_path / "demo.json"
     config.write_text('{"node": {"name": "x", "bus": {"endpoints": ["tcp/0.0.0.0:1"]}}}')
