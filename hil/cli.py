@@ -42,7 +42,8 @@ BENCHES: tuple[tuple[str, str, str], ...] = (
     ("rig", "hil.rig", "run_rig_bench"),
 )
 """(name, module, function): each function takes no argument and returns a dict of numbers.
-The rig's gives `lockstep_realtime_factor` and `realtime_pacing_error_ms_p99`."""
+The rig's gives `lockstep_realtime_factor`, `realtime_pacing_error_ms_p99` and the warning's
+age at the driver in realtime (`realtime_warning_age_ms_p99`, `realtime_late_warnings`)."""
 
 RUN_SUMMARY_KEYS = (
     "red_light_violation",

@@ -349,10 +349,10 @@ def compute_timing(
 
 REALTIME_CHECKS = (
     Check(
-        name="the driver always had a fresh warning (realtime)",
+        name="at most 0.5 s without a fresh warning at the driver (realtime)",
         metric="late_warnings",
-        op="==",
-        limit=0,
+        op="<=",
+        limit=5,
     ),
     Check(
         name="warnings at most 1.25 s old at the driver, p99 (realtime)",
@@ -361,8 +361,10 @@ REALTIME_CHECKS = (
         limit=1250.0,
     ),
 )
-"""What every realtime run is also judged on: a warner that stalls, or whose warnings come late,
-fails the run. 1.25 s is the 1 s warning period plus room for its compute and transport."""
+"""What every realtime run with a warner is also judged on: a warner that stalls, or whose
+warnings come late, fails the run. 1.25 s is the 1 s warning period plus room for compute and
+transport; five late steps (0.5 s) leave room for a warning delayed by a loaded machine (one
+late step in a normal 40 s run at load average 4.7), a 1 s stall already gives about ten."""
 
 
 def run_checks(checks: Sequence[Check], realtime_warner: bool) -> tuple[Check, ...]:

@@ -555,10 +555,12 @@ def _write_pacing(out_dir: Path, pacing_ms: list[float]) -> None:
 
 
 def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
-    """`lockstep_realtime_factor` (single-red, processes and start-up included) and
-    `realtime_pacing_error_ms_p99` (20 s of single-red in realtime). Runs go to `out_root`
-    (default out/bench-rig). With the warner on a CPU of its own while it starts (`hil.cpus`),
-    `lockstep_warner_ready_s` says when it was ready, seconds after the spawn."""
+    """`lockstep_realtime_factor` (single-red, processes and start-up included),
+    `realtime_pacing_error_ms_p99` and the warning's age at the driver,
+    `realtime_warning_age_ms_p99` and `realtime_late_warnings` (20 s of single-red in
+    realtime). Runs go to `out_root` (default out/bench-rig). With the warner on a CPU of its
+    own while it starts (`hil.cpus`), `lockstep_warner_ready_s` says when it was ready, seconds
+    after the spawn."""
     from hil.scenarios import load_scenario
 
     out_root = Path("out/bench-rig") if out_root is None else out_root
@@ -592,6 +594,8 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
         "lockstep_realtime_factor": round(scenario.duration_s / wall, 2),
         "lockstep_wall_s": round(wall, 2),
         "realtime_pacing_error_ms_p99": round(float(np.percentile(pacing, 99)), 3),
+        "realtime_warning_age_ms_p99": rt.metrics["warning_age_ms_p99"],
+        "realtime_late_warnings": rt.metrics["late_warnings"],
     }
     ready_s = res.placement.get("dut_ready_after_s")
     if ready_s is not None:
