@@ -453,11 +453,8 @@ class LockstepCoordinator:
                     for n in stalled
                 )
             )
-        how = (
-            "process exited"
-            if all(s is ProcessState.EXITED for s in states.values())
-            else ("liveliness gone")
-        )
+        exited = all(state is ProcessState.EXITED for state in states.values())
+        how = "process exited" if exited else "liveliness gone"
         raise NodeDiedError(f"participant(s) {gone} died ({how}) at grant t={t_s}")
 
     def _state_after_grace(self, name: str) -> ProcessState:
@@ -471,8 +468,8 @@ class LockstepCoordinator:
         return state
 
     def _unanswered(self, name: str) -> str:
-        """'stalled: <name> has not answered grant #N (t=T) for X s', from its oldest grant
-        without an ack (or, with none outstanding, since its last grant)."""
+        """'stalled: <name> has not answered grant #N (t=T) for X s', N its oldest grant
+        without an ack (or that it has none outstanding)."""
         now = time.monotonic()
         pending = self._outstanding[name]
         if pending:
@@ -481,10 +478,10 @@ class LockstepCoordinator:
         elif self._round_open is not None and name not in self._acks:
             grant, sent_at = self._round_open
             if not grant.addressed_to(name):
-                return f"stalled: {name} has no grant outstanding"
+                return f"stalled: {name}, with no grant outstanding"
             seq, t_s = grant.seq, grant.t_s
         else:
-            return f"stalled: {name} has no grant outstanding"
+            return f"stalled: {name}, with no grant outstanding"
         return f"stalled: {name} has not answered grant #{seq} (t={t_s}) for {now - sent_at:.1f} s"
 
     def _timeout_error(self, late: list[str]) -> LockstepError:

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup
+from rlrws.bus.coordinator import ProcessState
 
 pytestmark = pytest.mark.processes
 
@@ -61,3 +65,31 @@ def test_a_dead_process_is_named_with_its_log(tmp_path: Path) -> None:
             group.check()
             time.sleep(0.02)
     assert group.stop() == {"crasher": 3}
+
+
+def test_the_os_tells_a_stopped_child_from_a_running_and_an_exited_one(tmp_path: Path) -> None:
+    """What the coordinator asks before it names a silent participant stalled or dead."""
+    group = ProcessGroup()
+    proc = _proc(tmp_path, "sleeper", GRACEFUL, "0")
+    assert group.state_of("sleeper") is ProcessState.UNKNOWN  # not started: not ours yet
+    group.start(proc)
+    _wait_up([proc])
+    try:
+        assert group.state_of("sleeper") is ProcessState.RUNNING
+        os.kill(proc.pid, signal.SIGSTOP)
+        _wait_for(lambda: group.state_of("sleeper") is ProcessState.STOPPED)
+        os.kill(proc.pid, signal.SIGCONT)
+        _wait_for(lambda: group.state_of("sleeper") is ProcessState.RUNNING)
+    finally:
+        os.kill(proc.pid, signal.SIGCONT)
+        codes = group.stop()
+    assert codes == {"sleeper": 0}
+    assert group.state_of("sleeper") is ProcessState.EXITED
+    assert group.state_of("nobody") is ProcessState.UNKNOWN
+
+
+def _wait_for(predicate: Callable[[], bool]) -> None:
+    deadline = time.monotonic() + 10
+    while not predicate():
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
