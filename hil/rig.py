@@ -30,8 +30,8 @@ from pydantic import BaseModel, ValidationError
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
-from hil.loop import NoWarnings, WarningSource, run_loop
-from hil.metrics import RunInfo, WarningRecord
+from hil.loop import NoWarnings, WarningAges, WarningSource, run_loop
+from hil.metrics import RunInfo, WarningRecord, run_checks
 from hil.oracle import Oracle
 from hil.participants import (
     GEOMETRY_FILE,
@@ -65,6 +65,7 @@ from hil.trajectory import TrajectoryRow, TrajectoryWriter
 from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.envelope import Envelope
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recording_views import add_decoded_channels
@@ -125,13 +126,13 @@ class _WarningInbox:
         self.malformed = 0
         self._lock = threading.Lock()
 
-    def on_warning(self, payload: bytes, _meta: Any) -> None:
+    def on_warning(self, payload: bytes, meta: Envelope) -> None:
         try:
             message = WarningMessage.model_validate_json(payload)
         except ValidationError:
             self.malformed += 1
             return
-        warning = DriverWarning.from_message(message)
+        warning = DriverWarning.from_message(message, meta.created_s)
         record = WarningRecord.from_message(message)
         with self._lock:
             self.latest = warning
@@ -220,6 +221,10 @@ class _Bus:
     def shown(self) -> DriverWarning | None:
         return self.inbox.shown()
 
+    def clock_s(self, t_s: float) -> float:
+        """Lockstep: the step's time, which the rig owns; realtime: the wall clock now."""
+        return t_s if self.coordinator is not None else self.node.clock.now_s()
+
     def finish(self) -> None:
         """Lockstep: the participants finish the last step too (counters, recording)."""
         if self.coordinator is not None:
@@ -293,10 +298,15 @@ def _start_bus(
     coordinator: LockstepCoordinator | None = None
     try:
         if mode == "lockstep":
-            # a dead child is seen at once (liveliness); the timeout is for a live one that
-            # stopped answering, and leaves room for a first run compiling numba kernels
+            # a dead child is seen at once (liveliness), a frozen one once its session's lease
+            # runs out (about 10 s); the timeout is for a live one that stopped answering, and
+            # leaves room for a first run compiling numba kernels
             coordinator = LockstepCoordinator(
-                node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
+                node,
+                plan.lockstep,
+                ack_timeout_s=ACK_TIMEOUT_S,
+                min_grant_s=GRANT_STEP_S,
+                process_state=processes.state_of,  # stalled or dead: the OS tells
             )
         placement.isolate()
         for name in plan.launch:
@@ -430,6 +440,7 @@ def _run(
     started = time.monotonic()
     oracle = Oracle()
     rows: list[TrajectoryRow] = []
+    ages = WarningAges()
     bus: _Bus | None = None
     error: str | None = None
     closing: _Closing | None = None
@@ -446,7 +457,7 @@ def _run(
                     bus.wait_ready()
                 source: WarningSource = bus if bus is not None else NoWarnings()
                 with TrajectoryWriter(out_dir / TRAJECTORY_FILE) as writer:
-                    rows = run_loop(world, sc.duration_s, source, drv, oracle, writer)
+                    rows = run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
             except (ProcessDied, LockstepError, ConnectionError) as err:
                 error = f"{type(err).__name__}: {err}"
             finally:
@@ -461,9 +472,10 @@ def _run(
                 records,
                 oracle.result(),
                 info,
-                sc.acceptance,
+                run_checks(sc.acceptance, realtime_warner=mode == "realtime" and bus is not None),
                 placement=placement,
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
+                warning_ages_s=ages.ages_s,
             )
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
@@ -543,10 +555,12 @@ def _write_pacing(out_dir: Path, pacing_ms: list[float]) -> None:
 
 
 def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
-    """`lockstep_realtime_factor` (single-red, processes and start-up included) and
-    `realtime_pacing_error_ms_p99` (20 s of single-red in realtime). Runs go to `out_root`
-    (default out/bench-rig). With the warner on a CPU of its own while it starts (`hil.cpus`),
-    `lockstep_warner_ready_s` says when it was ready, seconds after the spawn."""
+    """`lockstep_realtime_factor` (single-red, processes and start-up included),
+    `realtime_pacing_error_ms_p99` and the warning's age at the driver,
+    `realtime_warning_age_ms_p99` and `realtime_late_warnings` (20 s of single-red in
+    realtime). Runs go to `out_root` (default out/bench-rig). With the warner on a CPU of its
+    own while it starts (`hil.cpus`), `lockstep_warner_ready_s` says when it was ready, seconds
+    after the spawn."""
     from hil.scenarios import load_scenario
 
     out_root = Path("out/bench-rig") if out_root is None else out_root
@@ -580,6 +594,8 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
         "lockstep_realtime_factor": round(scenario.duration_s / wall, 2),
         "lockstep_wall_s": round(wall, 2),
         "realtime_pacing_error_ms_p99": round(float(np.percentile(pacing, 99)), 3),
+        "realtime_warning_age_ms_p99": rt.metrics["warning_age_ms_p99"],
+        "realtime_late_warnings": rt.metrics["late_warnings"],
     }
     ready_s = res.placement.get("dut_ready_after_s")
     if ready_s is not None:
