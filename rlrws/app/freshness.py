@@ -55,6 +55,14 @@ class Freshness:
     def seen(self, name: Input, now_s: float) -> None:
         self._last_s[name] = now_s
 
+    def heard(self, name: Input, last_s: float | None) -> None:
+        """Set when the input last arrived (None: never), for inputs whose last arrival
+        another holder knows (SPaT and MAP: the intersection in use's)."""
+        if last_s is None:
+            self._last_s.pop(name, None)
+        else:
+            self._last_s[name] = last_s
+
     def age_s(self, name: Input, now_s: float) -> float | None:
         """Seconds since the last good message; None if none ever arrived."""
         last = self._last_s.get(name)

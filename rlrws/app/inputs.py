@@ -8,21 +8,27 @@ for every cycle in which it had to drop something it could not replace by a newe
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from rlrws.app.intersections import IntersectionSettings
 from rlrws.bus import Backlog, Drops
 from rlrws.j2735.frame import peek_message_id
+from rlrws.j2735.peek import peek_intersection
 from rlrws.j2735.schema import MESSAGE_TYPES
 
 _LATEST_WINS = frozenset(i for i, name in MESSAGE_TYPES.items() if name in ("SPAT", "MapData"))
 
 
-def v2x_slot(payload: bytes) -> int | None:
-    """SPaT and MAP: the latest of each wins (their messageId is the slot); BSMs queue."""
+def v2x_slot(payload: bytes) -> Hashable | None:
+    """SPaT and MAP: the latest of each message type and intersection wins (two RSUs' SPaTs
+    waiting at once are both handled); BSMs queue. A SPaT or MAP whose intersection cannot
+    be peeked (cut short) is the latest of its type alone."""
     message_id = peek_message_id(payload)
-    return message_id if message_id in _LATEST_WINS else None
+    if message_id not in _LATEST_WINS:
+        return None
+    return message_id, peek_intersection(payload)
 
 
 def _the_fix(_payload: bytes) -> str:
@@ -36,7 +42,9 @@ class InputSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     v2x_backlog: int = Field(
-        128, ge=2, description="V2X frames waiting to be handled (SPaT and MAP: latest wins)"
+        128,
+        ge=2,
+        description="V2X frames waiting to be handled (SPaT and MAP: latest wins per intersection)",
     )
     can_backlog: int = Field(128, ge=1, description="vehicle CAN frames waiting to be handled")
     max_connected: int = Field(
@@ -45,6 +53,7 @@ class InputSettings(BaseModel):
     max_replaced_per_cycle: int = Field(
         50, ge=0, description="latest-wins replacements in one warning cycle before overload"
     )
+    intersections: IntersectionSettings = IntersectionSettings()
 
     def v2x(self) -> Backlog:
         return Backlog(self.v2x_backlog, v2x_slot)

@@ -4,7 +4,7 @@ A decoded value is not a plausible one: a fix 20 m from the last one 0.1 s ago, 
 same revision with other lanes (a flipped bit that still decodes), a speed no car drives.
 Each check returns why it rejects (None: plausible), so the shell counts and logs the reason
 and keeps what it had. None of them can lock the warner out: a fix is only compared with a
-recent one, and a MAP that stopped being repeated can be replaced by any other.
+recent one, and a MAP is compared only with a repeated one of its own intersection.
 """
 
 from __future__ import annotations
@@ -75,20 +75,15 @@ def _newer(new: int, old: int) -> bool:
     return 0 < (new - old) % REVISION_MODULO < REVISION_MODULO // 2
 
 
-def map_change(current: MapData | None, new: MapData, current_fresh: bool) -> str | None:
-    """Why `new` may not replace `current`, or None if it may.
+def map_change(current: MapData | None, new: MapData) -> str | None:
+    """Why `new` may not replace `current`, or None if it may; both describe the same
+    intersections (the warner holds MAPs per intersection, `rlrws.app.intersections`, and
+    asks per intersection).
 
-    The same intersections may change only with a newer revision (of the message or of an
+    An intersection may change only with a newer revision (of the message or of the
     intersection): the same revision with other content is corruption, an older one a
-    replay. Other intersections replace the current MAP only once it is no longer repeated
-    (`current_fresh` False): a MAP heard once must not push out the one the RSU keeps
-    sending."""
+    replay."""
     if current is None or new == current:
-        return None
-    ids, current_ids = [i.id for i in new.intersections], [i.id for i in current.intersections]
-    if ids != current_ids:
-        if current_fresh:
-            return f"intersections {ids} while {current_ids} is still repeated"
         return None
     if _newer(new.msg_issue_revision, current.msg_issue_revision):
         return None

@@ -21,19 +21,15 @@ import can
 
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.inputs import InputSettings
+from rlrws.app.intersections import IntersectionStore
 from rlrws.app.output import no_advice
-from rlrws.app.plausibility import (
-    PlausibilitySettings,
-    gnss_jump,
-    implausible_speed,
-    map_change,
-)
+from rlrws.app.plausibility import PlausibilitySettings, gnss_jump, implausible_speed
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
 from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.protocol import WarnerCore
-from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
-from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
+from rlrws.j2735 import Bsm, DecodeError, IntersectionRef, MapData, Spat, decode_frame
+from rlrws.j2735.matching import MatcherSettings, MatchResult
 from rlrws.j2735.timing import SpatReference, SpatTimeSource, movement_timing, spat_reference
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
@@ -71,6 +67,10 @@ def _fix(bsm: Bsm, arrived_s: float) -> _Fix | None:
 class WarnerShell:
     """Holds the latest of every input and turns them into the core's observations.
 
+    SPaT and MAP are held per intersection (`IntersectionStore`); the intersection in use is
+    the one whose MAP lane the ego is matched to, and the SPaT and MAP ages the warning is
+    judged by are that intersection's (with the ego on no lane: those heard last).
+
     `utc_at(t)` maps the warner's clock to UTC and `to_clock_s(utc)` back (the clock's
     mapping): SPaT times arrive as UTC TimeMarks and leave as warner-clock seconds.
     """
@@ -91,17 +91,15 @@ class WarnerShell:
         self._staleness = staleness
         self._utc_at = utc_at
         self._to_clock_s = to_clock_s
-        self._matcher_settings = matcher
-        self._max_connected = (inputs or InputSettings()).max_connected
+        inputs = inputs or InputSettings()
+        self._max_connected = inputs.max_connected
         self._plausibility = plausibility or PlausibilitySettings()
         self._evicted = 0  # connected vehicles dropped by the cap since the last warning
         self.freshness = Freshness(staleness)
         self.counters: Counter[str] = Counter()
-        self._spat: Spat | None = None
-        self._spat_arrived_s: float | None = None
-        self._map: MapData | None = None
-        self._map_frame: bytes | None = None
-        self._matcher: MapMatcher | None = None
+        self._intersections = IntersectionStore(
+            inputs.intersections, staleness.map_max_age_s, matcher
+        )
         self._ego: _Fix | None = None
         self._dynamics: VehicleDynamics | None = None
         self._radar: RadarLead | None = None
@@ -140,27 +138,34 @@ class WarnerShell:
 
     def on_v2x(self, payload: bytes, now_s: float) -> None:
         """A frame the OBU handed on: SPaT, MAP or a connected vehicle's BSM."""
-        if payload == self._map_frame:  # an RSU repeats the same MAP bytes every second:
-            self.counters["v2x.received"] += 1  # decoding it (a few ms) would change nothing
-            self.freshness.seen(Input.MAP, now_s)
+        # an RSU repeats the same MAP bytes every second: decoding them (a few ms) again
+        # would change nothing
+        if self._intersections.map_repeated(payload, now_s):
+            self.counters["v2x.received"] += 1
             self.counters["v2x.decoded"] += 1
+            self._judge_by(self._in_use())
             return
         msg = self._decode("v2x", payload)
         match msg:
             case Spat():
-                self._spat, self._spat_arrived_s = msg, now_s
-                self.freshness.seen(Input.SPAT, now_s)
-            case MapData():
-                why = map_change(self._map, msg, self.freshness.fresh(Input.MAP, now_s))
-                if why is not None:
-                    self.reject("v2x", f"MAP not taken: {why}")
+                refused = self._intersections.on_spat(msg, now_s)
+                for why in refused:
+                    self.reject("v2x", f"SPaT not taken: {why}")
+                if len(refused) == len(msg.intersections):
                     return
-                if msg != self._map:
-                    self._map = msg
-                    self._matcher = MapMatcher(msg, self._matcher_settings)
+                self._judge_by(self._in_use())
+            case MapData() if not msg.intersections:
+                self.reject("v2x", "MAP not taken: it holds no intersection")
+                return
+            case MapData():
+                changed, refused = self._intersections.on_map(msg, payload, now_s)
+                for why in refused:
+                    self.reject("v2x", f"MAP not taken: {why}")
+                if changed:
                     self.counters["map.changed"] += 1
-                self._map_frame = payload
-                self.freshness.seen(Input.MAP, now_s)
+                if len(refused) == len(msg.intersections):
+                    return
+                self._judge_by(self._in_use())
             case Bsm():
                 fix = _fix(msg, now_s)
                 if fix is None:
@@ -226,7 +231,7 @@ class WarnerShell:
 
     def _ego_observation(self, now_s: float) -> VehicleState | None:
         """The ego on its ingress lane: x from the MAP match, speed/accel from CAN if fresh."""
-        ego, matcher, last = self._ego, self._matcher, self._match
+        ego, matcher, last = self._ego, self._intersections.matcher, self._match
         self._match = None
         if ego is None or matcher is None:
             return None
@@ -288,16 +293,18 @@ class WarnerShell:
 
     def _connected_observations(self, now_s: float) -> tuple[VehicleState, ...]:
         """Connected vehicles matched on the ego's lane, from BSMs no older than GNSS's limit."""
-        if self._matcher is None or self._match is None or not self._match.on_ingress:
+        matcher, ego = self._intersections.matcher, self._match
+        if matcher is None or ego is None or not ego.on_ingress:
             return ()
         out = []
         lasts, self._connected_matches = self._connected_matches, {}
         for key, fix in self._connected.items():
-            m = self._matcher.match(
+            m = matcher.match(
                 fix.lat_deg, fix.lon_deg, fix.heading_deg, fix.speed_mps, lasts.get(key)
             )
             self._connected_matches[key] = m
-            if m.lane_id != self._match.lane_id or m.distance_to_stop_bar_m is None:
+            on_ego_lane = (m.intersection, m.lane_id) == (ego.intersection, ego.lane_id)
+            if not on_ego_lane or m.distance_to_stop_bar_m is None:
                 continue
             if fix.speed_mps is None:
                 continue
@@ -312,13 +319,15 @@ class WarnerShell:
         return tuple(sorted(out, key=lambda v: v.x_m))
 
     def _signal_observation(self) -> tuple[SignalTiming | None, SpatTimeSource | None]:
-        """The ego's signal group's timing, and where the hour of its TimeMarks came from."""
-        spat, match = self._spat, self._match
-        arrived_s = self._spat_arrived_s
-        if spat is None or arrived_s is None or match is None or not match.on_ingress:
+        """The ego's signal group's timing from the SPaT of the intersection it is matched to,
+        and where the hour of its TimeMarks came from."""
+        match = self._match
+        if match is None or match.intersection_id is None or match.signal_group is None:
             return None, None
-        if match.intersection_id is None or match.signal_group is None:
+        heard = self._intersections.spat(match.intersection)
+        if heard is None:
             return None, None
+        spat, arrived_s = heard.message, heard.arrived_s
         reference = spat_reference(spat, match.intersection_id, self._utc_at(arrived_s))
         if reference is None:
             return None, None
@@ -343,9 +352,11 @@ class WarnerShell:
     def predict(self, now_s: float) -> None:
         """The 0.2 s timer: refresh every observation, then run the core's prediction."""
         self._expire_connected(now_s)
+        self._intersections.expire(now_s)
         ego = self._ego_observation(now_s)
         self._ego_state = ego
         self._timing, self._spat_time_source = self._signal_observation()
+        self._judge_by(self._in_use())
         self._lead_state, self._connected_states = None, ()
         if ego is None or not ego.is_finite():
             return
@@ -359,9 +370,27 @@ class WarnerShell:
 
     # --- the warning ----------------------------------------------------------------------
 
-    def _diagnostics(self, now_s: float) -> dict[str, Any]:
+    def _in_use(self) -> IntersectionRef | None:
+        """The intersection the ego is matched to (None: it is on no ingress lane)."""
+        m = self._match
+        return m.intersection if m is not None and m.on_ingress else None
+
+    def _judge_by(self, ref: IntersectionRef | None) -> float | None:
+        """Make the SPaT and MAP ages those of `ref` (None: those heard last); returns when
+        its SPaT arrived (None: none held)."""
+        spat, map_data = self._intersections.spat(ref), self._intersections.map(ref)
+        self.freshness.heard(Input.MAP, map_data.arrived_s if map_data else None)
+        spat_arrived_s = spat.arrived_s if spat else None
+        self.freshness.heard(Input.SPAT, spat_arrived_s)
+        return spat_arrived_s
+
+    def _diagnostics(self, now_s: float, ref: IntersectionRef | None) -> dict[str, Any]:
         m, ego = self._match, self._ego_state
+        spats_held, maps_held = self._intersections.held
         return {
+            # the intersection whose MAP the ego is matched to and whose SPaT is used
+            "intersection": str(ref) if ref is not None else None,
+            "intersections_held": {"spat": spats_held, "map": maps_held},
             "lane_id": m.lane_id if m else None,
             "signal_group": m.signal_group if m else None,
             "match": m.reason if m and not m.on_ingress else None,
@@ -380,19 +409,21 @@ class WarnerShell:
         stale, when inputs were lost since the last warning (`lost`: what the node's
         backlogs lost; or vehicles beyond the tracked cap) or when the ego is not on an
         ingress lane (the core would reuse its last ego)."""
+        ref = self._in_use()
+        spat_arrived_s = self._judge_by(ref)
         stale = self.freshness.stale(now_s)
-        diagnostics = self._diagnostics(now_s)
+        diagnostics = self._diagnostics(now_s, ref)
         overload = self._overload(lost)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
         elif overload is not None:
             reason = overload
             self.counters["overload"] += 1
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
         elif self._ego_state is None:
             reason = (self._match.reason if self._match else None) or "no ego state"
-            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, self._spat_arrived_s)
+            out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_arrived_s)
         else:
             out = self._core.warn(now_s)
             reason = self._core.diagnostics.reason

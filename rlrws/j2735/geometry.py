@@ -136,6 +136,7 @@ class IngressLane:
     points_xy: list[XY]
     widths_m: list[float]
     connections: list[Connection]
+    region: int | None = None
 
     @property
     def stop_bar_xy(self) -> XY:
@@ -182,6 +183,7 @@ def ingress_lanes_checked(
                 points_xy=points,
                 widths_m=lane_widths_m(intersection, lane),  # one per node, as points
                 connections=list(lane.connections),
+                region=intersection.region,
             )
         )
     return out, problems

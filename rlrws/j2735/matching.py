@@ -23,7 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from rlrws.j2735.geometry import LocalFrame, frame_of, ingress_lanes_checked
-from rlrws.j2735.messages import AllowedManeuvers, Connection, IntersectionGeometry, MapData
+from rlrws.j2735.messages import (
+    AllowedManeuvers,
+    Connection,
+    IntersectionGeometry,
+    IntersectionRef,
+    MapData,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +70,14 @@ class MatchResult:
     lateral_offset_m: float | None = None
     heading_error_deg: float | None = None
     reason: str | None = None
+    region: int | None = None
+
+    @property
+    def intersection(self) -> IntersectionRef | None:
+        """The matched intersection's IntersectionReferenceID (None: no match)."""
+        if self.intersection_id is None:
+            return None
+        return IntersectionRef(self.region, self.intersection_id)
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,6 +101,7 @@ class _Segments:
 
 @dataclass(frozen=True, slots=True)
 class _LaneInfo:
+    region: int | None
     intersection_id: int
     lane_id: int
     approach_id: int | None
@@ -95,12 +110,14 @@ class _LaneInfo:
 
 
 class MapMatcher:
-    """Matches fixes against the ingress lanes of every intersection of one MapData."""
+    """Matches fixes against the ingress lanes of every intersection of one MapData (a
+    receiver of several RSUs gives it one MapData of all the intersections it holds)."""
 
     def __init__(self, map_data: MapData, settings: MatcherSettings | None = None) -> None:
         self.settings = settings or MatcherSettings()
         self._lanes: list[_LaneInfo] = []
-        self._lane_index: dict[tuple[int, int], int] = {}  # (intersection, lane) -> _lanes
+        # (intersection reference, lane) -> index into _lanes
+        self._lane_index: dict[tuple[IntersectionRef, int], int] = {}
         self._by_intersection: list[_Segments] = []
         #: Why parts of the MAP could not be used (the rest still matches).
         self.problems: list[str] = []
@@ -118,9 +135,11 @@ class MapMatcher:
         self.problems.extend(problems)
         for lane in lanes:
             lane_index = len(self._lanes)
-            self._lane_index[(lane.intersection_id, lane.lane_id)] = lane_index
+            ref = IntersectionRef(lane.region, lane.intersection_id)
+            self._lane_index[(ref, lane.lane_id)] = lane_index
             self._lanes.append(
                 _LaneInfo(
+                    region=lane.region,
                     intersection_id=lane.intersection_id,
                     lane_id=lane.lane_id,
                     approach_id=lane.approach_id,
@@ -175,8 +194,8 @@ class MapMatcher:
         if not self._by_intersection:
             return MatchResult(False, reason="the MAP has no ingress lane")
         kept = -1
-        if last is not None and last.on_ingress and last.lane_id is not None:
-            kept = self._lane_index.get((last.intersection_id or 0, last.lane_id), -1)
+        if last is not None and last.intersection is not None and last.lane_id is not None:
+            kept = self._lane_index.get((last.intersection, last.lane_id), -1)
         best: MatchResult | None = None
         best_key = (True, math.inf)  # (not the kept lane, offset): the kept lane first
         nearest_lateral: tuple[float, int] | None = None
@@ -222,6 +241,7 @@ class MapMatcher:
             best = MatchResult(
                 on_ingress=True,
                 intersection_id=info.intersection_id,
+                region=info.region,
                 lane_id=info.lane_id,
                 approach_id=info.approach_id,
                 signal_group=info.signal_group,

@@ -15,6 +15,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntFlag, StrEnum
+from typing import NamedTuple
+
+
+class IntersectionRef(NamedTuple):
+    """IntersectionReferenceID: an intersection id is unique only within its road regulator's
+    region (`region` None: sent without one). What SPaT and MAP are matched and kept by."""
+
+    region: int | None
+    id: int
+
+    def __str__(self) -> str:
+        return str(self.id) if self.region is None else f"{self.region}/{self.id}"
+
 
 # --- SPaT -----------------------------------------------------------------------------------
 
@@ -90,6 +103,10 @@ class IntersectionState:
     region: int | None = None
     name: str | None = None
     enabled_lanes: list[int] | None = None
+
+    @property
+    def ref(self) -> IntersectionRef:
+        return IntersectionRef(self.region, self.id)
 
 
 @dataclass(frozen=True, slots=True)
@@ -296,6 +313,10 @@ class IntersectionGeometry:
     speed_limits: list[SpeedLimit] | None = None
     region: int | None = None
     name: str | None = None
+
+    @property
+    def ref(self) -> IntersectionRef:
+        return IntersectionRef(self.region, self.id)
 
     def lane(self, lane_id: int) -> GenericLane | None:
         return next((lane for lane in self.lanes if lane.lane_id == lane_id), None)

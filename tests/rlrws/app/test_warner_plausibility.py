@@ -7,7 +7,6 @@ import dataclasses
 import can
 import pytest
 from test_warner_shell import (
-    INTERSECTION,
     bsm_frame,
     feed_all,
     map_frame,
@@ -134,24 +133,24 @@ def _map(revision: int = 0, msg_issue_revision: int = 0, shift_m: float = 0.0) -
 
 def test_a_map_changes_only_with_a_newer_revision() -> None:
     current = _map()
-    assert map_change(None, current, current_fresh=False) is None
-    assert map_change(current, current, current_fresh=True) is None
-    assert "no newer revision" in (map_change(current, _map(shift_m=20.0), True) or "")
-    assert map_change(current, _map(revision=1, shift_m=20.0), True) is None
-    assert map_change(current, _map(msg_issue_revision=1, shift_m=20.0), True) is None
+    assert map_change(None, current) is None
+    assert map_change(current, current) is None
+    assert "no newer revision" in (map_change(current, _map(shift_m=20.0)) or "")
+    assert map_change(current, _map(revision=1, shift_m=20.0)) is None
+    assert map_change(current, _map(msg_issue_revision=1, shift_m=20.0)) is None
     wrapped = _map(revision=127)
-    assert map_change(wrapped, _map(revision=0, shift_m=20.0), True) is None  # 127 -> 0
-    assert "no newer revision" in (map_change(_map(revision=5), _map(revision=3), True) or "")
+    assert map_change(wrapped, _map(revision=0, shift_m=20.0)) is None  # 127 -> 0
+    assert "no newer revision" in (map_change(_map(revision=5), _map(revision=3)) or "")
 
 
-def test_another_intersections_map_waits_until_the_current_one_stops() -> None:
+def test_a_map_no_longer_repeated_can_be_replaced_by_any_other() -> None:
     s = shell()
     feed_all(s, 0.0)
-    other = map_frame(intersection=INTERSECTION + 1)
-    s.on_v2x(other, 1.0)
+    corrupted = encode_frame(_map(shift_m=20.0))
+    s.on_v2x(corrupted, 1.0)
     assert s.counters["v2x.rejected"] == 1 and s.counters["map.changed"] == 1
-    s.on_v2x(other, 11.0)  # the MAP of 1821 was last heard 11 s ago: beyond its 10 s
-    assert s.counters["map.changed"] == 2
+    s.on_v2x(corrupted, 11.0)  # the MAP of 1821 was last heard 11 s ago: beyond its 10 s
+    assert s.counters["v2x.rejected"] == 1 and s.counters["map.changed"] == 2
 
 
 def test_a_corrupted_map_of_the_same_revision_is_not_taken() -> None:
