@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ValidationError
 
-from hil.scenarios.model import Scenario
+from hil.scenarios.model import RsuSpec, Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
@@ -208,6 +208,38 @@ def shadow(warner: str) -> Participant:
         settings,
         reads=WARNER_READS,
         writes=(key,),
+    )
+
+
+def geometry_file(rsu: RsuSpec) -> str:
+    """The geometry file of an extra RSU's intersection, beside the configs."""
+    return f"geometry-{rsu.name}.json"
+
+
+def extra_rsu(rsu: RsuSpec) -> Participant:
+    """An extra RSU (a scenario's `[[rsus]]` entry): `rsu-sim` as a process of its own, its
+    intersection's geometry and id from `geometry_file(rsu)`, its controller's truth on
+    `truth/signal/<name>` (the rig computes it from the entry's plan), broadcasting on the same
+    `v2x/air` through the scenario's link."""
+    truth_key = keys.truth_signal(rsu.name)
+
+    def settings(ctx: RunContext) -> dict[str, Any]:
+        return {
+            "node": ctx.node(rsu.name),
+            "geometry_file": geometry_file(rsu),
+            "truth_key": truth_key,
+            "air": ctx.link,
+        }
+
+    return Participant(
+        rsu.name,
+        "rsu-sim",
+        "rsu_sim.main",
+        "participant",
+        RsuSettings,
+        settings,
+        reads=(truth_key,),
+        writes=(keys.V2X_AIR,),
     )
 
 

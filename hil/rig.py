@@ -42,6 +42,8 @@ from hil.participants import (
     ParticipantSettingsError,
     RunContext,
     build_settings,
+    extra_rsu,
+    geometry_file,
     lockstep_order,
     observers,
     settings_toml,
@@ -59,15 +61,19 @@ from hil.run_folder import (
     write_run_json,
 )
 from hil.scenarios.model import DriverSpec, Scenario, check_seed
+from hil.scenarios.signal import plan_truth
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sumo_sim import SumoWorld, Truth
 from hil.trajectory import TrajectoryRow, TrajectoryWriter
+from hil.world.geometry import moved_geometry
+from hil.world.reference import EGO_LEG
 from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recording_views import add_decoded_channels
+from rlrws.messages.geometry import WorldGeometry
 from rlrws.messages.warning import WarningMessage
 
 ACK_TIMEOUT_S = 30.0
@@ -261,10 +267,18 @@ def _start_bus(
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     cfg_dir = out_dir / "config"
     ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
-    table = (*PARTICIPANTS, *(shadow(name) for name in shadows))
+    table = (
+        *PARTICIPANTS,
+        *(extra_rsu(rsu) for rsu in scenario.rsus),
+        *(shadow(name) for name in shadows),
+    )
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
-    geometry_file = cfg_dir / GEOMETRY_FILE
-    geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
+    _write_geometry(cfg_dir / GEOMETRY_FILE, world.geometry)
+    for rsu in scenario.rsus:
+        moved = moved_geometry(
+            world.geometry, rsu.east_m, rsu.north_m, rsu.intersection_id, tls_id=rsu.name
+        )
+        _write_geometry(cfg_dir / geometry_file(rsu), moved)
     rig_settings = NodeSettings(
         name="rig",
         bus=BusSettings.hub(run_id, port),
@@ -284,10 +298,14 @@ def _start_bus(
         node.subscribe(keys.shadow_warning(name), shadow_inbox.on_warning, sends=False)
     pub_signal = node.publisher(keys.TRUTH_SIGNAL)
     pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
+    pub_extra = [(rsu, node.publisher(keys.truth_signal(rsu.name))) for rsu in scenario.rsus]
 
     def publish_truth(truth: Truth) -> None:
         pub_signal.put(truth.signal_message().to_json_bytes(), created_s=truth.t_s)
         pub_vehicles.put(truth.vehicles_message().to_json_bytes(), created_s=truth.t_s)
+        for rsu, pub in pub_extra:  # another intersection's controller: its plan alone
+            extra = plan_truth(rsu.signal, truth.t_s, truth.utc, rsu.name, EGO_LEG.signal_group)
+            pub.put(extra.to_json_bytes(), created_s=truth.t_s)
 
     processes = ProcessGroup()
     coordinator: LockstepCoordinator | None = None
@@ -319,6 +337,10 @@ def _start_bus(
         plan,
         shadow_inboxes,
     )
+
+
+def _write_geometry(path: Path, geometry: WorldGeometry) -> None:
+    path.write_text(json.dumps(geometry.to_json_dict(), indent=1))
 
 
 def _wait_ready(

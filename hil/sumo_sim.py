@@ -21,7 +21,7 @@ from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from hil.scenarios.model import KraussParams, Scenario
-from hil.scenarios.signal import GroupInterval
+from hil.scenarios.signal import group_truth
 from hil.world.geometry import load_geometry
 from hil.world.network import build_network, sumo_env_vars
 from hil.world.reference import EGO_LEG, EGO_ROUTE, LEGS, TLS_ID, through_route
@@ -30,7 +30,6 @@ from rlrws.messages.geometry import WorldGeometry
 from rlrws.messages.truth import (
     CollisionTruth,
     LeadTruth,
-    PhaseInterval,
     SignalGroupTruth,
     SignalTruth,
     VehiclesTruth,
@@ -486,7 +485,7 @@ class SumoWorld:
         for leg in LEGS.values():
             lane = self.geometry.ingress_lane(f"{leg.ingress_edge}_0")
             link = next(lk.link_index for lk in lane.links if lk.direction == "s")
-            groups[leg.signal_group] = self._group_truth(
+            groups[leg.signal_group] = group_truth(
                 phase_of(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
             )
         collisions = tuple(
@@ -504,20 +503,6 @@ class SumoWorld:
             signal_groups=groups,
             phase_index=t.trafficlight.getPhase(TLS_ID),
             collisions=collisions,
-        )
-
-    @staticmethod
-    def _group_truth(state: Phase, intervals: list[GroupInterval]) -> SignalGroupTruth:
-        now = intervals[0]
-        return SignalGroupTruth.model_construct(
-            state=state,
-            min_end_s=now.end_s,
-            max_end_s=now.end_s,
-            likely_end_s=now.end_s,
-            next=tuple(
-                PhaseInterval.model_construct(state=iv.state, start_s=iv.start_s, end_s=iv.end_s)
-                for iv in intervals[1:]
-            ),
         )
 
     def close(self) -> None:

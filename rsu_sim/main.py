@@ -1,7 +1,8 @@
 """`rsu-sim --config FILE`: the roadside unit process.
 
-Reads the controller truth on `P/truth/signal`, broadcasts SPaT every `spat_period_s` and the
-MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER MessageFrames.
+Reads the controller truth on `P/truth/signal` (another intersection's RSU: on its
+`truth_key`), broadcasts SPaT every `spat_period_s` and the MAP every `map_period_s` on
+`P/v2x/air` through the `air` link, as J2735 UPER MessageFrames.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def build(settings: RsuSettings) -> Node:
         rsu.counters["map.sent"] += 1
         node.status("ok" if rsu.truth_fresh(now_s) else "degraded", **rsu.counters)
 
-    node.subscribe(keys.TRUTH_SIGNAL, on_truth, sends=False)  # SPaT goes out on its timer
+    node.subscribe(settings.truth_key, on_truth, sends=False)  # SPaT goes out on its timer
     node.timer(settings.spat_period_s, on_spat)
     node.timer(settings.map_period_s, on_map)
     return node

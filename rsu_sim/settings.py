@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from rlrws.bus import LinkSettings, NodeSettings
+from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.bus.config import SettingsPath
 
 
@@ -27,3 +27,12 @@ class RsuSettings(BaseModel):
         0.5, gt=0, description="no SPaT from a controller truth older than this"
     )
     air: LinkSettings = LinkSettings(latency_s=0.150)
+    truth_key: str = Field(
+        keys.TRUTH_SIGNAL,
+        description="key of its controller's truth (another intersection's: truth/signal/<name>)",
+    )
+
+    @field_validator("truth_key")
+    @classmethod
+    def _key(cls, key: str) -> str:
+        return keys.check_suffix(key)

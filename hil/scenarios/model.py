@@ -28,7 +28,7 @@ from pydantic import (
 from hil.scenarios.metric_names import is_metric_name
 from hil.scenarios.signal import SignalPlan
 from hil.scenarios.warners import NO_WARNER, check_warner
-from hil.world.reference import LEGS
+from hil.world.reference import INTERSECTION_ID, LEGS
 from rlrws.bus.link import LinkSettings
 from rlrws.core.settings import WarnerSettings
 
@@ -141,6 +141,52 @@ class DriverSpec(_Strict):
         return value
 
 
+MIN_RSU_DISTANCE_M = 1000.0
+"""An extra RSU's intersection is at least this far from the rig's junction: its lanes are the
+junction's own (1000 m legs) moved, so they reach at most to the junction, never onto the
+ego's approach in the ego's direction."""
+
+
+class RsuSpec(_Strict):
+    """One more roadside unit, of another intersection: the rig's junction moved `east_m` and
+    `north_m` (x east, y north, as the network's nodes) with its own id and signal plan. It is
+    heard over the same air link as the rig's own RSU; no vehicle drives through it."""
+
+    name: str = Field(
+        pattern=r"^rsu-[a-z0-9][a-z0-9-]*$",
+        description="its process and node name (rsu-..., not rsu-sim)",
+    )
+    intersection_id: int = Field(ge=0, le=65535)
+    east_m: float = 0.0
+    north_m: float = 0.0
+    signal: SignalPlan
+
+    @model_validator(mode="after")
+    def _check(self) -> RsuSpec:
+        if self.name == "rsu-sim":
+            raise ValueError("name rsu-sim is the rig's own RSU")
+        if self.intersection_id == INTERSECTION_ID:
+            raise ValueError(f"intersection_id {INTERSECTION_ID} is the rig's junction's")
+        distance_m = math.hypot(self.east_m, self.north_m)
+        if distance_m < MIN_RSU_DISTANCE_M:
+            raise ValueError(
+                f"the intersection is {distance_m:.0f} m from the rig's junction: at least "
+                f"{MIN_RSU_DISTANCE_M:.0f} m, or its lanes lie on the junction's"
+            )
+        _check_groups(self.signal, "signal")
+        return self
+
+
+def _check_groups(plan: SignalPlan, where: str) -> None:
+    """ValueError unless the plan covers the network's signal groups once each."""
+    groups = {leg.signal_group for leg in LEGS.values()}
+    if plan.signal_groups != groups:
+        raise ValueError(
+            f"{where}.phases must cover the network's signal groups {sorted(groups)} once "
+            f"each (got {sorted(plan.signal_groups)})"
+        )
+
+
 class Check(_Strict):
     """One acceptance criterion: `metric op limit` on the run's metrics."""
 
@@ -189,6 +235,10 @@ class Scenario(_Strict):
     v2x_range_m: float = Field(500.0, gt=0)
     v2v_range_m: float = Field(500.0, gt=0)
     lead_info: Literal["radar", "none"] = "radar"
+    rsus: list[RsuSpec] = Field(
+        default_factory=list,
+        description="more RSUs the OBU hears, each of another intersection (`[[rsus]]`)",
+    )
     acceptance: list[Check] = Field(default_factory=list)
 
     @field_validator("warner")
@@ -218,12 +268,11 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
-        groups = {leg.signal_group for leg in LEGS.values()}
-        if self.signal.signal_groups != groups:
-            raise ValueError(
-                f"signal.phases must cover the network's signal groups {sorted(groups)} once "
-                f"each (got {sorted(self.signal.signal_groups)})"
-            )
+        _check_groups(self.signal, "signal")
+        for what in ("name", "intersection_id"):
+            values = [getattr(r, what) for r in self.rsus]
+            if len(set(values)) != len(values):
+                raise ValueError(f"rsus: two RSUs with one {what}")
         if "ego" in self.vehicle_ids():
             raise ValueError("no other vehicle may be called 'ego'")
         names = [c.name for c in self.acceptance]

@@ -2,7 +2,8 @@
 
 A plan is a cycle of phases; each phase gives green to some signal groups, then yellow, then
 all-red. The same plan drives SUMO's traffic light (as a tlLogic program) and the SPaT end
-times the rig publishes, so both come from one definition. Fixed time means the end times are
+times the rig publishes, so both come from one definition. An extra RSU's intersection is in
+no SUMO network: its truth is its plan's alone (`plan_truth`). Fixed time means the end times are
 known exactly: min, max and likely end are equal.
 """
 
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rlrws.common.types import Phase
+from rlrws.messages.truth import PhaseInterval, SignalGroupTruth, SignalTruth
 
 _EPS = 1e-9
 
@@ -136,3 +138,38 @@ class SignalPlan(BaseModel):
                 start += duration
         current = next(i for i, iv in enumerate(out) if t_s <= iv.end_s + _EPS)
         return out[current : current + count]
+
+
+def group_truth(state: Phase, intervals: list[GroupInterval]) -> SignalGroupTruth:
+    """One group's truth: its state now, the end of the current interval (fixed time: min,
+    max and likely end are equal) and the intervals after it."""
+    now = intervals[0]
+    return SignalGroupTruth.model_construct(
+        state=state,
+        min_end_s=now.end_s,
+        max_end_s=now.end_s,
+        likely_end_s=now.end_s,
+        next=tuple(
+            PhaseInterval.model_construct(state=iv.state, start_s=iv.start_s, end_s=iv.end_s)
+            for iv in intervals[1:]
+        ),
+    )
+
+
+def plan_truth(
+    plan: SignalPlan, t_s: float, utc: str, tls_id: str, ego_signal_group: int
+) -> SignalTruth:
+    """The `truth/signal` sample of a controller running `plan` alone, at scenario time t_s
+    (each group's state is its plan interval's, as SUMO's would be)."""
+    groups = {}
+    for sg in sorted(plan.signal_groups):
+        intervals = plan.group_intervals(sg, t_s)
+        groups[sg] = group_truth(intervals[0].state, intervals)
+    return SignalTruth.model_construct(
+        t_s=t_s,
+        utc=utc,
+        tls_id=tls_id,
+        phase_index=plan.step_at(t_s - _EPS)[0],  # (start, end], as group_intervals
+        ego_signal_group=ego_signal_group,
+        signal_groups=groups,
+    )

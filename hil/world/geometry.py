@@ -15,6 +15,7 @@ from pathlib import Path
 import sumolib
 
 from hil.world.reference import INTERSECTION_ID, LEGS, REF_LAT_DEG, REF_LON_DEG, TLS_ID
+from rlrws.j2735.geometry import LocalFrame
 from rlrws.messages.geometry import EgressLane, IngressLane, LaneLink, LatLon, WorldGeometry
 
 
@@ -93,4 +94,34 @@ def load_geometry(net_file: Path, max_segment_m: float = 100.0) -> WorldGeometry
         tls_id=TLS_ID,
         ingress=tuple(ingress),
         egress=tuple(egress),
+    )
+
+
+def moved_geometry(
+    geometry: WorldGeometry, east_m: float, north_m: float, intersection_id: int, tls_id: str
+) -> WorldGeometry:
+    """The same junction `east_m` and `north_m` away, as another intersection (an extra RSU's
+    MAP): every position shifted by the degrees that offset is at the reference point (over a
+    few km the shape changes by millimetres)."""
+    lat, lon = LocalFrame(geometry.ref_lat_deg, geometry.ref_lon_deg).to_latlon(east_m, north_m)
+    d_lat, d_lon = lat - geometry.ref_lat_deg, lon - geometry.ref_lon_deg
+
+    def moved(nodes: tuple[LatLon, ...]) -> tuple[LatLon, ...]:
+        return tuple((a + d_lat, b + d_lon) for a, b in nodes)
+
+    return geometry.model_copy(
+        update={
+            "intersection_id": intersection_id,
+            "tls_id": tls_id,
+            "ref_lat_deg": lat,
+            "ref_lon_deg": lon,
+            "ingress": tuple(
+                g.model_copy(update={"nodes_latlon": moved(g.nodes_latlon)})
+                for g in geometry.ingress
+            ),
+            "egress": tuple(
+                g.model_copy(update={"nodes_latlon": moved(g.nodes_latlon)})
+                for g in geometry.egress
+            ),
+        }
     )

@@ -45,6 +45,12 @@ def shadow_warning(warner: str) -> str:
     return f"shadow/{_chunk('warner name', warner)}/warning"
 
 
+def truth_signal(rsu: str) -> str:
+    """`truth/signal/<rsu>`: the controller truth of an extra RSU's intersection (the rig
+    computes it from that intersection's plan; `truth/signal` is the rig junction's)."""
+    return f"{TRUTH_SIGNAL}/{_chunk('RSU name', rsu)}"
+
+
 def check_suffix(key: str) -> str:
     """Return a key suffix (chunks of [A-Za-z0-9_.-] joined by /) if valid, else ValueError."""
     for chunk in key.split("/"):

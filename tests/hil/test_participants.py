@@ -18,6 +18,8 @@ from hil.participants import (
     Participant,
     RunContext,
     build_settings,
+    extra_rsu,
+    geometry_file,
     settings_toml,
     shadow,
 )
@@ -165,3 +167,18 @@ def test_the_scenarios_warner_settings_reach_the_warners_config(tmp_path: Path) 
     assert isinstance(warner, WarnerAppSettings)
     assert warner.warner.mpc.ref_decel_mps2 == 1.0 and warner.warner.algorithm == "rlrws"
     assert settings_toml(warner)["warner"] == {"mpc": {"ref_decel_mps2": 1.0}, "algorithm": "rlrws"}
+
+
+def test_an_extra_rsu_is_one_more_entry_before_the_obu_that_hears_it(tmp_path: Path) -> None:
+    sc = load_scenario("single-red-two-rsus")
+    ctx = RunContext(sc, "lockstep", "run-1", 7999, 0.0, tmp_path)
+    (rsu,) = sc.rsus
+    table = (*PARTICIPANTS, extra_rsu(rsu))
+    plan = plan_launch(table, ctx, tmp_path / "config")
+    assert plan.launch == ("rlrws-warner", "recorder", "rsu-sim", "obu-sim", "rsu-north")
+    assert plan.lockstep == ("rsu-sim", "rsu-north", "obu-sim", "rlrws-warner")
+    extra = load_settings_file(RsuSettings, tmp_path / "config" / "rsu-north.toml")
+    assert extra.node.name == "rsu-north"
+    assert extra.truth_key == keys.truth_signal("rsu-north") != keys.TRUTH_SIGNAL
+    assert extra.geometry_file == tmp_path / "config" / geometry_file(rsu)
+    assert extra.air == plan.settings["rsu-sim"].air  # type: ignore[attr-defined]

@@ -264,3 +264,44 @@ def test_a_check_on_a_metric_that_does_not_exist_is_refused_at_load(
 def test_checks_may_name_nested_and_shadow_metrics(tmp_path: Path, metric: str) -> None:
     text = _base().replace('metric = "red_light_violation"', f'metric = "{metric}"', 1)
     assert load_scenario(_write(tmp_path, text)).acceptance[0].metric == metric
+
+
+def _two_rsus() -> str:
+    return (BUILTIN_DIR / "single-red-two-rsus.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("change", "error"),
+    [
+        (('name = "rsu-north"', 'name = "rsu-sim"'), r"rsus\.0: .*rsu-sim is the rig's own RSU"),
+        (('name = "rsu-north"', 'name = "north"'), r"rsus\.0\.name: String should match"),
+        (("intersection_id = 1822", "intersection_id = 1821"), r"rsus\.0: .*1821 is the rig's"),
+        (("east_m = 1000.0", "east_m = 400.0"), r"rsus\.0: .*400 m from the rig's junction"),
+        (
+            (
+                "signal_groups = [4, 8]\ngreen_s = 50.0\nyellow_s = 5.0\nall_red_s = 2.0\n\n[ego]",
+                "signal_groups = [4]\ngreen_s = 50.0\nyellow_s = 5.0\nall_red_s = 2.0\n\n[ego]",
+            ),
+            r"rsus\.0: .*signal\.phases must cover",
+        ),
+        (("[[rsus]]", "[[rsus]]\nnorth_mm = 3.0"), r"rsus\.0\.north_mm: Extra inputs"),
+    ],
+)
+def test_a_bad_extra_rsu_is_named_at_load(
+    tmp_path: Path, change: tuple[str, str], error: str
+) -> None:
+    text = _two_rsus()
+    assert change[0] in text
+    with pytest.raises(ScenarioError, match=error):
+        load_scenario(_write(tmp_path, text.replace(*change)))
+
+
+def test_two_extra_rsus_need_their_own_names_and_ids(tmp_path: Path) -> None:
+    text = _two_rsus()
+    table = text[text.index("[[rsus]]") : text.index("[ego]")]
+    twice = text.replace(table, table + table.replace("east_m", "north_m"))
+    with pytest.raises(ScenarioError, match="two RSUs with one name"):
+        load_scenario(_write(tmp_path, twice))
+    other_name = table.replace('"rsu-north"', '"rsu-east"').replace("east_m", "north_m")
+    with pytest.raises(ScenarioError, match="two RSUs with one intersection_id"):
+        load_scenario(_write(tmp_path, text.replace(table, table + other_name)))

@@ -14,9 +14,11 @@ from hil.oracle import Oracle, OracleResult
 from hil.replay import replay_ego
 from hil.scenarios.loader import load_scenario
 from hil.scenarios.model import Scenario, VehicleSpec
+from hil.scenarios.signal import plan_truth
 from hil.sumo_sim import SumoWorld, SumoWorldError, Truth
-from hil.world import REF_LAT_DEG, REF_LON_DEG
+from hil.world import REF_LAT_DEG, REF_LON_DEG, TLS_ID
 from rlrws.common.types import Phase
+from rlrws.messages.truth import SignalTruth
 
 
 @pytest.fixture(scope="module")
@@ -81,6 +83,11 @@ def test_sumo_signal_matches_the_plan_over_a_cycle(build_dir: Path, tmp_path: Pa
         assert truth.ego_signal is truth.signal_groups[2].state
     states = [t.signal_groups[2].state for t in truths]
     assert states.index(Phase.YELLOW) == 240 and states.index(Phase.RED) == 290  # 24.1, 29.1 s
+    # an extra RSU's controller, its plan alone, says what SUMO says for the same plan
+    for truth in truths:
+        alone = plan_truth(sc.signal, truth.t_s, truth.utc, TLS_ID, 2)
+        assert alone == truth.signal_message(), truth.t_s
+        assert SignalTruth.model_validate_json(alone.to_json_bytes()) == alone
 
 
 def test_commanded_accel_is_realised_exactly(build_dir: Path, tmp_path: Path) -> None:

@@ -10,6 +10,8 @@ import pytest
 import sumolib
 
 from hil.world import EGO_LEG, LEGS, TLS_ID, build_network, load_geometry
+from hil.world.geometry import moved_geometry
+from rlrws.j2735.geometry import LocalFrame
 from rlrws.messages.geometry import WorldGeometry, load_geometry_file
 
 
@@ -76,3 +78,19 @@ def test_the_written_file_reads_back_as_the_same_geometry(
 def test_unknown_lane_names_the_known_ones(geometry: WorldGeometry) -> None:
     with pytest.raises(KeyError, match="S2C_0"):
         geometry.ingress_lane("X_0")
+
+
+def test_a_moved_junction_is_the_same_lanes_elsewhere_as_another_intersection(
+    geometry: WorldGeometry,
+) -> None:
+    moved = moved_geometry(geometry, 1000.0, -250.0, intersection_id=1822, tls_id="rsu-east")
+    assert (moved.intersection_id, moved.tls_id) == (1822, "rsu-east")
+    frame = LocalFrame(geometry.ref_lat_deg, geometry.ref_lon_deg)
+    assert frame.to_xy(moved.ref_lat_deg, moved.ref_lon_deg) == pytest.approx((1000.0, -250.0))
+    lanes = zip((*geometry.ingress, *geometry.egress), (*moved.ingress, *moved.egress), strict=True)
+    for old, new in lanes:
+        assert new.model_copy(update={"nodes_latlon": old.nodes_latlon}) == old
+        for a, b in zip(old.nodes_latlon, new.nodes_latlon, strict=True):
+            x0, y0 = frame.to_xy(*a)
+            x1, y1 = frame.to_xy(*b)
+            assert (x1 - x0, y1 - y0) == pytest.approx((1000.0, -250.0), abs=0.01)

@@ -24,7 +24,7 @@ from test_warner_shell import (
 )
 
 from rlrws.app.freshness import Input
-from rlrws.app.inputs import BacklogLosses, InputSettings
+from rlrws.app.inputs import BacklogLosses, InputSettings, v2x_slot
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, keys
 from rlrws.bus.bench import free_port
 from rlrws.common.display import NO_COLOR
@@ -135,6 +135,63 @@ def test_a_spat_flood_leaves_the_newest_spat_its_true_age_and_an_overload(
     cycle = s.warn(t_s, lost)
     assert cycle.output.status is WarningStatus.DEGRADED and cycle.output.color == NO_COLOR
     assert cycle.reason.startswith("overload: ") and s.counters["overload"] == 1
+
+
+def test_the_v2x_slot_is_the_message_type_and_intersection() -> None:
+    spats = [spat_frame(0.1 * k, 8.0, intersection=i) for k in range(3) for i in (1821, 1822)]
+    maps = [map_frame(i) for i in (1821, 1822)]
+    slots = [v2x_slot(f) for f in spats + maps]
+    assert slots[0] == slots[2] == slots[4] and slots[1] == slots[3] == slots[5]
+    assert len(set(slots)) == 4  # SPaT and MAP of each intersection
+    assert v2x_slot(bsm_frame(60.0, 9.0, temp_id=b"CV01")) is None  # BSMs queue
+    assert v2x_slot(spats[0][:5]) == v2x_slot(spats[1][:5])  # cut short: per type alone
+
+
+def test_two_rsus_spats_waiting_at_once_are_both_handled(hub: BusSettings, rig: Node) -> None:
+    """A stalled warner gets, once it goes on, the newest SPaT and MAP of each intersection:
+    the latest wins within an intersection, never across two."""
+    warner = Node(NodeSettings(name="warner", bus=hub.connecting(), time_mode="realtime"))
+    gate, probed = threading.Event(), threading.Event()
+    handled: list[bytes] = []
+
+    def on_v2x(payload: bytes, _meta: Envelope) -> None:
+        if payload == PROBE:
+            probed.set()
+            return
+        gate.wait(WAIT_S)
+        handled.append(payload)
+
+    warner.subscribe(keys.OBU_V2X, on_v2x, sends=False, backlog=InputSettings().v2x())
+    thread = threading.Thread(target=warner.run, daemon=True)
+    thread.start()
+    n = 200
+    try:
+        v2x = rig.publisher(keys.OBU_V2X)
+        while not probed.wait(0.05):
+            v2x.put(PROBE)
+        base = warner.dropped()[keys.OBU_V2X].replaced
+        sent: list[bytes] = []
+        for k in range(n):
+            for i in (1821, 1822):
+                sent.append(spat_frame(0.1 * k, 8.0 + k, intersection=i))
+                v2x.put(sent[-1])
+        for i in (1821, 1822):
+            v2x.put(map_frame(i))
+
+        def replaced() -> int:
+            return warner.dropped()[keys.OBU_V2X].replaced - base
+
+        wait_until("the SPaTs to arrive", lambda: replaced() >= 2 * n - 4)
+        gate.set()
+        wait_until("both MAPs", lambda: handled[-2:] == [map_frame(1821), map_frame(1822)])
+    finally:
+        gate.set()
+        warner.stop()
+        thread.join(5.0)
+    spats = [f for f in handled if f in sent]
+    assert sent[-2] in spats and sent[-1] in spats  # the newest SPaT of each intersection
+    assert len(spats) + replaced() == 2 * n
+    assert warner.dropped()[keys.OBU_V2X].overflowed == 0
 
 
 def test_a_flood_of_new_connected_vehicles_is_capped_and_said_and_passes() -> None:

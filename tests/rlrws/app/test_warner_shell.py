@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -92,13 +93,19 @@ class RecordingCore:
         )
 
 
-def map_frame(intersection: int = INTERSECTION) -> bytes:
-    bar = lat_south(10.0)
+def lon_east(m: float) -> float:
+    return REF[1] + m / (M_PER_DEG_LAT * math.cos(math.radians(REF[0])))
+
+
+def map_frame(intersection: int = INTERSECTION, east_m: float = 0.0) -> bytes:
+    """A northbound approach (lane 1, group 2) to the bar 10 m south of the reference; another
+    intersection `east_m` away."""
+    bar, lon = lat_south(10.0), lon_east(east_m)
     lane = LaneSpec(
         lane_id=1,
         ingress=True,
         approach_id=1,
-        nodes_latlon=[(bar, REF[1]), (lat_south(510.0), REF[1])],
+        nodes_latlon=[(bar, lon), (lat_south(510.0), lon)],
         connects_to=[(15, 2)],
         lane_width_m=3.6,
     )
@@ -106,12 +113,14 @@ def map_frame(intersection: int = INTERSECTION) -> bytes:
         lane_id=15,
         ingress=False,
         approach_id=3,
-        nodes_latlon=[(REF[0] + 10 / M_PER_DEG_LAT, REF[1]), (REF[0] + 0.003, REF[1])],
+        nodes_latlon=[(REF[0] + 10 / M_PER_DEG_LAT, lon), (REF[0] + 0.003, lon)],
     )
-    return encode_frame(build_intersection_map(intersection, *REF, [lane, out]))
+    return encode_frame(build_intersection_map(intersection, REF[0], lon, [lane, out]))
 
 
-def spat_frame(now_s: float, red_end_s: float, with_moy: bool = True) -> bytes:
+def spat_frame(
+    now_s: float, red_end_s: float, with_moy: bool = True, intersection: int = INTERSECTION
+) -> bytes:
     """The SPaT sent at `now_s`; without moy, as CDOT's default sender makes it."""
     moy, ms = moy_and_dsecond(utc_at(now_s))
     tm = time_mark(utc_at(red_end_s))
@@ -121,20 +130,24 @@ def spat_frame(now_s: float, red_end_s: float, with_moy: bool = True) -> bytes:
     state = MovementState(signal_group=2, events=[event])
     minute = moy if with_moy else None
     inter = IntersectionState(
-        id=INTERSECTION, revision=0, states=[state], moy=minute, timestamp_ms=ms
+        id=intersection, revision=0, states=[state], moy=minute, timestamp_ms=ms
     )
     return encode_frame(Spat(intersections=[inter], timestamp_moy=minute))
 
 
 def bsm_frame(
-    south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!", heading_deg: float = 0.0
+    south_of_ref_m: float,
+    speed_mps: float,
+    temp_id: bytes = b"EGO!",
+    heading_deg: float = 0.0,
+    east_m: float = 0.0,
 ) -> bytes:
     core = BsmCore(
         msg_count=0,
         temp_id=temp_id,
         dsecond_ms=0,
         lat_deg=lat_south(south_of_ref_m),
-        lon_deg=REF[1],
+        lon_deg=lon_east(east_m),
         speed_mps=speed_mps,
         heading_deg=heading_deg,
         accel_long_mps2=-0.5,
