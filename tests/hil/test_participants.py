@@ -175,10 +175,10 @@ def test_an_extra_rsu_is_one_more_entry_before_the_obu_that_hears_it(tmp_path: P
     (rsu,) = sc.rsus
     table = (*PARTICIPANTS, extra_rsu(rsu))
     plan = plan_launch(table, ctx, tmp_path / "config")
-    assert plan.launch == ("rlrws-warner", "recorder", "rsu-sim", "obu-sim", "rsu-north")
-    assert plan.lockstep == ("rsu-sim", "rsu-north", "obu-sim", "rlrws-warner")
-    extra = load_settings_file(RsuSettings, tmp_path / "config" / "rsu-north.toml")
-    assert extra.node.name == "rsu-north"
-    assert extra.truth_key == keys.truth_signal("rsu-north") != keys.TRUTH_SIGNAL
+    assert plan.launch == ("rlrws-warner", "recorder", "rsu-sim", "obu-sim", "rsu-east")
+    assert plan.lockstep == ("rsu-sim", "rsu-east", "obu-sim", "rlrws-warner")
+    extra = load_settings_file(RsuSettings, tmp_path / "config" / "rsu-east.toml")
+    assert extra.node.name == "rsu-east"
+    assert extra.truth_key == keys.truth_signal("rsu-east") != keys.TRUTH_SIGNAL
     assert extra.geometry_file == tmp_path / "config" / geometry_file(rsu)
     assert extra.air == plan.settings["rsu-sim"].air  # type: ignore[attr-defined]

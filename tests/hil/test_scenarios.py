@@ -273,8 +273,8 @@ def _two_rsus() -> str:
 @pytest.mark.parametrize(
     ("change", "error"),
     [
-        (('name = "rsu-north"', 'name = "rsu-sim"'), r"rsus\.0: .*rsu-sim is the rig's own RSU"),
-        (('name = "rsu-north"', 'name = "north"'), r"rsus\.0\.name: String should match"),
+        (('name = "rsu-east"', 'name = "rsu-sim"'), r"rsus\.0: .*rsu-sim is the rig's own RSU"),
+        (('name = "rsu-east"', 'name = "north"'), r"rsus\.0\.name: String should match"),
         (("intersection_id = 1822", "intersection_id = 1821"), r"rsus\.0: .*1821 is the rig's"),
         (("east_m = 1000.0", "east_m = 400.0"), r"rsus\.0: .*400 m from the rig's junction"),
         (
@@ -302,6 +302,6 @@ def test_two_extra_rsus_need_their_own_names_and_ids(tmp_path: Path) -> None:
     twice = text.replace(table, table + table.replace("east_m", "north_m"))
     with pytest.raises(ScenarioError, match="two RSUs with one name"):
         load_scenario(_write(tmp_path, twice))
-    other_name = table.replace('"rsu-north"', '"rsu-east"').replace("east_m", "north_m")
+    other_name = table.replace('"rsu-east"', '"rsu-north"').replace("east_m", "north_m")
     with pytest.raises(ScenarioError, match="two RSUs with one intersection_id"):
         load_scenario(_write(tmp_path, text.replace(table, table + other_name)))
