@@ -51,7 +51,7 @@ class Heard(Generic[M]):
 
 
 class _Held(Generic[M]):
-    """One kind of message per intersection, bounded: `put` says why a newcomer is refused."""
+    """One kind of message per intersection, bounded: `room_for` says why a newcomer is refused."""
 
     def __init__(self, settings: IntersectionSettings) -> None:
         self._settings = settings
