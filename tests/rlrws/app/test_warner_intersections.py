@@ -6,6 +6,8 @@ warner kept only the latest SPaT and MAP whatever intersection they were of.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 from test_warner_shell import (
     INTERSECTION,
@@ -23,6 +25,7 @@ from rlrws.app.inputs import InputSettings
 from rlrws.app.intersections import IntersectionSettings
 from rlrws.app.shell import WarnerShell
 from rlrws.common.types import WarningStatus
+from rlrws.j2735 import Spat, decode_frame, encode_frame
 
 OTHER = INTERSECTION + 1
 EAST_M = 1000.0  # the other intersection: the same layout, 1 km east
@@ -143,3 +146,19 @@ def test_repeated_map_frames_of_several_intersections_are_not_decoded_again(
         s.on_v2x(map_frame(OTHER, east_m=EAST_M), float(k))
     assert decoded == [] and s.counters["map.changed"] == 2
     assert s.freshness.age_s(Input.MAP, 4.0) == 0.0
+
+
+def test_the_same_id_in_another_region_is_another_intersection() -> None:
+    """IntersectionReferenceID is region and id: 1821 of region 5 is not our 1821."""
+    core = RecordingCore()
+    s = shell(core)
+    spat = decode_frame(spat_frame(0.0, OTHER_RED_END_S))
+    assert isinstance(spat, Spat)
+    (state,) = spat.intersections
+    elsewhere = encode_frame(replace(spat, intersections=[replace(state, region=5)]))
+    for frame in (map_frame(), spat_frame(0.0, RED_END_S), elsewhere):
+        s.on_v2x(frame, 0.0)
+    s.on_gnss(bsm_frame(100.0, 1.0), 0.0)
+    s.predict(0.0)
+    assert red_end_seen(core) == pytest.approx(RED_END_S, abs=0.1)
+    assert s.warn(0.0).diagnostics["intersections_held"] == {"spat": 2, "map": 1}
