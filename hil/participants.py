@@ -11,8 +11,10 @@ fault injector, a shadow warner, a display) is one more entry.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from datetime import timedelta
 from pathlib import Path
 from typing import Any, Literal
 
@@ -23,6 +25,7 @@ from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
 from rlrws.bus.recorder import RecorderSettings
+from rlrws.dot2.pki import ROOT, generate
 from rsu_sim.settings import RsuSettings
 
 Mode = Literal["lockstep", "realtime"]
@@ -35,6 +38,9 @@ added by the rig once every process has exited (`rlrws.bus.recording_views`)."""
 GEOMETRY_FILE = "geometry.json"
 """The intersection geometry, beside the configs; relative, so a run's folder can be moved
 and re-run."""
+PKI_DIR = "pki"
+"""A signed run's test PKI (`rlrws.dot2.pki`), beside the configs: made for the run, the
+private keys mode 0600."""
 
 
 class ParticipantSettingsError(ValueError):
@@ -99,9 +105,42 @@ WARNER = "rlrws-warner"
 """The process of the warner under test."""
 
 
+def _signed(ctx: RunContext) -> bool:
+    return ctx.scenario.v2x_security == "signed"
+
+
+def _signing(ctx: RunContext, holder: str) -> dict[str, Any]:
+    """The `signing` table of a simulator signing as `holder` (empty: an unsigned run)."""
+    if not _signed(ctx):
+        return {}
+    pki = f"{PKI_DIR}/{holder}"
+    return {"signing": {"certificate_file": f"{pki}.cert", "key_file": f"{pki}.key"}}
+
+
+def _security(ctx: RunContext) -> dict[str, Any]:
+    """The `security` table of a warner (empty: an unsigned run)."""
+    if not _signed(ctx):
+        return {}
+    anchor = f"{PKI_DIR}/{ROOT}.cert"
+    return {"security": {"require_signatures": True, "trust_anchor_files": [anchor]}}
+
+
+def write_pki(ctx: RunContext, cfg_dir: Path) -> None:
+    """A signed run's test PKI into `cfg_dir/pki`, valid from an hour before the scenario's
+    t = 0 to a day after its end; nothing for an unsigned run."""
+    if not _signed(ctx):
+        return
+    start = ctx.scenario.utc_t0 - timedelta(hours=1)
+    generate(cfg_dir / PKI_DIR, start, math.ceil(ctx.scenario.duration_s / 3600) + 25)
+
+
 def _warner(ctx: RunContext) -> dict[str, Any]:
     sc = ctx.scenario
-    return {"node": ctx.node(WARNER), "warner": {**sc.warner_settings, "algorithm": sc.warner}}
+    return {
+        "node": ctx.node(WARNER),
+        "warner": {**sc.warner_settings, "algorithm": sc.warner},
+        **_security(ctx),
+    }
 
 
 def _recorder(ctx: RunContext) -> dict[str, Any]:
@@ -115,7 +154,12 @@ def _recorder(ctx: RunContext) -> dict[str, Any]:
 
 
 def _rsu(ctx: RunContext) -> dict[str, Any]:
-    return {"node": ctx.node("rsu-sim"), "geometry_file": GEOMETRY_FILE, "air": ctx.link}
+    return {
+        "node": ctx.node("rsu-sim"),
+        "geometry_file": GEOMETRY_FILE,
+        "air": ctx.link,
+        **_signing(ctx, "rsu"),
+    }
 
 
 def _obu(ctx: RunContext) -> dict[str, Any]:
@@ -129,6 +173,7 @@ def _obu(ctx: RunContext) -> dict[str, Any]:
         "radar_enabled": sc.lead_info == "radar",
         "seed": sc.seed,
         "gnss": ctx.link,  # the OBU's GNSS fix reaches the warner through the same latency
+        **_signing(ctx, "obu"),
     }
 
 
@@ -197,6 +242,7 @@ def shadow(warner: str) -> Participant:
             "warner": {"algorithm": warner},
             "warning_key": key,
             "cluster_frame": False,
+            **_security(ctx),
         }
 
     return Participant(

@@ -47,6 +47,7 @@ from hil.participants import (
     settings_toml,
     shadow,
     subject_of,
+    write_pki,
 )
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
 from hil.report import finish_run
@@ -265,6 +266,7 @@ def _start_bus(
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
+    write_pki(ctx, cfg_dir)
     rig_settings = NodeSettings(
         name="rig",
         bus=BusSettings.hub(run_id, port),

@@ -3,7 +3,8 @@
 Reads the vehicle truth on `P/truth/vehicles`; emits the ego's GNSS fix as its BSM on
 `P/obu/gnss`, VEHICLE_DYNAMICS (50 Hz) and RADAR_LEAD (20 Hz, only with a lead within radar
 range) on `P/can/<channel>`, relays what it hears on `P/v2x/air` to `P/obu/v2x` while within
-V2X range of the RSU, and puts the connected vehicles' BSMs on `P/obu/v2x`.
+V2X range of the RSU, and puts the connected vehicles' BSMs on `P/obu/v2x` (with `signing`:
+inside IEEE 1609.2 SignedData).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from rlrws.bus import Envelope, Node, keys
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.process import nothing_to_close, process_main
 from rlrws.bus.process_exit import exit_after
+from rlrws.dot2.pki import PkiError
 from rlrws.messages.geometry import GeometryError, load_geometry_file
 
 log = logging.getLogger("obu_sim")
@@ -37,10 +39,12 @@ def rsu_position(settings: ObuSettings) -> tuple[float, float]:
 
 
 def build(settings: ObuSettings) -> Node:
-    """The OBU node, wired and not started. GeometryError if the geometry file is bad."""
+    """The OBU node, wired and not started. GeometryError if the geometry file is bad,
+    PkiError if the signing certificate or key is."""
     rsu_lat, rsu_lon = rsu_position(settings)
+    signer = settings.signing.signer() if settings.signing is not None else None
     node = Node(settings.node)
-    obu = Obu(settings, rsu_lat, rsu_lon, node.clock.utc_at)
+    obu = Obu(settings, rsu_lat, rsu_lon, node.clock.utc_at, signer)
     gnss = node.publisher(keys.OBU_GNSS, settings.gnss)
     v2x = node.publisher(keys.OBU_V2X, settings.v2x)
     bus = node.publisher(keys.can(settings.can_channel), settings.can)
@@ -85,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "obu-sim",
         __doc__.splitlines()[0],
         lambda settings: (build(settings), nothing_to_close),
-        (GeometryError, ConnectionError),
+        (GeometryError, ConnectionError, PkiError),
         lambda settings: f"ego {settings.ego_id}, run {settings.node.bus.run_id}",
     )
 

@@ -3,7 +3,9 @@
 Pure (no bus): the process hands it each truth sample and asks it, on its timers, for the
 frame to emit. A truth that does not parse is counted and logged; a truth that stopped
 arriving (`truth_max_age_s`) or lacks the ego makes the OBU emit nothing, like a unit whose
-vehicle network went quiet, so the warner sees its inputs go stale.
+vehicle network went quiet, so the warner sees its inputs go stale. With a signer, the
+connected vehicles' BSMs go out as IEEE 1609.2 SignedData under PSID 0x20 (one certificate
+stands for all of them); the ego's own fix, handed to the warner inside the vehicle, stays bare.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from obu_sim.settings import ObuSettings
 from obu_sim.state import GnssNoise, ObuState
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
+from rlrws.dot2.certificates import PSID_BSM
+from rlrws.dot2.secured import Signer
 from rlrws.j2735 import EncodeError, encode_frame
 from rlrws.messages.truth import VehiclesTruth
 
@@ -38,8 +42,11 @@ class Obu:
         rsu_lat_deg: float,
         rsu_lon_deg: float,
         utc_at: Callable[[float], datetime],
+        signer: Signer | None = None,
     ) -> None:
         self._settings = settings
+        self._utc_at = utc_at
+        self._signer = signer
         self.state = ObuState(
             settings.ego_id,
             rsu_lat_deg,
@@ -102,8 +109,13 @@ class Obu:
                 "bsm", lambda v=v: encode_frame(self._bsm.build(v, self._noise.fix(v), now_s))
             )
             if frame is not None:
-                frames.append(frame)
+                frames.append(self._secured(frame, now_s))
         return frames
+
+    def _secured(self, frame: bytes, now_s: float) -> bytes:
+        if self._signer is None:
+            return frame
+        return self._signer.sign(frame, PSID_BSM, self._utc_at(now_s), now_s)
 
     def dynamics_frame(self, now_s: float) -> can.Message | None:
         dynamics = self.state.dynamics()

@@ -6,6 +6,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rlrws.bus import LinkSettings, NodeSettings
 from rlrws.bus.config import SettingsPath
+from rlrws.dot2.settings import SigningSettings
 
 NO_DELAY = LinkSettings(latency_s=0.0)
 
@@ -43,6 +44,10 @@ class ObuSettings(BaseModel):
     gnss: LinkSettings = NO_DELAY
     v2x: LinkSettings = NO_DELAY
     can: LinkSettings = NO_DELAY
+    signing: SigningSettings | None = Field(
+        None,
+        description="sign the connected vehicles' BSMs (IEEE 1609.2, PSID 0x20); none: bare",
+    )
 
     @model_validator(mode="after")
     def _rsu_position(self) -> ObuSettings:

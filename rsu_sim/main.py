@@ -1,7 +1,8 @@
 """`rsu-sim --config FILE`: the roadside unit process.
 
 Reads the controller truth on `P/truth/signal`, broadcasts SPaT every `spat_period_s` and the
-MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER MessageFrames.
+MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER MessageFrames
+(with `signing`: inside IEEE 1609.2 SignedData).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import NoReturn
 from rlrws.bus import Envelope, Node, keys
 from rlrws.bus.process import nothing_to_close, process_main
 from rlrws.bus.process_exit import exit_after
+from rlrws.dot2.pki import PkiError
 from rlrws.messages.geometry import GeometryError, load_geometry_file
 from rsu_sim.rsu import Rsu
 from rsu_sim.settings import RsuSettings
@@ -21,10 +23,12 @@ log = logging.getLogger("rsu_sim")
 
 
 def build(settings: RsuSettings) -> Node:
-    """The RSU node, wired and not started. GeometryError if the geometry file is bad."""
+    """The RSU node, wired and not started. GeometryError if the geometry file is bad,
+    PkiError if the signing certificate or key is."""
     geometry = load_geometry_file(settings.geometry_file)
+    signer = settings.signing.signer() if settings.signing is not None else None
     node = Node(settings.node)
-    rsu = Rsu(settings, geometry, node.clock.utc_at)
+    rsu = Rsu(settings, geometry, node.clock.utc_at, signer)
     air = node.publisher(keys.V2X_AIR, settings.air)
     log.info("intersection %d, run %s", rsu.intersection_id, settings.node.bus.run_id)
 
@@ -37,7 +41,7 @@ def build(settings: RsuSettings) -> Node:
             air.put(frame, created_s=now_s)
 
     def on_map(now_s: float) -> None:
-        air.put(rsu.map_frame, created_s=now_s)
+        air.put(rsu.map_frame(now_s), created_s=now_s)
         rsu.counters["map.sent"] += 1
         node.status("ok" if rsu.truth_fresh(now_s) else "degraded", **rsu.counters)
 
@@ -54,7 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "rsu-sim",
         __doc__.splitlines()[0],
         lambda settings: (build(settings), nothing_to_close),
-        (GeometryError, ConnectionError),
+        (GeometryError, ConnectionError, PkiError),
     )
 
 

@@ -3,7 +3,8 @@
 Pure (no bus): the process hands it each truth sample with its arrival time and asks it for
 the frame to broadcast on its timers. A truth that does not parse is counted and logged; a
 controller that went quiet (no truth for `truth_max_age_s`) gets no SPaT at all, the way a
-real RSU stops broadcasting what it no longer knows.
+real RSU stops broadcasting what it no longer knows. With a signer, every frame goes out as
+IEEE 1609.2 SignedData under PSID 0x82, generated at the send time.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from datetime import datetime
 from pydantic import ValidationError
 
 from rlrws.bus.rejects import reject
+from rlrws.dot2.certificates import PSID_SPAT_MAP
+from rlrws.dot2.secured import Signer
 from rlrws.j2735 import EncodeError, encode_frame
 from rlrws.messages.geometry import WorldGeometry
 from rlrws.messages.truth import SignalTruth
@@ -34,13 +37,16 @@ class Rsu:
         settings: RsuSettings,
         geometry: WorldGeometry,
         utc_at: Callable[[float], datetime],
+        signer: Signer | None = None,
     ) -> None:
+        self._utc_at = utc_at
+        self._signer = signer
         self.intersection_id = (
             settings.intersection_id
             if settings.intersection_id is not None
             else geometry.intersection_id
         )
-        self.map_frame = encode_frame(
+        self._map_frame = encode_frame(
             build_map(geometry.model_copy(update={"intersection_id": self.intersection_id}))
         )
         self._truth_max_age_s = settings.truth_max_age_s
@@ -58,6 +64,15 @@ class Rsu:
             return
         self._truth_arrived_s = now_s
 
+    def _secured(self, frame: bytes, now_s: float) -> bytes:
+        if self._signer is None:
+            return frame
+        return self._signer.sign(frame, PSID_SPAT_MAP, self._utc_at(now_s), now_s)
+
+    def map_frame(self, now_s: float) -> bytes:
+        """The MAP to send now: the same bytes every time, unless each is signed."""
+        return self._secured(self._map_frame, now_s)
+
     def truth_fresh(self, now_s: float) -> bool:
         arrived = self._truth_arrived_s
         return arrived is not None and now_s - arrived <= self._truth_max_age_s
@@ -74,4 +89,4 @@ class Rsu:
             log.warning("SPaT does not encode: %s", exc)
             return None
         self.counters["spat.sent"] += 1
-        return frame
+        return self._secured(frame, now_s)

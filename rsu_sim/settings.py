@@ -6,6 +6,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.bus import LinkSettings, NodeSettings
 from rlrws.bus.config import SettingsPath
+from rlrws.dot2.settings import SigningSettings
 
 
 class RsuSettings(BaseModel):
@@ -27,3 +28,6 @@ class RsuSettings(BaseModel):
         0.5, gt=0, description="no SPaT from a controller truth older than this"
     )
     air: LinkSettings = LinkSettings(latency_s=0.150)
+    signing: SigningSettings | None = Field(
+        None, description="sign SPaT and MAP (IEEE 1609.2, PSID 0x82); none: send them bare"
+    )

@@ -189,6 +189,11 @@ class Scenario(_Strict):
     v2x_range_m: float = Field(500.0, gt=0)
     v2v_range_m: float = Field(500.0, gt=0)
     lead_info: Literal["radar", "none"] = "radar"
+    v2x_security: Literal["unsigned", "signed"] = Field(
+        "unsigned",
+        description="signed: the run gets a test PKI, the RSU and OBU sign their V2X (IEEE "
+        "1609.2) and the warner requires valid signatures; unsigned: bare frames",
+    )
     acceptance: list[Check] = Field(default_factory=list)
 
     @field_validator("warner")

@@ -19,13 +19,14 @@ from rlrws.app.canport import BusKeyPort, CanPort, PythonCanPort
 from rlrws.app.inputs import BacklogLosses
 from rlrws.app.output import cluster_frame
 from rlrws.app.settings import WarnerAppSettings
-from rlrws.app.shell import WarnerShell
+from rlrws.app.shell import WarnerShell, message_psid
 from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.bus.process import process_main
 from rlrws.bus.process_exit import exit_after
 from rlrws.common.types import WarningStatus
 from rlrws.core.registry import warner_plugin
+from rlrws.dot2.pki import PkiError
 from rlrws.messages.warning import WarningMessage
 
 log = logging.getLogger("rlrws.app")
@@ -41,6 +42,7 @@ def build(
 
     The core loads in the background from here on (`BackgroundCore`); if it cannot be built
     the error is logged, appended to `failures` and the node stopped."""
+    verifier = settings.security.verifier(message_psid)  # PkiError before anything starts
     node = Node(settings.node)
     clock = node.clock
     epoch = clock.utc_epoch
@@ -71,6 +73,7 @@ def build(
         matcher=settings.matcher,
         inputs=settings.inputs,
         plausibility=settings.plausibility,
+        verifier=verifier,
     )
     warning_pub = node.publisher(settings.warning_key, settings.output)
     port: CanPort
@@ -150,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "rlrws-warner",
         __doc__.splitlines()[0],
         start,
-        (ConnectionError, can.CanError, OSError),
+        (ConnectionError, can.CanError, OSError, PkiError),
         lambda s: (
             f"algorithm {s.warner.algorithm}, {s.node.time_mode} clock, run {s.node.bus.run_id}"
         ),

@@ -1,7 +1,8 @@
 """Settings of `rlrws-warner`, read from its `--config FILE` (TOML).
 
 This file is the only thing that differs between the warner in the rig and in a vehicle:
-bus endpoints, clock source, algorithm, staleness limits, input bounds and plausibility.
+bus endpoints, clock source, algorithm, staleness limits, input bounds, plausibility and the
+V2X security (trust anchors, whether signatures are required).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from rlrws.app.plausibility import PlausibilitySettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
 from rlrws.core.settings import WarnerSettings
+from rlrws.dot2.settings import SecuritySettings
 from rlrws.j2735.matching import MatcherSettings
 
 
@@ -29,6 +31,9 @@ class WarnerAppSettings(BaseModel):
     inputs: InputSettings = InputSettings()
     plausibility: PlausibilitySettings = PlausibilitySettings()
     matcher: MatcherSettings = MatcherSettings()
+    security: SecuritySettings = Field(
+        SecuritySettings(), description="IEEE 1609.2 on the V2X input (off: unsigned taken)"
+    )
     can: CanSettings = Field(CanSettings(), description="vehicle CAN in, cluster frame out")
     predict_period_s: float = Field(PAPER_TRAFFIC.update_period_s, gt=0)
     warn_period_s: float = Field(PAPER_MPC.update_period_s, gt=0)

@@ -32,7 +32,10 @@ from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
 from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, WarningStatus
 from rlrws.core.protocol import WarnerCore
+from rlrws.dot2.certificates import PSID_OF_MESSAGE_ID
+from rlrws.dot2.verify import Refused, Verifier
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
+from rlrws.j2735.frame import peek_message_id
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
 from rlrws.j2735.timing import SpatReference, SpatTimeSource, movement_timing, spat_reference
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
@@ -61,6 +64,13 @@ class Cycle:
     diagnostics: dict[str, Any]
 
 
+def message_psid(frame: bytes) -> int | None:
+    """The PSID a V2X frame's message type is signed under (None: a type the warner does not
+    read, which decoding refuses anyway)."""
+    message_id = peek_message_id(frame)
+    return None if message_id is None else PSID_OF_MESSAGE_ID.get(message_id)
+
+
 def _fix(bsm: Bsm, arrived_s: float) -> _Fix | None:
     c = bsm.core
     if c.lat_deg is None or c.lon_deg is None:
@@ -85,8 +95,10 @@ class WarnerShell:
         matcher: MatcherSettings | None = None,
         inputs: InputSettings | None = None,
         plausibility: PlausibilitySettings | None = None,
+        verifier: Verifier | None = None,
     ) -> None:
         self._core = core
+        self._verifier = verifier
         self._algorithm = algorithm
         self._staleness = staleness
         self._utc_at = utc_at
@@ -138,8 +150,29 @@ class WarnerShell:
             self.reject(kind, str(exc))
             return None
 
+    def _verified(self, payload: bytes, now_s: float) -> bytes | None:
+        """The V2X frame in `payload` once its IEEE 1609.2 signature checks out (every check
+        of `rlrws.dot2.verify`), or None, counted as `v2x.security.<reason>` and rejected.
+        Without a verifier (signatures not required) the payload as it is."""
+        if self._verifier is None:
+            return payload
+        try:
+            frame = self._verifier.verify(payload, self._utc_at(now_s))
+        except Refused as exc:
+            self.counters["v2x.received"] += 1
+            self.counters[f"v2x.security.{exc.reason}"] += 1
+            self.reject("v2x", f"security {exc}")
+            return None
+        self.counters["v2x.verified"] += 1
+        return frame
+
     def on_v2x(self, payload: bytes, now_s: float) -> None:
-        """A frame the OBU handed on: SPaT, MAP or a connected vehicle's BSM."""
+        """A frame the OBU handed on: SPaT, MAP or a connected vehicle's BSM (signed when
+        the settings require it: only what verifies goes further)."""
+        frame = self._verified(payload, now_s)
+        if frame is None:
+            return
+        payload = frame
         if payload == self._map_frame:  # an RSU repeats the same MAP bytes every second:
             self.counters["v2x.received"] += 1  # decoding it (a few ms) would change nothing
             self.freshness.seen(Input.MAP, now_s)

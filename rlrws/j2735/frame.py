@@ -1,8 +1,10 @@
 """MessageFrame level: bytes <-> (messageId, asn1tools value of the message it carries).
 
 The frame is decoded first; its value (an open type: the inner message's own encoding) is
-then decoded with the type the messageId names. Bytes after the frame (security trailers,
-padding) are ignored, as the standard's decoders do.
+then decoded with the type the messageId names. A frame inside an IEEE 1609.2 envelope
+(Ieee1609Dot2Data, unsecured or signed) is taken out of it first, unverified: checking a
+signature is the receiver's business (`rlrws.dot2.verify`). Bytes after the frame (padding)
+are ignored, as the standard's decoders do.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from rlrws.dot2.schema import Dot2Error
+from rlrws.dot2.secured import is_secured, peek_frame, unwrap
 from rlrws.j2735.errors import DecodeError, EncodeError, UnsupportedMessage
 from rlrws.j2735.schema import (
     MAX_FRAME_BYTES,
@@ -31,7 +35,10 @@ class RawMessage:
 
 def peek_message_id(data: bytes) -> int | None:
     """The messageId of a MessageFrame without decoding it (it sits in the first two bytes,
-    after the extension bit); None for fewer than two bytes. Says nothing about the rest."""
+    after the extension bit; in an IEEE 1609.2 envelope, those of the frame it carries, see
+    `rlrws.dot2.secured.peek_frame`); None for fewer than two bytes. Says nothing about the
+    rest."""
+    data = peek_frame(data)
     return ((data[0] & 0x7F) << 8 | data[1]) if len(data) >= 2 else None
 
 
@@ -45,6 +52,11 @@ def split_frame(data: bytes) -> tuple[int, bytes]:
         raise DecodeError(
             "MessageFrame", f"payload of {len(data)} bytes exceeds {MAX_FRAME_BYTES} bytes"
         )
+    if is_secured(data):
+        try:
+            data = unwrap(bytes(data))
+        except Dot2Error as exc:
+            raise DecodeError("Ieee1609Dot2Data", exc.reason) from exc
     try:
         frame = decode_type("MessageFrame", bytes(data))
     except DecodeError as exc:

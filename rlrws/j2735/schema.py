@@ -8,17 +8,11 @@ UPER field of 16 bits holds 65535 even when the type stops at 36111).
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import hashlib
-import marshal
-import os
-import sys
 from pathlib import Path
 from typing import Any
 
-import asn1tools
-
+from rlrws.common.asn1_cache import parsed_modules
 from rlrws.j2735.constraints import Checker, ConstraintViolation, build_checker
 from rlrws.j2735.errors import DecodeError, EncodeError
 from rlrws.j2735.uper_compiler import compile_dict
@@ -57,37 +51,10 @@ def spec() -> Any:
     return compile_dict(_parsed_module())
 
 
-def cache_dir() -> Path:
-    """Where parsed schemas are kept: $RLRWS_CACHE_DIR, else the user's cache directory."""
-    if env := os.environ.get("RLRWS_CACHE_DIR"):
-        return Path(env)
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rlrws"
-
-
 def _parsed_module() -> dict[str, Any]:
-    """The parsed ASN.1 module, from the cache when this exact text was parsed before.
-
-    Parsing (pyparsing) is 0.2 to 0.9 s of every process's start-up, compiling the parsed
-    form 15 ms. The cache is keyed by the module text and the asn1tools and Python versions
-    and holds plain data (marshal); an unreadable or corrupt entry is parsed anew and an
-    unwritable cache only costs the parse.
-    """
-    text = SCHEMA_PATH.read_bytes()
-    tag = f"{asn1tools.__version__} {sys.version}".encode()
-    path = cache_dir() / f"j2735-{hashlib.sha256(text + tag).hexdigest()[:20]}.marshal"
-    try:
-        parsed = marshal.loads(path.read_bytes())
-        if isinstance(parsed, dict):
-            return parsed
-    except (OSError, ValueError, EOFError, TypeError):
-        pass
-    parsed = asn1tools.parse_string(text.decode())
-    with contextlib.suppress(OSError):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        part = path.with_name(f"{path.name}.{os.getpid()}.part")
-        part.write_bytes(marshal.dumps(parsed))
-        part.replace(path)  # atomic: a concurrent reader sees all of it or nothing
-    return parsed
+    """The parsed ASN.1 module, from the cache when this exact text was parsed before
+    (`rlrws.common.asn1_cache`)."""
+    return parsed_modules("j2735", [SCHEMA_PATH])
 
 
 def decode_type(type_name: str, data: bytes) -> Any:

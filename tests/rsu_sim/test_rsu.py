@@ -74,13 +74,13 @@ def test_spat_from_a_fresh_truth_and_the_map_of_the_geometry() -> None:
     assert frame is not None
     spat = decode_frame(frame)
     assert isinstance(spat, Spat) and spat.intersections[0].id == 7
-    m = decode_frame(r.map_frame)
+    m = decode_frame(r.map_frame(0.0))
     assert isinstance(m, MapData) and m.intersections[0].id == 7
 
 
 def test_intersection_id_from_the_config_wins() -> None:
     r = rsu(intersection_id=1821)
-    m = decode_frame(r.map_frame)
+    m = decode_frame(r.map_frame(0.0))
     assert isinstance(m, MapData) and m.intersections[0].id == 1821
 
 

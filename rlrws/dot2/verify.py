@@ -1,0 +1,172 @@
+"""What a receiver checks before it believes a signed V2X frame (IEEE 1609.2 clause 5.2).
+
+In order: the frame is signed at all; its signer's certificate chains to a configured trust
+anchor (the root CA) and was valid when the message was generated; the header's PSID is one
+the certificate allows and the one the frame's message type is sent under; the generation
+time is within `tolerance_s` of the receiver's clock; the signature verifies; the message
+was not seen before (a cache of (signer, generationTime, hash of the signed data) for every
+message still within the freshness window). Each refusal names one `Reason`.
+
+A certificate is verified once and remembered by its HashedId8, so a message signed by
+digest (the certificate sent only once a second) costs one ECDSA verification, like one
+carrying its certificate after the first.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from collections.abc import Callable, Iterable
+from datetime import datetime, timedelta
+from enum import StrEnum
+
+from rlrws.dot2.certificates import Certificate, check_signature, parse_certificate
+from rlrws.dot2.schema import Dot2Error
+from rlrws.dot2.secured import Secured, Signed, is_secured, parse
+from rlrws.dot2.timebase import utc_of_time64
+
+
+class Reason(StrEnum):
+    """Why a frame was refused; the counters' names (`v2x.security.<reason>`)."""
+
+    UNSIGNED = "unsigned"
+    MALFORMED = "malformed"
+    UNKNOWN_SIGNER = "unknown_signer"
+    BAD_CERTIFICATE = "bad_certificate"
+    WRONG_PSID = "wrong_psid"
+    STALE = "stale"
+    BAD_SIGNATURE = "bad_signature"
+    REPLAY = "replay"
+
+
+class Refused(Exception):
+    """A frame that does not pass; `reason` is the check, the message the detail."""
+
+    def __init__(self, reason: Reason, detail: str) -> None:
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+        self.detail = detail
+
+
+class AnchorError(ValueError):
+    """A trust anchor that cannot be one (not a valid self-signed CA certificate)."""
+
+
+def check_anchor(anchor: Certificate) -> Certificate:
+    """`anchor` if it is a self-signed CA certificate whose signature verifies."""
+    if anchor.issuer is not None:
+        raise AnchorError(f"certificate {anchor.name!r} is not self-signed")
+    if not anchor.issues:
+        raise AnchorError(f"certificate {anchor.name!r} has no certIssuePermissions")
+    if not check_signature(anchor.key, anchor.value["signature"], anchor.tbs_encoded, b""):
+        raise AnchorError(f"certificate {anchor.name!r}: its self-signature does not verify")
+    return anchor
+
+
+class Verifier:
+    """Checks signed frames against `anchors`. `psid_for(frame)` gives the PSID the frame's
+    message type is sent under (None: any the certificate allows)."""
+
+    def __init__(
+        self,
+        anchors: Iterable[Certificate],
+        psid_for: Callable[[bytes], int | None],
+        tolerance_s: float = 2.0,
+        max_signers: int = 1024,
+        max_recent: int = 65536,
+    ) -> None:
+        self._anchors = {a.digest: check_anchor(a) for a in anchors}
+        self._psid_for = psid_for
+        self._tolerance = timedelta(seconds=tolerance_s)
+        self._signers: OrderedDict[bytes, Certificate] = OrderedDict()
+        self._max_signers = max_signers
+        self._recent: OrderedDict[tuple[bytes, int, bytes], int] = OrderedDict()
+        self._max_recent = max_recent
+
+    def verify(self, data: bytes, now_utc: datetime) -> bytes:
+        """The frame `data` carries, if it passes every check; Refused otherwise."""
+        if not is_secured(data):
+            raise Refused(Reason.UNSIGNED, "a bare MessageFrame")
+        try:
+            secured: Secured = parse(data)
+        except Dot2Error as exc:
+            raise Refused(Reason.MALFORMED, str(exc)) from None
+        signed = secured.signed
+        if signed is None:
+            raise Refused(Reason.UNSIGNED, "Ieee1609Dot2Data unsecuredData")
+        signer = self._signer(signed)
+        if signed.generation_time is None:
+            raise Refused(Reason.STALE, "no generationTime in the header")
+        generated = utc_of_time64(signed.generation_time)
+        if not signer.valid_at(generated):
+            raise Refused(
+                Reason.BAD_CERTIFICATE,
+                f"certificate {signer.name!r} not valid at {generated.isoformat()}",
+            )
+        if signed.psid not in signer.psids:
+            raise Refused(
+                Reason.WRONG_PSID, f"PSID {signed.psid:#x} not allowed to {signer.name!r}"
+            )
+        expected = self._psid_for(secured.frame)
+        if expected is not None and signed.psid != expected:
+            raise Refused(
+                Reason.WRONG_PSID, f"PSID {signed.psid:#x}, the message needs {expected:#x}"
+            )
+        age = now_utc - generated
+        if abs(age) > self._tolerance:
+            raise Refused(Reason.STALE, f"generated {age.total_seconds():+.3f} s from now")
+        if not check_signature(signer.key, signed.signature, signed.tbs_encoded, signer.encoded):
+            raise Refused(Reason.BAD_SIGNATURE, f"signature of {signer.name!r} does not verify")
+        self._remember(signer, signed, now_utc)
+        return secured.frame
+
+    def _signer(self, signed: Signed) -> Certificate:
+        """The signer's certificate, chained to an anchor (verified once, then remembered)."""
+        if signed.signer_kind == "digest":
+            assert signed.signer_digest is not None
+            known = self._signers.get(signed.signer_digest)
+            if known is None:
+                raise Refused(
+                    Reason.UNKNOWN_SIGNER,
+                    f"digest {signed.signer_digest.hex()} of no certificate seen yet",
+                )
+            return known
+        if signed.signer_kind != "certificate" or not signed.certificates:
+            raise Refused(Reason.UNKNOWN_SIGNER, f"signer {signed.signer_kind}")
+        try:
+            cert = parse_certificate(signed.certificates[0])
+        except Dot2Error as exc:
+            raise Refused(Reason.BAD_CERTIFICATE, str(exc)) from None
+        known = self._signers.get(cert.digest)
+        if known is not None:
+            return known
+        anchor = self._anchors.get(cert.issuer) if cert.issuer is not None else None
+        if anchor is None:
+            issuer = cert.issuer.hex() if cert.issuer else "itself"
+            raise Refused(
+                Reason.UNKNOWN_SIGNER, f"certificate {cert.name!r} issued by {issuer}, no anchor"
+            )
+        if not check_signature(
+            anchor.key, cert.value["signature"], cert.tbs_encoded, anchor.encoded
+        ):
+            raise Refused(
+                Reason.BAD_CERTIFICATE, f"certificate {cert.name!r}: issuer signature fails"
+            )
+        self._signers[cert.digest] = cert
+        if len(self._signers) > self._max_signers:
+            self._signers.popitem(last=False)
+        return cert
+
+    def _remember(self, signer: Certificate, signed: Signed, now_utc: datetime) -> None:
+        """Refuse a message seen before; forget those too old to pass the freshness check."""
+        assert signed.generation_time is not None
+        key = (signer.digest, signed.generation_time, hashlib.sha256(signed.tbs_encoded).digest())
+        if key in self._recent:
+            raise Refused(Reason.REPLAY, f"message of {signer.name!r} seen before")
+        self._recent[key] = signed.generation_time
+        horizon = now_utc - self._tolerance
+        while self._recent:
+            oldest_key, oldest = next(iter(self._recent.items()))
+            if utc_of_time64(oldest) >= horizon and len(self._recent) <= self._max_recent:
+                break
+            del self._recent[oldest_key]
