@@ -1,9 +1,9 @@
 """What a receiver checks before it believes a signed V2X frame (IEEE 1609.2 clause 5.2).
 
 In order: the frame is signed at all; its signer's certificate chains to a configured trust
-anchor (the root CA) and was valid when the message was generated; the header's PSID is one
-the certificate allows and the one the frame's message type is sent under; the generation
-time is within `tolerance_s` of the receiver's clock; the signature verifies; the message
+anchor (the root CA); the generation time is within `tolerance_s` of the receiver's clock;
+the certificate was valid then; the header's PSID is one the certificate allows and the one
+the frame's message type is sent under; the signature verifies; the message
 was not seen before (a cache of (signer, generationTime, hash of the signed data) for every
 message still within the freshness window). Each refusal names one `Reason`.
 
@@ -23,7 +23,7 @@ from enum import StrEnum
 from rlrws.dot2.certificates import Certificate, check_signature, parse_certificate
 from rlrws.dot2.schema import Dot2Error
 from rlrws.dot2.secured import Secured, Signed, is_secured, parse
-from rlrws.dot2.timebase import utc_of_time64
+from rlrws.dot2.timebase import time64, utc_of_time64
 
 
 class Reason(StrEnum):
@@ -97,6 +97,9 @@ class Verifier:
         signer = self._signer(signed)
         if signed.generation_time is None:
             raise Refused(Reason.STALE, "no generationTime in the header")
+        age_s = (time64(now_utc) - signed.generation_time) / 1e6  # a Time64 may be any Uint64
+        if abs(age_s) > self._tolerance.total_seconds():
+            raise Refused(Reason.STALE, f"generated {age_s:+.3f} s from now")
         generated = utc_of_time64(signed.generation_time)
         if not signer.valid_at(generated):
             raise Refused(
@@ -112,9 +115,6 @@ class Verifier:
             raise Refused(
                 Reason.WRONG_PSID, f"PSID {signed.psid:#x}, the message needs {expected:#x}"
             )
-        age = now_utc - generated
-        if abs(age) > self._tolerance:
-            raise Refused(Reason.STALE, f"generated {age.total_seconds():+.3f} s from now")
         if not check_signature(signer.key, signed.signature, signed.tbs_encoded, signer.encoded):
             raise Refused(Reason.BAD_SIGNATURE, f"signature of {signer.name!r} does not verify")
         self._remember(signer, signed, now_utc)
