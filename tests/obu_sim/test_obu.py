@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from datetime import UTC, datetime, timedelta
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -11,6 +12,10 @@ import pytest
 from obu_sim.obu import Obu
 from obu_sim.settings import ObuSettings
 from rlrws.bus import NodeSettings, dbc
+from rlrws.dot2.certificates import PSID_BSM
+from rlrws.dot2.pki import generate, load_certificate, load_signer
+from rlrws.dot2.secured import parse
+from rlrws.dot2.verify import Verifier
 from rlrws.j2735 import Bsm, decode_frame
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
@@ -119,3 +124,17 @@ def test_settings_need_an_rsu_position() -> None:
         ObuSettings(node=NodeSettings(name="obu-sim"))
     with pytest.raises(ValueError, match="together"):
         ObuSettings(node=NodeSettings(name="obu-sim"), rsu_lat_deg=1.0)
+
+
+def test_signed_connected_bsms_verify_and_the_ego_fix_stays_bare(tmp_path: Path) -> None:
+    generate(tmp_path, T0 - timedelta(hours=1), 2)
+    signer = load_signer(tmp_path / "obu.cert", tmp_path / "obu.key", 1.0)
+    o = Obu(settings(), *RSU, utc_at=lambda t: T0 + timedelta(seconds=t), signer=signer)
+    o.on_truth(truth(300.0), now_s=1.0)
+    (data,) = o.connected_frames(1.1)
+    secured = parse(data)
+    assert secured.signed is not None and secured.signed.psid == PSID_BSM
+    verifier = Verifier([load_certificate(tmp_path / "root.cert")], lambda _frame: PSID_BSM)
+    assert isinstance(decode_frame(verifier.verify(data, T0 + timedelta(seconds=1.2))), Bsm)
+    gnss = o.gnss_frame(1.1)
+    assert gnss is not None and gnss[0] == 0x00  # a bare MessageFrame

@@ -1,4 +1,5 @@
-"""Rsu: SPaT only from a fresh controller truth; bad truth counted; MAP encoded once."""
+"""Rsu: SPaT only from a fresh controller truth; bad truth counted; MAP encoded once; both
+signed when the RSU has a signer."""
 
 from __future__ import annotations
 
@@ -10,6 +11,11 @@ import pytest
 
 from rlrws.bus import NodeSettings
 from rlrws.bus.config import load_settings_file
+from rlrws.dot2.certificates import PSID_SPAT_MAP
+from rlrws.dot2.pki import generate, load_certificate, load_signer
+from rlrws.dot2.secured import parse
+from rlrws.dot2.timebase import time64
+from rlrws.dot2.verify import Verifier
 from rlrws.j2735 import MapData, Spat, decode_frame
 from rlrws.messages.geometry import WorldGeometry
 from rsu_sim.rsu import Rsu
@@ -104,3 +110,24 @@ def test_rsu_settings_read_the_geometry_beside_their_file(tmp_path: Path) -> Non
     cfg = tmp_path / "rsu.toml"
     cfg.write_text('geometry_file = "geometry.json"\n[node]\nname = "rsu-sim"\n')
     assert load_settings_file(RsuSettings, cfg).geometry_file == tmp_path / "geometry.json"
+
+
+def test_signed_spat_and_map_verify_under_psid_0x82(tmp_path: Path) -> None:
+    generate(tmp_path, T0 - timedelta(hours=1), 2)
+    signer = load_signer(tmp_path / "rsu.cert", tmp_path / "rsu.key", 1.0)
+    r = Rsu(
+        RsuSettings(node=NodeSettings(name="rsu-sim"), geometry_file=Path("unused.json")),
+        GEOMETRY,
+        lambda t: T0 + timedelta(seconds=t),
+        signer,
+    )
+    r.on_truth(TRUTH, now_s=0.0)
+    verifier = Verifier([load_certificate(tmp_path / "root.cert")], lambda _frame: None)
+    for now_s, data in ((0.1, r.map_frame(0.1)), (0.2, r.spat_frame(0.2))):
+        assert data is not None
+        secured = parse(data)
+        assert secured.signed is not None and secured.signed.psid == PSID_SPAT_MAP
+        assert secured.signed.generation_time == time64(T0 + timedelta(seconds=now_s))
+        frame = verifier.verify(data, T0 + timedelta(seconds=now_s + 0.15))
+        assert isinstance(decode_frame(frame), MapData | Spat)
+    assert r.map_frame(0.3) != r.map_frame(0.4)  # each MAP is signed anew
