@@ -109,12 +109,18 @@ def _signed(ctx: RunContext) -> bool:
     return ctx.scenario.v2x_security == "signed"
 
 
-def _signing(ctx: RunContext, holder: str) -> dict[str, Any]:
+def _signing(ctx: RunContext, holder: str, certificate_period_s: float) -> dict[str, Any]:
     """The `signing` table of a simulator signing as `holder` (empty: an unsigned run)."""
     if not _signed(ctx):
         return {}
     pki = f"{PKI_DIR}/{holder}"
-    return {"signing": {"certificate_file": f"{pki}.cert", "key_file": f"{pki}.key"}}
+    return {
+        "signing": {
+            "certificate_file": f"{pki}.cert",
+            "key_file": f"{pki}.key",
+            "certificate_period_s": certificate_period_s,
+        }
+    }
 
 
 def _security(ctx: RunContext) -> dict[str, Any]:
@@ -158,7 +164,9 @@ def _rsu(ctx: RunContext) -> dict[str, Any]:
         "node": ctx.node("rsu-sim"),
         "geometry_file": GEOMETRY_FILE,
         "air": ctx.link,
-        **_signing(ctx, "rsu"),
+        # the certificate in every SPaT and MAP: a vehicle entering the RSU's range can check
+        # the first it hears (BSMs name theirs by digest between two, J2945/1's 1 s cadence)
+        **_signing(ctx, "rsu", certificate_period_s=0.0),
     }
 
 
@@ -173,7 +181,7 @@ def _obu(ctx: RunContext) -> dict[str, Any]:
         "radar_enabled": sc.lead_info == "radar",
         "seed": sc.seed,
         "gnss": ctx.link,  # the OBU's GNSS fix reaches the warner through the same latency
-        **_signing(ctx, "obu"),
+        **_signing(ctx, "obu", certificate_period_s=1.0),
     }
 
 

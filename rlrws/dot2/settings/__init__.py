@@ -48,8 +48,9 @@ class SecuritySettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     require_signatures: bool = False
-    trust_anchor_files: tuple[SettingsPath, ...] = Field(
-        (), description="root CA certificates (COER) whose issued certificates are trusted"
+    trust_anchor_files: list[SettingsPath] = Field(
+        default_factory=list,
+        description="root CA certificates (COER) whose issued certificates are trusted",
     )
     freshness_tolerance_s: float = Field(
         2.0, gt=0, description="a generationTime further than this from the clock is stale"

@@ -163,10 +163,15 @@ class Chain:
 
 
 def start_chain(
-    tmp: Path, node_settings: NodeSettings, utc_epoch: datetime, epoch_unix_s: float = 0.0
+    tmp: Path,
+    node_settings: NodeSettings,
+    utc_epoch: datetime,
+    epoch_unix_s: float = 0.0,
+    extra: dict[str, dict[str, Any]] | None = None,
 ) -> Chain:
     """The rig node (from `node_settings`, a hub) listening to warnings and heartbeats, and the
-    three processes started with configs in `tmp` connecting to it, in the same time mode."""
+    three processes started with configs in `tmp` connecting to it, in the same time mode;
+    `extra`: more settings per process name (e.g. signing)."""
     (tmp / "geometry.json").write_text(json.dumps(geometry().to_json_dict()))
     node = Node(node_settings)
     chain = Chain(node, node_settings.bus)
@@ -196,6 +201,7 @@ def start_chain(
             config["geometry_file"] = str(tmp / "geometry.json")
         if name == "rsu-sim":
             config["air"] = {"latency_s": 0.15}
+        config.update((extra or {}).get(name, {}))
         path = tmp / f"{name}.json"
         path.write_text(json.dumps(config))
         chain.logs[name] = tmp / f"{name}.log"

@@ -47,7 +47,7 @@ def signers(pki: Path) -> tuple[Signer, Signer]:
 
 
 def secure_shell(pki: Path, core: RecordingCore) -> WarnerShell:
-    security = SecuritySettings(require_signatures=True, trust_anchor_files=(pki / "root.cert",))
+    security = SecuritySettings(require_signatures=True, trust_anchor_files=[pki / "root.cert"])
     return WarnerShell(
         core,
         "rlrws",

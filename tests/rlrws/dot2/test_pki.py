@@ -78,9 +78,9 @@ def test_security_is_off_by_default_and_needs_an_anchor_when_on(pki: Path) -> No
         SecuritySettings(require_signatures=True)
     with pytest.raises(ValidationError, match="greater than 0"):
         SecuritySettings(freshness_tolerance_s=0.0)
-    on = SecuritySettings(require_signatures=True, trust_anchor_files=(pki / "root.cert",))
+    on = SecuritySettings(require_signatures=True, trust_anchor_files=[pki / "root.cert"])
     assert on.verifier(message_psid) is not None
-    wrong = SecuritySettings(require_signatures=True, trust_anchor_files=(pki / "rsu.cert",))
+    wrong = SecuritySettings(require_signatures=True, trust_anchor_files=[pki / "rsu.cert"])
     with pytest.raises(PkiError, match="trust anchor: certificate 'rsu' is not self-signed"):
         wrong.verifier(message_psid)
 
@@ -89,5 +89,5 @@ def test_relative_files_are_read_beside_the_settings_file(pki: Path) -> None:
     config = pki.parent / "warner-security.toml"
     config.write_text('require_signatures = true\ntrust_anchor_files = ["pki/root.cert"]\n')
     settings = load_settings_file(SecuritySettings, config)
-    assert settings.trust_anchor_files == (pki / "root.cert",)
+    assert settings.trust_anchor_files == [pki / "root.cert"]
     assert settings.verifier(message_psid) is not None
