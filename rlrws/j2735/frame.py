@@ -3,8 +3,8 @@
 The frame is decoded first; its value (an open type: the inner message's own encoding) is
 then decoded with the type the messageId names. A frame inside an IEEE 1609.2 envelope
 (Ieee1609Dot2Data, unsecured or signed) is taken out of it first, unverified: checking a
-signature is the receiver's business (`rlrws.dot2.verify`). Bytes after the frame (padding)
-are ignored, as the standard's decoders do.
+signature is the receiver's business (`rlrws.dot2.verify`). Bytes after the frame (the rest
+of an envelope a capture was cut from, padding) are ignored, as the standard's decoders do.
 """
 
 from __future__ import annotations

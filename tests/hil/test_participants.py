@@ -20,9 +20,11 @@ from hil.participants import (
     build_settings,
     settings_toml,
     shadow,
+    write_pki,
 )
 from hil.rig import RigError, plan_launch
 from hil.scenarios import load_scenario
+from hil.scenarios.model import Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
@@ -165,3 +167,31 @@ def test_the_scenarios_warner_settings_reach_the_warners_config(tmp_path: Path) 
     assert isinstance(warner, WarnerAppSettings)
     assert warner.warner.mpc.ref_decel_mps2 == 1.0 and warner.warner.algorithm == "rlrws"
     assert settings_toml(warner)["warner"] == {"mpc": {"ref_decel_mps2": 1.0}, "algorithm": "rlrws"}
+
+
+def test_a_signed_run_gets_its_pki_and_every_config_names_it(tmp_path: Path) -> None:
+    base = _ctx(tmp_path)
+    signed_sc = Scenario.model_validate({**base.scenario.model_dump(), "v2x_security": "signed"})
+    ctx = dataclasses.replace(base, scenario=signed_sc)
+    plan = plan_launch((*PARTICIPANTS, shadow("baseline")), ctx, tmp_path / "config")
+    write_pki(ctx, tmp_path / "config")
+    configs = {
+        name: load_settings_file(type(model), tmp_path / "config" / f"{name}.toml")
+        for name, model in plan.settings.items()
+    }
+    rsu, obu = configs["rsu-sim"], configs["obu-sim"]
+    assert isinstance(rsu, RsuSettings) and isinstance(obu, ObuSettings)
+    assert rsu.signing is not None and rsu.signing.signer().certificate.psids == {0x82}
+    assert obu.signing is not None and obu.signing.signer().certificate.psids == {0x20}
+    for name in ("rlrws-warner", "shadow-baseline"):
+        warner = configs[name]
+        assert isinstance(warner, WarnerAppSettings) and warner.security.require_signatures
+        assert warner.security.verifier(lambda _frame: None) is not None
+    # an unsigned run's configs say nothing of security, as before
+    write_pki(base, tmp_path / "plain")
+    assert not (tmp_path / "plain").exists()
+    unsigned = {
+        p.name: settings_toml(s)
+        for p, s in zip(PARTICIPANTS, build_settings(PARTICIPANTS, base).values(), strict=True)
+    }
+    assert not any("signing" in c or "security" in c for c in unsigned.values())
