@@ -117,13 +117,12 @@ class Verifier:
             )
         if not check_signature(signer.key, signed.signature, signed.tbs_encoded, signer.encoded):
             raise Refused(Reason.BAD_SIGNATURE, f"signature of {signer.name!r} does not verify")
-        self._remember(signer, signed, now_utc)
+        self._remember(signer, signed.generation_time, signed.tbs_encoded, now_utc)
         return secured.frame
 
     def _signer(self, signed: Signed) -> Certificate:
         """The signer's certificate, chained to an anchor (verified once, then remembered)."""
-        if signed.signer_kind == "digest":
-            assert signed.signer_digest is not None
+        if signed.signer_digest is not None:  # signer_kind "digest"
             known = self._signers.get(signed.signer_digest)
             if known is None:
                 raise Refused(
@@ -157,13 +156,14 @@ class Verifier:
             self._signers.popitem(last=False)
         return cert
 
-    def _remember(self, signer: Certificate, signed: Signed, now_utc: datetime) -> None:
+    def _remember(
+        self, signer: Certificate, generation_time: int, tbs_encoded: bytes, now_utc: datetime
+    ) -> None:
         """Refuse a message seen before; forget those too old to pass the freshness check."""
-        assert signed.generation_time is not None
-        key = (signer.digest, signed.generation_time, hashlib.sha256(signed.tbs_encoded).digest())
+        key = (signer.digest, generation_time, hashlib.sha256(tbs_encoded).digest())
         if key in self._recent:
             raise Refused(Reason.REPLAY, f"message of {signer.name!r} seen before")
-        self._recent[key] = signed.generation_time
+        self._recent[key] = generation_time
         horizon = now_utc - self._tolerance
         while self._recent:
             oldest_key, oldest = next(iter(self._recent.items()))
