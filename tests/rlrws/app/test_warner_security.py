@@ -20,11 +20,12 @@ from test_warner_shell import (
 )
 
 from rlrws.app.freshness import StalenessSettings
+from rlrws.app.inputs import v2x_slot
 from rlrws.app.shell import WarnerShell, message_psid
 from rlrws.bus import dbc
 from rlrws.dot2.certificates import PSID_BSM, PSID_SPAT_MAP
 from rlrws.dot2.pki import generate, load_signer
-from rlrws.dot2.secured import Signer
+from rlrws.dot2.secured import Signer, wrap_unsecured
 from rlrws.dot2.settings import SecuritySettings
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
@@ -126,3 +127,12 @@ def test_without_the_requirement_signed_frames_are_unwrapped_and_taken(pki: Path
     s.predict(2.0)
     assert core.signals[-1] is not None and core.connected[-1]
     assert s.counters["v2x.decoded"] == 3 and "v2x.rejected" not in s.counters
+
+
+def test_a_signed_spat_or_map_keeps_its_latest_wins_slot(pki: Path) -> None:
+    rsu, obu = signers(pki)
+    spat = spat_frame(0.0, 8.0)
+    assert v2x_slot(rsu.sign(spat, PSID_SPAT_MAP, T0, 0.0)) == v2x_slot(spat) == 19
+    assert v2x_slot(rsu.sign(map_frame(), PSID_SPAT_MAP, T0, 0.1)) == 18
+    assert v2x_slot(wrap_unsecured(spat)) == 19
+    assert v2x_slot(obu.sign(bsm_frame(60.0, 9.0), PSID_BSM, T0, 0.0)) is None  # BSMs queue
