@@ -46,9 +46,9 @@ def _write_key(path: Path, key: ec.EllipticCurvePrivateKey) -> None:
         serialization.NoEncryption(),
     )
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.fchmod(fd, 0o600)  # an existing file keeps its mode through O_CREAT: closed before writing
     with os.fdopen(fd, "wb") as out:
         out.write(pem)
-    path.chmod(0o600)  # an existing file keeps its mode through O_CREAT
 
 
 def generate(
