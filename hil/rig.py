@@ -49,6 +49,7 @@ from hil.participants import (
     settings_toml,
     shadow,
     subject_of,
+    write_pki,
 )
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
 from hil.report import finish_run
@@ -284,6 +285,7 @@ def _start_bus(
             world.geometry, rsu.east_m, rsu.north_m, rsu.intersection_id, tls_id=rsu.name
         )
         _write_geometry(cfg_dir / geometry_file(rsu), moved)
+    write_pki(ctx, cfg_dir)
     rig_settings = NodeSettings(
         name="rig",
         bus=BusSettings.hub(run_id, port),

@@ -6,6 +6,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.bus.config import SettingsPath
+from rlrws.dot2.settings import SigningSettings
 
 
 class RsuSettings(BaseModel):
@@ -30,6 +31,10 @@ class RsuSettings(BaseModel):
     truth_key: str = Field(
         keys.TRUTH_SIGNAL,
         description="key of its controller's truth (another intersection's: truth/signal/<name>)",
+    )
+
+    signing: SigningSettings | None = Field(
+        None, description="sign SPaT and MAP (IEEE 1609.2, PSID 0x82); none: send them bare"
     )
 
     @field_validator("truth_key")

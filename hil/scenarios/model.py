@@ -239,6 +239,11 @@ class Scenario(_Strict):
         default_factory=list,
         description="more RSUs the OBU hears, each of another intersection (`[[rsus]]`)",
     )
+    v2x_security: Literal["unsigned", "signed"] = Field(
+        "unsigned",
+        description="signed: the run gets a test PKI, the RSU and OBU sign their V2X (IEEE "
+        "1609.2) and the warner requires valid signatures; unsigned: bare frames",
+    )
     acceptance: list[Check] = Field(default_factory=list)
 
     @field_validator("warner")

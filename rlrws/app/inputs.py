@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from rlrws.app.intersections import IntersectionSettings
 from rlrws.bus import Backlog, Drops
+from rlrws.dot2.secured import peek_frame
 from rlrws.j2735.frame import peek_message_id
 from rlrws.j2735.peek import peek_intersection
 from rlrws.j2735.schema import MESSAGE_TYPES
@@ -24,11 +25,12 @@ _LATEST_WINS = frozenset(i for i, name in MESSAGE_TYPES.items() if name in ("SPA
 def v2x_slot(payload: bytes) -> Hashable | None:
     """SPaT and MAP: the latest of each message type and intersection wins (two RSUs' SPaTs
     waiting at once are both handled); BSMs queue. A SPaT or MAP whose intersection cannot
-    be peeked (cut short) is the latest of its type alone."""
+    be peeked (cut short) is the latest of its type alone. Signed frames are slotted by the
+    frame inside their envelope."""
     message_id = peek_message_id(payload)
     if message_id not in _LATEST_WINS:
         return None
-    return message_id, peek_intersection(payload)
+    return message_id, peek_intersection(peek_frame(payload))
 
 
 def _the_fix(_payload: bytes) -> str:
