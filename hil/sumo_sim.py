@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
+from hil.scenarios.flows import FlowVehicle, flow_ids, flow_vehicles
 from hil.scenarios.model import KraussParams, Scenario
 from hil.scenarios.signal import GroupInterval
 from hil.world.geometry import load_geometry
@@ -197,6 +198,10 @@ class SumoWorld:
             vid: v.connected for vid, v in zip(self._ids, scenario.vehicles, strict=True)
         }
         self._connected[EGO_ID] = scenario.ego.connected
+        self._flow_vehicles = flow_vehicles(scenario.flows, scenario.seed, scenario.duration_s)
+        for fv in self._flow_vehicles:
+            self._roles[fv.id] = "flow"
+            self._connected[fv.id] = fv.connected
         self._route_file, self._add_file = self._write_inputs()
         self._write_replay()
         self._closed = True  # until start()
@@ -264,6 +269,10 @@ class SumoWorld:
             (f"vt_{vid}", v.krauss, "255,200,0")
             for vid, v in zip(self._ids, sc.vehicles, strict=True)
         ]
+        types += [
+            (f"vt_{fid}", flow.krauss, "160,160,160")
+            for fid, flow in zip(flow_ids(sc.flows), sc.flows, strict=True)
+        ]
         pos = self._depart_pos(
             EGO_ID, "south", ego.lane, ego.distance_to_stop_bar_m, ego.krauss.length_m
         )
@@ -285,6 +294,7 @@ class SumoWorld:
                     f'departLane="{v.lane}" departPos="{pos}" departSpeed="{v.speed_mps}"/>',
                 )
             )
+        entries += [(fv.depart_s, fv.id, _flow_vehicle_xml(fv)) for fv in self._flow_vehicles]
         entries.sort(key=lambda e: (e[0], e[1]))
         route_file = self.out_dir / "scenario.rou.xml"
         _write_xml(
@@ -441,6 +451,10 @@ class SumoWorld:
                     f"SUMO could not insert vehicle {vid!r} at t = {depart_s} s (unsafe position "
                     "or speed next to another vehicle or the light); change its placement"
                 )
+        if self._flow_vehicles:  # a flow's vehicles keep their lanes too, from their entry
+            for vid in self._traci.simulation.getDepartedIDList():
+                if self._roles.get(vid) == "flow":
+                    self._traci.vehicle.setLaneChangeMode(vid, 0)
         if EGO_ID in present and not self._ego_seen:
             self._ego_seen = True
             self.apply_ego_accel(None)
@@ -538,6 +552,15 @@ class SumoWorld:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _flow_vehicle_xml(fv: FlowVehicle) -> str:
+    """A flow's vehicle enters at the start of its lane (`base`) as fast as is safe there
+    (`max`); one that cannot enter at its time waits, as in a SUMO `<flow>`."""
+    return (
+        f'<vehicle id="{fv.id}" type="vt_{fv.flow_id}" route="r_{fv.leg}" '
+        f'depart="{fv.depart_s:.3f}" departLane="{fv.lane}" departPos="base" departSpeed="max"/>'
+    )
 
 
 def _write_xml(path: Path, root: str, lines: list[str]) -> None:

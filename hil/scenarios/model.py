@@ -15,8 +15,6 @@ from datetime import datetime
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     TypeAdapter,
     ValidationError,
@@ -25,8 +23,11 @@ from pydantic import (
     model_validator,
 )
 
+from hil.scenarios.flows import FlowSpec, flow_ids
 from hil.scenarios.metric_names import is_metric_name
 from hil.scenarios.signal import SignalPlan
+from hil.scenarios.vehicle_params import KraussParams, LegName
+from hil.scenarios.vehicle_params import StrictModel as _Strict
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import LEGS
 from rlrws.bus.link import LinkSettings
@@ -35,7 +36,6 @@ from rlrws.core.settings import WarnerSettings
 DriverName = Literal[
     "compliant", "ignore-until", "reaction-delay", "partial", "sumo-default", "red-runner"
 ]
-LegName = Literal["south", "east", "north", "west"]
 Role = Literal["lead", "platoon", "queue", "cross", "other"]
 CheckOp = Literal["<", "<=", ">", ">=", "==", "!="]
 
@@ -65,36 +65,6 @@ def check_finite_numbers(value: Any, where: str = "") -> None:
     elif isinstance(value, list | tuple):
         for k, item in enumerate(value):
             check_finite_numbers(item, f"{where}[{k}]")
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-
-
-class KraussParams(_Strict):
-    """SUMO Krauss vType parameters. Desired speed = min(max_speed, lane speed * speed_factor)."""
-
-    accel_mps2: float = Field(2.6, gt=0)
-    decel_mps2: float = Field(4.5, gt=0)
-    emergency_decel_mps2: float = Field(9.0, gt=0)
-    sigma: float = Field(0.0, ge=0, le=1, description="driver imperfection (dawdling)")
-    tau_s: float = Field(1.0, gt=0, description="desired time headway")
-    min_gap_m: float = Field(2.5, ge=0)
-    length_m: float = Field(5.0, gt=0)
-    max_speed_mps: float = Field(30.0, gt=0)
-    speed_factor: float = Field(1.0, gt=0)
-    drive_after_yellow_s: float | None = Field(
-        None,
-        ge=0,
-        description="SUMO jmDriveAfterYellowTime: keep driving through a yellow that has lasted "
-        "less than this (a driver who does not stop for yellow)",
-    )
-
-    @model_validator(mode="after")
-    def _decels(self) -> KraussParams:
-        if self.emergency_decel_mps2 < self.decel_mps2:
-            raise ValueError("emergency_decel_mps2 must be >= decel_mps2")
-        return self
 
 
 class EgoSpec(_Strict):
@@ -162,7 +132,8 @@ class Check(_Strict):
 
 
 class Scenario(_Strict):
-    """One run: network, signal plan, time origin, vehicles, driver, warner, link, checks."""
+    """One run: network, signal plan, time origin, vehicles, flows, driver, warner, link,
+    checks."""
 
     name: str = Field(pattern=r"^[a-z0-9][a-z0-9-]*$")
     description: str
@@ -173,6 +144,10 @@ class Scenario(_Strict):
     seed: Seed = 0
     ego: EgoSpec = EgoSpec()
     vehicles: list[VehicleSpec] = Field(default_factory=list)
+    flows: list[FlowSpec] = Field(
+        default_factory=list,
+        description="traffic by rate, with a connected share (hil.scenarios.flows)",
+    )
     driver: DriverSpec = DriverSpec()
     warner: str = Field("rlrws", description="a registered warner, or none (hil.scenarios.warners)")
     link: LinkSettings = Field(
@@ -226,6 +201,7 @@ class Scenario(_Strict):
             )
         if "ego" in self.vehicle_ids():
             raise ValueError("no other vehicle may be called 'ego'")
+        self._check_flows()
         names = [c.name for c in self.acceptance]
         if len(set(names)) != len(names):
             raise ValueError("acceptance check names must be unique")
@@ -240,6 +216,20 @@ class Scenario(_Strict):
                 f"ego.depart_s {self.ego.depart_s} is not before duration_s {self.duration_s}"
             )
         return self
+
+    def _check_flows(self) -> None:
+        ids = flow_ids(self.flows)
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"flow ids collide: {sorted({x for x in ids if ids.count(x) > 1})}")
+        for fid, flow in zip(ids, self.flows, strict=True):
+            if flow.begin_s >= self.duration_s:
+                raise ValueError(
+                    f"flow {fid!r}: begin_s {flow.begin_s} is not before duration_s "
+                    f"{self.duration_s}"
+                )
+            clash = [v for v in ["ego", *self.vehicle_ids()] if v.startswith(f"{fid}.")]
+            if clash:
+                raise ValueError(f"vehicle ids {clash} collide with the ids of flow {fid!r}")
 
     def with_warner_settings(self, overrides: Mapping[str, Any]) -> Scenario:
         """This scenario with `overrides` merged into its warner settings (a nested table
