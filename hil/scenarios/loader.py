@@ -23,10 +23,11 @@ BUILTIN_SCENARIOS: tuple[str, ...] = (
     "road-red-ignore",
     "single-green-go",
     "single-dilemma",
+    "flow-red",
 )
 """The paper's six simulations (Sections 5.3, 5.4) and its three road tests (Section 6), then
 two that test "only when necessary": a green pass with time to spare, and a yellow that
-begins in the dilemma zone."""
+begins in the dilemma zone; then traffic as flows with a connected share (`[[flows]]`)."""
 
 
 class ScenarioError(ValueError):

@@ -10,6 +10,7 @@ over the bus.
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import shutil
@@ -28,9 +29,12 @@ from hil.replay import compare
 from hil.report import evaluate_targets
 from hil.rig import run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
+from hil.scenarios.flows import flow_vehicles
 from hil.suite import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
 from hil.trajectory import read_trajectory
+from obu_sim.bsm import temp_id
 from rlrws.bus import mcap_format
+from rlrws.j2735 import Bsm, decode_frame
 
 pytestmark = pytest.mark.hil
 SCHED_BATCH = hasattr(os, "SCHED_BATCH")
@@ -89,6 +93,40 @@ def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome
     metrics = suite[("single-red", "proposed")].metrics
     assert metrics is not None
     assert 150.0 <= metrics["spat_age_ms_p50"] <= 400.0
+
+
+def test_flow_bsms_come_from_the_connected_vehicles_only(
+    suite: dict[tuple[str, str], RunOutcome],
+) -> None:
+    """flow-red, half its flows connected by the seed's draw: the truth flags exactly the drawn
+    vehicles, and every connected-vehicle BSM the OBU handed the warner carries the TemporaryID
+    of a vehicle the truth flags connected, never of one it does not."""
+    outcome = suite[("flow-red", "proposed")]
+    assert outcome.ok, outcome.error
+    scenario = load_scenario("flow-red")
+    drawn = flow_vehicles(scenario.flows, scenario.seed, scenario.duration_s)
+    connected_in_truth: set[str] = set()
+    unconnected_in_truth: set[str] = set()
+    bsm_ids: set[bytes] = set()
+    with (outcome.spec.out_dir / "recording.mcap").open("rb") as stream:
+        reader = make_reader(stream)
+        topics = ["/raw/rig/truth/vehicles", "/raw/obu-sim/obu/v2x"]
+        for _, channel, msg in reader.iter_messages(topics=topics):
+            payload = base64.b64decode(json.loads(msg.data)["data"])
+            if channel.topic.endswith("truth/vehicles"):
+                for v in json.loads(payload)["vehicles"]:
+                    if v["id"] != "ego":
+                        (connected_in_truth if v["connected"] else unconnected_in_truth).add(
+                            v["id"]
+                        )
+            elif isinstance(frame := decode_frame(payload), Bsm):
+                bsm_ids.add(frame.core.temp_id)
+    assert connected_in_truth == {v.id for v in drawn if v.connected} & (
+        connected_in_truth | unconnected_in_truth
+    )
+    assert unconnected_in_truth and connected_in_truth  # both kinds drove in the run
+    assert bsm_ids and bsm_ids <= {temp_id(vid) for vid in connected_in_truth}
+    assert not bsm_ids & {temp_id(vid) for vid in unconnected_in_truth}
 
 
 def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
