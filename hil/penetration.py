@@ -7,11 +7,11 @@ share: the connected vehicles of the run and those whose BSMs reached the warner
 connected vehicles on the ego's lane the warner used at once (its `connected_on_lane`), the
 ego's outcome (violation, stop and its gap to the bar, peak deceleration, least time
 headway), the warning (first yellow-or-red, largest value) and how far the ego ended up from
-where the warner's plan put it 5 s ahead (`plan_error_5s_m`, mean and max over the warnings with a plan). The warner publishes
-no traffic prediction, so the plan, which it solves against that prediction, is the part of
-it the run can check.
+where the warner's plan put it 5 s ahead (`plan_error_5s_m`, mean and max over the warnings
+with a plan). The warner publishes no traffic prediction, so the plan, which it solves against
+that prediction, is the part of it the run can check.
 
-    python -m hil.penetration flow-red --shares 0 0.5 1 --out out/penetration
+    python -m hil.penetration flow-red --shares 0 0.5 1 [--seed N] --out out/penetration
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from mcap.reader import make_reader
 from hil.rig import run_scenario
 from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.flows import flow_vehicles
-from hil.scenarios.model import Scenario
+from hil.scenarios.model import Scenario, check_seed
 from hil.trajectory import read_trajectory
 from rlrws.j2735 import Bsm, decode_frame
 
@@ -123,10 +123,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scenario", help="a built-in scenario with flows, or a .toml file")
     parser.add_argument("--shares", type=float, nargs="+", default=[0.0, 0.5, 1.0])
+    parser.add_argument("--seed", type=int, help="default: the scenario's seed")
     parser.add_argument("--out", type=Path, default=Path("out/penetration"))
     args = parser.parse_args(argv)
     try:
         base = load_scenario(args.scenario)
+        if args.seed is not None:
+            base = base.model_copy(update={"seed": check_seed(args.seed)})
         scenarios = [(share, at_share(base, share)) for share in args.shares]
     except (ScenarioError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
