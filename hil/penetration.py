@@ -1,8 +1,8 @@
 """One scenario at several connected-vehicle penetrations: what the warner saw and did.
 
-Every flow of the scenario gets the same `connected_share`; the traffic is the same at every
-share (`hil.scenarios.flows` draws departures apart from the share), so only the data the
-warner gets changes. Each share runs in lockstep into `OUT/share-<s>/`; the table says, per
+Every flow of the scenario gets the same `connected_share`; the same vehicles depart at the
+same times at every share (`hil.scenarios.flows` draws departures apart from the share), so
+what changes is the data the warner gets, and what follows from it. Each share runs in lockstep into `OUT/share-<s>/`; the table says, per
 share: the connected vehicles of the run and those whose BSMs reached the warner, the most
 connected vehicles on the ego's lane the warner used at once (its `connected_on_lane`), the
 ego's outcome (violation, stop and its gap to the bar, peak deceleration, least time
