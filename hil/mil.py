@@ -11,12 +11,18 @@ chain is what shapes the algorithm's inputs:
   message (so the core sees them as current, like in the rig);
 - SPaT only within `v2x_range_m` of the bar, with the current phase and the next two (what
   rsu-sim's SpatBuilder carries); the lead only within `radar_range_m` and with radar on;
+  connected vehicles (listed with `connected = true` or drawn by a flow) only on the ego's
+  lane before the bar and within `v2v_range_m` of the ego, as the warner keeps those it
+  matches from their BSMs;
 - the process shell's timers: prediction every 0.2 s, warning every 1 s; the warning shown
   to the driver is the latest one, from the step after it was computed on.
 
 What it leaves out (the rig's job): encoding, link loss and jitter, GNSS map matching, CAN
-quantisation, compute time. The loop itself (SUMO, driver, oracle) is the rig's, `hil.loop`:
-MIL only brings its own warning source, the core behind the latency model.
+quantisation, compute time. What it can see that the rig cannot: the core's traffic
+prediction, scored against the truth (`MilRun.lead_errors_5s_m`: how far the lead the
+prediction was made for was from its predicted position 5 s later). The loop itself (SUMO,
+driver, oracle) is the rig's, `hil.loop`: MIL only brings its own warning source, the core
+behind the latency model.
 """
 
 from __future__ import annotations
@@ -38,13 +44,21 @@ from hil.scenarios.warners import check_warner
 from hil.sumo_sim import STEP_S, SumoWorld, Truth
 from hil.world.reference import EGO_LEG
 from rlrws.common.params import ColorBands
-from rlrws.common.types import PhaseEvent, SignalTiming, VehicleState, WarningOutput
+from rlrws.common.types import (
+    PhaseEvent,
+    SignalTiming,
+    TrafficPrediction,
+    VehicleState,
+    WarningOutput,
+)
 from rlrws.core.protocol import WarnerCore, WarnerPlugin
 from rlrws.core.registry import warner_names, warner_plugin
 from rlrws.core.settings import WarnerSettings
 
 PREDICT_PERIOD_S = 0.2
 WARN_PERIOD_S = 1.0
+LEAD_CHECK_AHEAD_S = 5.0
+"""How far ahead the prediction of the lead is scored (half the paper's 10 s horizon)."""
 SPAT_EVENTS = 3
 """Events per signal group in a SPaT: the current phase and the next two (rsu-sim's)."""
 _EPS = 1e-6
@@ -72,6 +86,8 @@ class MilRun:
     driver: str
     result: OracleResult
     warnings: tuple[MilWarning, ...]
+    lead_errors_5s_m: tuple[float, ...] = ()
+    """|predicted - true| position of the lead 5 s after each prediction that had one."""
 
     def first_warning_t_s(self, yellow_from: float = ColorBands().yellow_from) -> float | None:
         """Time of the first yellow-or-red warning (u >= yellow_from), as the metrics define."""
@@ -94,6 +110,7 @@ class _Observations:
         self.latency_s = latency_s
         self._in_flight: deque[Truth] = deque()
         self._delivered: Truth | None = None
+        self.lead_id: str | None = None  # the lead handed to the warner by the last feed
 
     def push(self, truth: Truth) -> None:
         self._in_flight.append(truth)
@@ -103,6 +120,7 @@ class _Observations:
         while self._in_flight and self._in_flight[0].t_s + self.latency_s <= now_s + _EPS:
             self._delivered = self._in_flight.popleft()
         truth = self._delivered
+        self.lead_id = None
         if truth is None or truth.ego is None or truth.ego.x_m is None:
             return
         arrived_s = truth.t_s + self.latency_s
@@ -112,10 +130,29 @@ class _Observations:
         lead = truth.lead
         if sc.lead_info == "radar" and lead is not None and lead.gap_m <= sc.radar_range_m:
             warner.observe_lead(VehicleState(arrived_s, ego.x_m + lead.gap_m, lead.speed_mps))
+            self.lead_id = lead.id
         else:
             warner.observe_lead(None)
+        warner.observe_connected(self._connected(truth, arrived_s))
         if -ego.x_m <= sc.v2x_range_m:
             warner.observe_signal(timing_from_truth(truth, arrived_s))
+
+    def _connected(self, truth: Truth, arrived_s: float) -> list[VehicleState]:
+        ego = truth.ego
+        assert ego is not None and ego.x_m is not None
+        return sorted(
+            (
+                VehicleState(arrived_s, v.x_m, v.speed_mps, v.accel_mps2)
+                for v in truth.vehicles
+                if v.connected
+                and v.id != ego.id
+                and v.lane_id == ego.lane_id
+                and v.x_m is not None
+                and v.x_m < 0.0
+                and abs(v.x_m - ego.x_m) <= self.scenario.v2v_range_m
+            ),
+            key=lambda v: v.x_m,
+        )
 
 
 def run_mil(
@@ -168,6 +205,8 @@ class _CoreSource:
         self._warn_every = round(WARN_PERIOD_S / STEP_S)
         self._shown: DriverWarning | None = None
         self.log: list[MilWarning] = []
+        self.lead_errors_5s_m: list[float] = []
+        self._lead_checks: deque[tuple[float, str, float]] = deque()  # (t_s, lead id, x_m)
 
     def step(self, k: int, truth: Truth) -> None:
         if truth.ego is None:
@@ -177,12 +216,30 @@ class _CoreSource:
         predict, warn = k % self._predict_every == 0, k % self._warn_every == 0
         if predict or warn:
             self._observations.feed(core, truth.t_s)
+        self._score_lead_predictions(truth)
         if predict:
-            core.predict(truth.t_s)
+            self._lead_check(core.predict(truth.t_s))
         if warn:
             out_w = core.warn(truth.t_s)
             self.log.append(_record(out_w, truth, core.diagnostics.reason))
             self._shown = DriverWarning.from_output(out_w, self._graded)
+
+    def _lead_check(self, prediction: TrafficPrediction | None) -> None:
+        """Keep the lead's predicted position 5 s ahead, to score when the time comes."""
+        lead_id = self._observations.lead_id
+        if prediction is None or prediction.lead_x_m is None or lead_id is None:
+            return
+        k = round(LEAD_CHECK_AHEAD_S / prediction.dt_s)
+        if k < len(prediction.lead_x_m):
+            t_s = prediction.t0_s + k * prediction.dt_s
+            self._lead_checks.append((t_s, lead_id, float(prediction.lead_x_m[k])))
+
+    def _score_lead_predictions(self, truth: Truth) -> None:
+        while self._lead_checks and self._lead_checks[0][0] <= truth.t_s + _EPS:
+            _, lead_id, x_m = self._lead_checks.popleft()
+            lead = next((v for v in truth.vehicles if v.id == lead_id), None)
+            if lead is not None and lead.x_m is not None:  # the lead's x is its rear bumper
+                self.lead_errors_5s_m.append(abs(x_m - (lead.x_m - lead.length_m)))
 
     def shown(self) -> DriverWarning | None:
         return self._shown
@@ -203,7 +260,14 @@ def _loop(
     source = _CoreSource(sc, plugin, core, latency_s)
     with SumoWorld(sc, out, ego_obeys_signals=drv.obeys_signals) as world:
         run_loop(world, sc.duration_s, source, drv, oracle)
-    return MilRun(sc.name, plugin.name, sc.driver.name, oracle.result(), tuple(source.log))
+    return MilRun(
+        sc.name,
+        plugin.name,
+        sc.driver.name,
+        oracle.result(),
+        tuple(source.log),
+        tuple(source.lead_errors_5s_m),
+    )
 
 
 def _record(out: WarningOutput, truth: Truth, reason: str) -> MilWarning:

@@ -2,14 +2,17 @@
 
 Every flow of the scenario gets the same `connected_share`; the same vehicles depart at the
 same times at every share (`hil.scenarios.flows` draws departures apart from the share), so
-what changes is the data the warner gets, and what follows from it. Each share runs in lockstep into `OUT/share-<s>/`; the table says, per
-share: the connected vehicles of the run and those whose BSMs reached the warner, the most
-connected vehicles on the ego's lane the warner used at once (its `connected_on_lane`), the
-ego's outcome (violation, stop and its gap to the bar, peak deceleration, least time
-headway), the warning (first yellow-or-red, largest value) and how far the ego ended up from
-where the warner's plan put it 5 s ahead (`plan_error_5s_m`, mean and max over the warnings
-with a plan). The warner publishes no traffic prediction, so the plan, which it solves against
-that prediction, is the part of it the run can check.
+what changes is the data the warner gets, and what follows from it. Each share runs in
+lockstep into `OUT/share-<s>/`; the table says, per share: the connected vehicles of the run
+and those whose BSMs reached the warner, the most connected vehicles on the ego's lane the
+warner used at once (its `connected_on_lane`), the ego's outcome (violation, stop and its gap
+to the bar, peak deceleration, least time headway), the warning (first yellow-or-red, largest
+value) and how far the ego ended up from where the warner's plan put it 5 s ahead
+(`plan_error_5s_m`, mean and max over the warnings with a plan). The warner process publishes
+no traffic prediction, so the plan, which it solves against that prediction, is the part of
+it the rig's run can check; the prediction itself is scored in the model in the loop
+(`hil.mil`, the same scenario and share, the core in-process): `mil_lead_error_5s_m`, how far
+the lead was from where the prediction put it 5 s ahead (mean, max).
 
     python -m hil.penetration flow-red --shares 0 0.5 1 [--seed N] --out out/penetration
 """
@@ -27,6 +30,7 @@ from typing import Any
 
 from mcap.reader import make_reader
 
+from hil.mil import MilRun, run_mil
 from hil.rig import run_scenario
 from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.flows import flow_vehicles
@@ -51,6 +55,8 @@ COLUMNS = (
     "warning_max",
     "plan_error_5s_m_mean",
     "plan_error_5s_m_max",
+    "mil_lead_error_5s_m_mean",
+    "mil_lead_error_5s_m_max",
 )
 
 
@@ -95,12 +101,21 @@ def plan_errors_m(run_dir: Path, warnings: Sequence[dict[str, Any]]) -> list[flo
     return out
 
 
-def summarise(scenario: Scenario, share: float, run_dir: Path) -> dict[str, Any]:
-    """One row of the table from a finished run's folder."""
+def _mean_max(values: Sequence[float]) -> tuple[float | None, float | None]:
+    if not values:
+        return None, None
+    return round(sum(values) / len(values), 2), round(max(values), 2)
+
+
+def summarise(
+    scenario: Scenario, share: float, run_dir: Path, mil: MilRun | None = None
+) -> dict[str, Any]:
+    """One row of the table from a finished run's folder (and its MIL twin's run)."""
     metrics = json.loads((run_dir / "metrics.json").read_text())
     warnings, heard = _recording(run_dir)
     vehicles = flow_vehicles(scenario.flows, scenario.seed, scenario.duration_s)
-    errors = plan_errors_m(run_dir, warnings)
+    plan_mean, plan_max = _mean_max(plan_errors_m(run_dir, warnings))
+    lead_mean, lead_max = _mean_max(mil.lead_errors_5s_m if mil else ())
     used = [w["diagnostics"].get("connected_on_lane") or 0 for w in warnings]
     return {
         "share": share,
@@ -108,8 +123,10 @@ def summarise(scenario: Scenario, share: float, run_dir: Path) -> dict[str, Any]
         "heard": len(heard),
         "used_max": max(used, default=0),
         **{key: metrics[key] for key in COLUMNS if key in metrics},
-        "plan_error_5s_m_mean": round(sum(errors) / len(errors), 2) if errors else None,
-        "plan_error_5s_m_max": round(max(errors), 2) if errors else None,
+        "plan_error_5s_m_mean": plan_mean,
+        "plan_error_5s_m_max": plan_max,
+        "mil_lead_error_5s_m_mean": lead_mean,
+        "mil_lead_error_5s_m_max": lead_max,
     }
 
 
@@ -147,7 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not res.ok:
             print(f"error: share {share:g}: {res.error}", file=sys.stderr)
             return 1
-        rows.append(summarise(scenario, share, run_dir))
+        mil = run_mil(scenario, scenario.warner, out_dir=args.out / f"mil-share-{share:g}")
+        rows.append(summarise(scenario, share, run_dir, mil))
     (args.out / "penetration.json").write_text(json.dumps(rows, indent=2) + "\n")
     print(markdown(rows))
     return 0

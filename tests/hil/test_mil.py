@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import pytest
 
 from hil.mil import MilRun, main, run_mil
-from hil.scenarios import ScenarioError
+from hil.penetration import at_share
+from hil.scenarios import ScenarioError, load_scenario
+from rlrws.common.types import VehicleState
+from rlrws.core.gate import GatedWarner
 
 
 @pytest.fixture(scope="module")
@@ -84,3 +89,27 @@ def test_ego_behind_a_platoon_stopping_for_the_red_keeps_its_distance() -> None:
     assert not r.red_light_violation and not r.collision and r.stopped_before_bar
     assert r.min_time_headway_s is not None and r.min_time_headway_s > 1.0
     assert r.peak_decel_mps2 < 2.0
+
+
+def test_connected_vehicles_on_the_ego_lane_reach_the_core_and_its_lead_prediction_is_scored(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """flow-red at share 1: the core hears the flow's vehicles on the ego's lane before the bar
+    (six at seed 6), never the next lane's nor the cross road's, nearest the bar first; at
+    share 0 it hears none. Each prediction with a lead is scored 5 s later."""
+    heard: list[tuple[float, ...]] = []
+    observe = GatedWarner.observe_connected
+
+    def spy(self: GatedWarner, vehicles: Sequence[VehicleState]) -> None:
+        heard.append(tuple(v.x_m for v in vehicles))
+        observe(self, vehicles)
+
+    monkeypatch.setattr(GatedWarner, "observe_connected", spy)
+    base = load_scenario("flow-red").model_copy(update={"duration_s": 60.0})
+    run = run_mil(at_share(base, 1.0))
+    assert 3 <= max(len(xs) for xs in heard) <= 6
+    assert all(x < 0 for xs in heard for x in xs) and all(list(xs) == sorted(xs) for xs in heard)
+    assert run.lead_errors_5s_m and all(0 <= e < 100 for e in run.lead_errors_5s_m)
+    heard.clear()
+    run_mil(at_share(base, 0.0))
+    assert heard and not any(heard)
