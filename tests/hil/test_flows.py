@@ -146,3 +146,13 @@ def test_a_flow_drives_in_sumo_with_its_connected_flags(tmp_path: Path) -> None:
     with SumoWorld(sc, tmp_path / "b", start=False) as again:
         again.close()
     assert (tmp_path / "b" / "scenario.rou.xml").read_text() == route
+
+
+def test_flow_red_draws_what_its_description_says() -> None:
+    """Six vehicles on the ego's lane, four of them connected, at seed 6; all left 17 s or more
+    before the ego enters, so none is near its start (SUMO can insert it)."""
+    sc = load_scenario("flow-red")
+    ahead = [v for v in flow_vehicles(sc.flows, sc.seed, sc.duration_s) if v.flow_id == "ahead"]
+    assert (len(ahead), sum(v.connected for v in ahead)) == (6, 4)
+    assert {(v.leg, v.lane) for v in ahead} == {("south", sc.ego.lane)}
+    assert max(v.depart_s for v in ahead) <= sc.ego.depart_s - 17.0
