@@ -156,3 +156,27 @@ def test_flow_red_draws_what_its_description_says() -> None:
     assert (len(ahead), sum(v.connected for v in ahead)) == (6, 4)
     assert {(v.leg, v.lane) for v in ahead} == {("south", sc.ego.lane)}
     assert max(v.depart_s for v in ahead) <= sc.ego.depart_s - 17.0
+
+
+def _flow_truths(sc: Scenario, out: Path) -> list[tuple[tuple[str, bool, float, float], ...]]:
+    rows = []
+    with SumoWorld(sc, out) as world:
+        while world.time_s < sc.duration_s - 1e-9:
+            truth = world.step()
+            world.apply_ego_accel(None)
+            rows.append(
+                tuple((v.id, v.connected, v.lane_pos_m, v.speed_mps) for v in truth.vehicles)
+            )
+    return rows
+
+
+def test_same_seed_same_traffic_other_seed_other_traffic(tmp_path: Path) -> None:
+    """Every vehicle of every step, flows with Krauss sigma included: a function of the seed."""
+    sc = _load(
+        tmp_path, FLOW.replace("lanes = [0, 1]", "lanes = [1]") + "krauss = { sigma = 0.5 }\n"
+    )
+    sc = Scenario.model_validate({**sc.model_dump(), "duration_s": 30.0})
+    first = _flow_truths(sc, tmp_path / "a")
+    assert first == _flow_truths(sc, tmp_path / "b")
+    other = Scenario.model_validate({**sc.model_dump(), "seed": sc.seed + 1})
+    assert _flow_truths(other, tmp_path / "c") != first
