@@ -24,10 +24,12 @@ BUILTIN_SCENARIOS: tuple[str, ...] = (
     "single-green-go",
     "single-dilemma",
     "single-red-two-rsus",
+    "flow-red",
 )
 """The paper's six simulations (Sections 5.3, 5.4) and its three road tests (Section 6), then
 two that test "only when necessary": a green pass with time to spare, and a yellow that
-begins in the dilemma zone, and single-red with a second RSU in radio range."""
+begins in the dilemma zone; single-red with a second RSU in radio range; and traffic as
+flows with a connected share (`[[flows]]`)."""
 
 
 class ScenarioError(ValueError):
