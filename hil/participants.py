@@ -18,11 +18,13 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ValidationError
 
+from hil.faults import FaultPlan
 from hil.scenarios.model import Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
 from rlrws.bus.recorder import RecorderSettings
+from rlrws.messages.faults import FaultSpec
 from rsu_sim.settings import RsuSettings
 
 Mode = Literal["lockstep", "realtime"]
@@ -59,6 +61,21 @@ class RunContext:
         """The link keys the scenario sets (the RSU's air link and the OBU's GNSS fix), so a
         process's config holds exactly what the scenario file says."""
         return self.scenario.link.model_dump(exclude_unset=True)
+
+    @property
+    def faults(self) -> FaultPlan:
+        """The scenario's faults by where they are applied."""
+        return FaultPlan.of(self.scenario.fault_specs())
+
+    def link_with(self, faults: tuple[FaultSpec, ...]) -> dict[str, Any]:
+        """`link` plus the windowed link faults of one link (none: exactly `link`)."""
+        if not faults:
+            return self.link
+        return {**self.link, "faults": [f.model_dump(exclude_none=True) for f in faults]}
+
+    def fault_table(self, faults: tuple[FaultSpec, ...]) -> dict[str, Any]:
+        """A process's `faults` key (none: no key, so its config stays what it was)."""
+        return {"faults": [f.model_dump(exclude_none=True) for f in faults]} if faults else {}
 
     @property
     def endpoint(self) -> str:
@@ -115,11 +132,17 @@ def _recorder(ctx: RunContext) -> dict[str, Any]:
 
 
 def _rsu(ctx: RunContext) -> dict[str, Any]:
-    return {"node": ctx.node("rsu-sim"), "geometry_file": GEOMETRY_FILE, "air": ctx.link}
+    faults = ctx.faults
+    return {
+        "node": ctx.node("rsu-sim"),
+        "geometry_file": GEOMETRY_FILE,
+        "air": ctx.link_with(faults.air),
+        **ctx.fault_table(faults.rsu),
+    }
 
 
 def _obu(ctx: RunContext) -> dict[str, Any]:
-    sc = ctx.scenario
+    sc, faults = ctx.scenario, ctx.faults
     return {
         "node": ctx.node("obu-sim"),
         "geometry_file": GEOMETRY_FILE,
@@ -128,7 +151,8 @@ def _obu(ctx: RunContext) -> dict[str, Any]:
         "radar_range_m": sc.radar_range_m,
         "radar_enabled": sc.lead_info == "radar",
         "seed": sc.seed,
-        "gnss": ctx.link,  # the OBU's GNSS fix reaches the warner through the same latency
+        "gnss": ctx.link_with(faults.gnss),  # the fix reaches the warner through the latency
+        **ctx.fault_table(faults.obu),
     }
 
 

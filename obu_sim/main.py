@@ -53,8 +53,9 @@ def build(settings: ObuSettings) -> Node:
         obu.on_truth(payload, node.clock.now_s())
 
     def on_air(payload: bytes, _meta: Envelope) -> None:
-        if obu.relays():
-            v2x.put(payload, created_s=node.clock.now_s())
+        now_s = node.clock.now_s()
+        if obu.relays(now_s):
+            v2x.put(payload, created_s=now_s)
 
     def on_gnss(now_s: float) -> None:
         frame = obu.gnss_frame(now_s)

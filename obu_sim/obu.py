@@ -18,6 +18,7 @@ import can
 from pydantic import ValidationError
 
 from obu_sim.bsm import BsmBuilder
+from obu_sim.faults import OBU_KINDS, ObuFault
 from obu_sim.settings import ObuSettings
 from obu_sim.state import GnssNoise, ObuState
 from rlrws.bus import dbc
@@ -52,6 +53,7 @@ class Obu:
         self._bsm = BsmBuilder(utc_at, position_sigma_m=settings.gnss_sigma_m)
         self._truth_arrived_s: float | None = None
         self.counters: Counter[str] = Counter()
+        self._faults: list[ObuFault] = [OBU_KINDS.build(f) for f in settings.faults]
 
     def on_truth(self, payload: bytes, now_s: float) -> None:
         self.counters["truth.received"] += 1
@@ -120,8 +122,12 @@ class Obu:
             return None
         return self._encode("radar", lambda: dbc.encode(lead, now_s))
 
-    def relays(self) -> bool:
+    def relays(self, now_s: float) -> bool:
         """Whether a frame heard over the air is handed on now (ego within V2X range)."""
+        distance_m = self.state.rsu_distance_m()
+        if not all(f.hears(now_s, distance_m) for f in self._faults):
+            self.counters["air.faulted"] += 1
+            return False
         relay = self.state.in_rsu_range()
         self.counters["air.relayed" if relay else "air.out_of_range"] += 1
         return relay

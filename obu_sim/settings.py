@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from obu_sim.faults import OBU_KINDS
 from rlrws.bus import LinkSettings, NodeSettings
 from rlrws.bus.config import SettingsPath
+from rlrws.messages.faults import FaultSpec
 
 NO_DELAY = LinkSettings(latency_s=0.0)
 
@@ -43,6 +45,14 @@ class ObuSettings(BaseModel):
     gnss: LinkSettings = NO_DELAY
     v2x: LinkSettings = NO_DELAY
     can: LinkSettings = NO_DELAY
+    faults: tuple[FaultSpec, ...] = Field(
+        (), description="the OBU's faults (obu_sim.faults), applied before it emits or relays"
+    )
+
+    @field_validator("faults")
+    @classmethod
+    def _obu_kinds(cls, faults: tuple[FaultSpec, ...]) -> tuple[FaultSpec, ...]:
+        return OBU_KINDS.validate(faults)
 
     @model_validator(mode="after")
     def _rsu_position(self) -> ObuSettings:

@@ -37,8 +37,10 @@ def build(settings: RsuSettings) -> Node:
             air.put(frame, created_s=now_s)
 
     def on_map(now_s: float) -> None:
-        air.put(rsu.map_frame, created_s=now_s)
-        rsu.counters["map.sent"] += 1
+        frame = rsu.map_at(now_s)
+        if frame is not None:
+            air.put(frame, created_s=now_s)
+            rsu.counters["map.sent"] += 1
         node.status("ok" if rsu.truth_fresh(now_s) else "degraded", **rsu.counters)
 
     node.subscribe(keys.TRUTH_SIGNAL, on_truth, sends=False)  # SPaT goes out on its timer

@@ -16,9 +16,10 @@ from datetime import datetime
 from pydantic import ValidationError
 
 from rlrws.bus.rejects import reject
-from rlrws.j2735 import EncodeError, encode_frame
+from rlrws.j2735 import EncodeError, MapData, Spat, encode_frame
 from rlrws.messages.geometry import WorldGeometry
 from rlrws.messages.truth import SignalTruth
+from rsu_sim.faults import RSU_KINDS, RsuContext, RsuFault
 from rsu_sim.mapdata import build_map
 from rsu_sim.settings import RsuSettings
 from rsu_sim.spat import SpatBuilder
@@ -40,9 +41,11 @@ class Rsu:
             if settings.intersection_id is not None
             else geometry.intersection_id
         )
-        self.map_frame = encode_frame(
-            build_map(geometry.model_copy(update={"intersection_id": self.intersection_id}))
-        )
+        self._map = build_map(geometry.model_copy(update={"intersection_id": self.intersection_id}))
+        self.map_frame = encode_frame(self._map)
+        self._faulted_map: tuple[MapData, bytes] | None = None  # the last, encoded once
+        context = RsuContext(utc_at, self.intersection_id)
+        self._faults: list[RsuFault] = [RSU_KINDS.build(f, context) for f in settings.faults]
         self._truth_max_age_s = settings.truth_max_age_s
         self._spat = SpatBuilder(self.intersection_id, utc_at, settings.max_events)
         self._truth: SignalTruth | None = None
@@ -67,11 +70,33 @@ class Rsu:
         if self._truth is None or not self.truth_fresh(now_s):
             self.counters["spat.withheld"] += 1
             return None
+        spat: Spat | None = self._spat.build(self._truth, now_s)
+        for fault in self._faults:
+            if spat is not None:
+                spat = fault.spat(spat, now_s)
+        if spat is None:
+            self.counters["spat.faulted"] += 1
+            return None
         try:
-            frame = encode_frame(self._spat.build(self._truth, now_s))
+            frame = encode_frame(spat)
         except EncodeError as exc:
             self.counters["spat.encode_errors"] += 1
             log.warning("SPaT does not encode: %s", exc)
             return None
         self.counters["spat.sent"] += 1
         return frame
+
+    def map_at(self, now_s: float) -> bytes | None:
+        """The MAP to send now (None: a fault keeps it off the air)."""
+        content: MapData | None = self._map
+        for fault in self._faults:
+            if content is not None:
+                content = fault.map(content, now_s)
+        if content is None:
+            self.counters["map.faulted"] += 1
+            return None
+        if content == self._map:
+            return self.map_frame
+        if self._faulted_map is None or self._faulted_map[0] != content:
+            self._faulted_map = (content, encode_frame(content))
+        return self._faulted_map[1]

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from rlrws.bus import LinkSettings, NodeSettings
 from rlrws.bus.config import SettingsPath
+from rlrws.messages.faults import FaultSpec
+from rsu_sim.faults import RSU_KINDS
 
 
 class RsuSettings(BaseModel):
@@ -27,3 +29,11 @@ class RsuSettings(BaseModel):
         0.5, gt=0, description="no SPaT from a controller truth older than this"
     )
     air: LinkSettings = LinkSettings(latency_s=0.150)
+    faults: tuple[FaultSpec, ...] = Field(
+        (), description="the RSU's faults (rsu_sim.faults), applied to its SPaT and MAP"
+    )
+
+    @field_validator("faults")
+    @classmethod
+    def _rsu_kinds(cls, faults: tuple[FaultSpec, ...]) -> tuple[FaultSpec, ...]:
+        return RSU_KINDS.validate(faults)

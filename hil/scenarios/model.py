@@ -25,12 +25,15 @@ from pydantic import (
     model_validator,
 )
 
+from hil.faults import ALL_KINDS
 from hil.scenarios.metric_names import is_metric_name
 from hil.scenarios.signal import SignalPlan
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import LEGS
 from rlrws.bus.link import LinkSettings
+from rlrws.bus.link_faults import link_target
 from rlrws.core.settings import WarnerSettings
+from rlrws.messages.faults import FaultError, FaultSpec, stream_seed
 
 DriverName = Literal[
     "compliant", "ignore-until", "reaction-delay", "partial", "sumo-default", "red-runner"
@@ -161,6 +164,33 @@ class Check(_Strict):
         return bool(ops[self.op])
 
 
+class FaultTable(_Strict):
+    """One `[[faults]]` table: a kind (`hil.faults.ALL_KINDS`), its window in scenario
+    seconds (no duration_s: until the end), its target where the kind takes one and the
+    kind's own parameters (`params`, validated by the kind's model)."""
+
+    kind: str = Field(min_length=1)
+    start_s: float = Field(0.0, ge=0)
+    duration_s: float | None = Field(None, gt=0)
+    target: int | str | None = None
+    params: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _kind(self) -> FaultTable:
+        check_finite_numbers(self.params, "params")
+        spec = self.spec(0)
+        try:
+            ALL_KINDS.check(spec)
+            if ALL_KINDS[spec.kind].lives == "link":
+                link_target(spec)
+        except FaultError as err:
+            raise ValueError(str(err)) from None
+        return self
+
+    def spec(self, seed: int) -> FaultSpec:
+        return FaultSpec(**self.model_dump(), seed=seed)
+
+
 class Scenario(_Strict):
     """One run: network, signal plan, time origin, vehicles, driver, warner, link, checks."""
 
@@ -190,6 +220,16 @@ class Scenario(_Strict):
     v2v_range_m: float = Field(500.0, gt=0)
     lead_info: Literal["radar", "none"] = "radar"
     acceptance: list[Check] = Field(default_factory=list)
+    faults: list[FaultTable] = Field(
+        default_factory=list, description="faults injected around the warner (docs/faults.md)"
+    )
+
+    @field_validator("link")
+    @classmethod
+    def _no_link_faults(cls, link: LinkSettings) -> LinkSettings:
+        if link.faults:
+            raise ValueError("declare link faults as [[faults]] tables, not in link")
+        return link
 
     @field_validator("warner")
     @classmethod
@@ -235,6 +275,12 @@ class Scenario(_Strict):
                     f"acceptance check {check.name!r}: no metric {check.metric!r} "
                     "(hil.scenarios.metric_names lists them)"
                 )
+        for k, fault in enumerate(self.faults):
+            if fault.start_s >= self.duration_s:
+                raise ValueError(
+                    f"faults[{k}] ({fault.kind}): start_s {fault.start_s} is not before "
+                    f"duration_s {self.duration_s}"
+                )
         if self.ego.depart_s >= self.duration_s:
             raise ValueError(
                 f"ego.depart_s {self.ego.depart_s} is not before duration_s {self.duration_s}"
@@ -248,6 +294,11 @@ class Scenario(_Strict):
         return Scenario.model_validate(
             {**self.model_dump(exclude_unset=True), "warner_settings": merged}
         )
+
+    def fault_specs(self) -> tuple[FaultSpec, ...]:
+        """The faults as the processes get them, each seeded from the scenario seed, its index
+        and its kind (`stream_seed`): the same scenario and seed draw the same faults."""
+        return tuple(f.spec(stream_seed(self.seed, k, f.kind)) for k, f in enumerate(self.faults))
 
     def vehicle_ids(self) -> list[str]:
         """Ids of `vehicles`, in order: the given id, else `<role><n>` counted per role."""

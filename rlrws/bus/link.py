@@ -12,7 +12,10 @@ import hashlib
 import random
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from rlrws.bus.link_faults import LINK_KINDS, build_link_faults, flip_bits
+from rlrws.messages.faults import FaultSpec
 
 
 class GilbertElliott(BaseModel):
@@ -41,6 +44,16 @@ class LinkSettings(BaseModel):
     reorder_delay_s: float = Field(0.0, ge=0, allow_inf_nan=False)
     corrupt_p: float = Field(0.0, ge=0, le=1, description="chance of one flipped bit per copy")
     seed: int = 0
+    faults: tuple[FaultSpec, ...] = Field(
+        (),
+        description="windowed link faults (rlrws.bus.link_faults), each on its own stream; "
+        "a scenario declares them in [[faults]]",
+    )
+
+    @field_validator("faults")
+    @classmethod
+    def _link_kinds(cls, faults: tuple[FaultSpec, ...]) -> tuple[FaultSpec, ...]:
+        return LINK_KINDS.validate(faults)
 
     @model_validator(mode="after")
     def _check(self) -> LinkSettings:
@@ -71,9 +84,17 @@ class LinkEmulator:
         self._rng = random.Random(int.from_bytes(digest[:8], "little"))
         self._bad = False
         self.counters = {"offered": 0, "lost": 0, "duplicated": 0, "reordered": 0, "corrupted": 0}
+        self.faults = build_link_faults(settings.faults)
 
     def apply(self, payload: bytes, created_s: float) -> list[tuple[bytes, float]]:
-        """The deliveries of a message created at `created_s`, in emission order."""
+        """The deliveries of a message created at `created_s`, in emission order: the link's
+        own, then each windowed fault's change to them."""
+        deliveries = self._link(payload, created_s)
+        for fault in self.faults:
+            deliveries = fault.apply(deliveries, created_s)
+        return deliveries
+
+    def _link(self, payload: bytes, created_s: float) -> list[tuple[bytes, float]]:
         s, rng = self.settings, self._rng
         self.counters["offered"] += 1
         if self._lost():
@@ -89,7 +110,7 @@ class LinkEmulator:
                 self.counters["reordered"] += 1
             data = payload
             if payload and rng.random() < s.corrupt_p:
-                data = _flip_bit(payload, rng.randrange(len(payload) * 8))
+                data = flip_bits(payload, rng)
                 self.counters["corrupted"] += 1
             deliveries.append((data, created_s + delay_s))
         return deliveries
@@ -115,9 +136,3 @@ class LinkEmulator:
                 return max(0.0, s.latency_s + rng.uniform(-s.jitter_s, s.jitter_s))
             case "exponential":
                 return s.latency_s + (rng.expovariate(1 / s.jitter_s) if s.jitter_s else 0.0)
-
-
-def _flip_bit(payload: bytes, bit: int) -> bytes:
-    data = bytearray(payload)
-    data[bit // 8] ^= 1 << (bit % 8)
-    return bytes(data)

@@ -72,7 +72,7 @@ def test_emits_every_stream_from_a_fresh_truth() -> None:
     assert radar is not None
     lead = dbc.decode(radar)
     assert isinstance(lead, RadarLead) and lead.range_m == pytest.approx(30.0)
-    assert o.relays()
+    assert o.relays(0.0)
 
 
 def test_nothing_from_an_old_truth() -> None:
@@ -85,7 +85,7 @@ def test_nothing_from_an_old_truth() -> None:
 def test_no_relay_beyond_v2x_range_and_no_radar_without_a_lead_or_a_radar() -> None:
     o = obu()
     o.on_truth(truth(600.0, lead_gap_m=None), now_s=0.0)
-    assert not o.relays() and o.counters["air.out_of_range"] == 1
+    assert not o.relays(0.0) and o.counters["air.out_of_range"] == 1
     assert o.radar_frame(0.0) is None
     o = obu(radar_enabled=False)
     o.on_truth(truth(300.0), now_s=0.0)

@@ -1,0 +1,213 @@
+"""Link faults with a time window: the link emulator's faults, switched on for a while.
+
+`LinkSettings` (`rlrws.bus.link`) is a link for the whole run; a fault of this module acts on
+the messages created inside its window only (a latency step, a burst of loss), on top of the
+link's own behaviour and with its own random stream (`FaultSpec.seed`), so a link without
+faults draws exactly what it drew before. Every fault only adds delay, never removes any: the
+link's least delay, which lockstep looks ahead by, stays what the settings say.
+
+A link fault is applied by the emitter on the bytes (after any signing), like the link itself.
+"""
+
+from __future__ import annotations
+
+import random
+from typing import Literal
+
+from pydantic import Field
+
+from rlrws.messages.faults import FaultKind, FaultKinds, FaultParams, FaultSpec
+
+Delivery = tuple[bytes, float]
+LINK_TARGETS = ("air", "gnss")
+"""The links a link fault can target: the RSU's air link (`rsu-sim`, default) and the OBU's
+GNSS fix to the warner (`obu-sim`)."""
+
+
+class LinkFault:
+    """A windowed link fault: `deliveries` of one message created at `created_s` in, the
+    deliveries out. Outside the window they pass unchanged and nothing is drawn."""
+
+    def __init__(self, spec: FaultSpec) -> None:
+        self.spec = spec
+        self.rng = spec.rng()
+        self.hits = 0
+
+    def apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        if not self.spec.active(created_s) or not deliveries:
+            return deliveries
+        out = self._apply(deliveries, created_s)
+        self.hits += out != deliveries
+        return out
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        raise NotImplementedError
+
+
+class LatencyParams(FaultParams):
+    extra_s: float = Field(0.5, gt=0, description="delay added to every message")
+
+
+class Latency(LinkFault):
+    def __init__(self, spec: FaultSpec, params: LatencyParams) -> None:
+        super().__init__(spec)
+        self.extra_s = params.extra_s
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        return [(data, at + self.extra_s) for data, at in deliveries]
+
+
+class JitterParams(FaultParams):
+    jitter_s: float = Field(0.1, gt=0, description="mean extra delay")
+    distribution: Literal["uniform", "exponential"] = Field(
+        "uniform", description="uniform on [0, 2 jitter_s], or exponential of mean jitter_s"
+    )
+
+
+class Jitter(LinkFault):
+    def __init__(self, spec: FaultSpec, params: JitterParams) -> None:
+        super().__init__(spec)
+        self.p = params
+
+    def _extra_s(self) -> float:
+        if self.p.distribution == "uniform":
+            return self.rng.uniform(0.0, 2 * self.p.jitter_s)
+        return self.rng.expovariate(1 / self.p.jitter_s)
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        return [(data, at + self._extra_s()) for data, at in deliveries]
+
+
+class LossParams(FaultParams):
+    loss_p: float = Field(1.0, gt=0, le=1, description="chance that a message is lost")
+
+
+class Loss(LinkFault):
+    def __init__(self, spec: FaultSpec, params: LossParams) -> None:
+        super().__init__(spec)
+        self.loss_p = params.loss_p
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        return [] if self.rng.random() < self.loss_p else deliveries
+
+
+class BurstLossParams(FaultParams):
+    p_good_to_bad: float = Field(0.1, ge=0, le=1)
+    p_bad_to_good: float = Field(0.3, ge=0, le=1)
+    loss_in_bad: float = Field(1.0, ge=0, le=1)
+
+
+class BurstLoss(LinkFault):
+    """Gilbert-Elliott loss, as `LinkSettings.burst`, starting in the good state."""
+
+    def __init__(self, spec: FaultSpec, params: BurstLossParams) -> None:
+        super().__init__(spec)
+        self.p = params
+        self._bad = False
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        flip_p = self.p.p_bad_to_good if self._bad else self.p.p_good_to_bad
+        if self.rng.random() < flip_p:
+            self._bad = not self._bad
+        lost = self._bad and self.rng.random() < self.p.loss_in_bad
+        return [] if lost else deliveries
+
+
+class DuplicateParams(FaultParams):
+    duplicate_p: float = Field(1.0, gt=0, le=1, description="chance of a second copy")
+    delay_s: float = Field(0.0, ge=0, description="the copy's extra delay")
+
+
+class Duplicate(LinkFault):
+    def __init__(self, spec: FaultSpec, params: DuplicateParams) -> None:
+        super().__init__(spec)
+        self.p = params
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        if self.rng.random() >= self.p.duplicate_p:
+            return deliveries
+        data, at = deliveries[-1]
+        return [*deliveries, (data, at + self.p.delay_s)]
+
+
+class ReorderParams(FaultParams):
+    reorder_p: float = Field(0.5, gt=0, le=1, description="chance of an extra delay")
+    delay_s: float = Field(0.25, gt=0, description="the extra delay: later messages overtake")
+
+
+class Reorder(LinkFault):
+    def __init__(self, spec: FaultSpec, params: ReorderParams) -> None:
+        super().__init__(spec)
+        self.p = params
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        if self.rng.random() >= self.p.reorder_p:
+            return deliveries
+        return [(data, at + self.p.delay_s) for data, at in deliveries]
+
+
+class CorruptParams(FaultParams):
+    corrupt_p: float = Field(1.0, gt=0, le=1, description="chance of a flipped bit per copy")
+    bits: int = Field(1, ge=1, le=64, description="bits flipped in a corrupted copy")
+
+
+class Corrupt(LinkFault):
+    def __init__(self, spec: FaultSpec, params: CorruptParams) -> None:
+        super().__init__(spec)
+        self.p = params
+
+    def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
+        return [(self._corrupt(data), at) for data, at in deliveries]
+
+    def _corrupt(self, data: bytes) -> bytes:
+        if not data or self.rng.random() >= self.p.corrupt_p:
+            return data
+        return flip_bits(data, self.rng, self.p.bits)
+
+
+def flip_bits(payload: bytes, rng: random.Random, n: int = 1) -> bytes:
+    """`payload` with `n` bits drawn from `rng` flipped (a bit may be drawn twice)."""
+    data = bytearray(payload)
+    for _ in range(n):
+        bit = rng.randrange(len(payload) * 8)
+        data[bit // 8] ^= 1 << (bit % 8)
+    return bytes(data)
+
+
+def _kind(name: str, cls: type[LinkFault], params: type[FaultParams], summary: str) -> FaultKind:
+    return FaultKind(
+        name,
+        "link",
+        params,
+        lambda spec, p, _ctx: cls(spec, p),
+        summary,
+        target="link",  # type: ignore[call-arg]
+    )
+
+
+LINK_KINDS = FaultKinds(
+    [
+        _kind("link-latency", Latency, LatencyParams, "a latency step: every message later"),
+        _kind("link-jitter", Jitter, JitterParams, "a random extra delay per message"),
+        _kind("link-loss", Loss, LossParams, "independent loss (1.0: nothing gets through)"),
+        _kind("link-burst-loss", BurstLoss, BurstLossParams, "Gilbert-Elliott burst loss"),
+        _kind("link-duplicate", Duplicate, DuplicateParams, "a second copy of messages"),
+        _kind("link-reorder", Reorder, ReorderParams, "messages held back, later ones overtake"),
+        _kind("link-corrupt", Corrupt, CorruptParams, "flipped bits in the payload"),
+    ]
+)
+"""The link kinds; a fault's target names the link (`LINK_TARGETS`, default `air`)."""
+
+
+def link_target(spec: FaultSpec) -> str:
+    """The link a link fault acts on (ValueError for one that is not a link)."""
+    target = spec.target if spec.target is not None else LINK_TARGETS[0]
+    if target not in LINK_TARGETS:
+        raise ValueError(
+            f"fault {spec.kind!r}: target {target!r} is not a link ({', '.join(LINK_TARGETS)})"
+        )
+    return str(target)
+
+
+def build_link_faults(specs: tuple[FaultSpec, ...]) -> list[LinkFault]:
+    return [LINK_KINDS.build(spec) for spec in specs]

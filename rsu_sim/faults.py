@@ -1,0 +1,606 @@
+"""Faults of the roadside unit: what a deployed RSU gets wrong in its SPaT and MAP.
+
+Each kind changes the typed J2735 message (`rlrws.j2735`) the RSU is about to encode, before
+any signing: the bytes on the air are a well-formed SPaT or MAP with wrong content, or none.
+The RSU calls every fault on every message (`RsuFault.spat`, `RsuFault.map`) with the send
+time; a fault acts inside its window (`FaultSpec.active`) and may keep state across it (a
+frozen SPaT, a restart's revision count). Outside its window a fault returns the message
+unchanged and draws nothing, so a run without faults sends exactly the bytes it sent before.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from rlrws.j2735 import MapData, MovementEvent, MovementPhaseState, MovementState, Spat
+from rlrws.j2735.geometry import LocalFrame
+from rlrws.j2735.timefields import TENTHS_PER_HOUR, moy_and_dsecond, time_mark
+from rlrws.messages.faults import FaultKind, FaultKinds, FaultParams, FaultSpec, NoParams
+
+MSG_COUNT_MODULO = 128
+TimeField = Literal["min_end", "max_end", "likely_time"]
+ALL_TIME_FIELDS: tuple[TimeField, ...] = ("min_end", "max_end", "likely_time")
+SATURATED_TIME_MARK = TENTHS_PER_HOUR - 1
+
+
+@dataclass(frozen=True, slots=True)
+class RsuContext:
+    """What an RSU fault may need of its RSU: its clock's UTC mapping and intersection id."""
+
+    utc_at: Callable[[float], datetime]
+    intersection_id: int
+
+
+class RsuFault:
+    """The interface of an RSU kind: the SPaT or MAP about to be sent at `now_s` in, the one
+    to send out (None: send nothing). The defaults pass the message on."""
+
+    def __init__(self, spec: FaultSpec, ctx: RsuContext) -> None:
+        self.spec = spec
+        self.ctx = ctx
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        return spat
+
+    def map(self, map_data: MapData, now_s: float) -> MapData | None:
+        return map_data
+
+
+# --- helpers on the typed messages ---------------------------------------------------------
+
+
+def _groups(spat: Spat, edit: Callable[[MovementState], MovementState], target: object) -> Spat:
+    """`spat` with `edit` applied to each movement of signal group `target` (None: all)."""
+    intersections = [
+        dataclasses.replace(
+            inter,
+            states=[
+                edit(state) if target is None or state.signal_group == target else state
+                for state in inter.states
+            ],
+        )
+        for inter in spat.intersections
+    ]
+    return dataclasses.replace(spat, intersections=intersections)
+
+
+def _events(
+    spat: Spat, edit: Callable[[int, MovementEvent], MovementEvent], target: object
+) -> Spat:
+    """`spat` with `edit(index, event)` applied to every event of the targeted groups."""
+
+    def movement(state: MovementState) -> MovementState:
+        return dataclasses.replace(state, events=[edit(k, e) for k, e in enumerate(state.events)])
+
+    return _groups(spat, movement, target)
+
+
+def shift_time_mark(tm: int | None, offset_s: float) -> int | None:
+    """A TimeMark `offset_s` later, wrapped in the hour; unknown and leap values unchanged."""
+    if tm is None or tm >= TENTHS_PER_HOUR:
+        return tm
+    return round(tm + offset_s * 10) % TENTHS_PER_HOUR
+
+
+def _shift_fields(
+    ev: MovementEvent, offset_s: float, fields: tuple[TimeField, ...]
+) -> MovementEvent:
+    return dataclasses.replace(ev, **{f: shift_time_mark(getattr(ev, f), offset_s) for f in fields})
+
+
+def _stamped(spat: Spat, utc: datetime) -> Spat:
+    """`spat` stamped (moy and DSecond, intersection and message) at `utc`."""
+    moy, dsecond_ms = moy_and_dsecond(utc)
+    intersections = [
+        dataclasses.replace(i, moy=moy, timestamp_ms=dsecond_ms) for i in spat.intersections
+    ]
+    return dataclasses.replace(spat, intersections=intersections, timestamp_moy=moy)
+
+
+# --- SPaT timing --------------------------------------------------------------------------
+
+
+class EndTimeOffsetParams(FaultParams):
+    offset_s: float = Field(5.0, description="seconds added to the end times (negative: earlier)")
+    fields: tuple[TimeField, ...] = Field(ALL_TIME_FIELDS, min_length=1)
+
+
+class EndTimeOffset(RsuFault):
+    def __init__(self, spec: FaultSpec, p: EndTimeOffsetParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.p = p
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        return _events(
+            spat, lambda _k, ev: _shift_fields(ev, self.p.offset_s, self.p.fields), self.spec.target
+        )
+
+
+class LikelyJumpParams(FaultParams):
+    jump_s: float = Field(5.0, gt=0, description="the likely time moves by up to this, +-")
+    period_s: float = Field(1.0, gt=0, description="a new jump this often")
+
+
+class LikelyJump(RsuFault):
+    """The current phase's likelyTime moved by a new draw of U(-jump_s, +jump_s) every
+    period_s, from the fault's own stream."""
+
+    def __init__(self, spec: FaultSpec, p: LikelyJumpParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.p = p
+        self._rng = spec.rng()
+        self._next_draw_s = spec.start_s
+        self._offset_s = 0.0
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        while now_s >= self._next_draw_s:
+            self._offset_s = self._rng.uniform(-self.p.jump_s, self.p.jump_s)
+            self._next_draw_s += self.p.period_s
+
+        def edit(k: int, ev: MovementEvent) -> MovementEvent:
+            return _shift_fields(ev, self._offset_s, ("likely_time",)) if k == 0 else ev
+
+        return _events(spat, edit, self.spec.target)
+
+
+class TimingMissingParams(FaultParams):
+    fields: Literal["all", "max_end", "likely_time", "max-and-likely"] = Field(
+        "all", description="all: no TimeChangeDetails at all; else these optional fields absent"
+    )
+
+
+class TimingMissing(RsuFault):
+    def __init__(self, spec: FaultSpec, p: TimingMissingParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.drop: tuple[str, ...] = {
+            "all": ("min_end", "max_end", "likely_time", "confidence"),
+            "max_end": ("max_end",),
+            "likely_time": ("likely_time", "confidence"),
+            "max-and-likely": ("max_end", "likely_time", "confidence"),
+        }[p.fields]
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        return _events(
+            spat,
+            lambda _k, ev: dataclasses.replace(ev, **dict.fromkeys(self.drop)),
+            self.spec.target,
+        )
+
+
+class TimeMarkRollover(RsuFault):
+    """An RSU that does not wrap at the top of the hour: an end time in the next hour is
+    sent as the last tenth of this one (35999), so a receiver sees the phase end at the top
+    of the hour. Only a window across the top of the hour changes anything."""
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        now_tm = time_mark(self.ctx.utc_at(now_s))
+
+        def saturate(tm: int | None) -> int | None:
+            if tm is None or tm >= TENTHS_PER_HOUR or now_tm - tm <= TENTHS_PER_HOUR // 2:
+                return tm
+            return SATURATED_TIME_MARK  # wrapped past the top of the hour
+
+        def edit(_k: int, ev: MovementEvent) -> MovementEvent:
+            return dataclasses.replace(ev, **{f: saturate(getattr(ev, f)) for f in ALL_TIME_FIELDS})
+
+        return _events(spat, edit, self.spec.target)
+
+
+class ClockOffsetParams(FaultParams):
+    offset_s: float = Field(
+        2.0, description="the RSU's clock ahead of UTC by this (negative: behind)"
+    )
+
+    @model_validator(mode="after")
+    def _nonzero(self) -> ClockOffsetParams:
+        if self.offset_s == 0:
+            raise ValueError("offset_s must not be 0")
+        return self
+
+
+class ClockOffset(RsuFault):
+    """Every time field as a clock `offset_s` off would stamp it: moy/DSecond and the end
+    times (the controller's true end times read on the wrong clock)."""
+
+    def __init__(self, spec: FaultSpec, p: ClockOffsetParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.offset_s = p.offset_s
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        shifted = _events(
+            spat, lambda _k, ev: _shift_fields(ev, self.offset_s, ALL_TIME_FIELDS), None
+        )
+        return _stamped(shifted, self.ctx.utc_at(now_s) + timedelta(seconds=self.offset_s))
+
+
+class StaleTimestampParams(FaultParams):
+    age_s: float = Field(2.0, gt=0, description="the SPaT's timestamp lags the send time by this")
+
+
+class StaleTimestamp(RsuFault):
+    def __init__(self, spec: FaultSpec, p: StaleTimestampParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.age_s = p.age_s
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        return _stamped(spat, self.ctx.utc_at(now_s) - timedelta(seconds=self.age_s))
+
+
+class Frozen(RsuFault):
+    """The SPaT of the window's first send repeated unchanged (its timestamps, end times and
+    revision frozen) until the window ends."""
+
+    def __init__(self, spec: FaultSpec, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self._frozen: Spat | None = None
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            self._frozen = None
+            return spat
+        if self._frozen is None:
+            self._frozen = spat
+        return self._frozen
+
+
+# --- SPaT content ---------------------------------------------------------------------------
+
+
+class StateWrongParams(FaultParams):
+    state: MovementPhaseState = Field(
+        MovementPhaseState.PERMISSIVE_MOVEMENT_ALLOWED,
+        description="the eventState sent instead of the controller's",
+    )
+    during: Literal["red", "always"] = Field(
+        "red", description="red: only while the controller shows stop-And-Remain"
+    )
+
+
+class StateWrong(RsuFault):
+    def __init__(self, spec: FaultSpec, p: StateWrongParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.p = p
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+
+        def edit(k: int, ev: MovementEvent) -> MovementEvent:
+            red = ev.phase is MovementPhaseState.STOP_AND_REMAIN
+            if k == 0 and (red or self.p.during == "always"):
+                return dataclasses.replace(ev, phase=self.p.state)
+            return ev
+
+        return _events(spat, edit, self.spec.target)
+
+
+class GroupSwapParams(FaultParams):
+    groups: tuple[int, int] = Field((2, 4), description="the two signal groups exchanged")
+
+    @model_validator(mode="after")
+    def _two(self) -> GroupSwapParams:
+        if self.groups[0] == self.groups[1]:
+            raise ValueError("groups must be two different signal groups")
+        return self
+
+
+class GroupSwap(RsuFault):
+    """The states (events) of two signal groups exchanged: each group's number carries the
+    other's movement, as a controller-to-RSU channel mapping that is wired crossed."""
+
+    def __init__(self, spec: FaultSpec, p: GroupSwapParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        a, b = p.groups
+        self._other = {a: b, b: a}
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        intersections = []
+        for inter in spat.intersections:
+            by_group = {s.signal_group: s for s in inter.states}
+            states = [
+                dataclasses.replace(
+                    by_group[self._other[s.signal_group]], signal_group=s.signal_group
+                )
+                if self._other.get(s.signal_group) in by_group
+                else s
+                for s in inter.states
+            ]
+            intersections.append(dataclasses.replace(inter, states=states))
+        return dataclasses.replace(spat, intersections=intersections)
+
+
+class IntersectionIdParams(FaultParams):
+    id: int | None = Field(None, ge=0, le=65535, description="default: the true id + 1")
+
+
+class IntersectionIdWrong(RsuFault):
+    def __init__(self, spec: FaultSpec, p: IntersectionIdParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.wrong_id = p.id if p.id is not None else (ctx.intersection_id + 1) % 65536
+        if self.wrong_id == ctx.intersection_id:
+            raise ValueError(f"spat-intersection-id-wrong: id {self.wrong_id} is the true id")
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        intersections = [dataclasses.replace(i, id=self.wrong_id) for i in spat.intersections]
+        return dataclasses.replace(spat, intersections=intersections)
+
+
+class RevisionMismatchParams(FaultParams):
+    group_offset: int = Field(
+        10, ge=1, le=200, description="the SPaT's signal groups are numbered this much higher"
+    )
+
+
+class RevisionMismatch(RsuFault):
+    """The SPaT made for another MAP revision than the one broadcast: its signal groups are
+    not the MAP's (each renumbered by `group_offset`), so no MAP lane finds its group."""
+
+    def __init__(self, spec: FaultSpec, p: RevisionMismatchParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.offset = p.group_offset
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        return _groups(
+            spat,
+            lambda s: dataclasses.replace(s, signal_group=(s.signal_group + self.offset) % 256),
+            None,
+        )
+
+
+# --- MAP --------------------------------------------------------------------------------------
+
+
+class MapMissing(RsuFault):
+    def map(self, map_data: MapData, now_s: float) -> MapData | None:
+        return None if self.spec.active(now_s) else map_data
+
+
+class MapUpdate(RsuFault):
+    """A wrong MAP pushed to the RSU and later corrected: in the window, `changed(map)` with
+    the revisions one up; after it, the right content two up (a receiver takes a MAP of the
+    same intersection only with a newer revision)."""
+
+    def changed(self, map_data: MapData) -> MapData:
+        raise NotImplementedError
+
+    def map(self, map_data: MapData, now_s: float) -> MapData | None:
+        if now_s < self.spec.start_s:
+            return map_data
+        active = self.spec.active(now_s)
+        bump = 1 if active else 2
+        content = self.changed(map_data) if active else map_data
+        intersections = [
+            dataclasses.replace(i, revision=(i.revision + bump) % MSG_COUNT_MODULO)
+            for i in content.intersections
+        ]
+        return dataclasses.replace(
+            content,
+            intersections=intersections,
+            msg_issue_revision=(content.msg_issue_revision + bump) % MSG_COUNT_MODULO,
+        )
+
+
+class LaneOffsetParams(FaultParams):
+    east_m: float = Field(0.0, ge=-100, le=100)
+    north_m: float = Field(
+        3.0, ge=-100, le=100, description="north: along the ego's approach (stop bar moved)"
+    )
+
+    @model_validator(mode="after")
+    def _nonzero(self) -> LaneOffsetParams:
+        if self.east_m == 0 and self.north_m == 0:
+            raise ValueError("give east_m or north_m")
+        return self
+
+
+class LaneOffset(MapUpdate):
+    """The whole geometry shifted by (east_m, north_m): the reference point moved, every lane
+    node kept relative to it (a survey or datum error)."""
+
+    def __init__(self, spec: FaultSpec, p: LaneOffsetParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.p = p
+
+    def changed(self, map_data: MapData) -> MapData:
+        intersections = []
+        for inter in map_data.intersections:
+            if inter.ref_lat_deg is None or inter.ref_lon_deg is None:
+                intersections.append(inter)
+                continue
+            lat, lon = LocalFrame(inter.ref_lat_deg, inter.ref_lon_deg).to_latlon(
+                self.p.east_m, self.p.north_m
+            )
+            intersections.append(dataclasses.replace(inter, ref_lat_deg=lat, ref_lon_deg=lon))
+        return dataclasses.replace(map_data, intersections=intersections)
+
+
+class WrongConnectionParams(FaultParams):
+    signal_group: int = Field(4, ge=0, le=255, description="the wrong signal group")
+
+
+class WrongConnection(MapUpdate):
+    """Every connection governed by the target signal group (default 2, the ego's) linked to
+    `signal_group` instead."""
+
+    def __init__(self, spec: FaultSpec, p: WrongConnectionParams, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self.source = spec.target if spec.target is not None else 2
+        self.wrong = p.signal_group
+        if self.wrong == self.source:
+            raise ValueError("map-wrong-connection: signal_group is the target itself")
+
+    def changed(self, map_data: MapData) -> MapData:
+        def lane(lane: object) -> object:
+            connections = [
+                dataclasses.replace(c, signal_group=self.wrong)
+                if c.signal_group == self.source
+                else c
+                for c in lane.connections  # type: ignore[attr-defined]
+            ]
+            return dataclasses.replace(lane, connections=connections)  # type: ignore[type-var]
+
+        intersections = [
+            dataclasses.replace(i, lanes=[lane(ln) for ln in i.lanes])
+            for i in map_data.intersections
+        ]
+        return dataclasses.replace(map_data, intersections=intersections)
+
+
+# --- the RSU as a whole -----------------------------------------------------------------------
+
+
+class Outage(RsuFault):
+    """Nothing on the air: no SPaT, no MAP."""
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        return None if self.spec.active(now_s) else spat
+
+    def map(self, map_data: MapData, now_s: float) -> MapData | None:
+        return None if self.spec.active(now_s) else map_data
+
+
+class Restart(Outage):
+    """Silent in the window (the RSU rebooting), then back with its counters reset: the
+    SPaT's revision (its msgCount) counts from 0 again, the MAP's revisions are 0."""
+
+    def __init__(self, spec: FaultSpec, ctx: RsuContext) -> None:
+        super().__init__(spec, ctx)
+        self._sent_since = 0
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if now_s < self.spec.start_s or self.spec.active(now_s):
+            return super().spat(spat, now_s)
+        revision = self._sent_since % MSG_COUNT_MODULO
+        self._sent_since += 1
+        intersections = [dataclasses.replace(i, revision=revision) for i in spat.intersections]
+        return dataclasses.replace(spat, intersections=intersections)
+
+    def map(self, map_data: MapData, now_s: float) -> MapData | None:
+        if now_s < self.spec.start_s or self.spec.active(now_s):
+            return super().map(map_data, now_s)
+        intersections = [dataclasses.replace(i, revision=0) for i in map_data.intersections]
+        return dataclasses.replace(map_data, intersections=intersections, msg_issue_revision=0)
+
+
+def _kind(
+    name: str,
+    cls: type[RsuFault],
+    params: type[FaultParams],
+    summary: str,
+    target: Literal["none", "signal_group"] = "none",
+) -> FaultKind:
+    if params is NoParams:
+        build = lambda spec, _p, ctx: cls(spec, ctx)  # noqa: E731
+    else:
+        build = lambda spec, p, ctx: cls(spec, p, ctx)  # type: ignore[call-arg]  # noqa: E731
+    return FaultKind(name, "rsu", params, build, summary, target=target)
+
+
+SG: Literal["signal_group"] = "signal_group"
+RSU_KINDS = FaultKinds(
+    [
+        _kind(
+            "spat-end-time-offset",
+            EndTimeOffset,
+            EndTimeOffsetParams,
+            "min/max/likely end times shifted by offset_s",
+            SG,
+        ),
+        _kind(
+            "spat-likely-time-jump",
+            LikelyJump,
+            LikelyJumpParams,
+            "the likely time jumps back and forth (adaptive control)",
+            SG,
+        ),
+        _kind(
+            "spat-timing-missing", TimingMissing, TimingMissingParams, "timing fields absent", SG
+        ),
+        _kind(
+            "spat-state-wrong",
+            StateWrong,
+            StateWrongParams,
+            "eventState differs from the controller (a movement allowed during the red)",
+            SG,
+        ),
+        _kind("spat-frozen", Frozen, NoParams, "the same SPaT repeated, timestamps frozen"),
+        _kind(
+            "spat-stale-timestamp",
+            StaleTimestamp,
+            StaleTimestampParams,
+            "the SPaT's own timestamp lags the send time",
+        ),
+        _kind("spat-group-swap", GroupSwap, GroupSwapParams, "two signal groups' states exchanged"),
+        _kind(
+            "spat-intersection-id-wrong",
+            IntersectionIdWrong,
+            IntersectionIdParams,
+            "the SPaT names another intersection than the MAP",
+        ),
+        _kind(
+            "spat-revision-mismatch",
+            RevisionMismatch,
+            RevisionMismatchParams,
+            "the SPaT made for another MAP revision: its signal groups are not the MAP's",
+        ),
+        _kind(
+            "timemark-rollover",
+            TimeMarkRollover,
+            NoParams,
+            "end times past the top of the hour not wrapped (saturated at 35999)",
+            SG,
+        ),
+        _kind(
+            "rsu-clock-offset",
+            ClockOffset,
+            ClockOffsetParams,
+            "every time field stamped by a clock offset_s off",
+        ),
+        _kind("map-missing", MapMissing, NoParams, "no MAP broadcast"),
+        _kind(
+            "map-lane-offset",
+            LaneOffset,
+            LaneOffsetParams,
+            "the MAP geometry shifted by metres (new revision, corrected after)",
+        ),
+        _kind(
+            "map-wrong-connection",
+            WrongConnection,
+            WrongConnectionParams,
+            "lanes of the target signal group linked to another one",
+            SG,
+        ),
+        _kind("rsu-outage", Outage, NoParams, "the RSU silent: no SPaT, no MAP"),
+        _kind(
+            "rsu-restart",
+            Restart,
+            NoParams,
+            "silent, then back with the SPaT revision (msgCount) and MAP revisions reset",
+        ),
+    ]
+)
+"""Every RSU kind."""
