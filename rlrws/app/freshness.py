@@ -36,6 +36,12 @@ class StalenessSettings(BaseModel):
     map_max_age_s: float = Field(10.0, gt=0)
     can_max_age_s: float = Field(0.2, gt=0)
     radar_max_age_s: float = Field(0.2, gt=0)
+    spat_clock_tolerance_s: float = Field(
+        0.5,
+        gt=0,
+        description="a SPaT whose own timestamp is further than this from its arrival time "
+        "(frozen, stale, an RSU clock offset) makes the warning degraded",
+    )
 
     def limit_s(self, name: Input) -> float:
         return float(getattr(self, f"{name.value}_max_age_s"))

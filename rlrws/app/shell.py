@@ -19,6 +19,12 @@ from typing import Any
 
 import can
 
+from rlrws.app.consistency import (
+    clock_disagreement,
+    map_mismatch,
+    stamp_offset_s,
+    timing_missing,
+)
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.output import no_advice
@@ -99,6 +105,7 @@ class WarnerShell:
         self.counters: Counter[str] = Counter()
         self._spat: Spat | None = None
         self._spat_arrived_s: float | None = None
+        self._spat_offset_s: float | None = None  # its own timestamp behind its arrival
         self._map: MapData | None = None
         self._map_frame: bytes | None = None
         self._matcher: MapMatcher | None = None
@@ -149,6 +156,7 @@ class WarnerShell:
         match msg:
             case Spat():
                 self._spat, self._spat_arrived_s = msg, now_s
+                self._spat_offset_s = stamp_offset_s(msg, self._utc_at(now_s))
                 self.freshness.seen(Input.SPAT, now_s)
             case MapData():
                 why = map_change(self._map, msg, self.freshness.fresh(Input.MAP, now_s))
@@ -383,12 +391,17 @@ class WarnerShell:
         stale = self.freshness.stale(now_s)
         diagnostics = self._diagnostics(now_s)
         overload = self._overload(lost)
+        inconsistent = self._inconsistent(now_s)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
         elif overload is not None:
             reason = overload
             self.counters["overload"] += 1
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
+        elif inconsistent is not None:
+            reason = inconsistent
+            self.counters["inconsistent"] += 1
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
         elif self._ego_state is None:
             reason = (self._match.reason if self._match else None) or "no ego state"
@@ -398,6 +411,19 @@ class WarnerShell:
             reason = self._core.diagnostics.reason
         self.counters[f"warning.{out.status}"] += 1
         return Cycle(output=out, reason=reason, diagnostics=diagnostics)
+
+    def _inconsistent(self, now_s: float) -> str | None:
+        """Why the latest SPaT cannot be trusted although it is fresh: its timestamp far
+        from its arrival, a MAP it does not go with, the ego's movement without timing."""
+        spat, map_data, match = self._spat, self._map, self._match
+        if spat is None:
+            return None
+        why = clock_disagreement(self._spat_offset_s, self._staleness.spat_clock_tolerance_s)
+        if why is None and map_data is not None:
+            why = map_mismatch(spat, map_data)
+        if why is None:
+            why = timing_missing(self._timing, match.signal_group if match else None, now_s)
+        return why
 
     def _overload(self, lost: str | None) -> str | None:
         """Why this cycle's inputs are incomplete (None: they are not), and reset the count."""

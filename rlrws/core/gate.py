@@ -106,7 +106,7 @@ class GatedWarner(ABC):
         timing = self._timing
         if timing is None:
             return self._flagged(now_s, WarningStatus.NO_SPAT, "no SPaT timing")
-        current = _current_event(timing, now_s)
+        current = current_event(timing, now_s)
         if current is None or current.phase is Phase.UNKNOWN:
             return self._flagged(now_s, WarningStatus.NO_SPAT, "no known current phase")
         status, reason = WarningStatus.OK, "ok"
@@ -188,7 +188,7 @@ def _at(ego: VehicleState, now_s: float) -> VehicleState:
     return VehicleState(now_s, ego.x_m + ego.v_mps * age_s, ego.v_mps, ego.a_mps2)
 
 
-def _current_event(timing: SignalTiming, now_s: float) -> PhaseEvent | None:
+def current_event(timing: SignalTiming, now_s: float) -> PhaseEvent | None:
     """The event covering now_s: the first one not known to be over."""
     for event in timing.events:
         end_s = event.end_s()
