@@ -31,7 +31,9 @@ class StalenessSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    spat_max_age_s: float = Field(1.0, gt=0)
+    spat_max_age_s: float = Field(
+        0.5, gt=0, description="five SPaTs at 10 Hz: an outage shows at the next warning"
+    )
     gnss_max_age_s: float = Field(0.5, gt=0)
     map_max_age_s: float = Field(10.0, gt=0)
     can_max_age_s: float = Field(0.2, gt=0)

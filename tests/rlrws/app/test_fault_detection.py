@@ -1,0 +1,98 @@
+"""What the warner detects of each fault, and how fast it recovers (in-process chain: the
+RSU's and OBU's logic with their faults, the links, the warner's shell; `fault_chain`).
+
+The warner warns once a second. A fault it can see in a SPaT's content (its timestamp, its
+intersection, its signal groups, its timing) is `degraded` at the first warning after the
+first faulty SPaT arrives: at most 1 s plus the link latency after the fault starts. A SPaT
+that stops arriving is stale `spat_max_age_s` (0.5 s) after the last one, and shown at the
+next warning. The first consistent SPaT after the fault clears it: the warning at most 1 s
+plus the latency after the end is not degraded. A degraded warning is never coloured.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from rlrws.common.display import NO_COLOR
+from rlrws.common.types import WarningStatus
+from tests.rlrws.app.fault_chain import LATENCY_S, run_chain
+
+START_S, END_S = 10.0, 15.0
+WARN_PERIOD_S = 1.0
+SPAT_MAX_AGE_S = 0.5
+CONTENT_S = WARN_PERIOD_S + LATENCY_S
+SILENCE_S = WARN_PERIOD_S + LATENCY_S + SPAT_MAX_AGE_S
+
+DETECTED: list[tuple[str, dict[str, Any], str, float]] = [
+    ("spat-frozen", {}, "timestamp", CONTENT_S),
+    ("spat-stale-timestamp", {"age_s": 2.0}, "timestamp", CONTENT_S),
+    ("rsu-clock-offset", {"offset_s": 2.0}, "ahead", CONTENT_S),
+    ("rsu-clock-offset", {"offset_s": -2.0}, "timestamp", CONTENT_S),
+    ("spat-intersection-id-wrong", {}, "spat for intersection", CONTENT_S),
+    ("spat-revision-mismatch", {}, "lacks signal groups", CONTENT_S),
+    ("spat-timing-missing", {}, "timing missing", CONTENT_S),
+    ("rsu-outage", {}, "stale: spat", SILENCE_S),
+    ("rsu-restart", {}, "stale: spat", SILENCE_S),
+    ("link-loss", {}, "stale: spat", SILENCE_S),
+    ("link-latency", {"extra_s": 0.6}, "timestamp", CONTENT_S + 0.6),
+    ("range-limit", {"range_m": 100.0}, "stale: spat", SILENCE_S),
+]
+
+
+@pytest.mark.parametrize(("kind", "params", "reason", "within_s"), DETECTED)
+def test_detected_within_its_bound_never_coloured_and_recovered(
+    kind: str, params: dict[str, Any], reason: str, within_s: float
+) -> None:
+    warnings = run_chain(
+        [{"kind": kind, "start_s": START_S, "duration_s": END_S - START_S, "params": params}]
+    )
+    degraded = [w for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
+    assert degraded, "not detected"
+    assert all(w.color == NO_COLOR for w in degraded)
+    assert all(reason in w.reason for w in degraded), {w.reason for w in degraded}
+    first, last = degraded[0].t_s, degraded[-1].t_s
+    assert START_S < first <= START_S + within_s
+    # degraded from the first detection to the end, and only there
+    assert [w.t_s for w in degraded] == [w.t_s for w in warnings if first <= w.t_s <= last]
+    assert END_S - WARN_PERIOD_S <= last < END_S + WARN_PERIOD_S + LATENCY_S
+    after = [w for w in warnings if w.t_s > last]
+    assert after and after[0].status is WarningStatus.OK
+
+
+UNDETECTABLE: list[tuple[str, dict[str, Any]]] = [
+    ("spat-end-time-offset", {"offset_s": -4.0}),
+    ("spat-likely-time-jump", {"jump_s": 5.0}),
+    ("spat-state-wrong", {}),
+    ("map-lane-offset", {"north_m": 3.0}),
+    ("link-jitter", {"jitter_s": 0.1}),
+    ("link-duplicate", {}),
+    ("link-reorder", {"delay_s": 0.25}),
+]
+
+
+@pytest.mark.parametrize(("kind", "params"), UNDETECTABLE)
+def test_plausible_faults_pass_unnoticed(kind: str, params: dict[str, Any]) -> None:
+    """What looks like a real SPaT or MAP is taken: these faults show only in the warning's
+    consequences (the rig's oracle and warning-quality scores, `tests/hil/test_fault_runs.py`)."""
+    warnings = run_chain(
+        [{"kind": kind, "start_s": START_S, "duration_s": END_S - START_S, "params": params}]
+    )
+    assert [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0] == []
+
+
+def test_map_missing_from_the_start_degrades_until_the_first_map() -> None:
+    warnings = run_chain([{"kind": "map-missing", "start_s": 0.0, "duration_s": 8.0}])
+    for w in warnings:
+        if 1.0 <= w.t_s <= 8.0:
+            assert w.status is WarningStatus.DEGRADED and "map" in w.reason
+        elif w.t_s >= 8.0 + CONTENT_S:
+            assert w.status is WarningStatus.OK
+
+
+def test_a_mid_run_map_outage_is_tolerated_for_map_max_age() -> None:
+    """MAP geometry is static: a MAP that stops is stale only after `map_max_age_s` (10 s)."""
+    warnings = run_chain([{"kind": "map-missing", "start_s": 5.0, "duration_s": 15.0}])
+    stale = [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 3.0]
+    assert stale and 14.0 < stale[0] <= 16.0 and stale[-1] <= 20.0 + CONTENT_S
