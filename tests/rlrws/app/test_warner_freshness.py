@@ -18,11 +18,10 @@ def test_nothing_received_is_all_stale() -> None:
     assert f.ages(0.0)["spat"] is None
 
 
-def test_spat_older_than_1_s_is_stale_and_gnss_older_than_half_a_second() -> None:
+def test_spat_and_gnss_older_than_half_a_second_are_stale() -> None:
     f = all_seen(10.0)
     assert f.stale(10.5) == ()
-    assert f.stale(10.6) == (Input.GNSS,)
-    assert f.stale(11.01) == (Input.SPAT, Input.GNSS)
+    assert f.stale(10.6) == (Input.SPAT, Input.GNSS)
     assert f.ages(11.0)["spat"] == 1.0
 
 

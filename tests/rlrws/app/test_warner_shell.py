@@ -267,12 +267,12 @@ def test_stopped_at_the_bar_with_a_meaningless_heading_the_lane_is_kept() -> Non
 def test_stale_spat_degrades_and_never_shows_green() -> None:
     s = shell()
     feed_all(s, now_s=0.0)
-    for t in (0.2, 0.4, 0.6, 0.8, 1.0, 1.2):  # everything but SPaT keeps arriving
+    for t in (0.2, 0.4, 0.6):  # everything but SPaT keeps arriving
         s.on_gnss(bsm_frame(110.0, 12.0), t)
         s.on_v2x(map_frame(), t)
         s.predict(t)
-    assert s.warn(1.0).output.status is WarningStatus.OK
-    cycle = s.warn(1.2)
+    assert s.warn(0.5).output.status is WarningStatus.OK
+    cycle = s.warn(0.6)
     assert cycle.output.status is WarningStatus.DEGRADED
     assert cycle.output.color == NO_COLOR and "spat" in cycle.reason
 
