@@ -113,7 +113,7 @@ class RunInfo:
     seed: int | None
 
 
-def _round(value: float | None, decimals: int = FLOAT_DECIMALS) -> float | None:
+def round_metric(value: float | None, decimals: int = FLOAT_DECIMALS) -> float | None:
     """Fixed-decimal float for JSON (None stays None); -0 becomes 0."""
     if value is None:
         return None
@@ -179,19 +179,19 @@ def compute_metrics(
         "mode": info.mode,
         "seed": info.seed,
         "steps": len(rows),
-        "duration_s": _round(rows[-1].t_s - rows[0].t_s),
+        "duration_s": round_metric(rows[-1].t_s - rows[0].t_s),
         "red_light_violation": verdict.red_light_violation,
         "collision": verdict.collision,
         "stopped_before_bar": verdict.stopped_before_bar,
-        "stop_gap_m": _round(verdict.stop_gap_m),
-        "peak_decel_mps2": _round(max(0.0, verdict.peak_decel_mps2)),
-        "peak_jerk_mps3": _round(_peak_jerk(rows)),
-        "min_time_headway_s": _round(verdict.min_time_headway_s),
-        "min_ttc_s": _round(_min_ttc_s(rows, settings)),
+        "stop_gap_m": round_metric(verdict.stop_gap_m),
+        "peak_decel_mps2": round_metric(max(0.0, verdict.peak_decel_mps2)),
+        "peak_jerk_mps3": round_metric(_peak_jerk(rows)),
+        "min_time_headway_s": round_metric(verdict.min_time_headway_s),
+        "min_ttc_s": round_metric(_min_ttc_s(rows, settings)),
         "has_lead": any(r.has_lead for r in rows),
-        "first_yellow_t_s": _round(next((r.t_s for r in rows if r.signal == "Y"), None)),
+        "first_yellow_t_s": round_metric(next((r.t_s for r in rows if r.signal == "Y"), None)),
         **summary,
-        "first_warning_lead_s": _round(_diff(bar_event_t, first_warning_t)),
+        "first_warning_lead_s": round_metric(_diff(bar_event_t, first_warning_t)),
         "warning_quality": _quality(rows, warnings, verdict, settings, summary),
     }
     timing = compute_timing(warnings, settings)
@@ -217,12 +217,12 @@ def _warning_summary(
     spat_ages_ms = [1000.0 * (w.t_s - w.spat_stamp_s) for w in with_spat]  # type: ignore[operator]
     summary = {
         "warning_count": len(warnings),
-        "warning_max": _round(max(w.value for w in advice)) if advice else None,
+        "warning_max": round_metric(max(w.value for w in advice)) if advice else None,
         "warning_color_changes": _color_changes(advice),
-        "first_warning_t_s": _round(first_warning_t),
-        "first_spat_t_s": _round(first_spat_t),
-        "first_warning_after_spat_s": _round(_diff(first_warning_t, first_spat_t)),
-        "spat_age_ms_p50": _round(_percentile(spat_ages_ms, 50)),
+        "first_warning_t_s": round_metric(first_warning_t),
+        "first_spat_t_s": round_metric(first_spat_t),
+        "first_warning_after_spat_s": round_metric(_diff(first_warning_t, first_spat_t)),
+        "spat_age_ms_p50": round_metric(_percentile(spat_ages_ms, 50)),
     }
     return summary, first_warning_t
 
@@ -291,7 +291,7 @@ def compute_warning_quality(
     """`warning_quality` of metrics.json: hil.quality's scores, floats rounded."""
     decisions = [Decision(w.t_s, w.value, w.color, w.status) for w in warnings]
     scores = warning_quality(need_steps(rows, verdict), decisions, settings)
-    return {k: _round(v) if isinstance(v, float) else v for k, v in scores.items()}
+    return {k: round_metric(v) if isinstance(v, float) else v for k, v in scores.items()}
 
 
 def compute_timing(
@@ -307,10 +307,10 @@ def compute_timing(
     return {
         "schema": TIMING_SCHEMA,
         "cycles": len(cycle_ms),
-        "cycle_deadline_ms": _round(settings.cycle_deadline_ms),
-        "cycle_ms_p50": _round(_percentile(cycle_ms, 50)),
-        "cycle_ms_p99": _round(_percentile(cycle_ms, 99)),
-        "cycle_ms_max": _round(max(cycle_ms)) if cycle_ms else None,
+        "cycle_deadline_ms": round_metric(settings.cycle_deadline_ms),
+        "cycle_ms_p50": round_metric(_percentile(cycle_ms, 50)),
+        "cycle_ms_p99": round_metric(_percentile(cycle_ms, 99)),
+        "cycle_ms_max": round_metric(max(cycle_ms)) if cycle_ms else None,
         "deadline_misses": sum(1 for c in cycle_ms if c > settings.cycle_deadline_ms),
     }
 

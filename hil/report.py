@@ -21,6 +21,7 @@ from rich.console import Console
 from rich.table import Table
 
 from hil.decisions import write_decisions
+from hil.fault_outcomes import fault_outcomes
 from hil.figures import FigureSeries, plot_four_panel
 from hil.metrics import (
     MetricsSettings,
@@ -49,6 +50,7 @@ from hil.suite import (
     wide_console,
 )
 from hil.trajectory import TrajectoryFormatError, TrajectoryRow, read_trajectory
+from rlrws.messages.faults import FaultSpec
 
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
@@ -66,15 +68,20 @@ def finish_run(
     settings: MetricsSettings | None = None,
     placement: Mapping[str, Any] | None = None,
     shadows: Mapping[str, Sequence[WarningRecord]] | None = None,
+    faults: Sequence[FaultSpec] = (),
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
     warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
     `placement`, `DutCore.summary`, if given) and the run's own four-panel figure.png.
     Each shadow warner gets `shadow/<name>/warnings.csv`, its metrics along this trajectory
     under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
+    A run with faults gets each fault's outcome under `faults` (`hil.fault_outcomes`).
     Returns the metrics."""
     shadows = shadows or {}
     metrics = compute_metrics(rows, warnings, verdict, info, settings)
+    if faults:
+        quality = (settings or MetricsSettings()).quality
+        metrics["faults"] = fault_outcomes(faults, rows, warnings, verdict, quality)
     if shadows:
         metrics["shadows"] = {
             name: shadow_metrics(rows, records, verdict, settings)

@@ -464,6 +464,7 @@ def _run(
                 sc.acceptance,
                 placement=placement,
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
+                faults=sc.fault_specs(),
             )
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
