@@ -135,7 +135,7 @@ def run_with_fault(
     }
 
 
-def _param(text: str) -> tuple[str, Any]:
+def parse_param(text: str) -> tuple[str, Any]:
     key, sep, value = text.partition("=")
     if not sep:
         raise argparse.ArgumentTypeError(f"--param {text!r}: give KEY=VALUE")
@@ -155,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--start", type=float, default=0.0, help="start_s")
     ap.add_argument("--duration", type=float, help="duration_s (default: to the end)")
     ap.add_argument("--target", help="signal group or link")
-    ap.add_argument("--param", type=_param, action="append", default=[], help="KEY=VALUE")
+    ap.add_argument("--param", type=parse_param, action="append", default=[], help="KEY=VALUE")
     ap.add_argument("--out", type=Path, help="the run's folder")
     args = ap.parse_args(argv)
     target: int | str | None = args.target

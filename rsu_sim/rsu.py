@@ -98,5 +98,10 @@ class Rsu:
         if content == self._map:
             return self.map_frame
         if self._faulted_map is None or self._faulted_map[0] != content:
-            self._faulted_map = (content, encode_frame(content))
+            try:
+                self._faulted_map = (content, encode_frame(content))
+            except EncodeError as exc:
+                self.counters["map.encode_errors"] += 1
+                log.warning("faulted MAP does not encode: %s", exc)
+                return None
         return self._faulted_map[1]

@@ -186,3 +186,40 @@ def _run_clean(out: Path) -> dict[str, Any]:
     res = run_scenario(sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out)
     assert res.ok, res.error
     return json.loads((out / "metrics.json").read_text())
+
+
+ROLLOVER = Path(__file__).parents[2] / "examples" / "faults" / "timemark-rollover.toml"
+
+
+def test_a_run_across_the_top_of_the_hour_is_single_reds_and_the_rollover_fault_is_not(
+    tmp_path: Path,
+) -> None:
+    """single-red moved to end its red 25 s past the top of the UTC hour drives exactly as
+    single-red: TimeMarks wrap. With `timemark-rollover` (end times past the hour saturated
+    at 35999 before the hour turns) the SPaT is plausible, the warner stays `ok` for it and
+    shows green into the red; after the hour has turned the TimeMarks are right again."""
+    faulty_sc = load_scenario(ROLLOVER)
+    clean_sc = faulty_sc.model_copy(update={"faults": []})
+    single = load_scenario("single-red")
+    runs = {}
+    for name, sc in (("single", single), ("hour", clean_sc), ("fault", faulty_sc)):
+        out = tmp_path / name
+        res = run_scenario(
+            sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out
+        )
+        assert res.ok, res.error
+        runs[name] = out
+    trajectory = (runs["single"] / "trajectory.csv").read_bytes()
+    assert (runs["hour"] / "trajectory.csv").read_bytes() == trajectory
+    assert (runs["fault"] / "trajectory.csv").read_bytes() != trajectory
+    for t, s in _spats(list(_messages(runs["fault"], "/rsu-sim/v2x/air"))):
+        (inter,) = s["intersections"]
+        group2 = next(m for m in inter["states"] if m["signalGroup"] == 2)
+        saturated = group2["state-time-speed"][0]["timing"]["minEndTime"] == 35999
+        assert saturated == _in(t, 20.0, 30.0), t  # the red ends at 55 s: past the hour
+    metrics = json.loads((runs["fault"] / "metrics.json").read_text())
+    (outcome,) = metrics["faults"]
+    assert outcome["detected"] is False
+    clean = json.loads((runs["hour"] / "metrics.json").read_text())
+    assert clean["warning_quality"]["false_green_s"] == 0.0
+    assert outcome["false_green_s"] > 0.0
