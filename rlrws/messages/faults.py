@@ -138,6 +138,13 @@ class FaultKinds:
             raise FaultError(f"fault {spec.kind!r} takes no target")
         if kind.target_required and spec.target is None:
             raise FaultError(f"fault {spec.kind!r} needs a target ({kind.target})")
+        if kind.target == "signal_group" and spec.target is not None:
+            if isinstance(spec.target, bool) or not isinstance(spec.target, int):
+                raise FaultError(
+                    f"fault {spec.kind!r}: target {spec.target!r} is not a signal group"
+                )
+            if not 0 <= spec.target <= 255:
+                raise FaultError(f"fault {spec.kind!r}: signal group {spec.target} not in 0..255")
         try:
             return kind.params.model_validate(spec.params)
         except ValidationError as err:

@@ -45,6 +45,7 @@ def test_an_unknown_or_bad_parameter_is_named() -> None:
     assert "loss_p" in _error({"kind": "link-loss", "params": {"loss_p": 1.5}})
     assert "takes no target" in _error({"kind": "spat-frozen", "target": 2})
     assert "is not a link" in _error({"kind": "link-loss", "target": "can"})
+    assert "is not a signal group" in _error({"kind": "spat-state-wrong", "target": "2"})
     assert "not before duration_s" in _error({"kind": "rsu-outage", "start_s": 70.0})
     assert "params.offset_s" in _error(
         {"kind": "spat-end-time-offset", "params": {"offset_s": float("nan")}}

@@ -96,3 +96,13 @@ def test_a_mid_run_map_outage_is_tolerated_for_map_max_age() -> None:
     warnings = run_chain([{"kind": "map-missing", "start_s": 5.0, "duration_s": 15.0}])
     stale = [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 3.0]
     assert stale and 14.0 < stale[0] <= 16.0 and stale[-1] <= 20.0 + CONTENT_S
+
+
+def test_a_gnss_link_outage_degrades_on_the_fix() -> None:
+    warnings = run_chain(
+        [{"kind": "link-loss", "target": "gnss", "start_s": START_S, "duration_s": END_S - START_S}]
+    )
+    degraded = [w for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
+    assert degraded and all("gnss" in w.reason and w.color == NO_COLOR for w in degraded)
+    assert START_S < degraded[0].t_s <= START_S + SILENCE_S
+    assert degraded[-1].t_s < END_S + WARN_PERIOD_S + LATENCY_S
