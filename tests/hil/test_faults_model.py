@@ -116,3 +116,17 @@ def test_a_process_refuses_a_kind_it_does_not_apply() -> None:
                 "faults": [{"kind": "range-limit"}],
             }
         )
+
+
+def test_docs_faults_describes_every_kind() -> None:
+    text = (Path(__file__).parents[2] / "docs" / "faults.md").read_text()
+    missing = [k for k in ALL_KINDS.names() if f"`{k}`" not in text]
+    assert not missing, missing
+
+
+def test_the_kinds_list_names_every_kind(capsys: pytest.CaptureFixture[str]) -> None:
+    from hil.faults.__main__ import main
+
+    assert main() == 0
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line[0] != " "]
+    assert listed == ALL_KINDS.names()
