@@ -17,9 +17,10 @@ from rlrws.messages.faults import FaultKind, FaultKinds, FaultParams, FaultSpec
 
 
 class ObuFault:
-    """The interface of an OBU kind; the defaults change nothing."""
+    """The interface of an OBU kind, built as `cls(spec, params)`; the defaults change
+    nothing."""
 
-    def __init__(self, spec: FaultSpec) -> None:
+    def __init__(self, spec: FaultSpec, params: FaultParams, _context: object = None) -> None:
         self.spec = spec
 
     def hears(self, now_s: float, rsu_distance_m: float | None) -> bool:
@@ -35,8 +36,8 @@ class RangeLimit(ObuFault):
     frames heard farther from the RSU are dropped by the receiver, the one end that knows the
     distance."""
 
-    def __init__(self, spec: FaultSpec, p: RangeLimitParams) -> None:
-        super().__init__(spec)
+    def __init__(self, spec: FaultSpec, p: RangeLimitParams, _context: object = None) -> None:
+        super().__init__(spec, p)
         self.range_m = p.range_m
 
     def hears(self, now_s: float, rsu_distance_m: float | None) -> bool:
@@ -51,7 +52,7 @@ OBU_KINDS = FaultKinds(
             "range-limit",
             "obu",
             RangeLimitParams,
-            lambda spec, p, _ctx: RangeLimit(spec, p),
+            RangeLimit,
             "air frames dropped while the ego is farther than range_m from the RSU",
         ),
     ]

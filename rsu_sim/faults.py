@@ -14,11 +14,18 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime, timedelta
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from rlrws.j2735 import MapData, MovementEvent, MovementPhaseState, MovementState, Spat
+from rlrws.j2735 import (
+    GenericLane,
+    MapData,
+    MovementEvent,
+    MovementPhaseState,
+    MovementState,
+    Spat,
+)
 from rlrws.j2735.geometry import LocalFrame
 from rlrws.j2735.timefields import TENTHS_PER_HOUR, moy_and_dsecond, time_mark
 from rlrws.messages.faults import FaultKind, FaultKinds, FaultParams, FaultSpec, NoParams
@@ -38,10 +45,11 @@ class RsuContext:
 
 
 class RsuFault:
-    """The interface of an RSU kind: the SPaT or MAP about to be sent at `now_s` in, the one
-    to send out (None: send nothing). The defaults pass the message on."""
+    """The interface of an RSU kind, built as `cls(spec, params, context)`: the SPaT or MAP
+    about to be sent at `now_s` in, the one to send out (None: send nothing). The defaults
+    pass the message on."""
 
-    def __init__(self, spec: FaultSpec, ctx: RsuContext) -> None:
+    def __init__(self, spec: FaultSpec, params: FaultParams, ctx: RsuContext) -> None:
         self.spec = spec
         self.ctx = ctx
 
@@ -113,7 +121,7 @@ class EndTimeOffsetParams(FaultParams):
 
 class EndTimeOffset(RsuFault):
     def __init__(self, spec: FaultSpec, p: EndTimeOffsetParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.p = p
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -134,7 +142,7 @@ class LikelyJump(RsuFault):
     period_s, from the fault's own stream."""
 
     def __init__(self, spec: FaultSpec, p: LikelyJumpParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.p = p
         self._rng = spec.rng()
         self._next_draw_s = spec.start_s
@@ -161,7 +169,7 @@ class TimingMissingParams(FaultParams):
 
 class TimingMissing(RsuFault):
     def __init__(self, spec: FaultSpec, p: TimingMissingParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.drop: tuple[str, ...] = {
             "all": ("min_end", "max_end", "likely_time", "confidence"),
             "max_end": ("max_end",),
@@ -217,7 +225,7 @@ class ClockOffset(RsuFault):
     times (the controller's true end times read on the wrong clock)."""
 
     def __init__(self, spec: FaultSpec, p: ClockOffsetParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.offset_s = p.offset_s
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -235,7 +243,7 @@ class StaleTimestampParams(FaultParams):
 
 class StaleTimestamp(RsuFault):
     def __init__(self, spec: FaultSpec, p: StaleTimestampParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.age_s = p.age_s
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -248,8 +256,8 @@ class Frozen(RsuFault):
     """The SPaT of the window's first send repeated unchanged (its timestamps, end times and
     revision frozen) until the window ends."""
 
-    def __init__(self, spec: FaultSpec, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+    def __init__(self, spec: FaultSpec, p: FaultParams, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
         self._frozen: Spat | None = None
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -276,7 +284,7 @@ class StateWrongParams(FaultParams):
 
 class StateWrong(RsuFault):
     def __init__(self, spec: FaultSpec, p: StateWrongParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.p = p
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -307,7 +315,7 @@ class GroupSwap(RsuFault):
     other's movement, as a controller-to-RSU channel mapping that is wired crossed."""
 
     def __init__(self, spec: FaultSpec, p: GroupSwapParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         a, b = p.groups
         self._other = {a: b, b: a}
 
@@ -335,7 +343,7 @@ class IntersectionIdParams(FaultParams):
 
 class IntersectionIdWrong(RsuFault):
     def __init__(self, spec: FaultSpec, p: IntersectionIdParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.wrong_id = p.id if p.id is not None else (ctx.intersection_id + 1) % 65536
         if self.wrong_id == ctx.intersection_id:
             raise ValueError(f"spat-intersection-id-wrong: id {self.wrong_id} is the true id")
@@ -358,7 +366,7 @@ class RevisionMismatch(RsuFault):
     not the MAP's (each renumbered by `group_offset`), so no MAP lane finds its group."""
 
     def __init__(self, spec: FaultSpec, p: RevisionMismatchParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.offset = p.group_offset
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -422,7 +430,7 @@ class LaneOffset(MapUpdate):
     node kept relative to it (a survey or datum error)."""
 
     def __init__(self, spec: FaultSpec, p: LaneOffsetParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.p = p
 
     def changed(self, map_data: MapData) -> MapData:
@@ -447,21 +455,21 @@ class WrongConnection(MapUpdate):
     `signal_group` instead."""
 
     def __init__(self, spec: FaultSpec, p: WrongConnectionParams, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+        super().__init__(spec, p, ctx)
         self.source = spec.target if spec.target is not None else 2
         self.wrong = p.signal_group
         if self.wrong == self.source:
             raise ValueError("map-wrong-connection: signal_group is the target itself")
 
     def changed(self, map_data: MapData) -> MapData:
-        def lane(lane: object) -> object:
+        def lane(lane: GenericLane) -> GenericLane:
             connections = [
                 dataclasses.replace(c, signal_group=self.wrong)
                 if c.signal_group == self.source
                 else c
-                for c in lane.connections  # type: ignore[attr-defined]
+                for c in lane.connections
             ]
-            return dataclasses.replace(lane, connections=connections)  # type: ignore[type-var]
+            return dataclasses.replace(lane, connections=connections)
 
         intersections = [
             dataclasses.replace(i, lanes=[lane(ln) for ln in i.lanes])
@@ -487,8 +495,8 @@ class Restart(Outage):
     """Silent in the window (the RSU rebooting), then back with its counters reset: the
     SPaT's revision (its msgCount) counts from 0 again, the MAP's revisions are 0."""
 
-    def __init__(self, spec: FaultSpec, ctx: RsuContext) -> None:
-        super().__init__(spec, ctx)
+    def __init__(self, spec: FaultSpec, p: FaultParams, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
         self._sent_since = 0
 
     def spat(self, spat: Spat, now_s: float) -> Spat | None:
@@ -512,12 +520,8 @@ def _kind(
     params: type[FaultParams],
     summary: str,
     target: Literal["none", "signal_group"] = "none",
-) -> FaultKind:
-    if params is NoParams:
-        build = lambda spec, _p, ctx: cls(spec, ctx)  # noqa: E731
-    else:
-        build = lambda spec, p, ctx: cls(spec, p, ctx)  # type: ignore[call-arg]  # noqa: E731
-    return FaultKind(name, "rsu", params, build, summary, target=target)
+) -> FaultKind[Any]:
+    return FaultKind(name, "rsu", params, cls, summary, target=target)
 
 
 SG: Literal["signal_group"] = "signal_group"

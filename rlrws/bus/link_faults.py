@@ -12,7 +12,7 @@ A link fault is applied by the emitter on the bytes (after any signing), like th
 from __future__ import annotations
 
 import random
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field
 
@@ -25,10 +25,11 @@ GNSS fix to the warner (`obu-sim`)."""
 
 
 class LinkFault:
-    """A windowed link fault: `deliveries` of one message created at `created_s` in, the
-    deliveries out. Outside the window they pass unchanged and nothing is drawn."""
+    """A windowed link fault, built as `cls(spec, params)`: `deliveries` of one message
+    created at `created_s` in, the deliveries out. Outside the window they pass unchanged
+    and nothing is drawn."""
 
-    def __init__(self, spec: FaultSpec) -> None:
+    def __init__(self, spec: FaultSpec, params: FaultParams, _context: object = None) -> None:
         self.spec = spec
         self.rng = spec.rng()
         self.hits = 0
@@ -49,9 +50,9 @@ class LatencyParams(FaultParams):
 
 
 class Latency(LinkFault):
-    def __init__(self, spec: FaultSpec, params: LatencyParams) -> None:
-        super().__init__(spec)
-        self.extra_s = params.extra_s
+    def __init__(self, spec: FaultSpec, p: LatencyParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.extra_s = p.extra_s
 
     def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
         return [(data, at + self.extra_s) for data, at in deliveries]
@@ -65,9 +66,9 @@ class JitterParams(FaultParams):
 
 
 class Jitter(LinkFault):
-    def __init__(self, spec: FaultSpec, params: JitterParams) -> None:
-        super().__init__(spec)
-        self.p = params
+    def __init__(self, spec: FaultSpec, p: JitterParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.p = p
 
     def _extra_s(self) -> float:
         if self.p.distribution == "uniform":
@@ -83,9 +84,9 @@ class LossParams(FaultParams):
 
 
 class Loss(LinkFault):
-    def __init__(self, spec: FaultSpec, params: LossParams) -> None:
-        super().__init__(spec)
-        self.loss_p = params.loss_p
+    def __init__(self, spec: FaultSpec, p: LossParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.loss_p = p.loss_p
 
     def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
         return [] if self.rng.random() < self.loss_p else deliveries
@@ -100,9 +101,9 @@ class BurstLossParams(FaultParams):
 class BurstLoss(LinkFault):
     """Gilbert-Elliott loss, as `LinkSettings.burst`, starting in the good state."""
 
-    def __init__(self, spec: FaultSpec, params: BurstLossParams) -> None:
-        super().__init__(spec)
-        self.p = params
+    def __init__(self, spec: FaultSpec, p: BurstLossParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.p = p
         self._bad = False
 
     def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
@@ -119,9 +120,9 @@ class DuplicateParams(FaultParams):
 
 
 class Duplicate(LinkFault):
-    def __init__(self, spec: FaultSpec, params: DuplicateParams) -> None:
-        super().__init__(spec)
-        self.p = params
+    def __init__(self, spec: FaultSpec, p: DuplicateParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.p = p
 
     def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
         if self.rng.random() >= self.p.duplicate_p:
@@ -136,9 +137,9 @@ class ReorderParams(FaultParams):
 
 
 class Reorder(LinkFault):
-    def __init__(self, spec: FaultSpec, params: ReorderParams) -> None:
-        super().__init__(spec)
-        self.p = params
+    def __init__(self, spec: FaultSpec, p: ReorderParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.p = p
 
     def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
         if self.rng.random() >= self.p.reorder_p:
@@ -152,9 +153,9 @@ class CorruptParams(FaultParams):
 
 
 class Corrupt(LinkFault):
-    def __init__(self, spec: FaultSpec, params: CorruptParams) -> None:
-        super().__init__(spec)
-        self.p = params
+    def __init__(self, spec: FaultSpec, p: CorruptParams, _context: object = None) -> None:
+        super().__init__(spec, p)
+        self.p = p
 
     def _apply(self, deliveries: list[Delivery], created_s: float) -> list[Delivery]:
         return [(self._corrupt(data), at) for data, at in deliveries]
@@ -174,15 +175,10 @@ def flip_bits(payload: bytes, rng: random.Random, n: int = 1) -> bytes:
     return bytes(data)
 
 
-def _kind(name: str, cls: type[LinkFault], params: type[FaultParams], summary: str) -> FaultKind:
-    return FaultKind(
-        name,
-        "link",
-        params,
-        lambda spec, p, _ctx: cls(spec, p),
-        summary,
-        target="link",  # type: ignore[call-arg]
-    )
+def _kind(
+    name: str, cls: type[LinkFault], params: type[FaultParams], summary: str
+) -> FaultKind[Any]:
+    return FaultKind(name, "link", params, cls, summary, target="link")
 
 
 LINK_KINDS = FaultKinds(

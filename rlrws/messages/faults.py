@@ -81,9 +81,10 @@ P = TypeVar("P", bound=FaultParams)
 @dataclass(frozen=True, slots=True)
 class FaultKind(Generic[P]):
     """One kind of fault: its name, where it lives, what its target names, its parameters'
-    model, and `build(spec, params, context)`, the apply function, which returns the object
-    the process calls (its interface is the location's: `rsu_sim.faults.RsuFault`,
-    `rlrws.bus.link_faults.LinkFault`, `obu_sim.faults.ObuFault`, `hil.faults`)."""
+    model, and `build(spec, params, context)`, the apply function (usually the fault's
+    class), which returns the object the process calls. Its interface is the location's:
+    `rsu_sim.faults.RsuFault`, `rlrws.bus.link_faults.LinkFault`, `obu_sim.faults.ObuFault`,
+    `hil.faults.rig`."""
 
     name: str
     lives: FaultLocation
