@@ -20,7 +20,9 @@ class ObuFault:
     """The interface of an OBU kind, built as `cls(spec, params)`; the defaults change
     nothing."""
 
-    def __init__(self, spec: FaultSpec, params: FaultParams, _context: object = None) -> None:
+    def __init__(
+        self, spec: FaultSpec, params: FaultParams | None = None, _context: object = None
+    ) -> None:
         self.spec = spec
 
     def hears(self, now_s: float, rsu_distance_m: float | None) -> bool:
