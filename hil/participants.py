@@ -20,12 +20,14 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ValidationError
 
+from hil.faults import FaultPlan
 from hil.scenarios.model import RsuSpec, Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
 from rlrws.bus.recorder import RecorderSettings
 from rlrws.dot2.pki import ROOT, generate
+from rlrws.messages.faults import FaultSpec
 from rsu_sim.settings import RsuSettings
 
 Mode = Literal["lockstep", "realtime"]
@@ -65,6 +67,21 @@ class RunContext:
         """The link keys the scenario sets (the RSU's air link and the OBU's GNSS fix), so a
         process's config holds exactly what the scenario file says."""
         return self.scenario.link.model_dump(exclude_unset=True)
+
+    @property
+    def faults(self) -> FaultPlan:
+        """The scenario's faults by where they are applied."""
+        return FaultPlan.of(self.scenario.fault_specs())
+
+    def link_with(self, faults: tuple[FaultSpec, ...]) -> dict[str, Any]:
+        """`link` plus the windowed link faults of one link (none: exactly `link`)."""
+        if not faults:
+            return self.link
+        return {**self.link, "faults": [f.model_dump(exclude_none=True) for f in faults]}
+
+    def fault_table(self, faults: tuple[FaultSpec, ...]) -> dict[str, Any]:
+        """A process's `faults` key (none: no key, so its config stays what it was)."""
+        return {"faults": [f.model_dump(exclude_none=True) for f in faults]} if faults else {}
 
     @property
     def endpoint(self) -> str:
@@ -160,10 +177,12 @@ def _recorder(ctx: RunContext) -> dict[str, Any]:
 
 
 def _rsu(ctx: RunContext) -> dict[str, Any]:
+    faults = ctx.faults
     return {
         "node": ctx.node("rsu-sim"),
         "geometry_file": GEOMETRY_FILE,
-        "air": ctx.link,
+        "air": ctx.link_with(faults.air),
+        **ctx.fault_table(faults.rsu),
         # the certificate in every SPaT and MAP: a vehicle entering the RSU's range can check
         # the first it hears (BSMs name theirs by digest between two, J2945/1's 1 s cadence)
         **_signing(ctx, "rsu", certificate_period_s=0.0),
@@ -171,7 +190,7 @@ def _rsu(ctx: RunContext) -> dict[str, Any]:
 
 
 def _obu(ctx: RunContext) -> dict[str, Any]:
-    sc = ctx.scenario
+    sc, faults = ctx.scenario, ctx.faults
     return {
         "node": ctx.node("obu-sim"),
         "geometry_file": GEOMETRY_FILE,
@@ -180,7 +199,8 @@ def _obu(ctx: RunContext) -> dict[str, Any]:
         "radar_range_m": sc.radar_range_m,
         "radar_enabled": sc.lead_info == "radar",
         "seed": sc.seed,
-        "gnss": ctx.link,  # the OBU's GNSS fix reaches the warner through the same latency
+        "gnss": ctx.link_with(faults.gnss),  # the fix reaches the warner through the latency
+        **ctx.fault_table(faults.obu),
         **_signing(ctx, "obu", certificate_period_s=1.0),
     }
 

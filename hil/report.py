@@ -21,6 +21,7 @@ from rich.console import Console
 from rich.table import Table
 
 from hil.decisions import write_decisions
+from hil.fault_outcomes import fault_outcomes
 from hil.figures import FigureSeries, plot_four_panel
 from hil.metrics import (
     MetricsSettings,
@@ -49,6 +50,7 @@ from hil.suite import (
     wide_console,
 )
 from hil.trajectory import TrajectoryFormatError, TrajectoryRow, read_trajectory
+from rlrws.messages.faults import FaultSpec
 
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
@@ -67,6 +69,7 @@ def finish_run(
     placement: Mapping[str, Any] | None = None,
     shadows: Mapping[str, Sequence[WarningRecord]] | None = None,
     warning_ages_s: Sequence[float | None] | None = None,
+    faults: Sequence[FaultSpec] = (),
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
     warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
@@ -74,9 +77,13 @@ def finish_run(
     Each shadow warner gets `shadow/<name>/warnings.csv`, its metrics along this trajectory
     under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
     `warning_ages_s`: the warning's age at each step the driver acted (`compute_metrics`).
+    A run with faults gets each fault's outcome under `faults` (`hil.fault_outcomes`).
     Returns the metrics."""
     shadows = shadows or {}
     metrics = compute_metrics(rows, warnings, verdict, info, settings, warning_ages_s)
+    if faults:
+        quality = (settings or MetricsSettings()).quality
+        metrics["faults"] = fault_outcomes(faults, rows, warnings, verdict, quality)
     if shadows:
         metrics["shadows"] = {
             name: shadow_metrics(rows, records, verdict, settings)

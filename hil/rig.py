@@ -500,6 +500,7 @@ def _run(
                 placement=placement,
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
                 warning_ages_s=ages.ages_s,
+                faults=sc.fault_specs(),
             )
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from obu_sim.faults import OBU_KINDS
 from rlrws.bus import LinkSettings, NodeSettings
 from rlrws.bus.config import SettingsPath
 from rlrws.dot2.settings import SigningSettings
+from rlrws.messages.faults import FaultSpec
 
 NO_DELAY = LinkSettings(latency_s=0.0)
 
@@ -48,6 +50,14 @@ class ObuSettings(BaseModel):
         None,
         description="sign the connected vehicles' BSMs (IEEE 1609.2, PSID 0x20); none: bare",
     )
+    faults: tuple[FaultSpec, ...] = Field(
+        (), description="the OBU's faults (obu_sim.faults), applied before it emits or relays"
+    )
+
+    @field_validator("faults")
+    @classmethod
+    def _obu_kinds(cls, faults: tuple[FaultSpec, ...]) -> tuple[FaultSpec, ...]:
+        return OBU_KINDS.validate(faults)
 
     @model_validator(mode="after")
     def _rsu_position(self) -> ObuSettings:

@@ -7,6 +7,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.bus.config import SettingsPath
 from rlrws.dot2.settings import SigningSettings
+from rlrws.messages.faults import FaultSpec
+from rsu_sim.faults import RSU_KINDS
 
 
 class RsuSettings(BaseModel):
@@ -37,7 +39,16 @@ class RsuSettings(BaseModel):
         None, description="sign SPaT and MAP (IEEE 1609.2, PSID 0x82); none: send them bare"
     )
 
+    faults: tuple[FaultSpec, ...] = Field(
+        (), description="the RSU's faults (rsu_sim.faults), applied to its SPaT and MAP"
+    )
+
     @field_validator("truth_key")
     @classmethod
     def _key(cls, key: str) -> str:
         return keys.check_suffix(key)
+
+    @field_validator("faults")
+    @classmethod
+    def _rsu_kinds(cls, faults: tuple[FaultSpec, ...]) -> tuple[FaultSpec, ...]:
+        return RSU_KINDS.validate(faults)

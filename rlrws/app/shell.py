@@ -19,6 +19,12 @@ from typing import Any
 
 import can
 
+from rlrws.app.consistency import (
+    clock_disagreement,
+    map_mismatch,
+    stamp_offset_s,
+    timing_missing,
+)
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.intersections import IntersectionStore
@@ -447,12 +453,17 @@ class WarnerShell:
         stale = self.freshness.stale(now_s)
         diagnostics = self._diagnostics(now_s, ref)
         overload = self._overload(lost)
+        inconsistent = self._inconsistent(now_s, ref)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
         elif overload is not None:
             reason = overload
             self.counters["overload"] += 1
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
+        elif inconsistent is not None:
+            reason = inconsistent
+            self.counters["inconsistent"] += 1
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
         elif self._ego_state is None:
             reason = (self._match.reason if self._match else None) or "no ego state"
@@ -462,6 +473,23 @@ class WarnerShell:
             reason = self._core.diagnostics.reason
         self.counters[f"warning.{out.status}"] += 1
         return Cycle(output=out, reason=reason, diagnostics=diagnostics)
+
+    def _inconsistent(self, now_s: float, ref: IntersectionRef | None) -> str | None:
+        """Why the SPaT in use (that of `ref`; None: the last heard) cannot be trusted
+        although it is fresh: its timestamp far from its arrival, its intersection's MAP it
+        does not go with, the ego's movement without timing."""
+        heard = self._intersections.spat(ref)
+        if heard is None:
+            return None
+        spat, match = heard.message, self._match
+        offset_s = stamp_offset_s(spat, self._utc_at(heard.arrived_s))
+        why = clock_disagreement(offset_s, self._staleness.spat_clock_tolerance_s)
+        geometry = self._intersections.map(spat.intersections[0].ref) if why is None else None
+        if geometry is not None:
+            why = map_mismatch(spat, geometry.message)
+        if why is None:
+            why = timing_missing(self._timing, match.signal_group if match else None, now_s)
+        return why
 
     def _overload(self, lost: str | None) -> str | None:
         """Why this cycle's inputs are incomplete (None: they are not), and reset the count."""
