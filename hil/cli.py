@@ -160,6 +160,28 @@ def _cmd_suite(args: argparse.Namespace, run_fn: RunFn | None, console: Console)
     return 0 if result.passed else 1
 
 
+def _cmd_campaign(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    from hil.campaign.campaign import run_campaign
+    from hil.campaign.model import CampaignError
+
+    try:
+        result = run_campaign(
+            args.file,
+            args.out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            resume=args.resume,
+            junit=args.junit,
+            console=console,
+        )
+    except CampaignError as exc:
+        raise CliError(str(exc), 2) from None
+    console.print(f"results: {result.out_dir / 'results.parquet'}; report: {result.report}")
+    if result.interrupted:
+        return 130
+    return 1 if result.errors else 0
+
+
 def _import_bench(module: str, function: str) -> Callable[[], Mapping[str, Any]] | str:
     """The bench function, or why it is not there (module or function not written yet)."""
     try:
@@ -283,6 +305,29 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario", action="append", metavar="NAME", help="only these (repeatable)"
     )
     suite.set_defaults(handler=_cmd_suite)
+
+    campaign = sub.add_parser(
+        "campaign",
+        help="a campaign: a sweep of scenarios and factors on a dask cluster (docs/campaigns.md)",
+        description="Run a campaign file; write results.parquet, report.html and report.md.",
+    )
+    campaign.add_argument(
+        "file", metavar="FILE_OR_NAME", help="a campaign .toml file or a built-in name"
+    )
+    campaign.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running dask scheduler, e.g. tcp://127.0.0.1:8786 (default: a LocalCluster)",
+    )
+    campaign.add_argument(
+        "--workers", type=int, help="workers of the embedded cluster (default: one per CPU)"
+    )
+    campaign.add_argument("--out", type=Path, help="campaign folder (default out/campaigns/<name>)")
+    campaign.add_argument(
+        "--resume", action="store_true", help="keep the folder's finished points and run the rest"
+    )
+    campaign.add_argument("--junit", type=Path, help="write JUnit XML here (one testcase per run)")
+    campaign.set_defaults(handler=_cmd_campaign)
 
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__

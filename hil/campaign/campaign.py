@@ -1,0 +1,174 @@
+"""One campaign end to end: plan, run on the cluster, search, store, report.
+
+Everything is planned and validated before a cluster starts (every point's effective
+scenario, the search's ends), so a bad factor path or value costs no run. Without
+`--resume` the folder's earlier rows are dropped; with it, points already passed or failed
+are not run again (an `error` point is). `results.parquet` and the report are written at the
+end, also when the campaign is interrupted, from every row stored so far.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+
+from hil.campaign.design import plan_design
+from hil.campaign.execute import RUN_FN, Engine, open_client
+from hil.campaign.model import load_campaign
+from hil.campaign.points import code_version, load_bases, plan_points
+from hil.campaign.report import write_report
+from hil.campaign.search import plan_search, run_search
+from hil.campaign.store import PARTS_DIR, RESULTS_FILE, Store
+
+BREAKS_FILE = "breakpoints.json"
+
+
+@dataclass
+class CampaignResult:
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    breaks: list[dict[str, Any]]
+    interrupted: bool
+    report: Path
+
+    @property
+    def errors(self) -> int:
+        return sum(r.get("status") == "error" for r in self.rows)
+
+
+def default_workers() -> int:
+    """One worker per CPU this process may use."""
+    return max(
+        1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    )
+
+
+def write_junit(path: Path, name: str, rows: Sequence[Mapping[str, Any]]) -> Path:
+    """One testcase per run: a failure for failed acceptance, an error for an error."""
+    root = ET.Element("testsuites", name=f"campaign {name}")
+    suite = ET.SubElement(root, "testsuite", name=name, tests=str(len(rows)))
+    counts = {"failed": 0, "error": 0}
+    for r in rows:
+        case = ET.SubElement(
+            suite, "testcase", classname=f"{name}.{r.get('scenario')}", name=str(r["point_id"])
+        )
+        status = str(r.get("status"))
+        if status in counts:
+            counts[status] += 1
+            reason = str(r.get("error") or r.get("repro"))
+            ET.SubElement(
+                case, "failure" if status == "failed" else "error", message=reason
+            ).text = str(r.get("repro"))
+    suite.set("failures", str(counts["failed"]))
+    suite.set("errors", str(counts["error"]))
+    tree = ET.ElementTree(root)
+    ET.indent(tree)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tree.write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
+def run_campaign(
+    source: str | Path,
+    out_dir: Path | None = None,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    junit: Path | None = None,
+    console: Console | None = None,
+    fn: str = RUN_FN,
+) -> CampaignResult:
+    """Run a campaign file (or built-in name) into `out_dir` (default out/campaigns/<name>)."""
+    console = console or Console()
+    campaign, path = load_campaign(source)
+    out_dir = (out_dir or Path("out") / "campaigns" / campaign.name).resolve()
+    code = code_version()
+    bases = load_bases(campaign, path)
+    points = plan_points(campaign, bases, plan_design(campaign.design, campaign.factors), code)
+    groups = plan_search(campaign, bases, code) if campaign.search else []
+    if not resume:
+        shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
+        (out_dir / RESULTS_FILE).unlink(missing_ok=True)
+    store = Store(out_dir)
+    done = store.finished() if resume else {}
+    (out_dir / "campaign.json").write_text(
+        json.dumps(
+            {"file": str(path), "code_version": code, "campaign": campaign.model_dump(mode="json")},
+            indent=1,
+        ),
+        encoding="utf-8",
+    )
+    console.print(
+        f"campaign {campaign.name}: {len(points)} points"
+        + (
+            f" and a search over {campaign.search.factor} in {len(groups)} groups"
+            if campaign.search
+            else ""
+        )
+        + (f"; {len(done)} finished before" if resume else "")
+        + f"; folder {out_dir}"
+    )
+    breaks: list[dict[str, Any]] = []
+    interrupted = False
+    started = time.monotonic()
+    engine: Engine | None = None
+    n_workers = 0
+    try:
+        with open_client(scheduler, workers or default_workers(), console) as client:
+            n_workers = len(client.scheduler_info()["workers"])
+            engine = Engine(
+                client, store, out_dir, code, campaign.keep_recording, console, done, fn
+            )
+            with engine:
+                engine.run(points, "design")
+                if campaign.search is not None:
+                    breaks = run_search(campaign, groups, code, engine.run)
+    except KeyboardInterrupt:
+        interrupted = True
+        console.print("[yellow]interrupted[/]: what finished is stored; --resume runs the rest")
+    wall_s = time.monotonic() - started
+    rows = list(store.rows().values())
+    ran = engine.tally.ran if engine else 0
+    throughput = {
+        "points": len(rows),
+        "ran now": ran,
+        "finished before (resumed)": engine.resumed if engine else len(done),
+        "workers": n_workers,
+        "wall_s": round(wall_s, 1),
+        "runs_per_hour": round(ran / wall_s * 3600, 1) if ran and wall_s > 0 else 0.0,
+        "mean_run_wall_s": round(sum(engine.tally.run_wall_s) / len(engine.tally.run_wall_s), 2)
+        if engine and engine.tally.run_wall_s
+        else None,
+    }
+    if breaks:
+        (out_dir / BREAKS_FILE).write_text(json.dumps(breaks, indent=1), encoding="utf-8")
+    elif resume and (out_dir / BREAKS_FILE).exists() and interrupted:
+        breaks = json.loads((out_dir / BREAKS_FILE).read_text(encoding="utf-8"))
+    factors = list(campaign.factors)
+    meta = {
+        "campaign": campaign.name,
+        "factors": json.dumps(factors),
+        "code_version": code,
+        "throughput": json.dumps(throughput),
+    }
+    store.merge(meta)
+    md, html_path = write_report(
+        out_dir, _sorted(rows), factors, breaks, throughput, campaign.name, campaign.report_axes
+    )
+    if junit is not None:
+        write_junit(junit, campaign.name, _sorted(rows))
+    return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path)
+
+
+def _sorted(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    return sorted(rows, key=lambda r: (str(r.get("phase")), r["point_id"]))

@@ -1,0 +1,240 @@
+"""Running points on dask.distributed, storing each row as it arrives, with a progress bar.
+
+By default the cluster is an embedded `LocalCluster`: worker processes with one thread each
+(libsumo allows one simulation per process; a run keeps up to five processes busy), the
+scheduler, the workers and the dashboard on 127.0.0.1. With `--scheduler ADDRESS` the client
+joins a cluster started with `dask scheduler` and `dask worker`; the campaign folder must then
+be a path every worker can write to (one machine, or a shared file system).
+
+Each task (`run_task`) runs its point in a fresh fork of its worker thread's fork server
+(`hil.campaign.forkserver`): the heavy imports are paid once per worker. A fork that crashes
+is retried once, then the point is an `error` row with the reason; so is a point whose worker
+process died (the scheduler gives it to another worker once: `allowed-failures` is 1 on the
+embedded cluster). Rows go to the store (`hil.campaign.store`) as they come.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from hil.campaign.forkserver import ForkServer, ForkServerDied
+from hil.campaign.points import Point
+from hil.campaign.runner import base_row, run_dir_of
+from hil.campaign.store import Store
+
+RUN_FN = "hil.campaign.runner:run_point"
+ATTEMPTS = 2
+"""A point's tries when its run's process crashes: the first, and one retry."""
+_servers = threading.local()
+
+
+def _server(out_root: Path) -> ForkServer:
+    """This worker thread's fork server, started on first use or again if it died."""
+    server: ForkServer | None = getattr(_servers, "server", None)
+    if server is None or not server.alive():
+        name = f"{os.uname().nodename}-{os.getpid()}-{threading.get_ident()}"
+        server = ForkServer(out_root / "workers" / f"{name}.log", out_root / "workers" / "tmp")
+        _servers.server = server
+    return server
+
+
+def run_task(
+    point: Point, out_root: Path, code: str, keep_recording: bool, fn: str = RUN_FN
+) -> dict[str, Any]:
+    """A dask task: the point's row, from a fresh fork; retried once if the fork crashed."""
+    reasons: list[str] = []
+    for attempt in range(1, ATTEMPTS + 1):
+        try:
+            exit_code, row = _server(out_root).call(fn, point, out_root, code, keep_recording)
+        except ForkServerDied as exc:
+            exit_code, row = -1, None
+            reasons.append(str(exc))
+        if row is not None:
+            return {**row, "attempts": attempt}
+        if exit_code >= 0 or not reasons:
+            how = f"killed by signal {-exit_code}" if exit_code < 0 else f"exit code {exit_code}"
+            reasons.append(f"the run's process crashed ({how})")
+    run_dir = run_dir_of(out_root, point).resolve()
+    return {
+        **base_row(point, run_dir, code),
+        "status": "error",
+        "error": "; then ".join(reasons),
+        "attempts": ATTEMPTS,
+    }
+
+
+@contextlib.contextmanager
+def open_client(scheduler: str | None, workers: int, console: Console) -> Iterator[Any]:
+    """A dask client: on the given scheduler, or on an embedded LocalCluster on loopback."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler, timeout="20s") as client:
+            console.print(
+                f"scheduler {scheduler}: {len(client.scheduler_info()['workers'])} workers"
+            )
+            yield client
+        return
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        )
+    try:
+        with Client(cluster) as client:
+            link = cluster.dashboard_link if _has_dashboard(cluster) else None
+            console.print(f"dashboard: {link}" if link else "dashboard: off (bokeh is missing)")
+            yield client
+    finally:
+        cluster.close()
+
+
+def _has_dashboard(cluster: Any) -> bool:
+    return "dashboard" in (cluster.scheduler_info.get("services") or {})
+
+
+@dataclass
+class Tally:
+    """Live counts for the progress bar."""
+
+    passed: int = 0
+    failed: int = 0
+    error: int = 0
+    ran: int = 0
+    run_wall_s: list[float] = field(default_factory=list)
+
+    def add(self, row: dict[str, Any]) -> None:
+        status = str(row.get("status"))
+        if status in ("passed", "failed", "error"):
+            setattr(self, status, getattr(self, status) + 1)
+
+
+class Engine:
+    """Runs lists of points on a client, each point once per campaign, rows to the store."""
+
+    def __init__(
+        self,
+        client: Any,
+        store: Store,
+        out_root: Path,
+        code: str,
+        keep_recording: bool,
+        console: Console,
+        done: dict[str, dict[str, Any]] | None = None,
+        fn: str = RUN_FN,
+    ) -> None:
+        self.client = client
+        self.store = store
+        self.out_root = out_root
+        self.code = code
+        self.keep_recording = keep_recording
+        self.console = console
+        self.fn = fn
+        self.done: dict[str, dict[str, Any]] = dict(done or {})
+        self.resumed = len(self.done)
+        self.tally = Tally()
+        for row in self.done.values():
+            self.tally.add(row)
+        self.started = time.monotonic()
+        self._progress = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn(
+                "[green]{task.fields[passed]} passed [red]{task.fields[failed]} failed "
+                "[yellow]{task.fields[error]} error"
+            ),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=console,
+        )
+        self._task = self._progress.add_task(
+            "campaign", total=len(self.done), completed=len(self.done), **self._fields()
+        )
+
+    def _fields(self) -> dict[str, int]:
+        return {"passed": self.tally.passed, "failed": self.tally.failed, "error": self.tally.error}
+
+    def __enter__(self) -> Engine:
+        self._progress.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._progress.stop()
+
+    def run(
+        self, points: Sequence[Point], description: str = "campaign"
+    ) -> dict[str, dict[str, Any]]:
+        """Run the points not done yet; every point's row by id. On KeyboardInterrupt the
+        points in flight are cancelled and what finished stays stored."""
+        from distributed import as_completed
+
+        todo = {p.point_id: p for p in points if p.point_id not in self.done}
+        self._progress.update(self._task, description=description)
+        self._progress.update(self._task, total=self._progress.tasks[0].total + len(todo))
+        futures = {
+            self.client.submit(
+                run_task,
+                p,
+                self.out_root,
+                self.code,
+                self.keep_recording,
+                self.fn,
+                key=f"point-{pid}-{time.monotonic_ns()}",
+                pure=False,
+            ): p
+            for pid, p in todo.items()
+        }
+        try:
+            for future in as_completed(futures):
+                point = futures[future]
+                try:
+                    row = future.result()
+                except Exception as exc:  # noqa: BLE001 - a dead worker is the point's error
+                    run_dir = run_dir_of(self.out_root, point).resolve()
+                    row = {
+                        **base_row(point, run_dir, self.code),
+                        "status": "error",
+                        "error": f"the worker failed: {type(exc).__name__}: {exc}",
+                    }
+                self.store.add(row)
+                self.done[point.point_id] = row
+                self.tally.add(row)
+                self.tally.ran += 1
+                if isinstance(row.get("wall_s"), float):
+                    self.tally.run_wall_s.append(row["wall_s"])
+                if row["status"] == "error":
+                    self._progress.console.print(
+                        f"[yellow]{point.point_id} error:[/] {row['error']}"
+                    )
+                self._progress.update(self._task, advance=1, **self._fields())
+        except BaseException:
+            with contextlib.suppress(Exception):
+                self.client.cancel(list(futures), force=True)
+            raise
+        return {p.point_id: self.done[p.point_id] for p in points}

@@ -1,0 +1,255 @@
+"""The campaign file: which scenarios, warners and drivers, which factors, which design.
+
+A factor names any scenario field by its dotted path into the scenario's data (`link.latency_s`,
+`driver.params.delay_s`, `vehicles[0].speed_mps`, `faults[0].params.offset_s`, `seed`); its
+values are a list, a range with a step (stop included) or a distribution. Unknown keys and bad
+values are errors naming the key (extra="forbid"); whether a path exists on a scenario, and
+whether the scenario takes a value, is checked when the points are planned (`hil.campaign.points`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from hil.scenarios.driver_params import PARAMS as DRIVER_PARAMS
+from hil.scenarios.loader import BUILTIN_SCENARIOS
+from hil.scenarios.warners import check_warner
+
+BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
+Scalar = bool | int | float | str
+PATH_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])*)*$"
+"""A dotted path: names joined by `.`, each with optional `[index]`es."""
+
+
+class CampaignError(ValueError):
+    """A campaign file could not be loaded or planned; the message says what and where."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class Range(_Strict):
+    """`start`, `start + step`, ... up to `stop` included (within a millionth of a step)."""
+
+    start: float
+    stop: float
+    step: float = Field(gt=0)
+
+    @model_validator(mode="after")
+    def _order(self) -> Range:
+        if self.stop < self.start:
+            raise ValueError(f"stop {self.stop} is below start {self.start}")
+        if (self.stop - self.start) / self.step > 10_000:
+            raise ValueError("a range of more than 10,000 values")
+        return self
+
+    def values(self) -> list[float]:
+        count = math.floor((self.stop - self.start) / self.step + 1e-6) + 1
+        return [round(self.start + k * self.step, 9) for k in range(count)]
+
+
+class Distribution(_Strict):
+    """A continuous factor for the random and Latin-hypercube designs: `uniform` on
+    [low, high), `loguniform` (uniform in log), or `normal` (mean, std). `integer` rounds."""
+
+    distribution: Literal["uniform", "loguniform", "normal"]
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = Field(None, gt=0)
+    integer: bool = False
+
+    @model_validator(mode="after")
+    def _params(self) -> Distribution:
+        if self.distribution == "normal":
+            if (
+                self.mean is None
+                or self.std is None
+                or self.low is not None
+                or self.high is not None
+            ):
+                raise ValueError("a normal distribution takes mean and std (only)")
+        else:
+            if (
+                self.low is None
+                or self.high is None
+                or self.mean is not None
+                or self.std is not None
+            ):
+                raise ValueError(f"a {self.distribution} distribution takes low and high (only)")
+            if self.high <= self.low:
+                raise ValueError(f"high {self.high} is not above low {self.low}")
+            if self.distribution == "loguniform" and self.low <= 0:
+                raise ValueError("a loguniform distribution needs low > 0")
+        return self
+
+
+Factor = Annotated[list[Scalar], Field(min_length=1)] | Range | Distribution
+
+
+class Design(_Strict):
+    """`grid`: every combination of the factors' values; `random`: `count` points drawn
+    independently; `lhs`: a Latin hypercube of `count` points. Both seeded."""
+
+    kind: Literal["grid", "random", "lhs"] = "grid"
+    count: int | None = Field(None, gt=0, le=100_000)
+    seed: int = Field(0, ge=0)
+
+    @model_validator(mode="after")
+    def _count(self) -> Design:
+        if self.kind == "grid" and self.count is not None:
+            raise ValueError("a grid takes no count: it has every combination")
+        if self.kind != "grid" and self.count is None:
+            raise ValueError(f"a {self.kind} design needs a count")
+        return self
+
+
+class Search(_Strict):
+    """Bisect `factor` between `low` (expected to pass) and `high` (expected to fail) until
+    the two are within `tolerance`: the largest value at which the acceptance check named
+    `check` still passes, per scenario, warner and driver (and per value of each factor in
+    `per`, e.g. a fault's kind). The other factors keep the scenario's values."""
+
+    factor: str = Field(pattern=PATH_PATTERN)
+    check: str = Field(min_length=1)
+    low: float
+    high: float
+    tolerance: float = Field(gt=0)
+    per: list[str] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _bounds(self) -> Search:
+        if self.high <= self.low:
+            raise ValueError(f"high {self.high} is not above low {self.low}")
+        return self
+
+
+class Campaign(_Strict):
+    """One campaign file (docs/campaigns.md)."""
+
+    name: str = Field(pattern=r"^[a-z0-9][a-z0-9-]*$")
+    description: str = ""
+    scenarios: list[str] = Field(min_length=1)
+    warners: list[str] = Field(default_factory=lambda: ["rlrws"], min_length=1)
+    drivers: list[str | None] = Field(
+        default_factory=lambda: [None],
+        description="simulated drivers (hil.drivers); none given: each scenario's own",
+    )
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    design: Design = Design()
+    factors: dict[str, Factor] = Field(default_factory=dict)
+    search: Search | None = None
+    keep_recording: bool = Field(True, description="false: each run's MCAP is deleted")
+    report_axes: list[str] = Field(
+        default_factory=list,
+        max_length=2,
+        description="the two factors of the report's heatmaps (default: the first two that vary)",
+    )
+
+    @field_validator("design", mode="before")
+    @classmethod
+    def _design_name(cls, value: object) -> object:
+        return {"kind": value} if isinstance(value, str) else value
+
+    @field_validator("warners")
+    @classmethod
+    def _warners(cls, names: list[str]) -> list[str]:
+        return [check_warner(name) for name in names]
+
+    @field_validator("drivers", mode="before")
+    @classmethod
+    def _drivers(cls, names: object) -> object:
+        if isinstance(names, list):
+            for name in names:
+                if name not in DRIVER_PARAMS:
+                    raise ValueError(f"unknown driver {name!r}; known: {', '.join(DRIVER_PARAMS)}")
+            return names or [None]
+        return names
+
+    @field_validator("factors")
+    @classmethod
+    def _paths(cls, factors: dict[str, Factor]) -> dict[str, Factor]:
+        for path in factors:
+            if not re.match(PATH_PATTERN, path):
+                raise ValueError(
+                    f"{path!r} is not a dotted path (e.g. link.latency_s, faults[0].kind)"
+                )
+        return factors
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Campaign:
+        if self.design.kind == "grid":
+            for path, factor in self.factors.items():
+                if isinstance(factor, Distribution):
+                    raise ValueError(
+                        f"factor {path!r} is a distribution: a grid needs a list or a range"
+                    )
+        for axis in self.report_axes:
+            if axis not in self.factors:
+                raise ValueError(f"report_axes: {axis!r} is not a factor")
+        if self.search is not None:
+            for path in self.search.per:
+                if path not in self.factors:
+                    raise ValueError(f"search.per: {path!r} is not a factor")
+            if self.search.factor in self.search.per:
+                raise ValueError("search.per cannot hold the searched factor")
+        return self
+
+
+def _format(err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        parts.append(f"{loc or '(top level)'}: {e['msg']}")
+    return "; ".join(parts)
+
+
+def campaign_from_dict(data: dict[str, object], source: str) -> Campaign:
+    """Validate a parsed campaign file; `source` names it in errors."""
+    try:
+        return Campaign.model_validate(data)
+    except ValidationError as err:
+        raise CampaignError(f"invalid campaign {source}: {_format(err)}") from None
+
+
+def builtin_campaigns() -> list[str]:
+    """The names of the campaigns in hil/campaign/builtin/."""
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def campaign_path(name_or_path: str | Path) -> Path:
+    """A built-in campaign's file by name, or the given file."""
+    text = str(name_or_path)
+    if text in builtin_campaigns():
+        return BUILTIN_DIR / f"{text}.toml"
+    path = Path(text)
+    if not path.is_file():
+        raise CampaignError(
+            f"campaign file not found: {path} (built-in: {', '.join(builtin_campaigns())})"
+        )
+    return path
+
+
+def load_campaign(name_or_path: str | Path) -> tuple[Campaign, Path]:
+    """A campaign and its file; scenario paths in it are relative to that file."""
+    path = campaign_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise CampaignError(f"campaign file {path} is not valid TOML: {err}") from None
+    return campaign_from_dict(data, str(path)), path
+
+
+def scenario_ref(name: str, campaign_file: Path) -> str:
+    """A scenario named in a campaign: a built-in name, or a path relative to the file."""
+    if name in BUILTIN_SCENARIOS:
+        return name
+    path = Path(name)
+    return str(path if path.is_absolute() else campaign_file.parent / path)

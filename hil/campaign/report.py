@@ -1,0 +1,300 @@
+"""The campaign's report: report.md and report.html from results.parquet.
+
+The envelope is drawn as heatmaps of three rates over two factors (the campaign's
+`report_axes`, else the first two that vary): red-light violations, missed warnings and runs
+with acceleration advice while a stop was needed, each the share of the cell's finished runs.
+Below them, bars: per fault kind when the campaign varies one (a factor `faults[i].kind`),
+otherwise per value of each factor. Then the break-point table of the search, the ten worst
+runs (errors first, then most failed checks, then hardest braking) with their figure and the
+command that re-runs each, and the throughput.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+RATES: tuple[tuple[str, str], ...] = (
+    ("red-light violation", "red_light_violation"),
+    ("missed warning", "warning_quality.missed"),
+    (
+        "acceleration advice when a stop is needed",
+        "warning_quality.accel_advice_when_stop_needed_s",
+    ),
+)
+MAX_LEVELS = 8
+"""A factor with more distinct values (a random or LHS design) is binned into BINS bins."""
+BINS = 6
+WORST = 10
+
+
+def _hit(row: Mapping[str, Any], metric: str) -> bool:
+    value = row.get(metric)
+    return bool(value) if isinstance(value, bool) else isinstance(value, int | float) and value > 0
+
+
+def _levels(rows: Sequence[Mapping[str, Any]], factor: str) -> tuple[list[str], list[str]]:
+    """Each row's level label of `factor` and the labels in order."""
+    values = [r.get(factor) for r in rows]
+    distinct = sorted({v for v in values if v is not None}, key=lambda v: (str(type(v)), v))
+    numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in distinct)
+    if len(distinct) <= MAX_LEVELS or not numeric:
+        return [str(v) for v in values], [str(v) for v in distinct]
+    lo, hi = float(distinct[0]), float(distinct[-1])
+    width = (hi - lo) / BINS
+    edges = [lo + k * width for k in range(BINS + 1)]
+    names = [f"{edges[k]:.3g}–{edges[k + 1]:.3g}" for k in range(BINS)]
+    return [
+        names[min(int((float(v) - lo) / width), BINS - 1)] if v is not None else "None"
+        for v in values
+    ], names
+
+
+def _rate(rows: Sequence[Mapping[str, Any]], metric: str) -> float:
+    done = [r for r in rows if r.get("status") in ("passed", "failed")]
+    return sum(_hit(r, metric) for r in done) / len(done) if done else float("nan")
+
+
+def varying_factors(rows: Sequence[Mapping[str, Any]], factors: Sequence[str]) -> list[str]:
+    return [f for f in factors if len({str(r.get(f)) for r in rows}) > 1]
+
+
+def draw_heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str, path: Path) -> Path:
+    """The three rates over factors x and y, one panel each."""
+    xs, x_names = _levels(rows, x)
+    ys, y_names = _levels(rows, y)
+    fig = Figure(figsize=(5 * len(RATES), 4), layout="constrained")
+    FigureCanvasAgg(fig)
+    for k, (title, metric) in enumerate(RATES):
+        ax = fig.add_subplot(1, len(RATES), k + 1)
+        grid = [
+            [
+                _rate(
+                    [r for r, a, b in zip(rows, xs, ys, strict=True) if a == xn and b == yn], metric
+                )
+                for xn in x_names
+            ]
+            for yn in y_names
+        ]
+        image = ax.imshow(grid, vmin=0, vmax=1, cmap="Reds", origin="lower", aspect="auto")
+        ax.set_xticks(range(len(x_names)), x_names, rotation=45, ha="right")
+        ax.set_yticks(range(len(y_names)), y_names)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(title, fontsize=10)
+        for i, line in enumerate(grid):
+            for j, value in enumerate(line):
+                ax.text(
+                    j,
+                    i,
+                    "–" if value != value else f"{value:.0%}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                )
+        fig.colorbar(image, ax=ax, label="share of runs")
+    fig.savefig(path, dpi=90)
+    return path
+
+
+def draw_bars(rows: Sequence[Mapping[str, Any]], factor: str, path: Path) -> Path:
+    """The three rates and the share of failed runs per level of `factor`."""
+    levels, names = _levels(rows, factor)
+    series = [*RATES, ("failed acceptance", "")]
+    fig = Figure(figsize=(max(5.0, 1.2 * len(names) + 2), 3.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / len(series)
+    for k, (title, metric) in enumerate(series):
+        values = []
+        for name in names:
+            cell = [r for r, level in zip(rows, levels, strict=True) if level == name]
+            if metric:
+                values.append(_rate(cell, metric))
+            else:
+                done = [r for r in cell if r.get("status") != "error"]
+                values.append(
+                    sum(r.get("status") == "failed" for r in done) / len(done) if done else 0.0
+                )
+        ax.bar([i + k * width for i in range(len(names))], values, width, label=title)
+    ax.set_xticks([i + 0.4 - width / 2 for i in range(len(names))], names)
+    ax.set_xlabel(factor)
+    ax.set_ylabel("share of runs")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=7)
+    fig.savefig(path, dpi=90)
+    return path
+
+
+def _failed_checks(row: Mapping[str, Any]) -> list[str]:
+    checks = json.loads(str(row.get("acceptance.checks") or "[]"))
+    return [c["name"] for c in checks if not c["passed"]]
+
+
+def worst_runs(rows: Sequence[Mapping[str, Any]], count: int = WORST) -> list[Mapping[str, Any]]:
+    rank = {"error": 0, "failed": 1, "passed": 2}
+
+    def key(r: Mapping[str, Any]) -> tuple[int, int, float]:
+        decel = r.get("peak_decel_mps2")
+        return (
+            rank.get(str(r.get("status")), 0),
+            -len(_failed_checks(r)),
+            -(decel if isinstance(decel, int | float) else 0.0),
+        )
+
+    return sorted(rows, key=key)[:count]
+
+
+def _md_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    def line(cells: Sequence[Any]) -> str:
+        return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+
+    return [line(headers), line(["---"] * len(headers)), *(line(r) for r in rows)]
+
+
+def _html_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows
+    )
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def write_report(
+    out_dir: Path,
+    rows: Sequence[Mapping[str, Any]],
+    factors: Sequence[str],
+    breaks: Sequence[Mapping[str, Any]],
+    throughput: Mapping[str, Any],
+    name: str,
+    axes: Sequence[str] = (),
+) -> tuple[Path, Path]:
+    """Write report.md, report.html and their figures into `out_dir`."""
+    fig_dir = out_dir / "report-figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    design = [r for r in rows if r.get("phase") == "design"] or list(rows)
+    varying = varying_factors(design, factors)
+    axes = list(axes) or varying[:2]
+    sections: list[tuple[str, list[tuple[str, Any]]]] = []
+    envelope: list[tuple[str, Any]] = []
+    if len(axes) == 2:
+        path = draw_heatmaps(design, axes[0], axes[1], fig_dir / "envelope.png")
+        envelope.append(("image", (path, f"rates over {axes[0]} and {axes[1]}")))
+    else:
+        envelope.append(("text", "No heatmap: fewer than two factors vary."))
+    fault_kinds = [f for f in factors if f.startswith("faults") and f.endswith(".kind")]
+    for factor in fault_kinds or varying:
+        path = draw_bars(design, factor, fig_dir / f"bars-{_slug(factor)}.png")
+        envelope.append(("image", (path, f"rates per {factor}")))
+    sections.append(("Envelope", envelope))
+    if breaks:
+        headers = (
+            "group",
+            "factor",
+            "check",
+            "last pass",
+            "last pass run",
+            "first fail",
+            "first fail run",
+            "note",
+        )
+        cells = [
+            [
+                b.get(k)
+                for k in (
+                    "group",
+                    "factor",
+                    "check",
+                    "last_pass",
+                    "last_pass_run",
+                    "first_fail",
+                    "first_fail_run",
+                    "note",
+                )
+            ]
+            for b in breaks
+        ]
+        sections.append(("Break points", [("table", (headers, cells))]))
+    worst = []
+    for r in worst_runs(rows):
+        why = r.get("error") or ", ".join(_failed_checks(r)) or "passed"
+        settings = ", ".join(f"{f}={r.get(f)}" for f in factors) or "-"
+        who = f"{r.get('scenario')} / {r.get('warner')} / {r.get('driver')}, seed {r.get('seed')}"
+        worst.append(("text", f"**{r['point_id']}** {who}, {settings}: {r.get('status')} ({why})"))
+        figure = Path(str(r.get("run_dir"))) / "figure.png"
+        if figure.exists():
+            worst.append(("image", (figure, r["point_id"])))
+        worst.append(("code", r.get("repro")))
+    sections.append(("Worst runs", worst))
+    sections.append(
+        ("Throughput", [("table", (("measure", "value"), [[k, v] for k, v in throughput.items()]))])
+    )
+    counts = {s: sum(r.get("status") == s for r in rows) for s in ("passed", "failed", "error")}
+    summary = f"{len(rows)} runs: " + ", ".join(f"{n} {s}" for s, n in counts.items())
+    md_path, html_path = out_dir / "report.md", out_dir / "report.html"
+    md_path.write_text(_markdown(name, summary, sections, out_dir), encoding="utf-8")
+    html_path.write_text(_html(name, summary, sections, out_dir), encoding="utf-8")
+    return md_path, html_path
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in text)
+
+
+def _rel(path: Path, base: Path) -> str:
+    try:
+        return path.resolve().relative_to(base.resolve()).as_posix()
+    except ValueError:
+        return path.resolve().as_posix()
+
+
+def _markdown(
+    name: str, summary: str, sections: Sequence[tuple[str, list[tuple[str, Any]]]], base: Path
+) -> str:
+    lines = [f"# Campaign {name}", "", summary, ""]
+    for title, items in sections:
+        lines += [f"## {title}", ""]
+        for kind, body in items:
+            if kind == "image":
+                lines += [f"![{body[1]}]({_rel(body[0], base)})", ""]
+            elif kind == "table":
+                lines += [*_md_table(*body), ""]
+            elif kind == "code":
+                lines += ["```", str(body), "```", ""]
+            else:
+                lines += [str(body), ""]
+    return "\n".join(lines)
+
+
+def _html(
+    name: str, summary: str, sections: Sequence[tuple[str, list[tuple[str, Any]]]], base: Path
+) -> str:
+    parts = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        f"<title>Campaign {html.escape(name)}</title>",
+        "<style>body{font-family:sans-serif;max-width:1500px;margin:auto}"
+        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}"
+        "img{max-width:100%}pre{background:#f4f4f4;padding:4px}</style></head><body>",
+        f"<h1>Campaign {html.escape(name)}</h1><p>{html.escape(summary)}</p>",
+    ]
+    for title, items in sections:
+        parts.append(f"<h2>{html.escape(title)}</h2>")
+        for kind, body in items:
+            if kind == "image":
+                parts.append(
+                    f"<img src='{html.escape(_rel(body[0], base))}' alt='{html.escape(body[1])}'>"
+                )
+            elif kind == "table":
+                parts.append(_html_table(*body))
+            elif kind == "code":
+                parts.append(f"<pre>{html.escape(str(body))}</pre>")
+            else:
+                parts.append(f"<p>{html.escape(str(body)).replace('**', '')}</p>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
