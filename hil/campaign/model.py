@@ -94,6 +94,10 @@ class Distribution(_Strict):
 Factor = Annotated[list[Scalar], Field(min_length=1)] | Range | Distribution
 
 
+class _Values(_Strict):
+    values: Annotated[list[Scalar], Field(min_length=1)]
+
+
 class Design(_Strict):
     """`grid`: every combination of the factors' values; `random`: `count` points drawn
     independently; `lhs`: a Latin hypercube of `count` points. Both seeded."""
@@ -173,15 +177,33 @@ class Campaign(_Strict):
             return names or [None]
         return names
 
-    @field_validator("factors")
+    @field_validator("factors", mode="before")
     @classmethod
-    def _paths(cls, factors: dict[str, Factor]) -> dict[str, Factor]:
-        for path in factors:
-            if not re.match(PATH_PATTERN, path):
+    def _factors(cls, factors: object) -> object:
+        """Each factor as the one form its value has, so an error names that form's keys."""
+        if not isinstance(factors, dict):
+            return factors
+        out: dict[str, Factor] = {}
+        for path, value in factors.items():
+            if not isinstance(path, str) or not re.match(PATH_PATTERN, path):
                 raise ValueError(
                     f"{path!r} is not a dotted path (e.g. link.latency_s, faults[0].kind)"
                 )
-        return factors
+            if isinstance(value, dict):
+                form: type[BaseModel] = Distribution if "distribution" in value else Range
+            elif isinstance(value, list):
+                form = _Values
+            else:
+                raise ValueError(
+                    f"factor {path!r}: a list of values, a range {{start, stop, step}} or a "
+                    "distribution {distribution, ...}, not a single value"
+                )
+            try:
+                parsed = form.model_validate({"values": value} if form is _Values else value)
+            except ValidationError as err:
+                raise ValueError(f"factor {path!r}: {_format(err)}") from None
+            out[path] = parsed.values if isinstance(parsed, _Values) else parsed  # type: ignore[assignment]
+        return out
 
     @model_validator(mode="after")
     def _consistent(self) -> Campaign:

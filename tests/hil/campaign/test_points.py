@@ -1,0 +1,101 @@
+"""Points: a factor's dotted path sets that field of the scenario, validated by its model."""
+
+from __future__ import annotations
+
+import pytest
+
+from hil.campaign.model import CampaignError
+from hil.campaign.points import effective_data, make_point, set_path, validated
+from hil.scenarios import load_scenario
+
+CODE = "src-test"
+
+
+def test_paths_set_tables_lists_free_params_and_the_seed() -> None:
+    base = load_scenario("platoon-red")
+    assert base.vehicles, "platoon-red has other vehicles"
+    factors = {
+        "link.latency_s": 0.4,
+        "vehicles[0].speed_mps": 12.5,
+        "ego.krauss.sigma": 0.2,
+        "seed": 7,
+        "driver.params.delay_s": 2.5,
+    }
+    p = make_point(base, "rlrws", "reaction-delay", factors, mode="lockstep", code=CODE)
+    sc = validated(dict(p.scenario_data), factors)
+    assert sc.link.latency_s == 0.4 and sc.vehicles[0].speed_mps == 12.5
+    assert sc.vehicles[1:] == base.vehicles[1:]
+    assert sc.ego.krauss.sigma == 0.2 and sc.ego.speed_mps == base.ego.speed_mps
+    assert sc.seed == 7 == p.seed
+    assert sc.driver.name == "reaction-delay" == p.driver
+    assert sc.driver.params == {"delay_s": 2.5}
+    # only what the file set and the factors are in the point's scenario file
+    assert "radar_range_m" not in p.scenario_data or "radar_range_m" in base.model_fields_set
+
+
+def test_a_point_id_is_a_hash_of_what_makes_the_run() -> None:
+    base = load_scenario("single-red")
+
+    def pid(**kw: object) -> str:
+        args = {"warner": "rlrws", "driver": None, "factors": {"link.latency_s": 0.3}, "code": CODE}
+        args.update(kw)
+        return make_point(
+            base,
+            args["warner"],
+            args["driver"],
+            args["factors"],
+            mode="lockstep",
+            code=args["code"],
+        ).point_id  # type: ignore[arg-type]
+
+    assert pid() == pid()
+    assert (
+        len(
+            {
+                pid(),
+                pid(warner="baseline"),
+                pid(driver="partial"),
+                pid(code="src-other"),
+                pid(factors={"link.latency_s": 0.31}),
+                pid(factors={"link.latency_s": 0.3, "seed": 2}),
+            }
+        )
+        == 6
+    )
+    # the scenario's own seed set again is the same point
+    assert pid(factors={"link.latency_s": 0.3, "seed": base.seed}) == pid()
+
+
+@pytest.mark.parametrize(
+    ("factors", "message"),
+    [
+        ({"link.latency": 0.3}, "link.latency: Extra inputs are not permitted"),
+        ({"link.latency_s": -1.0}, "link.latency_s: Input should be greater than or equal to 0"),
+        ({"vehicles[9].speed_mps": 3.0}, "vehicles[9]: index out of range (4 items)"),
+        ({"ego[0]": 1}, "ego is not a list"),
+        ({"seed.x": 1}, "seed is not a table"),
+        (
+            {"driver.params.delay_s": 1.0},
+            "driver.params: driver 'compliant': delay_s: Extra inputs",
+        ),
+        ({"nosuch.field": 1}, "nosuch: Extra inputs are not permitted"),
+        ({"seed": 2**31}, "seed: Input should be less than 2147483648"),
+    ],
+)
+def test_a_path_or_value_the_scenario_refuses_is_one_line_naming_it(
+    factors: dict[str, object], message: str
+) -> None:
+    base = load_scenario("platoon-red")
+    with pytest.raises(CampaignError) as exc:
+        make_point(base, "rlrws", None, factors, mode="lockstep", code=CODE)  # type: ignore[arg-type]
+    text = str(exc.value)
+    assert message in text and "\n" not in text
+    assert list(factors)[0].split(".")[0].split("[")[0] in text
+
+
+def test_set_path_takes_an_absent_table_from_the_defaults() -> None:
+    data: dict[str, object] = {"name": "x"}
+    set_path(data, {"link": {"latency_s": 0.15, "seed": 0}}, "link.seed", 4)
+    assert data == {"name": "x", "link": {"latency_s": 0.15, "seed": 4}}
+    base = load_scenario("single-red")
+    assert effective_data(base, "rlrws", "partial", {})["driver"] == {"name": "partial"}

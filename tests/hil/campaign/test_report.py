@@ -1,0 +1,53 @@
+"""The report: heatmaps over two factors, bars, break points, worst runs, throughput."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from hil.campaign.report import _levels, worst_runs, write_report
+
+
+def _row(pid: str, latency: float, seed: int, violation: bool, status: str) -> dict[str, object]:
+    checks = [{"name": "no red light violation", "passed": not violation}]
+    return {
+        "point_id": pid, "phase": "design", "status": status, "scenario": "single-red",
+        "warner": "rlrws", "driver": "compliant", "seed": seed, "link.latency_s": latency,
+        "red_light_violation": violation, "warning_quality.missed": False,
+        "warning_quality.accel_advice_when_stop_needed_s": 1.0 if violation else 0.0,
+        "acceptance.checks": json.dumps(checks), "peak_decel_mps2": 1.0 + latency,
+        "run_dir": f"/nowhere/{pid}", "repro": f"rlrws-hil run {pid}.toml",
+    }  # fmt: skip
+
+
+def test_worst_runs_put_errors_first_then_most_failed_checks() -> None:
+    rows = [_row("ok", 0.1, 1, False, "passed"), _row("bad", 3.0, 1, True, "failed"),
+            {"point_id": "err", "status": "error", "error": "crash"}]  # fmt: skip
+    assert [r["point_id"] for r in worst_runs(rows)] == ["err", "bad", "ok"]
+
+
+def test_many_values_are_binned() -> None:
+    rows = [{"x": k / 10} for k in range(20)]
+    levels, names = _levels(rows, "x")
+    assert len(names) == 6 and set(levels) == set(names)
+
+
+def test_the_report_has_every_section(tmp_path: Path) -> None:
+    rows = [
+        _row(f"p{k}", lat, seed, lat > 1, "failed" if lat > 1 else "passed")
+        for k, (lat, seed) in enumerate([(0.15, 1), (0.15, 2), (3.0, 1), (3.0, 2)])
+    ]
+    breaks = [{"group": "single-red / rlrws / compliant", "factor": "link.latency_s",
+               "check": "no red light violation", "last_pass": 1.2, "last_pass_run": "p0",
+               "first_fail": 1.9, "first_fail_run": "p2", "note": "bracketed"}]  # fmt: skip
+    md, page = write_report(
+        tmp_path, rows, ["link.latency_s", "seed"], breaks, {"runs_per_hour": 1234.5}, "t"
+    )
+    text = md.read_text()
+    for part in ("## Envelope", "envelope.png", "bars-link-latency-s.png", "## Break points",
+                 "| 1.2 | p0 | 1.9 | p2 |", "## Worst runs", "rlrws-hil run p2.toml",
+                 "## Throughput", "1234.5", "4 runs: 2 passed, 2 failed, 0 error"):  # fmt: skip
+        assert part in text, part
+    assert text.index("**p2**") < text.index("**p0**")
+    assert (tmp_path / "report-figures" / "envelope.png").stat().st_size > 1000
+    assert "<img src='report-figures/envelope.png'" in page.read_text()
