@@ -65,13 +65,12 @@ def run_task(
         try:
             exit_code, row = _server(out_root).call(fn, point, out_root, code, keep_recording)
         except ForkServerDied as exc:
-            exit_code, row = -1, None
             reasons.append(str(exc))
+            continue
         if row is not None:
             return {**row, "attempts": attempt}
-        if exit_code >= 0 or not reasons:
-            how = f"killed by signal {-exit_code}" if exit_code < 0 else f"exit code {exit_code}"
-            reasons.append(f"the run's process crashed ({how})")
+        how = f"killed by signal {-exit_code}" if exit_code < 0 else f"exit code {exit_code}"
+        reasons.append(f"the run's process crashed ({how})")
     run_dir = run_dir_of(out_root, point).resolve()
     return {
         **base_row(point, run_dir, code),
