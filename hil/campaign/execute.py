@@ -68,7 +68,7 @@ def run_task(
             reasons.append(str(exc))
             continue
         if row is not None:
-            return {**row, "attempts": attempt}
+            return {**row, "attempts": attempt, "worker": _worker_address()}
         how = f"killed by signal {-exit_code}" if exit_code < 0 else f"exit code {exit_code}"
         reasons.append(f"the run's process crashed ({how})")
     run_dir = run_dir_of(out_root, point).resolve()
@@ -77,7 +77,18 @@ def run_task(
         "status": "error",
         "error": "; then ".join(reasons),
         "attempts": ATTEMPTS,
+        "worker": _worker_address(),
     }
+
+
+def _worker_address() -> str | None:
+    """The dask worker running this task (None outside one)."""
+    from distributed import get_worker
+
+    try:
+        return str(get_worker().address)
+    except ValueError:
+        return None
 
 
 @contextlib.contextmanager
@@ -88,9 +99,9 @@ def open_client(scheduler: str | None, workers: int, console: Console) -> Iterat
 
     if scheduler is not None:
         with Client(scheduler, timeout="20s") as client:
-            console.print(
-                f"scheduler {scheduler}: {len(client.scheduler_info()['workers'])} workers"
-            )
+            client.wait_for_workers(1, timeout=60)
+            count = len(client.scheduler_info()["workers"])
+            console.print(f"scheduler {scheduler}: {count} workers")
             yield client
         return
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
