@@ -1,9 +1,9 @@
-"""`rlrws-hil`: run one scenario, the whole suite, or the benchmarks.
+"""`rlrws-hil`: run one scenario, the whole suite, a campaign, or the benchmarks.
 
 Exit codes: 0 success; 1 a run, the suite or a benchmark failed (the reason is printed);
 2 the command line or a scenario was wrong (unknown name, bad file), with what was wrong.
 The rig's `run_scenario` is looked up only when a command needs it and can be injected
-(`main(argv, run_fn=...)`), the way a campaign on a cluster will hand it to its workers.
+(`main(argv, run_fn=...)`); a campaign's workers call it themselves (`hil.campaign.runner`).
 """
 
 from __future__ import annotations
@@ -43,6 +43,8 @@ BENCHES: tuple[tuple[str, str, str], ...] = (
 )
 """(name, module, function): each function takes no argument and returns a dict of numbers.
 The rig's gives `lockstep_realtime_factor` and `realtime_pacing_error_ms_p99`."""
+CAMPAIGN_BENCH = (("campaign", "hil.campaign.bench", "run_campaign_bench"),)
+"""`bench --campaign`: a campaign's runs per hour and its speed-up on cold runs (alone)."""
 
 RUN_SUMMARY_KEYS = (
     "red_light_violation",
@@ -228,7 +230,7 @@ def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
 
 
 def _cmd_bench(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
-    benches = run_benches()
+    benches = run_benches(CAMPAIGN_BENCH if args.campaign else None)
     table = Table(title="benchmarks")
     table.add_column("measure")
     table.add_column("value", justify="right")
@@ -333,6 +335,11 @@ def build_parser() -> argparse.ArgumentParser:
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__
     )
     bench.add_argument("--json", type=Path, help="write the results here")
+    bench.add_argument(
+        "--campaign",
+        action="store_true",
+        help="only the campaign bench: runs per hour on two workers, speed-up on cold runs",
+    )
     bench.set_defaults(handler=_cmd_bench)
     return parser
 

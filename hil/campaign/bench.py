@@ -1,0 +1,74 @@
+"""`rlrws-hil bench --campaign`: a campaign's throughput against cold runs one after another.
+
+The same single-red points (one per seed) run twice in one bench: as a campaign on an
+embedded cluster of two workers (cluster start-up, fork servers and report included in its
+wall time), and as a sequential loop of cold `rlrws-hil run` processes of each point's repro
+command. `campaign_runs_per_hour` is the campaign's points per hour of wall time;
+`campaign_speedup` is the loop's wall time over the campaign's. The loop's files are
+compared with the campaign's: `campaign_identical_runs` counts the points whose
+metrics.json and trajectory.csv are byte-identical.
+"""
+
+from __future__ import annotations
+
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from rich.console import Console
+
+from hil.campaign.campaign import run_campaign
+
+BENCH_CAMPAIGN = """
+name = "bench"
+scenarios = ["single-red"]
+keep_recording = false
+[factors]
+seed = {seeds}
+"""
+POINTS = 8
+WORKERS = 2
+
+
+def run_campaign_bench(out_root: Path | None = None, points: int = POINTS) -> dict[str, float]:
+    """The campaign's and the cold loop's throughput on the same points (see the module)."""
+    out_root = Path(out_root or tempfile.mkdtemp(prefix="bench-campaign-"))
+    out_root.mkdir(parents=True, exist_ok=True)
+    path = out_root / "bench.toml"
+    path.write_text(BENCH_CAMPAIGN.format(seeds=list(range(1, points + 1))), encoding="utf-8")
+    started = time.monotonic()
+    result = run_campaign(path, out_root / "campaign", workers=WORKERS, console=Console(quiet=True))
+    campaign_s = time.monotonic() - started
+    if result.errors or len(result.rows) != points:
+        raise RuntimeError(f"the bench campaign did not run every point: {result.rows}")
+    cold_s = 0.0
+    identical = 0
+    for row in result.rows:
+        argv = shlex.split(str(row["repro"]))
+        cold_dir = out_root / "cold" / str(row["point_id"])
+        t0 = time.monotonic()
+        subprocess.run(
+            [sys.executable, "-m", "hil.cli", *argv[1:], "--out", str(cold_dir)],
+            capture_output=True,
+            check=False,
+        )
+        cold_s += time.monotonic() - t0
+        warm_dir = Path(str(row["run_dir"]))
+        identical += all(
+            (cold_dir / name).is_file()
+            and (cold_dir / name).read_bytes() == (warm_dir / name).read_bytes()
+            for name in ("metrics.json", "trajectory.csv")
+        )
+    return {
+        "campaign_points": points,
+        "campaign_workers": WORKERS,
+        "campaign_wall_s": round(campaign_s, 1),
+        "campaign_runs_per_hour": round(points / campaign_s * 3600, 0),
+        "sequential_cold_wall_s": round(cold_s, 1),
+        "sequential_cold_runs_per_hour": round(points / cold_s * 3600, 0),
+        "campaign_speedup": round(cold_s / campaign_s, 2),
+        "campaign_identical_runs": identical,
+    }
