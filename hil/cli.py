@@ -162,12 +162,15 @@ def _cmd_suite(args: argparse.Namespace, run_fn: RunFn | None, console: Console)
     return 0 if result.passed else 1
 
 
-def _cmd_campaign(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
-    from hil.campaign.campaign import run_campaign
-    from hil.campaign.model import CampaignError
+CAMPAIGN_MODULE = "hil.campaign.campaign"
+"""`rlrws-hil campaign`'s module: hil.campaign sits above the rest of hil (its workers run the
+rig), so the CLI looks it up by name when the command runs, as it does the benches."""
 
+
+def _cmd_campaign(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    campaign = importlib.import_module(CAMPAIGN_MODULE)
     try:
-        result = run_campaign(
+        result = campaign.run_campaign(
             args.file,
             args.out,
             scheduler=args.scheduler,
@@ -176,7 +179,7 @@ def _cmd_campaign(args: argparse.Namespace, _run_fn: RunFn | None, console: Cons
             junit=args.junit,
             console=console,
         )
-    except CampaignError as exc:
+    except campaign.CampaignError as exc:
         raise CliError(str(exc), 2) from None
     console.print(f"results: {result.out_dir / 'results.parquet'}; report: {result.report}")
     if result.interrupted:

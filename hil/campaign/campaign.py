@@ -23,13 +23,14 @@ from rich.console import Console
 
 from hil.campaign.design import plan_design
 from hil.campaign.execute import RUN_FN, Engine, open_client
-from hil.campaign.model import load_campaign
+from hil.campaign.model import CampaignError, load_campaign
 from hil.campaign.points import code_version, load_bases, plan_points
-from hil.campaign.report import write_report
+from hil.campaign.report import failed_checks, write_report
 from hil.campaign.search import plan_search, run_search
 from hil.campaign.store import PARTS_DIR, RESULTS_FILE, Store
 
 BREAKS_FILE = "breakpoints.json"
+__all__ = ["CampaignError", "CampaignResult", "run_campaign", "write_junit"]
 
 
 @dataclass
@@ -64,7 +65,7 @@ def write_junit(path: Path, name: str, rows: Sequence[Mapping[str, Any]]) -> Pat
         status = str(r.get("status"))
         if status in counts:
             counts[status] += 1
-            reason = str(r.get("error") or r.get("repro"))
+            reason = str(r.get("error") or "failed: " + ", ".join(failed_checks(r)))
             ET.SubElement(
                 case, "failure" if status == "failed" else "error", message=reason
             ).text = str(r.get("repro"))
@@ -99,6 +100,7 @@ def run_campaign(
     if not resume:
         shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
         (out_dir / RESULTS_FILE).unlink(missing_ok=True)
+    (out_dir / BREAKS_FILE).unlink(missing_ok=True)  # the search runs again, from the store
     store = Store(out_dir)
     done = store.finished() if resume else {}
     (out_dir / "campaign.json").write_text(
@@ -152,8 +154,6 @@ def run_campaign(
     }
     if breaks:
         (out_dir / BREAKS_FILE).write_text(json.dumps(breaks, indent=1), encoding="utf-8")
-    elif resume and (out_dir / BREAKS_FILE).exists() and interrupted:
-        breaks = json.loads((out_dir / BREAKS_FILE).read_text(encoding="utf-8"))
     factors = list(campaign.factors)
     meta = {
         "campaign": campaign.name,

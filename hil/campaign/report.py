@@ -132,7 +132,7 @@ def draw_bars(rows: Sequence[Mapping[str, Any]], factor: str, path: Path) -> Pat
     return path
 
 
-def _failed_checks(row: Mapping[str, Any]) -> list[str]:
+def failed_checks(row: Mapping[str, Any]) -> list[str]:
     checks = json.loads(str(row.get("acceptance.checks") or "[]"))
     return [c["name"] for c in checks if not c["passed"]]
 
@@ -144,7 +144,7 @@ def worst_runs(rows: Sequence[Mapping[str, Any]], count: int = WORST) -> list[Ma
         decel = r.get("peak_decel_mps2")
         return (
             rank.get(str(r.get("status")), 0),
-            -len(_failed_checks(r)),
+            -len(failed_checks(r)),
             -(decel if isinstance(decel, int | float) else 0.0),
         )
 
@@ -223,7 +223,7 @@ def write_report(
         sections.append(("Break points", [("table", (headers, cells))]))
     worst = []
     for r in worst_runs(rows):
-        why = r.get("error") or ", ".join(_failed_checks(r)) or "passed"
+        why = r.get("error") or ", ".join(failed_checks(r)) or "passed"
         settings = ", ".join(f"{f}={r.get(f)}" for f in factors) or "-"
         who = f"{r.get('scenario')} / {r.get('warner')} / {r.get('driver')}, seed {r.get('seed')}"
         worst.append(("text", f"**{r['point_id']}** {who}, {settings}: {r.get('status')} ({why})"))

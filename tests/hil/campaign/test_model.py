@@ -87,3 +87,25 @@ def test_files_and_builtins_load_and_a_missing_file_is_named(tmp_path: Path) -> 
         load_campaign(path)
     with pytest.raises(CampaignError, match="campaign file not found: .*nope.toml"):
         load_campaign(tmp_path / "nope.toml")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (MINIMAL.replace('"link.latency_s"', '"link.latency"'), "link.latency: Extra inputs"),
+        (MINIMAL.replace('"single-red"', '"no-such"'), "scenario 'no-such': unknown scenario"),
+        (MINIMAL.replace("name =", "nam ="), "name: Field required"),
+    ],
+)
+def test_the_cli_refuses_a_bad_campaign_before_anything_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, message: str
+) -> None:
+    from hil import cli
+
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert cli.main(["campaign", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rlrws-hil: error: ") and message in err and err.count("\n") == 1
+    assert not out.exists() or not list((out / "runs").glob("*"))
