@@ -70,6 +70,8 @@ from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recording_views import add_decoded_channels
 from rlrws.messages.warning import WarningMessage
 
+RECORDER = "recorder"
+"""The participant `run_scenario(..., record=False)` leaves out."""
 ACK_TIMEOUT_S = 30.0
 """How long the rig waits for a participant that is alive but acks nothing (see `_start_bus`)."""
 GRANT_STEP_S = 0.3
@@ -255,13 +257,15 @@ def _start_bus(
     out_dir: Path,
     dut_core: bool,
     shadows: Sequence[str] = (),
+    record: bool = True,
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     cfg_dir = out_dir / "config"
     ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
-    table = (*PARTICIPANTS, *(shadow(name) for name in shadows))
+    kept = PARTICIPANTS if record else tuple(p for p in PARTICIPANTS if p.name != RECORDER)
+    table = (*kept, *(shadow(name) for name in shadows))
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
@@ -357,6 +361,7 @@ def run_scenario(
     dut_core: bool = True,
     shadows: Sequence[str] = (),
     warner_settings: Mapping[str, Any] | None = None,
+    record: bool = True,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -366,7 +371,9 @@ def run_scenario(
     `shadows`: registered warners that run beside it on the same bus inputs as processes of
     their own (`hil.participants.shadow`); their warnings are recorded, scored and drawn, never
     shown to the driver.
-    `warner_settings`: overrides of the warner's settings, merged into the scenario's."""
+    `warner_settings`: overrides of the warner's settings, merged into the scenario's.
+    `record` False: no recorder process and no `recording.mcap` (a campaign that keeps no
+    MCAP); the recorder observes from outside the lockstep barrier, so nothing else changes."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
     check_warner(warner)
@@ -392,7 +399,7 @@ def run_scenario(
     try:
         clear_earlier_run(out_dir)
         (out_dir / RECORDING_FILE).unlink(missing_ok=True)
-        result = _run(sc, warner, mode, out_dir, dut_core, shadows)  # type: ignore[arg-type]
+        result = _run(sc, warner, mode, out_dir, dut_core, shadows, record)  # type: ignore[arg-type]
         write_run_json(out_dir, *_verdict(result), **identity)
         return result
     except BaseException as exc:
@@ -423,6 +430,7 @@ def _run(
     out_dir: Path,
     dut_core: bool,
     shadows: Sequence[str],
+    record: bool,
 ) -> RunResult:
     """`run_scenario` in a folder it holds, cleared of an earlier run's results."""
     drv = make_driver(sc.driver.name, sc.driver.params)
@@ -440,7 +448,7 @@ def _run(
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
-                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows)
+                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows, record)
                 world.start()
                 if bus is not None:
                     bus.wait_ready()

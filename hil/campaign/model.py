@@ -150,7 +150,7 @@ class Campaign(_Strict):
     design: Design = Design()
     factors: dict[str, Factor] = Field(default_factory=dict)
     search: Search | None = None
-    keep_recording: bool = Field(True, description="false: each run's MCAP is deleted")
+    keep_recording: bool = Field(True, description="false: no recorder process, no MCAP")
     report_axes: list[str] = Field(
         default_factory=list,
         max_length=2,

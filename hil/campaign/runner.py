@@ -20,7 +20,6 @@ import tomli_w
 
 from hil.campaign.points import Point
 from hil.campaign.store import flatten
-from hil.participants import RECORDING_FILE
 from hil.scenarios.loader import load_scenario
 
 SCENARIO_FILE = "scenario.toml"
@@ -93,12 +92,11 @@ def run_point(point: Point, out_root: Path, code: str, keep_recording: bool) -> 
             mode=point.mode,
             seed=point.seed,
             out_dir=run_dir,
+            record=keep_recording,
         )
     except Exception as exc:  # noqa: BLE001 - any failure of the rig is this point's error
         wall_s = round(time.monotonic() - started, 3)
         return {**row, "status": "error", "error": f"{type(exc).__name__}: {exc}", "wall_s": wall_s}
-    if not keep_recording:
-        (run_dir / RECORDING_FILE).unlink(missing_ok=True)
     row["wall_s"] = round(time.monotonic() - started, 3)
     row["placement.dut_cpus"] = str(result.placement.get("dut_cpus"))
     if not result.ok:

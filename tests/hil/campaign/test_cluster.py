@@ -78,11 +78,14 @@ def test_a_campaign_on_a_scheduler_and_workers_started_by_hand(tmp_path: Path) -
         log.close()
 
 
-def _session(sid: int) -> list[psutil.Process]:
+def _left(sid: int, folder: Path) -> list[psutil.Process]:
+    """The campaign's processes still there: its session (client, cluster, fork servers, the
+    runs' rigs) and the runs' children, which have sessions of their own and a config file
+    in the folder on their command line."""
     out = []
     for proc in psutil.process_iter():
         try:
-            if os.getsid(proc.pid) == sid:
+            if os.getsid(proc.pid) == sid or str(folder) in " ".join(proc.cmdline()):
                 out.append(proc)
         except (ProcessLookupError, PermissionError, psutil.Error):
             continue
@@ -113,9 +116,9 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     assert 1 <= len(finished) < 4
     assert all((Path(r["run_dir"]) / "metrics.json").is_file() for r in finished)
     deadline = time.monotonic() + 30
-    while _session(proc.pid) and time.monotonic() < deadline:
+    while _left(proc.pid, out) and time.monotonic() < deadline:
         time.sleep(0.5)
-    assert not _session(proc.pid), "processes of the campaign are left"
+    assert not _left(proc.pid, out), "processes of the campaign are left"
     # and --resume runs what had not finished
     res = subprocess.run(
         [*CLI, str(path), "--workers", "2", "--out", str(out), "--resume"],
