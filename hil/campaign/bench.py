@@ -3,7 +3,9 @@
 The same single-red points (one per seed) run twice in one bench: as a campaign on an
 embedded cluster of two workers (cluster start-up, fork servers and report included in its
 wall time), and as a sequential loop of cold `rlrws-hil run` processes of each point's repro
-command. `campaign_runs_per_hour` is the campaign's points per hour of wall time;
+command. `campaign_runs_per_hour` is the campaign's points per hour of wall time (start-up
+included); `campaign_startup_s` the time to its first row less that run, and
+`campaign_steady_runs_per_hour` its rate from the first row to the last;
 `campaign_speedup` is the loop's wall time over the campaign's. The loop's files are
 compared with the campaign's: `campaign_identical_runs` counts the points whose
 metrics.json and trajectory.csv are byte-identical.
@@ -67,6 +69,8 @@ def run_campaign_bench(out_root: Path | None = None, points: int = POINTS) -> di
         "campaign_workers": WORKERS,
         "campaign_wall_s": round(campaign_s, 1),
         "campaign_runs_per_hour": round(points / campaign_s * 3600, 0),
+        "campaign_startup_s": result.throughput["startup_s"],
+        "campaign_steady_runs_per_hour": result.throughput["steady_runs_per_hour"],
         "sequential_cold_wall_s": round(cold_s, 1),
         "sequential_cold_runs_per_hour": round(points / cold_s * 3600, 0),
         "campaign_speedup": round(cold_s / campaign_s, 2),

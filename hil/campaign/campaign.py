@@ -40,6 +40,7 @@ class CampaignResult:
     breaks: list[dict[str, Any]]
     interrupted: bool
     report: Path
+    throughput: dict[str, Any]
 
     @property
     def errors(self) -> int:
@@ -122,7 +123,7 @@ def run_campaign(
     )
     breaks: list[dict[str, Any]] = []
     interrupted = False
-    started = time.monotonic()
+    started = time.monotonic()  # from planned to reported: cluster start-up included
     engine: Engine | None = None
     n_workers = 0
     try:
@@ -138,20 +139,8 @@ def run_campaign(
     except KeyboardInterrupt:
         interrupted = True
         console.print("[yellow]interrupted[/]: what finished is stored; --resume runs the rest")
-    wall_s = time.monotonic() - started
     rows = list(store.rows().values())
-    ran = engine.tally.ran if engine else 0
-    throughput = {
-        "points": len(rows),
-        "ran now": ran,
-        "finished before (resumed)": engine.resumed if engine else len(done),
-        "workers": n_workers,
-        "wall_s": round(wall_s, 1),
-        "runs_per_hour": round(ran / wall_s * 3600, 1) if ran and wall_s > 0 else 0.0,
-        "mean_run_wall_s": round(sum(engine.tally.run_wall_s) / len(engine.tally.run_wall_s), 2)
-        if engine and engine.tally.run_wall_s
-        else None,
-    }
+    throughput = _throughput(engine, len(rows), n_workers, started, len(done))
     if breaks:
         (out_dir / BREAKS_FILE).write_text(json.dumps(breaks, indent=1), encoding="utf-8")
     factors = list(campaign.factors)
@@ -167,7 +156,37 @@ def run_campaign(
     )
     if junit is not None:
         write_junit(junit, campaign.name, _sorted(rows))
-    return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path)
+    return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path, throughput)
+
+
+def _throughput(
+    engine: Engine | None, points: int, workers: int, started: float, resumed: int
+) -> dict[str, Any]:
+    """The report's throughput. `steady_runs_per_hour`: the rows after the first over the
+    time from the first row to the last, the rate once the cluster and fork servers are up;
+    `startup_s`: from the start to the first row, less that run's own wall time."""
+    wall_s = time.monotonic() - started
+    tally = engine.tally if engine else None
+    ran = tally.ran if tally else 0
+    out: dict[str, Any] = {
+        "points": points,
+        "ran now": ran,
+        "finished before (resumed)": resumed,
+        "workers": workers,
+        "wall_s": round(wall_s, 1),
+        "runs_per_hour": round(ran / wall_s * 3600, 1) if ran and wall_s > 0 else 0.0,
+        "mean_run_wall_s": None,
+        "startup_s": None,
+        "steady_runs_per_hour": None,
+    }
+    if tally and tally.run_wall_s:
+        out["mean_run_wall_s"] = round(sum(tally.run_wall_s) / len(tally.run_wall_s), 2)
+    if tally and tally.arrivals_s:
+        out["startup_s"] = round(tally.arrivals_s[0] - started - tally.first_wall_s, 1)
+    if tally and len(tally.arrivals_s) > 1:
+        span = tally.arrivals_s[-1] - tally.arrivals_s[0]
+        out["steady_runs_per_hour"] = round((len(tally.arrivals_s) - 1) / span * 3600, 1)
+    return out
 
 
 def _sorted(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

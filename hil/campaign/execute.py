@@ -136,6 +136,10 @@ class Tally:
     error: int = 0
     ran: int = 0
     run_wall_s: list[float] = field(default_factory=list)
+    arrivals_s: list[float] = field(default_factory=list)
+    """When each row of this session arrived (monotonic seconds)."""
+    first_wall_s: float = 0.0
+    """The wall time of the first row's run."""
 
     def add(self, row: dict[str, Any]) -> None:
         status = str(row.get("status"))
@@ -169,7 +173,6 @@ class Engine:
         self.tally = Tally()
         for row in self.done.values():
             self.tally.add(row)
-        self.started = time.monotonic()
         self._progress = Progress(
             TextColumn("{task.description}"),
             BarColumn(),
@@ -236,6 +239,9 @@ class Engine:
                 self.done[point.point_id] = row
                 self.tally.add(row)
                 self.tally.ran += 1
+                if not self.tally.arrivals_s and isinstance(row.get("wall_s"), float):
+                    self.tally.first_wall_s = row["wall_s"]
+                self.tally.arrivals_s.append(time.monotonic())
                 if isinstance(row.get("wall_s"), float):
                     self.tally.run_wall_s.append(row["wall_s"])
                 if row["status"] == "error":
