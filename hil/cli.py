@@ -1,9 +1,9 @@
-"""`rlrws-hil`: run one scenario, the whole suite, or the benchmarks.
+"""`rlrws-hil`: run one scenario, the whole suite, a campaign, or the benchmarks.
 
 Exit codes: 0 success; 1 a run, the suite or a benchmark failed (the reason is printed);
 2 the command line or a scenario was wrong (unknown name, bad file), with what was wrong.
 The rig's `run_scenario` is looked up only when a command needs it and can be injected
-(`main(argv, run_fn=...)`), the way a campaign on a cluster will hand it to its workers.
+(`main(argv, run_fn=...)`); a campaign's workers call it themselves (`hil.campaign.runner`).
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ BENCHES: tuple[tuple[str, str, str], ...] = (
 """(name, module, function): each function takes no argument and returns a dict of numbers.
 The rig's gives `lockstep_realtime_factor`, `realtime_pacing_error_ms_p99` and the warning's
 age at the driver in realtime (`realtime_warning_age_ms_p99`, `realtime_late_warnings`)."""
+CAMPAIGN_BENCH = (("campaign", "hil.campaign.bench", "run_campaign_bench"),)
+"""`bench --campaign`: a campaign's runs per hour and its speed-up on cold runs (alone)."""
 
 RUN_SUMMARY_KEYS = (
     "red_light_violation",
@@ -163,6 +165,31 @@ def _cmd_suite(args: argparse.Namespace, run_fn: RunFn | None, console: Console)
     return 0 if result.passed else 1
 
 
+CAMPAIGN_MODULE = "hil.campaign.campaign"
+"""`rlrws-hil campaign`'s module: hil.campaign sits above the rest of hil (its workers run the
+rig), so the CLI looks it up by name when the command runs, as it does the benches."""
+
+
+def _cmd_campaign(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    campaign = importlib.import_module(CAMPAIGN_MODULE)
+    try:
+        result = campaign.run_campaign(
+            args.file,
+            args.out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            resume=args.resume,
+            junit=args.junit,
+            console=console,
+        )
+    except campaign.CampaignError as exc:
+        raise CliError(str(exc), 2) from None
+    console.print(f"results: {result.out_dir / 'results.parquet'}; report: {result.report}")
+    if result.interrupted:
+        return 130
+    return 1 if result.errors else 0
+
+
 def _import_bench(module: str, function: str) -> Callable[[], Mapping[str, Any]] | str:
     """The bench function, or why it is not there (module or function not written yet)."""
     try:
@@ -209,7 +236,7 @@ def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
 
 
 def _cmd_bench(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
-    benches = run_benches()
+    benches = run_benches(CAMPAIGN_BENCH if args.campaign else None)
     table = Table(title="benchmarks")
     table.add_column("measure")
     table.add_column("value", justify="right")
@@ -287,10 +314,38 @@ def build_parser() -> argparse.ArgumentParser:
     )
     suite.set_defaults(handler=_cmd_suite)
 
+    campaign = sub.add_parser(
+        "campaign",
+        help="a campaign: a sweep of scenarios and factors on a dask cluster (docs/campaigns.md)",
+        description="Run a campaign file; write results.parquet, report.html and report.md.",
+    )
+    campaign.add_argument(
+        "file", metavar="FILE_OR_NAME", help="a campaign .toml file or a built-in name"
+    )
+    campaign.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running dask scheduler, e.g. tcp://127.0.0.1:8786 (default: a LocalCluster)",
+    )
+    campaign.add_argument(
+        "--workers", type=int, help="workers of the embedded cluster (default: one per CPU)"
+    )
+    campaign.add_argument("--out", type=Path, help="campaign folder (default out/campaigns/<name>)")
+    campaign.add_argument(
+        "--resume", action="store_true", help="keep the folder's finished points and run the rest"
+    )
+    campaign.add_argument("--junit", type=Path, help="write JUnit XML here (one testcase per run)")
+    campaign.set_defaults(handler=_cmd_campaign)
+
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__
     )
     bench.add_argument("--json", type=Path, help="write the results here")
+    bench.add_argument(
+        "--campaign",
+        action="store_true",
+        help="only the campaign bench: runs per hour on two workers, speed-up on cold runs",
+    )
     bench.set_defaults(handler=_cmd_bench)
     return parser
 
