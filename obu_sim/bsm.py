@@ -34,10 +34,13 @@ class BsmBuilder:
         self._sigma_m = position_sigma_m
         self._counts: dict[str, int] = {}
 
-    def build(self, vehicle: VehicleTruth, fix: GnssFix, now_s: float) -> Bsm:
+    def build(
+        self, vehicle: VehicleTruth, fix: GnssFix, now_s: float, clock_offset_s: float = 0.0
+    ) -> Bsm:
+        """`clock_offset_s`: how far the sender's clock is ahead of `now_s` (a clock fault)."""
         count = self._counts.get(vehicle.id, 0)
         self._counts[vehicle.id] = (count + 1) % MSG_COUNT_MODULO
-        _, dsecond_ms = moy_and_dsecond(self._utc_at(now_s))
+        _, dsecond_ms = moy_and_dsecond(self._utc_at(now_s + clock_offset_s))
         return Bsm(
             core=BsmCore(
                 msg_count=count,

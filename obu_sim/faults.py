@@ -3,17 +3,34 @@
 An OBU kind is applied in `obu-sim` before anything is encoded or relayed. The interface
 (`ObuFault`) has one hook per thing the OBU does; a kind overrides the hooks it changes and
 acts inside its window only (`FaultSpec.active`), so without faults the OBU emits what it
-emitted before.
+emitted before. Every hook is called on every emission, the GNSS noise of the fix is drawn
+before the hooks see it: a fault never shifts the OBU's own random stream.
 
 - `hears(now_s, rsu_distance_m)`: whether a frame heard over the air at `now_s`, with the ego
   `rsu_distance_m` from the RSU (None: no ego position), reaches the OBU at all.
+- `fix(now_s, ego, fix)`: the ego's GNSS fix as the receiver reports it (None: no fix, so no
+  BSM is sent).
+- `gnss_clock_offset_s(now_s)`, `can_clock_offset_s(now_s)`: how far ahead of the true time
+  the receiver's time (the BSM's DSecond) and the vehicle network's timestamps are.
+- `dynamics(now_s, dynamics)`: VEHICLE_DYNAMICS' values (None: the frame is not sent).
+- `radar(now_s, lead, ego)`: RADAR_LEAD's values (lead None: no target; returns None: no frame).
 """
 
 from __future__ import annotations
 
+import math
+from typing import Generic, TypeVar
+
 from pydantic import Field
 
-from rlrws.messages.faults import FaultKind, FaultKinds, FaultParams, FaultSpec
+from obu_sim.state import EARTH_RADIUS_M, GnssFix
+from rlrws.messages.can_frames import RadarLead, VehicleDynamics
+from rlrws.messages.faults import FaultKind, FaultKinds, FaultParams, FaultSpec, NoParams
+from rlrws.messages.truth import VehicleTruth
+
+MAX_WHEEL_SPEED_MPS = 100.0
+"""VEHICLE_DYNAMICS.WheelSpeed's range in the DBC is [0|100]: a faulted speed stays inside it
+(a sensor reports what its signal can carry)."""
 
 
 class ObuFault:
@@ -24,6 +41,49 @@ class ObuFault:
 
     def hears(self, now_s: float, rsu_distance_m: float | None) -> bool:
         return True
+
+    def fix(self, now_s: float, ego: VehicleTruth, fix: GnssFix) -> GnssFix | None:
+        return fix
+
+    def gnss_clock_offset_s(self, now_s: float) -> float:
+        return 0.0
+
+    def can_clock_offset_s(self, now_s: float) -> float:
+        return 0.0
+
+    def dynamics(self, now_s: float, dynamics: VehicleDynamics) -> VehicleDynamics | None:
+        return dynamics
+
+    def radar(self, now_s: float, lead: RadarLead | None, ego: VehicleTruth) -> RadarLead | None:
+        return lead
+
+
+T = TypeVar("T")
+
+
+class _Held(Generic[T]):
+    """The first value seen in a window, held until the window ends (a frozen output)."""
+
+    def __init__(self) -> None:
+        self._value: T | None = None
+
+    def hold(self, active: bool, value: T) -> T:
+        if not active:
+            self._value = None
+            return value
+        if self._value is None:
+            self._value = value
+        return self._value
+
+
+def _moved(fix: GnssFix, north_m: float, east_m: float) -> GnssFix:
+    """`fix` moved by (north_m, east_m) on the ground."""
+    dlat = math.degrees(north_m / EARTH_RADIUS_M)
+    dlon = math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(fix.lat_deg))))
+    return GnssFix(fix.lat_deg + dlat, fix.lon_deg + dlon, fix.heading_deg, fix.speed_mps)
+
+
+# --- range ----------------------------------------------------------------------------------
 
 
 class RangeLimitParams(FaultParams):
@@ -45,15 +105,243 @@ class RangeLimit(ObuFault):
         return rsu_distance_m is not None and rsu_distance_m <= self.range_m
 
 
+# --- GNSS -----------------------------------------------------------------------------------
+
+
+class GnssBiasParams(FaultParams):
+    along_m: float = Field(0.0, description="ahead of the true position, along the heading")
+    across_m: float = Field(0.0, description="to the right of the heading")
+
+
+class GnssBias(ObuFault):
+    """A constant position error in the vehicle's frame (multipath off a wall, a wrong
+    antenna lever arm, a correction service gone): every fix is moved `along_m` ahead and
+    `across_m` to the right of the true position."""
+
+    def __init__(self, spec: FaultSpec, p: GnssBiasParams) -> None:
+        super().__init__(spec)
+        self.p = p
+
+    def fix(self, now_s: float, ego: VehicleTruth, fix: GnssFix) -> GnssFix | None:
+        if not self.spec.active(now_s):
+            return fix
+        h = math.radians(ego.heading_deg)  # compass: 0 north, 90 east
+        north_m = self.p.along_m * math.cos(h) - self.p.across_m * math.sin(h)
+        east_m = self.p.along_m * math.sin(h) + self.p.across_m * math.cos(h)
+        return _moved(fix, north_m, east_m)
+
+
+class GnssNoiseParams(FaultParams):
+    sigma_m: float = Field(2.0, gt=0, description="extra Gaussian noise per horizontal axis")
+
+
+class GnssNoise(ObuFault):
+    """More receiver noise (few satellites, an urban canyon): each fix gets independent
+    Gaussian noise of `sigma_m` per axis on top of the receiver's own."""
+
+    def __init__(self, spec: FaultSpec, p: GnssNoiseParams) -> None:
+        super().__init__(spec)
+        self.sigma_m = p.sigma_m
+        self.rng = spec.rng()
+
+    def fix(self, now_s: float, ego: VehicleTruth, fix: GnssFix) -> GnssFix | None:
+        if not self.spec.active(now_s):
+            return fix
+        return _moved(fix, self.rng.gauss(0.0, self.sigma_m), self.rng.gauss(0.0, self.sigma_m))
+
+
+class GnssOutage(ObuFault):
+    """No fix at all (a tunnel, a receiver reset): no ego BSM is sent in the window."""
+
+    def fix(self, now_s: float, ego: VehicleTruth, fix: GnssFix) -> GnssFix | None:
+        return None if self.spec.active(now_s) else fix
+
+
+class GnssJumpParams(FaultParams):
+    distance_m: float = Field(20.0, gt=0, description="how far the fix jumps")
+    bearing_deg: float | None = Field(
+        None, ge=0, lt=360, description="compass direction of the jump (None: drawn once)"
+    )
+
+
+class GnssJump(ObuFault):
+    """The fix jumps `distance_m` (a wrong ambiguity fix, a multipath lock) at the window's
+    start and stays off by as much until it ends, then jumps back."""
+
+    def __init__(self, spec: FaultSpec, p: GnssJumpParams) -> None:
+        super().__init__(spec)
+        self.p = p
+        self.rng = spec.rng()
+        self._bearing_deg = p.bearing_deg
+
+    def fix(self, now_s: float, ego: VehicleTruth, fix: GnssFix) -> GnssFix | None:
+        if not self.spec.active(now_s):
+            return fix
+        if self._bearing_deg is None:
+            self._bearing_deg = self.rng.uniform(0.0, 360.0)
+        b = math.radians(self._bearing_deg)
+        return _moved(fix, self.p.distance_m * math.cos(b), self.p.distance_m * math.sin(b))
+
+
+class GnssFreeze(ObuFault):
+    """The receiver repeats its last solution (a hung firmware, a dead-reckoning unit that
+    stopped integrating): position, heading and speed of the window's first fix in every BSM,
+    while msgCount and DSecond keep running."""
+
+    def __init__(self, spec: FaultSpec) -> None:
+        super().__init__(spec)
+        self._held: _Held[GnssFix] = _Held()
+
+    def fix(self, now_s: float, ego: VehicleTruth, fix: GnssFix) -> GnssFix | None:
+        return self._held.hold(self.spec.active(now_s), fix)
+
+
+class ClockOffsetParams(FaultParams):
+    offset_s: float = Field(2.0, description="how far ahead of true time (negative: behind)")
+
+
+class GnssClockOffset(ObuFault):
+    """The receiver's time is off by `offset_s` (a leap second not applied, a receiver that
+    lost time lock): the BSM's DSecond is `offset_s` ahead of the true send time."""
+
+    def __init__(self, spec: FaultSpec, p: ClockOffsetParams) -> None:
+        super().__init__(spec)
+        self.offset_s = p.offset_s
+
+    def gnss_clock_offset_s(self, now_s: float) -> float:
+        return self.offset_s if self.spec.active(now_s) else 0.0
+
+
+class VehicleClockOffset(GnssClockOffset):
+    """The vehicle's clock is off by `offset_s` (an ECU that lost its time sync): everything
+    the OBU stamps, the BSM's DSecond and the CAN frames' timestamps, is `offset_s` ahead."""
+
+    def can_clock_offset_s(self, now_s: float) -> float:
+        return self.gnss_clock_offset_s(now_s)
+
+
+# --- CAN ------------------------------------------------------------------------------------
+
+
+def _with_speed(d: VehicleDynamics, speed_mps: float) -> VehicleDynamics:
+    speed_mps = min(max(speed_mps, 0.0), MAX_WHEEL_SPEED_MPS)
+    return VehicleDynamics(speed_mps, d.accel_mps2, d.brake_pressed)
+
+
+class CanSpeedBiasParams(FaultParams):
+    bias_mps: float = Field(1.0, description="added to WheelSpeed (the sum kept in 0..100)")
+
+
+class CanSpeedBias(ObuFault):
+    """WheelSpeed off by a constant (a miscalibrated sensor, a wrong offset in a gateway)."""
+
+    def __init__(self, spec: FaultSpec, p: CanSpeedBiasParams) -> None:
+        super().__init__(spec)
+        self.bias_mps = p.bias_mps
+
+    def dynamics(self, now_s: float, dynamics: VehicleDynamics) -> VehicleDynamics | None:
+        if not self.spec.active(now_s):
+            return dynamics
+        return _with_speed(dynamics, dynamics.speed_mps + self.bias_mps)
+
+
+class CanSpeedScaleParams(FaultParams):
+    factor: float = Field(1.03, gt=0, description="WheelSpeed multiplied by it (tyre size)")
+
+
+class CanSpeedScale(ObuFault):
+    """WheelSpeed scaled (other tyres than the ECU is coded for: a few per cent)."""
+
+    def __init__(self, spec: FaultSpec, p: CanSpeedScaleParams) -> None:
+        super().__init__(spec)
+        self.factor = p.factor
+
+    def dynamics(self, now_s: float, dynamics: VehicleDynamics) -> VehicleDynamics | None:
+        if not self.spec.active(now_s):
+            return dynamics
+        return _with_speed(dynamics, dynamics.speed_mps * self.factor)
+
+
+class CanDropout(ObuFault):
+    """VEHICLE_DYNAMICS stops (a gateway reset, a bus-off node): no frame in the window."""
+
+    def dynamics(self, now_s: float, dynamics: VehicleDynamics) -> VehicleDynamics | None:
+        return None if self.spec.active(now_s) else dynamics
+
+
+class CanStale(ObuFault):
+    """VEHICLE_DYNAMICS keeps coming at its rate with the window's first values (a sender
+    whose task still transmits but no longer samples its sensor)."""
+
+    def __init__(self, spec: FaultSpec) -> None:
+        super().__init__(spec)
+        self._held: _Held[VehicleDynamics] = _Held()
+
+    def dynamics(self, now_s: float, dynamics: VehicleDynamics) -> VehicleDynamics | None:
+        return self._held.hold(self.spec.active(now_s), dynamics)
+
+
+class RadarDropout(ObuFault):
+    """RADAR_LEAD stops (a radar blinded by spray, a sensor fault): no frame in the window."""
+
+    def radar(self, now_s: float, lead: RadarLead | None, ego: VehicleTruth) -> RadarLead | None:
+        return None if self.spec.active(now_s) else lead
+
+
+class RadarGhostParams(FaultParams):
+    range_m: float = Field(25.0, gt=0, le=655.34, description="range of the phantom target")
+    range_rate_mps: float = Field(
+        0.0, ge=-327.68, le=327.67, description="its range rate (0: as fast as the ego)"
+    )
+
+
+class RadarGhost(ObuFault):
+    """A phantom target (a reflection off a gantry or a guard rail): RADAR_LEAD reports a valid
+    lead at `range_m`, closing at `range_rate_mps`, whenever it is nearer than the real one."""
+
+    def __init__(self, spec: FaultSpec, p: RadarGhostParams) -> None:
+        super().__init__(spec)
+        self.p = p
+
+    def radar(self, now_s: float, lead: RadarLead | None, ego: VehicleTruth) -> RadarLead | None:
+        if not self.spec.active(now_s) or (lead is not None and lead.range_m <= self.p.range_m):
+            return lead
+        return RadarLead(range_m=self.p.range_m, range_rate_mps=self.p.range_rate_mps, valid=True)
+
+
+def _kind(name: str, params: type[FaultParams], cls: type[ObuFault], summary: str) -> FaultKind:
+    """An OBU kind built as `cls(spec, params)` (`cls(spec)` when it has no parameters)."""
+    if params is NoParams:
+        return FaultKind(name, "obu", params, lambda spec, _p, _ctx: cls(spec), summary)
+    return FaultKind(name, "obu", params, lambda spec, p, _ctx: cls(spec, p), summary)  # type: ignore[call-arg]
+
+
 OBU_KINDS = FaultKinds(
     [
-        FaultKind(
+        _kind(
             "range-limit",
-            "obu",
             RangeLimitParams,
-            lambda spec, p, _ctx: RangeLimit(spec, p),
+            RangeLimit,
             "air frames dropped while the ego is farther than range_m from the RSU",
         ),
+        _kind("gnss-bias", GnssBiasParams, GnssBias, "fix moved along/across the heading"),
+        _kind("gnss-noise", GnssNoiseParams, GnssNoise, "extra Gaussian noise on the fix"),
+        _kind("gnss-outage", NoParams, GnssOutage, "no ego BSM"),
+        _kind("gnss-jump", GnssJumpParams, GnssJump, "fix offset by distance_m in the window"),
+        _kind("gnss-freeze", NoParams, GnssFreeze, "the window's first fix repeated"),
+        _kind("gnss-clock-offset", ClockOffsetParams, GnssClockOffset, "BSM DSecond offset"),
+        _kind(
+            "vehicle-clock-offset",
+            ClockOffsetParams,
+            VehicleClockOffset,
+            "BSM DSecond and CAN timestamps offset",
+        ),
+        _kind("can-speed-bias", CanSpeedBiasParams, CanSpeedBias, "WheelSpeed + bias_mps"),
+        _kind("can-speed-scale", CanSpeedScaleParams, CanSpeedScale, "WheelSpeed x factor"),
+        _kind("can-dropout", NoParams, CanDropout, "no VEHICLE_DYNAMICS"),
+        _kind("can-stale", NoParams, CanStale, "VEHICLE_DYNAMICS values frozen, frames sent"),
+        _kind("radar-dropout", NoParams, RadarDropout, "no RADAR_LEAD"),
+        _kind("radar-ghost", RadarGhostParams, RadarGhost, "a phantom valid RADAR_LEAD"),
     ]
 )
 """Every OBU kind."""

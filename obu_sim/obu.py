@@ -20,7 +20,7 @@ from pydantic import ValidationError
 from obu_sim.bsm import BsmBuilder
 from obu_sim.faults import OBU_KINDS, ObuFault
 from obu_sim.settings import ObuSettings
-from obu_sim.state import GnssNoise, ObuState
+from obu_sim.state import GnssFix, GnssNoise, ObuState
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
 from rlrws.j2735 import EncodeError, encode_frame
@@ -86,12 +86,19 @@ class Obu:
         return frame
 
     def gnss_frame(self, now_s: float) -> bytes | None:
-        """The ego's BSM carrying its (noisy) GNSS fix."""
+        """The ego's BSM carrying its (noisy, faulted) GNSS fix."""
         ego = self.state.ego
         if ego is None or not self.live(now_s):
             return None
+        fix: GnssFix | None = self._noise.fix(ego)  # drawn with or without a fault
+        for f in self._faults:
+            fix = f.fix(now_s, ego, fix) if fix is not None else None
+        if fix is None:
+            self.counters["gnss.faulted"] += 1
+            return None
+        offset_s = sum(f.gnss_clock_offset_s(now_s) for f in self._faults)
         return self._encode(
-            "gnss", lambda: encode_frame(self._bsm.build(ego, self._noise.fix(ego), now_s))
+            "gnss", lambda: encode_frame(self._bsm.build(ego, fix, now_s, offset_s))
         )
 
     def connected_frames(self, now_s: float) -> list[bytes]:
@@ -107,20 +114,32 @@ class Obu:
                 frames.append(frame)
         return frames
 
+    def _can_stamp_s(self, now_s: float) -> float:
+        """A CAN frame's timestamp: the vehicle's clock (ahead by any clock fault)."""
+        return now_s + sum(f.can_clock_offset_s(now_s) for f in self._faults)
+
     def dynamics_frame(self, now_s: float) -> can.Message | None:
         dynamics = self.state.dynamics()
         if dynamics is None or not self.live(now_s):
             return None
-        return self._encode("can", lambda: dbc.encode(dynamics, now_s))
+        for f in self._faults:
+            dynamics = f.dynamics(now_s, dynamics) if dynamics is not None else None
+        if dynamics is None:
+            self.counters["can.faulted"] += 1
+            return None
+        return self._encode("can", lambda: dbc.encode(dynamics, self._can_stamp_s(now_s)))
 
     def radar_frame(self, now_s: float) -> can.Message | None:
         """RADAR_LEAD, only while a lead is within radar range (and the radar is fitted)."""
-        if not self._settings.radar_enabled or not self.live(now_s):
+        ego = self.state.ego
+        if not self._settings.radar_enabled or ego is None or not self.live(now_s):
             return None
         lead = self.state.radar_lead()
+        for f in self._faults:
+            lead = f.radar(now_s, lead, ego)
         if lead is None:
             return None
-        return self._encode("radar", lambda: dbc.encode(lead, now_s))
+        return self._encode("radar", lambda: dbc.encode(lead, self._can_stamp_s(now_s)))
 
     def relays(self, now_s: float) -> bool:
         """Whether a frame heard over the air is handed on now (ego within V2X range)."""

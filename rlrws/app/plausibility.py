@@ -35,6 +35,24 @@ class PlausibilitySettings(BaseModel):
         description="a fix is checked against the last accepted one only if that is this "
         "recent; an older one (a gap, a real jump) is a fresh start",
     )
+    gnss_frozen_m: float = Field(
+        0.5,
+        gt=0,
+        description="a fix repeating the same position after its speed says it moved this "
+        "far is a frozen receiver (noise alone never repeats a position)",
+    )
+    clock_tolerance_s: float = Field(
+        1.0,
+        gt=0,
+        description="a BSM's DSecond may differ this much from this clock's second (link "
+        "latency included); beyond, the sender's clock is off and the fix's age unknown",
+    )
+    can_gnss_speed_tolerance_mps: float = Field(
+        3.0,
+        gt=0,
+        description="CAN WheelSpeed and the GNSS fix's speed may differ this much (the fix's "
+        "latency while braking hard); beyond, one of them is wrong",
+    )
 
 
 def implausible_speed(settings: PlausibilitySettings, speed_mps: float | None) -> str | None:
@@ -68,6 +86,44 @@ def gnss_jump(
     if moved_m > allowed_m:
         return f"jump of {moved_m:.1f} m in {dt_s:.2f} s (at most {allowed_m:.1f} m)"
     return None
+
+
+def gnss_frozen(
+    settings: PlausibilitySettings, unchanged_s: float, speed_mps: float | None
+) -> str | None:
+    """Why a fix whose position has not changed for `unchanged_s` (since the first fix with
+    exactly this position) cannot be a live one, or None: at `speed_mps` it should have
+    moved more than `gnss_frozen_m`. A vehicle standing still (or one whose speed is unknown)
+    cannot tell a frozen receiver from a still one, and needs not."""
+    if speed_mps is None or speed_mps * unchanged_s <= settings.gnss_frozen_m:
+        return None
+    return f"frozen: the same position for {unchanged_s:.2f} s at {speed_mps:.2f} m/s"
+
+
+DSECOND_CYCLE_MS = 60_000
+"""DSecond counts milliseconds within the minute; 60000..65535 are leap seconds and "unknown"."""
+
+
+def clock_offset(settings: PlausibilitySettings, dsecond_ms: int, own_ms: int) -> str | None:
+    """Why a message stamped `dsecond_ms` that arrived at this clock's `own_ms` (DSecond of
+    its UTC) comes from a sender whose clock is off, or None (also for an unknown DSecond).
+    The difference is taken on the minute's cycle, so it must stay under 30 s to be seen."""
+    if not 0 <= dsecond_ms < DSECOND_CYCLE_MS:
+        return None
+    half = DSECOND_CYCLE_MS // 2
+    ahead_ms = (dsecond_ms - own_ms + half) % DSECOND_CYCLE_MS - half
+    if abs(ahead_ms) / 1000.0 <= settings.clock_tolerance_s:
+        return None
+    return f"clock offset: stamped {ahead_ms / 1000.0:+.2f} s from this clock"
+
+
+def speed_disagreement(
+    settings: PlausibilitySettings, can_mps: float, gnss_mps: float | None
+) -> str | None:
+    """Why CAN's wheel speed and the GNSS speed cannot both be right, or None."""
+    if gnss_mps is None or abs(can_mps - gnss_mps) <= settings.can_gnss_speed_tolerance_mps:
+        return None
+    return f"CAN speed {can_mps:.2f} m/s, GNSS speed {gnss_mps:.2f} m/s"
 
 
 def _newer(new: int, old: int) -> bool:

@@ -24,9 +24,12 @@ from rlrws.app.inputs import InputSettings
 from rlrws.app.output import no_advice
 from rlrws.app.plausibility import (
     PlausibilitySettings,
+    clock_offset,
+    gnss_frozen,
     gnss_jump,
     implausible_speed,
     map_change,
+    speed_disagreement,
 )
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
@@ -34,6 +37,7 @@ from rlrws.common.types import SignalTiming, VehicleState, WarningOutput, Warnin
 from rlrws.core.protocol import WarnerCore
 from rlrws.j2735 import Bsm, DecodeError, MapData, Spat, decode_frame
 from rlrws.j2735.matching import MapMatcher, MatcherSettings, MatchResult
+from rlrws.j2735.timefields import moy_and_dsecond
 from rlrws.j2735.timing import SpatReference, SpatTimeSource, movement_timing, spat_reference
 from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 
@@ -103,6 +107,9 @@ class WarnerShell:
         self._map_frame: bytes | None = None
         self._matcher: MapMatcher | None = None
         self._ego: _Fix | None = None
+        self._still: tuple[float, float, float] | None = None  # (lat, lon) of fixes since
+        self._gnss_suspect: tuple[float, str] | None = None  # (when, why) a fix was refused
+        self._can_suspect: str | None = None  # CAN and GNSS disagree at the last prediction
         self._dynamics: VehicleDynamics | None = None
         self._radar: RadarLead | None = None
         self._connected: dict[bytes, _Fix] = {}
@@ -189,6 +196,11 @@ class WarnerShell:
         if fix is None:
             self.reject("gnss", "BSM without a position")
             return
+        why = self._suspect_fix(msg, fix, now_s)
+        if why is not None:
+            self._gnss_suspect = (now_s, why)
+            self.reject("gnss", f"implausible fix: {why}")
+            return
         last = self._ego
         why = gnss_jump(
             self._plausibility,
@@ -201,6 +213,19 @@ class WarnerShell:
         self._ego = fix
         self.freshness.seen(Input.GNSS, now_s)
         self.counters["gnss.decoded"] += 1
+
+    def _suspect_fix(self, bsm: Bsm, fix: _Fix, now_s: float) -> str | None:
+        """Why a fix that decodes is from a receiver gone wrong: stamped by a clock that is
+        off (its age is unknown), or a position repeated while its speed says it moved (a
+        frozen receiver). The warning is degraded while such fixes arrive."""
+        _, own_ms = moy_and_dsecond(self._utc_at(now_s))
+        why = clock_offset(self._plausibility, bsm.core.dsecond_ms, own_ms)
+        if why is not None:
+            return why
+        position = (fix.lat_deg, fix.lon_deg)
+        if self._still is None or self._still[:2] != position:
+            self._still = (*position, now_s)
+        return gnss_frozen(self._plausibility, now_s - self._still[2], fix.speed_mps)
 
     def on_can(self, msg: can.Message, now_s: float) -> None:
         """A vehicle CAN frame; ids the DBC does not define are counted and ignored."""
@@ -233,8 +258,10 @@ class WarnerShell:
         self._match = matcher.match(ego.lat_deg, ego.lon_deg, ego.heading_deg, ego.speed_mps, last)
         if not self._match.on_ingress or self._match.distance_to_stop_bar_m is None:
             return None
+        self._can_suspect = None
         if self._dynamics is not None and self.freshness.fresh(Input.CAN, now_s):
             speed, accel = self._dynamics.speed_mps, self._dynamics.accel_mps2
+            self._can_suspect = speed_disagreement(self._plausibility, speed, ego.speed_mps)
         else:
             speed, accel = ego.speed_mps, ego.accel_mps2
         if speed is None:
@@ -383,8 +410,14 @@ class WarnerShell:
         stale = self.freshness.stale(now_s)
         diagnostics = self._diagnostics(now_s)
         overload = self._overload(lost)
+        implausible = self._implausible(now_s)
         if stale:
             reason = "stale: " + ", ".join(str(s) for s in stale)
+            if implausible is not None:
+                reason += f" ({implausible})"
+            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
+        elif implausible is not None:
+            reason = implausible
             out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, self._spat_arrived_s)
         elif overload is not None:
             reason = overload
@@ -398,6 +431,17 @@ class WarnerShell:
             reason = self._core.diagnostics.reason
         self.counters[f"warning.{out.status}"] += 1
         return Cycle(output=out, reason=reason, diagnostics=diagnostics)
+
+    def _implausible(self, now_s: float) -> str | None:
+        """Why the inputs cannot be trusted although they arrive: a fix refused within GNSS's
+        age limit (clock offset, frozen receiver), CAN and GNSS speeds that disagree."""
+        parts = []
+        suspect = self._gnss_suspect
+        if suspect is not None and now_s - suspect[0] <= self._staleness.gnss_max_age_s:
+            parts.append(f"gnss {suspect[1]}")
+        if self._can_suspect is not None:
+            parts.append(f"can {self._can_suspect}")
+        return "implausible: " + "; ".join(parts) if parts else None
 
     def _overload(self, lost: str | None) -> str | None:
         """Why this cycle's inputs are incomplete (None: they are not), and reset the count."""

@@ -10,6 +10,7 @@ import can
 import pytest
 
 from rlrws.app.freshness import StalenessSettings
+from rlrws.app.plausibility import PlausibilitySettings
 from rlrws.app.shell import WarnerShell
 from rlrws.bus import dbc
 from rlrws.common.display import NO_COLOR
@@ -126,13 +127,16 @@ def spat_frame(now_s: float, red_end_s: float, with_moy: bool = True) -> bytes:
     return encode_frame(Spat(intersections=[inter], timestamp_moy=minute))
 
 
+DSECOND_UNKNOWN = 65_535
+
+
 def bsm_frame(
     south_of_ref_m: float, speed_mps: float, temp_id: bytes = b"EGO!", heading_deg: float = 0.0
 ) -> bytes:
     core = BsmCore(
         msg_count=0,
         temp_id=temp_id,
-        dsecond_ms=0,
+        dsecond_ms=DSECOND_UNKNOWN,  # these fixes carry no time (their clock is not checked)
         lat_deg=lat_south(south_of_ref_m),
         lon_deg=REF[1],
         speed_mps=speed_mps,
@@ -142,6 +146,11 @@ def bsm_frame(
     return encode_frame(Bsm(core=core))
 
 
+STILL_FIXES = PlausibilitySettings(gnss_frozen_m=1e6)
+"""These tests repeat one fix as a snapshot of a moving ego: the frozen-receiver check, which
+would refuse it, has tests of its own (test_fault_detection.py)."""
+
+
 def shell(core: RecordingCore | None = None) -> WarnerShell:
     return WarnerShell(
         core or RecordingCore(),
@@ -149,6 +158,7 @@ def shell(core: RecordingCore | None = None) -> WarnerShell:
         StalenessSettings(),
         utc_at=utc_at,
         to_clock_s=to_clock_s,
+        plausibility=STILL_FIXES,
     )
 
 
@@ -342,7 +352,14 @@ def test_ego_off_the_map_gives_no_advice_with_the_reason() -> None:
 @pytest.mark.parametrize("algorithm", ["rlrws", "baseline"])
 def test_the_real_core_warns_from_the_shells_observations(algorithm: str) -> None:
     core = warner_plugin(algorithm).build(WarnerSettings(algorithm=algorithm))
-    s = WarnerShell(core, algorithm, StalenessSettings(), utc_at=utc_at, to_clock_s=to_clock_s)
+    s = WarnerShell(
+        core,
+        algorithm,
+        StalenessSettings(),
+        utc_at=utc_at,
+        to_clock_s=to_clock_s,
+        plausibility=STILL_FIXES,
+    )
     for k in range(6):
         t = 0.2 * k
         feed_all(s, now_s=t)
