@@ -204,18 +204,14 @@ class WarnerShell:
         if fix is None:
             self.reject("gnss", "BSM without a position")
             return
-        why = self._suspect_fix(msg, fix, now_s)
-        if why is not None:
-            self._gnss_suspect = (now_s, why)
-            self.reject("gnss", f"implausible fix: {why}")
-            return
         last = self._ego
-        why = gnss_jump(
+        why = self._suspect_fix(msg, fix, now_s) or gnss_jump(
             self._plausibility,
             (last.arrived_s, last.lat_deg, last.lon_deg, last.speed_mps) if last else None,
             (fix.arrived_s, fix.lat_deg, fix.lon_deg, fix.speed_mps),
         )
         if why is not None:
+            self._gnss_suspect = (now_s, why)
             self.reject("gnss", f"implausible fix: {why}")
             return
         self._ego = fix
@@ -448,7 +444,7 @@ class WarnerShell:
 
     def _implausible(self, now_s: float) -> str | None:
         """Why the inputs cannot be trusted although they arrive: a fix refused within GNSS's
-        age limit (clock offset, frozen receiver), CAN and GNSS speeds that disagree."""
+        age limit (clock offset, frozen receiver, a jump), CAN and GNSS speeds that disagree."""
         parts = []
         suspect = self._gnss_suspect
         if suspect is not None and now_s - suspect[0] <= self._staleness.gnss_max_age_s:

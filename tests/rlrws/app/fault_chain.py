@@ -1,5 +1,6 @@
 """An in-process chain for fault tests (not a test module): rsu-sim's and obu-sim's logic
-with their faults, the air link with its faults, and the warner's shell, run on one
+with their faults, the air and GNSS links with their faults, the vehicle CAN (once a step),
+and the warner's shell, run on one
 simulated clock in 0.1 s steps the way lockstep orders them (deliveries due by a time before
 the timers of that time), on the small world of `chain_world`.
 
@@ -97,6 +98,9 @@ def run_chain(faults: list[dict[str, Any]], duration_s: float = 30.0) -> list[Wa
         if k % 10 == 0:
             send("air", rsu.map_at(t), t, air)
         send("gnss", obu.gnss_frame(t), t, gnss)
+        for frame in (obu.dynamics_frame(t), obu.radar_frame(t)):  # CAN: no delay
+            if frame is not None:
+                shell.on_can(frame, t)
         if k % 2 == 0:
             shell.predict(t)
         if k % 10 == 0:
