@@ -95,6 +95,14 @@ class ManagedProcess:
             self._terminated = True
             self._proc.send_signal(signal.SIGTERM)
 
+    def kill(self) -> int | None:
+        """SIGKILL and wait (a crash, as a fault injects it); returns the exit code."""
+        if self._proc is None:
+            return None
+        if self._proc.poll() is None:
+            self._proc.kill()
+        return self._proc.wait()
+
     def stop(self, timeout_s: float = 3.0) -> int | None:
         """SIGTERM, then SIGKILL after `timeout_s`; returns the exit code."""
         if self._proc is None:
@@ -118,6 +126,12 @@ class ProcessGroup:
     def start(self, proc: ManagedProcess) -> None:
         proc.start()
         self.processes.append(proc)
+
+    def take(self, name: str) -> ManagedProcess:
+        """Remove the process `name` from the group (it is no longer checked nor stopped)."""
+        (proc,) = (p for p in self.processes if p.name == name)
+        self.processes.remove(proc)
+        return proc
 
     def check(self) -> None:
         for proc in self.processes:

@@ -30,8 +30,9 @@ from pydantic import BaseModel, ValidationError
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
+from hil.fault_control import ProcessFaults, build_rig_faults
 from hil.loop import NoWarnings, WarningSource, run_loop
-from hil.metrics import RunInfo, WarningRecord
+from hil.metrics import RunInfo, WarningRecord, write_json
 from hil.oracle import Oracle
 from hil.participants import (
     GEOMETRY_FILE,
@@ -204,12 +205,16 @@ class _Bus:
     """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
     pacing_ms: list[float] = field(default_factory=list)
+    faults: ProcessFaults | None = None
+    """The rig's own faults (`hil.faults.rig`) on the processes; None without any."""
 
     def step(self, k: int, truth: Truth) -> None:
         """Publish the step's truth and bring the system to its time (lockstep: a grant;
         realtime: first the wall clock, then the truth)."""
         if self.coordinator is None:
             self.pacing_ms.append(_pace(self.epoch_unix_s + truth.t_s))
+            if self.faults is not None:
+                self.faults.at(truth.t_s)
             self.publish_truth(truth)
         else:
             self.publish_truth(truth)
@@ -237,6 +242,8 @@ class _Bus:
     def close(self) -> dict[str, int | None]:
         """Stop the children (the observers last: a recorder drains what is in flight) and
         the hub."""
+        if self.faults is not None:  # a stopped warner goes on, a load stops
+            self.faults.end(self.node.clock.now_s())
         self.dut_core.release()
         codes = self.processes.stop(last=self.plan.observers)
         if self.coordinator is not None:
@@ -263,6 +270,10 @@ def _start_bus(
     ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
     table = (*PARTICIPANTS, *(shadow(name) for name in shadows))
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    try:
+        rig_faults = build_rig_faults(ctx.faults.rig, mode)
+    except ValueError as err:  # FaultsNotInLockstep, FaultError
+        raise RigError(str(err)) from None
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
     rig_settings = NodeSettings(
@@ -308,6 +319,16 @@ def _start_bus(
         processes.stop()
         node.close()
         raise
+    faults = None
+    if rig_faults:
+        faults = ProcessFaults(
+            rig_faults,
+            processes,
+            plan.subject,
+            plan.commands[plan.subject],
+            out_dir / "logs",
+            placement,
+        )
     return _Bus(
         node,
         coordinator,
@@ -318,6 +339,7 @@ def _start_bus(
         placement,
         plan,
         shadow_inboxes,
+        faults=faults,
     )
 
 
@@ -465,6 +487,8 @@ def _run(
                 placement=placement,
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
             )
+            if bus is not None and bus.faults is not None:
+                metrics = _add_rig_faults(out_dir, metrics, bus)
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
     finally:
@@ -495,6 +519,16 @@ def _run(
         pacing_error_ms=pacing_ms,
         placement=placement or {},
     )
+
+
+def _add_rig_faults(out_dir: Path, metrics: dict[str, Any], bus: _Bus) -> dict[str, Any]:
+    """metrics.json with `rig_faults`: what each of the rig's own faults did and measured
+    (a restart's blind time: `blind_s`), from the warnings the rig received."""
+    assert bus.faults is not None
+    warning_t_s = sorted(r.t_s for r in bus.inbox.records)
+    metrics = {**metrics, "rig_faults": bus.faults.reports(warning_t_s)}
+    write_json(out_dir / "metrics.json", metrics)
+    return metrics
 
 
 class _Closing:
