@@ -486,6 +486,7 @@ def _run(
                 sc.acceptance,
                 placement=placement,
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
+                faults=sc.fault_specs(),
             )
             if bus is not None and bus.faults is not None:
                 metrics = _add_rig_faults(out_dir, metrics, bus)
