@@ -123,10 +123,12 @@ class _WarningInbox:
     def __init__(self) -> None:
         self.latest: DriverWarning | None = None
         self.records: list[WarningRecord] = []
+        self.arrived_s: list[float] = []
+        """When each warning reached the rig, on the run's clock (a stalled warner's come late)."""
         self.malformed = 0
         self._lock = threading.Lock()
 
-    def on_warning(self, payload: bytes, _meta: Any) -> None:
+    def on_warning(self, payload: bytes, meta: Any) -> None:
         try:
             message = WarningMessage.model_validate_json(payload)
         except ValidationError:
@@ -137,6 +139,9 @@ class _WarningInbox:
         with self._lock:
             self.latest = warning
             self.records.append(record)
+            self.arrived_s.append(
+                meta.arrived_s if meta.arrived_s is not None else meta.deliver_at_s
+            )
 
     def shown(self) -> DriverWarning | None:
         with self._lock:
@@ -524,10 +529,9 @@ def _run(
 
 def _add_rig_faults(out_dir: Path, metrics: dict[str, Any], bus: _Bus) -> dict[str, Any]:
     """metrics.json with `rig_faults`: what each of the rig's own faults did and measured
-    (a restart's blind time: `blind_s`), from the warnings the rig received."""
+    (a restart's blind time: `blind_s`), from when the warnings reached the rig."""
     assert bus.faults is not None
-    warning_t_s = sorted(r.t_s for r in bus.inbox.records)
-    metrics = {**metrics, "rig_faults": bus.faults.reports(warning_t_s)}
+    metrics = {**metrics, "rig_faults": bus.faults.reports(sorted(bus.inbox.arrived_s))}
     write_json(out_dir / "metrics.json", metrics)
     return metrics
 

@@ -4,8 +4,8 @@ A rig kind's `build(spec, params, context)` returns a `RigFault`, which the rig 
 step of the closed loop (`at`, with the scenario time) and once when the run ends (`end`,
 which undoes what still acts: a stopped warner is continued, a load stopped). What it does
 goes through `RunControl`, which `hil.rig` implements on the run's processes; what it
-measured goes in metrics.json under `rig_faults` (`report`, with the times of the warnings
-the rig received).
+measured goes in metrics.json under `rig_faults` (`report`, with the times at which the warnings
+reached the rig: a stalled warner's warnings carry their due time, and arrive late).
 
 They act on processes and wall-clock time, so they are realtime kinds: in lockstep, where the
 warner's time is granted and a stopped process would only stop the whole run, the rig refuses
@@ -63,7 +63,7 @@ class RigFault:
     def end(self, t_s: float, run: RunControl) -> None:
         """The run ends at `t_s`: undo what still acts."""
 
-    def report(self, warning_t_s: Sequence[float]) -> dict[str, Any]:
+    def report(self, arrivals_s: Sequence[float]) -> dict[str, Any]:
         """What metrics.json says of this fault: its kind, window and measurements."""
         end_s = self.spec.end_s if self.spec.duration_s is not None else None
         return {
@@ -74,13 +74,13 @@ class RigFault:
         }
 
 
-def _gap(warning_t_s: Sequence[float], from_s: float | None) -> dict[str, float | None]:
-    """The last warning before `from_s`, the first after it, and the time between them: the
-    driver's blind time."""
+def _gap(arrivals_s: Sequence[float], from_s: float | None) -> dict[str, float | None]:
+    """When the last warning before `from_s` and the first after it reached the rig, and the
+    time between them: the driver's blind time."""
     if from_s is None:
         return {}
-    before = [t for t in warning_t_s if t < from_s]
-    after = [t for t in warning_t_s if t >= from_s]
+    before = [t for t in arrivals_s if t < from_s]
+    after = [t for t in arrivals_s if t >= from_s]
     last, first = (before[-1] if before else None), (after[0] if after else None)
     blind = round(first - last, 3) if first is not None and last is not None else None
     return {"last_warning_before_s": last, "first_warning_after_s": first, "blind_s": blind}
@@ -107,10 +107,10 @@ class WarnerStall(RigFault):
             run.signal_warner(signal.SIGCONT)
             self._stopped, self.measured["resumed_at_s"] = False, t_s
 
-    def report(self, warning_t_s: Sequence[float]) -> dict[str, Any]:
+    def report(self, arrivals_s: Sequence[float]) -> dict[str, Any]:
         return {
-            **super().report(warning_t_s),
-            **_gap(warning_t_s, self.measured.get("stopped_at_s")),
+            **super().report(arrivals_s),
+            **_gap(arrivals_s, self.measured.get("stopped_at_s")),
         }
 
 
@@ -137,10 +137,10 @@ class WarnerRestart(RigFault):
             run.start_warner()
             self._down, self.measured["started_at_s"] = False, t_s
 
-    def report(self, warning_t_s: Sequence[float]) -> dict[str, Any]:
+    def report(self, arrivals_s: Sequence[float]) -> dict[str, Any]:
         return {
-            **super().report(warning_t_s),
-            **_gap(warning_t_s, self.measured.get("killed_at_s")),
+            **super().report(arrivals_s),
+            **_gap(arrivals_s, self.measured.get("killed_at_s")),
         }
 
 
