@@ -114,7 +114,7 @@ class WarnerShell:
         self._map_frame: bytes | None = None
         self._matcher: MapMatcher | None = None
         self._ego: _Fix | None = None
-        self._still: tuple[float, float, float] | None = None  # (lat, lon) of fixes since
+        self._still: tuple[float, float, float] | None = None  # last (lat, lon), since when
         self._gnss_suspect: tuple[float, str] | None = None  # (when, why) a fix was refused
         self._can_suspect: str | None = None  # CAN and GNSS disagree at the last prediction
         self._dynamics: VehicleDynamics | None = None
