@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
+from hil.fault_outcomes import run_with_fault
 from hil.rig import run_scenario
 from hil.scenarios import load_scenario
 from rlrws.j2735.geometry import LocalFrame
@@ -222,3 +223,46 @@ def test_the_warner_degrades_in_each_detected_window_uncoloured_and_recovers(
     for w in warnings:
         if 13.0 <= w["t_s"] <= 40.0 and w["status"] == "degraded":
             assert any(a <= w["t_s"] <= b for a, b in windows), w
+
+
+@pytest.fixture(scope="module")
+def clean_single_red(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    out = tmp_path_factory.mktemp("clean-single-red")
+    sc = load_scenario("single-red")
+    res = run_scenario(sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out)
+    assert res.ok, res.error
+    return json.loads((out / "metrics.json").read_text())
+
+
+def _faulty_single_red(tmp_path: Path, kind: str, params: dict[str, Any]) -> dict[str, Any]:
+    outcome = run_with_fault("single-red", kind, 0.0, params=params, out_dir=tmp_path / kind)
+    assert outcome["detected"] is False  # degraded only before SPaT arrives, as without it
+    return json.loads((tmp_path / kind / "metrics.json").read_text())
+
+
+def test_a_plausible_gnss_bias_is_not_detected_and_moves_the_stop(
+    clean_single_red: dict[str, Any], tmp_path: Path
+) -> None:
+    """3 m ahead along the lane: the warner's stop bar is 3 m nearer, the ego stops 3 m
+    earlier and the scores count the extra warning as nuisance."""
+    faulty = _faulty_single_red(tmp_path, "gnss-bias", {"along_m": 3.0})
+    assert faulty["stop_gap_m"] - clean_single_red["stop_gap_m"] == pytest.approx(3.0, abs=0.5)
+    quality, clean = faulty["warning_quality"], clean_single_red["warning_quality"]
+    assert quality["nuisance_s"] > clean["nuisance_s"]
+
+
+def test_a_speed_scale_of_a_few_percent_is_not_detected_and_changes_the_outcome(
+    clean_single_red: dict[str, Any], tmp_path: Path
+) -> None:
+    """WheelSpeed 5 % high: within the CAN/GNSS tolerance, so the warner plans on it; the
+    warning and the stop differ from the clean run's."""
+    faulty = _faulty_single_red(tmp_path, "can-speed-scale", {"factor": 1.05})
+    changed = {
+        k
+        for k in ("stopped_before_bar", "stop_gap_m", "peak_decel_mps2", "warning_max")
+        if faulty[k] != clean_single_red[k]
+    }
+    assert {"stopped_before_bar", "warning_max"} <= changed, changed
+    assert (
+        faulty["warning_quality"]["nuisance_s"] > clean_single_red["warning_quality"]["nuisance_s"]
+    )
