@@ -314,6 +314,10 @@ def _start_bus(
             coordinator = LockstepCoordinator(
                 node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
             )
+            for fault in rig_faults:
+                hold = fault.lockstep_hold(scenario.duration_s)
+                if hold is not None:
+                    coordinator.hold(plan.subject, *hold)
         placement.isolate()
         for name in plan.launch:
             proc = ManagedProcess(name, plan.commands[name], out_dir / "logs" / f"{name}.log")

@@ -7,9 +7,10 @@ goes through `RunControl`, which `hil.rig` implements on the run's processes; wh
 measured goes in metrics.json under `rig_faults` (`report`, with the times at which the warnings
 reached the rig: a stalled warner's warnings carry their due time, and arrive late).
 
-They act on processes and wall-clock time, so they are realtime kinds: in lockstep, where the
+Most act on processes and wall-clock time, so they are realtime kinds: in lockstep, where the
 warner's time is granted and a stopped process would only stop the whole run, the rig refuses
-a scenario with one of them before starting anything (`RigFault.realtime_only`).
+a scenario with one of them before starting anything (`RigFault.realtime_only`). A stall has
+a lockstep form: the warner's clock held (`lockstep_hold`, `LockstepCoordinator.hold`).
 """
 
 from __future__ import annotations
@@ -63,6 +64,10 @@ class RigFault:
     def end(self, t_s: float, run: RunControl) -> None:
         """The run ends at `t_s`: undo what still acts."""
 
+    def lockstep_hold(self, run_end_s: float) -> tuple[float, float] | None:
+        """In lockstep, the (start, end) for which the warner's clock is held; None: none."""
+        return None
+
     def report(self, arrivals_s: Sequence[float]) -> dict[str, Any]:
         """What metrics.json says of this fault: its kind, window and measurements."""
         end_s = self.spec.end_s if self.spec.duration_s is not None else None
@@ -88,11 +93,20 @@ def _gap(arrivals_s: Sequence[float], from_s: float | None) -> dict[str, float |
 
 class WarnerStall(RigFault):
     """SIGSTOP at the window's start, SIGCONT at its end: the warner freezes (a scheduler
-    starving it, a debugger, a swap storm) and then finds a backlog and a clock that jumped."""
+    starving it, a debugger, a swap storm) and then finds a backlog and a clock that jumped.
+    In lockstep its clock is held for the window instead: granted up to the start, it then
+    jumps to the end, where what fell due meanwhile runs, each timer once."""
+
+    realtime_only = False
 
     def __init__(self, spec: FaultSpec) -> None:
         super().__init__(spec)
         self._stopped = False
+
+    def lockstep_hold(self, run_end_s: float) -> tuple[float, float] | None:
+        start, end = self.spec.start_s, min(self.spec.end_s, run_end_s)
+        self.measured = {"held_from_s": start, "held_until_s": end}
+        return start, end
 
     def at(self, t_s: float, run: RunControl) -> None:
         active = self.spec.active(t_s)
@@ -108,10 +122,8 @@ class WarnerStall(RigFault):
             self._stopped, self.measured["resumed_at_s"] = False, t_s
 
     def report(self, arrivals_s: Sequence[float]) -> dict[str, Any]:
-        return {
-            **super().report(arrivals_s),
-            **_gap(arrivals_s, self.measured.get("stopped_at_s")),
-        }
+        start = self.measured.get("stopped_at_s", self.measured.get("held_from_s"))
+        return {**super().report(arrivals_s), **_gap(arrivals_s, start)}
 
 
 class WarnerRestart(RigFault):
@@ -178,7 +190,7 @@ RIG_KINDS = FaultKinds(
             "rig",
             NoParams,
             lambda spec, _p, _ctx: WarnerStall(spec),
-            "the warner SIGSTOPped for the window (realtime)",
+            "the warner SIGSTOPped for the window (lockstep: its clock held)",
         ),
         FaultKind(
             "warner-restart",

@@ -114,6 +114,7 @@ class LockstepCoordinator:
         self._rig_upstream: dict[str, float] = {}  # whom the rig's node hears, least delay
         self._before: dict[str, frozenset[str]] | None = None  # see _instant_upstream
         self._inbox: list[Ack] = []
+        self._holds: dict[str, list[tuple[float, float]]] = {}  # see `hold`
         self._rig_bound_s = -math.inf
         self._resent_at = 0.0
         session = node._session
@@ -128,6 +129,19 @@ class LockstepCoordinator:
         node.watch_status(self._on_status)
         node._coordinated = True
         node.start()
+
+    def hold(self, name: str, start_s: float, end_s: float) -> None:
+        """Hold `name`'s clock from `start_s` to `end_s` (a stalled process, the rig's
+        `warner-stall`): it is granted up to `start_s`, then not until the others may pass
+        `end_s`; that grant makes its clock jump to `end_s` first, so what fell due in between
+        (messages, timer ticks) runs at `end_s`, late. Meanwhile it counts as sending nothing
+        created before `end_s`. Holds apply in the pipeline (once the links are known)."""
+        if name not in self.participants:
+            raise ValueError(f"no participant {name!r} to hold")
+        if not start_s < end_s < math.inf:
+            raise ValueError(f"a hold needs start_s < end_s < inf, got {start_s}, {end_s}")
+        self._holds.setdefault(name, []).append((start_s, end_s))
+        self._holds[name].sort()
 
     # ---- callbacks (Zenoh threads) --------------------------------------------------------
 
@@ -229,7 +243,7 @@ class LockstepCoordinator:
                 acks, self._inbox = self._inbox, []
             progressed = self._take_acks(acks)
             rig_ready = all(self._bound(u, d) >= t_s for u, d in own_upstream.items())
-            lag_ok = all(done >= t_s - self.max_lag_s for done in self._done_s.values())
+            lag_ok = all(self._done_or_held_s(p) >= t_s - self.max_lag_s for p in self._done_s)
             finished = rig_ready and lag_ok and (not sync or self._all_done(t_s))
             progressed |= self._issue_grants(t_s, graph, eager=not finished)
             if finished:
@@ -270,6 +284,7 @@ class LockstepCoordinator:
         counts: Counts | None = None  # as of now: the acks taken and the rig's own sends
         for name in self._order:
             bound = min([t_s, *(self._bound(u, d) for u, d in graph[name].items())])
+            bound, hold_until = self._held(name, bound)
             # strictly past the last grant: a bound that excludes its end (1 ns in, below a
             # quiet upstream's next send) is followed by one that includes it
             step = self.min_grant_s if not eager else 0.0
@@ -280,11 +295,13 @@ class LockstepCoordinator:
             idle = not self._outstanding[name] and not self._needs_round(name, bound, counts)
             self._granted_s[name] = bound
             progressed = True
-            if idle:
+            if hold_until is not None:
+                self._holds[name].pop(0)
+            elif idle:
                 self._done_s[name] = bound
                 continue
             self._seq += 1
-            grant = Grant(self._seq, bound, counts, (name,))
+            grant = Grant(self._seq, bound, counts, (name,), hold_until)
             payload = grant.to_json()
             self._outstanding[name][self._seq] = (bound, payload)
             self._seen[name] = counts
@@ -292,13 +309,38 @@ class LockstepCoordinator:
             self.rounds += 1
         return progressed
 
+    def _held(self, name: str, bound: float) -> tuple[float, float | None]:
+        """`bound` capped at the start of `name`'s next hold while it cannot pass its end, and
+        the hold's end when this grant passes it (None: no hold to apply)."""
+        holds = self._holds.get(name)
+        if not holds:
+            return bound, None
+        start_s, end_s = holds[0]
+        if bound <= start_s:
+            return bound, None
+        if bound < end_s:
+            return start_s, None
+        return bound, end_s
+
     def _bound(self, upstream: str, delay_s: float) -> float:
         """Up to when everything `upstream` will send (with at least `delay_s`) is counted."""
         if upstream == self.node.name:
             return self._rig_bound_s + delay_s
         done = self._done_s[upstream] + delay_s
         quiet = self._quiet_until[upstream] + delay_s - EPS_S
+        held = self._done_or_held_s(upstream)
+        if held > self._done_s[upstream]:  # held: it sends nothing created before the end
+            return max(done, quiet, held + delay_s - EPS_S)
         return max(done, quiet)
+
+    def _done_or_held_s(self, name: str) -> float:
+        """What `name` has finished, or the end of the hold it waits in (nothing of it can
+        happen before)."""
+        done = self._done_s[name]
+        holds = self._holds.get(name)
+        if holds and done >= holds[0][0]:
+            return max(done, holds[0][1])
+        return done
 
     def _all_done(self, t_s: float) -> bool:
         return all(done >= t_s for done in self._done_s.values())

@@ -62,13 +62,18 @@ class Grant:
     to: tuple[str, ...] | None = None
     """The participants this round is for (None: all). The others have nothing due by t_s and
     nothing new to receive, so they sit the round out: no processing, no ack."""
+    hold_until_s: float | None = None
+    """A held clock (the rig's `warner-stall`): the node's clock first jumps to this time; what
+    fell due before it runs then, each timer once (a stalled process's backlog)."""
 
     def addressed_to(self, name: str) -> bool:
         return self.to is None or name in self.to
 
     def to_json(self) -> bytes:
         to = None if self.to is None else list(self.to)
-        body = {"seq": self.seq, "t_s": self.t_s, "counts": self.counts, "to": to}
+        body: dict[str, Any] = {"seq": self.seq, "t_s": self.t_s, "counts": self.counts, "to": to}
+        if self.hold_until_s is not None:
+            body["hold_until_s"] = self.hold_until_s
         return json.dumps(body).encode()
 
     @classmethod
@@ -81,7 +86,9 @@ class Grant:
             }
             to = raw.get("to")
             names = None if to is None else tuple(str(n) for n in to)
-            return cls(int(raw["seq"]), _time(raw["t_s"], "t_s"), counts, names)
+            hold = raw.get("hold_until_s")
+            hold_s = None if hold is None else _time(hold, "hold_until_s")
+            return cls(int(raw["seq"]), _time(raw["t_s"], "t_s"), counts, names, hold_s)
         except (ValueError, KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"malformed grant: {err!r}") from None
 

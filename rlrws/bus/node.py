@@ -754,8 +754,15 @@ class Node:
             return False
         clock = self.clock
         assert isinstance(clock, SimClock)
+        hold = grant.hold_until_s
+        if hold is not None and clock.now_s() < hold:
+            clock.advance_to(hold)  # held: what fell due meanwhile runs at the hold's end
         for event in self._queue.pop_due(grant.t_s):
-            if isinstance(event, Timer):
+            if isinstance(event, Timer) and hold is not None and event.due_s < hold:
+                self._fire(event, clock.now_s())  # its ticks in the hold: once, at its end
+                while event.due_s < hold:
+                    event.fired()
+            elif isinstance(event, Timer):
                 clock.advance_to(event.due_s)
                 self._fire(event, event.due_s)
                 event.fired()

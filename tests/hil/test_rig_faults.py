@@ -90,11 +90,13 @@ def test_cpu_load_runs_for_its_window_only() -> None:
     assert control.calls == [(5.0, "load x1"), (5.5, "unload")]
 
 
-def test_lockstep_refuses_them_naming_the_kind() -> None:
-    spec = FaultSpec(kind="warner-stall", start_s=1.0, duration_s=1.0)
-    with pytest.raises(FaultsNotInLockstep, match="'warner-stall' acts on the warner's process"):
+def test_lockstep_refuses_restart_and_load_naming_the_kind_and_holds_a_stall() -> None:
+    spec = FaultSpec(kind="warner-restart", start_s=1.0, duration_s=1.0)
+    with pytest.raises(FaultsNotInLockstep, match="'warner-restart' acts on the warner's process"):
         build_rig_faults([spec], "lockstep")
     assert len(build_rig_faults([spec], "realtime")) == 1
+    (stall,) = build_rig_faults([FaultSpec(kind="warner-stall", start_s=3.0)], "lockstep")
+    assert stall.lockstep_hold(10.0) == (3.0, 10.0)  # until the end: until the run's end
 
 
 STALL, RESTART, LOAD = (4.5, 6.5), (8.5, 9.0), (15.5, 17.5)
@@ -105,6 +107,36 @@ def _scenario(*faults: dict[str, Any], duration_s: float) -> Any:
     data = {**sc.model_dump(), "duration_s": duration_s}
     data["faults"] = list(faults)
     return type(sc).model_validate(data)
+
+
+@pytest.mark.hil
+def test_a_lockstep_stall_holds_the_warners_clock_for_its_window(tmp_path: Path) -> None:
+    """Granted up to 6.5 s, the warner's clock then jumps to 9.5 s: no warning is made in
+    between, the three that fell due come as one at 9.5 s, with the fixes that arrived
+    meanwhile handled then (old on arrival: refused); the same scenario gives the same run."""
+    sc = _scenario({"kind": "warner-stall", "start_s": 6.5, "duration_s": 3.0}, duration_s=16.0)
+    runs = []
+    for name in ("a", "b"):
+        res = run_scenario(
+            sc, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path / name
+        )
+        assert res.ok, res.error
+        runs.append(tmp_path / name)
+    with (runs[0] / "recording.mcap").open("rb") as stream:
+        made = [
+            json.loads(m.data)["message"]
+            for _s, _c, m in make_reader(stream).iter_messages(
+                topics=["/rlrws-warner/warner/warning"]
+            )
+        ]
+    times = [w["t_s"] for w in made]
+    assert times == [float(t) for t in range(7)] + [9.5] + [float(t) for t in range(10, 17)]
+    assert "gnss clock offset" in made[7]["reason"]
+    metrics = json.loads((runs[0] / "metrics.json").read_text())
+    (stall,) = metrics["rig_faults"]
+    assert (stall["held_from_s"], stall["held_until_s"], stall["blind_s"]) == (6.5, 9.5, 3.5)
+    for name in ("metrics.json", "trajectory.csv"):
+        assert (runs[0] / name).read_bytes() == (runs[1] / name).read_bytes(), name
 
 
 def test_a_lockstep_run_with_a_rig_fault_is_refused_before_anything_starts(
