@@ -86,7 +86,8 @@ def _gap(arrivals_s: Sequence[float], from_s: float | None) -> dict[str, float |
         return {}
     before = [t for t in arrivals_s if t < from_s]
     after = [t for t in arrivals_s if t >= from_s]
-    last, first = (before[-1] if before else None), (after[0] if after else None)
+    last = round(before[-1], 3) if before else None
+    first = round(after[0], 3) if after else None
     blind = round(first - last, 3) if first is not None and last is not None else None
     return {"last_warning_before_s": last, "first_warning_after_s": first, "blind_s": blind}
 
