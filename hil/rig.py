@@ -30,8 +30,9 @@ from pydantic import BaseModel, ValidationError
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
+from hil.fault_control import ProcessFaults, build_rig_faults
 from hil.loop import NoWarnings, WarningAges, WarningSource, run_loop
-from hil.metrics import RunInfo, WarningRecord, run_checks
+from hil.metrics import RunInfo, WarningRecord, run_checks, write_json
 from hil.oracle import Oracle
 from hil.participants import (
     GEOMETRY_FILE,
@@ -132,6 +133,8 @@ class _WarningInbox:
     def __init__(self) -> None:
         self.latest: DriverWarning | None = None
         self.records: list[WarningRecord] = []
+        self.arrived_s: list[float] = []
+        """When each warning reached the rig, on the run's clock (a stalled warner's come late)."""
         self.malformed = 0
         self._lock = threading.Lock()
 
@@ -146,6 +149,9 @@ class _WarningInbox:
         with self._lock:
             self.latest = warning
             self.records.append(record)
+            self.arrived_s.append(
+                meta.arrived_s if meta.arrived_s is not None else meta.deliver_at_s
+            )
 
     def shown(self) -> DriverWarning | None:
         with self._lock:
@@ -214,12 +220,16 @@ class _Bus:
     """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
     pacing_ms: list[float] = field(default_factory=list)
+    faults: ProcessFaults | None = None
+    """The rig's own faults (`hil.faults.rig`) on the processes; None without any."""
 
     def step(self, k: int, truth: Truth) -> None:
         """Publish the step's truth and bring the system to its time (lockstep: a grant;
         realtime: first the wall clock, then the truth)."""
         if self.coordinator is None:
             self.pacing_ms.append(_pace(self.epoch_unix_s + truth.t_s))
+            if self.faults is not None:
+                self.faults.at(truth.t_s)
             self.publish_truth(truth)
         else:
             self.publish_truth(truth)
@@ -251,6 +261,8 @@ class _Bus:
     def close(self) -> dict[str, int | None]:
         """Stop the children (the observers last: a recorder drains what is in flight) and
         the hub."""
+        if self.faults is not None:  # a stopped warner goes on, a load stops
+            self.faults.end(self.node.clock.now_s())
         self.dut_core.release()
         codes = self.processes.stop(last=self.plan.observers)
         if self.coordinator is not None:
@@ -283,6 +295,10 @@ def _start_bus(
         *(shadow(name) for name in shadows),
     )
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    try:
+        rig_faults = build_rig_faults(ctx.faults.rig, mode)
+    except ValueError as err:  # FaultsNotInLockstep, FaultError
+        raise RigError(str(err)) from None
     _write_geometry(cfg_dir / GEOMETRY_FILE, world.geometry)
     for rsu in scenario.rsus:
         moved = moved_geometry(
@@ -332,6 +348,10 @@ def _start_bus(
                 min_grant_s=GRANT_STEP_S,
                 process_state=processes.state_of,  # stalled or dead: the OS tells
             )
+            for fault in rig_faults:
+                hold = fault.lockstep_hold(scenario.duration_s)
+                if hold is not None:
+                    coordinator.hold(plan.subject, *hold)
         placement.isolate()
         for name in plan.launch:
             proc = ManagedProcess(name, plan.commands[name], out_dir / "logs" / f"{name}.log")
@@ -342,6 +362,16 @@ def _start_bus(
         processes.stop()
         node.close()
         raise
+    faults = None
+    if rig_faults:
+        faults = ProcessFaults(
+            rig_faults,
+            processes,
+            plan.subject,
+            plan.commands[plan.subject],
+            out_dir / "logs",
+            placement,
+        )
     return _Bus(
         node,
         coordinator,
@@ -352,6 +382,7 @@ def _start_bus(
         placement,
         plan,
         shadow_inboxes,
+        faults=faults,
     )
 
 
@@ -510,6 +541,8 @@ def _run(
                 warning_ages_s=ages.ages_s,
                 faults=sc.fault_specs(),
             )
+            if bus is not None and bus.faults is not None:
+                metrics = _add_rig_faults(out_dir, metrics, bus)
             if mode == "realtime":
                 _write_pacing(out_dir, bus.pacing_ms if bus is not None else [])
     finally:
@@ -540,6 +573,15 @@ def _run(
         pacing_error_ms=pacing_ms,
         placement=placement or {},
     )
+
+
+def _add_rig_faults(out_dir: Path, metrics: dict[str, Any], bus: _Bus) -> dict[str, Any]:
+    """metrics.json with `rig_faults`: what each of the rig's own faults did and measured
+    (a restart's blind time: `blind_s`), from when the warnings reached the rig."""
+    assert bus.faults is not None
+    metrics = {**metrics, "rig_faults": bus.faults.reports(sorted(bus.inbox.arrived_s))}
+    write_json(out_dir / "metrics.json", metrics)
+    return metrics
 
 
 class _Closing:
