@@ -22,6 +22,7 @@ from typing import Any, NoReturn
 from rich.console import Console
 from rich.table import Table
 
+from hil.dut_command import DEFAULT_DUT_TIMEOUT_S
 from hil.metrics import dumps_json
 from hil.report import finish_suite
 from hil.scenarios.driver_params import PARAMS as DRIVER_PARAMS
@@ -98,11 +99,23 @@ def _load(name_or_path: str) -> Any:
         raise CliError(str(exc), 2) from None
 
 
+def _dut_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """`run_scenario`'s keywords for a command as the device under test (none without)."""
+    if args.warner_cmd is None:
+        return {}
+    if args.warner is not None:
+        raise CliError("--warner and --warner-cmd exclude each other", 2)
+    return {"warner_cmd": args.warner_cmd, "dut_timeout_s": args.dut_timeout}
+
+
 def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = _load(args.scenario)
     run_fn = run_fn or _rig_run_fn()
     out_dir = args.out or Path("out") / scenario.name
     warner = args.warner or scenario.warner
+    dut = _dut_kwargs(args)
+    if dut:
+        warner = "external"
     try:
         result = run_fn(
             scenario,
@@ -113,7 +126,10 @@ def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -
             out_dir=out_dir,
             dut_core=not args.shared_cpus,
             shadows=tuple(args.shadow or ()),
+            **dut,
         )
+    except ValueError as exc:
+        raise CliError(f"run {scenario.name}: {exc}", 2) from None
     except Exception as exc:  # noqa: BLE001 - the rig's failure is the run's failure
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
     if not result.ok:
@@ -229,6 +245,34 @@ def _cmd_bench(args: argparse.Namespace, _run_fn: RunFn | None, console: Console
     return 1 if any(b["status"] == "error" for b in benches.values()) else 0
 
 
+def _positive_s(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds: {text!r}")
+    return value
+
+
+def _add_dut_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--warner-cmd",
+        metavar='"CMD ARGS"',
+        help="run this command as the warner under test instead of a registered warner "
+        "(its bus connection, run id and clock come in RLRWS_* environment variables, "
+        "docs/protocol.md)",
+    )
+    parser.add_argument(
+        "--dut-timeout",
+        type=_positive_s,
+        default=DEFAULT_DUT_TIMEOUT_S,
+        metavar="S",
+        help="with --warner-cmd: the run fails once the command is silent this long "
+        "(not alive, a grant not acked, realtime: no warning; default %(default)s)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rlrws-hil",
@@ -243,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"a built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario .toml file",
     )
     run.add_argument("--warner", choices=warner_choices(), help="default: the scenario's warner")
+    _add_dut_arguments(run)
     run.add_argument(
         "--shadow",
         action="append",

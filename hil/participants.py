@@ -76,13 +76,18 @@ class RunContext:
 
 
 SettingsBuilder = Callable[[RunContext], dict[str, Any]]
+Launch = Callable[[BaseModel, Path], tuple[list[str], dict[str, str]]]
+"""How a process that is not one of this project's is started: from its validated settings
+and the run's config folder, its argv and the environment it reads them from
+(`hil.dut_command`)."""
 
 
 @dataclass(frozen=True, slots=True)
 class Participant:
     """One process of a run. `settings` builds its config as a dict, validated with `model`
     and handed to the process as `--config FILE`; `under_test`: the device under test (gets a
-    CPU core of its own while it starts, `hil.cpus`)."""
+    CPU core of its own while it starts, `hil.cpus`). `launch`: how to start it when it is
+    not `script --config FILE` (None: it is)."""
 
     name: str
     script: str
@@ -93,6 +98,7 @@ class Participant:
     reads: tuple[str, ...] = ()
     writes: tuple[str, ...] = ()
     under_test: bool = False
+    launch: Launch | None = None
 
 
 WARNER = "rlrws-warner"

@@ -30,6 +30,14 @@ from pydantic import BaseModel, ValidationError
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
+from hil.dut_command import (
+    DEFAULT_DUT_TIMEOUT_S,
+    EXTERNAL,
+    DutSilence,
+    DutSilent,
+    split_command,
+    with_command_warner,
+)
 from hil.loop import NoWarnings, WarningSource, run_loop
 from hil.metrics import RunInfo, WarningRecord
 from hil.oracle import Oracle
@@ -160,6 +168,8 @@ class LaunchPlan:
     lockstep: tuple[str, ...]
     observers: tuple[str, ...]
     subject: str
+    envs: dict[str, dict[str, str]] = field(default_factory=dict)
+    """The environment of the processes that read theirs from it (`Participant.launch`)."""
 
 
 def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) -> LaunchPlan:
@@ -169,17 +179,18 @@ def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) 
         settings = build_settings(table, ctx)
     except ParticipantSettingsError as err:
         raise RigError(str(err)) from None
-    commands = {
-        p.name: [
-            *entry_point(p.script, p.module),
-            "--config",
-            str(_write_toml(cfg_dir / f"{p.name}.toml", settings_toml(settings[p.name]))),
-        ]
-        for p in table
-    }
+    commands: dict[str, list[str]] = {}
+    envs: dict[str, dict[str, str]] = {}
+    for p in table:
+        config = _write_toml(cfg_dir / f"{p.name}.toml", settings_toml(settings[p.name]))
+        if p.launch is None:
+            commands[p.name] = [*entry_point(p.script, p.module), "--config", str(config)]
+        else:
+            commands[p.name], envs[p.name] = p.launch(settings[p.name], cfg_dir)
     return LaunchPlan(
         settings=settings,
         commands=commands,
+        envs=envs,
         launch=tuple(p.name for p in table),
         lockstep=lockstep_order(table),
         observers=observers(table),
@@ -204,6 +215,10 @@ class _Bus:
     """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
     pacing_ms: list[float] = field(default_factory=list)
+    ready_timeout_s: float = 60.0
+    """Lockstep: how long the participants may take to be alive."""
+    silence: DutSilence | None = None
+    """Realtime, a command DUT: fails the run once it has sent no warning for too long."""
 
     def step(self, k: int, truth: Truth) -> None:
         """Publish the step's truth and bring the system to its time (lockstep: a grant;
@@ -211,6 +226,8 @@ class _Bus:
         if self.coordinator is None:
             self.pacing_ms.append(_pace(self.epoch_unix_s + truth.t_s))
             self.publish_truth(truth)
+            if self.silence is not None:
+                self.silence.check(len(self.inbox.records))
         else:
             self.publish_truth(truth)
             self.coordinator.advance_to(truth.t_s, sync=False)
@@ -228,7 +245,7 @@ class _Bus:
     def wait_ready(self) -> None:
         """Until the children are up (lockstep) or t = 0 is near on the wall clock."""
         if self.coordinator is not None:
-            _wait_ready(self.coordinator, self.processes, self.plan.observers)
+            _wait_ready(self.coordinator, self.processes, self.plan.observers, self.ready_timeout_s)
             return
         self.realtime_thread = threading.Thread(target=self.node.run, name="rig-node", daemon=True)
         self.realtime_thread.start()
@@ -255,6 +272,8 @@ def _start_bus(
     out_dir: Path,
     dut_core: bool,
     shadows: Sequence[str] = (),
+    warner_cmd: str | None = None,
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
@@ -262,6 +281,8 @@ def _start_bus(
     cfg_dir = out_dir / "config"
     ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
     table = (*PARTICIPANTS, *(shadow(name) for name in shadows))
+    if warner_cmd is not None:
+        table = with_command_warner(table, warner_cmd)
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
@@ -295,12 +316,15 @@ def _start_bus(
         if mode == "lockstep":
             # a dead child is seen at once (liveliness); the timeout is for a live one that
             # stopped answering, and leaves room for a first run compiling numba kernels
+            ack_timeout_s = ACK_TIMEOUT_S if warner_cmd is None else dut_timeout_s
             coordinator = LockstepCoordinator(
-                node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
+                node, plan.lockstep, ack_timeout_s=ack_timeout_s, min_grant_s=GRANT_STEP_S
             )
         placement.isolate()
         for name in plan.launch:
-            proc = ManagedProcess(name, plan.commands[name], out_dir / "logs" / f"{name}.log")
+            proc = ManagedProcess(
+                name, plan.commands[name], out_dir / "logs" / f"{name}.log", plan.envs.get(name, {})
+            )
             processes.start(proc)
             placement.place(name, proc.pid)
     except BaseException:
@@ -308,7 +332,7 @@ def _start_bus(
         processes.stop()
         node.close()
         raise
-    return _Bus(
+    bus = _Bus(
         node,
         coordinator,
         processes,
@@ -319,6 +343,11 @@ def _start_bus(
         plan,
         shadow_inboxes,
     )
+    if warner_cmd is not None:
+        bus.ready_timeout_s = dut_timeout_s
+        if mode == "realtime":
+            bus.silence = DutSilence(plan.subject, dut_timeout_s)
+    return bus
 
 
 def _wait_ready(
@@ -357,6 +386,8 @@ def run_scenario(
     dut_core: bool = True,
     shadows: Sequence[str] = (),
     warner_settings: Mapping[str, Any] | None = None,
+    warner_cmd: str | None = None,
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -366,10 +397,16 @@ def run_scenario(
     `shadows`: registered warners that run beside it on the same bus inputs as processes of
     their own (`hil.participants.shadow`); their warnings are recorded, scored and drawn, never
     shown to the driver.
-    `warner_settings`: overrides of the warner's settings, merged into the scenario's."""
+    `warner_settings`: overrides of the warner's settings, merged into the scenario's.
+    `warner_cmd`: a command that runs as the warner under test instead (`hil.dut_command`;
+    `warner` is then only its label); it fails the run once it is silent for `dut_timeout_s`."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
-    check_warner(warner)
+    if warner_cmd is not None:
+        split_command(warner_cmd)  # ValueError before anything is written
+        warner = EXTERNAL
+    else:
+        check_warner(warner)
     for name in shadows:
         check_warner(name, allow_none=False)
     if shadows and warner == NO_WARNER:
@@ -388,11 +425,21 @@ def run_scenario(
         "mode": mode,
         "seed": sc.seed,
         "shadows": list(shadows),
+        **({"warner_cmd": warner_cmd} if warner_cmd is not None else {}),
     }
     try:
         clear_earlier_run(out_dir)
         (out_dir / RECORDING_FILE).unlink(missing_ok=True)
-        result = _run(sc, warner, mode, out_dir, dut_core, shadows)  # type: ignore[arg-type]
+        result = _run(
+            sc,
+            warner,
+            mode,  # type: ignore[arg-type]
+            out_dir,
+            dut_core,
+            shadows,
+            warner_cmd,
+            dut_timeout_s,
+        )
         write_run_json(out_dir, *_verdict(result), **identity)
         return result
     except BaseException as exc:
@@ -423,6 +470,8 @@ def _run(
     out_dir: Path,
     dut_core: bool,
     shadows: Sequence[str],
+    warner_cmd: str | None = None,
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
 ) -> RunResult:
     """`run_scenario` in a folder it holds, cleared of an earlier run's results."""
     drv = make_driver(sc.driver.name, sc.driver.params)
@@ -440,14 +489,16 @@ def _run(
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
-                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows)
+                    bus = _start_bus(
+                        sc, world, mode, out_dir, dut_core, shadows, warner_cmd, dut_timeout_s
+                    )
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
                 source: WarningSource = bus if bus is not None else NoWarnings()
                 with TrajectoryWriter(out_dir / TRAJECTORY_FILE) as writer:
                     rows = run_loop(world, sc.duration_s, source, drv, oracle, writer)
-            except (ProcessDied, LockstepError, ConnectionError) as err:
+            except (ProcessDied, LockstepError, ConnectionError, DutSilent) as err:
                 error = f"{type(err).__name__}: {err}"
             finally:
                 if bus is not None:
