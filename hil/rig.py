@@ -215,8 +215,9 @@ class _Bus:
     """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
     pacing_ms: list[float] = field(default_factory=list)
-    ready_timeout_s: float = 60.0
-    """Lockstep: how long the participants may take to be alive."""
+    subject_timeout_s: tuple[str, float] | None = None
+    """Lockstep, a command DUT: (its name, how long it may take to be alive once the rig's
+    own processes are)."""
     silence: DutSilence | None = None
     """Realtime, a command DUT: fails the run once it has sent no warning for too long."""
 
@@ -245,7 +246,12 @@ class _Bus:
     def wait_ready(self) -> None:
         """Until the children are up (lockstep) or t = 0 is near on the wall clock."""
         if self.coordinator is not None:
-            _wait_ready(self.coordinator, self.processes, self.plan.observers, self.ready_timeout_s)
+            _wait_ready(
+                self.coordinator,
+                self.processes,
+                self.plan.observers,
+                subject_timeout_s=self.subject_timeout_s,
+            )
             return
         self.realtime_thread = threading.Thread(target=self.node.run, name="rig-node", daemon=True)
         self.realtime_thread.start()
@@ -344,7 +350,7 @@ def _start_bus(
         shadow_inboxes,
     )
     if warner_cmd is not None:
-        bus.ready_timeout_s = dut_timeout_s
+        bus.subject_timeout_s = (plan.subject, dut_timeout_s)
         if mode == "realtime":
             bus.silence = DutSilence(plan.subject, dut_timeout_s)
     return bus
@@ -355,17 +361,32 @@ def _wait_ready(
     processes: ProcessGroup,
     observers: tuple[str, ...],
     timeout_s: float = 60.0,
+    subject_timeout_s: tuple[str, float] | None = None,
 ) -> None:
-    """Wait until every participant and observer is alive, failing early if one exits."""
+    """Wait until every participant and observer is alive, failing early if one exits.
+    `subject_timeout_s` = (name, s): that process (a command DUT) fails the run once it is
+    not alive s seconds after all the others are."""
     deadline = time.monotonic() + timeout_s
+    others_up: float | None = None
     while True:
         processes.check()
         try:
             coordinator.wait_ready(timeout_s=0.5, observers=observers)
             return
-        except LockstepError:
-            if time.monotonic() > deadline:
-                raise
+        except LockstepError as err:
+            now = time.monotonic()
+            if subject_timeout_s is not None:
+                name, limit_s = subject_timeout_s
+                missing = set(coordinator.participants) | set(observers)
+                missing -= coordinator.alive()
+                if missing == {name}:
+                    others_up = now if others_up is None else others_up
+                    if now - others_up > limit_s:
+                        raise LockstepError(
+                            f"{name} not alive {limit_s} s after the rig's processes were"
+                        ) from None
+            if now > deadline:
+                raise LockstepError(f"{timeout_s} s after the start: {err}") from None
 
 
 def _wait_alive_realtime(node: Node, processes: ProcessGroup, epoch_unix_s: float) -> None:

@@ -154,6 +154,11 @@ class LockstepCoordinator:
                     self._died.add(name)
             self._cv.notify_all()
 
+    def alive(self) -> frozenset[str]:
+        """The nodes whose liveliness token is up now."""
+        with self._cv:
+            return frozenset(self._alive)
+
     def _on_status(self, heartbeat: Heartbeat) -> None:
         self._status[heartbeat.name] = heartbeat
 
