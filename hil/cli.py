@@ -1,4 +1,4 @@
-"""`rlrws-hil`: run one scenario, the whole suite, or the benchmarks.
+"""`rlrws-hil`: run one scenario, the whole suite, replay a recording, or the benchmarks.
 
 Exit codes: 0 success; 1 a run, the suite or a benchmark failed (the reason is printed);
 2 the command line or a scenario was wrong (unknown name, bad file), with what was wrong.
@@ -106,6 +106,34 @@ def _dut_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     if args.warner is not None:
         raise CliError("--warner and --warner-cmd exclude each other", 2)
     return {"warner_cmd": args.warner_cmd, "dut_timeout_s": args.dut_timeout}
+
+
+def _cmd_replay(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    from hil.warner_replay import ReplayError, replay
+
+    if args.warner_cmd is not None and args.warner is not None:
+        raise CliError("--warner and --warner-cmd exclude each other", 2)
+    out_dir = args.out or args.recording.parent / "replay"
+    try:
+        body = replay(
+            args.recording,
+            out_dir,
+            warner=args.warner,
+            warner_cmd=args.warner_cmd,
+            mode=args.mode,
+            dut_timeout_s=args.dut_timeout,
+        )
+    except ReplayError as exc:
+        raise CliError(str(exc), 1) from None
+    except ValueError as exc:
+        raise CliError(str(exc), 2) from None
+    console.print(
+        f"{body['decisions']} decisions matched of {body['recorded_decisions']} recorded, "
+        f"{body['replayed_decisions']} replayed; max |du| {body['max_abs_du']}, colour "
+        f"agreement {body['color_agreement']}, first warning shift "
+        f"{body['first_warning_shift_s']} s; files in {out_dir}"
+    )
+    return 0
 
 
 def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
@@ -328,6 +356,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario", action="append", metavar="NAME", help="only these (repeatable)"
     )
     suite.set_defaults(handler=_cmd_suite)
+
+    replay = sub.add_parser(
+        "replay",
+        help="feed a recording's warner inputs to a warner and compare its warnings",
+        description="Replay RECORDING.mcap's obu/v2x, obu/gnss and can/* into a warner at "
+        "their recorded times and write replay.json, replay_diff.csv and replay.png.",
+    )
+    replay.add_argument("recording", type=Path, metavar="RECORDING.mcap")
+    replay.add_argument(
+        "--warner",
+        choices=warner_names(),
+        help="default: the recording's own warner settings (its run folder's config), else rlrws",
+    )
+    _add_dut_arguments(replay)
+    replay.add_argument("--mode", choices=MODES, default="lockstep")
+    replay.add_argument("--out", type=Path, help="output folder (default: beside the recording)")
+    replay.set_defaults(handler=_cmd_replay)
 
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__
