@@ -89,7 +89,13 @@ def _is_input(key: str) -> bool:
 
 def read_recording(path: Path, warner: str = WARNER) -> Recorded:
     """The inputs `warner` heard and its decisions; ReplayError naming the file and what is
-    missing (no `rlrws` metadata, no inputs)."""
+    missing (no `rlrws` metadata, no inputs).
+
+    An input's time is its log_time, which is the delivery time in a lockstep recording and
+    the arrival on the wall clock in a realtime one. A lockstep recording's decoded view also
+    holds each message's `deliver_at_s` exactly as the float it was (log_time is rounded to
+    the nanosecond): that is the time used where it is there, so that a replay gives the warner
+    the very same input ages to the last bit."""
     try:
         with path.open("rb") as stream:
             reader = make_reader(stream)
@@ -99,17 +105,34 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
             if meta is None or "utc_epoch_ns" not in meta:
                 raise ReplayError(f"{path}: no {METADATA_NAME!r} metadata with utc_epoch_ns")
             epoch_ns = int(meta["utc_epoch_ns"])
-            inputs: list[tuple[float, str, bytes]] = []
+            raw: dict[tuple[str, str], list[tuple[int, bytes]]] = {}
+            exact: dict[tuple[str, str], list[tuple[int, float]]] = {}
             warnings: list[WarningMessage] = []
             for _schema, channel, message in reader.iter_messages(log_time_order=True):
-                if not channel.topic.startswith("/raw/"):
-                    continue
-                publisher, _, key = channel.topic[len("/raw/") :].partition("/")
-                t_s = (message.log_time - epoch_ns) / 1e9
-                if publisher == warner and key == keys.WARNER_WARNING:
+                raw_topic = channel.topic.startswith("/raw/")
+                topic = channel.topic[len("/raw") :] if raw_topic else channel.topic
+                publisher, _, key = topic[1:].partition("/")
+                if raw_topic and publisher == warner and key == keys.WARNER_WARNING:
                     warnings.append(WarningMessage.model_validate_json(raw_payload(message.data)))
-                elif publisher != warner and _is_input(key):
-                    inputs.append((t_s, key, raw_payload(message.data)))
+                elif publisher == warner or not _is_input(key):
+                    continue
+                elif raw_topic:
+                    raw.setdefault((publisher, key), []).append((message.log_time, message.data))
+                elif meta.get("log_time") == "delivery":
+                    deliver_at_s = json.loads(message.data).get("deliver_at_s")
+                    exact.setdefault((publisher, key), []).append((message.log_time, deliver_at_s))
+            # the lockstep order of deliveries: time, publisher, key, then as sent
+            timed = [
+                (t_s, publisher, key, n, data)
+                for (publisher, key), messages in sorted(raw.items())
+                for n, (t_s, data) in enumerate(
+                    _times(messages, exact.get((publisher, key)), epoch_ns)
+                )
+            ]
+            inputs = [
+                (t_s, key, raw_payload(data))
+                for t_s, _pub, key, _n, data in sorted(timed, key=lambda m: m[:4])
+            ]
     except OSError as err:
         raise ReplayError(f"cannot read recording {path}: {err.strerror or err}") from None
     except (ValueError, ValidationError, McapError) as err:
@@ -122,6 +145,18 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
         datetime.fromisoformat(meta["utc_epoch"]),
         meta.get("time_mode", "lockstep"),
     )
+
+
+def _times(
+    messages: list[tuple[int, bytes]], exact: list[tuple[int, float]] | None, epoch_ns: int
+) -> list[tuple[float, bytes]]:
+    """Each raw message's time: the decoded view's exact deliver_at_s where the two views
+    line up message for message (same count, same log times), else log_time."""
+    if exact is not None and len(exact) == len(messages):
+        paired = list(zip(messages, exact, strict=True))
+        if all(r[0] == e[0] and isinstance(e[1], float | int) for r, e in paired):
+            return [(float(e[1]), r[1]) for r, e in paired]
+    return [((log_ns - epoch_ns) / 1e9, data) for log_ns, data in messages]
 
 
 def recorded_warner_settings(recording: Path) -> dict[str, Any] | None:
@@ -373,7 +408,7 @@ def write_outputs(
                     _num(k * TIME_MATCH_S),
                     _num(a.value if a else None),
                     _num(b.value if b else None),
-                    _num(du),
+                    "" if du is None else f"{du:.6g}",
                     a.color if a else "",
                     b.color if b else "",
                     str(a.status) if a else "",
