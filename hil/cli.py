@@ -136,6 +136,30 @@ def _cmd_replay(args: argparse.Namespace, _run_fn: RunFn | None, console: Consol
     return 0
 
 
+def _cmd_accept(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
+    from hil.acceptance import run_plan
+    from hil.acceptance_plan import PlanError
+
+    dut = _dut_kwargs(args)
+    try:
+        body = run_plan(
+            args.plan,
+            args.out,
+            warner=args.warner,
+            warner_cmd=dut.get("warner_cmd"),
+            dut_timeout_s=dut.get("dut_timeout_s"),
+            run_fn=run_fn,
+        )
+    except (PlanError, ValueError) as exc:
+        raise CliError(str(exc), 2) from None
+    for req in body["requirements"]:
+        mark = "[green]PASS[/]" if req["passed"] else "[red]FAIL[/]"
+        console.print(f"{mark} {req['id']}: {req['text']}")
+    verdict = "[green]accepted[/]" if body["passed"] else "[red]not accepted[/]"
+    console.print(f"{verdict}: report in {args.out / 'report.html'}")
+    return 0 if body["passed"] else 1
+
+
 def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = _load(args.scenario)
     run_fn = run_fn or _rig_run_fn()
@@ -373,6 +397,19 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--mode", choices=MODES, default="lockstep")
     replay.add_argument("--out", type=Path, help="output folder (default: beside the recording)")
     replay.set_defaults(handler=_cmd_replay)
+
+    accept = sub.add_parser(
+        "accept",
+        help="run an acceptance plan and write a tamper-evident report",
+        description="Run every requirement of PLAN against a warner and write report.html, "
+        "report.json, junit.xml and manifest.sha256 (docs/acceptance.md). Exit 0 only if "
+        "every requirement passes.",
+    )
+    accept.add_argument("plan", metavar="PLAN", help="a built-in plan (paper, pre-field) or a file")
+    accept.add_argument("--warner", choices=warner_names(), help="default: each scenario's")
+    _add_dut_arguments(accept)
+    accept.add_argument("--out", type=Path, required=True, help="output folder")
+    accept.set_defaults(handler=_cmd_accept)
 
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__

@@ -1,0 +1,151 @@
+"""The acceptance report of `rlrws-hil accept`: report.json, report.html, JUnit XML and
+`manifest.sha256`, the SHA-256 of every file of the output folder in `sha256sum -c` format
+(run `sha256sum -c manifest.sha256` in the folder: any file changed after the report was
+written shows). The manifest covers the report files too, so neither the evidence nor the
+verdict can be altered without it showing; the manifest's own hash is the one number to
+keep elsewhere (it is printed)."""
+
+from __future__ import annotations
+
+import hashlib
+import html
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+REPORT_JSON = "report.json"
+REPORT_HTML = "report.html"
+JUNIT_XML = "junit.xml"
+MANIFEST = "manifest.sha256"
+EVIDENCE_FILES = (
+    "figure.png",
+    "recording.mcap",
+    "metrics.json",
+    "run.json",
+    "replay.json",
+    "replay.png",
+    "replay_diff.csv",
+    "warnings.csv",
+    "trajectory.csv",
+)
+"""The files of an evidence folder the HTML report links to, where they exist."""
+
+
+def write_report(out_dir: Path, body: dict[str, Any]) -> str:
+    """Write the four report files; returns the manifest's own SHA-256."""
+    (out_dir / REPORT_JSON).write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
+    (out_dir / REPORT_HTML).write_text(render_html(out_dir, body), encoding="utf-8")
+    ET.ElementTree(junit_tree(body)).write(
+        out_dir / JUNIT_XML, encoding="utf-8", xml_declaration=True
+    )
+    return write_manifest(out_dir)
+
+
+def write_manifest(out_dir: Path) -> str:
+    """`manifest.sha256` of every file under `out_dir` but itself and run locks, sorted."""
+    lines = []
+    for path in sorted(p for p in out_dir.rglob("*") if p.is_file()):
+        rel = path.relative_to(out_dir).as_posix()
+        if rel == MANIFEST or path.name == "run.lock":
+            continue
+        lines.append(f"{hashlib.sha256(path.read_bytes()).hexdigest()}  {rel}")
+    text = "\n".join(lines) + "\n"
+    (out_dir / MANIFEST).write_text(text)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def junit_tree(body: dict[str, Any]) -> ET.Element:
+    """One test case per requirement; a failure lists the evidence and checks that failed."""
+    reqs = body["requirements"]
+    suite = ET.Element(
+        "testsuite",
+        name=f"acceptance.{body['plan']['name']}",
+        tests=str(len(reqs)),
+        failures=str(sum(not r["passed"] for r in reqs)),
+    )
+    for req in reqs:
+        case = ET.SubElement(suite, "testcase", classname=body["plan"]["name"], name=req["id"])
+        if not req["passed"]:
+            failure = ET.SubElement(case, "failure", message=req["text"])
+            failure.text = "\n".join(_failures(req))
+    return suite
+
+
+def _failures(req: dict[str, Any]) -> list[str]:
+    out = []
+    for ev in req["evidence"]:
+        where = f"{ev['kind']} {ev['name']} ({ev['mode']})"
+        if not ev["ran"]:
+            out.append(f"{where}: did not run to the end: {ev['error']}")
+        out += [
+            f"{where}: {c['name']}: {c['metric']} = {c['value']} (limit {c['op']} {c['limit']})"
+            for c in ev["checks"]
+            if not c["passed"]
+        ]
+    return out
+
+
+def _link(out_dir: Path, folder: str) -> str:
+    base = Path(folder)
+    rel = base.relative_to(out_dir) if base.is_relative_to(out_dir) else base
+    links = [f'<a href="{html.escape(rel.as_posix())}/">folder</a>']
+    links += [
+        f'<a href="{html.escape((rel / name).as_posix())}">{name}</a>'
+        for name in EVIDENCE_FILES
+        if (base / name).is_file()
+    ]
+    return " ".join(links)
+
+
+def render_html(out_dir: Path, body: dict[str, Any]) -> str:
+    """One section per requirement with its verdict, criteria and linked evidence."""
+    e = html.escape
+    plan = body["plan"]
+    env = body["environment"]
+    verdict = "PASSED" if body["passed"] else "FAILED"
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>Acceptance {e(plan['name'])}: {verdict}</title>",
+        "<style>body{font-family:sans-serif;max-width:70em;margin:auto}"
+        "table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px}"
+        ".pass{color:#070}.fail{color:#b00}</style></head><body>",
+        f"<h1>Acceptance plan {e(plan['name'])}: "
+        f"<span class='{'pass' if body['passed'] else 'fail'}'>{verdict}</span></h1>",
+        f"<p>{e(plan['description'])}</p>",
+        "<h2>Environment</h2><pre>" + e(json.dumps(env, indent=1, sort_keys=True)) + "</pre>",
+    ]
+    for req in body["requirements"]:
+        mark = "pass" if req["passed"] else "fail"
+        parts += [
+            f"<h2 id='{e(req['id'])}'>{e(req['id'])}: "
+            f"<span class='{mark}'>{mark.upper()}</span></h2>",
+            f"<p>{e(req['text'])}</p><p><i>Rationale:</i> {e(req['rationale'])}</p>",
+            "<table><tr><th>evidence</th><th>ran</th><th>check</th><th>value</th>"
+            "<th>limit</th><th>verdict</th><th>files</th></tr>",
+        ]
+        for ev in req["evidence"]:
+            rows = ev["checks"] or [None]
+            for check in rows:
+                cells = (
+                    [
+                        check["name"],
+                        str(check["value"]),
+                        f"{check['op']} {check['limit']}",
+                        "pass" if check["passed"] else "FAIL",
+                    ]
+                    if check is not None
+                    else [ev["error"] or "", "", "", "FAIL"]
+                )
+                parts.append(
+                    f"<tr><td>{e(ev['kind'])} {e(ev['name'])} ({e(ev['mode'])})</td>"
+                    f"<td>{'yes' if ev['ran'] else 'no'}</td>"
+                    + "".join(f"<td>{e(c)}</td>" for c in cells)
+                    + f"<td>{_link(out_dir, ev['folder'])}</td></tr>"
+                )
+        parts.append("</table>")
+    parts.append(
+        "<p>Every file of this folder is in manifest.sha256: <code>sha256sum -c "
+        "manifest.sha256</code> in the folder shows any change.</p></body></html>"
+    )
+    return "\n".join(parts)
