@@ -3,7 +3,7 @@
 (run `sha256sum -c manifest.sha256` in the folder: any file changed after the report was
 written shows). The manifest covers the report files too, so neither the evidence nor the
 verdict can be altered without it showing; the manifest's own hash is the one number to
-keep elsewhere (it is printed)."""
+keep elsewhere (`rlrws-hil accept` prints it)."""
 
 from __future__ import annotations
 

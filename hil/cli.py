@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import hashlib
 import importlib
 import math
 import signal
@@ -156,7 +157,10 @@ def _cmd_accept(args: argparse.Namespace, run_fn: RunFn | None, console: Console
         mark = "[green]PASS[/]" if req["passed"] else "[red]FAIL[/]"
         console.print(f"{mark} {req['id']}: {req['text']}")
     verdict = "[green]accepted[/]" if body["passed"] else "[red]not accepted[/]"
+    manifest = args.out / "manifest.sha256"
+    digest = hashlib.sha256(manifest.read_bytes()).hexdigest()
     console.print(f"{verdict}: report in {args.out / 'report.html'}")
+    console.print(f"sha256 of {manifest}: {digest} (keep it apart from the folder)")
     return 0 if body["passed"] else 1
 
 
