@@ -13,7 +13,8 @@ recording; in realtime the inputs go out on the wall clock.
 The warner's decisions are matched with the recorded ones by decision time (to the
 microsecond) and written up in the output folder: `replay.json` (`decisions` matched,
 `max_abs_du`, `color_agreement`, `first_warning_shift_s` and the counts), `replay_diff.csv`
-(one row per decision time of either side) and `replay.png` (both warnings over time).
+(one row per decision time of either side), `replay_warnings.jsonl` (the replayed decisions
+in full) and `replay.png` (both warnings over time).
 Replaying a lockstep rig recording into the same warner build gives `max_abs_du == 0` and
 `color_agreement == 1.0`: every recorded run is a regression test for the next build.
 """
@@ -50,7 +51,7 @@ from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
-from rlrws.bus.mcap_format import METADATA_NAME, raw_payload
+from rlrws.bus.mcap_format import METADATA_NAME, raw_payload, raw_times
 from rlrws.bus.node import Node, NodeSettings, Publisher
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands
@@ -60,6 +61,8 @@ Mode = Literal["lockstep", "realtime"]
 REPLAY_JSON = "replay.json"
 DIFF_CSV = "replay_diff.csv"
 FIGURE = "replay.png"
+WARNINGS_JSONL = "replay_warnings.jsonl"
+"""Every replayed decision as the warner published it (the recorded ones are in the MCAP)."""
 REPLAY_NODE = "replay"
 TIME_MATCH_S = 1e-6
 """Two decisions are the same decision when their times differ by less than this."""
@@ -91,11 +94,11 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
     """The inputs `warner` heard and its decisions; ReplayError naming the file and what is
     missing (no `rlrws` metadata, no inputs).
 
-    An input's time is its log_time, which is the delivery time in a lockstep recording and
-    the arrival on the wall clock in a realtime one. A lockstep recording's decoded view also
-    holds each message's `deliver_at_s` exactly as the float it was (log_time is rounded to
-    the nanosecond): that is the time used where it is there, so that a replay gives the warner
-    the very same input ages to the last bit."""
+    An input's time is when the warner got it: in a lockstep recording its envelope's
+    `deliver_at_s`, exactly as the float it was (the raw message carries it; the log time is
+    the same rounded to the nanosecond, used for recordings without it), so a replay gives
+    the warner the very same input ages to the last bit; in a realtime recording the log
+    time, the arrival on the recorder's clock."""
     try:
         with path.open("rb") as stream:
             reader = make_reader(stream)
@@ -105,58 +108,33 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
             if meta is None or "utc_epoch_ns" not in meta:
                 raise ReplayError(f"{path}: no {METADATA_NAME!r} metadata with utc_epoch_ns")
             epoch_ns = int(meta["utc_epoch_ns"])
-            raw: dict[tuple[str, str], list[tuple[int, bytes]]] = {}
-            exact: dict[tuple[str, str], list[tuple[int, float]]] = {}
+            delivery = meta.get("log_time") == "delivery"
+            timed: list[tuple[float, str, str, int, bytes]] = []
             warnings: list[WarningMessage] = []
             for _schema, channel, message in reader.iter_messages(log_time_order=True):
-                raw_topic = channel.topic.startswith("/raw/")
-                topic = channel.topic[len("/raw") :] if raw_topic else channel.topic
-                publisher, _, key = topic[1:].partition("/")
-                if raw_topic and publisher == warner and key == keys.WARNER_WARNING:
-                    warnings.append(WarningMessage.model_validate_json(raw_payload(message.data)))
-                elif publisher == warner or not _is_input(key):
+                if not channel.topic.startswith("/raw/"):
                     continue
-                elif raw_topic:
-                    raw.setdefault((publisher, key), []).append((message.log_time, message.data))
-                elif meta.get("log_time") == "delivery":
-                    deliver_at_s = json.loads(message.data).get("deliver_at_s")
-                    exact.setdefault((publisher, key), []).append((message.log_time, deliver_at_s))
-            # the lockstep order of deliveries: time, publisher, key, then as sent
-            timed = [
-                (t_s, publisher, key, n, data)
-                for (publisher, key), messages in sorted(raw.items())
-                for n, (t_s, data) in enumerate(
-                    _times(messages, exact.get((publisher, key)), epoch_ns)
-                )
-            ]
-            inputs = [
-                (t_s, key, raw_payload(data))
-                for t_s, _pub, key, _n, data in sorted(timed, key=lambda m: m[:4])
-            ]
+                publisher, _, key = channel.topic[len("/raw/") :].partition("/")
+                if publisher == warner and key == keys.WARNER_WARNING:
+                    warnings.append(WarningMessage.model_validate_json(raw_payload(message.data)))
+                elif publisher != warner and _is_input(key):
+                    times = raw_times(message.data) if delivery else None
+                    t_s = times[1] if times else (message.log_time - epoch_ns) / 1e9
+                    timed.append((t_s, publisher, key, len(timed), raw_payload(message.data)))
     except OSError as err:
         raise ReplayError(f"cannot read recording {path}: {err.strerror or err}") from None
     except (ValueError, ValidationError, McapError) as err:
         raise ReplayError(f"{path}: not a replayable recording: {err}") from None
-    if not inputs:
+    if not timed:
         raise ReplayError(f"{path}: no warner inputs (obu/v2x, obu/gnss, can/*) recorded")
+    # the lockstep order of deliveries: time, publisher, key, then as recorded
+    inputs = [(t_s, key, data) for t_s, _pub, key, _n, data in sorted(timed, key=lambda m: m[:4])]
     return Recorded(
         inputs,
         warnings,
         datetime.fromisoformat(meta["utc_epoch"]),
         meta.get("time_mode", "lockstep"),
     )
-
-
-def _times(
-    messages: list[tuple[int, bytes]], exact: list[tuple[int, float]] | None, epoch_ns: int
-) -> list[tuple[float, bytes]]:
-    """Each raw message's time: the decoded view's exact deliver_at_s where the two views
-    line up message for message (same count, same log times), else log_time."""
-    if exact is not None and len(exact) == len(messages):
-        paired = list(zip(messages, exact, strict=True))
-        if all(r[0] == e[0] and isinstance(e[1], float | int) for r, e in paired):
-            return [(float(e[1]), r[1]) for r, e in paired]
-    return [((log_ns - epoch_ns) / 1e9, data) for log_ns, data in messages]
 
 
 def recorded_warner_settings(recording: Path) -> dict[str, Any] | None:
@@ -417,6 +395,9 @@ def write_outputs(
             )
         )
     (out_dir / DIFF_CSV).write_text("\n".join(lines) + "\n")
+    with (out_dir / WARNINGS_JSONL).open("w") as handle:
+        for w in replayed:
+            handle.write(w.to_json_bytes().decode() + "\n")
     fig = Figure(figsize=(8, 3.5))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()

@@ -32,7 +32,11 @@ RAW_SCHEMA: dict[str, Any] = {
     "title": RAW_SCHEMA_NAME,
     "description": "a bus payload exactly as sent",
     "type": "object",
-    "properties": {"data": {"type": "string", "contentEncoding": "base64"}},
+    "properties": {
+        "data": {"type": "string", "contentEncoding": "base64"},
+        "created_s": {"type": "number", "description": "the envelope's created_s, exactly"},
+        "deliver_at_s": {"type": "number", "description": "the envelope's deliver_at_s, exactly"},
+    },
     "required": ["data"],
 }
 MESSAGE_ENCODING = "json"
@@ -53,9 +57,25 @@ def fix_topic(vehicle: str) -> str:
     return f"/fix/{vehicle}"
 
 
-def raw_message(payload: bytes) -> bytes:
-    """The JSON message of a raw channel (`RAW_SCHEMA`)."""
-    return b'{"data":"' + base64.b64encode(payload) + b'"}'
+def raw_message(payload: bytes, created_s: float, deliver_at_s: float) -> bytes:
+    """The JSON message of a raw channel (`RAW_SCHEMA`): the payload, and the envelope's two
+    times as the floats they were (log and publish times are rounded to the nanosecond; a
+    replay gives a warner the very same input ages from these, `hil.warner_replay`)."""
+    times = json.dumps(
+        {"created_s": created_s, "deliver_at_s": deliver_at_s}, separators=(",", ":")
+    )
+    times = times[1:]
+    return b'{"data":"' + base64.b64encode(payload) + b'",' + times.encode()
+
+
+def raw_times(message: bytes) -> tuple[float, float] | None:
+    """(created_s, deliver_at_s) of a raw channel's message; None for a recording made before
+    raw messages carried them."""
+    body = json.loads(message)
+    created, deliver = body.get("created_s"), body.get("deliver_at_s")
+    if isinstance(created, int | float) and isinstance(deliver, int | float):
+        return float(created), float(deliver)
+    return None
 
 
 def raw_payload(message: bytes) -> bytes:

@@ -130,7 +130,7 @@ class McapSink:
         self._writer.add_message(
             self._channel_id(meta.publisher, meta.key),
             self._ns(delivered_s),
-            mcap_format.raw_message(payload),
+            mcap_format.raw_message(payload, meta.created_s, meta.deliver_at_s),
             self._ns(meta.created_s),
             meta.seq & 0xFFFFFFFF,
         )

@@ -114,6 +114,14 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     epoch_ns = 1_781_533_800_000_000_000  # the run's utc_epoch: 2026-06-15T14:30:00Z
     assert truth_logs == [epoch_ns + round(k * 0.1 * 1e9) for k in range(1, 11)]
     assert records and not any("@clock" in r[0] for r in records)  # grants, acks: not asked
+    with out.open("rb") as stream:  # the raw messages keep the envelopes' times exactly
+        exact = [
+            mcap_format.raw_times(msg.data)
+            for _s, channel, msg in make_reader(stream).iter_messages(
+                topics=["/raw/rig/truth/signal"]
+            )
+        ]
+    assert exact == [(k * 0.1, k * 0.1) for k in range(1, 11)]
 
 
 @pytest.mark.parametrize("record_clock", [False, True])
