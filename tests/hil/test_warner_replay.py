@@ -65,35 +65,32 @@ def test_the_cli_refuses_a_recording_that_is_not_there(
     assert "cannot read recording" in capsys.readouterr().err
 
 
-@pytest.mark.hil
-def test_a_rig_recording_replayed_into_the_same_warner_gives_the_same_decisions(
-    tmp_path: Path,
-) -> None:
-    update = {"duration_s": 6.0, "v2x_range_m": 5000.0}  # SPaT from the start
-    scenario = load_scenario("single-red").model_copy(update=update)
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A lockstep rig run of the example warner: 6 s of single-red, SPaT from the start."""
+    out = tmp_path_factory.mktemp("run")
+    update = {"duration_s": 6.0, "v2x_range_m": 5000.0}
     run = run_scenario(
-        scenario,
+        load_scenario("single-red").model_copy(update=update),
         warner="rlrws",
         driver=None,
         mode="lockstep",
         seed=None,
-        out_dir=tmp_path / "run",
+        out_dir=out,
         dut_core=False,
         warner_cmd=COMMAND,
     )
     assert run.ok, run.error
+    return out / "recording.mcap"
+
+
+@pytest.mark.hil
+def test_a_rig_recording_replayed_into_the_same_warner_gives_the_same_decisions(
+    recording: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "replay"
-    code = main(
-        [
-            "replay",
-            str(tmp_path / "run" / "recording.mcap"),
-            "--warner-cmd",
-            COMMAND,
-            "--out",
-            str(out),
-        ]
-    )
-    assert code == 0
+    argv = ["replay", str(recording), "--warner-cmd", COMMAND, "--out", str(out)]
+    assert main(argv) == 0
     body = json.loads((out / REPLAY_JSON).read_text())
     assert body["decisions"] == body["recorded_decisions"] == body["replayed_decisions"] >= 12
     assert body["max_abs_du"] == 0 and body["color_agreement"] == 1.0
@@ -101,3 +98,18 @@ def test_a_rig_recording_replayed_into_the_same_warner_gives_the_same_decisions(
     rows = (out / DIFF_CSV).read_text().splitlines()
     assert len(rows) == body["decisions"] + 1
     assert (out / FIGURE).stat().st_size > 0
+
+
+@pytest.mark.hil
+def test_a_realtime_replay_feeds_the_inputs_on_the_wall_clock(
+    recording: Path, tmp_path: Path
+) -> None:
+    """On the wall clock the decisions fall at other times than the recorded ones: what is
+    compared is what the warner decided from the same inputs, not to the bit."""
+    out = tmp_path / "replay"
+    argv = ["replay", str(recording), "--warner-cmd", COMMAND, "--mode", "realtime"]
+    assert main([*argv, "--out", str(out)]) == 0
+    body = json.loads((out / REPLAY_JSON).read_text())
+    assert body["mode"] == "realtime" and body["replayed_decisions"] >= 10
+    statuses = {json.loads(line)["status"] for line in (out / "replay_warnings.jsonl").open()}
+    assert "ok" in statuses  # it had SPaT and fixes, as the recorded warner did
