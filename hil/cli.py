@@ -17,6 +17,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Mapping, Sequence
+from datetime import datetime
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -162,6 +163,26 @@ def _cmd_accept(args: argparse.Namespace, run_fn: RunFn | None, console: Console
     console.print(f"{verdict}: report in {args.out / 'report.html'}")
     console.print(f"sha256 of {manifest}: {digest} (keep it apart from the folder)")
     return 0 if body["passed"] else 1
+
+
+def _cmd_import(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    from hil.field_import import (
+        FieldLogError,
+        read_can_log,
+        read_j2735_hex,
+        read_nmea,
+        write_recording,
+    )
+
+    try:
+        items = [item for path in args.j2735 for item in read_j2735_hex(path)]
+        items += [item for path in args.can for item in read_can_log(path, args.can_channel)]
+        items += [item for path in args.nmea for item in read_nmea(path)]
+        out = write_recording(items, args.out, args.utc_epoch)
+    except (FieldLogError, ValueError) as exc:
+        raise CliError(str(exc), 2) from None
+    console.print(f"{len(items)} inputs written to {out}")
+    return 0
 
 
 def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
@@ -311,6 +332,16 @@ def _positive_s(text: str) -> float:
     return value
 
 
+def _utc(text: str) -> datetime:
+    try:
+        value = datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an ISO 8601 time: {text!r}") from None
+    if value.utcoffset() is None:
+        raise argparse.ArgumentTypeError(f"give the time zone (e.g. Z): {text!r}")
+    return value
+
+
 def _add_dut_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--warner-cmd",
@@ -414,6 +445,41 @@ def build_parser() -> argparse.ArgumentParser:
     _add_dut_arguments(accept)
     accept.add_argument("--out", type=Path, required=True, help="output folder")
     accept.set_defaults(handler=_cmd_accept)
+
+    imp = sub.add_parser(
+        "import",
+        help="turn field logs (J2735 hex, python-can logs, NMEA) into a replayable recording",
+        description="Write the recording a vehicle's recorder would have made from field logs "
+        "(hil.field_import): replay it with `rlrws-hil replay`.",
+    )
+    imp.add_argument(
+        "--j2735",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="'UNIX_TIME HEX' lines of J2735 MessageFrames (repeatable)",
+    )
+    imp.add_argument(
+        "--can",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a CAN log python-can reads: .asc, .blf, .log, .trc (repeatable)",
+    )
+    imp.add_argument("--can-channel", default="vehicle", help="default: %(default)s")
+    imp.add_argument(
+        "--nmea",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="NMEA with RMC sentences: the ego's GNSS (repeatable)",
+    )
+    imp.add_argument("--utc-epoch", type=_utc, help="UTC of t = 0 (default: the first input)")
+    imp.add_argument("--out", type=Path, required=True, metavar="DRIVE.mcap")
+    imp.set_defaults(handler=_cmd_import)
 
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__
