@@ -171,11 +171,13 @@ def _cmd_import(args: argparse.Namespace, _run_fn: RunFn | None, console: Consol
         read_can_log,
         read_j2735_hex,
         read_nmea,
+        read_pcap,
         write_recording,
     )
 
     try:
         items = [item for path in args.j2735 for item in read_j2735_hex(path)]
+        items += [item for path in args.pcap for item in read_pcap(path, args.udp_port)]
         items += [item for path in args.can for item in read_can_log(path, args.can_channel)]
         items += [item for path in args.nmea for item in read_nmea(path)]
         out = write_recording(items, args.out, args.utc_epoch)
@@ -448,7 +450,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     imp = sub.add_parser(
         "import",
-        help="turn field logs (J2735 hex, python-can logs, NMEA) into a replayable recording",
+        help="turn field logs (J2735 hex or pcap, python-can logs, NMEA) into a recording",
         description="Write the recording a vehicle's recorder would have made from field logs "
         "(hil.field_import): replay it with `rlrws-hil replay`.",
     )
@@ -468,6 +470,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="a CAN log python-can reads: .asc, .blf, .log, .trc (repeatable)",
     )
+    imp.add_argument(
+        "--pcap",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a pcap of UDP datagrams, each a MessageFrame, bare or in IEEE 1609.2 (repeatable)",
+    )
+    imp.add_argument("--udp-port", type=int, help="with --pcap: only datagrams to this port")
     imp.add_argument("--can-channel", default="vehicle", help="default: %(default)s")
     imp.add_argument(
         "--nmea",

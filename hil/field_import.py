@@ -6,8 +6,14 @@ the decoded channels added after), so `rlrws-hil replay drive.mcap` feeds it to 
 
 - `--j2735 FILE`: J2735 UPER `MessageFrame`s as hex, one a line, each after its Unix
   reception time (`1780315200.125 0013...` or `1780315200.125,0013...`); SPaT, MAP and other
-  vehicles' BSMs go on `obu/v2x`. Frames wrapped in IEEE 1609.2 are not unwrapped (refused,
-  naming the line).
+  vehicles' BSMs go on `obu/v2x`.
+- `--pcap FILE`: a classic pcap of UDP datagrams (Ethernet, Linux cooked or raw IP link
+  types; IPv4 or IPv6), each datagram's payload one `MessageFrame` at the packet's time
+  (`--udp-port` keeps only datagrams to that port).
+- A `MessageFrame` may come wrapped in IEEE 1609.2 (`Ieee1609Dot2Data`, as deployed RSUs
+  forward them): unsecured data and the payload of signed data are unwrapped
+  (`unwrap_1609dot2`). The signature is not verified: the rig tests a warner's decisions,
+  not its security layer.
 - `--can FILE`: any log python-can reads (`.asc`, `.blf`, `.log`, `.trc`, ...), every frame
   on `can/<--can-channel>` (default `vehicle`) at its timestamp; the decoded view decodes it
   with the vehicle DBC.
@@ -22,6 +28,7 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -69,15 +76,116 @@ def read_j2735_hex(path: Path) -> list[Item]:
         match = _HEX_LINE.match(line)
         if match is None or len(match.group(2)) % 2:
             raise FieldLogError(f"{path}:{n}: not 'UNIX_TIME HEX': {line.strip()[:60]!r}")
-        frame = bytes.fromhex(match.group(2))
-        try:
-            split_frame(frame)
-        except DecodeError as err:
-            raise FieldLogError(
-                f"{path}:{n}: not a J2735 MessageFrame ({err}; IEEE 1609.2 wrapping is not "
-                "unwrapped)"
-            ) from None
+        frame = _frame(bytes.fromhex(match.group(2)), f"{path}:{n}")
         items.append(Item(float(match.group(1)), keys.OBU_V2X, frame))
+    return items
+
+
+def _coer_length(data: bytes, at: int) -> tuple[int, int]:
+    """(length, offset after it) of a COER length determinant at `at`."""
+    first = data[at]
+    if first < 0x80:
+        return first, at + 1
+    n = first & 0x7F
+    if n == 0 or at + 1 + n > len(data):
+        raise ValueError("bad COER length")
+    return int.from_bytes(data[at + 1 : at + 1 + n], "big"), at + 1 + n
+
+
+def unwrap_1609dot2(data: bytes) -> bytes | None:
+    """The payload of an `Ieee1609Dot2Data` (version 3): its unsecuredData, or the data of its
+    signedData's payload (unwrapped again); None if `data` is not one of those."""
+    try:
+        if len(data) < 3 or data[0] != 3:
+            return None
+        if data[1] == 0x80:  # unsecuredData: Opaque
+            length, at = _coer_length(data, 2)
+            body = data[at : at + length]
+            return body if len(body) == length else None
+        if data[1] == 0x81:  # signedData: hashId, then tbsData.payload's presence bitmap
+            preamble = data[3]
+            if not preamble & 0x40:  # no `data`: only a hash of data sent elsewhere
+                return None
+            return unwrap_1609dot2(data[4:])
+    except (IndexError, ValueError):
+        return None
+    return None
+
+
+def _frame(data: bytes, where: str) -> bytes:
+    """`data` as a MessageFrame (unwrapped from IEEE 1609.2 if it is wrapped);
+    FieldLogError naming `where` if it is neither."""
+    error: DecodeError | None = None
+    # the wrapper first: a 1609.2 header can pass for a MessageFrame of an unknown messageId
+    for candidate in (unwrap_1609dot2(data), data):
+        if candidate is None:
+            continue
+        try:
+            split_frame(candidate)
+        except DecodeError as err:
+            error = err
+            continue
+        return candidate
+    raise FieldLogError(f"{where}: not a J2735 MessageFrame, bare or in IEEE 1609.2 ({error})")
+
+
+_PCAP_MAGIC = {
+    b"\xd4\xc3\xb2\xa1": ("<", 1e-6),
+    b"\xa1\xb2\xc3\xd4": (">", 1e-6),
+    b"\x4d\x3c\xb2\xa1": ("<", 1e-9),
+    b"\xa1\xb2\x3c\x4d": (">", 1e-9),
+}
+_ETHERNET, _RAW, _LINUX_SLL, _RAW_IP = 1, 101, 113, 12
+
+
+def _udp_payload(link: int, packet: bytes) -> tuple[int, bytes] | None:
+    """(destination port, payload) of a UDP datagram in a captured frame; None otherwise."""
+    if link == _ETHERNET:
+        ethertype, at = int.from_bytes(packet[12:14], "big"), 14
+        while ethertype == 0x8100:  # VLAN tags
+            ethertype, at = int.from_bytes(packet[at + 2 : at + 4], "big"), at + 4
+    elif link == _LINUX_SLL:
+        ethertype, at = int.from_bytes(packet[14:16], "big"), 16
+    elif link in (_RAW, _RAW_IP):
+        ethertype, at = (0x0800 if packet[:1] and packet[0] >> 4 == 4 else 0x86DD), 0
+    else:
+        return None
+    if ethertype == 0x0800 and len(packet) >= at + 20 and packet[at + 9] == 17:
+        at += (packet[at] & 0x0F) * 4
+    elif ethertype == 0x86DD and len(packet) >= at + 40 and packet[at + 6] == 17:
+        at += 40
+    else:
+        return None
+    if len(packet) < at + 8:
+        return None
+    port, length = (
+        int.from_bytes(packet[at + 2 : at + 4], "big"),
+        int.from_bytes(packet[at + 4 : at + 6], "big"),
+    )
+    return port, packet[at + 8 : at + length]
+
+
+def read_pcap(path: Path, udp_port: int | None = None) -> list[Item]:
+    """Each UDP datagram's payload of a classic pcap file as a MessageFrame on `obu/v2x`."""
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise FieldLogError(f"cannot read {path}: {err.strerror}") from None
+    if data[:4] not in _PCAP_MAGIC:
+        raise FieldLogError(f"{path}: not a classic pcap file (pcapng is not read)")
+    order, tick = _PCAP_MAGIC[data[:4]]
+    link = struct.unpack_from(order + "I", data, 20)[0]
+    items, at, n = [], 24, 0
+    while at + 16 <= len(data):
+        sec, frac, caplen, _orig = struct.unpack_from(order + "IIII", data, at)
+        packet = data[at + 16 : at + 16 + caplen]
+        at += 16 + caplen
+        n += 1
+        udp = _udp_payload(link, packet)
+        if udp is None or (udp_port is not None and udp[0] != udp_port):
+            continue
+        frame = _frame(udp[1], f"{path}: packet {n}")
+        items.append(Item(sec + frac * tick, keys.OBU_V2X, frame))
     return items
 
 

@@ -14,7 +14,14 @@ import pytest
 from mcap.reader import make_reader
 
 from hil.cli import main
-from hil.field_import import FieldLogError, read_can_log, read_j2735_hex, read_nmea
+from hil.field_import import (
+    FieldLogError,
+    read_can_log,
+    read_j2735_hex,
+    read_nmea,
+    read_pcap,
+    unwrap_1609dot2,
+)
 from hil.warner_replay import REPLAY_JSON, read_recording
 from rlrws.bus.can_zenoh import decode_can_frame
 from rlrws.j2735.codec import decode_frame, encode_frame
@@ -164,3 +171,55 @@ def test_an_imported_drive_replays_into_a_warner(tmp_path: Path) -> None:
     assert main(["replay", str(drive), "--warner-cmd", command, "--out", str(out)]) == 0
     body = json.loads((out / REPLAY_JSON).read_text())
     assert body["recorded_decisions"] == 0 and body["replayed_decisions"] >= 5
+
+
+def _unsecured(frame: bytes) -> bytes:
+    """IEEE 1609.2 Ieee1609Dot2Data (COER), version 3, unsecuredData."""
+    length = (
+        bytes([len(frame)]) if len(frame) < 128 else bytes([0x82]) + len(frame).to_bytes(2, "big")
+    )
+    return b"\x03\x80" + length + frame
+
+
+def _signed(frame: bytes) -> bytes:
+    """signedData: sha256, tbsData.payload with `data` present, then header and signature
+    (made-up bytes: not verified)."""
+    return b"\x03\x81\x00\x40" + _unsecured(frame) + b"\x40\x03\x80\x00\x11" + b"\x99" * 66
+
+
+def test_a_pcap_written_by_scapy_gives_its_udp_frames_bare_or_in_1609_2(tmp_path: Path) -> None:
+    scapy = pytest.importorskip("scapy.all")
+    frame = encode_frame(rig_spat(datetime(2026, 6, 15, 14, 30, tzinfo=UTC)))
+    packets = []
+    for k, (port, body) in enumerate(
+        [(47900, frame), (47900, _unsecured(frame)), (47900, _signed(frame)), (5000, frame)]
+    ):
+        pkt = (
+            scapy.Ether()
+            / scapy.IP(src="127.0.0.1", dst="127.0.0.1")
+            / scapy.UDP(dport=port)
+            / scapy.Raw(body)
+        )
+        pkt.time = T0 + 0.1 * k
+        packets.append(pkt)
+    tcp = (
+        scapy.Ether() / scapy.IP(src="127.0.0.1", dst="127.0.0.1") / scapy.TCP() / scapy.Raw(frame)
+    )
+    tcp.time = T0 + 0.5
+    path = tmp_path / "rsu.pcap"
+    scapy.wrpcap(str(path), [*packets, tcp])
+    items = read_pcap(path, udp_port=47900)
+    assert [i.payload for i in items] == [frame] * 3
+    assert [i.unix_s for i in items] == pytest.approx([T0, T0 + 0.1, T0 + 0.2], abs=1e-6)
+    assert len(read_pcap(path)) == 4  # every UDP datagram, TCP left out
+
+
+def test_a_datagram_that_is_no_frame_is_refused_naming_the_packet(tmp_path: Path) -> None:
+    scapy = pytest.importorskip("scapy.all")
+    path = tmp_path / "junk.pcap"
+    scapy.wrpcap(
+        str(path), [scapy.Ether() / scapy.IP() / scapy.UDP() / scapy.Raw(b"\x03\x80\x05ab")]
+    )
+    with pytest.raises(FieldLogError, match="junk.pcap: packet 1: not a J2735 MessageFrame"):
+        read_pcap(path)
+    assert unwrap_1609dot2(b"\x03\x81\x00\x00") is None  # signed, but no data in it
