@@ -12,7 +12,7 @@ the decoded channels added after), so `rlrws-hil replay drive.mcap` feeds it to 
   (`--udp-port` keeps only datagrams to that port).
 - A `MessageFrame` may come wrapped in IEEE 1609.2 (`Ieee1609Dot2Data`, as deployed RSUs
   forward them): unsecured data and the payload of signed data are unwrapped
-  (`unwrap_1609dot2`). The signature is not verified: the rig tests a warner's decisions,
+  (`rlrws.j2735.ieee1609`). The signature is not verified: the rig tests a warner's decisions,
   not its security layer.
 - `--can FILE`: any log python-can reads (`.asc`, `.blf`, `.log`, `.trc`, ...), every frame
   on `can/<--can-channel>` (default `vehicle`) at its timestamp; the decoded view decodes it
@@ -43,6 +43,7 @@ from rlrws.bus.recording_views import add_decoded_channels
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.errors import DecodeError
 from rlrws.j2735.frame import split_frame
+from rlrws.j2735.ieee1609 import unwrap_1609dot2
 from rlrws.j2735.messages import Bsm, BsmCore
 from rlrws.j2735.timefields import moy_and_dsecond
 
@@ -79,37 +80,6 @@ def read_j2735_hex(path: Path) -> list[Item]:
         frame = _frame(bytes.fromhex(match.group(2)), f"{path}:{n}")
         items.append(Item(float(match.group(1)), keys.OBU_V2X, frame))
     return items
-
-
-def _coer_length(data: bytes, at: int) -> tuple[int, int]:
-    """(length, offset after it) of a COER length determinant at `at`."""
-    first = data[at]
-    if first < 0x80:
-        return first, at + 1
-    n = first & 0x7F
-    if n == 0 or at + 1 + n > len(data):
-        raise ValueError("bad COER length")
-    return int.from_bytes(data[at + 1 : at + 1 + n], "big"), at + 1 + n
-
-
-def unwrap_1609dot2(data: bytes) -> bytes | None:
-    """The payload of an `Ieee1609Dot2Data` (version 3): its unsecuredData, or the data of its
-    signedData's payload (unwrapped again); None if `data` is not one of those."""
-    try:
-        if len(data) < 3 or data[0] != 3:
-            return None
-        if data[1] == 0x80:  # unsecuredData: Opaque
-            length, at = _coer_length(data, 2)
-            body = data[at : at + length]
-            return body if len(body) == length else None
-        if data[1] == 0x81:  # signedData: hashId, then tbsData.payload's presence bitmap
-            preamble = data[3]
-            if not preamble & 0x40:  # no `data`: only a hash of data sent elsewhere
-                return None
-            return unwrap_1609dot2(data[4:])
-    except (IndexError, ValueError):
-        return None
-    return None
 
 
 def _frame(data: bytes, where: str) -> bytes:

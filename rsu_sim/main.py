@@ -1,23 +1,46 @@
 """`rsu-sim --config FILE`: the roadside unit process.
 
 Reads the controller truth on `P/truth/signal`, broadcasts SPaT every `spat_period_s` and the
-MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER MessageFrames.
+MAP every `map_period_s` on `P/v2x/air` through the `air` link, as J2735 UPER MessageFrames;
+with `udp_forward = "HOST:PORT"` also as one UDP datagram each, bare, as an RSU forwards them
+to a real OBU or a warner on another machine (realtime).
 """
 
 from __future__ import annotations
 
 import logging
+import socket
 from collections.abc import Sequence
 from typing import NoReturn
 
 from rlrws.bus import Envelope, Node, keys
 from rlrws.bus.process import nothing_to_close, process_main
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.udp import parse_udp_address
 from rlrws.messages.geometry import GeometryError, load_geometry_file
 from rsu_sim.rsu import Rsu
 from rsu_sim.settings import RsuSettings
 
 log = logging.getLogger("rsu_sim")
+
+
+class UdpForward:
+    """An unconnected UDP socket sending each frame to one address (a lost datagram is
+    counted, never fatal: the air link is lossy too)."""
+
+    def __init__(self, address: str) -> None:
+        host, port = parse_udp_address(address)
+        self._to = (host, port)
+        self._sock = socket.socket(
+            socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM
+        )
+        self.errors = 0
+
+    def send(self, frame: bytes) -> None:
+        try:
+            self._sock.sendto(frame, self._to)
+        except OSError:
+            self.errors += 1
 
 
 def build(settings: RsuSettings) -> Node:
@@ -26,6 +49,13 @@ def build(settings: RsuSettings) -> Node:
     node = Node(settings.node)
     rsu = Rsu(settings, geometry, node.clock.utc_at)
     air = node.publisher(keys.V2X_AIR, settings.air)
+    forward = UdpForward(settings.udp_forward) if settings.udp_forward else None
+
+    def broadcast(frame: bytes, now_s: float) -> None:
+        air.put(frame, created_s=now_s)
+        if forward is not None:
+            forward.send(frame)
+
     log.info("intersection %d, run %s", rsu.intersection_id, settings.node.bus.run_id)
 
     def on_truth(payload: bytes, _meta: Envelope) -> None:
@@ -34,10 +64,10 @@ def build(settings: RsuSettings) -> Node:
     def on_spat(now_s: float) -> None:
         frame = rsu.spat_frame(now_s)
         if frame is not None:
-            air.put(frame, created_s=now_s)
+            broadcast(frame, now_s)
 
     def on_map(now_s: float) -> None:
-        air.put(rsu.map_frame, created_s=now_s)
+        broadcast(rsu.map_frame, now_s)
         rsu.counters["map.sent"] += 1
         node.status("ok" if rsu.truth_fresh(now_s) else "degraded", **rsu.counters)
 

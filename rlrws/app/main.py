@@ -1,7 +1,8 @@
 """`rlrws-warner --config FILE`: the red light running warner, the device under test.
 
 Decodes SPaT/MAP/BSM from `P/obu/v2x`, the ego's GNSS BSM from `P/obu/gnss` and the vehicle
-CAN from `P/can/<channel>` (or a python-can interface such as socketcan); predicts every
+CAN from `P/can/<channel>` (or a python-can interface such as socketcan), and V2X also from
+a real RSU's UDP forward (`v2x_udp.listen`, `rlrws.app.udpport`); predicts every
 `predict_period_s`, warns every `warn_period_s`; publishes each warning as JSON on
 `P/warner/warning` and as RLRWS_WARNING on the vehicle CAN.
 """
@@ -20,6 +21,7 @@ from rlrws.app.inputs import BacklogLosses
 from rlrws.app.output import cluster_frame
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import WarnerShell
+from rlrws.app.udpport import UdpV2xPort
 from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
 from rlrws.bus.process import process_main
@@ -32,6 +34,21 @@ log = logging.getLogger("rlrws.app")
 
 
 EXIT_CORE_FAILED = 1
+
+
+class _Ports:
+    """The CAN port, with the UDP V2X listener closed along with it."""
+
+    def __init__(self, can_port: CanPort, udp: UdpV2xPort) -> None:
+        self._can = can_port
+        self.udp = udp
+
+    def send(self, msg: can.Message, now_s: float) -> None:
+        self._can.send(msg, now_s)
+
+    def close(self) -> None:
+        self._can.close()
+        self.udp.close()
 
 
 def build(
@@ -126,6 +143,14 @@ def build(
         return meta.arrived_s if meta.arrived_s is not None else clock.now_s()
 
     node.subscribe(keys.OBU_V2X, on_v2x, sends=False, backlog=settings.inputs.v2x())
+    if settings.v2x_udp.listen is not None:
+        try:
+            udp = UdpV2xPort(node, settings.v2x_udp, shell.on_v2x)
+        except OSError:
+            port.close()
+            node.close()
+            raise
+        port = _Ports(port, udp)
     node.subscribe(keys.OBU_GNSS, on_gnss, sends=False, backlog=settings.inputs.gnss())
     node.timer(settings.predict_period_s, on_predict, sends=False)
     node.timer(settings.warn_period_s, on_warn)

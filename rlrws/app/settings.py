@@ -12,6 +12,7 @@ from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.plausibility import PlausibilitySettings
+from rlrws.app.udpport import V2xUdpSettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
 from rlrws.core.settings import WarnerSettings
@@ -30,6 +31,9 @@ class WarnerAppSettings(BaseModel):
     plausibility: PlausibilitySettings = PlausibilitySettings()
     matcher: MatcherSettings = MatcherSettings()
     can: CanSettings = Field(CanSettings(), description="vehicle CAN in, cluster frame out")
+    v2x_udp: V2xUdpSettings = Field(
+        V2xUdpSettings(), description="V2X also from a real RSU's UDP forward (realtime)"
+    )
     predict_period_s: float = Field(PAPER_TRAFFIC.update_period_s, gt=0)
     warn_period_s: float = Field(PAPER_MPC.update_period_s, gt=0)
     output: LinkSettings = Field(
@@ -54,5 +58,10 @@ class WarnerAppSettings(BaseModel):
             raise ValueError(
                 f"can.interface {self.can.interface!r} is a real bus: it needs "
                 "node.time_mode = 'realtime' (leave can.interface out to use the bus key)"
+            )
+        if self.v2x_udp.listen is not None and self.node.time_mode == "lockstep":
+            raise ValueError(
+                f"v2x_udp.listen {self.v2x_udp.listen!r} is a real RSU's forward: it needs "
+                "node.time_mode = 'realtime'"
             )
         return self

@@ -20,12 +20,12 @@ from hil.field_import import (
     read_j2735_hex,
     read_nmea,
     read_pcap,
-    unwrap_1609dot2,
 )
 from hil.warner_replay import REPLAY_JSON, read_recording
 from rlrws.bus.can_zenoh import decode_can_frame
 from rlrws.j2735.codec import decode_frame, encode_frame
 from rlrws.j2735.examples import rig_spat
+from rlrws.j2735.ieee1609 import unwrap_1609dot2
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "rlrws" / "j2735"))
 from j2735_testdata import INTEROP_DIR, needs_interop  # noqa: E402
