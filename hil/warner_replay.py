@@ -45,9 +45,9 @@ from pydantic import BaseModel, ValidationError
 from hil.dut_command import DEFAULT_DUT_TIMEOUT_S, DutSettings, command_warner
 from hil.participants import GEOMETRY_FILE, WARNER, settings_toml
 from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
-from hil.rig import free_port
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
+from rlrws.bus.bench import free_port
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
