@@ -1,4 +1,5 @@
-"""`rlrws-hil`: run one scenario, the whole suite, a campaign, or the benchmarks.
+"""`rlrws-hil`: run one scenario, the whole suite, a campaign, replay a recording, accept a
+warner against a plan, import field logs, or the benchmarks.
 
 Exit codes: 0 success; 1 a run, the suite or a benchmark failed (the reason is printed);
 2 the command line or a scenario was wrong (unknown name, bad file), with what was wrong.
@@ -10,18 +11,21 @@ from __future__ import annotations
 
 import argparse
 import gc
+import hashlib
 import importlib
 import math
 import signal
 import sys
 import threading
 from collections.abc import Callable, Mapping, Sequence
+from datetime import datetime
 from pathlib import Path
 from typing import Any, NoReturn
 
 from rich.console import Console
 from rich.table import Table
 
+from hil.dut_command import DEFAULT_DUT_TIMEOUT_S
 from hil.metrics import dumps_json
 from hil.report import finish_suite
 from hil.scenarios.driver_params import PARAMS as DRIVER_PARAMS
@@ -103,11 +107,100 @@ def _load(name_or_path: str) -> Any:
         raise CliError(str(exc), 2) from None
 
 
+def _dut_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """`run_scenario`'s keywords for a command as the device under test (none without)."""
+    if args.warner_cmd is None:
+        return {}
+    if args.warner is not None:
+        raise CliError("--warner and --warner-cmd exclude each other", 2)
+    return {"warner_cmd": args.warner_cmd, "dut_timeout_s": args.dut_timeout}
+
+
+def _cmd_replay(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    from hil.warner_replay import ReplayError, replay
+
+    if args.warner_cmd is not None and args.warner is not None:
+        raise CliError("--warner and --warner-cmd exclude each other", 2)
+    out_dir = args.out or args.recording.parent / "replay"
+    try:
+        body = replay(
+            args.recording,
+            out_dir,
+            warner=args.warner,
+            warner_cmd=args.warner_cmd,
+            mode=args.mode,
+            dut_timeout_s=args.dut_timeout,
+        )
+    except ReplayError as exc:
+        raise CliError(str(exc), 1) from None
+    except ValueError as exc:
+        raise CliError(str(exc), 2) from None
+    console.print(
+        f"{body['decisions']} decisions matched of {body['recorded_decisions']} recorded, "
+        f"{body['replayed_decisions']} replayed; max |du| {body['max_abs_du']}, colour "
+        f"agreement {body['color_agreement']}, first warning shift "
+        f"{body['first_warning_shift_s']} s; files in {out_dir}"
+    )
+    return 0
+
+
+def _cmd_accept(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
+    from hil.acceptance import run_plan
+    from hil.acceptance_plan import PlanError
+
+    dut = _dut_kwargs(args)
+    try:
+        body = run_plan(
+            args.plan,
+            args.out,
+            warner=args.warner,
+            warner_cmd=dut.get("warner_cmd"),
+            dut_timeout_s=dut.get("dut_timeout_s"),
+            run_fn=run_fn,
+        )
+    except (PlanError, ValueError) as exc:
+        raise CliError(str(exc), 2) from None
+    for req in body["requirements"]:
+        mark = "[green]PASS[/]" if req["passed"] else "[red]FAIL[/]"
+        console.print(f"{mark} {req['id']}: {req['text']}")
+    verdict = "[green]accepted[/]" if body["passed"] else "[red]not accepted[/]"
+    manifest = args.out / "manifest.sha256"
+    digest = hashlib.sha256(manifest.read_bytes()).hexdigest()
+    console.print(f"{verdict}: report in {args.out / 'report.html'}")
+    console.print(f"sha256 of {manifest}: {digest} (keep it apart from the folder)")
+    return 0 if body["passed"] else 1
+
+
+def _cmd_import(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
+    from hil.field_import import (
+        FieldLogError,
+        read_can_log,
+        read_j2735_hex,
+        read_nmea,
+        read_pcap,
+        write_recording,
+    )
+
+    try:
+        items = [item for path in args.j2735 for item in read_j2735_hex(path)]
+        items += [item for path in args.pcap for item in read_pcap(path, args.udp_port)]
+        items += [item for path in args.can for item in read_can_log(path, args.can_channel)]
+        items += [item for path in args.nmea for item in read_nmea(path)]
+        out = write_recording(items, args.out, args.utc_epoch)
+    except (FieldLogError, ValueError) as exc:
+        raise CliError(str(exc), 2) from None
+    console.print(f"{len(items)} inputs written to {out}")
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = _load(args.scenario)
     run_fn = run_fn or _rig_run_fn()
     out_dir = args.out or Path("out") / scenario.name
     warner = args.warner or scenario.warner
+    dut = _dut_kwargs(args)
+    if dut:
+        warner = "external"
     try:
         result = run_fn(
             scenario,
@@ -118,7 +211,10 @@ def _cmd_run(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -
             out_dir=out_dir,
             dut_core=not args.shared_cpus,
             shadows=tuple(args.shadow or ()),
+            **dut,
         )
+    except ValueError as exc:
+        raise CliError(f"run {scenario.name}: {exc}", 2) from None
     except Exception as exc:  # noqa: BLE001 - the rig's failure is the run's failure
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
     if not result.ok:
@@ -259,6 +355,44 @@ def _cmd_bench(args: argparse.Namespace, _run_fn: RunFn | None, console: Console
     return 1 if any(b["status"] == "error" for b in benches.values()) else 0
 
 
+def _positive_s(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds: {text!r}")
+    return value
+
+
+def _utc(text: str) -> datetime:
+    try:
+        value = datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an ISO 8601 time: {text!r}") from None
+    if value.utcoffset() is None:
+        raise argparse.ArgumentTypeError(f"give the time zone (e.g. Z): {text!r}")
+    return value
+
+
+def _add_dut_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--warner-cmd",
+        metavar='"CMD ARGS"',
+        help="run this command as the warner under test instead of a registered warner "
+        "(its bus connection, run id and clock come in RLRWS_* environment variables, "
+        "docs/protocol.md)",
+    )
+    parser.add_argument(
+        "--dut-timeout",
+        type=_positive_s,
+        default=DEFAULT_DUT_TIMEOUT_S,
+        metavar="S",
+        help="with --warner-cmd: the run fails once the command is silent this long "
+        "(not alive, a grant not acked, realtime: no warning; default %(default)s)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rlrws-hil",
@@ -273,6 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"a built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario .toml file",
     )
     run.add_argument("--warner", choices=warner_choices(), help="default: the scenario's warner")
+    _add_dut_arguments(run)
     run.add_argument(
         "--shadow",
         action="append",
@@ -336,6 +471,80 @@ def build_parser() -> argparse.ArgumentParser:
     )
     campaign.add_argument("--junit", type=Path, help="write JUnit XML here (one testcase per run)")
     campaign.set_defaults(handler=_cmd_campaign)
+
+    replay = sub.add_parser(
+        "replay",
+        help="feed a recording's warner inputs to a warner and compare its warnings",
+        description="Replay RECORDING.mcap's obu/v2x, obu/gnss and can/* into a warner at "
+        "their recorded times and write replay.json, replay_diff.csv and replay.png.",
+    )
+    replay.add_argument("recording", type=Path, metavar="RECORDING.mcap")
+    replay.add_argument(
+        "--warner",
+        choices=warner_names(),
+        help="default: the recording's own warner settings (its run folder's config), else rlrws",
+    )
+    _add_dut_arguments(replay)
+    replay.add_argument("--mode", choices=MODES, default="lockstep")
+    replay.add_argument("--out", type=Path, help="output folder (default: beside the recording)")
+    replay.set_defaults(handler=_cmd_replay)
+
+    accept = sub.add_parser(
+        "accept",
+        help="run an acceptance plan and write a tamper-evident report",
+        description="Run every requirement of PLAN against a warner and write report.html, "
+        "report.json, junit.xml and manifest.sha256 (docs/acceptance.md). Exit 0 only if "
+        "every requirement passes.",
+    )
+    accept.add_argument("plan", metavar="PLAN", help="a built-in plan (paper, pre-field) or a file")
+    accept.add_argument("--warner", choices=warner_names(), help="default: each scenario's")
+    _add_dut_arguments(accept)
+    accept.add_argument("--out", type=Path, required=True, help="output folder")
+    accept.set_defaults(handler=_cmd_accept)
+
+    imp = sub.add_parser(
+        "import",
+        help="turn field logs (J2735 hex or pcap, python-can logs, NMEA) into a recording",
+        description="Write the recording a vehicle's recorder would have made from field logs "
+        "(hil.field_import): replay it with `rlrws-hil replay`.",
+    )
+    imp.add_argument(
+        "--j2735",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="'UNIX_TIME HEX' lines of J2735 MessageFrames (repeatable)",
+    )
+    imp.add_argument(
+        "--can",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a CAN log python-can reads: .asc, .blf, .log, .trc (repeatable)",
+    )
+    imp.add_argument(
+        "--pcap",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a pcap of UDP datagrams, each a MessageFrame, bare or in IEEE 1609.2 (repeatable)",
+    )
+    imp.add_argument("--udp-port", type=int, help="with --pcap: only datagrams to this port")
+    imp.add_argument("--can-channel", default="vehicle", help="default: %(default)s")
+    imp.add_argument(
+        "--nmea",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="NMEA with RMC sentences: the ego's GNSS (repeatable)",
+    )
+    imp.add_argument("--utc-epoch", type=_utc, help="UTC of t = 0 (default: the first input)")
+    imp.add_argument("--out", type=Path, required=True, metavar="DRIVE.mcap")
+    imp.set_defaults(handler=_cmd_import)
 
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=__doc__

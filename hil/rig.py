@@ -30,6 +30,14 @@ from pydantic import BaseModel, ValidationError
 
 from hil.cpus import DutCore, machine_split
 from hil.drivers import DriverWarning, make_driver
+from hil.dut_command import (
+    DEFAULT_DUT_TIMEOUT_S,
+    EXTERNAL,
+    DutSilence,
+    DutSilent,
+    split_command,
+    with_command_warner,
+)
 from hil.fault_control import ProcessFaults, build_rig_faults
 from hil.loop import NoWarnings, WarningAges, WarningSource, run_loop
 from hil.metrics import RunInfo, WarningRecord, run_checks, write_json
@@ -176,6 +184,8 @@ class LaunchPlan:
     lockstep: tuple[str, ...]
     observers: tuple[str, ...]
     subject: str
+    envs: dict[str, dict[str, str]] = field(default_factory=dict)
+    """The environment of the processes that read theirs from it (`Participant.launch`)."""
 
 
 def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) -> LaunchPlan:
@@ -185,17 +195,18 @@ def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) 
         settings = build_settings(table, ctx)
     except ParticipantSettingsError as err:
         raise RigError(str(err)) from None
-    commands = {
-        p.name: [
-            *entry_point(p.script, p.module),
-            "--config",
-            str(_write_toml(cfg_dir / f"{p.name}.toml", settings_toml(settings[p.name]))),
-        ]
-        for p in table
-    }
+    commands: dict[str, list[str]] = {}
+    envs: dict[str, dict[str, str]] = {}
+    for p in table:
+        config = _write_toml(cfg_dir / f"{p.name}.toml", settings_toml(settings[p.name]))
+        if p.launch is None:
+            commands[p.name] = [*entry_point(p.script, p.module), "--config", str(config)]
+        else:
+            commands[p.name], envs[p.name] = p.launch(settings[p.name], cfg_dir)
     return LaunchPlan(
         settings=settings,
         commands=commands,
+        envs=envs,
         launch=tuple(p.name for p in table),
         lockstep=lockstep_order(table),
         observers=observers(table),
@@ -222,6 +233,11 @@ class _Bus:
     pacing_ms: list[float] = field(default_factory=list)
     faults: ProcessFaults | None = None
     """The rig's own faults (`hil.faults.rig`) on the processes; None without any."""
+    subject_timeout_s: tuple[str, float] | None = None
+    """Lockstep, a command DUT: (its name, how long it may take to be alive once the rig's
+    own processes are)."""
+    silence: DutSilence | None = None
+    """Realtime, a command DUT: fails the run once it has sent no warning for too long."""
 
     def step(self, k: int, truth: Truth) -> None:
         """Publish the step's truth and bring the system to its time (lockstep: a grant;
@@ -231,6 +247,8 @@ class _Bus:
             if self.faults is not None:
                 self.faults.at(truth.t_s)
             self.publish_truth(truth)
+            if self.silence is not None:
+                self.silence.check(len(self.inbox.records))
         else:
             self.publish_truth(truth)
             self.coordinator.advance_to(truth.t_s, sync=False)
@@ -252,7 +270,12 @@ class _Bus:
     def wait_ready(self) -> None:
         """Until the children are up (lockstep) or t = 0 is near on the wall clock."""
         if self.coordinator is not None:
-            _wait_ready(self.coordinator, self.processes, self.plan.observers)
+            _wait_ready(
+                self.coordinator,
+                self.processes,
+                self.plan.observers,
+                subject_timeout_s=self.subject_timeout_s,
+            )
             return
         self.realtime_thread = threading.Thread(target=self.node.run, name="rig-node", daemon=True)
         self.realtime_thread.start()
@@ -282,6 +305,8 @@ def _start_bus(
     dut_core: bool,
     shadows: Sequence[str] = (),
     record: bool = True,
+    warner_cmd: str | None = None,
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
@@ -294,6 +319,8 @@ def _start_bus(
         *(extra_rsu(rsu) for rsu in scenario.rsus),
         *(shadow(name) for name in shadows),
     )
+    if warner_cmd is not None:
+        table = with_command_warner(table, warner_cmd)
     plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
     try:
         rig_faults = build_rig_faults(ctx.faults.rig, mode)
@@ -341,10 +368,11 @@ def _start_bus(
             # a dead child is seen at once (liveliness), a frozen one once its session's lease
             # runs out (about 10 s); the timeout is for a live one that stopped answering, and
             # leaves room for a first run compiling numba kernels
+            ack_timeout_s = ACK_TIMEOUT_S if warner_cmd is None else dut_timeout_s
             coordinator = LockstepCoordinator(
                 node,
                 plan.lockstep,
-                ack_timeout_s=ACK_TIMEOUT_S,
+                ack_timeout_s=ack_timeout_s,
                 min_grant_s=GRANT_STEP_S,
                 process_state=processes.state_of,  # stalled or dead: the OS tells
             )
@@ -354,7 +382,9 @@ def _start_bus(
                     coordinator.hold(plan.subject, *hold)
         placement.isolate()
         for name in plan.launch:
-            proc = ManagedProcess(name, plan.commands[name], out_dir / "logs" / f"{name}.log")
+            proc = ManagedProcess(
+                name, plan.commands[name], out_dir / "logs" / f"{name}.log", plan.envs.get(name, {})
+            )
             processes.start(proc)
             placement.place(name, proc.pid)
     except BaseException:
@@ -372,7 +402,7 @@ def _start_bus(
             out_dir / "logs",
             placement,
         )
-    return _Bus(
+    bus = _Bus(
         node,
         coordinator,
         processes,
@@ -384,6 +414,11 @@ def _start_bus(
         shadow_inboxes,
         faults=faults,
     )
+    if warner_cmd is not None:
+        bus.subject_timeout_s = (plan.subject, dut_timeout_s)
+        if mode == "realtime":
+            bus.silence = DutSilence(plan.subject, dut_timeout_s)
+    return bus
 
 
 def _write_geometry(path: Path, geometry: WorldGeometry) -> None:
@@ -395,17 +430,32 @@ def _wait_ready(
     processes: ProcessGroup,
     observers: tuple[str, ...],
     timeout_s: float = 60.0,
+    subject_timeout_s: tuple[str, float] | None = None,
 ) -> None:
-    """Wait until every participant and observer is alive, failing early if one exits."""
+    """Wait until every participant and observer is alive, failing early if one exits.
+    `subject_timeout_s` = (name, s): that process (a command DUT) fails the run once it is
+    not alive s seconds after all the others are."""
     deadline = time.monotonic() + timeout_s
+    others_up: float | None = None
     while True:
         processes.check()
         try:
             coordinator.wait_ready(timeout_s=0.5, observers=observers)
             return
-        except LockstepError:
-            if time.monotonic() > deadline:
-                raise
+        except LockstepError as err:
+            now = time.monotonic()
+            if subject_timeout_s is not None:
+                name, limit_s = subject_timeout_s
+                missing = set(coordinator.participants) | set(observers)
+                missing -= coordinator.alive()
+                if missing == {name}:
+                    others_up = now if others_up is None else others_up
+                    if now - others_up > limit_s:
+                        raise LockstepError(
+                            f"{name} not alive {limit_s} s after the rig's processes were"
+                        ) from None
+            if now > deadline:
+                raise LockstepError(f"{timeout_s} s after the start: {err}") from None
 
 
 def _wait_alive_realtime(node: Node, processes: ProcessGroup, epoch_unix_s: float) -> None:
@@ -427,6 +477,8 @@ def run_scenario(
     shadows: Sequence[str] = (),
     warner_settings: Mapping[str, Any] | None = None,
     record: bool = True,
+    warner_cmd: str | None = None,
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -438,10 +490,16 @@ def run_scenario(
     shown to the driver.
     `warner_settings`: overrides of the warner's settings, merged into the scenario's.
     `record` False: no recorder process and no `recording.mcap` (a campaign that keeps no
-    MCAP); the recorder observes from outside the lockstep barrier, so nothing else changes."""
+    MCAP); the recorder observes from outside the lockstep barrier, so nothing else changes.
+    `warner_cmd`: a command that runs as the warner under test instead (`hil.dut_command`;
+    `warner` is then only its label); it fails the run once it is silent for `dut_timeout_s`."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
-    check_warner(warner)
+    if warner_cmd is not None:
+        split_command(warner_cmd)  # ValueError before anything is written
+        warner = EXTERNAL
+    else:
+        check_warner(warner)
     for name in shadows:
         check_warner(name, allow_none=False)
     if shadows and warner == NO_WARNER:
@@ -460,11 +518,22 @@ def run_scenario(
         "mode": mode,
         "seed": sc.seed,
         "shadows": list(shadows),
+        **({"warner_cmd": warner_cmd} if warner_cmd is not None else {}),
     }
     try:
         clear_earlier_run(out_dir)
         (out_dir / RECORDING_FILE).unlink(missing_ok=True)
-        result = _run(sc, warner, mode, out_dir, dut_core, shadows, record)  # type: ignore[arg-type]
+        result = _run(
+            sc,
+            warner,
+            mode,  # type: ignore[arg-type]
+            out_dir,
+            dut_core,
+            shadows,
+            record,
+            warner_cmd,
+            dut_timeout_s,
+        )
         write_run_json(out_dir, *_verdict(result), **identity)
         return result
     except BaseException as exc:
@@ -496,6 +565,8 @@ def _run(
     dut_core: bool,
     shadows: Sequence[str],
     record: bool,
+    warner_cmd: str | None = None,
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
 ) -> RunResult:
     """`run_scenario` in a folder it holds, cleared of an earlier run's results."""
     drv = make_driver(sc.driver.name, sc.driver.params)
@@ -514,14 +585,24 @@ def _run(
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
-                    bus = _start_bus(sc, world, mode, out_dir, dut_core, shadows, record)
+                    bus = _start_bus(
+                        sc,
+                        world,
+                        mode,
+                        out_dir,
+                        dut_core,
+                        shadows,
+                        record,
+                        warner_cmd,
+                        dut_timeout_s,
+                    )
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
                 source: WarningSource = bus if bus is not None else NoWarnings()
                 with TrajectoryWriter(out_dir / TRAJECTORY_FILE) as writer:
                     rows = run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
-            except (ProcessDied, LockstepError, ConnectionError) as err:
+            except (ProcessDied, LockstepError, ConnectionError, DutSilent) as err:
                 error = f"{type(err).__name__}: {err}"
             finally:
                 if bus is not None:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.bus.config import SettingsPath
+from rlrws.common.udp import parse_udp_address
 from rlrws.dot2.settings import SigningSettings
 from rlrws.messages.faults import FaultSpec
 from rsu_sim.faults import RSU_KINDS
@@ -43,6 +44,12 @@ class RsuSettings(BaseModel):
         (), description="the RSU's faults (rsu_sim.faults), applied to its SPaT and MAP"
     )
 
+    udp_forward: str | None = Field(
+        None,
+        description="also send every SPaT and MAP frame as a UDP datagram to HOST:PORT (a "
+        "real OBU's or a warner's on another machine; realtime)",
+    )
+
     @field_validator("truth_key")
     @classmethod
     def _key(cls, key: str) -> str:
@@ -52,3 +59,16 @@ class RsuSettings(BaseModel):
     @classmethod
     def _rsu_kinds(cls, faults: tuple[FaultSpec, ...]) -> tuple[FaultSpec, ...]:
         return RSU_KINDS.validate(faults)
+
+    @field_validator("udp_forward")
+    @classmethod
+    def _udp(cls, value: str | None) -> str | None:
+        if value is not None:
+            parse_udp_address(value)
+        return value
+
+    @model_validator(mode="after")
+    def _udp_on_the_wall_clock(self) -> RsuSettings:
+        if self.udp_forward is not None and self.node.time_mode == "lockstep":
+            raise ValueError("udp_forward sends on the wall clock: node.time_mode = 'realtime'")
+        return self
