@@ -5,8 +5,10 @@ script is not installed), how it takes part in lockstep, the keys it reads and w
 its settings are built from the run, with the process's own settings model. The rig derives
 everything else from the table: the configs (validated before any process starts), the launch
 order (the table's), the lockstep participants in dependency order (from the keys), the
-observers the rig waits for and stops last, the process under test. A new process of a run (a
-fault injector, a shadow warner, a display) is one more entry.
+observers the rig waits for and stops last, the process under test, and the hub's access
+control (`access_policy`: each process may put only on the keys it writes and subscribe only to
+the keys it reads). A new process of a run (a fault injector, a shadow warner, a display) is one
+more entry.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from hil.scenarios.model import Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
+from rlrws.bus.access import AccessPolicy, UserAccess
 from rlrws.bus.recorder import RecorderSettings
 from rsu_sim.settings import RsuSettings
 
@@ -45,7 +48,8 @@ class ParticipantSettingsError(ValueError):
 @dataclass(frozen=True, slots=True)
 class RunContext:
     """What a participant's settings are built from: the run's scenario (overrides applied),
-    its bus and its clock."""
+    its bus, its clock and where the run's credentials are (`credentials_dir`: each process's
+    `<name>.json`; None for an unauthenticated bus)."""
 
     scenario: Scenario
     mode: Mode
@@ -53,6 +57,7 @@ class RunContext:
     port: int
     epoch_unix_s: float
     out_dir: Path
+    credentials_dir: Path | None = None
 
     @property
     def link(self) -> dict[str, Any]:
@@ -71,8 +76,16 @@ class RunContext:
             "time_mode": time_mode or self.mode,
             "utc_epoch": self.scenario.utc_t0,
             "epoch_unix_s": self.epoch_unix_s,
-            "bus": {"run_id": self.run_id, "endpoints": [self.endpoint]},
+            "bus": self.bus(name),
         }
+
+    def bus(self, name: str) -> dict[str, Any]:
+        """The `bus` table of the process called `name`: the run's hub and its credentials
+        file (a path; the secret stays in the file)."""
+        bus: dict[str, Any] = {"run_id": self.run_id, "endpoints": [self.endpoint]}
+        if self.credentials_dir is not None:
+            bus["credentials_file"] = self.credentials_dir / f"{name}.json"
+        return bus
 
 
 SettingsBuilder = Callable[[RunContext], dict[str, Any]]
@@ -97,6 +110,7 @@ class Participant:
 
 WARNER = "rlrws-warner"
 """The process of the warner under test."""
+WARNER_MODULE = "rlrws.app.main"
 
 
 def _warner(ctx: RunContext) -> dict[str, Any]:
@@ -143,7 +157,7 @@ PARTICIPANTS: tuple[Participant, ...] = (
     Participant(
         WARNER,
         "rlrws-warner",
-        "rlrws.app.main",
+        WARNER_MODULE,
         "participant",
         WarnerAppSettings,
         _warner,
@@ -202,13 +216,43 @@ def shadow(warner: str) -> Participant:
     return Participant(
         name,
         "rlrws-warner",
-        "rlrws.app.main",
+        WARNER_MODULE,
         "participant",
         WarnerAppSettings,
         settings,
         reads=WARNER_READS,
         writes=(key,),
     )
+
+
+RIG = "rig"
+"""The rig's node: it publishes the truth, grants lockstep time and hears the warnings."""
+RIG_WRITES = (keys.TRUTH_SIGNAL, keys.TRUTH_VEHICLES)
+
+
+def rig_reads(table: Sequence[Participant]) -> tuple[str, ...]:
+    """The warnings the rig hears: the warner's and every shadow warner's (the warning keys
+    the table's warner processes write)."""
+    return tuple(
+        key
+        for p in table
+        if p.module == WARNER_MODULE
+        for key in p.writes
+        if key.endswith("/warning")
+    )
+
+
+def access_policy(table: Sequence[Participant], run_id: str) -> AccessPolicy:
+    """The hub's access control for a run of `table`: each process may put only on what it
+    writes and subscribe only to what it reads; the rig publishes the truth, grants time and
+    hears the warnings, the acks, the heartbeats and the liveliness tokens."""
+    users = {p.name: UserAccess(publishes=p.writes, subscribes=p.reads) for p in table}
+    users[RIG] = UserAccess(
+        publishes=RIG_WRITES,
+        subscribes=(*rig_reads(table), keys.NODE_STATUS_ALL, keys.CLOCK_ACK_ALL),
+        watches=(keys.NODE_ALIVE_ALL,),
+    )
+    return AccessPolicy(run_id=run_id, users=users, clock=RIG)
 
 
 def build_settings(table: Sequence[Participant], ctx: RunContext) -> dict[str, BaseModel]:

@@ -6,6 +6,12 @@ runs in parallel never meet. The topology is a star: one session (the rig, or a 
 `python -m rlrws.bus.hub`) listens as a Zenoh *router*; every other session connects to it as a
 client. A router forwards between its clients, so no peer ever needs to discover another one,
 which is what multicast scouting would otherwise be for.
+
+A client session names its credentials file (`credentials_file`, `rlrws.bus.access`) and
+authenticates with it; the hub names its access file (`access_file`: the users' dictionary and
+the access-control policy). Neither secret is ever part of the settings or a command line: the
+settings hold the files' paths, read when the session opens. A hub without an access file lets
+any local process join (bench setups only, `python -m rlrws.bus.hub --no-auth`).
 """
 
 from __future__ import annotations
@@ -28,6 +34,14 @@ from pydantic import (
     model_validator,
 )
 
+from rlrws.bus.access import (
+    Credentials,
+    CredentialsError,
+    acl_config,
+    load_credentials,
+    load_hub_access,
+)
+
 DEFAULT_PORT = 7447
 MAX_PAYLOAD_BYTES = 60_000
 """The largest payload a node sends: the LowLatency transport does not fragment, so a message
@@ -36,6 +50,24 @@ truth of a long platoon, is a few kB)."""
 M = TypeVar("M", bound=BaseModel)
 _ENDPOINT_RE = re.compile(r"^tcp/(?:127\.0\.0\.1|\[::1\]):(\d{1,5})$")
 _RUN_ID_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+
+SETTINGS_DIR = "settings_dir"
+"""Validation context key: the folder of the settings file being read (`load_settings_file`)."""
+
+
+def _from_settings_dir(path: Path, info: ValidationInfo) -> Path:
+    base = (info.context or {}).get(SETTINGS_DIR)
+    if base is None or path.is_absolute():
+        return path
+    return Path(base) / path
+
+
+SettingsPath = Annotated[Path, AfterValidator(_from_settings_dir)]
+"""A file named in a settings file. A relative path is relative to the folder of the settings
+file, as in most configuration formats, so `rsu-sim --config runs/a/rsu.toml` with
+`geometry_file = "geometry.json"` reads runs/a/geometry.json wherever it is started from.
+Settings built in Python (no file) keep the path as given."""
 
 
 def check_endpoint(endpoint: str) -> str:
@@ -72,6 +104,12 @@ class BusSettings(BaseModel):
         description="Zenoh's LowLatency unicast transport (no batching queue, no QoS "
         "priorities, which nothing here uses; payloads up to MAX_PAYLOAD_BYTES)",
     )
+    credentials_file: SettingsPath | None = Field(
+        None, description="a client's credentials (rlrws.bus.access); None: unauthenticated"
+    )
+    access_file: SettingsPath | None = Field(
+        None, description="the hub's users and access control; None: anyone may join"
+    )
 
     @field_validator("run_id")
     @classmethod
@@ -89,6 +127,10 @@ class BusSettings(BaseModel):
     def _check_mode(self) -> BusSettings:
         if self.listen and self.mode == "client":
             raise ValueError("a client session cannot listen: use mode='router' for the hub")
+        if self.access_file is not None and not self.listen:
+            raise ValueError("access_file is the hub's: a connecting session has credentials_file")
+        if self.credentials_file is not None and self.listen:
+            raise ValueError("credentials_file is a client's: the hub has access_file")
         return self
 
     @property
@@ -101,12 +143,23 @@ class BusSettings(BaseModel):
         """Settings of the session every other process of the run connects to."""
         return cls(run_id=run_id, endpoints=[f"tcp/127.0.0.1:{port}"], listen=True, mode="router")
 
-    def connecting(self, mode: Literal["client", "peer"] = "client") -> BusSettings:
-        """Settings for a session that connects to this one's endpoints."""
-        return self.model_copy(update={"listen": False, "mode": mode})
+    def connecting(
+        self, mode: Literal["client", "peer"] = "client", credentials_file: Path | None = None
+    ) -> BusSettings:
+        """Settings for a session that connects to this one's endpoints (with those
+        credentials)."""
+        update = {"listen": False, "mode": mode, "access_file": None}
+        return self.model_copy(update={**update, "credentials_file": credentials_file})
+
+    def load_credentials(self) -> Credentials | None:
+        """The client's credentials (CredentialsError if the file is missing, readable by
+        others or malformed); None for an unauthenticated session."""
+        if self.credentials_file is None:
+            return None
+        return load_credentials(self.credentials_file)
 
 
-def zenoh_config(settings: BusSettings) -> zenoh.Config:
+def zenoh_config(settings: BusSettings, credentials: Credentials | None = None) -> zenoh.Config:
     """Build the Zenoh config of a session: loopback endpoints only, no multicast, no gossip,
     and (by default) the LowLatency transport: every message is written at once instead of
     going through the batching queue and its task, which costs the hub, through which every
@@ -115,6 +168,9 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
 
     Gossip is off too: in a star every session learns routes from the router, and gossip would
     only make peers try to connect to one another.
+
+    `credentials` (a client's, from its credentials file) go into Zenoh's user-password
+    authentication; a hub with an access file gets its dictionary and access control.
     """
     config = zenoh.Config()
     listen = list(settings.endpoints) if settings.listen else []
@@ -135,6 +191,18 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
         # the transport is agreed when the session is established.
         _insert(config, "transport/unicast/lowlatency", True)
         _insert(config, "transport/unicast/qos/enabled", False)
+    if credentials is not None:
+        _insert(config, "transport/auth/usrpwd/user", credentials.user)
+        _insert(config, "transport/auth/usrpwd/password", credentials.password)
+    if settings.access_file is not None:
+        hub = load_hub_access(settings.access_file)
+        if hub.policy.run_id != settings.run_id:
+            raise CredentialsError(
+                f"access file {settings.access_file} is for run {hub.policy.run_id!r}, "
+                f"not {settings.run_id!r}"
+            )
+        _insert(config, "transport/auth/usrpwd/dictionary_file", str(hub.dictionary_file))
+        _insert(config, "access_control", acl_config(hub.policy))
     check_loopback_only(config)
     return config
 
@@ -155,15 +223,29 @@ def check_loopback_only(config: zenoh.Config) -> None:
             check_endpoint(endpoint)
 
 
-def open_session(settings: BusSettings) -> zenoh.Session:
-    """Open a Zenoh session from `settings`; a clear error if the hub cannot be reached."""
+def open_session(settings: BusSettings, credentials: Credentials | None = None) -> zenoh.Session:
+    """Open a Zenoh session from `settings` (a client authenticating with `credentials`, by
+    default those of its credentials file); ConnectionError naming the endpoint if the hub
+    cannot be reached or refuses the credentials (Zenoh says only that the connection timed
+    out), or naming the file if a credentials or access file is unusable."""
+    role = "listen on" if settings.listen else "connect to"
+    where = f"{settings.endpoints} ({settings.mode}) for run {settings.run_id}"
     try:
-        return zenoh.open(zenoh_config(settings))
+        if credentials is None:
+            credentials = settings.load_credentials()
+        config = zenoh_config(settings, credentials)
+    except CredentialsError as err:
+        raise ConnectionError(f"cannot {role} {where}: {err}") from None
+    try:
+        return zenoh.open(config)
     except zenoh.ZError as err:
-        role = "listen on" if settings.listen else "connect to"
-        raise ConnectionError(
-            f"cannot {role} {settings.endpoints} ({settings.mode}) for run {settings.run_id}: {err}"
-        ) from err
+        user = f" as {credentials.user!r}" if credentials is not None else " unauthenticated"
+        hint = (
+            f"{user} (a hub with access control refuses unknown or wrong credentials)"
+            if not settings.listen
+            else ""
+        )
+        raise ConnectionError(f"cannot {role} {where}{hint}: {err}") from err
 
 
 def _insert(config: zenoh.Config, path: str, value: Any) -> None:
@@ -172,24 +254,6 @@ def _insert(config: zenoh.Config, path: str, value: Any) -> None:
 
 class SettingsFileError(ValueError):
     """A settings file that is missing, unreadable or does not match its model."""
-
-
-SETTINGS_DIR = "settings_dir"
-"""Validation context key: the folder of the settings file being read (`load_settings_file`)."""
-
-
-def _from_settings_dir(path: Path, info: ValidationInfo) -> Path:
-    base = (info.context or {}).get(SETTINGS_DIR)
-    if base is None or path.is_absolute():
-        return path
-    return Path(base) / path
-
-
-SettingsPath = Annotated[Path, AfterValidator(_from_settings_dir)]
-"""A file named in a settings file. A relative path is relative to the folder of the settings
-file, as in most configuration formats, so `rsu-sim --config runs/a/rsu.toml` with
-`geometry_file = "geometry.json"` reads runs/a/geometry.json wherever it is started from.
-Settings built in Python (no file) keep the path as given."""
 
 
 def load_settings_file(model: type[M], path: str | Path) -> M:

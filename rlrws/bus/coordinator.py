@@ -40,7 +40,7 @@ import zenoh
 
 from rlrws.bus import keys
 from rlrws.bus.lockstep import Ack, Counts, Grant, LockstepError
-from rlrws.bus.node import Node, direct_callback
+from rlrws.bus.node import Node, direct_callback, keyed_by_name
 from rlrws.messages.heartbeat import Heartbeat
 
 MAX_ROUNDS_PER_INSTANT = 10_000
@@ -136,6 +136,10 @@ class LockstepCoordinator:
             ack = Ack.from_json(sample.payload.to_bytes())
         except ValueError:
             self.node.counters["malformed"] += 1
+            return
+        if not keyed_by_name(sample, self.node.prefix, keys.clock_ack, ack.name):
+            # the hub lets a node put only on its own ack key: an ack naming another is forged
+            self.node.counters["impostor"] += 1
             return
         with self._cv:
             if ack.name in self._sent:

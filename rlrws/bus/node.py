@@ -10,7 +10,9 @@ node is deterministic in lockstep and never needs locks in its handlers.
   message until a grant counts it and its clock reaches `deliver_at_s` (see `lockstep`).
 
 A malformed sample (bad attachment) is counted and dropped; an exception in a handler is
-logged and counted; neither stops the node.
+logged and counted; neither stops the node. A node with credentials authenticates as the user
+of its own name, and drops (and counts as `impostor`) a sample whose envelope names a
+publisher the hub does not let put on its key (`rlrws.bus.access.Writers`).
 
 Realtime, a subscription can bound what waits for its handler (`Backlog`): a flood then drops
 the oldest messages instead of building a backlog the handler works through seconds late. The
@@ -39,6 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
+from rlrws.bus.access import CredentialsError, Writers
 from rlrws.bus.clock import Clock, SimClock, Timer, WallClock
 from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
@@ -59,6 +62,18 @@ def direct_callback(callback: Callable[[zenoh.Sample], None]) -> zenoh.handlers.
     the network thread asks of them.
     """
     return zenoh.handlers.Callback(callback, indirect=False)
+
+
+def keyed_by_name(
+    sample: zenoh.Sample, prefix: str, key_of: Callable[[str], str], name: str
+) -> bool:
+    """Whether `sample` came on the key of `name` (`key_of`: e.g. `keys.node_status`): a
+    control message (heartbeat, ack) names its node in its payload, and the hub lets only
+    that node put on that node's key."""
+    try:
+        return str(sample.key_expr) == keys.full_key(prefix, key_of(name))
+    except ValueError:  # not a valid node name
+        return False
 
 
 Handler = Callable[[bytes, Envelope], None]
@@ -294,13 +309,14 @@ class Node:
             "late": 0,
             "handler_errors": 0,
             "sent": 0,
+            "impostor": 0,
         }
         self._user_counters: dict[str, Any] = {}
         self._state: NodeState = "starting"
         self._reason: str | None = None
         self._ready = True
         self._status_lock = threading.Lock()
-        self._session = open_session(settings.bus)
+        self._writers = self._open(settings)
         self._subs: list[_Subscription] = []
         self._pub_delays: dict[str, float] = {}
         # the thread running a handler declared sends=False (its publishes are refused; other
@@ -330,6 +346,21 @@ class Node:
         self.batch_arrivals = False
         """Realtime: handle arrivals every 50 ms in one go instead of waking per message (a
         recorder, which needs no reaction time: thousands of wake-ups saved per run)."""
+
+    def _open(self, settings: NodeSettings) -> Writers | None:
+        """Open the session, authenticated as this node's name if it has credentials; the
+        check of envelope names that goes with them (None without)."""
+        try:
+            credentials = settings.bus.load_credentials()
+        except CredentialsError as err:
+            raise ConnectionError(f"{self.name}: {err}") from None
+        if credentials is not None and credentials.user != self.name:
+            raise ConnectionError(
+                f"{self.name}: the credentials file {settings.bus.credentials_file} is "
+                f"user {credentials.user!r}'s: a node authenticates as its own name"
+            )
+        self._session = open_session(settings.bus, credentials)
+        return Writers(credentials.writers) if credentials is not None else None
 
     # ---- declaration -------------------------------------------------------------------
 
@@ -425,13 +456,17 @@ class Node:
 
     def watch_status(self, callback: Callable[[Heartbeat], None]) -> None:
         """Call `callback` with every node's heartbeat, parsed, in Zenoh's receiving thread:
-        it must not block. A sample that is not a Heartbeat is counted as malformed."""
+        it must not block. A sample that is not a Heartbeat is counted as malformed, one whose
+        name is not its key's as an impostor."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             try:
                 heartbeat = Heartbeat.model_validate_json(sample.payload.to_bytes())
             except ValidationError:
                 self.counters["malformed"] += 1
+                return
+            if not keyed_by_name(sample, self.prefix, keys.node_status, heartbeat.name):
+                self.counters["impostor"] += 1  # only a node itself may put on its status key
                 return
             callback(heartbeat)
 
@@ -572,6 +607,15 @@ class Node:
             return
         if envelope.publisher == self.name:
             return  # a node never hears itself (as on CAN): no zero-delay loop back into it
+        if self._writers is not None and not self._writers.allows(suffix, envelope.publisher):
+            self.counters["impostor"] += 1
+            log.warning(
+                "%s: dropped a sample on %s claiming publisher %r, who may not put on it",
+                self.name,
+                suffix,
+                envelope.publisher,
+            )
+            return
         envelope = replace(envelope, arrived_s=self.clock.now_s())  # lockstep data: on release
         item = (sub, payload, envelope)
         if keys.is_control(suffix):
