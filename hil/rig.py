@@ -1,8 +1,10 @@
 """The closed loop: SUMO ground truth, the bus, the simulators and the unmodified warner.
 
-`run_scenario` starts, for one run, a Zenoh hub in this process (the rig's node), then the
+`run_scenario` starts, for one run, its Zenoh hub (`python -m rlrws.bus.hub`, holding the
+run's fresh credentials and the access control derived from the participant table), then the
 recorder, `rsu-sim`, `obu-sim` and `rlrws-warner` as separate processes through the entry
-points a user runs, each from a TOML config written into the run's folder. Every SUMO step
+points a user runs, each from a TOML config written into the run's folder; the rig's node
+connects to the hub like every other process. Every SUMO step
 (0.1 s) the closed loop (`hil.loop`) hands the truth to the bus, which publishes it and
 advances the whole system to the step's time (lockstep: a grant; realtime: the wall clock) and
 shows the driver the latest warning delivered to the rig. The processes, their settings and
@@ -15,7 +17,10 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import shutil
 import socket
+import sys
+import tempfile
 import threading
 import time
 import uuid
@@ -37,13 +42,16 @@ from hil.participants import (
     GEOMETRY_FILE,
     PARTICIPANTS,
     RECORDING_FILE,
+    RIG,
     Mode,
     Participant,
     ParticipantSettingsError,
     RunContext,
+    access_policy,
     build_settings,
     lockstep_order,
     observers,
+    rig_reads,
     settings_toml,
     shadow,
     subject_of,
@@ -63,8 +71,10 @@ from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sumo_sim import SumoWorld, Truth
 from hil.trajectory import TrajectoryRow, TrajectoryWriter
 from rlrws.bus import keys
+from rlrws.bus.access import HUB, write_run_credentials
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
+from rlrws.bus.hub import refusals
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recording_views import add_decoded_channels
@@ -95,6 +105,8 @@ class RunResult:
     pacing_error_ms: list[float] = field(default_factory=list)
     placement: dict[str, Any] = field(default_factory=dict)
     """The CPU placement, as in timing.json (`hil.cpus.DutCore.summary`); {} without a bus."""
+    refused: dict[str, int] = field(default_factory=dict)
+    """What the hub refused (`rlrws.bus.hub.refusals`: `auth_failed`); {} without a bus."""
 
 
 def free_port() -> int:
@@ -200,10 +212,13 @@ class _Bus:
     epoch_unix_s: float
     dut_core: DutCore
     plan: LaunchPlan
+    hub: ManagedProcess
+    credentials_dir: Path
     shadows: dict[str, _WarningInbox] = field(default_factory=dict)
     """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
     pacing_ms: list[float] = field(default_factory=list)
+    refused: dict[str, int] = field(default_factory=dict)
 
     def step(self, k: int, truth: Truth) -> None:
         """Publish the step's truth and bring the system to its time (lockstep: a grant;
@@ -216,6 +231,7 @@ class _Bus:
             self.coordinator.advance_to(truth.t_s, sync=False)
         if k % 10 == 0:
             self.processes.check()
+            self.hub.check()
 
     def shown(self) -> DriverWarning | None:
         return self.inbox.shown()
@@ -235,17 +251,32 @@ class _Bus:
         _wait_alive_realtime(self.node, self.processes, self.epoch_unix_s)
 
     def close(self) -> dict[str, int | None]:
-        """Stop the children (the observers last: a recorder drains what is in flight) and
-        the hub."""
+        """Stop the children (the observers last: a recorder drains what is in flight), the
+        rig's node and the hub; count what the hub refused; remove the run's credentials."""
         self.dut_core.release()
-        codes = self.processes.stop(last=self.plan.observers)
-        if self.coordinator is not None:
-            self.coordinator.close()
-        self.node.stop()
-        if self.realtime_thread is not None:
-            self.realtime_thread.join(3.0)
-        self.node.close()
+        try:
+            codes = self.processes.stop(last=self.plan.observers)
+            if self.coordinator is not None:
+                self.coordinator.close()
+            self.node.stop()
+            if self.realtime_thread is not None:
+                self.realtime_thread.join(3.0)
+            self.node.close()
+            codes[HUB] = self.hub.stop()
+            self.refused = _hub_refusals(self.hub)
+        finally:
+            shutil.rmtree(self.credentials_dir, ignore_errors=True)
         return codes
+
+
+def _hub_refusals(hub: ManagedProcess) -> dict[str, int]:
+    """What the hub's log says it refused (its access-control decisions are not logged in a
+    rig run: a line per message, `python -m rlrws.bus.hub --log-denials`)."""
+    try:
+        text = hub.log_path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return {}
+    return {"auth_failed": refusals(text.splitlines())["auth_failed"]}
 
 
 def _start_bus(
@@ -260,53 +291,52 @@ def _start_bus(
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     cfg_dir = out_dir / "config"
-    ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
     table = (*PARTICIPANTS, *(shadow(name) for name in shadows))
-    plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    # the run's credentials: fresh, in a private directory outside the run folder (the
+    # configs name the files), removed when the run ends
+    credentials_dir = Path(tempfile.mkdtemp(prefix="rlrws-run-")) / "credentials"
+    try:
+        files = write_run_credentials(access_policy(table, run_id), credentials_dir)
+        ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir, credentials_dir)
+        plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    except BaseException:
+        shutil.rmtree(credentials_dir.parent, ignore_errors=True)
+        raise
     geometry_file = cfg_dir / GEOMETRY_FILE
     geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
-    rig_settings = NodeSettings(
-        name="rig",
-        bus=BusSettings.hub(run_id, port),
-        time_mode=mode,
-        utc_epoch=scenario.utc_t0,
-        epoch_unix_s=epoch_unix_s,
+    hub = ManagedProcess(
+        HUB,
+        [sys.executable, "-m", "rlrws.bus.hub", "--run-id", run_id, "--port", str(port)]
+        + ["--access", str(files[HUB])],
+        out_dir / "logs" / f"{HUB}.log",
     )
-    node = Node(rig_settings)
     placement = DutCore(
         plan.subject, machine_split() if dut_core else None, batch=mode == "lockstep"
     )
-    node.watch_status(placement.on_status)
-    inbox = _WarningInbox()
-    node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
-    shadow_inboxes = {name: _WarningInbox() for name in shadows}
-    for name, shadow_inbox in shadow_inboxes.items():
-        node.subscribe(keys.shadow_warning(name), shadow_inbox.on_warning, sends=False)
-    pub_signal = node.publisher(keys.TRUTH_SIGNAL)
-    pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
-
-    def publish_truth(truth: Truth) -> None:
-        pub_signal.put(truth.signal_message().to_json_bytes(), created_s=truth.t_s)
-        pub_vehicles.put(truth.vehicles_message().to_json_bytes(), created_s=truth.t_s)
-
     processes = ProcessGroup()
-    coordinator: LockstepCoordinator | None = None
+    node: Node | None = None
     try:
-        if mode == "lockstep":
-            # a dead child is seen at once (liveliness); the timeout is for a live one that
-            # stopped answering, and leaves room for a first run compiling numba kernels
-            coordinator = LockstepCoordinator(
-                node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
-            )
         placement.isolate()
+        hub.start()  # the children and the rig's node retry connecting while it starts
+        placement.place(HUB, hub.pid)
         for name in plan.launch:
             proc = ManagedProcess(name, plan.commands[name], out_dir / "logs" / f"{name}.log")
             processes.start(proc)
             placement.place(name, proc.pid)
+        try:
+            node, inbox, shadow_inboxes, publish_truth, coordinator = _rig_node(
+                scenario, ctx, rig_reads(table), plan, placement, shadows
+            )
+        except ConnectionError:
+            hub.check()  # a hub that died says why
+            raise
     except BaseException:
         placement.release()
         processes.stop()
-        node.close()
+        if node is not None:
+            node.close()
+        hub.stop()
+        shutil.rmtree(credentials_dir.parent, ignore_errors=True)
         raise
     return _Bus(
         node,
@@ -317,8 +347,64 @@ def _start_bus(
         epoch_unix_s,
         placement,
         plan,
+        hub,
+        credentials_dir.parent,
         shadow_inboxes,
     )
+
+
+def _rig_node(
+    scenario: Scenario,
+    ctx: RunContext,
+    reads: tuple[str, ...],
+    plan: LaunchPlan,
+    placement: DutCore,
+    shadows: Sequence[str],
+) -> tuple[
+    Node,
+    _WarningInbox,
+    dict[str, _WarningInbox],
+    Callable[[Truth], None],
+    LockstepCoordinator | None,
+]:
+    """The rig's node, connected to the run's hub as the user `rig`: the warnings in, the
+    truth out, and in lockstep the coordinator."""
+    node = Node(
+        NodeSettings(
+            name=RIG,
+            bus=BusSettings(**ctx.bus(RIG)),
+            time_mode=ctx.mode,
+            utc_epoch=scenario.utc_t0,
+            epoch_unix_s=ctx.epoch_unix_s,
+        )
+    )
+    try:
+        node.watch_status(placement.on_status)
+        inbox = _WarningInbox()
+        shadow_inboxes = {name: _WarningInbox() for name in shadows}
+        boxes = {keys.WARNER_WARNING: inbox} | {
+            keys.shadow_warning(n): box for n, box in shadow_inboxes.items()
+        }
+        for key in reads:
+            node.subscribe(key, boxes[key].on_warning, sends=False)
+        pub_signal = node.publisher(keys.TRUTH_SIGNAL)
+        pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
+
+        def publish_truth(truth: Truth) -> None:
+            pub_signal.put(truth.signal_message().to_json_bytes(), created_s=truth.t_s)
+            pub_vehicles.put(truth.vehicles_message().to_json_bytes(), created_s=truth.t_s)
+
+        coordinator = None
+        if ctx.mode == "lockstep":
+            # a dead child is seen at once (liveliness); the timeout is for a live one that
+            # stopped answering, and leaves room for a first run compiling numba kernels
+            coordinator = LockstepCoordinator(
+                node, plan.lockstep, ack_timeout_s=ACK_TIMEOUT_S, min_grant_s=GRANT_STEP_S
+            )
+    except BaseException:
+        node.close()
+        raise
+    return node, inbox, shadow_inboxes, publish_truth, coordinator
 
 
 def _wait_ready(
@@ -393,7 +479,7 @@ def run_scenario(
         clear_earlier_run(out_dir)
         (out_dir / RECORDING_FILE).unlink(missing_ok=True)
         result = _run(sc, warner, mode, out_dir, dut_core, shadows)  # type: ignore[arg-type]
-        write_run_json(out_dir, *_verdict(result), **identity)
+        write_run_json(out_dir, *_verdict(result), **identity, bus_refused=result.refused)
         return result
     except BaseException as exc:
         reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"the rig raised: {exc!r}"
@@ -475,6 +561,7 @@ def _run(
             if recording.exists():  # every process has exited: the raw recording is complete
                 add_decoded_channels(recording)  # and whole again if the recorder was killed
     pacing_ms = bus.pacing_ms if bus is not None else []
+    refused = bus.refused if bus is not None else {}
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:
         error = f"processes exited with errors: {bad}"
@@ -486,6 +573,7 @@ def _run(
             error=error,
             wall_s=time.monotonic() - started,
             pacing_error_ms=pacing_ms,
+            refused=refused,
         )
     return RunResult(
         True,
@@ -494,6 +582,7 @@ def _run(
         wall_s=time.monotonic() - started,
         pacing_error_ms=pacing_ms,
         placement=placement or {},
+        refused=refused,
     )
 
 
