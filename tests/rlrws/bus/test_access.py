@@ -8,7 +8,10 @@ was refused, not late.
 
 from __future__ import annotations
 
+import signal
 import stat
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -224,3 +227,44 @@ def test_refusals_counts_refused_handshakes_and_denials_not_cached_permissions()
         "TRACE rx-0 ThreadId(09) access_control: z on U is authorized to Put (egress) on x/a",
     ]
     assert refusals(log) == {"auth_failed": 2, "acl_denied": 3}
+
+
+@pytest.mark.processes
+def test_the_hub_process_logs_what_it_refused(hub: BusSettings, tmp_path: Path) -> None:
+    """`python -m rlrws.bus.hub --access FILE --log-denials`: a client without credentials is
+    refused at the handshake, a put on a key its user does not own is denied; both are
+    counted in the hub's log."""
+    files = write_run_credentials(policy(hub.run_id), tmp_path / "creds")
+    port = hub.endpoints[0].rsplit(":", 1)[1]
+    log_path = tmp_path / "hub.log"
+    with log_path.open("wb") as log:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "rlrws.bus.hub", "--run-id", hub.run_id, "--port", port]
+            + ["--access", str(files[HUB]), "--log-denials"],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+    try:
+        rsu = client(hub, files, "rsu-sim")  # once it is in, the hub listens
+        quick = hub.connecting().model_copy(update={"connect_timeout_s": 1.0})
+        with pytest.raises(ConnectionError):
+            open_session(quick)
+        obu = client(hub, files, "obu-sim")
+        for _ in range(3):
+            obu.put(full(hub, keys.TRUTH_SIGNAL), b"forged")
+        obu.close()
+        rsu.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(10) == 0
+    counted = refusals(log_path.read_text(errors="replace").splitlines())
+    assert counted["auth_failed"] >= 1  # Zenoh retries within the timeout: one or more
+    assert counted["acl_denied"] == 3
+
+
+def test_the_hub_wants_an_access_file_or_an_explicit_no_auth() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "rlrws.bus.hub", "--run-id", "x"], capture_output=True, text=True
+    )
+    assert result.returncode == 2
+    assert "--access" in result.stderr and "--no-auth" in result.stderr

@@ -1,0 +1,43 @@
+"""Credentials of a run without the rig, for processes started by hand (a bench setup).
+
+    python -m hil.credentials --run-id example --out DIR [--shadow baseline ...]
+
+writes into the new private directory DIR (mode 0700, files 0600) the hub's `access.json` (the
+access control of the rig's participant table, `hil.participants.access_policy`) and one
+`<name>.json` per process (`rlrws-warner`, `recorder`, `rsu-sim`, `obu-sim`, `rig`, the shadow
+warners). Start the hub with `python -m rlrws.bus.hub --run-id example --access DIR/access.json`
+and give each process `credentials_file = "DIR/<name>.json"` in its config's `[node.bus]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from hil.participants import PARTICIPANTS, access_policy, shadow
+from rlrws.bus.access import write_run_credentials
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hil.credentials", description=__doc__)
+    parser.add_argument("--run-id", required=True)
+    parser.add_argument("--out", type=Path, required=True, help="a new directory")
+    parser.add_argument("--shadow", action="append", default=[], metavar="WARNER")
+    args = parser.parse_args(argv)
+
+    table = (*PARTICIPANTS, *(shadow(name) for name in args.shadow))
+    try:
+        files = write_run_credentials(access_policy(table, args.run_id), args.out)
+    except (ValidationError, ValueError, OSError) as err:
+        print(f"hil.credentials: {err}", file=sys.stderr)
+        return 2
+    for name, path in sorted(files.items()):
+        print(f"{name}: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
