@@ -5,8 +5,10 @@
 writes into the new private directory DIR (mode 0700, files 0600) the hub's `access.json` (the
 access control of the rig's participant table, `hil.participants.access_policy`) and one
 `<name>.json` per process (`rlrws-warner`, `recorder`, `rsu-sim`, `obu-sim`, `rig`, the shadow
-warners). Start the hub with `python -m rlrws.bus.hub --run-id example --access DIR/access.json`
-and give each process `credentials_file = "DIR/<name>.json"` in its config's `[node.bus]`.
+warners, the python-can tools named by `--can-tool`). Start the hub with
+`python -m rlrws.bus.hub --run-id example --access DIR/access.json` and give each process
+`credentials_file = "DIR/<name>.json"` in its config's `[node.bus]` (a python-can tool: the bus
+kwarg `credentials_file=DIR/<name>.json`).
 """
 
 from __future__ import annotations
@@ -26,11 +28,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run-id", required=True)
     parser.add_argument("--out", type=Path, required=True, help="a new directory")
     parser.add_argument("--shadow", action="append", default=[], metavar="WARNER")
+    parser.add_argument(
+        "--can-tool",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a user for a python-can tool on the vehicle CAN (bus kwarg credentials_file)",
+    )
     args = parser.parse_args(argv)
 
     table = (*PARTICIPANTS, *(shadow(name) for name in args.shadow))
     try:
-        files = write_run_credentials(access_policy(table, args.run_id), args.out)
+        policy = access_policy(table, args.run_id, args.can_tool)
+        files = write_run_credentials(policy, args.out)
     except (ValidationError, ValueError, OSError) as err:
         print(f"hil.credentials: {err}", file=sys.stderr)
         return 2

@@ -242,11 +242,19 @@ def rig_reads(table: Sequence[Participant]) -> tuple[str, ...]:
     )
 
 
-def access_policy(table: Sequence[Participant], run_id: str) -> AccessPolicy:
+def access_policy(
+    table: Sequence[Participant], run_id: str, can_tools: Sequence[str] = ()
+) -> AccessPolicy:
     """The hub's access control for a run of `table`: each process may put only on what it
     writes and subscribe only to what it reads; the rig publishes the truth, grants time and
-    hears the warnings, the acks, the heartbeats and the liveliness tokens."""
+    hears the warnings, the acks, the heartbeats and the liveliness tokens. `can_tools`: users
+    for python-can tools on the vehicle CAN (a logger, a viewer, a frame sender: runs by hand),
+    which may read and write it."""
     users = {p.name: UserAccess(publishes=p.writes, subscribes=p.reads) for p in table}
+    for tool in can_tools:
+        if tool in users or tool == RIG:
+            raise ValueError(f"a CAN tool cannot be called {tool!r}: a process of the run is")
+        users[tool] = UserAccess(publishes=(VEHICLE_CAN,), subscribes=(VEHICLE_CAN,))
     users[RIG] = UserAccess(
         publishes=RIG_WRITES,
         subscribes=(*rig_reads(table), keys.NODE_STATUS_ALL, keys.CLOCK_ACK_ALL),

@@ -164,6 +164,12 @@ def acl_config(policy: AccessPolicy) -> dict[str, Any]:
         subs = full([*access.subscribes, *own_subs])
         alive = full([keys.node_alive(user)])
         watched = full(access.watches)
+        # the python-can plugin's opening handshake on every CAN channel the user has
+        handshake = full(
+            f"{key}/@ready"
+            for key in {*access.publishes, *access.subscribes}
+            if key.startswith("can/") and key.count("/") == 1
+        )
         wanted = [
             (["put"], "ingress", pubs),
             (["declare_subscriber"], "egress", pubs),
@@ -172,6 +178,8 @@ def acl_config(policy: AccessPolicy) -> dict[str, Any]:
             (["liveliness_token"], "ingress", alive),
             (["declare_liveliness_subscriber", "liveliness_query"], "ingress", watched),
             (["liveliness_token", "reply"], "egress", watched),
+            (["declare_queryable", "query", "reply"], "ingress", handshake),
+            (["declare_queryable", "query", "reply"], "egress", handshake),
         ]
         ids = []
         for i, (messages, flow, key_exprs) in enumerate(wanted):

@@ -15,7 +15,11 @@ attachment. The plugin is registered as the python-can interface `zenoh` (entry 
 Bus keyword arguments: `endpoint` (the hub, loopback only; default tcp/127.0.0.1:7447),
 `run_id` (default "default"), `name` (publisher name in the envelope; default
 `can-<pid>-<n>`), `receive_own_messages` (default False), `epoch_unix_s` (the clock of the
-envelope's created_s: Unix time minus this; default 0), `connect_timeout_s` (default 10).
+envelope's created_s: Unix time minus this; default 0), `connect_timeout_s` (default 10),
+`credentials_file` (the bus's credentials against a hub with access control,
+`rlrws.bus.access`; the name is then the file's user, and a received frame whose envelope
+names a publisher the hub does not let put on the channel is dropped and counted in
+`impostor`).
 With python-can 4.6 they must go through `--bus-kwargs KEY=VALUE ...` (no spaces in a value):
 the logger hands other `--key=value` arguments to its log writer, not to the bus. Without a
 reachable hub the bus retries for `connect_timeout_s`, then fails naming the endpoint.
@@ -54,6 +58,7 @@ import zenoh
 
 from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
+from rlrws.bus.access import Writers
 from rlrws.bus.config import DEFAULT_PORT, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
 
@@ -133,28 +138,39 @@ class ZenohCanBus(can.BusABC):
         receive_own_messages: bool = False,
         epoch_unix_s: float = 0.0,
         connect_timeout_s: float = 10.0,
+        credentials_file: str | None = None,
         **kwargs: Any,
     ) -> None:
         if channel is None:
             raise can.CanInitializationError("the zenoh interface needs a channel, e.g. vehicle")
         self.channel = channel  # as given: received messages carry it, as on python-can's buses
-        self.name = keys.check_name(name or f"can-{os.getpid()}-{next(_names)}")
         self._receive_own = receive_own_messages
         self._epoch_unix_s = float(epoch_unix_s)
         self._can_protocol = can.CanProtocol.CAN_FD  # classic and FD frames alike
         try:
             settings = BusSettings(
-                run_id=str(run_id), endpoints=[str(endpoint)], connect_timeout_s=connect_timeout_s
+                run_id=str(run_id),
+                endpoints=[str(endpoint)],
+                connect_timeout_s=connect_timeout_s,
+                credentials_file=credentials_file,
             )
-            self._key = keys.full_key(settings.prefix, keys.can(str(channel)))
+            credentials = settings.load_credentials()
+            if credentials is not None and name not in (None, credentials.user):
+                raise ValueError(f"name {name!r} is not the credentials' user {credentials.user!r}")
+            default_name = f"can-{os.getpid()}-{next(_names)}"
+            self.name = keys.check_name(credentials.user if credentials else name or default_name)
+            self._writers = Writers(credentials.writers) if credentials is not None else None
+            self._suffix = keys.can(str(channel))
+            self._key = keys.full_key(settings.prefix, self._suffix)
             self._ready_key = keys.full_key(settings.prefix, keys.can_ready(str(channel)))
-            self._session = open_session(settings)
+            self._session = open_session(settings, credentials)
         except (ValueError, ConnectionError) as err:
             raise can.CanInitializationError(f"zenoh CAN bus {channel!r}: {err}") from err
         self.channel_info = f"zenoh {self._key} via {endpoint}"
         self._rx: queue.Queue[can.Message] = queue.Queue()
         self._seq = itertools.count()
         self.malformed = 0
+        self.impostor = 0
         # Remote only: a bus never hears itself through Zenoh; send() queues its own echo.
         self._subscriber = self._session.declare_subscriber(
             self._key, self._on_sample, allowed_origin=zenoh.Locality.REMOTE
@@ -207,11 +223,15 @@ class ZenohCanBus(can.BusABC):
         """Zenoh thread: decode and queue; count and drop what is malformed."""
         try:
             attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
-            env_codec.decode(attachment)  # a sample without a valid envelope is malformed
+            envelope = env_codec.decode(attachment)  # no valid envelope: malformed
             msg = decode_can_frame(sample.payload.to_bytes())
         except (EnvelopeError, CanFrameError) as err:
             self.malformed += 1
             log.warning("%s: dropped malformed CAN sample: %s", self.channel_info, err)
+            return
+        if self._writers is not None and not self._writers.allows(self._suffix, envelope.publisher):
+            self.impostor += 1
+            log.warning("%s: dropped a frame claiming %r", self.channel_info, envelope.publisher)
             return
         self._rx.put(self._received(msg, is_rx=True))
 

@@ -19,6 +19,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rlrws.bus import keys
+from rlrws.bus.access import HUB, AccessPolicy, UserAccess, write_run_credentials
 from rlrws.bus.can_zenoh import (
     CanFrameError,
     ZenohCanBus,
@@ -151,18 +152,32 @@ def test_a_bus_that_does_not_answer_the_handshake_fails_the_open(
 SENDER = textwrap.dedent(
     """
     import sys, time, can
-    endpoint, run_id = sys.argv[1], sys.argv[2]
-    with can.Bus(interface="zenoh", channel="vehicle", endpoint=endpoint, run_id=run_id) as bus:
+    endpoint, run_id, creds = sys.argv[1], sys.argv[2], sys.argv[3]
+    with can.Bus(
+        interface="zenoh",
+        channel="vehicle",
+        endpoint=endpoint,
+        run_id=run_id,
+        credentials_file=creds,
+    ) as bus:
         for i in range(100000):
             bus.send(can.Message(arbitration_id=0x123, data=[i % 256, 0xAB], is_extended_id=False))
             time.sleep(0.02)
     """
 )
+TOOLS = ("logger", "receiver", "sender")
+"""The python-can processes of the test, each a user of the hub's access control."""
 RECEIVER = textwrap.dedent(
     """
     import sys, can
-    endpoint, run_id = sys.argv[1], sys.argv[2]
-    with can.Bus(interface="zenoh", channel="vehicle", endpoint=endpoint, run_id=run_id) as bus:
+    endpoint, run_id, creds = sys.argv[1], sys.argv[2], sys.argv[3]
+    with can.Bus(
+        interface="zenoh",
+        channel="vehicle",
+        endpoint=endpoint,
+        run_id=run_id,
+        credentials_file=creds,
+    ) as bus:
         print("open", flush=True)
         got = [bus.recv(10) for _ in range(5)]
     print(" ".join(f"{m.arbitration_id:x}:{m.data.hex()}" for m in got if m is not None))
@@ -184,8 +199,11 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
     tmp_path: Path, hub: BusSettings, procs: list[subprocess.Popen[bytes]]
 ) -> None:
     endpoint, port = hub.endpoints[0], hub.endpoints[0].rsplit(":", 1)[1]
+    tools = UserAccess(publishes=(keys.can("vehicle"),), subscribes=(keys.can("vehicle"),))
+    policy = AccessPolicy(run_id=hub.run_id, users=dict.fromkeys(TOOLS, tools))
+    creds = write_run_credentials(policy, tmp_path / "creds")
     hub_cmd = [sys.executable, "-m", "rlrws.bus.hub", "--run-id", hub.run_id, "--port", port]
-    procs.append(subprocess.Popen(hub_cmd))
+    procs.append(subprocess.Popen([*hub_cmd, "--access", str(creds[HUB])]))
     time.sleep(0.5)
     log_file = tmp_path / "vehicle.log"
     logger_cmd = [
@@ -199,6 +217,7 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
         "--bus-kwargs",
         f"endpoint={endpoint}",
         f"run_id={hub.run_id}",
+        f"credentials_file={creds['logger']}",
         "-f",
         str(log_file),
     ]
@@ -218,12 +237,15 @@ def test_two_processes_exchange_frames_and_can_logger_records_them(
         time.sleep(0.05)  # python-can prints it once the bus is open
     assert "Connected to" in out_file.read_text(), out_file.read_text()
     receiver = subprocess.Popen(
-        [sys.executable, "-c", RECEIVER, endpoint, hub.run_id], stdout=subprocess.PIPE
+        [sys.executable, "-c", RECEIVER, endpoint, hub.run_id, str(creds["receiver"])],
+        stdout=subprocess.PIPE,
     )
     procs.append(receiver)
     assert receiver.stdout is not None
     assert receiver.stdout.readline() == b"open\n"  # its bus is open, hence matched
-    sender = subprocess.Popen([sys.executable, "-c", SENDER, endpoint, hub.run_id])
+    sender = subprocess.Popen(
+        [sys.executable, "-c", SENDER, endpoint, hub.run_id, str(creds["sender"])]
+    )
     procs.append(sender)
     out, _ = receiver.communicate(timeout=30)
     frames = out.decode().split()
