@@ -15,6 +15,7 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
 from collections import Counter
 from pathlib import Path
 
@@ -83,6 +84,9 @@ def test_an_attacker_without_the_runs_credentials_changes_nothing(tmp_path: Path
     assert holder["connected"] and holder["sent"] > 0
     for name in OUTPUTS:
         assert (attacked_dir / name).read_bytes() == (tmp_path / "clean" / name).read_bytes(), name
+    # the run's credentials were files of their own, gone with the run
+    bus = tomllib.loads((attacked_dir / "config" / "obu-sim.toml").read_text())["node"]["bus"]
+    assert not Path(bus["credentials_file"]).parent.exists()
     run_json = json.loads((attacked_dir / "run.json").read_text())
     assert run_json["bus_refused"]["auth_failed"] >= none["attempts"]
     assert attacked.refused == run_json["bus_refused"]

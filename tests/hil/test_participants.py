@@ -14,9 +14,12 @@ from pydantic import BaseModel, ConfigDict
 
 from hil.participants import (
     PARTICIPANTS,
+    RIG,
+    VEHICLE_CAN,
     Mode,
     Participant,
     RunContext,
+    access_policy,
     build_settings,
     settings_toml,
     shadow,
@@ -26,6 +29,7 @@ from hil.scenarios import load_scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
+from rlrws.bus.access import acl_config
 from rlrws.bus.config import load_settings_file
 from rlrws.bus.node import NodeSettings
 from rlrws.bus.recorder import RecorderSettings
@@ -165,3 +169,49 @@ def test_the_scenarios_warner_settings_reach_the_warners_config(tmp_path: Path) 
     assert isinstance(warner, WarnerAppSettings)
     assert warner.warner.mpc.ref_decel_mps2 == 1.0 and warner.warner.algorithm == "rlrws"
     assert settings_toml(warner)["warner"] == {"mpc": {"ref_decel_mps2": 1.0}, "algorithm": "rlrws"}
+
+
+def test_the_hubs_access_control_is_the_tables_keys() -> None:
+    """Each process may put only on what its entry writes (and its own control keys), and
+    subscribe only to what it reads; the recorder writes nothing; the rig alone grants."""
+    table = (*PARTICIPANTS, shadow("baseline"))
+    policy = access_policy(table, "run-1")
+    acl = acl_config(policy)
+    prefix = "rlrws/run-1/"
+
+    def allowed(user: str, message: str, flow: str) -> set[str]:
+        ids = next(p["rules"] for p in acl["policies"] if p["subjects"] == [user])
+        return {
+            key.removeprefix(prefix)
+            for r in acl["rules"]
+            if r["id"] in ids and message in r["messages"] and flow in r["flows"]
+            for key in r["key_exprs"]
+        }
+
+    control = {"node/{}/status", "@clock/ack/{}"}
+    for p in table:
+        own = {c.format(p.name) for c in control}
+        assert allowed(p.name, "put", "ingress") == set(p.writes) | own, p.name
+        grants = {keys.CLOCK_GRANT, keys.clock_grant(p.name)}
+        assert allowed(p.name, "declare_subscriber", "ingress") == set(p.reads) | grants, p.name
+    assert allowed("recorder", "put", "ingress") == {c.format("recorder") for c in control}
+    assert keys.CLOCK_GRANT in allowed(RIG, "put", "ingress")
+    assert allowed(RIG, "declare_subscriber", "ingress") >= {
+        keys.WARNER_WARNING,
+        keys.shadow_warning("baseline"),
+    }
+    assert policy.writers()[VEHICLE_CAN] == ("obu-sim", "rlrws-warner")
+
+
+def test_the_configs_name_the_credentials_file_and_hold_no_secret(tmp_path: Path) -> None:
+    ctx = dataclasses.replace(_ctx(tmp_path), credentials_dir=tmp_path / "creds")
+    plan = plan_launch(PARTICIPANTS, ctx, tmp_path / "config")
+    for p in PARTICIPANTS:
+        text = (tmp_path / "config" / f"{p.name}.toml").read_text()
+        bus = tomllib.loads(text)["node"]["bus"]
+        assert bus["credentials_file"] == str(tmp_path / "creds" / f"{p.name}.json")
+        assert "password" not in text
+        assert plan.commands[p.name][-2:] == [
+            "--config",
+            str(tmp_path / "config" / f"{p.name}.toml"),
+        ]
