@@ -208,6 +208,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--endpoint", action="append", help="hub endpoint, tcp/127.0.0.1:PORT")
     parser.add_argument("--out", type=Path, help="output .mcap file")
     parser.add_argument("--name", default="recorder", help="node name (lockstep participant)")
+    parser.add_argument(
+        "--credentials", type=Path, metavar="FILE", help="the recorder's credentials file"
+    )
     role = parser.add_mutually_exclusive_group()
     role.add_argument("--lockstep", action="store_true", help="take part in lockstep")
     role.add_argument(
@@ -245,6 +248,8 @@ def _settings(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Reco
     bus: dict[str, Any] = {"run_id": args.run_id}
     if args.endpoint:
         bus["endpoints"] = args.endpoint
+    if args.credentials:
+        bus["credentials_file"] = args.credentials
     node = {
         "name": args.name,
         "bus": BusSettings.model_validate(bus),
