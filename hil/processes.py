@@ -79,13 +79,15 @@ class ManagedProcess:
             return "(no log)"
         return "\n".join(text.splitlines()[-lines:])
 
+    def died(self) -> str:
+        """How the process ended: its exit code and the end of its log."""
+        code = self._proc.returncode if self._proc is not None else None
+        return f"{self.name} exited with code {code}; end of {self.log_path}:\n{self.log_tail()}"
+
     def check(self) -> None:
         """Raise ProcessDied if the process has exited."""
         if self._proc is not None and self._proc.poll() is not None:
-            raise ProcessDied(
-                f"{self.name} exited with code {self._proc.returncode}; "
-                f"end of {self.log_path}:\n{self.log_tail()}"
-            )
+            raise ProcessDied(self.died())
 
     def terminate(self) -> None:
         """Send SIGTERM once (no wait): `stop` then waits, so a group stops all at once. A

@@ -535,6 +535,8 @@ def _run(
                     rows = run_loop(world, sc.duration_s, source, drv, oracle, writer)
             except (ProcessDied, LockstepError, ConnectionError) as err:
                 error = f"{type(err).__name__}: {err}"
+                if bus is not None and not bus.hub.alive():  # every node lost it: the cause
+                    error = f"ProcessDied: {bus.hub.died()}"
             finally:
                 if bus is not None:
                     closing = _Closing(bus)

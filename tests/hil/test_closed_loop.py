@@ -226,13 +226,15 @@ def _assert_ended_in_error(out: Path, name: str) -> None:
 
 
 @pytest.mark.parametrize(
-    ("script", "name"), [("rlrws-warner", "rlrws-warner"), ("rlrws-record", "recorder")]
+    ("script", "name"),
+    [("rlrws-warner", "rlrws-warner"), ("rlrws-record", "recorder"), ("rlrws.bus.hub", "hub")],
 )
 def test_a_killed_process_fails_the_run_with_its_name(
     tmp_path: Path, script: str, name: str
 ) -> None:
-    """SIGKILL of the warner or of the recorder (a torn recording): the run fails at once
-    naming it, and its folder says so, with a recording make_reader reads."""
+    """SIGKILL of the warner, of the recorder (a torn recording) or of the hub (every node
+    loses the bus): the run fails at once naming it, and its folder says so, with a recording
+    make_reader reads."""
     scenario = load_scenario("single-red")
     (tmp_path / "metrics.json").write_text("{}")  # an earlier run's: a failed run has none
     killer = _kill_when_running(script, tmp_path / "trajectory.csv")
