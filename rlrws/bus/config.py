@@ -2,7 +2,7 @@
 
 Every process of a run talks over loopback only: multicast scouting is off, endpoints are
 explicit `tcp/127.0.0.1:PORT` (or `tcp/[::1]:PORT`) and keys live under one prefix per run, so
-runs in parallel never meet. The topology is a star: one session (the rig, or a standalone
+runs in parallel never meet. The topology is a star: one session (the run's hub,
 `python -m rlrws.bus.hub`) listens as a Zenoh *router*; every other session connects to it as a
 client. A router forwards between its clients, so no peer ever needs to discover another one,
 which is what multicast scouting would otherwise be for.
