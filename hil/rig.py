@@ -299,11 +299,11 @@ def _start_bus(
         files = write_run_credentials(access_policy(table, run_id), credentials_dir)
         ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir, credentials_dir)
         plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+        geometry_file = cfg_dir / GEOMETRY_FILE
+        geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
     except BaseException:
         shutil.rmtree(credentials_dir.parent, ignore_errors=True)
         raise
-    geometry_file = cfg_dir / GEOMETRY_FILE
-    geometry_file.write_text(json.dumps(world.geometry.to_json_dict(), indent=1))
     hub = ManagedProcess(
         HUB,
         [sys.executable, "-m", "rlrws.bus.hub", "--run-id", run_id, "--port", str(port)]
