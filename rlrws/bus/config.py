@@ -47,6 +47,8 @@ MAX_PAYLOAD_BYTES = 60_000
 """The largest payload a node sends: the LowLatency transport does not fragment, so a message
 with its key and attachment must fit one 65,535-byte batch (the largest here, a MAP or the
 truth of a long platoon, is a few kB)."""
+CONNECT_RETRY = {"period_init_ms": 20, "period_max_ms": 200, "period_increase_factor": 2}
+"""How often a client retries reaching the hub (Zenoh's default: after 1 s, then up to 4 s)."""
 M = TypeVar("M", bound=BaseModel)
 _ENDPOINT_RE = re.compile(r"^tcp/(?:127\.0\.0\.1|\[::1\]):(\d{1,5})$")
 _RUN_ID_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
@@ -186,6 +188,9 @@ def zenoh_config(settings: BusSettings, credentials: Credentials | None = None) 
     if connect:
         _insert(config, "connect/timeout_ms", timeout_ms)
         _insert(config, "connect/exit_on_failure", True)
+        # the processes of a run start together with its hub: retry soon, not after Zenoh's
+        # default 1 s (the warner would wait for it)
+        _insert(config, "connect/retry", CONNECT_RETRY)
     if settings.lowlatency:
         # Zenoh asks for QoS off with it. A session that does not offer it still connects:
         # the transport is agreed when the session is established.
