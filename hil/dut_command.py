@@ -139,7 +139,7 @@ def command_launch(argv: list[str]) -> Launch:
     def launch(settings: BaseModel, cfg_dir: Path) -> tuple[list[str], dict[str, str]]:
         assert isinstance(settings, DutSettings)
         bus = settings.node.bus
-        body = zenoh_config_dict(zenoh_config(bus))
+        body = zenoh_config_dict(zenoh_config(bus, bus.load_credentials()))
         zenoh_file = write_private(cfg_dir / ZENOH_CONFIG_FILE, json.dumps(body, indent=1))
         return list(argv), dut_environment(settings, zenoh_file, cfg_dir / GEOMETRY_FILE)
 

@@ -5,8 +5,10 @@ script is not installed), how it takes part in lockstep, the keys it reads and w
 its settings are built from the run, with the process's own settings model. The rig derives
 everything else from the table: the configs (validated before any process starts), the launch
 order (the table's), the lockstep participants in dependency order (from the keys), the
-observers the rig waits for and stops last, the process under test. A new process of a run (a
-fault injector, a shadow warner, a display) is one more entry.
+observers the rig waits for and stops last, the process under test, and the hub's access
+control (`access_policy`: each process may put only on the keys it writes and subscribe only to
+the keys it reads). A new process of a run (a fault injector, a shadow warner, a display) is one
+more entry.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from hil.scenarios.model import RsuSpec, Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
+from rlrws.bus.access import AccessPolicy, UserAccess
 from rlrws.bus.recorder import RecorderSettings
 from rlrws.dot2.pki import ROOT, generate
 from rlrws.messages.faults import FaultSpec
@@ -53,7 +56,8 @@ class ParticipantSettingsError(ValueError):
 @dataclass(frozen=True, slots=True)
 class RunContext:
     """What a participant's settings are built from: the run's scenario (overrides applied),
-    its bus and its clock."""
+    its bus, its clock and where the run's credentials are (`credentials_dir`: each process's
+    `<name>.json`; None for an unauthenticated bus)."""
 
     scenario: Scenario
     mode: Mode
@@ -61,6 +65,7 @@ class RunContext:
     port: int
     epoch_unix_s: float
     out_dir: Path
+    credentials_dir: Path | None = None
 
     @property
     def link(self) -> dict[str, Any]:
@@ -94,8 +99,16 @@ class RunContext:
             "time_mode": time_mode or self.mode,
             "utc_epoch": self.scenario.utc_t0,
             "epoch_unix_s": self.epoch_unix_s,
-            "bus": {"run_id": self.run_id, "endpoints": [self.endpoint]},
+            "bus": self.bus(name),
         }
+
+    def bus(self, name: str) -> dict[str, Any]:
+        """The `bus` table of the process called `name`: the run's hub and its credentials
+        file (a path; the secret stays in the file)."""
+        bus: dict[str, Any] = {"run_id": self.run_id, "endpoints": [self.endpoint]}
+        if self.credentials_dir is not None:
+            bus["credentials_file"] = self.credentials_dir / f"{name}.json"
+        return bus
 
 
 SettingsBuilder = Callable[[RunContext], dict[str, Any]]
@@ -126,6 +139,7 @@ class Participant:
 
 WARNER = "rlrws-warner"
 """The process of the warner under test."""
+WARNER_MODULE = "rlrws.app.main"
 
 
 def _signed(ctx: RunContext) -> bool:
@@ -222,7 +236,7 @@ PARTICIPANTS: tuple[Participant, ...] = (
     Participant(
         WARNER,
         "rlrws-warner",
-        "rlrws.app.main",
+        WARNER_MODULE,
         "participant",
         WarnerAppSettings,
         _warner,
@@ -282,7 +296,7 @@ def shadow(warner: str) -> Participant:
     return Participant(
         name,
         "rlrws-warner",
-        "rlrws.app.main",
+        WARNER_MODULE,
         "participant",
         WarnerAppSettings,
         settings,
@@ -322,6 +336,45 @@ def extra_rsu(rsu: RsuSpec) -> Participant:
         reads=(truth_key,),
         writes=(keys.V2X_AIR,),
     )
+
+
+RIG = "rig"
+"""The rig's node: it publishes the truth, grants lockstep time and hears the warnings."""
+RIG_WRITES = (keys.TRUTH_SIGNAL, keys.TRUTH_VEHICLES)
+
+
+def rig_reads(table: Sequence[Participant]) -> tuple[str, ...]:
+    """The warnings the rig hears: the warner's (ours or a command's) and every shadow
+    warner's (the warning keys the table's processes write)."""
+    return tuple(key for p in table for key in p.writes if key.endswith("/warning"))
+
+
+def rig_writes(table: Sequence[Participant]) -> tuple[str, ...]:
+    """The truth the rig publishes: SUMO's, and the plan of each extra RSU's controller
+    that a process of `table` reads (`truth/signal/<name>`)."""
+    extra = (k for p in table for k in p.reads if k.startswith(keys.TRUTH_SIGNAL + "/"))
+    return (*RIG_WRITES, *dict.fromkeys(extra))
+
+
+def access_policy(
+    table: Sequence[Participant], run_id: str, can_tools: Sequence[str] = ()
+) -> AccessPolicy:
+    """The hub's access control for a run of `table`: each process may put only on what it
+    writes and subscribe only to what it reads; the rig publishes the truth, grants time and
+    hears the warnings, the acks, the heartbeats and the liveliness tokens. `can_tools`: users
+    for python-can tools on the vehicle CAN (a logger, a viewer, a frame sender: runs by hand),
+    which may read and write it."""
+    users = {p.name: UserAccess(publishes=p.writes, subscribes=p.reads) for p in table}
+    for tool in can_tools:
+        if tool in users or tool == RIG:
+            raise ValueError(f"a CAN tool cannot be called {tool!r}: a process of the run is")
+        users[tool] = UserAccess(publishes=(VEHICLE_CAN,), subscribes=(VEHICLE_CAN,))
+    users[RIG] = UserAccess(
+        publishes=rig_writes(table),
+        subscribes=(*rig_reads(table), keys.NODE_STATUS_ALL, keys.CLOCK_ACK_ALL),
+        watches=(keys.NODE_ALIVE_ALL,),
+    )
+    return AccessPolicy(run_id=run_id, users=users, clock=RIG)
 
 
 def build_settings(table: Sequence[Participant], ctx: RunContext) -> dict[str, BaseModel]:

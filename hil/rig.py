@@ -1,8 +1,10 @@
 """The closed loop: SUMO ground truth, the bus, the simulators and the unmodified warner.
 
-`run_scenario` starts, for one run, a Zenoh hub in this process (the rig's node), then the
+`run_scenario` starts, for one run, its Zenoh hub (`python -m rlrws.bus.hub`, holding the
+run's fresh credentials and the access control derived from the participant table), then the
 recorder, `rsu-sim`, `obu-sim` and `rlrws-warner` as separate processes through the entry
-points a user runs, each from a TOML config written into the run's folder. Every SUMO step
+points a user runs, each from a TOML config written into the run's folder; the rig's node
+connects to the hub like every other process. Every SUMO step
 (0.1 s) the closed loop (`hil.loop`) hands the truth to the bus, which publishes it and
 advances the whole system to the step's time (lockstep: a grant; realtime: the wall clock) and
 shows the driver the latest warning delivered to the rig. The processes, their settings and
@@ -15,7 +17,10 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import shutil
 import socket
+import sys
+import tempfile
 import threading
 import time
 import uuid
@@ -39,6 +44,7 @@ from hil.dut_command import (
     with_command_warner,
 )
 from hil.fault_control import ProcessFaults, build_rig_faults
+from hil.faults.rig import RigFault
 from hil.loop import NoWarnings, WarningAges, WarningSource, run_loop
 from hil.metrics import RunInfo, WarningRecord, run_checks, write_json
 from hil.oracle import Oracle
@@ -46,15 +52,18 @@ from hil.participants import (
     GEOMETRY_FILE,
     PARTICIPANTS,
     RECORDING_FILE,
+    RIG,
     Mode,
     Participant,
     ParticipantSettingsError,
     RunContext,
+    access_policy,
     build_settings,
     extra_rsu,
     geometry_file,
     lockstep_order,
     observers,
+    rig_reads,
     settings_toml,
     shadow,
     subject_of,
@@ -78,9 +87,11 @@ from hil.trajectory import TrajectoryRow, TrajectoryWriter
 from hil.world.geometry import moved_geometry
 from hil.world.reference import EGO_LEG
 from rlrws.bus import keys
+from rlrws.bus.access import HUB, write_run_credentials
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.envelope import Envelope
+from rlrws.bus.hub import refusals
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recording_views import add_decoded_channels
@@ -114,6 +125,8 @@ class RunResult:
     pacing_error_ms: list[float] = field(default_factory=list)
     placement: dict[str, Any] = field(default_factory=dict)
     """The CPU placement, as in timing.json (`hil.cpus.DutCore.summary`); {} without a bus."""
+    refused: dict[str, int] = field(default_factory=dict)
+    """What the hub refused (`rlrws.bus.hub.refusals`: `auth_failed`); {} without a bus."""
 
 
 def free_port() -> int:
@@ -227,6 +240,8 @@ class _Bus:
     epoch_unix_s: float
     dut_core: DutCore
     plan: LaunchPlan
+    hub: ManagedProcess
+    credentials_dir: Path
     shadows: dict[str, _WarningInbox] = field(default_factory=dict)
     """Each shadow warner's warnings, by warner name (recorded, never shown)."""
     realtime_thread: threading.Thread | None = None
@@ -238,6 +253,7 @@ class _Bus:
     own processes are)."""
     silence: DutSilence | None = None
     """Realtime, a command DUT: fails the run once it has sent no warning for too long."""
+    refused: dict[str, int] = field(default_factory=dict)
 
     def step(self, k: int, truth: Truth) -> None:
         """Publish the step's truth and bring the system to its time (lockstep: a grant;
@@ -254,6 +270,7 @@ class _Bus:
             self.coordinator.advance_to(truth.t_s, sync=False)
         if k % 10 == 0:
             self.processes.check()
+            self.hub.check()
 
     def shown(self) -> DriverWarning | None:
         return self.inbox.shown()
@@ -282,19 +299,34 @@ class _Bus:
         _wait_alive_realtime(self.node, self.processes, self.epoch_unix_s)
 
     def close(self) -> dict[str, int | None]:
-        """Stop the children (the observers last: a recorder drains what is in flight) and
-        the hub."""
+        """Stop the children (the observers last: a recorder drains what is in flight), the
+        rig's node and the hub; count what the hub refused; remove the run's credentials."""
         if self.faults is not None:  # a stopped warner goes on, a load stops
             self.faults.end(self.node.clock.now_s())
         self.dut_core.release()
-        codes = self.processes.stop(last=self.plan.observers)
-        if self.coordinator is not None:
-            self.coordinator.close()
-        self.node.stop()
-        if self.realtime_thread is not None:
-            self.realtime_thread.join(3.0)
-        self.node.close()
+        try:
+            codes = self.processes.stop(last=self.plan.observers)
+            if self.coordinator is not None:
+                self.coordinator.close()
+            self.node.stop()
+            if self.realtime_thread is not None:
+                self.realtime_thread.join(3.0)
+            self.node.close()
+            codes[HUB] = self.hub.stop()
+            self.refused = _hub_refusals(self.hub)
+        finally:
+            shutil.rmtree(self.credentials_dir, ignore_errors=True)
         return codes
+
+
+def _hub_refusals(hub: ManagedProcess) -> dict[str, int]:
+    """What the hub's log says it refused (its access-control decisions are not logged in a
+    rig run: a line per message, `python -m rlrws.bus.hub --log-denials`)."""
+    try:
+        text = hub.log_path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return {}
+    return {"auth_failed": refusals(text.splitlines())["auth_failed"]}
 
 
 def _start_bus(
@@ -312,7 +344,6 @@ def _start_bus(
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     cfg_dir = out_dir / "config"
-    ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir)
     kept = PARTICIPANTS if record else tuple(p for p in PARTICIPANTS if p.name != RECORDER)
     table = (
         *kept,
@@ -321,76 +352,70 @@ def _start_bus(
     )
     if warner_cmd is not None:
         table = with_command_warner(table, warner_cmd)
-    plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+    # the run's credentials: fresh, in a private directory outside the run folder (the
+    # configs name the files), removed when the run ends
+    credentials_dir = Path(tempfile.mkdtemp(prefix="rlrws-run-")) / "credentials"
     try:
-        rig_faults = build_rig_faults(ctx.faults.rig, mode)
-    except ValueError as err:  # FaultsNotInLockstep, FaultError
-        raise RigError(str(err)) from None
-    _write_geometry(cfg_dir / GEOMETRY_FILE, world.geometry)
-    for rsu in scenario.rsus:
-        moved = moved_geometry(
-            world.geometry, rsu.east_m, rsu.north_m, rsu.intersection_id, tls_id=rsu.name
-        )
-        _write_geometry(cfg_dir / geometry_file(rsu), moved)
-    write_pki(ctx, cfg_dir)
-    rig_settings = NodeSettings(
-        name="rig",
-        bus=BusSettings.hub(run_id, port),
-        time_mode=mode,
-        utc_epoch=scenario.utc_t0,
-        epoch_unix_s=epoch_unix_s,
+        files = write_run_credentials(access_policy(table, run_id), credentials_dir)
+        ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir, credentials_dir)
+        plan = plan_launch(table, ctx, cfg_dir)  # every config validated before anything starts
+        try:
+            rig_faults = build_rig_faults(ctx.faults.rig, mode)
+        except ValueError as err:  # FaultsNotInLockstep, FaultError
+            raise RigError(str(err)) from None
+        _write_geometry(cfg_dir / GEOMETRY_FILE, world.geometry)
+        for rsu in scenario.rsus:
+            moved = moved_geometry(
+                world.geometry, rsu.east_m, rsu.north_m, rsu.intersection_id, tls_id=rsu.name
+            )
+            _write_geometry(cfg_dir / geometry_file(rsu), moved)
+        write_pki(ctx, cfg_dir)
+    except BaseException:
+        shutil.rmtree(credentials_dir.parent, ignore_errors=True)
+        raise
+    hub = ManagedProcess(
+        HUB,
+        [sys.executable, "-m", "rlrws.bus.hub", "--run-id", run_id, "--port", str(port)]
+        + ["--access", str(files[HUB])],
+        out_dir / "logs" / f"{HUB}.log",
     )
-    node = Node(rig_settings)
     placement = DutCore(
         plan.subject, machine_split() if dut_core else None, batch=mode == "lockstep"
     )
-    node.watch_status(placement.on_status)
-    inbox = _WarningInbox()
-    node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
-    shadow_inboxes = {name: _WarningInbox() for name in shadows}
-    for name, shadow_inbox in shadow_inboxes.items():
-        node.subscribe(keys.shadow_warning(name), shadow_inbox.on_warning, sends=False)
-    pub_signal = node.publisher(keys.TRUTH_SIGNAL)
-    pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
-    pub_extra = [(rsu, node.publisher(keys.truth_signal(rsu.name))) for rsu in scenario.rsus]
-
-    def publish_truth(truth: Truth) -> None:
-        pub_signal.put(truth.signal_message().to_json_bytes(), created_s=truth.t_s)
-        pub_vehicles.put(truth.vehicles_message().to_json_bytes(), created_s=truth.t_s)
-        for rsu, pub in pub_extra:  # another intersection's controller: its plan alone
-            extra = plan_truth(rsu.signal, truth.t_s, truth.utc, rsu.name, EGO_LEG.signal_group)
-            pub.put(extra.to_json_bytes(), created_s=truth.t_s)
-
     processes = ProcessGroup()
-    coordinator: LockstepCoordinator | None = None
+    node: Node | None = None
     try:
-        if mode == "lockstep":
-            # a dead child is seen at once (liveliness), a frozen one once its session's lease
-            # runs out (about 10 s); the timeout is for a live one that stopped answering, and
-            # leaves room for a first run compiling numba kernels
-            ack_timeout_s = ACK_TIMEOUT_S if warner_cmd is None else dut_timeout_s
-            coordinator = LockstepCoordinator(
-                node,
-                plan.lockstep,
-                ack_timeout_s=ack_timeout_s,
-                min_grant_s=GRANT_STEP_S,
-                process_state=processes.state_of,  # stalled or dead: the OS tells
-            )
-            for fault in rig_faults:
-                hold = fault.lockstep_hold(scenario.duration_s)
-                if hold is not None:
-                    coordinator.hold(plan.subject, *hold)
         placement.isolate()
+        hub.start()  # the children and the rig's node retry connecting while it starts
+        placement.place(HUB, hub.pid)
         for name in plan.launch:
             proc = ManagedProcess(
                 name, plan.commands[name], out_dir / "logs" / f"{name}.log", plan.envs.get(name, {})
             )
             processes.start(proc)
             placement.place(name, proc.pid)
+        try:
+            node, inbox, shadow_inboxes, publish_truth, coordinator = _rig_node(
+                scenario,
+                ctx,
+                rig_reads(table),
+                plan,
+                placement,
+                shadows,
+                processes,
+                rig_faults,
+                ACK_TIMEOUT_S if warner_cmd is None else dut_timeout_s,
+            )
+        except ConnectionError:
+            hub.check()  # a hub that died says why
+            raise
     except BaseException:
         placement.release()
         processes.stop()
-        node.close()
+        if node is not None:
+            node.close()
+        hub.stop()
+        shutil.rmtree(credentials_dir.parent, ignore_errors=True)
         raise
     faults = None
     if rig_faults:
@@ -411,6 +436,8 @@ def _start_bus(
         epoch_unix_s,
         placement,
         plan,
+        hub,
+        credentials_dir.parent,
         shadow_inboxes,
         faults=faults,
     )
@@ -423,6 +450,76 @@ def _start_bus(
 
 def _write_geometry(path: Path, geometry: WorldGeometry) -> None:
     path.write_text(json.dumps(geometry.to_json_dict(), indent=1))
+
+
+def _rig_node(
+    scenario: Scenario,
+    ctx: RunContext,
+    reads: tuple[str, ...],
+    plan: LaunchPlan,
+    placement: DutCore,
+    shadows: Sequence[str],
+    processes: ProcessGroup,
+    rig_faults: Sequence[RigFault],
+    ack_timeout_s: float,
+) -> tuple[
+    Node,
+    _WarningInbox,
+    dict[str, _WarningInbox],
+    Callable[[Truth], None],
+    LockstepCoordinator | None,
+]:
+    """The rig's node, connected to the run's hub as the user `rig`: the warnings in, the
+    truth out, and in lockstep the coordinator."""
+    node = Node(
+        NodeSettings(
+            name=RIG,
+            bus=BusSettings(**ctx.bus(RIG)),
+            time_mode=ctx.mode,
+            utc_epoch=scenario.utc_t0,
+            epoch_unix_s=ctx.epoch_unix_s,
+        )
+    )
+    try:
+        node.watch_status(placement.on_status)
+        inbox = _WarningInbox()
+        shadow_inboxes = {name: _WarningInbox() for name in shadows}
+        boxes = {keys.WARNER_WARNING: inbox} | {
+            keys.shadow_warning(n): box for n, box in shadow_inboxes.items()
+        }
+        for key in reads:
+            node.subscribe(key, boxes[key].on_warning, sends=False)
+        pub_signal = node.publisher(keys.TRUTH_SIGNAL)
+        pub_vehicles = node.publisher(keys.TRUTH_VEHICLES)
+        pub_extra = [(rsu, node.publisher(keys.truth_signal(rsu.name))) for rsu in scenario.rsus]
+
+        def publish_truth(truth: Truth) -> None:
+            pub_signal.put(truth.signal_message().to_json_bytes(), created_s=truth.t_s)
+            pub_vehicles.put(truth.vehicles_message().to_json_bytes(), created_s=truth.t_s)
+            for rsu, pub in pub_extra:  # another intersection's controller: its plan alone
+                extra = plan_truth(rsu.signal, truth.t_s, truth.utc, rsu.name, EGO_LEG.signal_group)
+                pub.put(extra.to_json_bytes(), created_s=truth.t_s)
+
+        coordinator = None
+        if ctx.mode == "lockstep":
+            # a dead child is seen at once (liveliness), a frozen one once its session's lease
+            # runs out (about 10 s); the timeout is for a live one that stopped answering, and
+            # leaves room for a first run compiling numba kernels
+            coordinator = LockstepCoordinator(
+                node,
+                plan.lockstep,
+                ack_timeout_s=ack_timeout_s,
+                min_grant_s=GRANT_STEP_S,
+                process_state=processes.state_of,  # stalled or dead: the OS tells
+            )
+            for fault in rig_faults:
+                hold = fault.lockstep_hold(scenario.duration_s)
+                if hold is not None:
+                    coordinator.hold(plan.subject, *hold)
+    except BaseException:
+        node.close()
+        raise
+    return node, inbox, shadow_inboxes, publish_truth, coordinator
 
 
 def _wait_ready(
@@ -534,7 +631,7 @@ def run_scenario(
             warner_cmd,
             dut_timeout_s,
         )
-        write_run_json(out_dir, *_verdict(result), **identity)
+        write_run_json(out_dir, *_verdict(result), **identity, bus_refused=result.refused)
         return result
     except BaseException as exc:
         reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"the rig raised: {exc!r}"
@@ -604,6 +701,8 @@ def _run(
                     rows = run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
             except (ProcessDied, LockstepError, ConnectionError, DutSilent) as err:
                 error = f"{type(err).__name__}: {err}"
+                if bus is not None and not bus.hub.alive():  # every node lost it: the cause
+                    error = f"ProcessDied: {bus.hub.died()}"
             finally:
                 if bus is not None:
                     closing = _Closing(bus)
@@ -634,6 +733,7 @@ def _run(
             if recording.exists():  # every process has exited: the raw recording is complete
                 add_decoded_channels(recording)  # and whole again if the recorder was killed
     pacing_ms = bus.pacing_ms if bus is not None else []
+    refused = bus.refused if bus is not None else {}
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:
         error = f"processes exited with errors: {bad}"
@@ -645,6 +745,7 @@ def _run(
             error=error,
             wall_s=time.monotonic() - started,
             pacing_error_ms=pacing_ms,
+            refused=refused,
         )
     return RunResult(
         True,
@@ -653,6 +754,7 @@ def _run(
         wall_s=time.monotonic() - started,
         pacing_error_ms=pacing_ms,
         placement=placement or {},
+        refused=refused,
     )
 
 
