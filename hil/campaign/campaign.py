@@ -143,7 +143,7 @@ def run_campaign(
     throughput = _throughput(engine, len(rows), n_workers, started, len(done))
     if breaks:
         (out_dir / BREAKS_FILE).write_text(json.dumps(breaks, indent=1), encoding="utf-8")
-    factors = list(campaign.factors)
+    factors = (["case"] if campaign.cases else []) + list(campaign.factors)
     meta = {
         "campaign": campaign.name,
         "factors": json.dumps(factors),

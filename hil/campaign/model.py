@@ -13,7 +13,7 @@ import math
 import re
 import tomllib
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -135,6 +135,24 @@ class Search(_Strict):
         return self
 
 
+class Case(_Strict):
+    """A named set of scenario fields, each by its dotted path, applied before the factors:
+    every case runs with every assignment of the design. A value is anything a scenario file
+    takes there, a table or a list of tables too (`faults = [{ kind = ..., params = ... }]`),
+    so one case can be a fault kind with its own parameters, which a factor cannot."""
+
+    name: str = Field(min_length=1)
+    set: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("set")
+    @classmethod
+    def _paths(cls, fields: dict[str, Any]) -> dict[str, Any]:
+        for path in fields:
+            if not re.match(PATH_PATTERN, path):
+                raise ValueError(f"{path!r} is not a dotted path (e.g. faults, link.latency_s)")
+        return fields
+
+
 class Campaign(_Strict):
     """One campaign file (docs/campaigns.md)."""
 
@@ -148,6 +166,9 @@ class Campaign(_Strict):
     )
     mode: Literal["lockstep", "realtime"] = "lockstep"
     design: Design = Design()
+    cases: list[Case] = Field(
+        default_factory=list, description="named scenario settings, each run with every point"
+    )
     factors: dict[str, Factor] = Field(default_factory=dict)
     search: Search | None = None
     keep_recording: bool = Field(True, description="false: no recorder process, no MCAP")
@@ -214,9 +235,17 @@ class Campaign(_Strict):
                         f"factor {path!r} is a distribution: a grid needs a list or a range"
                     )
         for axis in self.report_axes:
-            if axis not in self.factors:
+            if axis not in self.factors and not (axis == "case" and self.cases):
                 raise ValueError(f"report_axes: {axis!r} is not a factor")
+        names = [c.name for c in self.cases]
+        for name in names:
+            if names.count(name) > 1:
+                raise ValueError(f"cases: the name {name!r} is given twice")
+        if "case" in self.factors:
+            raise ValueError("'case' is the cases' column, not a factor")
         if self.search is not None:
+            if self.cases:
+                raise ValueError("a campaign with cases takes no [search]")
             for path in self.search.per:
                 if path not in self.factors:
                     raise ValueError(f"search.per: {path!r} is not a factor")

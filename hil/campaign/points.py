@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hil.campaign.model import Campaign, CampaignError, Scalar, scenario_ref
+from hil.campaign.model import Campaign, CampaignError, Case, Scalar, scenario_ref
 from hil.scenarios.loader import ScenarioError, load_scenario, scenario_from_dict
 from hil.scenarios.model import Scenario
 
@@ -106,17 +106,28 @@ def _prefix(tokens: Sequence[str | int]) -> str:
 
 
 def effective_data(
-    base: Scenario, warner: str, driver: str | None, factors: Mapping[str, Scalar]
+    base: Scenario,
+    warner: str,
+    driver: str | None,
+    factors: Mapping[str, Scalar],
+    case: Case | None = None,
 ) -> dict[str, Any]:
     """The scenario file of one point: the base as its file set it, the warner, the driver (its
-    params dropped when the name changes, as `hil.rig.effective_scenario` does) and the
-    factors, in that order."""
+    params dropped when the name changes, as `hil.rig.effective_scenario` does), the case's
+    fields and the factors, in that order."""
     data = base.model_dump(mode="json", exclude_unset=True)
     defaults = base.model_dump(mode="json")
     data["warner"] = warner
     if driver is not None and driver != base.driver.name:
         data["driver"] = {"name": driver}
         defaults["driver"] = {"name": driver, "params": {}}
+    for path, value in (case.set if case else {}).items():
+        try:
+            set_path(data, defaults, path, copy.deepcopy(value))
+        except ValueError as exc:
+            raise CampaignError(
+                f"case {case.name!r}, {path!r} on scenario {base.name}: {exc}"  # type: ignore[union-attr]
+            ) from None
     for path, value in factors.items():
         try:
             set_path(data, defaults, path, value)
@@ -125,13 +136,17 @@ def effective_data(
     return data
 
 
-def validated(data: dict[str, Any], factors: Mapping[str, Scalar]) -> Scenario:
-    """The scenario of `data`, or a one-line CampaignError naming the factors set."""
+def validated(
+    data: dict[str, Any], factors: Mapping[str, Scalar], case: Case | None = None
+) -> Scenario:
+    """The scenario of `data`, or a one-line CampaignError naming the case and factors set."""
     try:
         return scenario_from_dict(copy.deepcopy(data), str(data.get("name")))
     except ScenarioError as exc:
         text = " ".join(str(exc).split())
         setting = ", ".join(f"{p} = {v!r}" for p, v in factors.items()) or "no factor"
+        if case is not None:
+            setting = f"case {case.name!r}, {setting}"
         raise CampaignError(f"{text} (with {setting})") from None
 
 
@@ -161,10 +176,13 @@ def make_point(
     code: str,
     phase: str = "design",
     extra: Mapping[str, Any] | None = None,
+    case: Case | None = None,
 ) -> Point:
-    """One validated point."""
-    data = effective_data(base, warner, driver, factors)
-    sc = validated(data, factors)
+    """One validated point (a case's name goes into its row as `case`)."""
+    data = effective_data(base, warner, driver, factors, case)
+    sc = validated(data, factors, case)
+    if case is not None:
+        extra = {"case": case.name, **(extra or {})}
     pid = point_id(data, warner, sc.driver.name, sc.seed, mode, code)
     return Point(
         pid,
@@ -197,13 +215,16 @@ def plan_points(
     assignments: Sequence[Mapping[str, Scalar]],
     code: str,
 ) -> list[Point]:
-    """Every base × warner × driver × assignment, each validated; duplicates (a random design
-    can draw a point twice) once."""
+    """Every base × warner × driver × case × assignment, each validated; duplicates (a random
+    design can draw a point twice) once."""
     seen: dict[str, Point] = {}
     for base in bases:
         for warner in campaign.warners:
             for driver in campaign.drivers:
-                for factors in assignments:
-                    p = make_point(base, warner, driver, factors, mode=campaign.mode, code=code)
-                    seen.setdefault(p.point_id, p)
+                for case in campaign.cases or [None]:
+                    for factors in assignments:
+                        p = make_point(
+                            base, warner, driver, factors, mode=campaign.mode, code=code, case=case
+                        )
+                        seen.setdefault(p.point_id, p)
     return list(seen.values())

@@ -109,3 +109,45 @@ def test_the_cli_refuses_a_bad_campaign_before_anything_runs(
     err = capsys.readouterr().err
     assert err.startswith("rlrws-hil: error: ") and message in err and err.count("\n") == 1
     assert not out.exists() or not list((out / "runs").glob("*"))
+
+
+CASES = """
+[[cases]]
+name = "frozen"
+set = { faults = [{ kind = "spat-frozen", start_s = 15.0, duration_s = 5.0 }] }
+
+[[cases]]
+name = "late"
+set = { "link.latency_s" = 0.6 }
+"""
+
+
+def test_cases_are_named_tables_of_paths() -> None:
+    c = _load(MINIMAL.replace("[factors]", CASES + "[factors]"))
+    assert [k.name for k in c.cases] == ["frozen", "late"]
+    assert c.cases[0].set["faults"][0]["kind"] == "spat-frozen"
+    assert c.cases[1].set == {"link.latency_s": 0.6}
+
+
+@pytest.mark.parametrize(
+    ("cases", "message"),
+    [
+        (CASES.replace('"late"', '"frozen"'), "the name 'frozen' is given twice"),
+        (CASES.replace('"link.latency_s"', '"link latency"'), "'link latency' is not a dotted"),
+        (CASES.replace('name = "late"\n', ""), "cases.1.name: Field required"),
+        (CASES.replace("set =", "sett ="), "cases.0.sett: Extra inputs are not permitted"),
+        (
+            CASES
+            + '[search]\nfactor = "link.latency_s"\ncheck = "c"\nlow = 0\nhigh = 1\n'
+            + "tolerance = 1\n",
+            "a campaign with cases takes no [search]",
+        ),
+    ],
+)
+def test_a_wrong_case_is_one_clear_error(cases: str, message: str) -> None:
+    text = MINIMAL.replace("[factors]", cases.split("[search]")[0] + "[factors]")
+    if "[search]" in cases:
+        text += "[search]" + cases.split("[search]")[1]
+    with pytest.raises(CampaignError) as exc:
+        _load(text)
+    assert message in str(exc.value) and "\n" not in str(exc.value)

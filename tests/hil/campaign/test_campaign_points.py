@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from hil.campaign.model import CampaignError
+from hil.campaign.model import CampaignError, Case
 from hil.campaign.points import effective_data, make_point, set_path, validated
 from hil.scenarios import load_scenario
 
@@ -99,3 +99,42 @@ def test_set_path_takes_an_absent_table_from_the_defaults() -> None:
     assert data == {"name": "x", "link": {"latency_s": 0.15, "seed": 4}}
     base = load_scenario("single-red")
     assert effective_data(base, "rlrws", "partial", {})["driver"] == {"name": "partial"}
+
+
+def test_a_case_sets_tables_before_the_factors_and_names_its_row() -> None:
+    base = load_scenario("single-red")
+    fault = {"kind": "spat-end-time-offset", "start_s": 15.0, "params": {"offset_s": -5.0}}
+    case = Case(name="offset", set={"faults": [fault], "link.latency_s": 0.3})
+    factors = {"faults[0].params.offset_s": 2.0, "seed": 4}
+    p = make_point(base, "rlrws", None, factors, mode="lockstep", code=CODE, case=case)
+    sc = validated(dict(p.scenario_data), factors)
+    assert [f.kind for f in sc.faults] == ["spat-end-time-offset"]
+    assert sc.faults[0].params == {"offset_s": 2.0}, "the factor applies after the case"
+    assert sc.link.latency_s == 0.3 and sc.seed == 4
+    assert p.extra == {"case": "offset"}
+    assert case.set["faults"][0]["params"] == {"offset_s": -5.0}, "the case is not changed"
+    plain = make_point(base, "rlrws", None, {"seed": 4}, mode="lockstep", code=CODE)
+    assert plain.point_id != p.point_id and "case" not in plain.extra
+    # a point's id is its effective scenario's: the case's name is a label only
+    renamed = Case(name="other", set=case.set)
+    again = make_point(base, "rlrws", None, factors, mode="lockstep", code=CODE, case=renamed)
+    assert again.point_id == p.point_id and again.extra == {"case": "other"}
+
+
+def test_a_case_the_scenario_refuses_is_one_line_naming_the_case() -> None:
+    base = load_scenario("single-red")
+    case = Case(name="bad", set={"faults": [{"kind": "spat-frozn"}]})
+    with pytest.raises(CampaignError) as exc:
+        make_point(base, "rlrws", None, {}, mode="lockstep", code=CODE, case=case)
+    text = str(exc.value)
+    assert "unknown fault kind 'spat-frozn'" in text and "case 'bad'" in text and "\n" not in text
+    with pytest.raises(CampaignError, match=r"case 'idx', 'vehicles\[3\].speed_mps'"):
+        make_point(
+            base,
+            "rlrws",
+            None,
+            {},
+            mode="lockstep",
+            code=CODE,
+            case=Case(name="idx", set={"vehicles[3].speed_mps": 1.0}),
+        )
