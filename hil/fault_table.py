@@ -161,6 +161,7 @@ COLUMNS = (
     "degraded after s",
     "recovered after s",
     "violation",
+    "collision",
     "false green s",
     "accel advice s",
     "peak decel m/s²",
@@ -171,7 +172,7 @@ COLUMNS = (
 def _number(value: Any) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
-    return f"{value:g}" if isinstance(value, int | float) else str(value)
+    return f"{round(value, 2):g}" if isinstance(value, int | float) else str(value)
 
 
 def _json(value: Any) -> Any:
@@ -198,6 +199,7 @@ def table_row(row: Mapping[str, Any]) -> list[str]:
         _number(f.get("time_to_degraded_s")),
         _number(f.get("recovered_after_s")),
         "yes" if row.get("red_light_violation") else "no",
+        "yes" if row.get("collision") else "no",
         _number(f.get("false_green_s", row.get("warning_quality.false_green_s"))),
         _number(
             f.get(
