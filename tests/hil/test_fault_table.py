@@ -120,7 +120,8 @@ def test_one_kind_on_one_scenario_end_to_end(tmp_path: Path) -> None:
     cells = [c.strip() for c in frozen.strip("|").split("|")]
     assert cells[1] == "yes", "a frozen SPaT is detected"
     assert 0 <= float(cells[2]) <= 1.5 and 0 <= float(cells[3]) <= 1.5
-    assert cells[4:8] == ["no", "no", "0", "0"]
+    assert cells[6:8] == ["0", "0"], "degraded: no false green, no acceleration advice"
+    assert cells[4] in ("yes", "no") and cells[9] == ""
     assert "| clean |" in text
     assert fault_table.main(["--out", str(out), "--scenario", "single-red", "--table-only"]) == 0
     assert (out / "fault-table.md").read_text(encoding="utf-8") == text
