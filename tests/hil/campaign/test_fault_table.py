@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hil import fault_table
+from hil.campaign import fault_table
 from hil.campaign.design import plan_design
 from hil.campaign.model import BUILTIN_DIR, campaign_from_dict, load_campaign
 from hil.campaign.points import load_bases, plan_points
