@@ -111,7 +111,11 @@ def build(
 
     losses = BacklogLosses(settings.inputs.max_replaced_per_cycle)
 
-    def on_warn(now_s: float) -> None:
+    def on_warn(due_s: float) -> None:
+        # the decision is made now: a realtime timer that fires late (after inputs handled
+        # since it fell due) must not make those inputs younger than the decision (a negative
+        # age); in lockstep the clock is the due time
+        now_s = max(due_s, clock.now_s())
         cycle = shell.warn(now_s, losses.lost(node.dropped()))
         out = cycle.output
         warning_pub.put(
