@@ -15,9 +15,10 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 from rlrws.bus.coordinator import ProcessState
 from rlrws.bus.process_exit import PARENT_ENV
@@ -56,15 +57,48 @@ def entry_point(script: str, module: str) -> list[str]:
     return [sys.executable, "-m", module]
 
 
+class Handle(Protocol):
+    """What the rig uses of a started process: `subprocess.Popen`'s own names."""
+
+    pid: int
+    returncode: int | None
+
+    def poll(self) -> int | None: ...
+    def wait(self) -> int: ...
+    def send_signal(self, sig: int) -> None: ...
+    def kill(self) -> None: ...
+
+
+class Launcher(Protocol):
+    """Starts a process of this project warm: `module.main(argv[1:])` in a process with
+    exactly `env`, its output in `log_path` (`hil.zygote.Zygote`)."""
+
+    def spawn(
+        self, module: str, argv: Sequence[str], env: dict[str, str], log_path: Path
+    ) -> Handle: ...
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """The same process as a command of this project, as a module's `main`: `module` and
+    the `sys.argv` it sees (its program name, then `main`'s arguments)."""
+
+    module: str
+    argv: tuple[str, ...]
+
+
 @dataclass
 class ManagedProcess:
-    """One child process with its log file."""
+    """One child process with its log file. With a `launcher` and `warm` it starts warm
+    (`hil.zygote`); otherwise `argv` is executed."""
 
     name: str
     argv: list[str]
     log_path: Path
     env: dict[str, str] = field(default_factory=dict)
-    _proc: subprocess.Popen[bytes] | None = None
+    warm: WarmStart | None = None
+    launcher: Launcher | None = None
+    _proc: Handle | None = None
     _terminated: bool = False
 
     def start(self) -> None:
@@ -78,6 +112,10 @@ class ManagedProcess:
             "PYTHONUNBUFFERED": "1",
             PARENT_ENV: str(os.getpid()),
         }
+        if self.launcher is not None and self.warm is not None:
+            log.close()
+            self._proc = self.launcher.spawn(self.warm.module, self.warm.argv, env, self.log_path)
+            return
         self._proc = subprocess.Popen(
             self.argv, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
         )

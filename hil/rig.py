@@ -60,7 +60,14 @@ from hil.participants import (
     subject_of,
     write_pki,
 )
-from hil.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
+from hil.processes import (
+    Launcher,
+    ManagedProcess,
+    ProcessDied,
+    ProcessGroup,
+    WarmStart,
+    entry_point,
+)
 from hil.report import finish_run
 from hil.run_folder import (
     TRAJECTORY_FILE,
@@ -186,6 +193,8 @@ class LaunchPlan:
     subject: str
     envs: dict[str, dict[str, str]] = field(default_factory=dict)
     """The environment of the processes that read theirs from it (`Participant.launch`)."""
+    warm: dict[str, WarmStart] = field(default_factory=dict)
+    """The processes of this project, as the module `main` a launcher starts warm."""
 
 
 def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) -> LaunchPlan:
@@ -197,16 +206,19 @@ def plan_launch(table: tuple[Participant, ...], ctx: RunContext, cfg_dir: Path) 
         raise RigError(str(err)) from None
     commands: dict[str, list[str]] = {}
     envs: dict[str, dict[str, str]] = {}
+    warm: dict[str, WarmStart] = {}
     for p in table:
         config = _write_toml(cfg_dir / f"{p.name}.toml", settings_toml(settings[p.name]))
         if p.launch is None:
             commands[p.name] = [*entry_point(p.script, p.module), "--config", str(config)]
+            warm[p.name] = WarmStart(p.module, (p.script, "--config", str(config)))
         else:
             commands[p.name], envs[p.name] = p.launch(settings[p.name], cfg_dir)
     return LaunchPlan(
         settings=settings,
         commands=commands,
         envs=envs,
+        warm=warm,
         launch=tuple(p.name for p in table),
         lockstep=lockstep_order(table),
         observers=observers(table),
@@ -307,6 +319,7 @@ def _start_bus(
     record: bool = True,
     warner_cmd: str | None = None,
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
+    launcher: Launcher | None = None,
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
@@ -383,7 +396,12 @@ def _start_bus(
         placement.isolate()
         for name in plan.launch:
             proc = ManagedProcess(
-                name, plan.commands[name], out_dir / "logs" / f"{name}.log", plan.envs.get(name, {})
+                name,
+                plan.commands[name],
+                out_dir / "logs" / f"{name}.log",
+                plan.envs.get(name, {}),
+                plan.warm.get(name),
+                launcher,
             )
             processes.start(proc)
             placement.place(name, proc.pid)
@@ -479,6 +497,7 @@ def run_scenario(
     record: bool = True,
     warner_cmd: str | None = None,
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
+    launcher: Launcher | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -492,7 +511,9 @@ def run_scenario(
     `record` False: no recorder process and no `recording.mcap` (a campaign that keeps no
     MCAP); the recorder observes from outside the lockstep barrier, so nothing else changes.
     `warner_cmd`: a command that runs as the warner under test instead (`hil.dut_command`;
-    `warner` is then only its label); it fails the run once it is silent for `dut_timeout_s`."""
+    `warner` is then only its label); it fails the run once it is silent for `dut_timeout_s`.
+    `launcher`: starts the run's processes of this project warm (`hil.zygote`, a campaign's);
+    None: each is its command, executed. A restart by a process fault is always executed."""
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got {mode!r}")
     if warner_cmd is not None:
@@ -533,6 +554,7 @@ def run_scenario(
             record,
             warner_cmd,
             dut_timeout_s,
+            launcher,
         )
         write_run_json(out_dir, *_verdict(result), **identity)
         return result
@@ -567,6 +589,7 @@ def _run(
     record: bool,
     warner_cmd: str | None = None,
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
+    launcher: Launcher | None = None,
 ) -> RunResult:
     """`run_scenario` in a folder it holds, cleared of an earlier run's results."""
     drv = make_driver(sc.driver.name, sc.driver.params)
@@ -595,6 +618,7 @@ def _run(
                         record,
                         warner_cmd,
                         dut_timeout_s,
+                        launcher,
                     )
                 world.start()
                 if bus is not None:

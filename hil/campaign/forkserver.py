@@ -5,7 +5,8 @@ anything; a fresh interpreter per run pays that each time. Each campaign worker 
 worker thread) starts one server, `python -m hil.campaign.forkserver`: a single-threaded
 process that imports all of it, then reads one request per line on stdin and forks a child
 per request. The child is fresh state with the same entry points (`hil.rig.run_scenario`
-starts the warner and the simulators as their own processes, as ever); it writes its result
+starts the warner and the simulators as their own processes, as ever, but as forks of a
+zygote forked from the child: `hil.zygote`, warmed up here once); it writes its result
 as a pickle and exits, and the server answers with the child's exit code. A child that
 crashes (a signal, an exit without a result) is the point's crash: `ForkServer.call` says so
 and the caller retries it once.
@@ -36,7 +37,8 @@ from typing import IO, Any
 from rlrws.bus.process_exit import PARENT_ENV, die_with_parent
 
 WARM_MODULES = ("hil.rig", "hil.campaign.runner", "hil.report", "hil.sumo_sim", "matplotlib.pyplot")
-"""What the server imports once (the rig process's start-up)."""
+"""What the server imports once (the rig process's start-up); then `hil.zygote.warm`, the
+start-up of the run's own processes, which each run's zygote forks warm."""
 _PR_SET_PDEATHSIG = 1
 
 
@@ -84,6 +86,9 @@ def serve() -> None:
     signal.signal(signal.SIGTERM, _interrupt)
     for name in WARM_MODULES:
         importlib.import_module(name)
+    from hil.zygote import warm
+
+    warm()
     die_with_parent()  # armed after the imports, as every process of a run
     import gc
 

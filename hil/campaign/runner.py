@@ -3,7 +3,8 @@
 `run_point` is what a fork of the worker's fork server (`hil.campaign.forkserver`) calls:
 it writes the effective scenario as `<run_dir>/scenario.toml`, loads that file as
 `rlrws-hil run` would, runs it with `hil.rig.run_scenario` (its own run id, loopback port,
-processes and CPU placement) and returns the store row. The `repro` command re-runs the
+processes and CPU placement; the processes start warm, forks of a zygote forked first:
+`hil.zygote`) and returns the store row. The `repro` command re-runs the
 point alone from the same file; in lockstep it gives the same files to the byte.
 """
 
@@ -21,6 +22,7 @@ import tomli_w
 from hil.campaign.points import Point
 from hil.campaign.store import flatten
 from hil.scenarios.loader import load_scenario
+from hil.zygote import Zygote
 
 SCENARIO_FILE = "scenario.toml"
 RUNS_DIR = "runs"
@@ -85,15 +87,17 @@ def run_point(point: Point, out_root: Path, code: str, keep_recording: bool) -> 
         path = run_dir / SCENARIO_FILE
         path.write_text(tomli_w.dumps(dict(point.scenario_data)), encoding="utf-8")
         scenario = load_scenario(path)
-        result = run_scenario(
-            scenario,
-            warner=point.warner,
-            driver=point.driver,
-            mode=point.mode,
-            seed=point.seed,
-            out_dir=run_dir,
-            record=keep_recording,
-        )
+        with Zygote.start() as zygote:  # before SUMO and the bus start any thread
+            result = run_scenario(
+                scenario,
+                warner=point.warner,
+                driver=point.driver,
+                mode=point.mode,
+                seed=point.seed,
+                out_dir=run_dir,
+                record=keep_recording,
+                launcher=zygote,
+            )
     except Exception as exc:  # noqa: BLE001 - any failure of the rig is this point's error
         wall_s = round(time.monotonic() - started, 3)
         return {**row, "status": "error", "error": f"{type(exc).__name__}: {exc}", "wall_s": wall_s}

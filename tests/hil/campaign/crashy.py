@@ -31,3 +31,24 @@ def report_pid(point: Point, _out_root: Path, _code: str, _keep: bool) -> dict[s
         "pid": os.getpid(),
         "ppid": os.getppid(),
     }
+
+
+def run_point_warm_spawns(point: Point, out_root: Path, code: str, keep: bool) -> dict[str, Any]:
+    """The campaign's `run_point`, its row with what each zygote spawn started: the module,
+    the process's parent, whether it leads its own session."""
+    from hil import zygote
+    from hil.campaign.runner import run_point
+
+    spawned: list[dict[str, Any]] = []
+    spawn = zygote.Zygote.spawn
+
+    def counting(self: zygote.Zygote, module: str, *args: Any) -> zygote.ForkedProcess:
+        proc = spawn(self, module, *args)
+        stat = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        spawned.append(
+            {"module": module, "ppid": int(stat[1]), "sid": int(stat[3]), "pid": proc.pid}
+        )
+        return proc
+
+    zygote.Zygote.spawn = counting  # type: ignore[method-assign]
+    return {**run_point(point, out_root, code, keep), "spawned": spawned, "rig_pid": os.getpid()}

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shlex
+import subprocess
 import sys
 from pathlib import Path
 
@@ -52,3 +54,28 @@ def test_a_run_that_crashes_twice_is_an_error_with_the_reason(tmp_path: Path, po
         "the run's process crashed (killed by signal 11)"
     )
     assert row["point_id"] == point.point_id and "rlrws-hil run" in row["repro"]
+
+
+@pytest.mark.hil
+def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -> None:  # type: ignore[no-untyped-def]
+    """The campaign's run (the rig a fork of the warm server, its warner and simulators forks
+    of a zygote) and its repro command (a cold `rlrws-hil run`, every process executed)
+    write byte-identical metrics and trajectory."""
+    row = execute.run_task(point, tmp_path, "src-t", False, "crashy:run_point_warm_spawns")
+    assert row["status"] in ("passed", "failed"), row.get("error")
+    modules = sorted(s["module"] for s in row["spawned"])
+    assert modules == ["obu_sim.main", "rlrws.app.main", "rsu_sim.main"]  # no recorder kept
+    for spawned in row["spawned"]:  # the rig's own child, leading a session of its own
+        assert spawned["ppid"] == row["rig_pid"] and spawned["sid"] == spawned["pid"]
+    cold = tmp_path / "cold"
+    argv = shlex.split(row["repro"])
+    res = subprocess.run(
+        [sys.executable, "-m", "hil.cli", *argv[1:], "--out", str(cold)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode in (0, 1), res.stderr
+    for name in ("metrics.json", "trajectory.csv"):
+        assert (cold / name).read_bytes() == (Path(row["run_dir"]) / name).read_bytes(), name
