@@ -199,11 +199,12 @@ def _fork_one(request: dict[str, Any], sock: socket.socket) -> dict[str, Any]:
         code = 0
         try:
             os.close(read_end)
+            me = os.getpid()  # not the child's getppid(): by then it may be the rig already
             if os.fork() == 0:
                 os.setsid()
                 os.write(write_end, str(os.getpid()).encode("ascii"))
                 os.close(write_end)
-                _become(request, sock, os.getppid())
+                _become(request, sock, me)
         except BaseException:  # noqa: BLE001 - no pid: the zygote answers with an error
             code = 1
         finally:
