@@ -57,7 +57,9 @@ class ZygoteError(RuntimeError):
 def warm() -> None:
     """What a process that forks zygotes does once: import the participants' modules, compile
     the ASN.1 schemas, and build and warm up a throwaway warner core (its numba kernels loaded,
-    its modules imported). Nothing here opens a session or leaves a Python thread running."""
+    its modules imported). Nothing here opens a session or leaves a Python thread running. A
+    warm-up that fails is reported on stderr and changes nothing else (each warner process
+    then loads its kernels itself, as a cold one does)."""
     for name in PARTICIPANT_MODULES:
         importlib.import_module(name)
     from rlrws.app.warmup import build_warner
@@ -67,7 +69,10 @@ def warm() -> None:
 
     j2735_schema.spec()
     dot2_schema.spec()
-    build_warner(WarnerSettings()).prepare()
+    try:
+        build_warner(WarnerSettings()).prepare()
+    except Exception as exc:  # noqa: BLE001 - a warm-up is an optimisation, never a failure
+        print(f"warner core warm-up failed (each run loads its own): {exc!r}", file=sys.stderr)
     gc.collect()
 
 
