@@ -68,3 +68,13 @@ def test_a_warm_process_dies_with_the_rig(report) -> None:  # type: ignore[no-un
     while os_state(report["orphan_pid"]) is ProcessState.RUNNING:
         assert time.monotonic() < deadline, "the orphan outlived its rig"
         time.sleep(0.05)
+
+
+def test_importing_zenoh_starts_no_thread() -> None:
+    """What makes a process that imported zenoh safe to fork (its runtime starts with the
+    first session, which only the forked processes open)."""
+    code = "import os, zenoh; print(len(os.listdir('/proc/self/task')))"
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
+    )
+    assert res.stdout.strip() == "1"
