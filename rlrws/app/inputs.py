@@ -82,6 +82,12 @@ class BacklogLosses:
 
     def lost(self, dropped: Mapping[str, Drops]) -> str | None:
         """What was dropped since the last call, or None if it was nothing to speak of."""
+        why = self.peek(dropped)
+        self._last = dict(dropped)
+        return why
+
+    def peek(self, dropped: Mapping[str, Drops]) -> str | None:
+        """What `lost` would say now, without ending the cycle (a prediction's look)."""
         parts = []
         for key, now in sorted(dropped.items()):
             last = self._last.get(key, Drops())
@@ -90,5 +96,4 @@ class BacklogLosses:
                 parts.append(f"{overflowed} lost on {key}")
             if replaced > self._max_replaced:
                 parts.append(f"{replaced} replaced by newer on {key}")
-        self._last = dict(dropped)
         return ", ".join(parts) if parts else None

@@ -3,7 +3,8 @@
 Decodes SPaT/MAP/BSM from `P/obu/v2x`, the ego's GNSS BSM from `P/obu/gnss` and the vehicle
 CAN from `P/can/<channel>` (or a python-can interface such as socketcan), and V2X also from
 a real RSU's UDP forward (`v2x_udp.listen`, `rlrws.app.udpport`); predicts every
-`predict_period_s`, warns every `warn_period_s`; publishes each warning as JSON on
+`predict_period_s`, warns every `warn_period_s` (and at once, between two warnings, when
+the inputs turn bad: `WarnerShell.alarm`); publishes each warning as JSON on
 `P/warner/warning` and as RLRWS_WARNING on the vehicle CAN.
 """
 
@@ -20,7 +21,7 @@ from rlrws.app.canport import BusKeyPort, CanPort, PythonCanPort
 from rlrws.app.inputs import BacklogLosses
 from rlrws.app.output import cluster_frame
 from rlrws.app.settings import WarnerAppSettings
-from rlrws.app.shell import WarnerShell, message_psid
+from rlrws.app.shell import Cycle, WarnerShell, message_psid
 from rlrws.app.udpport import UdpV2xPort
 from rlrws.app.warmup import BackgroundCore, CoreLoadError
 from rlrws.bus import Envelope, Node, dbc, keys
@@ -35,6 +36,8 @@ log = logging.getLogger("rlrws.app")
 
 
 EXIT_CORE_FAILED = 1
+SAME_INSTANT_S = 1e-9
+"""A prediction this close before the next warning is at that warning's instant."""
 
 
 class _Ports:
@@ -106,13 +109,9 @@ def build(
             node.close()
             raise
 
-    def on_predict(now_s: float) -> None:
-        shell.predict(now_s)
-
     losses = BacklogLosses(settings.inputs.max_replaced_per_cycle)
 
-    def on_warn(now_s: float) -> None:
-        cycle = shell.warn(now_s, losses.lost(node.dropped()))
+    def publish(cycle: Cycle, now_s: float) -> None:
         out = cycle.output
         warning_pub.put(
             WarningMessage.from_output(
@@ -134,8 +133,20 @@ def build(
         state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
         node.status(state, cycle.reason if state == "degraded" else None, **shell.counters)
 
-    # Inputs and the prediction only update the shell; the warning timer is the one output.
-    # Declared so, the warner is quiet between warnings and lockstep runs it alongside SUMO.
+    def on_predict(now_s: float) -> None:
+        shell.predict(now_s)
+        if warn_timer.due_s - now_s <= SAME_INSTANT_S:
+            return  # the warning of this instant comes next, and says it
+        alarm = shell.alarm(now_s, losses.peek(node.dropped()))
+        if alarm is not None:
+            publish(alarm, now_s)
+
+    def on_warn(now_s: float) -> None:
+        publish(shell.warn(now_s, losses.lost(node.dropped())), now_s)
+
+    # Inputs only update the shell; the warning timer is the output, and the prediction
+    # timer's too when the inputs turn bad between two warnings (`WarnerShell.alarm`).
+    # Declared so, the warner is quiet between its timers and lockstep runs it alongside SUMO.
     def on_v2x(payload: bytes, meta: Envelope) -> None:
         shell.on_v2x(payload, arrived_s(meta))
 
@@ -155,8 +166,8 @@ def build(
             raise
         port = _Ports(port, udp)
     node.subscribe(keys.OBU_GNSS, on_gnss, sends=False, backlog=settings.inputs.gnss())
-    node.timer(settings.predict_period_s, on_predict, sends=False)
-    node.timer(settings.warn_period_s, on_warn)
+    node.timer(settings.predict_period_s, on_predict)
+    warn_timer = node.timer(settings.warn_period_s, on_warn)
     return node, port
 
 

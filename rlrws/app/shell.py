@@ -140,6 +140,7 @@ class WarnerShell:
         self._ego_state: VehicleState | None = None
         self._lead_state: VehicleState | None = None
         self._connected_states: tuple[VehicleState, ...] = ()
+        self._last_status: WarningStatus | None = None  # of the last warning issued
 
     @property
     def connected_tracked(self) -> int:
@@ -477,36 +478,73 @@ class WarnerShell:
         ingress lane (the core would reuse its last ego)."""
         ref = self._in_use()
         spat_arrived_s = self._judge_by(ref)
-        stale = self.freshness.stale(now_s)
+        degraded = self._degradation(now_s, ref, self._overload(lost))
+        if degraded is not None:
+            return self._degraded(now_s, ref, spat_arrived_s, degraded)
         diagnostics = self._diagnostics(now_s, ref)
-        overload = self._overload(lost)
-        implausible = self._implausible(now_s)
-        inconsistent = self._inconsistent(now_s, ref)
-        if stale:
-            reason = "stale: " + ", ".join(str(s) for s in stale)
-            if implausible is not None:
-                reason += f" ({implausible})"
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
-        elif overload is not None:
-            reason = overload
-            self.counters["overload"] += 1
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
-        elif inconsistent is not None:
-            reason = inconsistent
-            self.counters["inconsistent"] += 1
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
-        elif implausible is not None:
-            reason = implausible
-            self.counters["implausible"] += 1
-            out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
-        elif self._ego_state is None:
+        if self._ego_state is None:
             reason = (self._match.reason if self._match else None) or "no ego state"
             out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_arrived_s)
         else:
             out = self._core.warn(now_s)
             reason = self._core.diagnostics.reason
-        self.counters[f"warning.{out.status}"] += 1
-        return Cycle(output=out, reason=reason, diagnostics=diagnostics)
+        return self._issued(Cycle(output=out, reason=reason, diagnostics=diagnostics))
+
+    def alarm(self, now_s: float, lost: str | None = None) -> Cycle | None:
+        """At a prediction between two warnings: the degraded warning to publish at once if
+        the last one issued was not degraded and the inputs, as just refreshed, make it so
+        (the checks of `warn`, the core not asked; `lost`: as for `warn`, not yet taken as
+        the cycle's). None otherwise. A fault thus shows within one prediction period of
+        reaching the inputs instead of at the next warning; recovery waits for the next
+        warning, which is the core's again."""
+        if self._last_status in (None, WarningStatus.DEGRADED):
+            return None
+        ref = self._in_use()
+        spat_arrived_s = self._judge_by(ref)
+        degraded = self._degradation(now_s, ref, self._overload(lost, taken=False))
+        if degraded is None:
+            return None
+        return self._degraded(now_s, ref, spat_arrived_s, degraded)
+
+    def _degradation(
+        self, now_s: float, ref: IntersectionRef | None, overload: str | None
+    ) -> tuple[str, str | None] | None:
+        """Why no warning can be trusted now and the counter that counts it (stale inputs
+        are counted per input by their ages), or None: stale, overload, inconsistent,
+        implausible, the first that holds."""
+        stale = self.freshness.stale(now_s)
+        implausible = self._implausible(now_s)
+        if stale:
+            reason = "stale: " + ", ".join(str(s) for s in stale)
+            if implausible is not None:
+                reason += f" ({implausible})"
+            return reason, None
+        if overload is not None:
+            return overload, "overload"
+        inconsistent = self._inconsistent(now_s, ref)
+        if inconsistent is not None:
+            return inconsistent, "inconsistent"
+        if implausible is not None:
+            return implausible, "implausible"
+        return None
+
+    def _degraded(
+        self,
+        now_s: float,
+        ref: IntersectionRef | None,
+        spat_arrived_s: float | None,
+        degradation: tuple[str, str | None],
+    ) -> Cycle:
+        reason, counter = degradation
+        if counter is not None:
+            self.counters[counter] += 1
+        out = no_advice(now_s, WarningStatus.DEGRADED, self._algorithm, spat_arrived_s)
+        return self._issued(Cycle(out, reason, self._diagnostics(now_s, ref)))
+
+    def _issued(self, cycle: Cycle) -> Cycle:
+        self._last_status = cycle.output.status
+        self.counters[f"warning.{cycle.output.status}"] += 1
+        return cycle
 
     def _implausible(self, now_s: float) -> str | None:
         """Why the inputs cannot be trusted although they arrive: a fix refused within GNSS's
@@ -536,10 +574,12 @@ class WarnerShell:
             why = timing_missing(self._timing, match.signal_group if match else None, now_s)
         return why
 
-    def _overload(self, lost: str | None) -> str | None:
-        """Why this cycle's inputs are incomplete (None: they are not), and reset the count."""
+    def _overload(self, lost: str | None, taken: bool = True) -> str | None:
+        """Why this cycle's inputs are incomplete (None: they are not); `taken`: the cycle
+        ends here, the count of evicted vehicles starts again."""
         parts = [lost] if lost else []
         if self._evicted:
             parts.append(f"{self._evicted} connected vehicles beyond the {self._max_connected}")
-        self._evicted = 0
+        if taken:
+            self._evicted = 0
         return "overload: " + ", ".join(parts) if parts else None

@@ -405,14 +405,15 @@ class Node:
 
     def timer(
         self, period_s: float, handler: TimerHandler, phase_s: float = 0.0, sends: bool = True
-    ) -> None:
+    ) -> Timer:
         """Call `handler(now_s)` at phase_s + k * period_s on the node's clock (`sends`: as
-        for `subscribe`)."""
+        for `subscribe`); returns the timer (its `due_s`: when it fires next)."""
         self._check_not_started("timer")
         timer = Timer(period_s, handler, phase_s, sends=sends)
         self._timers.append(timer)
         if self.lockstep:
             self._queue.add_timer(timer)
+        return timer
 
     def dropped(self) -> dict[str, Drops]:
         """Realtime: what each bounded subscription dropped so far, by its key."""

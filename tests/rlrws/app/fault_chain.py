@@ -52,8 +52,9 @@ class Warning:
 
 
 def run_chain(faults: list[dict[str, Any]], duration_s: float = 30.0) -> list[Warning]:
-    """The warnings (1 Hz) of a run with `faults` (FaultSpec fields), each applied where
-    the rig applies it (`hil.faults.FaultPlan`)."""
+    """The warnings of a run with `faults` (FaultSpec fields), each applied where the rig
+    applies it (`hil.faults.FaultPlan`): one a second, and an alarm's between them, as the
+    warner process issues them (`rlrws.app.main`)."""
     specs = [FaultSpec(seed=3 + k, **f) for k, f in enumerate(faults)]
     plan = FaultPlan.of(specs)
     rsu = Rsu(
@@ -104,8 +105,8 @@ def run_chain(faults: list[dict[str, Any]], duration_s: float = 30.0) -> list[Wa
                 shell.on_can(frame, t)
         if k % 2 == 0:
             shell.predict(t)
-        if k % 10 == 0:
-            cycle = shell.warn(t)
+        cycle = shell.warn(t) if k % 10 == 0 else shell.alarm(t) if k % 2 == 0 else None
+        if cycle is not None:
             warnings.append(Warning(t, cycle.output.status, cycle.reason, cycle.output.color))
     return warnings
 

@@ -1,12 +1,15 @@
 """What the warner detects of each fault, and how fast it recovers (in-process chain: the
 RSU's and OBU's logic with their faults, the links, the warner's shell; `fault_chain`).
 
-The warner warns once a second. A fault it can see in a SPaT's content (its timestamp, its
-intersection, its signal groups, its timing) is `degraded` at the first warning after the
-first faulty SPaT arrives: at most 1 s plus the link latency after the fault starts. A SPaT
-that stops arriving is stale `spat_max_age_s` (0.5 s) after the last one, and shown at the
-next warning. The first consistent SPaT after the fault clears it: the warning at most 1 s
-plus the latency after the end is not degraded. A degraded warning is never coloured.
+The warner checks its inputs at every prediction (5 Hz) and, when they turn bad between two
+warnings, issues a degraded warning at once (`WarnerShell.alarm`). A fault it can see in a
+SPaT's content (its timestamp, its intersection, its signal groups, its timing) is therefore
+`degraded` at the first prediction after the first faulty SPaT arrives: at most 0.2 s after
+it reaches the warner, the link latency after the fault starts. A SPaT that stops arriving is
+stale `spat_max_age_s` (0.5 s) after the last one, and shown at the next prediction: at most
+0.7 s after the last good SPaT reached the warner. Both are within the 1 s required. The
+first consistent SPaT after the fault clears it: the next warning (1 Hz), at most 1 s after
+that SPaT reached the warner, is not degraded. A degraded warning is never coloured.
 """
 
 from __future__ import annotations
@@ -21,30 +24,33 @@ from rlrws.common.types import WarningStatus
 
 START_S, END_S = 10.0, 15.0
 WARN_PERIOD_S = 1.0
+PREDICT_PERIOD_S = 0.2
 SPAT_MAX_AGE_S = 0.5
-CONTENT_S = WARN_PERIOD_S + LATENCY_S
-SILENCE_S = WARN_PERIOD_S + LATENCY_S + SPAT_MAX_AGE_S
+# from the fault's start; the SPaT sent at the start (10 Hz) reaches the warner LATENCY_S later
+CONTENT_S = LATENCY_S + PREDICT_PERIOD_S
+SILENCE_S = LATENCY_S + SPAT_MAX_AGE_S + PREDICT_PERIOD_S
 
-DETECTED: list[tuple[str, dict[str, Any], str, float]] = [
-    ("spat-frozen", {}, "timestamp", CONTENT_S),
-    ("spat-stale-timestamp", {"age_s": 2.0}, "timestamp", CONTENT_S),
-    ("rsu-clock-offset", {"offset_s": 2.0}, "ahead", CONTENT_S),
-    ("rsu-clock-offset", {"offset_s": -2.0}, "timestamp", CONTENT_S),
+DETECTED: list[tuple[str, dict[str, Any], tuple[str, ...], float]] = [
+    ("spat-frozen", {}, ("timestamp",), CONTENT_S + SPAT_MAX_AGE_S),  # once 0.5 s old
+    ("spat-stale-timestamp", {"age_s": 2.0}, ("timestamp",), CONTENT_S),
+    ("rsu-clock-offset", {"offset_s": 2.0}, ("ahead",), CONTENT_S),
+    ("rsu-clock-offset", {"offset_s": -2.0}, ("timestamp",), CONTENT_S),
     # held apart as another intersection: the ego's own has no fresh SPaT
-    ("spat-intersection-id-wrong", {}, "stale: spat", SILENCE_S),
-    ("spat-revision-mismatch", {}, "lacks signal groups", CONTENT_S),
-    ("spat-timing-missing", {}, "timing missing", CONTENT_S),
-    ("rsu-outage", {}, "stale: spat", SILENCE_S),
-    ("rsu-restart", {}, "stale: spat", SILENCE_S),
-    ("link-loss", {}, "stale: spat", SILENCE_S),
-    ("link-latency", {"extra_s": 0.6}, "timestamp", CONTENT_S + 0.6),
-    ("range-limit", {"range_m": 100.0}, "stale: spat", SILENCE_S),
+    ("spat-intersection-id-wrong", {}, ("stale: spat",), SILENCE_S),
+    ("spat-revision-mismatch", {}, ("lacks signal groups",), CONTENT_S),
+    ("spat-timing-missing", {}, ("timing missing",), CONTENT_S),
+    ("rsu-outage", {}, ("stale: spat",), SILENCE_S),
+    ("rsu-restart", {}, ("stale: spat",), SILENCE_S),
+    ("link-loss", {}, ("stale: spat",), SILENCE_S),
+    # nothing arrives for 0.6 s: stale before the first late SPaT shows its old timestamp
+    ("link-latency", {"extra_s": 0.6}, ("stale: spat", "timestamp"), SILENCE_S),
+    ("range-limit", {"range_m": 100.0}, ("stale: spat",), SILENCE_S),
 ]
 
 
-@pytest.mark.parametrize(("kind", "params", "reason", "within_s"), DETECTED)
+@pytest.mark.parametrize(("kind", "params", "reasons", "within_s"), DETECTED)
 def test_detected_within_its_bound_never_coloured_and_recovered(
-    kind: str, params: dict[str, Any], reason: str, within_s: float
+    kind: str, params: dict[str, Any], reasons: tuple[str, ...], within_s: float
 ) -> None:
     warnings = run_chain(
         [{"kind": kind, "start_s": START_S, "duration_s": END_S - START_S, "params": params}]
@@ -52,14 +58,31 @@ def test_detected_within_its_bound_never_coloured_and_recovered(
     degraded = [w for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
     assert degraded, "not detected"
     assert all(w.color == NO_COLOR for w in degraded)
-    assert all(reason in w.reason for w in degraded), {w.reason for w in degraded}
+    assert all(any(r in w.reason for r in reasons) for w in degraded), {
+        w.reason for w in degraded
+    }
     first, last = degraded[0].t_s, degraded[-1].t_s
     assert START_S < first <= START_S + within_s
     # degraded from the first detection to the end, and only there
     assert [w.t_s for w in degraded] == [w.t_s for w in warnings if first <= w.t_s <= last]
-    assert END_S - WARN_PERIOD_S <= last < END_S + WARN_PERIOD_S + LATENCY_S
+    assert END_S - WARN_PERIOD_S <= last < END_S + LATENCY_S + WARN_PERIOD_S
+    # the first SPaT after the end reaches the warner LATENCY_S after it: the next warning
+    # (at most 1 s later) is the core's again
     after = [w for w in warnings if w.t_s > last]
     assert after and after[0].status is WarningStatus.OK
+    assert after[0].t_s <= END_S + LATENCY_S + WARN_PERIOD_S
+
+
+def test_an_alarm_is_one_extra_warning_between_the_regular_ones() -> None:
+    """The 1 Hz warnings go out as without the fault; the alarm adds one warning at the
+    prediction that saw it, and none while the warning is degraded already."""
+    clean = run_chain([])
+    warnings = run_chain([{"kind": "rsu-outage", "start_s": START_S, "duration_s": 5.0}])
+    regular = [w.t_s for w in warnings if round(w.t_s, 9) == round(w.t_s)]
+    assert regular == [w.t_s for w in clean]
+    extra = [w for w in warnings if w.t_s not in regular]
+    assert [(w.t_s, w.status) for w in extra] == [(10.6, WarningStatus.DEGRADED)]
+    assert "stale: spat" in extra[0].reason and extra[0].color == NO_COLOR
 
 
 UNDETECTABLE: list[tuple[str, dict[str, Any]]] = [
@@ -88,7 +111,7 @@ def test_map_missing_from_the_start_degrades_until_the_first_map() -> None:
     for w in warnings:
         if 1.0 <= w.t_s <= 8.0:
             assert w.status is WarningStatus.DEGRADED and "map" in w.reason
-        elif w.t_s >= 8.0 + CONTENT_S:
+        elif w.t_s >= 8.0 + LATENCY_S + WARN_PERIOD_S:
             assert w.status is WarningStatus.OK
 
 
@@ -96,7 +119,7 @@ def test_a_mid_run_map_outage_is_tolerated_for_map_max_age() -> None:
     """MAP geometry is static: a MAP that stops is stale only after `map_max_age_s` (10 s)."""
     warnings = run_chain([{"kind": "map-missing", "start_s": 5.0, "duration_s": 15.0}])
     stale = [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 3.0]
-    assert stale and 14.0 < stale[0] <= 16.0 and stale[-1] <= 20.0 + CONTENT_S
+    assert stale and 14.0 < stale[0] <= 16.0 and stale[-1] <= 20.0 + LATENCY_S + WARN_PERIOD_S
 
 
 def test_a_gnss_link_outage_degrades_on_the_fix() -> None:
@@ -106,4 +129,4 @@ def test_a_gnss_link_outage_degrades_on_the_fix() -> None:
     degraded = [w for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
     assert degraded and all("gnss" in w.reason and w.color == NO_COLOR for w in degraded)
     assert START_S < degraded[0].t_s <= START_S + SILENCE_S
-    assert degraded[-1].t_s < END_S + WARN_PERIOD_S + LATENCY_S
+    assert degraded[-1].t_s < END_S + LATENCY_S + WARN_PERIOD_S

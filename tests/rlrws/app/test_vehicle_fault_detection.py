@@ -6,7 +6,9 @@ A fix the warner refuses (a clock offset beyond `clock_tolerance_s`, a position 
 while the speed says it moved, a jump beyond the speed) degrades the warning for
 `gnss_max_age_s` after it arrived; no fix at all makes GNSS stale `gnss_max_age_s` after the
 last one. CAN's speed and the fix's speed more than `can_gnss_speed_tolerance_mps` apart
-degrade the warning at the next prediction. Each is shown at the next warning (1 Hz).
+degrade the warning at the next prediction. Each is shown at the first prediction (5 Hz)
+that sees it (`WarnerShell.alarm`), and recovered at the first warning (1 Hz) after the
+inputs are good again.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from fault_chain import LATENCY_S, run_chain
 from test_fault_detection import (
     CONTENT_S,
     END_S,
+    PREDICT_PERIOD_S,
     START_S,
     WARN_PERIOD_S,
 )
@@ -31,9 +34,9 @@ from rlrws.messages.can_frames import VehicleDynamics
 from rlrws.messages.faults import FaultSpec
 
 GNSS_MAX_AGE_S = 0.5
-SILENCE_S = WARN_PERIOD_S + LATENCY_S + GNSS_MAX_AGE_S
+SILENCE_S = LATENCY_S + GNSS_MAX_AGE_S + PREDICT_PERIOD_S
 FROZEN_S = CONTENT_S + 0.2  # 0.5 m at 5 m/s: the third repeated fix is refused
-PREDICT_S = WARN_PERIOD_S + 0.2  # CAN checked at the 5 Hz prediction
+PREDICT_S = PREDICT_PERIOD_S  # CAN (no latency) checked at the 5 Hz prediction
 
 DETECTED: list[tuple[str, dict[str, Any], str, float]] = [
     ("gnss-outage", {}, "stale: gnss", SILENCE_S),
@@ -60,9 +63,12 @@ def test_detected_within_its_bound_never_coloured_and_recovered(
     first, last = degraded[0].t_s, degraded[-1].t_s
     assert START_S <= first <= START_S + within_s  # CAN: at the prediction of the start
     assert [w.t_s for w in degraded] == [w.t_s for w in warnings if first <= w.t_s <= last]
-    assert END_S - WARN_PERIOD_S <= last < END_S + WARN_PERIOD_S + LATENCY_S
+    # a refused fix degrades for GNSS_MAX_AGE_S after it reached the warner; the next
+    # warning after that is the core's again
+    assert END_S - WARN_PERIOD_S <= last < END_S + LATENCY_S + GNSS_MAX_AGE_S + WARN_PERIOD_S
     after = [w for w in warnings if w.t_s > last]
     assert after and after[0].status is WarningStatus.OK
+    assert after[0].t_s <= END_S + LATENCY_S + GNSS_MAX_AGE_S + WARN_PERIOD_S
 
 
 UNDETECTABLE: list[tuple[str, dict[str, Any]]] = [
@@ -91,12 +97,14 @@ def test_plausible_faults_pass_unnoticed(kind: str, params: dict[str, Any]) -> N
 def test_a_gnss_jump_degrades_going_and_coming_back_and_the_moved_fix_is_taken_between() -> None:
     """A jump beyond what the speed allows is refused while the last good fix is recent
     (`gnss_compare_s`, 1 s); after that the warner cannot tell a wrong fix from a real one
-    and starts afresh on it: the jump shows twice, at its start and at its end."""
+    and starts afresh on it: the jump shows twice, at its start and at its end, each time
+    at the prediction after the first jumped fix arrived and until the next warning after
+    the last refused one."""
     warnings = run_chain(
         [{"kind": "gnss-jump", "start_s": START_S, "duration_s": 5.0, "params": {"distance_m": 30}}]
     )
     degraded = [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
-    assert degraded == [START_S + 1.0, END_S + 1.0], degraded
+    assert degraded == [START_S + 0.2, START_S + 1.0, END_S + 0.2, END_S + 1.0], degraded
     assert all("jump" in w.reason for w in warnings if w.t_s in degraded)
 
 
