@@ -58,9 +58,7 @@ def test_detected_within_its_bound_never_coloured_and_recovered(
     degraded = [w for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
     assert degraded, "not detected"
     assert all(w.color == NO_COLOR for w in degraded)
-    assert all(any(r in w.reason for r in reasons) for w in degraded), {
-        w.reason for w in degraded
-    }
+    assert all(any(r in w.reason for r in reasons) for w in degraded), {w.reason for w in degraded}
     first, last = degraded[0].t_s, degraded[-1].t_s
     assert START_S < first <= START_S + within_s
     # degraded from the first detection to the end, and only there

@@ -25,7 +25,7 @@ from test_warner_shell import (
 
 from rlrws.app.freshness import Input
 from rlrws.app.inputs import BacklogLosses, InputSettings, v2x_slot
-from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, keys
+from rlrws.bus import BusSettings, Drops, Envelope, Node, NodeSettings, keys
 from rlrws.bus.bench import free_port
 from rlrws.common.display import NO_COLOR
 from rlrws.common.types import WarningStatus
@@ -192,6 +192,27 @@ def test_two_rsus_spats_waiting_at_once_are_both_handled(hub: BusSettings, rig: 
     assert sent[-2] in spats and sent[-1] in spats  # the newest SPaT of each intersection
     assert len(spats) + replaced() == 2 * n
     assert warner.dropped()[keys.OBU_V2X].overflowed == 0
+
+
+def test_an_alarm_says_an_overload_and_leaves_it_to_the_warning_too() -> None:
+    """Between two warnings the alarm peeks at the losses (`BacklogLosses.peek`); the
+    warning cycle still takes them (`lost`), and only once."""
+    s = shell()
+    feed_all(s, now_s=0.0)
+    s.predict(0.0)
+    assert s.warn(0.0).output.status is WarningStatus.OK
+    losses = BacklogLosses(InputSettings().max_replaced_per_cycle)
+    drops = {"obu/v2x": Drops(overflowed=3)}
+    peeked = losses.peek(drops)
+    assert peeked == "3 lost on obu/v2x" and losses.peek(drops) == peeked
+    alarm = s.alarm(0.2, peeked)
+    assert alarm is not None and alarm.output.status is WarningStatus.DEGRADED
+    assert alarm.reason == "overload: 3 lost on obu/v2x" and alarm.output.color == NO_COLOR
+    feed_all(s, now_s=1.0)
+    s.predict(1.0)
+    assert s.warn(1.0, losses.lost(drops)).reason == "overload: 3 lost on obu/v2x"
+    assert losses.lost(drops) is None and losses.peek(drops) is None
+    assert s.counters["overload"] == 2
 
 
 def test_a_flood_of_new_connected_vehicles_is_capped_and_said_and_passes() -> None:

@@ -61,6 +61,7 @@ class RecordingCore:
     connected: list[tuple[VehicleState, ...]] = field(default_factory=list)
     signals: list[SignalTiming | None] = field(default_factory=list)
     predicted: list[float] = field(default_factory=list)
+    warned: list[float] = field(default_factory=list)
     diagnostics: ProposedDiagnostics = ProposedDiagnostics("fixed", None, None)
 
     def observe_signal(self, timing: SignalTiming | None) -> None:
@@ -79,6 +80,7 @@ class RecordingCore:
         self.predicted.append(now_s)
 
     def warn(self, now_s: float) -> WarningOutput:
+        self.warned.append(now_s)
         return WarningOutput(
             t_s=now_s,
             value=30.0,
@@ -298,6 +300,33 @@ def test_stale_spat_degrades_and_never_shows_green() -> None:
     cycle = s.warn(0.6)
     assert cycle.output.status is WarningStatus.DEGRADED
     assert cycle.output.color == NO_COLOR and "spat" in cycle.reason
+
+
+def test_an_alarm_degrades_at_the_prediction_that_sees_the_fault_and_only_once() -> None:
+    core = RecordingCore()
+    s = shell(core)
+    feed_all(s, now_s=0.0)
+    s.predict(0.0)
+    assert s.alarm(0.0) is None  # nothing issued yet: the first warning says it all
+    assert s.warn(0.0).output.status is WarningStatus.OK
+    s.predict(0.2)
+    assert s.alarm(0.2) is None  # inputs good: the core's warning of 0.0 stands
+    for t in (0.4, 0.6):  # everything but SPaT keeps arriving: it is 0.6 s old at 0.6
+        s.on_gnss(bsm_frame(110.0, 12.0), t)
+        s.on_v2x(map_frame(), t)
+        s.predict(t)
+    warned = len(core.warned)
+    alarm = s.alarm(0.6)
+    assert alarm is not None and alarm.output.status is WarningStatus.DEGRADED
+    assert alarm.output.color == NO_COLOR and alarm.output.t_s == 0.6
+    assert alarm.reason == "stale: spat" and len(core.warned) == warned  # core not asked
+    assert s.counters["warning.degraded"] == 1
+    s.predict(0.8)
+    assert s.alarm(0.8) is None  # degraded already
+    s.on_v2x(spat_frame(0.9, red_end_s=8.0), 0.9)  # the SPaT is back: the next warning is ok
+    s.on_gnss(bsm_frame(110.0, 12.0), 0.9)
+    s.predict(1.0)
+    assert s.warn(1.0).output.status is WarningStatus.OK
 
 
 def test_stale_gnss_degrades() -> None:
