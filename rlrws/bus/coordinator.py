@@ -23,8 +23,8 @@ to q has been counted:
 
 Grants go out without waiting for the acks, so the RSU, the OBU and the warner work at the
 same time as each other and as SUMO; `advance_to(T)` waits only until the rig's own inputs up to
-T are complete (the warner is quiet between its warnings, so the rig waits for it once per
-warning period), or, with `sync`, until every participant has finished T. While it need not
+T are complete (the warner is quiet between its timers, so the rig waits for it once per
+prediction period), or, with `sync`, until every participant has finished T. While it need not
 wait, a participant is granted only once its bound has moved `min_grant_s` past its last
 grant: fewer rounds, each covering more; what the participants compute is the same.
 

@@ -29,6 +29,8 @@ from rlrws.j2735.timefields import moy_dsecond_to_utc
 pytestmark = pytest.mark.hil
 EXAMPLE = Path(__file__).parents[2] / "examples" / "faults" / "spat-defects.toml"
 LATENCY_S = 0.15
+SPAT_MAX_AGE_S = 0.5
+PREDICT_S = 0.2
 INTERSECTION = 1821
 V2X_RANGE_M = 480.0  # the RSU's 500 m, less its distance from the ego's stop bar
 
@@ -134,7 +136,8 @@ def test_the_warner_detects_and_recovers_and_is_never_coloured_while_degraded(
     for kind in detected:
         f = outcomes[kind]
         assert f["detected"] and not f["degraded_at_start"], kind
-        assert 0.0 < f["time_to_degraded_s"] <= 1.0 + LATENCY_S + 0.5, kind
+        # at the prediction (5 Hz) after the SPaT in use is 0.5 s old or inconsistent
+        assert 0.0 < f["time_to_degraded_s"] <= LATENCY_S + SPAT_MAX_AGE_S + PREDICT_S, kind
         assert 0.0 < f["recovered_after_s"] <= 1.0 + LATENCY_S, kind
     assert outcomes["link-loss"]["detected"] is False  # 0.5 loss at 10 Hz: never 0.5 s silent
     warnings = list(_messages(run_dir, "/rlrws-warner/warner/warning"))

@@ -200,7 +200,10 @@ DETECTED = {
 }
 """The faults the warner sees while the ego approaches with SPaT, by a word of the reason."""
 WARN_PERIOD_S = 1.0
-SHOWN_S = WARN_PERIOD_S + 0.15 + 0.5  # the next warning, the fix's latency, GNSS's age limit
+PREDICT_PERIOD_S = 0.2
+# the next prediction (an alarm) or warning, the fix's latency, GNSS's age limit
+DEGRADED_S = PREDICT_PERIOD_S + 0.15 + 0.5
+RECOVERED_S = WARN_PERIOD_S + 0.15 + 0.5
 
 
 def test_the_warner_degrades_in_each_detected_window_uncoloured_and_recovers(
@@ -214,9 +217,9 @@ def test_the_warner_degrades_in_each_detected_window_uncoloured_and_recovers(
         start, end = WINDOWS[kind]
         inside = [w for w in warnings if start < w["t_s"] < end + WARN_PERIOD_S]
         degraded = [w for w in inside if w["status"] == "degraded"]
-        assert degraded and degraded[0]["t_s"] <= start + SHOWN_S, kind
+        assert degraded and degraded[0]["t_s"] <= start + DEGRADED_S, kind
         assert all(word in w["reason"] for w in degraded), (kind, [w["reason"] for w in degraded])
-        after = [w for w in warnings if end < w["t_s"] <= end + SHOWN_S]
+        after = [w for w in warnings if end < w["t_s"] <= end + RECOVERED_S]
         assert after and after[-1]["status"] == "ok", (kind, after)
     # between them, while the ego approaches with SPaT, nothing else degrades it
     windows = [(WINDOWS[k][0], WINDOWS[k][1] + WARN_PERIOD_S) for k in DETECTED]
