@@ -217,7 +217,12 @@ def test_the_warner_degrades_in_each_detected_window_uncoloured_and_recovers(
         start, end = WINDOWS[kind]
         inside = [w for w in warnings if start < w["t_s"] < end + WARN_PERIOD_S]
         degraded = [w for w in inside if w["status"] == "degraded"]
-        assert degraded and degraded[0]["t_s"] <= start + DEGRADED_S, kind
+        before = [w for w in warnings if w["t_s"] <= start]
+        # degraded already when it starts (gnss-freeze: the MAP is not in yet), the warner
+        # issues no alarm: the status stays degraded
+        already = bool(before) and before[-1]["status"] == "degraded"
+        assert degraded and (already or degraded[0]["t_s"] <= start + DEGRADED_S), kind
+        assert [w["status"] for w in inside[: len(degraded)]] == ["degraded"] * len(degraded)
         assert all(word in w["reason"] for w in degraded), (kind, [w["reason"] for w in degraded])
         after = [w for w in warnings if end < w["t_s"] <= end + RECOVERED_S]
         assert after and after[-1]["status"] == "ok", (kind, after)
