@@ -509,8 +509,8 @@ class WarnerShell:
     def _degradation(
         self, now_s: float, ref: IntersectionRef | None, overload: str | None
     ) -> tuple[str, str | None] | None:
-        """Why no warning can be trusted now and the counter that counts it (stale inputs
-        are counted per input by their ages), or None: stale, overload, inconsistent,
+        """Why no warning can be trusted now and the counter that counts it (None for stale
+        inputs: the warning's ages say which), or None: stale, overload, inconsistent,
         implausible, the first that holds."""
         stale = self.freshness.stale(now_s)
         implausible = self._implausible(now_s)
@@ -535,6 +535,7 @@ class WarnerShell:
         spat_arrived_s: float | None,
         degradation: tuple[str, str | None],
     ) -> Cycle:
+        """The uncoloured warning of a `_degradation`, counted."""
         reason, counter = degradation
         if counter is not None:
             self.counters[counter] += 1
