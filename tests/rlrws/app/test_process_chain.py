@@ -148,7 +148,8 @@ def test_a_stale_spat_turns_the_warner_degraded(rig: Realtime) -> None:
     rig.send_signal_truth = False  # the controller goes quiet: the RSU withholds SPaT
     rig.wait_for("a degraded warning", lambda c: c.warnings[-1]["status"] == "degraded")
     w = rig.chain.last_warning()
-    assert "spat" in w["reason"] and w["inputs"]["spat"] > 1.0
+    # degraded once the SPaT is older than its 0.5 s limit (at the next prediction's alarm)
+    assert "spat" in w["reason"] and w["inputs"]["spat"] > 0.5
     assert w["color"] == "none"  # never a stale green
     rig.wait_for(
         "the warner's degraded heartbeat",
