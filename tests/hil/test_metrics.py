@@ -306,6 +306,14 @@ def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:
     assert m["warning_color_changes"] == 0 and m["warning_max"] == 6.0
     only_no_advice = _metrics(_braking_rows(), [warnings[0], warnings[2]])
     assert only_no_advice["warning_max"] is None and only_no_advice["first_warning_t_s"] is None
+    # a warner's degraded warning between two cycles (an alarm) is neither a cycle nor a
+    # change or flip-flop of colour: green, none, green is no change at all
+    alarm = WarningRecord(1.4, 0.0, "none", "degraded", 0.9, 0.0)
+    with_alarm = sorted([*warnings, alarm], key=lambda w: w.t_s)
+    assert compute_timing(with_alarm)["cycles"] == 2
+    m = _metrics(_braking_rows(), with_alarm)
+    assert m["warning_color_changes"] == 0 and m["warning_quality"]["flip_flops"] == 0
+    assert m["warning_count"] == 5 and m["warning_quality"]["degraded_share"] == 0.4
 
 
 def test_warning_quality_is_scored_on_the_oracles_need_and_checks_name_it() -> None:
