@@ -504,6 +504,7 @@ class WarnerShell:
         degraded = self._degradation(now_s, ref, self._overload(lost, taken=False))
         if degraded is None:
             return None
+        self.counters["alarms"] += 1  # what it says the next warning says again, whole
         return self._degraded(now_s, ref, spat_arrived_s, degraded)
 
     def _degradation(

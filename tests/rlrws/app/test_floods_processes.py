@@ -319,9 +319,12 @@ def check_said_and_fresh(window: Window, rss_before_kb: int) -> None:
     gaps = [b["t_s"] - a["t_s"] for a, b in zip(ws, ws[1:], strict=False)]
     skipped = sum(1 for g in gaps if g >= 2 * WARN_PERIOD_S)
     assert skipped <= window.grew.get("timer_overruns", 0), gaps
-    # every drop said: all that was lost, and replacements beyond the per-cycle allowance
+    # every drop said, at least once: all that was lost, and replacements beyond the
+    # per-cycle allowance (an alarm between two warnings says early what the cycle's own
+    # warning says again, and the windows' heartbeats need not fall on cycle boundaries, so
+    # a drop may be said twice, never not at all)
     stated_lost = sum(int(n) for w in ws for n in _LOST.findall(w["reason"]))
-    assert stated_lost == window.grew.get(f"lost.{keys.OBU_V2X}", 0)
+    assert stated_lost >= window.grew.get(f"lost.{keys.OBU_V2X}", 0)
     stated_replaced = sum(int(n) for w in ws for n in _REPLACED.findall(w["reason"]))
     unstated = sum(1 for w in ws if not _REPLACED.search(w["reason"]))
     replaced = window.grew.get(f"replaced.{keys.OBU_V2X}", 0)

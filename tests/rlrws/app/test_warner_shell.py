@@ -320,7 +320,7 @@ def test_an_alarm_degrades_at_the_prediction_that_sees_the_fault_and_only_once()
     assert alarm is not None and alarm.output.status is WarningStatus.DEGRADED
     assert alarm.output.color == NO_COLOR and alarm.output.t_s == 0.6
     assert alarm.reason == "stale: spat" and len(core.warned) == warned  # core not asked
-    assert s.counters["warning.degraded"] == 1
+    assert s.counters["warning.degraded"] == s.counters["alarms"] == 1
     s.predict(0.8)
     assert s.alarm(0.8) is None  # degraded already
     s.on_v2x(spat_frame(0.9, red_end_s=8.0), 0.9)  # the SPaT is back: the next warning is ok
