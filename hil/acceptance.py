@@ -26,10 +26,12 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from hil.acceptance_plan import Requirement, load_plan, plan_path, resolve
+from hil.acceptance_plan import FAULT, Requirement, load_plan, plan_path, resolve
+from hil.fault_outcomes import with_fault
 from hil.metrics import evaluate_acceptance
 from hil.participants import WARNER
 from hil.scenarios.loader import load_scenario
+from hil.scenarios.model import FaultTable
 from hil.suite import RunFn
 
 ReplayFn = Callable[..., dict[str, Any]]
@@ -80,10 +82,20 @@ class Evidence:
 
 
 def _run_evidence(
-    name: str, mode: str, plan_file: Path, out: Path, run_fn: RunFn, dut: dict[str, Any]
+    name: str,
+    mode: str,
+    fault: FaultTable | None,
+    plan_file: Path,
+    out: Path,
+    run_fn: RunFn,
+    dut: dict[str, Any],
 ) -> Evidence:
     scenario = load_scenario(resolve(name, plan_file))
-    folder = out / "evidence" / "runs" / f"{scenario.name}-{mode}"
+    label = scenario.name
+    if fault is not None:
+        label = f"{scenario.name}+{fault.kind}"
+        scenario = with_fault(scenario, fault.model_dump(), f"{name} + {fault.kind}")
+    folder = _free(out / "evidence" / "runs" / f"{label}-{mode}")
     try:
         result = run_fn(
             scenario,
@@ -95,8 +107,22 @@ def _run_evidence(
             **{k: v for k, v in dut.items() if k != "warner"},
         )
     except Exception as exc:  # noqa: BLE001 - a run that raised is evidence that failed
-        return Evidence("run", scenario.name, mode, folder, False, f"{type(exc).__name__}: {exc}")
-    return Evidence("run", scenario.name, mode, folder, result.ok, result.error, result.metrics)
+        return Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
+    metrics = dict(result.metrics)
+    if fault is not None and result.ok:
+        metrics[FAULT] = metrics["faults"][-1]
+    return Evidence("run", label, mode, folder, result.ok, result.error, metrics)
+
+
+def _free(folder: Path) -> Path:
+    """`folder`, or `folder-2`, `-3`, ... if a run of the plan took it (one kind with other
+    params or another window in another requirement)."""
+    n = 1
+    found = folder
+    while found.exists():
+        n += 1
+        found = folder.with_name(f"{folder.name}-{n}")
+    return found
 
 
 def _replay_evidence(
@@ -216,17 +242,19 @@ def run_plan(
             dut["dut_timeout_s"] = dut_timeout_s
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    runs: dict[tuple[str, str], Evidence] = {}
+    runs: dict[tuple[str, str, FaultTable | None], Evidence] = {}
     replays: dict[str, Evidence] = {}
     verdicts = []
     for req in plan.requirements:
         pieces = []
         for name in req.scenarios:
-            if (name, req.mode) not in runs:
-                runs[name, req.mode] = _run_evidence(
-                    name, req.mode, plan_file, out_dir, run_fn, dut
-                )
-            pieces.append(runs[name, req.mode])
+            for fault in req.faults or (None,):
+                key = (name, req.mode, fault)
+                if key not in runs:
+                    runs[key] = _run_evidence(
+                        name, req.mode, fault, plan_file, out_dir, run_fn, dut
+                    )
+                pieces.append(runs[key])
         for recording in req.replays:
             if recording not in replays:
                 replays[recording] = _replay_evidence(
@@ -240,6 +268,7 @@ def run_plan(
                 "text": req.text,
                 "rationale": req.rationale,
                 "criteria": [c.model_dump() for c in req.criteria],
+                "faults": [f.model_dump() for f in req.faults],
                 "evidence": judged,
                 "passed": all(j["passed"] for j in judged),
             }

@@ -3,11 +3,13 @@
 
 A plan is TOML: a name, a description and `[[requirements]]`, each with an id, a text, a
 rationale, what verifies it (`scenarios`: built-in names or scenario files, run in `mode`;
-`replays`: recordings replayed into the warner under test) and its pass criteria on the
-evidence's metrics (`metrics.json` of a run, `replay.json` of a replay), in the form of a
-scenario's `[[acceptance]]` checks. It is validated whole when it is loaded: an unknown key,
-scenario or metric, a duplicate id or a requirement verified by nothing is an error naming
-the plan and the requirement, before anything runs. Built-in plans live in `hil/plans/`.
+`replays`: recordings replayed into the warner under test; `faults`: `[[faults]]` tables, each
+added alone to each of the scenarios for a run of its own) and its pass criteria on the
+evidence's metrics (`metrics.json` of a run, `fault.<key>` the run's entry for the added
+fault, `replay.json` of a replay), in the form of a scenario's `[[acceptance]]` checks. It
+is validated whole when it is loaded: an unknown key, scenario, fault kind or metric, a
+duplicate id or a requirement verified by nothing is an error naming the plan and the
+requirement, before anything runs. Built-in plans live in `hil/plans/`.
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from hil.fault_outcomes import with_fault
 from hil.scenarios.loader import ScenarioError, load_scenario
-from hil.scenarios.metric_names import is_metric_name
-from hil.scenarios.model import Check
+from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS, is_metric_name
+from hil.scenarios.model import Check, FaultTable
 
 PLANS_DIR = Path(__file__).with_name("plans")
 BUILTIN_PLANS = tuple(sorted(p.stem for p in PLANS_DIR.glob("*.toml")))
@@ -36,6 +39,9 @@ REPLAY_METRICS = (
     "first_warning_shift_s",
 )
 """What a replay criterion may name (`replay.json`, `hil.warner_replay`)."""
+FAULT = "fault"
+"""A fault requirement's criteria name `fault.<key>`: the added fault's entry in the run's
+`faults` (`hil.scenarios.metric_names.FAULT_OUTCOME_METRICS`)."""
 
 
 class PlanError(ValueError):
@@ -53,6 +59,7 @@ class Requirement(BaseModel):
     scenarios: tuple[str, ...] = ()
     mode: Literal["lockstep", "realtime"] = "lockstep"
     replays: tuple[str, ...] = ()
+    faults: tuple[FaultTable, ...] = ()
     criteria: tuple[Check, ...] = Field(min_length=1)
 
     @model_validator(mode="after")
@@ -61,16 +68,20 @@ class Requirement(BaseModel):
             raise ValueError(f"{self.id}: verified by nothing (give scenarios or replays)")
         if self.scenarios and self.replays:
             raise ValueError(f"{self.id}: scenarios and replays need requirements of their own")
-        known = REPLAY_METRICS if self.replays else None
+        if self.faults and not self.scenarios:
+            raise ValueError(f"{self.id}: faults are added to scenarios: give scenarios")
         for check in self.criteria:
-            ok = (
-                check.metric in known
-                if known is not None
-                else is_metric_name(check.metric) or check.metric in SCENARIO_EXTRA_METRICS
-            )
-            if not ok:
+            if not self._knows(check.metric):
                 raise ValueError(f"{self.id}: criterion {check.name!r}: no metric {check.metric!r}")
         return self
+
+    def _knows(self, metric: str) -> bool:
+        if self.replays:
+            return metric in REPLAY_METRICS
+        head, _, key = metric.partition(".")
+        if head == FAULT:
+            return bool(self.faults) and key in FAULT_OUTCOME_METRICS
+        return is_metric_name(metric) or metric in SCENARIO_EXTRA_METRICS
 
 
 class Plan(BaseModel):
@@ -117,7 +128,9 @@ def load_plan(name_or_path: str) -> tuple[Plan, str]:
     for req in plan.requirements:
         for name in req.scenarios:
             try:
-                load_scenario(resolve(name, path))
+                scenario = load_scenario(resolve(name, path))
+                for fault in req.faults:
+                    with_fault(scenario, fault.model_dump(), f"{name} + {fault.kind}")
             except ScenarioError as err:
                 raise PlanError(f"plan {path}, {req.id}: {err}") from None
         for recording in req.replays:

@@ -26,13 +26,14 @@ import json
 import math
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from hil.metrics import WarningRecord, need_steps, round_metric
 from hil.oracle import OracleResult
 from hil.quality import Decision, QualitySettings, warning_quality
+from hil.scenarios.model import Scenario
 from hil.trajectory import TrajectoryRow
 from rlrws.common.types import WarningStatus
 from rlrws.messages.faults import FaultSpec
@@ -94,6 +95,16 @@ def _degraded(w: WarningRecord) -> bool:
     return w.status == WarningStatus.DEGRADED
 
 
+def with_fault(base: Scenario, table: Mapping[str, Any], source: str) -> Scenario:
+    """`base` with one more `[[faults]]` table, after its own (its outcome is the last entry
+    of the run's `faults`); ScenarioError naming `source` if the table does not validate."""
+    from hil.scenarios.loader import scenario_from_dict
+
+    data = base.model_dump(exclude_unset=True, mode="json")
+    data["faults"] = [*data.get("faults", []), dict(table)]
+    return scenario_from_dict(data, source)
+
+
 def run_with_fault(
     scenario: str,
     kind: str,
@@ -107,17 +118,13 @@ def run_with_fault(
     its outcome with the run's violation and peak deceleration (RigError if the run fails)."""
     from hil.rig import run_scenario
     from hil.scenarios import load_scenario
-    from hil.scenarios.loader import scenario_from_dict
 
-    base = load_scenario(scenario)
-    table = {"kind": kind, "start_s": start_s, "params": params or {}}
+    table: dict[str, Any] = {"kind": kind, "start_s": start_s, "params": params or {}}
     if duration_s is not None:
         table["duration_s"] = duration_s
     if target is not None:
         table["target"] = target
-    data = base.model_dump(exclude_unset=True, mode="json")
-    data["faults"] = [*data.get("faults", []), table]
-    sc = scenario_from_dict(data, f"{scenario} + {kind}")
+    sc = with_fault(load_scenario(scenario), table, f"{scenario} + {kind}")
     out = out_dir or Path(tempfile.mkdtemp(prefix=f"fault-{kind}-"))
     result = run_scenario(
         sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out

@@ -60,6 +60,21 @@ QUALITY_METRICS = (
     "warn_after_spat_s",
 )
 """The scores under `warning_quality` (`hil.quality.warning_quality` and warn_after_spat_s)."""
+FAULT_OUTCOME_METRICS = (
+    "kind",
+    "target",
+    "start_s",
+    "end_s",
+    "detected",
+    "degraded_at_start",
+    "time_to_degraded_s",
+    "recovered_after_s",
+    "false_green_s",
+    "accel_advice_when_stop_needed_s",
+    "nuisance_s",
+)
+"""The keys of one entry of a run's `faults` list (`hil.fault_outcomes.fault_outcomes`): what
+an acceptance plan's fault requirement names as `fault.<key>`."""
 QUALITY = "warning_quality"
 SHADOWS = "shadows"
 
