@@ -89,13 +89,14 @@ def _run_evidence(
     out: Path,
     run_fn: RunFn,
     dut: dict[str, Any],
+    taken: set[Path],
 ) -> Evidence:
     scenario = load_scenario(resolve(name, plan_file))
     label = scenario.name
     if fault is not None:
         label = f"{scenario.name}+{fault.kind}"
         scenario = with_fault(scenario, fault.model_dump(), f"{name} + {fault.kind}")
-    folder = _free(out / "evidence" / "runs" / f"{label}-{mode}")
+    folder = _free(out / "evidence" / "runs" / f"{label}-{mode}", taken)
     try:
         result = run_fn(
             scenario,
@@ -109,19 +110,19 @@ def _run_evidence(
     except Exception as exc:  # noqa: BLE001 - a run that raised is evidence that failed
         return Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
     metrics = dict(result.metrics)
-    if fault is not None and result.ok:
+    if fault is not None and metrics.get("faults"):
         metrics[FAULT] = metrics["faults"][-1]
     return Evidence("run", label, mode, folder, result.ok, result.error, metrics)
 
 
-def _free(folder: Path) -> Path:
-    """`folder`, or `folder-2`, `-3`, ... if a run of the plan took it (one kind with other
-    params or another window in another requirement)."""
-    n = 1
-    found = folder
-    while found.exists():
+def _free(folder: Path, taken: set[Path]) -> Path:
+    """`folder`, or `folder-2`, `-3`, ... if another run of the plan took it (one kind with
+    other params or another window in another requirement)."""
+    found, n = folder, 1
+    while found in taken:
         n += 1
         found = folder.with_name(f"{folder.name}-{n}")
+    taken.add(found)
     return found
 
 
@@ -242,17 +243,18 @@ def run_plan(
             dut["dut_timeout_s"] = dut_timeout_s
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    runs: dict[tuple[str, str, FaultTable | None], Evidence] = {}
+    runs: dict[tuple[str, str, str], Evidence] = {}
+    taken: set[Path] = set()
     replays: dict[str, Evidence] = {}
     verdicts = []
     for req in plan.requirements:
         pieces = []
         for name in req.scenarios:
             for fault in req.faults or (None,):
-                key = (name, req.mode, fault)
+                key = (name, req.mode, fault.model_dump_json() if fault else "")
                 if key not in runs:
                     runs[key] = _run_evidence(
-                        name, req.mode, fault, plan_file, out_dir, run_fn, dut
+                        name, req.mode, fault, plan_file, out_dir, run_fn, dut, taken
                     )
                 pieces.append(runs[key])
         for recording in req.replays:

@@ -17,7 +17,9 @@ import pytest
 from hil.acceptance import run_plan
 from hil.acceptance_plan import BUILTIN_PLANS, PlanError, load_plan
 from hil.cli import main
+from hil.faults import ALL_KINDS
 from hil.rig import RunResult
+from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS
 
 PLAN = """
 name = "t"
@@ -74,6 +76,31 @@ def test_the_built_in_plans_load() -> None:
     assert len(digest) == 64
 
 
+@pytest.mark.parametrize("name", BUILTIN_PLANS)
+def test_every_fault_requirement_names_a_fault_kind_and_an_outcome_metric(name: str) -> None:
+    plan, _ = load_plan(name)
+    for req in plan.requirements:
+        assert req.text.strip() and req.rationale.strip()
+        for fault in req.faults:
+            assert fault.kind in ALL_KINDS.names()
+        for check in req.criteria:
+            head, _, key = check.metric.partition(".")
+            if head == "fault":
+                assert req.faults and key in FAULT_OUTCOME_METRICS
+
+
+def test_pre_field_asks_for_degraded_within_1_s_on_spat_and_gnss_faults() -> None:
+    plan, _ = load_plan("pre-field")
+    lives = set()
+    for req in plan.requirements:
+        if not req.faults:
+            continue
+        lives |= {ALL_KINDS[f.kind].lives for f in req.faults}
+        (bound,) = [c for c in req.criteria if c.metric == "fault.time_to_degraded_s"]
+        assert (bound.op, bound.limit) == ("<=", 1.0)
+    assert {"rsu", "obu"} <= lives
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
@@ -85,6 +112,11 @@ def test_the_built_in_plans_load() -> None:
             "verified by nothing",
         ),
         (('text = "safe"', 'text = "safe"\ncolour = 1'), "colour"),
+        (('metric = "collision"', 'metric = "fault.detected"'), "no metric 'fault.detected'"),
+        (
+            ('rationale = "because"', 'rationale = "because"\nfaults = [{ kind = "spat-melt" }]'),
+            "spat-melt",
+        ),
     ],
 )
 def test_a_bad_plan_is_refused_naming_what_is_wrong(
@@ -186,3 +218,46 @@ criteria = [{ name = "same u", metric = "max_abs_du", op = "<=", limit = 0.0 }]
     body = run_plan(str(plan), tmp_path / "out", replay_fn=replay_fn)
     (req,) = body["requirements"]
     assert not req["passed"] and req["evidence"][0]["checks"][0]["value"] == 0.5
+
+
+def test_a_fault_requirement_runs_each_fault_alone_and_judges_its_outcome(tmp_path: Path) -> None:
+    plan = _plan(
+        tmp_path,
+        """
+name = "f"
+description = "faults"
+[[requirements]]
+id = "F-DEGRADED"
+text = "degraded within 1 s"
+rationale = "say so"
+scenarios = ["single-red"]
+faults = [
+  { kind = "spat-frozen", start_s = 15.5, duration_s = 5.0 },
+  { kind = "gnss-outage", start_s = 15.5, duration_s = 5.0 },
+]
+criteria = [
+  { name = "fast", metric = "fault.time_to_degraded_s", op = "<=", limit = 1.0 },
+  { name = "safe", metric = "collision", op = "==", limit = false },
+]
+""",
+    )
+    seen: list[list[str]] = []
+
+    def run_fn(scenario: Any, *, out_dir: Path, **_kw: Any) -> RunResult:
+        kinds = [f.kind for f in scenario.faults]
+        seen.append(kinds)
+        delay = {"spat-frozen": 0.5, "gnss-outage": 1.5}[kinds[-1]]
+        metrics = {"collision": False, "faults": [{"time_to_degraded_s": delay}]}
+        out_dir.mkdir(parents=True)
+        (out_dir / "metrics.json").write_text(json.dumps(metrics))
+        return RunResult(True, out_dir, metrics=metrics)
+
+    body = run_plan(str(plan), tmp_path / "out", run_fn=run_fn)
+    assert seen == [["spat-frozen"], ["gnss-outage"]]
+    (req,) = body["requirements"]
+    assert [e["name"] for e in req["evidence"]] == [
+        "single-red+spat-frozen",
+        "single-red+gnss-outage",
+    ]
+    assert [e["passed"] for e in req["evidence"]] == [True, False] and not req["passed"]
+    assert (tmp_path / "out/evidence/runs/single-red+gnss-outage-lockstep").is_dir()

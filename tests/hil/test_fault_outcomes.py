@@ -6,6 +6,7 @@ from test_metrics import _braking_rows, _judge
 
 from hil.fault_outcomes import fault_outcomes, parse_param
 from hil.metrics import WarningRecord
+from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS
 from rlrws.messages.faults import FaultSpec
 
 
@@ -27,6 +28,11 @@ def test_detection_time_and_recovery_are_measured_from_the_window() -> None:
     assert out["detected"] is True and out["degraded_at_start"] is False
     assert (out["time_to_degraded_s"], out["recovered_after_s"]) == (1.0, 1.0)
     assert (out["start_s"], out["end_s"]) == (4.0, 7.0)
+
+
+def test_an_outcome_holds_exactly_the_keys_a_plan_may_name() -> None:
+    out = _outcome({5.0: "degraded"}, FaultSpec(kind="rsu-outage", start_s=4.0, duration_s=3.0))
+    assert tuple(out) == FAULT_OUTCOME_METRICS
 
 
 def test_degraded_warnings_far_after_the_window_are_not_its_detection() -> None:
