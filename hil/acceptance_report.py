@@ -98,6 +98,21 @@ def _link(out_dir: Path, folder: str) -> str:
     return " ".join(links)
 
 
+def _faults(faults: list[dict[str, Any]]) -> list[str]:
+    """The faults a requirement adds to its scenarios, one run each, with their windows."""
+    if not faults:
+        return []
+    items = []
+    for f in faults:
+        until = "to the end" if f["duration_s"] is None else f"for {f['duration_s']:g} s"
+        settings = {"target": f["target"]} if f["target"] is not None else {}
+        extra = "".join(f", {k} = {v}" for k, v in {**settings, **f["params"]}.items())
+        items.append(
+            f"<li>{html.escape(f['kind'])} from {f['start_s']:g} s {until}{html.escape(extra)}</li>"
+        )
+    return ["<p>Each fault added alone to each scenario (a run each):</p><ul>", *items, "</ul>"]
+
+
 def render_html(out_dir: Path, body: dict[str, Any]) -> str:
     """One section per requirement with its verdict, criteria and linked evidence."""
     e = html.escape
@@ -121,6 +136,7 @@ def render_html(out_dir: Path, body: dict[str, Any]) -> str:
             f"<h2 id='{e(req['id'])}'>{e(req['id'])}: "
             f"<span class='{mark}'>{mark.upper()}</span></h2>",
             f"<p>{e(req['text'])}</p><p><i>Rationale:</i> {e(req['rationale'])}</p>",
+            *_faults(req.get("faults", [])),
             "<table><tr><th>evidence</th><th>ran</th><th>check</th><th>value</th>"
             "<th>limit</th><th>verdict</th><th>files</th></tr>",
         ]

@@ -261,3 +261,4 @@ criteria = [
     ]
     assert [e["passed"] for e in req["evidence"]] == [True, False] and not req["passed"]
     assert (tmp_path / "out/evidence/runs/single-red+gnss-outage-lockstep").is_dir()
+    assert "<li>spat-frozen from 15.5 s for 5 s</li>" in (tmp_path / "out/report.html").read_text()
