@@ -188,8 +188,11 @@ def warner_identity(dut: dict[str, Any], evidence: list[Evidence]) -> dict[str, 
     }
 
 
-def environment(plan_hash: str, dut: dict[str, Any], evidence: list[Evidence]) -> dict[str, Any]:
-    """What the report says about where and with what it was made."""
+def environment(
+    plan_hash: str, code: dict[str, Any], dut: dict[str, Any], evidence: list[Evidence]
+) -> dict[str, Any]:
+    """What the report says about where and with what it was made (`code`: `git_version`
+    taken before the first run, the code the runs started with)."""
     versions = {}
     for dist in PACKAGES:
         try:
@@ -198,7 +201,7 @@ def environment(plan_hash: str, dut: dict[str, Any], evidence: list[Evidence]) -
             continue
     uname = platform.uname()
     return {
-        "code": git_version(Path(__file__).resolve().parents[1]),
+        "code": code,
         "warner": warner_identity(dut, evidence),
         "python": sys.version.split()[0],
         "packages": versions,
@@ -243,6 +246,7 @@ def run_plan(
             dut["dut_timeout_s"] = dut_timeout_s
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    code = git_version(Path(__file__).resolve().parents[1])
     runs: dict[tuple[str, str, str], Evidence] = {}
     taken: set[Path] = set()
     replays: dict[str, Evidence] = {}
@@ -279,7 +283,7 @@ def run_plan(
     body = {
         "schema": "rlrws-hil/acceptance/1",
         "plan": {"name": plan.name, "description": plan.description, "file": str(plan_file)},
-        "environment": environment(plan_hash, dut, evidence),
+        "environment": environment(plan_hash, code, dut, evidence),
         "requirements": verdicts,
         "passed": all(v["passed"] for v in verdicts),
     }

@@ -301,7 +301,7 @@ def warning(now_s: float, utc_now: datetime, state: Inputs, approaches: list[App
             "algorithm": "zenoh-example",
             "solver": "none",
             "solver_status": "n/a",
-            "solve_ms": 0.0,
+            "solve_ms": 0.0,  # Warner.warn puts the decision's measured time here
             "spat_stamp_s": state.spat_at_s,
             "graded": True,
             "reason": reason,
@@ -471,7 +471,9 @@ class Warner:
 
     def warn(self, t_s: float) -> None:
         utc_now = self.utc_epoch + timedelta(seconds=t_s)
+        started = time.perf_counter()
         body = warning(t_s, utc_now, self.inputs, self.approaches)
+        body["solve_ms"] = (time.perf_counter() - started) * 1000.0  # the decision's own time
         self.put(WARNING_KEY, json.dumps(body, allow_nan=False).encode(), t_s)
         self.sent += 1
 
