@@ -26,10 +26,12 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from hil.acceptance_plan import Requirement, load_plan, plan_path, resolve
+from hil.acceptance_plan import FAULT, Requirement, load_plan, plan_path, resolve
+from hil.fault_outcomes import with_fault
 from hil.metrics import evaluate_acceptance
 from hil.participants import WARNER
 from hil.scenarios.loader import load_scenario
+from hil.scenarios.model import FaultTable
 from hil.suite import RunFn
 
 ReplayFn = Callable[..., dict[str, Any]]
@@ -80,10 +82,21 @@ class Evidence:
 
 
 def _run_evidence(
-    name: str, mode: str, plan_file: Path, out: Path, run_fn: RunFn, dut: dict[str, Any]
+    name: str,
+    mode: str,
+    fault: FaultTable | None,
+    plan_file: Path,
+    out: Path,
+    run_fn: RunFn,
+    dut: dict[str, Any],
+    taken: set[Path],
 ) -> Evidence:
     scenario = load_scenario(resolve(name, plan_file))
-    folder = out / "evidence" / "runs" / f"{scenario.name}-{mode}"
+    label = scenario.name
+    if fault is not None:
+        label = f"{scenario.name}+{fault.kind}"
+        scenario = with_fault(scenario, fault.model_dump(), f"{name} + {fault.kind}")
+    folder = _free(out / "evidence" / "runs" / f"{label}-{mode}", taken)
     try:
         result = run_fn(
             scenario,
@@ -95,8 +108,22 @@ def _run_evidence(
             **{k: v for k, v in dut.items() if k != "warner"},
         )
     except Exception as exc:  # noqa: BLE001 - a run that raised is evidence that failed
-        return Evidence("run", scenario.name, mode, folder, False, f"{type(exc).__name__}: {exc}")
-    return Evidence("run", scenario.name, mode, folder, result.ok, result.error, result.metrics)
+        return Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
+    metrics = dict(result.metrics)
+    if fault is not None and metrics.get("faults"):
+        metrics[FAULT] = metrics["faults"][-1]
+    return Evidence("run", label, mode, folder, result.ok, result.error, metrics)
+
+
+def _free(folder: Path, taken: set[Path]) -> Path:
+    """`folder`, or `folder-2`, `-3`, ... if another run of the plan took it (one kind with
+    other params or another window in another requirement)."""
+    found, n = folder, 1
+    while found in taken:
+        n += 1
+        found = folder.with_name(f"{folder.name}-{n}")
+    taken.add(found)
+    return found
 
 
 def _replay_evidence(
@@ -161,8 +188,11 @@ def warner_identity(dut: dict[str, Any], evidence: list[Evidence]) -> dict[str, 
     }
 
 
-def environment(plan_hash: str, dut: dict[str, Any], evidence: list[Evidence]) -> dict[str, Any]:
-    """What the report says about where and with what it was made."""
+def environment(
+    plan_hash: str, code: dict[str, Any], dut: dict[str, Any], evidence: list[Evidence]
+) -> dict[str, Any]:
+    """What the report says about where and with what it was made (`code`: `git_version`
+    taken before the first run, the code the runs started with)."""
     versions = {}
     for dist in PACKAGES:
         try:
@@ -171,7 +201,7 @@ def environment(plan_hash: str, dut: dict[str, Any], evidence: list[Evidence]) -
             continue
     uname = platform.uname()
     return {
-        "code": git_version(Path(__file__).resolve().parents[1]),
+        "code": code,
         "warner": warner_identity(dut, evidence),
         "python": sys.version.split()[0],
         "packages": versions,
@@ -216,17 +246,21 @@ def run_plan(
             dut["dut_timeout_s"] = dut_timeout_s
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    runs: dict[tuple[str, str], Evidence] = {}
+    code = git_version(Path(__file__).resolve().parents[1])
+    runs: dict[tuple[str, str, str], Evidence] = {}
+    taken: set[Path] = set()
     replays: dict[str, Evidence] = {}
     verdicts = []
     for req in plan.requirements:
         pieces = []
         for name in req.scenarios:
-            if (name, req.mode) not in runs:
-                runs[name, req.mode] = _run_evidence(
-                    name, req.mode, plan_file, out_dir, run_fn, dut
-                )
-            pieces.append(runs[name, req.mode])
+            for fault in req.faults or (None,):
+                key = (name, req.mode, fault.model_dump_json() if fault else "")
+                if key not in runs:
+                    runs[key] = _run_evidence(
+                        name, req.mode, fault, plan_file, out_dir, run_fn, dut, taken
+                    )
+                pieces.append(runs[key])
         for recording in req.replays:
             if recording not in replays:
                 replays[recording] = _replay_evidence(
@@ -240,6 +274,7 @@ def run_plan(
                 "text": req.text,
                 "rationale": req.rationale,
                 "criteria": [c.model_dump() for c in req.criteria],
+                "faults": [f.model_dump() for f in req.faults],
                 "evidence": judged,
                 "passed": all(j["passed"] for j in judged),
             }
@@ -248,7 +283,7 @@ def run_plan(
     body = {
         "schema": "rlrws-hil/acceptance/1",
         "plan": {"name": plan.name, "description": plan.description, "file": str(plan_file)},
-        "environment": environment(plan_hash, dut, evidence),
+        "environment": environment(plan_hash, code, dut, evidence),
         "requirements": verdicts,
         "passed": all(v["passed"] for v in verdicts),
     }
