@@ -111,7 +111,9 @@ def build(
 
     losses = BacklogLosses(settings.inputs.max_replaced_per_cycle)
 
-    def publish(cycle: Cycle, now_s: float) -> None:
+    def publish(cycle: Cycle, now_s: float, beat: bool = True) -> None:
+        """The warning on the bus and the cluster CAN; `beat`: the heartbeat too (a cycle's
+        warning; an alarm between two leaves it to the next, so heartbeats keep the cycle)."""
         out = cycle.output
         warning_pub.put(
             WarningMessage.from_output(
@@ -130,8 +132,9 @@ def build(
             except (dbc.DbcError, can.CanError) as exc:
                 shell.counters["cluster.send_errors"] += 1
                 log.warning("cluster frame not sent: %s", exc)
-        state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
-        node.status(state, cycle.reason if state == "degraded" else None, **shell.counters)
+        if beat:
+            state = "degraded" if out.status is WarningStatus.DEGRADED else "ok"
+            node.status(state, cycle.reason if state == "degraded" else None, **shell.counters)
 
     def decided_at(due_s: float) -> float:
         """A timer's decision is made now: one that fires late in realtime (after inputs
@@ -146,7 +149,7 @@ def build(
             return  # the warning of this instant comes next, and says it
         alarm = shell.alarm(now_s, losses.peek(node.dropped()))
         if alarm is not None:
-            publish(alarm, now_s)
+            publish(alarm, now_s, beat=False)
 
     def on_warn(due_s: float) -> None:
         now_s = decided_at(due_s)

@@ -48,6 +48,10 @@ FLOOD_S = 4.0  # 40k messages at most
 WARN_PERIOD_S = 1.0  # the warner's default warn_period_s
 IN_TRANSIT = 5  # messages of the 20/s quiet stream on their way when a heartbeat is sent
 QUIET_CYCLES = 3  # warning cycles of normal input before and after each flood
+DRAIN_CYCLES = 20
+"""More cycles after a flood, until a warning with advice again: what is still in flight when
+the flooder stops (a bounded backlog, the flooder's own queue on a loaded machine) is worked
+off at the warner's pace, which the test does not assume."""
 EGO_START_M, EGO_SPEED_MPS = 300.0, 5.0  # south of the reference, northbound to the bar
 PHANTOM_M = 150.0  # where the flood's vehicles claim to be: on the lane, ahead of the ego
 ADVICE = ("ok", "fallback")
@@ -278,6 +282,12 @@ def flood(run: Run, frames: Callable[[int], bytes]) -> tuple[Window, int]:
         time.sleep(0.05)
     run.obu.flood = None
     for _ in range(QUIET_CYCLES + 1):  # the backlog drains, the phantoms expire
+        run.cycles(1)
+        max_rss = max(max_rss, rss_kb(run.warner.pid))
+    for _ in range(DRAIN_CYCLES):  # a loaded machine takes longer to work off the flood
+        with run.heard.lock:
+            if run.heard.warnings[-1]["status"] in ADVICE:
+                break
         run.cycles(1)
         max_rss = max(max_rss, rss_kb(run.warner.pid))
     with run.heard.lock:
