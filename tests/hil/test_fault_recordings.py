@@ -271,3 +271,15 @@ def test_wrong_connection_links_group_2s_lanes_to_4_in_its_window_only(air: Air)
         groups = {c["signalGroup"] for lane in inter["laneSet"] for c in lane.get("connectsTo", [])}
         expected = GROUPS - {2} if _within("map-wrong-connection", t) else GROUPS
         assert groups == expected, t
+
+
+def test_the_same_scenario_and_seed_put_the_same_messages_on_the_air(
+    air: Air, tmp_path: Path
+) -> None:
+    """The random kinds (jitter, reordering, corruption, burst loss, the likely time's jumps)
+    draw from seeded streams: a second run sends and delivers the same."""
+    res = run_scenario(
+        SCENARIO, warner=SCENARIO.warner, driver=None, mode="lockstep", seed=None, out_dir=tmp_path
+    )
+    assert res.ok, res.error
+    assert list(_messages(tmp_path, "/rsu-sim/v2x/air")) == air
