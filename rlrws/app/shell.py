@@ -515,11 +515,12 @@ class WarnerShell:
         implausible, the first that holds."""
         stale = self.freshness.stale(now_s)
         implausible = self._implausible(now_s)
-        if stale:
+        if stale:  # what else holds is said too: a drop is never left unsaid
             reason = "stale: " + ", ".join(str(s) for s in stale)
-            if implausible is not None:
-                reason += f" ({implausible})"
-            return reason, None
+            also = [why for why in (overload, implausible) if why is not None]
+            if also:
+                reason += f" ({'; '.join(also)})"
+            return reason, "overload" if overload is not None else None
         if overload is not None:
             return overload, "overload"
         inconsistent = self._inconsistent(now_s, ref)

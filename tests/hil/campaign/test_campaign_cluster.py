@@ -94,7 +94,8 @@ def _left(sid: int, folder: Path) -> list[psutil.Process]:
 
 def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    path = _file(tmp_path, [1, 2, 3, 4])
+    seeds = list(range(1, 9))  # enough that Ctrl-C comes before the last, warm runs being fast
+    path = _file(tmp_path, seeds)
     proc = subprocess.Popen(
         [*CLI, str(path), "--workers", "2", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
@@ -113,7 +114,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     assert "interrupted" in output
     rows, _ = read_results(out / "results.parquet")
     finished = [r for r in rows if r["status"] != "error"]
-    assert 1 <= len(finished) < 4
+    assert 1 <= len(finished) < len(seeds)
     assert all((Path(r["run_dir"]) / "metrics.json").is_file() for r in finished)
     deadline = time.monotonic() + 30
     while _left(proc.pid, out) and time.monotonic() < deadline:
@@ -126,6 +127,6 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     )  # fmt: skip
     assert res.returncode == 0, res.stdout + res.stderr
     again, _ = read_results(out / "results.parquet")
-    assert sorted(r["seed"] for r in again) == [1, 2, 3, 4]
+    assert sorted(r["seed"] for r in again) == seeds
     kept = {r["point_id"]: r["wall_s"] for r in finished}
     assert {r["point_id"]: r["wall_s"] for r in again if r["point_id"] in kept} == kept

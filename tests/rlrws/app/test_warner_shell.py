@@ -437,3 +437,20 @@ def test_a_repeated_map_frame_is_not_decoded_again(monkeypatch: pytest.MonkeyPat
     assert len(decoded) == 2 and s.counters["v2x.rejected"] == 1
     s.on_v2x(frame, 4.0)
     assert len(decoded) == 2 and s.counters["map.changed"] == 1
+
+
+def test_a_stale_warning_says_what_was_lost_too() -> None:
+    """Stale inputs come first in the reason, but a cycle's losses are said with them: a
+    drop is never left unsaid because something else was wrong at the same time."""
+    s = shell(RecordingCore())
+    feed_all(s, now_s=0.0)
+    s.predict(0.0)
+    assert s.warn(0.0).output.status is WarningStatus.OK
+    for t in (0.4, 0.8):  # everything but SPaT keeps arriving
+        s.on_gnss(bsm_frame(110.0, 12.0), t)
+        s.on_v2x(map_frame(), t)
+        s.predict(t)
+    cycle = s.warn(1.0, lost="5 lost on obu/v2x")
+    assert cycle.output.status is WarningStatus.DEGRADED and cycle.output.color == NO_COLOR
+    assert cycle.reason.startswith("stale: spat") and "5 lost on obu/v2x" in cycle.reason
+    assert s.counters["overload"] == 1
