@@ -92,6 +92,13 @@ def _left(sid: int, folder: Path) -> list[psutil.Process]:
     return out
 
 
+def _interruptible() -> None:
+    """SIGINT as a terminal's foreground job has it: a shell without job control starts its
+    background commands (a CI step run with `&`) with SIGINT ignored, and Python then never
+    turns it into KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     out = tmp_path / "out"
     seeds = list(range(1, 9))  # enough that Ctrl-C comes before the last, warm runs being fast
@@ -99,6 +106,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [*CLI, str(path), "--workers", "2", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+        preexec_fn=_interruptible,
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 400
