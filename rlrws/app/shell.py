@@ -53,6 +53,10 @@ from rlrws.messages.can_frames import RadarLead, VehicleDynamics
 log = logging.getLogger(__name__)
 
 
+_ADVISING = frozenset({WarningStatus.OK, WarningStatus.FALLBACK})
+"""The statuses whose warning shows a value: an alarm takes it back (`WarnerShell.alarm`)."""
+
+
 @dataclass(frozen=True, slots=True)
 class _Fix:
     """A decoded BSM core as the shell needs it, with its arrival time."""
@@ -492,12 +496,13 @@ class WarnerShell:
 
     def alarm(self, now_s: float, lost: str | None = None) -> Cycle | None:
         """At a prediction between two warnings: the degraded warning to publish at once if
-        the last one issued was not degraded and the inputs, as just refreshed, make it so
+        the last one issued gave advice (ok, fallback: a value on the display) and the
+        inputs, as just refreshed, make it degraded
         (the checks of `warn`, the core not asked; `lost`: as for `warn`, not yet taken as
         the cycle's). None otherwise. A fault thus shows within one prediction period of
         reaching the inputs instead of at the next warning; recovery waits for the next
         warning, which is the core's again."""
-        if self._last_status in (None, WarningStatus.DEGRADED):
+        if self._last_status not in _ADVISING:  # nothing shown to take back
             return None
         ref = self._in_use()
         spat_arrived_s = self._judge_by(ref)

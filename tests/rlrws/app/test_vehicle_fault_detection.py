@@ -97,14 +97,15 @@ def test_plausible_faults_pass_unnoticed(kind: str, params: dict[str, Any]) -> N
 def test_a_gnss_jump_degrades_going_and_coming_back_and_the_moved_fix_is_taken_between() -> None:
     """A jump beyond what the speed allows is refused while the last good fix is recent
     (`gnss_compare_s`, 1 s); after that the warner cannot tell a wrong fix from a real one
-    and starts afresh on it: the jump shows twice, at its start and at its end, each time
-    at the prediction after the first jumped fix arrived and until the next warning after
-    the last refused one."""
+    and starts afresh on it: the jump shows twice. At its start at the prediction after the
+    first jumped fix arrived (an alarm: the warning on the display gave advice), at its end
+    at the next warning (the moved fix was off the lane: `no_spat`, nothing shown to take
+    back); each until the next warning after the last refused fix."""
     warnings = run_chain(
         [{"kind": "gnss-jump", "start_s": START_S, "duration_s": 5.0, "params": {"distance_m": 30}}]
     )
     degraded = [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
-    assert degraded == [START_S + 0.2, START_S + 1.0, END_S + 0.2, END_S + 1.0], degraded
+    assert degraded == [START_S + 0.2, START_S + 1.0, END_S + 1.0], degraded
     assert all("jump" in w.reason for w in warnings if w.t_s in degraded)
 
 
