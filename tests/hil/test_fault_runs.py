@@ -121,6 +121,12 @@ def test_loss_burst_loses_messages_in_its_window_only(air: list[dict[str, Any]])
     assert gaps and all(a >= 46.0 and b < 49.2 for a, b in gaps), gaps
 
 
+def warnings_before(run_dir: Path, t_s: float) -> list[dict[str, Any]]:
+    """The recorded warnings issued before `t_s`."""
+    warnings = (m["message"] for m in _messages(run_dir, "/rlrws-warner/warner/warning"))
+    return [w for w in warnings if w["t_s"] < t_s]
+
+
 def test_the_warner_detects_and_recovers_and_is_never_coloured_while_degraded(
     run_dir: Path,
 ) -> None:
@@ -136,8 +142,11 @@ def test_the_warner_detects_and_recovers_and_is_never_coloured_while_degraded(
     for kind in detected:
         f = outcomes[kind]
         assert f["detected"] and not f["degraded_at_start"], kind
-        # at the prediction (5 Hz) after the SPaT in use is 0.5 s old or inconsistent
-        assert 0.0 < f["time_to_degraded_s"] <= LATENCY_S + SPAT_MAX_AGE_S + PREDICT_S, kind
+        # at the prediction (5 Hz) after the SPaT in use is 0.5 s old or inconsistent when
+        # the display shows advice (an alarm takes it back); else at the next warning
+        shown = warnings_before(run_dir, f["start_s"])[-1]["status"]
+        bound = LATENCY_S + SPAT_MAX_AGE_S + PREDICT_S if shown in ("ok", "fallback") else 1.0
+        assert 0.0 < f["time_to_degraded_s"] <= bound, (kind, shown)
         assert 0.0 < f["recovered_after_s"] <= 1.0 + LATENCY_S, kind
     assert outcomes["link-loss"]["detected"] is False  # 0.5 loss at 10 Hz: never 0.5 s silent
     warnings = list(_messages(run_dir, "/rlrws-warner/warner/warning"))
