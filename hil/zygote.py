@@ -18,9 +18,9 @@ the rig is a child subreaper (`PR_SET_CHILD_SUBREAPER`), so the orphan is re-par
 the rig. The child waits for that before it arms die-with-parent on the rig.
 
 Fork safety: the zygote is forked from a process with one Python thread (checked: ZygoteError
-otherwise) before any Zenoh session exists. `import zenoh` starts no thread (the runtime is
-made when the first session opens, in the child). The only other threads are OpenBLAS's
-worker pools (NumPy's and SciPy's), which shut down at fork and restart in the child
+otherwise) before any Zenoh session exists. `import zenoh` starts no thread (its runtime is
+made when a process opens its first Zenoh session, in the child). The only other threads
+are OpenBLAS's worker pools (NumPy's and SciPy's), which shut down at fork and restart in the child
 (OpenBLAS's own fork handlers).
 """
 

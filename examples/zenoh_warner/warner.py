@@ -40,6 +40,24 @@ import zenoh
 # ---- UPER (X.691 unaligned) ------------------------------------------------------------
 
 
+LOOPBACK = ("tcp/127.0.0.1:", "tcp/[::1]:")
+
+
+def loopback_config(path: str) -> zenoh.Config:
+    """The rig's Zenoh config file, refused unless it keeps to loopback: it connects only to
+    tcp/127.0.0.1 (or [::1]) endpoints, listens nowhere and has multicast scouting off."""
+    with open(path, encoding="utf-8") as handle:
+        body = json.load(handle)
+    endpoints = body.get("connect", {}).get("endpoints", [])
+    listens = body.get("listen", {}).get("endpoints", [])
+    multicast = body.get("scouting", {}).get("multicast", {}).get("enabled", True)
+    if not endpoints or any(not e.startswith(LOOPBACK) for e in endpoints) or listens:
+        raise SystemExit(f"{path}: not a loopback-only client config: connect {endpoints}")
+    if multicast:
+        raise SystemExit(f"{path}: multicast scouting must be off")
+    return zenoh.Config.from_file(path)
+
+
 class UperError(ValueError):
     """Bytes that are not the J2735 subset this warner reads."""
 
@@ -449,7 +467,7 @@ class Warner:
         self.cv = threading.Condition()
         self.arrivals: deque[tuple[str, str, int, float, bytes]] = deque()
         self.grants: list[dict] = []
-        self.session = zenoh.open(zenoh.Config.from_file(env["RLRWS_ZENOH_CONFIG"]))
+        self.session = zenoh.open(loopback_config(env["RLRWS_ZENOH_CONFIG"]))
 
     # clock and sending
 

@@ -214,3 +214,23 @@ def test_the_example_in_lockstep_is_deterministic(tmp_path: Path) -> None:
     assert json.loads((tmp_path / "a" / "metrics.json").read_text()) == json.loads(
         (tmp_path / "b" / "metrics.json").read_text()
     )
+
+
+@pytest.mark.parametrize(
+    ("body", "why"),
+    [
+        ({"connect": {"endpoints": ["tcp/10.0.0.1:7447"]}}, "loopback"),
+        (
+            {"connect": {"endpoints": ["tcp/127.0.0.1:7447"]}, "listen": {"endpoints": ["x"]}},
+            "loopback",
+        ),
+        ({"connect": {"endpoints": ["tcp/127.0.0.1:7447"]}}, "multicast"),
+    ],
+)
+def test_the_example_refuses_a_config_that_leaves_loopback(
+    tmp_path: Path, body: dict, why: str
+) -> None:
+    path = tmp_path / "zenoh.json"
+    path.write_text(json.dumps(body))
+    with pytest.raises(SystemExit, match=why):
+        w.loopback_config(str(path))

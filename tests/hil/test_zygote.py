@@ -71,8 +71,8 @@ def test_a_warm_process_dies_with_the_rig(report) -> None:  # type: ignore[no-un
 
 
 def test_importing_zenoh_starts_no_thread() -> None:
-    """What makes a process that imported zenoh safe to fork (its runtime starts with the
-    first session, which only the forked processes open)."""
+    """What makes a process that imported zenoh safe to fork (its runtime starts when a Zenoh
+    session is opened, which only the forked processes do)."""
     code = "import os, zenoh; print(len(os.listdir('/proc/self/task')))"
     res = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
