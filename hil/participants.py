@@ -137,6 +137,9 @@ class Participant:
     launch: Launch | None = None
 
 
+HUB_MODULE = "rlrws.bus.hub"
+"""The hub's module (`python -m`): a process of every run, started before the table's."""
+
 WARNER = "rlrws-warner"
 """The process of the warner under test."""
 WARNER_MODULE = "rlrws.app.main"

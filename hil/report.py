@@ -37,7 +37,7 @@ from hil.metrics import (
     write_json,
 )
 from hil.oracle import OracleResult
-from hil.run_folder import SHADOW_DIR
+from hil.run_folder import RUN_FIGURE, SHADOW_DIR, TRAJECTORY_FILE
 from hil.scenarios.driver_params import ResponseParams
 from hil.scenarios.model import Check
 from hil.suite import (
@@ -70,6 +70,7 @@ def finish_run(
     shadows: Mapping[str, Sequence[WarningRecord]] | None = None,
     warning_ages_s: Sequence[float | None] | None = None,
     faults: Sequence[FaultSpec] = (),
+    figure: bool = True,
 ) -> dict[str, Any]:
     """Write up one run next to its trajectory.csv: metrics.json (with acceptance),
     warnings.csv (each decision with its need, `hil.decisions`), timing.json (with the CPU
@@ -78,6 +79,7 @@ def finish_run(
     under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
     `warning_ages_s`: the warning's age at each step the driver acted (`compute_metrics`).
     A run with faults gets each fault's outcome under `faults` (`hil.fault_outcomes`).
+    `figure` False: no figure.png (`draw_run_figure` draws it later from the files).
     Returns the metrics."""
     shadows = shadows or {}
     metrics = compute_metrics(rows, warnings, verdict, info, settings, warning_ages_s)
@@ -96,14 +98,30 @@ def finish_run(
         timing["cpu_placement"] = dict(placement)
     write_json(out_dir / "timing.json", timing)
     write_decisions(out_dir / "warnings.csv", warnings, verdict.needs)
-    label = f"{info.warner}, {info.driver}"
-    series = [FigureSeries(label, rows, PROPOSED.color, show_lead=True)]
+    series = [_run_series(rows, info)]
     for (name, records), color in zip(shadows.items(), SHADOW_COLORS, strict=False):
         write_decisions(out_dir / SHADOW_DIR / name / "warnings.csv", records, verdict.needs)
         shown = shown_rows(rows, sorted(records, key=lambda w: w.t_s))
         series.append(FigureSeries(f"shadow {name}", shown, color, kinematics=False))
-    plot_four_panel(series, out_dir / "figure.png", f"{info.scenario} ({label}, {info.mode})")
+    if figure:
+        plot_four_panel(series, out_dir / RUN_FIGURE, _run_title(info))
     return metrics
+
+
+def _run_series(rows: Sequence[TrajectoryRow], info: RunInfo) -> FigureSeries:
+    return FigureSeries(f"{info.warner}, {info.driver}", rows, PROPOSED.color, show_lead=True)
+
+
+def _run_title(info: RunInfo) -> str:
+    return f"{info.scenario} ({info.warner}, {info.driver}, {info.mode})"
+
+
+def draw_run_figure(run_dir: Path, info: RunInfo) -> Path:
+    """A finished run's figure.png from its trajectory.csv, as `finish_run` draws it (less
+    the shadow warners'): for runs written up with `figure=False`. TrajectoryFormatError if
+    the trajectory is missing or unreadable."""
+    rows = read_trajectory(run_dir / TRAJECTORY_FILE)
+    return plot_four_panel([_run_series(rows, info)], run_dir / RUN_FIGURE, _run_title(info))
 
 
 class ReproductionSettings(BaseModel):

@@ -50,6 +50,7 @@ from hil.metrics import RunInfo, WarningRecord, run_checks, write_json
 from hil.oracle import Oracle
 from hil.participants import (
     GEOMETRY_FILE,
+    HUB_MODULE,
     PARTICIPANTS,
     RECORDING_FILE,
     RIG,
@@ -117,6 +118,21 @@ wake-ups would be a tenth of a run's CPU; results are the same (byte-identical s
 
 class RigError(RuntimeError):
     """A run could not be carried out (a process died, the bus stalled, bad settings)."""
+
+
+@dataclass(frozen=True, slots=True)
+class RunOptions:
+    """How one run is carried out beside its scenario (`run_scenario`'s keywords, which say
+    what each one does): the warner's own CPU while it starts, the shadow warners, the
+    recorder, the figure, an external warner's command and silence limit, the launcher."""
+
+    dut_core: bool = True
+    shadows: tuple[str, ...] = ()
+    record: bool = True
+    figure: bool = True
+    warner_cmd: str | None = None
+    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S
+    launcher: Launcher | None = None
 
 
 @dataclass
@@ -342,22 +358,14 @@ def _hub_refusals(hub: ManagedProcess) -> dict[str, int]:
 
 
 def _start_bus(
-    scenario: Scenario,
-    world: SumoWorld,
-    mode: Mode,
-    out_dir: Path,
-    dut_core: bool,
-    shadows: Sequence[str] = (),
-    record: bool = True,
-    warner_cmd: str | None = None,
-    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
-    launcher: Launcher | None = None,
+    scenario: Scenario, world: SumoWorld, mode: Mode, out_dir: Path, options: RunOptions
 ) -> _Bus:
     run_id = f"{scenario.name}-{uuid.uuid4().hex[:8]}"
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     cfg_dir = out_dir / "config"
-    kept = PARTICIPANTS if record else tuple(p for p in PARTICIPANTS if p.name != RECORDER)
+    shadows, warner_cmd = options.shadows, options.warner_cmd
+    kept = PARTICIPANTS if options.record else tuple(p for p in PARTICIPANTS if p.name != RECORDER)
     table = (
         *kept,
         *(extra_rsu(rsu) for rsu in scenario.rsus),
@@ -386,14 +394,16 @@ def _start_bus(
     except BaseException:
         shutil.rmtree(credentials_dir.parent, ignore_errors=True)
         raise
+    hub_args = ["--run-id", run_id, "--port", str(port), "--access", str(files[HUB])]
     hub = ManagedProcess(
         HUB,
-        [sys.executable, "-m", "rlrws.bus.hub", "--run-id", run_id, "--port", str(port)]
-        + ["--access", str(files[HUB])],
+        [sys.executable, "-m", HUB_MODULE, *hub_args],
         out_dir / "logs" / f"{HUB}.log",
+        warm=WarmStart(HUB_MODULE, (HUB_MODULE, *hub_args)),
+        launcher=options.launcher,
     )
     placement = DutCore(
-        plan.subject, machine_split() if dut_core else None, batch=mode == "lockstep"
+        plan.subject, machine_split() if options.dut_core else None, batch=mode == "lockstep"
     )
     processes = ProcessGroup()
     node: Node | None = None
@@ -408,7 +418,7 @@ def _start_bus(
                 out_dir / "logs" / f"{name}.log",
                 plan.envs.get(name, {}),
                 plan.warm.get(name),
-                launcher,
+                options.launcher,
             )
             processes.start(proc)
             placement.place(name, proc.pid)
@@ -422,7 +432,7 @@ def _start_bus(
                 shadows,
                 processes,
                 rig_faults,
-                ACK_TIMEOUT_S if warner_cmd is None else dut_timeout_s,
+                ACK_TIMEOUT_S if warner_cmd is None else options.dut_timeout_s,
             )
         except ConnectionError:
             hub.check()  # a hub that died says why
@@ -460,9 +470,9 @@ def _start_bus(
         faults=faults,
     )
     if warner_cmd is not None:
-        bus.subject_timeout_s = (plan.subject, dut_timeout_s)
+        bus.subject_timeout_s = (plan.subject, options.dut_timeout_s)
         if mode == "realtime":
-            bus.silence = DutSilence(plan.subject, dut_timeout_s)
+            bus.silence = DutSilence(plan.subject, options.dut_timeout_s)
     return bus
 
 
@@ -592,6 +602,7 @@ def run_scenario(
     shadows: Sequence[str] = (),
     warner_settings: Mapping[str, Any] | None = None,
     record: bool = True,
+    figure: bool = True,
     warner_cmd: str | None = None,
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
     launcher: Launcher | None = None,
@@ -607,6 +618,7 @@ def run_scenario(
     `warner_settings`: overrides of the warner's settings, merged into the scenario's.
     `record` False: no recorder process and no `recording.mcap` (a campaign that keeps no
     MCAP); the recorder observes from outside the lockstep barrier, so nothing else changes.
+    `figure` False: no figure.png (a campaign draws only its worst runs' figures, afterwards).
     `warner_cmd`: a command that runs as the warner under test instead (`hil.dut_command`;
     `warner` is then only its label); it fails the run once it is silent for `dut_timeout_s`.
     `launcher`: starts the run's processes of this project warm (`hil.zygote`, a campaign's);
@@ -641,18 +653,10 @@ def run_scenario(
     try:
         clear_earlier_run(out_dir)
         (out_dir / RECORDING_FILE).unlink(missing_ok=True)
-        result = _run(
-            sc,
-            warner,
-            mode,  # type: ignore[arg-type]
-            out_dir,
-            dut_core,
-            shadows,
-            record,
-            warner_cmd,
-            dut_timeout_s,
-            launcher,
+        options = RunOptions(
+            dut_core, tuple(shadows), record, figure, warner_cmd, dut_timeout_s, launcher
         )
+        result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         write_run_json(out_dir, *_verdict(result), **identity, bus_refused=result.refused)
         return result
     except BaseException as exc:
@@ -676,18 +680,7 @@ def _verdict(result: RunResult) -> tuple[Status, str]:
     return "passed", f"all {len(checks)} acceptance checks passed"
 
 
-def _run(
-    sc: Scenario,
-    warner: str,
-    mode: Mode,
-    out_dir: Path,
-    dut_core: bool,
-    shadows: Sequence[str],
-    record: bool,
-    warner_cmd: str | None = None,
-    dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
-    launcher: Launcher | None = None,
-) -> RunResult:
+def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptions) -> RunResult:
     """`run_scenario` in a folder it holds, cleared of an earlier run's results."""
     drv = make_driver(sc.driver.name, sc.driver.params)
     info = RunInfo(sc.name, warner, sc.driver.name, mode, sc.seed)
@@ -705,18 +698,7 @@ def _run(
         with SumoWorld(sc, out_dir, ego_obeys_signals=drv.obeys_signals, start=False) as world:
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
-                    bus = _start_bus(
-                        sc,
-                        world,
-                        mode,
-                        out_dir,
-                        dut_core,
-                        shadows,
-                        record,
-                        warner_cmd,
-                        dut_timeout_s,
-                        launcher,
-                    )
+                    bus = _start_bus(sc, world, mode, out_dir, options)
                 world.start()
                 if bus is not None:
                     bus.wait_ready()
@@ -744,6 +726,7 @@ def _run(
                 shadows={n: box.records for n, box in bus.shadows.items()} if bus else {},
                 warning_ages_s=ages.ages_s,
                 faults=sc.fault_specs(),
+                figure=options.figure,
             )
             if bus is not None and bus.faults is not None:
                 metrics = _add_rig_faults(out_dir, metrics, bus)

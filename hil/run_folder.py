@@ -25,10 +25,11 @@ RUN_SCHEMA = "rlrws-hil/run/1"
 RUN_FILE = "run.json"
 LOCK_FILE = "run.lock"
 TRAJECTORY_FILE = "trajectory.csv"
+RUN_FIGURE = "figure.png"
 PARTIAL_TRAJECTORY_FILE = "trajectory.partial.csv"
 SHADOW_DIR = "shadow"
 """The run folder's sub-folder of the shadow warners, one folder each."""
-WRITE_UP = ("metrics.json", "warnings.csv", "timing.json", "figure.png", "pacing.json")
+WRITE_UP = ("metrics.json", "warnings.csv", "timing.json", RUN_FIGURE, "pacing.json")
 """What `hil.report.finish_run` (and realtime pacing) adds to a run's folder, with the shadow
 warners' folder: removed again when the run then turns out not to have run to the end (a
 process exited with an error), so a run that did not end has no metrics."""

@@ -43,8 +43,15 @@ from typing import Any, NoReturn
 
 from rlrws.bus.process_exit import exit_after
 
-PARTICIPANT_MODULES = ("rlrws.app.main", "rsu_sim.main", "obu_sim.main", "rlrws.bus.recorder")
-"""The modules of the rig's own processes (`hil.participants`), imported by `warm`."""
+PARTICIPANT_MODULES = (
+    "rlrws.bus.hub",
+    "rlrws.app.main",
+    "rsu_sim.main",
+    "obu_sim.main",
+    "rlrws.bus.recorder",
+)
+"""The modules of the rig's own processes (the hub and `hil.participants`), imported by
+`warm`."""
 _PR_SET_PDEATHSIG = 1
 _PR_SET_CHILD_SUBREAPER = 36
 _REPARENT_TIMEOUT_S = 5.0

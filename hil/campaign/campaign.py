@@ -129,9 +129,7 @@ def run_campaign(
     try:
         with open_client(scheduler, workers or default_workers(), console) as client:
             n_workers = len(client.scheduler_info()["workers"])
-            engine = Engine(
-                client, store, out_dir, code, campaign.keep_recording, console, done, fn
-            )
+            engine = Engine(client, store, out_dir, code, campaign.kept, console, done, fn)
             with engine:
                 engine.run(points, "design")
                 if campaign.search is not None:

@@ -37,6 +37,7 @@ from rich.progress import (
 )
 
 from hil.campaign.forkserver import ForkServer, ForkServerDied
+from hil.campaign.model import Kept
 from hil.campaign.points import Point
 from hil.campaign.runner import base_row, run_dir_of
 from hil.campaign.store import Store
@@ -58,13 +59,13 @@ def _server(out_root: Path) -> ForkServer:
 
 
 def run_task(
-    point: Point, out_root: Path, code: str, keep_recording: bool, fn: str = RUN_FN
+    point: Point, out_root: Path, code: str, kept: Kept, fn: str = RUN_FN
 ) -> dict[str, Any]:
     """A dask task: the point's row, from a fresh fork; retried once if the fork crashed."""
     reasons: list[str] = []
     for attempt in range(1, ATTEMPTS + 1):
         try:
-            exit_code, row = _server(out_root).call(fn, point, out_root, code, keep_recording)
+            exit_code, row = _server(out_root).call(fn, point, out_root, code, kept)
         except ForkServerDied as exc:
             reasons.append(str(exc))
             continue
@@ -157,7 +158,7 @@ class Engine:
         store: Store,
         out_root: Path,
         code: str,
-        keep_recording: bool,
+        kept: Kept,
         console: Console,
         done: dict[str, dict[str, Any]] | None = None,
         fn: str = RUN_FN,
@@ -166,7 +167,7 @@ class Engine:
         self.store = store
         self.out_root = out_root
         self.code = code
-        self.keep_recording = keep_recording
+        self.kept = kept
         self.console = console
         self.fn = fn
         self.done: dict[str, dict[str, Any]] = dict(done or {})
@@ -217,7 +218,7 @@ class Engine:
                 p,
                 self.out_root,
                 self.code,
-                self.keep_recording,
+                self.kept,
                 self.fn,
                 key=f"point-{pid}-{time.monotonic_ns()}",
                 pure=False,

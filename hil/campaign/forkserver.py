@@ -36,7 +36,14 @@ from typing import IO, Any
 
 from rlrws.bus.process_exit import PARENT_ENV, die_with_parent
 
-WARM_MODULES = ("hil.rig", "hil.campaign.runner", "hil.report", "hil.sumo_sim", "matplotlib.pyplot")
+WARM_MODULES = (
+    "hil.rig",
+    "hil.campaign.runner",
+    "hil.report",
+    "hil.sumo_sim",
+    "libsumo",
+    "matplotlib.pyplot",
+)
 """What the server imports once (the rig process's start-up); then `hil.zygote.warm`, the
 start-up of the run's own processes, which each run's zygote forks warm."""
 _PR_SET_PDEATHSIG = 1

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -153,6 +154,15 @@ class Case(_Strict):
         return fields
 
 
+@dataclass(frozen=True, slots=True)
+class Kept:
+    """What a campaign's runs keep besides metrics.json, trajectory.csv, warnings.csv and
+    the effective scenario: the recorder's MCAP (`recording`) and the run's figure.png."""
+
+    recording: bool = True
+    figure: bool = False
+
+
 class Campaign(_Strict):
     """One campaign file (docs/campaigns.md)."""
 
@@ -172,11 +182,19 @@ class Campaign(_Strict):
     factors: dict[str, Factor] = Field(default_factory=dict)
     search: Search | None = None
     keep_recording: bool = Field(True, description="false: no recorder process, no MCAP")
+    keep_figures: bool = Field(
+        False, description="true: every run draws its figure.png (the report draws its worst)"
+    )
     report_axes: list[str] = Field(
         default_factory=list,
         max_length=2,
         description="the two factors of the report's heatmaps (default: the first two that vary)",
     )
+
+    @property
+    def kept(self) -> Kept:
+        """What each of its runs keeps besides the files every run keeps."""
+        return Kept(recording=self.keep_recording, figure=self.keep_figures)
 
     @field_validator("design", mode="before")
     @classmethod

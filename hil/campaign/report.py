@@ -20,6 +20,11 @@ from typing import Any
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from hil.metrics import RunInfo
+from hil.report import draw_run_figure
+from hil.run_folder import RUN_FIGURE
+from hil.trajectory import TrajectoryFormatError
+
 RATES: tuple[tuple[str, str], ...] = (
     ("red-light violation", "red_light_violation"),
     ("missed warning", "warning_quality.missed"),
@@ -32,6 +37,26 @@ MAX_LEVELS = 8
 """A factor with more distinct values (a random or LHS design) is binned into BINS bins."""
 BINS = 6
 WORST = 10
+
+
+def _run_figure(row: Mapping[str, Any]) -> Path | None:
+    """The run's figure.png, drawn from its trajectory now if the run drew none (a campaign
+    without `keep_figures`); None for a run that left no trajectory (an error)."""
+    run_dir = Path(str(row.get("run_dir")))
+    figure = run_dir / RUN_FIGURE
+    if figure.exists():
+        return figure
+    info = RunInfo(
+        str(row.get("scenario")),
+        str(row.get("warner")),
+        str(row.get("driver")),
+        row.get("mode") or "lockstep",
+        row.get("seed"),
+    )
+    try:
+        return draw_run_figure(run_dir, info)
+    except TrajectoryFormatError:
+        return None
 
 
 def _hit(row: Mapping[str, Any], metric: str) -> bool:
@@ -227,8 +252,8 @@ def write_report(
         settings = ", ".join(f"{f}={r.get(f)}" for f in factors) or "-"
         who = f"{r.get('scenario')} / {r.get('warner')} / {r.get('driver')}, seed {r.get('seed')}"
         worst.append(("text", f"**{r['point_id']}** {who}, {settings}: {r.get('status')} ({why})"))
-        figure = Path(str(r.get("run_dir"))) / "figure.png"
-        if figure.exists():
+        figure = _run_figure(r)
+        if figure is not None:
             worst.append(("image", (figure, r["point_id"])))
         worst.append(("code", r.get("repro")))
     sections.append(("Worst runs", worst))

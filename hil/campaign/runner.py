@@ -19,6 +19,7 @@ from typing import Any
 
 import tomli_w
 
+from hil.campaign.model import Kept
 from hil.campaign.points import Point
 from hil.campaign.store import flatten
 from hil.scenarios.loader import load_scenario
@@ -74,7 +75,7 @@ def status_of(metrics: Mapping[str, Any]) -> str:
     return "passed" if acceptance.get("passed") else "failed"
 
 
-def run_point(point: Point, out_root: Path, code: str, keep_recording: bool) -> dict[str, Any]:
+def run_point(point: Point, out_root: Path, code: str, kept: Kept) -> dict[str, Any]:
     """Run one point in this process and return its row (an exception is an `error` row)."""
     from hil.rig import run_scenario
 
@@ -95,7 +96,8 @@ def run_point(point: Point, out_root: Path, code: str, keep_recording: bool) -> 
                 mode=point.mode,
                 seed=point.seed,
                 out_dir=run_dir,
-                record=keep_recording,
+                record=kept.recording,
+                figure=kept.figure,
                 launcher=zygote,
             )
     except Exception as exc:  # noqa: BLE001 - any failure of the rig is this point's error

@@ -7,10 +7,11 @@ import signal
 from pathlib import Path
 from typing import Any
 
+from hil.campaign.model import Kept
 from hil.campaign.points import Point
 
 
-def crash_once(point: Point, out_root: Path, _code: str, _keep: bool) -> dict[str, Any]:
+def crash_once(point: Point, out_root: Path, _code: str, _kept: Kept) -> dict[str, Any]:
     """Killed on the first call for a point, a row on the second."""
     marker = out_root / f"crashed-{point.point_id}"
     if not marker.exists():
@@ -19,12 +20,12 @@ def crash_once(point: Point, out_root: Path, _code: str, _keep: bool) -> dict[st
     return {"point_id": point.point_id, "status": "passed", "pid": os.getpid()}
 
 
-def always_crash(_point: Point, _out_root: Path, _code: str, _keep: bool) -> dict[str, Any]:
+def always_crash(_point: Point, _out_root: Path, _code: str, _kept: Kept) -> dict[str, Any]:
     os.kill(os.getpid(), signal.SIGSEGV)
     raise AssertionError("unreachable")
 
 
-def report_pid(point: Point, _out_root: Path, _code: str, _keep: bool) -> dict[str, Any]:
+def report_pid(point: Point, _out_root: Path, _code: str, _kept: Kept) -> dict[str, Any]:
     return {
         "point_id": point.point_id,
         "status": "passed",
@@ -33,7 +34,7 @@ def report_pid(point: Point, _out_root: Path, _code: str, _keep: bool) -> dict[s
     }
 
 
-def run_point_warm_spawns(point: Point, out_root: Path, code: str, keep: bool) -> dict[str, Any]:
+def run_point_warm_spawns(point: Point, out_root: Path, code: str, kept: Kept) -> dict[str, Any]:
     """The campaign's `run_point`, its row with what each zygote spawn started: the module,
     the process's parent, whether it leads its own session."""
     from hil import zygote
@@ -51,4 +52,4 @@ def run_point_warm_spawns(point: Point, out_root: Path, code: str, keep: bool) -
         return proc
 
     zygote.Zygote.spawn = counting  # type: ignore[method-assign]
-    return {**run_point(point, out_root, code, keep), "spawned": spawned, "rig_pid": os.getpid()}
+    return {**run_point(point, out_root, code, kept), "spawned": spawned, "rig_pid": os.getpid()}

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from hil.campaign import execute
+from hil.campaign.model import Kept
 from hil.campaign.points import make_point
 from hil.scenarios import load_scenario
 
@@ -33,8 +34,8 @@ def importable(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_each_call_is_a_fresh_fork_of_one_warm_server(tmp_path: Path, point) -> None:  # type: ignore[no-untyped-def]
-    first = execute.run_task(point, tmp_path, "src-t", False, "crashy:report_pid")
-    second = execute.run_task(point, tmp_path, "src-t", False, "crashy:report_pid")
+    first = execute.run_task(point, tmp_path, "src-t", Kept(recording=False), "crashy:report_pid")
+    second = execute.run_task(point, tmp_path, "src-t", Kept(recording=False), "crashy:report_pid")
     assert first["status"] == second["status"] == "passed"
     assert first["pid"] != second["pid"] and first["ppid"] == second["ppid"] != os.getpid()
     assert first["attempts"] == 1
@@ -42,12 +43,12 @@ def test_each_call_is_a_fresh_fork_of_one_warm_server(tmp_path: Path, point) -> 
 
 
 def test_a_crashed_run_is_retried_once(tmp_path: Path, point) -> None:  # type: ignore[no-untyped-def]
-    row = execute.run_task(point, tmp_path, "src-t", False, "crashy:crash_once")
+    row = execute.run_task(point, tmp_path, "src-t", Kept(recording=False), "crashy:crash_once")
     assert row["status"] == "passed" and row["attempts"] == 2
 
 
 def test_a_run_that_crashes_twice_is_an_error_with_the_reason(tmp_path: Path, point) -> None:  # type: ignore[no-untyped-def]
-    row = execute.run_task(point, tmp_path, "src-t", False, "crashy:always_crash")
+    row = execute.run_task(point, tmp_path, "src-t", Kept(recording=False), "crashy:always_crash")
     assert row["status"] == "error" and row["attempts"] == 2
     assert row["error"] == (
         "the run's process crashed (killed by signal 11); then "
@@ -61,10 +62,13 @@ def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -
     """The campaign's run (the rig a fork of the warm server, its warner and simulators forks
     of a zygote) and its repro command (a cold `rlrws-hil run`, every process executed)
     write byte-identical metrics and trajectory."""
-    row = execute.run_task(point, tmp_path, "src-t", False, "crashy:run_point_warm_spawns")
+    row = execute.run_task(
+        point, tmp_path, "src-t", Kept(recording=False), "crashy:run_point_warm_spawns"
+    )
     assert row["status"] in ("passed", "failed"), row.get("error")
     modules = sorted(s["module"] for s in row["spawned"])
-    assert modules == ["obu_sim.main", "rlrws.app.main", "rsu_sim.main"]  # no recorder kept
+    # the hub too; no recorder kept
+    assert modules == ["obu_sim.main", "rlrws.app.main", "rlrws.bus.hub", "rsu_sim.main"]
     for spawned in row["spawned"]:  # the rig's own child, leading a session of its own
         assert spawned["ppid"] == row["rig_pid"] and spawned["sid"] == spawned["pid"]
     cold = tmp_path / "cold"
@@ -77,5 +81,7 @@ def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -
         check=False,
     )
     assert res.returncode in (0, 1), res.stderr
+    assert not (Path(row["run_dir"]) / "figure.png").exists()  # a campaign run draws none
+    assert (cold / "figure.png").is_file()
     for name in ("metrics.json", "trajectory.csv"):
         assert (cold / name).read_bytes() == (Path(row["run_dir"]) / name).read_bytes(), name

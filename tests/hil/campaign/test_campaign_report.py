@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from hil.campaign.report import _levels, worst_runs, write_report
+from hil.trajectory import TrajectoryRow, write_trajectory
 
 
 def _row(pid: str, latency: float, seed: int, violation: bool, status: str) -> dict[str, object]:
@@ -51,3 +52,23 @@ def test_the_report_has_every_section(tmp_path: Path) -> None:
     assert text.index("**p2**") < text.index("**p0**")
     assert (tmp_path / "report-figures" / "envelope.png").stat().st_size > 1000
     assert "<img src='report-figures/envelope.png'" in page.read_text()
+
+
+def test_a_worst_run_without_a_figure_gets_one_drawn_from_its_trajectory(tmp_path: Path) -> None:
+    """Campaign runs draw no figure.png (`keep_figures` false); the report draws the worst
+    runs' from their trajectory.csv, and skips a run that left none."""
+    drawn, lost = tmp_path / "runs" / "drawn", tmp_path / "runs" / "lost"
+    lost.mkdir(parents=True)
+    write_trajectory(
+        drawn / "trajectory.csv",
+        [TrajectoryRow(t_s=k / 10, x_m=k * 2.0, v_mps=20.0, a_mps2=0.0, signal="R", u=10.0,
+                       color="yellow") for k in range(1, 50)],
+    )  # fmt: skip
+    rows = [
+        {**_row("drawn", 0.15, 1, False, "passed"), "run_dir": str(drawn), "mode": "lockstep"},
+        {**_row("lost", 3.0, 1, True, "failed"), "run_dir": str(lost), "mode": "lockstep"},
+    ]
+    md, _ = write_report(tmp_path, rows, ["link.latency_s"], [], {}, "t")
+    assert (drawn / "figure.png").stat().st_size > 1000
+    assert not (lost / "figure.png").exists()
+    assert md.read_text().count("figure.png") == 1
