@@ -20,10 +20,10 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from lockstep_runs import run_ok
 from mcap.reader import make_reader
 
-from hil.rig import RunResult, run_scenario
-from hil.scenarios import load_scenario
+from hil.rig import RunResult
 
 pytestmark = pytest.mark.hil
 
@@ -32,16 +32,7 @@ OUTPUTS = ("metrics.json", "trajectory.csv", "warnings.csv")
 
 
 def _run(out_dir: Path) -> RunResult:
-    res = run_scenario(
-        load_scenario("single-red"),
-        warner="rlrws",
-        driver=None,
-        mode="lockstep",
-        seed=None,
-        out_dir=out_dir,
-    )
-    assert res.ok, res.error
-    return res
+    return run_ok("single-red", out_dir)
 
 
 def _raw(recording: Path) -> list[tuple[str, bytes]]:

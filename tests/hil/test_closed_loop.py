@@ -22,6 +22,7 @@ from typing import Any
 import jsonschema
 import psutil
 import pytest
+from lockstep_runs import run_ok
 from mcap.reader import make_reader
 
 from hil.cpus import affinity_of, machine_split
@@ -205,15 +206,7 @@ def test_a_copied_run_folder_replays_the_run_in_plain_sumo(tmp_path: Path) -> No
     """The ego, warned, stops at the red behind its lead: signal, ego and lead per step of
     `trajectory.csv` come back from the folder's scenario.sumocfg, copied elsewhere."""
     run_dir = tmp_path / "run"
-    res = run_scenario(
-        load_scenario("platoon-green-to-red"),
-        warner="rlrws",
-        driver=None,
-        mode="lockstep",
-        seed=None,
-        out_dir=run_dir,
-    )
-    assert res.ok, res.error
+    run_ok("platoon-green-to-red", run_dir)
     copy = tmp_path / "copied" / "run"
     shutil.copytree(run_dir, copy)
     shutil.rmtree(run_dir)

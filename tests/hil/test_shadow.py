@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 import pytest
+from lockstep_runs import run_ok
 
 from hil.rig import RunResult, run_scenario
 from hil.scenarios import load_scenario
@@ -22,17 +23,7 @@ SHADOW_CSV = Path("shadow") / "baseline" / "warnings.csv"
 
 
 def _run(scenario: str, out_dir: Path, shadows: tuple[str, ...] = ()) -> RunResult:
-    res = run_scenario(
-        load_scenario(scenario),
-        warner="rlrws",
-        driver=None,
-        mode="lockstep",
-        seed=None,
-        out_dir=out_dir,
-        shadows=shadows,
-    )
-    assert res.ok, res.error
-    return res
+    return run_ok(scenario, out_dir, shadows=shadows)
 
 
 @pytest.mark.parametrize("scenario", ["single-red", "platoon-green-to-red"])

@@ -9,10 +9,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from lockstep_runs import run_ok
 
 from hil.mil import run_mil
-from hil.rig import run_scenario
-from hil.scenarios import load_scenario
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
 
@@ -37,15 +36,7 @@ def test_the_tiny_warner_stops_the_ego_in_the_loop(tiny_registered: None) -> Non
 def test_the_tiny_warner_is_the_device_under_test_of_the_rig(
     tiny_registered: None, tmp_path: Path
 ) -> None:
-    result = run_scenario(
-        load_scenario("single-red"),
-        warner="tiny",
-        driver=None,
-        mode="lockstep",
-        seed=None,
-        out_dir=tmp_path,
-    )
-    assert result.ok, result.error
+    result = run_ok("single-red", tmp_path, warner="tiny")
     assert result.metrics["warner"] == "tiny"
     assert result.metrics["red_light_violation"] is False
     config = (tmp_path / "config" / "rlrws-warner.toml").read_text()

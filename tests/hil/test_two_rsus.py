@@ -13,26 +13,17 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from lockstep_runs import run_ok
 from mcap.reader import make_reader
 
-from hil.rig import RunResult, run_scenario
-from hil.scenarios import load_scenario
+from hil.rig import RunResult
 from hil.world.reference import INTERSECTION_ID
 
 pytestmark = pytest.mark.hil
 
 
 def _run(name: str, out_dir: Path) -> RunResult:
-    res = run_scenario(
-        load_scenario(name),
-        warner="rlrws",
-        driver=None,
-        mode="lockstep",
-        seed=None,
-        out_dir=out_dir,
-    )
-    assert res.ok, res.error
-    return res
+    return run_ok(name, out_dir)
 
 
 @pytest.fixture(scope="module")

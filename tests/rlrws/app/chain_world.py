@@ -11,12 +11,15 @@ import json
 import subprocess
 import sys
 import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, keys
+from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.common.types import Phase
 from rlrws.messages.geometry import EgressLane, IngressLane, LaneLink, WorldGeometry
 from rlrws.messages.truth import (
@@ -212,3 +215,33 @@ def start_chain(
                 stderr=subprocess.STDOUT,
             )
     return chain
+
+
+@contextmanager
+def lockstep_run(
+    chain: Chain,
+    run_s: float,
+    step_s: float,
+    each_step: Callable[[float], None] | None = None,
+) -> Iterator[Chain]:
+    """Drive a lockstep chain as the rig would: the truth at every step to `run_s` (and
+    `each_step(t_s)` after it), then half a step more; the chain, its coordinator and its
+    node are stopped on leaving."""
+    pub_signal = chain.node.publisher(keys.TRUTH_SIGNAL)
+    pub_vehicles = chain.node.publisher(keys.TRUTH_VEHICLES)
+    coordinator = LockstepCoordinator(chain.node, list(PROCESSES), ack_timeout_s=60.0)
+    try:
+        coordinator.wait_ready(timeout_s=60.0)
+        for k in range(round(run_s / step_s) + 1):
+            t_s = round(k * step_s, 9)
+            coordinator.advance_to(t_s)
+            pub_signal.put(signal_truth(t_s), created_s=t_s)
+            pub_vehicles.put(vehicles_truth(t_s), created_s=t_s)
+            if each_step is not None:
+                each_step(t_s)
+        coordinator.advance_to(run_s + step_s / 2)
+        yield chain
+    finally:
+        chain.kill()
+        coordinator.close()
+        chain.node.close()

@@ -11,11 +11,10 @@ from collections.abc import Iterator
 from datetime import UTC, datetime
 
 import pytest
-from chain_world import PROCESSES, Chain, signal_truth, start_chain, vehicles_truth
+from chain_world import Chain, lockstep_run, start_chain
 
-from rlrws.bus import BusSettings, NodeSettings, keys
+from rlrws.bus import BusSettings, NodeSettings
 from rlrws.bus.bench import free_port
-from rlrws.bus.coordinator import LockstepCoordinator
 
 T0 = datetime(2026, 12, 31, 23, 59, 58, tzinfo=UTC)  # hour and year roll over at t = 2 s
 STEP_S = 0.1
@@ -27,22 +26,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Chain]:
     hub = BusSettings.hub(f"chain-ls-{free_port()}", free_port())
     settings = NodeSettings(name="rig", bus=hub, time_mode="lockstep", utc_epoch=T0)
     chain = start_chain(tmp_path_factory.mktemp("chain-ls"), settings, T0)
-    pub_signal = chain.node.publisher(keys.TRUTH_SIGNAL)
-    pub_vehicles = chain.node.publisher(keys.TRUTH_VEHICLES)
-    coordinator = LockstepCoordinator(chain.node, list(PROCESSES), ack_timeout_s=60.0)
-    try:
-        coordinator.wait_ready(timeout_s=60.0)
-        for k in range(round(RUN_S / STEP_S) + 1):
-            t_s = round(k * STEP_S, 9)
-            coordinator.advance_to(t_s)
-            pub_signal.put(signal_truth(t_s), created_s=t_s)
-            pub_vehicles.put(vehicles_truth(t_s), created_s=t_s)
-        coordinator.advance_to(RUN_S + STEP_S / 2)
-        yield chain
-    finally:
-        chain.kill()
-        coordinator.close()
-        chain.node.close()
+    with lockstep_run(chain, RUN_S, STEP_S) as done:
+        yield done
 
 
 def test_one_warning_per_simulated_second(run: Chain) -> None:

@@ -9,11 +9,10 @@ from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
 
 import pytest
-from chain_world import PROCESSES, Chain, signal_truth, start_chain, vehicles_truth
+from chain_world import Chain, lockstep_run, start_chain
 
 from rlrws.bus import BusSettings, NodeSettings, keys
 from rlrws.bus.bench import free_port
-from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.dot2.certificates import PSID_SPAT_MAP
 from rlrws.dot2.pki import generate, load_signer
 from rlrws.j2735 import (
@@ -68,27 +67,16 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Chain]:
     hub = BusSettings.hub(f"chain-signed-{free_port()}", free_port())
     settings = NodeSettings(name="rig", bus=hub, time_mode="lockstep", utc_epoch=T0)
     chain = start_chain(tmp, settings, T0, extra=extra)
-    pub_signal = chain.node.publisher(keys.TRUTH_SIGNAL)
-    pub_vehicles = chain.node.publisher(keys.TRUTH_VEHICLES)
     pub_v2x = chain.node.publisher(keys.OBU_V2X)
-    coordinator = LockstepCoordinator(chain.node, list(PROCESSES), ack_timeout_s=60.0)
-    try:
-        coordinator.wait_ready(timeout_s=60.0)
-        for k in range(round(RUN_S / STEP_S) + 1):
-            t_s = round(k * STEP_S, 9)
-            coordinator.advance_to(t_s)
-            pub_signal.put(signal_truth(t_s), created_s=t_s)
-            pub_vehicles.put(vehicles_truth(t_s), created_s=t_s)
-            if any(abs(t_s + 0.05 - t) < 1e-9 for t in INJECT_AT_S):
-                forged = forger.sign(green_spat(), PSID_SPAT_MAP, T0 + timedelta(seconds=t_s), t_s)
-                pub_v2x.put(green_spat(), created_s=t_s)
-                pub_v2x.put(forged, created_s=t_s)
-        coordinator.advance_to(RUN_S + STEP_S / 2)
-        yield chain
-    finally:
-        chain.kill()
-        coordinator.close()
-        chain.node.close()
+
+    def inject(t_s: float) -> None:
+        if any(abs(t_s + 0.05 - t) < 1e-9 for t in INJECT_AT_S):
+            forged = forger.sign(green_spat(), PSID_SPAT_MAP, T0 + timedelta(seconds=t_s), t_s)
+            pub_v2x.put(green_spat(), created_s=t_s)
+            pub_v2x.put(forged, created_s=t_s)
+
+    with lockstep_run(chain, RUN_S, STEP_S, inject) as done:
+        yield done
 
 
 def test_the_warner_warns_from_signed_v2x(run: Chain) -> None:
