@@ -128,6 +128,7 @@ def campaign_data(
         "warners": ["rlrws"],
         "design": "grid",
         "keep_recording": False,
+        "keep_figures": False,
         "cases": [{"name": CLEAN, "set": {}}, *(c.case() for c in cases)],
     }
     if seeds:

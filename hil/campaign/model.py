@@ -160,7 +160,7 @@ class Kept:
     the effective scenario: the recorder's MCAP (`recording`) and the run's figure.png."""
 
     recording: bool = True
-    figure: bool = False
+    figure: bool = True
 
 
 class Campaign(_Strict):
@@ -183,7 +183,7 @@ class Campaign(_Strict):
     search: Search | None = None
     keep_recording: bool = Field(True, description="false: no recorder process, no MCAP")
     keep_figures: bool = Field(
-        False, description="true: every run draws its figure.png (the report draws its worst)"
+        True, description="false: no figure.png per run (the report draws its worst runs')"
     )
     report_axes: list[str] = Field(
         default_factory=list,

@@ -63,7 +63,11 @@ def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -
     of a zygote) and its repro command (a cold `rlrws-hil run`, every process executed)
     write byte-identical metrics and trajectory."""
     row = execute.run_task(
-        point, tmp_path, "src-t", Kept(recording=False), "crashy:run_point_warm_spawns"
+        point,
+        tmp_path,
+        "src-t",
+        Kept(recording=False, figure=False),
+        "crashy:run_point_warm_spawns",
     )
     assert row["status"] in ("passed", "failed"), row.get("error")
     modules = sorted(s["module"] for s in row["spawned"])

@@ -56,7 +56,6 @@ def test_every_point_is_one_row_with_the_issues_columns(smoke: dict[str, Any]) -
         assert r["code_version"].startswith("src-") and r["wall_s"] > 0
         run_dir = Path(r["run_dir"])
         assert run_dir.name == r["point_id"]
-        # figure.png: drawn by the report, every smoke run being among the ten worst
         for name in ("metrics.json", "trajectory.csv", "scenario.toml", "figure.png"):
             assert (run_dir / name).is_file(), name
         assert not (run_dir / "recording.mcap").exists()  # smoke: keep_recording = false
