@@ -9,6 +9,10 @@ included); `campaign_startup_s` the time to its first row less that run, and
 `campaign_speedup` is the loop's wall time over the campaign's. The loop's files are
 compared with the campaign's: `campaign_identical_runs` counts the points whose
 metrics.json and trajectory.csv are byte-identical.
+
+Sixteen points: the campaign's start-up (the cluster, two fork servers importing the rig and
+warming the processes' start-up, about 4 s) is a fixed cost that a campaign of eight points
+pays for a quarter of its wall time, and real campaigns have hundreds of points.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ keep_recording = false
 [factors]
 seed = {seeds}
 """
-POINTS = 8
+POINTS = 16
 WORKERS = 2
 
 
