@@ -28,9 +28,10 @@ from mcap.reader import make_reader
 from hil.cpus import affinity_of, machine_split
 from hil.replay import compare
 from hil.report import evaluate_targets
-from hil.rig import run_scenario
+from hil.rig import RunResult, run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
 from hil.scenarios.flows import flow_vehicles
+from hil.scenarios.model import Scenario
 from hil.suite import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
 from hil.trajectory import read_trajectory
 from obu_sim.bsm import temp_id
@@ -39,6 +40,17 @@ from rlrws.j2735 import Bsm, decode_frame
 
 pytestmark = pytest.mark.hil
 SCHED_BATCH = hasattr(os, "SCHED_BATCH")
+
+
+RECORDED = "flow-red"
+"""The suite run whose recording a test below reads (its raw channels)."""
+
+
+def _run_for_tests(scenario: Scenario, **options: Any) -> RunResult:
+    """`run_scenario` as the suite calls it, with a recorder only for `RECORDED` and no
+    figures: the recorder observes from outside the lockstep barrier and the figure is drawn
+    after the metrics, so the results are those of `make suite`, at about 2 s less a run."""
+    return run_scenario(scenario, record=scenario.name == RECORDED, figure=False, **options)
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +65,7 @@ def suite(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], Run
         ("single-red", RED_RUNNER),
     ]
     outcomes = run_matrix(
-        scenarios, run_scenario, out, mode="lockstep", variants=(PROPOSED,), extra=comparisons
+        scenarios, _run_for_tests, out, mode="lockstep", variants=(PROPOSED,), extra=comparisons
     )
     return {(o.spec.scenario, o.spec.variant.name): o for o in outcomes}
 
@@ -102,9 +114,9 @@ def test_flow_bsms_come_from_the_connected_vehicles_only(
     """flow-red, half its flows connected by the seed's draw: the truth flags exactly the drawn
     vehicles, and every connected-vehicle BSM the OBU handed the warner carries the TemporaryID
     of a vehicle the truth flags connected, never of one it does not."""
-    outcome = suite[("flow-red", "proposed")]
+    outcome = suite[(RECORDED, "proposed")]
     assert outcome.ok, outcome.error
-    scenario = load_scenario("flow-red")
+    scenario = load_scenario(RECORDED)
     drawn = flow_vehicles(scenario.flows, scenario.seed, scenario.duration_s)
     connected_in_truth: set[str] = set()
     unconnected_in_truth: set[str] = set()
