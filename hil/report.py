@@ -101,8 +101,9 @@ def finish_run(
     series = [_run_series(rows, info)]
     for (name, records), color in zip(shadows.items(), SHADOW_COLORS, strict=False):
         write_decisions(out_dir / SHADOW_DIR / name / "warnings.csv", records, verdict.needs)
-        shown = shown_rows(rows, sorted(records, key=lambda w: w.t_s))
-        series.append(FigureSeries(f"shadow {name}", shown, color, kinematics=False))
+        if figure:
+            shown = shown_rows(rows, sorted(records, key=lambda w: w.t_s))
+            series.append(FigureSeries(f"shadow {name}", shown, color, kinematics=False))
     if figure:
         plot_four_panel(series, out_dir / RUN_FIGURE, _run_title(info))
     return metrics

@@ -145,8 +145,8 @@ def build(
     def on_predict(due_s: float) -> None:
         now_s = decided_at(due_s)
         shell.predict(now_s)
-        if warn_timer.due_s - due_s <= SAME_INSTANT_S:
-            return  # the warning of this instant comes next, and says it
+        if warn_timer.due_s - due_s <= SAME_INSTANT_S or not shell.advising:
+            return  # the warning of this instant comes next and says it; or nothing is shown
         alarm = shell.alarm(now_s, losses.peek(node.dropped()))
         if alarm is not None:
             publish(alarm, now_s, beat=False)

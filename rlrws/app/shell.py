@@ -494,6 +494,11 @@ class WarnerShell:
             reason = self._core.diagnostics.reason
         return self._issued(Cycle(output=out, reason=reason, diagnostics=diagnostics))
 
+    @property
+    def advising(self) -> bool:
+        """The last warning issued gave advice (ok, fallback): a value is on the display."""
+        return self._last_status in _ADVISING
+
     def alarm(self, now_s: float, lost: str | None = None) -> Cycle | None:
         """At a prediction between two warnings: the degraded warning to publish at once if
         the last one issued gave advice (ok, fallback: a value on the display) and the
@@ -502,7 +507,7 @@ class WarnerShell:
         the cycle's). None otherwise. A fault thus shows within one prediction period of
         reaching the inputs instead of at the next warning; recovery waits for the next
         warning, which is the core's again."""
-        if self._last_status not in _ADVISING:  # nothing shown to take back
+        if not self.advising:  # nothing shown to take back
             return None
         ref = self._in_use()
         spat_arrived_s = self._judge_by(ref)

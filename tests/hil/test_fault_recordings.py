@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from lockstep_runs import run_ok
 from test_fault_runs import _in, _messages, _spats
 
-from hil.rig import run_scenario
 from hil.scenarios import load_scenario
 from rlrws.j2735.geometry import LocalFrame
 from rlrws.j2735.timefields import moy_dsecond_to_utc
@@ -39,10 +39,7 @@ Air = list[dict[str, Any]]
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("recordings")
-    res = run_scenario(
-        SCENARIO, warner=SCENARIO.warner, driver=None, mode="lockstep", seed=None, out_dir=out
-    )
-    assert res.ok, res.error
+    run_ok(SCENARIO, out)
     return out
 
 
@@ -278,8 +275,5 @@ def test_the_same_scenario_and_seed_put_the_same_messages_on_the_air(
 ) -> None:
     """The random kinds (jitter, reordering, corruption, burst loss, the likely time's jumps)
     draw from seeded streams: a second run sends and delivers the same."""
-    res = run_scenario(
-        SCENARIO, warner=SCENARIO.warner, driver=None, mode="lockstep", seed=None, out_dir=tmp_path
-    )
-    assert res.ok, res.error
+    run_ok(SCENARIO, tmp_path)
     assert list(_messages(tmp_path, "/rsu-sim/v2x/air")) == air

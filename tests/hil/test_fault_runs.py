@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from lockstep_runs import run_ok
 from mcap.reader import make_reader
 
 from hil.fault_outcomes import run_with_fault
@@ -36,9 +37,7 @@ V2X_RANGE_M = 480.0  # the RSU's 500 m, less its distance from the ego's stop ba
 
 
 def _run(out: Path) -> Path:
-    sc = load_scenario(EXAMPLE)
-    res = run_scenario(sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out)
-    assert res.ok, res.error
+    run_ok(EXAMPLE, out)
     return out
 
 
@@ -194,9 +193,7 @@ def test_an_undetectable_end_time_offset_shows_in_the_scores(tmp_path: Path) -> 
 
 
 def _run_clean(out: Path) -> dict[str, Any]:
-    sc = load_scenario("single-green-to-red")
-    res = run_scenario(sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out)
-    assert res.ok, res.error
+    run_ok("single-green-to-red", out)
     return json.loads((out / "metrics.json").read_text())
 
 

@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from lockstep_runs import run_ok
 from mcap.reader import make_reader
 
 from hil.fault_outcomes import run_with_fault
-from hil.rig import run_scenario
 from hil.scenarios import load_scenario
 from rlrws.j2735.geometry import LocalFrame
 
@@ -35,10 +35,7 @@ TRUTH_PERIOD_S = 0.1
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("vehicle-faults")
-    res = run_scenario(
-        SCENARIO, warner=SCENARIO.warner, driver=None, mode="lockstep", seed=None, out_dir=out
-    )
-    assert res.ok, res.error
+    run_ok(SCENARIO, out)
     return out
 
 
@@ -236,9 +233,7 @@ def test_the_warner_degrades_in_each_detected_window_uncoloured_and_recovers(
 @pytest.fixture(scope="module")
 def clean_single_red(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     out = tmp_path_factory.mktemp("clean-single-red")
-    sc = load_scenario("single-red")
-    res = run_scenario(sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out)
-    assert res.ok, res.error
+    run_ok("single-red", out)
     return json.loads((out / "metrics.json").read_text())
 
 
