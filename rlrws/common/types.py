@@ -54,10 +54,16 @@ class SignalTiming:
     """SPaT timing of the ego's signal group: the current event and any upcoming ones.
 
     `stamp_s` is the creation time of the SPaT it came from (for the age of the data).
+    `no_green` says why no green may be shown from this timing (preemption or priority
+    active: the controller may cut any phase short), None: a green may be shown. `caveat`
+    says what the shell made conservative about it (an arrival lag taken off a permissive
+    phase and added to a red), for the warning's reason; None: the timing is as sent.
     """
 
     stamp_s: float
     events: tuple[PhaseEvent, ...]
+    no_green: str | None = None
+    caveat: str | None = None
 
     def phase_at(self, t_s: float) -> Phase:
         """Phase expected at time t_s from the event list; UNKNOWN past the known end."""
