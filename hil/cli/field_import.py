@@ -1,4 +1,5 @@
-"""`rlrws-hil import`: field logs (J2735 hex or pcap, python-can logs, NMEA) into a recording."""
+"""`rlrws-hil import`: field logs (J2735 hex, pcap captures, python-can logs, NMEA) into a
+recording; for each capture, what it imported and what it skipped, by kind and count."""
 
 from __future__ import annotations
 
@@ -44,9 +45,18 @@ def add_parser(sub: Subcommands) -> None:
         action="append",
         default=[],
         metavar="FILE",
-        help="a pcap of UDP datagrams, each a MessageFrame, bare or in IEEE 1609.2 (repeatable)",
+        help="a pcap or pcapng capture of WSMP frames (Ethernet, 802.11, radiotap) or UDP "
+        "datagrams, each a MessageFrame, bare or in IEEE 1609.2 (repeatable)",
     )
     imp.add_argument("--udp-port", type=int, help="with --pcap: only datagrams to this port")
+    imp.add_argument(
+        "--psid",
+        type=_psid,
+        action="append",
+        metavar="PSID",
+        help="with --pcap: import WSMs under this PSID, e.g. 0x82 (repeatable; default: "
+        "0x20 BSM and 0x82 SPaT/MAP)",
+    )
     imp.add_argument("--can-channel", default="vehicle", help="default: %(default)s")
     imp.add_argument(
         "--nmea",
@@ -61,8 +71,20 @@ def add_parser(sub: Subcommands) -> None:
     imp.set_defaults(handler=handle)
 
 
+def _psid(text: str) -> int:
+    """A PSID as given on the command line: decimal or 0x-hex."""
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a PSID (decimal or 0x-hex): {text!r}") from None
+    if not 0 <= value < 0x10204080:
+        raise argparse.ArgumentTypeError(f"PSID {text} is beyond 1609.12's four octets")
+    return value
+
+
 def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
     from hil.recordings.field_import import (
+        J2735_PSIDS,
         FieldLogError,
         read_can_log,
         read_j2735_hex,
@@ -71,13 +93,20 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         write_recording,
     )
 
+    psids = frozenset(args.psid) if args.psid else J2735_PSIDS
+    skips: list[str] = []
     try:
         items = [item for path in args.j2735 for item in read_j2735_hex(path)]
-        items += [item for path in args.pcap for item in read_pcap(path, args.udp_port)]
+        for path in args.pcap:
+            capture = read_pcap(path, args.udp_port, psids)
+            items += capture.items
+            skips.append(f"{path}: {len(capture.items):,} frames imported, {capture.skipped}")
         items += [item for path in args.can for item in read_can_log(path, args.can_channel)]
         items += [item for path in args.nmea for item in read_nmea(path)]
         out = write_recording(items, args.out, args.utc_epoch)
     except (FieldLogError, ValueError) as exc:
-        raise CliError(str(exc), 2) from None
+        raise CliError("\n".join([str(exc), *skips]), 2) from None
+    for line in skips:
+        console.print(line, markup=False, highlight=False)
     console.print(f"{len(items)} inputs written to {out}")
     return 0

@@ -7,13 +7,18 @@ the decoded channels added after), so `rlrws-hil replay drive.mcap` feeds it to 
 - `--j2735 FILE`: J2735 UPER `MessageFrame`s as hex, one a line, each after its Unix
   reception time (`1780315200.125 0013...` or `1780315200.125,0013...`); SPaT, MAP and other
   vehicles' BSMs go on `obu/v2x`.
-- `--pcap FILE`: a classic pcap of UDP datagrams (Ethernet, Linux cooked or raw IP link
-  types; IPv4 or IPv6), each datagram's payload one `MessageFrame` at the packet's time
-  (`--udp-port` keeps only datagrams to that port).
-- A `MessageFrame` may come wrapped in IEEE 1609.2 (`Ieee1609Dot2Data`, as deployed RSUs
-  forward them): unsecured data and the payload of signed data are unwrapped
-  (`rlrws.j2735.ieee1609`). The signature is not verified: the rig tests a warner's decisions,
-  not its security layer.
+- `--pcap FILE`: a packet capture (pcap or pcapng; `hil.recordings.capture`) as a radio
+  or an RSU gives it: WSMP frames (IEEE 1609.3, ethertype 0x88DC, `hil.recordings.wsmp`)
+  over Ethernet or in 802.11 OCB data frames (radiotap or 802.11 link types), each WSM
+  under a J2735 PSID (`--psid`, default BSM 0x20 and SPaT/MAP 0x82) one `MessageFrame`; and
+  UDP datagrams (Ethernet, Linux cooked or raw IP; IPv4 or IPv6), each payload one
+  `MessageFrame` (`--udp-port` keeps only datagrams to that port); each at its packet's
+  time. Every other frame, and a WSM or datagram that is no frame, is skipped and counted
+  by kind: the import says what it skipped (`SkipReport`).
+- A `MessageFrame` may come wrapped in IEEE 1609.2 (`Ieee1609Dot2Data`, as radios send and
+  deployed RSUs forward them): unsecured data and the payload of signed data are unwrapped
+  as the bus unwraps them (`rlrws.dot2.secured`). The signature is not verified: the rig
+  tests a warner's decisions, not its security layer.
 - `--can FILE`: any log python-can reads (`.asc`, `.blf`, `.log`, `.trc`, ...), every frame
   on `can/<--can-channel>` (default `vehicle`) at its timestamp; the decoded view decodes it
   with the vehicle DBC.
@@ -21,29 +26,34 @@ the decoded channels added after), so `rlrws-hil replay drive.mcap` feeds it to 
   `obu/gnss` (position, speed, course) at the sentence's UTC time.
 
 The run clock's t = 0 is `--utc-epoch` (default: the earliest input, to the whole second).
-A line that does not parse is an error naming the file and the line; nothing is written then.
+A line of a text log that does not parse is an error naming the file and the line; nothing
+is written then.
 """
 
 from __future__ import annotations
 
 import math
 import re
-import struct
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import can
 
+from hil.recordings.capture import CaptureError, Skipped, read_capture
+from hil.recordings.wsmp import WsmpError, parse_wsmp
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.recorder import McapSink
 from rlrws.bus.recording_views import add_decoded_channels
+from rlrws.dot2.certificates import PSID_OF_MESSAGE_ID
+from rlrws.dot2.schema import Dot2Error
+from rlrws.dot2.secured import unwrap
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.errors import DecodeError
 from rlrws.j2735.frame import split_frame
-from rlrws.j2735.ieee1609 import unwrap_1609dot2
 from rlrws.j2735.messages import Bsm, BsmCore
 from rlrws.j2735.timefields import moy_and_dsecond
 
@@ -83,80 +93,104 @@ def read_j2735_hex(path: Path) -> list[Item]:
 
 
 def _frame(data: bytes, where: str) -> bytes:
-    """`data` as a MessageFrame (unwrapped from IEEE 1609.2 if it is wrapped);
-    FieldLogError naming `where` if it is neither."""
-    error: DecodeError | None = None
-    # the wrapper first: a 1609.2 header can pass for a MessageFrame of an unknown messageId
-    for candidate in (unwrap_1609dot2(data), data):
-        if candidate is None:
+    """`data` as a MessageFrame, taken out of its IEEE 1609.2 envelope as the bus takes it
+    (`rlrws.dot2.secured.unwrap`: unsecuredData, or signedData's payload, unverified);
+    FieldLogError naming `where` if it is neither a frame nor an envelope of one."""
+    try:
+        frame = unwrap(data)
+        split_frame(frame)
+    except (Dot2Error, DecodeError) as err:
+        message = f"{where}: not a J2735 MessageFrame, bare or in IEEE 1609.2: {err}"
+        raise FieldLogError(message) from None
+    return frame
+
+
+J2735_PSIDS = frozenset(PSID_OF_MESSAGE_ID.values())
+"""The PSIDs a WSM is imported under by default: IEEE 1609.12's BSM (0x20) and SPaT/MAP
+(0x82), the services of the messages a warner reads (`rlrws.dot2.certificates`)."""
+_REPORTED_KINDS = 8
+"""A skip report lists this many kinds (the most frequent) and sums up the rest."""
+
+
+@dataclass
+class SkipReport:
+    """The frames of a capture that were not imported: how many of each kind, and the
+    first of each (its packet number and, where there is one, why it did not decode)."""
+
+    counts: Counter[str] = field(default_factory=Counter)
+    first: dict[str, str] = field(default_factory=dict)
+
+    def add(self, kind: str, packet: int, detail: str = "") -> None:
+        self.counts[kind] += 1
+        self.first.setdefault(kind, f"packet {packet}" + (f": {detail}" if detail else ""))
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def __str__(self) -> str:
+        if not self.counts:
+            return "skipped no frame"
+        ranked = sorted(self.counts.items(), key=lambda kc: (-kc[1], kc[0]))
+        parts = [
+            f"{count:,} {kind} (first: {self.first[kind]})"
+            for kind, count in ranked[:_REPORTED_KINDS]
+        ]
+        rest = ranked[_REPORTED_KINDS:]
+        if rest:
+            parts.append(f"{sum(c for _, c in rest):,} of {len(rest)} other kinds")
+        return f"skipped {self.total:,} frames: " + "; ".join(parts)
+
+
+@dataclass(frozen=True, slots=True)
+class PcapImport:
+    """What a capture gave: its frames as inputs, and what it skipped."""
+
+    items: list[Item]
+    skipped: SkipReport
+
+
+def read_pcap(
+    path: Path, udp_port: int | None = None, psids: frozenset[int] = J2735_PSIDS
+) -> PcapImport:
+    """The J2735 frames of a capture (`hil.recordings.capture`: pcap or pcapng; Ethernet,
+    Linux cooked, raw IP, 802.11 or radiotap), each on `obu/v2x` at its packet's time: the
+    data of each WSM (IEEE 1609.3 WSMP, `hil.recordings.wsmp`) under one of `psids`, and
+    each UDP datagram's payload (to `udp_port` if given). Every other frame is counted in
+    the report by kind, as is a WSM or datagram whose payload is no MessageFrame, bare or in
+    IEEE 1609.2: a capture holds whatever was on the air or the wire."""
+    try:
+        captured = list(read_capture(path))
+    except CaptureError as err:
+        raise FieldLogError(str(err)) from None
+    wanted = ", ".join(f"0x{p:X}" for p in sorted(psids))
+    items, skipped = [], SkipReport()
+    for n, unix_s, what in captured:
+        if isinstance(what, Skipped):
+            skipped.add(what.kind, n)
+            continue
+        data = what.data
+        if what.via == "WSMP":
+            try:
+                wsm = parse_wsmp(what.data)
+            except WsmpError as err:
+                skipped.add(err.kind, n)
+                continue
+            if wsm.psid not in psids:
+                skipped.add(f"WSMP with PSID 0x{wsm.psid:X} (not {wanted}: see --psid)", n)
+                continue
+            data = wsm.data
+        elif udp_port is not None and what.udp_port != udp_port:
+            skipped.add(f"UDP to another port than --udp-port {udp_port}", n)
             continue
         try:
-            split_frame(candidate)
-        except DecodeError as err:
-            error = err
+            frame = _frame(data, f"{path}: packet {n}")
+        except FieldLogError as err:
+            detail = str(err).split("IEEE 1609.2: ", 1)[-1]
+            skipped.add(f"{what.via} payload that is no J2735 MessageFrame", n, detail)
             continue
-        return candidate
-    raise FieldLogError(f"{where}: not a J2735 MessageFrame, bare or in IEEE 1609.2 ({error})")
-
-
-_PCAP_MAGIC = {
-    b"\xd4\xc3\xb2\xa1": ("<", 1e-6),
-    b"\xa1\xb2\xc3\xd4": (">", 1e-6),
-    b"\x4d\x3c\xb2\xa1": ("<", 1e-9),
-    b"\xa1\xb2\x3c\x4d": (">", 1e-9),
-}
-_ETHERNET, _RAW, _LINUX_SLL, _RAW_IP = 1, 101, 113, 12
-
-
-def _udp_payload(link: int, packet: bytes) -> tuple[int, bytes] | None:
-    """(destination port, payload) of a UDP datagram in a captured frame; None otherwise."""
-    if link == _ETHERNET:
-        ethertype, at = int.from_bytes(packet[12:14], "big"), 14
-        while ethertype == 0x8100:  # VLAN tags
-            ethertype, at = int.from_bytes(packet[at + 2 : at + 4], "big"), at + 4
-    elif link == _LINUX_SLL:
-        ethertype, at = int.from_bytes(packet[14:16], "big"), 16
-    elif link in (_RAW, _RAW_IP):
-        ethertype, at = (0x0800 if packet[:1] and packet[0] >> 4 == 4 else 0x86DD), 0
-    else:
-        return None
-    if ethertype == 0x0800 and len(packet) >= at + 20 and packet[at + 9] == 17:
-        at += (packet[at] & 0x0F) * 4
-    elif ethertype == 0x86DD and len(packet) >= at + 40 and packet[at + 6] == 17:
-        at += 40
-    else:
-        return None
-    if len(packet) < at + 8:
-        return None
-    port, length = (
-        int.from_bytes(packet[at + 2 : at + 4], "big"),
-        int.from_bytes(packet[at + 4 : at + 6], "big"),
-    )
-    return port, packet[at + 8 : at + length]
-
-
-def read_pcap(path: Path, udp_port: int | None = None) -> list[Item]:
-    """Each UDP datagram's payload of a classic pcap file as a MessageFrame on `obu/v2x`."""
-    try:
-        data = path.read_bytes()
-    except OSError as err:
-        raise FieldLogError(f"cannot read {path}: {err.strerror}") from None
-    if data[:4] not in _PCAP_MAGIC:
-        raise FieldLogError(f"{path}: not a classic pcap file (pcapng is not read)")
-    order, tick = _PCAP_MAGIC[data[:4]]
-    link = struct.unpack_from(order + "I", data, 20)[0]
-    items, at, n = [], 24, 0
-    while at + 16 <= len(data):
-        sec, frac, caplen, _orig = struct.unpack_from(order + "IIII", data, at)
-        packet = data[at + 16 : at + 16 + caplen]
-        at += 16 + caplen
-        n += 1
-        udp = _udp_payload(link, packet)
-        if udp is None or (udp_port is not None and udp[0] != udp_port):
-            continue
-        frame = _frame(udp[1], f"{path}: packet {n}")
-        items.append(Item(sec + frac * tick, keys.OBU_V2X, frame))
-    return items
+        items.append(Item(unix_s, keys.OBU_V2X, frame))
+    return PcapImport(items, skipped)
 
 
 def read_can_log(path: Path, channel: str = "vehicle") -> list[Item]:
