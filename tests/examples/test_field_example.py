@@ -1,0 +1,62 @@
+"""The example field drive of `examples/field`: its logs imported (`rlrws-hil import`) and
+replayed (`rlrws-hil replay`) give the committed `expected_decisions.csv`.
+
+Statuses, colours and decision times must match exactly. The values (u, the advised
+acceleration) are compared to 1e-3: a replay on one machine is bit-exact (replay.json's
+`max_abs_du == 0` for a rig recording), but the warner's numba kernels are compiled for the
+host CPU and its QP runs in double precision, so another instruction set may change the last
+bits; 1e-3 is far below the 0.5 and 1.0 steps the colour bands and advice are given in. A
+change of the warner's decisions is a new file: `python examples/field/make_field_log.py
+--expected-only`."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from hil.recordings.field_import import read_pcap
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "field"
+VALUE_TOLERANCE = 1e-3
+
+
+def _script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("make_field_log", EXAMPLE / "make_field_log.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_example_capture_is_wsmp_whose_every_frame_imports() -> None:
+    capture = read_pcap(EXAMPLE / "radio.pcap")
+    assert capture.skipped.total == 0 and len(capture.items) > 200
+    assert (EXAMPLE / "radio.pcap").stat().st_size < 300_000
+
+
+@pytest.mark.processes
+def test_the_example_drive_replays_to_its_expected_decisions(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    script = _script()
+    replayed = script.decision_rows(
+        script.import_and_replay(EXAMPLE / "radio.pcap", EXAMPLE / "gps.nmea", tmp_path)
+    )
+    assert "radio.pcap: 328 frames imported, skipped no frame" in capsys.readouterr().out
+    expected = script.read_decisions(EXAMPLE / "expected_decisions.csv")
+    assert [r["t_s"] for r in replayed] == [r["t_s"] for r in expected]
+    for got, want in zip(replayed, expected, strict=True):
+        at = f"decision at t = {want['t_s']} s"
+        assert (got["status"], got["color"]) == (want["status"], want["color"]), at
+        for name in ("u", "advised_accel_mps2"):
+            assert float(got[name]) == pytest.approx(float(want[name]), abs=VALUE_TOLERANCE), at
+    assert {r["color"] for r in expected} >= {"none", "yellow"}  # the drive warns
+
+
+def test_the_readme_names_each_command_the_test_runs() -> None:
+    readme = (EXAMPLE / "README.md").read_text()
+    for command in ("rlrws-hil import --pcap", "--nmea", "rlrws-hil replay", "--expected-only"):
+        assert command in readme
