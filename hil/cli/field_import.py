@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import CliError, parse_utc
+from hil.recordings.wsmp import p_encode
 from hil.suite.matrix import RunFn
 
 if TYPE_CHECKING:
@@ -72,13 +73,12 @@ def add_parser(sub: Subcommands) -> None:
 
 
 def _psid(text: str) -> int:
-    """A PSID as given on the command line: decimal or 0x-hex."""
+    """A PSID as given on the command line: decimal or 0x-hex, p-encodable (1-4 octets)."""
     try:
         value = int(text, 0)
+        p_encode(value)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a PSID (decimal or 0x-hex): {text!r}") from None
-    if not 0 <= value < 0x10204080:
-        raise argparse.ArgumentTypeError(f"PSID {text} is beyond 1609.12's four octets")
+        raise argparse.ArgumentTypeError(f"not a PSID (0 to 0x1020407F): {text!r}") from None
     return value
 
 
