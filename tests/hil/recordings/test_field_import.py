@@ -249,7 +249,7 @@ def test_a_capture_of_wsmp_over_ethernet_imports_its_frames_and_reports_the_rest
 
 
 def test_an_80211_ocb_capture_of_a_radio_imports_its_wsmp_frames(tmp_path: Path) -> None:
-    scapy = pytest.importorskip("scapy.all")
+    import scapy.all as scapy
 
     def ocb(body: bytes, flags: str = "") -> Any:
         """A radiotap + 802.11 QoS data frame to broadcast (OCB: wildcard BSSID)."""
@@ -286,7 +286,7 @@ def test_an_80211_ocb_capture_of_a_radio_imports_its_wsmp_frames(tmp_path: Path)
 def test_a_pcap_written_by_scapy_gives_its_udp_frames_bare_or_in_1609_2(
     tmp_path: Path, sign: Callable[[bytes], bytes]
 ) -> None:
-    scapy = pytest.importorskip("scapy.all")
+    import scapy.all as scapy
     packets = []
     for k, (port, body) in enumerate(
         [(47900, SPAT), (47900, wrap_unsecured(SPAT)), (47900, sign(SPAT)), (5000, SPAT)]
