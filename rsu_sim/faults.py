@@ -14,12 +14,13 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime, timedelta
-from typing import Literal, Self
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
 from rlrws.j2735 import (
     GenericLane,
+    IntersectionState,
     MapData,
     MovementEvent,
     MovementPhaseState,
@@ -27,13 +28,29 @@ from rlrws.j2735 import (
     Spat,
 )
 from rlrws.j2735.geometry import LocalFrame
-from rlrws.j2735.timefields import TENTHS_PER_HOUR, moy_and_dsecond, time_mark
+from rlrws.j2735.timefields import (
+    TENTHS_PER_HOUR,
+    moy_and_dsecond,
+    moy_dsecond_to_utc,
+    resolve_year,
+    time_mark,
+)
 from rlrws.messages.faults import RSU, Fault, FaultParams, FaultSpec
 
 MSG_COUNT_MODULO = 128
 TimeField = Literal["min_end", "max_end", "likely_time"]
 ALL_TIME_FIELDS: tuple[TimeField, ...] = ("min_end", "max_end", "likely_time")
 SATURATED_TIME_MARK = TENTHS_PER_HOUR - 1
+HALF_HOUR_S = 1800.0
+"""A TimeMark names an instant within +-30 min of its reference: a shift must stay under it."""
+RED = (MovementPhaseState.STOP_AND_REMAIN, MovementPhaseState.STOP_THEN_PROCEED)
+PERMITTED = (
+    MovementPhaseState.PROTECTED_MOVEMENT_ALLOWED,
+    MovementPhaseState.PERMISSIVE_MOVEMENT_ALLOWED,
+)
+CLEARANCE = (MovementPhaseState.PROTECTED_CLEARANCE, MovementPhaseState.PERMISSIVE_CLEARANCE)
+SignalGroup = Annotated[int, Field(ge=1, le=255)]
+"""A SignalGroupID a SPaT carries (0 is "not available": no movement state has it)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,18 +82,20 @@ class RsuFault(Fault):
 # --- helpers on the typed messages ---------------------------------------------------------
 
 
+def _states(
+    inter: IntersectionState, edit: Callable[[MovementState], MovementState], target: object
+) -> IntersectionState:
+    """`inter` with `edit` applied to each movement of signal group `target` (None: all)."""
+    states = [
+        edit(state) if target is None or state.signal_group == target else state
+        for state in inter.states
+    ]
+    return dataclasses.replace(inter, states=states)
+
+
 def _groups(spat: Spat, edit: Callable[[MovementState], MovementState], target: object) -> Spat:
     """`spat` with `edit` applied to each movement of signal group `target` (None: all)."""
-    intersections = [
-        dataclasses.replace(
-            inter,
-            states=[
-                edit(state) if target is None or state.signal_group == target else state
-                for state in inter.states
-            ],
-        )
-        for inter in spat.intersections
-    ]
+    intersections = [_states(inter, edit, target) for inter in spat.intersections]
     return dataclasses.replace(spat, intersections=intersections)
 
 
@@ -102,6 +121,16 @@ def _shift_fields(
     ev: MovementEvent, offset_s: float, fields: tuple[TimeField, ...]
 ) -> MovementEvent:
     return dataclasses.replace(ev, **{f: shift_time_mark(getattr(ev, f), offset_s) for f in fields})
+
+
+def stamp_time_mark(inter: IntersectionState, send_utc: datetime) -> int:
+    """The intersection's own time stamp (its moy and DSecond) as a TimeMark: the instant a
+    receiver reads the SPaT as made at. The send time where it carries no valid moy."""
+    stamp = None
+    if inter.moy is not None:
+        year = resolve_year(inter.moy, send_utc)
+        stamp = moy_dsecond_to_utc(inter.moy, inter.timestamp_ms, year)
+    return time_mark(stamp if stamp is not None else send_utc)
 
 
 def _stamped(spat: Spat, utc: datetime) -> Spat:
@@ -288,6 +317,146 @@ class Frozen(RsuFault):
         return self._frozen
 
 
+class EndUnknown(RsuFault):
+    """The current phase's end not known, as several deployments send it: minEndTime the
+    SPaT's own time stamp (its moy and DSecond as a TimeMark, `before_s` earlier), no
+    maxEndTime, no likelyTime. J2735 makes minEndTime the earliest the phase can end; a
+    controller that cannot say when an actuated phase or a held red ends sends "now", and
+    an RSU that fills the field from it sends the instant of the message. Imported field
+    streams show it on reds (issue 25); `during = "always"` sends it for every phase.
+    The next phases of the list keep their timing."""
+
+    summary = "the current phase's end unknown: minEndTime = the SPaT's time stamp, no max/likely"
+    target = "signal_group"
+
+    class Params(FaultParams):
+        before_s: float = Field(
+            0.0,
+            ge=0,
+            lt=HALF_HOUR_S,
+            description="minEndTime this much before the SPaT's time stamp (0: equal to it, as "
+            "most field streams send it; some lie a tenth or two before)",
+        )
+        during: Literal["red", "always"] = Field(
+            "red",
+            description="red: only while the current event is a red (stop-And-Remain, "
+            "stop-Then-Proceed), as in the field streams; always: whatever the phase",
+        )
+
+    def __init__(self, spec: FaultSpec, p: EndUnknown.Params, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
+        self.p = p
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        send_utc = self.ctx.utc_at(now_s)
+
+        def unknown(inter: IntersectionState) -> IntersectionState:
+            end = shift_time_mark(stamp_time_mark(inter, send_utc), -self.p.before_s)
+
+            def edit(state: MovementState) -> MovementState:
+                if not state.events:
+                    return state
+                now, *after = state.events
+                if self.p.during == "red" and now.phase not in RED:
+                    return state
+                now = dataclasses.replace(
+                    now, min_end=end, max_end=None, likely_time=None, confidence=None
+                )
+                return dataclasses.replace(state, events=[now, *after])
+
+            return _states(inter, edit, self.spec.target)
+
+        return dataclasses.replace(spat, intersections=[unknown(i) for i in spat.intersections])
+
+
+class MinAboveMax(RsuFault):
+    """The current phase's maxEndTime `by_s` before its minEndTime: the phase is sent as
+    ending at the latest before it can end at the earliest (J2735 orders min <= likely <=
+    max). Field streams show it where the two are filled from different sources (the
+    controller's minimum and a stale plan's maximum, a clearance counted in one only). An
+    event without a known minEndTime is left as it is."""
+
+    summary = "the current phase's maxEndTime by_s before its minEndTime"
+    target = "signal_group"
+
+    class Params(FaultParams):
+        by_s: float = Field(
+            5.0,
+            gt=0,
+            lt=HALF_HOUR_S,
+            description="maxEndTime this much before minEndTime (under 30 min, the TimeMark's "
+            "reach)",
+        )
+
+    def __init__(self, spec: FaultSpec, p: MinAboveMax.Params, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
+        self.by_s = p.by_s
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+
+        def edit(k: int, ev: MovementEvent) -> MovementEvent:
+            if k != 0 or ev.min_end is None or ev.min_end >= TENTHS_PER_HOUR:
+                return ev
+            return dataclasses.replace(ev, max_end=shift_time_mark(ev.min_end, -self.by_s))
+
+        return _events(spat, edit, self.spec.target)
+
+
+class EndJump(RsuFault):
+    """The current phase's end (minEndTime, maxEndTime and likelyTime together) moved by
+    `jump_s` every `every_spats` SPaTs of the window, from its first: time-change details
+    that jump between consecutive SPaTs. `alternate`: `jump_s` later, back, later again (an
+    RSU that mixes two sources' plans); `later` or `earlier`: one more step each time (an
+    end that keeps moving, as an actuated extension or a re-planning adaptive controller
+    sends it). Counted in SPaTs sent, so the jumps are the same at any SPaT rate."""
+
+    summary = "the current phase's end moves by jump_s every every_spats SPaTs"
+    target = "signal_group"
+
+    class Params(FaultParams):
+        jump_s: float = Field(
+            3.0,
+            gt=0,
+            lt=HALF_HOUR_S,
+            description="each jump moves the end by this (issue 25's field streams: several "
+            "seconds)",
+        )
+        every_spats: int = Field(
+            10, ge=1, description="a jump every this many SPaTs (10: once a second at 10 Hz)"
+        )
+        direction: Literal["alternate", "later", "earlier"] = Field(
+            "alternate",
+            description="alternate: jump_s later, then back; later/earlier: one more step "
+            "each jump",
+        )
+
+    def __init__(self, spec: FaultSpec, p: EndJump.Params, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
+        self.p = p
+        self._sent = 0
+
+    def offset_s(self, step: int) -> float:
+        """The end's offset at jump number `step` (1: the window's first SPaT)."""
+        if self.p.direction == "alternate":
+            return self.p.jump_s if step % 2 else 0.0
+        return step * self.p.jump_s * (1 if self.p.direction == "later" else -1)
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        offset_s = self.offset_s(self._sent // self.p.every_spats + 1)
+        self._sent += 1
+
+        def edit(k: int, ev: MovementEvent) -> MovementEvent:
+            return _shift_fields(ev, offset_s, ALL_TIME_FIELDS) if k == 0 else ev
+
+        return _events(spat, edit, self.spec.target)
+
+
 # --- SPaT content ---------------------------------------------------------------------------
 
 
@@ -403,6 +572,103 @@ class RevisionMismatch(RsuFault):
         )
 
 
+class ConflictingGreen(RsuFault):
+    """Two crossing movements permitted at once: while one of `groups` is permitted
+    (protected or permissive green), the other is sent as `state` too, its timing kept. On
+    the street the cabinet's conflict monitor (MMU) forbids it; in a SPaT it comes from a
+    wrong channel map, an RSU that merges two controllers, or an overlap mapped to the wrong
+    group (issue 25: the ego's protected movement and the opposing through both protected).
+    The default pair crosses in the built-in world: 2 is the ego's northbound through (the
+    south leg), 4 the cross road's through from the east leg (`hil/world/reference.py`; 6
+    opposes 2 and does not cross it). While 2 is green, 4 is shown green as well; while 4
+    is (single-red), 2 is: a green at the ego's red."""
+
+    summary = "a crossing movement shown permitted while the other one is"
+
+    class Params(FaultParams):
+        groups: tuple[SignalGroup, SignalGroup] = Field(
+            (2, 4),
+            description="two signal groups whose movements cross (built-in world: 2 the ego's "
+            "through, 4 the cross road's from the east)",
+        )
+        state: MovementPhaseState = Field(
+            MovementPhaseState.PROTECTED_MOVEMENT_ALLOWED,
+            description="what the other one is sent as: protected-Movement-Allowed or "
+            "permissive-Movement-Allowed",
+        )
+
+        @model_validator(mode="after")
+        def _conflict(self) -> Self:
+            if self.groups[0] == self.groups[1]:
+                raise ValueError("groups must be two different signal groups")
+            if self.state not in PERMITTED:
+                raise ValueError(
+                    f"state {self.state.value!r} is not a permitted movement "
+                    f"({', '.join(s.value for s in PERMITTED)})"
+                )
+            return self
+
+    def __init__(self, spec: FaultSpec, p: ConflictingGreen.Params, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
+        self.p = p
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+        return dataclasses.replace(
+            spat, intersections=[self._conflicting(i) for i in spat.intersections]
+        )
+
+    def _conflicting(self, inter: IntersectionState) -> IntersectionState:
+        permitted = {
+            s.signal_group
+            for s in inter.states
+            if s.signal_group in self.p.groups and s.events and s.events[0].phase in PERMITTED
+        }
+        if len(permitted) != 1:  # neither (nothing to copy) or both (a conflict already)
+            return inter
+        (other,) = set(self.p.groups) - permitted
+
+        def edit(state: MovementState) -> MovementState:
+            if not state.events:
+                return state
+            now, *after = state.events
+            return dataclasses.replace(
+                state, events=[dataclasses.replace(now, phase=self.p.state), *after]
+            )
+
+        return _states(inter, edit, other)
+
+
+class SkipYellow(RsuFault):
+    """The yellow dropped from the SPaT: every clearance event of the target group removed,
+    so in the message the movement goes from green straight to red. During the real yellow
+    the SPaT shows the red that follows, with that red's end; before it, the green's next
+    event is the red. A clearance with no event after it (the list ends with it) is sent as
+    stop-And-Remain without timing: the red's end is not in the message. Deployments: a
+    SPaT built from the controller's green and red outputs only, or an RSU that maps the
+    clearance interval to red (the 2016 edition's reading of an "amber" it does not carry)."""
+
+    summary = "the yellow (clearance) dropped: green straight to red, the red shown in the yellow"
+    target = "signal_group"
+
+    def spat(self, spat: Spat, now_s: float) -> Spat | None:
+        if not self.spec.active(now_s):
+            return spat
+
+        def edit(state: MovementState) -> MovementState:
+            events = [
+                ev
+                for k, ev in enumerate(state.events)
+                if ev.phase not in CLEARANCE or k == len(state.events) - 1
+            ]
+            if events and events[-1].phase in CLEARANCE:
+                events[-1] = MovementEvent(phase=MovementPhaseState.STOP_AND_REMAIN)
+            return dataclasses.replace(state, events=events)
+
+        return _groups(spat, edit, self.spec.target)
+
+
 # --- MAP --------------------------------------------------------------------------------------
 
 
@@ -491,20 +757,44 @@ class WrongConnection(MapUpdate):
             raise ValueError("map-wrong-connection: signal_group is the target itself")
 
     def changed(self, map_data: MapData) -> MapData:
-        def lane(lane: GenericLane) -> GenericLane:
-            connections = [
-                dataclasses.replace(c, signal_group=self.wrong)
-                if c.signal_group == self.source
-                else c
-                for c in lane.connections
-            ]
-            return dataclasses.replace(lane, connections=connections)
+        return _relinked(map_data, self.source, self.wrong)
 
-        intersections = [
-            dataclasses.replace(i, lanes=[lane(ln) for ln in i.lanes])
-            for i in map_data.intersections
+
+class SignalGroupZero(MapUpdate):
+    """Signal group 0 on every connection governed by the target signal group (default 2,
+    the ego's approach; another group: another approach's lanes). J2735 SignalGroupID 0 is
+    "not available": deployments send it on movements with no signal of their own (a free
+    right turn, a U-turn) or not wired to the RSU. No SPaT carries group 0, so a receiver
+    that demands every MAP group in the SPaT finds it missing; on the ego's own lanes the
+    ego's movement has no signal to warn for."""
+
+    summary = "signal group 0 (not available) on the target group's connections"
+    target = "signal_group"
+
+    def __init__(self, spec: FaultSpec, p: FaultParams, ctx: RsuContext) -> None:
+        super().__init__(spec, p, ctx)
+        self.source = spec.target if spec.target is not None else 2
+        if self.source == 0:
+            raise ValueError("map-signal-group-zero: the target is signal group 0 already")
+
+    def changed(self, map_data: MapData) -> MapData:
+        return _relinked(map_data, self.source, 0)
+
+
+def _relinked(map_data: MapData, source: int, to: int) -> MapData:
+    """`map_data` with every connection of signal group `source` given group `to`."""
+
+    def lane(lane: GenericLane) -> GenericLane:
+        connections = [
+            dataclasses.replace(c, signal_group=to) if c.signal_group == source else c
+            for c in lane.connections
         ]
-        return dataclasses.replace(map_data, intersections=intersections)
+        return dataclasses.replace(lane, connections=connections)
+
+    intersections = [
+        dataclasses.replace(i, lanes=[lane(ln) for ln in i.lanes]) for i in map_data.intersections
+    ]
+    return dataclasses.replace(map_data, intersections=intersections)
 
 
 # --- the RSU as a whole -----------------------------------------------------------------------

@@ -3,6 +3,7 @@ fault, outside it the bytes are exactly those of the same RSU without the fault.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
@@ -14,8 +15,8 @@ from support.one_lane import GEOMETRY
 from rlrws.bus import NodeSettings
 from rlrws.j2735 import MapData, MovementPhaseState, Spat, decode_frame
 from rlrws.j2735.geometry import LocalFrame
-from rlrws.j2735.timefields import moy_dsecond_to_utc
-from rlrws.messages.faults import FaultSpec
+from rlrws.j2735.timefields import moy_dsecond_to_utc, time_mark
+from rlrws.messages.faults import KINDS, FaultError, FaultSpec
 from rsu_sim.rsu import Rsu
 from rsu_sim.settings import RsuSettings
 
@@ -27,7 +28,8 @@ GROUP_2_RED_UNTIL_S = 30.0  # past the top of the hour
 
 
 def truth(t_s: float) -> bytes:
-    """Group 2 red until 30 s, group 4 green until 25 s, each with its next phase."""
+    """Group 2 red until 30 s, then green; group 4 green until 25 s, then yellow and red;
+    group 6 yellow until 8 s, then red and green."""
     groups: dict[str, Any] = {
         "2": {
             "state": "R",
@@ -36,7 +38,26 @@ def truth(t_s: float) -> bytes:
             "likely_end_s": GROUP_2_RED_UNTIL_S + 2,
             "next": [{"state": "G", "start_s": 30.0, "end_s": 60.0}],
         },
-        "4": {"state": "G", "min_end_s": 25.0, "max_end_s": 25.0, "likely_end_s": 25.0},
+        "4": {
+            "state": "G",
+            "min_end_s": 25.0,
+            "max_end_s": 25.0,
+            "likely_end_s": 25.0,
+            "next": [
+                {"state": "Y", "start_s": 25.0, "end_s": 28.0},
+                {"state": "R", "start_s": 28.0, "end_s": 70.0},
+            ],
+        },
+        "6": {
+            "state": "Y",
+            "min_end_s": 8.0,
+            "max_end_s": 8.0,
+            "likely_end_s": 8.0,
+            "next": [
+                {"state": "R", "start_s": 8.0, "end_s": 30.0},
+                {"state": "G", "start_s": 30.0, "end_s": 60.0},
+            ],
+        },
     }
     return json.dumps(
         {
@@ -209,7 +230,7 @@ def test_intersection_id_wrong() -> None:
 
 def test_revision_mismatch_renumbers_the_groups_away_from_the_map() -> None:
     def faulted(_t: float, clean: Spat, bad: Spat) -> None:
-        assert {m.signal_group for m in bad.intersections[0].states} == {12, 14}
+        assert {m.signal_group for m in bad.intersections[0].states} == {12, 14, 16}
 
     check_spat("spat-revision-mismatch", faulted)
     map_groups = {
@@ -280,3 +301,162 @@ def test_map_wrong_connection_links_the_lanes_to_another_group() -> None:
 def test_a_fault_that_would_name_the_true_id_is_refused() -> None:
     with pytest.raises(ValueError, match="true id"):
         run({"kind": "spat-intersection-id-wrong", "params": {"id": 7}})
+
+
+# --- SPaT and MAP as deployments send them (issue 25) ----------------------------------------
+
+
+def test_end_unknown_sends_the_reds_end_as_the_spats_own_time_stamp() -> None:
+    def faulted(_t: float, clean: Spat, bad: Spat) -> None:
+        red = group(bad, 2).events[0]
+        assert group(clean, 2).events[0].phase is MovementPhaseState.STOP_AND_REMAIN
+        assert red.phase is MovementPhaseState.STOP_AND_REMAIN
+        assert red.min_end == time_mark(stamp(bad)) and time_mark(stamp(bad)) != 0
+        assert red.max_end is None and red.likely_time is None
+        assert group(bad, 2).events[1:] == group(clean, 2).events[1:]
+        assert group(bad, 4) == group(clean, 4) and group(bad, 6) == group(clean, 6)
+
+    check_spat("spat-end-unknown", faulted)
+
+
+def test_end_unknown_before_the_stamp_and_in_every_phase() -> None:
+    def faulted(_t: float, clean: Spat, bad: Spat) -> None:
+        for sg in (2, 4, 6):
+            now = group(bad, sg).events[0]
+            assert tm_diff_s(now.min_end, time_mark(stamp(bad))) == -0.3
+            assert now.max_end is None and now.likely_time is None
+            assert now.phase is group(clean, sg).events[0].phase
+
+    check_spat("spat-end-unknown", faulted, params={"before_s": 0.3, "during": "always"})
+
+
+def test_min_above_max_puts_the_max_end_before_the_min_end() -> None:
+    def faulted(_t: float, clean: Spat, bad: Spat) -> None:
+        now, was = group(bad, 2).events[0], group(clean, 2).events[0]
+        assert tm_diff_s(now.max_end, now.min_end) == -2.5
+        assert (now.min_end, now.likely_time) == (was.min_end, was.likely_time)
+        assert group(bad, 2).events[1:] == group(clean, 2).events[1:]
+        assert group(bad, 4) == group(clean, 4)
+
+    check_spat("spat-min-above-max", faulted, target=2, params={"by_s": 2.5})
+
+
+@pytest.mark.parametrize(
+    ("direction", "offsets_s"),
+    [("alternate", [3.0, 0.0, 3.0]), ("later", [3.0, 6.0, 9.0]), ("earlier", [-3.0, -6.0, -9.0])],
+)
+def test_end_jump_moves_the_current_end_every_n_spats(
+    direction: str, offsets_s: list[float]
+) -> None:
+    spats, _ = run(
+        {
+            "kind": "spat-end-jump",
+            "target": 4,
+            "params": {"every_spats": 10, "direction": direction},
+        }
+    )
+    seen = []
+    for t in TICKS:
+        if not in_window(t):
+            assert spats[t] == CLEAN_SPAT[t], t
+            continue
+        bad, clean = spat(spats[t]), spat(CLEAN_SPAT[t])
+        now, was = group(bad, 4).events[0], group(clean, 4).events[0]
+        (d,) = {
+            tm_diff_s(getattr(now, f), getattr(was, f))
+            for f in ("min_end", "max_end", "likely_time")
+        }
+        seen.append(d)
+        assert group(bad, 4).events[1:] == group(clean, 4).events[1:]
+        assert group(bad, 2) == group(clean, 2)
+    # the window's 30 SPaTs (10 Hz), one jump at its first and every 10th after
+    assert seen == [o for o in offsets_s for _ in range(10)]
+
+
+def test_conflicting_green_shows_the_crossing_group_green_with_the_other() -> None:
+    def faulted(_t: float, clean: Spat, bad: Spat) -> None:
+        # group 4 is green: group 2 (red) is sent protected-green as well, its timing kept
+        assert group(clean, 2).events[0].phase is MovementPhaseState.STOP_AND_REMAIN
+        assert group(bad, 2).events[0] == dataclasses.replace(
+            group(clean, 2).events[0], phase=MovementPhaseState.PROTECTED_MOVEMENT_ALLOWED
+        )
+        assert group(bad, 2).events[1:] == group(clean, 2).events[1:]
+        assert group(bad, 4) == group(clean, 4) and group(bad, 6) == group(clean, 6)
+
+    check_spat("spat-conflicting-green", faulted)
+
+
+def test_conflicting_green_permissive_on_another_pair() -> None:
+    def faulted(_t: float, clean: Spat, bad: Spat) -> None:
+        assert group(bad, 6).events[0].phase is MovementPhaseState.PERMISSIVE_MOVEMENT_ALLOWED
+        assert group(clean, 6).events[0].phase is MovementPhaseState.PROTECTED_CLEARANCE
+        assert group(bad, 2) == group(clean, 2)
+
+    check_spat(
+        "spat-conflicting-green",
+        faulted,
+        params={"groups": [6, 4], "state": "permissive-Movement-Allowed"},
+    )
+
+
+def test_skip_yellow_drops_the_clearance_and_shows_the_red_during_it() -> None:
+    def faulted(_t: float, clean: Spat, bad: Spat) -> None:
+        # group 6 in its yellow: the red after it (its end unchanged) is the current event
+        assert [e.phase for e in group(clean, 6).events][
+            0
+        ] is MovementPhaseState.PROTECTED_CLEARANCE
+        assert group(bad, 6).events == group(clean, 6).events[1:]
+        assert group(bad, 6).events[0].phase is MovementPhaseState.STOP_AND_REMAIN
+        # group 4 green: its next event is the red
+        g, _y, r = group(clean, 4).events
+        assert group(bad, 4).events == [g, r]
+        assert group(bad, 2) == group(clean, 2)  # no clearance in its list
+
+    check_spat("spat-skip-yellow", faulted)
+
+
+def test_map_signal_group_zero_on_the_targets_connections_with_a_new_revision() -> None:
+    for target, in_window_groups in ((None, {0}), (4, {2})):
+        _, maps = run({"kind": "map-signal-group-zero", "target": target})
+        for t in MAP_TICKS:
+            m = map_(maps[t])
+            groups = {c.signal_group for ln in m.intersections[0].lanes for c in ln.connections}
+            if t < START_S:
+                assert maps[t] == CLEAN_MAP[t]
+            elif in_window(t):
+                assert groups == in_window_groups and revisions(m) == (1, 1)
+            else:
+                assert groups == {2} and revisions(m) == (2, 2)
+
+
+@pytest.mark.parametrize(
+    ("fault", "message"),
+    [
+        ({"kind": "spat-end-unknown", "params": {"before_s": -0.1}}, "before_s"),
+        ({"kind": "spat-end-unknown", "params": {"during": "green"}}, "during"),
+        ({"kind": "spat-min-above-max", "params": {"by_s": 0}}, "by_s"),
+        ({"kind": "spat-min-above-max", "params": {"by_s": 1800}}, "by_s"),
+        ({"kind": "spat-end-jump", "params": {"jump_s": 0}}, "jump_s"),
+        ({"kind": "spat-end-jump", "params": {"every_spats": 0}}, "every_spats"),
+        ({"kind": "spat-end-jump", "params": {"direction": "up"}}, "direction"),
+        ({"kind": "spat-conflicting-green", "params": {"groups": [2, 2]}}, "two different"),
+        ({"kind": "spat-conflicting-green", "params": {"groups": [0, 4]}}, "groups.0"),
+        (
+            {"kind": "spat-conflicting-green", "params": {"state": "stop-And-Remain"}},
+            "'stop-And-Remain' is not a permitted movement",
+        ),
+        ({"kind": "spat-conflicting-green", "target": 2}, "takes no target"),
+        ({"kind": "spat-skip-yellow", "params": {"groups": [2]}}, "unknown parameter 'groups'"),
+        ({"kind": "map-signal-group-zero", "target": 256}, "not in 0..255"),
+    ],
+)
+def test_bad_parameters_of_the_deployment_kinds_name_the_field(
+    fault: dict[str, Any], message: str
+) -> None:
+    with pytest.raises(FaultError, match=f"fault '{fault['kind']}'.*{message}"):
+        KINDS.check(FaultSpec(**fault))
+
+
+def test_signal_group_zero_refuses_group_zero_as_its_target() -> None:
+    with pytest.raises(ValueError, match="signal group 0 already"):
+        run({"kind": "map-signal-group-zero", "target": 0})
