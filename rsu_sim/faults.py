@@ -419,11 +419,11 @@ class EndJump(RsuFault):
 
     class Params(FaultParams):
         jump_s: float = Field(
-            3.0,
+            5.0,
             gt=0,
             lt=HALF_HOUR_S,
             description="each jump moves the end by this (issue 25's field streams: several "
-            "seconds)",
+            "seconds; 5 as spat-likely-time-jump's)",
         )
         every_spats: int = Field(
             10, ge=1, description="a jump every this many SPaTs (10: once a second at 10 Hz)"
@@ -761,19 +761,21 @@ class WrongConnection(MapUpdate):
 
 
 class SignalGroupZero(MapUpdate):
-    """Signal group 0 on every connection governed by the target signal group (default 2,
-    the ego's approach; another group: another approach's lanes). J2735 SignalGroupID 0 is
-    "not available": deployments send it on movements with no signal of their own (a free
-    right turn, a U-turn) or not wired to the RSU. No SPaT carries group 0, so a receiver
-    that demands every MAP group in the SPaT finds it missing; on the ego's own lanes the
-    ego's movement has no signal to warn for."""
+    """Signal group 0 on every connection governed by the target signal group. J2735
+    SignalGroupID 0 is "not available": deployments send it on movements with no signal of
+    their own (a free right turn, a U-turn) or not wired to the RSU. No SPaT carries group
+    0, so a receiver that demands every MAP group in the SPaT finds it missing (issue 25: a
+    whole run degraded for a lane the ego does not take). The default target is 4, the
+    cross road's approach from the east in the built-in world: the ego's own movement (2)
+    stays signalled, as in that field case; with target 2 the ego's movement is the one
+    without a signal."""
 
-    summary = "signal group 0 (not available) on the target group's connections"
+    summary = "signal group 0 (not available) on the target group's connections (default 4)"
     target = "signal_group"
 
     def __init__(self, spec: FaultSpec, p: FaultParams, ctx: RsuContext) -> None:
         super().__init__(spec, p, ctx)
-        self.source = spec.target if spec.target is not None else 2
+        self.source = spec.target if spec.target is not None else 4
         if self.source == 0:
             raise ValueError("map-signal-group-zero: the target is signal group 0 already")
 

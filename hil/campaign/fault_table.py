@@ -84,12 +84,14 @@ class FaultCase:
 
 SECOND_SEVERITY: dict[str, tuple[Mapping[str, Any], ...]] = {
     "spat-end-time-offset": ({"offset_s": -5.0},),
+    "spat-end-unknown": ({"during": "always"},),
     "rsu-clock-offset": ({"offset_s": 0.3},),
     "link-latency": ({"extra_s": 2.0},),
     "gnss-clock-offset": ({"offset_s": 0.5},),
     "can-speed-bias": ({"bias_mps": 4.0},),
 }
-"""The kinds where the size of the fault decides whether it is seen: a second severity."""
+"""The kinds where the size of the fault decides whether it is seen: a second severity
+(`spat-end-unknown`'s is its reach: every phase's end unknown, not only a red's)."""
 OWN_SEVERITIES: dict[str, tuple[Mapping[str, Any], ...]] = {
     "gnss-bias": ({"along_m": 3.0}, {"along_m": 10.0}),
 }

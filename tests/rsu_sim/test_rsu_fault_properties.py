@@ -199,8 +199,10 @@ def test_skip_yellow_leaves_no_clearance_and_every_other_event_in_order(
 
 def test_signal_group_zero_keeps_the_map_before_its_window_and_the_truth_after() -> None:
     clean = build_map(GEOMETRY)
-    fault = build("map-signal-group-zero")
+    fault = build("map-signal-group-zero", 2)
     assert fault.map(clean, 0.5) is clean
+    during = fault.map(clean, 1.5)
+    assert {c.signal_group for ln in during.intersections[0].lanes for c in ln.connections} == {0}
     after = fault.map(clean, END_S)
     assert after.intersections[0].lanes == clean.intersections[0].lanes
     assert after.msg_issue_revision == clean.msg_issue_revision + 2

@@ -352,7 +352,7 @@ def test_end_jump_moves_the_current_end_every_n_spats(
         {
             "kind": "spat-end-jump",
             "target": 4,
-            "params": {"every_spats": 10, "direction": direction},
+            "params": {"jump_s": 3.0, "every_spats": 10, "direction": direction},
         }
     )
     seen = []
@@ -416,7 +416,8 @@ def test_skip_yellow_drops_the_clearance_and_shows_the_red_during_it() -> None:
 
 
 def test_map_signal_group_zero_on_the_targets_connections_with_a_new_revision() -> None:
-    for target, in_window_groups in ((None, {0}), (4, {2})):
+    # the one lane's connections are group 2's: only a fault on 2 changes them
+    for target, in_window_groups in ((2, {0}), (None, {2}), (4, {2})):
         _, maps = run({"kind": "map-signal-group-zero", "target": target})
         for t in MAP_TICKS:
             m = map_(maps[t])

@@ -93,7 +93,7 @@ def test_pre_field_asks_for_degraded_within_1_s_on_spat_and_gnss_faults() -> Non
     plan, _ = load_plan("pre-field")
     lives = set()
     for req in plan.requirements:
-        if not req.faults or req.id == "PF-NO-WORSE":
+        if not req.faults or req.id in ("PF-NO-WORSE", "PF-SPAT-AS-DEPLOYED"):
             continue
         lives |= {loc.name for f in req.faults for loc in ALL_KINDS[f.kind].locations}
         (bound,) = [c for c in req.criteria if c.metric == "fault.time_to_degraded_s"]
@@ -101,11 +101,33 @@ def test_pre_field_asks_for_degraded_within_1_s_on_spat_and_gnss_faults() -> Non
     assert {"rsu", "obu"} <= lives
 
 
+def test_pre_field_asks_never_degraded_for_spat_and_map_as_deployments_send_them() -> None:
+    plan, _ = load_plan("pre-field")
+    reqs = {r.id: r for r in plan.requirements}
+    as_deployed = reqs["PF-SPAT-AS-DEPLOYED"]
+    assert [f.kind for f in as_deployed.faults] == ["spat-end-unknown", "map-signal-group-zero"]
+    assert ("fault.detected", "==", False) in {
+        (c.metric, c.op, c.limit) for c in as_deployed.criteria
+    }
+    assert set(as_deployed.scenarios) == set(reqs["PF-SPAT-FAULTS"].scenarios)
+    detectable = {f.kind for f in reqs["PF-SPAT-FAULTS"].faults}
+    assert {
+        "spat-min-above-max",
+        "spat-end-jump",
+        "spat-conflicting-green",
+        "spat-skip-yellow",
+    } <= detectable
+
+
 def test_pre_field_asks_for_no_worse_than_no_system_under_each_of_its_faults() -> None:
     plan, _ = load_plan("pre-field")
     reqs = {r.id: r for r in plan.requirements}
     no_worse = reqs["PF-NO-WORSE"]
-    detection = [*reqs["PF-SPAT-FAULTS"].faults, *reqs["PF-GNSS-FAULTS"].faults]
+    detection = [
+        *reqs["PF-SPAT-FAULTS"].faults,
+        *reqs["PF-SPAT-AS-DEPLOYED"].faults,
+        *reqs["PF-GNSS-FAULTS"].faults,
+    ]
     assert list(no_worse.faults) == detection
     assert set(no_worse.scenarios) == set(reqs["PF-SPAT-FAULTS"].scenarios)
     assert [d.params.get("reliance") for d in no_worse.drivers] == ["attentive"]
