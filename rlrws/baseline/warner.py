@@ -1,9 +1,12 @@
 """The baseline as a warner core (registered as `baseline`): Gelbal's rule behind the shared
 checks of `rlrws.core.gate`, configured by its own settings (`rlrws.baseline.settings`). It
-has no traffic prediction; its warning is a step."""
+has no traffic prediction; its warning is a step. The gate's rule "never advise going into a
+red" judges its green by the ego at constant speed (it has no plan), and raises a decision to
+the step's full warning."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -56,11 +59,23 @@ class BaselineWarner(GatedWarner[BaselineWarnerSettings]):
             cue=NO_CUE if unknown else None,
         )
 
-    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
-        """The full warning and its deceleration, unless green (then no warning)."""
+    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float] | None:
+        """The full warning and its deceleration, unless green: there the failed rule cannot
+        tell a pass from a stop, so no advice (None: shown uncoloured, never a green)."""
         if phase is Phase.GREEN:
-            return 0.0, 0.0
+            return None
         return WARNING_VALUE, -self.settings.baseline.decel_mps2
+
+    def _raised(self, ego: VehicleState, value: float, accel_mps2: float) -> tuple[float, float]:
+        """The step's safe side is the warning itself (the baseline has no graded value)."""
+        return WARNING_VALUE, -self.settings.baseline.decel_mps2
+
+    def _at_rest(self, ego: VehicleState) -> bool:
+        """At rest as Gelbal's rule has it here (`BaselineSettings.stopped_below_mps`)."""
+        return ego.v_mps < self.settings.baseline.stopped_below_mps
+
+    def _amend(self, reason: str) -> None:
+        self._diagnostics = dataclasses.replace(self._diagnostics, reason=reason)
 
     def _flag(self, reason: str) -> None:
         self._diagnostics = BaselineDiagnostics(reason, None)

@@ -1,8 +1,9 @@
-"""What every warner core shares: the latest observations and the checks before a decision.
+"""What every warner core shares: the latest observations and the checks around a decision.
 
 The checks are the domain's safety rules, so they are written once and every warner that
 builds on `GatedWarner` keeps them: a warning that does not apply is flagged by its status
-and carries no advice. `warn` gives, checked in this order:
+and carries no advice, and no decision shows a green (or advises acceleration) that the
+situation forbids. `warn` gives, checked in this order:
 
 Flagged outputs carry no colour (`rlrws.common.display.NO_CUE`): a display shows nothing.
 
@@ -12,18 +13,38 @@ Flagged outputs carry no colour (`rlrws.common.display.NO_CUE`): a display shows
   except under a red of unknown end, where the warner still decides (the red is planned to
   last) and the status keeps the flag: never a silent green;
 - otherwise the warner's own `_decide`. A decision that raises becomes a FALLBACK with the
-  warner's `_error_value`: a bug or an odd input must not silence the warning.
+  warner's `_error_value` (None: no safe value, shown uncoloured): a bug or an odd input
+  must not silence the warning.
+
+Every coloured decision then passes one rule, "never advise going into a red": a decision
+that is green (a value below the yellow band, `colors.yellow_from`) or advises acceleration
+is raised to the safe side (`_raised`: at least `yellow_from`, no acceleration) when
+- the timing says no green may be shown (`SignalTiming.no_green`, e.g. preemption active:
+  the controller may cut any phase short), reason `no_green: ...`;
+- the ego is at rest (`_at_rest`) before the bar while its light is not green: reason
+  `hold`, advised acceleration 0 (the ego is to stay where it is; a green circle at a red
+  light is what a driver at rest takes for "go");
+- the decision's own trajectory (its plan, else the ego at its advised acceleration) reaches
+  the bar when the light is certainly red (`rlrws.core.red_entry`: after the latest end of
+  the permissive phase before it, before the red can have ended), reason `would enter on
+  red ...`.
+A FALLBACK still green after that is shown uncoloured: a fallback has no plan to trust for a
+pass, so it is either the safe side (the warner's stop value, at least a warning) or no
+advice at all, never a green. These rules are the domain's, not a warner's tuning: they hold
+for every warner and every formulation (the paper's too). `SignalTiming.caveat` (what the
+shell made conservative about the timing) ends the reason of every decision made from it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Generic
 
-from rlrws.common.display import NO_CUE, DisplayCue, warning_cue
+from rlrws.common.display import NO_COLOR, NO_CUE, DisplayCue, warning_cue
 from rlrws.common.types import (
     X_TL_M,
     Phase,
@@ -35,6 +56,12 @@ from rlrws.common.types import (
     WarningStatus,
 )
 from rlrws.core.protocol import Diagnostics, S
+from rlrws.core.red_entry import accel_crossing_s, plan_crossing_s, red_entry
+
+REST_MPS = 0.5
+"""At or below this speed an ego is at rest (for `hold`): the speed that braking at the
+yellow band's start takes away in one warning period under the paper's driver model (u = 10,
+a = -u/20 = -0.5 m/s^2, for 1 s); the MPC's and the baseline's own notions are the same."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,30 +144,118 @@ class GatedWarner(ABC, Generic[S]):
             if current.phase is not Phase.RED:
                 return self._flagged(now_s, WarningStatus.NO_SPAT, "phase end unknown")
             status, reason = WarningStatus.NO_SPAT, "red of unknown end, planned to last"
+        situation = Situation(now_s, ego, timing, status, reason)
         try:
-            return self._decide(Situation(now_s, ego, timing, status, reason))
+            out = self._decide(situation)
         except Exception as exc:  # a bug or odd input must not silence the warning
-            value, accel = self._error_value(ego, current.phase)
-            self._flag(f"{type(exc).__name__}: {exc}")
-            return self._output(
-                now_s, value, accel, WarningStatus.FALLBACK, "fallback", "error", 0.0
-            )
+            out = self._error_output(now_s, ego, current.phase, exc)
+        return self._checked(situation, current.phase, out)
 
     @abstractmethod
     def _decide(self, situation: Situation) -> WarningOutput:
         """The warner's own decision where the checks let one be made."""
 
     @abstractmethod
-    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
-        """(value, advised acceleration) when `_decide` raised: the safe side for `phase`."""
+    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float] | None:
+        """(value, advised acceleration) when `_decide` raised: the safe side for `phase`;
+        None where there is none (the fallback is then shown uncoloured)."""
 
     @abstractmethod
     def _flag(self, reason: str) -> None:
         """Record the reason of an output without a decision (flagged, or `_decide` raised)
         in the diagnostics."""
 
+    def _amend(self, reason: str) -> None:
+        """The gate changed the decision's output: `reason` replaces the decision's reason in
+        the diagnostics. By default recorded as `_flag` does (the decision's other
+        diagnostics are dropped); a warner overrides it to keep them."""
+        self._flag(reason)
+
+    def _at_rest(self, ego: VehicleState) -> bool:
+        """The ego is at rest (for `hold`): no faster than REST_MPS, unless a warner has its
+        own notion of rest."""
+        return ego.v_mps <= REST_MPS
+
+    def _raised(self, ego: VehicleState, value: float, accel_mps2: float) -> tuple[float, float]:
+        """(value, advised acceleration) of a decision raised to the safe side: at least the
+        yellow band's start, no acceleration. A warner overrides it to advise what its value
+        means (the driver model's braking, a step warning's full value)."""
+        return max(value, self.settings.colors.yellow_from), min(accel_mps2, 0.0)
+
     def _passed(self) -> None:  # noqa: B027 - a hook: a warner without approach state
         """The ego is past the bar: forget what belonged to this approach (default: nothing)."""
+
+    # --- the rule after every decision ----------------------------------------------------
+
+    def _error_output(
+        self, now_s: float, ego: VehicleState, phase: Phase, exc: Exception
+    ) -> WarningOutput:
+        """The FALLBACK of a decision that raised: the warner's safe value, or no advice."""
+        safe = self._error_value(ego, phase)
+        error = f"{type(exc).__name__}: {exc}"
+        if safe is None:
+            self._flag(f"fallback ({error}): no safe value, not coloured")
+            return self._output(
+                now_s, 0.0, 0.0, WarningStatus.FALLBACK, "fallback", "error", 0.0, cue=NO_CUE
+            )
+        self._flag(f"fallback ({error}): the safe side")
+        value, accel = safe
+        return self._output(now_s, value, accel, WarningStatus.FALLBACK, "fallback", "error", 0.0)
+
+    def _checked(self, situation: Situation, phase: Phase, out: WarningOutput) -> WarningOutput:
+        """`out` after the rule "never advise going into a red" (module docstring), with the
+        reason of each change and the timing's caveat added to the diagnostics' reason."""
+        timing, ego = situation.timing, situation.ego
+        notes: list[str] = []
+        value, accel, cue = out.value, out.advised_accel_mps2, None
+        yellow_from = self.settings.colors.yellow_from
+        if out.color != NO_COLOR and (value < yellow_from or accel > 0.0):
+            hold = phase is not Phase.GREEN and self._at_rest(ego)
+            entry = self._red_entry(situation, out)
+            notes += [
+                note
+                for note in (
+                    f"no_green: {timing.no_green}" if timing.no_green else None,
+                    "hold" if hold else None,
+                    entry,
+                )
+                if note is not None
+            ]
+            if notes:
+                value, accel = self._raised(ego, value, accel)
+                accel = 0.0 if hold else accel
+            if out.status is WarningStatus.FALLBACK and value < yellow_from:
+                notes.append("fallback not coloured: no fallback is green")
+                value, accel, cue = 0.0, 0.0, NO_CUE
+        if timing.caveat:
+            notes.append(f"caveat: {timing.caveat}")
+        if not notes:
+            return out
+        self._amend("; ".join([self.diagnostics.reason, *notes]))
+        cue = cue or warning_cue(value, self.settings.colors)
+        return dataclasses.replace(
+            out, value=value, advised_accel_mps2=accel, color=cue.color, diameter=cue.diameter
+        )
+
+    def _red_entry(self, situation: Situation, out: WarningOutput) -> str | None:
+        """Why `out` would take the ego into a red, or None: its plan (else the ego at its
+        advised acceleration) reaches the bar when the light is certainly red."""
+        now_s, ego = situation.now_s, situation.ego
+        if out.plan_x_m:
+            crossing_s = plan_crossing_s(out.plan_t_s, out.plan_x_m)
+        else:
+            crossing_s = accel_crossing_s(now_s, ego.x_m, ego.v_mps, out.advised_accel_mps2)
+        if crossing_s is None:
+            return None
+        go_end_s = red_entry(situation.timing, now_s, crossing_s)
+        if go_end_s is None:
+            return None
+        ends = (
+            "the light is red now"
+            if go_end_s == -math.inf
+            else f"the permissive phase's latest end is {go_end_s - now_s:.1f} s"
+        )
+        return f"would enter on red: reaches the bar in {crossing_s - now_s:.1f} s, {ends}"
 
     # --- outputs --------------------------------------------------------------------------
 

@@ -44,12 +44,12 @@ import numpy as np
 
 from rlrws.common.params import MpcParams
 from rlrws.common.types import X_TL_M, Phase, PhaseEvent, SignalTiming, TrafficPrediction
+from rlrws.core.red_entry import GO_PHASES
 from rlrws.mpc.problem import ProblemData
 from rlrws.mpc.reference import reference_trajectory
 from rlrws.mpc.schedule import HorizonStage
 from rlrws.mpc.settings import MpcSettings
 
-GO_PHASES = (Phase.GREEN, Phase.YELLOW)
 _NEXT_PHASE = {Phase.GREEN: Phase.RED, Phase.YELLOW: Phase.RED, Phase.RED: Phase.GREEN}
 LEAD_STOP_DECEL_MPS2 = 2.0
 """Braking up to which a uniform stop behind a stopping lead keeps the minimum time gap."""
@@ -77,6 +77,11 @@ class PlanCase:
     terminal: bool
     stop_x_m: float
     x_ref_m: np.ndarray
+    red: tuple[float, float] | None
+    """(onset, end) of the red planned against (`red_interval`), None when none follows."""
+    x_onset_m: float
+    """Where the ego is taken to be at the red onset (the prediction's, bounded by the lead's
+    and by `plan_x_onset_m`): at or past the bar, it clears before the red."""
 
 
 def planning_end_s(event: PhaseEvent) -> float | None:
@@ -268,10 +273,14 @@ def plan_case(
     settings: MpcSettings,
     lead_decel_mps2: float = 0.0,
     lead_speed_cap_mps: float = math.inf,
+    plan_x_onset_m: float | None = None,
 ) -> PlanCase:
     """Turn the situation into ProblemData for an N-step horizon. `lead_decel_mps2` is the
     braking the lead was last seen doing (positive; 0 when unknown), `lead_speed_cap_mps` the
-    top speed it was seen driving at (inf when unknown): see `capped_trajectory`."""
+    top speed it was seen driving at (inf when unknown): see `capped_trajectory`.
+    `plan_x_onset_m` is where a solved plan had the ego at the red onset when the prediction
+    had it past the bar (`rlrws.mpc.warning`): the ego is no further on at the onset than
+    that plan, so it has to stop if it can get to the bar before the red ends."""
     prm = settings.params
     t_steps = now_s + prm.dt_s * np.arange(1, n_steps + 1)
 
@@ -283,6 +292,8 @@ def plan_case(
         ego_x_onset = position_at_s(pred_t, prediction.ego_x_m, prediction.ego_v_mps, onset_s)
     else:
         ego_x_onset = x0_m + max(v0_mps, 0.0) * (onset_s - now_s)
+    if plan_x_onset_m is not None:
+        ego_x_onset = min(ego_x_onset, plan_x_onset_m)
 
     inf = np.full(n_steps, np.inf)
     gap_min_ub, gap_max_lb = inf, -inf
@@ -374,4 +385,6 @@ def plan_case(
         terminal=terminal,
         stop_x_m=stop_x_m,
         x_ref_m=x_ref,
+        red=red,
+        x_onset_m=ego_x_onset,
     )

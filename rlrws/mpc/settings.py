@@ -63,6 +63,14 @@ class MpcSettings(BaseModel):
         "green when the ego needs less than 0.5 m/s^2 of braking, e.g. slowed by a queue the "
         "warner cannot see; rlrws.mpc.warning)",
     )
+    replan_late_pass: bool = Field(
+        True,
+        description="a plan the case logic has pass before the red onset (the prediction "
+        "gets the ego past the bar by then) that does not get there itself is solved again as "
+        "a stop (this project's addition: the Payne-Whitham prediction relaxes the ego to the "
+        "free-flow speed within a second, faster than any plan; without it the MPC plans a "
+        "pass into the red, with acceleration advice; rlrws.mpc.warning)",
+    )
     solver: SolverChoice = "auto"
     qp_backend: QpBackend = Field(
         "qpoases", description="fastest accurate backend measured by rlrws.bench (docs)"

@@ -36,7 +36,7 @@ import numpy as np
 
 from rlrws.common.params import ColorBands
 from rlrws.common.types import X_TL_M, SignalTiming, TrafficPrediction, VehicleState
-from rlrws.mpc.cases import PlanCase, plan_case
+from rlrws.mpc.cases import PlanCase, plan_case, position_at_s
 from rlrws.mpc.driver_models import driver_model, warning_for_accel
 from rlrws.mpc.problem import MpcProblem, RawSolution
 from rlrws.mpc.schedule import horizon_stage, horizon_steps, stages
@@ -54,7 +54,9 @@ LEAD_CAP_MIN_MPS = 5.0
 
 @dataclass(frozen=True, slots=True)
 class MpcResult:
-    """One warning decision. `ok` is False for a fallback; `reason` says why.
+    """One warning decision. `ok` is False for a fallback; `reason` says why (a fallback, or
+    a pass re-planned as a stop); `advice` is False for a fallback without a value to show
+    (no stop needed, no plan: shown uncoloured, never a green).
 
     `slacks` are the solved gamma_v, gamma_x, red, min-gap and max-gap slacks (the order of
     rlrws.mpc.problem.SLACK_*): a red slack above 0 means the ego can no longer keep
@@ -73,6 +75,7 @@ class MpcResult:
     plan_v_mps: tuple[float, ...] = ()
     slacks: tuple[float, ...] = ()
     reason: str = ""
+    advice: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,24 +136,17 @@ class MpcWarner:
         self._previous = None
         self._lead_seen = None
 
-    def _rest_mps(self, ego: VehicleState) -> float:
+    def rest_mps(self, ego: VehicleState) -> float:
         """At or below this speed the ego is at rest for the warning floor: the speed that
         braking at `warning_from` takes away in one warning period."""
         prm = self.settings.params
         period_s = max(1, round(prm.update_period_s / prm.dt_s)) * prm.dt_s
         return -float(self.driver.accel(self.warning_from, ego.x_m, ego.v_mps)) * period_s
 
-    def floored(self, value: float, ego: VehicleState) -> float:
-        """`value` raised to `warning_from` for an ego not at rest (the warning floor, for a
-        caller that knows a stop is needed), unchanged when the floor is off."""
-        if self.settings.stop_warning_floor and ego.v_mps > self._rest_mps(ego):
-            return max(value, self.warning_from)
-        return value
-
     def _floors_warning(self, case: PlanCase, ego: VehicleState) -> bool:
         """The value shown now must be a warning: the ego has to stop and is not at rest."""
         return (
-            self.settings.stop_warning_floor and case.ego_stops and ego.v_mps > self._rest_mps(ego)
+            self.settings.stop_warning_floor and case.ego_stops and ego.v_mps > self.rest_mps(ego)
         )
 
     def _observe_lead(
@@ -194,39 +190,75 @@ class MpcWarner:
         n_steps = horizon_steps(stage.horizon_s, prm.dt_s)
         a0 = ego.a_mps2 if math.isfinite(ego.a_mps2) else 0.0
         lead_decel, lead_cap = self._observe_lead(now_s, prediction)
-        case = plan_case(
-            now_s,
-            ego.x_m,
-            ego.v_mps,
-            a0,
-            prediction,
-            timing,
-            stage,
-            n_steps,
-            self.settings,
-            lead_decel_mps2=lead_decel,
-            lead_speed_cap_mps=lead_cap if self.settings.lead_speed_cap else math.inf,
-        )
+
+        def case_for(plan_x_onset_m: float | None = None) -> PlanCase:
+            return plan_case(
+                now_s,
+                ego.x_m,
+                ego.v_mps,
+                a0,
+                prediction,
+                timing,
+                stage,
+                n_steps,
+                self.settings,
+                lead_decel_mps2=lead_decel,
+                lead_speed_cap_mps=lead_cap if self.settings.lead_speed_cap else math.inf,
+                plan_x_onset_m=plan_x_onset_m,
+            )
+
+        case = case_for()
+        result, decision = self._solved(now_s, ego, case, path)
+        short_m = self._late_pass(case, result)
+        if short_m is not None:
+            first_ms = result.solve_ms
+            case = case_for(short_m)
+            result, decision = self._solved(now_s, ego, case, path)
+            why = (
+                f"pass re-planned as a stop: the plan was {X_TL_M - short_m:.1f} m before "
+                f"the bar at the red onset in {case.red[0] - now_s:.1f} s"  # type: ignore[index]
+            )
+            reason = f"{why}; {result.reason}" if result.reason else why
+            result = dataclasses.replace(result, solve_ms=first_ms + result.solve_ms, reason=reason)
+        if decision is not None:
+            self._previous = _Previous(now_s, n_steps, decision, result)
+        return result
+
+    def _solved(
+        self, now_s: float, ego: VehicleState, case: PlanCase, path: str
+    ) -> tuple[MpcResult, np.ndarray | None]:
+        """One case solved (again with the first move floored where the ego has to stop), or
+        its fallback; with the solver's decision vector (None for a fallback)."""
         floor = self._floors_warning(case, ego)
         try:
-            problem = self.problem(n_steps)
-            warm = self._warm_start(now_s, n_steps)
+            problem = self.problem(case.n_steps)
+            warm = self._warm_start(now_s, case.n_steps)
             raw = problem.solve(path, case.data, warm)
             if floor and raw.success and float(raw.u[0]) < self.warning_from:
                 first_ms = raw.solve_ms
                 raw = problem.solve(path, case.data, raw.decision, self.warning_from)
                 raw = dataclasses.replace(raw, solve_ms=first_ms + raw.solve_ms)
         except Exception as exc:  # a solver error must not take the warner down
-            return self._fallback(
-                now_s, ego, case, f"{type(exc).__name__}: {exc}", path, floor=floor
-            )
+            return self._fallback(ego, case, f"{type(exc).__name__}: {exc}", path), None
         if not raw.success:
-            return self._fallback(
-                now_s, ego, case, f"solver: {raw.status}", path, raw.solve_ms, floor=floor
-            )
-        result = self._result(now_s, ego, case, raw, path)
-        self._previous = _Previous(now_s, n_steps, raw.decision, result)
-        return result
+            return self._fallback(ego, case, f"solver: {raw.status}", path, raw.solve_ms), None
+        return self._result(now_s, ego, case, raw, path), raw.decision
+
+    def _late_pass(self, case: PlanCase, result: MpcResult) -> float | None:
+        """Where the solved plan has the ego at the red onset when the case logic had it
+        clear the bar before then (the prediction got it there, the plan does not: see the
+        module docstring), None otherwise or with `replan_late_pass` off."""
+        if not (self.settings.replan_late_pass and result.ok and case.red is not None):
+            return None
+        if case.x_onset_m < X_TL_M:
+            return None
+        x_m = position_at_s(
+            np.asarray(result.plan_t_s),
+            np.asarray(result.plan_x_m),
+            np.asarray(result.plan_v_mps),
+            case.red[0],
+        )
+        return x_m if x_m < X_TL_M else None
 
     def _result(
         self, now_s: float, ego: VehicleState, case: PlanCase, raw: RawSolution, path: str
@@ -262,30 +294,35 @@ class MpcWarner:
 
     def _fallback(
         self,
-        now_s: float,
         ego: VehicleState,
         case: PlanCase,
         reason: str,
         path: str,
         solve_ms: float = 0.0,
-        floor: bool = False,
     ) -> MpcResult:
-        """`floor`: the value must be a warning (at least `warning_from`)."""
+        """The result of a failed solve, never a green: where the ego has to stop, the braking
+        that stops it before the bar (or behind the lead), at least a warning (there is no
+        plan whose own value could say the ego is coming to rest); where it does not, no
+        advice (`advice` False: shown uncoloured), since without a plan nothing tells that
+        a pass is safe, and a stop warning would be a false alarm."""
+        status = f"{path}: {reason}"
         if case.ego_stops:
-            value = self.stop_value(ego, case.stop_x_m)
+            value = max(self.stop_value(ego, case.stop_x_m), self.warning_from)
+            accel = float(self.driver.accel(value, ego.x_m, ego.v_mps))
+            reason = f"{reason}; fallback: the stop value, at least a warning"
         else:
-            value = self._previous_value(now_s)
-        if floor:
-            value = self.floored(value, ego)
+            value, accel = 0.0, 0.0
+            reason = f"{reason}; fallback: no stop needed and no plan to trust, not coloured"
         return MpcResult(
             ok=False,
             value=value,
-            advised_accel_mps2=float(self.driver.accel(value, ego.x_m, ego.v_mps)),
+            advised_accel_mps2=accel,
             solver=FALLBACK_SOLVER,
-            solver_status=f"{path}: {reason}",
+            solver_status=status,
             solve_ms=solve_ms,
             case=case,
             reason=reason,
+            advice=case.ego_stops,
         )
 
     def stop_value(self, ego: VehicleState, stop_x_m: float | None = None) -> float:
@@ -297,11 +334,3 @@ class MpcWarner:
         room_m = max(stop_x_m - ego.x_m, MIN_STOP_ROOM_M)
         accel = -(ego.v_mps**2) / (2.0 * room_m)
         return warning_for_accel(self.driver, accel, ego.x_m, ego.v_mps, prm.u_min, prm.u_max)
-
-    def _previous_value(self, now_s: float) -> float:
-        """The previous plan's warning at now_s, 0 without a usable plan."""
-        prev = self._previous
-        if prev is None or not prev.result.plan_u or now_s < prev.t_s:
-            return 0.0
-        k = int((now_s - prev.t_s) / self.settings.params.dt_s)
-        return prev.result.plan_u[k] if k < len(prev.result.plan_u) else 0.0

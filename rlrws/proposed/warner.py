@@ -4,18 +4,20 @@ It composes the paper's two stages on the shared observations and checks of
 `rlrws.core.gate`, configured by its own settings (`rlrws.proposed.settings`): `predict`
 (the 0.2 s timer) runs the UKF update and the 10 s Payne-Whitham prediction
 (`rlrws.prediction`), `warn` (the 1 s timer) the MPC (`rlrws.mpc`) against that prediction
-and the SPaT timing. A failed solve gives a FALLBACK
-with a safe value (see `rlrws.mpc.warning`); a prediction older than `prediction_max_age_s`
-or not finite is not used (the MPC then assumes constant speed).
+and the SPaT timing. A failed solve gives a FALLBACK with a safe value, or none (uncoloured;
+see `rlrws.mpc.warning`); a prediction older than `prediction_max_age_s` or not finite is not
+used (the MPC then assumes constant speed).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from rlrws.common.display import NO_CUE
 from rlrws.common.types import (
     X_TL_M,
     FilterEstimate,
@@ -109,6 +111,8 @@ class ProposedWarner(GatedWarner[ProposedSettings]):
         result = self._mpc.solve(now_s, situation.ego, prediction, situation.timing)
         if not result.ok:
             status, reason = WarningStatus.FALLBACK, result.reason
+        elif result.reason:
+            reason = f"{reason}; {result.reason}"
         self._diagnostics = ProposedDiagnostics(
             reason, prediction, result, self._estimate(prediction)
         )
@@ -121,22 +125,35 @@ class ProposedWarner(GatedWarner[ProposedSettings]):
             result.solver_status,
             result.solve_ms,
             plan=(result.plan_t_s, result.plan_u, result.plan_x_m, result.plan_v_mps),
+            cue=None if result.advice else NO_CUE,
         )
 
-    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float]:
-        """Braking to stop before the bar (or d_min behind an observed lead) unless green;
-        under a red at least a warning (the MPC's warning floor, `rlrws.mpc.warning`)."""
-        stop_x_m = X_TL_M - self.settings.mpc.stop_margin_m
+    def _error_value(self, ego: VehicleState, phase: Phase) -> tuple[float, float] | None:
+        """Under a yellow or red the braking to stop before the bar (or d_min behind an
+        observed lead), at least a warning; under a green none (None: shown uncoloured), since
+        a failed decision cannot tell a pass from a stop there, and a stop warning under a
+        green would be a false alarm."""
+        if phase is Phase.GREEN:
+            return None
+        mpc = self.settings.mpc
+        stop_x_m = X_TL_M - mpc.stop_margin_m
         lead = self._lead
         if lead is not None and lead.is_finite():
-            stop_x_m = min(stop_x_m, lead.x_m - self.settings.mpc.params.d_min_m)
-        if phase is Phase.GREEN and stop_x_m == X_TL_M - self.settings.mpc.stop_margin_m:
-            value = 0.0
-        else:
-            value = self._mpc.stop_value(ego, stop_x_m)
-            if phase is Phase.RED:
-                value = self._mpc.floored(value, ego)
+            stop_x_m = min(stop_x_m, lead.x_m - mpc.params.d_min_m)
+        value = max(self._mpc.stop_value(ego, stop_x_m), self.settings.colors.yellow_from)
         return value, float(self._mpc.driver.accel(value, ego.x_m, ego.v_mps))
+
+    def _raised(self, ego: VehicleState, value: float, accel_mps2: float) -> tuple[float, float]:
+        """At least the yellow band's start, advising what the driver model makes of it."""
+        value = max(value, self.settings.colors.yellow_from)
+        return value, min(float(self._mpc.driver.accel(value, ego.x_m, ego.v_mps)), 0.0)
+
+    def _at_rest(self, ego: VehicleState) -> bool:
+        """At rest as the MPC's warning floor has it (`MpcWarner.rest_mps`)."""
+        return ego.v_mps <= self._mpc.rest_mps(ego)
+
+    def _amend(self, reason: str) -> None:
+        self._diagnostics = dataclasses.replace(self._diagnostics, reason=reason)
 
     def _flag(self, reason: str) -> None:
         prediction = self._prediction

@@ -136,20 +136,31 @@ def test_solver_exception_becomes_a_flagged_fallback(monkeypatch: pytest.MonkeyP
     assert result.advised_accel_mps2 == pytest.approx(expected_accel)
 
 
-def test_green_fallback_reuses_the_previous_plan(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("failure", ["raises", "unsuccessful"])
+def test_a_fallback_without_a_stop_is_no_advice_not_the_previous_green(
+    monkeypatch: pytest.MonkeyPatch, failure: str
+) -> None:
+    """Under a long green the case logic has the ego pass; a failed solve has no plan to
+    trust for that pass: no advice (uncoloured), never the previous plan's green."""
     green = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, likely_end_s=100.0),))
     warner = MpcWarner()
     ego = VehicleState(0.0, -150.0, 15.0)
     first = warner.solve(0.0, ego, constant_speed_prediction(0.0, ego), green)
     assert first.ok and not first.case.ego_stops
-    monkeypatch.setattr(
-        warner.problem(first.case.n_steps),
-        "solve",
-        lambda *a, **k: (_ for _ in ()).throw(RuntimeError("boom")),
-    )
+    assert warning_color(first.plan_u[5]) == "green"  # what the fallback used to show
+    problem = warner.problem(first.case.n_steps)
+    solve = problem.solve
+
+    def failing(*args: object, **kwargs: object) -> object:
+        if failure == "raises":
+            raise RuntimeError("boom")
+        return dataclasses.replace(solve(*args, **kwargs), success=False, status="Infeasible")
+
+    monkeypatch.setattr(problem, "solve", failing)
     result = warner.solve(1.0, ego, constant_speed_prediction(1.0, ego), green)
-    assert not result.ok
-    assert result.value == pytest.approx(first.plan_u[5])
+    assert not result.ok and not result.advice
+    assert (result.value, result.advised_accel_mps2) == (0.0, 0.0)
+    assert "not coloured" in result.reason
 
 
 def test_plan_holds_each_warning_for_one_warning_period() -> None:

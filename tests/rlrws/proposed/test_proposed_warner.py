@@ -293,7 +293,10 @@ def test_no_green_while_the_ego_has_to_stop_for_the_red(floor: bool) -> None:
         assert all(o.value == pytest.approx(10.0) and o.advised_accel_mps2 < 0 for o in moving)
     else:
         assert [o.color for o in moving] == ["green"] * 6
-    assert all(out.value == pytest.approx(0.0, abs=1e-6) for v, out in shown if v == 0.0)
+    stopped = [out for v, out in shown if v == 0.0]
+    assert len(stopped) == 4  # at rest 62 m before the bar on red: hold, never a green circle
+    assert all((o.value, o.color, o.advised_accel_mps2) == (10.0, "yellow", 0.0) for o in stopped)
+    assert "hold" in warner.diagnostics.reason
 
 
 def test_error_fallback_under_a_red_is_a_warning(monkeypatch: pytest.MonkeyPatch) -> None:
