@@ -12,9 +12,9 @@ from support.empty_road import constant_speed_prediction
 
 from rlrws.bench import STOP_X_M, stopping_state
 from rlrws.common.display import RED, YELLOW, warning_color
-from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
+from rlrws.common.types import Phase, PhaseEvent, SignalTiming, TrafficPrediction, VehicleState
 from rlrws.mpc import MpcResult, MpcSettings, MpcWarner
-from rlrws.mpc.problem import SLACK_RED
+from rlrws.mpc.problem import SLACK_RED, MpcProblem
 
 RED_LIGHT = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=1000.0),))
 FOLLOWER_DECEL_MPS2 = 24.6**2 / (2 * (STOP_X_M + 250.0))
@@ -158,8 +158,9 @@ def test_a_fallback_without_a_stop_is_no_advice_not_the_previous_green(
 
     monkeypatch.setattr(problem, "solve", failing)
     result = warner.solve(1.0, ego, constant_speed_prediction(1.0, ego), green)
-    assert not result.ok and not result.advice
+    assert not result.ok
     assert (result.value, result.advised_accel_mps2) == (0.0, 0.0)
+    assert not result.advice
     assert "not coloured" in result.reason
 
 
@@ -346,3 +347,92 @@ def test_the_ipopt_path_is_floored_alike() -> None:
     assert all(r.ok for r in ipopt)
     assert [r.value for r in ipopt] == pytest.approx([r.value for r in qp], abs=1e-3)
     assert ipopt[2].value == pytest.approx(10.0, abs=1e-6)
+
+
+# A nominal field stream: the green ends in 4 s and a red follows; the ego is 87 m out at
+# 13 m/s. The Payne-Whitham prediction relaxes the ego to the free-flow speed within a
+# second (as the real prediction does on an empty road), so it has the ego past the bar by
+# the red onset, and the case logic planned a pass: green, +1 m/s^2 (u = -20, the most the
+# plan may advise), the plan reaching the bar 5.6 s out, 1.6 s into the red.
+FIELD_GREEN_ENDING = SignalTiming(
+    0.0,
+    (
+        PhaseEvent(Phase.GREEN, min_end_s=4.0, max_end_s=4.0),
+        PhaseEvent(Phase.RED, min_end_s=30.0, max_end_s=30.0),
+        PhaseEvent(Phase.GREEN),
+    ),
+)
+FIELD_EGO = VehicleState(0.0, -87.0, 13.0)
+
+
+def _relaxing_to_free_flow(now_s: float, ego: VehicleState) -> TrafficPrediction:
+    """The empty road's prediction with the ego's speed relaxing to 24.6 m/s within 1 s."""
+    empty = constant_speed_prediction(now_s, ego)
+    t = empty.dt_s * np.arange(empty.ego_x_m.shape[0])
+    v = np.minimum(ego.v_mps + (24.6 - ego.v_mps) * t, 24.6)
+    x = ego.x_m + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * empty.dt_s)])
+    return dataclasses.replace(empty, ego_x_m=x, ego_v_mps=v)
+
+
+def _plan_crossing_s(result: MpcResult) -> float:
+    return result.plan_t_s[int(np.argmax(np.asarray(result.plan_x_m) >= 0.0))]
+
+
+def test_a_pass_the_plan_cannot_make_before_the_red_is_planned_as_a_stop() -> None:
+    prediction = _relaxing_to_free_flow(0.0, FIELD_EGO)
+    assert np.interp(4.0, prediction.times_s(), prediction.ego_x_m) > 0.0  # "clears"
+    result = MpcWarner().solve(0.0, FIELD_EGO, prediction, FIELD_GREEN_ENDING)
+    assert result.ok and result.case.ego_stops
+    assert warning_color(result.value) == YELLOW and result.advised_accel_mps2 < 0.0
+    assert max(result.plan_x_m) < 0.0  # the plan stops before the bar
+    assert "pass re-planned as a stop" in result.reason
+    assert result.slacks[SLACK_RED] == pytest.approx(0.0, abs=1e-6)  # 0.97 m/s^2 stops it
+
+
+def test_without_the_re_plan_the_mpc_plans_the_pass_into_the_red() -> None:
+    """The cause, with the re-plan switched off (`replan_late_pass`): the case logic trusts
+    the prediction, and nothing in the problem keeps the pass from the red (the red-light
+    constraint holds only for an ego before the bar at the onset)."""
+    warner = MpcWarner(MpcSettings(replan_late_pass=False))
+    prediction = _relaxing_to_free_flow(0.0, FIELD_EGO)
+    result = warner.solve(0.0, FIELD_EGO, prediction, FIELD_GREEN_ENDING)
+    assert result.ok and not result.case.ego_stops
+    assert result.value == pytest.approx(-20.0) and result.advised_accel_mps2 == pytest.approx(1.0)
+    assert _plan_crossing_s(result) == pytest.approx(5.6, abs=0.2)  # 1.6 s into the red
+
+
+def test_a_pass_that_clears_before_the_red_is_not_re_planned() -> None:
+    """The same ego under a green that lasts until 8 s: the plan makes it, one solve."""
+    green = SignalTiming(
+        0.0, (PhaseEvent(Phase.GREEN, min_end_s=8.0, max_end_s=8.0), PhaseEvent(Phase.RED))
+    )
+    result = MpcWarner().solve(0.0, FIELD_EGO, _relaxing_to_free_flow(0.0, FIELD_EGO), green)
+    assert result.ok and not result.case.ego_stops and result.reason == ""
+    assert _plan_crossing_s(result) < 8.0
+
+
+@pytest.mark.parametrize("failure", ["raises", "unsuccessful"])
+def test_a_failed_solve_near_the_bar_on_red_is_never_green(
+    monkeypatch: pytest.MonkeyPatch, failure: str
+) -> None:
+    """An ego creeping up to the bar on red (the field case: the QP failed three times near
+    the bar and each fallback was green, braking to stop 2.5 m before the bar asking for
+    almost nothing at that speed): every fallback is at least a warning."""
+    warner = MpcWarner()
+
+    def failing(self: MpcProblem, *args: object, **kwargs: object) -> object:
+        if failure == "raises":
+            raise RuntimeError("infeasible")
+        return dataclasses.replace(real(self, *args, **kwargs), success=False, status="Infeasible")
+
+    real = MpcProblem.solve
+    monkeypatch.setattr(MpcProblem, "solve", failing)
+    creeping = [VehicleState(t, -4.0 + 0.3 * t, 0.3) for t in (0.0, 1.0, 2.0)]
+    results = [
+        warner.solve(ego.stamp_s, ego, constant_speed_prediction(ego.stamp_s, ego), RED_LIGHT)
+        for ego in creeping
+    ]
+    assert [warning_color(r.value) for r in results] == [YELLOW] * 3
+    assert all(not r.ok and r.case.ego_stops and r.advice for r in results)
+    assert all(r.advised_accel_mps2 < 0.0 for r in results)
+    assert all("fallback: the stop value, at least a warning" in r.reason for r in results)

@@ -311,3 +311,79 @@ def test_error_fallback_under_a_red_is_a_warning(monkeypatch: pytest.MonkeyPatch
     out = warner.warn(0.0)
     assert out.status is WarningStatus.FALLBACK
     assert out.value == pytest.approx(10.0) and out.color == "yellow"
+
+
+# A nominal field stream: green ending in 4 s, then red; the ego 87 m out at 13 m/s. The
+# first decision was green with +1 m/s^2, the warner's own plan reaching the bar 1.6 s into
+# the red (the prediction relaxes the ego to the free-flow speed, so the case logic had it
+# clear the bar before the red).
+FIELD_GREEN_ENDING = SignalTiming(
+    0.0,
+    (
+        PhaseEvent(Phase.GREEN, min_end_s=5.0, max_end_s=5.0),
+        PhaseEvent(Phase.RED, min_end_s=30.0, max_end_s=30.0),
+        PhaseEvent(Phase.GREEN),
+    ),
+)
+
+
+def _first_field_decision(warner: ProposedWarner) -> WarningOutput:
+    """The ego at 13 m/s observed for a second (prediction every 0.2 s), 87 m out at 1 s."""
+    for tick in range(6):
+        t = tick / 5
+        warner.observe_ego(VehicleState(t, -87.0 - 13.0 * (1.0 - t), 13.0))
+        warner.predict(t)
+    return warner.warn(1.0)
+
+
+def test_no_green_nor_acceleration_for_a_plan_into_the_red() -> None:
+    """The MPC re-plans the pass it cannot make as a stop (`replan_late_pass`)."""
+    warner = _warner(FIELD_GREEN_ENDING)
+    out = _first_field_decision(warner)
+    assert out.status is WarningStatus.OK
+    assert out.color == "yellow" and out.advised_accel_mps2 < 0.0
+    assert max(out.plan_x_m) < 0.0  # a stop before the bar
+    assert "pass re-planned as a stop" in warner.diagnostics.reason
+
+
+def test_the_gate_refuses_the_green_where_the_mpc_still_plans_into_the_red() -> None:
+    """Without the re-plan the MPC plans the pass into the red; the gate's rule raises the
+    decision to the yellow band's start and says why."""
+    warner = _warner(FIELD_GREEN_ENDING, mpc={"replan_late_pass": False})
+    out = _first_field_decision(warner)
+    assert out.plan_u[0] == pytest.approx(-20.0)  # the plan: +1 m/s^2 ...
+    crossing_s = out.plan_t_s[int(np.argmax(np.asarray(out.plan_x_m) >= 0.0))]
+    assert crossing_s > 5.0  # ... reaching the bar after the green's latest end
+    assert (out.value, out.color) == (pytest.approx(10.0), "yellow")
+    assert out.advised_accel_mps2 == pytest.approx(-0.5)
+    assert "would enter on red" in warner.diagnostics.reason
+
+
+def test_an_ego_at_the_bar_on_red_whose_solves_fail_is_never_shown_green(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The field case: the QP infeasible near the bar, the fallback green three times, and
+    the car ran the red. Creeping to the bar and then at rest, every decision is a warning
+    (the fallback's stop value at least yellow; at rest, hold)."""
+    from rlrws.mpc.problem import MpcProblem
+
+    real = MpcProblem.solve
+
+    def infeasible(self: MpcProblem, *args: object, **kwargs: object) -> object:
+        return dataclasses.replace(real(self, *args, **kwargs), success=False, status="Infeasible")
+
+    monkeypatch.setattr(MpcProblem, "solve", infeasible)
+    warner = _warner(SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=30.0),)))
+    shown = []
+    for tick in range(50):
+        t = tick / 10
+        v = max(0.6 - 0.15 * t, 0.0)
+        warner.observe_ego(VehicleState(t, -4.0 + 0.6 * t - 0.075 * t * t if v else -2.8, v))
+        if tick % 2 == 0:
+            warner.predict(t)
+        if tick % 10 == 0:
+            shown.append((warner.warn(t), warner.diagnostics.reason))
+    assert all(out.status is WarningStatus.FALLBACK for out, _ in shown)
+    assert [out.color for out, _ in shown] == ["yellow"] * 5
+    assert all(out.advised_accel_mps2 <= 0.0 for out, _ in shown)
+    assert all("Infeasible" in reason for _, reason in shown)
