@@ -32,7 +32,10 @@ ego (and took a waiting lead for one that clears) in the middle of the red. The 
 position is still what decides whether a vehicle clears before the onset (the red cell does
 not act before it), which is where the prediction matters (a slower platoon ahead).
 The red-light constraint is kept over the red also when no stop is needed (it is inactive
-there): no plan may cross on red, whatever the case logic concluded.
+there): no plan may cross on red, whatever the case logic concluded. It holds only for an ego
+before the bar at the onset, so a pass the prediction gets past the bar in time but the plan
+does not is set up again from the plan's own position at the onset (`plan_x_onset_m`, see
+`rlrws.mpc.warning`).
 """
 
 from __future__ import annotations

@@ -3,8 +3,11 @@
 `MpcWarner` picks the horizon stage from the distance to the bar, sets up the case, solves
 with the QP path (linear driver model, solver 'auto' or 'qp') or IPOPT, warm-starting from the
 previous plan shifted by the elapsed time. A failed solve, or any error inside it, gives a
-result flagged `ok=False` whose value is a safe fallback: the braking needed to stop before
-the bar when the ego has to stop, else the previous plan's value at this time.
+result flagged `ok=False` whose value is never a green: the braking needed to stop before the
+bar (or behind the lead) when the ego has to stop, at least `warning_from`; else no advice
+(`advice` False, shown uncoloured). Without a plan nothing says that a pass is safe, and a
+stop warning where the case logic needs no stop would be a false alarm; the previous plan's
+value is not reused (it was a green with acceleration advice as often as not).
 
 Besides the previous plan it remembers the lead's measured state from one warning to the next
 (the start of each prediction): the braking the lead was seen doing and its top speed, which
@@ -22,8 +25,23 @@ an ego slower than its stop profile is asked to hold that speed and brake later)
 approaching slowly from far out. "At rest" is the speed that braking at `warning_from` takes
 away in one warning period (0.5 m/s for a = -u/20 at u = 10): a faster ego can follow the
 bounded move for a whole period without the plan going below standstill; a slower one is
-coming to rest and is shown the plan's own value. A plan whose first move is a warning
-already is solved once, as before.
+coming to rest and is shown the plan's own value (which the gate raises to a `hold` while its
+light is not green: an ego at rest on red is never shown a green). A plan whose first move is
+a warning already is solved once, as before.
+
+A pass is checked against the plan that makes it (`MpcSettings.replan_late_pass`, this
+project's addition to the paper): the case logic has the ego clear the bar before the red
+onset when the prediction puts it past the bar by then, but the Payne-Whitham prediction
+relaxes an ego below the free-flow speed to that speed within a second, faster than any plan
+may accelerate (u_min = -20 is +1 m/s^2). Then no red-light constraint holds, v_ref is the
+free-flow speed and the plan advises +1 m/s^2 into the red (a field stream: 87 m out at
+13 m/s, the green ending in 4 s: green, u = -20, the plan at the bar 1.6 s into the red).
+When the solved pass is still before the bar at the red onset, the case is set up again with
+the ego where that plan has it then (`plan_case`'s `plan_x_onset_m`): it has to stop if it
+can get to the bar before the red ends, and the red-light constraint holds; the solve times
+add up and the reason says so. The gate's rule (`rlrws.core.gate`: no decision green, or
+advising acceleration, whose plan enters on red) is the last line for every formulation; this
+re-plan is what makes the MPC advise the stop rather than the gate's bare yellow.
 """
 
 from __future__ import annotations
