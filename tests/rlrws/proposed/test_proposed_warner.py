@@ -134,8 +134,10 @@ def test_stopped_ego_before_a_red_gets_a_plan() -> None:
     warner.observe_ego(VehicleState(0.0, -30.0, 0.0))
     warner.predict(0.0)
     out = warner.warn(0.0)
-    assert out.status is WarningStatus.OK
-    assert math.isfinite(out.value) and out.value <= 10.0  # no braking needed standing still
+    assert out.status is WarningStatus.OK and out.plan_u
+    # no braking needed standing still, but no green at a red light either: hold
+    assert (out.value, out.color, out.advised_accel_mps2) == (10.0, "yellow", 0.0)
+    assert warner.diagnostics.reason == "ok; hold"
 
 
 def test_no_spat_yet_is_flagged_not_a_silent_green() -> None:
