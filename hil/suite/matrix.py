@@ -82,14 +82,17 @@ PAPER_FORMULATION: Mapping[str, Any] = {
         "weights": {"jerk": 0.005},
         "lead_speed_cap": False,
         "stop_warning_floor": False,
+        "replan_late_pass": False,
     }
 }
 """The proposed warner without this project's tuning of what the paper leaves open. The paper
 gives no values for the reference braking or the weights ("selected through an empirical
 tuning process"): this is the formulation as first built here (v_ref braking 1.0 m/s^2, jerk
-weight w2 = 0.005) and without the lead-speed cap and the warning floor (no green while the
-ego has to stop), which the paper does not have. The project's tuning
-(`rlrws.mpc.settings`): 0.6 m/s^2, 0.5, the cap and the floor on."""
+weight w2 = 0.005) and without the lead-speed cap, the warning floor (no green while the
+ego has to stop) and the re-plan of a pass that does not clear the bar before the red as a
+stop, which the paper does not have. The project's tuning (`rlrws.mpc.settings`): 0.6 m/s^2,
+0.5, the cap, the floor and the re-plan on. The gate's rule against a green into a red
+(`rlrws.core.gate`) holds for every formulation: it is a safety rule, not a tuning."""
 
 PROPOSED = Variant(
     "proposed", "rlrws", None, "tab:blue", True, True, gating=True, shadows=("baseline",)
