@@ -41,8 +41,10 @@ class StalenessSettings(BaseModel):
     spat_clock_tolerance_s: float = Field(
         0.5,
         gt=0,
-        description="a SPaT whose own timestamp is further than this from its arrival time "
-        "(frozen, stale, an RSU clock offset) makes the warning degraded",
+        description="a SPaT whose own timestamp is further than this ahead of its arrival "
+        "(an RSU clock ahead) makes the warning degraded; one behind by up to this is the "
+        "link's nominal latency, its timing taken as sent (further behind: "
+        "spat_timing.lag_bound_s, rlrws.app.spat_timing)",
     )
 
     def limit_s(self, name: Input) -> float:

@@ -26,6 +26,7 @@ from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.plausibility import PlausibilitySettings
+from rlrws.app.spat_timing import SpatTimingSettings
 from rlrws.app.udpport import V2xUdpSettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
@@ -50,6 +51,10 @@ class WarnerAppSettings(BaseModel):
     inputs: InputSettings = InputSettings()
     plausibility: PlausibilitySettings = PlausibilitySettings()
     matcher: MatcherSettings = MatcherSettings()
+    spat_timing: SpatTimingSettings = Field(
+        SpatTimingSettings(),
+        description="how SPaT timing is read: trusted likely times, the arrival lag bound",
+    )
     security: SecuritySettings = Field(
         SecuritySettings(), description="IEEE 1609.2 on the V2X input (off: unsigned taken)"
     )
@@ -86,6 +91,16 @@ class WarnerAppSettings(BaseModel):
     @classmethod
     def _key(cls, key: str | None) -> str | None:
         return None if key is None else keys.check_suffix(key)
+
+    @model_validator(mode="after")
+    def _lag_bound_above_the_nominal_lag(self) -> WarnerAppSettings:
+        tolerance_s = self.staleness.spat_clock_tolerance_s
+        if self.spat_timing.lag_bound_s < tolerance_s:
+            raise ValueError(
+                f"spat_timing.lag_bound_s {self.spat_timing.lag_bound_s:g} is below "
+                f"staleness.spat_clock_tolerance_s {tolerance_s:g} (the nominal lag taken as is)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _real_can_runs_on_the_wall_clock(self) -> WarnerAppSettings:

@@ -21,7 +21,11 @@ import can
 
 from rlrws.app.consistency import (
     clock_disagreement,
+    controller_not_normal,
+    end_times_contradict,
+    intersection_stamp,
     map_mismatch,
+    stale_stamp,
     stamp_offset_s,
     timing_missing,
 )
@@ -37,6 +41,7 @@ from rlrws.app.plausibility import (
     implausible_speed,
     speed_disagreement,
 )
+from rlrws.app.spat_timing import ArrivalLag, SpatTimingSettings, made_conservative
 from rlrws.bus import dbc
 from rlrws.bus.rejects import reject
 from rlrws.common.types import (
@@ -135,7 +140,8 @@ class WarnerShell:
     judged by are that intersection's (with the ego on no lane: those heard last).
 
     `utc_at(t)` maps the warner's clock to UTC and `to_clock_s(utc)` back (the clock's
-    mapping): SPaT times arrive as UTC TimeMarks and leave as warner-clock seconds.
+    mapping): SPaT times arrive as UTC TimeMarks and leave as warner-clock seconds, read as
+    `spat_timing` says (`rlrws.app.spat_timing`: trusted likely times, the arrival lag).
     """
 
     def __init__(
@@ -149,6 +155,7 @@ class WarnerShell:
         inputs: InputSettings | None = None,
         plausibility: PlausibilitySettings | None = None,
         verifier: Verifier | None = None,
+        spat_timing: SpatTimingSettings | None = None,
     ) -> None:
         self._core = core
         self._verifier = verifier
@@ -165,6 +172,8 @@ class WarnerShell:
         self._intersections = IntersectionStore(
             inputs.intersections, staleness.map_max_age_s, matcher
         )
+        self._spat_timing = spat_timing or SpatTimingSettings()
+        self._lags = ArrivalLag(self._spat_timing, inputs.intersections.max_intersections)
         self._ego: _Fix | None = None
         self._still: tuple[float, float, float] | None = None  # last (lat, lon), since when
         self._gnss_suspect: tuple[float, str] | None = None  # (when, why) a fix was refused
@@ -238,6 +247,7 @@ class WarnerShell:
         msg = self._decode("v2x", payload)
         match msg:
             case Spat():
+                self._measure_lag(msg, now_s)
                 refused = self._intersections.on_spat(msg, now_s)
                 for why in refused:
                     self.reject("v2x", f"SPaT not taken: {why}")
@@ -271,6 +281,12 @@ class WarnerShell:
             case None:
                 return
         self.counters["v2x.decoded"] += 1
+
+    def _measure_lag(self, spat: Spat, now_s: float) -> None:
+        """Each intersection's arrival lag (its stamp to `now_s`), into its running lag."""
+        arrived_utc = self._utc_at(now_s)
+        for inter in spat.intersections:
+            self._lags.heard(inter.ref, intersection_stamp(spat, inter, arrived_utc), arrived_utc)
 
     def on_gnss(self, payload: bytes, now_s: float) -> None:
         """The ego's own BSM (its GNSS fix in BSMcoreData)."""
@@ -444,8 +460,13 @@ class WarnerShell:
             reference.utc,
             self._to_clock_s,
             stamp_s=self._spat_created_s(reference, arrived_s),
+            likely_min_confidence=self._spat_timing.likely_min_confidence,
         )
-        return timing, reference.source if timing is not None else None
+        if timing is None:
+            return None, None
+        lag_s = stamp_offset_s(spat, self._utc_at(arrived_s))  # what its timing is late by
+        timing = made_conservative(timing, lag_s, self._staleness.spat_clock_tolerance_s)
+        return timing, reference.source
 
     def _spat_created_s(self, reference: SpatReference, arrived_s: float) -> float:
         """When the RSU made this SPaT: its own moy + timeStamp on our clock (the arrival time
@@ -508,6 +529,8 @@ class WarnerShell:
             # "moy": TimeMarks resolved by the SPaT's own time; "local_clock": it carries
             # none, so by this warner's UTC clock
             "spat_time_source": self._spat_time_source,
+            # the intersection's running arrival lag (s from a SPaT's stamp to its arrival)
+            "spat_lag_s": self._lags.lag_s(ref),
         }
 
     def warn(self, now_s: float, lost: str | None = None) -> Cycle:
@@ -521,15 +544,29 @@ class WarnerShell:
         if degraded is not None:
             return self._degraded(now_s, ref, spat_arrived_s, degraded)
         diagnostics = self._diagnostics(now_s, ref)
-        if self._ego_state is None:
-            reason = (self._match.reason if self._match else None) or "no ego state"
+        unsignalled = self._unsignalled()
+        if self._ego_state is None or unsignalled is not None:
+            reason = unsignalled or (self._match.reason if self._match else None) or "no ego state"
             out = no_advice(now_s, WarningStatus.NO_SPAT, self._algorithm, spat_arrived_s)
         else:
             out = self._core.warn(now_s)
             core_diagnostics = self._core.diagnostics
             reason = core_diagnostics.reason
+            if self._timing is not None and self._timing.caveat is not None:
+                reason = f"{reason} ({self._timing.caveat})"
             return self._issued(Cycle(out, reason, diagnostics, believed(now_s, core_diagnostics)))
         return self._issued(Cycle(output=out, reason=reason, diagnostics=diagnostics))
+
+    def _unsignalled(self) -> str | None:
+        """Why the ego's lane has no signal to warn for: it is matched to an ingress lane whose
+        MAP connections name no signal group (or only 0, J2735's "not available")."""
+        m = self._match
+        if m is None or not m.on_ingress or m.signal_group is not None:
+            return None
+        return (
+            f"lane {m.lane_id} of intersection {m.intersection}: no signal group in its MAP "
+            "connections (0 is J2735's 'not available'), no signal to warn for"
+        )
 
     @property
     def advising(self) -> bool:
@@ -609,19 +646,39 @@ class WarnerShell:
 
     def _inconsistent(self, now_s: float, ref: IntersectionRef | None) -> str | None:
         """Why the SPaT in use (that of `ref`; None: the last heard) cannot be trusted
-        although it is fresh: its timestamp far from its arrival, its intersection's MAP it
-        does not go with, the ego's movement without timing."""
+        although it is fresh: its timestamp far from its arrival or older than its usual lag
+        allows, its intersection's MAP it
+        does not go with, a controller not running normally or end times that contradict
+        each other (`_timing_refused`), the ego's movement without timing."""
         heard = self._intersections.spat(ref)
         if heard is None:
             return None
         spat, match = heard.message, self._match
         offset_s = stamp_offset_s(spat, self._utc_at(heard.arrived_s))
-        why = clock_disagreement(offset_s, self._staleness.spat_clock_tolerance_s)
+        why = clock_disagreement(
+            offset_s, self._staleness.spat_clock_tolerance_s, self._spat_timing.lag_bound_s
+        ) or stale_stamp(
+            None if offset_s is None else offset_s + now_s - heard.arrived_s,
+            self._lags.lag_s(spat.intersections[0].ref),
+            self._staleness.spat_max_age_s,
+        )
         geometry = self._intersections.map(spat.intersections[0].ref) if why is None else None
         if geometry is not None:
             why = map_mismatch(spat, geometry.message)
         if why is None:
+            why = self._timing_refused(spat, heard.arrived_s)
+        if why is None:
             why = timing_missing(self._timing, match.signal_group if match else None, now_s)
+        return why
+
+    def _timing_refused(self, spat: Spat, arrived_s: float) -> str | None:
+        """Why the held SPaT's timing is not followed at all (J2735 semantics,
+        `rlrws.app.consistency`): a controller not running normally (failure flash, manual
+        control, stop time, off), a minEndTime after its maxEndTime."""
+        why = controller_not_normal(spat)
+        reference = spat_reference(spat, spat.intersections[0].id, self._utc_at(arrived_s))
+        if why is None and reference is not None:
+            why = end_times_contradict(spat, reference.utc)
         return why
 
     def _overload(self, lost: str | None, taken: bool = True) -> str | None:

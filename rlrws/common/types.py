@@ -33,7 +33,9 @@ class Phase(StrEnum):
 class PhaseEvent:
     """One SPaT MovementEvent: a phase and its end times (absolute, warner clock seconds).
 
-    Any end time may be None (the SPaT did not carry it, or said 'unknown').
+    Any end time may be None (the SPaT did not carry it, or said 'unknown'). `likely_end_s`
+    is the SPaT's likelyTime where the shell trusts it (`rlrws.j2735.timing`: a confidence
+    below the warner's setting drops it).
     """
 
     phase: Phase
@@ -42,11 +44,28 @@ class PhaseEvent:
     likely_end_s: float | None = None
 
     def end_s(self) -> float | None:
-        """Best estimate of the end: likely, else min (the conservative side for a red)."""
-        for t in (self.likely_end_s, self.min_end_s, self.max_end_s):
+        """When the phase is taken to end: its likely time, else the safe side of its bounds.
+
+        A green or yellow may end at its earliest end (min, else max): taking it then never
+        shows a go phase that may be over. A red may last to its latest end (max): without
+        one its end is unknown (None, a red that lasts), even where a minEndTime is given, as
+        deployments send a red of unknown end (minEndTime at the SPaT's own time stamp, no
+        maxEndTime, J2735 TimeChangeDetails). An unknown phase: as a go phase (it is never
+        advised on: `rlrws.core.gate` flags it).
+        """
+        if self.phase is Phase.RED:
+            order: tuple[float | None, ...] = (self.likely_end_s, self.max_end_s)
+        else:
+            order = (self.likely_end_s, self.min_end_s, self.max_end_s)
+        for t in order:
             if t is not None and math.isfinite(t):
                 return t
         return None
+
+    def carries_time(self) -> bool:
+        """Whether the SPaT gave this phase any end time at all (J2735: a MovementEvent's
+        `timing` is optional; minEndTime is mandatory within it)."""
+        return any(t is not None for t in (self.min_end_s, self.max_end_s, self.likely_end_s))
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,9 +8,12 @@ Flagged outputs carry no colour (`rlrws.common.display.NO_CUE`): a display shows
 
 - INVALID_INPUT: no ego state yet, a non-finite time or state, or a negative speed;
 - PASSED: the ego (moved to now at its speed) is at or past the stop bar;
-- NO_SPAT: no timing, or the current phase or its end time is unknown. The value is 0
-  except under a red of unknown end, where the warner still decides (the red is planned to
-  last) and the status keeps the flag: never a silent green;
+- NO_SPAT: no timing, the current phase is unknown, or a go phase's end is unknown;
+- a red of unknown end (J2735: minEndTime reached, no maxEndTime) is a red that lasts: the
+  warner decides as for any red, status OK, and the reason says the end is unknown. Not
+  NO_SPAT: the warning applies (the ego must stop), and a display or driver takes NO_SPAT
+  as "no advice" (`hil.sim.drivers`), so a coloured NO_SPAT would be a stop cue nobody
+  follows;
 - otherwise the warner's own `_decide`. A decision that raises becomes a FALLBACK with the
   warner's `_error_value`: a bug or an odd input must not silence the warning.
 """
@@ -40,8 +43,8 @@ from rlrws.core.protocol import Diagnostics, S
 @dataclass(frozen=True, slots=True)
 class Situation:
     """What the checks hand to a decision: an ego before the bar (moved to `now_s`) and the
-    timing of a known phase; `status` and `reason` are what the checks found (OK, or NO_SPAT
-    for a red of unknown end, which the decision keeps unless it fails)."""
+    timing of a known phase; `status` and `reason` are what the checks found (OK; the reason
+    says when the phase is a red of unknown end), which the decision keeps unless it fails)."""
 
     now_s: float
     ego: VehicleState
@@ -116,7 +119,7 @@ class GatedWarner(ABC, Generic[S]):
         if end_s is None or not math.isfinite(end_s):
             if current.phase is not Phase.RED:
                 return self._flagged(now_s, WarningStatus.NO_SPAT, "phase end unknown")
-            status, reason = WarningStatus.NO_SPAT, "red of unknown end, planned to last"
+            reason = "red of unknown end (no maxEndTime), planned to last"
         try:
             return self._decide(Situation(now_s, ego, timing, status, reason))
         except Exception as exc:  # a bug or odd input must not silence the warning

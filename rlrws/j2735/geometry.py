@@ -144,8 +144,9 @@ class IngressLane:
 
     @property
     def signal_groups(self) -> tuple[int, ...]:
-        """Distinct signal groups of the lane's connections, in MAP order."""
-        groups = (c.signal_group for c in self.connections if c.signal_group is not None)
+        """Distinct signal groups of the lane's connections, in MAP order (0, "not
+        available", is none)."""
+        groups = (c.governing_group for c in self.connections if c.governing_group is not None)
         return tuple(dict.fromkeys(groups))
 
 

@@ -307,9 +307,10 @@ class _Nearest:
 
 
 def _preferred_group(connections: Sequence[Connection]) -> int | None:
-    """The signal group of the straight-ahead connection, else of the first one."""
-    with_group = [c for c in connections if c.signal_group is not None]
+    """The signal group of the straight-ahead connection, else of the first one; a group 0
+    (J2735's "not available") is none."""
+    with_group = [c for c in connections if c.governing_group is not None]
     for c in with_group:
         if c.maneuver is not None and c.maneuver & AllowedManeuvers.STRAIGHT:
-            return c.signal_group
-    return with_group[0].signal_group if with_group else None
+            return c.governing_group
+    return with_group[0].governing_group if with_group else None

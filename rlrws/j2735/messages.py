@@ -254,9 +254,14 @@ class ComputedLane:
     scale_y: float | None = None
 
 
+SIGNAL_GROUP_NOT_AVAILABLE = 0
+"""SignalGroupID 0: J2735's "not available" (no signal group governs the movement)."""
+
+
 @dataclass(frozen=True, slots=True)
 class Connection:
-    """ConnectsTo entry: the lane reached at the stop line and the signal group governing it."""
+    """ConnectsTo entry: the lane reached at the stop line and the signal group governing it
+    (`governing_group`: None when it names none, or J2735's 0, "not available")."""
 
     lane_id: int
     signal_group: int | None = None
@@ -265,6 +270,13 @@ class Connection:
     remote_intersection_id: int | None = None
     remote_region: int | None = None
     user_class: int | None = None
+
+    @property
+    def governing_group(self) -> int | None:
+        """The signal group a SPaT must carry for this movement (None: no signal governs it)."""
+        if self.signal_group == SIGNAL_GROUP_NOT_AVAILABLE:
+            return None
+        return self.signal_group
 
 
 @dataclass(frozen=True, slots=True)

@@ -82,7 +82,10 @@ class PlanCase:
 def planning_end_s(event: PhaseEvent) -> float | None:
     """When the MPC plans a phase to end, on the safe side of the SPaT's min/max/likely times:
     a green or yellow at its earliest given end (it may end at its min end), a red at its
-    latest (it may last to its max end). None when no end is given (the phase lasts)."""
+    latest (it may last to its max end). None when no end is given (the phase lasts), and
+    for a red with neither a max nor a likely end (its end is unknown, `PhaseEvent.end_s`)."""
+    if event.phase is Phase.RED and event.max_end_s is None and event.likely_end_s is None:
+        return None
     ends = [
         t
         for t in (event.min_end_s, event.likely_end_s, event.max_end_s)

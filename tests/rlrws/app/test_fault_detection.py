@@ -43,8 +43,8 @@ DETECTED: list[tuple[str, dict[str, Any], tuple[str, ...], float]] = [
     ("rsu-outage", {}, ("stale: spat",), SILENCE_S),
     ("rsu-restart", {}, ("stale: spat",), SILENCE_S),
     ("link-loss", {}, ("stale: spat",), SILENCE_S),
-    # nothing arrives for 0.6 s: stale before the first late SPaT shows its old timestamp
-    ("link-latency", {"extra_s": 0.6}, ("stale: spat", "timestamp"), SILENCE_S),
+    # nothing arrives for 1 s: stale before the first late SPaT shows its lag beyond the bound
+    ("link-latency", {"extra_s": 1.0}, ("stale: spat", "lag bound"), SILENCE_S),
     ("range-limit", {"range_m": 100.0}, ("stale: spat",), SILENCE_S),
 ]
 
@@ -70,6 +70,32 @@ def test_detected_within_its_bound_never_coloured_and_recovered(
     after = [w for w in warnings if w.t_s > last]
     assert after and after[0].status is WarningStatus.OK
     assert after[0].t_s <= END_S + LATENCY_S + WARN_PERIOD_S
+
+
+def test_a_lag_within_the_bound_is_advised_on_once_it_is_the_usual_one() -> None:
+    """SPaTs 0.75 s late (a deployment's lag, under the 1 s bound): stale while nothing
+    arrives, degraded while the lag is new (older than the intersection's usual lag allows),
+    then advice again with the timing made conservative and the warning saying so."""
+    warnings = run_chain(
+        [
+            {
+                "kind": "link-latency",
+                "start_s": START_S,
+                "duration_s": END_S - START_S,
+                "params": {"extra_s": 0.6},
+            }
+        ]
+    )
+    during = [w for w in warnings if START_S < w.t_s <= END_S]
+    degraded = [w for w in during if w.status is WarningStatus.DEGRADED]
+    assert degraded and all(w.color == NO_COLOR for w in degraded)
+    assert {"stale: spat", "usual"} <= {
+        r for w in degraded for r in ("stale: spat", "usual") if r in w.reason
+    }
+    advised = [w for w in during if w.t_s > degraded[-1].t_s]
+    assert advised and all(w.status is WarningStatus.OK for w in advised)
+    assert all("0.75 s late on arrival" in w.reason for w in advised)
+    assert degraded[-1].t_s <= START_S + 2 * WARN_PERIOD_S  # the usual lag: 10 of 20 SPaTs
 
 
 def test_an_alarm_is_one_extra_warning_between_the_regular_ones() -> None:

@@ -112,10 +112,13 @@ def test_planning_phase_continues_the_cycle_past_the_known_end() -> None:
     timing = SignalTiming(0.0, (PhaseEvent(Phase.GREEN, likely_end_s=5.0),))
     assert planning_phase(timing, 2.0) is Phase.GREEN
     assert planning_phase(timing, 6.0) is Phase.RED
-    red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=5.0),))
+    red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=4.0, max_end_s=5.0),))
     assert planning_phase(red, 6.0) is Phase.GREEN
     unknown_end = SignalTiming(0.0, (PhaseEvent(Phase.RED),))
     assert planning_phase(unknown_end, 1e6) is Phase.RED
+    # J2735: minEndTime is only the earliest end; without a maxEndTime the red may last
+    earliest_only = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=5.0),))
+    assert planning_phase(earliest_only, 1e6) is Phase.RED
 
 
 def _prediction(ego_x0: float, ego_v: float, lead: tuple[float, float] | None) -> TrafficPrediction:

@@ -164,12 +164,23 @@ def test_spat_with_unknown_times_is_flagged(events: tuple[PhaseEvent, ...]) -> N
     assert out.value == 0.0
 
 
-def test_red_of_unknown_end_is_flagged_but_still_advises_the_stop() -> None:
-    warner = _warner(SignalTiming(0.0, (PhaseEvent(Phase.RED),)))
+@pytest.mark.parametrize(
+    "red",
+    [
+        PhaseEvent(Phase.RED),
+        # as deployments send it: minEndTime at the SPaT's stamp (t = 0), no maxEndTime
+        PhaseEvent(Phase.RED, min_end_s=0.0),
+    ],
+)
+def test_red_of_unknown_end_is_a_red_that_lasts_and_says_so(red: PhaseEvent) -> None:
+    warner = _warner(SignalTiming(0.0, (red,)))
     warner.observe_ego(VehicleState(0.0, -100.0, 20.0))
+    warner.predict(0.0)
     out = warner.warn(0.0)
-    assert out.status is WarningStatus.NO_SPAT
+    assert out.status is WarningStatus.OK  # it applies: a stop cue a display shows
     assert out.value > 10.0  # 20 m/s, 97.5 m to the stop point: about 2 m/s^2
+    assert out.advised_accel_mps2 < 0.0
+    assert "unknown end" in warner.diagnostics.reason
 
 
 def test_error_inside_the_algorithm_becomes_a_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
