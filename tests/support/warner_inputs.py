@@ -16,6 +16,7 @@ from rlrws.j2735 import (
     Bsm,
     BsmCore,
     IntersectionState,
+    IntersectionStatus,
     MovementEvent,
     MovementPhaseState,
     MovementState,
@@ -93,16 +94,18 @@ def lon_east(m: float) -> float:
     return REF[1] + m / (M_PER_DEG_LAT * math.cos(math.radians(REF[0])))
 
 
-def map_frame(intersection: int = INTERSECTION, east_m: float = 0.0) -> bytes:
+def map_frame(
+    intersection: int = INTERSECTION, east_m: float = 0.0, signal_group: int = 2
+) -> bytes:
     """A northbound approach (lane 1, group 2) to the bar 10 m south of the reference; another
-    intersection `east_m` away."""
+    intersection `east_m` away (`signal_group` 0: J2735's "not available")."""
     bar, lon = lat_south(10.0), lon_east(east_m)
     lane = LaneSpec(
         lane_id=1,
         ingress=True,
         approach_id=1,
         nodes_latlon=[(bar, lon), (lat_south(510.0), lon)],
-        connects_to=[(15, 2)],
+        connects_to=[(15, signal_group)],
         lane_width_m=3.6,
     )
     out = LaneSpec(
@@ -129,6 +132,30 @@ def spat_frame(
         id=intersection, revision=0, states=[state], moy=minute, timestamp_ms=ms
     )
     return encode_frame(Spat(intersections=[inter], timestamp_moy=minute))
+
+
+NO_STATUS = IntersectionStatus(0)
+
+
+def spat_of(
+    now_s: float,
+    events: list[MovementEvent],
+    status: IntersectionStatus = NO_STATUS,
+    stamped_s: float | None = None,
+) -> bytes:
+    """A SPaT of group 2 with `events` (TimeMarks of `tm_at`), sent at `now_s` and stamped
+    at `stamped_s` (None: `now_s`), the intersection's status `status`."""
+    moy, ms = moy_and_dsecond(utc_at(now_s if stamped_s is None else stamped_s))
+    state = MovementState(signal_group=2, events=events)
+    inter = IntersectionState(
+        id=INTERSECTION, revision=0, states=[state], status=status, moy=moy, timestamp_ms=ms
+    )
+    return encode_frame(Spat(intersections=[inter], timestamp_moy=moy))
+
+
+def tm_at(t_s: float) -> int:
+    """The TimeMark of the instant `t_s` on the tests' clock."""
+    return time_mark(utc_at(t_s))
 
 
 DSECOND_UNKNOWN = 65_535

@@ -9,6 +9,7 @@ import pytest
 from support.j2735_testdata import needs_interop, sample_bytes
 
 from rlrws.common.types import Phase
+from rlrws.core.gate import current_event
 from rlrws.j2735.codec import decode_frame
 from rlrws.j2735.examples import RIG_INTERSECTION_ID, rig_spat
 from rlrws.j2735.messages import (
@@ -187,3 +188,90 @@ def test_shared_spats_without_moy_are_timed_by_the_local_clock(
     assert timing is not None and timing.events[0].phase is Phase.GREEN
     end = datetime(2026, 12, 14, 21, tzinfo=UTC) + timedelta(seconds=green_min_end_s)
     assert timing.events[0].min_end_s == pytest.approx(clock_s(end))
+
+
+@pytest.mark.parametrize("min_before_stamp_s", [0.0, 0.3])
+def test_a_red_whose_min_end_is_reached_and_no_max_has_an_unknown_end(
+    min_before_stamp_s: float,
+) -> None:
+    """As several deployments send it: minEndTime at (or just before) the SPaT's own stamp,
+    no maxEndTime. The red is the current phase and lasts: no end, not one in the past."""
+    now = T0 + timedelta(minutes=10)
+    tm = time_mark(now - timedelta(seconds=min_before_stamp_s))
+    spat = one_group_spat(now, [MovementEvent(MovementPhaseState.STOP_AND_REMAIN, min_end=tm)])
+    timing = movement_timing(spat, 7, 3, now, clock_s, clock_s(now))
+    assert timing is not None
+    (red,) = timing.events
+    assert red.end_s() is None
+    assert current_event(timing, clock_s(now) + 60.0) is red
+    assert timing.phase_at(clock_s(now) + 60.0) is Phase.RED
+
+
+def test_a_go_phase_ends_at_its_earliest_a_red_at_its_latest() -> None:
+    """Without a likely time each phase ends on its safe side: a green at minEndTime (it may
+    end then), a red at maxEndTime (it may last until then)."""
+    now = T0 + timedelta(minutes=10)
+    lo, hi = time_mark(now + timedelta(seconds=4)), time_mark(now + timedelta(seconds=9))
+    for state, expected_s in (
+        (MovementPhaseState.PROTECTED_MOVEMENT_ALLOWED, 4.0),
+        (MovementPhaseState.PROTECTED_CLEARANCE, 4.0),
+        (MovementPhaseState.STOP_AND_REMAIN, 9.0),
+    ):
+        spat = one_group_spat(now, [MovementEvent(state, min_end=lo, max_end=hi)])
+        timing = movement_timing(spat, 7, 3, now, clock_s, clock_s(now))
+        assert timing is not None
+        assert timing.events[0].end_s() == pytest.approx(clock_s(now) + expected_s), state
+
+
+@pytest.mark.parametrize(
+    ("confidence", "kept"), [(None, True), (13, True), (15, True), (12, False)]
+)
+def test_a_likely_time_is_used_only_with_enough_confidence(
+    confidence: int | None, kept: bool
+) -> None:
+    now = T0 + timedelta(minutes=10)
+    lo, likely, hi = (time_mark(now + timedelta(seconds=s)) for s in (2, 6, 20))
+    event = MovementEvent(
+        MovementPhaseState.STOP_AND_REMAIN,
+        min_end=lo,
+        max_end=hi,
+        likely_time=likely,
+        confidence=confidence,
+    )
+    spat = one_group_spat(now, [event])
+    timing = movement_timing(spat, 7, 3, now, clock_s, clock_s(now), likely_min_confidence=13)
+    assert timing is not None
+    expected_s = 6.0 if kept else 20.0  # not trusted: the red's latest end
+    assert timing.events[0].end_s() == pytest.approx(clock_s(now) + expected_s)
+
+
+def test_a_confidence_setting_outside_the_standards_range_is_refused() -> None:
+    now = T0 + timedelta(minutes=10)
+    spat = one_group_spat(now, [MovementEvent(MovementPhaseState.STOP_AND_REMAIN, min_end=1)])
+    with pytest.raises(ValueError, match="likely_min_confidence 16"):
+        movement_timing(spat, 7, 3, now, clock_s, 0.0, likely_min_confidence=16)
+
+
+@pytest.mark.parametrize(
+    ("status", "named"),
+    [
+        (IntersectionStatus.PREEMPT_IS_ACTIVE, "preemptIsActive"),
+        (IntersectionStatus.SIGNAL_PRIORITY_IS_ACTIVE, "signalPriorityIsActive"),
+        (IntersectionStatus.FIXED_TIME_OPERATION, None),
+    ],
+)
+def test_preemption_or_priority_means_no_green_from_this_timing(
+    status: IntersectionStatus, named: str | None
+) -> None:
+    now = T0 + timedelta(minutes=10)
+    tm = time_mark(now + timedelta(seconds=8))
+    event = MovementEvent(
+        MovementPhaseState.PROTECTED_MOVEMENT_ALLOWED, min_end=tm, max_end=tm, likely_time=tm
+    )
+    spat = one_group_spat(now, [event], status=status)
+    timing = movement_timing(spat, 7, 3, now, clock_s, clock_s(now))
+    assert timing is not None
+    if named is None:
+        assert timing.no_green is None
+    else:
+        assert timing.no_green is not None and named in timing.no_green
