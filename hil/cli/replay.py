@@ -30,17 +30,29 @@ def add_parser(sub: Subcommands) -> None:
         help="default: the recording's own warner settings (its run folder's config), else rlrws",
     )
     add_dut_arguments(replay)
+    replay.add_argument(
+        "--warner-setting",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the warner process (dotted, TOML value), e.g. "
+        "spat_timing.lag_bound_s=1.2 or staleness.spat_clock_tolerance_s=0.4; repeatable",
+    )
     replay.add_argument("--mode", choices=MODES, default="lockstep")
     replay.add_argument("--out", type=Path, help="output folder (default: beside the recording)")
     replay.set_defaults(handler=handle)
 
 
 def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
-    from hil.recordings.warner_replay import ReplayError, replay
+    from hil.recordings.warner_replay import ReplayError, replay, warner_setting
 
     if args.warner_cmd is not None and args.warner is not None:
         raise CliError("--warner and --warner-cmd exclude each other", 2)
     out_dir = args.out or args.recording.parent / "replay"
+    try:
+        warner_app = warner_setting(args.warner_setting)
+    except ValueError as exc:
+        raise CliError(str(exc), 2) from None
     try:
         body = replay(
             args.recording,
@@ -49,6 +61,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
             warner_cmd=args.warner_cmd,
             mode=args.mode,
             dut_timeout_s=args.dut_timeout,
+            warner_app=warner_app,
         )
     except ReplayError as exc:
         raise CliError(str(exc), 1) from None

@@ -29,7 +29,7 @@ import threading
 import time
 import tomllib
 import uuid
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -77,6 +77,32 @@ ACK_TIMEOUT_S = 30.0
 
 class ReplayError(RuntimeError):
     """A recording that cannot be replayed, or a replay that could not run to the end."""
+
+
+def warner_setting(assignments: Sequence[str]) -> dict[str, Any]:
+    """`KEY=VALUE` assignments of the warner process's settings as nested tables: a dotted
+    KEY names a table's field (`spat_timing.lag_bound_s=1.2`), VALUE is a TOML value (a bare
+    word is a string). ValueError naming the assignment that is not one; the result is
+    validated with the rest of the settings (`WarnerAppSettings`)."""
+    out: dict[str, Any] = {}
+    for assignment in assignments:
+        key, sep, text = assignment.partition("=")
+        path = key.strip().split(".")
+        if not sep or not all(path):
+            raise ValueError(f"--warner-setting {assignment!r}: expected KEY=VALUE")
+        if path[0] in ("node", "warner"):
+            raise ValueError(f"--warner-setting {assignment!r}: {path[0]} is not set this way")
+        try:
+            value: Any = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        table = out
+        for part in path[:-1]:
+            table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                raise ValueError(f"--warner-setting {assignment!r}: {part} is not a table")
+        table[path[-1]] = value
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,8 +199,11 @@ def _warner_process(
     warner: str | None,
     warner_cmd: str | None,
     recording: Path,
+    overrides: Mapping[str, Any] | None = None,
 ) -> tuple[list[str], dict[str, str]]:
-    """argv and environment of the warner under replay, its config written to `cfg_dir`."""
+    """argv and environment of the warner under replay, its config written to `cfg_dir`;
+    `overrides`: settings of the warner process (`WarnerAppSettings`, nested tables as
+    `warner_setting` makes them) over its defaults."""
     cfg_dir.mkdir(parents=True, exist_ok=True)
     geometry = recording.parent / "config" / GEOMETRY_FILE
     if geometry.is_file():  # the run's intersection, for a DUT that reads RLRWS_GEOMETRY_FILE
@@ -189,7 +218,11 @@ def _warner_process(
     warner_table = table if table is not None else {"algorithm": warner or "rlrws"}
     try:
         settings = WarnerAppSettings.model_validate(
-            {"node": node.model_dump(exclude_unset=True), "warner": warner_table}
+            {
+                **(overrides or {}),
+                "node": node.model_dump(exclude_unset=True),
+                "warner": warner_table,
+            }
         )
     except ValidationError as err:
         raise ReplayError(f"warner settings: {err}") from None
@@ -247,11 +280,16 @@ def replay(
     warner_cmd: str | None = None,
     mode: Mode = "lockstep",
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
+    warner_app: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Replay `recording` into a warner and write the comparison to `out_dir`; returns the
-    body of replay.json. ReplayError if the recording or the replay fails."""
+    body of replay.json. `warner_app`: the warner process's settings to change (e.g.
+    {"spat_timing": {"lag_bound_s": 1.2}}, `warner_setting`). ReplayError if the recording
+    or the replay fails."""
     if warner is not None and warner_cmd is not None:
         raise ValueError("--warner and --warner-cmd exclude each other")
+    if warner_app and warner_cmd is not None:
+        raise ValueError("--warner-setting sets a registered warner's settings, not --warner-cmd's")
     rec = read_recording(Path(recording))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -262,7 +300,9 @@ def replay(
     node_settings = NodeSettings(
         name=WARNER, bus=bus, time_mode=mode, utc_epoch=rec.utc_epoch, epoch_unix_s=epoch_unix_s
     )
-    argv, env = _warner_process(node_settings, out_dir / "config", warner, warner_cmd, recording)
+    argv, env = _warner_process(
+        node_settings, out_dir / "config", warner, warner_cmd, recording, warner_app
+    )
     node = Node(
         NodeSettings(
             name=REPLAY_NODE,

@@ -181,6 +181,7 @@ def write_pki(ctx: RunContext, cfg_dir: Path) -> None:
 def _warner(ctx: RunContext) -> dict[str, Any]:
     sc = ctx.scenario
     return {
+        **sc.warner_app,
         "node": ctx.node(WARNER),
         "warner": {**sc.warner_settings, "algorithm": sc.warner},
         **_security(ctx),

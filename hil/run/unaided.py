@@ -80,6 +80,7 @@ def default_cache_dir() -> Path:
 
 SYSTEM_FIELDS = (
     "warner_settings",
+    "warner_app",
     "faults",
     "acceptance",
     "link",

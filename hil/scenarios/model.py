@@ -33,6 +33,7 @@ from hil.scenarios.vehicle_params import KraussParams, LegName
 from hil.scenarios.vehicle_params import StrictModel as _Strict
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import INTERSECTION_ID, LEGS
+from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus.link import DEFAULT_LATENCY_S, LinkSettings
 from rlrws.core.registry import warner_settings
 from rlrws.messages.faults import RSU, FaultError, FaultSpec, Location, stream_seed
@@ -293,6 +294,12 @@ class Scenario(_Strict):
         "model of the scenario's warner (its plugin's, e.g. the proposed warner's "
         "{ mpc = { ref_decel_mps2 = 1.0 } }, rlrws.proposed.settings)",
     )
+    warner_app: dict[str, Any] = Field(
+        default_factory=dict,
+        description="overrides of the warner process's own settings (rlrws.app.settings: its "
+        "tables other than node and warner, e.g. { spat_timing = { lag_bound_s = 1.2 } } or "
+        "{ staleness = { spat_clock_tolerance_s = 0.4 } }), validated at load",
+    )
     radar_range_m: float = Field(150.0, gt=0)
     v2x_range_m: float = Field(500.0, gt=0)
     v2v_range_m: float = Field(500.0, gt=0)
@@ -335,6 +342,11 @@ class Scenario(_Strict):
             bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
             raise ValueError(bad) from None
         return value
+
+    @field_validator("warner_app")
+    @classmethod
+    def _valid_warner_app(cls, value: dict[str, Any]) -> dict[str, Any]:
+        return check_warner_app(value)
 
     @field_validator("utc_t0")
     @classmethod
@@ -426,6 +438,22 @@ class Scenario(_Strict):
             dup = sorted({x for x in out if out.count(x) > 1})
             raise ValueError(f"vehicle ids collide: {dup}")
         return out
+
+
+def check_warner_app(value: Mapping[str, Any]) -> dict[str, Any]:
+    """`value` if it is valid as overrides of the warner process's settings
+    (`WarnerAppSettings`); ValueError naming what is wrong. `node` and `warner` are the rig's
+    and the scenario's `warner`/`warner_settings`: not overridden here."""
+    own = sorted({"node", "warner"} & set(value))
+    if own:
+        raise ValueError(f"{', '.join(own)}: set by the rig and the scenario's warner fields")
+    check_finite_numbers(dict(value))
+    try:
+        WarnerAppSettings.model_validate({"node": {"name": "rlrws-warner"}, **value})
+    except ValidationError as err:
+        bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
+        raise ValueError(bad) from None
+    return dict(value)
 
 
 def _merge(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:

@@ -15,11 +15,16 @@ from hil.recordings.warner_replay import (
     FIGURE,
     REPLAY_JSON,
     ReplayError,
+    _warner_process,
     compare,
     read_recording,
+    warner_setting,
 )
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
+from rlrws.app.settings import WarnerAppSettings
+from rlrws.bus.config import load_settings_file
+from rlrws.bus.node import NodeSettings
 from rlrws.messages.warning import WarningMessage
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "zenoh_warner" / "warner.py"
@@ -70,6 +75,54 @@ def test_the_cli_refuses_a_recording_that_is_not_there(
 ) -> None:
     assert main(["replay", str(tmp_path / "none.mcap"), "--out", str(tmp_path)]) == 1
     assert "cannot read recording" in capsys.readouterr().err
+
+
+def test_warner_settings_are_dotted_keys_with_toml_values() -> None:
+    got = warner_setting(
+        ["spat_timing.lag_bound_s=1.2", "spat_timing.lag_window = 40", "staleness.x=word"]
+    )
+    assert got == {
+        "spat_timing": {"lag_bound_s": 1.2, "lag_window": 40},
+        "staleness": {"x": "word"},
+    }
+    for bad, why in (
+        ("lag_bound_s", "KEY=VALUE"),
+        ("a..b=1", "KEY=VALUE"),
+        ("node.name=x", "node"),
+    ):
+        with pytest.raises(ValueError, match=why):
+            warner_setting([bad])
+
+
+def test_a_warner_setting_reaches_the_replayed_warners_config(tmp_path: Path) -> None:
+    node = NodeSettings(name="rlrws-warner")
+    argv, _ = _warner_process(
+        node,
+        tmp_path / "config",
+        "rlrws",
+        None,
+        tmp_path / "recording.mcap",
+        warner_setting(["spat_timing.lag_bound_s=1.4"]),
+    )
+    config = load_settings_file(WarnerAppSettings, argv[argv.index("--config") + 1])
+    assert config.spat_timing.lag_bound_s == 1.4
+    with pytest.raises(ReplayError, match="lag_bound_s"):
+        _warner_process(
+            node,
+            tmp_path / "c2",
+            "rlrws",
+            None,
+            tmp_path / "r.mcap",
+            {"spat_timing": {"lag_bound_s": -1}},
+        )
+
+
+def test_the_cli_refuses_a_warner_setting_that_is_not_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["replay", str(tmp_path / "none.mcap"), "--warner-setting", "lag_bound_s"]
+    assert main(args) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")

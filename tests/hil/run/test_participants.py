@@ -202,6 +202,23 @@ def test_the_scenarios_warner_settings_reach_the_warners_config(tmp_path: Path) 
     assert settings_toml(warner)["warner"] == {"mpc": {"ref_decel_mps2": 1.0}, "algorithm": "rlrws"}
 
 
+def test_the_scenarios_warner_app_settings_reach_the_warners_config(tmp_path: Path) -> None:
+    """A scenario's `warner_app` table sets the warner process's own settings (the SPaT lag
+    bound here); a setting that is not one is refused at load, naming it."""
+    ctx = _ctx(tmp_path)
+    data = {**ctx.scenario.model_dump(exclude_unset=True), "warner_app": {}}
+    data["warner_app"] = {"spat_timing": {"lag_bound_s": 1.4}}
+    ctx = RunContext(Scenario.model_validate(data), "lockstep", "run-1", 7999, 0.0, tmp_path)
+    warner = build_settings((_by_name("rlrws-warner"),), ctx)["rlrws-warner"]
+    assert isinstance(warner, WarnerAppSettings) and warner.spat_timing.lag_bound_s == 1.4
+    data["warner_app"] = {"spat_timing": {"lag_bound_s": 0.1}}
+    with pytest.raises(ValueError, match="lag_bound_s 0.1 is below"):
+        Scenario.model_validate(data)
+    data["warner_app"] = {"node": {"name": "x"}}
+    with pytest.raises(ValueError, match="node: set by the rig"):
+        Scenario.model_validate(data)
+
+
 def test_an_extra_rsu_is_one_more_entry_before_the_obu_that_hears_it(tmp_path: Path) -> None:
     sc = load_scenario("single-red-two-rsus")
     ctx = RunContext(sc, "lockstep", "run-1", 7999, 0.0, tmp_path)
