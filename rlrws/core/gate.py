@@ -44,7 +44,7 @@ from rlrws.core.protocol import Diagnostics, S
 class Situation:
     """What the checks hand to a decision: an ego before the bar (moved to `now_s`) and the
     timing of a known phase; `status` and `reason` are what the checks found (OK; the reason
-    says when the phase is a red of unknown end), which the decision keeps unless it fails)."""
+    says when the phase is a red of unknown end), which the decision keeps unless it fails."""
 
     now_s: float
     ego: VehicleState
