@@ -9,9 +9,12 @@ Flagged outputs carry no colour (`rlrws.common.display.NO_CUE`): a display shows
 
 - INVALID_INPUT: no ego state yet, a non-finite time or state, or a negative speed;
 - PASSED: the ego (moved to now at its speed) is at or past the stop bar;
-- NO_SPAT: no timing, or the current phase or its end time is unknown. The value is 0
-  except under a red of unknown end, where the warner still decides (the red is planned to
-  last) and the status keeps the flag: never a silent green;
+- NO_SPAT: no timing, the current phase is unknown, or a go phase's end is unknown;
+- a red of unknown end (J2735: minEndTime reached, no maxEndTime) is a red that lasts: the
+  warner decides as for any red, status OK, and the reason says the end is unknown. Not
+  NO_SPAT: the warning applies (the ego must stop), and a display or driver takes NO_SPAT
+  as "no advice" (`hil.sim.drivers`), so a coloured NO_SPAT would be a stop cue nobody
+  follows;
 - otherwise the warner's own `_decide`. A decision that raises becomes a FALLBACK with the
   warner's `_error_value` (None: no safe value, shown uncoloured): a bug or an odd input
   must not silence the warning.
@@ -32,7 +35,8 @@ A FALLBACK still green after that is shown uncoloured: a fallback has no plan to
 pass, so it is either the safe side (the warner's stop value, at least a warning) or no
 advice at all, never a green. These rules are the domain's, not a warner's tuning: they hold
 for every warner and every formulation (the paper's too). `SignalTiming.caveat` (what the
-shell made conservative about the timing) ends the reason of every decision made from it.
+shell made conservative about the timing) is the shell's to say: it ends the warning's
+reason whatever the core (`rlrws.app.shell`).
 """
 
 from __future__ import annotations
@@ -67,8 +71,8 @@ a = -u/20 = -0.5 m/s^2, for 1 s); the MPC's and the baseline's own notions are t
 @dataclass(frozen=True, slots=True)
 class Situation:
     """What the checks hand to a decision: an ego before the bar (moved to `now_s`) and the
-    timing of a known phase; `status` and `reason` are what the checks found (OK, or NO_SPAT
-    for a red of unknown end, which the decision keeps unless it fails)."""
+    timing of a known phase; `status` and `reason` are what the checks found (OK; the reason
+    says when the phase is a red of unknown end), which the decision keeps unless it fails."""
 
     now_s: float
     ego: VehicleState
@@ -143,7 +147,7 @@ class GatedWarner(ABC, Generic[S]):
         if end_s is None or not math.isfinite(end_s):
             if current.phase is not Phase.RED:
                 return self._flagged(now_s, WarningStatus.NO_SPAT, "phase end unknown")
-            status, reason = WarningStatus.NO_SPAT, "red of unknown end, planned to last"
+            reason = "red of unknown end (no maxEndTime), planned to last"
         situation = Situation(now_s, ego, timing, status, reason)
         try:
             out = self._decide(situation)
@@ -204,7 +208,7 @@ class GatedWarner(ABC, Generic[S]):
 
     def _checked(self, situation: Situation, phase: Phase, out: WarningOutput) -> WarningOutput:
         """`out` after the rule "never advise going into a red" (module docstring), with the
-        reason of each change and the timing's caveat added to the diagnostics' reason."""
+        reason of each change added to the diagnostics' reason."""
         timing, ego = situation.timing, situation.ego
         notes: list[str] = []
         value, accel, cue = out.value, out.advised_accel_mps2, None
@@ -227,8 +231,6 @@ class GatedWarner(ABC, Generic[S]):
             if out.status is WarningStatus.FALLBACK and value < yellow_from:
                 notes.append("fallback not coloured: no fallback is green")
                 value, accel, cue = 0.0, 0.0, NO_CUE
-        if timing.caveat:
-            notes.append(f"caveat: {timing.caveat}")
         if not notes:
             return out
         self._amend("; ".join([self.diagnostics.reason, *notes]))

@@ -104,14 +104,6 @@ def test_no_green_is_shown_from_a_timing_that_forbids_it(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", WARNERS)
-def test_the_timing_caveat_ends_the_reason(name: str) -> None:
-    core = _any_core(name)
-    timing = dataclasses.replace(LONG_GREEN, caveat="ends 0.6 s earlier (arrival lag)")
-    _warn(core, timing, VehicleState(0.0, -100.0, 15.0))
-    assert core.diagnostics.reason.endswith("caveat: ends 0.6 s earlier (arrival lag)")
-
-
-@pytest.mark.parametrize("name", WARNERS)
 @pytest.mark.parametrize("x_m", [-1.0, -40.0])  # at the bar, and at rest in a queue
 def test_an_ego_at_rest_before_the_bar_on_red_is_told_to_hold(name: str, x_m: float) -> None:
     core = _any_core(name)
