@@ -12,9 +12,9 @@ Per fault, from the warnings the rig received and the oracle's need at every ste
   warning;
   `recovered_after_s`: from the end to the first warning that is not degraded after the
   last degraded one (None: the fault lasts to the end, or nothing came after);
-- `false_green_s`, `accel_advice_when_stop_needed_s`, `nuisance_s`: the warning-quality
-  scores (`hil.judge.quality`) of the steps from the start to `RECOVERY_S` after the end, i.e.
-  the consequences of a fault the warner did not see.
+- `false_green_s`, `green_at_red_s`, `accel_advice_when_stop_needed_s`, `nuisance_s`: the
+  warning-quality scores (`hil.judge.quality`) of the steps from the start to `RECOVERY_S`
+  after the end, i.e. the consequences of a fault the warner did not see.
 
 The run's own `red_light_violation` and `peak_decel_mps2` are in metrics.json beside them.
 """
@@ -36,7 +36,12 @@ from rlrws.messages.faults import FaultSpec
 RECOVERY_S = 2.0
 """How long after a fault's end its consequences still count as its own (a 1 Hz warner
 shows a recovery at the latest one warning period plus the link latency later)."""
-WINDOW_SCORES = ("false_green_s", "accel_advice_when_stop_needed_s", "nuisance_s")
+WINDOW_SCORES = (
+    "false_green_s",
+    "green_at_red_s",
+    "accel_advice_when_stop_needed_s",
+    "nuisance_s",
+)
 
 
 def fault_outcomes(

@@ -71,6 +71,7 @@ from hil.sim.trajectory import TrajectoryRow
 from hil.sim.warning import ReceivedWarning
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands, MpcParams
+from rlrws.common.types import Phase
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
 TIMING_SCHEMA = "rlrws-hil/timing/1"
@@ -297,14 +298,22 @@ def shown_rows(
 
 
 def need_steps(rows: Sequence[TrajectoryRow], verdict: OracleResult) -> list[NeedStep]:
-    """The trajectory's steps with the oracle's need at each and the warning shown then."""
+    """The trajectory's steps with the oracle's need at each and the warning shown then.
+
+    A step lasts from its row to the next (the last as long as the one before), and the
+    warning shown at a row is what the driver sees over it; a row's `signal` is the state
+    that governed the step ending at it, so the signal over a step is the next row's (the
+    last row's own). A warning that turns green at the instant the light does is thus not
+    shown at a red."""
     needs = dict(verdict.needs)
     times = [row.t_s for row in rows]
     dts = [b - a for a, b in zip(times, times[1:], strict=False)]
-    dts.append(dts[-1] if dts else 0.0)  # the last step lasts as long as the one before
+    dts.append(dts[-1] if dts else 0.0)
+    signals = [Phase(row.signal) for row in rows[1:]]
+    signals.extend(Phase(row.signal) for row in rows[-1:])
     return [
-        NeedStep(r.t_s, r.x_m, r.v_mps, needs.get(r.t_s, Need.NONE), r.u, r.color, dt_s)
-        for r, dt_s in zip(rows, dts, strict=True)
+        NeedStep(r.t_s, r.x_m, r.v_mps, needs.get(r.t_s, Need.NONE), r.u, r.color, dt_s, signal)
+        for r, dt_s, signal in zip(rows, dts, signals, strict=True)
     ]
 
 

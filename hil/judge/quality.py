@@ -2,9 +2,10 @@
 
 The oracle of violations judges what happened at the bar; this judges what the driver was
 shown on the way: a stop needed and not warned, a warning where none was needed, advice to
-accelerate while a stop was needed, a green while a stop was needed, a colour that goes back
-and forth. Scores are computed per step of the run (0.1 s, the warning the driver saw at
-that step) and per decision of the warner; `docs/oracle.md` defines each one.
+accelerate while a stop was needed, a green while a stop was needed, a green while the ego's
+own light was red, a colour that goes back and forth. Scores are computed per step of the run
+(0.1 s, the warning the driver saw at that step) and per decision of the warner;
+`docs/oracle.md` defines each one.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from hil.judge.need import Need, NeedSettings, stop_margin_s
 from hil.sim.warning import ReceivedWarning
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands
-from rlrws.common.types import WarningStatus
+from rlrws.common.types import Phase, WarningStatus
 
 COLOR_LEVEL = {"green": 0, "yellow": 1, "red": 2}
 
@@ -37,7 +38,9 @@ class QualitySettings(BaseModel):
 @dataclass(frozen=True, slots=True)
 class NeedStep:
     """One step of the ego with its need and the warning it was shown then (None: none
-    shown yet; colour `none`: a warning without advice)."""
+    shown yet; colour `none`: a warning without advice), lasting `dt_s`. `signal` is the
+    ego's own signal as SUMO ran it over the step (the truth, not what the warner was told;
+    `hil.judge.metrics.need_steps` says which row's)."""
 
     t_s: float
     x_m: float
@@ -46,11 +49,23 @@ class NeedStep:
     shown_value: float | None
     shown_color: str | None
     dt_s: float
+    signal: Phase
 
 
 def _advice(step: NeedStep) -> float | None:
     """The value shown at the step, None when nothing with advice was shown."""
     return None if step.shown_color in (None, NO_COLOR) else step.shown_value
+
+
+def green_at_red(step: NeedStep) -> bool:
+    """A green shown while the ego, before its stop bar, faces its own red, at any speed: the
+    display contradicts the light. Not gated on speed as `false_green_s` is, because the case
+    it exists for is the ego standing at the bar on red and told green (a driver who trusts it
+    moves off into the red); nor on the need, because a green disc next to a red light is
+    wrong whenever the ego would arrive. Only red counts: a green in the yellow before a red is
+    `false_green_s`'s when a stop is needed and a fair "you clear it" otherwise. Past the bar
+    (x >= 0, where the oracle counts the crossing) no warning applies."""
+    return step.shown_color == "green" and step.signal is Phase.RED and step.x_m < 0.0
 
 
 def flip_flops(colors: Sequence[str]) -> int:
@@ -95,6 +110,7 @@ def warning_quality(
             ),
             0.0,
         ),
+        "green_at_red_s": sum((st.dt_s for st in steps if green_at_red(st)), 0.0),
         "flip_flops": flip_flops([d.color for d in advised_decisions]),
         "degraded_share": degraded / len(decisions) if decisions else None,
     }

@@ -61,6 +61,7 @@ QUALITY_METRICS = (
     "nuisance_s",
     "accel_advice_when_stop_needed_s",
     "false_green_s",
+    "green_at_red_s",
     "flip_flops",
     "degraded_share",
     "warn_after_spat_s",
@@ -77,6 +78,7 @@ FAULT_OUTCOME_METRICS = (
     "time_to_degraded_s",
     "recovered_after_s",
     "false_green_s",
+    "green_at_red_s",
     "accel_advice_when_stop_needed_s",
     "nuisance_s",
 )

@@ -6,6 +6,7 @@ from support.judged_rows import braking_rows, judge_rows
 from support.received import received
 
 from hil.judge.fault_outcomes import fault_outcomes
+from hil.judge.metrics import shown_rows
 from hil.run.fault_run import parse_param
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS
 from hil.sim.warning import ReceivedWarning
@@ -35,6 +36,18 @@ def test_detection_time_and_recovery_are_measured_from_the_window() -> None:
 def test_an_outcome_holds_exactly_the_keys_a_plan_may_name() -> None:
     out = _outcome({5.0: "degraded"}, FaultSpec(kind="rsu-outage", start_s=4.0, duration_s=3.0))
     assert tuple(out) == FAULT_OUTCOME_METRICS
+
+
+def test_a_green_at_red_counts_in_the_window_it_falls_in() -> None:
+    """braking_rows stands 5 m before the bar on red from t = 11 s; green shown from 12 s."""
+    warnings = [_w(t, "ok") for t in range(12)]
+    warnings += [received(t, 0.0, "green", "ok", None, 1.0) for t in (12.0, 13.0, 14.0)]
+    rows = shown_rows(braking_rows(), warnings)
+    before = FaultSpec(kind="rsu-outage", start_s=4.0, duration_s=6.0)  # to 12 s with recovery
+    over = FaultSpec(kind="rsu-outage", start_s=10.0, duration_s=1.0)  # to 13 s
+    out = fault_outcomes([before, over], rows, warnings, judge_rows(rows))
+    assert [o["green_at_red_s"] for o in out] == [0.0, 1.0]
+    assert [o["false_green_s"] for o in out] == [0.0, 0.0]  # standing: under 2 m/s
 
 
 def test_degraded_warnings_far_after_the_window_are_not_its_detection() -> None:

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from support.judged_rows import braking_rows, judge_rows
+from support.judged_rows import braking_rows, constant_speed_rows, judge_rows
 from support.received import received
 
 from hil.judge.metrics import (
@@ -314,6 +314,21 @@ def test_shown_rows_give_each_step_the_latest_warning_at_or_before_it() -> None:
     ]
     kinematics = [(r.t_s, r.x_m, r.v_mps, r.a_mps2, r.signal) for r in rows]
     assert [(r.t_s, r.x_m, r.v_mps, r.a_mps2, r.signal) for r in shown] == kinematics
+
+
+def test_green_at_red_reads_the_signal_over_the_step_the_warning_is_shown() -> None:
+    # standing 2.4 m before the bar; the row at 5.0 s ends the red's last step, green after
+    rows = constant_speed_rows(-2.4, 0.0, 61, signal=lambda t: "R" if t <= 5.0 + 1e-9 else "G")
+    verdict = judge_rows(rows)
+
+    def green_at_red_s(warnings: list[ReceivedWarning]) -> float:
+        shown = shown_rows(rows, warnings)
+        return compute_metrics(shown, warnings, verdict, INFO)["warning_quality"]["green_at_red_s"]
+
+    assert green_at_red_s([_warning(0.0, 0.0, "green")]) == pytest.approx(5.0)
+    # green at the instant the light turns green is not shown at the red
+    assert green_at_red_s([_warning(0.0, 60.0, "red"), _warning(5.0, 0.0, "green")]) == 0.0
+    assert green_at_red_s([_warning(0.0, 60.0, "red"), _warning(4.9, 0.0, "green")]) == 0.1
 
 
 def test_a_shadow_is_scored_on_its_own_warnings_along_the_runs_trajectory() -> None:

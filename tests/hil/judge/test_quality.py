@@ -5,17 +5,31 @@ from support.received import received
 
 from hil.judge.need import Need
 from hil.judge.quality import NeedStep, flip_flops, warning_quality
+from rlrws.common.types import Phase
 
 DT = 0.1
 
 
 def steps(*spans: tuple[int, Need, float, float | None, str | None]) -> list[NeedStep]:
-    """Spans of `n` steps: (n, need, speed, shown u, shown colour), driving 400 m out."""
+    """Spans of `n` steps: (n, need, speed, shown u, shown colour), driving 400 m out on a
+    green (the light matters to `green_at_red_s` alone)."""
     out: list[NeedStep] = []
     for n, need, v, u, color in spans:
         for _ in range(n):
             t = len(out) * DT
-            out.append(NeedStep(t, -400.0 + 10.0 * t, v, need, u, color, DT))
+            out.append(NeedStep(t, -400.0 + 10.0 * t, v, need, u, color, DT, Phase.GREEN))
+    return out
+
+
+def at_the_light(
+    *spans: tuple[int, float, float, Phase, str | None], need: Need = Need.STOP
+) -> list[NeedStep]:
+    """Spans of `n` steps: (n, position, speed, the ego's signal, shown colour)."""
+    out: list[NeedStep] = []
+    for n, x, v, signal, color in spans:
+        for _ in range(n):
+            u = None if color is None else 0.0
+            out.append(NeedStep(len(out) * DT, x, v, need, u, color, DT, signal))
     return out
 
 
@@ -73,3 +87,35 @@ def test_the_degraded_share_counts_decisions() -> None:
     q = warning_quality(steps((1, Need.GO, 1.0, 0.0, "green")), decisions)
     assert q["degraded_share"] == pytest.approx(0.5)
     assert warning_quality([], [])["degraded_share"] is None
+
+
+def test_a_green_to_an_ego_standing_at_the_bar_on_red_is_green_at_red() -> None:
+    run = at_the_light((30, -2.4, 0.0, Phase.RED, "green"), (10, -2.4, 0.0, Phase.RED, "red"))
+    q = warning_quality(run, [])
+    assert q["green_at_red_s"] == pytest.approx(3.0)
+    assert q["false_green_s"] == 0.0  # under 2 m/s: the score this one exists beside
+
+
+def test_a_green_at_red_counts_at_any_speed_and_whatever_the_need() -> None:
+    moving = at_the_light((20, -100.0, 12.0, Phase.RED, "green"), need=Need.GO)
+    creeping = at_the_light((20, -3.0, 0.5, Phase.RED, "green"))
+    assert warning_quality(moving, [])["green_at_red_s"] == pytest.approx(2.0)
+    assert warning_quality(creeping, [])["green_at_red_s"] == pytest.approx(2.0)
+
+
+def test_a_green_past_the_bar_on_a_green_or_in_the_yellow_is_not_green_at_red() -> None:
+    past = at_the_light((10, 0.0, 5.0, Phase.RED, "green"), (10, 3.0, 5.0, Phase.RED, "green"))
+    on_green = at_the_light((20, -50.0, 10.0, Phase.GREEN, "green"), need=Need.GO)
+    in_yellow = at_the_light((20, -50.0, 10.0, Phase.YELLOW, "green"))
+    for run in (past, on_green, in_yellow):
+        assert warning_quality(run, [])["green_at_red_s"] == 0.0
+
+
+def test_no_colour_and_a_stop_colour_at_red_are_not_green_at_red() -> None:
+    run = at_the_light(
+        (10, -2.4, 0.0, Phase.RED, None),
+        (10, -2.4, 0.0, Phase.RED, "none"),
+        (10, -2.4, 0.0, Phase.RED, "yellow"),
+        (10, -2.4, 0.0, Phase.RED, "red"),
+    )
+    assert warning_quality(run, [])["green_at_red_s"] == 0.0
