@@ -29,6 +29,13 @@ def test_builtin_loads_with_defaults_from_the_paper(name: str) -> None:
     assert sc.utc_t0.utcoffset() is not None
     metrics = {c.metric for c in sc.acceptance}
     assert {"red_light_violation", "collision"} <= metrics
+    never_green_at_red = Check(
+        name="no green shown at a red, at any speed",
+        metric="warning_quality.green_at_red_s",
+        op="<=",
+        limit=0.0,
+    )
+    assert never_green_at_red in sc.acceptance
     assert sc.lead_info == ("none" if name.startswith("road-") else "radar")
 
 
