@@ -142,6 +142,7 @@ def _print_run(
         console.print(
             f"shadow {shadow_name}: first warning {shadow['first_warning_t_s']} s, "
             f"flip-flops {quality['flip_flops']}, nuisance {quality['nuisance_s']} s, "
+            f"green at red {quality['green_at_red_s']} s, "
             f"missed {quality['missed']} (files in {out_dir / 'shadow' / shadow_name})"
         )
     verdict = "[green]accepted[/]" if acceptance["passed"] else "[red]not accepted[/]"

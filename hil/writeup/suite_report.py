@@ -50,6 +50,7 @@ QUALITY_COLUMNS: tuple[tuple[str, str], ...] = (
     ("warning_quality.nuisance_s", "nuisance s"),
     ("warning_quality.accel_advice_when_stop_needed_s", "accel advice s"),
     ("warning_quality.false_green_s", "false green s"),
+    ("warning_quality.green_at_red_s", "green at red s"),
     ("warning_quality.flip_flops", "flip-flops"),
     ("warning_quality.warn_after_spat_s", "warn after SPaT s"),
     ("warning_quality.degraded_share", "degraded share"),
@@ -141,6 +142,7 @@ def _baseline_both_ways(outcomes: Sequence[RunOutcome]) -> list[str]:
                 format_value(shadow.get("first_warning_t_s")),
                 format_value(o.metrics.get("first_warning_t_s") if o.metrics else None),
                 format_value(lookup_metric(shadow, "warning_quality.nuisance_s")[1]),
+                format_value(lookup_metric(shadow, "warning_quality.green_at_red_s")[1]),
             ]
         )
     if not rows:
@@ -163,6 +165,7 @@ def _baseline_both_ways(outcomes: Sequence[RunOutcome]) -> list[str]:
                 "as a shadow: first warning s",
                 "proposed: first warning s",
                 "as a shadow: nuisance s",
+                "as a shadow: green at red s",
             ),
             rows,
         ),

@@ -68,7 +68,7 @@ def test_run_passes_options_to_the_rig(tmp_path: Path) -> None:
 
 
 def test_run_names_each_shadow_with_its_first_warning(tmp_path: Path) -> None:
-    quality = {"flip_flops": 0, "nuisance_s": 5.0, "missed": False}
+    quality = {"flip_flops": 0, "nuisance_s": 5.0, "green_at_red_s": 0.0, "missed": False}
     shadow = {"first_warning_t_s": 14.0, "warning_quality": quality}
 
     @dataclass
@@ -81,7 +81,10 @@ def test_run_names_each_shadow_with_its_first_warning(tmp_path: Path) -> None:
     console, buf = _console()
     argv = ["run", "single-red", "--shadow", "baseline", "--out", str(tmp_path)]
     assert cli.main(argv, run_fn=ShadowRun(), console=console) == 0
-    assert "shadow baseline: first warning 14.0 s, flip-flops 0, nuisance 5.0 s" in buf.getvalue()
+    assert (
+        "shadow baseline: first warning 14.0 s, flip-flops 0, nuisance 5.0 s, green at red 0.0 s"
+        in buf.getvalue()
+    )
     with pytest.raises(SystemExit):  # argparse: a registered warner only
         cli.main([*argv[:2], "--shadow", "nobody"], run_fn=FakeRun(), console=console)
 

@@ -217,6 +217,9 @@ def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
         "| platoon-green-to-red | 6.00 | 3.00 | 7.00 | 2.00 |"
         in table[2 + NAMES.index("platoon-green-to-red")]
     )
+    assert table[0].endswith("| as a shadow: nuisance s | as a shadow: green at red s |")
+    quality = report[report.index("## Warning quality") :].split("\n\n")[2].splitlines()
+    assert "| false green s | green at red s | flip-flops |" in quality[0]
     # the lead keeps the ego's speed (no TTC); the yellow comes 192 m out at 20 m/s, where a
     # comfortable stop (86.7 m) is possible: in no dilemma zone
     surrogate = report[report.index("## Surrogate safety") :].split("\n\n")[2].splitlines()
