@@ -96,6 +96,7 @@ def build(
         inputs=settings.inputs,
         plausibility=settings.plausibility,
         verifier=verifier,
+        monitor=settings.monitor,
     )
     warning_pub = node.publisher(settings.warning_key, settings.output)
     prediction_key = settings.prediction_key

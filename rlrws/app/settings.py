@@ -1,10 +1,10 @@
 """Settings of `rlrws-warner`, read from its `--config FILE` (TOML).
 
 This file is the only thing that differs between the warner in the rig and in a vehicle:
-bus endpoints, clock source, algorithm, staleness limits, input bounds, plausibility and the
-V2X security (trust anchors, whether signatures are required). The `[warner]` table is the
-core's: validated by the settings model of the warner its `algorithm` names
-(`rlrws.core.registry.warner_settings`).
+bus endpoints, clock source, algorithm, staleness limits, input bounds, plausibility, the SPaT
+conflict monitor and the V2X security (trust anchors, whether signatures are required). The
+`[warner]` table is the core's: validated by the settings model of the warner its `algorithm`
+names (`rlrws.core.registry.warner_settings`).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from pydantic import (
 from rlrws.app.canport import CanSettings
 from rlrws.app.freshness import StalenessSettings
 from rlrws.app.inputs import InputSettings
+from rlrws.app.monitor import MonitorSettings
 from rlrws.app.plausibility import PlausibilitySettings
 from rlrws.app.udpport import V2xUdpSettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
@@ -49,6 +50,10 @@ class WarnerAppSettings(BaseModel):
     staleness: StalenessSettings = StalenessSettings()
     inputs: InputSettings = InputSettings()
     plausibility: PlausibilitySettings = PlausibilitySettings()
+    monitor: MonitorSettings = Field(
+        MonitorSettings(),
+        description="the SPaT conflict monitor: conflicting greens, end jumps, skipped yellows",
+    )
     matcher: MatcherSettings = MatcherSettings()
     security: SecuritySettings = Field(
         SecuritySettings(), description="IEEE 1609.2 on the V2X input (off: unsigned taken)"

@@ -28,6 +28,7 @@ from rlrws.app.consistency import (
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.intersections import IntersectionStore
+from rlrws.app.monitor import ConflictMonitor, MonitorSettings
 from rlrws.app.output import no_advice
 from rlrws.app.plausibility import (
     PlausibilitySettings,
@@ -149,6 +150,7 @@ class WarnerShell:
         inputs: InputSettings | None = None,
         plausibility: PlausibilitySettings | None = None,
         verifier: Verifier | None = None,
+        monitor: MonitorSettings | None = None,
     ) -> None:
         self._core = core
         self._verifier = verifier
@@ -165,6 +167,7 @@ class WarnerShell:
         self._intersections = IntersectionStore(
             inputs.intersections, staleness.map_max_age_s, matcher
         )
+        self._monitor = ConflictMonitor(monitor)
         self._ego: _Fix | None = None
         self._still: tuple[float, float, float] | None = None  # last (lat, lon), since when
         self._gnss_suspect: tuple[float, str] | None = None  # (when, why) a fix was refused
@@ -239,6 +242,7 @@ class WarnerShell:
         match msg:
             case Spat():
                 refused = self._intersections.on_spat(msg, now_s)
+                self._monitor.on_spat(msg, now_s, self._intersections)
                 for why in refused:
                     self.reject("v2x", f"SPaT not taken: {why}")
                 if len(refused) == len(msg.intersections):
@@ -610,7 +614,8 @@ class WarnerShell:
     def _inconsistent(self, now_s: float, ref: IntersectionRef | None) -> str | None:
         """Why the SPaT in use (that of `ref`; None: the last heard) cannot be trusted
         although it is fresh: its timestamp far from its arrival, its intersection's MAP it
-        does not go with, the ego's movement without timing."""
+        does not go with, the ego's movement without timing, states or timing that contradict
+        its MAP or its previous SPaTs (the conflict monitor)."""
         heard = self._intersections.spat(ref)
         if heard is None:
             return None
@@ -622,6 +627,8 @@ class WarnerShell:
             why = map_mismatch(spat, geometry.message)
         if why is None:
             why = timing_missing(self._timing, match.signal_group if match else None, now_s)
+        if why is None:  # the conflict monitor (rlrws.app.monitor): states, ends, yellows
+            why = self._monitor.reason(spat.intersections[0].ref)
         return why
 
     def _overload(self, lost: str | None, taken: bool = True) -> str | None:
