@@ -28,14 +28,16 @@ from support.fault_chain import (
     run_chain,
 )
 
+from rlrws.app.monitor import MonitorSettings
 from rlrws.common.display import NO_COLOR
 from rlrws.common.types import WarningStatus
 
 DETECTED: list[tuple[str, dict[str, Any], tuple[str, ...], float]] = [
     ("spat-frozen", {}, ("timestamp",), CONTENT_S + SPAT_MAX_AGE_S),  # once 0.5 s old
     ("spat-stale-timestamp", {"age_s": 2.0}, ("timestamp",), CONTENT_S),
-    ("rsu-clock-offset", {"offset_s": 2.0}, ("ahead",), CONTENT_S),
-    ("rsu-clock-offset", {"offset_s": -2.0}, ("timestamp",), CONTENT_S),
+    # the RSU's clock also moves every end it sends: when it steps back, the ends jump
+    ("rsu-clock-offset", {"offset_s": 2.0}, ("ahead", "end jump"), CONTENT_S),
+    ("rsu-clock-offset", {"offset_s": -2.0}, ("timestamp", "end jump"), CONTENT_S),
     # held apart as another intersection: the ego's own has no fresh SPaT
     ("spat-intersection-id-wrong", {}, ("stale: spat",), SILENCE_S),
     ("spat-revision-mismatch", {}, ("lacks signal groups",), CONTENT_S),
@@ -49,10 +51,16 @@ DETECTED: list[tuple[str, dict[str, Any], tuple[str, ...], float]] = [
 ]
 
 
+HELD_S = {"rsu-clock-offset": MonitorSettings().stable_s}
+"""Kinds whose end moves the SPaT's end times: the conflict monitor distrusts the SPaTs after
+it for `stable_s` (rlrws.app.monitor)."""
+
+
 @pytest.mark.parametrize(("kind", "params", "reasons", "within_s"), DETECTED)
 def test_detected_within_its_bound_never_coloured_and_recovered(
     kind: str, params: dict[str, Any], reasons: tuple[str, ...], within_s: float
 ) -> None:
+    held_s = HELD_S.get(kind, 0.0)
     warnings = run_chain(
         [{"kind": kind, "start_s": START_S, "duration_s": END_S - START_S, "params": params}]
     )
@@ -64,12 +72,13 @@ def test_detected_within_its_bound_never_coloured_and_recovered(
     assert START_S < first <= START_S + within_s
     # degraded from the first detection to the end, and only there
     assert [w.t_s for w in degraded] == [w.t_s for w in warnings if first <= w.t_s <= last]
-    assert END_S - WARN_PERIOD_S <= last < END_S + LATENCY_S + WARN_PERIOD_S
+    assert END_S - WARN_PERIOD_S <= last < END_S + LATENCY_S + held_s + WARN_PERIOD_S
     # the first SPaT after the end reaches the warner LATENCY_S after it: the next warning
-    # (at most 1 s later) is the core's again
+    # (at most 1 s later; after a jump, once the SPaTs were consistent for held_s) is the
+    # core's again
     after = [w for w in warnings if w.t_s > last]
     assert after and after[0].status is WarningStatus.OK
-    assert after[0].t_s <= END_S + LATENCY_S + WARN_PERIOD_S
+    assert after[0].t_s <= END_S + LATENCY_S + held_s + WARN_PERIOD_S
 
 
 def test_an_alarm_is_one_extra_warning_between_the_regular_ones() -> None:
@@ -85,9 +94,7 @@ def test_an_alarm_is_one_extra_warning_between_the_regular_ones() -> None:
 
 
 UNDETECTABLE: list[tuple[str, dict[str, Any]]] = [
-    ("spat-end-time-offset", {"offset_s": -4.0}),
-    ("spat-likely-time-jump", {"jump_s": 5.0}),
-    ("spat-state-wrong", {}),
+    ("spat-likely-time-jump", {"jump_s": 5.0}),  # an estimate: it may move
     ("map-lane-offset", {"north_m": 3.0}),
     ("link-jitter", {"jitter_s": 0.1}),
     ("link-duplicate", {}),
@@ -104,6 +111,36 @@ def test_plausible_faults_pass_unnoticed(kind: str, params: dict[str, Any]) -> N
         [{"kind": kind, "start_s": START_S, "duration_s": END_S - START_S, "params": params}]
     )
     assert [w.t_s for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0] == []
+
+
+EDGES: list[tuple[str, dict[str, Any], str, tuple[float, ...]]] = [
+    # the red's end sent 4 s early from START_S: it jumps there, and back at END_S
+    ("spat-end-time-offset", {"offset_s": -4.0}, "spat end jump", (START_S, END_S)),
+    # the red sent as permissive-Movement-Allowed: going back to red at END_S skips a yellow
+    ("spat-state-wrong", {}, "spat skipped yellow", (END_S,)),
+]
+
+
+@pytest.mark.parametrize(("kind", "params", "reason", "edges"), EDGES)
+def test_faults_that_hold_still_are_seen_where_they_move_the_timing(
+    kind: str, params: dict[str, Any], reason: str, edges: tuple[float, ...]
+) -> None:
+    """A wrong but steady SPaT passes (its consequences show in the scores, as above); where
+    it starts or ends, the timing jumps (the conflict monitor, rlrws.app.monitor), and the
+    warning is degraded from the first prediction after, for `stable_s` after the last
+    inconsistent SPaT."""
+    held_s = MonitorSettings().stable_s
+    warnings = run_chain(
+        [{"kind": kind, "start_s": START_S, "duration_s": END_S - START_S, "params": params}]
+    )
+    degraded = [w for w in warnings if w.status is WarningStatus.DEGRADED and w.t_s > 5.0]
+    for edge in edges:
+        seen = [w.t_s for w in degraded if edge < w.t_s <= edge + CONTENT_S + 1e-9]
+        assert seen, (edge, [w.t_s for w in degraded])
+    for w in degraded:
+        assert reason in w.reason and w.color == NO_COLOR
+        assert any(e < w.t_s <= e + CONTENT_S + held_s + WARN_PERIOD_S for e in edges), w.t_s
+    assert warnings[-1].status is WarningStatus.OK
 
 
 def test_map_missing_from_the_start_degrades_until_the_first_map() -> None:
