@@ -18,10 +18,11 @@ unless one of them gives way to the other by construction:
   yield; two that cross cannot both be protected. Always a conflict.
 - **protected against permissive** (permissive-Movement-Allowed or
   caution-Conflicting-Traffic): the permissive movement must yield, but the protected one was
-  promised a path clear of conflicting traffic. A conflict, as jpo-conflictmonitor counts it
-  and as the issue this module answers asks, unless the permissive movement yields by
-  construction (below): a flashing-yellow-arrow left turn against the oncoming through is the
-  normal case and is not flagged.
+  promised a path clear of conflicting traffic. A conflict, as jpo-conflictmonitor counts it,
+  unless the permissive movement yields by construction (below): a flashing-yellow-arrow left
+  turn against the oncoming through is the normal case and is not flagged (jpo-conflictmonitor
+  needs each such pair listed in its configuration; here the MAP and the rule of the road
+  say it).
 - **permissive against permissive**: both are told to yield to conflicting traffic, neither
   is promised anything; the standard allows it and jpo-conflictmonitor does not flag it.
   Never a conflict.
