@@ -70,11 +70,12 @@ class MonitorSettings(BaseModel):
         "(MUTCD 4D.26: a yellow change interval lasts at least 3 s); null: not checked",
     )
     stable_s: float = Field(
-        3.0,
+        2.0,
         ge=0,
         description="an intersection caught inconsistent stays degraded until its SPaTs have "
-        "been consistent for this long; judgement: 30 SPaTs at J2735's 10 Hz, three warnings, "
-        "so a sender that repeats its defect at least every 3 s never gets advice shown",
+        "been consistent for this long; judgement: 20 SPaTs at J2735's 10 Hz, two warnings, "
+        "so a sender that repeats its defect at least every 2 s never gets advice shown, and "
+        "one defect costs at most three warnings",
     )
 
 

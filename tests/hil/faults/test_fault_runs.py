@@ -24,6 +24,7 @@ from hil.run.fault_run import run_with_fault
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from hil.sim.trajectory import read_trajectory
+from rlrws.app.monitor import MonitorSettings
 from rlrws.j2735.timefields import moy_dsecond_to_utc
 
 pytestmark = pytest.mark.hil
@@ -111,6 +112,13 @@ def warnings_before(run_dir: Path, t_s: float) -> list[dict[str, Any]]:
     return [w for w in warnings if w["t_s"] < t_s]
 
 
+def _held_s(kind: str) -> float:
+    """How long after its end a fault's SPaTs are still distrusted: the RSU's clock moves
+    every end it sends, so when it steps back the ends jump, and the conflict monitor
+    believes the SPaT again after `stable_s` of consistent ones (rlrws.app.monitor)."""
+    return MonitorSettings().stable_s if kind == "rsu-clock-offset" else 0.0
+
+
 def test_the_warner_detects_and_recovers_and_is_never_coloured_while_degraded(
     run_dir: Path,
 ) -> None:
@@ -131,10 +139,12 @@ def test_the_warner_detects_and_recovers_and_is_never_coloured_while_degraded(
         shown = warnings_before(run_dir, f["start_s"])[-1]["status"]
         bound = LATENCY_S + SPAT_MAX_AGE_S + PREDICT_S if shown in ("ok", "fallback") else 1.0
         assert 0.0 < f["time_to_degraded_s"] <= bound, (kind, shown)
-        assert 0.0 < f["recovered_after_s"] <= 1.0 + LATENCY_S, kind
+        assert 0.0 < f["recovered_after_s"] <= _held_s(kind) + 1.0 + LATENCY_S, kind
     assert outcomes["link-loss"]["detected"] is False  # 0.5 loss at 10 Hz: never 0.5 s silent
     warnings = list(messages(run_dir, "/rlrws-warner/warner/warning"))
-    windows = [(f["start_s"], f["end_s"] + 1.0 + LATENCY_S) for f in metrics["faults"]]
+    windows = [
+        (f["start_s"], f["end_s"] + _held_s(f["kind"]) + 1.0 + LATENCY_S) for f in metrics["faults"]
+    ]
     first_spat = metrics["first_spat_t_s"]
     # the ego runs the red (see the scenario) and leaves V2X range 500 m past the bar
     in_range = [r.t_s for r in read_trajectory(run_dir / "trajectory.csv") if r.x_m < V2X_RANGE_M]
@@ -153,8 +163,9 @@ def test_the_same_scenario_and_seed_give_the_same_run(run_dir: Path, tmp_path: P
 
 def test_an_undetectable_end_time_offset_shows_in_the_scores(tmp_path: Path) -> None:
     """The green's end time sent 4 s late on single-green-to-red while the ego approaches
-    (the first 40 s; it is at the bar at about 33 s): a plausible SPaT, so the warner never
-    goes degraded for it, and the scores carry the consequence."""
+    (the first 40 s; it is at the bar at about 33 s): a plausible SPaT, so the warner is not
+    degraded for it while it holds (only when it ends: the ends jump back, the ego long past
+    the bar), and the scores carry the consequence."""
     clean = _run_clean(tmp_path / "clean")
     outcome = run_with_fault(
         "single-green-to-red",
@@ -165,7 +176,8 @@ def test_an_undetectable_end_time_offset_shows_in_the_scores(tmp_path: Path) -> 
         params={"offset_s": 4.0},
         out_dir=tmp_path / "offset",
     )
-    assert outcome["detected"] is False and outcome["degraded_at_start"] is True
+    assert outcome["degraded_at_start"] is True
+    assert outcome["time_to_degraded_s"] > 40.0  # once the fault ended
     faulty = json.loads((tmp_path / "offset" / "metrics.json").read_text())
     changed = {
         k for k in ("red_light_violation", "peak_decel_mps2", "stop_gap_m") if faulty[k] != clean[k]
@@ -190,8 +202,10 @@ def test_a_run_across_the_top_of_the_hour_is_single_reds_and_the_rollover_fault_
 ) -> None:
     """single-red moved to end its red 25 s past the top of the UTC hour drives exactly as
     single-red: TimeMarks wrap. With `timemark-rollover` (end times past the hour saturated
-    at 35999 before the hour turns) the SPaT is plausible, the warner stays `ok` for it and
-    shows green into the red; after the hour has turned the TimeMarks are right again."""
+    at 35999 before the hour turns) the red's end jumps 25 s earlier when the saturation
+    starts: the conflict monitor degrades the warning for `stable_s`, after which the steady,
+    plausible SPaT is believed and shows green into the red; after the hour has turned the
+    TimeMarks are right again."""
     faulty_sc = load_scenario(ROLLOVER)
     clean_sc = faulty_sc.model_copy(update={"faults": []})
     single = load_scenario("single-red")
@@ -213,7 +227,7 @@ def test_a_run_across_the_top_of_the_hour_is_single_reds_and_the_rollover_fault_
         assert saturated == within(t, 20.0, 30.0), t  # the red ends at 55 s: past the hour
     metrics = json.loads((runs["fault"] / "metrics.json").read_text())
     (outcome,) = metrics["faults"]
-    assert outcome["detected"] is False
+    assert outcome["detected"] is True and outcome["time_to_degraded_s"] <= 0.2 + LATENCY_S
     clean = json.loads((runs["hour"] / "metrics.json").read_text())
     assert clean["warning_quality"]["false_green_s"] == 0.0
     assert outcome["false_green_s"] > 0.0

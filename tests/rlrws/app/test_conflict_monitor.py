@@ -234,7 +234,7 @@ def test_the_shell_warns_degraded_uncoloured_naming_the_two_groups() -> None:
     assert cycle.output.status is WarningStatus.DEGRADED and cycle.output.color == NO_COLOR
     assert cycle.reason.startswith("spat conflict: signal groups 2 and 4")
     assert s.counters["inconsistent"] == 1
-    # group 4 goes to its yellow: consistent, but trusted again only after stable_s (3 s)
+    # group 4 goes to its yellow: consistent, but trusted again only after stable_s (2 s)
     later = now_s + 0.1
     clearing = spat(later, g2=event(PROTECTED, now_s + 8.0), g4=event(YELLOW, now_s + 3.0))
     s.on_v2x(encode_frame(clearing), later)
