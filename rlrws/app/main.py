@@ -97,6 +97,7 @@ def build(
         plausibility=settings.plausibility,
         verifier=verifier,
         spat_timing=settings.spat_timing,
+        monitor=settings.monitor,
     )
     warning_pub = node.publisher(settings.warning_key, settings.output)
     prediction_key = settings.prediction_key

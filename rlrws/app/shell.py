@@ -32,6 +32,7 @@ from rlrws.app.consistency import (
 from rlrws.app.freshness import Freshness, Input, StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.app.intersections import IntersectionStore
+from rlrws.app.monitor import ConflictMonitor, MonitorSettings
 from rlrws.app.output import no_advice
 from rlrws.app.plausibility import (
     PlausibilitySettings,
@@ -156,6 +157,7 @@ class WarnerShell:
         plausibility: PlausibilitySettings | None = None,
         verifier: Verifier | None = None,
         spat_timing: SpatTimingSettings | None = None,
+        monitor: MonitorSettings | None = None,
     ) -> None:
         self._core = core
         self._verifier = verifier
@@ -174,6 +176,7 @@ class WarnerShell:
         )
         self._spat_timing = spat_timing or SpatTimingSettings()
         self._lags = ArrivalLag(self._spat_timing, inputs.intersections.max_intersections)
+        self._monitor = ConflictMonitor(monitor)
         self._ego: _Fix | None = None
         self._still: tuple[float, float, float] | None = None  # last (lat, lon), since when
         self._gnss_suspect: tuple[float, str] | None = None  # (when, why) a fix was refused
@@ -249,6 +252,7 @@ class WarnerShell:
             case Spat():
                 self._measure_lag(msg, now_s)
                 refused = self._intersections.on_spat(msg, now_s)
+                self._monitor.on_spat(msg, now_s, self._intersections)
                 for why in refused:
                     self.reject("v2x", f"SPaT not taken: {why}")
                 if len(refused) == len(msg.intersections):
@@ -647,9 +651,10 @@ class WarnerShell:
     def _inconsistent(self, now_s: float, ref: IntersectionRef | None) -> str | None:
         """Why the SPaT in use (that of `ref`; None: the last heard) cannot be trusted
         although it is fresh: its timestamp far from its arrival or older than its usual lag
-        allows, its intersection's MAP it
-        does not go with, a controller not running normally or end times that contradict
-        each other (`_timing_refused`), the ego's movement without timing."""
+        allows, its intersection's MAP it does not go with, a controller not running normally
+        or end times that contradict each other (`_timing_refused`), the ego's movement
+        without timing, states or timing that contradict its MAP or its previous SPaTs (the
+        conflict monitor)."""
         heard = self._intersections.spat(ref)
         if heard is None:
             return None
@@ -669,6 +674,8 @@ class WarnerShell:
             why = self._timing_refused(spat, heard.arrived_s)
         if why is None:
             why = timing_missing(self._timing, match.signal_group if match else None, now_s)
+        if why is None:  # the conflict monitor (rlrws.app.monitor): states, ends, yellows
+            why = self._monitor.reason(spat.intersections[0].ref)
         return why
 
     def _timing_refused(self, spat: Spat, arrived_s: float) -> str | None:

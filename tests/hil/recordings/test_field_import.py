@@ -287,6 +287,7 @@ def test_a_pcap_written_by_scapy_gives_its_udp_frames_bare_or_in_1609_2(
     tmp_path: Path, sign: Callable[[bytes], bytes]
 ) -> None:
     import scapy.all as scapy
+
     packets = []
     for k, (port, body) in enumerate(
         [(47900, SPAT), (47900, wrap_unsecured(SPAT)), (47900, sign(SPAT)), (5000, SPAT)]
