@@ -297,7 +297,8 @@ class Scenario(_Strict):
     warner_app: dict[str, Any] = Field(
         default_factory=dict,
         description="overrides of the warner process's own settings (rlrws.app.settings: its "
-        "tables other than node and warner, e.g. { spat_timing = { lag_bound_s = 1.2 } } or "
+        "tables other than node and warner, e.g. { spat_timing = { lag_bound_s = 1.2 } }, "
+        "{ monitor = { end_jump_s = 1.0 } } or "
         "{ staleness = { spat_clock_tolerance_s = 0.4 } }), validated at load",
     )
     radar_range_m: float = Field(150.0, gt=0)
