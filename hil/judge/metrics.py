@@ -312,9 +312,27 @@ def need_steps(rows: Sequence[TrajectoryRow], verdict: OracleResult) -> list[Nee
     signals = [Phase(row.signal) for row in rows[1:]]
     signals.extend(Phase(row.signal) for row in rows[-1:])
     return [
-        NeedStep(r.t_s, r.x_m, r.v_mps, needs.get(r.t_s, Need.NONE), r.u, r.color, dt_s, signal)
-        for r, dt_s, signal in zip(rows, dts, signals, strict=True)
+        NeedStep(
+            r.t_s, r.x_m, r.v_mps, needs.get(r.t_s, Need.NONE), r.u, r.color, dt_s, signal, left
+        )
+        for r, dt_s, signal, left in zip(
+            rows, dts, signals, red_left_s(times, signals), strict=True
+        )
     ]
+
+
+def red_left_s(times_s: Sequence[float], signals: Sequence[Phase]) -> list[float]:
+    """For each step (its start time, the signal over it), how long the signal stays red from
+    the step's start: 0 where it is not red, inf where the red lasts to the end of the run;
+    in one walk from the end."""
+    out = [0.0] * len(times_s)
+    end_s = math.inf
+    for k in range(len(times_s) - 1, -1, -1):
+        if signals[k] is not Phase.RED:
+            end_s = times_s[k]
+        else:
+            out[k] = end_s - times_s[k]
+    return out
 
 
 def compute_warning_quality(

@@ -10,6 +10,7 @@ own light was red, a colour that goes back and forth. Scores are computed per st
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -32,6 +33,12 @@ class QualitySettings(BaseModel):
     warning_from: float = Field(ColorBands().yellow_from, description="u of a warning")
     moving_mps: float = Field(0.1, ge=0, description="slower than this the ego stands")
     false_green_above_mps: float = Field(2.0, ge=0, description="green counts above this")
+    go_accel_mps2: float = Field(
+        2.6,
+        gt=0,
+        description="how a driver told green pulls away, for green_at_red_s's 'could reach the "
+        "bar before the red ends' (SUMO's default passenger acceleration, not tuned)",
+    )
     need: NeedSettings = NeedSettings()
 
 
@@ -40,7 +47,9 @@ class NeedStep:
     """One step of the ego with its need and the warning it was shown then (None: none
     shown yet; colour `none`: a warning without advice), lasting `dt_s`. `signal` is the
     ego's own signal as SUMO ran it over the step (the truth, not what the warner was told;
-    `hil.judge.metrics.need_steps` says which row's)."""
+    `hil.judge.metrics.need_steps` says which row's); `red_left_s` how long that signal stays
+    red from the step's start (0 where it is not red, inf where the red lasts to the end of
+    the run: also the default, for steps made by hand)."""
 
     t_s: float
     x_m: float
@@ -50,6 +59,7 @@ class NeedStep:
     shown_color: str | None
     dt_s: float
     signal: Phase
+    red_left_s: float = math.inf
 
 
 def _advice(step: NeedStep) -> float | None:
@@ -57,15 +67,21 @@ def _advice(step: NeedStep) -> float | None:
     return None if step.shown_color in (None, NO_COLOR) else step.shown_value
 
 
-def green_at_red(step: NeedStep) -> bool:
-    """A green shown while the ego, before its stop bar, faces its own red, at any speed: the
-    display contradicts the light. Not gated on speed as `false_green_s` is, because the case
-    it exists for is the ego standing at the bar on red and told green (a driver who trusts it
-    moves off into the red); nor on the need, because a green disc next to a red light is
-    wrong whenever the ego would arrive. Only red counts: a green in the yellow before a red is
-    `false_green_s`'s when a stop is needed and a fair "you clear it" otherwise. Past the bar
-    (x >= 0, where the oracle counts the crossing) no warning applies."""
-    return step.shown_color == "green" and step.signal is Phase.RED and step.x_m < 0.0
+def green_at_red(step: NeedStep, go_accel_mps2: float) -> bool:
+    """A green shown while the ego, before its stop bar, faces its own red that it could
+    reach before the red ends (`NeedStep.red_left_s`): the display contradicts the light.
+    Not gated on speed as `false_green_s` is, because the case it exists for is the ego
+    standing at the bar on red and told green (a driver who trusts it moves off into the
+    red). "Could reach": pulling away at `go_accel_mps2` from its speed now, it covers the
+    distance to the bar within the red; a green shown far out to an ego that arrives after
+    the red has ended, however it drives, is the right advice (glide on), not this defect.
+    Only red counts: a green in the yellow before a red is `false_green_s`'s when a stop is
+    needed and a fair "you clear it" otherwise. Past the bar (x >= 0, where the oracle
+    counts the crossing) no warning applies."""
+    if step.shown_color != "green" or step.signal is not Phase.RED or step.x_m >= 0.0:
+        return False
+    t_s = step.red_left_s
+    return math.isinf(t_s) or step.v_mps * t_s + 0.5 * go_accel_mps2 * t_s**2 >= -step.x_m
 
 
 def flip_flops(colors: Sequence[str]) -> int:
@@ -110,7 +126,10 @@ def warning_quality(
             ),
             0.0,
         ),
-        "green_at_red_s": sum((st.dt_s for st in steps if green_at_red(st)), 0.0),
+        "green_at_red_s": sum(
+            (st.dt_s for st in steps if green_at_red(st, s.go_accel_mps2)),
+            0.0,
+        ),
         "flip_flops": flip_flops([d.color for d in advised_decisions]),
         "degraded_share": degraded / len(decisions) if decisions else None,
     }

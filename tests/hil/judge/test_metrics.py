@@ -325,10 +325,15 @@ def test_green_at_red_reads_the_signal_over_the_step_the_warning_is_shown() -> N
         shown = shown_rows(rows, warnings)
         return compute_metrics(shown, warnings, verdict, INFO)["warning_quality"]["green_at_red_s"]
 
-    assert green_at_red_s([_warning(0.0, 0.0, "green")]) == pytest.approx(5.0)
+    # green all along: counted while pulling away at 2.6 m/s^2 would still reach the bar in
+    # the red (1.3 t^2 >= 2.4 m: the red more than 1.36 s from its end), 0.0 .. 3.6 s
+    assert green_at_red_s([_warning(0.0, 0.0, "green")]) == pytest.approx(3.7)
     # green at the instant the light turns green is not shown at the red
     assert green_at_red_s([_warning(0.0, 60.0, "red"), _warning(5.0, 0.0, "green")]) == 0.0
-    assert green_at_red_s([_warning(0.0, 60.0, "red"), _warning(4.9, 0.0, "green")]) == 0.1
+    # green shown 2 s before the red ends: counted over 3.0 .. 3.6 s
+    assert green_at_red_s([_warning(0.0, 60.0, "red"), _warning(3.0, 0.0, "green")]) == 0.7
+    # 0.1 s before the green, no way of driving reaches the bar in the red: not counted
+    assert green_at_red_s([_warning(0.0, 60.0, "red"), _warning(4.9, 0.0, "green")]) == 0.0
 
 
 def test_a_shadow_is_scored_on_its_own_warnings_along_the_runs_trajectory() -> None:

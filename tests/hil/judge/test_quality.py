@@ -1,8 +1,11 @@
 """Each warning-quality score on a hand-made trajectory whose right answer is known."""
 
+import math
+
 import pytest
 from support.received import received
 
+from hil.judge.metrics import red_left_s
 from hil.judge.need import Need
 from hil.judge.quality import NeedStep, flip_flops, warning_quality
 from rlrws.common.types import Phase
@@ -94,6 +97,27 @@ def test_a_green_to_an_ego_standing_at_the_bar_on_red_is_green_at_red() -> None:
     q = warning_quality(run, [])
     assert q["green_at_red_s"] == pytest.approx(3.0)
     assert q["false_green_s"] == 0.0  # under 2 m/s: the score this one exists beside
+
+
+def test_a_green_far_out_to_an_ego_that_arrives_after_the_red_is_not_green_at_red() -> None:
+    """platoon-queue's case: 458 m out at 24.6 m/s, the red ending in 6 s: no way of driving
+    reaches the bar in the red (24.6 * 6 + 2.6 * 6^2 / 2 = 194.4 m), so the green (glide on)
+    is right; the same ego 150 m out would be in the red by then."""
+
+    def run(x_m: float) -> list[NeedStep]:
+        return [
+            NeedStep(k * DT, x_m, 24.6, Need.GO, 0.0, "green", DT, Phase.RED, 6.0 - k * DT)
+            for k in range(10)
+        ]
+
+    assert warning_quality(run(-458.0), [])["green_at_red_s"] == 0.0
+    assert warning_quality(run(-150.0), [])["green_at_red_s"] == pytest.approx(1.0)
+
+
+def test_a_steps_red_lasts_until_the_first_step_that_is_not_red() -> None:
+    times = [0.0, 0.1, 0.2, 0.3, 0.4]
+    signals = [Phase.GREEN, Phase.RED, Phase.RED, Phase.GREEN, Phase.RED]
+    assert red_left_s(times, signals) == pytest.approx([0.0, 0.2, 0.1, 0.0, math.inf])
 
 
 def test_a_green_at_red_counts_at_any_speed_and_whatever_the_need() -> None:
