@@ -323,7 +323,7 @@ class EndUnknown(RsuFault):
     maxEndTime, no likelyTime. J2735 makes minEndTime the earliest the phase can end; a
     controller that cannot say when an actuated phase or a held red ends sends "now", and
     an RSU that fills the field from it sends the instant of the message. Imported field
-    streams show it on reds (issue 25); `during = "always"` sends it for every phase.
+    streams show it on reds; `during = "always"` sends it for every phase.
     The next phases of the list keep their timing."""
 
     summary = "the current phase's end unknown: minEndTime = the SPaT's time stamp, no max/likely"
@@ -422,7 +422,7 @@ class EndJump(RsuFault):
             5.0,
             gt=0,
             lt=HALF_HOUR_S,
-            description="each jump moves the end by this (issue 25's field streams: several "
+            description="each jump moves the end by this (imported field streams: several "
             "seconds; 5 as spat-likely-time-jump's)",
         )
         every_spats: int = Field(
@@ -577,7 +577,8 @@ class ConflictingGreen(RsuFault):
     (protected or permissive green), the other is sent as `state` too, its timing kept. On
     the street the cabinet's conflict monitor (MMU) forbids it; in a SPaT it comes from a
     wrong channel map, an RSU that merges two controllers, or an overlap mapped to the wrong
-    group (issue 25: the ego's protected movement and the opposing through both protected).
+    group (imported field streams show the ego's protected movement and the opposing through
+    both protected).
     The default pair crosses in the built-in world: 2 is the ego's northbound through (the
     south leg), 4 the cross road's through from the east leg (`hil/world/reference.py`; 6
     opposes 2 and does not cross it). While 2 is green, 4 is shown green as well; while 4
@@ -764,9 +765,9 @@ class SignalGroupZero(MapUpdate):
     """Signal group 0 on every connection governed by the target signal group. J2735
     SignalGroupID 0 is "not available": deployments send it on movements with no signal of
     their own (a free right turn, a U-turn) or not wired to the RSU. No SPaT carries group
-    0, so a receiver that demands every MAP group in the SPaT finds it missing (issue 25: a
-    whole run degraded for a lane the ego does not take). The default target is 4, the
-    cross road's approach from the east in the built-in world: the ego's own movement (2)
+    0, so a receiver that demands every MAP group in the SPaT finds it missing (imported
+    field streams show a whole run degraded for a lane the ego does not take). The default
+    target is 4, the cross road's approach from the east in the built-in world: the ego's own movement (2)
     stays signalled, as in that field case; with target 2 the ego's movement is the one
     without a signal."""
 

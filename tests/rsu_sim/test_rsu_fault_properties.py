@@ -1,4 +1,4 @@
-"""Properties of the RSU kinds of SPaT and MAP as deployments send them (issue 25), on any
+"""Properties of the RSU kinds of SPaT and MAP as deployments send them, on any
 typed SPaT: what each does to the movements it targets, that it leaves every other movement
 as it was, and that outside its window the message is the very object it was given."""
 

@@ -303,7 +303,7 @@ def test_a_fault_that_would_name_the_true_id_is_refused() -> None:
         run({"kind": "spat-intersection-id-wrong", "params": {"id": 7}})
 
 
-# --- SPaT and MAP as deployments send them (issue 25) ----------------------------------------
+# --- SPaT and MAP as deployments send them ----------------------------------------------
 
 
 def test_end_unknown_sends_the_reds_end_as_the_spats_own_time_stamp() -> None:

@@ -1,4 +1,4 @@
-"""The SPaT and MAP kinds of issue 25 (what imported field streams carry) through the real
+"""The SPaT and MAP kinds for what imported field streams carry, through the real
 processes: one lockstep run of `examples/faults/spat-as-deployed.toml` (six faults in turn,
 windows apart), each shown from what rsu-sim put on the air (`/rsu-sim/v2x/air`, decoded as a
 receiver reads it) in its window and only there."""
