@@ -767,9 +767,9 @@ class SignalGroupZero(MapUpdate):
     their own (a free right turn, a U-turn) or not wired to the RSU. No SPaT carries group
     0, so a receiver that demands every MAP group in the SPaT finds it missing (imported
     field streams show a whole run degraded for a lane the ego does not take). The default
-    target is 4, the cross road's approach from the east in the built-in world: the ego's own movement (2)
-    stays signalled, as in that field case; with target 2 the ego's movement is the one
-    without a signal."""
+    target is 4, the cross road's approach from the east in the built-in world: the ego's
+    own movement (2) stays signalled, as in that field case; with target 2 the ego's
+    movement is the one without a signal."""
 
     summary = "signal group 0 (not available) on the target group's connections (default 4)"
     target = "signal_group"
