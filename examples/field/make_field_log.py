@@ -33,17 +33,12 @@ from collections.abc import Sequence
 from datetime import datetime, timedelta
 from pathlib import Path
 
-import dpkt
-
 from hil.cli.main import main as rlrws_hil
+from hil.recordings.radio_capture import write_wsmp_capture
 from hil.recordings.warner_replay import WARNINGS_JSONL, Recorded, read_recording
-from hil.recordings.wsmp import ETHERTYPE_WSMP, encode_wsmp
 from hil.run.participants import RECORDING_FILE
 from rlrws.bus import keys
-from rlrws.dot2.certificates import PSID_OF_MESSAGE_ID
-from rlrws.dot2.secured import is_secured, wrap_unsecured
 from rlrws.j2735.codec import decode_frame
-from rlrws.j2735.frame import peek_message_id
 from rlrws.messages.warning import WarningMessage
 
 HERE = Path(__file__).resolve().parent
@@ -54,25 +49,14 @@ EXPECTED = HERE / "expected_decisions.csv"
 UTC_EPOCH = "2026-06-15T14:30:00Z"
 """The drive's t = 0 (the scenario's utc_t0), given to `rlrws-hil import --utc-epoch`."""
 COLUMNS = ("t_s", "status", "color", "u", "advised_accel_mps2", "reason")
-RADIO_MAC = bytes.fromhex("020000000001")
-"""The capturing radio's address (locally administered); WSMs go to broadcast."""
-CHANNEL = 172
-"""DSRC channel 172, where SPaT and MAP are sent in US deployments."""
 KNOTS_MPS = 1852.0 / 3600.0
 
 
 def write_capture(rec: Recorded, path: Path) -> int:
-    """The V2X frames of `rec` as WSMP over Ethernet; how many."""
+    """The V2X frames of `rec` as WSMP over Ethernet, at their arrival times; how many."""
     epoch_s = rec.utc_epoch.timestamp()
-    frames = [(t_s, payload) for t_s, key, payload in rec.inputs if key == keys.OBU_V2X]
-    with path.open("wb") as stream:
-        writer = dpkt.pcap.Writer(stream, linktype=dpkt.pcap.DLT_EN10MB)
-        for t_s, payload in frames:
-            envelope = payload if is_secured(payload) else wrap_unsecured(payload)
-            psid = PSID_OF_MESSAGE_ID[peek_message_id(payload) or 0]
-            ether = b"\xff" * 6 + RADIO_MAC + ETHERTYPE_WSMP.to_bytes(2, "big")
-            writer.writepkt(ether + encode_wsmp(psid, envelope, CHANNEL), ts=epoch_s + t_s)
-    return len(frames)
+    frames = [(epoch_s + t_s, payload) for t_s, key, payload in rec.inputs if key == keys.OBU_V2X]
+    return write_wsmp_capture(path, frames)
 
 
 def _checksummed(body: str) -> str:

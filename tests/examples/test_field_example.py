@@ -11,24 +11,15 @@ change of the warner's decisions is a new file: `python examples/field/make_fiel
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
-from types import ModuleType
 
 import pytest
+from support.scripts import load_script
 
 from hil.recordings.field_import import read_pcap
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "field"
 VALUE_TOLERANCE = 1e-3
-
-
-def _script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("make_field_log", EXAMPLE / "make_field_log.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_example_capture_is_wsmp_whose_every_frame_imports() -> None:
@@ -41,7 +32,7 @@ def test_the_example_capture_is_wsmp_whose_every_frame_imports() -> None:
 def test_the_example_drive_replays_to_its_expected_decisions(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    script = _script()
+    script = load_script(EXAMPLE / "make_field_log.py")
     replayed = script.decision_rows(
         script.import_and_replay(EXAMPLE / "radio.pcap", EXAMPLE / "gps.nmea", tmp_path)
     )
