@@ -1,8 +1,9 @@
-"""The RSU fault kinds of issue 25 in a field stream: the example drive's capture with one
-kind injected (`examples/field/inject_fault.py`: each SPaT and MAP decoded with the
-project's codec, given to the kind as rsu-sim gives it, encoded again), imported with
-`rlrws-hil import` and replayed with `rlrws-hil replay`, and the decisions the issue asks of
-the warner for that kind.
+"""The RSU fault kinds of docs/faults.md's "SPaT and MAP as deployments send them" in a
+field stream: the example drive's capture with one kind injected
+(`examples/field/inject_fault.py`: each SPaT and MAP decoded with the project's codec, given
+to the kind as rsu-sim gives it, encoded again), imported with `rlrws-hil import` and
+replayed with `rlrws-hil replay`, and the warner's answer to that kind as docs/faults.md
+gives it.
 
 The drive (`examples/field/drive-scenario.toml`, `expected_decisions.csv`): the ego on
 signal group 2, 318 m from its bar at t = 1 s and 15 m/s, slowing as advised (-0.5 m/s²)
