@@ -15,9 +15,14 @@ intersection's MAP:
   green's grows as it is extended, it never comes back), a maxEndTime the latest (it may only
   come nearer), a yellow's length is fixed. likelyTime is an estimate and may move (J2735
   gives it a confidence); it is not checked;
+  A red without maxEndTime has an unknown end (a red that lasts, `PhaseEvent.end_s`, as
+  deployments send it: minEndTime at the SPaT's own stamp): its minEndTime promises nothing
+  the warner uses, so it is not judged;
 - **skipped yellow**: a group going from a green (protected or permissive movement allowed)
   straight to a red (stop-and-remain, stop-then-proceed) between two SPaTs less than
-  `min_yellow_s` apart (a yellow can have been missed only in a longer gap).
+  `min_yellow_s` apart (a yellow can have been missed only in a longer gap), or one SPaT
+  listing a green whose next event is a red (seen at the SPaT that announces it, before the
+  green ends).
 
 A SPaT caught in any of these makes its intersection `degraded` ("inconsistent") with the
 reason, and it stays so until its SPaTs have been consistent for `stable_s`: a sender that
@@ -26,6 +31,8 @@ broke a promise once is not believed again at its next message.
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -104,6 +111,8 @@ def end_jump(group: int, before: MovementEvent, after: MovementEvent, bound_s: f
     if before.phase is not after.phase:
         return None
     clearance = after.phase in _CLEARANCE
+    if after.phase in _RED and after.max_end is None:
+        return None  # a red of unknown end: its minEndTime promises nothing (module doc)
     # the sign of a move that breaks the promise: a minimum end earlier, a maximum end later
     for name, then, now, broken_sign in (
         ("minEndTime", before.min_end, after.min_end, -1.0),
@@ -130,6 +139,18 @@ def skipped_yellow(
             f"spat skipped yellow: signal group {group} went from {before.phase} to "
             f"{after.phase} in {gap_s:.1f} s"
         )
+    return None
+
+
+def listed_without_yellow(group: int, events: Sequence[MovementEvent]) -> str | None:
+    """Why a group's event list (its current phase, then the ones it announces) skips a
+    yellow: a green whose next event is a red, or None."""
+    for now, then in itertools.pairwise(events):
+        if now.phase in _GREEN and then.phase in _RED:
+            return (
+                f"spat skipped yellow: signal group {group} announces {then.phase} right "
+                f"after {now.phase}"
+            )
     return None
 
 
@@ -193,6 +214,11 @@ class ConflictMonitor:
     ) -> None:
         current = {s.signal_group: s.events[0] for s in state.states if s.events}
         why = self._inconsistency(watch, current, now_s, geometry)
+        if why is None and self._settings.min_yellow_s is not None:
+            why = next(
+                (w for s in state.states if (w := listed_without_yellow(s.signal_group, s.events))),
+                None,
+            )
         watch.arrived_s, watch.current = now_s, current
         if why is not None:
             watch.suspect = (now_s, why)

@@ -68,14 +68,6 @@ def _decision(w: WarningMessage) -> str:
     return f"t = {w.t_s} s: {w.status} {w.color} {w.advised_accel_mps2:+.2f} ({w.reason})"
 
 
-MONITOR_MISSES_ONE_SPAT_SKIP = pytest.mark.xfail(
-    strict=True,
-    reason="warner defect: the conflict monitor sees a skipped yellow only across two SPaTs "
-    "(green, then red), not in one SPaT's event list (green, next red), which docs/faults.md "
-    "gives as the 1 s bound; degraded first at 8.4 s, when the real yellow starts",
-)
-
-
 @pytest.mark.processes
 @pytest.mark.parametrize(
     ("spec", "reason"),
@@ -99,7 +91,6 @@ MONITOR_MISSES_ONE_SPAT_SKIP = pytest.mark.xfail(
             FaultSpec(kind="spat-skip-yellow", target=2, start_s=6.0, duration_s=8.0),
             "spat skipped yellow: signal group 2",
             id="spat-skip-yellow",
-            marks=MONITOR_MISSES_ONE_SPAT_SKIP,
         ),
     ],
 )
@@ -119,14 +110,6 @@ def test_a_spat_the_warner_cannot_trust_is_degraded_within_1_s_and_never_green(
             assert (w.color, w.advised_accel_mps2) == ("none", 0.0), _decision(w)
 
 
-FIELD_FORM_MID_RED = pytest.mark.xfail(
-    strict=True,
-    reason="warner defect: the conflict monitor reads a red's end that becomes unknown "
-    "(minEndTime the stamp, no maxEndTime) as its minEndTime moving earlier ('spat end jump: "
-    "signal group 2 stop-And-Remain minEndTime moved ... earlier'): degraded for stable_s",
-)
-
-
 @pytest.mark.processes
 @pytest.mark.parametrize(
     "spec",
@@ -139,7 +122,6 @@ FIELD_FORM_MID_RED = pytest.mark.xfail(
         pytest.param(
             FaultSpec(kind="spat-end-unknown", start_s=15.5),
             id="from-mid-red",
-            marks=FIELD_FORM_MID_RED,
         ),
     ],
 )

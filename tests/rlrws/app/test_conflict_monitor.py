@@ -158,6 +158,39 @@ def test_an_end_that_breaks_its_promise_between_consecutive_spats_is_a_jump(
         assert why is not None and why.startswith("spat end jump: signal group 2") and jumped in why
 
 
+def test_a_red_whose_end_becomes_unknown_is_no_jump() -> None:
+    """A red sent with its end, then as deployments send a red of unknown end (minEndTime at
+    the SPaT's own stamp, no maxEndTime) for the rest of it: its minEndTime moves earlier,
+    then along with the stamp, and promises nothing the warner uses (a red that lasts)."""
+    m = Monitored(with_map=False)
+    assert m.feed(spat(0.0, g2=event(RED, 35.0)), 0.0) is None
+    for t in (0.1, 0.2, 0.3, 1.0):
+        unknown = MovementEvent(RED, min_end=time_mark(utc_at(t)))
+        assert m.feed(spat(t, g2=unknown), t) is None
+
+
+def announcing(now_s: float, *events: MovementEvent) -> Spat:
+    """A SPaT sent at `now_s` whose group 2 announces `events` (current first)."""
+    one = spat(now_s, g2=events[0])
+    inter = one.intersections[0]
+    states = [MovementState(2, list(events))]
+    return Spat(
+        [IntersectionState(inter.id, 0, states, moy=inter.moy, timestamp_ms=inter.timestamp_ms)]
+    )
+
+
+def test_a_spat_announcing_a_red_right_after_a_green_skipped_its_yellow() -> None:
+    m = Monitored(with_map=False)
+    why = m.feed(announcing(0.0, event(PROTECTED, 5.0), event(RED, 35.0)), 0.0)
+    assert why is not None and why.startswith("spat skipped yellow: signal group 2")
+    assert "announces stop-And-Remain right after protected-Movement-Allowed" in why
+    through = Monitored(with_map=False)
+    listed = (event(PROTECTED, 5.0), event(YELLOW, 9.0), event(RED, 35.0))
+    assert through.feed(announcing(0.0, *listed), 0.0) is None
+    off = Monitored(MonitorSettings(min_yellow_s=None), with_map=False)
+    assert off.feed(announcing(0.0, event(PROTECTED, 5.0), event(RED, 35.0)), 0.0) is None
+
+
 def test_time_marks_move_across_the_top_of_the_hour_and_unknown_ones_not_at_all() -> None:
     assert moved_s(35_990, 5) == pytest.approx(1.5)
     assert moved_s(5, 35_990) == pytest.approx(-1.5)
