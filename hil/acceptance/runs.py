@@ -53,6 +53,8 @@ PACKAGES = (
     "matplotlib",
 )
 """The distributions whose versions the report records (those installed)."""
+RUNS_DIR = Path("evidence") / "runs"
+"""Where in the output folder the plan's scenario runs go, one run folder each."""
 
 
 @dataclass
@@ -100,7 +102,7 @@ def _run_evidence(
     if driver is not None:
         label = f"{label}+{driver_label(driver)}"
         scenario = with_driver(scenario, driver, f"{name} driven by {driver.name}")
-    folder = _free(out / "evidence" / "runs" / f"{label}-{mode}", taken)
+    folder = _free(out / RUNS_DIR / f"{label}-{mode}", taken)
     try:
         result = run_fn(
             scenario,

@@ -26,9 +26,11 @@ from hil.campaign.execute import RUN_FN, Engine, open_client
 from hil.campaign.model import CampaignError, load_campaign
 from hil.campaign.points import load_bases, plan_points
 from hil.campaign.report import failed_checks, write_report
+from hil.campaign.runner import RUNS_DIR
 from hil.campaign.search import plan_search, run_search
 from hil.campaign.store import PARTS_DIR, RESULTS_FILE, Store
 from hil.run.unaided import code_version
+from hil.writeup.run_folder import say_unfinished, unfinished_runs
 
 BREAKS_FILE = "breakpoints.json"
 __all__ = ["CampaignError", "CampaignResult", "run_campaign", "write_junit"]
@@ -122,6 +124,7 @@ def run_campaign(
         + (f"; {len(done)} finished before" if resume else "")
         + f"; folder {out_dir}"
     )
+    _say_unfinished(console, out_dir / RUNS_DIR, {p.point_id for p in points}, done, bool(groups))
     breaks: list[dict[str, Any]] = []
     interrupted = False
     started = time.monotonic()  # from planned to reported: cluster start-up included
@@ -156,6 +159,26 @@ def run_campaign(
     if junit is not None:
         write_junit(junit, campaign.name, _sorted(rows))
     return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path, throughput)
+
+
+def _say_unfinished(
+    console: Console, runs: Path, design: set[str], done: Mapping[str, Any], search: bool
+) -> None:
+    """Say of each unfinished run in `runs` (a point's folder a killed run left without
+    `run.json`) what the campaign does about it: a point not stored as finished runs again
+    (the rig clears its folder); the rest is left as it is."""
+
+    def action(folder: Path) -> str:
+        point = folder.relative_to(runs).as_posix()
+        if point in done:
+            return "its point is stored as finished, not run again; left as it is"
+        if point in design:
+            return "its point runs again"
+        if search:
+            return "runs again if the search reaches its point, else left as it is"
+        return "not a point of this campaign, left as it is"
+
+    say_unfinished(console, unfinished_runs(runs), action)
 
 
 def _throughput(

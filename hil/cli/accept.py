@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -11,6 +12,7 @@ from rich.console import Console
 
 from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs
 from hil.suite.matrix import RunFn
+from hil.writeup.run_folder import say_unfinished, unfinished_runs
 from rlrws.core.registry import warner_names
 
 if TYPE_CHECKING:
@@ -34,9 +36,10 @@ def add_parser(sub: Subcommands) -> None:
 
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     from hil.acceptance.plan import PlanError
-    from hil.acceptance.runs import run_plan
+    from hil.acceptance.runs import RUNS_DIR, run_plan
 
     dut = dut_kwargs(args)
+    _drop_unfinished(console, args.out, args.out / RUNS_DIR)
     try:
         body = run_plan(
             args.plan,
@@ -57,3 +60,22 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     console.print(f"{verdict}: report in {args.out / 'report.html'}")
     console.print(f"sha256 of {manifest}: {digest} (keep it apart from the folder)")
     return 0 if body["passed"] else 1
+
+
+def _drop_unfinished(console: Console, out: Path, runs: Path) -> None:
+    """Remove the unfinished runs among the plan's run folders (`runs`): a killed run is no
+    evidence, and the plan runs its scenarios anew; say so, and of those elsewhere in `out`
+    that they are left as they are."""
+    found = unfinished_runs(out)
+    ours = {f for f in found if f.parent == runs}
+    say_unfinished(
+        console,
+        found,
+        lambda f: (
+            "removed, no evidence (the plan's runs are run anew)"
+            if f in ours
+            else "not a run folder of accept's, left as it is"
+        ),
+    )
+    for folder in ours:
+        shutil.rmtree(folder)

@@ -24,6 +24,7 @@ from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
 from hil.suite.matrix import RunFn
+from hil.writeup.run_folder import is_unfinished, say_unfinished
 from rlrws.core.registry import warner_names
 
 if TYPE_CHECKING:
@@ -97,6 +98,8 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     if dut:
         warner = "external"
     unpaired = {"unaided": False} if args.no_unaided else {}
+    if is_unfinished(out_dir):
+        say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
         result = run_fn(
             scenario,

@@ -11,7 +11,8 @@ from rich.console import Console
 
 from hil.cli.arguments import MODES, load, parse_seed, rig_run_fn
 from hil.scenarios.loader import BUILTIN_SCENARIOS
-from hil.suite.matrix import PROPOSED, RunFn, run_matrix, with_proposed
+from hil.suite.matrix import PROPOSED, RunFn, plan_suite, run_matrix, with_proposed
+from hil.writeup.run_folder import say_unfinished, unfinished_runs
 from hil.writeup.suite_report import finish_suite
 from rlrws.core.registry import warner_names
 
@@ -45,6 +46,17 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     scenarios = [load(name) for name in (args.scenario or BUILTIN_SCENARIOS)]
     run_fn = run_fn or rig_run_fn()
     variants, extra = with_proposed(args.warner)
+    planned = {
+        spec.out_dir
+        for spec in plan_suite(
+            [s.name for s in scenarios], args.out, variants=variants, extra=extra
+        )
+    }
+    say_unfinished(
+        console,
+        unfinished_runs(args.out),
+        lambda f: "run again" if f in planned else "not a run of this suite, left as it is",
+    )
     outcomes = run_matrix(
         scenarios,
         run_fn,

@@ -3,20 +3,23 @@
 Every run has a hub of its own (`python -m rlrws.bus.hub`) on a free loopback port, holding
 the run's fresh credentials and the access control derived from the participant table
 (`hil.run.participants.access_policy`). The credentials are written into a private directory
-outside the run folder (the configs name the files) and removed when the run ends.
+outside the run folder (the configs name the files; `hil.run.private_dir`) and removed when
+the run ends, however it ends where the rig can act, also at interpreter exit; the folders of
+rigs that could not (SIGKILL) are swept when the next run writes its own.
 """
 
 from __future__ import annotations
 
+import atexit
 import shutil
 import socket
 import sys
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from hil.run.participants import HUB_MODULE, Participant, access_policy
+from hil.run.private_dir import make_private_dir, sweep_stale
 from hil.run.processes import Launcher, ManagedProcess, WarmStart
 from rlrws.bus.access import HUB, write_run_credentials
 from rlrws.bus.hub import refusals
@@ -32,7 +35,7 @@ def free_port() -> int:
 @dataclass(frozen=True, slots=True)
 class RunCredentials:
     """The run's credentials: each process's `<name>.json` in `dir`, a private directory of
-    its own (`root`), removed with `remove`."""
+    its own (`root`), removed with `remove` (and at interpreter exit if it was not)."""
 
     root: Path
     files: dict[str, Path]
@@ -43,16 +46,21 @@ class RunCredentials:
 
     @classmethod
     def write(cls, table: Sequence[Participant], run_id: str) -> RunCredentials:
-        """Fresh credentials for a run of `table`, the hub's with the run's access control."""
-        root = Path(tempfile.mkdtemp(prefix="rlrws-run-"))
+        """Fresh credentials for a run of `table`, the hub's with the run's access control;
+        first the folders of killed runs are swept (`hil.run.private_dir.sweep_stale`)."""
+        sweep_stale()
+        root = make_private_dir()
         try:
             files = write_run_credentials(access_policy(table, run_id), root / "credentials")
         except BaseException:
             shutil.rmtree(root, ignore_errors=True)
             raise
-        return cls(root, files)
+        credentials = cls(root, files)
+        atexit.register(credentials.remove)
+        return credentials
 
     def remove(self) -> None:
+        atexit.unregister(self.remove)
         shutil.rmtree(self.root, ignore_errors=True)
 
 

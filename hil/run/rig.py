@@ -11,7 +11,8 @@ truth to the bus, which publishes it and advances the whole system to the step's
 delivered to the rig. The processes, their settings and their lockstep roles are the table of
 `hil.run.participants`. With warner `none` (the SUMO default comparison) no process is
 started: the ego's driver ignores every warning anyway. This module is the run's lifecycle:
-its folder, its bus session's start and end, the write-up and the verdict in `run.json`.
+its folder, its bus session's start and end, the write-up and the verdict in `run.json`. The
+trajectory is `trajectory.partial.csv` until the run has ended well (`hil.writeup.run_folder`).
 """
 
 from __future__ import annotations
@@ -52,10 +53,11 @@ from hil.sim.drivers import Driver, make_driver
 from hil.sim.sumo import SumoWorld
 from hil.sim.trajectory import TrajectoryRow, TrajectoryWriter
 from hil.writeup.run_folder import (
-    TRAJECTORY_FILE,
+    PARTIAL_TRAJECTORY_FILE,
     Status,
     claim_run_folder,
     clear_earlier_run,
+    complete_trajectory,
     discard_write_up,
     write_run_json,
 )
@@ -280,6 +282,8 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
         error = f"processes exited with errors: {bad}"
     if error is not None:
         discard_write_up(out_dir)
+    else:
+        complete_trajectory(out_dir)
     result = _result(out_dir, bus, metrics, placement, error, time.monotonic() - started)
     if result.ok:
         result.outcome = outcome_of(metrics, rows, oracle.result())
@@ -300,7 +304,7 @@ def _closed_loop(
     if bus is not None:
         bus.wait_ready()
     source: WarningSource = bus if bus is not None else NoWarnings()
-    with TrajectoryWriter(out_dir / TRAJECTORY_FILE) as writer:
+    with TrajectoryWriter(out_dir / PARTIAL_TRAJECTORY_FILE) as writer:  # until the run ends
         return run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
 
 

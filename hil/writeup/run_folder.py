@@ -5,10 +5,17 @@ so `claim_run_folder` takes an exclusive `flock` on `run.lock` for the whole run
 folder another run holds, at once, naming the holder's pid. The kernel drops the lock with
 the process that held it: a run that was killed leaves no lock behind that blocks the next.
 
-`run.json` is written at every end of a run, also when the rig raised: `status` is `passed`
-(it ran and its acceptance passed), `failed` (it ran, its acceptance failed) or `error` (it did
-not run to the end), with the reason and every file the folder holds, with its size. A run that
-did not run to the end keeps the trajectory it had as `trajectory.partial.csv` and no write-up.
+`run.json` is written at every end of a run the rig can act on, also when it raised: `status`
+is `passed` (it ran and its acceptance passed), `failed` (it ran, its acceptance failed) or
+`error` (it did not run to the end), with the reason and every file the folder holds, with its
+size. The trajectory is written as `trajectory.partial.csv` while the run runs and renamed to
+`trajectory.csv` once it has run to the end (`complete_trajectory`), so a run that did not,
+also one killed before it could say so, keeps what it had under a name that says it is
+partial, and no write-up.
+
+A folder a run started in (`run.lock`) that holds no `run.json` and no live run is a run that
+was killed before it could write one (`unfinished_runs`): the commands that meet such a folder
+say so and what they do about it (`say_unfinished`).
 """
 
 from __future__ import annotations
@@ -17,9 +24,12 @@ import fcntl
 import json
 import os
 import shutil
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
+
+from rich.console import Console
 
 RUN_SCHEMA = "rlrws-hil/run/1"
 RUN_FILE = "run.json"
@@ -84,14 +94,60 @@ def clear_earlier_run(folder: Path) -> None:
     shutil.rmtree(folder / SHADOW_DIR, ignore_errors=True)
 
 
+def complete_trajectory(folder: Path) -> None:
+    """A run that ran to the end: its `trajectory.partial.csv` renamed (atomically) to
+    `trajectory.csv`."""
+    (folder / PARTIAL_TRAJECTORY_FILE).replace(folder / TRAJECTORY_FILE)
+
+
 def discard_write_up(folder: Path) -> None:
-    """A run that did not run to the end: no write-up, its trajectory named as partial."""
+    """A run that did not run to the end: no write-up, its trajectory named as partial (also
+    when it was completed and the run then failed to say how it ended)."""
     for name in WRITE_UP:
         (folder / name).unlink(missing_ok=True)
     shutil.rmtree(folder / SHADOW_DIR, ignore_errors=True)
     trajectory = folder / TRAJECTORY_FILE
     if trajectory.exists():
         trajectory.replace(folder / PARTIAL_TRAJECTORY_FILE)
+
+
+def _held(lock: Path) -> bool:
+    """Whether a live process holds the run lock `lock` (a flock: dropped with its holder)."""
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)  # closing the descriptor drops a lock taken here
+    return False
+
+
+def is_unfinished(folder: Path) -> bool:
+    """Whether a run started in `folder` (`run.lock`) that no run ended in (no `run.json`) nor
+    still runs in (the lock is free): a run killed before it could say how it ended."""
+    lock = folder / LOCK_FILE
+    return lock.is_file() and not (folder / RUN_FILE).exists() and not _held(lock)
+
+
+def unfinished_runs(root: Path) -> list[Path]:
+    """The unfinished runs' folders in `root`, itself included (`is_unfinished`), sorted."""
+    if not root.is_dir():
+        return []
+    return sorted(lock.parent for lock in root.rglob(LOCK_FILE) if is_unfinished(lock.parent))
+
+
+def say_unfinished(
+    console: Console, folders: Iterable[Path], action: Callable[[Path], str]
+) -> None:
+    """What a command says of each unfinished run's folder it meets: what it found and
+    `action(folder)`, what it does about it."""
+    for folder in folders:
+        note = f"unfinished run in {folder} (no {RUN_FILE}): {action(folder)}"
+        console.print(note, style="yellow", markup=False, highlight=False, soft_wrap=True)
 
 
 def folder_files(folder: Path) -> list[dict[str, Any]]:

@@ -9,7 +9,9 @@ vehicle where the warner, the OBU and python-can tools meet:
 
 With an access file the hub authenticates every client (Zenoh's user-password extension) and
 enforces the access control of the file's policy (`rlrws.bus.access`). It is a node like any
-other (heartbeat on `node/hub/status`), stopped by SIGTERM/SIGINT.
+other (heartbeat on `node/hub/status`), stopped by SIGTERM/SIGINT; started by a rig, it gets
+SIGTERM when the rig dies, also by SIGKILL (`rlrws.bus.process_exit.die_with_parent`), so no
+hub outlives its run on its port.
 
 Zenoh says what it refused only in its log: the hub prints the refused handshakes (a wrong,
 unknown or missing user/password) on stdout, and with `--log-denials` also every access-control
@@ -30,6 +32,7 @@ from pydantic import ValidationError
 
 from rlrws.bus.config import DEFAULT_PORT, BusSettings
 from rlrws.bus.node import Node, NodeSettings
+from rlrws.bus.process_exit import exit_after
 
 AUTH_LOG = "zenoh_transport::unicast::establishment::accept=debug"
 """Zenoh's log of the handshakes it accepts and refuses (one line each, at debug)."""
@@ -111,4 +114,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_after(main)  # started by a rig: dies with it, as every process of a run
