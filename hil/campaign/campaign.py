@@ -124,7 +124,9 @@ def run_campaign(
         + (f"; {len(done)} finished before" if resume else "")
         + f"; folder {out_dir}"
     )
-    _say_unfinished(console, out_dir / RUNS_DIR, {p.point_id for p in points}, done, bool(groups))
+    say_unfinished_points(
+        console, out_dir / RUNS_DIR, {p.point_id for p in points}, done, bool(groups)
+    )
     breaks: list[dict[str, Any]] = []
     interrupted = False
     started = time.monotonic()  # from planned to reported: cluster start-up included
@@ -161,7 +163,7 @@ def run_campaign(
     return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path, throughput)
 
 
-def _say_unfinished(
+def say_unfinished_points(
     console: Console, runs: Path, design: set[str], done: Mapping[str, Any], search: bool
 ) -> None:
     """Say of each unfinished run in `runs` (a point's folder a killed run left without

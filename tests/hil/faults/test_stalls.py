@@ -146,7 +146,7 @@ def test_a_frozen_lockstep_participant_is_named_as_stalled(
     """SIGSTOP the warner mid-run and leave it stopped: once its bus session's lease runs out
     (the router drops a session that answers no keep-alive, about 10 s), the run fails naming
     it as stalled, which the rig learns from the OS, and not as dead."""
-    trajectory = tmp_path / "trajectory.csv"
+    trajectory = tmp_path / "trajectory.partial.csv"  # while the run runs
     running = lambda: trajectory.exists() and trajectory.stat().st_size > 2000  # noqa: E731
     freezers.append(_Freezer(WARNER, running, for_s=120.0))
     scenario = load_scenario("single-red")

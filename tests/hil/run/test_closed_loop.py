@@ -280,7 +280,7 @@ def test_a_killed_process_fails_the_run_with_its_name(
     make_reader reads."""
     scenario = load_scenario("single-red")
     (tmp_path / "metrics.json").write_text("{}")  # an earlier run's: a failed run has none
-    killer = _kill_when_running(script, tmp_path / "trajectory.csv")
+    killer = _kill_when_running(script, tmp_path / "trajectory.partial.csv")
     start = time.monotonic()
     res = run_scenario(
         scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path

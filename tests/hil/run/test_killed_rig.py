@@ -1,0 +1,95 @@
+"""A SIGKILLed rig, through real processes: `rlrws-hil run` killed mid-run (its main process
+only, as the OOM killer or `kill -9` would) leaves no process of its run behind, a folder
+that says it is unfinished, and credentials the next run sweeps; the next run in the folder
+says it found an unfinished run and completes it."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from hil.run.private_dir import PREFIX
+from hil.run.processes import entry_point
+from hil.writeup.run_folder import PARTIAL_TRAJECTORY_FILE, RUN_FILE, TRAJECTORY_FILE
+
+pytestmark = [pytest.mark.hil, pytest.mark.timeout(420)]
+CHILDREN = {
+    "rlrws.bus.hub": "hub",
+    "rlrws-warner": "rlrws-warner",
+    "rsu-sim": "rsu-sim",
+    "obu-sim": "obu-sim",
+    "rlrws-record": "recorder",
+}
+"""A child of the rig by what its command line holds (SUMO is libsumo, in the rig itself)."""
+CHILD_EXIT_S = 20.0
+"""How long the children may take to see their parent gone and close (they get SIGTERM)."""
+
+
+def _name(proc: psutil.Process) -> str:
+    try:
+        line = " ".join(proc.cmdline())
+    except psutil.Error:
+        return "(gone)"
+    return next((name for part, name in CHILDREN.items() if part in line), line)
+
+
+def _rig_argv(out: Path) -> list[str]:
+    return [*entry_point("rlrws-hil", "hil.cli.main"), "run", "single-red", "--out", str(out),
+            "--no-unaided"]  # fmt: skip
+
+
+def _wait_running(rig: subprocess.Popen[bytes], partial: Path, log: Path) -> None:
+    """Until the closed loop has written steps (every process is up), or fail with the log."""
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        if partial.exists() and partial.read_text().count("\n") > 50:
+            return
+        if rig.poll() is not None:
+            pytest.fail(f"the rig ended before it was killed:\n{log.read_text()}")
+        time.sleep(0.2)
+    pytest.fail(f"{partial} never grew:\n{log.read_text()}")
+
+
+def test_a_sigkilled_rig_leaves_nothing_running_and_its_folder_says_it_is_unfinished(
+    tmp_path: Path,
+) -> None:
+    tmp = tmp_path / "tmp"  # the runs' temporary directory: their credentials, and only theirs
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    out = tmp_path / "run"
+    log = tmp_path / "killed.log"
+    with log.open("wb") as stream:
+        rig = subprocess.Popen(_rig_argv(out), stdout=stream, stderr=subprocess.STDOUT, env=env)
+    try:
+        _wait_running(rig, out / PARTIAL_TRAJECTORY_FILE, log)
+        children = psutil.Process(rig.pid).children(recursive=True)
+        assert {_name(c) for c in children} >= set(CHILDREN.values())
+        assert len(list(tmp.glob(PREFIX + "*"))) == 1  # the run's credentials
+    finally:
+        rig.kill()  # the rig's main process alone: its children are in sessions of their own
+        rig.wait()
+
+    _gone, alive = psutil.wait_procs(children, timeout=CHILD_EXIT_S)
+    left = sorted(_name(p) for p in alive)
+    for proc in alive:  # nor does a failing test leave them
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
+    assert not left, f"left running: {left}"
+    assert (out / PARTIAL_TRAJECTORY_FILE).exists()
+    assert not (out / TRAJECTORY_FILE).exists() and not (out / RUN_FILE).exists()
+    partial = (out / PARTIAL_TRAJECTORY_FILE).read_bytes()
+
+    again = subprocess.run(_rig_argv(out), capture_output=True, text=True, env=env, timeout=300)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert f"unfinished run in {out} (no run.json): cleared, this run replaces it" in again.stdout
+    assert not list(tmp.glob(PREFIX + "*"))  # the killed run's swept, the next run's removed
+    assert json.loads((out / RUN_FILE).read_text())["status"] == "passed"
+    assert not (out / PARTIAL_TRAJECTORY_FILE).exists()
+    assert (out / TRAJECTORY_FILE).read_bytes().startswith(partial)  # lockstep: the same run
