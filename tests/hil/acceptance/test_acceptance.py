@@ -20,6 +20,7 @@ from hil.cli.main import main
 from hil.faults import ALL_KINDS
 from hil.run.rig import RunResult
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS
+from hil.writeup.run_folder import claim_run_folder
 
 PLAN = """
 name = "t"
@@ -194,6 +195,26 @@ def test_a_plan_that_passes_exits_0_and_its_manifest_checks(tmp_path: Path) -> N
             ).returncode
             != 0
         )
+
+
+def test_unfinished_runs_in_the_out_folder_are_said_and_no_evidence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run of an earlier accept into the folder whose rig was killed (no run.json): not
+    evidence, removed; a run folder elsewhere in it is only named."""
+    out = tmp_path / "out"
+    killed = out / "evidence" / "runs" / "single-dilemma-lockstep"
+    elsewhere = out / "mine"
+    for folder in (killed, elsewhere):
+        claim_run_folder(folder).release()
+    (killed / "trajectory.partial.csv").write_text("t_s\n")
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    assert main(["accept", str(_plan(tmp_path)), "--out", str(out)], run_fn=rig) == 0
+    text = capsys.readouterr().out
+    assert f"unfinished run in {killed} (no run.json): removed, no evidence" in text
+    assert f"unfinished run in {elsewhere} (no run.json): not a run folder of accept's" in text
+    assert not killed.exists() and elsewhere.is_dir()
+    assert "single-dilemma" not in (out / "manifest.sha256").read_text()
 
 
 def test_a_failed_criterion_or_run_fails_its_requirement_and_the_exit_code(tmp_path: Path) -> None:

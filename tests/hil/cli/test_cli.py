@@ -17,6 +17,7 @@ from hil.cli import bench
 from hil.cli import main as cli
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.suite.matrix import PAPER_FORMULATION
+from hil.writeup.run_folder import claim_run_folder, write_run_json
 
 
 @dataclass
@@ -243,6 +244,34 @@ def test_suite_runs_the_selected_scenarios_and_writes_junit(tmp_path: Path) -> N
     assert code == 1  # the fake's metrics cannot meet the reproduction targets
     assert junit.is_file() and (tmp_path / "s" / "report.md").is_file()
     assert "reproduction targets" in buf.getvalue()
+
+
+def _killed_run(folder: Path) -> Path:
+    """A folder a run started in and never ended in (its rig was SIGKILLed): no run.json."""
+    claim_run_folder(folder).release()
+    return folder
+
+
+def test_run_says_it_replaces_an_unfinished_run_in_its_folder(tmp_path: Path) -> None:
+    fake, (console, buf) = FakeRun(), _console()
+    out = _killed_run(tmp_path / "run")
+    assert cli.main(["run", "single-red", "--out", str(out)], run_fn=fake, console=console) == 0
+    assert f"unfinished run in {out} (no run.json): cleared, this run replaces it" in buf.getvalue()
+    write_run_json(out, "passed", "ok")  # a finished run is no news
+    fake, (console, buf) = FakeRun(), _console()
+    assert cli.main(["run", "single-red", "--out", str(out)], run_fn=fake, console=console) == 0
+    assert "unfinished" not in buf.getvalue()
+
+
+def test_suite_says_which_unfinished_runs_it_runs_again(tmp_path: Path) -> None:
+    fake, (console, buf) = FakeRun(), _console()
+    again = _killed_run(tmp_path / "s" / "single-red" / "baseline")
+    left = _killed_run(tmp_path / "s" / "flow-red" / "proposed")
+    argv = ["suite", "--out", str(tmp_path / "s"), "--scenario", "single-red"]
+    cli.main(argv, run_fn=fake, console=console)
+    text = buf.getvalue()
+    assert f"unfinished run in {again} (no run.json): run again" in text
+    assert f"unfinished run in {left} (no run.json): not a run of this suite, left as it is" in text
 
 
 def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

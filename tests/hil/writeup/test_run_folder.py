@@ -23,7 +23,10 @@ from hil.writeup.run_folder import (
     TRAJECTORY_FILE,
     RunFolderInUse,
     claim_run_folder,
+    complete_trajectory,
     discard_write_up,
+    is_unfinished,
+    unfinished_runs,
     write_run_json,
 )
 
@@ -73,6 +76,29 @@ def test_an_unfinished_run_keeps_its_trajectory_as_partial_and_no_write_up(
     body = json.loads((tmp_path / RUN_FILE).read_text())
     assert (body["status"], body["reason"], body["scenario"]) == ("error", "a reason", "s")
     assert body["files"] == [{"name": PARTIAL_TRAJECTORY_FILE, "size_bytes": 1}]
+
+
+def test_a_trajectory_is_partial_until_the_run_completes_it(tmp_path: Path) -> None:
+    (tmp_path / PARTIAL_TRAJECTORY_FILE).write_text("t_s\n")
+    complete_trajectory(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [TRAJECTORY_FILE]
+    assert (tmp_path / TRAJECTORY_FILE).read_text() == "t_s\n"
+
+
+def test_a_folder_a_run_started_in_and_did_not_end_in_is_unfinished(tmp_path: Path) -> None:
+    ended, killed, running, other = (tmp_path / n for n in ("ended", "killed", "running", "x"))
+    for folder in (ended, killed):
+        claim_run_folder(folder).release()
+    write_run_json(ended, "passed", "ok")
+    held = claim_run_folder(running)  # a live run: not unfinished, only not finished yet
+    other.mkdir()  # never a run's folder
+    try:
+        assert unfinished_runs(tmp_path) == [killed]
+        assert is_unfinished(killed) and not is_unfinished(running) and not is_unfinished(other)
+    finally:
+        held.release()
+    assert unfinished_runs(tmp_path) == [killed, running]
+    assert unfinished_runs(killed) == [killed] and unfinished_runs(tmp_path / "none") == []
 
 
 def test_a_seed_sumo_would_refuse_is_refused_before_the_folder_is_touched(
