@@ -4,10 +4,11 @@ of those whose owner is gone.
 The rig removes its folder on every way out it can act on (the run's end, an exception,
 SIGTERM/SIGINT, which `rlrws-hil` turns into KeyboardInterrupt, and at interpreter exit). A
 rig killed by SIGKILL cannot: its folder stays in the temporary directory. So each folder
-holds an `owner` file with the process that made it (its pid and its start time, which tells
-a reused pid apart), and the next run's start removes every folder of this user whose owner
-has died (`sweep_stale`). A folder with no owner file (one being made, or of an older
-version) is never swept, nor one whose owner runs.
+holds an `owner` file with the process that made it (its pid, its start time, which tells a
+reused pid apart, and the boot and pid namespace the pid is of), and the next run's start
+removes every folder of this user whose owner has died (`sweep_stale`). A folder with no
+owner file (one being made, or of an older version) is never swept, nor one whose owner runs
+or is of another boot or container.
 """
 
 from __future__ import annotations
@@ -36,9 +37,19 @@ def _started(pid: int) -> str | None:
     return fields[_STARTTIME_FIELD]
 
 
+def _here() -> str:
+    """Which process table a pid is of: this boot and this pid namespace (a folder made in
+    another container or before a reboot, in a shared temporary directory, is not judged)."""
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text(encoding="ascii").strip()
+        return f"{boot}/{os.readlink('/proc/self/ns/pid')}"
+    except OSError:
+        return "unknown"
+
+
 def _owner_record() -> str:
     pid = os.getpid()
-    return f"{pid} {_started(pid) or ''}\n"
+    return f"{pid} {_started(pid)} {_here()}\n"
 
 
 def make_private_dir() -> Path:
@@ -53,17 +64,14 @@ def make_private_dir() -> Path:
 
 
 def _owner_gone(root: Path) -> bool:
-    """Whether the owner `root` names has died (False when unknown: no /proc, no owner file,
-    not readable)."""
-    if not Path("/proc/self/stat").exists():
-        return False
+    """Whether the owner `root` names has died (False when that cannot be told: no owner
+    file, not readable, of another process table)."""
     try:
-        pid_text, _, recorded = (root / OWNER_FILE).read_text(encoding="ascii").partition(" ")
-        pid = int(pid_text)
+        pid, started, where = (root / OWNER_FILE).read_text(encoding="ascii").split()
+        owner = int(pid)
     except (OSError, ValueError):
         return False
-    started = _started(pid)
-    return started is None or started != (recorded.strip() or started)
+    return where == _here() != "unknown" and _started(owner) != started
 
 
 def sweep_stale(tmp: Path | None = None) -> list[Path]:

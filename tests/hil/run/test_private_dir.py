@@ -40,11 +40,25 @@ def test_a_folder_whose_owner_died_is_swept_and_a_live_owners_is_not(tmp: Path) 
     assert not dead.exists() and mine.is_dir()
 
 
+def _rewrite_owner(folder: Path, field: int, value: str) -> None:
+    fields = (folder / OWNER_FILE).read_text().split()
+    fields[field] = value
+    (folder / OWNER_FILE).write_text(" ".join(fields) + "\n")
+
+
 def test_a_reused_pid_is_not_taken_for_the_owner(tmp: Path) -> None:
     """The owner's pid now names another process (this one): its start time tells them apart."""
     folder = make_private_dir()
-    (folder / OWNER_FILE).write_text(f"{os.getpid()} 1\n")
+    _rewrite_owner(folder, 1, "1")  # the owner started at tick 1, this process later
     assert sweep_stale() == [folder]
+
+
+@pytest.mark.processes
+def test_a_folder_of_another_boot_or_container_is_not_judged(tmp: Path) -> None:
+    """Its pid is of another process table: whether that process lives cannot be told here."""
+    folder = _made_by_a_process_that_exited(tmp)
+    _rewrite_owner(folder, 2, "another-boot/pid:[1]")
+    assert sweep_stale() == [] and folder.is_dir()
 
 
 def test_a_folder_without_an_owner_is_left_as_it_is(tmp: Path) -> None:
