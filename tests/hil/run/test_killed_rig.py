@@ -1,13 +1,15 @@
-"""A SIGKILLed rig, through real processes: `rlrws-hil run` killed mid-run (its main process
+"""A killed rig, through real processes: `rlrws-hil run` killed mid-run (its main process
 only, as the OOM killer or `kill -9` would) leaves no process of its run behind, a folder
 that says it is unfinished, and credentials the next run sweeps; the next run in the folder
-says it found an unfinished run and completes it."""
+says it found an unfinished run and completes it. Stopped by SIGTERM or SIGINT, it stops its
+processes, removes its credentials and says in `run.json` that it was interrupted."""
 
 from __future__ import annotations
 
 import contextlib
 import json
 import os
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -29,7 +31,8 @@ CHILDREN = {
 }
 """A child of the rig by what its command line holds (SUMO is libsumo, in the rig itself)."""
 CHILD_EXIT_S = 20.0
-"""How long the children may take to see their parent gone and close (they get SIGTERM)."""
+"""How long the rig and its children may take to see the signal or their parent gone and
+close (a bound, not a measurement)."""
 
 
 def _name(proc: psutil.Process) -> str:
@@ -57,31 +60,44 @@ def _wait_running(rig: subprocess.Popen[bytes], partial: Path, log: Path) -> Non
     pytest.fail(f"{partial} never grew:\n{log.read_text()}")
 
 
-def test_a_sigkilled_rig_leaves_nothing_running_and_its_folder_says_it_is_unfinished(
-    tmp_path: Path,
-) -> None:
+def _start_and_signal(
+    tmp_path: Path, sig: signal.Signals
+) -> tuple[Path, Path, dict[str, str], int | None]:
+    """`rlrws-hil run` of single-red in `tmp_path/run`, sent `sig` (its main process alone)
+    once the closed loop runs; its children checked gone. Returns the folder, the runs'
+    temporary directory, their environment and the rig's exit code (None: it did not exit)."""
     tmp = tmp_path / "tmp"  # the runs' temporary directory: their credentials, and only theirs
     tmp.mkdir()
     env = {**os.environ, "TMPDIR": str(tmp)}
     out = tmp_path / "run"
-    log = tmp_path / "killed.log"
+    log = tmp_path / "rig.log"
     with log.open("wb") as stream:
         rig = subprocess.Popen(_rig_argv(out), stdout=stream, stderr=subprocess.STDOUT, env=env)
+    code: int | None = None
     try:
         _wait_running(rig, out / PARTIAL_TRAJECTORY_FILE, log)
         children = psutil.Process(rig.pid).children(recursive=True)
         assert {_name(c) for c in children} >= set(CHILDREN.values())
         assert len(list(tmp.glob(PREFIX + "*"))) == 1  # the run's credentials
+        rig.send_signal(sig)  # its children are in sessions of their own: they get nothing
+        code = rig.wait(CHILD_EXIT_S)
     finally:
-        rig.kill()  # the rig's main process alone: its children are in sessions of their own
-        rig.wait()
-
+        if rig.poll() is None:
+            rig.kill()
+            rig.wait()
     _gone, alive = psutil.wait_procs(children, timeout=CHILD_EXIT_S)
     left = sorted(_name(p) for p in alive)
     for proc in alive:  # nor does a failing test leave them
         with contextlib.suppress(psutil.Error):
             proc.kill()
     assert not left, f"left running: {left}"
+    return out, tmp, env, code
+
+
+def test_a_sigkilled_rig_leaves_nothing_running_and_its_folder_says_it_is_unfinished(
+    tmp_path: Path,
+) -> None:
+    out, tmp, env, _code = _start_and_signal(tmp_path, signal.SIGKILL)
     assert (out / PARTIAL_TRAJECTORY_FILE).exists()
     assert not (out / TRAJECTORY_FILE).exists() and not (out / RUN_FILE).exists()
     partial = (out / PARTIAL_TRAJECTORY_FILE).read_bytes()
@@ -93,3 +109,15 @@ def test_a_sigkilled_rig_leaves_nothing_running_and_its_folder_says_it_is_unfini
     assert json.loads((out / RUN_FILE).read_text())["status"] == "passed"
     assert not (out / PARTIAL_TRAJECTORY_FILE).exists()
     assert (out / TRAJECTORY_FILE).read_bytes().startswith(partial)  # lockstep: the same run
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_terminated_rig_stops_its_processes_removes_its_credentials_and_says_so(
+    tmp_path: Path, sig: signal.Signals
+) -> None:
+    out, tmp, _env, code = _start_and_signal(tmp_path, sig)
+    assert code == 130  # rlrws-hil: interrupted
+    assert not list(tmp.glob(PREFIX + "*"))
+    body = json.loads((out / RUN_FILE).read_text())
+    assert (body["status"], body["reason"]) == ("error", "interrupted")
+    assert (out / PARTIAL_TRAJECTORY_FILE).exists() and not (out / TRAJECTORY_FILE).exists()
