@@ -1,23 +1,24 @@
 """The acceptance report of `rlrws-hil accept`: report.json, report.html, JUnit XML and
 `manifest.sha256`, the SHA-256 of every file of the output folder in `sha256sum -c` format
-(run `sha256sum -c manifest.sha256` in the folder: any file changed after the report was
-written shows). The manifest covers the report files too, so neither the evidence nor the
-verdict can be altered without it showing; the manifest's own hash is the one number to
-keep elsewhere (`rlrws-hil accept` prints it)."""
+(`hil.acceptance.manifest`; `rlrws-hil accept --verify DIR` names any file changed, gone or
+added after the report was written). The manifest covers the report files too, so neither
+the evidence nor the verdict can be altered without it showing; the manifest's own hash is
+the one number to keep elsewhere (`rlrws-hil accept` prints it), or its signature checked
+with the signer's public key (`hil.acceptance.signing`)."""
 
 from __future__ import annotations
 
-import hashlib
 import html
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+from hil.acceptance.manifest import MANIFEST, write_manifest
+
 REPORT_JSON = "report.json"
 REPORT_HTML = "report.html"
 JUNIT_XML = "junit.xml"
-MANIFEST = "manifest.sha256"
 EVIDENCE_FILES = (
     "figure.png",
     "recording.mcap",
@@ -40,19 +41,6 @@ def write_report(out_dir: Path, body: dict[str, Any]) -> str:
         out_dir / JUNIT_XML, encoding="utf-8", xml_declaration=True
     )
     return write_manifest(out_dir)
-
-
-def write_manifest(out_dir: Path) -> str:
-    """`manifest.sha256` of every file under `out_dir` but itself and run locks, sorted."""
-    lines = []
-    for path in sorted(p for p in out_dir.rglob("*") if p.is_file()):
-        rel = path.relative_to(out_dir).as_posix()
-        if rel == MANIFEST or path.name == "run.lock":
-            continue
-        lines.append(f"{hashlib.sha256(path.read_bytes()).hexdigest()}  {rel}")
-    text = "\n".join(lines) + "\n"
-    (out_dir / MANIFEST).write_text(text)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def junit_tree(body: dict[str, Any]) -> ET.Element:
@@ -161,7 +149,8 @@ def render_html(out_dir: Path, body: dict[str, Any]) -> str:
                 )
         parts.append("</table>")
     parts.append(
-        "<p>Every file of this folder is in manifest.sha256: <code>sha256sum -c "
-        "manifest.sha256</code> in the folder shows any change.</p></body></html>"
+        f"<p>Every file of this folder is in {MANIFEST}: <code>rlrws-hil accept --verify "
+        "FOLDER</code> names any file changed, missing or added since (<code>sha256sum -c "
+        f"{MANIFEST}</code> in the folder: any changed or missing).</p></body></html>"
     )
     return "\n".join(parts)

@@ -25,14 +25,18 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from hil.acceptance.plan import FAULT, Requirement, load_plan, plan_path, resolve
+from hil.acceptance.out_folder import claim_out_folder
+from hil.acceptance.plan import FAULT, Plan, Requirement, load_plan, plan_path, resolve
 from hil.judge.metrics import evaluate_acceptance
 from hil.run.participants import WARNER
 from hil.scenarios.loader import driver_label, load_scenario, with_driver, with_fault
 from hil.scenarios.model import DriverSpec, FaultTable
 from hil.suite.matrix import RunFn
+
+if TYPE_CHECKING:
+    from hil.acceptance.signing import PrivateKey
 
 ReplayFn = Callable[..., dict[str, Any]]
 PACKAGES = (
@@ -230,10 +234,17 @@ def run_plan(
     dut_timeout_s: float | None = None,
     run_fn: RunFn | None = None,
     replay_fn: ReplayFn | None = None,
+    force: bool = False,
+    signing_key: PrivateKey | None = None,
 ) -> dict[str, Any]:
     """Run every piece of evidence of the plan once, judge every requirement, write the
-    report; returns report.json's body (`passed`: every requirement passed)."""
+    report; returns report.json's body (`passed`: every requirement passed).
+
+    `out_dir` is new or empty (`force`: emptied first) and locked while the plan runs
+    (`hil.acceptance.out_folder`); `signing_key`: the manifest is signed with it
+    (`hil.acceptance.signing`)."""
     from hil.acceptance.report import write_report
+    from hil.acceptance.signing import sign_manifest
 
     if warner is not None and warner_cmd is not None:
         raise ValueError("--warner and --warner-cmd exclude each other")
@@ -249,7 +260,28 @@ def run_plan(
         if dut_timeout_s is not None:
             dut["dut_timeout_s"] = dut_timeout_s
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    lock = claim_out_folder(out_dir, force=force)
+    try:
+        body = _judge_plan(plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut)
+        write_report(out_dir, body)
+        if signing_key is not None:
+            sign_manifest(out_dir, signing_key)
+    finally:
+        lock.release()
+    return body
+
+
+def _judge_plan(
+    plan: Plan,
+    plan_hash: str,
+    plan_file: Path,
+    out_dir: Path,
+    run_fn: RunFn,
+    replay_fn: ReplayFn,
+    dut: dict[str, Any],
+) -> dict[str, Any]:
+    """Every piece of evidence of the plan, run once, and every requirement judged on it:
+    report.json's body."""
     code = git_version(Path(__file__).resolve().parents[2])
     runs: dict[tuple[str, str, str, str], Evidence] = {}
     taken: set[Path] = set()
@@ -289,12 +321,10 @@ def run_plan(
             }
         )
     evidence = [*runs.values(), *replays.values()]
-    body = {
+    return {
         "schema": "rlrws-hil/acceptance/1",
         "plan": {"name": plan.name, "description": plan.description, "file": str(plan_file)},
         "environment": environment(plan_hash, code, dut, evidence),
         "requirements": verdicts,
         "passed": all(v["passed"] for v in verdicts),
     }
-    write_report(out_dir, body)
-    return body
