@@ -123,7 +123,7 @@ def check_folder(folder: Path) -> FolderCheck:
     unchanged, and no file, link or other entry the manifest does not list.
     EvidenceFolderError if `folder` is no acceptance folder."""
     if not folder.is_dir():
-        raise EvidenceFolderError(f"{folder}: no such folder")
+        raise EvidenceFolderError(f"{folder}: {'not a' if folder.exists() else 'no such'} folder")
     manifest = folder / MANIFEST
     if not manifest.is_file():
         raise EvidenceFolderError(

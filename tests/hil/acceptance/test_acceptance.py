@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -13,7 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from cryptography.hazmat.primitives import serialization
+from cryptography.hazmat.primitives.asymmetric import ed25519
 
+from hil.acceptance.manifest import write_manifest
 from hil.acceptance.plan import BUILTIN_PLANS, PlanError, load_plan
 from hil.acceptance.runs import run_plan
 from hil.cli.main import main
@@ -194,6 +198,82 @@ def test_a_plan_that_passes_exits_0_and_its_manifest_checks(tmp_path: Path) -> N
             ).returncode
             != 0
         )
+
+
+def test_accept_into_a_folder_that_holds_files_is_refused_and_force_clears_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    (out / "evidence" / "runs" / "planted-lockstep").mkdir(parents=True)
+    (out / "evidence" / "runs" / "planted-lockstep" / "metrics.json").write_text("{}")
+    (out / "extra.html").write_text("<p>PASSED</p>")
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    assert main(["accept", str(_plan(tmp_path)), "--out", str(out)], run_fn=rig) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"rlrws-hil: error: --out {out} is not empty (2 entries: evidence, extra.html); "
+        "give a new or empty folder, or --force to clear it\n"
+    )
+    assert not rig.calls and sorted(p.name for p in out.iterdir()) == ["evidence", "extra.html"]
+    argv = ["accept", str(_plan(tmp_path)), "--out", str(out), "--force"]
+    assert main(argv, run_fn=rig) == 0
+    assert (
+        not (out / "extra.html").exists() and not (out / "evidence/runs/planted-lockstep").exists()
+    )
+    assert main(["accept", "--verify", str(out)]) == 0
+    (out / "file").write_text("x")
+    assert main(["accept", str(_plan(tmp_path)), "--out", str(out / "file")], run_fn=rig) == 2
+    assert f"--out {out / 'file'}: not a folder" in capsys.readouterr().err
+
+
+def test_the_out_folder_is_locked_while_the_plan_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, plan = tmp_path / "out", str(_plan(tmp_path))
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    second: list[int] = []
+
+    def run_fn(scenario: Any, **kw: Any) -> RunResult:
+        if not second:  # a second accept into the folder while the first runs
+            second.append(main(["accept", plan, "--out", str(out), "--force"], run_fn=rig))
+        return rig(scenario, **kw)
+
+    assert main(["accept", plan, "--out", str(out)], run_fn=run_fn) == 0
+    assert second == [2]
+    assert f"--out {out} is in use by another run (pid {os.getpid()})" in capsys.readouterr().err
+    assert len(rig.calls) == 2 and (out / "report.json").is_file()
+    assert main(["accept", "--verify", str(out)]) == 0
+
+
+def test_a_signed_report_verifies_with_the_signers_key_until_it_is_altered(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    key = ed25519.Ed25519PrivateKey.generate()
+    (tmp_path / "key.pem").write_bytes(
+        key.private_bytes(
+            serialization.Encoding.PEM,
+            serialization.PrivateFormat.PKCS8,
+            serialization.NoEncryption(),
+        )
+    )
+    (tmp_path / "key.pub").write_bytes(
+        key.public_key().public_bytes(
+            serialization.Encoding.PEM, serialization.PublicFormat.SubjectPublicKeyInfo
+        )
+    )
+    out = tmp_path / "out"
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    argv = ["accept", str(_plan(tmp_path)), "--out", str(out), "--sign", str(tmp_path / "key.pem")]
+    assert main(argv, run_fn=rig) == 0
+    assert "signed by the key with SHA-256" in capsys.readouterr().out
+    verify = ["accept", "--verify", str(out), "--key", str(tmp_path / "key.pub")]
+    assert main(verify) == 0
+    (out / "evidence/runs/single-red-lockstep/metrics.json").write_text("{}")
+    write_manifest(out)  # rewritten to match
+    capsys.readouterr()
+    assert main(verify) == 1
+    (line,) = capsys.readouterr().out.splitlines()
+    assert line.startswith("signature: manifest.sha256.sig is not a signature of manifest.sha256")
 
 
 def test_a_failed_criterion_or_run_fails_its_requirement_and_the_exit_code(tmp_path: Path) -> None:
