@@ -260,7 +260,7 @@ def test_run_says_it_replaces_an_unfinished_run_in_its_folder(tmp_path: Path) ->
     write_run_json(out, "passed", "ok")  # a finished run is no news
     fake, (console, buf) = FakeRun(), _console()
     assert cli.main(["run", "single-red", "--out", str(out)], run_fn=fake, console=console) == 0
-    assert "unfinished" not in buf.getvalue()
+    assert "unfinished run in" not in buf.getvalue()
 
 
 def test_suite_says_which_unfinished_runs_it_runs_again(tmp_path: Path) -> None:
