@@ -15,6 +15,13 @@ microsecond) and written up in the output folder: `replay.json` (`decisions` mat
 `max_abs_du`, `color_agreement`, `first_warning_shift_s` and the counts), `replay_diff.csv`
 (one row per decision time of either side), `replay_warnings.jsonl` (the replayed decisions
 in full) and `replay.png` (both warnings over time).
+
+The replay's bus is authenticated as a rig run's is (`hil.run.hub`, docs/security.md): a hub
+process of its own with fresh credentials, the access control of a table of the warner alone
+driven by the replay node (`hil.run.participants.access_policy`, `Driver`: it puts the
+recorded inputs, grants the time, hears the warnings); the warner and the replay node connect
+with their own credentials, and nothing else may join. `replay.json`'s `bus_refused` counts
+the handshakes the hub refused.
 Replaying a lockstep rig recording into the same warner build gives `max_abs_du == 0` and
 `color_agreement == 1.0`: every recorded run is a regression test for the next build.
 """
@@ -22,6 +29,7 @@ Replaying a lockstep rig recording into the same warner build gives `max_abs_du 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import shutil
@@ -43,17 +51,20 @@ from mcap.reader import make_reader
 from pydantic import BaseModel, ValidationError
 
 from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S, DutSettings, command_warner
+from hil.run.hub import RunCredentials, free_port, hub_process, hub_refusals
 from hil.run.participants import (
     GEOMETRY_FILE,
+    PARTICIPANTS,
     WARNER,
     WARNER_MODULE,
     WARNER_SCRIPT,
+    Driver,
+    Participant,
     settings_toml,
 )
 from hil.run.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
-from rlrws.bus.bench import free_port
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
@@ -272,6 +283,17 @@ def _feed_realtime(
     time.sleep(max(0.0, epoch_unix_s + end_s + 0.5 - time.time()))
 
 
+def _replayed_warner(warner_cmd: str | None, feeds: Sequence[str]) -> Participant:
+    """The warner under replay as the one process of its table (its rights on the bus): the
+    rig's warner entry or the command's, reading every key the recording feeds it too (a
+    warner set to another CAN channel hears the channel recorded)."""
+    base = command_warner(warner_cmd) if warner_cmd is not None else _WARNER_ENTRY
+    return dataclasses.replace(base, reads=tuple(dict.fromkeys((*base.reads, *feeds))))
+
+
+_WARNER_ENTRY = next(p for p in PARTICIPANTS if p.name == WARNER)
+
+
 def replay(
     recording: Path,
     out_dir: Path,
@@ -285,7 +307,8 @@ def replay(
     """Replay `recording` into a warner and write the comparison to `out_dir`; returns the
     body of replay.json. `warner_app`: the warner process's settings to change (e.g.
     {"spat_timing": {"lag_bound_s": 1.2}}, `warner_setting`). ReplayError if the recording
-    or the replay fails."""
+    or the replay fails. The bus is the replay's own hub, authenticated (the module's
+    docstring); its credentials are removed on every way out."""
     if warner is not None and warner_cmd is not None:
         raise ValueError("--warner and --warner-cmd exclude each other")
     if warner_app and warner_cmd is not None:
@@ -295,52 +318,33 @@ def replay(
     out_dir.mkdir(parents=True, exist_ok=True)
     run_id = f"replay-{uuid.uuid4().hex[:8]}"
     port = free_port()
-    epoch_unix_s = time.time() + 3.0 if mode == "realtime" else 0.0
-    bus = BusSettings(run_id=run_id, endpoints=[f"tcp/127.0.0.1:{port}"])
-    node_settings = NodeSettings(
-        name=WARNER, bus=bus, time_mode=mode, utc_epoch=rec.utc_epoch, epoch_unix_s=epoch_unix_s
+    feeds = tuple(sorted({k for _, k, _ in rec.inputs}))
+    credentials = RunCredentials.write(
+        (_replayed_warner(warner_cmd, feeds),), run_id, Driver(REPLAY_NODE, feeds)
     )
-    argv, env = _warner_process(
-        node_settings, out_dir / "config", warner, warner_cmd, recording, warner_app
-    )
-    node = Node(
-        NodeSettings(
-            name=REPLAY_NODE,
-            bus=BusSettings.hub(run_id, port),
-            time_mode=mode,
-            utc_epoch=rec.utc_epoch,
-            epoch_unix_s=epoch_unix_s,
-        )
-    )
-    inbox = _Inbox()
-    node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
-    publishers = {key: node.publisher(key) for key in sorted({k for _, k, _ in rec.inputs})}
-    procs = ProcessGroup()
-    coordinator = None
-    thread = None
+    hub = hub_process(run_id, port, credentials, out_dir / "logs", None)
     started = time.monotonic()
     try:
-        timeout_s = ACK_TIMEOUT_S if warner_cmd is None else dut_timeout_s
-        if mode == "lockstep":
-            coordinator = LockstepCoordinator(node, (WARNER,), ack_timeout_s=timeout_s)
-        procs.start(ManagedProcess(WARNER, argv, out_dir / "logs" / f"{WARNER}.log", env))
-        if coordinator is not None:
-            _wait_alive(coordinator, procs, 60.0 if warner_cmd is None else dut_timeout_s)
-            _feed_lockstep(node, coordinator, publishers, rec, procs)
-        else:
-            thread = threading.Thread(target=node.run, name="replay-node", daemon=True)
-            thread.start()
-            _feed_realtime(epoch_unix_s, publishers, rec, procs)
+        hub.start()  # the warner and the replay node retry connecting while it starts
+        bus = BusSettings(run_id=run_id, endpoints=[f"tcp/127.0.0.1:{port}"])
+        session = _Session(bus, credentials, rec, mode)
+        argv, env = _warner_process(
+            session.settings(WARNER), out_dir / "config", warner, warner_cmd, recording, warner_app
+        )
+        warner_proc = ManagedProcess(WARNER, argv, out_dir / "logs" / f"{WARNER}.log", env)
+        try:
+            if warner_cmd is None:
+                inbox, codes = session.run(warner_proc, alive_s=60.0, ack_s=ACK_TIMEOUT_S)
+            else:
+                inbox, codes = session.run(warner_proc, alive_s=dut_timeout_s, ack_s=dut_timeout_s)
+        except ConnectionError:
+            hub.check()  # a hub that died says why
+            raise
     except (ProcessDied, LockstepError, ConnectionError) as err:
         raise ReplayError(f"replay of {recording} failed: {type(err).__name__}: {err}") from None
     finally:
-        codes = procs.stop()
-        if coordinator is not None:
-            coordinator.close()
-        node.stop()
-        if thread is not None:
-            thread.join(3.0)
-        node.close()
+        hub.stop()
+        credentials.remove()
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad:
         raise ReplayError(f"replay of {recording}: the warner exited with {bad}")
@@ -352,10 +356,73 @@ def replay(
         warner=warner_cmd if warner_cmd is not None else (warner or "recorded settings"),
         inputs=len(rec.inputs),
         malformed_warnings=inbox.malformed,
+        bus_refused=hub_refusals(hub),
         wall_s=round(time.monotonic() - started, 3),
     )
     write_outputs(out_dir, body, rec.warnings, inbox.warnings)
     return body
+
+
+@dataclass
+class _Session:
+    """The replay's side of its bus: the replay node, connected as `REPLAY_NODE` with its
+    credentials, publishing the recorded inputs to the warner process and hearing its
+    warnings (lockstep: granting its time)."""
+
+    bus: BusSettings
+    credentials: RunCredentials
+    rec: Recorded
+    mode: Mode
+    epoch_unix_s: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        # realtime: t = 0 once the warner has had time to start
+        self.epoch_unix_s = time.time() + 3.0 if self.mode == "realtime" else 0.0
+
+    def settings(self, name: str) -> NodeSettings:
+        """The node settings of the process called `name` on the replay's bus."""
+        bus = self.bus.model_copy(update={"credentials_file": self.credentials.files[name]})
+        return NodeSettings(
+            name=name,
+            bus=bus,
+            time_mode=self.mode,
+            utc_epoch=self.rec.utc_epoch,
+            epoch_unix_s=self.epoch_unix_s,
+        )
+
+    def run(
+        self, warner: ManagedProcess, *, alive_s: float, ack_s: float
+    ) -> tuple[_Inbox, dict[str, int | None]]:
+        """Start `warner`, feed it the recording, stop it: its warnings and exit code
+        (lockstep: it must be alive within `alive_s` and ack each grant within `ack_s`)."""
+        node = Node(self.settings(REPLAY_NODE))
+        inbox = _Inbox()
+        node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
+        rec = self.rec
+        publishers = {key: node.publisher(key) for key in sorted({k for _, k, _ in rec.inputs})}
+        procs = ProcessGroup()
+        coordinator = None
+        thread = None
+        try:
+            if self.mode == "lockstep":
+                coordinator = LockstepCoordinator(node, (WARNER,), ack_timeout_s=ack_s)
+            procs.start(warner)
+            if coordinator is not None:
+                _wait_alive(coordinator, procs, alive_s)
+                _feed_lockstep(node, coordinator, publishers, rec, procs)
+            else:
+                thread = threading.Thread(target=node.run, name="replay-node", daemon=True)
+                thread.start()
+                _feed_realtime(self.epoch_unix_s, publishers, rec, procs)
+        finally:
+            codes = procs.stop()
+            if coordinator is not None:
+                coordinator.close()
+            node.stop()
+            if thread is not None:
+                thread.join(3.0)
+            node.close()
+        return inbox, codes
 
 
 def _wait_alive(coordinator: LockstepCoordinator, procs: ProcessGroup, timeout_s: float) -> None:

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil.run.participants import HUB_MODULE, Participant, access_policy
+from hil.run.participants import HUB_MODULE, Driver, Participant, access_policy
 from hil.run.processes import Launcher, ManagedProcess, WarmStart
 from rlrws.bus.access import HUB, write_run_credentials
 from rlrws.bus.hub import refusals
@@ -42,11 +42,15 @@ class RunCredentials:
         return self.root / "credentials"
 
     @classmethod
-    def write(cls, table: Sequence[Participant], run_id: str) -> RunCredentials:
-        """Fresh credentials for a run of `table`, the hub's with the run's access control."""
+    def write(
+        cls, table: Sequence[Participant], run_id: str, driver: Driver | None = None
+    ) -> RunCredentials:
+        """Fresh credentials for a run of `table` driven by `driver` (default: the rig), the
+        hub's with the run's access control."""
         root = Path(tempfile.mkdtemp(prefix="rlrws-run-"))
         try:
-            files = write_run_credentials(access_policy(table, run_id), root / "credentials")
+            policy = access_policy(table, run_id, driver=driver)
+            files = write_run_credentials(policy, root / "credentials")
         except BaseException:
             shutil.rmtree(root, ignore_errors=True)
             raise

@@ -373,25 +373,47 @@ def rig_writes(table: Sequence[Participant]) -> tuple[str, ...]:
     return (*RIG_WRITES, *dict.fromkeys(extra))
 
 
+@dataclass(frozen=True, slots=True)
+class Driver:
+    """The node that drives a run of a table from outside it: it publishes `writes`, grants
+    the lockstep time and hears the table's warnings, the acks, the heartbeats and the
+    liveliness tokens. A rig run's is the rig (`rig_driver`: SUMO's truth); a replay's is the
+    replay node (the recorded inputs of the warner, `hil.recordings.warner_replay`)."""
+
+    name: str
+    writes: tuple[str, ...]
+
+
+def rig_driver(table: Sequence[Participant]) -> Driver:
+    """The rig as the driver of a run of `table`: it publishes the truth (`rig_writes`)."""
+    return Driver(RIG, rig_writes(table))
+
+
 def access_policy(
-    table: Sequence[Participant], run_id: str, can_tools: Sequence[str] = ()
+    table: Sequence[Participant],
+    run_id: str,
+    can_tools: Sequence[str] = (),
+    driver: Driver | None = None,
 ) -> AccessPolicy:
     """The hub's access control for a run of `table`: each process may put only on what it
-    writes and subscribe only to what it reads; the rig publishes the truth, grants time and
-    hears the warnings, the acks, the heartbeats and the liveliness tokens. `can_tools`: users
-    for python-can tools on the vehicle CAN (a logger, a viewer, a frame sender: runs by hand),
-    which may read and write it."""
+    writes and subscribe only to what it reads; the driver (default: the rig) publishes its
+    keys, grants time and hears the warnings, the acks, the heartbeats and the liveliness
+    tokens. `can_tools`: users for python-can tools on the vehicle CAN (a logger, a viewer, a
+    frame sender: runs by hand), which may read and write it."""
+    driver = rig_driver(table) if driver is None else driver
     users = {p.name: UserAccess(publishes=p.writes, subscribes=p.reads) for p in table}
+    if driver.name in users:
+        raise ValueError(f"the run's driver cannot be called {driver.name!r}: a process is")
     for tool in can_tools:
-        if tool in users or tool == RIG:
+        if tool in users or tool == driver.name:
             raise ValueError(f"a CAN tool cannot be called {tool!r}: a process of the run is")
         users[tool] = UserAccess(publishes=(VEHICLE_CAN,), subscribes=(VEHICLE_CAN,))
-    users[RIG] = UserAccess(
-        publishes=rig_writes(table),
+    users[driver.name] = UserAccess(
+        publishes=driver.writes,
         subscribes=(*rig_reads(table), keys.NODE_STATUS_ALL, keys.CLOCK_ACK_ALL),
         watches=(keys.NODE_ALIVE_ALL,),
     )
-    return AccessPolicy(run_id=run_id, users=users, clock=RIG)
+    return AccessPolicy(run_id=run_id, users=users, clock=driver.name)
 
 
 def build_settings(table: Sequence[Participant], ctx: RunContext) -> dict[str, BaseModel]:

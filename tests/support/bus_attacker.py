@@ -7,15 +7,21 @@ the run id and the hub's endpoint. Then it forges what the finding forged: SPaT 
     python bus_attacker.py RUN_DIR FRAMES_FILE none       # no credentials
     python bus_attacker.py RUN_DIR FRAMES_FILE obu-sim    # the obu-sim's credentials file
 
+A replay's bus (run by `tests/hil/recordings/test_replay_bus_access.py`) is found the same way
+in the warner's config, and attacked with the warner's inputs, as long as the replay runs:
+
+    python bus_attacker.py OUT_DIR FRAMES_FILE none --config rlrws-warner --key obu/v2x \
+        --as replay --grants-as none --until OUT_DIR/replay.json
+
 It prints one JSON line: how many times it tried to connect, whether it got in, how many
 messages it put.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import socket
-import sys
 import time
 import tomllib
 from pathlib import Path
@@ -29,10 +35,13 @@ from rlrws.bus.lockstep import Grant
 
 ATTEMPTS = 4
 FORGERIES = 300
+UNTIL_LIMIT_S = 180.0
+"""`--until`: the attack stops after this long whatever happens."""
+START_S = time.monotonic()
 
 
-def find_run(run_dir: Path) -> BusSettings:
-    config = run_dir / "config" / "recorder.toml"
+def find_run(run_dir: Path, config_name: str) -> BusSettings:
+    config = run_dir / "config" / f"{config_name}.toml"
     deadline = time.monotonic() + 60.0
     while not config.exists():
         if time.monotonic() > deadline:
@@ -51,39 +60,69 @@ def find_run(run_dir: Path) -> BusSettings:
         time.sleep(0.05)
 
 
-def forge(session: zenoh.Session, settings: BusSettings, frames: list[bytes]) -> int:
+def forge(
+    session: zenoh.Session,
+    settings: BusSettings,
+    frames: list[bytes],
+    args: argparse.Namespace,
+) -> int:
+    """FORGERIES times (`--until`: until the file is there) a frame on the key and, unless
+    `--grants-as none`, a grant far ahead."""
     sent = 0
-    for i in range(FORGERIES):
+    i = 0
+    while (i < FORGERIES) if args.until is None else not _done(args.until):
         spat = frames[i % len(frames)]
-        env = encode(Envelope("rsu-sim", 10_000 + i, 0.0, 0.0))
-        session.put(keys.full_key(settings.prefix, keys.V2X_AIR), spat, attachment=env)
-        grant = Grant(10_000 + i, 1.0e6, {}, None).to_json()
-        env = encode(Envelope("rig", 10_000 + i, 0.0, 0.0))
-        session.put(keys.full_key(settings.prefix, keys.CLOCK_GRANT), grant, attachment=env)
-        sent += 2
+        env = encode(Envelope(args.publisher, 10_000 + i, 0.0, 0.0))
+        session.put(keys.full_key(settings.prefix, args.key), spat, attachment=env)
+        sent += 1
+        if args.grants_as != "none":
+            grant = Grant(10_000 + i, 1.0e6, {}, None).to_json()
+            env = encode(Envelope(args.grants_as, 10_000 + i, 0.0, 0.0))
+            session.put(keys.full_key(settings.prefix, keys.CLOCK_GRANT), grant, attachment=env)
+            sent += 1
+        i += 1
         time.sleep(0.005)
     return sent
 
 
+def _done(until: Path) -> bool:
+    return until.exists() or time.monotonic() > UNTIL_LIMIT_S + START_S
+
+
 def main() -> None:
-    run_dir, frames_file, who = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
-    frames = [bytes.fromhex(line) for line in frames_file.read_text().split()]
-    settings = find_run(run_dir)
+    parser = argparse.ArgumentParser()
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("frames_file", type=Path)
+    parser.add_argument("who", help="none, or the process whose credentials file it holds")
+    parser.add_argument("--config", default="recorder", help="the config naming the bus")
+    parser.add_argument("--key", default=keys.V2X_AIR, help="where the frames are forged")
+    parser.add_argument("--as", dest="publisher", default="rsu-sim", help="the envelope's name")
+    parser.add_argument("--grants-as", default="rig", help="the grants' name; none: no grants")
+    parser.add_argument(
+        "--until", type=Path, help="try to connect and forge until this file is there"
+    )
+    args = parser.parse_args()
+    frames = [bytes.fromhex(line) for line in args.frames_file.read_text().split()]
+    settings = find_run(args.run_dir, args.config)
     attempts, connected, sent = 0, False, 0
-    if who != "none":
-        node_bus = tomllib.loads((run_dir / "config" / f"{who}.toml").read_text())["node"]["bus"]
+    if args.who != "none":
+        config = args.run_dir / "config" / f"{args.who}.toml"
+        node_bus = tomllib.loads(config.read_text())["node"]["bus"]
         settings = settings.model_copy(
             update={"credentials_file": Path(node_bus["credentials_file"])}
         )
-    for _ in range(ATTEMPTS if who == "none" else 1):
+    tries = ATTEMPTS if args.who == "none" else 1
+    while attempts < tries if args.until is None else not _done(args.until):
         attempts += 1
         try:
             session = open_session(settings)
         except ConnectionError:
             continue
         connected = True
-        sent += forge(session, settings, frames)
+        sent += forge(session, settings, frames, args)
         session.close()
+        if args.until is not None:
+            break
     print(json.dumps({"attempts": attempts, "connected": connected, "sent": sent}), flush=True)
 
 
