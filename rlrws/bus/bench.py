@@ -3,10 +3,16 @@
 `python -m rlrws.bus.bench` prints JSON. The realtime error is the receiver's wall clock at the
 handler minus the message's deliver_at_s: emulated delay error plus Zenoh transport plus Python
 scheduling, which is what a realtime HIL run sees.
+
+Each bench has a bus as a run has (`bench_bus`): a hub process of its own
+(`python -m rlrws.bus.hub`) with fresh credentials and the access control of the bench's
+nodes (`rlrws.bus.access`), every node a client with its credentials file. `--no-auth` (an
+explicit flag, as the hub's) measures the same on a hub that authenticates nobody.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import signal
 import socket
@@ -15,11 +21,14 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from rlrws.bus import keys
+from rlrws.bus.access import HUB, AccessPolicy, UserAccess, write_run_credentials
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.demo import DemoSettings
@@ -35,17 +44,77 @@ def free_port() -> int:
         return int(sock.getsockname()[1])
 
 
+HUB_MODULE = "rlrws.bus.hub"
+
+
+@contextmanager
+def bench_bus(
+    name: str, users: Mapping[str, UserAccess], clock: str | None, *, auth: bool = True
+) -> Iterator[Callable[[str], BusSettings]]:
+    """A hub process of the bench's own on a free loopback port; yields each node's bus
+    settings by the node's name. With `auth`, as a run's: fresh credentials for `users`
+    (`write_run_credentials`, in a private temporary directory) and their access control
+    (`clock`: the node that grants lockstep time); without, a `--no-auth` hub. The hub is
+    stopped and the credentials removed on the way out."""
+    run_id, port = f"{name}-{free_port()}", free_port()
+    with tempfile.TemporaryDirectory(prefix="rlrws-bench-") as tmp:
+        files: dict[str, Path] = {}
+        access = ["--no-auth"]
+        if auth:
+            policy = AccessPolicy(run_id=run_id, users=dict(users), clock=clock)
+            files = write_run_credentials(policy, Path(tmp) / "credentials")
+            access = ["--access", str(files[HUB])]
+        argv = [sys.executable, "-m", HUB_MODULE, "--run-id", run_id, "--port", str(port)]
+        hub = subprocess.Popen([*argv, *access], stdout=subprocess.DEVNULL)
+        bus = BusSettings(run_id=run_id, endpoints=[f"tcp/127.0.0.1:{port}"])
+        try:
+            yield lambda node: bus.model_copy(update={"credentials_file": files.get(node)})
+        finally:
+            hub.send_signal(signal.SIGTERM)
+            hub.wait(10)
+
+
+ECHO_ACCESS = {
+    "bench": UserAccess(publishes=("demo/ping",), subscribes=("demo/echo/pong",)),
+    "echo": UserAccess(
+        publishes=("demo/echo/tick", "demo/echo/pong"), subscribes=("demo/*/tick", "demo/ping")
+    ),
+}
+"""The realtime bench's nodes: this process pings, the demo node `echo` answers."""
+CHAIN_ACCESS = {
+    "rig": UserAccess(
+        publishes=(keys.TRUTH_SIGNAL,),
+        subscribes=(keys.NODE_STATUS_ALL, keys.CLOCK_ACK_ALL),
+        watches=(keys.NODE_ALIVE_ALL,),
+    ),
+    "rsu": UserAccess(publishes=(keys.V2X_AIR,), subscribes=(keys.TRUTH_SIGNAL,)),
+    "obu": UserAccess(publishes=(keys.OBU_V2X,), subscribes=(keys.V2X_AIR,)),
+}
+"""The lockstep bench's nodes: the rig grants time to a relay of two."""
+
+
 def realtime_latency_errors_ms(
-    n_messages: int = 400, period_s: float = 0.01, latency_s: float = DEFAULT_LATENCY_S
+    n_messages: int = 400,
+    period_s: float = 0.01,
+    latency_s: float = DEFAULT_LATENCY_S,
+    *,
+    auth: bool = True,
 ) -> np.ndarray:
-    """Errors in ms of a `latency_s` link from a demo node in its own process to this one.
+    """Errors in ms of a `latency_s` link from a demo node in its own process to this one,
+    through the bench's hub (`bench_bus`).
 
     This process pings every `period_s`; the demo node answers each ping through the link;
     the error of a pong is this process's clock at the handler minus the pong's deliver_at_s.
     """
-    hub = BusSettings.hub(f"bench-rt-{free_port()}", free_port())
+    with bench_bus("bench-rt", ECHO_ACCESS, None, auth=auth) as bus:
+        return _echo_errors_ms(bus, n_messages, period_s, latency_s)
+
+
+def _echo_errors_ms(
+    bus: Callable[[str], BusSettings], n_messages: int, period_s: float, latency_s: float
+) -> np.ndarray:
     epoch = time.time()
-    here = Node(NodeSettings(name="bench", bus=hub, epoch_unix_s=epoch))
+    here = Node(NodeSettings(name="bench", bus=bus("bench"), epoch_unix_s=epoch))
     errors: list[float] = []
     done = threading.Event()
 
@@ -57,7 +126,7 @@ def realtime_latency_errors_ms(
     here.subscribe("demo/echo/pong", on_pong)
     ping = here.publisher("demo/ping")
     echo = DemoSettings(
-        node=NodeSettings(name="echo", bus=hub.connecting(), epoch_unix_s=epoch),
+        node=NodeSettings(name="echo", bus=bus("echo"), epoch_unix_s=epoch),
         tick_period_s=1.0,
         pong_link=LinkSettings(latency_s=latency_s),
     )
@@ -88,12 +157,18 @@ def realtime_latency_errors_ms(
     return np.array(errors)
 
 
-def lockstep_step_ms(n_steps: int = 200) -> tuple[float, float]:
-    """Mean wall ms per 0.1 s step and rounds per step for a rig + 2 nodes relaying."""
-    hub = BusSettings.hub(f"bench-ls-{free_port()}", free_port())
-    rig = Node(NodeSettings(name="rig", bus=hub, time_mode="lockstep"))
-    rsu = Node(NodeSettings(name="rsu", bus=hub.connecting(), time_mode="lockstep"))
-    obu = Node(NodeSettings(name="obu", bus=hub.connecting(), time_mode="lockstep"))
+def lockstep_step_ms(n_steps: int = 200, *, auth: bool = True) -> tuple[float, float]:
+    """Mean wall ms per 0.1 s step and rounds per step for a rig + 2 nodes relaying, through
+    the bench's hub (`bench_bus`)."""
+    with bench_bus("bench-ls", CHAIN_ACCESS, "rig", auth=auth) as bus:
+        return _chain_step_ms(bus, n_steps)
+
+
+def _chain_step_ms(bus: Callable[[str], BusSettings], n_steps: int) -> tuple[float, float]:
+    rig, rsu, obu = (
+        Node(NodeSettings(name=name, bus=bus(name), time_mode="lockstep"))
+        for name in ("rig", "rsu", "obu")
+    )
     air = rsu.publisher(keys.V2X_AIR, LinkSettings())
     rsu.subscribe(keys.TRUTH_SIGNAL, lambda payload, _meta: air.put(payload))
     relay = obu.publisher(keys.OBU_V2X)
@@ -118,10 +193,11 @@ def lockstep_step_ms(n_steps: int = 200) -> tuple[float, float]:
     return elapsed_ms / n_steps, coordinator.rounds / n_steps
 
 
-def run_bus_bench() -> dict[str, float]:
-    """The bus numbers the rig's benchmark reports."""
-    errors = realtime_latency_errors_ms()
-    step_ms, rounds = lockstep_step_ms()
+def run_bus_bench(*, auth: bool = True) -> dict[str, float]:
+    """The bus numbers the rig's benchmark reports (`auth` False: on a hub without
+    authentication or access control)."""
+    errors = realtime_latency_errors_ms(auth=auth)
+    step_ms, rounds = lockstep_step_ms(auth=auth)
     return {
         "realtime_latency_error_ms_p50": float(np.percentile(errors, 50)),
         "realtime_latency_error_ms_p99": float(np.percentile(np.abs(errors), 99)),
@@ -133,8 +209,15 @@ def run_bus_bench() -> dict[str, float]:
     }
 
 
-def main() -> None:
-    print(json.dumps(run_bus_bench(), indent=2))
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m rlrws.bus.bench", description=__doc__)
+    parser.add_argument(
+        "--no-auth",
+        action="store_true",
+        help="a hub that authenticates nobody (bench only: the cost of authentication)",
+    )
+    args = parser.parse_args(argv)
+    print(json.dumps(run_bus_bench(auth=not args.no_auth), indent=2))
 
 
 if __name__ == "__main__":
