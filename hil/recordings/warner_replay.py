@@ -126,6 +126,11 @@ class Recorded:
     utc_epoch: datetime
     time_mode: str
 
+    @property
+    def input_keys(self) -> tuple[str, ...]:
+        """The keys the inputs go out on, sorted."""
+        return tuple(sorted({key for _, key, _ in self.inputs}))
+
 
 def _is_input(key: str) -> bool:
     return key in (keys.OBU_V2X, keys.OBU_GNSS) or (
@@ -283,15 +288,15 @@ def _feed_realtime(
     time.sleep(max(0.0, epoch_unix_s + end_s + 0.5 - time.time()))
 
 
+_WARNER_ENTRY = next(p for p in PARTICIPANTS if p.name == WARNER)
+
+
 def _replayed_warner(warner_cmd: str | None, feeds: Sequence[str]) -> Participant:
     """The warner under replay as the one process of its table (its rights on the bus): the
     rig's warner entry or the command's, reading every key the recording feeds it too (a
     warner set to another CAN channel hears the channel recorded)."""
     base = command_warner(warner_cmd) if warner_cmd is not None else _WARNER_ENTRY
     return dataclasses.replace(base, reads=tuple(dict.fromkeys((*base.reads, *feeds))))
-
-
-_WARNER_ENTRY = next(p for p in PARTICIPANTS if p.name == WARNER)
 
 
 def replay(
@@ -318,7 +323,7 @@ def replay(
     out_dir.mkdir(parents=True, exist_ok=True)
     run_id = f"replay-{uuid.uuid4().hex[:8]}"
     port = free_port()
-    feeds = tuple(sorted({k for _, k, _ in rec.inputs}))
+    feeds = rec.input_keys
     credentials = RunCredentials.write(
         (_replayed_warner(warner_cmd, feeds),), run_id, Driver(REPLAY_NODE, feeds)
     )
@@ -395,15 +400,15 @@ class _Session:
     ) -> tuple[_Inbox, dict[str, int | None]]:
         """Start `warner`, feed it the recording, stop it: its warnings and exit code
         (lockstep: it must be alive within `alive_s` and ack each grant within `ack_s`)."""
+        rec = self.rec
         node = Node(self.settings(REPLAY_NODE))
         inbox = _Inbox()
-        node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
-        rec = self.rec
-        publishers = {key: node.publisher(key) for key in sorted({k for _, k, _ in rec.inputs})}
         procs = ProcessGroup()
         coordinator = None
         thread = None
         try:
+            node.subscribe(keys.WARNER_WARNING, inbox.on_warning, sends=False)
+            publishers = {key: node.publisher(key) for key in rec.input_keys}
             if self.mode == "lockstep":
                 coordinator = LockstepCoordinator(node, (WARNER,), ack_timeout_s=ack_s)
             procs.start(warner)
