@@ -16,9 +16,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil.run.participants import HUB_MODULE, Driver, Participant, access_policy
+from hil.run.participants import Driver, Participant, access_policy
 from hil.run.processes import Launcher, ManagedProcess, WarmStart
-from rlrws.bus.access import HUB, write_run_credentials
+from rlrws.bus.access import HUB, HUB_MODULE, write_run_credentials
 from rlrws.bus.hub import refusals
 
 

@@ -27,7 +27,7 @@ from hil.scenarios.model import RsuSpec, Scenario
 from obu_sim.settings import ObuSettings
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
-from rlrws.bus.access import AccessPolicy, UserAccess
+from rlrws.bus.access import HUB_MODULE, AccessPolicy, UserAccess
 from rlrws.bus.recorder import RecorderSettings
 from rlrws.dot2.pki import ROOT, generate
 from rlrws.messages.faults import AIR, GNSS, OBU, RSU, Location
@@ -129,9 +129,6 @@ class Participant:
     launch: Launch | None = None
     faults: tuple[Location, ...] = ()
 
-
-HUB_MODULE = "rlrws.bus.hub"
-"""The hub's module (`python -m`): a process of every run, started before the table's."""
 
 WARNER = "rlrws-warner"
 """The process of the warner under test."""

@@ -43,6 +43,9 @@ DICTIONARY_FILE = "dictionary.txt"
 HUB = "hub"
 """The user name no client may take: the hub's own session is the router itself."""
 
+HUB_MODULE = "rlrws.bus.hub"
+"""The hub's module (`python -m`), which serves an access table: every authenticated bus's."""
+
 
 class CredentialsError(ValueError):
     """A credentials or access file that is missing, unreadable, too open or malformed."""

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from rlrws.bus import keys
-from rlrws.bus.access import HUB, AccessPolicy, UserAccess, write_run_credentials
+from rlrws.bus.access import HUB, HUB_MODULE, AccessPolicy, UserAccess, write_run_credentials
 from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.demo import DemoSettings
@@ -42,9 +42,6 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return int(sock.getsockname()[1])
-
-
-HUB_MODULE = "rlrws.bus.hub"
 
 
 @contextmanager
