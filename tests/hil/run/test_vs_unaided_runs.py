@@ -20,10 +20,11 @@ WHOLE_WINDOW = {"start_s": 15.0}
 """From after the first SPaT (12 s), with the ego braking for the bar, to the end of the run."""
 
 
-def test_an_undetected_false_green_is_worse_than_no_system(tmp_path: Path) -> None:
-    # the SPaT's end times are 5 s late: the warner believes the green lasts, undetected, and
-    # the compliant driver drives on into the red; by the light alone (its unaided form) the
-    # same ego stops
+def test_a_steady_false_green_is_worse_than_no_system(tmp_path: Path) -> None:
+    # the SPaT's end times are 5 s late: the conflict monitor sees the ends jump where the
+    # offset starts (degraded for its stable_s), then the steady offset is plausible and
+    # believed: the warner shows the green lasting, and the compliant driver drives on into
+    # the red; by the light alone (its unaided form) the same ego stops
     sc = with_fault(
         load_scenario(SCENARIO),
         {"kind": "spat-end-time-offset", **WHOLE_WINDOW},
@@ -32,8 +33,9 @@ def test_an_undetected_false_green_is_worse_than_no_system(tmp_path: Path) -> No
     cache = UnaidedCache(tmp_path / "cache")
     res = run_ok(sc, tmp_path / "run", figure=False, record=False, unaided=cache)
     vs = res.metrics["vs_unaided"]
-    assert res.metrics["faults"][-1]["detected"] is False
-    assert res.metrics["faults"][-1]["false_green_s"] > 0
+    fault = res.metrics["faults"][-1]
+    assert fault["detected"] is True and fault["time_to_degraded_s"] <= 0.5  # where it starts
+    assert fault["false_green_s"] > 0  # and believed once steady
     assert vs["verdict"] == "worse" and vs["worse"] is True
     assert vs["red_light_violation"] == 1 and vs["reason"].startswith("adds a red-light violation")
     assert vs["unaided"]["driver"] == sc.driver.unaided().name
