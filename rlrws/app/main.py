@@ -26,7 +26,7 @@ from rlrws.app.settings import WarnerAppSettings
 from rlrws.app.shell import Cycle, WarnerShell, message_psid
 from rlrws.app.udpport import UdpV2xPort
 from rlrws.app.warmup import BackgroundCore, CoreLoadError
-from rlrws.bus import Envelope, Node, dbc, keys
+from rlrws.bus import Drops, Envelope, Node, dbc, keys
 from rlrws.bus.process import process_main
 from rlrws.bus.process_exit import exit_after
 from rlrws.common.types import WarningStatus
@@ -118,6 +118,11 @@ def build(
             raise
 
     losses = BacklogLosses(settings.inputs.max_replaced_per_cycle)
+    udp: UdpV2xPort | None = None
+
+    def dropped() -> dict[str, Drops]:
+        """What the node's backlogs and the UDP port's kernel buffer dropped so far."""
+        return node.dropped() | (udp.dropped() if udp is not None else {})
 
     def publish(cycle: Cycle, now_s: float, beat: bool = True) -> None:
         """The warning on the bus and the cluster CAN; `beat`: the heartbeat too (a cycle's
@@ -161,13 +166,13 @@ def build(
         shell.predict(now_s)
         if warn_timer.due_s - due_s <= SAME_INSTANT_S or not shell.advising:
             return  # the warning of this instant comes next and says it; or nothing is shown
-        alarm = shell.alarm(now_s, losses.peek(node.dropped()))
+        alarm = shell.alarm(now_s, losses.peek(dropped()))
         if alarm is not None:
             publish(alarm, now_s, beat=False)
 
     def on_warn(due_s: float) -> None:
         now_s = decided_at(due_s)
-        publish(shell.warn(now_s, losses.lost(node.dropped())), now_s)
+        publish(shell.warn(now_s, losses.lost(dropped())), now_s)
 
     # Inputs only update the shell; the warning timer is the output, and the prediction
     # timer's too when the inputs turn bad between two warnings (`WarnerShell.alarm`).
@@ -184,7 +189,7 @@ def build(
     node.subscribe(keys.OBU_V2X, on_v2x, sends=False, backlog=settings.inputs.v2x())
     if settings.v2x_udp.listen is not None:
         try:
-            udp = UdpV2xPort(node, settings.v2x_udp, shell.on_v2x)
+            udp = UdpV2xPort(node, settings.v2x_udp, shell.on_v2x, shell.counters)
         except OSError:
             port.close()
             node.close()

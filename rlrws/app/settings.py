@@ -9,6 +9,7 @@ names (`rlrws.core.registry.warner_settings`).
 
 from __future__ import annotations
 
+import ipaddress
 from collections.abc import Mapping
 from typing import Any
 
@@ -31,6 +32,7 @@ from rlrws.app.spat_timing import SpatTimingSettings
 from rlrws.app.udpport import V2xUdpSettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
+from rlrws.common.udp import parse_udp_address
 from rlrws.core.registry import warner_settings
 from rlrws.core.settings import WarnerSettings
 from rlrws.dot2.settings import SecuritySettings
@@ -66,6 +68,13 @@ class WarnerAppSettings(BaseModel):
     can: CanSettings = Field(CanSettings(), description="vehicle CAN in, cluster frame out")
     v2x_udp: V2xUdpSettings = Field(
         V2xUdpSettings(), description="V2X also from a real RSU's UDP forward (realtime)"
+    )
+    allow_unsigned_field_port: bool = Field(
+        False,
+        description="take unsigned V2X on a v2x_udp.listen address other than loopback: anyone "
+        "who reaches that port can then make the warner show green and advise acceleration "
+        "at a red (docs/security.md); off, such a config is refused unless "
+        "security.require_signatures",
     )
     predict_period_s: float = Field(PAPER_TRAFFIC.update_period_s, gt=0)
     warn_period_s: float = Field(PAPER_MPC.update_period_s, gt=0)
@@ -104,6 +113,20 @@ class WarnerAppSettings(BaseModel):
             raise ValueError(
                 f"spat_timing.lag_bound_s {self.spat_timing.lag_bound_s:g} is below "
                 f"staleness.spat_clock_tolerance_s {tolerance_s:g} (the nominal lag taken as is)"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _unsigned_field_port_only_on_loopback(self) -> WarnerAppSettings:
+        listen = self.v2x_udp.listen
+        if listen is None or self.security.require_signatures or self.allow_unsigned_field_port:
+            return self
+        if not ipaddress.ip_address(parse_udp_address(listen)[0]).is_loopback:
+            raise ValueError(
+                f"v2x_udp.listen {listen!r} takes V2X from the network unsigned: anyone who "
+                "reaches the port can make the warner show green at a red. Set "
+                "security.require_signatures = true (with trust_anchor_files), listen on "
+                "loopback (127.0.0.1), or accept the risk with allow_unsigned_field_port = true"
             )
         return self
 
