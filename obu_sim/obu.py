@@ -24,7 +24,7 @@ from obu_sim.faults import ObuFault
 from obu_sim.settings import ObuSettings
 from obu_sim.state import GnssFix, GnssNoise, ObuState
 from rlrws.bus import dbc
-from rlrws.bus.rejects import reject
+from rlrws.bus.rejects import LogLimiter, reject
 from rlrws.dot2.certificates import PSID_BSM
 from rlrws.dot2.secured import Signer
 from rlrws.j2735 import EncodeError, encode_frame
@@ -61,6 +61,7 @@ class Obu:
         self._bsm = BsmBuilder(utc_at, position_sigma_m=settings.gnss_sigma_m)
         self._truth_arrived_s: float | None = None
         self.counters: Counter[str] = Counter()
+        self._rejects_log = LogLimiter(log)
         self._faults: list[ObuFault] = [KINDS.build(f, at=(OBU,)) for f in settings.faults]
 
     def on_truth(self, payload: bytes, now_s: float) -> None:
@@ -68,7 +69,7 @@ class Obu:
         try:
             truth = VehiclesTruth.model_validate_json(payload)
         except ValidationError as exc:
-            reject(self.counters, "truth", str(exc), log)
+            reject(self.counters, "truth", str(exc), self._rejects_log)
             return
         if not self.state.update(truth):
             self.counters["truth.no_ego"] += 1

@@ -16,7 +16,7 @@ from datetime import datetime
 
 from pydantic import ValidationError
 
-from rlrws.bus.rejects import reject
+from rlrws.bus.rejects import LogLimiter, reject
 from rlrws.dot2.certificates import PSID_SPAT_MAP
 from rlrws.dot2.secured import Signer
 from rlrws.j2735 import EncodeError, MapData, Spat, encode_frame
@@ -58,13 +58,14 @@ class Rsu:
         self._truth: SignalTruth | None = None
         self._truth_arrived_s: float | None = None
         self.counters: Counter[str] = Counter()
+        self._rejects_log = LogLimiter(log)
 
     def on_truth(self, payload: bytes, now_s: float) -> None:
         self.counters["truth.received"] += 1
         try:
             self._truth = SignalTruth.model_validate_json(payload)
         except ValidationError as exc:
-            reject(self.counters, "truth", str(exc), log)
+            reject(self.counters, "truth", str(exc), self._rejects_log)
             return
         self._truth_arrived_s = now_s
 

@@ -28,6 +28,14 @@ class CanSettings(BaseModel):
     interface: str | None = None
     channel: str = "vehicle"
     poll_period_s: float = Field(0.005, gt=0, description="python-can interfaces only")
+    max_frames_per_poll: int = Field(
+        64,
+        ge=1,
+        description="python-can interfaces only: frames read in one poll, the rest left to the "
+        "interface's queue (a flood never takes the warner's thread); 64 per 5 ms is 12,800 "
+        "frames/s, three times what a 500 kbit/s vehicle bus carries (about 4,000 8-byte "
+        "frames/s; a judgement)",
+    )
 
 
 class CanPort(Protocol):
@@ -77,13 +85,17 @@ class BusKeyPort:
 
 
 class PythonCanPort:
-    """CAN on a python-can interface, drained on a node timer."""
+    """CAN on a python-can interface, read on a node timer (at most `max_frames_per_poll`
+    frames a poll)."""
 
     def __init__(self, node: Node, settings: CanSettings, on_frame: OnFrame) -> None:
         self._bus = can.Bus(interface=settings.interface, channel=settings.channel)
 
         def poll(now_s: float) -> None:
-            while (msg := self._bus.recv(0.0)) is not None:
+            for _ in range(settings.max_frames_per_poll):
+                msg = self._bus.recv(0.0)
+                if msg is None:
+                    return
                 on_frame(msg, now_s)
 
         node.timer(settings.poll_period_s, poll, sends=False)

@@ -44,7 +44,7 @@ from rlrws.app.plausibility import (
 )
 from rlrws.app.spat_timing import ArrivalLag, SpatTimingSettings, made_conservative
 from rlrws.bus import dbc
-from rlrws.bus.rejects import reject
+from rlrws.bus.rejects import LogLimiter, reject
 from rlrws.common.types import (
     FilterEstimate,
     SignalTiming,
@@ -171,6 +171,7 @@ class WarnerShell:
         self._evicted = 0  # connected vehicles dropped by the cap since the last warning
         self.freshness = Freshness(staleness)
         self.counters: Counter[str] = Counter()
+        self._rejects_log = LogLimiter(log)
         self._intersections = IntersectionStore(
             inputs.intersections, staleness.map_max_age_s, matcher
         )
@@ -202,7 +203,7 @@ class WarnerShell:
     # --- inputs ---------------------------------------------------------------------------
 
     def reject(self, kind: str, why: str) -> None:
-        reject(self.counters, kind, why, log)
+        reject(self.counters, kind, why, self._rejects_log)
 
     def on_can_error(self, why: str) -> None:
         """A CAN payload that is not even a frame (the transport could not decode it)."""

@@ -61,6 +61,7 @@ from rlrws.bus import keys
 from rlrws.bus.access import Writers
 from rlrws.bus.config import DEFAULT_PORT, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
+from rlrws.bus.rejects import LogLimiter
 
 log = logging.getLogger(__name__)
 
@@ -170,6 +171,7 @@ class ZenohCanBus(can.BusABC):
         self._rx: queue.Queue[can.Message] = queue.Queue()
         self._seq = itertools.count()
         self.malformed = 0
+        self._rejects_log = LogLimiter(log)
         self.impostor = 0
         # Remote only: a bus never hears itself through Zenoh; send() queues its own echo.
         self._subscriber = self._session.declare_subscriber(
@@ -227,11 +229,18 @@ class ZenohCanBus(can.BusABC):
             msg = decode_can_frame(sample.payload.to_bytes())
         except (EnvelopeError, CanFrameError) as err:
             self.malformed += 1
-            log.warning("%s: dropped malformed CAN sample: %s", self.channel_info, err)
+            self._rejects_log.warning(
+                "malformed", "%s: dropped malformed CAN sample: %s", self.channel_info, err
+            )
             return
         if self._writers is not None and not self._writers.allows(self._suffix, envelope.publisher):
             self.impostor += 1
-            log.warning("%s: dropped a frame claiming %r", self.channel_info, envelope.publisher)
+            self._rejects_log.warning(
+                "impostor",
+                "%s: dropped a frame claiming %r",
+                self.channel_info,
+                envelope.publisher,
+            )
             return
         self._rx.put(self._received(msg, is_rx=True))
 

@@ -9,8 +9,9 @@ node is deterministic in lockstep and never needs locks in its handlers.
 - lockstep: a publisher puts at once with `deliver_at_s` in the envelope; the node holds each
   message until a grant counts it and its clock reaches `deliver_at_s` (see `lockstep`).
 
-A malformed sample (bad attachment) is counted and dropped; an exception in a handler is
-logged and counted; neither stops the node. A node with credentials authenticates as the user
+A malformed sample (bad attachment) is counted and dropped, logged at a bounded rate
+(`rlrws.bus.rejects.LogLimiter`); an exception in a handler is logged and counted; neither
+stops the node. A node with credentials authenticates as the user
 of its own name, and drops (and counts as `impostor`) a sample whose envelope names a
 publisher the hub does not let put on its key (`rlrws.bus.access.Writers`).
 
@@ -52,6 +53,7 @@ from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
 from rlrws.bus.envelope import Envelope, EnvelopeError
 from rlrws.bus.link import LinkEmulator, LinkSettings
 from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
+from rlrws.bus.rejects import LogLimiter
 from rlrws.messages.heartbeat import Heartbeat, NodeState
 
 log = logging.getLogger(__name__)
@@ -324,6 +326,7 @@ class Node:
             "impostor": 0,
         }
         self._user_counters: dict[str, Any] = {}
+        self._rejects_log = LogLimiter(log)  # a flood of bad samples writes a line now and then
         self._state: NodeState = "starting"
         self._reason: str | None = None
         self._ready = True
@@ -628,13 +631,20 @@ class Node:
             payload = sample.payload.to_bytes()
         except (EnvelopeError, ValueError) as err:
             self.counters["malformed"] += 1
-            log.warning("%s: dropped malformed sample on %s: %s", self.name, sample.key_expr, err)
+            self._rejects_log.warning(
+                "malformed",
+                "%s: dropped malformed sample on %s: %s",
+                self.name,
+                sample.key_expr,
+                err,
+            )
             return
         if envelope.publisher == self.name:
             return  # a node never hears itself (as on CAN): no zero-delay loop back into it
         if self._writers is not None and not self._writers.allows(suffix, envelope.publisher):
             self.counters["impostor"] += 1
-            log.warning(
+            self._rejects_log.warning(
+                "impostor",
                 "%s: dropped a sample on %s claiming publisher %r, who may not put on it",
                 self.name,
                 suffix,
@@ -658,7 +668,7 @@ class Node:
             grant = Grant.from_json(sample.payload.to_bytes())
         except ValueError as err:
             self.counters["malformed"] += 1
-            log.warning("%s: dropped %s", self.name, err)
+            self._rejects_log.warning("malformed grant", "%s: dropped %s", self.name, err)
             return
         self._push(("grant", grant))
 

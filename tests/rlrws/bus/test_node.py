@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Iterator
@@ -16,6 +17,7 @@ from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import NameInUseError, Node, NodeSettings, Publisher
+from rlrws.bus.rejects import LOG_FIRST
 
 
 class Run:
@@ -307,6 +309,31 @@ def test_garbage_and_failing_handlers_do_not_stop_a_node(hub: BusSettings) -> No
         assert got == [b"fine"]
         assert node.counters["malformed"] >= 2
         assert node.counters["handler_errors"] == 1
+    finally:
+        run.close()
+
+
+def test_a_flood_of_malformed_samples_is_counted_and_logged_a_few_times(
+    hub: BusSettings, caplog: pytest.LogCaptureFixture
+) -> None:
+    run = Run(hub, time_mode="realtime")
+    try:
+        node = run.node("victim")
+        node.subscribe("demo/x", lambda _p, _m: None)
+        run.start()
+        raw = open_session(hub.connecting())
+        key = f"{hub.prefix}/demo/x"
+        time.sleep(0.3)  # let the subscription reach the hub before publishing
+        with caplog.at_level(logging.WARNING, logger="rlrws.bus.node"):
+            for _ in range(2000):
+                raw.put(key, b"bad attachment", attachment=b"\x00\x01garbage")
+            deadline = time.monotonic() + 10
+            while node.counters["malformed"] < 2000 and time.monotonic() < deadline:
+                time.sleep(0.01)
+        raw.close()
+        assert node.counters["malformed"] > 10 * LOG_FIRST  # (a put may be dropped on the way)
+        lines = [r for r in caplog.records if "malformed sample" in r.getMessage()]
+        assert LOG_FIRST <= len(lines) <= LOG_FIRST + 2  # a line per 10 s after the first few
     finally:
         run.close()
 
