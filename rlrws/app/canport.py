@@ -90,15 +90,17 @@ class PythonCanPort:
 
     def __init__(self, node: Node, settings: CanSettings, on_frame: OnFrame) -> None:
         self._bus = can.Bus(interface=settings.interface, channel=settings.channel)
+        self._on_frame = on_frame
+        self._max_frames = settings.max_frames_per_poll
+        node.timer(settings.poll_period_s, self.poll, sends=False)
 
-        def poll(now_s: float) -> None:
-            for _ in range(settings.max_frames_per_poll):
-                msg = self._bus.recv(0.0)
-                if msg is None:
-                    return
-                on_frame(msg, now_s)
-
-        node.timer(settings.poll_period_s, poll, sends=False)
+    def poll(self, now_s: float) -> None:
+        """Hand on the frames waiting, at most `max_frames_per_poll` (the node's timer)."""
+        for _ in range(self._max_frames):
+            msg = self._bus.recv(0.0)
+            if msg is None:
+                return
+            self._on_frame(msg, now_s)
 
     def send(self, msg: can.Message, now_s: float) -> None:
         self._bus.send(msg)

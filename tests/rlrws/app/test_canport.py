@@ -1,4 +1,5 @@
-"""The warner on a python-can interface (as in a vehicle): CAN in and the cluster frame out."""
+"""The warner on a python-can interface (as in a vehicle): CAN in and the cluster frame out,
+a flood read a bounded number of frames a poll."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import time
 import can
 import pytest
 
+from rlrws.app.canport import CanSettings, PythonCanPort
 from rlrws.app.main import build
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, dbc, keys
@@ -74,3 +76,24 @@ def test_a_real_can_bus_needs_the_wall_clock() -> None:
                 "can": {"interface": "socketcan", "channel": "vcan0"},
             }
         )
+
+
+def test_a_can_flood_is_read_a_bounded_number_of_frames_a_poll() -> None:
+    channel = f"vcan-flood-{free_port()}"
+    settings = CanSettings(interface="virtual", channel=channel, max_frames_per_poll=64)
+    node = Node(NodeSettings(name="w", bus=BusSettings.hub(f"canflood-{free_port()}", free_port())))
+    got: list[can.Message] = []
+    port = PythonCanPort(node, settings, lambda msg, _now_s: got.append(msg))
+    vehicle = can.Bus(interface="virtual", channel=channel)
+    try:
+        for _ in range(150):
+            vehicle.send(dbc.encode(VehicleDynamics(12.0, -0.5, False)))
+        handled = []
+        for _ in range(4):
+            port.poll(0.0)
+            handled.append(len(got))
+        assert handled == [64, 128, 150, 150]
+    finally:
+        vehicle.shutdown()
+        port.close()
+        node.close()
