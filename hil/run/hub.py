@@ -18,10 +18,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil.run.participants import HUB_MODULE, Participant, access_policy
+from hil.run.participants import Driver, Participant, access_policy
 from hil.run.private_dir import make_private_dir, sweep_stale
 from hil.run.processes import Launcher, ManagedProcess, WarmStart
-from rlrws.bus.access import HUB, write_run_credentials
+from rlrws.bus.access import HUB, HUB_MODULE, write_run_credentials
 from rlrws.bus.hub import refusals
 
 
@@ -45,13 +45,17 @@ class RunCredentials:
         return self.root / "credentials"
 
     @classmethod
-    def write(cls, table: Sequence[Participant], run_id: str) -> RunCredentials:
-        """Fresh credentials for a run of `table`, the hub's with the run's access control;
-        first the folders of killed runs are swept (`hil.run.private_dir.sweep_stale`)."""
+    def write(
+        cls, table: Sequence[Participant], run_id: str, driver: Driver | None = None
+    ) -> RunCredentials:
+        """Fresh credentials for a run of `table` driven by `driver` (default: the rig), the
+        hub's with the run's access control; first the folders of killed runs are swept
+        (`hil.run.private_dir.sweep_stale`)."""
         sweep_stale()
         root = make_private_dir()
         try:
-            files = write_run_credentials(access_policy(table, run_id), root / "credentials")
+            policy = access_policy(table, run_id, driver=driver)
+            files = write_run_credentials(policy, root / "credentials")
         except BaseException:
             shutil.rmtree(root, ignore_errors=True)
             raise
