@@ -175,7 +175,7 @@ def test_a_second_run_on_the_same_out_is_refused_at_once(tmp_path: Path) -> None
     assert refused_after_s < 20  # at once: no bus, no SUMO (the time is the interpreter's)
     assert first.returncode == 0, stderr
     body = json.loads((out / RUN_FILE).read_text())
-    assert body["status"] == "passed" and body["reason"] == "all 6 acceptance checks passed"
+    assert body["status"] == "passed" and body["reason"] == "all 7 acceptance checks passed"
     assert {"metrics.json", TRAJECTORY_FILE, "recording.mcap"} <= {f["name"] for f in body["files"]}
 
 
