@@ -2,8 +2,9 @@
 its own promises, as a conflict monitor (jpo-conflictmonitor's SignalStateConflict and
 TimeChangeDetails events) finds it.
 
-Every SPaT the shell takes is checked against the previous one of its intersection and that
-intersection's MAP:
+Every SPaT the shell takes is checked against the previous one of its intersection (the
+newest before it in the order of their own time stamps: a link that reorders SPaTs must not
+make a stream that is right look wrong) and that intersection's MAP:
 
 - **conflicting greens**: two signal groups whose movements cross (`rlrws.j2735.conflicts`,
   computed from the MAP's lanes once per MAP revision) permitted at once, at least one of them
@@ -19,10 +20,14 @@ intersection's MAP:
   deployments send it: minEndTime at the SPaT's own stamp): its minEndTime promises nothing
   the warner uses, so it is not judged;
 - **skipped yellow**: a group going from a green (protected or permissive movement allowed)
-  straight to a red (stop-and-remain, stop-then-proceed) between two SPaTs less than
+  straight to a red (stop-and-remain, stop-then-proceed) between two SPaTs stamped less than
   `min_yellow_s` apart (a yellow can have been missed only in a longer gap), or one SPaT
   listing a green whose next event is a red (seen at the SPaT that announces it, before the
-  green ends).
+  green ends);
+- **contradiction**: a group whose state, in the order of the SPaTs' own time stamps over
+  those that arrived within `contradiction_window_s`, returns to a state it had left (A, B,
+  A): a second sender beside the real one (`rlrws.app.contradiction`, the rule and why a
+  reordered, delayed or duplicated stream does not break it).
 
 A SPaT caught in any of these makes its intersection `degraded` ("inconsistent") with the
 reason, and it stays so until its SPaTs have been consistent for `stable_s`: a sender that
@@ -31,12 +36,15 @@ broke a promise once is not believed again at its next message.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from rlrws.app.contradiction import OwnTimeOrder, own_time_s
 from rlrws.app.intersections import IntersectionStore
 from rlrws.j2735 import IntersectionRef, IntersectionState, MovementEvent, MovementPhaseState, Spat
 from rlrws.j2735.conflicts import PERMITTED, Crossing, conflict, crossings
@@ -73,8 +81,22 @@ class MonitorSettings(BaseModel):
     min_yellow_s: float | None = Field(
         3.0,
         gt=0,
-        description="a green followed by a red in SPaTs less than this apart skipped its yellow "
-        "(MUTCD 4D.26: a yellow change interval lasts at least 3 s); null: not checked",
+        description="a green followed by a red in SPaTs stamped less than this apart skipped "
+        "its yellow (MUTCD 4D.26: a yellow change interval lasts at least 3 s); null: not "
+        "checked",
+    )
+    contradiction_window_s: float | None = Field(
+        1.5,
+        gt=0,
+        le=2.0,
+        description="SPaTs of one intersection that arrived within this are put in the "
+        "order of their own time stamps, and a group whose state returns to one it had left "
+        "(A, B, A) contradicts itself: a second sender. Argued: longer than the 1.5 s two "
+        "senders' accepted stamps may lie apart (spat_timing.lag_bound_s 1 s behind, "
+        "staleness.spat_clock_tolerance_s 0.5 s ahead), so their SPaTs interleave; short "
+        "enough that the stamps it holds (at most 1 s more apart, the lag bound) stay below "
+        "the 3 s a real return takes (a whole yellow, MUTCD 4D.26). At most 2 s: beyond, a "
+        "real cycle could be mistaken for one; null: not checked",
     )
     stable_s: float = Field(
         2.0,
@@ -173,31 +195,38 @@ def conflicting_greens(
 class _Watch:
     """What the monitor holds of one intersection."""
 
-    arrived_s: float | None = None
-    current: dict[int, MovementEvent] = field(default_factory=dict)  # by signal group
+    own_s: float | None = None  # the own time of the newest SPaT (its stamp, `own_time_s`)
+    current: dict[int, MovementEvent] = field(default_factory=dict)  # its phases by group
     suspect: tuple[float, str] | None = None  # (last inconsistent SPaT's arrival, why)
     geometry: IntersectionGeometry | None = None
     crossings: tuple[Crossing, ...] = ()
+    order: OwnTimeOrder | None = None  # the SPaTs in their own time (contradiction rule)
 
 
 class ConflictMonitor:
-    """Checks every SPaT taken against the previous one of its intersection and the MAP held
-    for it; holds per intersection only what the store holds (`IntersectionStore`)."""
+    """Checks every SPaT taken against the newest one of its intersection (in the order of
+    their own time stamps: a SPaT stamped before it, late on the link, is judged against its
+    neighbours in that order by the contradiction rule) and the MAP held for it; holds per
+    intersection only what the store holds (`IntersectionStore`)."""
 
     def __init__(self, settings: MonitorSettings | None = None) -> None:
         self._settings = settings or MonitorSettings()
         self._watch: dict[IntersectionRef, _Watch] = {}
 
-    def on_spat(self, spat: Spat, now_s: float, store: IntersectionStore) -> None:
-        """A SPaT that arrived at `now_s`; only its intersections the store took are checked,
-        against the MAP the store holds for each."""
+    def on_spat(
+        self, spat: Spat, now_s: float, store: IntersectionStore, arrived_utc: datetime
+    ) -> None:
+        """A SPaT that arrived at `now_s` (`arrived_utc` on the UTC clock, which its own
+        stamps are read against); only its intersections the store took are checked, against
+        the MAP the store holds for each."""
         for state in spat.intersections:
             heard = store.spat(state.ref)
             if heard is None or heard.message.intersections[0] is not state:
                 continue  # refused (a full store)
             held_map = store.map(state.ref)
             geometry = held_map.message.intersections[0] if held_map is not None else None
-            self._check(self._watch.setdefault(state.ref, _Watch()), state, now_s, geometry)
+            watch = self._watch.setdefault(state.ref, _Watch())
+            self._check(watch, state, now_s, own_time_s(spat, state, arrived_utc), geometry)
         self._watch = {r: w for r, w in self._watch.items() if store.spat(r) is not None}
 
     def reason(self, ref: IntersectionRef) -> str | None:
@@ -210,37 +239,63 @@ class ConflictMonitor:
         watch: _Watch,
         state: IntersectionState,
         now_s: float,
+        own_s: float,
         geometry: IntersectionGeometry | None,
     ) -> None:
         current = {s.signal_group: s.events[0] for s in state.states if s.events}
-        why = self._inconsistency(watch, current, now_s, geometry)
+        late = watch.own_s is not None and own_s <= watch.own_s
+        why = self._contradiction(watch, current, now_s, own_s, late)
+        if why is None:
+            why = self._inconsistency(watch, current, own_s, geometry, late)
         if why is None and self._settings.min_yellow_s is not None:
             why = next(
                 (w for s in state.states if (w := listed_without_yellow(s.signal_group, s.events))),
                 None,
             )
-        watch.arrived_s, watch.current = now_s, current
+        if not late:
+            watch.own_s, watch.current = own_s, current
         if why is not None:
             watch.suspect = (now_s, why)
         elif watch.suspect is not None and now_s - watch.suspect[0] >= self._settings.stable_s:
             watch.suspect = None
 
-    def _inconsistency(
+    def _contradiction(
         self,
         watch: _Watch,
         current: dict[int, MovementEvent],
         now_s: float,
-        geometry: IntersectionGeometry | None,
+        own_s: float,
+        late: bool,
     ) -> str | None:
+        """The contradiction rule (`rlrws.app.contradiction`); a late SPaT's ends are judged
+        against its neighbours in own time order as the end-jump rule judges them."""
+        window_s, bound_s = self._settings.contradiction_window_s, self._settings.end_jump_s
+        if window_s is None:
+            return None
+        if watch.order is None:
+            watch.order = OwnTimeOrder(window_s)
+        ends = None if not late or bound_s is None else functools.partial(end_jump, bound_s=bound_s)
+        return watch.order.heard(own_s, current, now_s, ends)
+
+    def _inconsistency(
+        self,
+        watch: _Watch,
+        current: dict[int, MovementEvent],
+        own_s: float,
+        geometry: IntersectionGeometry | None,
+        late: bool,
+    ) -> str | None:
+        """Conflicting greens; then, unless the SPaT is `late`, end jumps and skipped yellows
+        against the newest SPaT before it."""
         s = self._settings
         if s.conflicting_greens and geometry is not None:
             states = {g: e.phase for g, e in current.items() if e.phase in PERMITTED}
             why = conflicting_greens(self._crossings(watch, geometry), states)
             if why is not None:
                 return why
-        if watch.arrived_s is None:
+        if watch.own_s is None or late:
             return None
-        gap_s = now_s - watch.arrived_s
+        gap_s = own_s - watch.own_s
         for group, after in current.items():
             before = watch.current.get(group)
             if before is None:

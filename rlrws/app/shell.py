@@ -253,7 +253,7 @@ class WarnerShell:
             case Spat():
                 self._measure_lag(msg, now_s)
                 refused = self._intersections.on_spat(msg, now_s)
-                self._monitor.on_spat(msg, now_s, self._intersections)
+                self._monitor.on_spat(msg, now_s, self._intersections, self._utc_at(now_s))
                 for why in refused:
                     self.reject("v2x", f"SPaT not taken: {why}")
                 if len(refused) == len(msg.intersections):

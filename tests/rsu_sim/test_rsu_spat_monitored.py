@@ -1,7 +1,8 @@
 """The rig's nominal SPaT passes the warner's conflict monitor: the built-in world's MAP
 gives the crossings a four-leg junction has, and no built-in signal plan, sent by rsu-sim's
-SpatBuilder over more than a whole cycle, permits two of them at once, moves an end or
-skips a yellow."""
+SpatBuilder over more than a whole cycle, permits two of them at once, moves an end, skips a
+yellow or contradicts itself, also through the rig's link faults that duplicate, delay and
+reorder it."""
 
 from __future__ import annotations
 
@@ -16,8 +17,10 @@ from hil.scenarios.signal import SignalPlan, plan_truth
 from hil.world import EGO_LEG, INTERSECTION_ID, TLS_ID, build_network, load_geometry
 from rlrws.app.intersections import IntersectionSettings, IntersectionStore
 from rlrws.app.monitor import ConflictMonitor
+from rlrws.bus.link import LinkEmulator, LinkSettings
 from rlrws.j2735 import IntersectionRef, MapData, MovementPhaseState
 from rlrws.j2735.conflicts import conflict, crossings
+from rlrws.messages.faults import FaultSpec
 from rsu_sim.mapdata import build_map
 from rsu_sim.spat import SpatBuilder
 
@@ -62,23 +65,51 @@ def _plans() -> list[tuple[str, SignalPlan]]:
     return out
 
 
+LINKS = {
+    "nominal": LinkSettings(),
+    "duplicated-reordered-jittered": LinkSettings(
+        distribution="uniform",
+        jitter_s=0.1,
+        duplicate_p=0.3,
+        reorder_p=0.5,
+        reorder_delay_s=0.25,
+    ),
+    "link-faults": LinkSettings(
+        faults=(
+            FaultSpec(kind="link-jitter", params={"distribution": "exponential"}, seed=1),
+            FaultSpec(kind="link-duplicate", params={"delay_s": 0.05}, seed=2),
+            FaultSpec(kind="link-reorder", seed=3),
+        )
+    ),
+}
+"""The rig's air link as a run has it, then with the faults that change the order in which
+SPaTs arrive: a stream taken for a second sender here would degrade every such run."""
+
+
+@pytest.mark.parametrize("link", LINKS, ids=list(LINKS))
 @pytest.mark.parametrize(("name", "plan"), _plans(), ids=[n for n, _ in _plans()])
 def test_a_built_in_plan_as_rsu_sim_sends_it_is_consistent(
-    name: str, plan: SignalPlan, world_map: MapData
+    name: str, plan: SignalPlan, link: str, world_map: MapData
 ) -> None:
     utc_at = _clock(name.partition("/")[0])
     store, monitor = _monitored(world_map)
     builder = SpatBuilder(INTERSECTION_ID, utc_at)
     ref = IntersectionRef(None, INTERSECTION_ID)
-    steps = round((plan.cycle_s + 10.0) / SEND_PERIOD_S)
-    for k in range(steps):
+    emulator = LinkEmulator(LINKS[link], stream=name)
+    arrivals = []
+    for k in range(round((plan.cycle_s + 10.0) / SEND_PERIOD_S)):
         t_s = k * SEND_PERIOD_S
         truth = plan_truth(plan, t_s, utc_at(t_s).isoformat(), TLS_ID, EGO_LEG.signal_group)
         spat = builder.build(truth, t_s)
-        store.on_spat(spat, t_s)  # as the shell takes it
-        monitor.on_spat(spat, t_s, store)
+        arrivals += [(at_s, k, spat) for _, at_s in emulator.apply(b"spat", t_s)]
+    arrivals.sort(key=lambda a: a[0])
+    sent = [k for _, k, _ in arrivals]
+    assert (sent == sorted(sent)) is (link == "nominal")  # the faults reorder, as said
+    for at_s, _, spat in arrivals:
+        store.on_spat(spat, at_s)  # as the shell takes it
+        monitor.on_spat(spat, at_s, store, utc_at(at_s))
         assert store.spat(ref) is not None
-        assert monitor.reason(ref) is None, (t_s, monitor.reason(ref))
+        assert monitor.reason(ref) is None, (at_s, monitor.reason(ref))
 
 
 def test_the_checks_see_what_the_nominal_run_does_not(world_map: MapData) -> None:
@@ -97,6 +128,6 @@ def test_the_checks_see_what_the_nominal_run_does_not(world_map: MapData) -> Non
     ]
     faulty = dataclasses.replace(spat, intersections=[dataclasses.replace(inter, states=states)])
     store.on_spat(faulty, 1.0)
-    monitor.on_spat(faulty, 1.0, store)
+    monitor.on_spat(faulty, 1.0, store, utc_at(1.0))
     why = monitor.reason(IntersectionRef(None, INTERSECTION_ID))
     assert why is not None and "signal groups 2 and 4" in why

@@ -90,7 +90,7 @@ class Monitored:
 
     def feed(self, message: Spat, now_s: float) -> str | None:
         self.store.on_spat(message, now_s)
-        self.monitor.on_spat(message, now_s, self.store)
+        self.monitor.on_spat(message, now_s, self.store, utc_at(now_s))
         return self.monitor.reason(REF_ID)
 
 
