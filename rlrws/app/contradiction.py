@@ -103,11 +103,7 @@ class OwnTimeOrder:
         """Take a SPaT stamped `own_s` with each group's current phase, arrived at `now_s`;
         why it contradicts the SPaTs held (module doc): a state that returns, else, with
         `ends`, its phases' ends against those of its neighbours of the same state. None: it
-        does not contradict them."""
-        while self._arrivals and (
-            self._arrivals[0][0] < now_s - self._window_s or len(self._arrivals) >= MAX_HELD
-        ):
-            self._forget(self._arrivals.popleft()[1])
+        does not contradict them. `expire(now_s)` first."""
         events = {g: e for g, e in current.items() if e.phase is not MovementPhaseState.UNAVAILABLE}
         key = (own_s, self._count)
         self._count += 1
@@ -121,6 +117,19 @@ class OwnTimeOrder:
         self._events[key] = events
         self._held.update((g, e.phase) for g, e in events.items())
         return why
+
+    def expire(self, now_s: float) -> None:
+        """Forget the SPaTs that arrived more than the window before `now_s`, and the
+        earliest arrivals beyond `MAX_HELD - 1` (room for one more)."""
+        while self._arrivals and (
+            self._arrivals[0][0] < now_s - self._window_s or len(self._arrivals) >= MAX_HELD
+        ):
+            self._forget(self._arrivals.popleft()[1])
+
+    @property
+    def newest_s(self) -> float | None:
+        """The latest own time held (None: none held)."""
+        return self._order[-1][0] if self._order else None
 
     def _forget(self, key: _Key) -> None:
         del self._order[bisect.bisect_left(self._order, key)]

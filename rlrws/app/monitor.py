@@ -36,7 +36,6 @@ broke a promise once is not believed again at its next message.
 
 from __future__ import annotations
 
-import functools
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -243,8 +242,15 @@ class ConflictMonitor:
         geometry: IntersectionGeometry | None,
     ) -> None:
         current = {s.signal_group: s.events[0] for s in state.states if s.events}
-        late = watch.own_s is not None and own_s <= watch.own_s
-        why = self._contradiction(watch, current, now_s, own_s, late)
+        window_s = self._settings.contradiction_window_s
+        if window_s is not None and watch.order is None:
+            watch.order = OwnTimeOrder(window_s)
+        why, late = None, False
+        if watch.order is not None:  # the contradiction rule (rlrws.app.contradiction)
+            watch.order.expire(now_s)
+            newest_s = watch.order.newest_s
+            late = newest_s is not None and own_s <= newest_s
+            why = watch.order.heard(own_s, current, now_s, self._ends if late else None)
         if why is None:
             why = self._inconsistency(watch, current, own_s, geometry, late)
         if why is None and self._settings.min_yellow_s is not None:
@@ -259,23 +265,10 @@ class ConflictMonitor:
         elif watch.suspect is not None and now_s - watch.suspect[0] >= self._settings.stable_s:
             watch.suspect = None
 
-    def _contradiction(
-        self,
-        watch: _Watch,
-        current: dict[int, MovementEvent],
-        now_s: float,
-        own_s: float,
-        late: bool,
-    ) -> str | None:
-        """The contradiction rule (`rlrws.app.contradiction`); a late SPaT's ends are judged
-        against its neighbours in own time order as the end-jump rule judges them."""
-        window_s, bound_s = self._settings.contradiction_window_s, self._settings.end_jump_s
-        if window_s is None:
-            return None
-        if watch.order is None:
-            watch.order = OwnTimeOrder(window_s)
-        ends = None if not late or bound_s is None else functools.partial(end_jump, bound_s=bound_s)
-        return watch.order.heard(own_s, current, now_s, ends)
+    def _ends(self, group: int, before: MovementEvent, after: MovementEvent) -> str | None:
+        """The end-jump rule on a group's phase `before` then `after` (None: not checked)."""
+        bound_s = self._settings.end_jump_s
+        return None if bound_s is None else end_jump(group, before, after, bound_s)
 
     def _inconsistency(
         self,

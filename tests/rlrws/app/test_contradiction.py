@@ -59,9 +59,11 @@ def sent(
     return Spat(intersections=[inter], timestamp_moy=moy)
 
 
-def phase(state: MovementPhaseState) -> dict[int, MovementEvent]:
-    """Group 2's current phase `state`, without end times."""
-    return {2: MovementEvent(state)}
+def hear(order: OwnTimeOrder, t_s: float, state: MovementPhaseState) -> str | None:
+    """Group 2 in `state` (no end times), stamped and arrived at `t_s`, as the monitor
+    hands it on."""
+    order.expire(t_s)
+    return order.heard(t_s, {2: MovementEvent(state)}, t_s)
 
 
 class Monitored:
@@ -159,7 +161,7 @@ def test_the_same_state_with_other_ends_beside_the_real_one_is_an_end_jump(lag_s
     """A second sender's red ending 10 s after the real red's, stamped ahead of or behind the
     real SPaTs: in own time order its ends and the real ones alternate, and the later end of
     a red moved earlier breaks its promise. Stamped behind, every one of its SPaTs is late
-    and judged by the contradiction rule alone."""
+    (stamped before the newest held) and judged against its neighbours in own time order."""
     real_red = real({0.0: RED}, 2.0)
     other = [  # every 10 ms from 0.5 s on: the real stream is heard first
         (t, sent(RED, t - lag_s, end_s=END_S[RED] + 10.0))
@@ -167,9 +169,6 @@ def test_the_same_state_with_other_ends_beside_the_real_one_is_an_end_jump(lag_s
     ]
     found = {r for r in Monitored().stream(real_red + other) if r is not None}
     assert found and all(r.startswith("spat end jump: signal group 2") for r in found)
-    if lag_s > 0:  # late: the other rules judge only a SPaT newer than the newest
-        unruled = Monitored(MonitorSettings(contradiction_window_s=None))
-        assert set(unruled.stream(real_red + other)) == {None}
 
 
 def test_a_return_after_the_window_is_a_new_cycle_within_it_a_contradiction() -> None:
@@ -211,19 +210,19 @@ def test_at_most_max_held_spats_are_held_the_earliest_arrivals_forgotten() -> No
     longer once `MAX_HELD` SPaTs arrived after it (all within the window)."""
     for greens, returns in ((MAX_HELD - 2, True), (MAX_HELD - 1, False)):
         order = OwnTimeOrder(window_s=1.5)
-        assert order.heard(0.0, phase(RED), 0.0) is None
+        assert hear(order, 0.0, RED) is None
         for k in range(greens):
-            assert order.heard(1e-4 * (k + 1), phase(GREEN), 1e-4 * (k + 1)) is None
-        assert (order.heard(0.9, phase(RED), 0.9) is not None) is returns
+            assert hear(order, 1e-4 * (k + 1), GREEN) is None
+        assert (hear(order, 0.9, RED) is not None) is returns
 
 
 def test_after_a_contradiction_the_window_starts_again_from_it() -> None:
     order = OwnTimeOrder(window_s=1.5)
-    order.heard(0.0, phase(RED), 0.0)
-    order.heard(0.01, phase(GREEN), 0.01)
-    assert order.heard(0.02, phase(RED), 0.02) is not None
-    assert order.heard(0.03, phase(GREEN), 0.03) is None  # a red, then a green: a change
-    assert order.heard(0.04, phase(RED), 0.04) is not None
+    hear(order, 0.0, RED)
+    hear(order, 0.01, GREEN)
+    assert hear(order, 0.02, RED) is not None
+    assert hear(order, 0.03, GREEN) is None  # a red, then a green: a change
+    assert hear(order, 0.04, RED) is not None
 
 
 def test_the_window_is_a_setting_of_the_warner_bounded_by_its_argument() -> None:
