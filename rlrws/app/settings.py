@@ -55,7 +55,8 @@ class WarnerAppSettings(BaseModel):
     plausibility: PlausibilitySettings = PlausibilitySettings()
     monitor: MonitorSettings = Field(
         MonitorSettings(),
-        description="the SPaT conflict monitor: conflicting greens, end jumps, skipped yellows",
+        description="the SPaT conflict monitor: conflicting greens, end jumps, skipped yellows, "
+        "contradictions (a second sender)",
     )
     matcher: MatcherSettings = MatcherSettings()
     spat_timing: SpatTimingSettings = Field(
