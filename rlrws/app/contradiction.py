@@ -23,16 +23,20 @@ returns to a state it had left (A, B, then A again) contradicts itself. Why this
   ones), so neither a change nor a short send interval is a contradiction. A return to a
   state is: leaving a green and coming back to it takes at least a whole yellow (MUTCD
   4D.26: 3 s at least) and a red, coming back to a red or a yellow at least a green and a
-  yellow. SPaTs that arrived within a 1.5 s window carry stamps at most 2.5 s apart (1.5 s,
-  and a delay beyond the 1 s lag bound is degraded anyway), less than any return takes.
+  yellow. A real stream's SPaTs that arrived within a 1.5 s window carry stamps at most
+  2.5 s apart (1.5 s, and delays that differ by up to the 1 s lag bound: a later one is
+  degraded anyway), less than any return takes.
 - **The revision does not part streams.** J2735's revision (MsgCount) is the sender's: the
   rig's RSU counts it at every SPaT, a second sender picks any; states that contradict each
   other do so whatever revision each SPaT carries. The intersection (region, id) is what
   is compared, so two RSUs of different intersections never meet here.
-- **Timing** that contradicts (the same state with other end times from each sender) breaks
-  the end-jump rule (`rlrws.app.monitor.end_jump`) in arrival order whichever way the
-  senders alternate: one of the two moves breaks a promise (a minimum end earlier or a
-  maximum later, a yellow's either way).
+- **Timing** that contradicts (the same state with other end times from each sender) is
+  judged in the same order: a SPaT newer than every one held is compared with the newest
+  before it (the monitor's end-jump rule), one stamped at or before one held (late on the
+  link, or a second sender stamping behind the real one) with its neighbours of the same
+  state (`rlrws.app.monitor.end_jump`). Two senders' ends alternate in that order, and one
+  of the two moves breaks a promise (a minimum end earlier or a maximum later, a yellow's
+  either way).
 - A state `unavailable` says nothing about the signals and contradicts nothing: it is left
   out.
 
