@@ -1,15 +1,25 @@
 """What a receiver checks before it believes a signed V2X frame (IEEE 1609.2 clause 5.2).
 
 In order: the frame is signed at all; its signer's certificate chains to a configured trust
-anchor (the root CA); the generation time is within `tolerance_s` of the receiver's clock;
-the certificate was valid then; the header's PSID is one the certificate allows and the one
-the frame's message type is sent under; the signature verifies; the message
-was not seen before (a cache of (signer, generationTime, hash of the signed data) for every
-message still within the freshness window). Each refusal names one `Reason`.
+anchor (the root CA); the generation time is within `tolerance_s` of the receiver's clock
+(exactly `tolerance_s` still passes); the certificate and the anchor that issued it were
+valid then (a validity period ends exclusive); the header's PSID is one the certificate
+allows and the one the frame's message type is sent under; the signature verifies; the
+message was not seen before (a cache of (signer, generationTime, hash of the signed data)
+for every message still within the freshness window). Each refusal names one `Reason`.
 
 A certificate is verified once and remembered by its HashedId8, so a message signed by
 digest (the certificate sent only once a second) costs one ECDSA verification, like one
 carrying its certificate after the first.
+
+Both caches are bounded. The signers' (`max_signers`) forgets the signer heard least
+recently: an RSU that signs by digest stays known however many other certificates pass by
+(a forgotten one is learnt again from its next certificate). The replay cache
+(`max_recent`) forgets its oldest entry when full even though a replay of it would still be
+fresh; so that no replay passes through the gap, every message generated no later than the
+latest one forgotten that way is refused as a replay (under a flood of more than
+`max_recent` messages per freshness window, a late message is refused rather than a
+replayed one taken).
 """
 
 from __future__ import annotations
@@ -78,10 +88,11 @@ class Verifier:
         self._anchors = {a.digest: check_anchor(a) for a in anchors}
         self._psid_for = psid_for
         self._tolerance = timedelta(seconds=tolerance_s)
-        self._signers: OrderedDict[bytes, Certificate] = OrderedDict()
+        self._signers: OrderedDict[bytes, tuple[Certificate, Certificate]] = OrderedDict()
         self._max_signers = max_signers
         self._recent: OrderedDict[tuple[bytes, int, bytes], int] = OrderedDict()
         self._max_recent = max_recent
+        self._forgotten: int | None = None  # latest generationTime forgotten while fresh
 
     def verify(self, data: bytes, now_utc: datetime) -> bytes:
         """The frame `data` carries, if it passes every check; Refused otherwise."""
@@ -94,18 +105,20 @@ class Verifier:
         signed = secured.signed
         if signed is None:
             raise Refused(Reason.UNSIGNED, "Ieee1609Dot2Data unsecuredData")
-        signer = self._signer(signed)
+        signer, anchor = self._signer(signed)
         if signed.generation_time is None:
             raise Refused(Reason.STALE, "no generationTime in the header")
         age_s = (time64(now_utc) - signed.generation_time) / 1e6  # a Time64 may be any Uint64
         if abs(age_s) > self._tolerance.total_seconds():
             raise Refused(Reason.STALE, f"generated {age_s:+.3f} s from now")
         generated = utc_of_time64(signed.generation_time)
-        if not signer.valid_at(generated):
-            raise Refused(
-                Reason.BAD_CERTIFICATE,
-                f"certificate {signer.name!r} not valid at {generated.isoformat()}",
-            )
+        for cert in (signer, anchor):
+            if not cert.valid_at(generated):
+                raise Refused(
+                    Reason.BAD_CERTIFICATE,
+                    f"certificate {cert.name!r} not valid at {generated.isoformat()} "
+                    f"(valid {cert.valid_from.isoformat()} to {cert.valid_until.isoformat()})",
+                )
         if signed.psid not in signer.psids:
             raise Refused(
                 Reason.WRONG_PSID, f"PSID {signed.psid:#x} not allowed to {signer.name!r}"
@@ -120,10 +133,11 @@ class Verifier:
         self._remember(signer, signed.generation_time, signed.tbs_encoded, now_utc)
         return secured.frame
 
-    def _signer(self, signed: Signed) -> Certificate:
-        """The signer's certificate, chained to an anchor (verified once, then remembered)."""
+    def _signer(self, signed: Signed) -> tuple[Certificate, Certificate]:
+        """The signer's certificate and the anchor that issued it (verified once, then
+        remembered, the signer heard least recently forgotten first)."""
         if signed.signer_digest is not None:  # signer_kind "digest"
-            known = self._signers.get(signed.signer_digest)
+            known = self._known(signed.signer_digest)
             if known is None:
                 raise Refused(
                     Reason.UNKNOWN_SIGNER,
@@ -136,7 +150,7 @@ class Verifier:
             cert = parse_certificate(signed.certificates[0])
         except Dot2Error as exc:
             raise Refused(Reason.BAD_CERTIFICATE, str(exc)) from None
-        known = self._signers.get(cert.digest)
+        known = self._known(cert.digest)
         if known is not None:
             return known
         anchor = self._anchors.get(cert.issuer) if cert.issuer is not None else None
@@ -151,15 +165,30 @@ class Verifier:
             raise Refused(
                 Reason.BAD_CERTIFICATE, f"certificate {cert.name!r}: issuer signature fails"
             )
-        self._signers[cert.digest] = cert
+        self._signers[cert.digest] = (cert, anchor)
         if len(self._signers) > self._max_signers:
             self._signers.popitem(last=False)
-        return cert
+        return cert, anchor
+
+    def _known(self, digest: bytes) -> tuple[Certificate, Certificate] | None:
+        """A remembered signer, now the one heard most recently."""
+        known = self._signers.get(digest)
+        if known is not None:
+            self._signers.move_to_end(digest)
+        return known
 
     def _remember(
         self, signer: Certificate, generation_time: int, tbs_encoded: bytes, now_utc: datetime
     ) -> None:
-        """Refuse a message seen before; forget those too old to pass the freshness check."""
+        """Refuse a message seen before, or generated no later than one forgotten while
+        fresh; forget those too old to pass the freshness check, and the oldest beyond
+        `max_recent` (module doc)."""
+        if self._forgotten is not None and generation_time <= self._forgotten:
+            raise Refused(
+                Reason.REPLAY,
+                f"message of {signer.name!r} generated no later than one the replay cache "
+                f"forgot (full at {self._max_recent} messages): it may be a replay",
+            )
         key = (signer.digest, generation_time, hashlib.sha256(tbs_encoded).digest())
         if key in self._recent:
             raise Refused(Reason.REPLAY, f"message of {signer.name!r} seen before")
@@ -167,6 +196,9 @@ class Verifier:
         horizon = now_utc - self._tolerance
         while self._recent:
             oldest_key, oldest = next(iter(self._recent.items()))
-            if utc_of_time64(oldest) >= horizon and len(self._recent) <= self._max_recent:
+            fresh = utc_of_time64(oldest) >= horizon
+            if fresh and len(self._recent) <= self._max_recent:
                 break
             del self._recent[oldest_key]
+            if fresh:
+                self._forgotten = max(oldest, self._forgotten or oldest)

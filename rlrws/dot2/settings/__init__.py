@@ -56,7 +56,11 @@ class SecuritySettings(BaseModel):
         2.0, gt=0, description="a generationTime further than this from the clock is stale"
     )
     replay_window_max: int = Field(
-        65536, ge=1, description="messages remembered for the replay check (within the window)"
+        65536,
+        ge=1,
+        description="messages remembered for the replay check (within the window); when "
+        "more arrive, the oldest is forgotten and every message generated no later than it "
+        "is refused as a possible replay (rlrws.dot2.verify)",
     )
 
     @model_validator(mode="after")
