@@ -31,12 +31,12 @@ returns to a state it had left (A, B, then A again) contradicts itself. Why this
   other do so whatever revision each SPaT carries. The intersection (region, id) is what
   is compared, so two RSUs of different intersections never meet here.
 - **Timing** that contradicts (the same state with other end times from each sender) is
-  judged in the same order: a SPaT newer than every one held is compared with the newest
-  before it (the monitor's end-jump rule), one stamped at or before one held (late on the
-  link, or a second sender stamping behind the real one) with its neighbours of the same
-  state (`rlrws.app.monitor.end_jump`). Two senders' ends alternate in that order, and one
-  of the two moves breaks a promise (a minimum end earlier or a maximum later, a yellow's
-  either way).
+  judged in the same order: a SPaT stamped no earlier than every one held is compared with
+  the newest before it (the monitor's end-jump rule), one stamped before one held (late on
+  the link, or a second sender stamping behind the real one) with its neighbours of the
+  same state (`rlrws.app.monitor.end_jump`). Two senders' ends alternate in that order,
+  and one of the two moves breaks a promise (a minimum end earlier or a maximum later, a
+  yellow's either way).
 - A state `unavailable` says nothing about the signals and contradicts nothing: it is left
   out.
 

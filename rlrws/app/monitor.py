@@ -249,7 +249,7 @@ class ConflictMonitor:
         if watch.order is not None:  # the contradiction rule (rlrws.app.contradiction)
             watch.order.expire(now_s)
             newest_s = watch.order.newest_s
-            late = newest_s is not None and own_s <= newest_s
+            late = newest_s is not None and own_s < newest_s
             why = watch.order.heard(own_s, current, now_s, self._ends if late else None)
         if why is None:
             why = self._inconsistency(watch, current, own_s, geometry, late)

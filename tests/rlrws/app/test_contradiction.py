@@ -266,3 +266,13 @@ def test_the_shell_warns_degraded_uncoloured_naming_the_group(
     assert status is WarningStatus.DEGRADED and color == NO_COLOR and inconsistent == 1
     assert reason.startswith("spat contradiction: signal group 2")
     assert warned(with_forger=False)[0] is WarningStatus.OK
+
+
+def test_a_spat_repeating_the_newest_stamp_is_compared_with_the_newest() -> None:
+    """A sender whose stamps repeat (a coarse clock): a green, then a red stamped the same
+    instant is a skipped yellow as in arrival order; a copy is nothing."""
+    m = Monitored()
+    assert m.feed(sent(GREEN, 1.0), 1.1) is None
+    assert m.feed(sent(GREEN, 1.0), 1.15) is None
+    why = m.feed(sent(RED, 1.0), 1.2)
+    assert why is not None and why.startswith("spat skipped yellow: signal group 2")
