@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from hil.scenarios.loader import ScenarioError, load_scenario, with_driver, with_fault
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS, is_metric_name
 from hil.scenarios.model import Check, DriverSpec, FaultTable
+from rlrws.common.toml_text import loads_toml
 
 PLANS_DIR = Path(__file__).with_name("plans")
 BUILTIN_PLANS = tuple(sorted(p.stem for p in PLANS_DIR.glob("*.toml")))
@@ -132,7 +133,7 @@ def load_plan(name_or_path: str) -> tuple[Plan, str]:
         known = ", ".join(BUILTIN_PLANS)
         raise PlanError(f"cannot read plan {path}: {err.strerror} (built-in: {known})") from None
     try:
-        plan = Plan.model_validate(tomllib.loads(data.decode("utf-8")))
+        plan = Plan.model_validate(loads_toml(data.decode("utf-8")))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise PlanError(f"plan {path} is not valid TOML: {err}") from None
     except ValidationError as err:

@@ -19,7 +19,6 @@ import shlex
 import shutil
 import subprocess
 import sys
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -33,6 +32,7 @@ from hil.run.participants import WARNER
 from hil.scenarios.loader import driver_label, load_scenario, with_driver, with_fault
 from hil.scenarios.model import DriverSpec, FaultTable
 from hil.suite.matrix import RunFn
+from rlrws.common.toml_text import loads_toml
 
 ReplayFn = Callable[..., dict[str, Any]]
 PACKAGES = (
@@ -183,7 +183,7 @@ def warner_identity(dut: dict[str, Any], evidence: list[Evidence]) -> dict[str, 
     for ev in evidence:
         config = ev.folder / "config" / f"{WARNER}.toml"
         if config.is_file():
-            tables[ev.name] = tomllib.loads(config.read_text()).get("warner", {})
+            tables[ev.name] = loads_toml(config.read_text()).get("warner", {})
     body = json.dumps(tables, sort_keys=True).encode()
     return {
         "name": dut.get("warner") or "each scenario's own",

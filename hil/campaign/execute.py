@@ -37,7 +37,7 @@ from rich.progress import (
 )
 
 from hil.campaign.forkserver import ForkServer, ForkServerDied
-from hil.campaign.model import Kept
+from hil.campaign.model import CampaignError, Kept
 from hil.campaign.points import Point
 from hil.campaign.runner import base_row, run_dir_of
 from hil.campaign.store import Store
@@ -93,6 +93,13 @@ def _worker_address() -> str | None:
         return None
 
 
+SCHEDULER_TIMEOUT_S = 20.0
+"""How long `--scheduler` is tried before the campaign is refused (dask retries a refused
+connection until then)."""
+WORKERS_TIMEOUT_S = 60.0
+"""How long a given scheduler may go without a worker before the campaign is refused."""
+
+
 @contextlib.contextmanager
 def open_client(scheduler: str | None, workers: int, console: Console) -> Iterator[Any]:
     """A dask client: on the given scheduler, or on an embedded LocalCluster on loopback."""
@@ -100,8 +107,17 @@ def open_client(scheduler: str | None, workers: int, console: Console) -> Iterat
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler, timeout="20s") as client:
-            client.wait_for_workers(1, timeout=60)
+        try:
+            client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+        except (OSError, ValueError, TypeError) as err:  # refused, timed out, no address
+            raise CampaignError(f"--scheduler {scheduler}: {err}") from None
+        with client:
+            try:
+                client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
+            except TimeoutError:
+                raise CampaignError(
+                    f"--scheduler {scheduler}: no worker joined in {WORKERS_TIMEOUT_S:g} s"
+                ) from None
             count = len(client.scheduler_info()["workers"])
             console.print(f"scheduler {scheduler}: {count} workers")
             yield client

@@ -21,11 +21,19 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from hil.scenarios.driver_params import check_driver
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import check_warner
+from rlrws.common.toml_text import loads_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
 Scalar = bool | int | float | str
 PATH_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])*)*$"
 """A dotted path: names joined by `.`, each with optional `[index]`es."""
+
+
+MAX_POINTS = 100_000
+"""The most points a campaign plans, as `Design.count` takes at most: a point is a run of a
+few seconds to a minute, so 100,000 are days of a cluster, and each is planned (validated)
+and held in memory before the first starts; a grid of two 10,000-value ranges (10^8 points)
+is refused at load, not after minutes of planning."""
 
 
 class CampaignError(ValueError):
@@ -51,9 +59,12 @@ class Range(_Strict):
             raise ValueError("a range of more than 10,000 values")
         return self
 
+    @property
+    def count(self) -> int:
+        return math.floor((self.stop - self.start) / self.step + 1e-6) + 1
+
     def values(self) -> list[float]:
-        count = math.floor((self.stop - self.start) / self.step + 1e-6) + 1
-        return [round(self.start + k * self.step, 9) for k in range(count)]
+        return [round(self.start + k * self.step, 9) for k in range(self.count)]
 
 
 class Distribution(_Strict):
@@ -116,6 +127,12 @@ class Design(_Strict):
         return self
 
 
+MAX_BISECTIONS = 30
+"""The most halvings a search makes per group, each a run: 30 narrow its range a billion
+times, finer than any factor's meaning; more could go below the spacing of floats there, where
+a bisection no longer narrows and would run forever."""
+
+
 class Search(_Strict):
     """Bisect `factor` between `low` (expected to pass) and `high` (expected to fail) until
     the two are within `tolerance`: the largest value at which the acceptance check named
@@ -133,6 +150,11 @@ class Search(_Strict):
     def _bounds(self) -> Search:
         if self.high <= self.low:
             raise ValueError(f"high {self.high} is not above low {self.low}")
+        if not (self.high - self.low) / self.tolerance <= 2**MAX_BISECTIONS:
+            raise ValueError(
+                f"tolerance {self.tolerance} takes more than {MAX_BISECTIONS} bisections "
+                f"of [{self.low}, {self.high}] (at most a {2**MAX_BISECTIONS:,}th of it)"
+            )
         return self
 
 
@@ -190,6 +212,23 @@ class Campaign(_Strict):
         max_length=2,
         description="the two factors of the report's heatmaps (default: the first two that vary)",
     )
+
+    @property
+    def _design_points(self) -> int:
+        """How many assignments the design makes (a random design's repeats counted)."""
+        if self.design.kind != "grid":
+            return self.design.count or 0
+        return math.prod(
+            f.count if isinstance(f, Range) else len(f)  # type: ignore[arg-type]
+            for f in self.factors.values()
+        )
+
+    @property
+    def points(self) -> int:
+        """The design's points for every scenario, warner, driver and case, before
+        duplicates are dropped (`hil.campaign.points.plan_points`)."""
+        runs = len(self.scenarios) * len(self.warners) * len(self.drivers)
+        return runs * max(1, len(self.cases)) * self._design_points
 
     @property
     def kept(self) -> Kept:
@@ -260,6 +299,11 @@ class Campaign(_Strict):
                 raise ValueError(f"cases: the name {name!r} is given twice")
         if "case" in self.factors:
             raise ValueError("'case' is the cases' column, not a factor")
+        if self.points > MAX_POINTS:
+            raise ValueError(
+                f"{self.points:,} points (scenarios x warners x drivers x cases x the design's "
+                f"{self._design_points:,}): a campaign plans at most {MAX_POINTS:,}"
+            )
         if self.search is not None:
             if self.cases:
                 raise ValueError("a campaign with cases takes no [search]")
@@ -309,7 +353,7 @@ def load_campaign(name_or_path: str | Path) -> tuple[Campaign, Path]:
     """A campaign and its file; scenario paths in it are relative to that file."""
     path = campaign_path(name_or_path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = loads_toml(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise CampaignError(f"campaign file {path} is not valid TOML: {err}") from None
     return campaign_from_dict(data, str(path)), path

@@ -69,6 +69,7 @@ def add_parser(sub: Subcommands) -> None:
     )
     imp.add_argument("--utc-epoch", type=parse_utc, help="UTC of t = 0 (default: the first input)")
     imp.add_argument("--out", type=Path, required=True, metavar="DRIVE.mcap")
+    imp.add_argument("--force", action="store_true", help="replace an existing --out")
     imp.set_defaults(handler=handle)
 
 
@@ -86,6 +87,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
     from hil.recordings.field_import import (
         J2735_PSIDS,
         FieldLogError,
+        check_out,
         read_can_log,
         read_j2735_hex,
         read_nmea,
@@ -96,6 +98,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
     psids = frozenset(args.psid) if args.psid else J2735_PSIDS
     skips: list[str] = []
     try:
+        check_out(args.out, args.force)
         items = [item for path in args.j2735 for item in read_j2735_hex(path)]
         for path in args.pcap:
             capture = read_pcap(path, args.udp_port, psids)

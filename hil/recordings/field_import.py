@@ -26,8 +26,12 @@ the decoded channels added after), so `rlrws-hil replay drive.mcap` feeds it to 
   `obu/gnss` (position, speed, course) at the sentence's UTC time.
 
 The run clock's t = 0 is `--utc-epoch` (default: the earliest input, to the whole second).
-A line of a text log that does not parse is an error naming the file and the line; nothing
-is written then.
+A line of a text log that does not parse, or whose values no message can carry (an NMEA
+speed that is not a number or beyond J2735's 163.8 m/s, a latitude beyond 90 degrees), is an
+error naming the file and the line; so is a time stamp outside what a recording holds (the
+Unix epoch to 2262, `rlrws.bus.mcap_format.LATEST_NS`) and a CAN frame of more than CAN FD's
+64 data bytes (naming the file and the frame), and so is a CAN log python-can cannot read to
+its end; nothing is written then. An existing `--out` is replaced only with `--force`.
 """
 
 from __future__ import annotations
@@ -46,18 +50,22 @@ from hil.recordings.wsmp import WsmpError, parse_wsmp
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.envelope import Envelope
+from rlrws.bus.mcap_format import LATEST_UNIX_S, check_recordable
 from rlrws.bus.recorder import McapSink
 from rlrws.bus.recording_views import add_decoded_channels
 from rlrws.dot2.certificates import PSID_OF_MESSAGE_ID
 from rlrws.dot2.schema import Dot2Error
 from rlrws.dot2.secured import unwrap
 from rlrws.j2735 import encode_frame
-from rlrws.j2735.errors import DecodeError
+from rlrws.j2735.errors import DecodeError, EncodeError
 from rlrws.j2735.frame import split_frame
 from rlrws.j2735.messages import Bsm, BsmCore
 from rlrws.j2735.timefields import moy_and_dsecond
 
 PUBLISHER = "import"
+CAN_FD_MAX_DATA = 64
+"""The most data bytes of a CAN frame: CAN FD's largest DLC (ISO 11898-1:2015); classic CAN
+carries 8."""
 KNOTS_MPS = 1852.0 / 3600.0
 EGO_ID = b"\x00\x00\x00\x01"
 
@@ -87,9 +95,21 @@ def read_j2735_hex(path: Path) -> list[Item]:
         match = _HEX_LINE.match(line)
         if match is None or len(match.group(2)) % 2:
             raise FieldLogError(f"{path}:{n}: not 'UNIX_TIME HEX': {line.strip()[:60]!r}")
+        unix_s = _unix_s(float(match.group(1)), f"{path}:{n}")
         frame = _frame(bytes.fromhex(match.group(2)), f"{path}:{n}")
-        items.append(Item(float(match.group(1)), keys.OBU_V2X, frame))
+        items.append(Item(unix_s, keys.OBU_V2X, frame))
     return items
+
+
+def _unix_s(value: float, where: str) -> float:
+    """`value`, a Unix time stamp, if a recording can hold it (`LATEST_UNIX_S`); else
+    FieldLogError naming `where` (a time stamp of 400 digits is an infinite float)."""
+    if not 0.0 <= value <= LATEST_UNIX_S:
+        raise FieldLogError(
+            f"{where}: time stamp {value:.6g} is not a Unix time from 0 to {LATEST_UNIX_S} "
+            "(2262, the latest a recording holds)"
+        )
+    return value
 
 
 def _frame(data: bytes, where: str) -> bytes:
@@ -189,24 +209,38 @@ def read_pcap(
             detail = str(err).split("IEEE 1609.2: ", 1)[-1]
             skipped.add(f"{what.via} payload that is no J2735 MessageFrame", n, detail)
             continue
-        items.append(Item(unix_s, keys.OBU_V2X, frame))
+        items.append(Item(_unix_s(unix_s, f"{path}: packet {n}"), keys.OBU_V2X, frame))
     return PcapImport(items, skipped)
 
 
 def read_can_log(path: Path, channel: str = "vehicle") -> list[Item]:
-    """Every frame of a python-can log, on `can/<channel>`."""
+    """Every frame of a python-can log, on `can/<channel>`; FieldLogError naming the file
+    (and the frame, counted from 1) for a file python-can cannot read to its end, a frame of
+    more than `CAN_FD_MAX_DATA` bytes or a time stamp a recording cannot hold."""
     key = keys.can(channel)
     # python-can's ASC reader gives times from the log's start unless told: its header has
     # the absolute start, as the other formats' frames do
     absolute = {"relative_timestamp": False} if path.suffix.lower() == ".asc" else {}
+    items = []
     try:
-        return [
-            Item(msg.timestamp, key, encode_can_frame(msg))
-            for msg in can.LogReader(str(path), **absolute)
-            if not msg.is_error_frame
-        ]
-    except (OSError, ValueError) as err:
-        raise FieldLogError(f"{path}: not a CAN log python-can reads: {err}") from None
+        for n, msg in enumerate(can.LogReader(str(path), **absolute), start=1):
+            if msg.is_error_frame:
+                continue
+            if len(msg.data) > CAN_FD_MAX_DATA:
+                raise FieldLogError(
+                    f"{path}: frame {n}: {len(msg.data)} data bytes, more than CAN FD's "
+                    f"{CAN_FD_MAX_DATA}"
+                )
+            unix_s = _unix_s(msg.timestamp, f"{path}: frame {n}")
+            items.append(Item(unix_s, key, encode_can_frame(msg)))
+    except FieldLogError:
+        raise
+    except Exception as err:  # noqa: BLE001 - python-can's readers raise what parsing met
+        # (struct.error, zlib.error, BLFParseError, ValueError...): any is a file not read
+        raise FieldLogError(
+            f"{path}: not a CAN log python-can reads: {type(err).__name__}: {err}"
+        ) from None
+    return items
 
 
 def _nmea_checksum_ok(sentence: str) -> bool:
@@ -252,10 +286,11 @@ def read_nmea(path: Path) -> list[Item]:
                 speed_mps=float(knots) * KNOTS_MPS if knots else None,
                 heading_deg=float(course) % 360.0 if course else None,
             )
-        except (ValueError, IndexError) as err:
+            frame = encode_frame(Bsm(core))
+        except (ValueError, IndexError, EncodeError) as err:
             raise FieldLogError(f"{path}:{n}: not an RMC fix: {err}") from None
         count += 1
-        items.append(Item(utc.timestamp(), keys.OBU_GNSS, encode_frame(Bsm(core))))
+        items.append(Item(utc.timestamp(), keys.OBU_GNSS, frame))
     return items
 
 
@@ -266,6 +301,14 @@ def _lines(path: Path) -> list[str]:
         raise FieldLogError(f"cannot read {path}: {err}") from None
 
 
+def check_out(out: Path, force: bool = False) -> None:
+    """FieldLogError unless `out` may be written: not there, or a file and `force`."""
+    if out.is_dir():
+        raise FieldLogError(f"--out {out} is a folder: name the recording's file")
+    if out.exists() and not force:
+        raise FieldLogError(f"--out {out} exists: give --force to replace it")
+
+
 def write_recording(items: list[Item], out: Path, utc_epoch: datetime | None = None) -> Path:
     """The recording of `items` (sorted by time) at `out`, decoded channels added."""
     if not items:
@@ -273,11 +316,16 @@ def write_recording(items: list[Item], out: Path, utc_epoch: datetime | None = N
     items = sorted(items, key=lambda i: i.unix_s)
     if utc_epoch is None:
         utc_epoch = datetime.fromtimestamp(math.floor(items[0].unix_s), tz=UTC)
+    try:
+        check_recordable(utc_epoch)
+    except ValueError as err:
+        raise FieldLogError(f"--utc-epoch: {err}") from None
     epoch_unix_s = utc_epoch.timestamp()
     epoch_ns = mcap_format.epoch_ns(utc_epoch)
     out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_name(f".{out.name}.partial")  # `out` is replaced only when complete
     sink = McapSink(
-        out,
+        partial,
         {
             "run_id": "import",
             "time_mode": "realtime",
@@ -290,11 +338,15 @@ def write_recording(items: list[Item], out: Path, utc_epoch: datetime | None = N
     )
     seqs: dict[str, int] = {}
     try:
-        for item in items:
-            t_s = item.unix_s - epoch_unix_s
-            seq = seqs[item.key] = seqs.get(item.key, -1) + 1
-            sink.write(Envelope(PUBLISHER, seq, t_s, t_s, item.key), t_s, item.payload)
+        try:
+            for item in items:
+                t_s = item.unix_s - epoch_unix_s
+                seq = seqs[item.key] = seqs.get(item.key, -1) + 1
+                sink.write(Envelope(PUBLISHER, seq, t_s, t_s, item.key), t_s, item.payload)
+        finally:
+            sink.finish()
+        add_decoded_channels(partial)
+        partial.replace(out)
     finally:
-        sink.finish()
-    add_decoded_channels(out)
+        partial.unlink(missing_ok=True)
     return out

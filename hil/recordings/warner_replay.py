@@ -61,6 +61,7 @@ from rlrws.bus.mcap_format import METADATA_NAME, raw_payload, raw_times
 from rlrws.bus.node import Node, NodeSettings, Publisher
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands
+from rlrws.common.toml_text import loads_toml
 from rlrws.messages.warning import WarningMessage
 
 Mode = Literal["lockstep", "realtime"]
@@ -93,7 +94,7 @@ def warner_setting(assignments: Sequence[str]) -> dict[str, Any]:
         if path[0] in ("node", "warner"):
             raise ValueError(f"--warner-setting {assignment!r}: {path[0]} is not set this way")
         try:
-            value: Any = tomllib.loads(f"v = {text.strip()}")["v"]
+            value: Any = loads_toml(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = text.strip()
         table = out
@@ -174,7 +175,7 @@ def recorded_warner_settings(recording: Path) -> dict[str, Any] | None:
     config = recording.parent / "config" / f"{WARNER}.toml"
     if not config.is_file():
         return None
-    return tomllib.loads(config.read_text()).get("warner")
+    return loads_toml(config.read_text()).get("warner")
 
 
 @dataclass

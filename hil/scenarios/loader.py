@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from hil.scenarios.driver_params import validate_driver_params
 from hil.scenarios.model import DriverSpec, Scenario
+from rlrws.common.toml_text import loads_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
 
@@ -25,7 +26,7 @@ def builtin_names(folder: Path = BUILTIN_DIR) -> tuple[str, ...]:
     keys = []
     for path in folder.glob("*.toml"):
         try:
-            order = tomllib.loads(path.read_text(encoding="utf-8")).get("builtin_order")
+            order = loads_toml(path.read_text(encoding="utf-8")).get("builtin_order")
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
             raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from None
         if order is not None and (not isinstance(order, int) or isinstance(order, bool)):
@@ -81,7 +82,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not path.is_file():
         raise ScenarioError(f"scenario file not found: {path}")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = loads_toml(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from None
     return scenario_from_dict(data, str(path))

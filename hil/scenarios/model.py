@@ -35,6 +35,7 @@ from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.world.reference import INTERSECTION_ID, LEGS
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus.link import DEFAULT_LATENCY_S, LinkSettings
+from rlrws.bus.mcap_format import check_recordable
 from rlrws.core.registry import warner_settings
 from rlrws.messages.faults import RSU, FaultError, FaultSpec, Location, stream_seed
 
@@ -359,6 +360,10 @@ class Scenario(_Strict):
     @model_validator(mode="after")
     def _check(self) -> Scenario:
         _check_groups(self.signal, "signal")
+        try:  # the recorder stamps every message utc_t0 + t; SUMO's clock counts from 0
+            check_recordable(self.utc_t0, self.duration_s)
+        except ValueError as err:
+            raise ValueError(f"utc_t0 to the run's end: {err}") from None
         for what in ("name", "intersection_id"):
             values = [getattr(r, what) for r in self.rsus]
             if len(set(values)) != len(values):

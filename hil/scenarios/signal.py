@@ -20,15 +20,22 @@ from rlrws.messages.truth import PhaseInterval, SignalGroupTruth, SignalTruth
 _EPS = 1e-9
 
 
+MAX_INTERVAL_S = 3600.0
+"""The longest green, yellow or all-red: an hour, the farthest end a SPaT's TimeMark states
+(tenths of a second within the hour, J2735); SUMO counts a phase in integer milliseconds, and
+a longer interval than the longest run (`hil.scenarios.model.MAX_DURATION_S`) shows nothing
+more."""
+
+
 class SignalPhase(BaseModel):
     """One phase: its signal groups get green, then yellow; then every group is red."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     signal_groups: list[int] = Field(min_length=1)
-    green_s: float = Field(gt=0)
-    yellow_s: float = Field(gt=0)
-    all_red_s: float = Field(ge=0)
+    green_s: float = Field(gt=0, le=MAX_INTERVAL_S)
+    yellow_s: float = Field(gt=0, le=MAX_INTERVAL_S)
+    all_red_s: float = Field(ge=0, le=MAX_INTERVAL_S)
 
     @property
     def duration_s(self) -> float:

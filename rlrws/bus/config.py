@@ -40,6 +40,7 @@ from rlrws.bus.access import (
     load_hub_access,
 )
 from rlrws.common.settings_file import SETTINGS_DIR, SettingsPath
+from rlrws.common.toml_text import loads_toml
 
 DEFAULT_PORT = 7447
 MAX_PAYLOAD_BYTES = 60_000
@@ -251,7 +252,7 @@ def load_settings_file(model: type[M], path: str | Path) -> M:
     except OSError as err:
         raise SettingsFileError(f"cannot read settings file {path}: {err.strerror}") from None
     try:
-        raw = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
+        raw = loads_toml(text) if path.suffix == ".toml" else json.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
         raise SettingsFileError(f"settings file {path} is not valid {path.suffix}: {err}") from None
     try:

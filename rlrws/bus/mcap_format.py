@@ -86,6 +86,27 @@ def raw_payload(message: bytes) -> bytes:
     return base64.b64decode(body["data"], validate=True)
 
 
+LATEST_NS = 2**63 - 1
+"""The latest time a recording holds: the largest signed 64-bit count of nanoseconds, the
+range of the NumPy and pandas `datetime64[ns]` that read a recording's and a campaign's
+times (2262-04-11T23:47:16.854775807Z); MCAP's own `log_time` is unsigned, so nothing before
+the Unix epoch either."""
+LATEST_UNIX_S = LATEST_NS // 1_000_000_000
+"""`LATEST_NS` in whole Unix seconds, the bound of an imported time stamp."""
+
+
+def check_recordable(first: datetime, span_s: float = 0.0) -> None:
+    """ValueError unless `first` (UTC) and `span_s` seconds after it fit a recording's time
+    range, the Unix epoch to `LATEST_NS`, saying the range (compared without adding to
+    `first`, which may be near the end of the datetime's own range)."""
+    latest = _UNIX_EPOCH + timedelta(seconds=LATEST_UNIX_S)
+    if first < _UNIX_EPOCH or first > latest - timedelta(seconds=span_s):
+        raise ValueError(
+            f"{first.isoformat()} and {span_s:g} s after it are not within the times a "
+            f"recording holds, {_UNIX_EPOCH.isoformat()} to {latest.isoformat()} (2^63 ns)"
+        )
+
+
 def epoch_ns(utc_epoch: datetime) -> int:
     """UTC nanoseconds of the run clock's t = 0 (exact: datetimes are whole microseconds)."""
     return (utc_epoch - _UNIX_EPOCH) // timedelta(microseconds=1) * 1000
