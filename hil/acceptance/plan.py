@@ -23,7 +23,13 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from hil.scenarios.loader import ScenarioError, load_scenario, with_driver, with_fault
+from hil.scenarios.loader import (
+    ScenarioError,
+    format_errors,
+    load_scenario,
+    with_driver,
+    with_fault,
+)
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS, is_metric_name
 from hil.scenarios.model import Check, DriverSpec, FaultTable
 from rlrws.common.toml_text import loads_toml
@@ -137,7 +143,7 @@ def load_plan(name_or_path: str) -> tuple[Plan, str]:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise PlanError(f"plan {path} is not valid TOML: {err}") from None
     except ValidationError as err:
-        raise PlanError(f"plan {path}: {err}") from None
+        raise PlanError(f"invalid plan {path}:{format_errors(err)}") from None
     for req in plan.requirements:
         for name in req.scenarios:
             try:

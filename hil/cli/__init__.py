@@ -2,7 +2,10 @@
 warner against a plan, import field logs, or the benchmarks.
 
 Exit codes: 0 success; 1 a run, the suite or a benchmark failed (the reason is printed);
-2 the command line or a scenario was wrong (unknown name, bad file), with what was wrong.
+2 the command line or an input file was wrong (unknown name; a scenario, plan, campaign,
+recording or field log that does not load; a size past its bound), with what was wrong, in
+one line (a file with several errors: one line, then one below it per error), never a
+traceback.
 The rig's `run_scenario` is looked up only when a command needs it and can be injected
 (`main(argv, run_fn=...)`); a campaign's workers call it themselves (`hil.campaign.runner`).
 """

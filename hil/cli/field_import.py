@@ -108,7 +108,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         items += [item for path in args.nmea for item in read_nmea(path)]
         out = write_recording(items, args.out, args.utc_epoch)
     except (FieldLogError, ValueError) as exc:
-        raise CliError("\n".join([str(exc), *skips]), 2) from None
+        raise CliError("\n".join([str(exc), *(f"  {line}" for line in skips)]), 2) from None
     for line in skips:
         console.print(line, markup=False, highlight=False)
     console.print(f"{len(items)} inputs written to {out}")

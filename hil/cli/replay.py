@@ -44,7 +44,7 @@ def add_parser(sub: Subcommands) -> None:
 
 
 def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
-    from hil.recordings.warner_replay import ReplayError, replay, warner_setting
+    from hil.recordings.warner_replay import RecordingError, ReplayError, replay, warner_setting
 
     if args.warner_cmd is not None and args.warner is not None:
         raise CliError("--warner and --warner-cmd exclude each other", 2)
@@ -63,6 +63,8 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
             dut_timeout_s=args.dut_timeout,
             warner_app=warner_app,
         )
+    except RecordingError as exc:
+        raise CliError(str(exc), 2) from None
     except ReplayError as exc:
         raise CliError(str(exc), 1) from None
     except ValueError as exc:

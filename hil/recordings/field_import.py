@@ -215,7 +215,8 @@ def read_pcap(
 
 def read_can_log(path: Path, channel: str = "vehicle") -> list[Item]:
     """Every frame of a python-can log, on `can/<channel>`; FieldLogError naming the file
-    (and the frame, counted from 1) for a file python-can cannot read to its end, a frame of
+    (and the frame, counted from 1) for a file python-can cannot read to its end (a BLF
+    shorter than its header states), a frame of
     more than `CAN_FD_MAX_DATA` bytes or a time stamp a recording cannot hold."""
     key = keys.can(channel)
     # python-can's ASC reader gives times from the log's start unless told: its header has
@@ -223,7 +224,13 @@ def read_can_log(path: Path, channel: str = "vehicle") -> list[Item]:
     absolute = {"relative_timestamp": False} if path.suffix.lower() == ".asc" else {}
     items = []
     try:
-        for n, msg in enumerate(can.LogReader(str(path), **absolute), start=1):
+        reader = can.LogReader(str(path), **absolute)
+        if isinstance(reader, can.BLFReader) and path.stat().st_size < reader.file_size:
+            raise FieldLogError(  # python-can reads a cut BLF to its cut without a word
+                f"{path}: cut short: its header states {reader.file_size:,} bytes, the file "
+                f"has {path.stat().st_size:,}"
+            )
+        for n, msg in enumerate(reader, start=1):
             if msg.is_error_frame:
                 continue
             if len(msg.data) > CAN_FD_MAX_DATA:

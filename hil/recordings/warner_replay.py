@@ -25,6 +25,7 @@ import contextlib
 import json
 import math
 import shutil
+import struct
 import threading
 import time
 import tomllib
@@ -80,6 +81,11 @@ class ReplayError(RuntimeError):
     """A recording that cannot be replayed, or a replay that could not run to the end."""
 
 
+class RecordingError(ReplayError, ValueError):
+    """A recording that cannot be read or holds nothing to replay: bad input (the command's
+    exit 2), where a replay that fails on its way is exit 1."""
+
+
 def warner_setting(assignments: Sequence[str]) -> dict[str, Any]:
     """`KEY=VALUE` assignments of the warner process's settings as nested tables: a dotted
     KEY names a table's field (`spat_timing.lag_bound_s=1.2`), VALUE is a TOML value (a bare
@@ -124,8 +130,8 @@ def _is_input(key: str) -> bool:
 
 
 def read_recording(path: Path, warner: str = WARNER) -> Recorded:
-    """The inputs `warner` heard and its decisions; ReplayError naming the file and what is
-    missing (no `rlrws` metadata, no inputs).
+    """The inputs `warner` heard and its decisions; RecordingError naming the file and what
+    is missing (no `rlrws` metadata, no inputs) or does not parse.
 
     An input's time is when the warner got it: in a lockstep recording its envelope's
     `deliver_at_s`, exactly as the float it was (the raw message carries it; the log time is
@@ -139,7 +145,7 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
                 (m.metadata for m in reader.iter_metadata() if m.name == METADATA_NAME), None
             )
             if meta is None or "utc_epoch_ns" not in meta:
-                raise ReplayError(f"{path}: no {METADATA_NAME!r} metadata with utc_epoch_ns")
+                raise RecordingError(f"{path}: no {METADATA_NAME!r} metadata with utc_epoch_ns")
             epoch_ns = int(meta["utc_epoch_ns"])
             delivery = meta.get("log_time") == "delivery"
             timed: list[tuple[float, str, str, int, bytes]] = []
@@ -155,11 +161,11 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
                     t_s = times[1] if times else (message.log_time - epoch_ns) / 1e9
                     timed.append((t_s, publisher, key, len(timed), raw_payload(message.data)))
     except OSError as err:
-        raise ReplayError(f"cannot read recording {path}: {err.strerror or err}") from None
-    except (ValueError, ValidationError, McapError) as err:
-        raise ReplayError(f"{path}: not a replayable recording: {err}") from None
+        raise RecordingError(f"cannot read recording {path}: {err.strerror or err}") from None
+    except (ValueError, ValidationError, McapError, RecursionError, struct.error, EOFError) as err:
+        raise RecordingError(f"{path}: not a replayable recording: {err}") from None
     if not timed:
-        raise ReplayError(f"{path}: no warner inputs (obu/v2x, obu/gnss, can/*) recorded")
+        raise RecordingError(f"{path}: no warner inputs (obu/v2x, obu/gnss, can/*) recorded")
     # the lockstep order of deliveries: time, publisher, key, then as recorded
     inputs = [(t_s, key, data) for t_s, _pub, key, _n, data in sorted(timed, key=lambda m: m[:4])]
     return Recorded(

@@ -43,7 +43,7 @@ necessary": a green pass with time to spare and a yellow that begins in the dile
 connected share (`[[flows]]`, 130). A new built-in is one file there."""
 
 
-def _format(err: ValidationError) -> str:
+def format_errors(err: ValidationError) -> str:
     """One error on the line of its file; several, one per line below it."""
     lines = []
     for e in err.errors():
@@ -59,7 +59,7 @@ def scenario_from_dict(data: dict[str, object], source: str) -> Scenario:
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(f"invalid scenario {source}:{_format(err)}") from None
+        raise ScenarioError(f"invalid scenario {source}:{format_errors(err)}") from None
 
     try:
         validate_driver_params(scenario.driver.name, scenario.driver.params)
