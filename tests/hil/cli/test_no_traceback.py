@@ -232,7 +232,7 @@ HANDMADE = list(_handmade(Path(tempfile.mkdtemp(prefix="handmade-names-"))))
 @pytest.mark.parametrize("name", HANDMADE)
 def test_a_crafted_input_is_refused_in_one_line(name: str, tmp_path: Path) -> None:
     argv, expected = _handmade(tmp_path)[name]
-    with _quick_scheduler():
+    with _quick_scheduler() if CLOSED_PORT in argv else contextlib.nullcontext():
         code, stderr = cli(argv)
     assert_refused(code, stderr, one_line=name not in ("scenario green_s = 1e300",))
     assert expected in stderr

@@ -73,7 +73,8 @@ def test_a_missing_or_foreign_file_is_refused_by_name(tmp_path: Path) -> None:
 def test_the_cli_refuses_a_recording_that_is_not_there(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["replay", str(tmp_path / "none.mcap"), "--out", str(tmp_path)]) == 1
+    """A recording that cannot be read is bad input (exit 2), as a bad scenario file is."""
+    assert main(["replay", str(tmp_path / "none.mcap"), "--out", str(tmp_path)]) == 2
     assert "cannot read recording" in capsys.readouterr().err
 
 
