@@ -23,7 +23,7 @@ from rich.console import Console
 
 from hil.campaign.design import plan_design
 from hil.campaign.execute import RUN_FN, Engine, open_client
-from hil.campaign.model import CampaignError, load_campaign
+from hil.campaign.model import Campaign, CampaignError, load_campaign
 from hil.campaign.points import load_bases, plan_points
 from hil.campaign.report import failed_checks, write_report
 from hil.campaign.runner import RUNS_DIR
@@ -101,19 +101,7 @@ def run_campaign(
     bases = load_bases(campaign, path)
     points = plan_points(campaign, bases, plan_design(campaign.design, campaign.factors), code)
     groups = plan_search(campaign, bases, code) if campaign.search else []
-    if not resume:
-        shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
-        (out_dir / RESULTS_FILE).unlink(missing_ok=True)
-    (out_dir / BREAKS_FILE).unlink(missing_ok=True)  # the search runs again, from the store
-    store = Store(out_dir)
-    done = store.finished() if resume else {}
-    (out_dir / "campaign.json").write_text(
-        json.dumps(
-            {"file": str(path), "code_version": code, "campaign": campaign.model_dump(mode="json")},
-            indent=1,
-        ),
-        encoding="utf-8",
-    )
+    done = Store(out_dir).finished() if resume else {}
     console.print(
         f"campaign {campaign.name}: {len(points)} points"
         + (
@@ -131,9 +119,13 @@ def run_campaign(
     interrupted = False
     started = time.monotonic()  # from planned to reported: cluster start-up included
     engine: Engine | None = None
+    store: Store | None = None
     n_workers = 0
     try:
         with open_client(scheduler, workers or default_workers(), console) as client:
+            # the folder's earlier results are cleared only once there is a cluster to run
+            # on: a scheduler that cannot be reached leaves them as they were
+            store = _start_store(out_dir, resume, path, code, campaign)
             n_workers = len(client.scheduler_info()["workers"])
             engine = Engine(client, store, out_dir, code, campaign.kept, console, done, fn)
             with engine:
@@ -141,8 +133,11 @@ def run_campaign(
                 if campaign.search is not None:
                     breaks = run_search(campaign, groups, code, engine.run)
     except KeyboardInterrupt:
+        if store is None:  # before the cluster was up: nothing ran, nothing was cleared
+            raise
         interrupted = True
         console.print("[yellow]interrupted[/]: what finished is stored; --resume runs the rest")
+    assert store is not None  # the client block made it, or raised
     rows = list(store.rows().values())
     throughput = _throughput(engine, len(rows), n_workers, started, len(done))
     if breaks:
@@ -161,6 +156,24 @@ def run_campaign(
     if junit is not None:
         write_junit(junit, campaign.name, _sorted(rows))
     return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path, throughput)
+
+
+def _start_store(out_dir: Path, resume: bool, path: Path, code: str, campaign: Campaign) -> Store:
+    """The campaign's store in `out_dir`, its earlier results cleared unless `resume`, and
+    `campaign.json` saying what runs now."""
+    if not resume:
+        shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
+        (out_dir / RESULTS_FILE).unlink(missing_ok=True)
+    (out_dir / BREAKS_FILE).unlink(missing_ok=True)  # the search runs again, from the store
+    store = Store(out_dir)
+    (out_dir / "campaign.json").write_text(
+        json.dumps(
+            {"file": str(path), "code_version": code, "campaign": campaign.model_dump(mode="json")},
+            indent=1,
+        ),
+        encoding="utf-8",
+    )
+    return store
 
 
 def say_unfinished_points(

@@ -355,3 +355,16 @@ def test_fuzzed_can_logs_are_imported_or_refused(
     good = _can_log(tmp_path / f"good{suffix}").read_bytes()
     data = good[: int(len(good) * cut)] + junk
     _import(tmp_path, "--can", f"fuzz{suffix}", data)
+
+
+def test_a_scheduler_that_cannot_be_reached_leaves_the_earlier_results(tmp_path: Path) -> None:
+    out = tmp_path / "c"
+    (out / "parts").mkdir(parents=True)
+    earlier = {out / "results.parquet": b"earlier results", out / "parts" / "p.parquet": b"a part"}
+    for path, data in earlier.items():
+        path.write_bytes(data)
+    with _quick_scheduler():
+        code, stderr = cli(["campaign", "smoke", "--scheduler", CLOSED_PORT, "--out", str(out)])
+    assert_refused(code, stderr, one_line=True)
+    assert {path: path.read_bytes() for path in earlier} == earlier
+    assert not (out / "campaign.json").exists()
