@@ -12,7 +12,7 @@ until 12 s, red after; group 4 (the cross road, its movements crossing 2's) red 
 14 s, green after. The clean replay is `ok`, yellow, at every decision from 1 s. The
 windows are where each kind matters: a content fault while the ego approaches (degraded
 within 1 s of the start: `docs/faults.md` "SPaT and MAP as deployments send them",
-`PF-SPAT-FAULTS` of `hil/acceptance/plans/pre-field.toml`), the crossing green while
+`PF-SPAT-CONSISTENCY` of `hil/acceptance/plans/pre-field.toml`), the crossing green while
 group 4 is green (group 2 shown green at the ego's red), the dropped yellow across the
 yellow, the unknown end on the red the ego stops for.
 """
@@ -38,7 +38,7 @@ DRIVE_END_S = 30.0
 RED_FROM_S = 12.0
 """Group 2's red starts (drive-scenario.toml)."""
 DETECTION_BOUND_S = 1.0
-"""A content fault is `degraded` within this of its start (PF-SPAT-FAULTS)."""
+"""A content fault is `degraded` within this of its start (PF-SPAT-CONSISTENCY)."""
 VALUE_TOLERANCE = 1e-3
 """As tests/examples/test_field_example.py: the kernels' last bits on another CPU."""
 

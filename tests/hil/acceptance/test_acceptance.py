@@ -115,7 +115,8 @@ def test_pre_field_asks_never_degraded_for_spat_and_map_as_deployments_send_them
         (c.metric, c.op, c.limit) for c in as_deployed.criteria
     }
     assert set(as_deployed.scenarios) == set(reqs["PF-SPAT-FAULTS"].scenarios)
-    detectable = {f.kind for f in reqs["PF-SPAT-FAULTS"].faults}
+    detectable = {f.kind for f in reqs["PF-SPAT-CONSISTENCY"].faults}
+    assert set(reqs["PF-SPAT-CONSISTENCY"].scenarios) == set(as_deployed.scenarios)
     assert {
         "spat-min-above-max",
         "spat-end-jump",
@@ -130,6 +131,7 @@ def test_pre_field_asks_for_no_worse_than_no_system_under_each_of_its_faults() -
     no_worse = reqs["PF-NO-WORSE"]
     detection = [
         *reqs["PF-SPAT-FAULTS"].faults,
+        *reqs["PF-SPAT-CONSISTENCY"].faults,
         *reqs["PF-SPAT-AS-DEPLOYED"].faults,
         *reqs["PF-GNSS-FAULTS"].faults,
     ]
