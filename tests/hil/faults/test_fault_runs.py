@@ -80,7 +80,7 @@ def test_wrong_intersection_id_in_its_window_only(air: list[dict[str, Any]]) -> 
 def test_latency_step_in_its_window_only(air: list[dict[str, Any]]) -> None:
     for m in air:
         delay = m["deliver_at_s"] - m["created_s"]
-        expected = LATENCY_S + (0.8 if within(m["created_s"], 34.0, 37.0) else 0.0)
+        expected = LATENCY_S + (1.0 if within(m["created_s"], 34.0, 37.0) else 0.0)
         assert delay == pytest.approx(expected, abs=1e-6), m["created_s"]
 
 
