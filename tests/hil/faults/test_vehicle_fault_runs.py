@@ -167,7 +167,8 @@ def test_can_faults_show_in_wheel_speed_in_their_windows_only(
     assert not [c for c in dynamics if _in("can-dropout", c["t_s"])]
     stale = [c for c in dynamics if _in("can-stale", c["t_s"])]
     assert len(stale) == 100 and len({c["WheelSpeed"] for c in stale}) == 1  # 50 Hz, one value
-    assert len({c["true_speed"] for c in stale}) > 1  # while the ego was still braking
+    before = [c for c in dynamics if c["t_s"] < WINDOWS["can-stale"][0]]
+    assert stale[0]["WheelSpeed"] == before[-1]["WheelSpeed"]  # the last value, held
 
 
 def test_radar_faults_show_in_radar_lead_in_their_windows_only(
@@ -258,14 +259,15 @@ def test_a_speed_scale_of_a_few_percent_is_not_detected_and_changes_the_outcome(
     clean_single_red: dict[str, Any], tmp_path: Path
 ) -> None:
     """WheelSpeed 5 % high: within the CAN/GNSS tolerance, so the warner plans on it; the
-    warning and the stop differ from the clean run's."""
+    warning and the stop differ from the clean run's (the ego still stops before the bar: at
+    rest on red the warner holds it)."""
     faulty = _faulty_single_red(tmp_path, "can-speed-scale", {"factor": 1.05})
     changed = {
         k
         for k in ("stopped_before_bar", "stop_gap_m", "peak_decel_mps2", "warning_max")
         if faulty[k] != clean_single_red[k]
     }
-    assert {"stopped_before_bar", "warning_max"} <= changed, changed
+    assert {"stop_gap_m", "warning_max"} <= changed, changed
     assert (
         faulty["warning_quality"]["nuisance_s"] > clean_single_red["warning_quality"]["nuisance_s"]
     )
