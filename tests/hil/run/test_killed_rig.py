@@ -43,9 +43,9 @@ def _name(proc: psutil.Process) -> str:
     return next((name for part, name in CHILDREN.items() if part in line), line)
 
 
-def _rig_argv(out: Path) -> list[str]:
+def _rig_argv(out: Path, mode: str = "lockstep") -> list[str]:
     return [*entry_point("rlrws-hil", "hil.cli.main"), "run", "single-red", "--out", str(out),
-            "--no-unaided"]  # fmt: skip
+            "--no-unaided", "--mode", mode]  # fmt: skip
 
 
 def _wait_running(rig: subprocess.Popen[bytes], partial: Path, log: Path) -> None:
@@ -61,7 +61,7 @@ def _wait_running(rig: subprocess.Popen[bytes], partial: Path, log: Path) -> Non
 
 
 def _start_and_signal(
-    tmp_path: Path, sig: signal.Signals
+    tmp_path: Path, sig: signal.Signals, mode: str = "lockstep"
 ) -> tuple[Path, Path, dict[str, str], int | None]:
     """`rlrws-hil run` of single-red in `tmp_path/run`, sent `sig` (its main process alone)
     once the closed loop runs; its children checked gone. Returns the folder, the runs'
@@ -72,7 +72,9 @@ def _start_and_signal(
     out = tmp_path / "run"
     log = tmp_path / "rig.log"
     with log.open("wb") as stream:
-        rig = subprocess.Popen(_rig_argv(out), stdout=stream, stderr=subprocess.STDOUT, env=env)
+        rig = subprocess.Popen(
+            _rig_argv(out, mode), stdout=stream, stderr=subprocess.STDOUT, env=env
+        )
     code: int | None = None
     try:
         _wait_running(rig, out / PARTIAL_TRAJECTORY_FILE, log)
@@ -115,7 +117,9 @@ def test_a_sigkilled_rig_leaves_nothing_running_and_its_folder_says_it_is_unfini
 def test_a_terminated_rig_stops_its_processes_removes_its_credentials_and_says_so(
     tmp_path: Path, sig: signal.Signals
 ) -> None:
-    out, tmp, _env, code = _start_and_signal(tmp_path, sig)
+    # in realtime the run lasts its 60 s on the wall clock, so the signal comes in mid-run
+    # (a lockstep run can reach its end before a loaded machine has sent it)
+    out, tmp, _env, code = _start_and_signal(tmp_path, sig, mode="realtime")
     assert code == 130  # rlrws-hil: interrupted
     assert not list(tmp.glob(PREFIX + "*"))
     body = json.loads((out / RUN_FILE).read_text())
