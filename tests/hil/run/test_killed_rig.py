@@ -60,6 +60,12 @@ def _wait_running(rig: subprocess.Popen[bytes], partial: Path, log: Path) -> Non
     pytest.fail(f"{partial} never grew:\n{log.read_text()}")
 
 
+def _default_sigint() -> None:
+    """SIGINT as a terminal delivers it: a test run in the background (a shell's `&`, as CI
+    may start it) inherits SIGINT ignored, and so would the rig."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_and_signal(
     tmp_path: Path, sig: signal.Signals, mode: str = "lockstep"
 ) -> tuple[Path, Path, dict[str, str], int | None]:
@@ -73,7 +79,11 @@ def _start_and_signal(
     log = tmp_path / "rig.log"
     with log.open("wb") as stream:
         rig = subprocess.Popen(
-            _rig_argv(out, mode), stdout=stream, stderr=subprocess.STDOUT, env=env
+            _rig_argv(out, mode),
+            stdout=stream,
+            stderr=subprocess.STDOUT,
+            env=env,
+            preexec_fn=_default_sigint,
         )
     code: int | None = None
     try:
