@@ -30,9 +30,10 @@ CHILDREN = {
     "rlrws-record": "recorder",
 }
 """A child of the rig by what its command line holds (SUMO is libsumo, in the rig itself)."""
-CHILD_EXIT_S = 20.0
+CHILD_EXIT_S = 60.0
 """How long the rig and its children may take to see the signal or their parent gone and
-close (a bound, not a measurement)."""
+close (a bound, not a measurement): the recorder closes its recording first, which took over
+20 s on two cores busy with another suite."""
 
 
 def _name(proc: psutil.Process) -> str:
