@@ -5,30 +5,19 @@ as long as it is fresh), the signer and replay caches at and past their bounds."
 
 from __future__ import annotations
 
-from datetime import UTC, datetime, timedelta
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import pytest
 from cryptography.hazmat.primitives.asymmetric import ec
+from support.signed_spat import SPAT, T0
 
 from rlrws.app.shell import message_psid
 from rlrws.dot2.certificates import CURVE, PSID_SPAT_MAP, issue
 from rlrws.dot2.pki import generate, load_certificate, load_private_key, load_signer
 from rlrws.dot2.secured import Signer, parse
 from rlrws.dot2.verify import Reason, Refused, Verifier
-from rlrws.j2735 import Spat, encode_frame
-from rlrws.j2735.messages import (
-    IntersectionState,
-    MovementEvent,
-    MovementPhaseState,
-    MovementState,
-)
 
-T0 = datetime(2026, 6, 1, 12, tzinfo=UTC)
-RED = MovementState(
-    signal_group=2, events=[MovementEvent(phase=MovementPhaseState.STOP_AND_REMAIN)]
-)
-SPAT = encode_frame(Spat(intersections=[IntersectionState(id=7, revision=1, states=[RED])]))
 US = timedelta(microseconds=1)
 BOUND = 4  # the caches' bound in these tests
 
