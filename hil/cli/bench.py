@@ -6,6 +6,8 @@ import argparse
 import gc
 import importlib
 import math
+import os
+import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,12 +30,16 @@ BENCHES: tuple[tuple[str, str, str], ...] = (
     ("j2735", "rlrws.j2735.bench", "run_j2735_bench"),
     ("bus", "rlrws.bus.bench", "run_bus_bench"),
     ("rig", "hil.run.bench", "run_rig_bench"),
+    ("campaign", "hil.campaign.bench", "run_campaign_bench"),
 )
 """(name, module, function): each function takes no argument and returns a dict of numbers.
 The rig's gives `lockstep_realtime_factor`, `realtime_pacing_error_ms_p99` and the warning's
-age at the driver in realtime (`realtime_warning_age_ms_p99`, `realtime_late_warnings`)."""
-CAMPAIGN_BENCH = (("campaign", "hil.campaign.bench", "run_campaign_bench"),)
-"""`bench --campaign`: a campaign's runs per hour and its speed-up on cold runs (alone)."""
+age at the driver in realtime (`realtime_warning_age_ms_p99`, `realtime_late_warnings`); the
+campaign's a campaign's runs per hour, its speed-up on cold runs and the CPU of a warm run."""
+CAMPAIGN_BENCH = (BENCHES[-1],)
+"""`bench --campaign`: the campaign section alone."""
+PAPER_FAULTS_BENCH = ("paper_faults", "hil.campaign.paper_faults_bench", "run_paper_faults_bench")
+"""`bench --paper-faults`: the built-in paper-faults campaign timed (opt-in: the longest job)."""
 
 
 def add_parser(sub: Subcommands) -> None:
@@ -45,6 +51,11 @@ def add_parser(sub: Subcommands) -> None:
         "--campaign",
         action="store_true",
         help="only the campaign bench: runs per hour on two workers, speed-up on cold runs",
+    )
+    bench.add_argument(
+        "--paper-faults",
+        action="store_true",
+        help="also time the built-in paper-faults campaign on two workers (the longest job)",
     )
     bench.set_defaults(handler=handle)
 
@@ -65,7 +76,8 @@ def run_benches(
     benches: Sequence[tuple[str, str, str]] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run every available bench (default BENCHES); each is `ok` with results, `skipped` or
-    `error` with why."""
+    `error` with why, and carries the machine's load average before and after it and its wall
+    time: every figure here moves with what else the cores are doing."""
     out: dict[str, dict[str, Any]] = {}
     for name, module, function in BENCHES if benches is None else benches:
         # Each bench starts from a collected heap: the objects the ones before it leave (the
@@ -73,17 +85,22 @@ def run_benches(
         # during the rig's 70 s run cost it 0.5 s of its 4 s.
         gc.collect()
         gc.freeze()
-        try:
-            fn = _import_bench(module, function)
-            if isinstance(fn, str):
-                out[name] = {"status": "skipped", "reason": fn}
-                continue
-            results = dict(fn())
-        except Exception as exc:  # noqa: BLE001 - one broken bench must not hide the others
-            out[name] = {"status": "error", "reason": f"{type(exc).__name__}: {exc}"}
-            continue
-        out[name] = {"status": "ok", "results": results}
+        load_before = os.getloadavg()[0]
+        started = time.monotonic()
+        out[name] = _run_one(module, function)
+        out[name]["load_avg_1m"] = {"before": load_before, "after": os.getloadavg()[0]}
+        out[name]["wall_s"] = time.monotonic() - started
     return out
+
+
+def _run_one(module: str, function: str) -> dict[str, Any]:
+    try:
+        fn = _import_bench(module, function)
+        if isinstance(fn, str):
+            return {"status": "skipped", "reason": fn}
+        return {"status": "ok", "results": dict(fn())}
+    except Exception as exc:  # noqa: BLE001 - one broken bench must not hide the others
+        return {"status": "error", "reason": f"{type(exc).__name__}: {exc}"}
 
 
 def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
@@ -94,8 +111,19 @@ def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
     return [(prefix, str(value))]
 
 
+def _machine() -> dict[str, Any]:
+    """What the figures were measured on: the CPUs this process may use and the load."""
+    return {
+        "cpus": len(os.sched_getaffinity(0)),
+        "load_avg_1m_5m_15m": list(os.getloadavg()),
+    }
+
+
 def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
-    benches = run_benches(CAMPAIGN_BENCH if args.campaign else None)
+    selected = CAMPAIGN_BENCH if args.campaign else BENCHES
+    if args.paper_faults:
+        selected = (*selected, PAPER_FAULTS_BENCH)
+    benches = run_benches(selected)
     table = Table(title="benchmarks")
     table.add_column("measure")
     table.add_column("value", justify="right")
@@ -103,6 +131,12 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         if bench["status"] == "ok":
             for key, value in _flatten(name, bench["results"]):
                 table.add_row(key, value)
+            load = bench["load_avg_1m"]
+            table.add_row(
+                f"{name} (wall s; load before, after)",
+                f"{bench['wall_s']:.1f}; {load['before']:.1f}, {load['after']:.1f}",
+                style="dim",
+            )
         else:
             style = "red" if bench["status"] == "error" else "dim"
             table.add_row(name, f"{bench['status']}: {bench['reason']}", style=style)
@@ -110,7 +144,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         try:
-            text = dumps_json({"schema": BENCH_SCHEMA, "benches": benches})
+            text = dumps_json({"schema": BENCH_SCHEMA, "machine": _machine(), "benches": benches})
         except ValueError as exc:
             raise CliError(f"benchmark results cannot be written as JSON: {exc}", 1) from None
         args.json.write_text(text, encoding="utf-8")

@@ -296,14 +296,19 @@ def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.Monk
     assert cli.main(["bench", "--json", str(out)], console=console) == 1  # one bench errored
     data = json.loads(out.read_text())
     benches = data["benches"]
-    assert benches["good"] == {"status": "ok", "results": {"p50_ms": 1.25, "nested": {"n": 3}}}
+    assert benches["good"]["status"] == "ok"
+    assert benches["good"]["results"] == {"p50_ms": 1.25, "nested": {"n": 3}}
     assert benches["bad"]["status"] == "error" and "bus did not start" in benches["bad"]["reason"]
-    assert benches["absent"] == {
-        "status": "skipped",
-        "reason": "no_such_bench_module does not exist",
-    }
+    assert benches["absent"]["status"] == "skipped"
+    assert benches["absent"]["reason"] == "no_such_bench_module does not exist"
     assert benches["nofn"]["status"] == "skipped"
     assert "good.nested.n" in buf.getvalue()
+    # every section carries the load it was measured under, and the file the machine
+    for section in benches.values():
+        assert set(section["load_avg_1m"]) == {"before", "after"}
+        assert section["wall_s"] >= 0.0
+    assert data["machine"]["cpus"] >= 1
+    assert len(data["machine"]["load_avg_1m_5m_15m"]) == 3
 
 
 def test_each_bench_starts_from_a_collected_heap(
