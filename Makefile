@@ -16,8 +16,11 @@ venv: $(STAMP)
 
 # Every run starts five Python processes; with PYTHONDONTWRITEBYTECODE set (as on some CI
 # machines) each would compile the project's modules again, and the warner's first run after
-# a change would compile its numba kernels inside a lockstep grant. Both are incremental.
+# a change would compile its numba kernels inside a lockstep grant. The compiled J2735 codec
+# (rlrws.j2735.fast) is generated and built in place; without a C compiler it says so and the
+# codec runs on asn1tools. All three are incremental.
 compiled: $(STAMP)
+	$(BIN)/python -m rlrws.j2735.fast.build
 	$(BIN)/python -m compileall -q rlrws hil rsu_sim obu_sim
 	$(BIN)/python -m rlrws.app.warmup
 

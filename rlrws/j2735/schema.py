@@ -4,15 +4,21 @@ Everything above this module works on asn1tools' Python values (dicts, tuples, i
 module owns the one compilation and turns every asn1tools failure into our error types.
 Constraints are checked in both directions so out-of-range values never pass silently (a
 UPER field of 16 bits holds 65535 even when the type stops at 36111).
+
+The rig's messages go through the compiled codec (`rlrws.j2735.fast`) first where it is
+built; whatever it does not handle (extensions, out-of-range values, malformed bytes) it
+gives back, and asn1tools does the work, so values, errors and verdicts are asn1tools'.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from rlrws.common.asn1_cache import parsed_modules
+from rlrws.j2735 import fast
 from rlrws.j2735.constraints import Checker, ConstraintViolation, build_checker
 from rlrws.j2735.errors import DecodeError, EncodeError
 from rlrws.j2735.uper_compiler import compile_dict
@@ -59,7 +65,16 @@ def _parsed_module() -> dict[str, Any]:
 
 def decode_type(type_name: str, data: bytes) -> Any:
     """Decode one value of `type_name` and check its constraints (the lean check of
-    `rlrws.j2735.constraints`); any failure becomes a DecodeError."""
+    `rlrws.j2735.constraints`); any failure becomes a DecodeError.
+
+    The compiled decoder gives a value only where asn1tools gives the same one and the check
+    passes (it checks the same ranges); anything else it leaves to asn1tools."""
+    compiled = _compiled(type_name, "DECODERS")
+    if compiled is not None:
+        try:
+            return compiled(data)
+        except Exception:  # noqa: BLE001 - Fallback, or anything: asn1tools has the last word
+            pass
     try:
         value = spec().decode(type_name, data)
         check = _checker(type_name)
@@ -79,12 +94,28 @@ def _decode_field(type_name: str, exc: Exception) -> str:
 
 
 @functools.cache
+def _compiled(type_name: str, table: str) -> Callable[[Any], Any] | None:
+    """The compiled codec's decoder or encoder ("DECODERS", "ENCODERS") of `type_name`, None
+    where it has none or is not in use."""
+    module = fast.codec(SCHEMA_PATH)
+    return None if module is None else getattr(module, table).get(type_name)
+
+
+@functools.cache
 def _checker(type_name: str) -> Checker | None:
     return build_checker(spec().types[type_name].type)
 
 
 def encode_type(type_name: str, value: Any) -> bytes:
-    """Encode one value of `type_name`; any failure becomes an EncodeError."""
+    """Encode one value of `type_name`; any failure becomes an EncodeError. The compiled
+    encoder writes only values within their root ranges; anything else goes to asn1tools."""
+    compiled = _compiled(type_name, "ENCODERS")
+    if compiled is not None:
+        try:
+            result: bytes = compiled(value)
+            return result
+        except Exception:  # noqa: BLE001 - Fallback, or anything: asn1tools has the last word
+            pass
     try:
         return bytes(spec().encode(type_name, value, check_constraints=True))
     except Exception as exc:

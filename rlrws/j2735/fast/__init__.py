@@ -36,7 +36,7 @@ def codec(schema_path: Path) -> ModuleType | None:
     except ImportError:
         log.warning("the compiled J2735 codec is not built (make compiled): using asn1tools")
         return None
-    if _uper.FINGERPRINT != fingerprint(schema_path.read_bytes(), asn1tools.__version__):
+    if fingerprint(schema_path.read_bytes(), asn1tools.__version__) != _uper.FINGERPRINT:
         log.warning("the compiled J2735 codec is out of date (make compiled): using asn1tools")
         return None
     return _uper

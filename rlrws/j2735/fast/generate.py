@@ -102,8 +102,7 @@ class _Generator:
             self._by_shape[shape] = suffix
             encode, decode = self._bodies(type_, suffix)
             self.code.append(
-                f"\ncdef int e_{suffix}(W* w, object v) except -1:\n{_indent(encode)}"
-                "    return 0\n"
+                f"\ncdef int e_{suffix}(W* w, object v) except -1:\n{_indent(encode)}    return 0\n"
             )
             self.code.append(f"\ncdef object d_{suffix}(R* r):\n{_indent(decode)}")
         return suffix
@@ -133,8 +132,14 @@ class _Generator:
             return _ia5_string(t)
         if isinstance(t, per.Boolean):
             return (
-                ["if v is True:", "    w_bits(w, 1, 1)", "elif v is False:", "    w_bits(w, 0, 1)",
-                 "else:", "    raise Fallback"],
+                [
+                    "if v is True:",
+                    "    w_bits(w, 1, 1)",
+                    "elif v is False:",
+                    "    w_bits(w, 0, 1)",
+                    "else:",
+                    "    raise Fallback",
+                ],
                 ["return r_bits(r, 1) != 0"],
             )
         if isinstance(t, per.Null):
@@ -198,8 +203,7 @@ class _Generator:
         if nb:
             enc.append(f"w_bits(w, n - {low}, {nb})")
         enc += ["for item in <list>v:", f"    e_{child}(w, item)"]
-        dec = [f"cdef Py_ssize_t n = {low} + <Py_ssize_t>r_bits(r, {nb})" if nb
-               else f"cdef Py_ssize_t n = {low}"]
+        dec = [_read_size(low, nb)]
         dec += [
             f"if n > {high} or r.err:",
             "    raise Fallback",
@@ -232,8 +236,11 @@ class _Generator:
         dec = []
         if t.additions_index_to_member is not None:
             dec += ["if r_bits(r, 1):", "    raise Fallback"]
-        dec.append(f"cdef unsigned long long i = r_bits(r, {nb})" if nb
-                   else "cdef unsigned long long i = 0")
+        dec.append(
+            f"cdef unsigned long long i = r_bits(r, {nb})"
+            if nb
+            else "cdef unsigned long long i = 0"
+        )
         for i, (m, child) in enumerate(zip(members, children, strict=True)):
             enc += [f"{'if' if i == 0 else 'elif'} i == {i}:", f"    e_{child}(w, value)"]
             dec += [f"if i == {i}:", f"    return ({m.name!r}, d_{child}(r))"]
@@ -280,6 +287,15 @@ def _bounded(t: Any) -> bool:
     return t.number_of_bits is not None and t.minimum is not None and t.maximum is not None
 
 
+def _read_size(low: int, nb: int) -> str:
+    """The line that reads a size of `nb` bits above `low` into n."""
+    return (
+        f"cdef Py_ssize_t n = {low} + <Py_ssize_t>r_bits(r, {nb})"
+        if nb
+        else f"cdef Py_ssize_t n = {low}"
+    )
+
+
 def _integer_ok(t: Any) -> bool:
     return (
         not t.has_extension_marker
@@ -300,8 +316,11 @@ def _integer(t: Any) -> tuple[list[str], list[str]]:
     ]
     if nb:
         enc.append(f"w_bits(w, <unsigned long long>(x - ({low})), {nb})")
-    dec = [f"cdef long long x = <long long>r_bits(r, {nb}) + ({low})" if nb
-           else f"cdef long long x = {low}"]
+    dec = [
+        f"cdef long long x = <long long>r_bits(r, {nb}) + ({low})"
+        if nb
+        else f"cdef long long x = {low}"
+    ]
     if high - low + 1 != 1 << nb:
         dec += [f"if x > {high}:", "    raise Fallback"]
     dec.append("return x")
@@ -346,8 +365,7 @@ def _octet_string(t: Any) -> tuple[list[str], list[str]]:
     else:
         low, high, nb = t.minimum, t.maximum, t.number_of_bits
         enc += [f"if n < {low} or n > {high}:", "    raise Fallback"]
-        dec = [f"cdef Py_ssize_t n = {low} + <Py_ssize_t>r_bits(r, {nb})" if nb
-               else f"cdef Py_ssize_t n = {low}"]
+        dec = [_read_size(low, nb)]
         if nb:
             enc.append(f"w_bits(w, n - {low}, {nb})")
             dec += [f"if n > {high}:", "    raise Fallback"]
@@ -379,8 +397,7 @@ def _ia5_string(t: Any) -> tuple[list[str], list[str]]:
     if nb:
         enc.append(f"w_bits(w, n - {low}, {nb})")
     enc.append("w_chars7(w, (<str>v).encode('ascii'))")
-    dec = [f"cdef Py_ssize_t n = {low} + <Py_ssize_t>r_bits(r, {nb})" if nb
-           else f"cdef Py_ssize_t n = {low}"]
+    dec = [_read_size(low, nb)]
     dec += [f"if n > {high}:", "    raise Fallback", "return r_chars7(r, n)"]
     return enc, dec
 
@@ -391,8 +408,7 @@ def _describe(t: Any, shape: Any) -> str:
     kind = type(t).__name__
     if isinstance(t, per.Sequence):
         members = ",".join(
-            f"{m.name}{'?' if m.optional else ''}{'=' + repr(m.default) if m.default is not None else ''}:{shape(m)}"
-            for m in t.root_members
+            f"{m.name}{'?' if m.optional else ''}={m.default!r}:{shape(m)}" for m in t.root_members
         )
         return f"{kind}(ext={t.additions is not None};{members})"
     if isinstance(t, uper.SequenceOf):
