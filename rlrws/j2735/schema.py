@@ -75,6 +75,11 @@ def decode_type(type_name: str, data: bytes) -> Any:
             return compiled(data)
         except Exception:  # noqa: BLE001 - Fallback, or anything: asn1tools has the last word
             pass
+    return reference_decode_type(type_name, data)
+
+
+def reference_decode_type(type_name: str, data: bytes) -> Any:
+    """`decode_type` on asn1tools alone (the reference the compiled codec is held to)."""
     try:
         value = spec().decode(type_name, data)
         check = _checker(type_name)
@@ -96,9 +101,16 @@ def _decode_field(type_name: str, exc: Exception) -> str:
 @functools.cache
 def _compiled(type_name: str, table: str) -> Callable[[Any], Any] | None:
     """The compiled codec's decoder or encoder ("DECODERS", "ENCODERS") of `type_name`, None
-    where it has none or is not in use."""
+    where it has none or is not in use. Public as `compiled_codec`."""
     module = fast.codec(SCHEMA_PATH)
     return None if module is None else getattr(module, table).get(type_name)
+
+
+def compiled_codec(type_name: str) -> tuple[Callable[[bytes], Any], Callable[[Any], bytes]] | None:
+    """The compiled (decoder, encoder) of `type_name`, None where there is none or the codec
+    is not built. Either raises where it gives up (the compiled module's Fallback)."""
+    decoder, encoder = _compiled(type_name, "DECODERS"), _compiled(type_name, "ENCODERS")
+    return None if decoder is None or encoder is None else (decoder, encoder)
 
 
 @functools.cache
@@ -116,6 +128,11 @@ def encode_type(type_name: str, value: Any) -> bytes:
             return result
         except Exception:  # noqa: BLE001 - Fallback, or anything: asn1tools has the last word
             pass
+    return reference_encode_type(type_name, value)
+
+
+def reference_encode_type(type_name: str, value: Any) -> bytes:
+    """`encode_type` on asn1tools alone (the reference the compiled codec is held to)."""
     try:
         return bytes(spec().encode(type_name, value, check_constraints=True))
     except Exception as exc:

@@ -10,6 +10,7 @@ asn1tools.
 from __future__ import annotations
 
 import functools
+import importlib
 import logging
 import os
 from pathlib import Path
@@ -32,11 +33,11 @@ def codec(schema_path: Path) -> ModuleType | None:
     if os.environ.get(CODEC_ENV) == "reference":
         return None
     try:
-        from rlrws.j2735.fast import _uper  # type: ignore[attr-defined]
+        module = importlib.import_module("rlrws.j2735.fast._uper")
     except ImportError:
         log.warning("the compiled J2735 codec is not built (make compiled): using asn1tools")
         return None
-    if fingerprint(schema_path.read_bytes(), asn1tools.__version__) != _uper.FINGERPRINT:
+    if fingerprint(schema_path.read_bytes(), asn1tools.__version__) != module.FINGERPRINT:
         log.warning("the compiled J2735 codec is out of date (make compiled): using asn1tools")
         return None
-    return _uper
+    return module
