@@ -4,6 +4,7 @@
 from cpython.bytes cimport PyBytes_AS_STRING, PyBytes_FromStringAndSize
 from cpython.dict cimport PyDict_GetItem
 from cpython.object cimport PyObject
+from libc.stdlib cimport free, malloc, realloc
 from libc.string cimport memcpy
 
 
@@ -12,13 +13,16 @@ class Fallback(Exception):
 
 
 # Largest encoding written (a receiver accepts 8192 bytes, MAX_FRAME_BYTES); bigger falls back.
+# Each encoding has a buffer of its own (another thread may encode meanwhile), grown from
+# FIRST_BUFFER as needed.
 cdef enum:
     MAX_ENCODED = 65536
-cdef unsigned char OUT[MAX_ENCODED]
+    FIRST_BUFFER = 1024
 
 
 cdef struct W:
     unsigned char* buf
+    Py_ssize_t cap        # bytes allocated
     Py_ssize_t n          # whole bytes written
     unsigned long long acc  # bits not yet written (the low nacc bits)
     int nacc
@@ -31,6 +35,24 @@ cdef struct R:
     int err               # read past the end: the result is Fallback, whatever was built
 
 
+cdef int w_room(W* w, Py_ssize_t more) except -1:
+    """Make room for `more` bytes after the n written."""
+    cdef Py_ssize_t cap = w.cap
+    cdef unsigned char* grown
+    if w.n + more <= cap:
+        return 0
+    if w.n + more > MAX_ENCODED:
+        raise Fallback
+    while cap < w.n + more:
+        cap *= 2
+    grown = <unsigned char*>realloc(w.buf, cap)
+    if grown == NULL:
+        raise MemoryError
+    w.buf = grown
+    w.cap = cap
+    return 0
+
+
 cdef int w_bits(W* w, unsigned long long v, int n) except -1:
     """Append the n low bits of v (v < 2**n), most significant first."""
     if n > 32:
@@ -40,8 +62,8 @@ cdef int w_bits(W* w, unsigned long long v, int n) except -1:
     w.acc = (w.acc << n) | v
     w.nacc += n
     while w.nacc >= 8:
-        if w.n >= MAX_ENCODED:
-            raise Fallback
+        if w.n >= w.cap:
+            w_room(w, 1)
         w.nacc -= 8
         w.buf[w.n] = <unsigned char>(w.acc >> w.nacc)
         w.n += 1
@@ -52,8 +74,7 @@ cdef int w_bits(W* w, unsigned long long v, int n) except -1:
 cdef int w_bytes(W* w, const unsigned char* p, Py_ssize_t n) except -1:
     cdef Py_ssize_t i
     if w.nacc == 0:
-        if w.n + n > MAX_ENCODED:
-            raise Fallback
+        w_room(w, n)
         memcpy(w.buf + w.n, p, n)
         w.n += n
         return 0
@@ -189,14 +210,19 @@ cdef object run_decoder(object data, Decoder decode):
 
 cdef bytes run_encoder(object value, Encoder encode):
     cdef W w
-    w.buf = OUT
+    w.buf = <unsigned char*>malloc(FIRST_BUFFER)
+    if w.buf == NULL:
+        raise MemoryError
+    w.cap = FIRST_BUFFER
     w.n = 0
     w.acc = 0
     w.nacc = 0
-    encode(&w, value)
-    if w.nacc:
-        if w.n >= MAX_ENCODED:
-            raise Fallback
-        w.buf[w.n] = <unsigned char>(w.acc << (8 - w.nacc))
-        w.n += 1
-    return PyBytes_FromStringAndSize(<char*>w.buf, w.n)
+    try:
+        encode(&w, value)
+        if w.nacc:
+            w_room(&w, 1)
+            w.buf[w.n] = <unsigned char>(w.acc << (8 - w.nacc))
+            w.n += 1
+        return PyBytes_FromStringAndSize(<char*>w.buf, w.n)
+    finally:
+        free(w.buf)
