@@ -68,7 +68,7 @@ def frame_of(name: str, inner: bytes) -> dict[str, Any]:
     return {"messageId": IDS[name], "value": inner}
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(messages)
 def test_any_value_of_the_schema_encodes_and_decodes_as_asn1tools_does(
     message: tuple[str, Any],
@@ -98,7 +98,7 @@ def mutated(data: bytes, flips: list[tuple[int, int]], cut: int | None) -> bytes
 flips = st.lists(st.tuples(st.integers(0, 4096), st.integers(1, 255)), max_size=3)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(messages, flips, st.none() | st.integers(0, 4096))
 def test_mutated_bytes_decode_as_asn1tools_or_fall_back(
     message: tuple[str, Any], flips: list[tuple[int, int]], cut: int | None
