@@ -1,11 +1,12 @@
 """`rlrws-hil accept PLAN`: run an acceptance plan against a warner and write the evidence.
 
 Every scenario a plan names is run once per mode (`evidence/runs/<scenario>-<mode>/`, a
-complete run folder: metrics, figure, recording) and every recording it names is replayed
-into the warner under test (`evidence/replays/<n>-<name>/`); each requirement's criteria are
-evaluated on each of its pieces of evidence with the scenario checks' own rules (a null or
-missing metric fails). A requirement passes when all its evidence ran and met every criterion.
-The report (`hil.acceptance.report`) records the environment and hashes every file.
+complete run folder: metrics, figure, the recording with its decoded channels) and every
+recording it names is replayed into the warner under test (`evidence/replays/<n>-<name>/`);
+each requirement's criteria are evaluated on each of its pieces of evidence with the scenario
+checks' own rules (a null or missing metric fails). A requirement passes when all its evidence
+ran and met every criterion. The report (`hil.acceptance.report`) records the environment and
+hashes every file.
 """
 
 from __future__ import annotations
@@ -113,6 +114,7 @@ def _run_evidence(
             mode=mode,
             seed=None,
             out_dir=folder,
+            decode=True,  # evidence to open in Foxglove as it is
             **{k: v for k, v in dut.items() if k != "warner"},
         )
     except Exception as exc:  # noqa: BLE001 - a run that raised is evidence that failed

@@ -86,6 +86,13 @@ def add_parser(sub: Subcommands) -> None:
         action="store_true",
         help="no paired unaided run and no vs_unaided in metrics.json (hil.run.unaided)",
     )
+    run.add_argument(
+        "--decode",
+        action="store_true",
+        help="give recording.mcap its decoded channels and GNSS fixes before returning, so "
+        "Foxglove opens it as it is (without: raw frames only; `rlrws-record --decode-from` "
+        "adds them later)",
+    )
     run.set_defaults(handler=handle)
 
 
@@ -98,6 +105,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     if dut:
         warner = "external"
     unpaired = {"unaided": False} if args.no_unaided else {}
+    decoded = {"decode": True} if args.decode else {}
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
@@ -112,6 +120,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             shadows=tuple(args.shadow or ()),
             **dut,
             **unpaired,
+            **decoded,
         )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None

@@ -38,8 +38,9 @@ Role = Literal["participant", "observer"]
 """A participant is granted simulated time and acks it (the barrier waits for it); an
 observer sees the run from outside the barrier and never holds it up."""
 RECORDING_FILE = "recording.mcap"
-"""The run's recording, in the run's folder: raw while the run goes, its decoded channels
-added by the rig once every process has exited (`rlrws.bus.recording_views`)."""
+"""The run's recording, in the run's folder: raw frames, its decoded channels added by the rig
+once every process has exited when asked for (`run_scenario(decode=True)`) and otherwise on
+first use (`rlrws.bus.recording_views.ensure_decoded`)."""
 GEOMETRY_FILE = "geometry.json"
 """The intersection geometry, beside the configs; relative, so a run's folder can be moved
 and re-run."""
@@ -191,7 +192,7 @@ def _recorder(ctx: RunContext) -> dict[str, Any]:
         "node": ctx.node("recorder", time_mode="realtime"),
         "out": ctx.out_dir / RECORDING_FILE,
         "log_time": "delivery" if ctx.mode == "lockstep" else "clock",
-        "decode": False,  # the rig adds the decoded view after the run: the recorder exits at once
+        "decode": False,  # the views come after the run, if at all: the recorder exits at once
     }
 
 

@@ -24,7 +24,6 @@ from where the prediction put it 5 s ahead (mean, max).
 from __future__ import annotations
 
 import argparse
-import base64
 import bisect
 import json
 import sys
@@ -40,10 +39,11 @@ from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.flows import flow_vehicles
 from hil.scenarios.model import Scenario, check_seed
 from hil.sim.trajectory import read_trajectory
+from rlrws.bus.mcap_format import raw_payload
 from rlrws.j2735 import Bsm, decode_frame
 
 PLAN_AHEAD_S = 5.0
-WARNINGS_TOPIC = "/rlrws-warner/warner/warning"
+WARNINGS_TOPIC = "/raw/rlrws-warner/warner/warning"
 BSMS_TOPIC = "/raw/obu-sim/obu/v2x"
 COLUMNS = (
     "share",
@@ -89,10 +89,10 @@ def _recording(run_dir: Path) -> tuple[list[dict[str, Any]], set[bytes]]:
         for _, channel, msg in make_reader(stream).iter_messages(
             topics=[WARNINGS_TOPIC, BSMS_TOPIC]
         ):
-            body = json.loads(msg.data)
+            payload = raw_payload(msg.data)  # raw channels: the run's views may not be there
             if channel.topic == WARNINGS_TOPIC:
-                warnings.append(body["message"])
-            elif isinstance(frame := decode_frame(base64.b64decode(body["data"])), Bsm):
+                warnings.append(json.loads(payload))
+            elif isinstance(frame := decode_frame(payload), Bsm):
                 heard.add(frame.core.temp_id)
     return warnings, heard
 

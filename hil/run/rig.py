@@ -63,7 +63,6 @@ from hil.writeup.run_folder import (
 )
 from hil.writeup.run_report import finish_run
 from rlrws.bus.lockstep import LockstepError
-from rlrws.bus.recording_views import add_decoded_channels
 
 
 class RigError(RuntimeError):
@@ -74,7 +73,8 @@ class RigError(RuntimeError):
 class RunOptions:
     """How one run is carried out beside its scenario (`run_scenario`'s keywords, which say
     what each one does): the warner's own CPU while it starts, the shadow warners, the
-    recorder, the figure, an external warner's command and silence limit, the launcher."""
+    recorder, the figure, an external warner's command and silence limit, the launcher, the
+    recording's decoded channels."""
 
     dut_core: bool = True
     shadows: tuple[str, ...] = ()
@@ -84,6 +84,7 @@ class RunOptions:
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S
     launcher: Launcher | None = None
     unaided: Unaided | None = None
+    decode: bool = False
 
 
 @dataclass
@@ -122,6 +123,7 @@ def run_scenario(
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
     launcher: Launcher | None = None,
     unaided: UnaidedCache | bool = True,
+    decode: bool = False,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -141,7 +143,11 @@ def run_scenario(
     None: each is its command, executed. A restart by a process fault is always executed.
     `unaided`: a run with a warner gets `vs_unaided` in metrics.json against its paired
     unaided run, from this cache (True: the default cache; `hil.run.unaided`), run first if
-    the cache lacks it; False: no pairing."""
+    the cache lacks it; False: no pairing.
+    `decode`: `recording.mcap` gets its decoded channels and GNSS fixes before this returns,
+    so Foxglove opens it as it is; False: it keeps its raw frames only, and whoever needs the
+    views adds them on first use (`rlrws.bus.recording_views.ensure_decoded`,
+    `rlrws-record --decode-from`)."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
@@ -162,7 +168,15 @@ def run_scenario(
         (out_dir / RECORDING_FILE).unlink(missing_ok=True)
         pair = _unaided_pair(sc, warner, unaided)
         options = RunOptions(
-            dut_core, tuple(shadows), record, figure, warner_cmd, dut_timeout_s, launcher, pair
+            dut_core,
+            tuple(shadows),
+            record,
+            figure,
+            warner_cmd,
+            dut_timeout_s,
+            launcher,
+            pair,
+            decode,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -274,9 +288,8 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
         try:
             codes = closing.codes() if closing is not None else {}
         finally:
-            recording = out_dir / RECORDING_FILE
-            if recording.exists():  # every process has exited: the raw recording is complete
-                add_decoded_channels(recording)  # and whole again if the recorder was killed
+            ended_badly = error is not None or any(c not in (0, None) for c in codes.values())
+            _close_recording(out_dir / RECORDING_FILE, decode=options.decode or ended_badly)
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:
         error = f"processes exited with errors: {bad}"
@@ -288,6 +301,21 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
     if result.ok:
         result.outcome = outcome_of(metrics, rows, oracle.result())
     return result
+
+
+def _close_recording(recording: Path, *, decode: bool) -> None:
+    """The recording once every process has exited: its decoded channels added if `decode`
+    (asked for, or a run that did not run to the end: the one its user opens to see why), else
+    left raw (decoded on first use, `rlrws.bus.recording_views.ensure_decoded`) unless its
+    recorder was killed: a torn file is decoded as far as it goes, which makes it whole and
+    indexed again."""
+    if not recording.exists():
+        return
+    # imported here: the decoders are no part of a run's start
+    from rlrws.bus.recording_views import add_decoded_channels, is_whole
+
+    if decode or not is_whole(recording):
+        add_decoded_channels(recording)
 
 
 def _closed_loop(

@@ -29,9 +29,10 @@ protocol.
     rlrws-record --decode-from raw.mcap --out decoded.mcap
 
 `--raw-only` (`decode = false` in a config file, as the rig runs it) leaves the decoded
-channels out, so the recorder exits at once when stopped; the rig then adds them to
-`recording.mcap` itself once every process has exited. `--decode-from` does the same for any
-recording (`--out` may be the input: it is replaced only once the new file is complete).
+channels out, so the recorder exits at once when stopped; the rig adds them to
+`recording.mcap` once every process has exited if its user asked (`rlrws-hil run --decode`),
+else they are added on first use. `--decode-from` adds them to any recording (`--out` may be
+the input: it is replaced only once the new file is complete).
 """
 
 from __future__ import annotations
@@ -74,7 +75,7 @@ class RecorderSettings(BaseModel):
     decode: bool = Field(
         True,
         description="add the decoded channels and GNSS fixes when the recording ends; off: "
-        "raw channels only, for whoever adds them afterwards (the rig, `--decode-from`)",
+        "raw channels only, for whoever adds them afterwards (`--decode-from`, on first use)",
     )
     record_clock: bool = Field(
         False,

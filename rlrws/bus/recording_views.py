@@ -16,6 +16,11 @@ new file with, besides those raw channels:
 Decoding needs the whole channel before its schema, so it runs once the recording is complete:
 live, the recorder only writes the payloads. A recording whose recorder was killed (no summary,
 a torn last chunk) is read as far as it goes, so the rewritten file is complete and indexed.
+
+A run's recording keeps its raw frames only unless its user asks for the views (`rlrws-hil run
+--decode`): decoding costs more CPU than many a run, and most recordings are never opened.
+Whoever needs the views makes them on first use (`ensure_decoded`, `rlrws-record
+--decode-from`); `is_decoded` tells a recording that has them (metadata `decoded = "true"`).
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from typing import IO, Any
 
 import cantools.database
 from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from mcap.records import Channel, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
@@ -340,3 +346,41 @@ def add_decoded_channels(recording: Path) -> bool:
         return False
     log.info("decoded %d messages of %s", count, recording)
     return True
+
+
+def _metadata(stream: IO[bytes]) -> dict[str, str] | None:
+    """The `rlrws` metadata record of a recording (None without one), read from its head: the
+    recorder and `decode_recording` write it before any message."""
+    for record in _records(stream):
+        if isinstance(record, Metadata) and record.name == mcap_format.METADATA_NAME:
+            return dict(record.metadata)
+        if isinstance(record, Message | Channel):
+            return None
+    return None
+
+
+def is_whole(recording: Path) -> bool:
+    """Whether the recording ends with its footer (False for a recorder killed mid-write, whose
+    file `decode_recording` makes whole again, and for a file that is no MCAP)."""
+    try:
+        with recording.open("rb") as stream:
+            make_reader(stream).get_summary()
+    except (OSError, McapError, ValueError, struct.error):
+        return False
+    return True
+
+
+def is_decoded(recording: Path) -> bool:
+    """Whether the recording is whole and already has its decoded channels and fixes."""
+    try:
+        with recording.open("rb") as stream:
+            metadata = _metadata(stream)
+    except (OSError, McapError, ValueError, struct.error):
+        return False
+    return metadata is not None and metadata.get("decoded") == "true" and is_whole(recording)
+
+
+def ensure_decoded(recording: Path) -> bool:
+    """The decoded channels on first use: `add_decoded_channels` unless the recording has them
+    already; whether it has them now (never raises, as `add_decoded_channels`)."""
+    return is_decoded(recording) or add_decoded_channels(recording)

@@ -134,6 +134,15 @@ def test_run_pairs_by_default_shows_the_verdict_and_no_unaided_turns_it_off(
     assert fake.calls[1]["unaided"] is False
 
 
+def test_run_decodes_the_recording_only_when_asked(tmp_path: Path) -> None:
+    fake, (console, _buf) = FakeRun(), _console()
+    argv = ["run", "single-red", "--out", str(tmp_path)]
+    assert cli.main(argv, run_fn=fake, console=console) == 0
+    assert "decode" not in fake.calls[0]  # the rig's default: raw frames, decoded on first use
+    assert cli.main([*argv, "--decode"], run_fn=fake, console=console) == 0
+    assert fake.calls[1]["decode"] is True
+
+
 def test_run_defaults_come_from_the_scenario(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

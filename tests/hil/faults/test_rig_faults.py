@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 from mcap.reader import make_reader
+from support.recordings import decoded_recording
 
 from hil.faults import ALL_KINDS
 from hil.faults.rig import RigFault
@@ -122,7 +123,7 @@ def test_a_lockstep_stall_holds_the_warners_clock_for_its_window(tmp_path: Path)
         )
         assert res.ok, res.error
         runs.append(tmp_path / name)
-    with (runs[0] / "recording.mcap").open("rb") as stream:
+    with decoded_recording(runs[0]).open("rb") as stream:
         made = [
             json.loads(m.data)["message"]
             for _s, _c, m in make_reader(stream).iter_messages(
@@ -160,7 +161,7 @@ def test_stall_restart_and_load_in_one_realtime_run(tmp_path: Path) -> None:
         sc, warner="rlrws", driver=None, mode="realtime", seed=None, out_dir=tmp_path
     )
     assert res.ok, res.error
-    with (tmp_path / "recording.mcap").open("rb") as stream:
+    with decoded_recording(tmp_path).open("rb") as stream:
         warnings = [
             json.loads(m.data)
             for _s, _c, m in make_reader(stream).iter_messages(

@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 from support.lockstep_runs import run_ok
+from support.recordings import decoded_recording
 
 from hil.run.fault_run import run_with_fault
 from hil.scenarios import load_scenario
@@ -40,7 +41,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _messages(run_dir: Path, topic: str) -> Iterator[dict[str, Any]]:
-    with (run_dir / "recording.mcap").open("rb") as stream:
+    with decoded_recording(run_dir).open("rb") as stream:
         for _schema, _channel, msg in make_reader(stream).iter_messages(topics=[topic]):
             yield json.loads(msg.data)
 

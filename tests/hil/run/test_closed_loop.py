@@ -36,6 +36,7 @@ from hil.suite.matrix import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOu
 from hil.suite.targets import evaluate_targets
 from obu_sim.bsm import temp_id
 from rlrws.bus import mcap_format
+from rlrws.bus.recording_views import ensure_decoded, is_decoded, is_whole
 from rlrws.j2735 import Bsm, decode_frame
 
 pytestmark = pytest.mark.hil
@@ -142,15 +143,48 @@ def test_flow_bsms_come_from_the_connected_vehicles_only(
     assert not bsm_ids & {temp_id(vid) for vid in unconnected_in_truth}
 
 
+def test_a_run_returns_with_raw_frames_and_its_views_come_on_first_use(tmp_path: Path) -> None:
+    """Without `decode` the run returns with its recording as the recorder wrote it (whole,
+    raw channels only: no decoding on the run's time); the decoded channels and the fixes are
+    added on first use."""
+    scenario = load_scenario("single-red").model_copy(update={"duration_s": 8.0})
+    res = run_scenario(
+        scenario,
+        warner="rlrws",
+        driver=None,
+        mode="lockstep",
+        seed=None,
+        out_dir=tmp_path,
+        figure=False,
+        unaided=False,
+    )
+    assert res.ok, res.error
+    recording = tmp_path / "recording.mcap"
+    assert is_whole(recording) and not is_decoded(recording)
+    with recording.open("rb") as stream:
+        topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert "/raw/rig/truth/signal" in topics and all(t.startswith("/raw/") for t in topics)
+    assert ensure_decoded(recording) and is_decoded(recording)
+    with recording.open("rb") as stream:
+        decoded = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert topics < decoded and {"/rig/truth/signal", "/fix/ego"} <= decoded
+
+
 def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
-    """recording.mcap, decoded after the run: registered encodings, every message valid against
-    its channel's schema, LocationFix of the ego and of the connected platoon, UTC times from
-    utc_t0, and the run's time mode."""
+    """recording.mcap of a run asked to decode it (`rlrws-hil run --decode`): registered
+    encodings, every message valid against its channel's schema, LocationFix of the ego and of
+    the connected platoon, UTC times from utc_t0, and the run's time mode."""
     base = load_scenario("platoon-green-to-red")
     platoon = [v.model_copy(update={"connected": True}) for v in base.vehicles]
     scenario = base.model_copy(update={"vehicles": platoon, "duration_s": 20.0})
     res = run_scenario(
-        scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
+        scenario,
+        warner="rlrws",
+        driver=None,
+        mode="lockstep",
+        seed=None,
+        out_dir=tmp_path,
+        decode=True,
     )
     assert res.ok, res.error
     t0_ns = mcap_format.epoch_ns(scenario.utc_t0)

@@ -16,6 +16,7 @@ from hil.run.penetration import WARNINGS_TOPIC, at_share
 from hil.scenarios import ScenarioError, load_scenario
 from hil.scenarios.model import Scenario
 from hil.sim.trajectory import read_trajectory
+from rlrws.bus.mcap_format import raw_payload
 from rlrws.common.types import VehicleState
 from rlrws.core.gate import GatedWarner
 
@@ -168,7 +169,7 @@ def test_a_03_s_link_delays_the_fix_by_03_s_in_mil_and_in_the_rig(tmp_path: Path
     samples = []
     with (rig.out_dir / "recording.mcap").open("rb") as stream:
         for _, _, msg in make_reader(stream).iter_messages(topics=[WARNINGS_TOPIC]):
-            w = json.loads(msg.data)["message"]
+            w = json.loads(raw_payload(msg.data))
             row = rows.get(round(w["t_s"], 1))
             if row is not None and w["plan_x_m"]:
                 samples.append((row.x_m, w["plan_x_m"][0], row.v_mps))

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from support.recordings import decoded_recording
 
 from hil.run.rig import RunResult, run_scenario
 from hil.scenarios import load_scenario
@@ -28,7 +29,7 @@ def _run(scenario: Scenario, out_dir: Path) -> RunResult:
 
 
 def _recorded(out_dir: Path, topic: str) -> list[dict[str, object]]:
-    with (out_dir / "recording.mcap").open("rb") as stream:
+    with decoded_recording(out_dir).open("rb") as stream:
         reader = make_reader(stream)
         return [json.loads(m.data) for _, _, m in reader.iter_messages(topics=[topic])]
 

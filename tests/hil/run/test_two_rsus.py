@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 from support.lockstep_runs import run_ok
+from support.recordings import decoded_recording
 
 from hil.faults import FaultPlan
 from hil.run.participants import PARTICIPANTS, RunContext, build_settings, extra_rsu
@@ -74,7 +75,7 @@ def test_both_rsus_are_heard_and_the_matched_intersection_is_used(
 ) -> None:
     air: Counter[str] = Counter()
     used: Counter[tuple[str | None, str]] = Counter()
-    with (runs["two"] / "recording.mcap").open("rb") as stream:
+    with decoded_recording(runs["two"]).open("rb") as stream:
         for _schema, channel, msg in make_reader(stream).iter_messages():
             if channel.topic.startswith("/raw/") and channel.topic.endswith("/v2x/air"):
                 air[channel.topic.split("/")[2]] += 1
@@ -142,7 +143,7 @@ def test_a_fault_naming_an_rsu_the_run_has_not_is_refused() -> None:
 def _created(run: Path, rsu: str) -> list[float]:
     """When each message of `rsu` that reached the air was created (its decoded view)."""
     out = []
-    with (run / "recording.mcap").open("rb") as stream:
+    with decoded_recording(run).open("rb") as stream:
         for _schema, _channel, msg in make_reader(stream).iter_messages(topics=[f"/{rsu}/v2x/air"]):
             out.append(round(json.loads(msg.data)["created_s"], 3))
     return out

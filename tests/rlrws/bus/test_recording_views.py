@@ -19,7 +19,13 @@ from rlrws.bus import dbc, keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.recorder import McapSink, RecorderSettings
-from rlrws.bus.recording_views import add_decoded_channels, decode_recording
+from rlrws.bus.recording_views import (
+    add_decoded_channels,
+    decode_recording,
+    ensure_decoded,
+    is_decoded,
+    is_whole,
+)
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_bsm, rig_spat
 from rlrws.messages.can_frames import VehicleDynamics
@@ -223,3 +229,29 @@ def test_the_metadata_names_the_run_s_time_mode(
         }
     )
     assert settings.run_time_mode == run_mode
+
+
+def test_a_raw_recording_gets_its_views_on_first_use_and_only_then(tmp_path: Path) -> None:
+    """A run's recording as the recorder leaves it (raw frames only) is not decoded;
+    `ensure_decoded` adds the same views `decode_recording` makes, once: a second use finds
+    them and leaves the file as it is."""
+    path, reference = tmp_path / "recording.mcap", tmp_path / "reference.mcap"
+    _record(path, _run_payloads())
+    assert is_whole(path) and not is_decoded(path)
+    assert {c.topic for _s, c, _m in _messages(path)} == {
+        mcap_format.raw_topic(p, k) for p, k, _t, _b in _run_payloads()
+    }
+    decode_recording(path, reference)
+    assert ensure_decoded(path) and is_decoded(path)
+    assert path.read_bytes() == reference.read_bytes()
+    stat = path.stat()
+    assert ensure_decoded(path)
+    assert (path.stat().st_mtime_ns, path.stat().st_ino) == (stat.st_mtime_ns, stat.st_ino)
+
+
+def test_a_torn_recording_is_neither_whole_nor_decoded(tmp_path: Path) -> None:
+    path = tmp_path / "torn.mcap"
+    _record(path, _run_payloads(), finish=False)
+    assert not is_whole(path) and not is_decoded(path)
+    assert ensure_decoded(path) and is_whole(path) and is_decoded(path)
+    assert not is_whole(tmp_path / "missing.mcap") and not is_decoded(tmp_path / "missing.mcap")
