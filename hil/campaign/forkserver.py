@@ -43,6 +43,7 @@ WARM_MODULES = (
     "hil.sim.sumo",
     "libsumo",
     "matplotlib.pyplot",
+    "scipy.stats",
 )
 """What the server imports once (the rig process's start-up); then `hil.run.zygote.warm`, the
 start-up of the run's own processes, which each run's zygote forks warm."""

@@ -4,13 +4,14 @@ the check of a report's folder (`--verify DIR`)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs
+from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs, warm_runs
 from hil.suite.matrix import RunFn
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
 from rlrws.core.registry import warner_names
@@ -76,16 +77,19 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     _say_unfinished(console, args.out, force=args.force)
     try:
         key = load_private_key(args.sign) if args.sign is not None else None
-        body = run_plan(
-            args.plan,
-            args.out,
-            warner=args.warner,
-            warner_cmd=dut.get("warner_cmd"),
-            dut_timeout_s=dut.get("dut_timeout_s"),
-            run_fn=run_fn,
-            force=args.force,
-            signing_key=key,
-        )
+        with contextlib.ExitStack() as stack:
+            if run_fn is None:  # the plan's runs start warm (hil.campaign.warm_runs)
+                run_fn = stack.enter_context(warm_runs())
+            body = run_plan(
+                args.plan,
+                args.out,
+                warner=args.warner,
+                warner_cmd=dut.get("warner_cmd"),
+                dut_timeout_s=dut.get("dut_timeout_s"),
+                run_fn=run_fn,
+                force=args.force,
+                signing_key=key,
+            )
     except (PlanError, ValueError) as exc:
         raise CliError(str(exc), 2) from None
     for req in body["requirements"]:

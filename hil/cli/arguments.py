@@ -1,5 +1,6 @@
 """What the commands share: the error they report, the argument types, the arguments of a
-command as the device under test, a scenario's loading and the rig's `run_scenario`."""
+command as the device under test, a scenario's loading and the rig's `run_scenario`, cold for
+one run and warm for many."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from hil.scenarios.model import check_seed
 from hil.suite.matrix import RunFn
 
 if TYPE_CHECKING:
+    from hil.campaign.warm_runs import WarmRuns
+
     Subcommands = argparse._SubParsersAction[argparse.ArgumentParser]
     """What each command module's `add_parser(sub)` adds its parser to."""
 
@@ -100,3 +103,13 @@ def rig_run_fn() -> RunFn:
     except ImportError as exc:
         raise CliError(f"the rig (hil.run.rig.run_scenario) cannot be imported: {exc}", 1) from None
     return run_scenario
+
+
+def warm_runs() -> WarmRuns:
+    """A `run_fn` for many runs in a row, each started warm (`hil.campaign.warm_runs`); a
+    context manager that ends its fork server."""
+    try:
+        from hil.campaign.warm_runs import WarmRuns
+    except ImportError as exc:
+        raise CliError(f"the rig (hil.campaign.warm_runs) cannot be imported: {exc}", 1) from None
+    return WarmRuns()

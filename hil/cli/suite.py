@@ -9,11 +9,10 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import MODES, load, parse_seed, rig_run_fn
+from hil.cli.arguments import MODES, load, parse_seed, warm_runs
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.suite.matrix import PROPOSED, RunFn, plan_suite, run_matrix, with_proposed
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
-from hil.writeup.suite_report import finish_suite
 from rlrws.core.registry import warner_names
 
 if TYPE_CHECKING:
@@ -43,8 +42,15 @@ def add_parser(sub: Subcommands) -> None:
 
 
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
+    """The suite, its runs started warm (`hil.campaign.warm_runs`) unless `run_fn` is given."""
+    if run_fn is not None:
+        return _suite(args, run_fn, console)
+    with warm_runs() as warm:
+        return _suite(args, warm, console)
+
+
+def _suite(args: argparse.Namespace, run_fn: RunFn, console: Console) -> int:
     scenarios = [load(name) for name in (args.scenario or BUILTIN_SCENARIOS)]
-    run_fn = run_fn or rig_run_fn()
     variants, extra = with_proposed(args.warner)
     planned = {
         spec.out_dir
@@ -67,6 +73,8 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         extra=extra,
         console=console,
     )
+    from hil.writeup.suite_report import finish_suite  # the figures: once the runs are done
+
     result = finish_suite(outcomes, args.out, junit_path=args.junit, console=console)
     console.print(f"report: {result.report_path}")
     return 0 if result.passed else 1

@@ -48,7 +48,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from hil.judge.metrics import round_metric
 from hil.scenarios.metric_names import CONSISTENCY_KEYS, NEES_PARTS, horizon_key
@@ -131,6 +130,10 @@ def consistency(values: Sequence[float], dofs: Sequence[int]) -> dict[str, Any]:
     k = len(values)
     if k == 0:
         return dict.fromkeys(CONSISTENCY_KEYS) | {"samples": 0}
+    # imported here: scipy.stats costs more start-up than the rest of a run's rig (its bus
+    # session imports this module for `TruthTrack`); the bands are a write-up's
+    from scipy.stats import chi2
+
     total = int(sum(dofs))
     tail = (1.0 - BAND) / 2.0
     low, high = chi2.ppf(tail, total) / k, chi2.ppf(1.0 - tail, total) / k

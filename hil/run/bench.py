@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+import hil.writeup.run_report  # noqa: F401 - the rig's imports stay out of the timed run
 from hil.run.rig import RigError, run_scenario
 from hil.scenarios import load_scenario
 
@@ -19,7 +20,8 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
     `realtime_warning_age_ms_p99` and `realtime_late_warnings` (20 s of single-red in
     realtime). Runs go to `out_root` (default out/bench-rig). With the warner on a CPU of its
     own while it starts (`hil.run.cpus`), `lockstep_warner_ready_s` says when it was ready, seconds
-    after the spawn."""
+    after the spawn. The run's processes start cold; the rig's own imports (the write-up's,
+    which a run makes after its last grant, among them) are made before the clock starts."""
     out_root = Path("out/bench-rig") if out_root is None else out_root
 
     scenario = load_scenario("single-red")

@@ -61,7 +61,6 @@ from hil.writeup.run_folder import (
     discard_write_up,
     write_run_json,
 )
-from hil.writeup.run_report import finish_run
 from rlrws.bus.lockstep import LockstepError
 
 
@@ -349,6 +348,10 @@ def _write_up(
 ) -> dict[str, Any]:
     """The run's metrics.json, warnings.csv, timing.json, figure and (realtime) pacing.json;
     returns the metrics."""
+    # imported here, after the run: the figures (matplotlib) and the judges' statistics are
+    # no part of what a cold run needs before its first grant
+    from hil.writeup.run_report import finish_run
+
     realtime = info.mode == "realtime"
     metrics = finish_run(
         out_dir,

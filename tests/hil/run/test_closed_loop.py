@@ -23,7 +23,7 @@ import jsonschema
 import psutil
 import pytest
 from mcap.reader import make_reader
-from support.lockstep_runs import run_ok
+from support.lockstep_runs import run_ok, warm_run_fn
 
 from hil.recordings.sumo_replay import compare
 from hil.run.cpus import affinity_of, machine_split
@@ -50,8 +50,9 @@ RECORDED = "flow-red"
 def _run_for_tests(scenario: Scenario, **options: Any) -> RunResult:
     """`run_scenario` as the suite calls it, with a recorder only for `RECORDED` and no
     figures: the recorder observes from outside the lockstep barrier and the figure is drawn
-    after the metrics, so the results are those of `make suite`, at about 2 s less a run."""
-    return run_scenario(scenario, record=scenario.name == RECORDED, figure=False, **options)
+    after the metrics, so the results are those of `make suite`, at about 2 s less a run;
+    started warm, as the suite's."""
+    return warm_run_fn()(scenario, record=scenario.name == RECORDED, figure=False, **options)
 
 
 @pytest.fixture(scope="module")
