@@ -25,6 +25,7 @@ Whoever needs the views makes them on first use (`ensure_decoded`, `rlrws-record
 
 from __future__ import annotations
 
+import fcntl
 import json
 import logging
 import math
@@ -382,5 +383,12 @@ def is_decoded(recording: Path) -> bool:
 
 def ensure_decoded(recording: Path) -> bool:
     """The decoded channels on first use: `add_decoded_channels` unless the recording has them
-    already; whether it has them now (never raises, as `add_decoded_channels`)."""
-    return is_decoded(recording) or add_decoded_channels(recording)
+    already; whether it has them now (never raises, as `add_decoded_channels`). Two users at
+    once decode it once: the second waits on the first's lock, then finds the views."""
+    try:
+        with recording.open("rb") as held:
+            fcntl.flock(held, fcntl.LOCK_EX)  # on the file as it was: replaced once decoded
+            return is_decoded(recording) or add_decoded_channels(recording)
+    except OSError as err:
+        log.warning("no decoded channels added to %s: %r", recording, err)
+        return False

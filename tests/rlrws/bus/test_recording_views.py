@@ -5,6 +5,7 @@ UTC times, and a torn recording decoded as far as it goes."""
 from __future__ import annotations
 
 import json
+from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 
-from rlrws.bus import dbc, keys, mcap_format
+from rlrws.bus import dbc, keys, mcap_format, recording_views
 from rlrws.bus.can_zenoh import encode_can_frame
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.recorder import McapSink, RecorderSettings
@@ -255,3 +256,22 @@ def test_a_torn_recording_is_neither_whole_nor_decoded(tmp_path: Path) -> None:
     assert not is_whole(path) and not is_decoded(path)
     assert ensure_decoded(path) and is_whole(path) and is_decoded(path)
     assert not is_whole(tmp_path / "missing.mcap") and not is_decoded(tmp_path / "missing.mcap")
+
+
+def test_two_first_uses_at_once_decode_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "recording.mcap"
+    _record(path, _run_payloads())
+    calls: list[Path] = []
+    real = recording_views.add_decoded_channels
+
+    def counted(recording: Path) -> bool:
+        calls.append(recording)
+        return real(recording)
+
+    monkeypatch.setattr(recording_views, "add_decoded_channels", counted)
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(ensure_decoded, [path, path]))
+    assert results == [True, True] and calls == [path]
+    assert is_decoded(path)
