@@ -9,10 +9,12 @@ process is still a fresh process of the unmodified warner or simulator, from the
 point and the same settings file as a cold start, so in lockstep a warm run gives the files a
 cold one gives, to the byte (`tools/compare_runs.py`).
 
-The server is started on the first run and again when the environment it was started with
-has changed (a plugin put on `PYTHONPATH` is on the new server's path) or it died; each run
-happens in the caller's working directory. What the run raised is raised here; a run whose
-process crashed is a `RigError` with the end of the server's log.
+Each run takes the caller's working directory and environment, so its processes get what a
+cold run's would. The server is started on the first run, and again when it died or when the
+caller's `PYTHON*` variables have changed: those act when an interpreter starts (a plugin put
+on `PYTHONPATH` is on the new server's path), which a fork of a running one cannot take. What
+the run raised is raised here; a run whose process crashed is a `RigError` with the end of the
+server's log.
 """
 
 from __future__ import annotations
@@ -26,18 +28,24 @@ from typing import Any
 from hil.campaign.forkserver import ForkServer
 from hil.run.rig import RigError, RunResult
 from hil.run.zygote import Zygote
+from rlrws.bus.process_exit import PARENT_ENV
 
 RUN_FN = "hil.campaign.warm_runs:run_in_fork"
 LOG_TAIL_LINES = 20
 """How much of the server's log a crashed run's error quotes."""
 
 
-def run_in_fork(cwd: str, scenario: Any, options: dict[str, Any]) -> RunResult | BaseException:
-    """In a fork of the server: the run, its processes forks of a zygote forked first (before
-    SUMO and the bus start a thread); what it raised is returned, to be raised by the caller."""
+def run_in_fork(
+    cwd: str, env: dict[str, str], scenario: Any, options: dict[str, Any]
+) -> RunResult | BaseException:
+    """In a fork of the server: the run in the caller's folder and environment, its processes
+    forks of a zygote forked first (before SUMO and the bus start a thread); what it raised is
+    returned, to be raised by the caller."""
     from hil.run.rig import run_scenario
 
     os.chdir(cwd)
+    os.environ.clear()
+    os.environ.update(env)
     try:
         with Zygote.start() as zygote:
             return run_scenario(scenario, **options, launcher=zygote)
@@ -51,10 +59,11 @@ class WarmRuns:
     def __init__(self) -> None:
         self._dir = Path(tempfile.mkdtemp(prefix="rlrws-warm-runs-"))
         self._server: ForkServer | None = None
-        self._env: dict[str, str] = {}
+        self._interpreter: dict[str, str] = {}
 
     def __call__(self, scenario: Any, **options: Any) -> RunResult:
-        code, outcome = self._ready().call(RUN_FN, os.getcwd(), scenario, options)
+        env = {k: v for k, v in os.environ.items() if k != PARENT_ENV}
+        code, outcome = self._ready(env).call(RUN_FN, os.getcwd(), env, scenario, options)
         if code == 130:
             raise KeyboardInterrupt
         if isinstance(outcome, BaseException):
@@ -64,14 +73,17 @@ class WarmRuns:
             raise RigError(f"the run's process crashed ({how}): {self._log_tail()}")
         return outcome
 
-    def _ready(self) -> ForkServer:
-        env = dict(os.environ)
-        if self._server is not None and (not self._server.alive() or env != self._env):
+    def _ready(self, env: dict[str, str]) -> ForkServer:
+        """The server, started anew if it died or the interpreter's variables changed."""
+        interpreter = {k: v for k, v in env.items() if k.startswith("PYTHON")}
+        if self._server is not None and (
+            not self._server.alive() or interpreter != self._interpreter
+        ):
             self._server.close()
             self._server = None
         if self._server is None:
             self._server = ForkServer(self._dir / "forkserver.log", self._dir / "tmp")
-            self._env = env
+            self._interpreter = interpreter
         return self._server
 
     def _log_tail(self) -> str:

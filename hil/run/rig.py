@@ -287,9 +287,9 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
         try:
             codes = closing.codes() if closing is not None else {}
         finally:
-            ended_badly = error is not None or any(c not in (0, None) for c in codes.values())
+            bad = {n: c for n, c in codes.items() if c not in (0, None)}
+            ended_badly = error is not None or bool(bad)
             _close_recording(out_dir / RECORDING_FILE, decode=options.decode or ended_badly)
-    bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad and error is None:
         error = f"processes exited with errors: {bad}"
     if error is not None:

@@ -3,6 +3,8 @@ them: the files of a cold run to the byte, the run's own errors raised where it 
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -29,3 +31,13 @@ def test_a_warm_run_gives_the_files_of_a_cold_one(tmp_path: Path) -> None:
         assert (tmp_path / "warm" / name).read_bytes() == (tmp_path / "cold" / name).read_bytes()
     warner_log = (tmp_path / "warm" / "logs" / "rlrws-warner.log").read_text()
     assert "algorithm rlrws" in warner_log  # its own process, with its own log
+
+
+def test_the_server_starts_again_only_for_the_interpreters_own_variables() -> None:
+    """Each run takes the caller's environment; only `PYTHON*` (read when an interpreter
+    starts, as a plugin's `PYTHONPATH`) needs a new server."""
+    with WarmRuns() as warm:
+        first = warm._ready(dict(os.environ))
+        assert warm._ready({**os.environ, "RLRWS_SOMETHING": "else"}) is first
+        again = warm._ready({**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+        assert again is not first and again.alive() and not first.alive()
