@@ -13,14 +13,15 @@ Each run takes the caller's working directory and environment, so its processes 
 cold run's would. The server is started on the first run, and again when it died or when the
 caller's `PYTHON*` variables have changed: those act when an interpreter starts (a plugin put
 on `PYTHONPATH` is on the new server's path), which a fork of a running one cannot take. What
-the run raised is raised here; a run whose process crashed is a `RigError` with the end of the
-server's log.
+the run raised is raised here, and what its rig wrote on stderr is written on the caller's; a
+run whose process crashed is a `RigError` with the end of the server's log.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ from hil.run.zygote import Zygote
 from rlrws.bus.process_exit import PARENT_ENV
 
 RUN_FN = "hil.campaign.warm_runs:run_in_fork"
+LOG_FILE = "forkserver.log"
 LOG_TAIL_LINES = 20
 """How much of the server's log a crashed run's error quotes."""
 
@@ -63,7 +65,12 @@ class WarmRuns:
 
     def __call__(self, scenario: Any, **options: Any) -> RunResult:
         env = {k: v for k, v in os.environ.items() if k != PARENT_ENV}
-        code, outcome = self._ready(env).call(RUN_FN, os.getcwd(), env, scenario, options)
+        server = self._ready(env)
+        start = self._log_size()
+        try:
+            code, outcome = server.call(RUN_FN, os.getcwd(), env, scenario, options)
+        finally:
+            self._relay_log(start)
         if code == 130:
             raise KeyboardInterrupt
         if isinstance(outcome, BaseException):
@@ -82,13 +89,32 @@ class WarmRuns:
             self._server.close()
             self._server = None
         if self._server is None:
-            self._server = ForkServer(self._dir / "forkserver.log", self._dir / "tmp")
+            self._server = ForkServer(self._dir / LOG_FILE, self._dir / "tmp")
             self._interpreter = interpreter
         return self._server
 
+    def _log_size(self) -> int:
+        try:
+            return (self._dir / LOG_FILE).stat().st_size
+        except OSError:
+            return 0
+
+    def _relay_log(self, start: int) -> None:
+        """What the run's rig wrote on stderr (the server's log from `start`), on this
+        process's stderr, as a cold run in this process would have written it."""
+        try:
+            with (self._dir / LOG_FILE).open("rb") as log:
+                log.seek(start)
+                text = log.read().decode(errors="replace")
+        except OSError:
+            return
+        if text:
+            sys.stderr.write(text)
+            sys.stderr.flush()
+
     def _log_tail(self) -> str:
         try:
-            lines = (self._dir / "forkserver.log").read_text(errors="replace").splitlines()
+            lines = (self._dir / LOG_FILE).read_text(errors="replace").splitlines()
         except OSError:
             return "no log"
         return "\n".join(lines[-LOG_TAIL_LINES:])
