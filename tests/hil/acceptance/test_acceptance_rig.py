@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 import tomli_w
+from support.lockstep_runs import warm_run_fn
 
 from hil.acceptance.plan import Requirement, load_plan
 from hil.acceptance.runs import run_plan
@@ -126,7 +127,9 @@ def _metrics(evidence: dict[str, Any], name: str = "metrics.json") -> dict[str, 
 
 @pytest.mark.hil
 def test_the_built_in_plans_kinds_run_through_the_real_rig(tmp_path: Path) -> None:
-    body = run_plan(_registered_plan(tmp_path), tmp_path / "registered", warner="rlrws")
+    body = run_plan(
+        _registered_plan(tmp_path), tmp_path / "registered", warner="rlrws", run_fn=warm_run_fn()
+    )
     assert body["passed"], _why(body)
     runs = _evidence(body)
     assert {(n, e["mode"]) for n, e in runs.items()} == {
@@ -147,7 +150,13 @@ def test_the_built_in_plans_kinds_run_through_the_real_rig(tmp_path: Path) -> No
     # the same kinds with a command as the warner under test: a run and a replay
     recording = Path(runs["single-red"]["folder"]) / "recording.mcap"
     plan = _command_plan(tmp_path, recording)
-    cmd_body = run_plan(plan, tmp_path / "command", warner_cmd=COMMAND, dut_timeout_s=10.0)
+    cmd_body = run_plan(
+        plan,
+        tmp_path / "command",
+        warner_cmd=COMMAND,
+        dut_timeout_s=10.0,
+        run_fn=warm_run_fn(),  # as `rlrws-hil accept` runs them
+    )
     assert cmd_body["passed"], _why(cmd_body)
     assert cmd_body["environment"]["warner"]["command"] == COMMAND
     cmd_runs = _evidence(cmd_body)
