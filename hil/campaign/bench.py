@@ -10,6 +10,9 @@ included); `campaign_startup_s` the time to its first row less that run, and
 compared with the campaign's: `campaign_identical_runs` counts the points whose
 metrics.json and trajectory.csv are byte-identical.
 
+Beside them, the CPU of a warm single-red run, every process's own, whole and cut to 15 s
+(`hil.campaign.run_cpu`): `run_cpu_s_p50` and `steady_cpu_ms_per_sim_s`, what bounds the rate.
+
 Sixteen points: the campaign's start-up (the cluster, two fork servers importing the rig and
 warming the processes' start-up, about 4 s) is a fixed cost that a campaign of eight points
 pays for a quarter of its wall time, and real campaigns have hundreds of points.
@@ -23,10 +26,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 
 from hil.campaign.campaign import run_campaign
+from hil.campaign.run_cpu import run_cpu_bench
 
 BENCH_CAMPAIGN = """
 name = "bench"
@@ -39,7 +44,7 @@ POINTS = 16
 WORKERS = 2
 
 
-def run_campaign_bench(out_root: Path | None = None, points: int = POINTS) -> dict[str, float]:
+def run_campaign_bench(out_root: Path | None = None, points: int = POINTS) -> dict[str, Any]:
     """The campaign's and the cold loop's throughput on the same points (see the module)."""
     out_root = Path(out_root or tempfile.mkdtemp(prefix="bench-campaign-"))
     out_root.mkdir(parents=True, exist_ok=True)
@@ -79,4 +84,5 @@ def run_campaign_bench(out_root: Path | None = None, points: int = POINTS) -> di
         "sequential_cold_runs_per_hour": round(points / cold_s * 3600, 0),
         "campaign_speedup": round(cold_s / campaign_s, 2),
         "campaign_identical_runs": identical,
+        **run_cpu_bench(out_root / "run-cpu"),
     }

@@ -33,7 +33,8 @@ BENCHES: tuple[tuple[str, str, str], ...] = (
 The rig's gives `lockstep_realtime_factor`, `realtime_pacing_error_ms_p99` and the warning's
 age at the driver in realtime (`realtime_warning_age_ms_p99`, `realtime_late_warnings`)."""
 CAMPAIGN_BENCH = (("campaign", "hil.campaign.bench", "run_campaign_bench"),)
-"""`bench --campaign`: a campaign's runs per hour and its speed-up on cold runs (alone)."""
+"""`bench --campaign`: a campaign's runs per hour, its speed-up on cold runs and the CPU of a
+warm run by process (alone)."""
 
 
 def add_parser(sub: Subcommands) -> None:
@@ -44,7 +45,8 @@ def add_parser(sub: Subcommands) -> None:
     bench.add_argument(
         "--campaign",
         action="store_true",
-        help="only the campaign bench: runs per hour on two workers, speed-up on cold runs",
+        help="only the campaign bench: runs per hour on two workers, speed-up on cold runs, "
+        "CPU seconds of a warm run",
     )
     bench.set_defaults(handler=handle)
 

@@ -84,23 +84,29 @@ def _prctl(option: int, value: int) -> None:
 
 class ForkedProcess:
     """A process started by a zygote, re-parented to this process: `subprocess.Popen`'s
-    `pid`, `returncode`, `poll`, `wait`, `send_signal` and `kill`."""
+    `pid`, `returncode`, `poll`, `wait`, `send_signal` and `kill`; once reaped, also the CPU
+    seconds it used (`cpu_s`, user + system, from `wait4`: what a run's CPU bench sums)."""
 
     def __init__(self, pid: int) -> None:
         self.pid = pid
         self.returncode: int | None = None
+        self.cpu_s: float | None = None
+
+    def _reap(self, options: int) -> None:
+        pid, status, usage = os.wait4(self.pid, options)
+        if pid:
+            self.returncode = os.waitstatus_to_exitcode(status)
+            self.cpu_s = usage.ru_utime + usage.ru_stime
 
     def poll(self) -> int | None:
         if self.returncode is None:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
-            if pid:
-                self.returncode = os.waitstatus_to_exitcode(status)
+            self._reap(os.WNOHANG)
         return self.returncode
 
     def wait(self) -> int:
         if self.returncode is None:
-            _, status = os.waitpid(self.pid, 0)
-            self.returncode = os.waitstatus_to_exitcode(status)
+            self._reap(0)
+        assert self.returncode is not None
         return self.returncode
 
     def send_signal(self, sig: int) -> None:

@@ -17,10 +17,16 @@ from typing import Any
 from hil.run.processes import ManagedProcess, WarmStart
 from hil.run.zygote import Zygote, ZygoteError
 
+BURN_CPU_S = 0.2
+
 
 def main(argv: Sequence[str]) -> int:
-    """`echo`: print what the process sees, exit 3; `sleep`: until a signal; `graceful`:
-    until SIGTERM, then exit 0."""
+    """`echo`: print what the process sees, exit 3; `burn`: use 0.2 s of CPU, exit 0;
+    `sleep`: until a signal; `graceful`: until SIGTERM, then exit 0."""
+    if argv[0] == "burn":
+        while time.process_time() < BURN_CPU_S:
+            pass
+        return 0
     if argv[0] == "echo":
         seen = {
             "argv": list(argv),
@@ -78,6 +84,9 @@ def drive(out: Path) -> dict[str, Any]:
         echo = _warm(z, out, "echo", "echo", "--flag")
         report["echo_code"] = _exit_code(echo)
         report["echo"] = json.loads(echo.log_tail(1))
+        burner = z.spawn(__name__, ("prog", "burn"), dict(os.environ), out / "burn.log")
+        report["burn_code"] = burner.wait()
+        report["burn_cpu_s"] = burner.cpu_s
         graceful = _warm(z, out, "graceful", "graceful")
         _wait_up(graceful)
         report["graceful_code"] = graceful.stop()

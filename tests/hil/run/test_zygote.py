@@ -13,6 +13,7 @@ import time
 from typing import Any
 
 import pytest
+from support.zygote_mains import BURN_CPU_S
 
 from hil.run.processes import os_state
 from rlrws.bus.coordinator import ProcessState
@@ -50,6 +51,12 @@ def test_signals_exit_codes_and_os_state_are_popens(report) -> None:  # type: ig
     assert report["stopped_state"] == ProcessState.STOPPED.value
     assert report["killed_code"] == -signal.SIGKILL
     assert report["exited_state"] == ProcessState.EXITED.value
+
+
+def test_a_reaped_warm_process_says_what_cpu_it_used(report) -> None:  # type: ignore[no-untyped-def]
+    """What the run's CPU bench sums (`hil.campaign.run_cpu`): the process's own, from wait4."""
+    assert report["burn_code"] == 0
+    assert BURN_CPU_S <= report["burn_cpu_s"] < 5.0
 
 
 def test_a_module_that_does_not_import_is_exit_code_1_with_the_reason(report) -> None:  # type: ignore[no-untyped-def]
