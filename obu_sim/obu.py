@@ -17,7 +17,6 @@ from datetime import datetime
 from typing import TypeVar
 
 import can
-from pydantic import ValidationError
 
 from obu_sim.bsm import BsmBuilder
 from obu_sim.faults import ObuFault
@@ -28,6 +27,7 @@ from rlrws.bus.rejects import LogLimiter, reject
 from rlrws.dot2.certificates import PSID_BSM
 from rlrws.dot2.secured import Signer
 from rlrws.j2735 import EncodeError, encode_frame
+from rlrws.messages.base import MessageError
 from rlrws.messages.faults import KINDS, OBU
 from rlrws.messages.truth import VehiclesTruth
 
@@ -67,8 +67,8 @@ class Obu:
     def on_truth(self, payload: bytes, now_s: float) -> None:
         self.counters["truth.received"] += 1
         try:
-            truth = VehiclesTruth.model_validate_json(payload)
-        except ValidationError as exc:
+            truth = VehiclesTruth.from_json(payload)
+        except MessageError as exc:
             reject(self.counters, "truth", str(exc), self._rejects_log)
             return
         if not self.state.update(truth):

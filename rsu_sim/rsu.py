@@ -14,12 +14,11 @@ from collections import Counter
 from collections.abc import Callable
 from datetime import datetime
 
-from pydantic import ValidationError
-
 from rlrws.bus.rejects import LogLimiter, reject
 from rlrws.dot2.certificates import PSID_SPAT_MAP
 from rlrws.dot2.secured import Signer
 from rlrws.j2735 import EncodeError, MapData, Spat, encode_frame
+from rlrws.messages.base import MessageError
 from rlrws.messages.faults import KINDS, RSU
 from rlrws.messages.geometry import WorldGeometry
 from rlrws.messages.truth import SignalTruth
@@ -63,8 +62,8 @@ class Rsu:
     def on_truth(self, payload: bytes, now_s: float) -> None:
         self.counters["truth.received"] += 1
         try:
-            self._truth = SignalTruth.model_validate_json(payload)
-        except ValidationError as exc:
+            self._truth = SignalTruth.from_json(payload)
+        except MessageError as exc:
             reject(self.counters, "truth", str(exc), self._rejects_log)
             return
         self._truth_arrived_s = now_s

@@ -74,6 +74,7 @@ from rlrws.bus.node import Node, NodeSettings, Publisher
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands
 from rlrws.common.toml_text import loads_toml
+from rlrws.messages.base import MessageError
 from rlrws.messages.warning import WarningMessage
 
 Mode = Literal["lockstep", "realtime"]
@@ -171,14 +172,14 @@ def read_recording(path: Path, warner: str = WARNER) -> Recorded:
                     continue
                 publisher, _, key = channel.topic[len("/raw/") :].partition("/")
                 if publisher == warner and key == keys.WARNER_WARNING:
-                    warnings.append(WarningMessage.model_validate_json(raw_payload(message.data)))
+                    warnings.append(WarningMessage.from_json(raw_payload(message.data)))
                 elif publisher != warner and _is_input(key):
                     times = raw_times(message.data) if delivery else None
                     t_s = times[1] if times else (message.log_time - epoch_ns) / 1e9
                     timed.append((t_s, publisher, key, len(timed), raw_payload(message.data)))
     except OSError as err:
         raise RecordingError(f"cannot read recording {path}: {err.strerror or err}") from None
-    except (ValueError, ValidationError, McapError, RecursionError, struct.error, EOFError) as err:
+    except (ValueError, McapError, RecursionError, struct.error, EOFError) as err:
         raise RecordingError(f"{path}: not a replayable recording: {err}") from None
     if not timed:
         raise RecordingError(f"{path}: no warner inputs (obu/v2x, obu/gnss, can/*) recorded")
@@ -208,8 +209,8 @@ class _Inbox:
 
     def on_warning(self, payload: bytes, _meta: Any) -> None:
         try:
-            message = WarningMessage.model_validate_json(payload)
-        except ValidationError:
+            message = WarningMessage.from_json(payload)
+        except MessageError:
             self.malformed += 1
             return
         with self.lock:

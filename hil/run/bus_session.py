@@ -19,8 +19,6 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from pydantic import ValidationError
-
 from hil.faults.rig import RigFault
 from hil.judge.prediction_quality import TruthTrack
 from hil.run.cpus import DutCore, machine_split
@@ -41,6 +39,7 @@ from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.node import Node, NodeSettings
+from rlrws.messages.base import MessageError
 from rlrws.messages.prediction import PredictionMessage
 from rlrws.messages.warning import WarningMessage
 
@@ -65,8 +64,8 @@ class WarningInbox:
 
     def on_warning(self, payload: bytes, meta: Envelope) -> None:
         try:
-            message = WarningMessage.model_validate_json(payload)
-        except ValidationError:
+            message = WarningMessage.from_json(payload)
+        except MessageError:
             self.malformed += 1
             return
         warning = ReceivedWarning.from_message(message, meta)
@@ -90,8 +89,8 @@ class PredictionInbox:
 
     def on_prediction(self, payload: bytes, _meta: Envelope) -> None:
         try:
-            message = PredictionMessage.model_validate_json(payload)
-        except ValidationError:
+            message = PredictionMessage.from_json(payload)
+        except MessageError:
             self.malformed += 1
             return
         with self._lock:

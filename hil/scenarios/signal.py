@@ -151,13 +151,13 @@ def group_truth(state: Phase, intervals: list[GroupInterval]) -> SignalGroupTrut
     """One group's truth: its state now, the end of the current interval (fixed time: min,
     max and likely end are equal) and the intervals after it."""
     now = intervals[0]
-    return SignalGroupTruth.model_construct(
+    return SignalGroupTruth(
         state=state,
         min_end_s=now.end_s,
         max_end_s=now.end_s,
         likely_end_s=now.end_s,
         next=tuple(
-            PhaseInterval.model_construct(state=iv.state, start_s=iv.start_s, end_s=iv.end_s)
+            PhaseInterval(state=iv.state, start_s=iv.start_s, end_s=iv.end_s)
             for iv in intervals[1:]
         ),
     )
@@ -172,7 +172,7 @@ def plan_truth(
     for sg in sorted(plan.signal_groups):
         intervals = plan.group_intervals(sg, t_s)
         groups[sg] = group_truth(intervals[0].state, intervals)
-    return SignalTruth.model_construct(
+    return SignalTruth(
         t_s=t_s,
         utc=utc,
         tls_id=tls_id,

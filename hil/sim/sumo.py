@@ -87,7 +87,7 @@ class Truth:
 
     def signal_message(self) -> SignalTruth:
         """The `P/truth/signal` sample."""
-        return SignalTruth.model_construct(
+        return SignalTruth(
             t_s=self.t_s,
             utc=self.utc,
             tls_id=TLS_ID,
@@ -98,7 +98,7 @@ class Truth:
 
     def vehicles_message(self) -> VehiclesTruth:
         """The `P/truth/vehicles` sample."""
-        return VehiclesTruth.model_construct(
+        return VehiclesTruth(
             t_s=self.t_s,
             utc=self.utc,
             ego_id=EGO_ID,
@@ -507,7 +507,7 @@ class SumoWorld:
         lon, lat = t.simulation.convertGeo(x, y)
         if vid not in self._lengths:
             self._lengths[vid] = t.vehicle.getLength(vid)
-        return VehicleTruth.model_construct(
+        return VehicleTruth(
             id=vid,
             role=self._roles.get(vid, "other"),
             connected=self._connected.get(vid, False),
@@ -531,7 +531,7 @@ class SumoWorld:
             found = t.vehicle.getLeader(EGO_ID, 2000.0)
             if found and found[0]:
                 lead_id, gap = found
-                lead = LeadTruth.model_construct(
+                lead = LeadTruth(
                     id=lead_id,
                     gap_m=gap + self.scenario.ego.krauss.min_gap_m,
                     speed_mps=t.vehicle.getSpeed(lead_id),
@@ -545,7 +545,7 @@ class SumoWorld:
                 phase_of(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
             )
         collisions = tuple(
-            CollisionTruth.model_construct(collider=c.collider, victim=c.victim, kind=c.type)
+            CollisionTruth(collider=c.collider, victim=c.victim, kind=c.type)
             for c in t.simulation.getCollisions()
         )
         utc = self.scenario.utc_t0 + timedelta(seconds=t_s)

@@ -43,7 +43,7 @@ from datetime import datetime
 from typing import Any, Literal
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
@@ -54,6 +54,7 @@ from rlrws.bus.envelope import Envelope, EnvelopeError
 from rlrws.bus.link import LinkEmulator, LinkSettings
 from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
 from rlrws.bus.rejects import LogLimiter
+from rlrws.messages.base import MessageError
 from rlrws.messages.heartbeat import Heartbeat, NodeState
 
 log = logging.getLogger(__name__)
@@ -477,8 +478,8 @@ class Node:
 
         def on_sample(sample: zenoh.Sample) -> None:
             try:
-                heartbeat = Heartbeat.model_validate_json(sample.payload.to_bytes())
-            except ValidationError:
+                heartbeat = Heartbeat.from_json(sample.payload.to_bytes())
+            except MessageError:
                 self.counters["malformed"] += 1
                 return
             if not keyed_by_name(sample, self.prefix, keys.node_status, heartbeat.name):
@@ -494,7 +495,7 @@ class Node:
 
     def _publish_status(self) -> None:
         with self._status_lock:  # a heartbeat never overtakes a newer one of another thread
-            heartbeat = Heartbeat.model_construct(
+            heartbeat = Heartbeat(
                 name=self.name,
                 state=self._state,
                 reason=self._reason,

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from rlrws.messages.base import Message
+import msgspec
+
+from rlrws.messages.base import BusMessage, Finite
 
 NodeState = Literal["starting", "ok", "degraded", "stopping"]
 
 
-class Heartbeat(Message):
+class Heartbeat(BusMessage, frozen=True, kw_only=True):
     """`t_s` is the node's clock, `wall_unix_s` the machine's; `reason` says why a node is
     `degraded` (None: it does not say); `waiting_for` lists the lockstep inputs
     (`publisher/key have/need`) the node is still waiting for."""
@@ -23,7 +25,7 @@ class Heartbeat(Message):
     state: NodeState
     reason: str | None = None
     ready: bool = True
-    t_s: float | None = None
-    wall_unix_s: float | None = None
-    counters: dict[str, Any] = {}
-    waiting_for: list[str] = []
+    t_s: Finite | None = None
+    wall_unix_s: Finite | None = None
+    counters: dict[str, Any] = msgspec.field(default_factory=dict)
+    waiting_for: list[str] = msgspec.field(default_factory=list)

@@ -16,19 +16,19 @@ clock.
 
 from __future__ import annotations
 
-import json
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from pydantic import model_validator
+from msgspec.structs import replace
 
 from rlrws.common.types import FilterEstimate, TrafficPrediction
-from rlrws.messages.base import Message
+from rlrws.messages.base import BusMessage, Finite
 
 PREDICTION_HORIZONS_S = (1.0, 2.0, 5.0, 10.0)
 """The look-ahead times (s after the prediction's `t0_s`) a prediction sample carries."""
 
-Floats = tuple[float, ...]
+Floats = tuple[Finite, ...]
 
 
 SIGNIFICANT_DIGITS = 9
@@ -67,7 +67,7 @@ def unpack(upper: Sequence[float], dim: int) -> list[list[float]]:
     return out
 
 
-class EstimateMessage(Message):
+class EstimateMessage(BusMessage, frozen=True, kw_only=True):
     """The filter's belief at `t_s` (`rlrws.common.types.FilterEstimate`): x = [densities of
     the N cells (veh/m), speeds of the N cells (m/s)], cell j covering [first_edge_m + j
     cell_m, first_edge_m + (j + 1) cell_m), and x's covariance as its packed upper triangle
@@ -76,18 +76,17 @@ class EstimateMessage(Message):
     packed the same way, at `innovation_t_s` (None: no update since the filter started).
     Covariance entries carry `SIGNIFICANT_DIGITS`."""
 
-    t_s: float
-    first_edge_m: float
-    cell_m: float
+    t_s: Finite
+    first_edge_m: Finite
+    cell_m: Finite
     density_veh_per_m: Floats
     speed_mps: Floats
     covariance_upper: Floats
-    innovation_t_s: float | None = None
+    innovation_t_s: Finite | None = None
     innovation: Floats | None = None
     innovation_covariance_upper: Floats | None = None
 
-    @model_validator(mode="after")
-    def _shapes(self) -> EstimateMessage:
+    def __post_init__(self) -> None:
         n = len(self.density_veh_per_m)
         if len(self.speed_mps) != n or len(self.covariance_upper) != packed_size(2 * n):
             raise ValueError(
@@ -101,7 +100,6 @@ class EstimateMessage(Message):
                 f"an innovation of {m} needs the {packed_size(m)} entries of its covariance's "
                 "upper triangle"
             )
-        return self
 
     @property
     def n_cells(self) -> int:
@@ -121,7 +119,7 @@ class EstimateMessage(Message):
     def of(cls, estimate: FilterEstimate) -> EstimateMessage:
         """The sample of a core's estimate (its own values: not re-validated)."""
         inn, s = estimate.innovation, estimate.innovation_covariance
-        return cls.model_construct(
+        return cls(
             t_s=float(estimate.t_s),
             first_edge_m=float(estimate.first_edge_m),
             cell_m=float(estimate.cell_m),
@@ -134,13 +132,13 @@ class EstimateMessage(Message):
         )
 
 
-class PredictionMessage(Message):
+class PredictionMessage(BusMessage, frozen=True, kw_only=True):
     """One warning cycle's belief: the prediction made at `t0_s` that the warning at `t_s`
     planned against, at `horizons_s` after `t0_s` (each sequence one value per horizon; the
     lead's None when the warner had no lead), and the filter's estimate behind it."""
 
-    t_s: float
-    t0_s: float
+    t_s: Finite
+    t0_s: Finite
     horizons_s: Floats
     ego_x_m: Floats
     ego_v_mps: Floats
@@ -149,14 +147,12 @@ class PredictionMessage(Message):
     lead_x_std_m: Floats | None = None
     estimate: EstimateMessage | None = None
 
-    @model_validator(mode="after")
-    def _one_per_horizon(self) -> PredictionMessage:
+    def __post_init__(self) -> None:
         n = len(self.horizons_s)
         for name in ("ego_x_m", "ego_v_mps", "lead_x_m", "lead_v_mps", "lead_x_std_m"):
             values = getattr(self, name)
             if values is not None and len(values) != n:
                 raise ValueError(f"{name} has {len(values)} values for {n} horizons")
-        return self
 
     @classmethod
     def of(
@@ -177,7 +173,7 @@ class PredictionMessage(Message):
             return None if values is None else _floats(values[k] for k in ks)
 
         has_lead = prediction.lead_x_m is not None
-        return cls.model_construct(
+        return cls(
             t_s=float(t_s),
             t0_s=float(prediction.t0_s),
             horizons_s=_floats(h for h, _ in steps),
@@ -192,14 +188,21 @@ class PredictionMessage(Message):
     def to_json_bytes(self) -> bytes:
         """Compact JSON; a sample holding a number that is not finite leaves its estimate out
         (JSON has no NaN) and, if the prediction itself has one, raises ValueError."""
-        body = self.model_dump(mode="json")
-        for attempt in (body, {**body, "estimate": None}):  # then without the estimate
-            try:
-                return _dumps(attempt)
-            except ValueError:
-                continue
-        raise ValueError(f"the prediction sample at t_s={self.t_s} has a value that is not finite")
+        if self.estimate is not None and not _finite(self.estimate):
+            return replace(self, estimate=None).to_json_bytes()
+        if not _finite(self):
+            raise ValueError(
+                f"the prediction sample at t_s={self.t_s} has a value that is not finite"
+            )
+        return super().to_json_bytes()
 
 
-def _dumps(body: dict[str, Any]) -> bytes:
-    return json.dumps(body, separators=(",", ":"), allow_nan=False).encode()
+def _finite(message: BusMessage) -> bool:
+    """Every number of the message's own fields (not a nested message's) is finite."""
+    for name in message.__struct_fields__:
+        value = getattr(message, name)
+        if isinstance(value, float) and not math.isfinite(value):
+            return False
+        if isinstance(value, tuple) and not all(map(math.isfinite, value)):
+            return False
+    return True

@@ -6,9 +6,9 @@ import math
 from typing import Any
 
 import pytest
-from pydantic import ValidationError
 
 from obu_sim.state import GnssNoise, ObuState, ground_distance_m
+from rlrws.messages.base import MessageError
 from rlrws.messages.truth import VehiclesTruth, VehicleTruth
 
 RSU_LAT, RSU_LON = 44.7474, -93.3988
@@ -37,7 +37,7 @@ def vehicle(vid: str, south_of_rsu_m: float, **kw: Any) -> dict[str, Any]:
 
 def truth(*vehicles: dict[str, Any], lead: dict[str, Any] | None = None) -> VehiclesTruth:
     ego = next((v for v in vehicles if v["id"] == "ego"), None)
-    return VehiclesTruth.model_validate(
+    return VehiclesTruth.from_dict(
         {
             "t_s": 1.0,
             "utc": "2026-06-01T12:00:01+00:00",
@@ -110,14 +110,14 @@ def test_dynamics_carry_the_truth_and_braking_presses_the_pedal() -> None:
 
 def test_gnss_noise_has_the_configured_sigma() -> None:
     noise = GnssNoise(sigma_m=0.1, seed=7)
-    v = VehicleTruth.model_validate(vehicle("ego", 0.0))
+    v = VehicleTruth.from_dict(vehicle("ego", 0.0))
     north = [(noise.fix(v).lat_deg - v.lat_deg) * M_PER_DEG_LAT for _ in range(2000)]
     sigma = math.sqrt(sum(n * n for n in north) / len(north))
     assert 0.09 < sigma < 0.11
 
 
 def test_zero_sigma_is_the_truth() -> None:
-    v = VehicleTruth.model_validate(vehicle("ego", 0.0))
+    v = VehicleTruth.from_dict(vehicle("ego", 0.0))
     fix = GnssNoise(sigma_m=0.0, seed=1).fix(v)
     assert (fix.lat_deg, fix.lon_deg) == (v.lat_deg, v.lon_deg)
 
@@ -132,5 +132,5 @@ def test_zero_sigma_is_the_truth() -> None:
     ],
 )
 def test_bad_truth_names_the_field(bad: dict[str, Any], field: str) -> None:
-    with pytest.raises(ValidationError, match=field):
+    with pytest.raises(MessageError, match=field):
         truth(vehicle("ego", 0.0, **bad))

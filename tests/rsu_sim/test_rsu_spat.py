@@ -5,11 +5,11 @@ from __future__ import annotations
 from datetime import UTC, datetime, timedelta
 
 import pytest
-from pydantic import ValidationError
 
 from rlrws.common.types import Phase
 from rlrws.j2735 import Spat, decode_frame, encode_frame
 from rlrws.j2735.timing import SpatTimeSource, movement_timing, spat_reference
+from rlrws.messages.base import MessageError
 from rlrws.messages.truth import SignalTruth
 from rsu_sim.spat import SpatBuilder
 
@@ -29,7 +29,7 @@ HEADER = {"t_s": 0.0, "utc": T0.isoformat(), "tls_id": "C", "phase_index": 0, "e
 
 
 def signal_truth(t_s: float) -> SignalTruth:
-    return SignalTruth.model_validate(
+    return SignalTruth.from_dict(
         {
             "t_s": t_s,
             "utc": utc_at(t_s).isoformat(),
@@ -81,7 +81,7 @@ def test_revision_counts_modulo_128() -> None:
 
 
 def test_far_end_times_are_unknown_not_wrapped() -> None:
-    truth = SignalTruth.model_validate(
+    truth = SignalTruth.from_dict(
         {
             **HEADER,
             "signal_groups": {
@@ -101,7 +101,7 @@ def test_far_end_times_are_unknown_not_wrapped() -> None:
 
 
 def test_unknown_state_carries_no_timing() -> None:
-    truth = SignalTruth.model_validate(
+    truth = SignalTruth.from_dict(
         {
             **HEADER,
             "signal_groups": {
@@ -124,5 +124,5 @@ def test_unknown_state_carries_no_timing() -> None:
     ],
 )
 def test_bad_truth_names_the_problem(group: dict[str, object], needle: str) -> None:
-    with pytest.raises(ValidationError, match=needle):
-        SignalTruth.model_validate({"t_s": 0.0, "signal_groups": {"2": group}})
+    with pytest.raises(MessageError, match=needle):
+        SignalTruth.from_dict({"t_s": 0.0, "signal_groups": {"2": group}})

@@ -243,19 +243,19 @@ def test_record_from_a_warning_sample() -> None:
     out = no_advice(1.5, WarningStatus.NO_SPAT, "mpc", None)
     sample = json.loads(WarningMessage.from_output(out, "x", {}, {}, {}, True).to_json_bytes())
     meta = Envelope("rlrws-warner", 3, created_s=1.5, deliver_at_s=1.65)
-    rec = ReceivedWarning.from_message(WarningMessage.model_validate(sample), meta)
+    rec = ReceivedWarning.from_message(WarningMessage.from_dict(sample), meta)
     assert rec == received(
         1.5, 0.0, "none", "no_spat", advised_accel_mps2=0.0, algorithm="mpc", arrived_s=1.65
     )
     assert not rec.solved
     arrived = ReceivedWarning.from_message(
-        WarningMessage.model_validate(sample), replace(meta, arrived_s=1.7)
+        WarningMessage.from_dict(sample), replace(meta, arrived_s=1.7)
     )
     assert arrived.arrived_s == 1.7  # the rig's clock on arrival, else the delivery time
     with pytest.raises(ValueError, match="value"):
-        WarningMessage.model_validate({k: v for k, v in sample.items() if k != "value"})
+        WarningMessage.from_dict({k: v for k, v in sample.items() if k != "value"})
     with pytest.raises(ValueError, match="value"):
-        WarningMessage.model_validate({**sample, "t_s": 1.0, "value": None})
+        WarningMessage.from_dict({**sample, "t_s": 1.0, "value": None})
 
 
 def test_no_advice_decisions_are_not_cycles_nor_colour_changes() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from msgspec.structs import replace
 from support.believed import lead_prediction as _prediction
 from support.believed import truth as _truth
 from support.believed import truth_track as _track
@@ -178,7 +179,7 @@ def test_the_cells_truth_counts_the_ego_lane_s_vehicles_before_the_bar() -> None
 def test_nis_is_taken_once_per_update() -> None:
     est = _estimate(-60.0, np.full(4, 0.05), np.full(4, 5.0), np.full(8, 1.0))
     same = [
-        PredictionMessage.of(t, _prediction(t, 0.0), None).model_copy(update={"estimate": est})
+        replace(PredictionMessage.of(t, _prediction(t, 0.0), None), estimate=est)
         for t in (0.0, 1.0)
     ]
     nis = prediction_quality(same, _track())["nis"]
@@ -190,7 +191,7 @@ def test_nis_is_taken_once_per_update() -> None:
 def test_every_score_prediction_quality_produces_is_a_metric_name() -> None:
     est = _estimate(-60.0, np.full(4, 0.05), np.full(4, 5.0), np.full(8, 1.0))
     sample = PredictionMessage.of(0.0, _prediction(0.0, 1.0), None)
-    quality = prediction_quality([sample.model_copy(update={"estimate": est})], _track())
+    quality = prediction_quality([replace(sample, estimate=est)], _track())
 
     def dotted(value: object, prefix: str) -> list[str]:
         if isinstance(value, dict):

@@ -150,7 +150,7 @@ def test_a_warner_whose_heartbeat_does_not_say_is_ready_at_its_first(
 ) -> None:
     core, split = _placed(children, "dut")
     assert _cpus_of(children["dut"].pid) == {split.dut}
-    core.on_status(Heartbeat.model_validate_json(b'{"name": "dut", "state": "ok"}'))
+    core.on_status(Heartbeat.from_json(b'{"name": "dut", "state": "ok"}'))
     assert _cpus_of(children["dut"].pid) == {split.full}
     assert core.ready_after_s is not None
 

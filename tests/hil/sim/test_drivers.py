@@ -138,7 +138,7 @@ def test_a_step_warning_is_answered_by_a_timed_stop_whoever_sends_it() -> None:
 
 def test_the_driver_reads_the_warning_message() -> None:
     w = ReceivedWarning.from_message(
-        WarningMessage.model_validate(
+        WarningMessage.from_dict(
             {
                 "t_s": 1.0,
                 "value": 70.0,

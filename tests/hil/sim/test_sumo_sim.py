@@ -87,7 +87,7 @@ def test_sumo_signal_matches_the_plan_over_a_cycle(build_dir: Path, tmp_path: Pa
     for truth in truths:
         alone = plan_truth(sc.signal, truth.t_s, truth.utc, TLS_ID, 2)
         assert alone == truth.signal_message(), truth.t_s
-        assert SignalTruth.model_validate_json(alone.to_json_bytes()) == alone
+        assert SignalTruth.from_json(alone.to_json_bytes()) == alone
 
 
 def test_commanded_accel_is_realised_exactly(build_dir: Path, tmp_path: Path) -> None:

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from pydantic import ValidationError
 
+from rlrws.messages.base import MessageError
 from rlrws.messages.heartbeat import Heartbeat
 
 
 def test_round_trip() -> None:
-    sent = Heartbeat.model_construct(
+    sent = Heartbeat(
         name="rsu-sim",
         state="degraded",
         reason="overload: 12 lost on obu/v2x",
@@ -19,13 +19,11 @@ def test_round_trip() -> None:
         counters={"truth.rejected": 2},
         waiting_for=["rig/truth/signal 0/1"],
     )
-    assert Heartbeat.model_validate_json(sent.to_json_bytes()) == Heartbeat.model_validate(
-        sent.model_dump()
-    )
+    assert Heartbeat.from_json(sent.to_json_bytes()) == Heartbeat.from_dict(sent.to_dict())
 
 
 def test_a_node_that_does_not_say_is_ready() -> None:
-    heartbeat = Heartbeat.model_validate_json(b'{"name": "other", "state": "ok", "x": 1}')
+    heartbeat = Heartbeat.from_json(b'{"name": "other", "state": "ok", "x": 1}')
     assert heartbeat.ready and heartbeat.counters == {} and heartbeat.t_s is None
 
 
@@ -34,5 +32,5 @@ def test_a_node_that_does_not_say_is_ready() -> None:
     [(b'{"name": "bogus"}', "state"), (b'{"name": "a", "state": "asleep"}', "state")],
 )
 def test_a_malformed_heartbeat_names_the_field(payload: bytes, field: str) -> None:
-    with pytest.raises(ValidationError, match=field):
-        Heartbeat.model_validate_json(payload)
+    with pytest.raises(MessageError, match=field):
+        Heartbeat.from_json(payload)

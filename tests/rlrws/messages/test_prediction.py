@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
+from msgspec.structs import replace
 
 from rlrws.app.shell import believed
 from rlrws.baseline.warner import BaselineWarner
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
+from rlrws.messages.base import MessageError
 from rlrws.messages.prediction import (
     PREDICTION_HORIZONS_S,
     PredictionMessage,
@@ -51,7 +52,7 @@ def test_the_core_says_what_it_believed_and_the_sample_carries_it(core) -> None:
 
     sample = believed(3.0, diag).message()
     assert sample is not None
-    back = PredictionMessage.model_validate_json(sample.to_json_bytes())
+    back = PredictionMessage.from_json(sample.to_json_bytes())
     assert back.horizons_s == PREDICTION_HORIZONS_S
     k = [round(h / diag.prediction.dt_s) for h in PREDICTION_HORIZONS_S]
     assert back.lead_x_m == pytest.approx(diag.prediction.lead_x_m[k])
@@ -85,28 +86,26 @@ def test_packing_is_the_upper_triangle_and_refuses_a_wrong_length() -> None:
 
 
 def test_a_sample_of_the_wrong_shape_is_refused_naming_it(core) -> None:
-    body = believed(3.0, core.diagnostics).message().model_dump(mode="json")
-    with pytest.raises(ValidationError, match="lead_x_m has 3 values for 4 horizons"):
-        PredictionMessage.model_validate({**body, "lead_x_m": [1.0, 2.0, 3.0]})
+    body = believed(3.0, core.diagnostics).message().to_dict()
+    with pytest.raises(MessageError, match="lead_x_m has 3 values for 4 horizons"):
+        PredictionMessage.from_dict({**body, "lead_x_m": [1.0, 2.0, 3.0]})
     estimate = {**body["estimate"], "covariance_upper": [1.0, 2.0]}
-    with pytest.raises(ValidationError, match="upper triangle"):
-        PredictionMessage.model_validate({**body, "estimate": estimate})
-    with pytest.raises(ValidationError):  # JSON has no NaN; a non-finite number is refused
-        PredictionMessage.model_validate({**body, "t0_s": math.inf})
+    with pytest.raises(MessageError, match="upper triangle"):
+        PredictionMessage.from_dict({**body, "estimate": estimate})
+    with pytest.raises(MessageError):  # JSON has no NaN; a non-finite number is refused
+        PredictionMessage.from_dict({**body, "t0_s": math.inf})
 
 
 def test_a_non_finite_estimate_is_left_out_of_the_sample(core) -> None:
     sample = believed(3.0, core.diagnostics).message()
     est = sample.estimate
-    bad = est.model_copy(update={"speed_mps": (math.nan, *est.speed_mps[1:])})
-    body = PredictionMessage.model_validate_json(
-        sample.model_copy(update={"estimate": bad}).to_json_bytes()
-    )
+    bad = replace(est, speed_mps=(math.nan, *est.speed_mps[1:]))
+    body = PredictionMessage.from_json(replace(sample, estimate=bad).to_json_bytes())
     assert body.estimate is None and body.lead_x_m == sample.lead_x_m
 
 
 def test_a_prediction_that_is_not_finite_cannot_be_sent(core) -> None:
     sample = believed(3.0, core.diagnostics).message()
-    bad = sample.model_copy(update={"lead_x_m": (math.nan, *sample.lead_x_m[1:])})
+    bad = replace(sample, lead_x_m=(math.nan, *sample.lead_x_m[1:]))
     with pytest.raises(ValueError, match="t_s=3.0 has a value that is not finite"):
         bad.to_json_bytes()

@@ -8,12 +8,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from typing import Any, get_type_hints
 
+import msgspec
 import pytest
-from pydantic import ValidationError, create_model
 
 from rlrws.app.output import no_advice
 from rlrws.common.types import WarningOutput, WarningStatus
-from rlrws.messages.base import Message
+from rlrws.messages.base import BusMessage, Finite, MessageError
 from rlrws.messages.warning import WarningMessage, output_fields
 
 
@@ -41,13 +41,13 @@ def test_json_has_output_fields_status_inputs_and_counters() -> None:
 
 def test_the_sample_parses_back_to_the_output() -> None:
     payload = _sample(value=42.5, plan_u=(1.0, float("inf")), spat_stamp_s=4.9)
-    msg = WarningMessage.model_validate_json(payload)
+    msg = WarningMessage.from_json(payload)
     assert msg.value == 42.5 and msg.status is WarningStatus.DEGRADED
     assert msg.spat_stamp_s == 4.9 and msg.solver == "none" and msg.plan_u == (1.0, None)
     assert not msg.graded
     body = json.loads(payload)
     del body["graded"]
-    assert WarningMessage.model_validate(body).graded  # a warner that does not say is graded
+    assert WarningMessage.from_dict(body).graded  # a warner that does not say is graded
 
 
 def test_the_sample_is_compact_json() -> None:
@@ -67,24 +67,30 @@ def test_a_malformed_sample_names_the_field(
 ) -> None:
     body = json.loads(_sample())
     edit(body)
-    with pytest.raises(ValidationError, match=field):
-        WarningMessage.model_validate(body)
+    with pytest.raises(MessageError, match=field):
+        WarningMessage.from_dict(body)
 
 
 def test_the_message_declares_the_outputs_fields_once() -> None:
     """WarningMessage's first fields are WarningOutput's: the same names in the same order and
-    the same types (a plan's point may be null in the JSON), then the warner's own."""
+    the same types as the JSON carries them (a number finite, a plan's point may be null),
+    then the warner's own."""
     hints = get_type_hints(WarningOutput)
     names = [f.name for f in fields(WarningOutput)]
-    message = WarningMessage.model_fields
+    message = {f.name: f for f in msgspec.structs.fields(WarningMessage)}
     assert list(message)[: len(names)] == names
     assert list(message)[len(names) :] == ["graded", "reason", "inputs", "counters", "diagnostics"]
+    as_json = {
+        float: Finite,
+        float | None: Finite | None,
+        tuple[float, ...]: tuple[Finite | None, ...],
+    }
     for name in names:
-        want = tuple[float | None, ...] if hints[name] == tuple[float, ...] else hints[name]
-        assert message[name].annotation == want, name
-    assert message["spat_stamp_s"].annotation == float | None
-    assert not message["spat_stamp_s"].is_required()  # may be left out: None
-    assert message["solve_ms"].is_required()
+        assert message[name].type == as_json.get(hints[name], hints[name]), name
+    assert message["value"].type == Finite and message["status"].type is WarningStatus
+    assert message["spat_stamp_s"].type == Finite | None
+    assert not message["spat_stamp_s"].required  # may be left out: None
+    assert message["solve_ms"].required
 
 
 def test_a_field_added_to_the_output_shows_up_in_the_message() -> None:
@@ -93,11 +99,11 @@ def test_a_field_added_to_the_output_shows_up_in_the_message() -> None:
         margin_m: float = 2.0
         note: str | None = None
 
-    wider = create_model("Wider", __base__=Message, **output_fields(Wider))
-    assert list(wider.model_fields) == [f.name for f in fields(Wider)]
-    assert wider.model_fields["margin_m"].annotation is float
-    assert wider.model_fields["margin_m"].default == 2.0
-    assert wider.model_fields["note"].annotation == str | None
+    wider = msgspec.defstruct("Wider", output_fields(Wider), bases=(BusMessage,), kw_only=True)
+    declared = {f.name: f for f in msgspec.structs.fields(wider)}
+    assert list(declared) == [f.name for f in fields(Wider)]
+    assert declared["margin_m"].type == Finite and declared["margin_m"].default == 2.0
+    assert declared["note"].type == str | None
 
 
 def test_the_output_round_trips_through_the_message() -> None:
@@ -110,5 +116,5 @@ def test_the_output_round_trips_through_the_message() -> None:
         plan_v_mps=(20.0, 19.9),
     )
     payload = WarningMessage.from_output(out, "ok", {}, {}, {}, graded=True).to_json_bytes()
-    msg = WarningMessage.model_validate_json(payload)
-    assert WarningOutput(**msg.model_dump(include={f.name for f in fields(WarningOutput)})) == out
+    msg = WarningMessage.from_json(payload)
+    assert WarningOutput(**{f.name: getattr(msg, f.name) for f in fields(WarningOutput)}) == out
