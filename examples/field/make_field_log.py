@@ -109,7 +109,7 @@ def import_and_replay(capture: Path, nmea: Path, work: Path) -> list[WarningMess
     if rlrws_hil(["replay", str(drive), "--out", str(work / "replay")]) != 0:
         raise SystemExit("rlrws-hil replay failed")
     lines = (work / "replay" / WARNINGS_JSONL).read_text().splitlines()
-    return [WarningMessage.model_validate_json(line) for line in lines]
+    return [WarningMessage.from_json(line) for line in lines]
 
 
 def decision_rows(warnings: Sequence[WarningMessage]) -> list[dict[str, str]]:
