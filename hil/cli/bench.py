@@ -50,7 +50,8 @@ def add_parser(sub: Subcommands) -> None:
     bench.add_argument(
         "--campaign",
         action="store_true",
-        help="only the campaign bench: runs per hour on two workers, speed-up on cold runs",
+        help="only the campaign bench: runs per hour on two workers, speed-up on cold runs, "
+        "CPU seconds of a warm run",
     )
     bench.add_argument(
         "--paper-faults",
