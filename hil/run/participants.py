@@ -57,7 +57,9 @@ class ParticipantSettingsError(ValueError):
 class RunContext:
     """What a participant's settings are built from: the run's scenario (overrides applied),
     its bus, its clock and where the run's credentials are (`credentials_dir`: each process's
-    `<name>.json`; None for an unauthenticated bus)."""
+    `<name>.json`; None for an unauthenticated bus). `lockstep_batches`: the processes put a
+    grant's messages on a key as one sample (`NodeSettings.lockstep_batches`); for a table of
+    this project's processes only (`batches_for`)."""
 
     scenario: Scenario
     mode: Mode
@@ -66,6 +68,7 @@ class RunContext:
     epoch_unix_s: float
     out_dir: Path
     credentials_dir: Path | None = None
+    lockstep_batches: bool = False
 
     @property
     def link(self) -> dict[str, Any]:
@@ -84,13 +87,17 @@ class RunContext:
 
     def node(self, name: str, time_mode: Mode | None = None) -> dict[str, Any]:
         """The `node` table of a process called `name` (time_mode: the run's by default)."""
-        return {
+        mode = time_mode or self.mode
+        node: dict[str, Any] = {
             "name": name,
-            "time_mode": time_mode or self.mode,
+            "time_mode": mode,
             "utc_epoch": self.scenario.utc_t0,
             "epoch_unix_s": self.epoch_unix_s,
             "bus": self.bus(name),
         }
+        if self.lockstep_batches and mode == "lockstep":
+            node["lockstep_batches"] = True
+        return node
 
     def bus(self, name: str) -> dict[str, Any]:
         """The `bus` table of the process called `name`: the run's hub and its credentials
@@ -99,6 +106,13 @@ class RunContext:
         if self.credentials_dir is not None:
             bus["credentials_file"] = self.credentials_dir / f"{name}.json"
         return bus
+
+
+def batches_for(table: Sequence[Participant]) -> bool:
+    """Whether a run of `table` may batch (`RunContext.lockstep_batches`): every process is
+    one of this project's, which all read batches; a process started by its own command (a
+    DUT speaking docs/protocol.md) reads single envelopes only."""
+    return all(p.launch is None for p in table)
 
 
 SettingsBuilder = Callable[[RunContext], dict[str, Any]]

@@ -44,6 +44,7 @@ from hil.run.participants import (
     Participant,
     ParticipantSettingsError,
     RunContext,
+    batches_for,
 )
 from hil.run.processes import Launcher, ProcessDied
 from hil.run.unaided import UnaidedCache, UnaidedError
@@ -384,7 +385,16 @@ def _start_bus(
     )
     credentials = RunCredentials.write(table, run_id)
     try:
-        ctx = RunContext(scenario, mode, run_id, port, epoch_unix_s, out_dir, credentials.dir)
+        ctx = RunContext(
+            scenario,
+            mode,
+            run_id,
+            port,
+            epoch_unix_s,
+            out_dir,
+            credentials.dir,
+            lockstep_batches=batches_for(table),
+        )
         plan, rig_faults = _prepare(table, ctx, world)
     except BaseException:
         credentials.remove()

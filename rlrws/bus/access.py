@@ -121,12 +121,26 @@ class Writers:
     its key. Control keys carry their writer in the key (`node/<name>/...`,
     `@clock/ack/<name>`); grants come from the clock's user; data keys from `writers`."""
 
+    MAX_CACHED = 4096
+    """The most (key, publisher) verdicts kept: a run has a few dozen; a flood of made-up
+    names only ever costs the check itself."""
+
     def __init__(self, writers: Mapping[str, Iterable[str]]) -> None:
         self._writers = {key: frozenset(users) for key, users in writers.items()}
         self._grant = self._writers.get(keys.CLOCK_GRANT, frozenset())
+        self._verdicts: dict[tuple[str, str], bool] = {}
 
     def allows(self, suffix: str, publisher: str) -> bool:
-        """Whether the hub lets `publisher` put on the key `suffix`."""
+        """Whether the hub lets `publisher` put on the key `suffix` (asked per sample, so
+        each verdict is kept)."""
+        verdict = self._verdicts.get((suffix, publisher))
+        if verdict is None:
+            verdict = self._allows(suffix, publisher)
+            if len(self._verdicts) < self.MAX_CACHED:
+                self._verdicts[(suffix, publisher)] = verdict
+        return verdict
+
+    def _allows(self, suffix: str, publisher: str) -> bool:
         chunks = suffix.split("/")
         if chunks[0] == "node":
             return len(chunks) >= 2 and chunks[1] == publisher

@@ -222,11 +222,14 @@ class ZenohCanBus(can.BusABC):
         query.reply(self._ready_key, self.name)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        """Zenoh thread: decode and queue; count and drop what is malformed."""
+        """Zenoh thread: decode and queue; count and drop what is malformed (a lockstep
+        node's batch of frames whole: all its frames or none)."""
         try:
             attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
-            envelope = env_codec.decode(attachment)  # no valid envelope: malformed
-            msg = decode_can_frame(sample.payload.to_bytes())
+            # no valid envelope: malformed
+            frames = env_codec.decode_sample(attachment, sample.payload.to_bytes())
+            envelope = frames[0][0]
+            msgs = [decode_can_frame(payload) for _envelope, payload in frames]
         except (EnvelopeError, CanFrameError) as err:
             self.malformed += 1
             self._rejects_log.warning(
@@ -242,7 +245,8 @@ class ZenohCanBus(can.BusABC):
                 envelope.publisher,
             )
             return
-        self._rx.put(self._received(msg, is_rx=True))
+        for msg in msgs:
+            self._rx.put(self._received(msg, is_rx=True))
 
     def _received(self, msg: can.Message, is_rx: bool) -> can.Message:
         """A frame as this bus hands it out: stamped now (as hardware would), on its channel."""

@@ -6,8 +6,15 @@ node is deterministic in lockstep and never needs locks in its handlers.
 
 - realtime: handlers run on arrival and timers from the wall clock; a publisher's emulated
   link delay is real: a delay thread puts each message at its `deliver_at_s`.
-- lockstep: a publisher puts at once with `deliver_at_s` in the envelope; the node holds each
-  message until a grant counts it and its clock reaches `deliver_at_s` (see `lockstep`).
+- lockstep: a publisher puts with `deliver_at_s` in the envelope; the node holds each
+  message until a grant counts it and its clock reaches `deliver_at_s` (see `lockstep`). With
+  `lockstep_batches` a node keeps what it puts on a key until it reports its sent counts
+  (`take_sent`: its ack, or the coordinator's next grant) and puts it then as one sample, a
+  batch envelope (`rlrws.bus.envelope`). Nothing counted is ever still held, and receivers
+  unpack a batch into the very messages, envelopes and order that single samples would
+  carry, so the barrier, the link delays and faults (drawn per message when it is put), the
+  order and what a recorder writes are those of single samples; the hub and each receiver
+  take one sample per key and grant instead of one per message.
 
 A malformed sample (bad attachment) is counted and dropped, logged at a bounded rate
 (`rlrws.bus.rejects.LogLimiter`); an exception in a handler is logged and counted; neither
@@ -86,6 +93,8 @@ def keyed_by_name(
 Handler = Callable[[bytes, Envelope], None]
 TimerHandler = Callable[[float], None]
 _POLL_S = 0.05
+_MAX_CACHED_KEYS = 4096
+"""The most keys a node remembers the suffix of (a run has a few dozen)."""
 NAME_QUERY_TIMEOUT_S = 2.0
 """How long a starting node waits for the answer to 'is my name taken on this run?' (the hub
 answers from its table at once; this bounds a hub that does not)."""
@@ -106,6 +115,14 @@ class NodeSettings(BaseModel):
     utc_epoch: datetime | None = Field(None, description="UTC of clock time 0")
     epoch_unix_s: float = Field(0.0, ge=0, description="realtime: Unix time of clock time 0")
     heartbeat_period_s: float = Field(1.0, gt=0)
+    lockstep_batches: bool = Field(
+        False,
+        description="lockstep: put the messages of a grant on one key as one sample (a batch "
+        "envelope) when the node reports its sent counts; realtime ignores it (a message "
+        "would wait for the batch). Every receiver must read batches: this project's nodes "
+        "and CAN plugin do, a process speaking docs/protocol.md's single envelopes does not, "
+        "so the rig sets it only in runs without one",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> NodeSettings:
@@ -252,6 +269,27 @@ class Publisher:
     def _put_now(self, payload: bytes, envelope: Envelope) -> None:
         self._zpub.put(payload, attachment=env_codec.encode(envelope))
 
+    def _put_all(self, held: list[tuple[bytes, Envelope]]) -> None:
+        """Put `held` (in the order it was emitted) in as few samples as fit the bus limit:
+        a batch of several, or a single envelope for a message alone."""
+        start, size = 0, 0
+        for i, (payload, _envelope) in enumerate(held):
+            extra = len(payload) + env_codec.batch_attachment_bytes(self._node.name, 1)
+            if i > start and size + extra > MAX_PAYLOAD_BYTES:
+                self._put_batch(held[start:i])
+                start, size = i, 0
+            size += extra
+        self._put_batch(held[start:])
+
+    def _put_batch(self, held: list[tuple[bytes, Envelope]]) -> None:
+        if len(held) == 1:
+            self._put_now(*held[0])
+            return
+        attachment, payload = env_codec.encode_batch(
+            [envelope for _, envelope in held], [data for data, _ in held]
+        )
+        self._zpub.put(payload, attachment=attachment)
+
 
 class _Delayer(threading.Thread):
     """Realtime link delay: puts each message when the wall clock reaches its deliver_at_s.
@@ -356,6 +394,10 @@ class Node:
         if self._delayer is not None:  # publishers work before (or without) run()
             self._delayer.start()
         self._send_lock = threading.Lock()
+        self._batching = self.lockstep and settings.lockstep_batches
+        # lockstep_batches: what each publisher put since the last take_sent, in order
+        self._held: dict[Publisher, list[tuple[bytes, Envelope]]] = {}
+        self._suffixes: dict[str, str] = {}  # full key -> suffix, of the samples that came
         self.waiting_for: list[Missing] = []
         self._coordinated = False  # set by LockstepCoordinator: grants come from us
         self.batch_arrivals = False
@@ -605,6 +647,10 @@ class Node:
             self.counters["discarded_on_stop"] = self._delayer.discarded
         if self._heartbeat is not None:
             self._heartbeat.join(0.5)
+        with self._send_lock:
+            held, self._held = self._held, {}
+        with contextlib.suppress(zenoh.ZError):
+            self._put_held(held)  # put but not counted yet: it goes out as it would have
         if self._started:
             self._state = "stopping"
             self._publish_status()
@@ -622,13 +668,24 @@ class Node:
 
     # ---- receiving ---------------------------------------------------------------------
 
+    def _suffix_of(self, key: str) -> str:
+        suffix = self._suffixes.get(key)
+        if suffix is None:
+            suffix = keys.suffix_of(self.prefix, key)
+            if len(self._suffixes) < _MAX_CACHED_KEYS:
+                self._suffixes[key] = suffix
+        return suffix
+
     def _on_sample(self, sub: _Subscription, sample: zenoh.Sample) -> None:
-        """Zenoh callback thread: parse and queue, never raise."""
+        """Zenoh callback thread: parse and queue, never raise. A batch is queued whole, as
+        the messages it carries, or (malformed) not at all."""
         try:
-            suffix = keys.suffix_of(self.prefix, str(sample.key_expr))
+            suffix = self._suffix_of(str(sample.key_expr))
             attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
-            envelope = env_codec.decode(attachment, suffix)
-            payload = sample.payload.to_bytes()
+            # arrived_s: lockstep data gets its own on release
+            messages = env_codec.decode_sample(
+                attachment, sample.payload.to_bytes(), suffix, self.clock.now_s()
+            )
         except (EnvelopeError, ValueError) as err:
             self.counters["malformed"] += 1
             self._rejects_log.warning(
@@ -639,29 +696,30 @@ class Node:
                 err,
             )
             return
-        if envelope.publisher == self.name:
+        publisher = messages[0][0].publisher  # a batch is one publisher's
+        if publisher == self.name:
             return  # a node never hears itself (as on CAN): no zero-delay loop back into it
-        if self._writers is not None and not self._writers.allows(suffix, envelope.publisher):
+        if self._writers is not None and not self._writers.allows(suffix, publisher):
             self.counters["impostor"] += 1
             self._rejects_log.warning(
                 "impostor",
                 "%s: dropped a sample on %s claiming publisher %r, who may not put on it",
                 self.name,
                 suffix,
-                envelope.publisher,
+                publisher,
             )
             return
-        envelope = replace(envelope, arrived_s=self.clock.now_s())  # lockstep data: on release
-        item = (sub, payload, envelope)
+        items = [(sub, payload, envelope) for envelope, payload in messages]
         if keys.is_control(suffix):
-            self._push(("control", item))
+            self._push("control", items)
         elif sub.pending is not None:
             with self._cv:
-                sub.pending.push(payload, item)
+                for item in items:
+                    sub.pending.push(item[1], item)
                 if not self.batch_arrivals:
                     self._cv.notify()
         else:
-            self._push(("data", item))
+            self._push("data", items)
 
     def _on_grant_sample(self, sample: zenoh.Sample) -> None:
         try:
@@ -670,17 +728,17 @@ class Node:
             self.counters["malformed"] += 1
             self._rejects_log.warning("malformed grant", "%s: dropped %s", self.name, err)
             return
-        self._push(("grant", grant))
+        self._push("grant", [grant])
 
-    def _push(self, item: tuple[str, Any]) -> None:
+    def _push(self, kind: str, items: list[Any]) -> None:
         with self._cv:
-            self._inbox.append(item)
+            self._inbox.extend((kind, item) for item in items)
             # In lockstep a data message only matters at the next grant: waking the node for
             # each one cost a context switch per message. It wakes for grants, control
             # messages, and data while a grant waits for messages still in flight; in
             # realtime for every message unless it batches arrivals.
             realtime_wake = not self.lockstep and not self.batch_arrivals
-            if item[0] != "data" or self.waiting_for or realtime_wake:
+            if kind != "data" or self.waiting_for or realtime_wake:
                 self._cv.notify()
 
     def _take(self, timeout_s: float | None) -> list[tuple[str, Any]]:
@@ -733,17 +791,27 @@ class Node:
             self._sent[publisher.key] = self._sent.get(publisher.key, 0) + 1
             self._sent_min_deliver_at_s = min(self._sent_min_deliver_at_s, envelope.deliver_at_s)
             self.counters["sent"] += 1
+            if self._batching:
+                self._held.setdefault(publisher, []).append((payload, envelope))
+                return
         if self._delayer is not None and envelope.deliver_at_s > self.clock.now_s():
             self._delayer.schedule(publisher, payload, envelope)
         else:
             publisher._put_now(payload, envelope)
 
     def take_sent(self) -> tuple[dict[str, int], float]:
-        """Cumulative sent counts per key, and the earliest deliver_at_s since the last call."""
+        """Cumulative sent counts per key, and the earliest deliver_at_s since the last call.
+        With `lockstep_batches`, what these counts hold is put first: a batch per key."""
         with self._send_lock:
             sent, earliest = dict(self._sent), self._sent_min_deliver_at_s
             self._sent_min_deliver_at_s = math.inf
+            held, self._held = self._held, {}
+        self._put_held(held)
         return sent, earliest
+
+    def _put_held(self, held: dict[Publisher, list[tuple[bytes, Envelope]]]) -> None:
+        for publisher, messages in held.items():
+            publisher._put_all(messages)
 
     # ---- realtime ----------------------------------------------------------------------
 
