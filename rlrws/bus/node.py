@@ -93,6 +93,11 @@ def keyed_by_name(
 Handler = Callable[[bytes, Envelope], None]
 TimerHandler = Callable[[float], None]
 _POLL_S = 0.05
+BATCH_MAX_BYTES = 16_384
+"""The most bytes (payloads and attachment) a batch carries; more go in further samples, a
+message bigger than this alone. Well below `MAX_PAYLOAD_BYTES`: a grant's SPaTs, BSMs or CAN
+frames on a key are a few kB, and a sample near the transport's batch size can be lost on the
+way (measured: a 50 kB payload from the hub's own session to a client did not arrive)."""
 _MAX_CACHED_KEYS = 4096
 """The most keys a node remembers the suffix of (a run has a few dozen)."""
 NAME_QUERY_TIMEOUT_S = 2.0
@@ -270,12 +275,12 @@ class Publisher:
         self._zpub.put(payload, attachment=env_codec.encode(envelope))
 
     def _put_all(self, held: list[tuple[bytes, Envelope]]) -> None:
-        """Put `held` (in the order it was emitted) in as few samples as fit the bus limit:
+        """Put `held` (in the order it was emitted) in samples of at most `BATCH_MAX_BYTES`:
         a batch of several, or a single envelope for a message alone."""
         start, size = 0, 0
         for i, (payload, _envelope) in enumerate(held):
             extra = len(payload) + env_codec.batch_attachment_bytes(self._node.name, 1)
-            if i > start and size + extra > MAX_PAYLOAD_BYTES:
+            if i > start and size + extra > BATCH_MAX_BYTES:
                 self._put_batch(held[start:i])
                 start, size = i, 0
             size += extra
