@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -60,12 +61,32 @@ def fix_topic(vehicle: str) -> str:
 def raw_message(payload: bytes, created_s: float, deliver_at_s: float) -> bytes:
     """The JSON message of a raw channel (`RAW_SCHEMA`): the payload, and the envelope's two
     times as the floats they were (log and publish times are rounded to the nanosecond; a
-    replay gives a warner the very same input ages from these, `hil.recordings.warner_replay`)."""
+    replay gives a warner the very same input ages from these, `hil.recordings.warner_replay`).
+
+    Written per message of a run, so a finite float time is formatted as `json.dumps` writes
+    it (its repr) without building and encoding a dict; JSON writes anything else."""
+    data = base64.b64encode(payload)
+    if _plain(created_s) and _plain(deliver_at_s):
+        return b"".join(
+            (
+                b'{"data":"',
+                data,
+                b'","created_s":',
+                repr(created_s).encode(),
+                b',"deliver_at_s":',
+                repr(deliver_at_s).encode(),
+                b"}",
+            )
+        )
     times = json.dumps(
         {"created_s": created_s, "deliver_at_s": deliver_at_s}, separators=(",", ":")
     )
-    times = times[1:]
-    return b'{"data":"' + base64.b64encode(payload) + b'",' + times.encode()
+    return b'{"data":"' + data + b'",' + times[1:].encode()
+
+
+def _plain(value: float) -> bool:
+    """A float that JSON writes as its repr."""
+    return type(value) is float and math.isfinite(value)
 
 
 def raw_times(message: bytes) -> tuple[float, float] | None:
