@@ -24,6 +24,7 @@ from hil.run.participants import (
     ParticipantSettingsError,
     RunContext,
     access_policy,
+    batches_for,
     build_settings,
     extra_rsu,
     geometry_file,
@@ -306,3 +307,17 @@ def test_the_configs_name_the_credentials_file_and_hold_no_secret(tmp_path: Path
             "--config",
             str(tmp_path / "config" / f"{p.name}.toml"),
         ]
+
+
+def test_a_run_of_the_projects_processes_batches_in_lockstep(tmp_path: Path) -> None:
+    assert batches_for(PARTICIPANTS)
+    ctx = dataclasses.replace(_ctx(tmp_path), lockstep_batches=True)
+    plan = plan_launch(PARTICIPANTS, ctx, tmp_path / "config")
+    batching = {name: s.node.lockstep_batches for name, s in plan.settings.items()}  # type: ignore[attr-defined]
+    # the recorder's own node runs on the wall clock: it reads batches, it never puts one
+    assert batching == {"rlrws-warner": True, "recorder": False, "rsu-sim": True, "obu-sim": True}
+
+
+def test_a_run_with_a_command_under_test_does_not_batch() -> None:
+    """The command reads the single envelopes of docs/protocol.md."""
+    assert not batches_for(with_command_warner(PARTICIPANTS, "my-warner --fast"))
