@@ -28,7 +28,7 @@ from rlrws.bus.can_zenoh import (
     encode_can_frame,
 )
 from rlrws.bus.config import BusSettings, open_session
-from rlrws.bus.envelope import Envelope
+from rlrws.bus.envelope import Envelope, encode_batch
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 
@@ -124,6 +124,29 @@ def test_the_bus_carries_fd_and_keeps_its_channel_as_given(hub: BusSettings) -> 
         assert (received.channel, received.is_rx) == (0, True)
         assert received.equals(fd, timestamp_delta=None) and echo is not fd
         assert own.recv(0.05) is None  # the echo once, not again through Zenoh
+
+
+def _frame(i: int) -> bytes:
+    return encode_can_frame(can.Message(arbitration_id=0x100 + i, data=[i], is_extended_id=False))
+
+
+def test_a_lockstep_nodes_batch_of_frames_arrives_as_its_frames_or_not_at_all(
+    hub: BusSettings, hub_session: zenoh.Session
+) -> None:
+    """A python-can tool on a lockstep run hears a node's batch as the frames it holds, in
+    order; a batch with a bad frame is one malformed sample and no frame."""
+    key = f"{hub.prefix}/{keys.can('vehicle')}"
+    envelopes = [Envelope("obu-sim", i, 0.02 * i, 0.02 * i) for i in range(3)]
+    bad = encode_batch(envelopes, [_frame(0), b"\x09junk", _frame(2)])
+    good = encode_batch(envelopes, [_frame(i) for i in range(3)])
+    with open_bus(hub) as bus:
+        time.sleep(0.3)  # the bus's subscription reaches the hub
+        hub_session.put(key, bad[1], attachment=bad[0])
+        hub_session.put(key, good[1], attachment=good[0])
+        got = [bus.recv(5.0) for _ in range(3)]
+        assert [m.arbitration_id for m in got if m is not None] == [0x100, 0x101, 0x102]
+        assert bus.recv(0.2) is None
+        assert bus.malformed == 1
 
 
 @pytest.mark.usefixtures("hub_session")
