@@ -19,6 +19,7 @@ from typing import Any
 import pytest
 from support.lockstep_runs import run_ok
 from support.recordings import air_spats, messages, within
+from support.shared_runs import SharedRuns
 
 from hil.run.fault_run import run_with_fault
 from hil.run.rig import run_scenario
@@ -198,7 +199,7 @@ ROLLOVER = Path(__file__).parents[3] / "examples" / "faults" / "timemark-rollove
 
 
 def test_a_run_across_the_top_of_the_hour_is_single_reds_and_the_rollover_fault_is_not(
-    tmp_path: Path,
+    tmp_path: Path, shared_runs: SharedRuns
 ) -> None:
     """single-red moved to end its red 25 s past the top of the UTC hour drives exactly as
     single-red: TimeMarks wrap. With `timemark-rollover` (end times past the hour saturated
@@ -208,9 +209,8 @@ def test_a_run_across_the_top_of_the_hour_is_single_reds_and_the_rollover_fault_
     TimeMarks are right again."""
     faulty_sc = load_scenario(ROLLOVER)
     clean_sc = faulty_sc.model_copy(update={"faults": []})
-    single = load_scenario("single-red")
-    runs = {}
-    for name, sc in (("single", single), ("hour", clean_sc), ("fault", faulty_sc)):
+    runs = {"single": shared_runs.run_ok("single-red").out_dir}
+    for name, sc in (("hour", clean_sc), ("fault", faulty_sc)):
         out = tmp_path / name
         res = run_scenario(
             sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out

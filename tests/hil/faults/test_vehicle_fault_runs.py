@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 from support.lockstep_runs import run_ok
+from support.shared_runs import SharedRuns
 
 from hil.run.fault_run import run_with_fault
 from hil.scenarios import load_scenario
@@ -232,9 +233,8 @@ def test_the_warner_degrades_in_each_detected_window_uncoloured_and_recovers(
 
 
 @pytest.fixture(scope="module")
-def clean_single_red(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    out = tmp_path_factory.mktemp("clean-single-red")
-    run_ok("single-red", out)
+def clean_single_red(shared_runs: SharedRuns) -> dict[str, Any]:
+    out = shared_runs.run_ok("single-red").out_dir
     return json.loads((out / "metrics.json").read_text())
 
 

@@ -23,17 +23,12 @@ import pytest
 from mcap.reader import make_reader
 from support import SUPPORT_DIR
 from support.lockstep_runs import run_ok
-
-from hil.run.rig import RunResult
+from support.shared_runs import SharedRuns
 
 pytestmark = pytest.mark.hil
 
 ATTACKER = SUPPORT_DIR / "bus_attacker.py"
 OUTPUTS = ("metrics.json", "trajectory.csv", "warnings.csv")
-
-
-def _run(out_dir: Path) -> RunResult:
-    return run_ok("single-red", out_dir)
 
 
 def _raw(recording: Path) -> list[tuple[str, bytes]]:
@@ -46,10 +41,12 @@ def _raw(recording: Path) -> list[tuple[str, bytes]]:
         ]
 
 
-def test_an_attacker_without_the_runs_credentials_changes_nothing(tmp_path: Path) -> None:
-    clean = _run(tmp_path / "clean")
+def test_an_attacker_without_the_runs_credentials_changes_nothing(
+    tmp_path: Path, shared_runs: SharedRuns
+) -> None:
+    clean = shared_runs.run_ok("single-red")
     assert clean.refused == {"auth_failed": 0}
-    clean_raw = _raw(tmp_path / "clean" / "recording.mcap")
+    clean_raw = _raw(clean.out_dir / "recording.mcap")
     frames = tmp_path / "frames.hex"  # the rsu-sim's SPaT and MAP frames, to replay
     air = [data.hex() for topic, data in clean_raw if topic == "/raw/rsu-sim/v2x/air"]
     frames.write_text("\n".join(air[:50]))
@@ -65,7 +62,7 @@ def test_an_attacker_without_the_runs_credentials_changes_nothing(tmp_path: Path
         )
         for who in ("none", "obu-sim")
     ]
-    attacked = _run(attacked_dir)
+    attacked = run_ok("single-red", attacked_dir)
     reports = []
     for proc in attackers:
         out, err = proc.communicate(timeout=60)
@@ -75,7 +72,7 @@ def test_an_attacker_without_the_runs_credentials_changes_nothing(tmp_path: Path
     assert none == {"attempts": 4, "connected": False, "sent": 0}
     assert holder["connected"] and holder["sent"] > 0
     for name in OUTPUTS:
-        assert (attacked_dir / name).read_bytes() == (tmp_path / "clean" / name).read_bytes(), name
+        assert (attacked_dir / name).read_bytes() == (clean.out_dir / name).read_bytes(), name
     # the run's credentials were files of their own, gone with the run
     bus = tomllib.loads((attacked_dir / "config" / "obu-sim.toml").read_text())["node"]["bus"]
     assert not Path(bus["credentials_file"]).parent.exists()

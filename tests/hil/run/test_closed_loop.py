@@ -1,11 +1,11 @@
 """The HIL suite in CI: every built-in scenario end to end with real processes.
 
-One module-scoped run of the suite's machinery in lockstep: the proposed warner on every
-built-in scenario, plus the comparison runs the reproduction targets need (the baseline where
-the paper compares warning times, the SUMO default on single-red, the red runner); `rlrws-hil
-suite` runs the full matrix. The tests then judge the outcomes. Each run starts the recorder,
-rsu-sim, obu-sim and the unmodified rlrws-warner as separate processes and talks to them only
-over the bus.
+The suite's machinery in lockstep, each run once per test session (`Suite`): the proposed
+warner on every built-in scenario, plus the comparison runs the reproduction targets need (the
+baseline where the paper compares warning times, the SUMO default on single-red, the red
+runner); `rlrws-hil suite` runs the full matrix. The tests then judge the outcomes. Each run
+starts the recorder, rsu-sim, obu-sim and the unmodified rlrws-warner as separate processes and
+talks to them only over the bus.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import os
 import shutil
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,7 @@ import psutil
 import pytest
 from mcap.reader import make_reader
 from support.lockstep_runs import run_ok
+from support.shared_runs import SharedRuns
 
 from hil.recordings.sumo_replay import compare
 from hil.run.cpus import affinity_of, machine_split
@@ -32,7 +34,15 @@ from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
 from hil.scenarios.flows import flow_vehicles
 from hil.scenarios.model import Scenario
 from hil.sim.trajectory import read_trajectory
-from hil.suite.matrix import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome, run_matrix
+from hil.suite.matrix import (
+    BASELINE,
+    PROPOSED,
+    RED_RUNNER,
+    SUMO_DEFAULT,
+    RunOutcome,
+    execute_run,
+    plan_suite,
+)
 from hil.suite.targets import evaluate_targets
 from obu_sim.bsm import temp_id
 from rlrws.bus import mcap_format
@@ -53,32 +63,57 @@ def _run_for_tests(scenario: Scenario, **options: Any) -> RunResult:
     return run_scenario(scenario, record=scenario.name == RECORDED, figure=False, **options)
 
 
-@pytest.fixture(scope="module")
-def suite(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], RunOutcome]:
-    out = tmp_path_factory.mktemp("suite")
-    scenarios = [load_scenario(name) for name in BUILTIN_SCENARIOS]
-    comparisons = [
-        ("single-red", SUMO_DEFAULT),
-        ("single-red", BASELINE),
-        ("single-green-to-red", BASELINE),
-        ("platoon-green-to-red", BASELINE),
-        ("single-red", RED_RUNNER),
-    ]
-    outcomes = run_matrix(
-        scenarios, _run_for_tests, out, mode="lockstep", variants=(PROPOSED,), extra=comparisons
-    )
-    return {(o.spec.scenario, o.spec.variant.name): o for o in outcomes}
+COMPARISONS = (
+    ("single-red", SUMO_DEFAULT),
+    ("single-red", BASELINE),
+    ("single-green-to-red", BASELINE),
+    ("platoon-green-to-red", BASELINE),
+    ("single-red", RED_RUNNER),
+)
 
 
-def test_every_run_completes(suite: dict[tuple[str, str], RunOutcome]) -> None:
+class Suite:
+    """The suite's runs by scenario and variant, each run when a test first asks for it
+    (`support.shared_runs`): the runs of one suite spread over the test session's workers,
+    and a test that judges them all reads those that others made."""
+
+    def __init__(self, runs: SharedRuns) -> None:
+        self.runs = runs
+        specs = plan_suite(
+            BUILTIN_SCENARIOS, runs.root, mode="lockstep", variants=(PROPOSED,), extra=COMPARISONS
+        )
+        self.specs = {(spec.scenario, spec.variant.name): spec for spec in specs}
+
+    def __getitem__(self, key: tuple[str, str]) -> RunOutcome:
+        spec = self.specs[key]
+
+        def make(folder: Path) -> RunOutcome:
+            return execute_run(
+                replace(spec, out_dir=folder), load_scenario(spec.scenario), _run_for_tests
+            )
+
+        return self.runs.get("suite-{}-{}".format(*key), make)
+
+    def items(self) -> list[tuple[tuple[str, str], RunOutcome]]:
+        return [(key, self[key]) for key in self.specs]
+
+    def values(self) -> list[RunOutcome]:
+        return [outcome for _key, outcome in self.items()]
+
+
+@pytest.fixture(scope="session")
+def suite(shared_runs: SharedRuns) -> Suite:
+    """Session-scoped, so that the tests of single runs go to any worker."""
+    return Suite(shared_runs)
+
+
+def test_every_run_completes(suite: Suite) -> None:
     failed = {k: o.error for k, o in suite.items() if not o.ok}
     assert not failed, failed
 
 
 @pytest.mark.parametrize("scenario", BUILTIN_SCENARIOS)
-def test_proposed_warner_passes_acceptance(
-    suite: dict[tuple[str, str], RunOutcome], scenario: str
-) -> None:
+def test_proposed_warner_passes_acceptance(suite: Suite, scenario: str) -> None:
     outcome = suite[(scenario, "proposed")]
     assert outcome.ok, outcome.error
     assert outcome.metrics is not None
@@ -87,21 +122,21 @@ def test_proposed_warner_passes_acceptance(
     assert outcome.acceptance_passed, outcome.failure()
 
 
-def test_red_runner_is_caught(suite: dict[tuple[str, str], RunOutcome]) -> None:
+def test_red_runner_is_caught(suite: Suite) -> None:
     outcome = suite[("single-red", "red-runner")]
     assert outcome.ok, outcome.error
     assert outcome.metrics is not None
     assert outcome.metrics["red_light_violation"] is True
 
 
-def test_reproduction_targets(suite: dict[tuple[str, str], RunOutcome]) -> None:
+def test_reproduction_targets(suite: Suite) -> None:
     targets = evaluate_targets(list(suite.values()))
     assert targets
     failed = [f"{t.name}: {t.value} (limit {t.limit})" for t in targets if not t.passed]
     assert not failed, "\n".join(failed)
 
 
-def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome]) -> None:
+def test_warner_decisions_use_fresh_spat(suite: Suite) -> None:
     """The SPaT behind each decision is at least the injected 0.150 s old and not stale."""
     metrics = suite[("single-red", "proposed")].metrics
     assert metrics is not None
@@ -109,7 +144,7 @@ def test_warner_decisions_use_fresh_spat(suite: dict[tuple[str, str], RunOutcome
 
 
 def test_flow_bsms_come_from_the_connected_vehicles_only(
-    suite: dict[tuple[str, str], RunOutcome],
+    suite: Suite,
 ) -> None:
     """flow-red, half its flows connected by the seed's draw: the truth flags exactly the drawn
     vehicles, and every connected-vehicle BSM the OBU handed the warner carries the TemporaryID

@@ -20,10 +20,10 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 from support.lockstep_runs import run_ok
+from support.shared_runs import SharedRuns
 
 from hil.faults import FaultPlan
 from hil.run.participants import PARTICIPANTS, RunContext, build_settings, extra_rsu
-from hil.run.rig import RunResult
 from hil.scenarios import ScenarioError
 from hil.scenarios.loader import scenario_from_dict
 from hil.scenarios.model import Scenario
@@ -34,16 +34,12 @@ from rsu_sim.settings import RsuSettings
 TWO_RSUS = Path(__file__).parents[3] / "hil" / "scenarios" / "builtin" / "single-red-two-rsus.toml"
 
 
-def _run(name: str, out_dir: Path) -> RunResult:
-    return run_ok(name, out_dir)
-
-
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    out = tmp_path_factory.mktemp("two-rsus")
-    for name in ("single-red", "single-red-two-rsus"):
-        _run(name, out / name)
-    return {"one": out / "single-red", "two": out / "single-red-two-rsus"}
+def runs(shared_runs: SharedRuns) -> dict[str, Path]:
+    return {
+        "one": shared_runs.run_ok("single-red").out_dir,
+        "two": shared_runs.run_ok("single-red-two-rsus").out_dir,
+    }
 
 
 def _metrics(run: Path) -> dict[str, object]:

@@ -1,0 +1,27 @@
+"""Fixtures every test folder may use: the session's shared runs (`support.shared_runs`)."""
+
+from __future__ import annotations
+
+import pytest
+from support.shared_runs import SharedRuns, session_root
+
+
+@pytest.fixture(scope="session")
+def shared_runs(tmp_path_factory: pytest.TempPathFactory) -> SharedRuns:
+    """Runs made once per session, in every xdist worker alike."""
+    return SharedRuns(session_root(tmp_path_factory) / "shared-runs")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests of a module that use a module-scoped fixture run on one xdist worker
+    (`--dist loadgroup`), so that the fixture (a run, a chain of processes) is made once;
+    every other test goes to whichever worker is free. Before xdist's own hook, which reads
+    the groups."""
+    for item in items:
+        defs = getattr(item, "_fixtureinfo", None)
+        if defs is None:
+            continue
+        scopes = {d.scope for fixture in defs.name2fixturedefs.values() for d in fixture}
+        if "module" in scopes:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
