@@ -24,13 +24,20 @@ compiled: $(STAMP)
 suite: compiled  ## the main job: the HIL suite on every built-in scenario
 	$(BIN)/rlrws-hil suite --out out/suite
 
+# The tests run on TEST_WORKERS pytest-xdist workers: the process tests mostly wait (on their
+# processes' start, on a realtime run's clock, on a timeout), so more workers than cores pay;
+# 4 on two cores was the fastest measured (docs/performance.md, "Tests"). loadgroup keeps the
+# tests of a module-scoped fixture on one worker (tests/conftest.py); -n 0 runs them in one.
+TEST_WORKERS ?= 4
+PYTEST_PARALLEL = -n $(TEST_WORKERS) --dist loadgroup
+
 test: compiled  ## unit, integration and HIL tests
 	$(BIN)/ruff check .
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q $(PYTEST_PARALLEL) --durations=20
 
 test-fast: compiled  ## the tests that start no process: unit and in-process integration
 	$(BIN)/ruff check .
-	$(BIN)/pytest -q -m "not hil and not processes"
+	$(BIN)/pytest -q $(PYTEST_PARALLEL) -m "not hil and not processes"
 
 bench: compiled
 	$(BIN)/rlrws-hil bench --json out/bench.json
