@@ -320,7 +320,7 @@ def test_the_cli_says_what_a_capture_skipped_and_refuses_one_with_nothing_to_imp
     path = tmp_path / "radio.pcap"
     path.write_bytes(_pcap(1, [_ether(0x88DC, _wsmp(b"\x80\x02", SPAT)), _ether(0x0806, b"")]))
     assert main(["import", "--pcap", str(path), "--out", str(tmp_path / "d.mcap")]) == 0
-    out = capsys.readouterr().out
+    out = " ".join(capsys.readouterr().out.split())  # the console folds at 80 columns
     assert "radio.pcap: 1 frames imported, skipped 1 frames: 1 not WSMP or IP: ethertype" in out
     path.write_bytes(_pcap(1, [_ether(0x88DC, _wsmp(b"\x80\x07", SPAT))] * 3))
     argv = ["import", "--pcap", str(path), "--out", str(tmp_path / "e.mcap")]
