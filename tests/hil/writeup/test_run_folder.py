@@ -152,30 +152,32 @@ def test_a_run_the_rig_raises_in_says_error_and_releases_its_folder(
 @pytest.mark.hil
 def test_a_second_run_on_the_same_out_is_refused_at_once(tmp_path: Path) -> None:
     """Two `rlrws-hil run` with one --out: the second exits at once naming the first's pid,
-    and the first runs to the end untouched."""
+    and the first runs to the end untouched. The first runs in realtime, so it lasts its 70 s
+    on the wall clock: the second is refused while it runs however loaded the machine is."""
     script = Path(sys.executable).with_name("rlrws-hil")
     argv = [str(script)] if script.exists() else [sys.executable, "-m", "hil.cli.main"]
     out = tmp_path / "run"
     cmd = [*argv, "run", "single-red", "--out", str(out), "--shared-cpus"]
-    first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        [*cmd, "--mode", "realtime"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         deadline = time.monotonic() + 60
         while not (out / "config").exists():  # the first holds the folder and has started
             assert first.poll() is None and time.monotonic() < deadline, first.communicate()
             time.sleep(0.05)
-        start = time.monotonic()
         second = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
-        refused_after_s = time.monotonic() - start
+        refused_while_the_first_ran = first.poll() is None  # it did not wait for the folder
         stdout, stderr = first.communicate(timeout=300)
     finally:
         if first.poll() is None:
             first.kill()
     assert second.returncode == 1
     assert f"RunFolderInUse: {out} is in use by another run (pid {first.pid})" in second.stderr
-    assert refused_after_s < 20  # at once: no bus, no SUMO (the time is the interpreter's)
+    assert refused_while_the_first_ran
     assert first.returncode == 0, stderr
     body = json.loads((out / RUN_FILE).read_text())
-    assert body["status"] == "passed" and body["reason"] == "all 7 acceptance checks passed"
+    assert body["status"] == "passed" and body["reason"] == "all 9 acceptance checks passed"
     assert {"metrics.json", TRAJECTORY_FILE, "recording.mcap"} <= {f["name"] for f in body["files"]}
 
 
