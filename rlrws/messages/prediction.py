@@ -20,6 +20,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+import numpy as np
 from msgspec.structs import replace
 
 from rlrws.common.types import FilterEstimate, TrafficPrediction
@@ -41,11 +42,18 @@ def _floats(values: Iterable[Any]) -> Floats:
     return tuple(float(v) for v in values)
 
 
+_DIGITS = f"%.{SIGNIFICANT_DIGITS}g "
+
+
 def _upper(matrix: Any) -> Floats:
-    """The upper triangle of a square matrix, row by row, to `SIGNIFICANT_DIGITS`."""
-    rows = matrix.tolist() if hasattr(matrix, "tolist") else [list(row) for row in matrix]
-    digits = f".{SIGNIFICANT_DIGITS}g"
-    return tuple(float(format(v, digits)) for i, row in enumerate(rows) for v in row[i:])
+    """The upper triangle of a square matrix, row by row, to `SIGNIFICANT_DIGITS`.
+
+    Each entry is `float(format(v, ".9g"))`; the 1378 entries of the paper's covariance are
+    formatted by one `%` of a repeated format, which costs half of formatting them one by
+    one (this runs for every warning)."""
+    square = np.asarray(matrix, dtype=float)
+    entries = square[np.triu_indices(square.shape[0])].tolist()
+    return tuple(map(float, (_DIGITS * len(entries) % tuple(entries)).split()))
 
 
 def packed_size(dim: int) -> int:

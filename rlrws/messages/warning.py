@@ -10,7 +10,6 @@ carries a null where a number belongs is rejected naming the field.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import asdict
 from typing import Any, get_args, get_origin, get_type_hints
 
 import msgspec
@@ -63,6 +62,11 @@ _OutputFields: type[BusMessage] = msgspec.defstruct(
 )
 """The message struct of WarningOutput's fields alone, the base of `WarningMessage`."""
 
+_OUTPUT_NAMES = tuple(f.name for f in dataclasses.fields(WarningOutput))
+"""WarningOutput's field names: its fields are scalars and tuples of floats, so taking them
+as they are gives the message `dataclasses.asdict` would (which deep-copies each, once a
+warning cycle, for nothing)."""
+
 
 class WarningMessage(_OutputFields, frozen=True, kw_only=True):
     """One warning cycle: WarningOutput's fields (`t_s` to `plan_v_mps`), then the warner's.
@@ -91,7 +95,7 @@ class WarningMessage(_OutputFields, frozen=True, kw_only=True):
         """The sample of one cycle of the warner (its own values: not re-validated);
         `graded` is the warner's `WarnerPlugin.graded`."""
         return cls(
-            **asdict(out),
+            **{name: getattr(out, name) for name in _OUTPUT_NAMES},
             graded=graded,
             reason=reason,
             inputs=inputs_age_s,
