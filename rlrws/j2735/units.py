@@ -9,7 +9,7 @@ range and its unavailable value, so decoding and encoding cannot disagree.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from rlrws.j2735.errors import EncodeError
 
@@ -27,15 +27,21 @@ class Quantity:
     unavailable: int | None = None
     wrap_raw: int | None = None  # angles: raw values are taken modulo this (360 degrees)
 
+    _divisor: int | None = field(init=False, repr=False, compare=False)
+    """The raw values per SI unit when that is an integer (else None): dividing by an exact
+    integer gives the nearest float to the decimal (1.9, not 1.9000000000000001 as 190 * 0.01
+    does). Computed once: `to_si` runs for every number of every decoded message."""
+
+    def __post_init__(self) -> None:
+        per_si = 1.0 / self.lsb
+        divisor = round(per_si) if abs(per_si - round(per_si)) < 1e-9 else None
+        object.__setattr__(self, "_divisor", divisor)
+
     def to_si(self, raw: int) -> float | None:
         if raw == self.unavailable:
             return None
-        per_si = 1.0 / self.lsb
-        # Dividing by an exact integer gives the nearest float to the decimal (1.9, not
-        # 1.9000000000000001 as 190 * 0.01 does).
-        if abs(per_si - round(per_si)) < 1e-9:
-            return raw / round(per_si)
-        return raw * self.lsb
+        divisor = self._divisor
+        return raw / divisor if divisor is not None else raw * self.lsb
 
     def from_si(self, si: float | None, field: str) -> int:
         """Raw value for `si`; EncodeError naming `field` if it is NaN or out of range."""
