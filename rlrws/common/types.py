@@ -14,6 +14,8 @@ from enum import StrEnum
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # only the prediction's arrays are NumPy: rsu-sim starts without it
+    from collections.abc import Sequence
+
     import numpy as np
 
 X_TL_M = 0.0
@@ -86,11 +88,21 @@ class SignalTiming:
 
     def phase_at(self, t_s: float) -> Phase:
         """Phase expected at time t_s from the event list; UNKNOWN past the known end."""
-        for ev in self.events:
-            end = ev.end_s()
-            if end is None or t_s < end:
-                return ev.phase
-        return Phase.UNKNOWN
+        return self.phases_at((t_s,))[0]
+
+    def phases_at(self, times_s: Sequence[float]) -> list[Phase]:
+        """`phase_at` of each time, each event's end taken once (a prediction asks for every
+        step of its horizon, a hundred times a second)."""
+        ends = [(ev.end_s(), ev.phase) for ev in self.events]
+        phases: list[Phase] = []
+        for t_s in times_s:
+            for end, phase in ends:
+                if end is None or t_s < end:
+                    phases.append(phase)
+                    break
+            else:
+                phases.append(Phase.UNKNOWN)
+        return phases
 
 
 @dataclass(frozen=True, slots=True)

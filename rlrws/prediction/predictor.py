@@ -228,7 +228,7 @@ class TrafficPredictor:
             veh_s[1:] = (lead_x - x_start) / p.cell_m
             spd[1:] = max(lead.v_mps, 0.0)
 
-        red = [self._red_cell(signal, t_f + k * dt, first) for k in range(1, lag + horizon + 1)]
+        red = self._red_cells(signal, [t_f + k * dt for k in range(1, lag + horizon + 1)], first)
         red_cells = np.array([-1 if c is None else c for c in red], dtype=np.int64)
         traj_rho, traj_v, traj_s, traj_spd = rollout(
             rho, v, red_cells, lag, veh_rows, veh_s, spd, p, dt
@@ -284,10 +284,16 @@ class TrafficPredictor:
 
     def _red_cell(self, signal: SignalTiming | None, t_s: float, first_cell: int) -> int | None:
         """Window index of the cell before the stop bar while red at t_s, else None."""
-        if signal is None or signal.phase_at(t_s) is not Phase.RED:
-            return None
+        return self._red_cells(signal, (t_s,), first_cell)[0]
+
+    def _red_cells(
+        self, signal: SignalTiming | None, times_s: Sequence[float], first_cell: int
+    ) -> list[int | None]:
+        """`_red_cell` of each time (the signal's event ends read once for all)."""
         sc = -1 - first_cell
-        return sc if 0 <= sc < self.n_cells else None
+        if signal is None or not 0 <= sc < self.n_cells:
+            return [None] * len(times_s)
+        return [sc if phase is Phase.RED else None for phase in signal.phases_at(times_s)]
 
     def _measure(
         self,
