@@ -24,6 +24,7 @@ hardest braking plan instead of an infeasible problem.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -90,6 +91,81 @@ class RawSolution:
     solve_ms: float
 
 
+@dataclass(frozen=True, slots=True)
+class _Formulation:
+    """The symbolic problem of one horizon length (`formulation`): what a solver is built
+    from, and the roll-out of a decision to positions, speeds and accelerations. Nothing of
+    it changes when solved (the bounds are read-only; each `MpcProblem` builds its own
+    solvers, whose memory, a QP solver's hot start, is the problem's own)."""
+
+    nlp: dict[str, ca.SX]
+    rollout: ca.Function
+    lbx: np.ndarray
+    ubx: np.ndarray
+
+
+FORMULATIONS = 16
+"""How many symbolic problems a process keeps (`formulation`): the horizon stages of a few
+warner settings."""
+
+
+@functools.lru_cache(maxsize=FORMULATIONS)
+def formulation(
+    n_steps: int, hold_steps: int, driver: DriverModel, settings: MpcSettings
+) -> _Formulation:
+    """The symbolic problem of `n_steps` steps, built once a process for the same driver
+    model and settings: building it is most of a warner's start-up in a forked process
+    (about 60 ms of CPU for the three stages), and a fork server's warm-up core
+    (`hil.run.zygote.warm`) builds those of the default settings before any run forks."""
+    n_moves = -(-n_steps // hold_steps)
+    prm, w = settings.params, settings.weights
+    n, dt = n_steps, prm.dt_s
+
+    u = ca.SX.sym("u", n_moves)
+    slack = ca.SX.sym("slack", N_SLACKS)
+    p = ca.SX.sym("p", N_FIXED_PARAMS + n)
+    x_k, v_k, a_prev = p[0], p[1], p[2]
+    v_ref = p[N_FIXED_PARAMS:]
+    xs, vs, accels = [x_k], [v_k], []
+    cost = 0
+    for k in range(n):
+        a_k = driver.accel(u[k // hold_steps], x_k, v_k)
+        x_k, v_k = x_k + dt * v_k, v_k + dt * a_k
+        jerk = (a_k - a_prev) / dt
+        cost += dt * (w.accel * a_k**2 + w.jerk * jerk**2 + w.speed * (v_k - v_ref[k]) ** 2)
+        xs.append(x_k)
+        vs.append(v_k)
+        accels.append(a_k)
+        a_prev = a_k
+    x_all, v_all, a_all = ca.vertcat(*xs), ca.vertcat(*vs), ca.vertcat(*accels)
+    x_fut, v_fut = x_all[1:], v_all[1:]
+    cost += (
+        w.terminal_speed * slack[SLACK_TERMINAL_SPEED] ** 2
+        + w.terminal_position * slack[SLACK_TERMINAL_POSITION] ** 2
+        + w.red_slack * slack[SLACK_RED] ** 2
+        + w.spacing_slack * (slack[SLACK_GAP_MIN] ** 2 + slack[SLACK_GAP_MAX] ** 2)
+    )
+    g = ca.vertcat(
+        a_all,
+        v_fut,
+        x_fut + prm.tau_tl_s * v_fut - slack[SLACK_RED],
+        x_fut + prm.h_min_s * v_fut - slack[SLACK_GAP_MIN],
+        x_fut + slack[SLACK_GAP_MAX],
+        v_all[n] - slack[SLACK_TERMINAL_SPEED],
+        x_all[n] + slack[SLACK_TERMINAL_POSITION],
+    )
+    lbx = np.concatenate([np.full(n_moves, prm.u_min), np.zeros(N_SLACKS)])
+    ubx = np.concatenate([np.full(n_moves, prm.u_max), np.full(N_SLACKS, np.inf)])
+    lbx.setflags(write=False)
+    ubx.setflags(write=False)
+    return _Formulation(
+        nlp={"x": ca.vertcat(u, slack), "p": p, "f": cost, "g": g},
+        rollout=ca.Function("rollout", [u, p], [x_all, v_all, a_all]),
+        lbx=lbx,
+        ubx=ubx,
+    )
+
+
 class MpcProblem:
     """One horizon length (N steps) of the warning MPC with its lazily built solvers."""
 
@@ -99,46 +175,11 @@ class MpcProblem:
         self.n_moves = -(-n_steps // self.hold_steps)
         self.driver = driver
         self.settings = settings
-        prm, w = settings.params, settings.weights
-        n, dt = n_steps, prm.dt_s
-
-        u = ca.SX.sym("u", self.n_moves)
-        slack = ca.SX.sym("slack", N_SLACKS)
-        p = ca.SX.sym("p", N_FIXED_PARAMS + n)
-        x_k, v_k, a_prev = p[0], p[1], p[2]
-        v_ref = p[N_FIXED_PARAMS:]
-        xs, vs, accels = [x_k], [v_k], []
-        cost = 0
-        for k in range(n):
-            a_k = driver.accel(u[k // self.hold_steps], x_k, v_k)
-            x_k, v_k = x_k + dt * v_k, v_k + dt * a_k
-            jerk = (a_k - a_prev) / dt
-            cost += dt * (w.accel * a_k**2 + w.jerk * jerk**2 + w.speed * (v_k - v_ref[k]) ** 2)
-            xs.append(x_k)
-            vs.append(v_k)
-            accels.append(a_k)
-            a_prev = a_k
-        x_all, v_all, a_all = ca.vertcat(*xs), ca.vertcat(*vs), ca.vertcat(*accels)
-        x_fut, v_fut = x_all[1:], v_all[1:]
-        cost += (
-            w.terminal_speed * slack[SLACK_TERMINAL_SPEED] ** 2
-            + w.terminal_position * slack[SLACK_TERMINAL_POSITION] ** 2
-            + w.red_slack * slack[SLACK_RED] ** 2
-            + w.spacing_slack * (slack[SLACK_GAP_MIN] ** 2 + slack[SLACK_GAP_MAX] ** 2)
-        )
-        g = ca.vertcat(
-            a_all,
-            v_fut,
-            x_fut + prm.tau_tl_s * v_fut - slack[SLACK_RED],
-            x_fut + prm.h_min_s * v_fut - slack[SLACK_GAP_MIN],
-            x_fut + slack[SLACK_GAP_MAX],
-            v_all[n] - slack[SLACK_TERMINAL_SPEED],
-            x_all[n] + slack[SLACK_TERMINAL_POSITION],
-        )
-        self._nlp = {"x": ca.vertcat(u, slack), "p": p, "f": cost, "g": g}
-        self._rollout = ca.Function("rollout", [u, p], [x_all, v_all, a_all])
-        self._lbx = np.concatenate([np.full(self.n_moves, prm.u_min), np.zeros(N_SLACKS)])
-        self._ubx = np.concatenate([np.full(self.n_moves, prm.u_max), np.full(N_SLACKS, np.inf)])
+        symbolic = formulation(n_steps, self.hold_steps, driver, settings)
+        self._nlp = symbolic.nlp
+        self._rollout = symbolic.rollout
+        self._lbx = symbolic.lbx
+        self._ubx = symbolic.ubx
         self._solvers: dict[str, ca.Function] = {}
 
     @property
