@@ -14,6 +14,7 @@ table names, and by no other.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
@@ -28,8 +29,21 @@ class UnknownWarnerError(ValueError):
     """No warner of that name is registered, or its entry point is not a `WarnerPlugin`."""
 
 
+_READ: dict[tuple[str, ...], dict[str, EntryPoint]] = {}
+"""The group's entry points as read for one `sys.path` (the last one only)."""
+
+
 def _entry_points() -> dict[str, EntryPoint]:
-    return {ep.name: ep for ep in entry_points(group=GROUP)}
+    """The group's entry points by name, read again only when `sys.path` changed (a test's
+    plugin folder put on it): reading them scans every installed distribution's metadata,
+    about 10 ms, and a warner process names its warner three times as it starts (a fork of a
+    warmed process, `hil.run.zygote`, has them read already)."""
+    path = tuple(sys.path)
+    found = _READ.get(path)
+    if found is None:
+        _READ.clear()
+        found = _READ[path] = {ep.name: ep for ep in entry_points(group=GROUP)}
+    return found
 
 
 def warner_names() -> tuple[str, ...]:

@@ -4,6 +4,7 @@ each warner's table validated by its own settings model."""
 from __future__ import annotations
 
 import sys
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ from pydantic import ValidationError
 
 from rlrws.baseline.settings import BaselineWarnerSettings
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState, WarningStatus
+from rlrws.core import registry
 from rlrws.core.protocol import WarnerPlugin
 from rlrws.core.registry import UnknownWarnerError, warner_names, warner_plugin, warner_settings
 from rlrws.core.settings import WarnerSettings
@@ -50,6 +52,24 @@ def test_a_third_party_warner_is_one_module_and_one_entry_point(tiny_on_path: No
     out = core.warn(0.0)
     assert out.algorithm == "tiny" and out.status is WarningStatus.OK
     assert out.value == pytest.approx(20.0 * 20.0**2 / (2.0 * 97.0))  # u = 20 a, 3 m short
+
+
+def test_the_entry_points_are_read_once_for_one_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    reads: list[str] = []
+
+    def counted(group: str) -> object:
+        reads.append(group)
+        return entry_points(group=group)
+
+    monkeypatch.setattr(registry, "entry_points", counted)
+    monkeypatch.setattr(registry, "_READ", {})  # nothing read yet
+    warner_plugin("rlrws")
+    monkeypatch.syspath_prepend(str(PLUGINS))  # a new path: read again, once
+    monkeypatch.delitem(sys.modules, "tiny_warner", raising=False)
+    warner_plugin("rlrws")
+    warner_settings({"algorithm": "tiny"})
+    assert "tiny" in warner_names()
+    assert reads == [registry.GROUP] * 2
 
 
 def test_each_warner_gets_its_own_settings_model() -> None:
