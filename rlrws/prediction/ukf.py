@@ -48,7 +48,7 @@ from collections.abc import Callable
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
-from scipy.linalg import LinAlgError, cholesky
+from scipy.linalg import get_lapack_funcs
 
 from rlrws.common.params import TrafficParams
 from rlrws.prediction.interpolation import measurement_matrix
@@ -57,14 +57,23 @@ from rlrws.prediction.pw_model import pw_step
 _EIG_FLOOR_REL = 1e-12
 
 
+_POTRF = get_lapack_funcs("potrf", dtype=np.float64)
+"""LAPACK's Cholesky factorisation, the routine `scipy.linalg.cholesky` calls for a float64
+matrix: called directly, without that function's checks, which cost a third as much again as
+factoring the 52 x 52 P (twice per UKF step)."""
+
+
 def robust_sqrt(p: np.ndarray) -> np.ndarray:
-    """Upper factor U with U^T U = P; eigenvalue-floored if P is not numerically PD."""
-    try:
-        return cholesky(p, lower=False, check_finite=False)
-    except LinAlgError:
-        w, vecs = np.linalg.eigh(0.5 * (p + p.T))
-        floor = _EIG_FLOOR_REL * max(float(np.max(np.abs(w))), 1e-30)
-        return np.sqrt(np.maximum(w, floor))[:, None] * vecs.T
+    """Upper factor U with U^T U = P (P float64); eigenvalue-floored if P is not
+    numerically PD."""
+    factor, info = _POTRF(p, lower=False, overwrite_a=False, clean=True)
+    if info == 0:
+        return factor
+    if info < 0:
+        raise ValueError(f"LAPACK potrf: illegal value in argument {-info}")
+    w, vecs = np.linalg.eigh(0.5 * (p + p.T))
+    floor = _EIG_FLOOR_REL * max(float(np.max(np.abs(w))), 1e-30)
+    return np.sqrt(np.maximum(w, floor))[:, None] * vecs.T
 
 
 def advance(

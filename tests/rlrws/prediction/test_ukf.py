@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import cholesky
 
 from rlrws.common.params import PAPER_TRAFFIC
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming, VehicleState
@@ -36,6 +37,7 @@ def test_robust_sqrt_factors_pd_and_repairs_indefinite() -> None:
     pd = a @ a.T + np.eye(6)
     u = robust_sqrt(pd)
     np.testing.assert_allclose(u.T @ u, pd, atol=1e-10)
+    assert np.array_equal(u, cholesky(pd, lower=False))  # the same factor, to the bit
     indefinite = pd - 2.0 * np.outer(a[0], a[0])  # one negative eigenvalue
     assert np.linalg.eigvalsh(indefinite).min() < 0
     u = robust_sqrt(indefinite)
