@@ -5,9 +5,10 @@ stack (filterpy imports every subpackage, with them scipy.stats; numba) is about
 loading the compiled PW kernels from numba's on-disk cache 0.2 s more, and building the MPC's
 symbolic problems and QP solvers 0.1 s (a fork of a warmed process, `hil.run.zygote`, has
 the kernels and, for the same MPC settings, the symbolic problems already: its core builds
-only its own QP solvers, about 15 ms). Done before the node is up, all of it delays the first message the
-process can take, and a lockstep rig waits for it with every other process idle. Done in the
-first cycles that need it, it is a late first prediction in a vehicle and a pause of the rig.
+only its own QP solvers, about 15 ms). Done before the node is up, all of it delays the first
+message the process can take, and a lockstep rig waits for it with every other process idle.
+Done in the first cycles that need it, it is a late first prediction in a vehicle and a pause
+of the rig.
 
 `BackgroundCore` stands for the core in the shell and does that work in a thread started with
 the process: it builds the registered warner named by `WarnerSettings.algorithm` (its plugin
