@@ -33,6 +33,10 @@ PHASE_STATE: dict[Phase, MovementPhaseState] = {
 }
 
 MSG_COUNT_MODULO = 128
+CACHED_GROUPS = 64
+"""Signal-group states whose events a builder keeps: a group's truth stays the same for the
+whole of a phase (its end times are absolute), so its SPaT events are built once a phase."""
+_ROLLOVER_WINDOW_S = ROLLOVER_WINDOW.total_seconds()
 
 
 class SpatBuilder:
@@ -48,14 +52,37 @@ class SpatBuilder:
         self._utc_at = utc_at
         self._max_events = max_events
         self._revision = 0
+        self._cached_events: dict[
+            SignalGroupTruth, tuple[tuple[float, ...], tuple[MovementEvent, ...]]
+        ] = {}
 
     def _time_mark(self, end_s: float, now_s: float) -> int:
         """TimeMark of an end time; unknown when it is too far for the +-30 min hour rule."""
-        if abs(end_s - now_s) >= ROLLOVER_WINDOW.total_seconds():
+        if abs(end_s - now_s) >= _ROLLOVER_WINDOW_S:
             return TIME_MARK_UNKNOWN_2016
         return to_time_mark(self._utc_at(end_s))
 
     def _events(self, group: SignalGroupTruth, now_s: float) -> list[MovementEvent]:
+        """The group's events: those built for an equal group, while every end time they
+        name is still within the hour rule's window (the clock's UTC mapping is fixed, so
+        the TimeMarks are the same), else built anew."""
+        cached = self._cached_events.get(group)
+        if cached is not None and _within_window(cached[0], now_s):
+            return list(cached[1])
+        events = self._build_events(group, now_s)
+        ends = (
+            group.min_end_s,
+            group.max_end_s,
+            group.likely_end_s,
+            *(interval.end_s for interval in group.next[: self._max_events - 1]),
+        )
+        if _within_window(ends, now_s):
+            if len(self._cached_events) >= CACHED_GROUPS:
+                self._cached_events.clear()
+            self._cached_events[group] = (ends, tuple(events))
+        return events
+
+    def _build_events(self, group: SignalGroupTruth, now_s: float) -> list[MovementEvent]:
         if group.state is Phase.UNKNOWN:
             return [MovementEvent(phase=MovementPhaseState.UNAVAILABLE)]
         events = [
@@ -92,3 +119,8 @@ class SpatBuilder:
         )
         self._revision = (self._revision + 1) % MSG_COUNT_MODULO
         return Spat(intersections=[intersection], timestamp_moy=moy)
+
+
+def _within_window(ends_s: tuple[float, ...], now_s: float) -> bool:
+    """Every end time is within the hour rule's window of `now_s` (each has a TimeMark)."""
+    return all(abs(end_s - now_s) < _ROLLOVER_WINDOW_S for end_s in ends_s)

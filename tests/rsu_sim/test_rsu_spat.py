@@ -8,6 +8,7 @@ import pytest
 
 from rlrws.common.types import Phase
 from rlrws.j2735 import Spat, decode_frame, encode_frame
+from rlrws.j2735.timefields import TIME_MARK_UNKNOWN_2016
 from rlrws.j2735.timing import SpatTimeSource, movement_timing, spat_reference
 from rlrws.messages.base import MessageError
 from rlrws.messages.truth import SignalTruth
@@ -98,6 +99,36 @@ def test_far_end_times_are_unknown_not_wrapped() -> None:
     assert isinstance(msg, Spat)
     timing = movement_timing(msg, 1, 2, utc_at(0.0), to_clock_s=to_clock_s, stamp_s=0.0)
     assert timing is not None and timing.events[0].end_s() is None
+
+
+def test_an_unchanged_truth_is_stamped_once() -> None:
+    """A group's truth is the same for a whole phase: its TimeMarks are worked out for the
+    first SPaT only; each later one asks the clock for its send time alone."""
+    asked: list[float] = []
+
+    def counting_utc_at(t_s: float) -> datetime:
+        asked.append(t_s)
+        return utc_at(t_s)
+
+    builder = SpatBuilder(1, counting_utc_at)
+    truth = signal_truth(0.0)
+    first = builder.build(truth, now_s=1.0)
+    asked.clear()
+    second = builder.build(truth, now_s=1.1)
+    assert asked == [1.1]
+    assert second.intersections[0].states == first.intersections[0].states
+
+
+def test_an_unchanged_truth_loses_end_times_that_leave_the_window() -> None:
+    """The same truth, sent again once an end time is more than 30 min away (here: long
+    past), carries it as unknown, as a SPaT built afresh does."""
+    truth = signal_truth(0.0)
+    builder = SpatBuilder(1, utc_at)
+    early = builder.build(truth, now_s=8.0).intersections[0].states
+    late = builder.build(truth, now_s=1830.0).intersections[0].states
+    fresh = SpatBuilder(1, utc_at).build(truth, now_s=1830.0).intersections[0].states
+    assert late == fresh != early
+    assert late[1].events[0].min_end == TIME_MARK_UNKNOWN_2016
 
 
 def test_unknown_state_carries_no_timing() -> None:
