@@ -90,6 +90,16 @@ class LinkEmulator:
         self._bad = False
         self.counters = {"offered": 0, "lost": 0, "duplicated": 0, "reordered": 0, "corrupted": 0}
         self.faults = build_link_faults(settings.faults)
+        # A constant delay and no chance of loss, duplicate, reorder or corruption: every
+        # draw of `_link` would be compared with zero, so none is made (the deliveries are the
+        # same; nothing else reads this link's generator).
+        self._plain = (
+            settings.distribution == "constant"
+            and settings.burst is None
+            and not any(
+                (settings.loss_p, settings.duplicate_p, settings.reorder_p, settings.corrupt_p)
+            )
+        )
 
     def apply(self, payload: bytes, created_s: float) -> list[tuple[bytes, float]]:
         """The deliveries of a message created at `created_s`, in emission order: the link's
@@ -102,6 +112,8 @@ class LinkEmulator:
     def _link(self, payload: bytes, created_s: float) -> list[tuple[bytes, float]]:
         s, rng = self.settings, self._rng
         self.counters["offered"] += 1
+        if self._plain:
+            return [(payload, created_s + s.latency_s)]
         if self._lost():
             self.counters["lost"] += 1
             return []

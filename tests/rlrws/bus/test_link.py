@@ -18,6 +18,18 @@ def test_default_link_delays_exactly_150_ms() -> None:
     assert deliveries == [(b"abc", 12.3 + 0.150)]
 
 
+def test_a_plain_link_draws_nothing_and_delays_as_the_full_one() -> None:
+    """Constant delay, no loss, duplicate, reorder or corruption: the deliveries are those
+    of every draw compared with zero, and the link's generator is left untouched."""
+    plain = LinkSettings(latency_s=0.1, seed=3)
+    emulator = LinkEmulator(plain, "s")
+    state = emulator._rng.getstate()
+    deliveries = [emulator.apply(b"\x01" * 8, k * 0.1) for k in range(100)]
+    assert emulator._rng.getstate() == state
+    assert deliveries == [[(b"\x01" * 8, k * 0.1 + 0.1)] for k in range(100)]
+    assert emulator.counters["offered"] == 100
+
+
 def test_same_seed_same_stream_is_reproducible_and_streams_differ() -> None:
     settings = LinkSettings(distribution="normal", jitter_s=0.02, loss_p=0.2, seed=7)
     assert _run(settings) == _run(settings)
