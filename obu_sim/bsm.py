@@ -9,15 +9,17 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Callable
 from datetime import datetime
+from functools import lru_cache
 
 from obu_sim.state import GnssFix
 from rlrws.j2735 import Bsm, BsmCore, TransmissionState
-from rlrws.j2735.timefields import moy_and_dsecond
+from rlrws.j2735.timefields import dsecond
 from rlrws.messages.truth import VehicleTruth
 
 MSG_COUNT_MODULO = 128
 
 
+@lru_cache(maxsize=1024)  # every BSM of a vehicle carries its id: hashed once a vehicle
 def temp_id(vehicle_id: str) -> bytes:
     """A stable 4-byte TemporaryID for a vehicle id."""
     return hashlib.blake2s(vehicle_id.encode(), digest_size=4).digest()
@@ -40,7 +42,7 @@ class BsmBuilder:
         """`clock_offset_s`: how far the sender's clock is ahead of `now_s` (a clock fault)."""
         count = self._counts.get(vehicle.id, 0)
         self._counts[vehicle.id] = (count + 1) % MSG_COUNT_MODULO
-        _, dsecond_ms = moy_and_dsecond(self._utc_at(now_s + clock_offset_s))
+        dsecond_ms = dsecond(self._utc_at(now_s + clock_offset_s))
         return Bsm(
             core=BsmCore(
                 msg_count=count,

@@ -54,8 +54,17 @@ def moy_and_dsecond(utc: datetime) -> tuple[int, int]:
     t = _utc(utc)
     since = t - year_start(t.year)
     moy = int(since.total_seconds() // 60)
-    dsecond_ms = t.second * 1000 + t.microsecond // 1000
-    return moy, dsecond_ms
+    return moy, _dsecond_ms(t)
+
+
+def dsecond(utc: datetime) -> int:
+    """DSecond (ms in the minute) of an instant, for a message that carries no moy (a BSM's
+    secMark)."""
+    return _dsecond_ms(_utc(utc))
+
+
+def _dsecond_ms(t: datetime) -> int:
+    return t.second * 1000 + t.microsecond // 1000
 
 
 def time_mark(utc: datetime) -> int:

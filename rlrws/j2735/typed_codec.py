@@ -70,8 +70,6 @@ def int_to_bits(flags: int, n_bits: int, field: str) -> tuple[bytes, int]:
 
 
 def _enum_value(cls: type[StrEnum], value: Any, field: str) -> str:
-    if type(value) is cls:  # the typed messages' own members: no lookup through the enum
-        return value.value
     try:
         return cls(value).value
     except ValueError:
@@ -352,32 +350,27 @@ def _movement_state_out(s: MovementState, path: str) -> Raw:
     out: Raw = {}
     _put(out, "movementName", s.name)
     out["signalGroup"] = s.signal_group
-    out["state-time-speed"] = [_movement_event_out(e, path, k) for k, e in enumerate(s.events)]
+    out["state-time-speed"] = [
+        _movement_event_out(e, f"{path}.events[{k}]") for k, e in enumerate(s.events)
+    ]
     return out
 
 
-_TIMING_KEYS = ("startTime", "minEndTime", "maxEndTime", "likelyTime", "confidence", "nextTime")
-"""TimeChangeDetails' members, in the order of `MovementEvent`'s times below."""
-
-
-def _movement_event_out(e: MovementEvent, state_path: str, k: int) -> Raw:
-    """A SPaT carries a dozen of these ten times a second: the field's path (`state_path`
-    and the event's index `k`) is only spelled out for an error."""
-    phase = e.phase
-    if type(phase) is MovementPhaseState:
-        out: Raw = {"eventState": phase.value}
-    else:
-        out = {
-            "eventState": _enum_value(MovementPhaseState, phase, f"{state_path}.events[{k}].phase")
-        }
-    times = (e.start_time, e.min_end, e.max_end, e.likely_time, e.confidence, e.next_time)
+def _movement_event_out(e: MovementEvent, path: str) -> Raw:
+    out: Raw = {"eventState": _enum_value(MovementPhaseState, e.phase, f"{path}.phase")}
+    others = (e.start_time, e.max_end, e.likely_time, e.confidence, e.next_time)
     if e.min_end is None:
-        if any(t is not None for t in times):
-            raise EncodeError(
-                f"{state_path}.events[{k}].min_end", "minEndTime is mandatory once timing is given"
-            )
+        if any(t is not None for t in others):
+            raise EncodeError(f"{path}.min_end", "minEndTime is mandatory once timing is given")
         return out
-    out["timing"] = {key: t for key, t in zip(_TIMING_KEYS, times, strict=True) if t is not None}
+    timing: Raw = {}
+    _put(timing, "startTime", e.start_time)
+    timing["minEndTime"] = e.min_end
+    _put(timing, "maxEndTime", e.max_end)
+    _put(timing, "likelyTime", e.likely_time)
+    _put(timing, "confidence", e.confidence)
+    _put(timing, "nextTime", e.next_time)
+    out["timing"] = timing
     return out
 
 

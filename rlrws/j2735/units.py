@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from rlrws.j2735.errors import EncodeError
 
 STANDARD_GRAVITY_MPS2 = 9.80665
+_NUMBER = (int, float)
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,7 +44,7 @@ class Quantity:
             if self.unavailable is None:
                 raise EncodeError(field, f"{self.name} has no 'unavailable' value; give a number")
             return self.unavailable
-        if not isinstance(si, int | float) or not math.isfinite(si):
+        if not isinstance(si, _NUMBER) or not math.isfinite(si):
             raise EncodeError(field, f"expected a finite number, got {si!r}")
         raw = round(si / self.lsb)
         if self.wrap_raw is not None:

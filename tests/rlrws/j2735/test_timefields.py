@@ -8,6 +8,7 @@ from datetime import UTC, datetime, timedelta, timezone
 import pytest
 
 from rlrws.j2735.timefields import (
+    dsecond,
     moy_and_dsecond,
     moy_dsecond_to_utc,
     resolve_year,
@@ -26,6 +27,23 @@ def test_moy_and_dsecond_at_year_start_and_end() -> None:
     assert moy_and_dsecond(utc(2026, 12, 31, 23, 59, 59, 999_000)) == (525_599, 59_999)
     # 2028 is a leap year: its last minute is 527039, one below the "invalid" 527040.
     assert moy_and_dsecond(utc(2028, 12, 31, 23, 59, 0)) == (527_039, 0)
+
+
+@pytest.mark.parametrize(
+    "instant",
+    [
+        utc(2026, 1, 1),
+        utc(2026, 12, 31, 23, 59, 59, 999_999),
+        datetime(2026, 3, 1, 1, 30, 7, 250_500, tzinfo=timezone(timedelta(hours=2, minutes=30))),
+    ],
+)
+def test_dsecond_is_moy_and_dsecond_s(instant: datetime) -> None:
+    assert dsecond(instant) == moy_and_dsecond(instant)[1]
+
+
+def test_dsecond_refuses_a_naive_datetime() -> None:
+    with pytest.raises(ValueError, match="naive"):
+        dsecond(datetime(2026, 1, 1))
 
 
 def test_moy_and_dsecond_converts_other_timezones_to_utc() -> None:
