@@ -74,11 +74,13 @@ class ObuState:
         self._v2v_range_m = v2v_range_m
         self._truth: VehiclesTruth | None = None
         self._ego: VehicleTruth | None = None
+        self._dynamics: VehicleDynamics | None = None
 
     def update(self, truth: VehiclesTruth) -> bool:
         """Take a new truth sample; False if the ego is not in it (then nothing is emitted)."""
         self._truth = truth
         self._ego = next((v for v in truth.vehicles if v.id == self._ego_id), None)
+        self._dynamics = None
         return self._ego is not None
 
     @property
@@ -100,11 +102,13 @@ class ObuState:
         beyond BRAKE_DECEL_MPS2 (the truth carries no pedal)."""
         if self._ego is None:
             return None
-        return VehicleDynamics(
-            speed_mps=self._ego.speed_mps,
-            accel_mps2=self._ego.accel_mps2,
-            brake_pressed=self._ego.accel_mps2 <= -BRAKE_DECEL_MPS2,
-        )
+        if self._dynamics is None:  # CAN runs at 50 Hz, the truth at 10: built once a truth
+            self._dynamics = VehicleDynamics(
+                speed_mps=self._ego.speed_mps,
+                accel_mps2=self._ego.accel_mps2,
+                brake_pressed=self._ego.accel_mps2 <= -BRAKE_DECEL_MPS2,
+            )
+        return self._dynamics
 
     def radar_lead(self) -> RadarLead | None:
         """The truth's lead of this ego (SUMO's leader in its lane) if within radar range."""

@@ -84,7 +84,10 @@ class CanFrameError(ValueError):
 
 def encode_can_frame(msg: can.Message) -> bytes:
     """The payload of one CAN frame on a `can/<channel>` key."""
-    flags = sum(1 << bit for bit, attr in enumerate(_FLAGS) if getattr(msg, attr))
+    flags = 0
+    for bit, attr in enumerate(_FLAGS):
+        if getattr(msg, attr):
+            flags |= 1 << bit
     head = _HEAD.pack(_VERSION, flags, msg.arbitration_id, msg.dlc, msg.timestamp)
     return head + bytes(msg.data)
 

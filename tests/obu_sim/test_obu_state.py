@@ -108,6 +108,19 @@ def test_dynamics_carry_the_truth_and_braking_presses_the_pedal() -> None:
     assert d is not None and not d.brake_pressed
 
 
+def test_dynamics_are_built_once_a_truth() -> None:
+    """CAN asks five times per truth: the same frame value until the next truth comes."""
+    s = state()
+    s.update(truth(vehicle("ego", 100.0, speed_mps=12.0)))
+    first = s.dynamics()
+    assert first is not None and s.dynamics() is first
+    s.update(truth(vehicle("ego", 100.0, speed_mps=13.0)))
+    second = s.dynamics()
+    assert second is not None and second is not first and second.speed_mps == 13.0
+    s.update(truth(vehicle("other", 100.0)))
+    assert s.dynamics() is None
+
+
 def test_gnss_noise_has_the_configured_sigma() -> None:
     noise = GnssNoise(sigma_m=0.1, seed=7)
     v = VehicleTruth.from_dict(vehicle("ego", 0.0))
