@@ -7,6 +7,7 @@ offending field (dotted path from the message) in any EncodeError.
 from __future__ import annotations
 
 from enum import StrEnum
+from functools import lru_cache
 from typing import Any
 
 from rlrws.j2735 import units as u
@@ -64,6 +65,11 @@ def bits_to_int(value: tuple[bytes, int]) -> int:
 def int_to_bits(flags: int, n_bits: int, field: str) -> tuple[bytes, int]:
     if not isinstance(flags, int) or flags < 0 or flags >> n_bits:
         raise EncodeError(field, f"{flags!r} does not fit a BIT STRING of {n_bits} bits")
+    return _flags_to_bits(flags, n_bits)
+
+
+@lru_cache(maxsize=256)  # a SPaT's status and a BSM's brakes: the same few flags every time
+def _flags_to_bits(flags: int, n_bits: int) -> tuple[bytes, int]:
     as_int = sum(1 << (n_bits - 1 - n) for n in range(n_bits) if flags >> n & 1)
     n_bytes = (n_bits + 7) // 8
     return ((as_int << (n_bytes * 8 - n_bits)).to_bytes(n_bytes, "big"), n_bits)
