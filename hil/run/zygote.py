@@ -54,22 +54,27 @@ class ZygoteError(RuntimeError):
 
 def warm() -> None:
     """What a process that forks zygotes does once: import the participants' modules, compile
-    the ASN.1 schemas, and build and warm up a throwaway warner core (its numba kernels loaded,
-    its modules imported). Nothing here opens a session or leaves a Python thread running. A
-    warm-up that fails is reported on stderr and changes nothing else (each warner process
-    then loads its kernels itself, as a cold one does). The participants' modules are the
-    table's (`hil.run.participants.warm_modules`)."""
+    the ASN.1 schemas, parse the vehicle DBC, build the bus messages' JSON decoders, and build
+    and warm up a throwaway warner core (its numba kernels loaded, its modules imported).
+    Nothing here opens a session or leaves a Python thread running. A warm-up that fails is
+    reported on stderr and changes nothing else (each warner process then loads its kernels
+    itself, as a cold one does). The participants' modules are the table's
+    (`hil.run.participants.warm_modules`)."""
     from hil.run.participants import warm_modules
 
     for name in warm_modules():
         importlib.import_module(name)
     from rlrws.app.warmup import build_warner
+    from rlrws.bus import dbc
     from rlrws.core.registry import warner_settings
     from rlrws.dot2 import schema as dot2_schema
     from rlrws.j2735 import schema as j2735_schema
+    from rlrws.messages.base import prepare_decoders
 
     j2735_schema.spec()
     dot2_schema.spec()
+    dbc.vehicle_dbc()  # the OBU's and the warner's CAN: 4-6 ms of cantools parsing each
+    prepare_decoders()  # the truth's and the other bus messages' JSON decoders
     try:
         build_warner(warner_settings()).prepare()
     except Exception as exc:  # noqa: BLE001 - a warm-up is an optimisation, never a failure

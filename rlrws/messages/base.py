@@ -88,6 +88,17 @@ def _decoder(cls: type[BusMessage]) -> msgspec.json.Decoder[Any]:
     return msgspec.json.Decoder(cls)
 
 
+def prepare_decoders() -> None:
+    """Build now the JSON decoder of every bus message class defined so far (1-2 ms of CPU
+    each on its first `from_json`): a fork server does it once for all its forks."""
+    pending: list[type[BusMessage]] = [BusMessage]
+    while pending:
+        cls = pending.pop()
+        pending.extend(cls.__subclasses__())
+        if cls is not BusMessage:
+            _decoder(cls)
+
+
 class Message(BaseModel):
     """A file's model (the world geometry): validated once where it is read."""
 
