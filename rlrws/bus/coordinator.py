@@ -174,8 +174,11 @@ class LockstepCoordinator:
         self._resent_at = 0.0
         session = node._session
         self._subs = [
-            session.declare_subscriber(
-                keys.full_key(node.prefix, keys.CLOCK_ACK_ALL), direct_callback(self._on_ack)
+            *(
+                session.declare_subscriber(
+                    keys.full_key(node.prefix, keys.clock_ack(p)), direct_callback(self._on_ack)
+                )
+                for p in self.participants
             ),
             session.liveliness().declare_subscriber(
                 keys.full_key(node.prefix, keys.NODE_ALIVE_ALL), self._on_alive, history=True
@@ -362,9 +365,10 @@ class LockstepCoordinator:
         """Grant each participant the furthest time its inputs are complete for; one that
         has nothing due and nothing new to hear by then is done there without a message.
         A participant not in `eager` (one the rig does not wait for) is granted only once
-        its bound has moved `min_grant_s` past its last grant. A bound short of t_s waits while an upstream
-        participant has a grant outstanding: its ack moves the bound (the participant would
-        otherwise get a grant up to the upstream's old bound and another right after)."""
+        its bound has moved `min_grant_s` past its last grant. A bound short of t_s waits
+        while an upstream participant has a grant outstanding: its ack moves the bound (the
+        participant would otherwise get a grant up to the upstream's old bound and another
+        right after)."""
         progressed = False
         counts: Counts | None = None  # as of now: the acks taken and the rig's own sends
         for name in self._order:
@@ -392,7 +396,7 @@ class LockstepCoordinator:
             payload = grant.to_json()
             self._outstanding[name][self._seq] = (bound, payload, time.monotonic())
             self._seen[name] = counts
-            self.node._put_control(keys.clock_grant(name), payload)
+            self.node._put_control(keys.clock_grant(name), payload, declared=True)
             self.rounds += 1
         return progressed
 
@@ -447,7 +451,9 @@ class LockstepCoordinator:
             self._resent_at = now  # a node may have missed its grant (e.g. just subscribed)
             for name, pending in self._outstanding.items():
                 if pending:
-                    self.node._put_control(keys.clock_grant(name), pending[max(pending)][1])
+                    self.node._put_control(
+                        keys.clock_grant(name), pending[max(pending)][1], declared=True
+                    )
 
     def _counts(self, own_sent: dict[str, int]) -> Counts:
         with self._cv:
@@ -612,7 +618,7 @@ class LockstepCoordinator:
         grant = Grant(self._seq, grant_t, counts, to)
         payload = grant.to_json()
         if to:
-            self.node._put_control(keys.CLOCK_GRANT, payload)
+            self.node._put_control(keys.CLOCK_GRANT, payload, declared=True)
             self.rounds += 1
         while not self.node.process_grant(grant):
             self.node.pump(0.01)
@@ -678,7 +684,7 @@ class LockstepCoordinator:
                 if now - start > self.ack_timeout_s:
                     raise self._timeout_error(missing)
                 if now >= resend_at:
-                    self.node._put_control(keys.CLOCK_GRANT, payload)
+                    self.node._put_control(keys.CLOCK_GRANT, payload, declared=True)
                     resend_at = now + self.resend_period_s
                 self._cv.wait(min(resend_at - now, 0.1))
 

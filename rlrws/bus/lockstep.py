@@ -16,15 +16,17 @@ for it: latency is exact even for a hop that relays within the same instant.
 from __future__ import annotations
 
 import heapq
-import json
 import math
 from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated
+
+import msgspec
 
 from rlrws.bus.clock import Timer
 from rlrws.bus.envelope import Envelope
+from rlrws.messages.base import MAX_FLOAT
 
 Counts = dict[str, dict[str, int]]
 
@@ -33,36 +35,26 @@ class LockstepError(RuntimeError):
     """The lockstep run cannot go on (a node did not ack, died, or sent a bad message)."""
 
 
-def _opt_time(value: float) -> float | None:
-    return None if math.isinf(value) else value
+Time = Annotated[float, msgspec.Meta(ge=-MAX_FLOAT, le=MAX_FLOAT)]
+"""A finite time on the wire (a grant's)."""
+OptTime = Time | None
+"""A time on the wire where null means none (an ack's: infinity in memory)."""
+Delay = Annotated[float, msgspec.Meta(ge=0, le=MAX_FLOAT)]
 
 
-def _time(value: Any, what: str) -> float:
-    if value is None:
-        return math.inf
-    if not isinstance(value, int | float) or isinstance(value, bool) or math.isnan(value):
-        raise ValueError(f"{what} must be a number or null, got {value!r}")
-    return float(value)
+class Grant(msgspec.Struct, frozen=True, omit_defaults=True):
+    """ "Advance to t_s": `seq` numbers grants; `counts[publisher][key]` = messages sent so far.
 
-
-def _delay(value: Any, what: str) -> float:
-    delay = _time(value, what)
-    if not 0 <= delay < math.inf:
-        raise ValueError(f"{what} must be a delay >= 0, got {value!r}")
-    return delay
-
-
-@dataclass(frozen=True, slots=True)
-class Grant:
-    """ "Advance to t_s": `seq` numbers grants; `counts[publisher][key]` = messages sent so far."""
+    A msgspec struct, parsed from its JSON with its types checked in one call (a grant goes
+    to a participant about five times a simulated second)."""
 
     seq: int
-    t_s: float
+    t_s: Time
     counts: Counts
     to: tuple[str, ...] | None = None
     """The participants this round is for (None: all). The others have nothing due by t_s and
     nothing new to receive, so they sit the round out: no processing, no ack."""
-    hold_until_s: float | None = None
+    hold_until_s: Time | None = None
     """A held clock (the rig's `warner-stall`): the node's clock first jumps to this time; what
     fell due before it runs then, each timer once (a stalled process's backlog)."""
 
@@ -70,27 +62,33 @@ class Grant:
         return self.to is None or name in self.to
 
     def to_json(self) -> bytes:
-        to = None if self.to is None else list(self.to)
-        body: dict[str, Any] = {"seq": self.seq, "t_s": self.t_s, "counts": self.counts, "to": to}
-        if self.hold_until_s is not None:
-            body["hold_until_s"] = self.hold_until_s
-        return json.dumps(body).encode()
+        """Compact JSON; `to` and `hold_until_s` only where set."""
+        return _ENCODER.encode(self)
 
     @classmethod
     def from_json(cls, data: bytes) -> Grant:
         try:
-            raw = json.loads(data)
-            counts = {
-                str(pub): {str(k): int(n) for k, n in per_key.items()}
-                for pub, per_key in raw["counts"].items()
-            }
-            to = raw.get("to")
-            names = None if to is None else tuple(str(n) for n in to)
-            hold = raw.get("hold_until_s")
-            hold_s = None if hold is None else _time(hold, "hold_until_s")
-            return cls(int(raw["seq"]), _time(raw["t_s"], "t_s"), counts, names, hold_s)
-        except (ValueError, KeyError, TypeError, AttributeError) as err:
-            raise ValueError(f"malformed grant: {err!r}") from None
+            return _GRANT_DECODER.decode(data)
+        except msgspec.DecodeError as err:
+            raise ValueError(f"malformed grant: {err}") from None
+
+
+class _AckWire(msgspec.Struct, frozen=True):
+    """An ack as JSON carries it: times that are infinite (none pending) as null."""
+
+    name: str
+    seq: int
+    sent: dict[str, int]
+    next_event_s: OptTime
+    sent_min_deliver_at_s: OptTime
+    subscriptions: tuple[str, ...] = ()
+    publishes: dict[str, Delay] = {}
+    next_send_s: OptTime = None
+    quiet: bool = False
+
+
+def _inf_if_none(value: float | None) -> float:
+    return math.inf if value is None else value
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,40 +112,43 @@ class Ack:
     `next_send_s`, whatever it receives."""
 
     def to_json(self) -> bytes:
-        return json.dumps(
-            {
-                "name": self.name,
-                "seq": self.seq,
-                "sent": self.sent,
-                "next_event_s": _opt_time(self.next_event_s),
-                "sent_min_deliver_at_s": _opt_time(self.sent_min_deliver_at_s),
-                "subscriptions": list(self.subscriptions),
-                "publishes": self.publishes,
-                "next_send_s": _opt_time(self.next_send_s),
-                "quiet": self.quiet,
-            }
-        ).encode()
+        """Compact JSON, an infinite time as null (msgspec's encoder writes it so)."""
+        return _ENCODER.encode(
+            _AckWire(
+                self.name,
+                self.seq,
+                self.sent,
+                self.next_event_s,
+                self.sent_min_deliver_at_s,
+                self.subscriptions,
+                self.publishes,
+                self.next_send_s,
+                self.quiet,
+            )
+        )
 
     @classmethod
     def from_json(cls, data: bytes) -> Ack:
         try:
-            raw = json.loads(data)
-            return cls(
-                str(raw["name"]),
-                int(raw["seq"]),
-                {str(k): int(n) for k, n in raw["sent"].items()},
-                _time(raw["next_event_s"], "next_event_s"),
-                _time(raw["sent_min_deliver_at_s"], "sent_min_deliver_at_s"),
-                tuple(str(k) for k in raw.get("subscriptions", ())),
-                {
-                    str(k): _delay(d, f"publishes[{k!r}]")
-                    for k, d in raw.get("publishes", {}).items()
-                },
-                _time(raw.get("next_send_s"), "next_send_s"),
-                bool(raw.get("quiet", False)),
-            )
-        except (ValueError, KeyError, TypeError, AttributeError) as err:
-            raise ValueError(f"malformed ack: {err!r}") from None
+            wire = _ACK_DECODER.decode(data)
+        except msgspec.DecodeError as err:
+            raise ValueError(f"malformed ack: {err}") from None
+        return cls(
+            wire.name,
+            wire.seq,
+            wire.sent,
+            _inf_if_none(wire.next_event_s),
+            _inf_if_none(wire.sent_min_deliver_at_s),
+            wire.subscriptions,
+            wire.publishes,
+            _inf_if_none(wire.next_send_s),
+            wire.quiet,
+        )
+
+
+_ENCODER = msgspec.json.Encoder()
+_GRANT_DECODER = msgspec.json.Decoder(Grant)
+_ACK_DECODER = msgspec.json.Decoder(_AckWire)
 
 
 @dataclass(order=True, slots=True)

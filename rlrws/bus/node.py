@@ -394,6 +394,8 @@ class Node:
         self._last_ack: tuple[int, bytes] | None = None
         self._pending_grant: Grant | None = None
         self._control_seq = itertools.count()
+        self._control_pubs: dict[str, zenoh.Publisher] = {}  # see `_put_control`
+        self._control_lock = threading.Lock()
         self._token: zenoh.LivelinessToken | None = None
         self._heartbeat: threading.Thread | None = None
         self._delayer = _Delayer(self.clock) if isinstance(self.clock, WallClock) else None
@@ -554,17 +556,40 @@ class Node:
             )
             self._put_control(keys.node_status(self.name), heartbeat.to_json_bytes())
 
-    def _put_control(self, suffix: str, payload: bytes) -> None:
+    def _put_control(self, suffix: str, payload: bytes, *, declared: bool = False) -> None:
+        """Put a control message (grant, ack, status) on `suffix`. `declared`: through a
+        publisher declared on the key's first use, for the lockstep keys, put several times a
+        simulated second (a session's `put` resolves the key each time, at about twice the
+        cost). Only for a key whose subscribers subscribe to it exactly: a declared publisher
+        sends only once it knows of a matching subscriber, and the hub tells a client of the
+        subscriptions within its own keys alone (`rlrws.bus.access`), not of wider ones (the
+        rig's `node/*/status`)."""
         now_s = self.clock.now_s()
         envelope = Envelope(self.name, next(self._control_seq), now_s, now_s, suffix)
+        attachment = env_codec.encode(envelope)
         with contextlib.suppress(zenoh.ZError):  # the session is closing
-            self._session.put(
-                keys.full_key(self.prefix, suffix),
-                payload,
-                attachment=env_codec.encode(envelope),
-                congestion_control=zenoh.CongestionControl.BLOCK,
-                express=True,
-            )
+            if declared:
+                self._control_publisher(suffix).put(payload, attachment=attachment)
+            else:
+                self._session.put(
+                    keys.full_key(self.prefix, suffix),
+                    payload,
+                    attachment=attachment,
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                    express=True,
+                )
+
+    def _control_publisher(self, suffix: str) -> zenoh.Publisher:
+        with self._control_lock:
+            publisher = self._control_pubs.get(suffix)
+            if publisher is None:
+                publisher = self._session.declare_publisher(
+                    keys.full_key(self.prefix, suffix),
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                    express=True,
+                )
+                self._control_pubs[suffix] = publisher
+            return publisher
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.wait(self.settings.heartbeat_period_s):
@@ -873,7 +898,7 @@ class Node:
                     not any(sub.sends for sub in self._subs),
                 )
                 self._last_ack = (grant.seq, ack.to_json())
-                self._put_control(keys.clock_ack(self.name), self._last_ack[1])
+                self._put_control(keys.clock_ack(self.name), self._last_ack[1], declared=True)
 
     def pump(self, timeout_s: float | None) -> None:
         """Move arrivals into the event queue and hand over control messages (lockstep)."""
@@ -891,7 +916,7 @@ class Node:
             return
         if self._last_ack is not None and grant.seq <= self._last_ack[0]:
             if grant.seq == self._last_ack[0]:  # the coordinator did not get our ack: resend
-                self._put_control(keys.clock_ack(self.name), self._last_ack[1])
+                self._put_control(keys.clock_ack(self.name), self._last_ack[1], declared=True)
             return
         self._pending_grant = grant
 
