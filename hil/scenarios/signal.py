@@ -115,36 +115,83 @@ class SignalPlan(BaseModel):
 
         Intervals are taken as (start, end], SUMO's convention: the state SUMO reports after
         the step ending at t_s is the one that governed that step, so a switch at 18.0 s shows
-        from the step ending at 18.1 s on.
+        from the step ending at 18.1 s on. (`GroupTimeline` gives the same, each cycle's
+        intervals worked out once.)
         """
-        if sg not in self.signal_groups:
-            raise KeyError(f"signal group {sg} is not in the plan ({sorted(self.signal_groups)})")
+        return GroupTimeline(self, sg).intervals(t_s, count)
+
+
+class GroupTimeline:
+    """One signal group's intervals under a plan, cycle after cycle, and its truth.
+
+    The rig asks for every group's intervals and truth at every SUMO step (40 times a
+    simulated second), and they change only at the group's switches: each cycle's intervals
+    are worked out once, and each interval's truth is built once per state SUMO shows."""
+
+    _MAX_CACHED = 64
+    """Cycles (and truths) kept: a run moves forward, so only the latest few are asked for
+    again."""
+
+    def __init__(self, plan: SignalPlan, sg: int) -> None:
+        if sg not in plan.signal_groups:
+            raise KeyError(f"signal group {sg} is not in the plan ({sorted(plan.signal_groups)})")
         phase_start_s = 0.0
         own: SignalPhase | None = None
-        for phase in self.phases:
+        for phase in plan.phases:
             if sg in phase.signal_groups:
                 own = phase
                 break
             phase_start_s += phase.duration_s
         assert own is not None
-        cycle = self.cycle_s
-        red_s = cycle - own.green_s - own.yellow_s
-        # The group's own cycle starts at its green; find the one containing t_s.
-        green0_s = phase_start_s - self.cycle_position_at_t0_s
+        self._own = own
+        self._cycle_s = plan.cycle_s
+        self._red_s = self._cycle_s - own.green_s - own.yellow_s
+        self._green_ref_s = phase_start_s - plan.cycle_position_at_t0_s
+        self._cycles: dict[tuple[float, int], list[GroupInterval]] = {}
+        self._truths: dict[tuple[Phase, float, int, int], SignalGroupTruth] = {}
+
+    def intervals(self, t_s: float, count: int = 3) -> list[GroupInterval]:
+        """As `SignalPlan.group_intervals` of this group."""
+        intervals, current, _green0_s = self._at(t_s, count)
+        return intervals[current : current + count]
+
+    def truth(self, state: Phase, t_s: float, count: int = 3) -> SignalGroupTruth:
+        """`group_truth(state, self.intervals(t_s, count))`, built once per interval and
+        state."""
+        intervals, current, green0_s = self._at(t_s, count)
+        key = (state, green0_s, current, count)
+        truth = self._truths.get(key)
+        if truth is None:
+            if len(self._truths) >= self._MAX_CACHED:
+                self._truths.clear()
+            truth = group_truth(state, intervals[current : current + count])
+            self._truths[key] = truth
+        return truth
+
+    def _at(self, t_s: float, count: int) -> tuple[list[GroupInterval], int, float]:
+        """The intervals from the start of the group's own cycle (at its green) that contains
+        t_s, the index of the one at t_s, and that cycle's start."""
+        cycle = self._cycle_s
+        green0_s = self._green_ref_s
         green0_s += (math.ceil((t_s - green0_s) / cycle - _EPS) - 1) * cycle
-        out: list[GroupInterval] = []
-        start = green0_s
-        while len(out) < count + 3:
-            for state, duration in (
-                (Phase.GREEN, own.green_s),
-                (Phase.YELLOW, own.yellow_s),
-                (Phase.RED, red_s),
-            ):
-                if duration > 0:
-                    out.append(GroupInterval(state, start, start + duration))
-                start += duration
+        out = self._cycles.get((green0_s, count))
+        if out is None:
+            out = []
+            start = green0_s
+            while len(out) < count + 3:
+                for state, duration in (
+                    (Phase.GREEN, self._own.green_s),
+                    (Phase.YELLOW, self._own.yellow_s),
+                    (Phase.RED, self._red_s),
+                ):
+                    if duration > 0:
+                        out.append(GroupInterval(state, start, start + duration))
+                    start += duration
+            if len(self._cycles) >= self._MAX_CACHED:
+                self._cycles.clear()
+            self._cycles[(green0_s, count)] = out
         current = next(i for i, iv in enumerate(out) if t_s <= iv.end_s + _EPS)
-        return out[current : current + count]
+        return out, current, green0_s
 
 
 def group_truth(state: Phase, intervals: list[GroupInterval]) -> SignalGroupTruth:

@@ -23,7 +23,7 @@ from xml.sax.saxutils import quoteattr
 
 from hil.scenarios.flows import FlowVehicle, flow_ids, flow_vehicles
 from hil.scenarios.model import KraussParams, Scenario
-from hil.scenarios.signal import group_truth
+from hil.scenarios.signal import GroupTimeline
 from hil.sim.drivers import SumoDriving, obeys_signals
 from hil.world.geometry import load_geometry
 from hil.world.network import build_network, sumo_env_vars
@@ -197,6 +197,18 @@ class SumoWorld:
         self._ego_link = next(
             link.link_index for link in self._ego_lane.links if link.direction == "s"
         )
+        self._signal_links = [  # each leg's group, its through link, its plan's timeline
+            (
+                leg.signal_group,
+                next(
+                    lk.link_index
+                    for lk in self.geometry.ingress_lane(f"{leg.ingress_edge}_0").links
+                    if lk.direction == "s"
+                ),
+                GroupTimeline(scenario.signal, leg.signal_group),
+            )
+            for leg in LEGS.values()
+        ]
         self._ids = scenario.vehicle_ids()
         self._roles = {vid: v.role for vid, v in zip(self._ids, scenario.vehicles, strict=True)}
         self._roles[EGO_ID] = "ego"
@@ -537,13 +549,10 @@ class SumoWorld:
                     speed_mps=t.vehicle.getSpeed(lead_id),
                 )
         state = t.trafficlight.getRedYellowGreenState(TLS_ID)
-        groups: dict[int, SignalGroupTruth] = {}
-        for leg in LEGS.values():
-            lane = self.geometry.ingress_lane(f"{leg.ingress_edge}_0")
-            link = next(lk.link_index for lk in lane.links if lk.direction == "s")
-            groups[leg.signal_group] = group_truth(
-                phase_of(state[link]), self.scenario.signal.group_intervals(leg.signal_group, t_s)
-            )
+        groups: dict[int, SignalGroupTruth] = {
+            sg: timeline.truth(phase_of(state[link]), t_s)
+            for sg, link, timeline in self._signal_links
+        }
         collisions = tuple(
             CollisionTruth(collider=c.collider, victim=c.victim, kind=c.type)
             for c in t.simulation.getCollisions()

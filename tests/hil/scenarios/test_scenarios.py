@@ -14,7 +14,7 @@ from hil.scenarios.loader import (
     load_scenario,
 )
 from hil.scenarios.model import Check
-from hil.scenarios.signal import SignalPhase, SignalPlan
+from hil.scenarios.signal import GroupTimeline, SignalPhase, SignalPlan, group_truth
 from rlrws.common.types import Phase
 
 FREE_FLOW_MPS = 24.6
@@ -190,6 +190,25 @@ def test_plan_steps_and_step_at_agree() -> None:
     assert plan.group_intervals(4, 2.05)[0].state is Phase.GREEN
     with pytest.raises(KeyError):
         plan.group_intervals(3, 0.0)
+
+
+def test_a_group_timeline_asked_in_any_order_answers_as_a_fresh_one() -> None:
+    plan = SignalPlan(
+        phases=[
+            SignalPhase(signal_groups=[2, 6], green_s=10, yellow_s=3, all_red_s=1),
+            SignalPhase(signal_groups=[4, 8], green_s=6, yellow_s=3, all_red_s=0),
+        ],
+        cycle_position_at_t0_s=12.0,
+    )
+    shared = GroupTimeline(plan, 4)
+    times_s = [k * 0.1 for k in range(700)]  # three cycles, every switch on a step
+    times_s += times_s[::-7]  # then back again: cycles it has left behind
+    for t_s in times_s:
+        fresh = GroupTimeline(plan, 4).intervals(t_s)
+        assert shared.intervals(t_s) == fresh == plan.group_intervals(4, t_s)
+        assert len(fresh) == 3 and fresh[0].start_s - 1e-9 <= t_s <= fresh[0].end_s + 1e-9
+        for state in (Phase.GREEN, Phase.RED):  # the state SUMO shows, which may lag the plan
+            assert shared.truth(state, t_s) == group_truth(state, fresh)
 
 
 def test_plan_rejects_a_group_in_two_phases_and_a_position_past_the_cycle() -> None:
