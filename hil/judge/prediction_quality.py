@@ -42,6 +42,7 @@ speed NEES compares like with like.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -119,6 +120,19 @@ def normalised_square(error: np.ndarray, covariance: np.ndarray) -> float | None
     return value if math.isfinite(value) else None
 
 
+@functools.cache
+def chi2_band(dof: int) -> tuple[float, float]:
+    """The central `BAND` of the chi-square distribution of `dof` degrees of freedom. Cached:
+    a statistic's band is asked for every sample (a run's NEES and NIS, a few hundred), and
+    scipy's `ppf` costs about 0.1 ms a call."""
+    # imported here: scipy.stats costs more start-up than the rest of a run's rig (its bus
+    # session imports this module for `TruthTrack`); the bands are a write-up's
+    from scipy.stats import chi2
+
+    tail = (1.0 - BAND) / 2.0
+    return float(chi2.ppf(tail, dof)), float(chi2.ppf(1.0 - tail, dof))
+
+
 def consistency(values: Sequence[float], dofs: Sequence[int]) -> dict[str, Any]:
     """The summary of K chi-square statistics of dimensions `dofs` (module docstring); the
     statistics None (and `samples` 0) without any. ValueError if the two differ in length or a
@@ -130,17 +144,11 @@ def consistency(values: Sequence[float], dofs: Sequence[int]) -> dict[str, Any]:
     k = len(values)
     if k == 0:
         return dict.fromkeys(CONSISTENCY_KEYS) | {"samples": 0}
-    # imported here: scipy.stats costs more start-up than the rest of a run's rig (its bus
-    # session imports this module for `TruthTrack`); the bands are a write-up's
-    from scipy.stats import chi2
-
     total = int(sum(dofs))
-    tail = (1.0 - BAND) / 2.0
-    low, high = chi2.ppf(tail, total) / k, chi2.ppf(1.0 - tail, total) / k
+    band_low, band_high = chi2_band(total)
+    low, high = band_low / k, band_high / k
     mean = float(np.mean(values))
-    own = [
-        chi2.ppf(tail, d) <= v <= chi2.ppf(1.0 - tail, d) for v, d in zip(values, dofs, strict=True)
-    ]
+    own = [chi2_band(d)[0] <= v <= chi2_band(d)[1] for v, d in zip(values, dofs, strict=True)]
     return {
         "samples": k,
         "dof_mean": round_metric(total / k),

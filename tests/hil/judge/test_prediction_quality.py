@@ -14,6 +14,7 @@ from support.believed import vehicle as _vehicle
 from hil.judge.prediction_quality import (
     TruthTrack,
     cell_truth,
+    chi2_band,
     consistency,
     estimate_nees,
     normalised_square,
@@ -88,6 +89,32 @@ def test_consistency_of_nothing_and_bad_input() -> None:
     with pytest.raises(ValueError, match="at least 1"):
         consistency([1.0], [0])
     assert normalised_square(np.ones(2), np.zeros((2, 2))) is None  # singular
+
+
+def test_consistency_asks_scipy_for_each_dimension_s_band_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from scipy.stats import chi2
+
+    asked: list[int] = []
+    ppf = chi2.ppf
+
+    def counted(q: float, dof: int) -> float:
+        asked.append(dof)
+        return float(ppf(q, dof))
+
+    monkeypatch.setattr(chi2, "ppf", counted)
+    chi2_band.cache_clear()
+    try:
+        values, dofs = [0.5, 1.5, 3.0, 9.0] * 50, [1, 2] * 100  # a run's NEES: hundreds
+        summary = consistency(values, dofs)
+        again = consistency(values, dofs)
+    finally:
+        chi2_band.cache_clear()  # the other tests get scipy's own bands
+    assert sorted(asked) == [1, 1, 2, 2, 300, 300]  # each sample's band, then the mean's
+    assert summary == again and summary["share_in_band"] == 0.75
+    tail = (1.0 - 0.95) / 2.0
+    assert chi2_band(2) == (float(ppf(tail, 2)), float(ppf(1.0 - tail, 2)))
 
 
 def test_the_lead_error_by_horizon_is_the_distance_to_that_vehicle_then() -> None:
