@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-import hil.run.rig
+import hil.writeup.run_report
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from hil.writeup.run_folder import (
@@ -132,7 +132,8 @@ def test_a_run_the_rig_raises_in_says_error_and_releases_its_folder(
     def broken(*_args: object, **_kwargs: object) -> None:
         raise exc
 
-    monkeypatch.setattr(hil.run.rig, "finish_run", broken)
+    # the rig imports the write-up when the loop has run (not before its first grant)
+    monkeypatch.setattr(hil.writeup.run_report, "finish_run", broken)
     scenario = load_scenario("single-red").model_copy(update={"duration_s": 3.0})
     (tmp_path / "metrics.json").write_text("{}")  # an earlier run's
     with pytest.raises(type(exc)):
