@@ -18,18 +18,15 @@ to q has been counted:
 - u acked time d_u: what it sends from then on is created after d_u, so it arrives after
   d_u + delay(u->q), the least delay of u's links to q;
 - u is quiet (no message handler publishes) and its next sending timer is due at n_u: it sends
-  nothing created before n_u, so nothing from it arrives before n_u + delay(u->q) (the bound
-  is the float just below, `just_before`);
+  nothing created before n_u, so nothing from it arrives before n_u + delay(u->q);
 - the rig itself: after `advance_to(T)` it publishes only messages created after T.
 
 Grants go out without waiting for the acks, so the RSU, the OBU and the warner work at the
 same time as each other and as SUMO; `advance_to(T)` waits only until the rig's own inputs up to
 T are complete (the warner is quiet between its timers, so the rig waits for it once per
-prediction period), or, with `sync`, until every participant has finished T. A participant
-is granted only once its bound has moved `min_grant_s` past its last grant, unless the rig
-waits for it (its inputs depend on it, directly or through others); one whose bound an
-upstream's outstanding grant will move waits for that ack: fewer rounds, each covering more;
-what the participants compute is the same.
+prediction period), or, with `sync`, until every participant has finished T. While it need not
+wait, a participant is granted only once its bound has moved `min_grant_s` past its last
+grant: fewer rounds, each covering more; what the participants compute is the same.
 
 A participant that stops answering is named for what it is. Its liveliness token also goes
 when the process is frozen (SIGSTOP, a debugger, a machine that stops scheduling it): Zenoh's
