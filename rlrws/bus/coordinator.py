@@ -18,15 +18,18 @@ to q has been counted:
 - u acked time d_u: what it sends from then on is created after d_u, so it arrives after
   d_u + delay(u->q), the least delay of u's links to q;
 - u is quiet (no message handler publishes) and its next sending timer is due at n_u: it sends
-  nothing created before n_u, so nothing from it arrives before n_u + delay(u->q);
+  nothing created before n_u, so nothing from it arrives before n_u + delay(u->q) (the bound
+  is the float just below, `just_before`);
 - the rig itself: after `advance_to(T)` it publishes only messages created after T.
 
 Grants go out without waiting for the acks, so the RSU, the OBU and the warner work at the
 same time as each other and as SUMO; `advance_to(T)` waits only until the rig's own inputs up to
 T are complete (the warner is quiet between its timers, so the rig waits for it once per
-prediction period), or, with `sync`, until every participant has finished T. While it need not
-wait, a participant is granted only once its bound has moved `min_grant_s` past its last
-grant: fewer rounds, each covering more; what the participants compute is the same.
+prediction period), or, with `sync`, until every participant has finished T. A participant
+is granted only once its bound has moved `min_grant_s` past its last grant, unless the rig
+waits for it (its inputs depend on it, directly or through others); one whose bound an
+upstream's outstanding grant will move waits for that ack: fewer rounds, each covering more;
+what the participants compute is the same.
 
 A participant that stops answering is named for what it is. Its liveliness token also goes
 when the process is frozen (SIGSTOP, a debugger, a machine that stops scheduling it): Zenoh's
@@ -54,8 +57,18 @@ from rlrws.bus.node import Node, direct_callback, keyed_by_name
 from rlrws.messages.heartbeat import Heartbeat
 
 MAX_ROUNDS_PER_INSTANT = 10_000
-EPS_S = 1e-9
-"""Times closer than this count as equal (a bound that excludes its end is moved in by it)."""
+
+
+def just_before(t_s: float) -> float:
+    """The latest time before `t_s` (the float just below it; infinities stay): the bound of a
+    publisher that sends nothing created before `t_s` over a link of least delay d, at t_s + d.
+
+    Exact, not `t_s - 1 ns`: a message created at c >= t_s arrives at c + delay >= t_s + d in
+    floating point too (rounding is monotonic, and every delivery's delay is at least the
+    link's `min_delay_s`, as computed), so nothing can arrive in between. A margin would make
+    the rig wait at a step t for a timer due one ulp after it (0.2 * 51 = 10.200000000000001),
+    and again at the next step, where the timer has run."""
+    return t_s if math.isinf(t_s) else math.nextafter(t_s, -math.inf)
 
 
 EXIT_GRACE_S = 2.0
@@ -155,6 +168,7 @@ class LockstepCoordinator:
         }
         self._round_open: tuple[Grant, float] | None = None  # an event-by-event round's, and when
         self._order: tuple[str, ...] = ()  # participants, upstream before downstream
+        self._upstream: dict[str, tuple[str, ...]] = {}  # the participants each one hears
         self._rig_upstream: dict[str, float] = {}  # whom the rig's node hears, least delay
         self._before: dict[str, frozenset[str]] | None = None  # see _instant_upstream
         self._inbox: list[Ack] = []
@@ -300,10 +314,15 @@ class LockstepCoordinator:
             progressed = self._take_acks(acks)
             rig_ready = all(self._bound(u, d) >= t_s for u, d in own_upstream.items())
             lag_ok = all(self._done_or_held_s(p) >= t_s - self.max_lag_s for p in self._done_s)
-            finished = rig_ready and lag_ok and (not sync or self._all_done(t_s))
-            progressed |= self._issue_grants(t_s, graph, eager=not finished)
-            if finished:
+            if rig_ready and lag_ok and (not sync or self._all_done(t_s)):
+                self._issue_grants(t_s, graph, frozenset())
                 break
+            everyone = frozenset(self.participants)
+            eager = self._wanted(t_s, graph) if lag_ok and not sync else everyone
+            moved = self._issue_grants(t_s, graph, eager)
+            if not moved and eager != everyone and not any(self._outstanding.values()):
+                moved = self._issue_grants(t_s, graph, everyone)  # what `_wanted` missed
+            progressed |= moved
             if progressed:
                 start = time.monotonic()
             self._wait_for_acks(start, t_s)
@@ -329,13 +348,30 @@ class LockstepCoordinator:
             progressed = True
         return progressed
 
+    def _wanted(self, t_s: float, graph: dict[str, dict[str, float]]) -> frozenset[str]:
+        """The participants the rig waits for at t_s: those upstream of it whose bound is
+        short of t_s, and, transitively, those upstream of these whose bound is short of what
+        these must reach (an upstream whose quiet bound already covers it is not waited
+        for: it gets its grant when its bound has moved `min_grant_s`, or when it is waited
+        for later)."""
+        reach = {u: t_s - d for u, d in self._rig_upstream.items() if self._bound(u, d) < t_s}
+        for name in reversed(self._order):  # downstream first
+            if name in reach:
+                for u, d in graph[name].items():
+                    if u in self._done_s and self._bound(u, d) < reach[name]:
+                        reach[u] = max(reach.get(u, -math.inf), reach[name] - d)
+        return frozenset(reach)
+
     def _issue_grants(
-        self, t_s: float, graph: dict[str, dict[str, float]], eager: bool = True
+        self, t_s: float, graph: dict[str, dict[str, float]], eager: frozenset[str]
     ) -> bool:
         """Grant each participant the furthest time its inputs are complete for; one that
         has nothing due and nothing new to hear by then is done there without a message.
-        Not `eager` (the rig is not waiting), a bound less than `min_grant_s` past the last
-        grant waits for a later call."""
+        A participant not in `eager` (one the rig does not wait for) is granted only once
+        its bound has moved `min_grant_s` past its last grant. A bound short of t_s waits
+        while an upstream participant has a grant outstanding: its ack moves the bound (the
+        participant would otherwise get a grant up to the upstream's old bound and another
+        right after)."""
         progressed = False
         counts: Counts | None = None  # as of now: the acks taken and the rig's own sends
         for name in self._order:
@@ -343,9 +379,11 @@ class LockstepCoordinator:
             bound, hold_until = self._held(name, bound)
             # strictly past the last grant: a bound that excludes its end (1 ns in, below a
             # quiet upstream's next send) is followed by one that includes it
-            step = self.min_grant_s if not eager else 0.0
+            step = 0.0 if name in eager else self.min_grant_s
             if bound <= self._granted_s[name] + step:
                 continue
+            if bound < t_s and any(self._outstanding[u] for u in self._upstream[name]):
+                continue  # the ack upstream raises this bound: one grant then, not two
             if counts is None:
                 counts = self._counts(self.node.take_sent()[0])
             idle = not self._outstanding[name] and not self._needs_round(name, bound, counts)
@@ -383,10 +421,10 @@ class LockstepCoordinator:
         if upstream == self.node.name:
             return self._rig_bound_s + delay_s
         done = self._done_s[upstream] + delay_s
-        quiet = self._quiet_until[upstream] + delay_s - EPS_S
+        quiet = just_before(self._quiet_until[upstream] + delay_s)
         held = self._done_or_held_s(upstream)
         if held > self._done_s[upstream]:  # held: it sends nothing created before the end
-            return max(done, quiet, held + delay_s - EPS_S)
+            return max(done, quiet, just_before(held + delay_s))
         return max(done, quiet)
 
     def _done_or_held_s(self, name: str) -> float:
@@ -468,6 +506,7 @@ class LockstepCoordinator:
                 return None
             order += ready
         self._order = tuple(order)
+        self._upstream = {p: tuple(u for u in graph[p] if u != self.node.name) for p in graph}
         self._rig_upstream = self._upstream_of_rig()
         for p in self.participants:  # the event-by-event rounds so far have finished here
             self._done_s[p] = self._granted_s[p] = self.node.clock.now_s()

@@ -604,3 +604,56 @@ def test_a_listener_behind_a_quiet_node_is_granted_up_to_its_next_send(run: Run)
         "shadow": {"rig": 0.0, "warner": 0.0},
     }
     assert sorted(got) == [(key, float(s)) for key in ("x/shadow", "x/warning") for s in range(3)]
+
+
+def _rig_chain(run: Run, sync: bool) -> tuple[list[tuple[str, float, bytes]], int]:
+    """The rig's topology: rsu (quiet, a tick every 0.1 s, 0.150 s air link) -> obu (relays
+    at once, a frame every 0.05 s) -> warner (quiet, a warning every 0.2 s) -> rig, stepped
+    at 0.1 s as the rig does; what the rig got and the grants it took."""
+    rsu, obu, warner = run.node("rsu"), run.node("obu"), run.node("warner")
+    air = rsu.publisher(keys.V2X_AIR, LinkSettings(latency_s=0.150))
+    rsu.subscribe(keys.TRUTH_SIGNAL, lambda _p, _m: None, sends=False)
+    rsu.timer(0.1, lambda now_s: air.put(repr(now_s).encode()))
+    relay, frame = obu.publisher(keys.OBU_V2X), obu.publisher("can/vehicle")
+    obu.subscribe(keys.V2X_AIR, lambda payload, _meta: relay.put(payload))
+    obu.timer(0.05, lambda now_s: frame.put(repr(now_s).encode()))
+    heard: list[bytes] = []
+    warning = warner.publisher(keys.WARNER_WARNING)
+    warner.subscribe(keys.OBU_V2X, lambda p, _m: heard.append(p), sends=False)
+    warner.subscribe("can/vehicle", lambda p, _m: heard.append(p), sends=False)
+    warner.timer(0.2, lambda now_s: warning.put(repr((now_s, len(heard), heard[-1:])).encode()))
+    got: list[tuple[str, float, bytes]] = []
+    run.rig.subscribe(keys.WARNER_WARNING, lambda p, m: got.append((m.key, m.deliver_at_s, p)))
+    truth = run.rig.publisher(keys.TRUTH_SIGNAL)
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["rsu", "obu", "warner"], min_grant_s=0.3)
+    coordinator.wait_ready(10)
+    for k in range(1, 41):
+        t_s = round(k * 0.1, 9)  # as SUMO's clock: 1.2, where the warner's tick is 6 * 0.2
+        truth.put(str(k).encode(), created_s=t_s)
+        coordinator.advance_to(t_s, sync=sync)
+        assert [d for _, d, _ in got] == [j * 0.2 for j in range(21) if j * 0.2 <= t_s]
+    coordinator.advance_to(4.0)
+    coordinator.close()
+    return got, coordinator.rounds
+
+
+def test_the_rig_waits_for_a_timer_once_and_only_for_whom_it_needs(hub: BusSettings) -> None:
+    """A warner tick one ulp after a step (6 * 0.2 = 1.2000000000000002) is waited for at the
+    next step alone (the quiet bound is the float just below it, not 1 ns), and the rsu,
+    whose quiet bound covers the next 0.25 s, is not granted at every tick: fewer grants
+    than step-by-step, the same warnings."""
+    runs = []
+    for sync in (True, False):
+        the_run = Run(hub)
+        try:
+            runs.append(_rig_chain(the_run, sync))
+        finally:
+            the_run.close()
+    (reference, step_rounds), (got, rounds) = runs
+    assert got == reference and len(got) == 21
+    # obu and warner at each of the 20 ticks, rsu at about every other, the first rounds: 59
+    # as measured (87 with a 1 ns margin and everyone granted as far as possible while the rig
+    # waits); acks arriving late under load may add a few, so the bound sits between the two
+    assert rounds < 80
+    assert step_rounds >= 3 * 40  # everyone at every step
