@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from rlrws.common.params import PAPER_MPC, ColorBands
 
@@ -63,6 +64,30 @@ def warning_cue(value: float, bands: ColorBands | None = None) -> DisplayCue:
 
 NO_CUE = DisplayCue(color=NO_COLOR, diameter=0.0)
 """What a display shows for a warning without advice: nothing."""
+
+CUE_RGB: dict[str, tuple[int, int, int]] = {
+    GREEN: (0, 170, 68),
+    YELLOW: (255, 204, 0),
+    RED: (220, 30, 30),
+}
+"""The screen colour of each band, for every display that paints the circle (the browser
+display, the reports' player, `CUE_JS`): one palette, so a pixel check of a screenshot can
+name the band. Saturated and far apart, so that none is taken for another (also with the
+common red-green deficiency: the red is darker than the green and the yellow)."""
+
+CUE_JS = Path(__file__).with_name("cue.js")
+"""The JavaScript that paints a cue in a browser (`rlrws.common.display.cue_js_config`): it
+draws a warning's own `color` and `diameter` (set by `warning_cue` in the warner) and decides
+nothing itself, so the mapping stays this module's alone."""
+
+
+def cue_js_config() -> dict[str, object]:
+    """What `cue.js` needs from Python: the palette as CSS colours and the `no advice`
+    colour name, given to the page as JSON."""
+    return {
+        "rgb": {name: f"rgb({r}, {g}, {b})" for name, (r, g, b) in CUE_RGB.items()},
+        "no_color": NO_COLOR,
+    }
 
 
 def _check_finite(value: float) -> None:

@@ -41,3 +41,13 @@ def test_diameter_is_clipped_outside_the_warning_range() -> None:
 def test_non_finite_value_is_a_clear_error(bad: float) -> None:
     with pytest.raises(ValueError, match="finite"):
         warning_cue(bad)
+
+
+def test_the_browser_palette_names_every_band_and_no_advice_is_not_a_colour() -> None:
+    from rlrws.common.display import CUE_JS, CUE_RGB, GREEN, NO_COLOR, RED, YELLOW, cue_js_config
+
+    config = cue_js_config()
+    assert set(config["rgb"]) == {GREEN, YELLOW, RED}
+    assert NO_COLOR not in config["rgb"] and config["no_color"] == NO_COLOR
+    assert len(set(CUE_RGB.values())) == 3  # no two bands share a screen colour
+    assert "RlrwsCue" in CUE_JS.read_text(encoding="utf-8")
