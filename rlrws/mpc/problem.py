@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from rlrws.mpc.banner import banner_once
 from rlrws.mpc.driver_models import DriverModel
 from rlrws.mpc.settings import MpcSettings
 
@@ -181,6 +182,7 @@ class MpcProblem:
         self._lbx = symbolic.lbx
         self._ubx = symbolic.ubx
         self._solvers: dict[str, ca.Function] = {}
+        self._solved: set[str] = set()  # the paths whose solver has solved once
 
     @property
     def n_decision(self) -> int:
@@ -215,7 +217,8 @@ class MpcProblem:
         if path not in QP_OPTIONS:
             raise ValueError(f"unknown QP backend {path!r}; known: {', '.join(QP_OPTIONS)}")
         opts = {"print_time": False, "error_on_fail": False, **QP_OPTIONS[path]}
-        return ca.qpsol(name, path, self._nlp, opts)
+        with banner_once():
+            return ca.qpsol(name, path, self._nlp, opts)
 
     def bounds(self, data: ProblemData) -> tuple[np.ndarray, np.ndarray]:
         """lbg, ubg for one solve (the constraint order of __init__). The speed bound is
@@ -267,7 +270,12 @@ class MpcProblem:
             lbx = lbx.copy()
             lbx[0] = min(max(lbx[0], first_move_min), self._ubx[0])
         t0 = time.perf_counter()
-        res = solver(x0=warm_start, p=p, lbx=lbx, ubx=self._ubx, lbg=lbg, ubg=ubg)
+        if path in self._solved:
+            res = solver(x0=warm_start, p=p, lbx=lbx, ubx=self._ubx, lbg=lbg, ubg=ubg)
+        else:  # a solver's first solve is when qpOASES prints its notice again
+            with banner_once():
+                res = solver(x0=warm_start, p=p, lbx=lbx, ubx=self._ubx, lbg=lbg, ubg=ubg)
+            self._solved.add(path)
         solve_ms = 1e3 * (time.perf_counter() - t0)
         stats = solver.stats()
         z = np.asarray(res["x"]).ravel()
