@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from rlrws.bus import LinkSettings, NodeSettings
-from rlrws.common.settings_file import SettingsPath
+from rlrws.common.settings_file import SettingsPath, StrictNumbers
 from rlrws.dot2.settings import SigningSettings
 from rlrws.messages.faults import KINDS, OBU, FaultSpec
 
 NO_DELAY = LinkSettings(latency_s=0.0)
 
 
-class ObuSettings(BaseModel):
+class ObuSettings(StrictNumbers):
     """One on-board unit and its vehicle network: which vehicle, what it emits, how often.
 
     The RSU's position comes from the intersection geometry file (its reference point) unless

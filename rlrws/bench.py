@@ -17,7 +17,6 @@ same every run. Measured:
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from collections.abc import Sequence
@@ -29,6 +28,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from rlrws.common.input_errors import OneLineParser
 from rlrws.common.types import (
     Phase,
     PhaseEvent,
@@ -277,7 +277,7 @@ def _table(numbers: dict[str, float]) -> Table:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rlrws.bench", description=__doc__)
+    parser = OneLineParser(prog="python -m rlrws.bench", description=__doc__)
     parser.add_argument("--json", type=Path, metavar="FILE", help="write the numbers here")
     args = parser.parse_args(argv)
     numbers = run_core_bench()

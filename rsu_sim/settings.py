@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.bus.link import DEFAULT_LATENCY_S
-from rlrws.common.settings_file import SettingsPath
+from rlrws.common.settings_file import SettingsPath, StrictNumbers
 from rlrws.common.udp import parse_udp_address
 from rlrws.dot2.settings import SigningSettings
 from rlrws.messages.faults import KINDS, RSU, FaultSpec
 
 
-class RsuSettings(BaseModel):
+class RsuSettings(StrictNumbers):
     """One roadside unit: where its geometry comes from, its rates and its air link."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -21,17 +21,18 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from hil.scenarios.loader import (
     ScenarioError,
-    format_errors,
     load_scenario,
     with_driver,
     with_fault,
 )
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS, is_metric_name
 from hil.scenarios.model import Check, DriverSpec, FaultTable
+from rlrws.common.input_errors import did_you_mean, validation_message
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.toml_text import loads_toml
 
 PLANS_DIR = Path(__file__).with_name("plans")
@@ -57,7 +58,7 @@ class PlanError(ValueError):
     """A plan that cannot be read or does not validate (names the plan and the field)."""
 
 
-class Requirement(BaseModel):
+class Requirement(StrictNumbers):
     """One requirement: what it asks, why, what verifies it and when it passes."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -103,7 +104,7 @@ class Requirement(BaseModel):
         return is_metric_name(metric) or metric in SCENARIO_EXTRA_METRICS
 
 
-class Plan(BaseModel):
+class Plan(StrictNumbers):
     """A named list of requirements with unique ids."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -136,14 +137,19 @@ def load_plan(name_or_path: str) -> tuple[Plan, str]:
     try:
         data = path.read_bytes()
     except OSError as err:
+        hint = did_you_mean(str(name_or_path), BUILTIN_PLANS)
         known = ", ".join(BUILTIN_PLANS)
-        raise PlanError(f"cannot read plan {path}: {err.strerror} (built-in: {known})") from None
+        raise PlanError(
+            f"cannot read plan {path}: {err.strerror}{hint} (built-in: {known})"
+        ) from None
     try:
-        plan = Plan.model_validate(loads_toml(data.decode("utf-8")))
+        raw = loads_toml(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise PlanError(f"plan {path} is not valid TOML: {err}") from None
+    try:
+        plan = Plan.model_validate(raw)
     except ValidationError as err:
-        raise PlanError(f"invalid plan {path}:{format_errors(err)}") from None
+        raise PlanError(f"invalid plan {path}: {validation_message(err, raw, Plan)}") from None
     for req in plan.requirements:
         for name in req.scenarios:
             try:

@@ -23,7 +23,6 @@ DIR/fault-table.md; the second writes the built-in `paper-faults` campaign from 
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -34,6 +33,7 @@ from typing import Any
 import tomli_w
 
 from hil.faults import ALL_KINDS
+from rlrws.common.input_errors import OneLineParser
 from rlrws.messages.faults import RIG, FaultSpec
 
 WINDOW_START_S = 15.0
@@ -300,7 +300,7 @@ def write_table(rows: Sequence[Mapping[str, Any]], scenarios: Sequence[str]) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
+    ap = OneLineParser(
         prog="python -m hil.campaign.fault_table", description=__doc__.split("\n")[0]
     )
     ap.add_argument("--out", type=Path, help="the campaign folder; writes fault-table.md there")

@@ -21,6 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from hil.scenarios.driver_params import check_driver
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import check_warner
+from rlrws.common.input_errors import did_you_mean, validation_message
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.toml_text import loads_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
@@ -40,7 +42,7 @@ class CampaignError(ValueError):
     """A campaign file could not be loaded or planned; the message says what and where."""
 
 
-class _Strict(BaseModel):
+class _Strict(StrictNumbers):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
@@ -278,7 +280,7 @@ class Campaign(_Strict):
             try:
                 parsed = form.model_validate({"values": value} if form is _Values else value)
             except ValidationError as err:
-                raise ValueError(f"factor {path!r}: {_format(err)}") from None
+                raise ValueError(f"factor {path!r}: {validation_message(err, value)}") from None
             out[path] = parsed.values if isinstance(parsed, _Values) else parsed  # type: ignore[assignment]
         return out
 
@@ -315,20 +317,13 @@ class Campaign(_Strict):
         return self
 
 
-def _format(err: ValidationError) -> str:
-    parts = []
-    for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"])
-        parts.append(f"{loc or '(top level)'}: {e['msg']}")
-    return "; ".join(parts)
-
-
 def campaign_from_dict(data: dict[str, object], source: str) -> Campaign:
     """Validate a parsed campaign file; `source` names it in errors."""
     try:
         return Campaign.model_validate(data)
     except ValidationError as err:
-        raise CampaignError(f"invalid campaign {source}: {_format(err)}") from None
+        message = validation_message(err, data, Campaign)
+        raise CampaignError(f"invalid campaign {source}: {message}") from None
 
 
 def builtin_campaigns() -> list[str]:
@@ -343,8 +338,10 @@ def campaign_path(name_or_path: str | Path) -> Path:
         return BUILTIN_DIR / f"{text}.toml"
     path = Path(text)
     if not path.is_file():
+        known = builtin_campaigns()
         raise CampaignError(
-            f"campaign file not found: {path} (built-in: {', '.join(builtin_campaigns())})"
+            f"campaign file not found: {path}{did_you_mean(text, known)} "
+            f"(built-in: {', '.join(known)})"
         )
     return path
 

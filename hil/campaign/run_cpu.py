@@ -22,7 +22,6 @@ pair of runs); `rlrws-hil bench --campaign` includes it.
 
 from __future__ import annotations
 
-import argparse
 import json
 import resource
 import statistics
@@ -33,6 +32,7 @@ from typing import Any
 
 from hil.campaign.forkserver import ForkServer
 from hil.run.zygote import ForkedProcess, Zygote
+from rlrws.common.input_errors import OneLineParser
 
 SCENARIO = "single-red"
 CUT_S = 15.0
@@ -141,7 +141,7 @@ def run_cpu_bench(out_root: Path | None = None, runs: int = RUNS) -> dict[str, A
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=RUNS, help="measured runs of each length")
     parser.add_argument("--json", type=Path, help="write the results here")
     parser.add_argument("--out", type=Path, help="the runs' folders (default: a temporary one)")

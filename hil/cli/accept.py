@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs, warm_runs
+from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs, parse_out_dir, warm_runs
 from hil.suite.matrix import RunFn
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
 from rlrws.core.registry import warner_names
@@ -36,7 +36,7 @@ def add_parser(sub: Subcommands) -> None:
     )
     accept.add_argument("--warner", choices=warner_names(), help="default: each scenario's")
     add_dut_arguments(accept)
-    accept.add_argument("--out", type=Path, help="output folder (new or empty)")
+    accept.add_argument("--out", type=parse_out_dir, help="output folder (new or empty)")
     accept.add_argument(
         "--force", action="store_true", help="clear --out of everything it holds first"
     )

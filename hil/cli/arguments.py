@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from datetime import datetime
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S
@@ -61,6 +63,31 @@ def parse_utc(text: str) -> datetime:
     if value.utcoffset() is None:
         raise argparse.ArgumentTypeError(f"give the time zone (e.g. Z): {text!r}")
     return value
+
+
+def parse_out_dir(text: str) -> Path:
+    """argparse type of a command's `--out` folder: a folder, or a path that can become one
+    (its nearest existing parent is a folder this user may write). Checked before anything
+    runs, so that a suite or a campaign does not fail on its output after its runs."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    parent = path if path.exists() else next(p for p in path.absolute().parents if p.exists())
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text}: {parent} is not writable")
+    return path
+
+
+def parse_out_file(text: str) -> Path:
+    """argparse type of an output file (`--json F`, `--out F.mcap`): not a folder, and its
+    folder can be made (`parse_out_dir`)."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a folder, not a file")
+    parse_out_dir(str(path.parent))
+    return path
 
 
 def add_dut_arguments(parser: argparse.ArgumentParser) -> None:

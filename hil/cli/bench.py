@@ -9,14 +9,13 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.table import Table
 
 import hil.cli
-from hil.cli.arguments import CliError
+from hil.cli.arguments import CliError, parse_out_file
 from hil.judge.metrics import dumps_json
 from hil.suite.matrix import RunFn
 
@@ -46,7 +45,7 @@ def add_parser(sub: Subcommands) -> None:
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=hil.cli.__doc__
     )
-    bench.add_argument("--json", type=Path, help="write the results here")
+    bench.add_argument("--json", type=parse_out_file, help="write the results here")
     bench.add_argument(
         "--campaign",
         action="store_true",

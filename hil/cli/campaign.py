@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import CliError
+from hil.cli.arguments import CliError, parse_out_dir, parse_out_file
 from hil.suite.matrix import RunFn
 
 if TYPE_CHECKING:
@@ -37,11 +36,15 @@ def add_parser(sub: Subcommands) -> None:
     campaign.add_argument(
         "--workers", type=int, help="workers of the embedded cluster (default: one per CPU)"
     )
-    campaign.add_argument("--out", type=Path, help="campaign folder (default out/campaigns/<name>)")
+    campaign.add_argument(
+        "--out", type=parse_out_dir, help="campaign folder (default out/campaigns/<name>)"
+    )
     campaign.add_argument(
         "--resume", action="store_true", help="keep the folder's finished points and run the rest"
     )
-    campaign.add_argument("--junit", type=Path, help="write JUnit XML here (one testcase per run)")
+    campaign.add_argument(
+        "--junit", type=parse_out_file, help="write JUnit XML here (one testcase per run)"
+    )
     campaign.set_defaults(handler=handle)
 
 

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import CliError, parse_utc
+from hil.cli.arguments import CliError, parse_out_file, parse_utc
 from hil.recordings.wsmp import p_encode
 from hil.suite.matrix import RunFn
 
@@ -68,7 +68,7 @@ def add_parser(sub: Subcommands) -> None:
         help="NMEA with RMC sentences: the ego's GNSS (repeatable)",
     )
     imp.add_argument("--utc-epoch", type=parse_utc, help="UTC of t = 0 (default: the first input)")
-    imp.add_argument("--out", type=Path, required=True, metavar="DRIVE.mcap")
+    imp.add_argument("--out", type=parse_out_file, required=True, metavar="DRIVE.mcap")
     imp.add_argument("--force", action="store_true", help="replace an existing --out")
     imp.set_defaults(handler=handle)
 
@@ -108,7 +108,8 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         items += [item for path in args.nmea for item in read_nmea(path)]
         out = write_recording(items, args.out, args.utc_epoch)
     except (FieldLogError, ValueError) as exc:
-        raise CliError("\n".join([str(exc), *(f"  {line}" for line in skips)]), 2) from None
+        read = f" (read: {'; '.join(skips)})" if skips else ""
+        raise CliError(f"{exc}{read}", 2) from None
     for line in skips:
         console.print(line, markup=False, highlight=False)
     console.print(f"{len(items)} inputs written to {out}")

@@ -18,6 +18,7 @@ from hil.cli import accept, bench, campaign, field_import, replay, run, suite
 from hil.cli.arguments import CliError
 from hil.suite.matrix import RunFn, wide_console
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.input_errors import OneLineParser
 
 COMMANDS = (run, suite, campaign, replay, accept, field_import, bench)
 """The command modules, in the help's order: each has `add_parser(sub)`, which adds its
@@ -25,7 +26,7 @@ subcommand with `handler(args, run_fn, console) -> exit code` as its default."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="rlrws-hil",
         description="Hardware-in-the-loop rig for the red light running warning system.",
     )

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import MODES, CliError, add_dut_arguments
+from hil.cli.arguments import MODES, CliError, add_dut_arguments, parse_out_dir
 from hil.suite.matrix import RunFn
 from rlrws.core.registry import warner_names
 
@@ -39,7 +39,9 @@ def add_parser(sub: Subcommands) -> None:
         "spat_timing.lag_bound_s=1.2 or staleness.spat_clock_tolerance_s=0.4; repeatable",
     )
     replay.add_argument("--mode", choices=MODES, default="lockstep")
-    replay.add_argument("--out", type=Path, help="output folder (default: beside the recording)")
+    replay.add_argument(
+        "--out", type=parse_out_dir, help="output folder (default: beside the recording)"
+    )
     replay.set_defaults(handler=handle)
 
 

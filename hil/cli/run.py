@@ -16,6 +16,7 @@ from hil.cli.arguments import (
     add_dut_arguments,
     dut_kwargs,
     load,
+    parse_out_dir,
     parse_seed,
     rig_run_fn,
 )
@@ -75,7 +76,7 @@ def add_parser(sub: Subcommands) -> None:
     run.add_argument("--driver", choices=driver_names(), help="default: the scenario's driver")
     run.add_argument("--mode", choices=MODES, default="lockstep")
     run.add_argument("--seed", type=parse_seed, help="default: the scenario's seed")
-    run.add_argument("--out", type=Path, help="output folder (default out/<scenario>)")
+    run.add_argument("--out", type=parse_out_dir, help="output folder (default out/<scenario>)")
     run.add_argument(
         "--shared-cpus",
         action="store_true",

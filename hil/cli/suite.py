@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from hil.cli.arguments import MODES, load, parse_seed, warm_runs
+from hil.cli.arguments import MODES, load, parse_out_dir, parse_out_file, parse_seed, warm_runs
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.suite.matrix import PROPOSED, RunFn, plan_suite, run_matrix, with_proposed
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
@@ -25,8 +25,8 @@ def add_parser(sub: Subcommands) -> None:
         help="every built-in scenario with the proposed warner, the baseline, the SUMO default",
         description="Run the suite and write report.md, suite.json, figures and JUnit XML.",
     )
-    suite.add_argument("--out", type=Path, default=Path("out/suite"))
-    suite.add_argument("--junit", type=Path, help="write JUnit XML here")
+    suite.add_argument("--out", type=parse_out_dir, default=Path("out/suite"))
+    suite.add_argument("--junit", type=parse_out_file, help="write JUnit XML here")
     suite.add_argument("--mode", choices=MODES, default="lockstep")
     suite.add_argument("--seed", type=parse_seed, help="default: each scenario's seed")
     suite.add_argument(

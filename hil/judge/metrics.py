@@ -58,7 +58,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from hil.judge.need import Need
 from hil.judge.oracle import OracleResult
@@ -71,6 +71,7 @@ from hil.sim.trajectory import TrajectoryRow
 from hil.sim.warning import ReceivedWarning
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands, MpcParams
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.types import Phase
 
 METRICS_SCHEMA = "rlrws-hil/metrics/1"
@@ -80,7 +81,7 @@ FLOAT_DECIMALS = 4
 Mode = Literal["lockstep", "realtime"]
 
 
-class MetricsSettings(BaseModel):
+class MetricsSettings(StrictNumbers):
     """Thresholds of the metric definitions; defaults follow the paper's parameters."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

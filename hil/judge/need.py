@@ -19,9 +19,10 @@ from __future__ import annotations
 import math
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
+from rlrws.common.settings_file import StrictNumbers
 
 
 class Need(StrEnum):
@@ -36,7 +37,7 @@ class Need(StrEnum):
         return self in (Need.STOP, Need.DILEMMA)
 
 
-class NeedSettings(BaseModel):
+class NeedSettings(StrictNumbers):
     """The constants of the need oracle; docs/oracle.md says where each comes from."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -14,18 +14,19 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from hil.judge.need import Need, NeedSettings, stop_margin_s
 from hil.sim.warning import ReceivedWarning
 from rlrws.common.display import NO_COLOR
 from rlrws.common.params import ColorBands
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.types import Phase, WarningStatus
 
 COLOR_LEVEL = {"green": 0, "yellow": 1, "red": 2}
 
 
-class QualitySettings(BaseModel):
+class QualitySettings(StrictNumbers):
     """Thresholds of the scores."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

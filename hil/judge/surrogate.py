@@ -22,17 +22,18 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from hil.judge.need import NeedSettings, comfortable_stop_m
 from hil.sim.trajectory import TrajectoryRow
+from rlrws.common.settings_file import StrictNumbers
 
 TTC_EXPOSURE_THRESHOLD_S = 1.5
 """SSAM's default TTC threshold of a conflict (Gettman et al. 2008): TET counts the time
 below it."""
 
 
-class SurrogateSettings(BaseModel):
+class SurrogateSettings(StrictNumbers):
     """The thresholds of the measures; `need` is the need oracle's, so the dilemma zone and the
     ground truth of need share t_r and b_c."""
 

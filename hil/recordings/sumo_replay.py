@@ -17,7 +17,6 @@ prints the largest differences against RUN_DIR/trajectory.csv.
 
 from __future__ import annotations
 
-import argparse
 import os
 import uuid
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ from hil.sim.trajectory import read_trajectory
 from hil.world.geometry import load_geometry
 from hil.world.network import sumo_env_vars
 from hil.world.reference import TLS_ID
+from rlrws.common.input_errors import OneLineParser
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,9 +122,7 @@ def compare(run_dir: Path) -> ReplayComparison:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m hil.recordings.sumo_replay", description=__doc__
-    )
+    parser = OneLineParser(prog="python -m hil.recordings.sumo_replay", description=__doc__)
     parser.add_argument("run_dir", type=Path, help="a run's folder (rlrws-hil run --out DIR)")
     args = parser.parse_args(argv)
     result = compare(args.run_dir)

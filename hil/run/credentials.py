@@ -13,7 +13,6 @@ kwarg `credentials_file=DIR/<name>.json`).
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -21,10 +20,11 @@ from pydantic import ValidationError
 
 from hil.run.participants import PARTICIPANTS, access_policy, shadow
 from rlrws.bus.access import write_run_credentials
+from rlrws.common.input_errors import OneLineParser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hil.run.credentials", description=__doc__)
+    parser = OneLineParser(prog="python -m hil.run.credentials", description=__doc__)
     parser.add_argument("--run-id", required=True)
     parser.add_argument("--out", type=Path, required=True, help="a new directory")
     parser.add_argument("--shadow", action="append", default=[], metavar="WARNER")

@@ -43,6 +43,7 @@ from hil.run.participants import (
 from rlrws.bus import keys
 from rlrws.bus.config import zenoh_config
 from rlrws.bus.node import NodeSettings
+from rlrws.common.settings_file import StrictNumbers
 
 EXTERNAL = "external"
 """The warner label of a run whose device under test is a command (`run.json`, metrics)."""
@@ -69,7 +70,7 @@ _CONFIG_PATHS = (
 project's own sessions are built with, so both always agree; unset paths are left out)."""
 
 
-class DutSettings(BaseModel):
+class DutSettings(StrictNumbers):
     """What the rig tells a command DUT, kept as its config record."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

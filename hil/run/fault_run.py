@@ -14,6 +14,7 @@ from typing import Any
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from hil.scenarios.loader import with_fault
+from rlrws.common.input_errors import OneLineParser
 
 
 def run_with_fault(
@@ -61,7 +62,7 @@ def parse_param(text: str) -> tuple[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
+    ap = OneLineParser(
         prog="python -m hil.run.fault_run",
         description="Run one scenario with one fault; print its outcome as JSON.",
     )

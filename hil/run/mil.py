@@ -36,7 +36,6 @@ behind the scenario's link.
 
 from __future__ import annotations
 
-import argparse
 import heapq
 import itertools
 import math
@@ -58,6 +57,7 @@ from hil.sim.warning import ReceivedWarning
 from hil.world.reference import EGO_LEG
 from rlrws.bus import keys
 from rlrws.bus.link import LinkEmulator, LinkSettings
+from rlrws.common.input_errors import OneLineParser
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC, ColorBands
 from rlrws.common.types import (
     PhaseEvent,
@@ -357,9 +357,7 @@ def summary_line(run: MilRun) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """`python -m hil.run.mil SCENARIO [--warner rlrws|baseline] [--driver NAME] [-v]`."""
-    parser = argparse.ArgumentParser(
-        prog="python -m hil.run.mil", description=__doc__.split("\n")[0]
-    )
+    parser = OneLineParser(prog="python -m hil.run.mil", description=__doc__.split("\n")[0])
     parser.add_argument("scenario", help="built-in scenario name or TOML file")
     parser.add_argument("--warner", choices=warner_names(), default="rlrws")
     parser.add_argument("--driver", default=None, help="replace the scenario's driver")

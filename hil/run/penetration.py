@@ -23,7 +23,6 @@ from where the prediction put it 5 s ahead (mean, max).
 
 from __future__ import annotations
 
-import argparse
 import bisect
 import json
 import sys
@@ -40,6 +39,7 @@ from hil.scenarios.flows import flow_vehicles
 from hil.scenarios.model import Scenario, check_seed
 from hil.sim.trajectory import read_trajectory
 from rlrws.bus.mcap_format import raw_payload
+from rlrws.common.input_errors import OneLineParser
 from rlrws.j2735 import Bsm, decode_frame
 
 PLAN_AHEAD_S = 5.0
@@ -172,7 +172,7 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scenario", help="a built-in scenario with flows, or a .toml file")
     parser.add_argument("--shares", type=float, nargs="+", default=[0.0, 0.5, 1.0])
     parser.add_argument("--seed", type=int, help="default: the scenario's seed")

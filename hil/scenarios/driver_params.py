@@ -14,10 +14,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import ConfigDict, Field, ValidationError, model_validator
+
+from rlrws.common.input_errors import did_you_mean, validation_message
+from rlrws.common.settings_file import StrictNumbers
 
 
-class _Params(BaseModel):
+class _Params(StrictNumbers):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
@@ -150,7 +153,8 @@ def driver_names() -> tuple[str, ...]:
 def check_driver(name: str) -> str:
     """`name` if it is a driver of the table; ValueError naming the known ones otherwise."""
     if name not in DRIVERS:
-        raise ValueError(f"unknown driver {name!r}; known: {', '.join(driver_names())}")
+        hint = did_you_mean(name, DRIVERS)
+        raise ValueError(f"unknown driver {name!r}{hint} (known: {', '.join(driver_names())})")
     return name
 
 
@@ -159,8 +163,8 @@ def validate_driver_params(name: str, params: Mapping[str, Any]) -> _Params:
     try:
         return DRIVERS[check_driver(name)].model_validate(dict(params))
     except ValidationError as err:
-        bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
-        raise ValueError(f"driver {name!r}: {bad}") from None
+        message = validation_message(err, dict(params), DRIVERS[name])
+        raise ValueError(f"driver {name!r}: {message}") from None
 
 
 UNAIDED_DRIVER = "human"

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from hil.scenarios.driver_params import validate_driver_params
 from hil.scenarios.model import DriverSpec, Scenario
+from rlrws.common.input_errors import did_you_mean, validation_message
 from rlrws.common.toml_text import loads_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
@@ -43,23 +44,14 @@ necessary": a green pass with time to spare and a yellow that begins in the dile
 connected share (`[[flows]]`, 130). A new built-in is one file there."""
 
 
-def format_errors(err: ValidationError) -> str:
-    """One error on the line of its file; several, one per line below it."""
-    lines = []
-    for e in err.errors():
-        key = ".".join(str(p) for p in e["loc"]) or "(top level)"
-        lines.append(f"{key}: {e['msg']}")
-    if len(lines) == 1:
-        return f" {lines[0]}"
-    return "".join(f"\n  {line}" for line in lines)
-
-
 def scenario_from_dict(data: dict[str, object], source: str) -> Scenario:
     """Validate parsed TOML; `source` names it in errors."""
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(f"invalid scenario {source}:{format_errors(err)}") from None
+        raise ScenarioError(
+            f"invalid scenario {source}: {validation_message(err, data, Scenario)}"
+        ) from None
 
     try:
         validate_driver_params(scenario.driver.name, scenario.driver.params)
@@ -76,8 +68,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = BUILTIN_DIR / f"{text}.toml"
     elif not (path.suffix == ".toml" or path.exists()):
         raise ScenarioError(
-            f"unknown scenario {text!r}: not a built-in name ({', '.join(BUILTIN_SCENARIOS)}) "
-            "and not a .toml file"
+            f"unknown scenario {text!r}{did_you_mean(text, BUILTIN_SCENARIOS)} (not a built-in "
+            f"name: {', '.join(BUILTIN_SCENARIOS)}; and not a .toml file)"
         )
     if not path.is_file():
         raise ScenarioError(f"scenario file not found: {path}")

@@ -36,6 +36,7 @@ from hil.world.reference import INTERSECTION_ID, LEGS
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus.link import DEFAULT_LATENCY_S, LinkSettings
 from rlrws.bus.mcap_format import check_recordable
+from rlrws.common.input_errors import validation_message
 from rlrws.core.registry import warner_settings
 from rlrws.messages.faults import RSU, FaultError, FaultSpec, Location, stream_seed
 
@@ -341,8 +342,7 @@ class Scenario(_Strict):
         try:
             warner_settings({**value, "algorithm": algorithm})
         except ValidationError as err:
-            bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
-            raise ValueError(bad) from None
+            raise ValueError(validation_message(err, value)) from None
         return value
 
     @field_validator("warner_app")
@@ -457,8 +457,7 @@ def check_warner_app(value: Mapping[str, Any]) -> dict[str, Any]:
     try:
         WarnerAppSettings.model_validate({"node": {"name": "rlrws-warner"}, **value})
     except ValidationError as err:
-        bad = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
-        raise ValueError(bad) from None
+        raise ValueError(validation_message(err, value, WarnerAppSettings)) from None
     return dict(value)
 
 

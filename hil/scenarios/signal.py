@@ -12,8 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.types import Phase
 from rlrws.messages.truth import PhaseInterval, SignalGroupTruth, SignalTruth
 
@@ -27,7 +28,7 @@ a longer interval than the longest run (`hil.scenarios.model.MAX_DURATION_S`) sh
 more."""
 
 
-class SignalPhase(BaseModel):
+class SignalPhase(StrictNumbers):
     """One phase: its signal groups get green, then yellow; then every group is red."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -51,7 +52,7 @@ class GroupInterval:
     end_s: float
 
 
-class SignalPlan(BaseModel):
+class SignalPlan(StrictNumbers):
     """A fixed-time cycle. `cycle_position_at_t0_s` is how far into the cycle the controller is
     at scenario t = 0 (0 = start of the first phase's green)."""
 

@@ -5,14 +5,16 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
+
+from rlrws.common.settings_file import StrictNumbers
 
 LegName = Literal["south", "east", "north", "west"]
 LaneIndex = Literal[0, 1]
 """0 the right lane, 1 the left (two through lanes a direction)."""
 
 
-class StrictModel(BaseModel):
+class StrictModel(StrictNumbers):
     """Frozen, unknown keys refused, every number finite: the base of every scenario table."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)

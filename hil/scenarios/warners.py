@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from rlrws.common.input_errors import did_you_mean
 from rlrws.core.registry import warner_names
 
 NO_WARNER = "none"
@@ -20,5 +21,6 @@ def check_warner(name: str, *, allow_none: bool = True) -> str:
     """`name` if it is registered (or `none`, where allowed); ValueError naming the known."""
     known = warner_choices() if allow_none else warner_names()
     if name not in known:
-        raise ValueError(f"unknown warner {name!r}; registered: {', '.join(known)}")
+        hint = did_you_mean(name, known)
+        raise ValueError(f"unknown warner {name!r}{hint} (registered: {', '.join(known)})")
     return name

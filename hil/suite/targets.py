@@ -11,12 +11,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from hil.suite.matrix import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome
+from rlrws.common.settings_file import StrictNumbers
 
 
-class ReproductionSettings(BaseModel):
+class ReproductionSettings(StrictNumbers):
     """Which scenarios and variants the targets read, and the paper's limits."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

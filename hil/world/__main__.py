@@ -3,17 +3,17 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 from hil.world.geometry import load_geometry
 from hil.world.network import NetworkBuildError, build_network, default_build_dir
+from rlrws.common.input_errors import OneLineParser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hil.world", description=__doc__)
+    parser = OneLineParser(prog="python -m hil.world", description=__doc__)
     parser.add_argument("command", choices=["build", "geometry"])
     parser.add_argument(
         "--out", type=Path, default=None, help=f"build cache folder (default {default_build_dir()})"

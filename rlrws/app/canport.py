@@ -13,13 +13,14 @@ from collections.abc import Callable
 from typing import Protocol
 
 import can
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from rlrws.bus import Backlog, Envelope, LinkSettings, Node, keys
 from rlrws.bus.can_zenoh import CanFrameError, can_message_from_payload, encode_can_frame
+from rlrws.common.settings_file import StrictNumbers
 
 
-class CanSettings(BaseModel):
+class CanSettings(StrictNumbers):
     """`interface` None: the bus key `can/<channel>`; else a python-can interface name
     (realtime only: a real bus runs on the wall clock)."""
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from rlrws.common.settings_file import StrictNumbers
 
 
 class Input(StrEnum):
@@ -21,7 +23,7 @@ class Input(StrEnum):
     RADAR = "radar"
 
 
-class StalenessSettings(BaseModel):
+class StalenessSettings(StrictNumbers):
     """Age limits (seconds since the last good message) before an input counts as stale.
 
     SPaT and GNSS stale make the warning `degraded`. A stale CAN falls back to the BSM's

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 from collections.abc import Hashable, Mapping
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from rlrws.app.intersections import IntersectionSettings
 from rlrws.bus import Backlog, Drops
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.dot2.secured import peek_frame
 from rlrws.j2735.frame import peek_message_id
 from rlrws.j2735.peek import peek_intersection
@@ -38,7 +39,7 @@ def _the_fix(_payload: bytes) -> str:
     return "fix"
 
 
-class InputSettings(BaseModel):
+class InputSettings(StrictNumbers):
     """Bounds of the warner's inputs (realtime backlogs; the tracked vehicles in both modes)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -19,16 +19,17 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from rlrws.app.plausibility import map_change
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.j2735 import IntersectionRef, MapData, Spat
 from rlrws.j2735.matching import MapMatcher, MatcherSettings
 
 M = TypeVar("M", Spat, MapData)
 
 
-class IntersectionSettings(BaseModel):
+class IntersectionSettings(StrictNumbers):
     """How many intersections the warner holds at once, and for how long unheard."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -41,10 +41,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from rlrws.app.contradiction import OwnTimeOrder, own_time_s
 from rlrws.app.intersections import IntersectionStore
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.j2735 import IntersectionRef, IntersectionState, MovementEvent, MovementPhaseState, Spat
 from rlrws.j2735.conflicts import PERMITTED, Crossing, conflict, crossings
 from rlrws.j2735.messages import IntersectionGeometry
@@ -59,7 +60,7 @@ _GREEN = frozenset(
 _RED = frozenset({MovementPhaseState.STOP_AND_REMAIN, MovementPhaseState.STOP_THEN_PROCEED})
 
 
-class MonitorSettings(BaseModel):
+class MonitorSettings(StrictNumbers):
     """The conflict monitor's checks and bounds (`docs/faults.md`, "Detection")."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

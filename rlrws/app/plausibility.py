@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.j2735 import MapData
 from rlrws.j2735.geometry import LocalFrame
 
@@ -20,7 +21,7 @@ REVISION_MODULO = 128
 """MsgCount and an intersection's revision count 0..127 and wrap."""
 
 
-class PlausibilitySettings(BaseModel):
+class PlausibilitySettings(StrictNumbers):
     """Bounds of what a vehicle can do between two of its fixes."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -14,7 +14,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from pydantic import (
-    BaseModel,
     ConfigDict,
     Field,
     SerializeAsAny,
@@ -32,6 +31,7 @@ from rlrws.app.spat_timing import SpatTimingSettings
 from rlrws.app.udpport import V2xUdpSettings
 from rlrws.bus import LinkSettings, NodeSettings, keys
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.udp import parse_udp_address
 from rlrws.core.registry import warner_settings
 from rlrws.core.settings import WarnerSettings
@@ -39,7 +39,7 @@ from rlrws.dot2.settings import SecuritySettings
 from rlrws.j2735.matching import MatcherSettings
 
 
-class WarnerAppSettings(BaseModel):
+class WarnerAppSettings(StrictNumbers):
     """The warner process: its node, its core (algorithm inside), its input limits."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

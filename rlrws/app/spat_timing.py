@@ -27,8 +27,9 @@ from collections import OrderedDict, deque
 from dataclasses import dataclass
 from datetime import datetime
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.types import Phase, PhaseEvent, SignalTiming
 from rlrws.j2735 import IntersectionRef
 
@@ -36,7 +37,7 @@ LATER_BY_LAG = frozenset({Phase.RED})
 """Phases whose ends move later by the lag (the rest of a known phase moves earlier)."""
 
 
-class SpatTimingSettings(BaseModel):
+class SpatTimingSettings(StrictNumbers):
     """How the warner reads SPaT timing (docs/protocol.md, "Timing as the warner reads it")."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -32,9 +32,10 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator
 
 from rlrws.bus import keys
+from rlrws.common.settings_file import StrictNumbers
 
 ACCESS_FILE = "access.json"
 """The hub's file in a run's credentials directory: the policy and the dictionary's path."""
@@ -51,7 +52,7 @@ class CredentialsError(ValueError):
     """A credentials or access file that is missing, unreadable, too open or malformed."""
 
 
-class UserAccess(BaseModel):
+class UserAccess(StrictNumbers):
     """What one user (one node) may do, as key suffixes under the run's prefix: put on
     `publishes`, subscribe to `subscribes`, watch the liveliness tokens of `watches`. Its own
     control keys (heartbeat, liveliness token, lockstep ack, grants) come on top."""
@@ -71,7 +72,7 @@ class UserAccess(BaseModel):
         return value
 
 
-class AccessPolicy(BaseModel):
+class AccessPolicy(StrictNumbers):
     """A run's access control: for each user, what it may do on `rlrws/<run_id>/...`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -102,7 +103,7 @@ class AccessPolicy(BaseModel):
         return {key: tuple(users) for key, users in sorted(out.items())}
 
 
-class Credentials(BaseModel):
+class Credentials(StrictNumbers):
     """One process's credentials file: its user, its password, and who may write each key
     (for the receiver's check of envelope names)."""
 
@@ -224,7 +225,7 @@ def acl_config(policy: AccessPolicy) -> dict[str, Any]:
     }
 
 
-class HubAccess(BaseModel):
+class HubAccess(StrictNumbers):
     """The hub's access file: the policy, and the dictionary of the users' passwords."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -12,7 +12,6 @@ explicit flag, as the hub's) measures the same on a hub that authenticates nobod
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import signal
@@ -37,6 +36,7 @@ from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import DEFAULT_LATENCY_S, LinkSettings
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import PARENT_ENV
+from rlrws.common.input_errors import OneLineParser
 
 
 def free_port() -> int:
@@ -210,7 +210,7 @@ def run_bus_bench(*, auth: bool = True) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m rlrws.bus.bench", description=__doc__)
+    parser = OneLineParser(prog="python -m rlrws.bus.bench", description=__doc__)
     parser.add_argument(
         "--no-auth",
         action="store_true",

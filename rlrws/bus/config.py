@@ -39,7 +39,8 @@ from rlrws.bus.access import (
     load_credentials,
     load_hub_access,
 )
-from rlrws.common.settings_file import SETTINGS_DIR, SettingsPath
+from rlrws.common.input_errors import validation_message
+from rlrws.common.settings_file import SETTINGS_DIR, SettingsPath, StrictNumbers
 from rlrws.common.toml_text import loads_toml
 
 DEFAULT_PORT = 7447
@@ -65,7 +66,7 @@ def check_endpoint(endpoint: str) -> str:
     return endpoint
 
 
-class BusSettings(BaseModel):
+class BusSettings(StrictNumbers):
     """Where a process's Zenoh session listens or connects, and the run it belongs to."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -258,4 +259,6 @@ def load_settings_file(model: type[M], path: str | Path) -> M:
     try:
         return model.model_validate(raw, context={SETTINGS_DIR: path.parent})
     except ValidationError as err:
-        raise SettingsFileError(f"settings file {path}: {err}") from None
+        raise SettingsFileError(
+            f"settings file {path}: {validation_message(err, raw, model)}"
+        ) from None

@@ -10,15 +10,16 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process import nothing_to_close, process_main
+from rlrws.common.settings_file import StrictNumbers
 
 
-class DemoSettings(BaseModel):
+class DemoSettings(StrictNumbers):
     """The demo node's settings file."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -20,7 +20,6 @@ decision, which costs a log line per message forwarded. `refusals` counts both i
 
 from __future__ import annotations
 
-import argparse
 import logging
 import re
 import sys
@@ -33,6 +32,7 @@ from pydantic import ValidationError
 from rlrws.bus.config import DEFAULT_PORT, BusSettings
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.input_errors import OneLineParser
 
 AUTH_LOG = "zenoh_transport::unicast::establishment::accept=debug"
 """Zenoh's log of the handshakes it accepts and refuses (one line each, at debug)."""
@@ -80,7 +80,7 @@ def refusals(lines: Iterable[str]) -> dict[str, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run-id", default="default")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="on 127.0.0.1")
     parser.add_argument("--name", default="hub")

@@ -12,9 +12,10 @@ import hashlib
 import random
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from rlrws.bus.link_faults import build_link_faults, flip_bits
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.messages.faults import KINDS, LINKS, FaultSpec
 
 DEFAULT_LATENCY_S = 0.150
@@ -23,7 +24,7 @@ DEFAULT_LATENCY_S = 0.150
 model and the bus benchmark all read it from here."""
 
 
-class GilbertElliott(BaseModel):
+class GilbertElliott(StrictNumbers):
     """Two-state burst loss: transitions are drawn once per message, before the loss."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -33,7 +34,7 @@ class GilbertElliott(BaseModel):
     loss_in_bad: float = Field(1.0, ge=0, le=1)
 
 
-class LinkSettings(BaseModel):
+class LinkSettings(StrictNumbers):
     """One emulated link. `jitter_s` is the normal's standard deviation, the uniform's
     half-width or the exponential's mean extra delay; delays never go below zero."""
 

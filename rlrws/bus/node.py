@@ -50,7 +50,7 @@ from datetime import datetime
 from typing import Any, Literal
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from rlrws.bus import envelope as env_codec
 from rlrws.bus import keys
@@ -61,6 +61,7 @@ from rlrws.bus.envelope import Envelope, EnvelopeError
 from rlrws.bus.link import LinkEmulator, LinkSettings
 from rlrws.bus.lockstep import Ack, EventQueue, Grant, Missing
 from rlrws.bus.rejects import LogLimiter
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.messages.base import MessageError
 from rlrws.messages.heartbeat import Heartbeat, NodeState
 
@@ -110,7 +111,7 @@ class NameInUseError(RuntimeError):
     """Another process of the run holds a node of this name (its liveliness token is there)."""
 
 
-class NodeSettings(BaseModel):
+class NodeSettings(StrictNumbers):
     """Everything a node needs: who it is, where the bus is and which clock it runs on."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

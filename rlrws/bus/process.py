@@ -8,7 +8,6 @@ exit code 2, no traceback. Reading and validating the file is the bus's `load_se
 
 from __future__ import annotations
 
-import argparse
 import gc
 import logging
 import sys
@@ -19,6 +18,7 @@ from pydantic import BaseModel
 
 from rlrws.bus.config import SettingsFileError, load_settings_file
 from rlrws.bus.node import NameInUseError, Node
+from rlrws.common.input_errors import OneLineParser
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -29,7 +29,7 @@ def settings_from_argv(
     argv: Sequence[str] | None, model: type[M], prog: str, description: str
 ) -> M:
     """Parse `--config FILE` and load it; on any error print it and exit with code 2."""
-    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser = OneLineParser(prog=prog, description=description)
     parser.add_argument(
         "--config", required=True, metavar="FILE", help="settings file (.toml or .json)"
     )

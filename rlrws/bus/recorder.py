@@ -46,13 +46,15 @@ from typing import Any, Literal, NoReturn
 
 from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ConfigDict, Field, ValidationError
 
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.input_errors import OneLineParser
+from rlrws.common.settings_file import StrictNumbers
 
 log = logging.getLogger(__name__)
 CHUNK_BYTES = 64 * 1024  # a killed recorder loses at most about this much
@@ -60,7 +62,7 @@ LINGER_S = 0.1
 """After a stop, the recorder records on until nothing came for this long."""
 
 
-class RecorderSettings(BaseModel):
+class RecorderSettings(StrictNumbers):
     """The recorder's settings file: its node and the output file."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -203,7 +205,7 @@ class Recorder:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rlrws-record", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="rlrws-record", description=__doc__.splitlines()[0])
     parser.add_argument("--config", help="RecorderSettings as .json or .toml")
     parser.add_argument("--run-id", help="the run to record (keys rlrws/<run-id>/**)")
     parser.add_argument("--endpoint", action="append", help="hub endpoint, tcp/127.0.0.1:PORT")

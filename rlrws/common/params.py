@@ -6,10 +6,12 @@ Units are in the names.
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from rlrws.common.settings_file import StrictNumbers
 
 
-class TrafficParams(BaseModel):
+class TrafficParams(StrictNumbers):
     """Payne-Whitham model and triangular fundamental diagram (Appendix A, Table 2)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -27,7 +29,7 @@ class TrafficParams(BaseModel):
     update_period_s: float = Field(0.2, gt=0, description="UKF update / prediction period")
 
 
-class MpcParams(BaseModel):
+class MpcParams(StrictNumbers):
     """MPC warning (Section 3.2, Table 2)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -48,7 +50,7 @@ class MpcParams(BaseModel):
     update_period_s: float = Field(1.0, gt=0, description="warning update period")
 
 
-class BaselineSettings(BaseModel):
+class BaselineSettings(StrictNumbers):
     """The single-stage baseline of Section 5.1 (Gelbal et al. 2020; `rlrws.baseline`).
 
     `decel_mps2` is the fixed comfortable deceleration the baseline advises (it has no model
@@ -64,7 +66,7 @@ class BaselineSettings(BaseModel):
     )
 
 
-class ColorBands(BaseModel):
+class ColorBands(StrictNumbers):
     """Display colour thresholds (Table 1 of Section 3.3)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")

@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
+from rlrws.common.input_errors import did_you_mean
 from rlrws.core.protocol import WarnerPlugin
 from rlrws.core.settings import DEFAULT_WARNER, WarnerSettings
 
@@ -56,7 +57,8 @@ def warner_plugin(name: str) -> WarnerPlugin[Any]:
     registered = _entry_points()
     if name not in registered:
         known = ", ".join(sorted(registered)) or "none"
-        raise UnknownWarnerError(f"unknown warner {name!r}; registered: {known}")
+        hint = did_you_mean(name, registered)
+        raise UnknownWarnerError(f"unknown warner {name!r}{hint} (registered: {known})")
     plugin = registered[name].load()
     if not isinstance(plugin, WarnerPlugin) or plugin.name != name:
         raise UnknownWarnerError(

@@ -13,15 +13,16 @@ without importing its core (for the proposed warner the traffic prediction's fil
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from rlrws.common.params import ColorBands
+from rlrws.common.settings_file import StrictNumbers
 
 DEFAULT_WARNER = "rlrws"
 """The warner a `[warner]` table without `algorithm` configures: the proposed warner."""
 
 
-class WarnerSettings(BaseModel):
+class WarnerSettings(StrictNumbers):
     """The keys every warner's table has; a plugin's own model subclasses it, adds its fields
     and sets `algorithm`'s default to its registered name (the model alone then builds a
     working core). Validated once at the edge."""

@@ -9,7 +9,6 @@ deployment's credentials.
 
 from __future__ import annotations
 
-import argparse
 import os
 from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime, timedelta
@@ -18,6 +17,7 @@ from pathlib import Path
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 
+from rlrws.common.input_errors import OneLineParser
 from rlrws.dot2.certificates import (
     CURVE,
     PSID_BSM,
@@ -118,9 +118,7 @@ def load_signer(cert_file: Path, key_file: Path, certificate_period_s: float) ->
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m rlrws.dot2.pki", description=__doc__.splitlines()[0]
-    )
+    parser = OneLineParser(prog="python -m rlrws.dot2.pki", description=__doc__.splitlines()[0])
     parser.add_argument("out_dir", type=Path)
     parser.add_argument(
         "--valid-from",

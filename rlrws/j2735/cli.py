@@ -18,6 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from rlrws.common.input_errors import OneLineParser
 from rlrws.j2735.canonical import from_canonical, to_canonical
 from rlrws.j2735.errors import DecodeError, EncodeError
 from rlrws.j2735.frame import decode_raw, encode_raw
@@ -26,7 +27,7 @@ _HEX_TEXT = set(string.hexdigits + string.whitespace)
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rlrws-j2735", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="rlrws-j2735", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     dec = sub.add_parser("decode", help="print the canonical JSON of UPER MessageFrames")
     src = dec.add_mutually_exclusive_group(required=True)
@@ -67,32 +68,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
 
+def _bad_input(message: str) -> int:
+    """Bad usage or an unreadable file: one line in the project's style, exit code 2."""
+    print(f"rlrws-j2735: {message}", file=sys.stderr)
+    return 2
+
+
 def _run(args: argparse.Namespace) -> int:
     if args.command == "decode":
         if args.hex is not None:
             try:
                 data = bytes.fromhex(args.hex)
             except ValueError:
-                print("--hex: not a hex string", file=sys.stderr)
-                return 2
+                return _bad_input("--hex: not a hex string")
             return 0 if _decode("--hex", data) else 1
         ok = True
         for name in args.files:
             try:
                 content = Path(name).read_bytes()
             except OSError as exc:
-                print(f"{name}: cannot read: {exc.strerror}", file=sys.stderr)
-                return 2
+                return _bad_input(f"{name}: cannot read: {exc.strerror}")
             ok = _decode(name, frame_bytes(content)) and ok
         return 0 if ok else 1
     try:
         obj = json.loads(Path(args.file).read_text())
     except OSError as exc:
-        print(f"{args.file}: cannot read: {exc.strerror}", file=sys.stderr)
-        return 2
+        return _bad_input(f"{args.file}: cannot read: {exc.strerror}")
     except json.JSONDecodeError as exc:
-        print(f"{args.file}: not JSON: {exc}", file=sys.stderr)
-        return 2
+        return _bad_input(f"{args.file}: not JSON: {exc}")
     try:
         raw = from_canonical(obj)
         print(encode_raw(raw.message_id, raw.value).hex())

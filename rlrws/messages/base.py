@@ -21,7 +21,9 @@ from functools import cache
 from typing import Annotated, Any, Self
 
 import msgspec
-from pydantic import BaseModel, ConfigDict
+from pydantic import ConfigDict
+
+from rlrws.common.settings_file import StrictNumbers
 
 MAX_FLOAT = sys.float_info.max
 Finite = Annotated[float, msgspec.Meta(ge=-MAX_FLOAT, le=MAX_FLOAT)]
@@ -99,7 +101,7 @@ def prepare_decoders() -> None:
             _decoder(cls)
 
 
-class Message(BaseModel):
+class Message(StrictNumbers):
     """A file's model (the world geometry): validated once where it is read."""
 
     model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)

@@ -31,7 +31,6 @@ both simulators and the bus can build on it without importing each other.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import random
 import sys
@@ -40,7 +39,10 @@ from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ConfigDict, Field, ValidationError
+
+from rlrws.common.input_errors import did_you_mean, validation_message
+from rlrws.common.settings_file import StrictNumbers
 
 GROUP = "rlrws.faults"
 """The entry-point group of fault kinds."""
@@ -90,7 +92,7 @@ def location(name: str) -> Location:
     return {loc.name: loc for loc in LOCATIONS}[name]
 
 
-class FaultParams(BaseModel):
+class FaultParams(StrictNumbers):
     """Base of every kind's own parameters: frozen, no unknown key, finite numbers only."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -100,7 +102,7 @@ class NoParams(FaultParams):
     """A kind with nothing to set."""
 
 
-class FaultSpec(BaseModel):
+class FaultSpec(StrictNumbers):
     """One fault as a process gets it: the kind, its window on the run's clock (scenario
     seconds), its target, its parameters (validated by the kind's model) and the seed of its
     own random stream (derived by the rig from the scenario seed, the fault's index and kind:
@@ -251,9 +253,8 @@ class FaultKinds:
         """The registered kind of `spec`, applied at one of `at` (None: anywhere);
         FaultError naming it otherwise."""
         if spec.kind not in self:
-            near = difflib.get_close_matches(spec.kind, self.names(), n=1)
-            hint = f"did you mean {near[0]!r}?" if near else f"kinds: {', '.join(self.names())}"
-            raise FaultError(f"unknown fault kind {spec.kind!r} ({hint})")
+            hint = did_you_mean(spec.kind, self.names()) or f" (kinds: {', '.join(self.names())})"
+            raise FaultError(f"unknown fault kind {spec.kind!r}{hint}")
         kind = self[spec.kind]
         if at is not None and not set(kind.locations) & set(at):
             raise FaultError(
@@ -298,7 +299,8 @@ class FaultKinds:
         try:
             return kind.params.model_validate(spec.params)
         except ValidationError as err:
-            raise FaultError(f"fault {spec.kind!r}: {_one_line(err)}") from None
+            message = validation_message(err, spec.params, kind.params, "params")
+            raise FaultError(f"fault {spec.kind!r}: {message}") from None
 
     def validate(
         self, specs: Iterable[FaultSpec], at: Sequence[Location] | None = None
@@ -315,18 +317,6 @@ class FaultKinds:
         """The apply object of one spec (validated here): `cls(spec, params, context)`."""
         params = self.check(spec, at)
         return self[spec.kind].cls(spec, params, context)
-
-
-def _one_line(err: ValidationError) -> str:
-    parts = []
-    for e in err.errors():
-        where = ".".join(map(str, e["loc"]))
-        if e["type"] == "extra_forbidden":
-            parts.append(f"unknown parameter {where!r}")
-        else:
-            msg = e["msg"].removeprefix("Value error, ")
-            parts.append(f"{where}: {msg}" if where else msg)
-    return "; ".join(parts)
 
 
 KINDS = FaultKinds()

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
 from rlrws.common.params import PAPER_MPC, PAPER_TRAFFIC, MpcParams
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.mpc.driver_models import driver_model
 
 QpBackend = Literal["qrqp", "proxqp", "piqp", "osqp", "qpoases"]
 SolverChoice = Literal["auto", "qp", "ipopt"]
 
 
-class MpcWeights(BaseModel):
+class MpcWeights(StrictNumbers):
     """Objective weights. The paper tunes w1..w3 empirically and gives no values; these are
     tuned on the single-red approach (tests/rlrws/mpc/test_mpc_warning.py) and checked in
     SUMO on the built-in scenarios (hil.run.mil) and on the full HIL runs (real processes,
@@ -33,7 +34,7 @@ class MpcWeights(BaseModel):
     spacing_slack: float = Field(1e5, gt=0, description="on the spacing constraints' slack^2")
 
 
-class MpcSettings(BaseModel):
+class MpcSettings(StrictNumbers):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     params: MpcParams = PAPER_MPC

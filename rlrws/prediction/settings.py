@@ -7,10 +7,12 @@ process loads in the background (`rlrws.app.warmup`).
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from rlrws.common.settings_file import StrictNumbers
 
 
-class PredictorSettings(BaseModel):
+class PredictorSettings(StrictNumbers):
     """Filter tuning of the traffic prediction (the traffic model is `TrafficParams`).
 
     Process noise is per model step (0.1 s). Measurement noise covers the sensor and, mostly,

@@ -447,7 +447,7 @@ def test_map_signal_group_zero_on_the_targets_connections_with_a_new_revision() 
             "'stop-And-Remain' is not a permitted movement",
         ),
         ({"kind": "spat-conflicting-green", "target": 2}, "takes no target"),
-        ({"kind": "spat-skip-yellow", "params": {"groups": [2]}}, "unknown parameter 'groups'"),
+        ({"kind": "spat-skip-yellow", "params": {"groups": [2]}}, "params.groups: unknown key"),
         ({"kind": "map-signal-group-zero", "target": 256}, "not in 0..255"),
     ],
 )

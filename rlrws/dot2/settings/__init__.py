@@ -12,15 +12,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
-from rlrws.common.settings_file import SettingsPath
+from rlrws.common.settings_file import SettingsPath, StrictNumbers
 from rlrws.dot2.pki import PkiError, load_certificate, load_signer
 from rlrws.dot2.secured import Signer
 from rlrws.dot2.verify import AnchorError, Verifier
 
 
-class SigningSettings(BaseModel):
+class SigningSettings(StrictNumbers):
     """Sign what the process sends with this certificate and key (IEEE 1609.2 SignedData)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -39,7 +39,7 @@ class SigningSettings(BaseModel):
         return load_signer(self.certificate_file, self.key_file, self.certificate_period_s)
 
 
-class SecuritySettings(BaseModel):
+class SecuritySettings(StrictNumbers):
     """How the warner treats IEEE 1609.2 on its V2X input. Off (the default), frames are
     taken bare or unwrapped from any envelope without checking it; with
     `require_signatures`, only frames whose signature, chain, PSID, freshness and novelty

@@ -248,8 +248,10 @@ def test_accept_into_a_folder_that_holds_files_is_refused_and_force_clears_it(
     )
     assert main(["accept", "--verify", str(out)]) == 0
     (out / "file").write_text("x")
-    assert main(["accept", str(_plan(tmp_path)), "--out", str(out / "file")], run_fn=rig) == 2
-    assert f"--out {out / 'file'}: not a folder" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as refused:  # refused by the command line, before the plan
+        main(["accept", str(_plan(tmp_path)), "--out", str(out / "file")], run_fn=rig)
+    assert refused.value.code == 2
+    assert f"--out: {out / 'file'} is a file, not a folder" in capsys.readouterr().err
 
 
 def test_the_out_folder_is_locked_while_the_plan_runs(

@@ -53,7 +53,7 @@ def test_a_range_includes_its_stop_and_a_distribution_is_a_table() -> None:
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ('colour = "red"\n' + MINIMAL, "colour: Extra inputs are not permitted"),
+        ('colour = "red"\n' + MINIMAL, "colour: unknown key"),
         (MINIMAL + '"x.y" = 1\n', "factor 'x.y': a list of values, a range"),
         (MINIMAL + '"x.y" = { start = 0, stop = 1 }\n', "factor 'x.y': step: Field required"),
         (MINIMAL.replace('"grid"', '"sobol"'), "design.kind"),
@@ -92,7 +92,7 @@ def test_files_and_builtins_load_and_a_missing_file_is_named(tmp_path: Path) -> 
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        (MINIMAL.replace('"link.latency_s"', '"link.latency"'), "link.latency: Extra inputs"),
+        (MINIMAL.replace('"link.latency_s"', '"link.latency"'), "link.latency: unknown key"),
         (MINIMAL.replace('"single-red"', '"no-such"'), "scenario 'no-such': unknown scenario"),
         (MINIMAL.replace("name =", "nam ="), "name: Field required"),
     ],
@@ -135,7 +135,7 @@ def test_cases_are_named_tables_of_paths() -> None:
         (CASES.replace('"late"', '"frozen"'), "the name 'frozen' is given twice"),
         (CASES.replace('"link.latency_s"', '"link latency"'), "'link latency' is not a dotted"),
         (CASES.replace('name = "late"\n', ""), "cases.1.name: Field required"),
-        (CASES.replace("set =", "sett ="), "cases.0.sett: Extra inputs are not permitted"),
+        (CASES.replace("set =", "sett ="), "cases[frozen].sett: unknown key; did you mean 'set'?"),
         (
             CASES
             + '[search]\nfactor = "link.latency_s"\ncheck = "c"\nlow = 0\nhigh = 1\n'

@@ -87,16 +87,16 @@ def test_a_point_id_is_a_hash_of_what_makes_the_run() -> None:
 @pytest.mark.parametrize(
     ("factors", "message"),
     [
-        ({"link.latency": 0.3}, "link.latency: Extra inputs are not permitted"),
+        ({"link.latency": 0.3}, "link.latency: unknown key"),
         ({"link.latency_s": -1.0}, "link.latency_s: Input should be greater than or equal to 0"),
         ({"vehicles[9].speed_mps": 3.0}, "vehicles[9]: index out of range (4 items)"),
         ({"ego[0]": 1}, "ego is not a list"),
         ({"seed.x": 1}, "seed is not a table"),
         (
             {"driver.params.delay_s": 1.0},
-            "driver.params: driver 'compliant': delay_s: Extra inputs",
+            "driver.params: driver 'compliant': delay_s: unknown key",
         ),
-        ({"nosuch.field": 1}, "nosuch: Extra inputs are not permitted"),
+        ({"nosuch.field": 1}, "nosuch: unknown key"),
         ({"seed": 2**31}, "seed: Input should be less than 2147483648"),
     ],
 )

@@ -207,7 +207,7 @@ def test_bad_arguments_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         cli.main(["run", "single-red", "--warner", "magic"])
     assert exc.value.code == 2
-    assert "invalid choice: 'magic'" in capsys.readouterr().err
+    assert "invalid choice 'magic'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

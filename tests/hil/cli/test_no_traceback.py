@@ -1,6 +1,6 @@
 """No traceback from any input file or option: every loader of `rlrws-hil` (scenario, plan,
-campaign, recording, each import format) answers a bad file with exit 2 and one error line
-(a file with several errors: that line and one indented line per error), never an exception.
+campaign, recording, each import format) answers a bad file with exit 2 and one error line,
+never an exception.
 
 Hand-made files reproduce what was found (deep nesting, a 10^8-point grid, time stamps of
 400 digits, NMEA values no BSM carries, a random BLF, a 100-byte CAN frame, values SUMO or
@@ -12,23 +12,21 @@ cluster (`--scheduler` on a closed loopback port): both are fine; no rig is star
 from __future__ import annotations
 
 import contextlib
-import io
 import struct
 import tempfile
 from collections.abc import Iterator, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
 
 import can
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support.cli_errors import assert_refused, cli
 
 from hil.acceptance.plan import PLANS_DIR
 from hil.campaign import execute
 from hil.campaign.model import BUILTIN_DIR as CAMPAIGNS_DIR
-from hil.cli.main import main
 from hil.scenarios.loader import BUILTIN_DIR as SCENARIOS_DIR
 from rlrws.j2735.codec import encode_frame
 from rlrws.j2735.examples import rig_spat
@@ -49,42 +47,12 @@ NASTY = [
 """Values put in place of a file's values: huge, not finite, of another type, nested."""
 
 
-class Loaded(BaseException):
-    """The command got past loading its input: the run would start (not an error)."""
-
-
-def _reach_run(*_args: Any, **_kwargs: Any) -> Any:
-    raise Loaded
-
-
 @contextlib.contextmanager
 def _quick_scheduler() -> Iterator[None]:
     """A closed scheduler port refused within 0.2 s, not dask's 20 s."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(execute, "SCHEDULER_TIMEOUT_S", 0.2)
         yield
-
-
-def cli(argv: Sequence[str]) -> tuple[int | None, str]:
-    """`rlrws-hil ARGV` in this process: its exit code (None: it loaded its input and
-    reached the run) and its stderr. Any exception but `Loaded` fails the test."""
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            code: int | None = main(list(argv), run_fn=_reach_run)
-        except Loaded:
-            code = None
-    return code, err.getvalue()
-
-
-def assert_refused(code: int | None, stderr: str, *, one_line: bool = False) -> None:
-    """Exit 2 with the CLI's error: one line, or one line and an indented line per error."""
-    assert "Traceback" not in stderr
-    assert code == 2, stderr
-    first, *rest = stderr.rstrip("\n").split("\n")
-    assert first.startswith("rlrws-hil: error: ") and len(first) > len("rlrws-hil: error: ")
-    assert not (one_line and rest), stderr
-    assert all(line.startswith("  ") and line.strip() for line in rest), stderr
 
 
 def assert_answered(code: int | None, stderr: str, ok: tuple[int | None, ...]) -> None:
@@ -234,7 +202,7 @@ def test_a_crafted_input_is_refused_in_one_line(name: str, tmp_path: Path) -> No
     argv, expected = _handmade(tmp_path)[name]
     with _quick_scheduler() if CLOSED_PORT in argv else contextlib.nullcontext():
         code, stderr = cli(argv)
-    assert_refused(code, stderr, one_line=name not in ("scenario green_s = 1e300",))
+    assert_refused(code, stderr)
     assert expected in stderr
 
 
@@ -243,13 +211,13 @@ def test_import_replaces_an_existing_recording_only_with_force(tmp_path: Path) -
     out = tmp_path / "drive.mcap"
     out.write_bytes(b"an earlier recording")
     code, stderr = cli(["import", "--j2735", hex_file, "--out", str(out)])
-    assert_refused(code, stderr, one_line=True)
+    assert_refused(code, stderr)
     assert "give --force" in stderr and out.read_bytes() == b"an earlier recording"
     assert cli(["import", "--j2735", hex_file, "--out", str(out), "--force"]) == (0, "")
     assert out.read_bytes().startswith(b"\x89MCAP")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["drive.mcap", "spat.txt"]
     code, stderr = cli(["import", "--j2735", hex_file, "--out", str(tmp_path), "--force"])
-    assert_refused(code, stderr, one_line=True)
+    assert_refused(code, stderr)
     assert "is a folder" in stderr
 
 
@@ -365,6 +333,6 @@ def test_a_scheduler_that_cannot_be_reached_leaves_the_earlier_results(tmp_path:
         path.write_bytes(data)
     with _quick_scheduler():
         code, stderr = cli(["campaign", "smoke", "--scheduler", CLOSED_PORT, "--out", str(out)])
-    assert_refused(code, stderr, one_line=True)
+    assert_refused(code, stderr)
     assert {path: path.read_bytes() for path in earlier} == earlier
     assert not (out / "campaign.json").exists()

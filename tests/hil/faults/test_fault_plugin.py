@@ -46,7 +46,7 @@ def test_the_kind_is_unknown_without_its_distribution() -> None:
 def test_one_class_and_one_entry_point_make_a_kind(tiny_fault: None, tmp_path: Path) -> None:
     kind = ALL_KINDS[KIND]
     assert kind.locations == (RSU,) and kind.target == "none"
-    with pytest.raises(ScenarioError, match="unknown parameter 'm'"):
+    with pytest.raises(ScenarioError, match="params.m: unknown key"):
         _scenario({"kind": KIND, "params": {"m": 3}})
     sc = _scenario({"kind": KIND, "start_s": 5.0, "duration_s": 2.0, "params": {"n": 3}})
     (spec,) = sc.fault_specs()

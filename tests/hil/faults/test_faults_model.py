@@ -42,7 +42,7 @@ def test_an_unknown_kind_is_one_line_naming_it() -> None:
 
 
 def test_an_unknown_or_bad_parameter_is_named() -> None:
-    assert "unknown parameter 'offset'" in _error(
+    assert "params.offset: unknown key" in _error(
         {"kind": "spat-end-time-offset", "params": {"offset": 2.0}}
     )
     assert "loss_p" in _error({"kind": "link-loss", "params": {"loss_p": 1.5}})

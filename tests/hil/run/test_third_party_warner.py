@@ -56,5 +56,5 @@ def test_the_tiny_warners_own_settings_reach_it_and_only_its_own(tiny_registered
     plain = run_mil(sc, "tiny")
     first = [next(w for w in run.warnings if w.value > 0.0) for run in (early, plain)]
     assert first[0].t_s == first[1].t_s and first[0].value > first[1].value  # 6 m, not 3 m short
-    with pytest.raises(ValueError, match=r"mpc: Extra inputs are not permitted"):
+    with pytest.raises(ValueError, match=r"mpc: unknown key"):
         sc.with_warner_settings({"mpc": {"ref_decel_mps2": 1.0}})

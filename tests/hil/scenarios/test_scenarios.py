@@ -79,7 +79,7 @@ def _base() -> str:
 
 def test_unknown_key_is_named(tmp_path: Path) -> None:
     path = _write(tmp_path, _base().replace("speed_mps = 24.6", "speedd_mps = 24.6"))
-    with pytest.raises(ScenarioError, match=r"ego\.speedd_mps: Extra inputs"):
+    with pytest.raises(ScenarioError, match=r"ego\.speedd_mps: unknown key"):
         load_scenario(path)
 
 
@@ -88,7 +88,7 @@ def test_misspelt_link_key_fails_at_load_on_one_line(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError) as err:
         load_scenario(_write(tmp_path, text))
     message = str(err.value)
-    assert "link.latecny_s: Extra inputs" in message and "\n" not in message
+    assert "link.latecny_s: unknown key" in message and "\n" not in message
 
 
 def test_bad_link_value_is_named(tmp_path: Path) -> None:
@@ -323,6 +323,9 @@ def test_checks_may_name_nested_and_shadow_metrics(tmp_path: Path, metric: str) 
     assert load_scenario(_write(tmp_path, text)).acceptance[0].metric == metric
 
 
+RSU = r"rsus\[[a-z-]+\]"  # an extra RSU is named by its name
+
+
 def _two_rsus() -> str:
     return (BUILTIN_DIR / "single-red-two-rsus.toml").read_text()
 
@@ -330,18 +333,18 @@ def _two_rsus() -> str:
 @pytest.mark.parametrize(
     ("change", "error"),
     [
-        (('name = "rsu-east"', 'name = "rsu-sim"'), r"rsus\.0: .*rsu-sim is the rig's own RSU"),
-        (('name = "rsu-east"', 'name = "north"'), r"rsus\.0\.name: String should match"),
-        (("intersection_id = 1822", "intersection_id = 1821"), r"rsus\.0: .*1821 is the rig's"),
-        (("east_m = 1000.0", "east_m = 400.0"), r"rsus\.0: .*400 m from the rig's junction"),
+        (('name = "rsu-east"', 'name = "rsu-sim"'), RSU + r": .*rsu-sim is the rig's own RSU"),
+        (('name = "rsu-east"', 'name = "north"'), RSU + r"\.name: String should match"),
+        (("intersection_id = 1822", "intersection_id = 1821"), RSU + r": .*1821 is the rig's"),
+        (("east_m = 1000.0", "east_m = 400.0"), RSU + r": .*400 m from the rig's junction"),
         (
             (
                 "signal_groups = [4, 8]\ngreen_s = 50.0\nyellow_s = 5.0\nall_red_s = 2.0\n\n[ego]",
                 "signal_groups = [4]\ngreen_s = 50.0\nyellow_s = 5.0\nall_red_s = 2.0\n\n[ego]",
             ),
-            r"rsus\.0: .*signal\.phases must cover",
+            RSU + r": .*signal\.phases must cover",
         ),
-        (("[[rsus]]", "[[rsus]]\nnorth_mm = 3.0"), r"rsus\.0\.north_mm: Extra inputs"),
+        (("[[rsus]]", "[[rsus]]\nnorth_mm = 3.0"), RSU + r"\.north_mm: unknown key"),
     ],
 )
 def test_a_bad_extra_rsu_is_named_at_load(

@@ -208,5 +208,7 @@ def test_a_new_driver_is_one_class_and_one_table_entry(monkeypatch: pytest.Monke
 
 def test_a_scenario_naming_no_such_driver_is_refused_with_the_known_ones() -> None:
     data = load_scenario("single-red").model_dump(exclude_unset=True)
-    with pytest.raises(ValueError, match="unknown driver 'nobody'; known: compliant, "):
+    with pytest.raises(ValueError, match=r"unknown driver 'nobody' \(known: compliant, "):
         Scenario.model_validate({**data, "driver": {"name": "nobody"}})
+    with pytest.raises(ValueError, match="unknown driver 'complaint'; did you mean 'compliant'"):
+        Scenario.model_validate({**data, "driver": {"name": "complaint"}})

@@ -49,7 +49,7 @@ def test_a_key_of_another_warner_is_refused_naming_it(warner: dict, loc: str) ->
 
 
 def test_an_unknown_algorithm_is_named() -> None:
-    with pytest.raises(ValidationError, match="unknown warner 'magic'; registered: .*baseline"):
+    with pytest.raises(ValidationError, match=r"unknown warner 'magic' \(registered: .*baseline"):
         WarnerAppSettings.model_validate({"node": NODE, "warner": {"algorithm": "magic"}})
 
 

@@ -93,5 +93,5 @@ def test_the_fault_stream_is_its_own() -> None:
 def test_a_link_refuses_other_kinds_and_bad_parameters() -> None:
     with pytest.raises(ValidationError, match="unknown fault kind 'rsu-outage'"):
         LinkSettings(faults=(FaultSpec(kind="rsu-outage"),))
-    with pytest.raises(ValidationError, match="unknown parameter 'extra'"):
+    with pytest.raises(ValidationError, match="params.extra: unknown key"):
         LinkSettings(faults=(FaultSpec(kind="link-latency", params={"extra": 1.0}),))

@@ -29,8 +29,10 @@ def tiny_on_path(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_unknown_names_are_named_with_the_registered_ones() -> None:
-    with pytest.raises(UnknownWarnerError, match=r"unknown warner 'magic'; registered: .*rlrws"):
+    with pytest.raises(UnknownWarnerError, match=r"unknown warner 'magic' \(registered: .*rlrws"):
         warner_plugin("magic")
+    with pytest.raises(UnknownWarnerError, match="unknown warner 'rlrw'; did you mean 'rlrws'"):
+        warner_plugin("rlrw")
     with pytest.raises(UnknownWarnerError, match="unknown warner 'magic'"):
         warner_settings({"algorithm": "magic"})
 
