@@ -86,8 +86,13 @@ class SchemaBuilder:
     def __init__(self) -> None:
         self._shape: dict[str, Any] | None = None
 
-    def observe(self, message: Mapping[str, Any]) -> None:
-        self._shape = _merge(self._shape, _shape(message))
+    def observe(self, message: Mapping[str, Any]) -> bool:
+        """Take one message in; whether the shape changed (the schema may have: a live view
+        advertises its channel anew then)."""
+        shape = _merge(self._shape, _shape(message))
+        changed = shape != self._shape
+        self._shape = shape
+        return changed
 
     def schema(self, title: str, description: str = "") -> dict[str, Any]:
         """The JSON Schema (an object) every observed message is valid against."""

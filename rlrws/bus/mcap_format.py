@@ -25,6 +25,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -44,6 +45,17 @@ MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
 METADATA_NAME = "rlrws"
 _UNIX_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelMessage:
+    """One message of a channel as MCAP stores it: what the recorder writes of each sample, and
+    what the decoded views are made from, in a recording after the run or live."""
+
+    log_ns: int
+    publish_ns: int
+    sequence: int
+    data: bytes
 
 
 def raw_topic(publisher: str, key: str) -> str:

@@ -51,6 +51,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
+from rlrws.bus.mcap_format import ChannelMessage
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import exit_after
 
@@ -126,15 +127,23 @@ class McapSink:
             return 0
         return ns
 
-    def write(self, meta: Envelope, delivered_s: float, payload: bytes) -> None:
-        """One message, raw, at its delivery (log) and creation (publish) times."""
-        self._writer.add_message(
-            self._channel_id(meta.publisher, meta.key),
+    def write(self, meta: Envelope, delivered_s: float, payload: bytes) -> ChannelMessage:
+        """One message, raw, at its delivery (log) and creation (publish) times; returns it as
+        written (the live view decodes exactly that)."""
+        message = ChannelMessage(
             self._ns(delivered_s),
-            mcap_format.raw_message(payload, meta.created_s, meta.deliver_at_s),
             self._ns(meta.created_s),
             meta.seq & 0xFFFFFFFF,
+            mcap_format.raw_message(payload, meta.created_s, meta.deliver_at_s),
         )
+        self._writer.add_message(
+            self._channel_id(meta.publisher, meta.key),
+            message.log_ns,
+            message.data,
+            message.publish_ns,
+            message.sequence,
+        )
+        return message
 
     def finish(self) -> None:
         """Write the MCAP summary and close the file (idempotent)."""

@@ -31,7 +31,7 @@ import logging
 import math
 import struct
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -46,6 +46,7 @@ from rlrws.bus import keys, mcap_format
 from rlrws.bus.can_zenoh import decode_can_frame
 from rlrws.bus.dbc import vehicle_dbc
 from rlrws.bus.json_schema import SchemaBuilder
+from rlrws.bus.mcap_format import ChannelMessage
 from rlrws.j2735.canonical import to_canonical
 from rlrws.j2735.frame import decode_raw
 from rlrws.j2735.messages import Bsm, BsmCore
@@ -96,20 +97,26 @@ LOCATION_FIX_SCHEMA: dict[str, Any] = {
 }
 
 
-@dataclass(frozen=True, slots=True)
-class _Message:
-    log_ns: int
-    publish_ns: int
-    sequence: int
-    data: bytes
-
-
 @dataclass(slots=True)
-class _Channel:
+class ViewChannel:
+    """A channel of the views: its topic, metadata and schema, fixed (raw, fixes) or inferred
+    from every message it has had so far (decoded)."""
+
     topic: str
     metadata: dict[str, str]
-    schema: SchemaBuilder | dict[str, Any]  # a decoded channel's is inferred; others fixed
-    messages: list[_Message] = field(default_factory=list)
+    source: SchemaBuilder | dict[str, Any]
+
+    def schema(self) -> dict[str, Any]:
+        """The channel's JSON Schema; an inferred one is titled `rlrws:<publisher>/<key>`
+        (one name per channel: Foxglove keys its datatypes by schema name)."""
+        if isinstance(self.source, SchemaBuilder):
+            meta = self.metadata
+            return self.source.schema(f"rlrws:{meta['publisher']}/{meta['key']}")
+        return self.source
+
+    def observe(self, message: dict[str, Any]) -> bool:
+        """Take a message into an inferred schema; whether the schema may have changed."""
+        return isinstance(self.source, SchemaBuilder) and self.source.observe(message)
 
 
 def _json_default(value: object) -> object:
@@ -215,6 +222,77 @@ def _records(stream: IO[bytes]) -> Iterator[McapRecord]:
         log.warning("recording ends early (%s): decoding what precedes it", err)
 
 
+class ViewDecoder:
+    """The views of raw messages, one at a time, in the order they were recorded: the one code
+    path of a recording's decoded channels (`decode_recording`) and of the live view
+    (`rlrws.bus.foxglove_live`). `epoch_ns` is the run clock's t = 0 (the recording's
+    `utc_epoch_ns`)."""
+
+    def __init__(self, epoch_ns: int) -> None:
+        self.epoch_ns = epoch_ns
+        self.raw: dict[tuple[str, str], ViewChannel] = {}
+        self.decoded: dict[tuple[str, str], ViewChannel] = {}
+        self.fixes: dict[str, ViewChannel] = {}
+
+    @property
+    def channels(self) -> list[ViewChannel]:
+        """Every channel so far: the raw ones, the decoded ones, the fixes."""
+        return [*self.raw.values(), *self.decoded.values(), *self.fixes.values()]
+
+    def add(
+        self, publisher: str, key: str, msg: ChannelMessage
+    ) -> list[tuple[ViewChannel, ChannelMessage, bool]]:
+        """The messages of the views made from one raw message (`msg`, as the recorder wrote
+        it): (channel, message, whether the channel's schema may have changed with it), the raw
+        one first, then the decoded one and, from a BSM with a position, its fix."""
+        meta = {"publisher": publisher, "key": key}
+        raw = self.raw.get((publisher, key))
+        if raw is None:
+            raw = self.raw[(publisher, key)] = ViewChannel(
+                mcap_format.raw_topic(publisher, key), meta, mcap_format.RAW_SCHEMA
+            )
+        decoded = self.decoded.get((publisher, key))
+        if decoded is None:
+            decoded = self.decoded[(publisher, key)] = ViewChannel(
+                mcap_format.decoded_topic(publisher, key), meta, SchemaBuilder()
+            )
+        body, bsm = decode_payload(key, mcap_format.raw_payload(msg.data))
+        envelope = {
+            "publisher": publisher,
+            "seq": msg.sequence,
+            "created_s": (msg.publish_ns - self.epoch_ns) / 1e9,
+            "deliver_at_s": (msg.log_ns - self.epoch_ns) / 1e9,
+            **body,
+        }
+        data = _dumps(envelope)
+        changed = decoded.observe(json.loads(data))
+        views = [
+            (raw, msg, False),
+            (decoded, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, data), changed),
+        ]
+        if bsm is not None and key in FIX_SOURCES:
+            fix = self._fix(bsm, FIX_SOURCES[key], key, msg)
+            if fix is not None:
+                views.append(fix)
+        return views
+
+    def _fix(
+        self, core: BsmCore, frame: str | None, key: str, msg: ChannelMessage
+    ) -> tuple[ViewChannel, ChannelMessage, bool] | None:
+        frame_id = frame or core.temp_id.hex()
+        fix = location_fix(core, msg.publish_ns, frame_id)
+        if fix is None:
+            return None
+        channel = self.fixes.get(frame_id)
+        if channel is None:
+            channel = self.fixes[frame_id] = ViewChannel(
+                mcap_format.fix_topic(frame_id),
+                {"vehicle": frame_id, "key": key},
+                LOCATION_FIX_SCHEMA,
+            )
+        return channel, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, _dumps(fix)), False
+
+
 class _Views:
     """The channels of the output file, filled from the raw messages of the input."""
 
@@ -223,9 +301,8 @@ class _Views:
         self._schemas: dict[int, str] = {}
         self._channels: dict[int, Channel] = {}
         self.count = 0
-        self.raw: dict[tuple[str, str], _Channel] = {}
-        self.decoded: dict[tuple[str, str], _Channel] = {}
-        self.fixes: dict[str, _Channel] = {}
+        self._decoder: ViewDecoder | None = None
+        self._messages: dict[str, list[ChannelMessage]] = {}
 
     def read(self, record: McapRecord) -> None:
         """One record of the input, in file order."""
@@ -239,52 +316,19 @@ class _Views:
             channel = self._channels[record.channel_id]
             if self._schemas.get(channel.schema_id) != mcap_format.RAW_SCHEMA_NAME:
                 return  # a decoded channel or a fix: made anew
-            msg = _Message(record.log_time, record.publish_time, record.sequence, record.data)
-            self._add(channel.metadata["publisher"], channel.metadata["key"], msg)
+            msg = ChannelMessage(record.log_time, record.publish_time, record.sequence, record.data)
+            for view, message, _changed in self.decoder.add(
+                channel.metadata["publisher"], channel.metadata["key"], msg
+            ):
+                self._messages.setdefault(view.topic, []).append(message)
             self.count += 1
 
-    def _add(self, publisher: str, key: str, msg: _Message) -> None:
-        # the metadata record comes before any message
-        epoch_ns = int(self.metadata.get("utc_epoch_ns", "0"))
-        meta = {"publisher": publisher, "key": key}
-        raw = self.raw.setdefault(
-            (publisher, key),
-            _Channel(mcap_format.raw_topic(publisher, key), meta, mcap_format.RAW_SCHEMA),
-        )
-        raw.messages.append(msg)
-        decoded = self.decoded.setdefault(
-            (publisher, key),
-            _Channel(mcap_format.decoded_topic(publisher, key), meta, SchemaBuilder()),
-        )
-        body, bsm = decode_payload(key, mcap_format.raw_payload(msg.data))
-        envelope = {
-            "publisher": publisher,
-            "seq": msg.sequence,
-            "created_s": (msg.publish_ns - epoch_ns) / 1e9,
-            "deliver_at_s": (msg.log_ns - epoch_ns) / 1e9,
-            **body,
-        }
-        data = _dumps(envelope)
-        if isinstance(decoded.schema, SchemaBuilder):
-            decoded.schema.observe(json.loads(data))
-        decoded.messages.append(_Message(msg.log_ns, msg.publish_ns, msg.sequence, data))
-        if bsm is not None and key in FIX_SOURCES:
-            self._add_fix(bsm, FIX_SOURCES[key], key, msg)
-
-    def _add_fix(self, core: BsmCore, frame: str | None, key: str, msg: _Message) -> None:
-        frame_id = frame or core.temp_id.hex()
-        fix = location_fix(core, msg.publish_ns, frame_id)
-        if fix is None:
-            return
-        channel = self.fixes.setdefault(
-            frame_id,
-            _Channel(
-                mcap_format.fix_topic(frame_id),
-                {"vehicle": frame_id, "key": key},
-                LOCATION_FIX_SCHEMA,
-            ),
-        )
-        channel.messages.append(_Message(msg.log_ns, msg.publish_ns, msg.sequence, _dumps(fix)))
+    @property
+    def decoder(self) -> ViewDecoder:
+        """The decoder, made at the first message: the metadata record comes before any."""
+        if self._decoder is None:
+            self._decoder = ViewDecoder(int(self.metadata.get("utc_epoch_ns", "0")))
+        return self._decoder
 
     def write(self, out: Path, metadata: dict[str, str]) -> None:
         with out.open("wb") as stream:
@@ -292,17 +336,13 @@ class _Views:
             writer.start(profile="", library="rlrws-record")
             writer.add_metadata(mcap_format.METADATA_NAME, metadata)
             schema_ids: dict[str, int] = {}
-            timeline: list[tuple[int, _Message]] = []
-            channels = [*self.raw.values(), *self.decoded.values(), *self.fixes.values()]
+            timeline: list[tuple[int, ChannelMessage]] = []
+            channels = self.decoder.channels
             topics = [c.topic for c in channels]
             if len(set(topics)) != len(topics):
                 raise ValueError(f"two channels of one topic among {sorted(topics)}")
             for channel in channels:
-                schema = channel.schema
-                if isinstance(schema, SchemaBuilder):
-                    # one name per channel: Foxglove keys the datatypes by schema name
-                    meta = channel.metadata
-                    schema = schema.schema(f"rlrws:{meta['publisher']}/{meta['key']}")
+                schema = channel.schema()
                 if schema["title"] not in schema_ids:
                     schema_ids[schema["title"]] = writer.register_schema(
                         schema["title"], mcap_format.SCHEMA_ENCODING, json.dumps(schema).encode()
@@ -313,7 +353,7 @@ class _Views:
                     schema_ids[schema["title"]],
                     channel.metadata,
                 )
-                timeline.extend((channel_id, m) for m in channel.messages)
+                timeline.extend((channel_id, m) for m in self._messages[channel.topic])
             timeline.sort(key=lambda item: item[1].log_ns)  # stable: file order among equals
             for channel_id, m in timeline:
                 writer.add_message(channel_id, m.log_ns, m.data, m.publish_ns, m.sequence)
