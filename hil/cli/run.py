@@ -25,6 +25,12 @@ from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
 from hil.suite.matrix import RunFn
 from hil.writeup.run_folder import is_unfinished, say_unfinished
+from rlrws.bus.foxglove_settings import (
+    DEFAULT_PORT,
+    FoxgloveSettings,
+    LiveViewError,
+    check_free,
+)
 from rlrws.core.registry import warner_names
 
 if TYPE_CHECKING:
@@ -93,7 +99,39 @@ def add_parser(sub: Subcommands) -> None:
         "Foxglove opens it as it is (without: raw frames only; `rlrws-record --decode-from` "
         "adds them later)",
     )
+    run.add_argument(
+        "--foxglove",
+        type=_port,
+        nargs="?",
+        const=DEFAULT_PORT,
+        metavar="PORT",
+        help="serve the run live to Foxglove on ws://127.0.0.1:PORT (default "
+        f"{DEFAULT_PORT}), with the recording's channels (docs/foxglove.md)",
+    )
     run.set_defaults(handler=handle)
+
+
+def _port(text: str) -> int:
+    """A TCP port for `--foxglove`: 1-65535 (the URL is printed before the run starts)."""
+    try:
+        port = int(text)
+    except ValueError:
+        port = 0
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port (1-65535)")
+    return port
+
+
+def _live_view(port: int | None, console: Console) -> dict[str, int]:
+    """The rig's keyword for `--foxglove`, its port checked free and its URL printed."""
+    if port is None:
+        return {}
+    try:
+        check_free(FoxgloveSettings(port=port))
+    except LiveViewError as err:
+        raise CliError(f"--foxglove: {err}", 2) from None
+    console.print(f"live in Foxglove: ws://127.0.0.1:{port} (open connection, Foxglove WebSocket)")
+    return {"foxglove_port": port}
 
 
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
@@ -106,6 +144,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         warner = "external"
     unpaired = {"unaided": False} if args.no_unaided else {}
     decoded = {"decode": True} if args.decode else {}
+    live = _live_view(args.foxglove, console)
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
@@ -121,6 +160,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             **dut,
             **unpaired,
             **decoded,
+            **live,
         )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None

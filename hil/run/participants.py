@@ -60,7 +60,8 @@ class RunContext:
     its bus, its clock and where the run's credentials are (`credentials_dir`: each process's
     `<name>.json`; None for an unauthenticated bus). `lockstep_batches`: the processes put a
     grant's messages on a key as one sample (`NodeSettings.lockstep_batches`); for a table of
-    this project's processes only (`batches_for`)."""
+    this project's processes only (`batches_for`). `foxglove_port`: the recorder serves the run
+    live to Foxglove on this port (`rlrws.bus.foxglove_live`); None: no live view."""
 
     scenario: Scenario
     mode: Mode
@@ -70,6 +71,7 @@ class RunContext:
     out_dir: Path
     credentials_dir: Path | None = None
     lockstep_batches: bool = False
+    foxglove_port: int | None = None
 
     @property
     def link(self) -> dict[str, Any]:
@@ -207,6 +209,7 @@ def _recorder(ctx: RunContext) -> dict[str, Any]:
         "out": ctx.out_dir / RECORDING_FILE,
         "log_time": "delivery" if ctx.mode == "lockstep" else "clock",
         "decode": False,  # the views come after the run, if at all: the recorder exits at once
+        **({} if ctx.foxglove_port is None else {"foxglove": {"port": ctx.foxglove_port}}),
     }
 
 

@@ -74,7 +74,7 @@ class RunOptions:
     """How one run is carried out beside its scenario (`run_scenario`'s keywords, which say
     what each one does): the warner's own CPU while it starts, the shadow warners, the
     recorder, the figure, an external warner's command and silence limit, the launcher, the
-    recording's decoded channels."""
+    recording's decoded channels, the live view in Foxglove."""
 
     dut_core: bool = True
     shadows: tuple[str, ...] = ()
@@ -85,6 +85,7 @@ class RunOptions:
     launcher: Launcher | None = None
     unaided: Unaided | None = None
     decode: bool = False
+    foxglove_port: int | None = None
 
 
 @dataclass
@@ -124,6 +125,7 @@ def run_scenario(
     launcher: Launcher | None = None,
     unaided: UnaidedCache | bool = True,
     decode: bool = False,
+    foxglove_port: int | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -147,8 +149,13 @@ def run_scenario(
     `decode`: `recording.mcap` gets its decoded channels and GNSS fixes before this returns,
     so Foxglove opens it as it is; False: it keeps its raw frames only, and whoever needs the
     views adds them on first use (`rlrws.bus.recording_views.ensure_decoded`,
-    `rlrws-record --decode-from`)."""
+    `rlrws-record --decode-from`).
+    `foxglove_port`: the recorder serves the run live to Foxglove on ws://127.0.0.1:PORT
+    (`rlrws.bus.foxglove_live`), with the recording's channels; None: no live view.
+    ValueError without a recorder (`record` False, warner `none`)."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
+    if foxglove_port is not None and (not record or warner == NO_WARNER):
+        raise ValueError("the live view in Foxglove is the recorder's: a run without one has none")
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
         sc = sc.with_warner_settings(warner_settings)
@@ -177,6 +184,7 @@ def run_scenario(
             launcher,
             pair,
             decode,
+            foxglove_port,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -425,6 +433,7 @@ def _start_bus(
             out_dir,
             credentials.dir,
             lockstep_batches=batches_for(table),
+            foxglove_port=options.foxglove_port,
         )
         plan, rig_faults = _prepare(table, ctx, world)
     except BaseException:

@@ -58,6 +58,12 @@ class ChannelMessage:
     data: bytes
 
 
+def schema_bytes(schema: dict[str, Any]) -> bytes:
+    """A channel's JSON Schema as its schema record (and a live view's advertisement) holds
+    it."""
+    return json.dumps(schema).encode()
+
+
 def raw_topic(publisher: str, key: str) -> str:
     return f"/raw/{publisher}/{key}"
 

@@ -42,7 +42,7 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any, Literal, NoReturn
+from typing import TYPE_CHECKING, Any, Literal, NoReturn
 
 from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
@@ -51,9 +51,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
+from rlrws.bus.foxglove_settings import DEFAULT_PORT, FoxgloveSettings, LiveViewError
 from rlrws.bus.mcap_format import ChannelMessage
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import exit_after
+
+if TYPE_CHECKING:
+    from rlrws.bus.foxglove_live import LiveViews
 
 log = logging.getLogger(__name__)
 CHUNK_BYTES = 64 * 1024  # a killed recorder loses at most about this much
@@ -82,6 +86,12 @@ class RecorderSettings(BaseModel):
         False,
         description="also record the lockstep grants and acks (`@clock/**`): for debugging "
         "the protocol; a third of a lockstep run's messages",
+    )
+    foxglove: FoxgloveSettings | None = Field(
+        None,
+        description="serve the recording's views live to Foxglove from this WebSocket server "
+        "(`rlrws.bus.foxglove_live`); none by default: decoding every message live costs the "
+        "recorder's CPU",
     )
 
     @property
@@ -162,6 +172,7 @@ class Recorder:
         self.node = Node(settings.node)
         utc_epoch = self.node.clock.utc_epoch
         epoch_ns = mcap_format.epoch_ns(utc_epoch)
+        self.live = _live_views(settings, epoch_ns)
         self.sink = McapSink(
             settings.out,
             {
@@ -198,17 +209,43 @@ class Recorder:
         self.node.stop()
 
     def finish(self) -> None:
-        """Write the MCAP summary and close the file (idempotent)."""
+        """Write the MCAP summary and close the file, stop the live view (idempotent)."""
         self.sink.finish()
+        if self.live is not None:
+            self.live.close()
 
     def _on_message(self, payload: bytes, meta: Envelope) -> None:
         delivered_s = (
             meta.deliver_at_s if self.settings.log_time == "delivery" else self.node.clock.now_s()
         )
-        self.sink.write(meta, delivered_s, payload)
+        message = self.sink.write(meta, delivered_s, payload)
+        if self.live is not None:
+            self._show(self.live, meta, message)
         self.recorded += 1
         if self.recorded % 1000 == 0:
             self.node.status("ok", recorded=self.recorded)
+
+    def _show(self, live: LiveViews, meta: Envelope, message: ChannelMessage) -> None:
+        """A message to the live view; a failure there ends the live view, never the
+        recording."""
+        try:
+            live.log(meta.publisher, meta.key, message)
+        except Exception as err:  # the run's recording must survive the live view's failure
+            log.warning("live view stopped at %s/%s: %r", meta.publisher, meta.key, err)
+            live.close()
+            self.live = None
+
+
+def _live_views(settings: RecorderSettings, epoch_ns: int) -> LiveViews | None:
+    """The live view if asked for (LiveViewError if its port is taken), its URL logged."""
+    if settings.foxglove is None:
+        return None
+    # imported here: the decoders and the SDK would slow every other recorder's start
+    from rlrws.bus.foxglove_live import LiveViews
+
+    live = LiveViews(settings.foxglove, epoch_ns, settings.node.bus.run_id)
+    log.info("live in Foxglove: %s (open connection, Foxglove WebSocket)", live.url)
+    return live
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -245,6 +282,15 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also record the lockstep protocol's grants and acks (@clock/**)",
     )
+    parser.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=DEFAULT_PORT,
+        metavar="PORT",
+        help="also serve the views live to Foxglove on ws://127.0.0.1:PORT "
+        f"(default {DEFAULT_PORT})",
+    )
     parser.add_argument("--epoch-unix-s", type=float, default=0.0, help="realtime run epoch")
     parser.add_argument("--utc-epoch", help="UTC of clock time 0 (ISO 8601)")
     return parser
@@ -273,6 +319,7 @@ def _settings(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Reco
         log_time="delivery" if args.observe else "clock",
         decode=not args.raw_only,
         record_clock=args.with_clock,
+        foxglove=None if args.foxglove is None else {"port": args.foxglove},
     )
 
 
@@ -295,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         settings = _settings(args, parser)
         recorder = Recorder(settings)
-    except (SettingsFileError, ValidationError, ConnectionError, OSError) as err:
+    except (SettingsFileError, ValidationError, ConnectionError, OSError, LiveViewError) as err:
         print(f"rlrws-record: {err}", file=sys.stderr)
         return 2
     recorder.run()

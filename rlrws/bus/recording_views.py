@@ -345,7 +345,9 @@ class _Views:
                 schema = channel.schema()
                 if schema["title"] not in schema_ids:
                     schema_ids[schema["title"]] = writer.register_schema(
-                        schema["title"], mcap_format.SCHEMA_ENCODING, json.dumps(schema).encode()
+                        schema["title"],
+                        mcap_format.SCHEMA_ENCODING,
+                        mcap_format.schema_bytes(schema),
                     )
                 channel_id = writer.register_channel(
                     channel.topic,

@@ -1,0 +1,100 @@
+"""A run live in Foxglove: the recording's views served over the Foxglove WebSocket protocol.
+
+The recorder, asked to (`RecorderSettings.foxglove`, `rlrws-record --foxglove`, `rlrws-hil run
+--foxglove`), hands every message it writes to `LiveViews`, which makes of it what
+`rlrws.bus.recording_views` makes of it after the run, through the same `ViewDecoder`: the raw
+channel `/raw/<publisher>/<key>`, the decoded one `/<publisher>/<key>` and, from a BSM, the
+`foxglove.LocationFix` on `/fix/<vehicle>`, with the same topics, metadata, JSON messages
+(byte for byte) and log times. A WebSocket server of the Foxglove SDK (`foxglove-sdk`) sends
+them to whoever connects (Foxglove: open connection, Foxglove WebSocket, `ws://127.0.0.1:PORT`),
+so `docs/foxglove-layout.json` fits the live connection as it fits the file.
+
+A decoded channel's schema is inferred from its messages (`rlrws.bus.json_schema`): in the
+file from all of them, live from those so far. A channel is advertised with the schema of its
+first message and advertised anew (a new channel id, the same topic) whenever a message widens
+or narrows what it declares (a field first seen, a field null somewhere), so the schema a
+client holds declares every message it has been sent, and once the run's last message has gone
+out each channel's schema is the one its recording gets. A client subscribes again to a channel
+advertised anew (the Foxglove app does so by topic).
+
+The server binds a loopback address only (the run's data stays on this machine). Decoding
+live costs the recorder about what `rlrws-record --decode-from` costs after the run, which is
+why it is off unless asked for.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import foxglove
+
+from rlrws.bus import mcap_format
+from rlrws.bus.foxglove_settings import FoxgloveSettings, LiveViewError
+from rlrws.bus.mcap_format import ChannelMessage
+from rlrws.bus.recording_views import ViewChannel, ViewDecoder
+
+log = logging.getLogger(__name__)
+
+
+class LiveViews:
+    """The views of a run's messages, as they are recorded, on a Foxglove WebSocket server."""
+
+    def __init__(self, settings: FoxgloveSettings, epoch_ns: int, run_id: str) -> None:
+        self._context = foxglove.Context()
+        try:
+            self._server = foxglove.start_server(
+                name=f"rlrws {run_id}",
+                host=settings.host,
+                port=settings.port,
+                context=self._context,
+                session_id=run_id,
+            )
+        except RuntimeError as err:  # FoxgloveError: the bind failed
+            reason = str(err).removeprefix("FoxgloveError: ")
+            raise LiveViewError(
+                f"cannot serve Foxglove on {settings.host}:{settings.port}: {reason}"
+            ) from None
+        self.host = settings.host
+        self._decoder = ViewDecoder(epoch_ns)
+        self._advertised: dict[str, tuple[foxglove.Channel, dict[str, Any]]] = {}
+
+    @property
+    def url(self) -> str:
+        """What to open in Foxglove (open connection, Foxglove WebSocket)."""
+        return f"ws://{self.host}:{self._server.port}"
+
+    def log(self, publisher: str, key: str, message: ChannelMessage) -> None:
+        """The views of one message as the recorder wrote it, sent to the subscribed clients at
+        its log time."""
+        for view, data, changed in self._decoder.add(publisher, key, message):
+            channel = self._channel(view, changed)
+            channel.log(data.data, log_time=data.log_ns)
+
+    def _channel(self, view: ViewChannel, changed: bool) -> foxglove.Channel:
+        """The server's channel of a view, advertised (anew) if its schema is new."""
+        advertised = self._advertised.get(view.topic)
+        if advertised is not None and not changed:
+            return advertised[0]
+        schema = view.schema()
+        if advertised is not None:
+            if advertised[1] == schema:
+                return advertised[0]
+            advertised[0].close()
+        channel = foxglove.Channel(
+            view.topic,
+            schema=foxglove.Schema(
+                name=schema["title"],
+                encoding=mcap_format.SCHEMA_ENCODING,
+                data=mcap_format.schema_bytes(schema),
+            ),
+            message_encoding=mcap_format.MESSAGE_ENCODING,
+            context=self._context,
+            metadata=view.metadata,
+        )
+        self._advertised[view.topic] = (channel, schema)
+        return channel
+
+    def close(self) -> None:
+        """Stop the server (idempotent): its clients see the connection end."""
+        self._server.stop()

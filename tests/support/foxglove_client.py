@@ -1,0 +1,111 @@
+"""A client of the Foxglove WebSocket protocol, as the Foxglove app speaks it, for the tests of
+the live view (`rlrws.bus.foxglove_live`): written from the protocol's specification
+(foxglove/ws-protocol), not with the SDK whose server it checks.
+
+It connects with the protocol's subprotocols, reads the server's `advertise` and `unadvertise`
+operations, subscribes to every channel as it is advertised (again when a topic is advertised
+anew) and keeps each binary message data (opcode 1: subscription id, log time, payload) by
+topic, in a thread of its own until the server closes the connection or `close` is called."""
+
+from __future__ import annotations
+
+import json
+import struct
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import ClientConnection, connect
+
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+MESSAGE_DATA = 0x01
+
+
+@dataclass
+class Received:
+    """What a client heard: the server's info, every channel advertised by id (the latest
+    advertisement of a topic in `latest`), and the messages of each topic."""
+
+    server_info: dict[str, Any] = field(default_factory=dict)
+    channels: dict[int, dict[str, Any]] = field(default_factory=dict)
+    latest: dict[str, dict[str, Any]] = field(default_factory=dict)
+    messages: dict[str, list[tuple[int, dict[str, Any]]]] = field(default_factory=dict)
+    subprotocol: str | None = None
+
+    def schemas(self) -> dict[str, tuple[str, dict[str, Any]]]:
+        """Each topic's latest (schemaName, schema) as advertised."""
+        return {t: (c["schemaName"], json.loads(c["schema"])) for t, c in self.latest.items()}
+
+
+class FoxgloveClient:
+    """A subscriber to everything a Foxglove WebSocket server advertises."""
+
+    def __init__(self, url: str, *, connect_within_s: float = 60.0) -> None:
+        self.received = Received()
+        self._lock = threading.Lock()
+        self._subscriptions: dict[int, str] = {}
+        self._next_id = 1
+        self._ws = self._connect(url, connect_within_s)
+        self.received.subprotocol = self._ws.subprotocol
+        self._thread = threading.Thread(target=self._listen, daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _connect(url: str, within_s: float) -> ClientConnection:
+        """Connect as soon as the server listens (it starts with the run's recorder)."""
+        deadline = time.monotonic() + within_s
+        while True:
+            try:
+                return connect(url, subprotocols=list(SUBPROTOCOLS), open_timeout=5)
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.02)
+
+    def _listen(self) -> None:
+        try:
+            for frame in self._ws:
+                if isinstance(frame, bytes):
+                    self._on_data(frame)
+                else:
+                    self._on_op(json.loads(frame))
+        except ConnectionClosed:
+            pass
+
+    def _on_op(self, op: dict[str, Any]) -> None:
+        with self._lock:
+            if op["op"] == "serverInfo":
+                self.received.server_info = op
+            elif op["op"] == "advertise":
+                subscribe = []
+                for channel in op["channels"]:
+                    self.received.channels[channel["id"]] = channel
+                    self.received.latest[channel["topic"]] = channel
+                    sub_id = self._next_id
+                    self._next_id += 1
+                    self._subscriptions[sub_id] = channel["topic"]
+                    subscribe.append({"id": sub_id, "channelId": channel["id"]})
+                self._ws.send(json.dumps({"op": "subscribe", "subscriptions": subscribe}))
+
+    def _on_data(self, frame: bytes) -> None:
+        if frame[0] != MESSAGE_DATA:
+            return
+        sub_id, log_ns = struct.unpack_from("<IQ", frame, 1)
+        payload = json.loads(frame[13:])
+        with self._lock:
+            topic = self._subscriptions[sub_id]
+            self.received.messages.setdefault(topic, []).append((log_ns, payload))
+
+    def wait_closed(self, within_s: float = 120.0) -> Received:
+        """What was heard once the server has closed the connection."""
+        self._thread.join(within_s)
+        assert not self._thread.is_alive(), "the server never closed the connection"
+        return self.received
+
+    def close(self) -> Received:
+        """Close the connection; what was heard."""
+        self._ws.close()
+        self._thread.join(10)
+        return self.received
