@@ -47,32 +47,49 @@ class FoxgloveClient:
         self._lock = threading.Lock()
         self._subscriptions: dict[int, str] = {}
         self._next_id = 1
-        self._ws = self._connect(url, connect_within_s)
-        self.received.subprotocol = self._ws.subprotocol
-        self._thread = threading.Thread(target=self._listen, daemon=True)
+        self._ws: ClientConnection | None = None
+        self._connected = threading.Event()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(
+            target=self._listen, args=(url, connect_within_s), daemon=True
+        )
         self._thread.start()
+        self._connected.wait()
+        if self._error is not None:
+            raise self._error
 
-    @staticmethod
-    def _connect(url: str, within_s: float) -> ClientConnection:
-        """Connect as soon as the server listens (it starts with the run's recorder)."""
+    def _listen(self, url: str, within_s: float) -> None:
+        """Connect as soon as the server listens (it starts with the run's recorder), then
+        read until the connection ends."""
         deadline = time.monotonic() + within_s
         while True:
             try:
-                return connect(url, subprotocols=list(SUBPROTOCOLS), open_timeout=5)
-            except OSError:
+                ws = connect(url, subprotocols=list(SUBPROTOCOLS), open_timeout=5)
+                break
+            except OSError as err:  # not listening yet
                 if time.monotonic() > deadline:
-                    raise
+                    self._fail(err)
+                    return
                 time.sleep(0.02)
+            except Exception as err:  # a handshake refused: no Foxglove server there
+                self._fail(err)
+                return
+        with ws:
+            self._ws = ws
+            self.received.subprotocol = ws.subprotocol
+            self._connected.set()
+            try:
+                for frame in ws:
+                    if isinstance(frame, bytes):
+                        self._on_data(frame)
+                    else:
+                        self._on_op(json.loads(frame))
+            except ConnectionClosed:
+                pass
 
-    def _listen(self) -> None:
-        try:
-            for frame in self._ws:
-                if isinstance(frame, bytes):
-                    self._on_data(frame)
-                else:
-                    self._on_op(json.loads(frame))
-        except ConnectionClosed:
-            pass
+    def _fail(self, err: BaseException) -> None:
+        self._error = err
+        self._connected.set()
 
     def _on_op(self, op: dict[str, Any]) -> None:
         with self._lock:
@@ -87,6 +104,7 @@ class FoxgloveClient:
                     self._next_id += 1
                     self._subscriptions[sub_id] = channel["topic"]
                     subscribe.append({"id": sub_id, "channelId": channel["id"]})
+                assert self._ws is not None
                 self._ws.send(json.dumps({"op": "subscribe", "subscriptions": subscribe}))
 
     def _on_data(self, frame: bytes) -> None:
@@ -106,6 +124,7 @@ class FoxgloveClient:
 
     def close(self) -> Received:
         """Close the connection; what was heard."""
-        self._ws.close()
+        if self._ws is not None:
+            self._ws.close()
         self._thread.join(10)
         return self.received

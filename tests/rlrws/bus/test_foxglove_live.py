@@ -1,0 +1,226 @@
+"""The live view in Foxglove: what a Foxglove WebSocket client is advertised and sent is what
+`decode_recording` writes of the same messages (topics, metadata, schemas, message data, log
+times), a channel whose inferred schema changes is advertised anew, and the server binds a
+free loopback port only."""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+from collections.abc import Iterator
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import pytest
+from mcap.reader import make_reader
+from pydantic import ValidationError
+from support.foxglove_client import SUBPROTOCOLS, FoxgloveClient, Received
+
+from rlrws.bus import dbc, keys, mcap_format
+from rlrws.bus.can_zenoh import encode_can_frame
+from rlrws.bus.envelope import Envelope
+from rlrws.bus.foxglove_live import LiveViews
+from rlrws.bus.foxglove_settings import FoxgloveSettings, LiveViewError, check_free
+from rlrws.bus.recorder import McapSink, RecorderSettings
+from rlrws.bus.recording_views import decode_recording
+from rlrws.j2735 import encode_frame
+from rlrws.j2735.examples import rig_bsm, rig_spat
+from rlrws.messages.can_frames import VehicleDynamics
+
+UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
+EPOCH_NS = mcap_format.epoch_ns(UTC_EPOCH)
+WARNING = f"/rlrws-warner/{keys.WARNER_WARNING}"
+READY = "/probe/ready"
+WITHIN_S = 30.0  # a bound on waiting for the server's thread, never a measured time
+
+
+def _payloads() -> list[tuple[str, str, bytes]]:
+    """A run's kinds of messages: SPaT and BSMs (fixes), CAN, warnings whose schema changes
+    (a field first a number, then null), a payload that does not decode."""
+    warning = {"value": 3.5, "color": "yellow", "spat_stamp_s": 12.5, "plan_u": []}
+    return [
+        ("rsu-sim", keys.V2X_AIR, encode_frame(rig_spat(UTC_EPOCH))),
+        ("obu-sim", keys.OBU_GNSS, encode_frame(rig_bsm())),
+        ("obu-sim", keys.OBU_V2X, encode_frame(rig_bsm(dsecond_ms=500))),
+        ("obu-sim", keys.OBU_V2X, b"\xff\x00junk"),
+        (
+            "obu-sim",
+            "can/vehicle",
+            encode_can_frame(dbc.encode(VehicleDynamics(12.5, -0.5, False))),
+        ),
+        ("rlrws-warner", keys.WARNER_WARNING, json.dumps(warning).encode()),
+        ("rlrws-warner", keys.WARNER_WARNING, json.dumps({**warning, "plan_u": [1.5]}).encode()),
+        (
+            "rlrws-warner",
+            keys.WARNER_WARNING,
+            json.dumps({**warning, "spat_stamp_s": None}).encode(),
+        ),
+    ]
+
+
+class Recording:
+    """A recording made as the recorder makes it, each message also shown live."""
+
+    def __init__(self, path: Path, live: LiveViews) -> None:
+        self.sink = McapSink(path, {"utc_epoch_ns": str(EPOCH_NS)}, EPOCH_NS)
+        self.live = live
+        self.seq = 0
+        self.t_s = 0.0
+
+    def put(self, publisher: str, key: str, payload: bytes) -> None:
+        self.t_s += 0.05
+        meta = Envelope(publisher, self.seq, self.t_s, self.t_s + 0.01, key)
+        self.live.log(publisher, key, self.sink.write(meta, self.t_s + 0.01, payload))
+        self.seq += 1
+
+
+def _until(done: Any, then: Any = None) -> None:
+    """Wait for the client's thread to have heard something (`then()` at every try)."""
+    deadline = time.monotonic() + WITHIN_S
+    while not done():
+        assert time.monotonic() < deadline, "the client never heard it"
+        if then is not None:
+            then()
+        time.sleep(0.01)
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Received, Path]]:
+    """Every payload recorded and shown live once; then, once the client has subscribed to
+    everything advertised, all of them again (what a subscribed client is sent); the client's
+    record and the decoded recording."""
+    folder = tmp_path_factory.mktemp("live")
+    live = LiveViews(FoxgloveSettings(port=0), EPOCH_NS, "run-1")
+    client = FoxgloveClient(live.url)
+    recording = Recording(folder / "raw.mcap", live)
+    try:
+        for payload in _payloads():
+            recording.put(*payload)
+        # advertised last, so its first message comes after every other subscription is in
+        _until(
+            lambda: READY in client.received.messages,
+            lambda: recording.put("probe", "ready", b'{"ready": true}'),
+        )
+        for payload in _payloads():
+            recording.put(*payload)
+        last = recording.seq
+        recording.put("probe", "ready", b'{"ready": true}')  # sent after all of the round
+        _until(lambda: client.received.messages[READY][-1][1]["seq"] == last)
+    finally:
+        recording.sink.finish()
+        live.close()
+    received = client.wait_closed(WITHIN_S)
+    decode_recording(folder / "raw.mcap", folder / "decoded.mcap")
+    yield received, folder / "decoded.mcap"
+
+
+def _file_channels(path: Path) -> dict[str, dict[str, Any]]:
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    out = {}
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        out[channel.topic] = {
+            "encoding": channel.message_encoding,
+            "metadata": dict(channel.metadata),
+            "schemaName": schema.name,
+            "schemaEncoding": schema.encoding,
+            "schema": json.loads(schema.data),
+        }
+    return out
+
+
+def _file_messages(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    with path.open("rb") as stream:
+        return {
+            (channel.topic, msg.log_time): json.loads(msg.data)
+            for _schema, channel, msg in make_reader(stream).iter_messages()
+        }
+
+
+def test_a_client_is_advertised_the_recordings_channels_with_their_schemas(
+    live_run: tuple[Received, Path],
+) -> None:
+    received, decoded = live_run
+    assert received.subprotocol in SUBPROTOCOLS
+    live = {
+        topic: {
+            "encoding": channel["encoding"],
+            "metadata": channel["metadata"],
+            "schemaName": channel["schemaName"],
+            "schemaEncoding": channel["schemaEncoding"],
+            "schema": json.loads(channel["schema"]),
+        }
+        for topic, channel in received.latest.items()
+    }
+    recorded = _file_channels(decoded)
+    assert live == recorded
+    assert {WARNING, "/fix/ego", "/rsu-sim/v2x/air", "/raw/rsu-sim/v2x/air"} <= set(live)
+    assert live["/fix/ego"]["schemaName"] == "foxglove.LocationFix"
+    assert sum(1 for t in received.latest.values() if t["topic"].startswith("/fix/")) == 2
+
+
+def test_a_channel_whose_schema_changes_is_advertised_anew(
+    live_run: tuple[Received, Path],
+) -> None:
+    received, _ = live_run
+    warnings = [c for c in received.channels.values() if c["topic"] == WARNING]
+    schemas = [json.loads(c["schema"])["properties"]["message"]["properties"] for c in warnings]
+    assert len(warnings) == 3  # plan_u's items first seen; spat_stamp_s null
+    assert "plan_u" not in schemas[0] and schemas[1]["plan_u"]["items"]  # [] is undeclared
+    assert "spat_stamp_s" in schemas[1] and "spat_stamp_s" not in schemas[2]
+    raw = [c for c in received.channels.values() if c["topic"] == f"/raw{WARNING}"]
+    assert len(raw) == 1  # a fixed schema is advertised once
+
+
+def test_a_subscribed_client_is_sent_every_message_as_the_recording_holds_it(
+    live_run: tuple[Received, Path],
+) -> None:
+    received, decoded = live_run
+    recorded = _file_messages(decoded)
+    sent = {(t, ns): msg for t, msgs in received.messages.items() for ns, msg in msgs}
+    assert sent.items() <= recorded.items()
+    # what was recorded once the client had heard a probe reached it whole, on every channel
+    subscribed_ns = received.messages[READY][0][0]
+    after = {(t, ns) for t, ns in recorded if ns > subscribed_ns}
+    assert after <= set(sent)
+    topics = {t for t, _ns in after}
+    assert {WARNING, "/fix/ego", "/rsu-sim/v2x/air", "/obu-sim/can/vehicle"} <= topics
+    spats = [m for (t, _), m in sent.items() if t == "/rsu-sim/v2x/air"]
+    assert spats and all(m["message"]["value"]["SPAT"]["intersections"] for m in spats)
+
+
+def test_the_server_binds_loopback_only() -> None:
+    for host in ("0.0.0.0", "192.168.1.10", "localhost", "::"):
+        with pytest.raises(ValidationError, match="not a loopback address"):
+            FoxgloveSettings(host=host)
+    with pytest.raises(ValidationError, match="not a loopback address"):
+        RecorderSettings.model_validate(
+            {
+                "node": {"name": "r", "bus": {"run_id": "r"}},
+                "out": "x.mcap",
+                "foxglove": {"host": ""},
+            }
+        )
+    assert FoxgloveSettings().host == "127.0.0.1"
+
+
+def test_a_port_in_use_is_one_line_saying_where() -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        settings = FoxgloveSettings(port=port)
+        with pytest.raises(LiveViewError) as err:
+            check_free(settings)
+        assert (
+            str(err.value) == f"cannot serve Foxglove on 127.0.0.1:{port}: Address already in use"
+        )
+        with pytest.raises(
+            LiveViewError, match=f"^cannot serve Foxglove on 127.0.0.1:{port}: "
+        ) as err:
+            LiveViews(settings, EPOCH_NS, "run-1")
+        assert "\n" not in str(err.value)
