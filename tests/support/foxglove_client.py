@@ -40,7 +40,8 @@ class Received:
 
 
 class FoxgloveClient:
-    """A subscriber to everything a Foxglove WebSocket server advertises."""
+    """A subscriber to everything a Foxglove WebSocket server advertises: it connects in its
+    thread, as soon as the server listens, so it may be made before the server is."""
 
     def __init__(self, url: str, *, connect_within_s: float = 60.0) -> None:
         self.received = Received()
@@ -54,9 +55,13 @@ class FoxgloveClient:
             target=self._listen, args=(url, connect_within_s), daemon=True
         )
         self._thread.start()
+
+    def connected(self) -> FoxgloveClient:
+        """The client once connected (its connection attempt's error, if it gave up)."""
         self._connected.wait()
         if self._error is not None:
             raise self._error
+        return self
 
     def _listen(self, url: str, within_s: float) -> None:
         """Connect as soon as the server listens (it starts with the run's recorder), then

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import socket
 import subprocess
 import sys
 from dataclasses import dataclass, field
@@ -141,6 +142,55 @@ def test_run_decodes_the_recording_only_when_asked(tmp_path: Path) -> None:
     assert "decode" not in fake.calls[0]  # the rig's default: raw frames, decoded on first use
     assert cli.main([*argv, "--decode"], run_fn=fake, console=console) == 0
     assert fake.calls[1]["decode"] is True
+
+
+def test_run_serves_foxglove_only_when_asked_and_prints_the_url(tmp_path: Path) -> None:
+    fake, (console, buf) = FakeRun(), _console()
+    argv = ["run", "single-red", "--out", str(tmp_path)]
+    assert cli.main(argv, run_fn=fake, console=console) == 0
+    assert "foxglove_port" not in fake.calls[0] and "ws://" not in buf.getvalue()
+    with socket.socket() as probe:  # a port free a moment ago
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    assert cli.main([*argv, "--foxglove", str(port)], run_fn=fake, console=console) == 0
+    assert fake.calls[1]["foxglove_port"] == port
+    assert f"live in Foxglove: ws://127.0.0.1:{port}" in buf.getvalue()
+
+
+def test_run_foxglove_defaults_to_the_apps_port(tmp_path: Path) -> None:
+    fake, (console, _buf) = FakeRun(), _console()
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", 8765))
+        except OSError:
+            pytest.skip("port 8765 is taken on this machine")
+    argv = ["run", "single-red", "--out", str(tmp_path), "--foxglove"]
+    assert cli.main(argv, run_fn=fake, console=console) == 0
+    assert fake.calls[0]["foxglove_port"] == 8765
+
+
+def test_run_foxglove_on_a_port_in_use_exits_2_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake, (console, _buf) = FakeRun(), _console()
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        argv = ["run", "single-red", "--out", str(tmp_path), "--foxglove", str(port)]
+        assert cli.main(argv, run_fn=fake, console=console) == 2
+    err = capsys.readouterr().err
+    assert f"cannot serve Foxglove on 127.0.0.1:{port}: Address already in use" in err
+    assert len(err.strip().splitlines()) == 1 and not fake.calls
+
+
+@pytest.mark.parametrize("port", ["0", "65536", "http"])
+def test_run_foxglove_on_no_port_exits_2(port: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "single-red", "--foxglove", port], run_fn=FakeRun())
+    assert exc.value.code == 2
+    assert f"{port!r} is not a TCP port (1-65535)" in capsys.readouterr().err
 
 
 def test_run_defaults_come_from_the_scenario(

@@ -93,7 +93,7 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Receive
     record and the decoded recording."""
     folder = tmp_path_factory.mktemp("live")
     live = LiveViews(FoxgloveSettings(port=0), EPOCH_NS, "run-1")
-    client = FoxgloveClient(live.url)
+    client = FoxgloveClient(live.url).connected()
     recording = Recording(folder / "raw.mcap", live)
     try:
         for payload in _payloads():
