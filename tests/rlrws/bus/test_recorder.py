@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -318,9 +319,43 @@ def test_record_command_records_the_clock_only_when_asked(flags: list[str], expe
     assert _settings(args, parser).record_clock is expected
 
 
+@pytest.mark.parametrize(
+    ("flags", "port"), [([], None), (["--foxglove"], 8765), (["--foxglove", "9000"], 9000)]
+)
+def test_record_command_serves_foxglove_only_when_asked(flags: list[str], port: int | None) -> None:
+    from rlrws.bus.recorder import _parser, _settings
+
+    parser = _parser()
+    args = parser.parse_args(["--run-id", "r1", "--out", "x.mcap", *flags])
+    live = _settings(args, parser).foxglove
+    assert (live and (live.host, live.port)) == (port and ("127.0.0.1", port))
+
+
+def test_record_command_on_a_foxglove_port_in_use_exits_2_in_one_line(
+    tmp_path: Path, hub: BusSettings
+) -> None:
+    rig = Node(NodeSettings(name="rig", bus=hub))  # the hub the recorder connects to
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        cmd = [sys.executable, "-m", "rlrws.bus.recorder", "--run-id", hub.run_id]
+        cmd += ["--endpoint", hub.endpoints[0], "--out", str(tmp_path / "x.mcap")]
+        try:
+            proc = subprocess.run(
+                [*cmd, "--foxglove", str(port)], capture_output=True, text=True, timeout=60
+            )
+        finally:
+            rig.close()
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"rlrws-record: cannot serve Foxglove on 127.0.0.1:{port}: ")
+    assert "in use" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
 def test_the_recorder_starts_without_python_can() -> None:
     """A raw-only recorder (the rig's) never decodes a CAN frame: python-can, 30-40 ms of its
-    start-up, is imported only by the decoding path."""
-    code = "import sys, rlrws.bus.recorder; print('can' in sys.modules)"
+    start-up, is imported only by the decoding path; nor the Foxglove SDK, only by a recorder
+    that serves a live view."""
+    code = "import sys, rlrws.bus.recorder; print('can' in sys.modules, 'foxglove' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
+    assert out.stdout.strip() == "False False"
