@@ -109,9 +109,13 @@ def test_the_layouts_topics_and_fields_are_live(live: tuple[Received, Path]) -> 
     layout = json.loads(LAYOUT.read_text())
     paths = _layout_paths(layout)
     assert paths
-    for path in paths:
+    for path in paths:  # declared in the live schema, and in the messages sent
         topic, *fields = path.split(".")
         assert topic in received.latest, f"{path}: no live topic {topic}"
+        node = json.loads(received.latest[topic]["schema"])
+        for name in fields:
+            node = node["properties"][name]
+        assert node["type"] in ("number", "integer", "string"), path
         assert any(_resolves(m, fields) for _ns, m in received.messages.get(topic, [])), path
     fix_topics = {layout["configById"]["map!rlrws"]["followTopic"]}
     fix_topics |= set(layout["configById"]["map!rlrws"]["topicColors"])
