@@ -24,7 +24,7 @@ of the `**` subscription) are recorded the same way with `--with-clock`, for deb
 protocol.
 
     rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep|--observe]
-                 [--with-clock] [--raw-only]
+                 [--with-clock] [--raw-only] [--foxglove [PORT]]
     rlrws-record --config recorder.json      # RecorderSettings
     rlrws-record --decode-from raw.mcap --out decoded.mcap
 
@@ -33,6 +33,11 @@ channels out, so the recorder exits at once when stopped; the rig adds them to
 `recording.mcap` once every process has exited if its user asked (`rlrws-hil run --decode`),
 else they are added on first use. `--decode-from` adds them to any recording (`--out` may be
 the input: it is replaced only once the new file is complete).
+
+`--foxglove [PORT]` (`foxglove` in a config file, as the rig writes it for `rlrws-hil run
+--foxglove`) also serves the views live to Foxglove on ws://127.0.0.1:PORT while recording
+(`rlrws.bus.foxglove_live`): each message as written goes through the decoding of the views,
+which costs the recorder's CPU, hence only when asked. The file is the same with or without it.
 """
 
 from __future__ import annotations
