@@ -16,8 +16,9 @@ new file with, besides those raw channels:
 Decoding needs the whole channel before its schema, so it runs once the recording is complete:
 while the run goes on, the recorder only writes the payloads. `ViewDecoder` makes the views of
 one message at a time, in recording order, for this and for the live view of a run in Foxglove
-(`rlrws.bus.foxglove_live`), which therefore sends the very messages the file gets. A recording whose recorder was killed (no summary,
-a torn last chunk) is read as far as it goes, so the rewritten file is complete and indexed.
+(`rlrws.bus.foxglove_live`), which therefore sends the very messages the file gets. A
+recording whose recorder was killed (no summary, a torn last chunk) is read as far as it goes,
+so the rewritten file is complete and indexed.
 
 A run's recording keeps its raw frames only unless its user asks for the views (`rlrws-hil run
 --decode`): decoding costs more CPU than many a run, and most recordings are never opened.
