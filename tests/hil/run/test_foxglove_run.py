@@ -1,7 +1,8 @@
 """A lockstep run served live to Foxglove (`run_scenario(foxglove_port=...)`): a client of the
 Foxglove WebSocket protocol, connected while the run starts, is advertised the channels and
 schemas the run's recording ends up with, receives the warning, the SPaT and the GNSS fixes as
-the recording holds them, and finds every topic and field `docs/foxglove-layout.json` shows."""
+the recording holds them, and finds every topic and field `docs/foxglove-layout.json` shows.
+A run without a recorder has no live view to give, and says so before anything starts."""
 
 from __future__ import annotations
 
@@ -17,8 +18,9 @@ from support.foxglove_client import SUBPROTOCOLS, FoxgloveClient, Received
 from support.lockstep_runs import run_ok
 
 from hil.run.hub import free_port
+from hil.run.rig import run_scenario
+from hil.scenarios import load_scenario
 
-pytestmark = pytest.mark.hil
 LAYOUT = Path(__file__).resolve().parents[3] / "docs" / "foxglove-layout.json"
 WARNING = "/rlrws-warner/warner/warning"
 SPAT = "/obu-sim/obu/v2x"  # the SPaT as the OBU hands it to the warner, decoded
@@ -55,6 +57,7 @@ def _key(topic: str, log_ns: int, message: dict[str, Any]) -> tuple[str, int, st
     return topic, log_ns, json.dumps(message, sort_keys=True)
 
 
+@pytest.mark.hil
 def test_the_client_is_advertised_the_recordings_channels_and_schemas(
     live: tuple[Received, Path],
 ) -> None:
@@ -68,6 +71,7 @@ def test_the_client_is_advertised_the_recordings_channels_and_schemas(
     assert advertised == _recorded_channels(recording)
 
 
+@pytest.mark.hil
 def test_the_client_receives_the_warning_the_spat_and_the_fixes_as_recorded(
     live: tuple[Received, Path],
 ) -> None:
@@ -104,6 +108,7 @@ def _resolves(message: Any, fields: list[str]) -> bool:
     return True
 
 
+@pytest.mark.hil
 def test_the_layouts_topics_and_fields_are_live(live: tuple[Received, Path]) -> None:
     received, _ = live
     layout = json.loads(LAYOUT.read_text())
@@ -121,3 +126,21 @@ def test_the_layouts_topics_and_fields_are_live(live: tuple[Received, Path]) -> 
     fix_topics |= set(layout["configById"]["map!rlrws"]["topicColors"])
     for topic in fix_topics:
         assert received.latest[topic]["schemaName"] == "foxglove.LocationFix"
+
+
+@pytest.mark.parametrize("options", [{"record": False}, {"warner": "none"}])
+def test_a_run_without_a_recorder_refuses_a_live_view(
+    options: dict[str, Any], tmp_path: Path
+) -> None:
+    kwargs: dict[str, Any] = {"warner": "rlrws", **options}
+    with pytest.raises(ValueError, match="live view in Foxglove is the recorder's"):
+        run_scenario(
+            load_scenario("single-red"),
+            driver=None,
+            mode="lockstep",
+            seed=None,
+            out_dir=tmp_path / "run",
+            foxglove_port=free_port(),
+            **kwargs,
+        )
+    assert not (tmp_path / "run").exists()  # refused before anything was written

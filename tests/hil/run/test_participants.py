@@ -111,6 +111,19 @@ def test_written_toml_gives_the_processes_the_settings_built(tmp_path: Path, mod
     assert recorder.log_time == ("delivery" if mode == "lockstep" else "clock")
 
 
+def test_the_recorder_serves_foxglove_only_when_the_run_asks(tmp_path: Path) -> None:
+    plain = plan_launch(PARTICIPANTS, _ctx(tmp_path), tmp_path / "plain").settings["recorder"]
+    assert isinstance(plain, RecorderSettings) and plain.foxglove is None
+    assert "foxglove" not in (tmp_path / "plain" / "recorder.toml").read_text()
+    ctx = dataclasses.replace(_ctx(tmp_path), foxglove_port=8800)
+    plan_launch(PARTICIPANTS, ctx, tmp_path / "live")
+    live = load_settings_file(RecorderSettings, tmp_path / "live" / "recorder.toml")
+    assert live.foxglove is not None and (live.foxglove.host, live.foxglove.port) == (
+        "127.0.0.1",
+        8800,
+    )
+
+
 def test_a_bad_value_fails_before_any_process_with_the_field_named(tmp_path: Path) -> None:
     obu = _by_name("obu-sim")
     broken = dataclasses.replace(obu, settings=lambda ctx: {**obu.settings(ctx), "seed": "x"})
