@@ -7,13 +7,15 @@ from __future__ import annotations
 import ipaddress
 import socket
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
+
+from rlrws.common.settings_file import StrictNumbers
 
 DEFAULT_PORT = 8765
 """The port the Foxglove app proposes for a Foxglove WebSocket connection."""
 
 
-class FoxgloveSettings(BaseModel):
+class FoxgloveSettings(StrictNumbers):
     """Where the live view is served."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
