@@ -279,6 +279,10 @@ class MpcProblem:
         solve_ms = 1e3 * (time.perf_counter() - t0)
         stats = solver.stats()
         z = np.asarray(res["x"]).ravel()
+        if first_move_min is not None:
+            # the floor is the warning shown now: a first move a solver's tolerance below it
+            # (10 - 2e-14 at a floor of 10) would be shown green while the ego has to stop
+            z[0] = max(z[0], lbx[0])
         moves = z[: self.n_moves]
         x_m, v_mps, a_mps2 = (np.asarray(arr).ravel() for arr in self._rollout(moves, p))
         success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(z)))
