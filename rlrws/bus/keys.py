@@ -26,9 +26,11 @@ CLOCK_ROOT = "@clock"
 CLOCK_GRANT = f"{CLOCK_ROOT}/grant"
 CLOCK_ACK_ALL = f"{CLOCK_ROOT}/ack/*"
 CLOCK_ALL = f"{CLOCK_ROOT}/**"
-NODE_STATUS_ALL = "node/*/status"
-NODE_ALIVE_ALL = "node/*/alive"
-CONTROL_ROOTS = (CLOCK_ROOT, "node")
+NODE_ROOT = "node"
+NODE_PREFIX = f"{NODE_ROOT}/"
+NODE_STATUS_ALL = f"{NODE_ROOT}/*/status"
+NODE_ALIVE_ALL = f"{NODE_ROOT}/*/alive"
+CONTROL_ROOTS = (CLOCK_ROOT, NODE_ROOT)
 V2X_KEYS = (V2X_AIR, OBU_V2X, OBU_GNSS)
 
 _CHUNK_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")

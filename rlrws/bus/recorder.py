@@ -17,8 +17,11 @@ A lockstep run can be recorded two ways. As an ordinary participant (`--lockstep
 waits for it at every round. As an observer (`--observe`, what the rig does) it stays out of
 the barrier, so writing never slows the run down, and stamps each message's log_time with its
 envelope's `deliver_at_s`, which in lockstep is exactly when it was delivered; it writes in
-arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are recorded on
-arrival, at the clock's current time (observer: at their `deliver_at_s` too). The lockstep
+arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are stamped (log and
+publish time) where the run is when they come: the recorder's clock, or observing, the latest
+delivery time it has recorded; not at their own times, which for the hub (no lockstep
+participant, on the wall clock) would put a 70 s run's timeline across 57 years. Their
+payloads keep what the node said (its `t_s`, `wall_unix_s`). The lockstep
 protocol's own grants and acks (`@clock/...`, 30 % of a lockstep run's messages, out of reach
 of the `**` subscription) are recorded the same way with `--with-clock`, for debugging the
 protocol.
@@ -144,12 +147,14 @@ class McapSink:
             return 0
         return ns
 
-    def write(self, meta: Envelope, delivered_s: float, payload: bytes) -> ChannelMessage:
-        """One message, raw, at its delivery (log) and creation (publish) times; returns it as
-        written (the live view decodes exactly that)."""
+    def write(
+        self, meta: Envelope, delivered_s: float, payload: bytes, published_s: float | None = None
+    ) -> ChannelMessage:
+        """One message, raw, at its delivery (log) and creation (publish, or `published_s`)
+        times; returns it as written (the live view decodes exactly that)."""
         message = ChannelMessage(
             self._ns(delivered_s),
-            self._ns(meta.created_s),
+            self._ns(meta.created_s if published_s is None else published_s),
             meta.seq & 0xFFFFFFFF,
             mcap_format.raw_message(payload, meta.created_s, meta.deliver_at_s),
         )
@@ -193,6 +198,8 @@ class Recorder:
             epoch_ns,
         )
         self.recorded = 0
+        self._reached_s = 0.0
+        """The latest delivery time recorded (observing: how far the run has come)."""
         # observing a lockstep run, log_time is the envelope's: nothing to react to on time
         self.node.batch_arrivals = settings.log_time == "delivery"
         self.node.subscribe("**", self._on_message)
@@ -222,10 +229,16 @@ class Recorder:
             self.live.close()
 
     def _on_message(self, payload: bytes, meta: Envelope) -> None:
-        delivered_s = (
-            meta.deliver_at_s if self.settings.log_time == "delivery" else self.node.clock.now_s()
-        )
-        message = self.sink.write(meta, delivered_s, payload)
+        observing = self.settings.log_time == "delivery"
+        if meta.key.startswith(keys.NODE_PREFIX):
+            # a heartbeat is stamped where the run is when it comes: the hub is no lockstep
+            # participant, its clock is the wall's, and a run of 70 s would span 57 years
+            at_s = self._reached_s if observing else self.node.clock.now_s()
+            message = self.sink.write(meta, at_s, payload, published_s=at_s)
+        else:
+            delivered_s = meta.deliver_at_s if observing else self.node.clock.now_s()
+            self._reached_s = max(self._reached_s, delivered_s)
+            message = self.sink.write(meta, delivered_s, payload)
         if self.live is not None:
             self._show(self.live, meta, message)
         self.recorded += 1
