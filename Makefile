@@ -7,10 +7,12 @@ STAMP := $(VENV)/.installed
 .PHONY: venv suite test test-fast lint bench clean compiled
 
 $(STAMP): pyproject.toml
-	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
-	touch $(STAMP)
+	@echo "make: creating $(VENV) and installing the project with its dependencies (SUMO, CasADi, Zenoh, ...: a few minutes on a fresh machine)"
+	@$(PY) -m venv $(VENV)
+	@$(BIN)/pip install --quiet --upgrade pip
+	@$(BIN)/pip install --quiet --progress-bar off -e '.[test]'
+	@touch $(STAMP)
+	@echo "make: $(VENV) ready"
 
 venv: $(STAMP)
 
@@ -20,9 +22,10 @@ venv: $(STAMP)
 # (rlrws.j2735.fast) is generated and built in place; without a C compiler it says so and the
 # codec runs on asn1tools. All three are incremental.
 compiled: $(STAMP)
-	$(BIN)/python -m rlrws.j2735.fast.build
-	$(BIN)/python -m compileall -q rlrws hil rsu_sim obu_sim
-	$(BIN)/python -m rlrws.app.warmup
+	@$(BIN)/python -m rlrws.j2735.fast.build
+	@$(BIN)/python -m compileall -q rlrws hil rsu_sim obu_sim
+	@echo "make: compiling the warner's numba kernels into their cache (seconds, once)"
+	@$(BIN)/python -m rlrws.app.warmup
 
 suite: compiled  ## the main job: the HIL suite on every built-in scenario
 	$(BIN)/rlrws-hil suite --out out/suite

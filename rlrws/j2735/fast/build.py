@@ -34,6 +34,7 @@ def build() -> bool:
     stamp = BUILD_DIR / "fingerprint"
     if built_path().exists() and stamp.exists() and stamp.read_text() == wanted:
         return True
+    print("building the compiled J2735 codec (rlrws.j2735.fast: about a minute, once)", flush=True)
     BUILD_DIR.mkdir(exist_ok=True)
     source = BUILD_DIR / "_uper.pyx"
     source.write_text(generate(spec().types, wanted))
