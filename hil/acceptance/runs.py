@@ -238,9 +238,11 @@ def run_plan(
     replay_fn: ReplayFn | None = None,
     force: bool = False,
     signing_key: PrivateKey | None = None,
+    progress: PlanProgress | None = None,
 ) -> dict[str, Any]:
     """Run every piece of evidence of the plan once, judge every requirement, write the
-    report; returns report.json's body (`passed`: every requirement passed).
+    report; returns report.json's body (`passed`: every requirement passed). `progress` is
+    told before each run or replay and once all are done (`PlanProgress`).
 
     `out_dir` is new or empty (`force`: emptied first) and locked while the plan runs
     (`hil.acceptance.out_folder`); `signing_key`: the manifest is signed with it
@@ -264,13 +266,49 @@ def run_plan(
     out_dir = Path(out_dir)
     lock = claim_out_folder(out_dir, force=force)
     try:
-        body = _judge_plan(plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut)
+        body = _judge_plan(
+            plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut, progress or _silent
+        )
         write_report(out_dir, body)
         if signing_key is not None:
             sign_manifest(out_dir, signing_key)
     finally:
         lock.release()
     return body
+
+
+PlanProgress = Callable[[int, int, str], None]
+"""Told `(done, total, what)` before each run or replay of a plan (`what`: the requirement's
+id and the scenario or recording) and `(total, total, "")` once all are done."""
+
+
+def _silent(_done: int, _total: int, _what: str) -> None:
+    """No progress to show (a plan run from Python)."""
+
+
+RunKey = tuple[str, str, str, str]
+"""What makes two runs of a plan the same run: scenario, mode, fault and driver."""
+
+
+def _runs_of(
+    req: Requirement,
+) -> list[tuple[RunKey, str, FaultTable | None, DriverSpec | None]]:
+    """The runs a requirement needs, each with its key, in the plan's order."""
+    return [
+        (
+            (
+                name,
+                req.mode,
+                fault.model_dump_json() if fault else "",
+                driver.model_dump_json() if driver else "",
+            ),
+            name,
+            fault,
+            driver,
+        )
+        for name in req.scenarios
+        for fault, driver in itertools.product(req.faults or (None,), req.drivers or (None,))
+    ]
 
 
 def _judge_plan(
@@ -281,6 +319,7 @@ def _judge_plan(
     run_fn: RunFn,
     replay_fn: ReplayFn,
     dut: dict[str, Any],
+    progress: PlanProgress,
 ) -> dict[str, Any]:
     """Every piece of evidence of the plan, run once, and every requirement judged on it:
     report.json's body."""
@@ -289,23 +328,22 @@ def _judge_plan(
     taken: set[Path] = set()
     replays: dict[str, Evidence] = {}
     verdicts = []
-    for req in plan.requirements:
+    wanted = [(req, _runs_of(req), list(req.replays)) for req in plan.requirements]
+    total = len({key for _req, keyed, _r in wanted for key, *_ in keyed}) + len(
+        {recording for *_x, recordings in wanted for recording in recordings}
+    )
+    for req, keyed, recordings in wanted:
         pieces = []
-        for name in req.scenarios:
-            for fault, driver in itertools.product(req.faults or (None,), req.drivers or (None,)):
-                key = (
-                    name,
-                    req.mode,
-                    fault.model_dump_json() if fault else "",
-                    driver.model_dump_json() if driver else "",
+        for key, name, fault, driver in keyed:
+            if key not in runs:
+                progress(len(runs) + len(replays), total, f"{req.id}: {name}")
+                runs[key] = _run_evidence(
+                    name, req.mode, fault, driver, plan_file, out_dir, run_fn, dut, taken
                 )
-                if key not in runs:
-                    runs[key] = _run_evidence(
-                        name, req.mode, fault, driver, plan_file, out_dir, run_fn, dut, taken
-                    )
-                pieces.append(runs[key])
-        for recording in req.replays:
+            pieces.append(runs[key])
+        for recording in recordings:
             if recording not in replays:
+                progress(len(runs) + len(replays), total, f"{req.id}: replay {recording}")
                 replays[recording] = _replay_evidence(
                     len(replays), recording, plan_file, out_dir, replay_fn, dut
                 )
@@ -322,6 +360,7 @@ def _judge_plan(
                 "passed": all(j["passed"] for j in judged),
             }
         )
+    progress(total, total, "")
     evidence = [*runs.values(), *replays.values()]
     return {
         "schema": "rlrws-hil/acceptance/1",

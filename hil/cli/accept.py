@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs, parse_out_dir, warm_runs
+from hil.cli.progress import step_progress
 from hil.suite.matrix import RunFn
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
 from rlrws.core.registry import warner_names
@@ -80,6 +81,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         with contextlib.ExitStack() as stack:
             if run_fn is None:  # the plan's runs start warm (hil.campaign.warm_runs)
                 run_fn = stack.enter_context(warm_runs())
+            progress = stack.enter_context(step_progress(console, "runs"))
             body = run_plan(
                 args.plan,
                 args.out,
@@ -89,6 +91,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
                 run_fn=run_fn,
                 force=args.force,
                 signing_key=key,
+                progress=progress,
             )
     except (PlanError, ValueError) as exc:
         raise CliError(str(exc), 2) from None

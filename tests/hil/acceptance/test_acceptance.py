@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -16,6 +17,7 @@ from typing import Any
 import pytest
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric import ed25519
+from rich.console import Console
 
 from hil.acceptance.manifest import write_manifest
 from hil.acceptance.plan import BUILTIN_PLANS, PlanError, load_plan
@@ -492,3 +494,25 @@ def test_pre_field_runs_its_faults_with_an_attentive_and_a_blind_driver() -> Non
             assert levels == [("human", "attentive")]
             continue
         assert levels == ([("human", "attentive"), ("human", "blind")] if req.faults else [])
+
+
+def test_a_plans_progress_counts_each_run_once_and_ends_at_its_total(tmp_path: Path) -> None:
+    """T-SAFE runs single-red and single-green-go, T-GENTLE single-red again: two runs."""
+    told: list[tuple[int, int, str]] = []
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    run_plan(
+        str(_plan(tmp_path)),
+        tmp_path / "out",
+        run_fn=rig,
+        progress=lambda done, total, what: told.append((done, total, what)),
+    )
+    assert told == [(0, 2, "T-SAFE: single-red"), (1, 2, "T-SAFE: single-green-go"), (2, 2, "")]
+    assert len(rig.calls) == 2
+
+
+def test_accept_shows_its_progress_on_the_console(tmp_path: Path) -> None:
+    console = Console(record=True, width=120)
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    argv = ["accept", str(_plan(tmp_path)), "--out", str(tmp_path / "out")]
+    assert main(argv, run_fn=rig, console=console) == 0
+    assert re.search(r"done .* 2/2 runs", console.export_text())

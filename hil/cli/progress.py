@@ -1,0 +1,46 @@
+"""Progress of a long command on the console: what it is at, how many of how many, the time
+it took so far and the time it will still take, with rich. A command hands the callback to
+the code that does the work (`hil.acceptance.runs.PlanProgress`: `(done, total, what)`), which
+stays unaware of the console; on a console that is no terminal (a CI log, a test) rich draws
+nothing live and prints the bar once when it ends."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+StepProgress = Callable[[int, int, str], None]
+"""`(done, total, what)`: `done` of `total` steps finished, `what` the one under way."""
+
+
+@contextlib.contextmanager
+def step_progress(console: Console, noun: str) -> Iterator[StepProgress]:
+    """A progress bar of `noun`s (`runs`) on `console` for the block; yields its callback."""
+    columns = (
+        SpinnerColumn(),
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(noun),
+        TimeElapsedColumn(),
+        TextColumn("left"),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=console) as bar:
+        task = bar.add_task("starting", total=None)
+
+        def update(done: int, total: int, what: str) -> None:
+            bar.update(task, completed=done, total=total, description=what or "done")
+
+        yield update
