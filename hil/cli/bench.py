@@ -16,6 +16,7 @@ from rich.table import Table
 
 import hil.cli
 from hil.cli.arguments import CliError, parse_out_file
+from hil.cli.progress import StepProgress, step_progress
 from hil.judge.metrics import dumps_json
 from hil.suite.matrix import RunFn
 
@@ -74,12 +75,17 @@ def _import_bench(module: str, function: str) -> Callable[[], Mapping[str, Any]]
 
 def run_benches(
     benches: Sequence[tuple[str, str, str]] | None = None,
+    progress: StepProgress | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run every available bench (default BENCHES); each is `ok` with results, `skipped` or
     `error` with why, and carries the machine's load average before and after it and its wall
-    time: every figure here moves with what else the cores are doing."""
+    time: every figure here moves with what else the cores are doing. `progress` is told
+    before each bench and at the end."""
     out: dict[str, dict[str, Any]] = {}
-    for name, module, function in BENCHES if benches is None else benches:
+    selected = BENCHES if benches is None else benches
+    for done, (name, module, function) in enumerate(selected):
+        if progress is not None:
+            progress(done, len(selected), name)
         # Each bench starts from a collected heap: the objects the ones before it leave (the
         # core bench's CasADi and NumPy objects) would make the cyclic GC's full collections
         # during the rig's 70 s run cost it 0.5 s of its 4 s.
@@ -90,6 +96,8 @@ def run_benches(
         out[name] = _run_one(module, function)
         out[name]["load_avg_1m"] = {"before": load_before, "after": os.getloadavg()[0]}
         out[name]["wall_s"] = time.monotonic() - started
+    if progress is not None:
+        progress(len(selected), len(selected), "")
     return out
 
 
@@ -123,7 +131,8 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
     selected = CAMPAIGN_BENCH if args.campaign else BENCHES
     if args.paper_faults:
         selected = (*selected, PAPER_FAULTS_BENCH)
-    benches = run_benches(selected)
+    with step_progress(console, "benches") as progress:
+        benches = run_benches(selected, progress)
     table = Table(title="benchmarks")
     table.add_column("measure")
     table.add_column("value", justify="right")

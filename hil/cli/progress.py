@@ -37,7 +37,8 @@ def step_progress(console: Console, noun: str) -> Iterator[StepProgress]:
         TextColumn("left"),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, console=console) as bar:
+    # a few refreshes a second: the bar's thread must not take CPU from what a bench measures
+    with Progress(*columns, console=console, refresh_per_second=2) as bar:
         task = bar.add_task("starting", total=None)
 
         def update(done: int, total: int, what: str) -> None:

@@ -362,6 +362,7 @@ def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.Monk
     assert benches["absent"]["reason"] == "no_such_bench_module does not exist"
     assert benches["nofn"]["status"] == "skipped"
     assert "good.nested.n" in buf.getvalue()
+    assert "4/4 benches" in buf.getvalue()  # the progress bar, drawn once at the end here
     # every section carries the load it was measured under, and the file the machine
     for section in benches.values():
         assert set(section["load_avg_1m"]) == {"before", "after"}
