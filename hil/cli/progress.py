@@ -20,8 +20,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-StepProgress = Callable[[int, int, str], None]
-"""`(done, total, what)`: `done` of `total` steps finished, `what` the one under way."""
+StepProgress = Callable[[float, float, str], None]
+"""`(done, total, what)`: `done` of `total` steps (or seconds) finished, `what` the one under
+way; `what` empty when all are done."""
 
 
 @contextlib.contextmanager

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import MODES, CliError, add_dut_arguments, parse_out_dir
+from hil.cli.progress import step_progress
 from hil.suite.matrix import RunFn
 from rlrws.core.registry import warner_names
 
@@ -56,15 +57,17 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
     except ValueError as exc:
         raise CliError(str(exc), 2) from None
     try:
-        body = replay(
-            args.recording,
-            out_dir,
-            warner=args.warner,
-            warner_cmd=args.warner_cmd,
-            mode=args.mode,
-            dut_timeout_s=args.dut_timeout,
-            warner_app=warner_app,
-        )
+        with step_progress(console, "recorded s") as progress:
+            body = replay(
+                args.recording,
+                out_dir,
+                warner=args.warner,
+                warner_cmd=args.warner_cmd,
+                mode=args.mode,
+                dut_timeout_s=args.dut_timeout,
+                warner_app=warner_app,
+                progress=progress,
+            )
     except RecordingError as exc:
         raise CliError(str(exc), 2) from None
     except ReplayError as exc:

@@ -38,7 +38,7 @@ import threading
 import time
 import tomllib
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -256,6 +256,12 @@ def _warner_process(
 
 
 Publishers = dict[str, Publisher]
+Progress = Callable[[float, float, str], None]
+"""Told `(t_s, end_s, what)` as the replay reaches recorded time t_s of end_s."""
+
+
+def _silent(_t_s: float, _end_s: float, _what: str) -> None:
+    """No progress to show (a replay run from Python)."""
 
 
 def _feed_lockstep(
@@ -264,9 +270,11 @@ def _feed_lockstep(
     publishers: Publishers,
     rec: Recorded,
     procs: ProcessGroup,
+    progress: Progress,
 ) -> None:
     """Each instant's inputs, then time up to it; the warner finishes the last decision."""
     inputs = rec.inputs
+    end_s = max([inputs[-1][0], *(w.t_s for w in rec.warnings)])
     i = 0
     while i < len(inputs):
         t_s = inputs[i][0]
@@ -277,14 +285,20 @@ def _feed_lockstep(
         coordinator.advance_to(t_s, sync=False)
         if i % 200 == 0:
             procs.check()
-    end_s = max([inputs[-1][0], *(w.t_s for w in rec.warnings)])
+            progress(t_s, end_s, "replaying")
     coordinator.advance_to(max(end_s, node.clock.now_s()), sync=True)
+    progress(end_s, end_s, "")
 
 
 def _feed_realtime(
-    epoch_unix_s: float, publishers: Publishers, rec: Recorded, procs: ProcessGroup
+    epoch_unix_s: float,
+    publishers: Publishers,
+    rec: Recorded,
+    procs: ProcessGroup,
+    progress: Progress,
 ) -> None:
     """Each input at its time on the wall clock, then until the last decision is due."""
+    end_s = max([rec.inputs[-1][0], *(w.t_s for w in rec.warnings)])
     for n, (t_s, key, payload) in enumerate(rec.inputs):
         delay = epoch_unix_s + t_s - time.time()
         if delay > 0:
@@ -292,8 +306,9 @@ def _feed_realtime(
         publishers[key].put(payload, created_s=t_s)
         if n % 200 == 0:
             procs.check()
-    end_s = max([rec.inputs[-1][0], *(w.t_s for w in rec.warnings)])
+            progress(t_s, end_s, "replaying")
     time.sleep(max(0.0, epoch_unix_s + end_s + 0.5 - time.time()))
+    progress(end_s, end_s, "")
 
 
 _WARNER_ENTRY = next(p for p in PARTICIPANTS if p.name == WARNER)
@@ -316,9 +331,11 @@ def replay(
     mode: Mode = "lockstep",
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
     warner_app: Mapping[str, Any] | None = None,
+    progress: Progress = _silent,
 ) -> dict[str, Any]:
     """Replay `recording` into a warner and write the comparison to `out_dir`; returns the
-    body of replay.json. `warner_app`: the warner process's settings to change (e.g.
+    body of replay.json; `progress` is told how far the replay has come (`Progress`).
+    `warner_app`: the warner process's settings to change (e.g.
     {"spat_timing": {"lag_bound_s": 1.2}}, `warner_setting`). ReplayError if the recording
     or the replay fails. The bus is the replay's own hub, authenticated (the module's
     docstring); its credentials are removed on every way out."""
@@ -347,9 +364,13 @@ def replay(
         warner_proc = ManagedProcess(WARNER, argv, out_dir / "logs" / f"{WARNER}.log", env)
         try:
             if warner_cmd is None:
-                inbox, codes = session.run(warner_proc, alive_s=60.0, ack_s=ACK_TIMEOUT_S)
+                inbox, codes = session.run(
+                    warner_proc, alive_s=60.0, ack_s=ACK_TIMEOUT_S, progress=progress
+                )
             else:
-                inbox, codes = session.run(warner_proc, alive_s=dut_timeout_s, ack_s=dut_timeout_s)
+                inbox, codes = session.run(
+                    warner_proc, alive_s=dut_timeout_s, ack_s=dut_timeout_s, progress=progress
+                )
         except ConnectionError:
             hub.check()  # a hub that died says why
             raise
@@ -404,7 +425,7 @@ class _Session:
         )
 
     def run(
-        self, warner: ManagedProcess, *, alive_s: float, ack_s: float
+        self, warner: ManagedProcess, *, alive_s: float, ack_s: float, progress: Progress
     ) -> tuple[_Inbox, dict[str, int | None]]:
         """Start `warner`, feed it the recording, stop it: its warnings and exit code
         (lockstep: it must be alive within `alive_s` and ack each grant within `ack_s`)."""
@@ -422,11 +443,11 @@ class _Session:
             procs.start(warner)
             if coordinator is not None:
                 _wait_alive(coordinator, procs, alive_s)
-                _feed_lockstep(node, coordinator, publishers, rec, procs)
+                _feed_lockstep(node, coordinator, publishers, rec, procs, progress)
             else:
                 thread = threading.Thread(target=node.run, name="replay-node", daemon=True)
                 thread.start()
-                _feed_realtime(self.epoch_unix_s, publishers, rec, procs)
+                _feed_realtime(self.epoch_unix_s, publishers, rec, procs, progress)
         finally:
             codes = procs.stop()
             if coordinator is not None:

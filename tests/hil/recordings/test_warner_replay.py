@@ -4,10 +4,12 @@ recordings, and a rig recording replayed into the same warner build giving the s
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
 import pytest
+from rich.console import Console
 
 from hil.cli.main import main
 from hil.recordings.warner_replay import (
@@ -151,7 +153,9 @@ def test_a_rig_recording_replayed_into_the_same_warner_gives_the_same_decisions(
 ) -> None:
     out = tmp_path / "replay"
     argv = ["replay", str(recording), "--warner-cmd", COMMAND, "--out", str(out)]
-    assert main(argv) == 0
+    console = Console(record=True, width=120)
+    assert main(argv, console=console) == 0
+    assert re.search(r"done .* (\d+)/\1 recorded s", console.export_text())  # its progress
     body = json.loads((out / REPLAY_JSON).read_text())
     assert body["decisions"] == body["recorded_decisions"] == body["replayed_decisions"] >= 12
     assert body["max_abs_du"] == 0 and body["color_agreement"] == 1.0
