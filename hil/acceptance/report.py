@@ -4,7 +4,11 @@
 added after the report was written). The manifest covers the report files too, so neither
 the evidence nor the verdict can be altered without it showing; the manifest's own hash is
 the one number to keep elsewhere (`rlrws-hil accept` prints it), or its signature checked
-with the signer's public key (`hil.acceptance.signing`)."""
+with the signer's public key (`hil.acceptance.signing`).
+
+report.html embeds, under each requirement, the player of what the driver saw in each of its
+runs (the run's `player.json`, `hil.writeup.pages.player_section`), so the report shows it
+from its file alone."""
 
 from __future__ import annotations
 
@@ -15,11 +19,14 @@ from pathlib import Path
 from typing import Any
 
 from hil.acceptance.manifest import MANIFEST, write_manifest
+from hil.writeup.pages import player_head, player_section
+from hil.writeup.player import read_player
 
 REPORT_JSON = "report.json"
 REPORT_HTML = "report.html"
 JUNIT_XML = "junit.xml"
 EVIDENCE_FILES = (
+    "report.html",
     "figure.png",
     "recording.mcap",
     "metrics.json",
@@ -101,6 +108,23 @@ def _faults(faults: list[dict[str, Any]]) -> list[str]:
     return ["<p>Each fault added alone to each scenario (a run each):</p><ul>", *items, "</ul>"]
 
 
+def _players(req_index: int, req: dict[str, Any]) -> list[str]:
+    """The player of each run of a requirement that showed the driver warnings."""
+    sections = []
+    for ev_index, ev in enumerate(req["evidence"]):
+        if ev["kind"] != "run":
+            continue
+        title = f"{ev['name']} ({ev['mode']}): what the driver saw"
+        try:
+            data = read_player(Path(ev["folder"]))
+        except ValueError as err:
+            sections.append(f"<p>{html.escape(title)}: no player: {html.escape(str(err))}</p>")
+            continue
+        if data is not None and data["warnings"]["t_s"]:
+            sections.append(player_section(f"r{req_index}-e{ev_index}", title, data))
+    return sections
+
+
 def render_html(out_dir: Path, body: dict[str, Any]) -> str:
     """One section per requirement with its verdict, criteria and linked evidence."""
     e = html.escape
@@ -112,13 +136,15 @@ def render_html(out_dir: Path, body: dict[str, Any]) -> str:
         f"<title>Acceptance {e(plan['name'])}: {verdict}</title>",
         "<style>body{font-family:sans-serif;max-width:70em;margin:auto}"
         "table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px}"
-        ".pass{color:#070}.fail{color:#b00}</style></head><body>",
+        ".pass{color:#070}.fail{color:#b00}</style>",
+        player_head(),
+        "</head><body>",
         f"<h1>Acceptance plan {e(plan['name'])}: "
         f"<span class='{'pass' if body['passed'] else 'fail'}'>{verdict}</span></h1>",
         f"<p>{e(plan['description'])}</p>",
         "<h2>Environment</h2><pre>" + e(json.dumps(env, indent=1, sort_keys=True)) + "</pre>",
     ]
-    for req in body["requirements"]:
+    for req_index, req in enumerate(body["requirements"]):
         mark = "pass" if req["passed"] else "fail"
         parts += [
             f"<h2 id='{e(req['id'])}'>{e(req['id'])}: "
@@ -148,6 +174,7 @@ def render_html(out_dir: Path, body: dict[str, Any]) -> str:
                     + f"<td>{_link(out_dir, ev['folder'])}</td></tr>"
                 )
         parts.append("</table>")
+        parts += _players(req_index, req)
     parts.append(
         f"<p>Every file of this folder is in {MANIFEST}: <code>rlrws-hil accept --verify "
         "FOLDER</code> names any file changed, missing or added since (<code>sha256sum -c "

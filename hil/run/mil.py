@@ -270,8 +270,9 @@ class _CoreSource:
             self._lead_check(core.predict(truth.t_s))
         if warn:
             out_w = core.warn(truth.t_s)
-            self.log.append(_record(out_w, truth, core.diagnostics.reason))
-            self._shown = ReceivedWarning.from_output(out_w, self._graded)
+            reason = core.diagnostics.reason
+            self.log.append(_record(out_w, truth, reason))
+            self._shown = ReceivedWarning.from_output(out_w, self._graded, reason)
 
     def _lead_check(self, prediction: TrafficPrediction | None) -> None:
         """Keep the lead's predicted position 5 s ahead, to score when the time comes."""

@@ -22,13 +22,15 @@ _RED_ABOVE = ColorBands().red_above
 
 @dataclass(frozen=True, slots=True)
 class ReceivedWarning:
-    """One warning as the rig received it: its value u, colour, advice and status, who made
-    it, whether u is graded (a braking request) or a step (warn or not), the SPaT it used and
-    its compute time, and its times on the run's clock."""
+    """One warning as the rig received it: its value u, colour and circle diameter (the
+    warner's own, `rlrws.common.display.warning_cue`), advice, status and why (`reason`), who
+    made it, whether u is graded (a braking request) or a step (warn or not), the SPaT it used
+    and its compute time, and its times on the run's clock."""
 
     t_s: float
     value: float
     color: str
+    diameter: float
     status: WarningStatus
     advised_accel_mps2: float
     algorithm: str
@@ -40,17 +42,26 @@ class ReceivedWarning:
     arrived_s: float
     """When it reached the rig (the envelope's arrival, else its delivery time; MIL: its
     decision time): a stalled warner's come late."""
+    reason: str = ""
+    """Why it has its value (the message's `reason`; "" where the warner gave none)."""
 
     @classmethod
     def from_message(cls, m: WarningMessage, meta: Envelope) -> ReceivedWarning:
         """A warning from the bus, with its envelope's times."""
         arrived_s = meta.arrived_s if meta.arrived_s is not None else meta.deliver_at_s
-        return cls(**_shared(m), graded=m.graded, created_s=meta.created_s, arrived_s=arrived_s)
+        return cls(
+            **_shared(m),
+            graded=m.graded,
+            created_s=meta.created_s,
+            arrived_s=arrived_s,
+            reason=m.reason,
+        )
 
     @classmethod
-    def from_output(cls, w: WarningOutput, graded: bool) -> ReceivedWarning:
-        """A decision made in-process: created, and there, when it was decided."""
-        return cls(**_shared(w), graded=graded, created_s=w.t_s, arrived_s=w.t_s)
+    def from_output(cls, w: WarningOutput, graded: bool, reason: str) -> ReceivedWarning:
+        """A decision made in-process, with the core's `reason`: created, and there, when it
+        was decided."""
+        return cls(**_shared(w), graded=graded, created_s=w.t_s, arrived_s=w.t_s, reason=reason)
 
     @property
     def is_red(self) -> bool:
@@ -66,6 +77,7 @@ _SHARED = (
     "t_s",
     "value",
     "color",
+    "diameter",
     "status",
     "advised_accel_mps2",
     "algorithm",

@@ -36,10 +36,20 @@ RUN_FILE = "run.json"
 LOCK_FILE = "run.lock"
 TRAJECTORY_FILE = "trajectory.csv"
 RUN_FIGURE = "figure.png"
+RUN_REPORT = "report.html"
+PLAYER_FILE = "player.json"
 PARTIAL_TRAJECTORY_FILE = "trajectory.partial.csv"
 SHADOW_DIR = "shadow"
 """The run folder's sub-folder of the shadow warners, one folder each."""
-WRITE_UP = ("metrics.json", "warnings.csv", "timing.json", RUN_FIGURE, "pacing.json")
+WRITE_UP = (
+    "metrics.json",
+    "warnings.csv",
+    "timing.json",
+    RUN_FIGURE,
+    RUN_REPORT,
+    PLAYER_FILE,
+    "pacing.json",
+)
 """What `hil.writeup.run_report.finish_run` (and realtime pacing) adds to a run's folder, with
 the shadow warners' folder: removed again when the run then turns out not to have run to the
 end (a process exited with an error), so a run that did not end has no metrics."""

@@ -1,6 +1,7 @@
 """A run written up next to its trajectory: metrics.json (with acceptance), timing.json,
-warnings.csv (each decision with its need), the shadow warners' decisions and the run's own
-four-panel figure."""
+warnings.csv (each decision with its need), the shadow warners' decisions, the run's own
+four-panel figure and its report for a reader: report.html, with the player of what the
+driver saw (player.json, `hil.writeup.player`)."""
 
 from __future__ import annotations
 
@@ -28,8 +29,19 @@ from hil.scenarios.model import Check
 from hil.sim.trajectory import TrajectoryRow, read_trajectory
 from hil.sim.warning import ReceivedWarning
 from hil.suite.matrix import PROPOSED
+from hil.suite.targets import format_value
 from hil.writeup.figures import FigureSeries, plot_four_panel
-from hil.writeup.run_folder import RUN_FIGURE, SHADOW_DIR, TRAJECTORY_FILE
+from hil.writeup.pages import render
+from hil.writeup.player import write_player
+from hil.writeup.run_folder import (
+    PLAYER_FILE,
+    RUN_FIGURE,
+    RUN_FILE,
+    RUN_REPORT,
+    SHADOW_DIR,
+    TRAJECTORY_FILE,
+)
+from hil.writeup.suite_report import RUN_COLUMNS
 from rlrws.messages.faults import FaultSpec
 from rlrws.messages.prediction import PredictionMessage
 
@@ -60,7 +72,9 @@ def finish_run(
     under `shadows.<name>` in metrics.json and its warning in the figure's last panel.
     `warning_ages_s`: the warning's age at each step the driver acted (`compute_metrics`).
     A run with faults gets each fault's outcome under `faults` (`hil.judge.fault_outcomes`).
-    `figure` False: no figure.png (`draw_run_figure` draws it later from the files).
+    `figure` False: no figure.png (`draw_run_figure` draws it later from the files), and no
+    report.html and player.json either: the reader's files, which a campaign's thousands of
+    points do without (`write_run_page` writes them when the figure is).
     `unaided`: the paired unaided run; metrics.json gets `vs_unaided` against it
     (`hil.judge.vs_unaided.compare`).
     `predictions` (the warner's, beside its warnings) scored against `truths` (SUMO's, every
@@ -98,7 +112,50 @@ def finish_run(
     if figure:
         errors = _prediction_errors(predictions, truths) if scored else None
         plot_four_panel(series, out_dir / RUN_FIGURE, _run_title(info), errors)
+        write_run_page(out_dir, metrics, warnings, rows)
     return metrics
+
+
+REPORT_LINKS = (
+    RUN_FIGURE,
+    "metrics.json",
+    "warnings.csv",
+    "timing.json",
+    PLAYER_FILE,
+    "recording.mcap",
+)
+"""The run's files its report links to, where they exist when it is written; and
+trajectory.csv and run.json, which the run completes as it ends (a run that does not end
+keeps no report)."""
+
+
+def write_run_page(
+    out_dir: Path,
+    metrics: Mapping[str, Any],
+    warnings: Sequence[ReceivedWarning],
+    rows: Sequence[TrajectoryRow],
+) -> Path:
+    """The run's player.json and report.html: its verdict, the player of what the driver saw,
+    its acceptance checks and key metrics (`RUN_COLUMNS`, as in the suite's report), links to
+    its files. A few kB, from what the write-up holds already."""
+    data = write_player(out_dir, warnings, rows)
+    passed = bool(metrics.get("acceptance", {}).get("passed"))
+    page = render(
+        "run_report.html",
+        m=metrics,
+        verdict="PASS" if passed else "FAIL",
+        title=f"{metrics['warner']} warnings, as the {metrics['driver']} driver saw them",
+        data=data,
+        key_metrics=[(label, format_value(metrics.get(key))) for key, label in RUN_COLUMNS],
+        files=[
+            *(name for name in REPORT_LINKS if (out_dir / name).is_file()),
+            TRAJECTORY_FILE,
+            RUN_FILE,
+        ],
+    )
+    path = out_dir / RUN_REPORT
+    path.write_text(page, encoding="utf-8")
+    return path
 
 
 def _prediction_errors(

@@ -1,6 +1,7 @@
-"""A suite's outcomes and the paper's reproduction targets (`hil.suite.targets`), written four
-ways: `suite.json`, `report.md` (with each scenario's four-panel figure), JUnit XML (one
-testcase per run and per target) and summary tables on the terminal.
+"""A suite's outcomes and the paper's reproduction targets (`hil.suite.targets`), written five
+ways: `suite.json`, `report.md` (with each scenario's four-panel figure), `report.html` (the
+targets, the runs and the player of what the driver saw in each run with a warner), JUnit XML
+(one testcase per run and per target) and summary tables on the terminal.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rich import box
 from rich.console import Console
@@ -25,6 +27,8 @@ from hil.suite.targets import (
     format_value,
 )
 from hil.writeup.figures import FigureSeries, plot_four_panel
+from hil.writeup.pages import render
+from hil.writeup.player import read_player
 
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
@@ -293,6 +297,50 @@ def write_markdown(
     return path
 
 
+def _players(outcomes: Sequence[RunOutcome]) -> list[dict[str, Any]]:
+    """The player of each run that showed the driver warnings (its `player.json`); a run whose
+    player.json does not read gets the reason instead."""
+    players = []
+    for o in outcomes:
+        try:
+            data, error = read_player(o.spec.out_dir), None
+        except ValueError as err:
+            data, error = None, str(err)
+        if error is None and (data is None or not data["warnings"]["t_s"]):
+            continue
+        v = o.spec.variant
+        driver = (o.metrics or {}).get("driver", v.driver or "scenario's")
+        players.append(
+            {
+                "key": f"{o.spec.scenario}-{v.name}",
+                "title": f"{o.spec.scenario} / {v.name} ({v.warner}, {driver} driver)",
+                "data": data,
+                "error": error,
+            }
+        )
+    return players
+
+
+def write_html(path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> Path:
+    """The suite's report.html (`templates/suite_report.html`): verdict, targets, runs and
+    the players."""
+    failed = sum(not o.passed for o in outcomes)
+    met = sum(t.passed for t in targets)
+    page = render(
+        "suite_report.html",
+        verdict="PASS" if failed == 0 and met == len(targets) else "FAIL",
+        failed=failed,
+        met=met,
+        targets=targets,
+        run_headers=_run_headers(RUN_COLUMNS),
+        runs=[_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
+        players=_players(outcomes),
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
 def junit_tree(outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> ET.Element:
     """JUnit XML: a `runs` suite (one testcase per run) and a `targets` suite."""
     root = ET.Element("testsuites", name="rlrws-hil")
@@ -397,7 +445,8 @@ def finish_suite(
     console: Console | None = None,
     settings: ReproductionSettings | None = None,
 ) -> SuiteResult:
-    """Figures, reproduction targets, suite.json, report.md, optional JUnit XML, summary."""
+    """Figures, reproduction targets, suite.json, report.md, report.html, optional JUnit XML,
+    summary."""
     figures: dict[str, Path] = {}
     for scenario in dict.fromkeys(o.spec.scenario for o in outcomes):
         runs = [o for o in outcomes if o.spec.scenario == scenario]
@@ -417,6 +466,7 @@ def finish_suite(
     }
     (out_dir / "suite.json").write_text(dumps_json(summary), encoding="utf-8")
     report_path = write_markdown(out_dir / "report.md", outcomes, targets, figures)
+    write_html(out_dir / "report.html", outcomes, targets)
     if junit_path is not None:
         write_junit(junit_path, outcomes, targets)
     result = SuiteResult(tuple(outcomes), targets, figures, report_path)

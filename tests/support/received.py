@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from hil.sim.warning import ReceivedWarning
+from rlrws.common.display import NO_COLOR, NO_CUE, warning_cue
 from rlrws.common.types import WarningStatus
 
 
@@ -19,9 +20,12 @@ def received(
     **fields: Any,
 ) -> ReceivedWarning:
     """A warning of `value` and `color` decided at `t_s`; `fields`: any other of the view's
-    (`advised_accel_mps2` -value / 20, `algorithm` "any-warner", `graded` True, `created_s`
-    and `arrived_s` `t_s` by default)."""
+    (`diameter` the one `warning_cue` gives `value`, 0 for colour "none"; `advised_accel_mps2`
+    -value / 20, `algorithm` "any-warner", `graded` True, `created_s` and `arrived_s` `t_s`,
+    `reason` "" by default)."""
+    cue = NO_CUE if color == NO_COLOR else warning_cue(value)
     base: dict[str, Any] = {
+        "diameter": cue.diameter,
         "advised_accel_mps2": -value / 20,
         "algorithm": "any-warner",
         "graded": True,
