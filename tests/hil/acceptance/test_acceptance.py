@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -16,6 +17,7 @@ from typing import Any
 import pytest
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric import ed25519
+from support.played import played_rows, played_warnings
 
 from hil.acceptance.manifest import write_manifest
 from hil.acceptance.plan import BUILTIN_PLANS, PlanError, load_plan
@@ -24,6 +26,7 @@ from hil.cli.main import main
 from hil.faults import ALL_KINDS
 from hil.run.rig import RunResult
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS
+from hil.writeup.player import read_player, write_player
 from hil.writeup.run_folder import claim_run_folder
 
 PLAN = """
@@ -201,6 +204,36 @@ def test_a_plan_that_passes_exits_0_and_its_manifest_checks(tmp_path: Path) -> N
             ).returncode
             != 0
         )
+
+
+class PlayedRig(FakeRig):
+    """The fake rig's runs with the player of what their driver saw (`support.played`)."""
+
+    def __call__(self, scenario: Any, *, mode: str, out_dir: Path, **kw: Any) -> RunResult:
+        result = super().__call__(scenario, mode=mode, out_dir=out_dir, **kw)
+        write_player(out_dir, played_warnings(), played_rows())
+        return result
+
+
+def test_the_report_plays_what_the_driver_saw_in_each_run_of_a_requirement(
+    tmp_path: Path,
+) -> None:
+    rig = PlayedRig({"single-red": GOOD, "single-green-go": GOOD})
+    out = tmp_path / "out"
+    assert main(["accept", str(_plan(tmp_path)), "--out", str(out)], run_fn=rig) == 0
+    page = (out / "report.html").read_text(encoding="utf-8")
+    keys = re.findall(r'<section class="player" id="player-[^"]+" data-player="([^"]+)"', page)
+    assert keys == ["r0-e0", "r0-e1", "r1-e0"]  # T-SAFE's two runs, T-GENTLE's one
+    embedded = re.findall(
+        r'<script type="application/json" class="player-data">(.*?)</script>', page
+    )
+    report = json.loads((out / "report.json").read_text())
+    folders = [Path(ev["folder"]) for r in report["requirements"] for ev in r["evidence"]]
+    names = ["single-red-lockstep", "single-green-go-lockstep", "single-red-lockstep"]
+    assert [f.name for f in folders] == names  # one run of single-red is both's evidence
+    assert [json.loads(text) for text in embedded] == [read_player(f) for f in folders]
+    assert page.index("id='T-SAFE'") < page.index("r0-e0") < page.index("id='T-GENTLE'")
+    assert "RlrwsCue" in page and "<script src" not in page
 
 
 def test_an_unfinished_run_in_the_out_folder_is_said_to_be_no_evidence(

@@ -92,6 +92,7 @@ def test_a_player_file_that_is_not_one_is_refused_naming_it(tmp_path: Path) -> N
         read_player(tmp_path)
 
 
+@pytest.mark.hil
 def test_a_real_runs_report_plays_the_warnings_it_recorded(shared_runs: SharedRuns) -> None:
     out = shared_runs.run_ok("single-red").out_dir
     (data,) = page_players((out / "report.html").read_text(encoding="utf-8"))

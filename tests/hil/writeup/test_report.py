@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -33,6 +34,7 @@ from hil.suite.matrix import (
     run_matrix,
 )
 from hil.suite.targets import ReproductionSettings, evaluate_targets
+from hil.writeup.player import read_player, write_player
 from hil.writeup.suite_report import (
     SuiteResult,
     finish_suite,
@@ -166,6 +168,7 @@ class FakeRig:
         metrics["acceptance"] = evaluate_acceptance(metrics, [] if run_red else CHECKS)
         write_trajectory(out_dir / "trajectory.csv", rows)
         write_json(out_dir / "metrics.json", metrics)
+        write_player(out_dir, warnings, rows)
         return Result(True, None, metrics, out_dir)
 
 
@@ -233,6 +236,22 @@ def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
     summary = json.loads((out / "suite.json").read_text())
     assert summary["passed"] is True and len(summary["runs"]) == 17
     assert "suite PASS" in text and "reproduction targets" in text
+
+
+def test_the_suite_page_plays_each_run_that_showed_warnings(tmp_path: Path) -> None:
+    rig = FakeRig()
+    result, _ = _suite(tmp_path, rig, junit=False)
+    page = (tmp_path / "suite" / "report.html").read_text(encoding="utf-8")
+    assert 'RLRWS HIL suite: <span class="pass">PASS</span>' in page
+    played = [o for o in result.outcomes if o.spec.variant.warner != "none"]
+    keys = re.findall(r'<section class="player" id="player-[^"]+" data-player="([^"]+)"', page)
+    assert keys == [f"{o.spec.scenario}-{o.spec.variant.name}" for o in played]
+    assert len(keys) == 13  # 17 runs, of which the 4 SUMO-default ones warn nothing
+    embedded = re.findall(
+        r'<script type="application/json" class="player-data">(.*?)</script>', page
+    )
+    assert [json.loads(text) for text in embedded] == [read_player(o.spec.out_dir) for o in played]
+    assert page.count("RlrwsPlayer = {") == 1  # the scripts once, whatever the players
 
 
 def test_too_hard_braking_fails_the_targets(tmp_path: Path) -> None:
