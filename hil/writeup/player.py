@@ -41,6 +41,7 @@ _NO_ADVICE_WORDS = {
     "degraded": "inputs stale or lost",
     "passed": "past the stop bar",
     "invalid_input": "invalid inputs",
+    "fallback": "the solver failed and no value is safe",
 }
 
 
@@ -56,12 +57,12 @@ def advised(w: ReceivedWarning) -> bool:
 
 
 def advice_words(w: ReceivedWarning) -> str:
-    """What the driver is advised, in words: no advice (and why), hold, brake, keep speed or
-    the acceleration allowed."""
+    """What the driver is advised, in words, beside its `flag`: why there is no advice, stay
+    stopped (hold), brake, keep speed or the acceleration allowed."""
     if not advised(w):
-        return f"no advice: {_NO_ADVICE_WORDS.get(w.status, w.status)}"
+        return _NO_ADVICE_WORDS.get(w.status, str(w.status))
     if is_hold(w.reason):
-        return "hold: stay stopped, the light is not green"
+        return "stay stopped, the light is not green"
     accel = w.advised_accel_mps2
     if accel < 0.0:
         return f"brake at {-accel:.1f} m/s²"

@@ -18,6 +18,13 @@ from hil.sim.warning import SOLVED_STATUSES
 from hil.writeup.player import read_player, warning_rows
 from rlrws.common.display import CUE_JS, NO_COLOR, warning_cue
 
+NO_ADVICE = {
+    "degraded": "inputs stale or lost",
+    "no_spat": "no signal timing for this lane",
+    "invalid_input": "invalid inputs",
+    "passed": "past the stop bar",
+}
+"""Why a warning gives no advice, as the player says it."""
 DATA = re.compile(r'<script type="application/json" class="player-data">(.*?)</script>', re.S)
 
 
@@ -49,7 +56,7 @@ def test_the_player_holds_each_warnings_own_colour_diameter_and_value(tmp_path: 
             assert (row["color"], row["diameter"]) == (w.color, round(w.diameter, 3))
         else:
             assert (row["color"], row["diameter"]) == (NO_COLOR, 0.0)
-            assert row["flag"] == "no advice" and row["advice"].startswith("no advice")
+            assert row["flag"] == "no advice" and row["advice"] == NO_ADVICE[w.status]
 
 
 def test_a_flagged_warning_carries_no_colour_even_when_its_warner_gave_one(
@@ -65,7 +72,7 @@ def test_a_flagged_warning_carries_no_colour_even_when_its_warner_gave_one(
 def test_hold_is_said_in_words_and_never_green(tmp_path: Path) -> None:
     write_played_run(tmp_path)
     hold = {r["t_s"]: r for r in warning_rows(read_player(tmp_path) or {})}[HOLD_T_S]
-    assert hold["flag"] == "hold" and hold["advice"].startswith("hold: stay stopped")
+    assert hold["flag"] == "hold" and hold["advice"] == "stay stopped, the light is not green"
     assert hold["color"] == "yellow"
     others = [r for r in warning_rows(read_player(tmp_path) or {}) if r["t_s"] != HOLD_T_S]
     assert all(r["flag"] != "hold" for r in others)
