@@ -3,6 +3,7 @@ field a test does not name has a neutral value, created and arrived at its `t_s`
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from hil.sim.warning import ReceivedWarning
@@ -20,10 +21,10 @@ def received(
     **fields: Any,
 ) -> ReceivedWarning:
     """A warning of `value` and `color` decided at `t_s`; `fields`: any other of the view's
-    (`diameter` the one `warning_cue` gives `value`, 0 for colour "none"; `advised_accel_mps2`
-    -value / 20, `algorithm` "any-warner", `graded` True, `created_s` and `arrived_s` `t_s`,
-    `reason` "" by default)."""
-    cue = NO_CUE if color == NO_COLOR else warning_cue(value)
+    (`diameter` the one `warning_cue` gives `value`, 0 for colour "none" or a value that is
+    not a number; `advised_accel_mps2` -value / 20, `algorithm` "any-warner", `graded` True,
+    `created_s` and `arrived_s` `t_s`, `reason` "" by default)."""
+    cue = NO_CUE if color == NO_COLOR or not math.isfinite(value) else warning_cue(value)
     base: dict[str, Any] = {
         "diameter": cue.diameter,
         "advised_accel_mps2": -value / 20,

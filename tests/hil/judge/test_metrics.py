@@ -245,7 +245,14 @@ def test_record_from_a_warning_sample() -> None:
     meta = Envelope("rlrws-warner", 3, created_s=1.5, deliver_at_s=1.65)
     rec = ReceivedWarning.from_message(WarningMessage.from_dict(sample), meta)
     assert rec == received(
-        1.5, 0.0, "none", "no_spat", advised_accel_mps2=0.0, algorithm="mpc", arrived_s=1.65
+        1.5,
+        0.0,
+        "none",
+        "no_spat",
+        advised_accel_mps2=0.0,
+        algorithm="mpc",
+        arrived_s=1.65,
+        reason="x",  # the message's reason, and its diameter (none: 0)
     )
     assert not rec.solved
     arrived = ReceivedWarning.from_message(
