@@ -106,7 +106,8 @@ def _track(rows: Sequence[TrajectoryRow]) -> dict[str, list[float | None]]:
 def player_data(
     warnings: Sequence[ReceivedWarning], rows: Sequence[TrajectoryRow]
 ) -> dict[str, Any]:
-    """The player's data of one run: its warnings (columns, in time order), track and signal.
+    """The player's data of one run: its warnings (columns, in time order), the one it opens
+    at (`start`), the track and the signal.
     The warnings' texts (reason, advice, flag) repeat from one warning to the next: each is
     an index into `texts`, which holds each text once."""
     ordered = sorted(warnings, key=lambda w: w.t_s)
@@ -129,6 +130,7 @@ def player_data(
     }
     return {
         "schema": PLAYER_SCHEMA,
+        "start": _start(ordered),
         "warnings": columns,
         "texts": list(texts),
         "track": _track(rows),
@@ -136,6 +138,13 @@ def player_data(
             [round(start, 2), round(end, 2), state] for start, end, state in signal_spans(rows)
         ],
     }
+
+
+def _start(ordered: Sequence[ReceivedWarning]) -> int:
+    """The warning a player opens at: the first of the strongest advice (a run's start is
+    often its warner's no-advice while the first SPaT comes), 0 if none advises."""
+    advising = [(-w.value, i) for i, w in enumerate(ordered) if advised(w)]
+    return min(advising)[1] if advising else 0
 
 
 def warning_rows(data: dict[str, Any]) -> list[dict[str, Any]]:

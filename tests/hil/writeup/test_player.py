@@ -69,6 +69,15 @@ def test_a_flagged_warning_carries_no_colour_even_when_its_warner_gave_one(
     assert {(rows[t]["color"], rows[t]["diameter"]) for t in flagged} == {(NO_COLOR, 0.0)}
 
 
+def test_the_player_opens_at_the_strongest_advice(tmp_path: Path) -> None:
+    write_played_run(tmp_path)
+    data = read_player(tmp_path) or {}
+    opened = warning_rows(data)[data["start"]]
+    assert (opened["t_s"], opened["value"], opened["color"]) == (5.0, 100.0, "red")
+    page = (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert f'step="1" value="{data["start"]}"' in page
+
+
 def test_hold_is_said_in_words_and_never_green(tmp_path: Path) -> None:
     write_played_run(tmp_path)
     hold = {r["t_s"]: r for r in warning_rows(read_player(tmp_path) or {})}[HOLD_T_S]

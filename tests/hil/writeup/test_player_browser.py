@@ -28,8 +28,12 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_the_slider_paints_each_warnings_own_colour_and_diameter(report: Path) -> None:
-    rows = warning_rows(read_player(report) or {})
+    data = read_player(report) or {}
+    rows = warning_rows(data)
     with opened(report / "report.html") as (page, errors):
+        assert rows[data["start"]]["color"] == "red"  # it opens at the strongest advice
+        first = cue_pixels(page, "run")
+        assert matching(first[first.shape[0] // 2, first.shape[1] // 2], CUE_RGB["red"])
         for index, row in enumerate(rows):
             show_warning(page, "run", index)
             pixels = cue_pixels(page, "run")
