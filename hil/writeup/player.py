@@ -12,7 +12,8 @@ drawing. The run's report, the suite's and an acceptance plan's all read it
 A warning that gives no advice (its status not a solved one: no SPaT, stale inputs, past the
 bar, invalid inputs; or colour "none") is stored with no colour and no diameter
 (`NO_CUE`), whatever else it carries, so no report can paint it as a circle. "Hold" (a note
-`hold` in the reason: the ego at rest before a red is asked to stay stopped) is said in words.
+`hold` in the reason: the ego at rest before a red is asked to stay stopped) is said in words,
+and never painted green.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from hil.sim.trajectory import TrajectoryRow
 from hil.sim.warning import SOLVED_STATUSES, ReceivedWarning
 from hil.writeup.figures import signal_spans
 from hil.writeup.run_folder import PLAYER_FILE
-from rlrws.common.display import NO_COLOR, NO_CUE
+from rlrws.common.display import GREEN, NO_COLOR, NO_CUE
 
 PLAYER_SCHEMA = "rlrws-hil/player/1"
 TRACK_STEP_S = 0.5
@@ -79,8 +80,10 @@ def flag(w: ReceivedWarning) -> str:
 
 
 def _cue(w: ReceivedWarning) -> tuple[str, float]:
-    """The colour and diameter the player paints: the warning's own, or none without advice."""
-    if not advised(w):
+    """The colour and diameter the player paints: the warning's own, or none without advice,
+    and none for a green hold (the gate raises a hold to yellow: a warner that sends a green
+    one is wrong, and a hold is never shown green)."""
+    if not advised(w) or (w.color == GREEN and is_hold(w.reason)):
         return NO_CUE.color, NO_CUE.diameter
     return w.color, round(w.diameter, 3)
 

@@ -1,7 +1,7 @@
 """A short run written up as the rig writes one up (`hil.writeup.run_report.finish_run`, judged
 by the real oracle), whose warnings are one of each kind a report's player must show: each
 colour band, a hold at the red, each status without advice, and a "degraded" warning that
-still carries a colour (a broken warner's), which no player may paint."""
+still carries a colour and a green hold (a broken warner's), which no player may paint."""
 
 from __future__ import annotations
 
@@ -28,11 +28,13 @@ KINDS: tuple[tuple[float, float, str, str, str, float], ...] = (
     (7.0, 10.0, "yellow", "ok", "ok; hold", 0.0),
     (8.0, 0.0, "none", "invalid_input", "ego speed is NaN", 0.0),
     (9.0, 0.0, "none", "passed", "ego past the stop bar", 0.0),
+    (10.0, 5.0, "green", "ok", "ok; hold", 0.0),
 )
 """The warnings, a second apart."""
 RED_T_S = 5.0
 HOLD_T_S = 7.0
 FLAGGED_YELLOW_T_S = 6.0
+GREEN_HOLD_T_S = 10.0
 
 
 def played_warnings() -> list[ReceivedWarning]:

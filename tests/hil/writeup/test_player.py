@@ -11,7 +11,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from support.played import FLAGGED_YELLOW_T_S, HOLD_T_S, KINDS, played_warnings, write_played_run
+from support.played import (
+    FLAGGED_YELLOW_T_S,
+    GREEN_HOLD_T_S,
+    HOLD_T_S,
+    KINDS,
+    played_warnings,
+    write_played_run,
+)
 from support.shared_runs import SharedRuns
 
 from hil.sim.warning import SOLVED_STATUSES
@@ -52,6 +59,8 @@ def test_the_player_holds_each_warnings_own_colour_diameter_and_value(tmp_path: 
         assert row["value"] == pytest.approx(w.value, abs=0.005)
         assert row["status"] == w.status and row["reason"] == w.reason
         assert row["advised_accel_mps2"] == pytest.approx(w.advised_accel_mps2, abs=0.005)
+        if w.t_s == GREEN_HOLD_T_S:
+            continue  # test_hold_is_said_in_words_and_never_green
         if w.status in SOLVED_STATUSES and w.color != NO_COLOR:
             assert (row["color"], row["diameter"]) == (w.color, round(w.diameter, 3))
         else:
@@ -80,10 +89,13 @@ def test_the_player_opens_at_the_strongest_advice(tmp_path: Path) -> None:
 
 def test_hold_is_said_in_words_and_never_green(tmp_path: Path) -> None:
     write_played_run(tmp_path)
-    hold = {r["t_s"]: r for r in warning_rows(read_player(tmp_path) or {})}[HOLD_T_S]
-    assert hold["flag"] == "hold" and hold["advice"] == "stay stopped, the light is not green"
-    assert hold["color"] == "yellow"
-    others = [r for r in warning_rows(read_player(tmp_path) or {}) if r["t_s"] != HOLD_T_S]
+    rows = {r["t_s"]: r for r in warning_rows(read_player(tmp_path) or {})}
+    hold, green_hold = rows[HOLD_T_S], rows[GREEN_HOLD_T_S]
+    for r in (hold, green_hold):
+        assert r["flag"] == "hold" and r["advice"] == "stay stopped, the light is not green"
+    assert hold["color"] == "yellow"  # its own colour
+    assert (green_hold["color"], green_hold["diameter"]) == (NO_COLOR, 0.0)  # never green
+    others = [r for t, r in rows.items() if t not in (HOLD_T_S, GREEN_HOLD_T_S)]
     assert all(r["flag"] != "hold" for r in others)
 
 

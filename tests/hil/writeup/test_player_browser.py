@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from support.played import HOLD_T_S, KINDS, write_played_run
+from support.played import GREEN_HOLD_T_S, HOLD_T_S, KINDS, write_played_run
 from support.report_browser import cue_pixels, matching, opened, show_warning
 
 from hil.sim.warning import SOLVED_STATUSES
@@ -51,18 +51,21 @@ def test_the_slider_paints_each_warnings_own_colour_and_diameter(report: Path) -
         assert errors == []
 
 
-def test_a_flagged_warning_with_a_colour_paints_none_and_hold_is_in_words(report: Path) -> None:
+def test_a_flagged_warning_with_a_colour_paints_none_and_hold_is_in_words_never_green(
+    report: Path,
+) -> None:
     flagged_yellow = next(
         i for i, k in enumerate(KINDS) if k[2] == "yellow" and k[3] not in SOLVED_STATUSES
     )
-    hold = next(i for i, k in enumerate(KINDS) if k[0] == HOLD_T_S)
+    holds = [i for i, k in enumerate(KINDS) if k[0] in (HOLD_T_S, GREEN_HOLD_T_S)]
     with opened(report / "report.html") as (page, errors):
         show_warning(page, "run", flagged_yellow)
         pixels = cue_pixels(page, "run")
         assert not any(matching(pixels, rgb).any() for rgb in CUE_RGB.values())
         assert page.text_content('[data-field="flag"]') == "no advice"
-        show_warning(page, "run", hold)
-        assert page.text_content('[data-field="flag"]') == "hold"
-        assert "stay stopped" in (page.text_content('[data-field="advice"]') or "")
-        assert not matching(cue_pixels(page, "run"), CUE_RGB["green"]).any()
+        for index in holds:
+            show_warning(page, "run", index)
+            assert page.text_content('[data-field="flag"]') == "hold"
+            assert "stay stopped" in (page.text_content('[data-field="advice"]') or "")
+            assert not matching(cue_pixels(page, "run"), CUE_RGB["green"]).any()
         assert errors == []
