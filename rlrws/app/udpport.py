@@ -24,9 +24,10 @@ import sys
 from collections import Counter
 from collections.abc import Callable
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
 from rlrws.bus import Drops, Node
+from rlrws.common.settings_file import StrictNumbers
 from rlrws.common.udp import MAX_DATAGRAM_BYTES, parse_udp_address
 
 log = logging.getLogger(__name__)
@@ -37,7 +38,7 @@ each datagram comes with the count of datagrams the socket has dropped so far.""
 _DROPS_SPACE = socket.CMSG_SPACE(4)  # the option's ancillary data: a 32-bit count
 
 
-class V2xUdpSettings(BaseModel):
+class V2xUdpSettings(StrictNumbers):
     """`listen` None: V2X comes from the bus key `obu/v2x` only."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
