@@ -30,6 +30,7 @@ protocol.
                  [--with-clock] [--raw-only] [--foxglove [PORT]]
     rlrws-record --config recorder.json      # RecorderSettings
     rlrws-record --decode-from raw.mcap --out decoded.mcap
+    rlrws-record --export-can drive.blf --from run.mcap   # its CAN frames, python-can's writers
 
 `--raw-only` (`decode = false` in a config file, as the rig runs it) leaves the decoded
 channels out, so the recorder exits at once when stopped; the rig adds them to
@@ -291,6 +292,16 @@ def _parser() -> argparse.ArgumentParser:
         help="write raw channels only (no decoded channels at the end); --decode-from adds them",
     )
     parser.add_argument(
+        "--export-can",
+        type=Path,
+        metavar="FILE.blf|.asc",
+        help="no recording: write the CAN frames of --from's recording to FILE through "
+        "python-can's writer for its suffix, stamped in Unix time (rlrws.bus.can_export)",
+    )
+    parser.add_argument(
+        "--from", dest="from_recording", type=Path, metavar="IN.mcap", help="with --export-can"
+    )
+    parser.add_argument(
         "--decode-from",
         type=Path,
         metavar="IN.mcap",
@@ -347,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.export_can is not None:
+        return _export_can(parser, args.export_can, args.from_recording)
     if args.decode_from is not None:
         if args.out is None:
             parser.error("--decode-from needs --out")
@@ -367,6 +380,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     recorder.run()
     log.info("recorded %d messages to %s", recorder.recorded, settings.out)
+    return 0
+
+
+def _export_can(parser: argparse.ArgumentParser, out: Path, recording: Path | None) -> int:
+    if recording is None:
+        parser.error("--export-can needs --from RECORDING.mcap")
+    from rlrws.bus.can_export import CanExportError, export_can
+
+    try:
+        count = export_can(recording, out)
+    except CanExportError as err:
+        print(f"rlrws-record: {err}", file=sys.stderr)
+        return 2
+    print(f"{count} CAN frames of {recording} written to {out}")
     return 0
 
 
