@@ -4,17 +4,20 @@ recording; for each capture, what it imported and what it skipped, by kind and c
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rich.console import Console
 
 from hil.cli.arguments import CliError, parse_out_file, parse_utc
+from hil.cli.progress import step_progress
 from hil.recordings.wsmp import p_encode
 from hil.suite.matrix import RunFn
 
 if TYPE_CHECKING:
     from hil.cli.arguments import Subcommands
+    from hil.recordings.field_import import Item, PcapImport
 
 
 def add_parser(sub: Subcommands) -> None:
@@ -83,6 +86,12 @@ def _psid(text: str) -> int:
     return value
 
 
+def _capture(path: Path, capture: PcapImport, skips: list[str]) -> list[Item]:
+    """A capture's items, what it skipped said in `skips`."""
+    skips.append(f"{path}: {len(capture.items):,} frames imported, {capture.skipped}")
+    return capture.items
+
+
 def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) -> int:
     from hil.recordings.field_import import (
         J2735_PSIDS,
@@ -97,16 +106,26 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
 
     psids = frozenset(args.psid) if args.psid else J2735_PSIDS
     skips: list[str] = []
+
+    def pcap(path: Path) -> list[Item]:
+        return _capture(path, read_pcap(path, args.udp_port, psids), skips)
+
+    readers: list[tuple[Path, Callable[[Path], list[Item]]]] = [
+        *((path, read_j2735_hex) for path in args.j2735),
+        *((path, pcap) for path in args.pcap),
+        *((path, lambda p: read_can_log(p, args.can_channel)) for path in args.can),
+        *((path, read_nmea) for path in args.nmea),
+    ]
     try:
         check_out(args.out, args.force)
-        items = [item for path in args.j2735 for item in read_j2735_hex(path)]
-        for path in args.pcap:
-            capture = read_pcap(path, args.udp_port, psids)
-            items += capture.items
-            skips.append(f"{path}: {len(capture.items):,} frames imported, {capture.skipped}")
-        items += [item for path in args.can for item in read_can_log(path, args.can_channel)]
-        items += [item for path in args.nmea for item in read_nmea(path)]
-        out = write_recording(items, args.out, args.utc_epoch)
+        items: list[Item] = []
+        with step_progress(console, "steps") as progress:
+            for done, (path, read) in enumerate(readers):
+                progress(done, len(readers) + 1, f"reading {path.name}")
+                items += read(path)
+            progress(len(readers), len(readers) + 1, f"writing {args.out.name}")
+            out = write_recording(items, args.out, args.utc_epoch)
+            progress(len(readers) + 1, len(readers) + 1, "")
     except (FieldLogError, ValueError) as exc:
         read = f" (read: {'; '.join(skips)})" if skips else ""
         raise CliError(f"{exc}{read}", 2) from None
