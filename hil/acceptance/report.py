@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import html
 import json
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
 from hil.acceptance.manifest import MANIFEST, write_manifest
+from hil.writeup.junit import REPRO, JunitCase, JunitSuite, check_lines, error_detail, write_junit
 
 REPORT_JSON = "report.json"
 REPORT_HTML = "report.html"
@@ -37,41 +37,48 @@ def write_report(out_dir: Path, body: dict[str, Any]) -> str:
     """Write the four report files; returns the manifest's own SHA-256."""
     (out_dir / REPORT_JSON).write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
     (out_dir / REPORT_HTML).write_text(render_html(out_dir, body), encoding="utf-8")
-    ET.ElementTree(junit_tree(body)).write(
-        out_dir / JUNIT_XML, encoding="utf-8", xml_declaration=True
-    )
+    write_junit(out_dir / JUNIT_XML, f"acceptance {body['plan']['name']}", junit_suites(body))
     return write_manifest(out_dir)
 
 
-def junit_tree(body: dict[str, Any]) -> ET.Element:
-    """One test case per requirement; a failure lists the evidence and checks that failed."""
-    reqs = body["requirements"]
-    suite = ET.Element(
-        "testsuite",
-        name=f"acceptance.{body['plan']['name']}",
-        tests=str(len(reqs)),
-        failures=str(sum(not r["passed"] for r in reqs)),
-    )
-    for req in reqs:
-        case = ET.SubElement(suite, "testcase", classname=body["plan"]["name"], name=req["id"])
-        if not req["passed"]:
-            failure = ET.SubElement(case, "failure", message=req["text"])
-            failure.text = "\n".join(_failures(req))
-    return suite
+def junit_suites(body: dict[str, Any]) -> list[JunitSuite]:
+    """A suite per requirement (its text and rationale as properties), a case per piece of
+    its evidence: an error for one that did not run to the end, a failure naming the
+    criteria it failed with their figures."""
+    plan = body["plan"]["name"]
+    return [
+        JunitSuite(
+            req["id"],
+            [_evidence_case(plan, req, ev) for ev in req["evidence"]],
+            {"text": req["text"], "rationale": req["rationale"]},
+        )
+        for req in body["requirements"]
+    ]
 
 
-def _failures(req: dict[str, Any]) -> list[str]:
-    out = []
-    for ev in req["evidence"]:
-        where = f"{ev['kind']} {ev['name']} ({ev['mode']})"
-        if not ev["ran"]:
-            out.append(f"{where}: did not run to the end: {ev['error']}")
-        out += [
-            f"{where}: {c['name']}: {c['metric']} = {c['value']} (limit {c['op']} {c['limit']})"
-            for c in ev["checks"]
-            if not c["passed"]
-        ]
-    return out
+def _evidence_case(plan: str, req: dict[str, Any], ev: dict[str, Any]) -> JunitCase:
+    where = f"{ev['kind']} {ev['name']} ({ev['mode']})"
+    if ev["kind"] == "replay":
+        where = f"replay of {Path(ev['name']).name} ({ev['mode']})"
+    seed = ev.get("seed")
+    properties = {
+        "seed": "none (a replay)" if seed is None else str(seed),
+        REPRO: ev.get("repro", ""),
+        "mode": ev["mode"],
+        "folder": ev["folder"],
+    }
+    head = (f"acceptance.{plan}.{req['id']}", f"{req['id']} {where}")
+    wall_s = ev.get("wall_s")
+    if not ev["ran"]:
+        reason = ev["error"] or "no reason given"
+        message = f"{where} did not run to the end: {reason}"
+        detail = error_detail(Path(ev["folder"]), reason)
+        return JunitCase(*head, "error", wall_s, message, detail, properties)
+    failed = check_lines(ev["checks"])
+    if failed:
+        message = f"{req['text']}: " + "; ".join(failed)
+        return JunitCase(*head, "failed", wall_s, message, "\n".join(failed), properties)
+    return JunitCase(*head, "passed", wall_s, properties=properties)
 
 
 def _link(out_dir: Path, folder: str) -> str:

@@ -20,6 +20,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -34,6 +35,7 @@ from hil.run.participants import WARNER
 from hil.scenarios.loader import driver_label, load_scenario, with_driver, with_fault
 from hil.scenarios.model import DriverSpec, FaultTable
 from hil.suite.matrix import RunFn
+from hil.suite.repro import replay_command, run_command
 from rlrws.common.toml_text import loads_toml
 
 if TYPE_CHECKING:
@@ -62,7 +64,10 @@ PACKAGES = (
 
 @dataclass
 class Evidence:
-    """One run or replay and what the requirement's criteria found in it."""
+    """One run or replay and what the requirement's criteria found in it, with what the
+    JUnit file says of it (`hil.acceptance.report`): how long it took (`wall_s`, from the
+    call to the rig or the replay to its return), its seed (None: a replay) and the command
+    that re-runs it (`repro`)."""
 
     kind: str
     name: str
@@ -71,6 +76,9 @@ class Evidence:
     ok: bool
     error: str | None
     metrics: dict[str, Any] = field(default_factory=dict)
+    wall_s: float | None = None
+    seed: int | None = None
+    repro: str = ""
 
     def verdict(self, req: Requirement) -> dict[str, Any]:
         checks = evaluate_acceptance(self.metrics, req.criteria)["checks"] if self.ok else []
@@ -83,6 +91,9 @@ class Evidence:
             "error": self.error,
             "checks": checks,
             "passed": self.ok and all(c["passed"] for c in checks),
+            "wall_s": self.wall_s,
+            "seed": self.seed,
+            "repro": self.repro,
         }
 
 
@@ -106,10 +117,12 @@ def _run_evidence(
         label = f"{label}+{driver_label(driver)}"
         scenario = with_driver(scenario, driver, f"{name} driven by {driver.name}")
     folder = _free(out / "evidence" / "runs" / f"{label}-{mode}", taken)
+    warner = dut.get("warner") or scenario.warner
+    started = time.monotonic()
     try:
         result = run_fn(
             scenario,
-            warner=dut.get("warner") or scenario.warner,
+            warner=warner,
             driver=None,
             mode=mode,
             seed=None,
@@ -118,11 +131,50 @@ def _run_evidence(
             **{k: v for k, v in dut.items() if k != "warner"},
         )
     except Exception as exc:  # noqa: BLE001 - a run that raised is evidence that failed
-        return Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
-    metrics = dict(result.metrics)
-    if fault is not None and metrics.get("faults"):
-        metrics[FAULT] = metrics["faults"][-1]
-    return Evidence("run", label, mode, folder, result.ok, result.error, metrics)
+        evidence = Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
+    else:
+        metrics = dict(result.metrics)
+        if fault is not None and metrics.get("faults"):
+            metrics[FAULT] = metrics["faults"][-1]
+        evidence = Evidence("run", label, mode, folder, result.ok, result.error, metrics)
+    evidence.wall_s = round(time.monotonic() - started, 3)
+    evidence.seed = scenario.seed
+    added = fault is not None or driver is not None
+    evidence.repro = _run_repro(name, plan_file, out, mode, scenario.seed, warner, dut, added)
+    return evidence
+
+
+def _run_repro(
+    name: str,
+    plan_file: Path,
+    out: Path,
+    mode: str,
+    seed: int,
+    warner: str,
+    dut: dict[str, Any],
+    added: bool,
+) -> str:
+    """The command that re-runs a piece of evidence: `rlrws-hil run` of its scenario, or, for
+    one with a fault or a driver added (which `run` cannot add), the plan again."""
+    if added:
+        argv = ["rlrws-hil", "accept", str(plan_file), "--out", f"{out}-repro"]
+        if dut.get("warner_cmd"):
+            argv += ["--warner-cmd", dut["warner_cmd"]]
+            if dut.get("dut_timeout_s") is not None:
+                argv += ["--dut-timeout", f"{dut['dut_timeout_s']:g}"]
+        elif dut.get("warner"):
+            argv += ["--warner", dut["warner"]]
+        return shlex.join(argv)
+    return run_command(
+        str(resolve(name, plan_file)),
+        warner=None if dut.get("warner_cmd") else warner,
+        driver=None,
+        seed=seed,
+        mode=mode,
+        warner_cmd=dut.get("warner_cmd"),
+        dut_timeout_s=dut.get("dut_timeout_s"),
+        decode=True,
+    )
 
 
 def _free(folder: Path, taken: set[Path]) -> Path:
@@ -141,13 +193,23 @@ def _replay_evidence(
 ) -> Evidence:
     path = Path(resolve(recording, plan_file))
     folder = out / "evidence" / "replays" / f"{index}-{path.stem}"
+    started = time.monotonic()
     try:
         body = replay_fn(path, folder, **dut)
     except Exception as exc:  # noqa: BLE001 - a replay that failed is evidence that failed
-        return Evidence(
-            "replay", str(path), "lockstep", folder, False, f"{type(exc).__name__}: {exc}"
-        )
-    return Evidence("replay", str(path), "lockstep", folder, True, None, body)
+        error = f"{type(exc).__name__}: {exc}"
+        evidence = Evidence("replay", str(path), "lockstep", folder, False, error)
+    else:
+        evidence = Evidence("replay", str(path), "lockstep", folder, True, None, body)
+    evidence.wall_s = round(time.monotonic() - started, 3)
+    evidence.repro = replay_command(
+        str(path),
+        warner=dut.get("warner"),
+        mode="lockstep",
+        warner_cmd=dut.get("warner_cmd"),
+        dut_timeout_s=dut.get("dut_timeout_s"),
+    )
+    return evidence
 
 
 def git_version(repo: Path) -> dict[str, Any]:

@@ -13,7 +13,6 @@ import json
 import os
 import shutil
 import time
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,17 +22,18 @@ from rich.console import Console
 
 from hil.campaign.design import plan_design
 from hil.campaign.execute import RUN_FN, Engine, open_client
+from hil.campaign.junit_cases import write_campaign_junit
 from hil.campaign.model import Campaign, CampaignError, load_campaign
 from hil.campaign.points import load_bases, plan_points
-from hil.campaign.report import failed_checks, write_report
-from hil.campaign.runner import RUNS_DIR
+from hil.campaign.report import write_report
+from hil.campaign.runner import RUNS_DIR, base_row, run_dir_of
 from hil.campaign.search import plan_search, run_search
 from hil.campaign.store import PARTS_DIR, RESULTS_FILE, Store
 from hil.run.unaided import code_version
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
 
 BREAKS_FILE = "breakpoints.json"
-__all__ = ["CampaignError", "CampaignResult", "run_campaign", "write_junit"]
+__all__ = ["CampaignError", "CampaignResult", "run_campaign"]
 
 
 @dataclass
@@ -55,31 +55,6 @@ def default_workers() -> int:
     return max(
         1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     )
-
-
-def write_junit(path: Path, name: str, rows: Sequence[Mapping[str, Any]]) -> Path:
-    """One testcase per run: a failure for failed acceptance, an error for an error."""
-    root = ET.Element("testsuites", name=f"campaign {name}")
-    suite = ET.SubElement(root, "testsuite", name=name, tests=str(len(rows)))
-    counts = {"failed": 0, "error": 0}
-    for r in rows:
-        case = ET.SubElement(
-            suite, "testcase", classname=f"{name}.{r.get('scenario')}", name=str(r["point_id"])
-        )
-        status = str(r.get("status"))
-        if status in counts:
-            counts[status] += 1
-            reason = str(r.get("error") or "failed: " + ", ".join(failed_checks(r)))
-            ET.SubElement(
-                case, "failure" if status == "failed" else "error", message=reason
-            ).text = str(r.get("repro"))
-    suite.set("failures", str(counts["failed"]))
-    suite.set("errors", str(counts["error"]))
-    tree = ET.ElementTree(root)
-    ET.indent(tree)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
-    return path
 
 
 def run_campaign(
@@ -154,7 +129,13 @@ def run_campaign(
         out_dir, _sorted(rows), factors, breaks, throughput, campaign.name, campaign.report_axes
     )
     if junit is not None:
-        write_junit(junit, campaign.name, _sorted(rows))
+        stored = {r["point_id"] for r in rows}
+        not_run = [
+            base_row(p, run_dir_of(out_dir, p), code) for p in points if p.point_id not in stored
+        ]
+        searched = [campaign.search.factor] if campaign.search else []
+        named = list(dict.fromkeys([*factors, *searched]))
+        write_campaign_junit(junit, campaign.name, _sorted(rows), named, not_run)
     return CampaignResult(out_dir, _sorted(rows), breaks, interrupted, html_path, throughput)
 
 

@@ -10,7 +10,6 @@ point alone from the same file; in lockstep it gives the same files to the byte.
 
 from __future__ import annotations
 
-import shlex
 import socket
 import time
 from collections.abc import Mapping
@@ -24,6 +23,7 @@ from hil.campaign.points import Point
 from hil.campaign.store import flatten
 from hil.run.zygote import Zygote
 from hil.scenarios.loader import load_scenario
+from hil.suite.repro import run_command
 
 SCENARIO_FILE = "scenario.toml"
 RUNS_DIR = "runs"
@@ -35,20 +35,12 @@ def run_dir_of(out_root: Path, point: Point) -> Path:
 
 def repro_command(point: Point, run_dir: Path) -> str:
     """The command that re-runs the point alone (`--out DIR` puts its files elsewhere)."""
-    return shlex.join(
-        [
-            "rlrws-hil",
-            "run",
-            str(run_dir / SCENARIO_FILE),
-            "--warner",
-            point.warner,
-            "--driver",
-            point.driver,
-            "--seed",
-            str(point.seed),
-            "--mode",
-            point.mode,
-        ]
+    return run_command(
+        str(run_dir / SCENARIO_FILE),
+        warner=point.warner,
+        driver=point.driver,
+        seed=point.seed,
+        mode=point.mode,
     )
 
 

@@ -9,6 +9,7 @@ hil.writeup.suite_report writes them up.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -147,12 +148,16 @@ class RunSpec:
 
 @dataclass(frozen=True, slots=True)
 class RunOutcome:
-    """What came of one run: its metrics (with acceptance) or the reason it failed."""
+    """What came of one run: its metrics (with acceptance) or the reason it failed, and how
+    long it took (`wall_s`: from the call to the run function to its return, its unaided run
+    and start-up included, as a campaign's row measures it; not in suite.json, which holds
+    what does not change from run to run)."""
 
     spec: RunSpec
     ok: bool
     error: str | None
     metrics: Mapping[str, Any] | None
+    wall_s: float | None = None
 
     @property
     def acceptance_passed(self) -> bool:
@@ -202,6 +207,7 @@ def plan_suite(
 
 def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOutcome:
     """Run one spec; an exception in the rig becomes a failed outcome with its reason."""
+    started = time.monotonic()
     try:
         result = run_fn(
             scenario,
@@ -214,9 +220,11 @@ def execute_run(spec: RunSpec, scenario: NamedScenario, run_fn: RunFn) -> RunOut
             warner_settings=spec.variant.warner_settings,
         )
     except Exception as exc:  # noqa: BLE001 - any rig failure is this run's failure
-        return RunOutcome(spec, False, f"{type(exc).__name__}: {exc}", None)
+        wall_s = round(time.monotonic() - started, 3)
+        return RunOutcome(spec, False, f"{type(exc).__name__}: {exc}", None, wall_s)
+    wall_s = round(time.monotonic() - started, 3)
     metrics = dict(result.metrics) if result.metrics else None
-    return RunOutcome(spec, bool(result.ok), result.error, metrics)
+    return RunOutcome(spec, bool(result.ok), result.error, metrics, wall_s)
 
 
 def wide_console() -> Console:

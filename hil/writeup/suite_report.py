@@ -5,7 +5,7 @@ testcase per run and per target) and summary tables on the terminal.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -18,6 +18,7 @@ from hil.judge.metrics import dumps_json, lookup_metric
 from hil.scenarios.driver_params import ResponseParams
 from hil.sim.trajectory import TrajectoryFormatError, read_trajectory
 from hil.suite.matrix import BASELINE, PROPOSED, PROPOSED_PAPER, RunOutcome, wide_console
+from hil.suite.repro import run_command, suite_command
 from hil.suite.targets import (
     ReproductionSettings,
     TargetResult,
@@ -25,6 +26,9 @@ from hil.suite.targets import (
     format_value,
 )
 from hil.writeup.figures import FigureSeries, plot_four_panel
+from hil.writeup.junit import REPRO, JunitCase, JunitSuite, check_lines, error_detail
+from hil.writeup.junit import write_junit as write_junit_file
+from hil.writeup.run_folder import RUN_FILE
 
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
@@ -293,42 +297,79 @@ def write_markdown(
     return path
 
 
-def junit_tree(outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> ET.Element:
-    """JUnit XML: a `runs` suite (one testcase per run) and a `targets` suite."""
-    root = ET.Element("testsuites", name="rlrws-hil")
-    runs = ET.SubElement(root, "testsuite", name="runs", tests=str(len(outcomes)))
-    run_failures = 0
-    for o in outcomes:
-        case = ET.SubElement(
-            runs, "testcase", classname=f"runs.{o.spec.scenario}", name=o.spec.variant.name
-        )
-        reason = o.failure()
-        if reason is not None:
-            run_failures += 1
-            ET.SubElement(case, "failure", message=reason).text = reason
-    runs.set("failures", str(run_failures))
-    suite = ET.SubElement(root, "testsuite", name="targets", tests=str(len(targets)))
-    target_failures = 0
-    for t in targets:
-        case = ET.SubElement(suite, "testcase", classname="targets", name=t.name)
-        if not t.passed:
-            target_failures += 1
-            message = f"{t.value} (limit {t.limit}) {t.detail}".strip()
-            ET.SubElement(case, "failure", message=message).text = message
-    suite.set("failures", str(target_failures))
-    root.set("tests", str(len(outcomes) + len(targets)))
-    root.set("failures", str(run_failures + target_failures))
-    return root
+def _seed(o: RunOutcome) -> int | None:
+    """The run's seed: the suite's, or the scenario's own as the run's run.json records it."""
+    if o.spec.seed is not None:
+        return o.spec.seed
+    try:
+        return json.loads((o.spec.out_dir / RUN_FILE).read_text(encoding="utf-8")).get("seed")
+    except (OSError, ValueError):
+        return None
+
+
+def _repro(o: RunOutcome, seed: int | None) -> str:
+    """The command that re-runs the run: `rlrws-hil run`, or for a variant with warner
+    settings of its own (which `run` cannot set) its scenario's part of the suite."""
+    v = o.spec.variant
+    if v.warner_settings:
+        return suite_command(o.spec.scenario, seed=seed, mode=o.spec.mode)
+    return run_command(
+        o.spec.scenario,
+        warner=v.warner,
+        driver=v.driver,
+        seed=seed,
+        mode=o.spec.mode,
+        shadows=v.shadows,
+    )
+
+
+def _run_case(o: RunOutcome) -> JunitCase:
+    """A run: an error if it did not run to the end, a failure if a gating variant failed its
+    checks."""
+    v = o.spec.variant
+    seed = _seed(o)
+    properties = {
+        "seed": "the scenario's" if seed is None else str(seed),
+        REPRO: _repro(o, seed),
+        "warner": v.warner,
+        "driver": str((o.metrics or {}).get("driver", v.driver or "the scenario's")),
+        "mode": o.spec.mode,
+        "folder": str(o.spec.out_dir),
+    }
+    where = (f"runs.{o.spec.scenario}", f"{o.spec.scenario} / {v.name}")
+    reason = o.failure()
+    if reason is None:
+        return JunitCase(*where, "passed", o.wall_s, properties=properties)
+    if not o.ok:
+        detail = error_detail(o.spec.out_dir, reason)
+        return JunitCase(*where, "error", o.wall_s, reason, detail, properties)
+    checks = (o.metrics or {}).get("acceptance", {}).get("checks", [])
+    detail = "\n".join(check_lines(checks))
+    return JunitCase(*where, "failed", o.wall_s, reason, detail, properties)
+
+
+def _target_case(t: TargetResult) -> JunitCase:
+    """A reproduction target: judged from the runs' metrics, no time of its own."""
+    if t.passed:
+        return JunitCase("targets", t.name, "passed", 0.0)
+    message = f"{t.value} (limit {t.limit}) {t.detail}".strip()
+    return JunitCase("targets", t.name, "failed", 0.0, message, message)
+
+
+def junit_suites(
+    outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]
+) -> list[JunitSuite]:
+    """A `runs` suite (one case per run) and a `targets` suite (one per target)."""
+    return [
+        JunitSuite("runs", [_run_case(o) for o in outcomes]),
+        JunitSuite("targets", [_target_case(t) for t in targets]),
+    ]
 
 
 def write_junit(
     path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]
 ) -> Path:
-    tree = ET.ElementTree(junit_tree(outcomes, targets))
-    ET.indent(tree)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
-    return path
+    return write_junit_file(path, "rlrws-hil suite", junit_suites(outcomes, targets))
 
 
 def print_summary(

@@ -184,8 +184,9 @@ def test_a_plan_that_passes_exits_0_and_its_manifest_checks(tmp_path: Path) -> N
     assert len(env["warner"]["config_sha256"]) == 64
     html = (out / "report.html").read_text()
     assert "id='T-SAFE'" in html and "evidence/runs/single-red-lockstep/figure.png" in html
-    suite = ET.parse(out / "junit.xml").getroot()
-    assert suite.get("tests") == "2" and suite.get("failures") == "0"
+    junit = ET.parse(out / "junit.xml").getroot()
+    assert [(s.get("name"), s.get("tests")) for s in junit] == [("T-SAFE", "2"), ("T-GENTLE", "1")]
+    assert (junit.get("tests"), junit.get("failures"), junit.get("errors")) == ("3", "0", "0")
     manifest = (out / "manifest.sha256").read_text()
     assert "  evidence/runs/single-red-lockstep/metrics.json" in manifest
     assert "  report.json" in manifest and "manifest.sha256" not in manifest
@@ -314,10 +315,13 @@ def test_a_failed_criterion_or_run_fails_its_requirement_and_the_exit_code(tmp_p
     safe, gentle = report["requirements"]
     assert not safe["passed"] and not gentle["passed"]
     assert [e["ran"] for e in safe["evidence"]] == [True, False]
-    failure = ET.parse(out / "junit.xml").getroot().find("testcase[@name='T-GENTLE']/failure")
-    assert failure is not None and "peak_decel_mps2 = 3.5 (limit <= 2.0)" in (failure.text or "")
-    text = ET.parse(out / "junit.xml").getroot().find("testcase[@name='T-SAFE']/failure").text
-    assert "did not run to the end: ProcessDied" in text
+    junit = ET.parse(out / "junit.xml").getroot()
+    failure = junit.find("testsuite/testcase[@name='T-GENTLE run single-red (lockstep)']/failure")
+    assert failure is not None and "peak_decel_mps2 = 3.5 (limit <= 2.0)" in failure.get("message")
+    safe = junit.find("testsuite[@name='T-SAFE']")
+    assert safe is not None and (safe.get("failures"), safe.get("errors")) == ("0", "1")
+    error = safe.find("testcase[@name='T-SAFE run single-green-go (lockstep)']/error")
+    assert error is not None and "did not run to the end: ProcessDied" in error.get("message")
 
 
 def test_a_missing_metric_fails_rather_than_passes(tmp_path: Path) -> None:

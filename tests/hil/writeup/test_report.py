@@ -36,9 +36,10 @@ from hil.suite.targets import ReproductionSettings, evaluate_targets
 from hil.writeup.suite_report import (
     SuiteResult,
     finish_suite,
-    junit_tree,
+    junit_suites,
     render_markdown,
 )
+from hil.writeup.junit import junit_xml
 from rlrws.common.types import Phase
 
 NAMES = ("single-red", "single-green-to-red", "platoon-green-to-red", "single-ignore")
@@ -257,9 +258,10 @@ def test_a_failed_run_is_reported_and_the_suite_goes_on(tmp_path: Path) -> None:
     root = ET.parse(tmp_path / "junit.xml").getroot()
     assert root.get("tests") == str(17 + len(result.targets))
     runs = root.find("testsuite[@name='runs']")
-    assert runs is not None and runs.get("failures") == "1"
-    failure = runs.find("testcase[@classname='runs.single-red'][@name='sumo-default']/failure")
-    assert failure is not None and "boom" in failure.get("message", "")
+    assert runs is not None and (runs.get("failures"), runs.get("errors")) == ("0", "1")
+    case = "testcase[@classname='runs.single-red'][@name='single-red / sumo-default']"
+    error = runs.find(f"{case}/error")  # it could not be judged: an error, not a failure
+    assert error is not None and "boom" in error.get("message", "")
     assert "## Failures" in (tmp_path / "suite" / "report.md").read_text()
 
 
@@ -268,8 +270,8 @@ def test_empty_suite_targets_all_fail_and_render(tmp_path: Path) -> None:
     assert targets and not any(t.passed for t in targets)
     text = render_markdown([], targets, {}, tmp_path)
     assert "**FAIL**" in text and "0 of" in text
-    root = junit_tree([], targets)
-    assert root.get("failures") == str(len(targets))
+    root = junit_xml("suite", junit_suites([], targets))
+    assert root.failures == len(targets)
 
 
 def test_finish_run_writes_each_shadows_decisions_and_metrics(tmp_path: Path) -> None:
