@@ -39,8 +39,8 @@ REPRO = "repro"
 class JunitCase:
     """One test case: a run, a requirement's piece of evidence, a target.
 
-    `message`: one line (a failure's failed checks and figures, an error's reason, why it was
-    skipped); `detail`: the element's text (a line per failed check, the log's tail);
+    `message`: its first line is the element's message (a failure's failed checks and
+    figures, an error's reason, why it was skipped); `detail`: the element's text (a line per failed check, the log's tail);
     `properties`: the seed, the re-run command (`REPRO`), where the run's files are."""
 
     classname: str
@@ -74,7 +74,7 @@ def _case(case: JunitCase) -> TestCase:
         out.append(props)
     kind = _RESULTS.get(case.verdict)
     if kind is not None:
-        result = kind(" ".join(case.message.split()))
+        result = kind(next(iter(case.message.strip().splitlines()), ""))
         text = case.detail
         if case.verdict != "skipped" and REPRO in case.properties:
             text = f"{text}\n\nre-run alone: {case.properties[REPRO]}".strip()
