@@ -40,8 +40,9 @@ class JunitCase:
     """One test case: a run, a requirement's piece of evidence, a target.
 
     `message`: its first line is the element's message (a failure's failed checks and
-    figures, an error's reason, why it was skipped); `detail`: the element's text (a line per failed check, the log's tail);
-    `properties`: the seed, the re-run command (`REPRO`), where the run's files are."""
+    figures, an error's reason, why it was skipped); `detail`: the element's text (a line
+    per failed check, the logs' tails); `properties`: the seed, the re-run command
+    (`REPRO`), where the run's files are."""
 
     classname: str
     name: str
