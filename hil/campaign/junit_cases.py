@@ -18,12 +18,16 @@ NOT_RUN = "not run: the campaign was interrupted before this point; --resume run
 
 
 def case_name(row: Mapping[str, Any], factors: Sequence[str]) -> str:
-    """`scenario: factor=value, ... (warner, driver driver, seed N)`, a search point's group
-    first."""
-    values = ", ".join(f"{f}={row[f]}" for f in factors if row.get(f) is not None)
-    group = f"search {row['search.group']}: " if row.get("search.group") else ""
-    who = f"({row.get('warner')}, {row.get('driver')} driver, seed {row.get('seed')})"
-    return f"{group}{row.get('scenario')}: {values or 'base'} {who}"
+    """`scenario: factor=value, ... (warner, driver driver, seed N)`; a search point's
+    `search GROUP: factor=value, ...` (its group names scenario, warner and driver); the seed
+    once, as a factor where it is one."""
+    shown = [f for f in factors if row.get(f) is not None]
+    values = ", ".join(f"{f}={row[f]}" for f in shown) or "base"
+    seed = [] if "seed" in shown else [f"seed {row.get('seed')}"]
+    if row.get("search.group"):
+        return f"search {row['search.group']}: {values}" + (f" ({seed[0]})" if seed else "")
+    who = ", ".join([str(row.get("warner")), f"{row.get('driver')} driver", *seed])
+    return f"{row.get('scenario')}: {values} ({who})"
 
 
 def _case(campaign: str, row: Mapping[str, Any], factors: Sequence[str]) -> JunitCase:

@@ -199,7 +199,7 @@ def test_the_campaigns_junit_file(
     path = write_campaign_junit(tmp_path / "junit.xml", "smoke", stored, factors, [not_run])
     cases = _cases(path)
     names = [c.get("name") for c in cases]
-    assert names[0] == "single-red: link.latency_s=0.15, seed=1 (rlrws, compliant driver, seed 1)"
+    assert names[0] == "single-red: link.latency_s=0.15, seed=1 (rlrws, compliant driver)"
     assert len(set(names)) == 4
     assert [c.get("time") for c in cases] == ["41.5", "40.0", "2.0", None]
     failure = cases[1].find("failure")
