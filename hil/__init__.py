@@ -2,7 +2,7 @@
 (`tests/architecture/test_import_graph.py` checks this, function-level imports included):
 
     world < faults < scenarios < sim < judge < suite < writeup < run < recordings
-          < acceptance | campaign < cli
+          < acceptance | campaign | display < cli
 
 - `world`: the paper's intersection as plain files, its SUMO network and lane geometry.
 - `faults`: the fault kinds of every place they are applied, and a run's plan of them.
@@ -19,5 +19,6 @@
   in SUMO.
 - `acceptance`: acceptance plans, their runs and their report.
 - `campaign`: campaigns on dask.distributed.
+- `display`: the driver's display and the rig's live view in a browser (`rlrws-display`).
 - `cli`: `rlrws-hil`, one module per command.
 """

@@ -20,6 +20,7 @@ from hil.cli.arguments import (
     rig_run_fn,
 )
 from hil.judge.metrics import lookup_metric
+from hil.run.hub import free_port
 from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
@@ -93,7 +94,32 @@ def add_parser(sub: Subcommands) -> None:
         "Foxglove opens it as it is (without: raw frames only; `rlrws-record --decode-from` "
         "adds them later)",
     )
+    run.add_argument(
+        "--display",
+        nargs="?",
+        const=0,
+        type=_display_port,
+        metavar="PORT",
+        help="watch the run in a browser: rlrws-display on 127.0.0.1:PORT (default: a free "
+        "port) with read-only rights on the run's bus; the URL is printed (docs/display.md)",
+    )
     run.set_defaults(handler=handle)
+
+
+def _display_port(text: str) -> int:
+    """A port for `--display` (argparse type): 1-65535."""
+    if not text.isdigit() or not 1 <= int(text) <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 1-65535, not {text!r}")
+    return int(text)
+
+
+def _display(port: int | None, console: Console) -> dict[str, int]:
+    """The run's `display_port` keyword (none without `--display`), its URL printed."""
+    if port is None:
+        return {}
+    port = port or free_port()
+    console.print(f"display: driver view http://127.0.0.1:{port}/  rig view /rig", soft_wrap=True)
+    return {"display_port": port}
 
 
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
@@ -106,6 +132,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         warner = "external"
     unpaired = {"unaided": False} if args.no_unaided else {}
     decoded = {"decode": True} if args.decode else {}
+    displayed = _display(args.display, console)
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
@@ -121,6 +148,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             **dut,
             **unpaired,
             **decoded,
+            **displayed,
         )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None

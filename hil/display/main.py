@@ -13,9 +13,14 @@ bound is one line on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import socket
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
+from typing import NoReturn
 
 import uvicorn
 from pydantic import ValidationError
@@ -27,7 +32,7 @@ from hil.display.replay import ReplaySource
 from hil.run.display_process import DISPLAY, LOOPBACK, DisplaySettings
 from rlrws.bus.access import CredentialsError, load_credentials
 from rlrws.bus.config import SettingsFileError, load_settings_file
-from rlrws.bus.process_exit import die_with_parent
+from rlrws.bus.process_exit import exit_after
 
 PROG = "rlrws-display"
 EXIT_USAGE = 2
@@ -108,17 +113,39 @@ def main(argv: list[str] | None = None) -> int:
     except (DisplayError, RecordingError) as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         return EXIT_USAGE
-    die_with_parent()  # a display the rig started goes with it
     port = sock.getsockname()[1]
     url = f"http://{settings.host}:{port}"
     print(f"{PROG}: driver view {url}/  rig view {url}/rig", flush=True)
-    config = uvicorn.Config(make_app(source), log_level="warning", lifespan="on", ws="websockets-sansio")
-    uvicorn.Server(config).run(sockets=[sock])
+    config = uvicorn.Config(
+        make_app(source), log_level="warning", lifespan="on", ws="websockets-sansio"
+    )
+    _Server(config).run(sockets=[sock])
     return 0
 
 
-def cli() -> None:
-    sys.exit(main())
+class _Server(uvicorn.Server):
+    """uvicorn's server, stopped by SIGTERM or SIGINT with exit code 0: a display the rig
+    stops at the end of its run has ended well (uvicorn's own raises the signal again once
+    it has shut down, which the rig would take for a crash)."""
+
+    @contextlib.contextmanager
+    def capture_signals(self) -> Iterator[None]:
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            yield
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    def _stop(self, _sig: int, _frame: object) -> None:
+        self.should_exit = True
+
+
+def cli() -> NoReturn:
+    exit_after(main)  # a display the rig started goes with it (`die_with_parent`)
 
 
 if __name__ == "__main__":

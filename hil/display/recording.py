@@ -113,9 +113,7 @@ def _read(path: Path, file: object) -> Recording:
         created_s = times[0] if times is not None else (message.publish_time - epoch_ns) / NS_PER_S
         samples.append(Sample(t_s, suffix, publisher, payload, created_s))
     if not samples:
-        raise RecordingError(
-            f"{path} holds no raw channel the display shows ({', '.join(READS)})"
-        )
+        raise RecordingError(f"{path} holds no raw channel the display shows ({', '.join(READS)})")
     samples = _heartbeats_within(samples)
     samples.sort(key=lambda s: s.t_s)  # stable: a key's messages keep their order
     return Recording(path, tuple(samples), utc_epoch, metadata.get("run_id", ""))

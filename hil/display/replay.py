@@ -50,6 +50,7 @@ class ReplaySource:
         self.position_s = recording.start_s
         self._ended_said = False
         self._fanout: Fanout | None = None
+        self._last_wall_s = wall_s()
 
     def hello(self) -> Frame:
         rec = self.recording
@@ -104,6 +105,7 @@ class ReplaySource:
         elif action == "play":
             if self.position_s >= self.recording.end_s:
                 self._reset(self.seek(self.recording.start_s))
+            self._last_wall_s = self._wall_s()  # the time paused does not count
             self.paused = False
         elif action == "speed":
             self.speed = check_speed(message.get("value"))
@@ -126,24 +128,22 @@ class ReplaySource:
         """Play into `fanout` until cancelled."""
         self._fanout = fanout
         fanout.reset(self.seek(self.recording.start_s))
-        last_wall = self._wall_s()
+        self._last_wall_s = self._wall_s()
         last_clock = -CLOCK_EVERY_S
         while True:
             await asyncio.sleep(STEP_S)
             wall = self._wall_s()
             if not self.paused:
-                end = self.recording.end_s
-                self.position_s = min(end, self.position_s + (wall - last_wall) * self.speed)
-            last_wall = wall
+                step_s = (wall - self._last_wall_s) * self.speed
+                self.position_s = min(self.recording.end_s, self.position_s + step_s)
+            self._last_wall_s = wall
             frames = self.due(self.position_s)
             if wall - last_clock >= CLOCK_EVERY_S or frames:
                 frames.append(self.clock_frame())
                 last_clock = wall
             if self.position_s >= self.recording.end_s and not self._ended_said:
                 self._ended_said = True
-                frames.append(
-                    {"type": "run", "state": "ended", "text": "end of the recording"}
-                )
+                frames.append({"type": "run", "state": "ended", "text": "end of the recording"})
             fanout.publish(frames)
 
     def stop(self) -> None:

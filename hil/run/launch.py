@@ -20,6 +20,7 @@ from typing import Any
 import tomli_w
 from pydantic import BaseModel
 
+from hil.run.display_process import display
 from hil.run.dut_command import with_command_warner
 from hil.run.participants import (
     GEOMETRY_FILE,
@@ -59,15 +60,22 @@ def effective_scenario(
 
 
 def run_table(
-    scenario: Scenario, *, record: bool, shadows: Sequence[str], warner_cmd: str | None
+    scenario: Scenario,
+    *,
+    record: bool,
+    shadows: Sequence[str],
+    warner_cmd: str | None,
+    display_port: int | None = None,
 ) -> tuple[Participant, ...]:
     """The processes of one run: the table, less the recorder without `record`, plus the
-    scenario's extra RSUs and the shadow warners; `warner_cmd` runs in the warner's place."""
+    scenario's extra RSUs, the shadow warners and, with a `display_port`, the browser display
+    (`hil.run.display_process`); `warner_cmd` runs in the warner's place."""
     kept = PARTICIPANTS if record else tuple(p for p in PARTICIPANTS if p.name != RECORDER)
     table = (
         *kept,
         *(extra_rsu(rsu) for rsu in scenario.rsus),
         *(shadow(name) for name in shadows),
+        *((display(display_port),) if display_port is not None else ()),
     )
     if warner_cmd is not None:
         table = with_command_warner(table, warner_cmd)

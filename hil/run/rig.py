@@ -85,6 +85,7 @@ class RunOptions:
     launcher: Launcher | None = None
     unaided: Unaided | None = None
     decode: bool = False
+    display_port: int | None = None
 
 
 @dataclass
@@ -124,6 +125,7 @@ def run_scenario(
     launcher: Launcher | None = None,
     unaided: UnaidedCache | bool = True,
     decode: bool = False,
+    display_port: int | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -147,7 +149,10 @@ def run_scenario(
     `decode`: `recording.mcap` gets its decoded channels and GNSS fixes before this returns,
     so Foxglove opens it as it is; False: it keeps its raw frames only, and whoever needs the
     views adds them on first use (`rlrws.bus.recording_views.ensure_decoded`,
-    `rlrws-record --decode-from`)."""
+    `rlrws-record --decode-from`).
+    `display_port`: the browser display (`rlrws-display`) watches the run from outside the
+    barrier, serving on this port of 127.0.0.1 with read-only rights on the bus
+    (`hil.run.display_process`); None: no display."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
@@ -177,6 +182,7 @@ def run_scenario(
             launcher,
             pair,
             decode,
+            display_port,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -412,7 +418,11 @@ def _start_bus(
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     table = run_table(
-        scenario, record=options.record, shadows=options.shadows, warner_cmd=options.warner_cmd
+        scenario,
+        record=options.record,
+        shadows=options.shadows,
+        warner_cmd=options.warner_cmd,
+        display_port=options.display_port,
     )
     credentials = RunCredentials.write(table, run_id)
     try:

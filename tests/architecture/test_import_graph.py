@@ -24,7 +24,7 @@ HIL_ROOMS: tuple[tuple[str, ...], ...] = (
     ("writeup",),
     ("run",),
     ("recordings",),
-    ("acceptance", "campaign"),
+    ("acceptance", "campaign", "display"),
     ("cli",),
 )
 """`hil`'s rooms, lowest first; a room imports only rooms of an earlier entry (rooms of one
