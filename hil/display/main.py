@@ -101,6 +101,7 @@ def bind(host: str, port: int) -> socket.socket:
     except OSError as err:
         sock.close()
         raise DisplayError(f"cannot serve on {host}:{port}: {err.strerror}") from None
+    sock.listen()  # a page may connect once the URL is printed: it waits for the server
     return sock
 
 
