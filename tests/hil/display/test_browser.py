@@ -27,8 +27,12 @@ from support.display_browser import (
     png_image,
 )
 from support.display_recordings import warning, write_warnings_recording
+from support.shared_runs import SharedRuns
 
+from hil.display.frames import FrameBuilder
+from hil.display.recording import load_recording
 from hil.run.hub import free_port
+from hil.run.participants import RECORDING_FILE
 from rlrws.common.display import CUE_RGB, GREEN, warning_cue
 
 pytestmark = [pytest.mark.processes, needs_chromium]
@@ -164,3 +168,43 @@ def test_the_page_reconnects_after_its_server_restarts(browser: Browser, recordi
         page.wait_for_function("Number(document.body.dataset.warnings) > 0")
         assert page.text_content("#conn") == "connected"
     page.close()
+
+
+@pytest.mark.hil
+def test_a_runs_raw_recording_shows_its_warnings_and_the_rig_view(
+    browser: Browser, shared_runs: SharedRuns
+) -> None:
+    """single-red's recording as the rig leaves it (raw frames only): the rig view draws the
+    run and its SPaT, and the driver's circle at t = 20 s is that warning's cue."""
+    recording = shared_runs.run_ok("single-red").out_dir / RECORDING_FILE
+    rec = load_recording(recording)
+    builder = FrameBuilder(utc_epoch=rec.utc_epoch)
+    frames = [
+        f
+        for s in rec.samples
+        for f in builder.frames(s.suffix, s.publisher, s.payload, s.created_s)
+    ]
+    at_20 = next(f for f in frames if f["type"] == "warning" and f["t_s"] == 20.0)
+    cue = warning_cue(at_20["value"])
+    assert at_20["cue"] == {"color": cue.color, "diameter": cue.diameter}
+    # the SPaT's phase and countdown, decoded as the warner reads them, are SUMO's
+    spat = next(f for f in frames if f["type"] == "spat" and f["t_s"] >= 20.0)
+    truth = next(f for f in frames if f["type"] == "signal" and f["t_s"] >= spat["t_s"])
+    assert spat["phase"] == truth["state"] == "R"
+    assert spat["countdown_s"] == pytest.approx(truth["end_s"] - spat["t_s"], abs=0.15)
+    with display_process("--replay", str(recording), "--speed", "20") as url:
+        rig = browser.new_page(viewport={"width": 1300, "height": 760})
+        rig.goto(f"{url}/rig")
+        rig.wait_for_function("Number(document.body.dataset.truth) > 100")
+        assert (rig.text_content("#spat") or "–") != "–"
+        assert "rlrws-warner" in (rig.text_content("#warners") or "")
+        rig.close()
+        page = browser.new_page(viewport={"width": 800, "height": 700})
+        page.goto(f"{url}/")
+        page.wait_for_function("document.body.dataset.connected === 'true'")
+        if page.text_content("#play") == "pause":
+            page.click("#play")
+        image = _show(page, 20.0)
+        page.close()
+    assert near(image.getpixel((CUE_PX // 2, CUE_PX // 2)), CUE_RGB[cue.color])
+    assert _diameter_px(image, CUE_RGB[cue.color]) == pytest.approx(cue.diameter * CUE_PX, abs=3)
