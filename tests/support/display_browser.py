@@ -1,5 +1,6 @@
-"""Debian's chromium driven by Playwright for the display's browser tests, and `rlrws-display`
-started as a user starts it (its console script, a process of its own)."""
+"""Debian's chromium driven by Playwright for the display's browser tests (the browser and its
+flags of `hil.display.screenshots`), and `rlrws-display` started as a user starts it (its
+console script, a process of its own)."""
 
 from __future__ import annotations
 
@@ -14,18 +15,10 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-"""Headless, offline: no first-run page, no update or sync traffic."""
+from hil.display.screenshots import CHROMIUM
+from hil.display.screenshots import CHROMIUM_ARGS as SCREENSHOT_ARGS
+
+CHROMIUM_ARGS = list(SCREENSHOT_ARGS)
 needs_chromium = pytest.mark.skipif(
     not CHROMIUM.exists(),
     reason=f"no browser: {CHROMIUM} is missing (Debian: apt-get install -y chromium)",

@@ -106,7 +106,7 @@
       const w = canvas.width, h = canvas.height, left = 60, bottom = 30, top = 10, right = 10;
       ctx.clearRect(0, 0, w, h);
       const tEnd = truth.length ? truth[truth.length - 1].t : 0;
-      const tStart = tEnd - WINDOW_S;
+      const tStart = Math.max(truth.length ? truth[0].t : 0, tEnd - WINDOW_S);
       const shown = truth.filter((p) => p.t >= tStart);
       let xMin = -50;
       for (const p of shown) {
