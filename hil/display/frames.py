@@ -231,8 +231,7 @@ class FrameBuilder:
         if raw.type_name != "SPAT" or self.utc_epoch is None or self.signal_group is None:
             return None
         spat = message_from_raw(raw.type_name, raw.value)
-        assert isinstance(spat, Spat)
-        if not spat.intersections:
+        if not isinstance(spat, Spat) or not spat.intersections:
             return None
         epoch = self.utc_epoch
         intersection = spat.intersections[0].id

@@ -66,7 +66,7 @@ def settings_of(args: argparse.Namespace) -> DisplaySettings:
             return load_settings_file(DisplaySettings, args.config)
         common = {"host": args.host, "port": args.port, "speed": args.speed}
         if args.replay is not None:
-            return DisplaySettings(**common, replay=str(args.replay))
+            return DisplaySettings(**common, replay=args.replay)
         if args.run_id is None:
             raise DisplayError("--endpoint needs --run-id")
         name = DISPLAY
@@ -87,7 +87,7 @@ def settings_of(args: argparse.Namespace) -> DisplaySettings:
 def source_of(settings: DisplaySettings) -> Source:
     """The source the settings name (a recording is read whole now: RecordingError)."""
     if settings.replay is not None:
-        return ReplaySource(load_recording(Path(settings.replay)), speed=settings.speed)
+        return ReplaySource(load_recording(settings.replay), speed=settings.speed)
     assert settings.node is not None
     return LiveSource(settings.node)
 

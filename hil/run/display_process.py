@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from hil.run.participants import Participant, RunContext
 from rlrws.bus import keys
 from rlrws.bus.node import NodeSettings
+from rlrws.common.settings_file import SettingsPath
 
 DISPLAY = "display"
 """The display's node, user and process name on a run."""
@@ -55,7 +56,7 @@ class DisplaySettings(BaseModel):
     node: NodeSettings | None = Field(
         None, description="the display's node on a run's bus (a live run), realtime"
     )
-    replay: str | None = Field(None, description="a recording (.mcap) to replay instead")
+    replay: SettingsPath | None = Field(None, description="a recording (.mcap) to replay instead")
     speed: float = Field(1.0, ge=1.0, le=20.0, description="a replay's starting speed, x1-x20")
 
     @field_validator("host")

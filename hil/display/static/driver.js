@@ -25,7 +25,7 @@
   };
 
   const waiting = (text) => {
-    RlrwsCue.paint(canvas, { color: config ? config.no_color : "none", diameter: 0 }, config || { rgb: {}, no_color: "none" });
+    RlrwsCue.paint(canvas, { color: config.no_color, diameter: 0 }, config);
     headline.className = "headline kind-waiting";
     headline.textContent = text;
     action.textContent = "";
