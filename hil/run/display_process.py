@@ -4,7 +4,7 @@ entry in the run's table.
 The display (`rlrws-display`, `hil.display`) is an observer: outside the lockstep barrier, it
 never holds the run up, and the rig waits for it before t = 0 and stops it last, as the
 recorder. Its rights on the bus are read-only: it subscribes to the keys it shows and
-publishes nothing but what every node does (its heartbeat and liveliness token;
+publishes nothing but what every node may (its heartbeat, lockstep ack and liveliness token;
 `rlrws.bus.access`). The rig starts it as `rlrws-display --config FILE` from these settings,
 so the rig never imports the display.
 """

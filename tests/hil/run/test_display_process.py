@@ -8,11 +8,12 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
+from hil.run.credentials import main as credentials_main
 from hil.run.display_process import DISPLAY, DISPLAY_READS, DisplaySettings, display
 from hil.run.launch import plan_launch, run_table
 from hil.run.participants import PARTICIPANTS, RunContext, access_policy, observers
 from hil.scenarios import load_scenario
-from rlrws.bus.access import acl_config
+from rlrws.bus.access import acl_config, load_credentials, load_hub_access
 
 
 def _table(port: int | None) -> tuple:
@@ -72,3 +73,13 @@ def test_the_display_shows_one_source() -> None:
         DisplaySettings()
     with pytest.raises(ValidationError, match="either"):
         DisplaySettings(replay="r.mcap", node={"name": "display"})
+
+
+def test_credentials_by_hand_give_the_display_its_read_only_user(tmp_path: Path) -> None:
+    out = tmp_path / "creds"
+    assert credentials_main(["--run-id", "example", "--out", str(out), "--display"]) == 0
+    rights = load_hub_access(out / "access.json").policy.users[DISPLAY]
+    assert rights.publishes == () and rights.subscribes == DISPLAY_READS
+    assert load_credentials(out / "display.json").user == DISPLAY
+    assert credentials_main(["--run-id", "example", "--out", str(tmp_path / "no")]) == 0
+    assert not (tmp_path / "no" / "display.json").exists()
