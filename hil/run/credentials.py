@@ -1,15 +1,15 @@
 """Credentials of a run without the rig, for processes started by hand (a bench setup).
 
-    python -m hil.run.credentials --run-id example --out DIR [--shadow baseline ...]
+    python -m hil.run.credentials --run-id example --out DIR [--shadow baseline ...] [--display]
 
 writes into the new private directory DIR (mode 0700, files 0600) the hub's `access.json` (the
 access control of the rig's participant table, `hil.run.participants.access_policy`) and one
 `<name>.json` per process (`rlrws-warner`, `recorder`, `rsu-sim`, `obu-sim`, `rig`, the shadow
 warners, the python-can tools named by `--can-tool`, with `--display` the browser display's
-`display.json`, read-only: `rlrws-display --endpoint ... --credentials DIR/display.json`). Start the hub with
-`python -m rlrws.bus.hub --run-id example --access DIR/access.json` and give each process
-`credentials_file = "DIR/<name>.json"` in its config's `[node.bus]` (a python-can tool: the bus
-kwarg `credentials_file=DIR/<name>.json`).
+`display.json`, read-only: `rlrws-display --endpoint ... --credentials DIR/display.json`).
+Start the hub with `python -m rlrws.bus.hub --run-id example --access DIR/access.json` and
+give each process `credentials_file = "DIR/<name>.json"` in its config's `[node.bus]` (a
+python-can tool: the bus kwarg `credentials_file=DIR/<name>.json`).
 """
 
 from __future__ import annotations
