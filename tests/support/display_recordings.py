@@ -13,6 +13,7 @@ from rlrws.bus import keys, mcap_format
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.recorder import McapSink
 from rlrws.common.display import warning_cue
+from rlrws.messages.heartbeat import Heartbeat
 from rlrws.messages.truth import VehiclesTruth, VehicleTruth
 from rlrws.messages.warning import WarningMessage
 
@@ -63,9 +64,14 @@ def _ego(t_s: float) -> VehiclesTruth:
     )
 
 
-def write_warnings_recording(path: Path, warnings: Sequence[WarningMessage]) -> Path:
-    """A recording of `warnings` (on `warner/warning` from `rlrws-warner`, at their `t_s`) and
-    the ego's truth every 0.5 s from 0 to the last warning's time plus one second."""
+def write_warnings_recording(
+    path: Path,
+    warnings: Sequence[WarningMessage],
+    heartbeats: Sequence[tuple[float, Heartbeat]] = (),
+) -> Path:
+    """A recording of `warnings` (on `warner/warning` from `rlrws-warner`, at their `t_s`),
+    the ego's truth every 0.5 s from 0 to the last warning's time plus one second, and
+    `heartbeats` (each at its time, on its node's status key)."""
     sink = McapSink(
         path,
         {
@@ -79,6 +85,9 @@ def write_warnings_recording(path: Path, warnings: Sequence[WarningMessage]) -> 
     )
     end_s = max(w.t_s for w in warnings) + 1.0
     messages = [(w.t_s, "rlrws-warner", keys.WARNER_WARNING, w.to_json_bytes()) for w in warnings]
+    messages += [
+        (t, hb.name, keys.node_status(hb.name), hb.to_json_bytes()) for t, hb in heartbeats
+    ]
     steps = int(end_s / 0.5) + 1
     messages += [
         (i * 0.5, "rig", keys.TRUTH_VEHICLES, _ego(i * 0.5).to_json_bytes()) for i in range(steps)

@@ -29,6 +29,7 @@
     headline.className = "headline kind-waiting";
     headline.textContent = text;
     action.textContent = "";
+    document.body.dataset.kind = "waiting";
   };
 
   const socket = RlrwsSocket.connect((frames) => {

@@ -32,8 +32,9 @@ from support.shared_runs import SharedRuns
 from hil.display.frames import FrameBuilder
 from hil.display.recording import load_recording
 from hil.run.hub import free_port
-from hil.run.participants import RECORDING_FILE
+from hil.run.participants import RECORDING_FILE, WARNER
 from rlrws.common.display import CUE_RGB, GREEN, warning_cue
+from rlrws.messages.heartbeat import Heartbeat
 
 pytestmark = [pytest.mark.processes, needs_chromium]
 
@@ -56,13 +57,22 @@ CASES: dict[str, dict[str, Any]] = {
 }
 CASE_VALUES = {"hold": 10.0, "green_hold": -20.0, "own_colour": 80.0}
 CASE_T = {name: float(len(ADVICE_VALUES) + 1 + i) for i, name in enumerate(CASES)}
+RESTART_T = max(CASE_T.values()) + 1.0
+"""The warner stops 0.5 s after the last case's warning and is back with a warning at
+`RESTART_T` (an advice of 30)."""
 
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     warnings = [warning(float(i + 1), v) for i, v in enumerate(ADVICE_VALUES)]
     warnings += [warning(CASE_T[n], CASE_VALUES.get(n, 0.0), **f) for n, f in CASES.items()]
-    return write_warnings_recording(tmp_path_factory.mktemp("browser") / "cues.mcap", warnings)
+    warnings.append(warning(RESTART_T, 30.0))
+    restart = [
+        (RESTART_T - 0.5, Heartbeat(name=WARNER, state="stopping")),
+        (RESTART_T - 0.3, Heartbeat(name=WARNER, state="ok", ready=False)),
+    ]
+    path = tmp_path_factory.mktemp("browser") / "cues.mcap"
+    return write_warnings_recording(path, warnings, restart)
 
 
 @pytest.fixture(scope="module")
@@ -91,12 +101,17 @@ def driver(browser: Browser, display: str) -> Iterator[Page]:
     page.close()
 
 
+def _seek(page: Page, t_s: float) -> None:
+    """Seek the paused replay to `t_s` with the page's slider."""
+    page.eval_on_selector(
+        "#seek", "(el, t) => { el.value = t; el.dispatchEvent(new Event('change')); }", t_s
+    )
+
+
 def _show(page: Page, t_s: float) -> Any:
     """Seek the replay to just after the warning of `t_s`; the canvas's pixels once the page
     shows it."""
-    page.eval_on_selector(
-        "#seek", "(el, t) => { el.value = t; el.dispatchEvent(new Event('change')); }", t_s + 0.5
-    )
+    _seek(page, t_s + 0.2)
     page.wait_for_function(f"Number(document.body.dataset.warningT) === {t_s}")
     return png_image(page.locator("#cue").screenshot())
 
@@ -151,6 +166,16 @@ def test_the_page_paints_the_messages_colour_not_its_own(driver: Page) -> None:
     image = _show(driver, CASE_T["own_colour"])
     assert _diameter_px(image, CUE_RGB[GREEN]) == pytest.approx(0.7 * CUE_PX, abs=3)
     assert warning_cue(80.0).color != GREEN
+
+
+def test_a_warner_that_restarts_is_said_and_blanks_the_circle(driver: Page) -> None:
+    _seek(driver, RESTART_T - 0.4)
+    driver.wait_for_function("document.body.dataset.kind === 'waiting'")
+    assert "warner stopped" in (driver.text_content("#headline") or "")
+    image = png_image(driver.locator("#cue").screenshot())
+    assert near(image.getpixel((CUE_PX // 2, CUE_PX // 2)), BACKGROUND)
+    image = _show(driver, RESTART_T)  # back: its next warning is shown
+    assert near(image.getpixel((CUE_PX // 2, CUE_PX // 2)), CUE_RGB["yellow"])
 
 
 def test_the_page_reconnects_after_its_server_restarts(browser: Browser, recording: Path) -> None:
