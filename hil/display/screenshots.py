@@ -69,7 +69,7 @@ def take(recording: Path, out_dir: Path, at_s: float | None) -> list[Path]:
             browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
             shots = [
                 _shot(browser, f"{url}/", t_s, out_dir / DRIVER_PNG, (760, 640)),
-                _shot(browser, f"{url}/rig", t_s, out_dir / RIG_PNG, (1300, 700)),
+                _shot(browser, f"{url}/rig", t_s, out_dir / RIG_PNG, (1300, 820)),
             ]
             browser.close()
         return shots
