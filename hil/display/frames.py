@@ -12,6 +12,7 @@ painted, and neither a flagged warning nor a hold at a red is ever painted green
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import datetime, timedelta
@@ -32,6 +33,7 @@ from rlrws.messages.truth import SignalTruth, VehiclesTruth
 from rlrws.messages.warning import WarningMessage
 
 Frame = dict[str, Any]
+log = logging.getLogger(__name__)
 
 DRIVING_WARNER_KEY = keys.WARNER_WARNING
 SHADOW_ROOT = "shadow/"
@@ -157,6 +159,11 @@ class FrameBuilder:
         try:
             return list(self._frames(suffix, publisher, payload, created_s))
         except (MessageError, DecodeError, ValueError):
+            self.rejected += 1
+            return []
+        except Exception:  # noqa: BLE001 - a decoder bug must not stop the display
+            if not self.rejected:
+                log.exception("a message on %s from %s gives no frame", suffix, publisher)
             self.rejected += 1
             return []
 

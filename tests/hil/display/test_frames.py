@@ -6,7 +6,10 @@ from __future__ import annotations
 import json
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from support.display_recordings import warning
+from support.warner_inputs import T0, spat_frame
 
 from hil.display.frames import FrameBuilder, driver_cue, is_hold, kind_of
 from rlrws.bus import keys
@@ -80,7 +83,51 @@ def test_a_fault_counter_that_grows_is_an_active_fault_until_it_stops() -> None:
     assert faults() == []
 
 
+def test_a_spat_gives_the_phase_and_countdown_of_the_egos_group() -> None:
+    """Decoded by `rlrws.j2735` with the warner's timing rules: the red's end 9 s ahead."""
+    builder = FrameBuilder(signal_group=2, utc_epoch=T0)
+    (frame,) = builder.frames(keys.OBU_V2X, "obu-sim", spat_frame(1.0, 10.0), 1.0)
+    assert frame["phase"] == "R" and frame["countdown_s"] == pytest.approx(9.0)
+    other = FrameBuilder(signal_group=4, utc_epoch=T0)
+    (frame,) = other.frames(keys.OBU_V2X, "obu-sim", spat_frame(1.0, 10.0), 1.0)
+    assert frame["phase"] is None  # no such group in the SPaT: no timing shown
+    assert FrameBuilder().frames(keys.OBU_V2X, "obu-sim", spat_frame(1.0, 10.0), 1.0) == []
+
+
 def test_frames_are_json() -> None:
     builder = FrameBuilder()
     frames = builder.frames(keys.WARNER_WARNING, "rlrws-warner", warning(1, 50).to_json_bytes(), 1)
     assert json.loads(json.dumps(frames, allow_nan=False)) == frames
+
+
+FUZZ = settings(max_examples=60, deadline=None)
+SPAT = spat_frame(1.0, 10.0)
+"""A SPaT sent at t = 1 s of group 2's red ending at t = 10 s (the tests' clock: UTC `T0`)."""
+SHOWN_KEYS = (
+    keys.WARNER_WARNING,
+    keys.shadow_warning("baseline"),
+    keys.TRUTH_SIGNAL,
+    keys.TRUTH_VEHICLES,
+    keys.OBU_V2X,
+    keys.node_status("rsu-sim"),
+)
+
+
+@FUZZ
+@given(
+    key=st.sampled_from(SHOWN_KEYS),
+    payload=st.one_of(
+        st.binary(max_size=200),
+        st.just(SPAT),
+        st.binary(min_size=1, max_size=40).map(lambda tail: SPAT[:20] + tail),
+        st.dictionaries(st.text(max_size=8), st.none() | st.floats() | st.text(max_size=5)).map(
+            lambda d: json.dumps(d).encode()
+        ),
+    ),
+)
+def test_any_payload_gives_frames_or_is_counted(key: str, payload: bytes) -> None:
+    """Whatever comes on a shown key, the builder answers with frames or counts a reject:
+    it never raises (a replay or a live display must not stop on one bad message)."""
+    builder = FrameBuilder(signal_group=2, utc_epoch=T0)
+    frames = builder.frames(key, "someone", payload, 1.0)
+    json.dumps(frames, allow_nan=False)  # what the page gets is JSON
