@@ -9,6 +9,7 @@ display reads the raw ones and decodes on demand with the same models a live dis
 from __future__ import annotations
 
 import fnmatch
+import struct
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -45,6 +46,8 @@ class Recording:
     samples: tuple[Sample, ...]
     utc_epoch: datetime | None
     run_id: str
+    skipped: int = 0
+    """Raw messages that are not a raw payload (not JSON, no base64 `data`): left out."""
 
     @property
     def start_s(self) -> float:
@@ -86,7 +89,7 @@ def load_recording(path: Path) -> Recording:
             return _read(path, file)
     except OSError as err:
         raise RecordingError(f"cannot read recording {path}: {err.strerror}") from None
-    except (McapError, ValueError, KeyError, EOFError) as err:
+    except (McapError, ValueError, KeyError, EOFError, struct.error) as err:
         if isinstance(err, RecordingError):
             raise
         raise RecordingError(f"{path} is not a readable MCAP recording: {err}") from None
@@ -101,14 +104,19 @@ def _read(path: Path, file: object) -> Recording:
     utc_epoch = datetime.fromisoformat(epoch_text) if epoch_text else None
     epoch_ns = int(metadata.get("utc_epoch_ns", "0"))
     samples: list[Sample] = []
+    skipped = 0
     for _schema, channel, message in reader.iter_messages(log_time_order=False):
         publisher, suffix = channel.metadata.get("publisher"), channel.metadata.get("key")
         if not channel.topic.startswith("/raw/") or publisher is None or suffix is None:
             continue
         if not shown(suffix):
             continue
-        payload = mcap_format.raw_payload(message.data)
-        times = mcap_format.raw_times(message.data)
+        try:
+            payload = mcap_format.raw_payload(message.data)
+            times = mcap_format.raw_times(message.data)
+        except ValueError:  # one torn message: the others are shown
+            skipped += 1
+            continue
         t_s = (message.log_time - epoch_ns) / NS_PER_S
         created_s = times[0] if times is not None else (message.publish_time - epoch_ns) / NS_PER_S
         samples.append(Sample(t_s, suffix, publisher, payload, created_s))
@@ -116,4 +124,4 @@ def _read(path: Path, file: object) -> Recording:
         raise RecordingError(f"{path} holds no raw channel the display shows ({', '.join(READS)})")
     samples = _heartbeats_within(samples)
     samples.sort(key=lambda s: s.t_s)  # stable: a key's messages keep their order
-    return Recording(path, tuple(samples), utc_epoch, metadata.get("run_id", ""))
+    return Recording(path, tuple(samples), utc_epoch, metadata.get("run_id", ""), skipped)

@@ -11,6 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.writer import Writer
 from support.display_recordings import warning, write_warnings_recording
 from support.display_server import frames_until, serving
 from websockets.sync.client import ClientConnection, connect
@@ -19,6 +22,8 @@ from hil.display.app import make_app
 from hil.display.main import main
 from hil.display.recording import RecordingError, load_recording
 from hil.display.replay import ReplaySource
+from rlrws.bus import keys, mcap_format
+from rlrws.bus.recorder import McapSink
 from rlrws.common.display import cue_js_config
 
 
@@ -181,3 +186,43 @@ def test_bad_arguments_exit_2_in_one_line(
                  "--credentials", str(tmp_path / "none.json")]) == 2  # fmt: skip
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 4 and all(line.startswith("rlrws-display: ") for line in lines)
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(data=st.binary(max_size=600), header=st.sampled_from([b"", b"\x89MCAP0\r\n"]))
+def test_fuzzed_recordings_are_refused_with_a_recording_error(
+    data: bytes, header: bytes, tmp_path: Path
+) -> None:
+    path = tmp_path / "fuzz.mcap"
+    path.write_bytes(header + data)
+    with pytest.raises(RecordingError, match="fuzz.mcap"):
+        load_recording(path)
+
+
+def test_a_recording_without_a_shown_key_is_refused(tmp_path: Path) -> None:
+    """A valid MCAP (its channels are none the display shows) is refused naming what it
+    looks for."""
+    empty = tmp_path / "empty.mcap"
+    sink = McapSink(empty, {"run_id": "x"}, 0)
+    sink.finish()
+    with pytest.raises(RecordingError, match="no raw channel the display shows"):
+        load_recording(empty)
+
+
+def test_a_torn_message_is_left_out_and_the_others_are_shown(tmp_path: Path) -> None:
+    path = tmp_path / "torn.mcap"
+    good = warning(1.0, 30.0).to_json_bytes()
+    with path.open("wb") as file:
+        writer = Writer(file)
+        writer.start()
+        schema = writer.register_schema(mcap_format.RAW_SCHEMA_NAME, "jsonschema", b"{}")
+        topic = mcap_format.raw_topic("rlrws-warner", keys.WARNER_WARNING)
+        meta = {"publisher": "rlrws-warner", "key": keys.WARNER_WARNING}
+        channel = writer.register_channel(topic, "json", schema, meta)
+        for t_ns, data in ((1, mcap_format.raw_message(good, 1.0, 1.0)), (2, b"not json")):
+            writer.add_message(channel, t_ns * 1_000_000_000, data, t_ns * 1_000_000_000)
+        writer.finish()
+    rec = load_recording(path)
+    assert rec.skipped == 1 and [s.payload for s in rec.samples] == [good]
