@@ -16,6 +16,7 @@ from hil.cli.arguments import (
     add_dut_arguments,
     dut_kwargs,
     load,
+    parse_out_dir,
     parse_seed,
     rig_run_fn,
 )
@@ -26,6 +27,12 @@ from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
 from hil.suite.matrix import RunFn
 from hil.writeup.run_folder import is_unfinished, say_unfinished
+from rlrws.bus.foxglove_settings import (
+    DEFAULT_PORT,
+    FoxgloveSettings,
+    LiveViewError,
+    check_free,
+)
 from rlrws.core.registry import warner_names
 
 if TYPE_CHECKING:
@@ -76,7 +83,7 @@ def add_parser(sub: Subcommands) -> None:
     run.add_argument("--driver", choices=driver_names(), help="default: the scenario's driver")
     run.add_argument("--mode", choices=MODES, default="lockstep")
     run.add_argument("--seed", type=parse_seed, help="default: the scenario's seed")
-    run.add_argument("--out", type=Path, help="output folder (default out/<scenario>)")
+    run.add_argument("--out", type=parse_out_dir, help="output folder (default out/<scenario>)")
     run.add_argument(
         "--shared-cpus",
         action="store_true",
@@ -95,10 +102,19 @@ def add_parser(sub: Subcommands) -> None:
         "adds them later)",
     )
     run.add_argument(
+        "--foxglove",
+        type=_port,
+        nargs="?",
+        const=DEFAULT_PORT,
+        metavar="PORT",
+        help="serve the run live to Foxglove on ws://127.0.0.1:PORT (default "
+        f"{DEFAULT_PORT}), with the recording's channels (docs/foxglove.md)",
+    )
+    run.add_argument(
         "--display",
         nargs="?",
         const=0,
-        type=_display_port,
+        type=_port,
         metavar="PORT",
         help="watch the run in a browser: rlrws-display on 127.0.0.1:PORT (default: a free "
         "port) with read-only rights on the run's bus; the URL is printed (docs/display.md)",
@@ -106,11 +122,28 @@ def add_parser(sub: Subcommands) -> None:
     run.set_defaults(handler=handle)
 
 
-def _display_port(text: str) -> int:
-    """A port for `--display` (argparse type): 1-65535."""
-    if not text.isdigit() or not 1 <= int(text) <= 65535:
-        raise argparse.ArgumentTypeError(f"a port is 1-65535, not {text!r}")
-    return int(text)
+def _port(text: str) -> int:
+    """A TCP port for `--foxglove` and `--display`: 1-65535 (the URL is printed before the run
+    starts)."""
+    try:
+        port = int(text)
+    except ValueError:
+        port = 0
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port (1-65535)")
+    return port
+
+
+def _live_view(port: int | None, console: Console) -> dict[str, int]:
+    """The rig's keyword for `--foxglove`, its port checked free and its URL printed."""
+    if port is None:
+        return {}
+    try:
+        check_free(FoxgloveSettings(port=port))
+    except LiveViewError as err:
+        raise CliError(f"--foxglove: {err}", 2) from None
+    console.print(f"live in Foxglove: ws://127.0.0.1:{port} (open connection, Foxglove WebSocket)")
+    return {"foxglove_port": port}
 
 
 def _display(port: int | None, console: Console) -> dict[str, int]:
@@ -133,6 +166,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     unpaired = {"unaided": False} if args.no_unaided else {}
     decoded = {"decode": True} if args.decode else {}
     displayed = _display(args.display, console)
+    live = _live_view(args.foxglove, console)
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
@@ -149,6 +183,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             **unpaired,
             **decoded,
             **displayed,
+            **live,
         )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None

@@ -17,14 +17,17 @@ A lockstep run can be recorded two ways. As an ordinary participant (`--lockstep
 waits for it at every round. As an observer (`--observe`, what the rig does) it stays out of
 the barrier, so writing never slows the run down, and stamps each message's log_time with its
 envelope's `deliver_at_s`, which in lockstep is exactly when it was delivered; it writes in
-arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are recorded on
-arrival, at the clock's current time (observer: at their `deliver_at_s` too). The lockstep
+arrival order (MCAP readers order by log_time). Heartbeats (`node/...`) are stamped (log and
+publish time) where the run is when they come: the recorder's clock, or observing, the latest
+delivery time it has recorded; not at their own times, which for the hub (no lockstep
+participant, on the wall clock) would put a 70 s run's timeline across 57 years. Their
+payloads keep what the node said (its `t_s`, `wall_unix_s`). The lockstep
 protocol's own grants and acks (`@clock/...`, 30 % of a lockstep run's messages, out of reach
 of the `**` subscription) are recorded the same way with `--with-clock`, for debugging the
 protocol.
 
     rlrws-record --run-id RUN --endpoint tcp/127.0.0.1:7447 --out run.mcap [--lockstep|--observe]
-                 [--with-clock] [--raw-only]
+                 [--with-clock] [--raw-only] [--foxglove [PORT]]
     rlrws-record --config recorder.json      # RecorderSettings
     rlrws-record --decode-from raw.mcap --out decoded.mcap
 
@@ -33,6 +36,11 @@ channels out, so the recorder exits at once when stopped; the rig adds them to
 `recording.mcap` once every process has exited if its user asked (`rlrws-hil run --decode`),
 else they are added on first use. `--decode-from` adds them to any recording (`--out` may be
 the input: it is replaced only once the new file is complete).
+
+`--foxglove [PORT]` (`foxglove` in a config file, as the rig writes it for `rlrws-hil run
+--foxglove`) also serves the views live to Foxglove on ws://127.0.0.1:PORT while recording
+(`rlrws.bus.foxglove_live`): each message as written goes through the decoding of the views,
+which costs the recorder's CPU, hence only when asked. The file is the same with or without it.
 """
 
 from __future__ import annotations
@@ -42,17 +50,24 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any, Literal, NoReturn
+from typing import TYPE_CHECKING, Any, Literal, NoReturn
 
 from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ConfigDict, Field, ValidationError
 
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.config import BusSettings, SettingsFileError, load_settings_file
 from rlrws.bus.envelope import Envelope
+from rlrws.bus.foxglove_settings import DEFAULT_PORT, FoxgloveSettings, LiveViewError
+from rlrws.bus.mcap_format import ChannelMessage
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.input_errors import OneLineParser
+from rlrws.common.settings_file import StrictNumbers
+
+if TYPE_CHECKING:
+    from rlrws.bus.foxglove_live import LiveViews
 
 log = logging.getLogger(__name__)
 CHUNK_BYTES = 64 * 1024  # a killed recorder loses at most about this much
@@ -60,7 +75,7 @@ LINGER_S = 0.1
 """After a stop, the recorder records on until nothing came for this long."""
 
 
-class RecorderSettings(BaseModel):
+class RecorderSettings(StrictNumbers):
     """The recorder's settings file: its node and the output file."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -81,6 +96,12 @@ class RecorderSettings(BaseModel):
         False,
         description="also record the lockstep grants and acks (`@clock/**`): for debugging "
         "the protocol; a third of a lockstep run's messages",
+    )
+    foxglove: FoxgloveSettings | None = Field(
+        None,
+        description="serve the recording's views live to Foxglove from this WebSocket server "
+        "(`rlrws.bus.foxglove_live`); none by default: decoding every message live costs the "
+        "recorder's CPU",
     )
 
     @property
@@ -126,15 +147,25 @@ class McapSink:
             return 0
         return ns
 
-    def write(self, meta: Envelope, delivered_s: float, payload: bytes) -> None:
-        """One message, raw, at its delivery (log) and creation (publish) times."""
+    def write(
+        self, meta: Envelope, delivered_s: float, payload: bytes, published_s: float | None = None
+    ) -> ChannelMessage:
+        """One message, raw, at its delivery (log) and creation (publish, or `published_s`)
+        times; returns it as written (the live view decodes exactly that)."""
+        message = ChannelMessage(
+            self._ns(delivered_s),
+            self._ns(meta.created_s if published_s is None else published_s),
+            meta.seq & 0xFFFFFFFF,
+            mcap_format.raw_message(payload, meta.created_s, meta.deliver_at_s),
+        )
         self._writer.add_message(
             self._channel_id(meta.publisher, meta.key),
-            self._ns(delivered_s),
-            mcap_format.raw_message(payload, meta.created_s, meta.deliver_at_s),
-            self._ns(meta.created_s),
-            meta.seq & 0xFFFFFFFF,
+            message.log_ns,
+            message.data,
+            message.publish_ns,
+            message.sequence,
         )
+        return message
 
     def finish(self) -> None:
         """Write the MCAP summary and close the file (idempotent)."""
@@ -153,6 +184,7 @@ class Recorder:
         self.node = Node(settings.node)
         utc_epoch = self.node.clock.utc_epoch
         epoch_ns = mcap_format.epoch_ns(utc_epoch)
+        self.live = _live_views(settings, epoch_ns)
         self.sink = McapSink(
             settings.out,
             {
@@ -166,6 +198,8 @@ class Recorder:
             epoch_ns,
         )
         self.recorded = 0
+        self._reached_s = 0.0
+        """The latest delivery time recorded (observing: how far the run has come)."""
         # observing a lockstep run, log_time is the envelope's: nothing to react to on time
         self.node.batch_arrivals = settings.log_time == "delivery"
         self.node.subscribe("**", self._on_message)
@@ -189,21 +223,53 @@ class Recorder:
         self.node.stop()
 
     def finish(self) -> None:
-        """Write the MCAP summary and close the file (idempotent)."""
+        """Write the MCAP summary and close the file, stop the live view (idempotent)."""
         self.sink.finish()
+        if self.live is not None:
+            self.live.close()
 
     def _on_message(self, payload: bytes, meta: Envelope) -> None:
-        delivered_s = (
-            meta.deliver_at_s if self.settings.log_time == "delivery" else self.node.clock.now_s()
-        )
-        self.sink.write(meta, delivered_s, payload)
+        observing = self.settings.log_time == "delivery"
+        if meta.key.startswith(keys.NODE_PREFIX):
+            # a heartbeat is stamped where the run is when it comes: the hub is no lockstep
+            # participant, its clock is the wall's, and a run of 70 s would span 57 years
+            at_s = self._reached_s if observing else self.node.clock.now_s()
+            message = self.sink.write(meta, at_s, payload, published_s=at_s)
+        else:
+            delivered_s = meta.deliver_at_s if observing else self.node.clock.now_s()
+            self._reached_s = max(self._reached_s, delivered_s)
+            message = self.sink.write(meta, delivered_s, payload)
+        if self.live is not None:
+            self._show(self.live, meta, message)
         self.recorded += 1
         if self.recorded % 1000 == 0:
             self.node.status("ok", recorded=self.recorded)
 
+    def _show(self, live: LiveViews, meta: Envelope, message: ChannelMessage) -> None:
+        """A message to the live view; a failure there ends the live view, never the
+        recording."""
+        try:
+            live.log(meta.publisher, meta.key, message)
+        except Exception as err:  # the run's recording must survive the live view's failure
+            log.warning("live view stopped at %s/%s: %r", meta.publisher, meta.key, err)
+            live.close()
+            self.live = None
+
+
+def _live_views(settings: RecorderSettings, epoch_ns: int) -> LiveViews | None:
+    """The live view if asked for (LiveViewError if its port is taken), its URL logged."""
+    if settings.foxglove is None:
+        return None
+    # imported here: the decoders and the SDK would slow every other recorder's start
+    from rlrws.bus.foxglove_live import LiveViews
+
+    live = LiveViews(settings.foxglove, epoch_ns, settings.node.bus.run_id)
+    log.info("live in Foxglove: %s (open connection, Foxglove WebSocket)", live.url)
+    return live
+
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rlrws-record", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="rlrws-record", description=__doc__.splitlines()[0])
     parser.add_argument("--config", help="RecorderSettings as .json or .toml")
     parser.add_argument("--run-id", help="the run to record (keys rlrws/<run-id>/**)")
     parser.add_argument("--endpoint", action="append", help="hub endpoint, tcp/127.0.0.1:PORT")
@@ -236,6 +302,15 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also record the lockstep protocol's grants and acks (@clock/**)",
     )
+    parser.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=DEFAULT_PORT,
+        metavar="PORT",
+        help="also serve the views live to Foxglove on ws://127.0.0.1:PORT "
+        f"(default {DEFAULT_PORT})",
+    )
     parser.add_argument("--epoch-unix-s", type=float, default=0.0, help="realtime run epoch")
     parser.add_argument("--utc-epoch", help="UTC of clock time 0 (ISO 8601)")
     return parser
@@ -264,6 +339,7 @@ def _settings(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Reco
         log_time="delivery" if args.observe else "clock",
         decode=not args.raw_only,
         record_clock=args.with_clock,
+        foxglove=None if args.foxglove is None else {"port": args.foxglove},
     )
 
 
@@ -286,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         settings = _settings(args, parser)
         recorder = Recorder(settings)
-    except (SettingsFileError, ValidationError, ConnectionError, OSError) as err:
+    except (SettingsFileError, ValidationError, ConnectionError, OSError, LiveViewError) as err:
         print(f"rlrws-record: {err}", file=sys.stderr)
         return 2
     recorder.run()
