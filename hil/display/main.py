@@ -33,6 +33,7 @@ from hil.run.display_process import DISPLAY, LOOPBACK, DisplaySettings
 from rlrws.bus.access import CredentialsError, load_credentials
 from rlrws.bus.config import SettingsFileError, load_settings_file
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.input_errors import OneLineParser, validation_message
 
 PROG = "rlrws-display"
 EXIT_USAGE = 2
@@ -42,8 +43,8 @@ class DisplayError(ValueError):
     """What keeps the display from starting, said in one line."""
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def _parser() -> OneLineParser:
+    parser = OneLineParser(
         prog=PROG,
         description="The driver's display and the rig's live view in a browser (127.0.0.1).",
     )
@@ -77,9 +78,7 @@ def settings_of(args: argparse.Namespace) -> DisplaySettings:
             bus["credentials_file"] = str(args.credentials)
         return DisplaySettings(**common, node={"name": name, "bus": bus})
     except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "settings"
-        raise DisplayError(f"{where}: {first['msg']}") from None
+        raise DisplayError(validation_message(err, model=DisplaySettings)) from None
     except (SettingsFileError, CredentialsError) as err:
         raise DisplayError(str(err).splitlines()[0]) from None
 

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from hil.run.participants import Participant, RunContext
 from rlrws.bus import keys
 from rlrws.bus.node import NodeSettings
-from rlrws.common.settings_file import SettingsPath
+from rlrws.common.settings_file import SettingsPath, StrictNumbers
 
 DISPLAY = "display"
 """The display's node, user and process name on a run."""
@@ -45,7 +45,7 @@ def check_loopback(host: str) -> str:
     return host
 
 
-class DisplaySettings(BaseModel):
+class DisplaySettings(StrictNumbers):
     """The display's settings: where it serves the pages and its source, a run's bus (`node`)
     or a recording (`replay`)."""
 

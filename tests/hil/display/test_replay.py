@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.writer import Writer
+from support.cli_errors import assert_refused, call
 from support.display_recordings import warning, write_warnings_recording
 from support.display_server import frames_until, serving
 from websockets.sync.client import ClientConnection, connect
@@ -226,3 +227,26 @@ def test_a_torn_message_is_left_out_and_the_others_are_shown(tmp_path: Path) -> 
         writer.finish()
     rec = load_recording(path)
     assert rec.skipped == 1 and [s.payload for s in rec.samples] == [good]
+
+
+def test_five_typical_mistakes_get_one_line_and_exit_2(recording: Path, tmp_path: Path) -> None:
+    """The project's error style (`support.cli_errors`): a missing recording, a misspelt key,
+    a string for a number, a file that is not TOML, a mistyped option."""
+    texts = {
+        "misspelt": f'replay = "{recording}"\nprot = 8080\n',
+        "quoted": f'replay = "{recording}"\nport = "8080"\n',
+        "not_toml": "a = [\n",
+    }
+    for name, text in texts.items():
+        (tmp_path / f"{name}.toml").write_text(text, encoding="utf-8")
+    mistakes = [
+        (["--replay", str(tmp_path / "none.mcap")], "cannot read recording"),
+        (["--config", str(tmp_path / "misspelt.toml")], "prot: unknown key; did you mean 'port'"),
+        (["--config", str(tmp_path / "quoted.toml")], "port: a number, not the string '8080'"),
+        (["--config", str(tmp_path / "not_toml.toml")], "is not valid .toml"),
+        (["--replay", str(recording), "--sped", "2"], "did you mean '--speed'?"),
+    ]
+    for argv, expected in mistakes:
+        code, stderr = call(main, argv)
+        assert_refused(code, stderr, prog="rlrws-display")
+        assert expected in stderr, (argv, stderr)
