@@ -136,6 +136,7 @@ def warning_frame(warning: WarningMessage, publisher: str, suffix: str) -> Frame
 @dataclass(slots=True)
 class _NodeSeen:
     state: str
+    ready: bool
     counters: dict[str, Any]
 
 
@@ -295,12 +296,18 @@ class FrameBuilder:
                     self._faults[name] = self.t_s
                 elif name in self._faults:
                     del self._faults[name]
-        self._nodes[beat.name] = _NodeSeen(beat.state, dict(beat.counters))
-        if seen is None or seen.state != beat.state or beat.state != "ok":
-            yield {
-                "type": "node",
-                "name": beat.name,
-                "state": beat.state,
-                "ready": beat.ready,
-                "reason": beat.reason,
-            }
+        self._nodes[beat.name] = _NodeSeen(beat.state, beat.ready, dict(beat.counters))
+        changed = seen is None or (seen.state, seen.ready) != (beat.state, beat.ready)
+        if changed or beat.state != "ok":
+            yield node_frame(beat.name, beat.state, beat.ready, beat.reason)
+
+    def node_frame(self, name: str) -> Frame | None:
+        """The frame of the last heartbeat of node `name` (None: none came)."""
+        seen = self._nodes.get(name)
+        return None if seen is None else node_frame(name, seen.state, seen.ready, None)
+
+
+def node_frame(name: str, state: str, ready: bool, reason: str | None) -> Frame:
+    """A node's state for the pages: its heartbeat's (`starting`, `ok`, `degraded`,
+    `stopping`), or `silent` (a live display heard none for a while: killed, or frozen)."""
+    return {"type": "node", "name": name, "state": state, "ready": ready, "reason": reason}

@@ -5,7 +5,8 @@ The node runs in a thread of its own (the project's node runtime, realtime, outs
 lockstep barrier like the recorder: a lockstep run is shown at the rate it produces data) and
 hands its frames to the server's event loop in batches. It says what it sees of the run: the
 hub out of reach (and it retries), the run going quiet, the rig stopping (the run ended), each
-node's state (a warner that restarts: `stopping`, then `starting` and not ready).
+node's state (a warner that stops says `stopping`; one that is killed falls silent; one
+that starts is not ready until its core is built).
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ import contextlib
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from hil.display.fanout import Fanout
-from hil.display.frames import READS, Frame, FrameBuilder
+from hil.display.frames import READS, Frame, FrameBuilder, node_frame
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.node import Node, NodeSettings
 
@@ -30,6 +32,10 @@ QUIET_S = 5.0
 stalled. A running run sends truth ten times a simulated second."""
 RETRY_S = 1.0
 """How long to wait before trying the hub again."""
+SILENT_S = 3.0
+"""No heartbeat from a node for this long (wall seconds; every node sends one a second) and
+the pages are told it is silent: killed (a restart by a rig fault is a kill and a start, no
+`stopping`), or frozen."""
 RIG = "rig"
 
 
@@ -38,8 +44,13 @@ class LiveSource:
 
     kind = "live"
 
-    def __init__(self, settings: NodeSettings) -> None:
+    def __init__(
+        self, settings: NodeSettings, wall_s: Callable[[], float] = time.monotonic
+    ) -> None:
         self.settings = settings
+        self._wall_s = wall_s
+        self._beats_s: dict[str, float] = {}
+        self._silent: set[str] = set()
         self._builder = FrameBuilder(utc_epoch=settings.utc_epoch)
         self._pending: list[Frame] = []
         self._lock = threading.Lock()
@@ -91,7 +102,7 @@ class LiveSource:
                 continue
             self._say("connected", "connected to the run's bus, waiting for data")
             for key in READS:
-                node.subscribe(key, self._on_message, sends=False)
+                node.subscribe(key, self.on_message, sends=False)
             node.timer(FLUSH_S, self._flush, sends=False)
             self._node = node
             try:
@@ -102,10 +113,17 @@ class LiveSource:
             finally:
                 self._node = None
 
-    def _on_message(self, payload: bytes, meta: Envelope) -> None:
+    def on_message(self, payload: bytes, meta: Envelope) -> None:
+        """A message of the run (the node's handler, in its thread)."""
         frames = self._builder.frames(meta.key, meta.publisher, payload, meta.created_s)
-        self._last_wall_s = time.monotonic()
-        if self._state != "live" and not meta.key.startswith("node/"):
+        self._last_wall_s = now_s = self._wall_s()
+        if meta.key.startswith("node/"):
+            self._beats_s[meta.publisher] = now_s
+            if meta.publisher in self._silent:  # heard again: its state as it says
+                self._silent.discard(meta.publisher)
+                back = self._builder.node_frame(meta.publisher)
+                frames = [f for f in frames if f["type"] != "node"] + ([back] if back else [])
+        elif self._state != "live":
             self._say("live", "live")  # data again: a heartbeat alone is a run stopping
         for frame in frames:
             if frame["type"] == "node" and frame["name"] == RIG and frame["state"] == "stopping":
@@ -114,12 +132,24 @@ class LiveSource:
             self._pending += frames
 
     def _flush(self, _now_s: float) -> None:
+        self._hand_over(self.due_frames())
+
+    def due_frames(self) -> list[Frame]:
+        """What to hand over now: the frames built since the last time, and what the silence
+        of the run or of a node says (the node's timer, in its thread)."""
+        now_s = self._wall_s()
         last = self._last_wall_s
-        if self._state == "live" and last is not None and time.monotonic() - last > QUIET_S:
+        if self._state == "live" and last is not None and now_s - last > QUIET_S:
             self._say("quiet", f"no data for {QUIET_S:g} s: the run has ended or stalled")
+        silent = [
+            node_frame(name, "silent", False, f"no heartbeat for {SILENT_S:g} s")
+            for name, beat_s in sorted(self._beats_s.items())
+            if now_s - beat_s > SILENT_S and name not in self._silent
+        ]
+        self._silent.update(f["name"] for f in silent)
         with self._lock:
-            frames, self._pending = self._pending, []
-        self._hand_over(frames)
+            frames, self._pending = [*self._pending, *silent], []
+        return frames
 
     def _say(self, state: str, text: str) -> None:
         if state == self._state:

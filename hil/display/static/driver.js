@@ -10,6 +10,12 @@
   const status = document.getElementById("status");
   let config = null;
   let warnings = 0;
+  // what the page says while the driving warner gives no warning (its heartbeat's state)
+  const WARNER_DOWN = {
+    stopping: "warner stopped: no advice",
+    silent: "warner silent (no heartbeat): no advice",
+  };
+  const warnerUp = (frame) => (frame.state === "ok" || frame.state === "degraded") && frame.ready !== false;
 
   const show = (frame) => {
     RlrwsCue.paint(canvas, frame.cue, config);
@@ -45,9 +51,9 @@
       } else if (frame.type === "warning" && frame.driving) {
         latest = frame;
         warnings += 1;
-      } else if (frame.type === "node" && frame.name === "rlrws-warner" && frame.state !== "ok") {
+      } else if (frame.type === "node" && frame.name === "rlrws-warner" && !warnerUp(frame)) {
         latest = null;
-        waiting(frame.state === "stopping" ? "warner stopped: no advice" : `warner ${frame.state}: no advice`);
+        waiting(WARNER_DOWN[frame.state] || (frame.ready === false ? "warner starting: no advice" : `warner ${frame.state}: no advice`));
       }
     }
     if (latest !== null) {

@@ -17,7 +17,7 @@ from support.display_server import frames_until, serving
 from websockets.sync.client import connect
 
 from hil.display.app import make_app
-from hil.display.live import LiveSource
+from hil.display.live import SILENT_S, LiveSource
 from hil.run.display_process import DISPLAY, display
 from hil.run.hub import free_port
 from hil.run.participants import PARTICIPANTS, WARNER, access_policy
@@ -26,6 +26,7 @@ from rlrws.bus.access import HUB, write_run_credentials
 from rlrws.bus.config import BusSettings, open_session
 from rlrws.bus.envelope import Envelope, encode
 from rlrws.bus.node import Node, NodeSettings
+from rlrws.messages.heartbeat import Heartbeat
 
 RUN_ID = "display-live"
 
@@ -44,7 +45,8 @@ def test_the_display_shows_a_live_warning_and_says_when_the_run_ends(
 ) -> None:
     hub, files = run
     heard: list[bytes] = []
-    rig = Node(NodeSettings(name="rig", bus=hub))  # the hub's session, as the rig's tests do
+    router = open_session(hub)  # the hub, a session of its own: it outlives the rig's node
+    rig = Node(NodeSettings(name="rig", bus=hub.connecting(credentials_file=files["rig"])))
     rig.subscribe(keys.WARNER_WARNING, lambda payload, _meta: heard.append(payload))
     rig_thread = threading.Thread(target=rig.run, daemon=True)
     rig_thread.start()
@@ -82,6 +84,7 @@ def test_the_display_shows_a_live_warning_and_says_when_the_run_ends(
         warner.close()
         rig.stop()
         rig_thread.join(5.0)
+        router.close()
 
 
 def _session(hub: BusSettings, credentials: Path) -> zenoh.Session:
@@ -92,3 +95,38 @@ def _session(hub: BusSettings, credentials: Path) -> zenoh.Session:
 
 def _envelope(publisher: str) -> bytes:
     return encode(Envelope(publisher, 0, 2.0, 2.0))
+
+
+class Wall:
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+def _beat(source: LiveSource, name: str, **fields: object) -> None:
+    beat = Heartbeat(name=name, **fields).to_json_bytes()  # type: ignore[arg-type]
+    source.on_message(beat, Envelope(name, 0, 1.0, 1.0, keys.node_status(name)))
+
+
+def test_a_killed_and_restarted_warner_is_said_silent_then_starting() -> None:
+    """A rig fault's restart kills the warner (no `stopping`) and starts it again: the pages
+    are told it is silent once it sent no heartbeat for SILENT_S, then that it is back but
+    not ready, then ready."""
+    wall = Wall()
+    source = LiveSource(NodeSettings(name=DISPLAY), wall_s=wall)
+    _beat(source, WARNER, state="ok")
+    assert _nodes(source.due_frames()) == [(WARNER, "ok", True)]
+    wall.now_s += SILENT_S + 0.5
+    assert _nodes(source.due_frames()) == [(WARNER, "silent", False)]
+    wall.now_s += 5.0
+    assert _nodes(source.due_frames()) == []  # said once
+    _beat(source, WARNER, state="ok", ready=False)  # the new process, its core loading
+    assert _nodes(source.due_frames()) == [(WARNER, "ok", False)]
+    _beat(source, WARNER, state="ok", ready=True)
+    assert _nodes(source.due_frames()) == [(WARNER, "ok", True)]
+
+
+def _nodes(frames: list[dict[str, object]]) -> list[tuple[object, object, object]]:
+    return [(f["name"], f["state"], f["ready"]) for f in frames if f["type"] == "node"]
