@@ -22,6 +22,7 @@ from hil.cli.arguments import (
 )
 from hil.judge.metrics import lookup_metric
 from hil.run.hub import free_port
+from hil.run.participants import RECORDING_FILE
 from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
@@ -191,6 +192,9 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
     if not result.ok:
         raise CliError(f"run {scenario.name} failed: {result.error or 'no reason given'}", 1)
+    if displayed:
+        replay = result.out_dir / RECORDING_FILE
+        console.print(f"the display stopped with the run; again: rlrws-display --replay {replay}")
     return _print_run(console, scenario.name, warner, result.metrics, result.out_dir)
 
 

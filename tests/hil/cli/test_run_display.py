@@ -47,6 +47,7 @@ def test_display_gives_the_run_a_port_and_prints_its_url(tmp_path: Path) -> None
     fake, out = _run([*argv, "--display", "8123"])
     assert fake.calls[0]["display_port"] == 8123
     assert "http://127.0.0.1:8123/" in out
+    assert f"rlrws-display --replay {tmp_path / 'recording.mcap'}" in out.replace("\n", "")
     fake, out = _run([*argv, "--display"])  # a free port
     port = fake.calls[0]["display_port"]
     assert 1 <= port <= 65535 and f"http://127.0.0.1:{port}/" in out
