@@ -100,14 +100,16 @@ class LiveSource:
                 self._say("unreachable", f"cannot reach the run's bus: {err}")
                 self._stop.wait(RETRY_S)
                 continue
-            self._say("connected", "connected to the run's bus, waiting for data")
             for key in READS:
                 node.subscribe(key, self.on_message, sends=False)
             node.timer(FLUSH_S, self._flush, sends=False)
             self._node = node
             try:
+                node.start()  # its name checked with the hub: the subscriptions are there
+                self._say("connected", "connected to the run's bus, waiting for data")
                 node.run()
             except RuntimeError as err:  # NameInUseError: another display of this name
+                node.close()
                 self._say("unreachable", str(err))
                 self._stop.wait(RETRY_S)
             finally:

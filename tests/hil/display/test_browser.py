@@ -221,7 +221,7 @@ def test_a_runs_raw_recording_shows_its_warnings_and_the_rig_view(
         rig = browser.new_page(viewport={"width": 1300, "height": 760})
         rig.goto(f"{url}/rig")
         rig.wait_for_function("Number(document.body.dataset.truth) > 100")
-        assert (rig.text_content("#spat") or "–") != "–"
+        rig.wait_for_function("document.getElementById('spat').textContent === 'R'")
         assert "rlrws-warner" in (rig.text_content("#warners") or "")
         rig.close()
         page = browser.new_page(viewport={"width": 800, "height": 700})
