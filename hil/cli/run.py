@@ -21,6 +21,8 @@ from hil.cli.arguments import (
     rig_run_fn,
 )
 from hil.judge.metrics import lookup_metric
+from hil.run.hub import free_port
+from hil.run.participants import RECORDING_FILE
 from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
@@ -109,11 +111,21 @@ def add_parser(sub: Subcommands) -> None:
         help="serve the run live to Foxglove on ws://127.0.0.1:PORT (default "
         f"{DEFAULT_PORT}), with the recording's channels (docs/foxglove.md)",
     )
+    run.add_argument(
+        "--display",
+        nargs="?",
+        const=0,
+        type=_port,
+        metavar="PORT",
+        help="watch the run in a browser: rlrws-display on 127.0.0.1:PORT (default: a free "
+        "port) with read-only rights on the run's bus; the URL is printed (docs/display.md)",
+    )
     run.set_defaults(handler=handle)
 
 
 def _port(text: str) -> int:
-    """A TCP port for `--foxglove`: 1-65535 (the URL is printed before the run starts)."""
+    """A TCP port for `--foxglove` and `--display`: 1-65535 (the URL is printed before the run
+    starts)."""
     try:
         port = int(text)
     except ValueError:
@@ -135,6 +147,15 @@ def _live_view(port: int | None, console: Console) -> dict[str, int]:
     return {"foxglove_port": port}
 
 
+def _display(port: int | None, console: Console) -> dict[str, int]:
+    """The run's `display_port` keyword (none without `--display`), its URL printed."""
+    if port is None:
+        return {}
+    port = port or free_port()
+    console.print(f"display: driver view http://127.0.0.1:{port}/  rig view /rig", soft_wrap=True)
+    return {"display_port": port}
+
+
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = load(args.scenario)
     run_fn = run_fn or rig_run_fn()
@@ -145,6 +166,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         warner = "external"
     unpaired = {"unaided": False} if args.no_unaided else {}
     decoded = {"decode": True} if args.decode else {}
+    displayed = _display(args.display, console)
     live = _live_view(args.foxglove, console)
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
@@ -161,6 +183,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             **dut,
             **unpaired,
             **decoded,
+            **displayed,
             **live,
         )
     except ValueError as exc:
@@ -169,6 +192,9 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
     if not result.ok:
         raise CliError(f"run {scenario.name} failed: {result.error or 'no reason given'}", 1)
+    if displayed:
+        replay = result.out_dir / RECORDING_FILE
+        console.print(f"the display stopped with the run; again: rlrws-display --replay {replay}")
     return _print_run(console, scenario.name, warner, result.metrics, result.out_dir)
 
 

@@ -86,6 +86,7 @@ class RunOptions:
     unaided: Unaided | None = None
     decode: bool = False
     foxglove_port: int | None = None
+    display_port: int | None = None
 
 
 @dataclass
@@ -126,6 +127,7 @@ def run_scenario(
     unaided: UnaidedCache | bool = True,
     decode: bool = False,
     foxglove_port: int | None = None,
+    display_port: int | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -152,10 +154,16 @@ def run_scenario(
     `rlrws-record --decode-from`).
     `foxglove_port`: the recorder serves the run live to Foxglove on ws://127.0.0.1:PORT
     (`rlrws.bus.foxglove_live`), with the recording's channels; None: no live view.
-    ValueError without a recorder (`record` False, warner `none`)."""
+    ValueError without a recorder (`record` False, warner `none`).
+    `display_port`: the browser display (`rlrws-display`) watches the run from outside the
+    barrier, serving on this port of 127.0.0.1 with read-only rights on the bus
+    (`hil.run.display_process`); None: no display. ValueError for a run without a warner
+    (no bus)."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     if foxglove_port is not None and (not record or warner == NO_WARNER):
         raise ValueError("the live view in Foxglove is the recorder's: a run without one has none")
+    if display_port is not None and warner == NO_WARNER:
+        raise ValueError("a run without a warner has no bus: there is nothing to display")
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
         sc = sc.with_warner_settings(warner_settings)
@@ -185,6 +193,7 @@ def run_scenario(
             pair,
             decode,
             foxglove_port,
+            display_port,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -420,7 +429,11 @@ def _start_bus(
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     table = run_table(
-        scenario, record=options.record, shadows=options.shadows, warner_cmd=options.warner_cmd
+        scenario,
+        record=options.record,
+        shadows=options.shadows,
+        warner_cmd=options.warner_cmd,
+        display_port=options.display_port,
     )
     credentials = RunCredentials.write(table, run_id)
     try:
