@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -120,6 +120,15 @@ def add_parser(sub: Subcommands) -> None:
         help="watch the run in a browser: rlrws-display on 127.0.0.1:PORT (default: a free "
         "port) with read-only rights on the run's bus; the URL is printed (docs/display.md)",
     )
+    run.add_argument(
+        "--can-tool",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a python-can tool (can.logger, can.viewer) reads the run's vehicle CAN as user "
+        "NAME: its credentials are made and the command lines to attach it printed "
+        "(repeatable; a lockstep run does not wait for it: watch a --mode realtime run)",
+    )
     run.set_defaults(handler=handle)
 
 
@@ -156,6 +165,30 @@ def _display(port: int | None, console: Console) -> dict[str, int]:
     return {"display_port": port}
 
 
+def can_tool_commands(endpoint: str, run_id: str, credentials_file: Path) -> list[str]:
+    """The command lines that attach python-can's logger and viewer to a run's vehicle CAN
+    (the `zenoh` interface, `rlrws.bus.can_zenoh`) with a tool's credentials."""
+    bus = (
+        f"-i zenoh -c vehicle --bus-kwargs endpoint={endpoint} run_id={run_id} "
+        f"credentials_file={credentials_file}"
+    )
+    return [f"python -m can.logger {bus} -f vehicle.blf", f"python -m can.viewer {bus}"]
+
+
+def _can_tools(names: Sequence[str], console: Console) -> dict[str, Any]:
+    """The run's `can_tools` keywords (none without `--can-tool`): each tool's commands are
+    printed once its credentials are written."""
+    if not names:
+        return {}
+
+    def say(endpoint: str, run_id: str, files: dict[str, Path]) -> None:
+        for name, path in files.items():
+            for command in can_tool_commands(endpoint, run_id, path):
+                console.print(f"CAN tool {name}: {command}", soft_wrap=True, markup=False)
+
+    return {"can_tools": tuple(names), "on_can_tools": say}
+
+
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = load(args.scenario)
     run_fn = run_fn or rig_run_fn()
@@ -168,6 +201,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     decoded = {"decode": True} if args.decode else {}
     displayed = _display(args.display, console)
     live = _live_view(args.foxglove, console)
+    tools = _can_tools(args.can_tool, console)
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
@@ -185,6 +219,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             **decoded,
             **displayed,
             **live,
+            **tools,
         )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None

@@ -46,15 +46,20 @@ class RunCredentials:
 
     @classmethod
     def write(
-        cls, table: Sequence[Participant], run_id: str, driver: Driver | None = None
+        cls,
+        table: Sequence[Participant],
+        run_id: str,
+        driver: Driver | None = None,
+        can_readers: Sequence[str] = (),
     ) -> RunCredentials:
         """Fresh credentials for a run of `table` driven by `driver` (default: the rig), the
-        hub's with the run's access control; first the folders of killed runs are swept
+        hub's with the run's access control, and for python-can tools that read the vehicle
+        CAN (`can_readers`); first the folders of killed runs are swept
         (`hil.run.private_dir.sweep_stale`)."""
         sweep_stale()
         root = make_private_dir()
         try:
-            policy = access_policy(table, run_id, driver=driver)
+            policy = access_policy(table, run_id, driver=driver, can_readers=can_readers)
             files = write_run_credentials(policy, root / "credentials")
         except BaseException:
             shutil.rmtree(root, ignore_errors=True)

@@ -409,20 +409,23 @@ def access_policy(
     run_id: str,
     can_tools: Sequence[str] = (),
     driver: Driver | None = None,
+    can_readers: Sequence[str] = (),
 ) -> AccessPolicy:
     """The hub's access control for a run of `table`: each process may put only on what it
     writes and subscribe only to what it reads; the driver (default: the rig) publishes its
     keys, grants time and hears the warnings, the acks, the heartbeats and the liveliness
     tokens. `can_tools`: users for python-can tools on the vehicle CAN (a logger, a viewer, a
-    frame sender: runs by hand), which may read and write it."""
+    frame sender: runs by hand), which may read and write it; `can_readers`: tools that may
+    only read it (`rlrws-hil run --can-tool`: a tool watching a rig's run puts nothing in)."""
     driver = rig_driver(table) if driver is None else driver
     users = {p.name: UserAccess(publishes=p.writes, subscribes=p.reads) for p in table}
     if driver.name in users:
         raise ValueError(f"the run's driver cannot be called {driver.name!r}: a process is")
-    for tool in can_tools:
+    tools = [(t, (VEHICLE_CAN,)) for t in can_tools] + [(t, ()) for t in can_readers]
+    for tool, publishes in tools:
         if tool in users or tool == driver.name:
             raise ValueError(f"a CAN tool cannot be called {tool!r}: a process of the run is")
-        users[tool] = UserAccess(publishes=(VEHICLE_CAN,), subscribes=(VEHICLE_CAN,))
+        users[tool] = UserAccess(publishes=publishes, subscribes=(VEHICLE_CAN,))
     users[driver.name] = UserAccess(
         publishes=driver.writes,
         subscribes=(*rig_reads(table), keys.NODE_STATUS_ALL, keys.CLOCK_ACK_ALL),

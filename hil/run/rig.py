@@ -21,7 +21,7 @@ import contextlib
 import json
 import time
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,6 +69,11 @@ class RigError(RuntimeError):
     """A run could not be carried out (a process died, the bus stalled, bad settings)."""
 
 
+CanToolsReady = Callable[[str, str, dict[str, Path]], None]
+"""Told `(endpoint, run_id, {tool: credentials file})` once a run's credentials are written,
+before its hub starts (`run_scenario`'s `can_tools`)."""
+
+
 @dataclass(frozen=True, slots=True)
 class RunOptions:
     """How one run is carried out beside its scenario (`run_scenario`'s keywords, which say
@@ -87,6 +92,8 @@ class RunOptions:
     decode: bool = False
     foxglove_port: int | None = None
     display_port: int | None = None
+    can_tools: tuple[str, ...] = ()
+    on_can_tools: CanToolsReady | None = None
 
 
 @dataclass
@@ -128,6 +135,8 @@ def run_scenario(
     decode: bool = False,
     foxglove_port: int | None = None,
     display_port: int | None = None,
+    can_tools: Sequence[str] = (),
+    on_can_tools: CanToolsReady | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -158,12 +167,18 @@ def run_scenario(
     `display_port`: the browser display (`rlrws-display`) watches the run from outside the
     barrier, serving on this port of 127.0.0.1 with read-only rights on the bus
     (`hil.run.display_process`); None: no display. ValueError for a run without a warner
-    (no bus)."""
+    (no bus).
+    `can_tools`: users for python-can tools (`can.logger`, `can.viewer`) that read the
+    vehicle CAN of the run, with credentials of their own; `on_can_tools` is told where and how
+    they connect once the credentials are written (`CanToolsReady`). They watch from outside
+    the barrier: a lockstep run does not wait for them."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     if foxglove_port is not None and (not record or warner == NO_WARNER):
         raise ValueError("the live view in Foxglove is the recorder's: a run without one has none")
     if display_port is not None and warner == NO_WARNER:
         raise ValueError("a run without a warner has no bus: there is nothing to display")
+    if can_tools and warner == NO_WARNER:
+        raise ValueError("a run without a warner has no bus: no CAN for a tool to read")
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
         sc = sc.with_warner_settings(warner_settings)
@@ -194,6 +209,8 @@ def run_scenario(
             decode,
             foxglove_port,
             display_port,
+            tuple(can_tools),
+            on_can_tools,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -435,8 +452,11 @@ def _start_bus(
         warner_cmd=options.warner_cmd,
         display_port=options.display_port,
     )
-    credentials = RunCredentials.write(table, run_id)
+    credentials = RunCredentials.write(table, run_id, can_readers=options.can_tools)
     try:
+        if options.on_can_tools is not None and options.can_tools:
+            tools = {tool: credentials.files[tool] for tool in options.can_tools}
+            options.on_can_tools(f"tcp/127.0.0.1:{port}", run_id, tools)
         ctx = RunContext(
             scenario,
             mode,
