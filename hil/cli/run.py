@@ -20,6 +20,7 @@ from hil.cli.arguments import (
     parse_seed,
     rig_run_fn,
 )
+from hil.cli.progress import step_progress
 from hil.judge.metrics import lookup_metric
 from hil.run.hub import free_port
 from hil.run.participants import RECORDING_FILE
@@ -205,22 +206,24 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
-        result = run_fn(
-            scenario,
-            warner=warner,
-            driver=args.driver,
-            mode=args.mode,
-            seed=args.seed,
-            out_dir=out_dir,
-            dut_core=not args.shared_cpus,
-            shadows=tuple(args.shadow or ()),
-            **dut,
-            **unpaired,
-            **decoded,
-            **displayed,
-            **live,
-            **tools,
-        )
+        with step_progress(console, "simulated s") as progress:
+            result = run_fn(
+                scenario,
+                warner=warner,
+                driver=args.driver,
+                mode=args.mode,
+                seed=args.seed,
+                out_dir=out_dir,
+                dut_core=not args.shared_cpus,
+                shadows=tuple(args.shadow or ()),
+                **dut,
+                **unpaired,
+                **decoded,
+                **displayed,
+                **live,
+                **tools,
+                progress=progress,
+            )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None
     except Exception as exc:  # noqa: BLE001 - the rig's failure is the run's failure

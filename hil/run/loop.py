@@ -15,6 +15,7 @@ trajectory still shows what the display showed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
 
 from hil.judge.oracle import Oracle
@@ -37,6 +38,14 @@ class WarningSource(Protocol):
     def clock_s(self, t_s: float) -> float: ...
 
     def finish(self) -> None: ...
+
+
+LoopProgress = Callable[[float, float, str], None]
+"""Told `(t_s, duration_s, what)` once a simulated second (`what`: the status of the warning
+shown, or that none is yet) and `(duration_s, duration_s, "")` when the loop ends."""
+
+PROGRESS_EVERY = round(1.0 / STEP_S)
+"""Steps between two progress calls: one a simulated second."""
 
 
 class NoWarnings:
@@ -79,16 +88,20 @@ def run_loop(
     oracle: Oracle,
     writer: TrajectoryWriter | None = None,
     ages: WarningAges | None = None,
+    progress: LoopProgress | None = None,
 ) -> list[TrajectoryRow]:
     """Drive `world` for `duration_s` (or until the ego has left the network); the rows of the
     steps the oracle judged on the ego's approach, also written to `writer` as they come.
-    `ages` gets the age of the warning at every step the driver acts."""
+    `ages` gets the age of the warning at every step the driver acts; `progress` is told how
+    far the run has come (`LoopProgress`)."""
     ages = ages if ages is not None else WarningAges()
     rows: list[TrajectoryRow] = []
     for k in range(round(duration_s / STEP_S)):
         truth = world.step()
         source.step(k, truth)
         shown = source.shown()
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(truth.t_s, duration_s, f"warner: {shown.status}" if shown else "starting")
         quantities = oracle.update(truth)
         if quantities is not None and quantities.x_m is not None:
             row = row_from_step(
@@ -107,4 +120,6 @@ def run_loop(
         accel = driver.accel(truth.t_s, truth.ego, fresh)
         world.apply_ego_accel(accel, driver.sees_signal(truth.t_s, truth.ego, fresh))
     source.finish()
+    if progress is not None:
+        progress(duration_s, duration_s, "")
     return rows

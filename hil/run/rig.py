@@ -37,7 +37,7 @@ from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S, EXTERNAL, DutSilent, spli
 from hil.run.fault_control import build_rig_faults
 from hil.run.hub import RunCredentials, free_port
 from hil.run.launch import LaunchPlan, effective_scenario, plan_launch, run_table, write_world_files
-from hil.run.loop import NoWarnings, WarningAges, WarningSource, run_loop
+from hil.run.loop import LoopProgress, NoWarnings, WarningAges, WarningSource, run_loop
 from hil.run.participants import (
     RECORDING_FILE,
     Mode,
@@ -94,6 +94,7 @@ class RunOptions:
     display_port: int | None = None
     can_tools: tuple[str, ...] = ()
     on_can_tools: CanToolsReady | None = None
+    progress: LoopProgress | None = None
 
 
 @dataclass
@@ -137,6 +138,7 @@ def run_scenario(
     display_port: int | None = None,
     can_tools: Sequence[str] = (),
     on_can_tools: CanToolsReady | None = None,
+    progress: LoopProgress | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -171,7 +173,9 @@ def run_scenario(
     `can_tools`: users for python-can tools (`can.logger`, `can.viewer`) that read the
     vehicle CAN of the run, with credentials of their own; `on_can_tools` is told where and how
     they connect once the credentials are written (`CanToolsReady`). They watch from outside
-    the barrier: a lockstep run does not wait for them."""
+    the barrier: a lockstep run does not wait for them.
+    `progress`: told how far the closed loop has come, once a simulated second, with the
+    status of the warning shown (`hil.run.loop.LoopProgress`)."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     if foxglove_port is not None and (not record or warner == NO_WARNER):
         raise ValueError("the live view in Foxglove is the recorder's: a run without one has none")
@@ -211,6 +215,7 @@ def run_scenario(
             display_port,
             tuple(can_tools),
             on_can_tools,
+            progress,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -307,7 +312,7 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
                     bus = _start_bus(sc, world, mode, out_dir, options)
-                rows = _closed_loop(sc, world, bus, drv, oracle, ages, out_dir)
+                rows = _closed_loop(sc, world, bus, drv, oracle, ages, out_dir, options.progress)
             except (ProcessDied, LockstepError, ConnectionError, DutSilent) as err:
                 error = f"{type(err).__name__}: {err}"
                 if bus is not None and not bus.hub.alive():  # every node lost it: the cause
@@ -360,6 +365,7 @@ def _closed_loop(
     oracle: Oracle,
     ages: WarningAges,
     out_dir: Path,
+    progress: LoopProgress | None,
 ) -> list[TrajectoryRow]:
     """SUMO started, the bus session ready, the closed loop run to the scenario's end."""
     world.start()
@@ -367,7 +373,7 @@ def _closed_loop(
         bus.wait_ready()
     source: WarningSource = bus if bus is not None else NoWarnings()
     with TrajectoryWriter(out_dir / PARTIAL_TRAJECTORY_FILE) as writer:  # until the run ends
-        return run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
+        return run_loop(world, sc.duration_s, source, drv, oracle, writer, ages, progress)
 
 
 def _write_up(

@@ -50,12 +50,25 @@ def test_the_driver_acts_on_the_source_s_warning_and_the_rows_show_it(tmp_path: 
     sc = _short("single-red", 12.0)
     source = _Scripted()
     driver = make_driver("compliant", {})
+    told: list[tuple[float, float, str]] = []
     with (
         SumoWorld(sc, tmp_path, ego_obeys_signals=driver.obeys_signals) as world,
         TrajectoryWriter(tmp_path / "trajectory.csv") as writer,
     ):
-        rows = run_loop(world, sc.duration_s, source, driver, Oracle(), writer)
+        rows = run_loop(
+            world,
+            sc.duration_s,
+            source,
+            driver,
+            Oracle(),
+            writer,
+            progress=lambda *a: told.append(a),
+        )
     assert source.steps == list(range(120)) and source.finished == 1
+    # once a simulated second, with the status of the warning shown, then the end
+    assert [round(t) for t, _d, _w in told] == [*range(12), 12]
+    assert {d for _t, d, _w in told} == {12.0}
+    assert told[0][2] == "starting" and told[6][2] == "warner: ok" and told[-1][2] == ""
     written = read_trajectory(tmp_path / "trajectory.csv")
     assert [(r.t_s, r.u, r.color) for r in written] == [(r.t_s, r.u, r.color) for r in rows]
     before = [r for r in rows if r.t_s < 5.0]
