@@ -25,13 +25,11 @@ why it is off unless asked for.
 from __future__ import annotations
 
 import logging
-from typing import Any
 
 import foxglove
 
-from rlrws.bus import mcap_format
 from rlrws.bus.foxglove_settings import FoxgloveSettings, LiveViewError
-from rlrws.bus.mcap_format import ChannelMessage
+from rlrws.bus.mcap_format import ChannelMessage, ChannelSchema
 from rlrws.bus.recording_views import ViewChannel, ViewDecoder
 
 log = logging.getLogger(__name__)
@@ -57,7 +55,7 @@ class LiveViews:
             ) from None
         self.host = settings.host
         self._decoder = ViewDecoder(epoch_ns)
-        self._advertised: dict[str, tuple[foxglove.Channel, dict[str, Any]]] = {}
+        self._advertised: dict[str, tuple[foxglove.Channel, ChannelSchema]] = {}
 
     @property
     def url(self) -> str:
@@ -83,12 +81,8 @@ class LiveViews:
             advertised[0].close()
         channel = foxglove.Channel(
             view.topic,
-            schema=foxglove.Schema(
-                name=schema["title"],
-                encoding=mcap_format.SCHEMA_ENCODING,
-                data=mcap_format.schema_bytes(schema),
-            ),
-            message_encoding=mcap_format.MESSAGE_ENCODING,
+            schema=foxglove.Schema(name=schema.name, encoding=schema.encoding, data=schema.data),
+            message_encoding=view.message_encoding,
             context=self._context,
             metadata=view.metadata,
         )

@@ -27,7 +27,7 @@ import json
 import math
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
-from typing import Any
+from typing import Any, Protocol
 
 RAW_SCHEMA_NAME = "rlrws.RawPayload"
 RAW_SCHEMA: dict[str, Any] = {
@@ -42,6 +42,7 @@ RAW_SCHEMA: dict[str, Any] = {
     "required": ["data"],
 }
 MESSAGE_ENCODING = "json"
+"""The message encoding of every channel but Foxglove's own types (protobuf)."""
 SCHEMA_ENCODING = "jsonschema"
 METADATA_NAME = "rlrws"
 _UNIX_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
@@ -62,6 +63,38 @@ def schema_bytes(schema: dict[str, Any]) -> bytes:
     """A channel's JSON Schema as its schema record (and a live view's advertisement) holds
     it."""
     return json.dumps(schema).encode()
+
+
+class _SdkSchema(Protocol):
+    """A schema as the Foxglove SDK gives it (`foxglove.Schema`)."""
+
+    name: str
+    encoding: str
+    data: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelSchema:
+    """A channel's schema as a recording's schema record and a live view's advertisement hold
+    it: its name, its encoding (`jsonschema`, or `protobuf` for Foxglove's own types) and its
+    bytes."""
+
+    name: str
+    encoding: str
+    data: bytes
+
+    @classmethod
+    def json(cls, schema: dict[str, Any]) -> ChannelSchema:
+        """A JSON Schema (named by its `title`)."""
+        return cls(schema["title"], SCHEMA_ENCODING, schema_bytes(schema))
+
+    @classmethod
+    def of(cls, sdk: _SdkSchema) -> ChannelSchema:
+        """A schema of the Foxglove SDK (`foxglove.messages.X.get_schema()`)."""
+        return cls(sdk.name, sdk.encoding, bytes(sdk.data))
+
+
+RAW_CHANNEL_SCHEMA = ChannelSchema.json(RAW_SCHEMA)
 
 
 def raw_topic(publisher: str, key: str) -> str:
@@ -149,9 +182,3 @@ def check_recordable(first: datetime, span_s: float = 0.0) -> None:
 def epoch_ns(utc_epoch: datetime) -> int:
     """UTC nanoseconds of the run clock's t = 0 (exact: datetimes are whole microseconds)."""
     return (utc_epoch - _UNIX_EPOCH) // timedelta(microseconds=1) * 1000
-
-
-def stamp(time_ns: int) -> dict[str, int]:
-    """A Foxglove `time` ({sec, nsec}) of UTC nanoseconds."""
-    sec, nsec = divmod(time_ns, 1_000_000_000)
-    return {"sec": sec, "nsec": nsec}

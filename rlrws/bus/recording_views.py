@@ -35,21 +35,23 @@ import math
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
 import cantools.database
+import foxglove.messages
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from rlrws.bus import keys, mcap_format
+from rlrws.bus import keys, mcap_format, view_schemas
 from rlrws.bus.can_zenoh import decode_can_frame
 from rlrws.bus.dbc import vehicle_dbc
 from rlrws.bus.json_schema import SchemaBuilder
-from rlrws.bus.mcap_format import ChannelMessage
+from rlrws.bus.mcap_format import ChannelMessage, ChannelSchema
 from rlrws.j2735.canonical import to_canonical
 from rlrws.j2735.frame import decode_raw
 from rlrws.j2735.messages import Bsm, BsmCore
@@ -61,65 +63,47 @@ FIX_SOURCES = {keys.OBU_GNSS: "ego", keys.OBU_V2X: None}
 """Keys whose BSMs become LocationFix messages: the ego's GNSS (frame `ego`), the connected
 vehicles' (None: frame = their TemporaryID). `v2x/air` is left out: what the OBU relays of it
 is on `obu/v2x` already."""
-COVARIANCE_APPROXIMATED = 1
-COVARIANCE_UNKNOWN = 0
-LOCATION_FIX_SCHEMA: dict[str, Any] = {
-    # the field names and types of foxglove's published JSON schema (foxglove/schemas)
-    "title": "foxglove.LocationFix",
-    "description": "A navigation satellite fix for any Global Navigation Satellite System",
-    "type": "object",
-    "properties": {
-        "timestamp": {
-            "type": "object",
-            "title": "time",
-            "properties": {
-                "sec": {"type": "integer", "minimum": 0},
-                "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
-            },
-        },
-        "frame_id": {"type": "string"},
-        "latitude": {"type": "number"},
-        "longitude": {"type": "number"},
-        "altitude": {"type": "number"},
-        "position_covariance": {
-            "type": "array",
-            "items": {"type": "number"},
-            "minItems": 9,
-            "maxItems": 9,
-        },
-        "position_covariance_type": {
-            "title": "foxglove.PositionCovarianceType",
-            "oneOf": [
-                {"title": "UNKNOWN", "const": 0},
-                {"title": "APPROXIMATED", "const": 1},
-                {"title": "DIAGONAL_KNOWN", "const": 2},
-                {"title": "KNOWN", "const": 3},
-            ],
-        },
-    },
-}
+_FIX = foxglove.messages.LocationFix
+CovarianceType = foxglove.messages.LocationFixPositionCovarianceType
+FIX_SCHEMA = ChannelSchema.of(_FIX.get_schema())
+"""The schema of `/fix/<vehicle>`: Foxglove's own `foxglove.LocationFix`, as the Foxglove SDK
+carries it (protobuf, the encoding of every schema the SDK ships), so the map panel reads the
+type it defines and nothing here copies it."""
+FIX_ENCODING = "protobuf"
 
 
 @dataclass(slots=True)
 class ViewChannel:
-    """A channel of the views: its topic, metadata and schema, fixed (raw, fixes) or inferred
-    from every message it has had so far (decoded)."""
+    """A channel of the views: its topic, metadata, message encoding and schema, fixed (raw,
+    decoded JSON, fixes) or, for the J2735 keys, inferred from every message it has had so
+    far."""
 
     topic: str
     metadata: dict[str, str]
-    source: SchemaBuilder | dict[str, Any]
+    source: SchemaBuilder | ChannelSchema
+    message_encoding: str = mcap_format.MESSAGE_ENCODING
 
-    def schema(self) -> dict[str, Any]:
-        """The channel's JSON Schema; an inferred one is titled `rlrws:<publisher>/<key>`
-        (one name per channel: Foxglove keys its datatypes by schema name)."""
+    def schema(self) -> ChannelSchema:
+        """The channel's schema; an inferred one is titled `rlrws:<publisher>/<key>` (one name
+        per channel: Foxglove keys its datatypes by schema name)."""
         if isinstance(self.source, SchemaBuilder):
             meta = self.metadata
-            return self.source.schema(f"rlrws:{meta['publisher']}/{meta['key']}")
+            return ChannelSchema.json(
+                self.source.schema(f"rlrws:{meta['publisher']}/{meta['key']}")
+            )
         return self.source
 
     def observe(self, message: dict[str, Any]) -> bool:
         """Take a message into an inferred schema; whether the schema may have changed."""
         return isinstance(self.source, SchemaBuilder) and self.source.observe(message)
+
+
+@cache
+def decoded_channel_schema(key: str) -> ChannelSchema | None:
+    """The schema of `key`'s decoded channel (`rlrws.bus.view_schemas`), None where it is
+    inferred (the J2735 keys)."""
+    schema = view_schemas.decoded_schema(key)
+    return None if schema is None else ChannelSchema.json(schema)
 
 
 def _json_default(value: object) -> object:
@@ -169,7 +153,9 @@ def _can_message(payload: bytes) -> dict[str, Any]:
 
 def decode_payload(key: str, payload: bytes) -> tuple[dict[str, Any], BsmCore | None]:
     """{"decoder", "message"} of a payload on `key` (or {"decoder": "hex", "hex", "error"}),
-    and the BSM's core data if it is a BSM."""
+    and the BSM's core data if it is a BSM. A JSON payload on a key with a model
+    (`view_schemas.model_of`) is decoded only if its model accepts it, so every `message` is
+    valid against the channel's schema; the message is the payload's JSON as sent."""
     try:
         if key in keys.V2X_KEYS:
             raw = decode_raw(payload)
@@ -180,6 +166,9 @@ def decode_payload(key: str, payload: bytes) -> tuple[dict[str, Any], BsmCore | 
             return body, None
         if key.startswith("can/"):
             return {"decoder": "can", "message": _can_message(payload)}, None
+        model = view_schemas.model_of(key)
+        if model is not None:
+            model.from_json(payload)  # MessageError (a ValueError) naming the bad field
         message = json.loads(payload)
         if not isinstance(message, dict):
             raise ValueError(f"JSON {type(message).__name__}, not an object")
@@ -190,25 +179,28 @@ def decode_payload(key: str, payload: bytes) -> tuple[dict[str, Any], BsmCore | 
         return {"decoder": "hex", "hex": payload.hex(), "error": repr(err)}, None
 
 
-def location_fix(core: BsmCore, stamp_ns: int, frame_id: str) -> dict[str, Any] | None:
+def location_fix(
+    core: BsmCore, stamp_ns: int, frame_id: str
+) -> foxglove.messages.LocationFix | None:
     """The foxglove.LocationFix of a BSM's position (None without one). The covariance is
     approximated from the positional accuracy's semi-major axis, east and north alike."""
     if core.lat_deg is None or core.lon_deg is None:
         return None
     covariance = [0.0] * 9
-    kind = COVARIANCE_UNKNOWN
+    kind = CovarianceType.Unknown
     if core.semi_major_m is not None:
         covariance[0] = covariance[4] = core.semi_major_m**2
-        kind = COVARIANCE_APPROXIMATED
-    return {
-        "timestamp": mcap_format.stamp(stamp_ns),
-        "frame_id": frame_id,
-        "latitude": core.lat_deg,
-        "longitude": core.lon_deg,
-        "altitude": core.elev_m if core.elev_m is not None else 0.0,
-        "position_covariance": covariance,
-        "position_covariance_type": kind,
-    }
+        kind = CovarianceType.Approximated
+    sec, nsec = divmod(stamp_ns, 1_000_000_000)
+    return _FIX(
+        timestamp=foxglove.messages.Timestamp(sec=sec, nsec=nsec),
+        frame_id=frame_id,
+        latitude=core.lat_deg,
+        longitude=core.lon_deg,
+        altitude=core.elev_m if core.elev_m is not None else 0.0,
+        position_covariance=covariance,
+        position_covariance_type=kind,
+    )
 
 
 def _records(stream: IO[bytes]) -> Iterator[McapRecord]:
@@ -252,12 +244,15 @@ class ViewDecoder:
         raw = self.raw.get((publisher, key))
         if raw is None:
             raw = self.raw[(publisher, key)] = ViewChannel(
-                mcap_format.raw_topic(publisher, key), meta, mcap_format.RAW_SCHEMA
+                mcap_format.raw_topic(publisher, key), meta, mcap_format.RAW_CHANNEL_SCHEMA
             )
         decoded = self.decoded.get((publisher, key))
         if decoded is None:
+            schema = decoded_channel_schema(key)
             decoded = self.decoded[(publisher, key)] = ViewChannel(
-                mcap_format.decoded_topic(publisher, key), meta, SchemaBuilder()
+                mcap_format.decoded_topic(publisher, key),
+                meta,
+                SchemaBuilder() if schema is None else schema,
             )
         body, bsm = decode_payload(key, mcap_format.raw_payload(msg.data))
         envelope = {
@@ -291,9 +286,11 @@ class ViewDecoder:
             channel = self.fixes[frame_id] = ViewChannel(
                 mcap_format.fix_topic(frame_id),
                 {"vehicle": frame_id, "key": key},
-                LOCATION_FIX_SCHEMA,
+                FIX_SCHEMA,
+                FIX_ENCODING,
             )
-        return channel, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, _dumps(fix)), False
+        data = fix.encode()
+        return channel, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, data), False
 
 
 class _Views:
@@ -338,7 +335,7 @@ class _Views:
             writer = Writer(stream, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
             writer.start(profile="", library="rlrws-record")
             writer.add_metadata(mcap_format.METADATA_NAME, metadata)
-            schema_ids: dict[str, int] = {}
+            schema_ids: dict[ChannelSchema, int] = {}
             timeline: list[tuple[int, ChannelMessage]] = []
             channels = self.decoder.channels
             topics = [c.topic for c in channels]
@@ -346,17 +343,12 @@ class _Views:
                 raise ValueError(f"two channels of one topic among {sorted(topics)}")
             for channel in channels:
                 schema = channel.schema()
-                if schema["title"] not in schema_ids:
-                    schema_ids[schema["title"]] = writer.register_schema(
-                        schema["title"],
-                        mcap_format.SCHEMA_ENCODING,
-                        mcap_format.schema_bytes(schema),
+                if schema not in schema_ids:
+                    schema_ids[schema] = writer.register_schema(
+                        schema.name, schema.encoding, schema.data
                     )
                 channel_id = writer.register_channel(
-                    channel.topic,
-                    mcap_format.MESSAGE_ENCODING,
-                    schema_ids[schema["title"]],
-                    channel.metadata,
+                    channel.topic, channel.message_encoding, schema_ids[schema], channel.metadata
                 )
                 timeline.extend((channel_id, m) for m in self._messages[channel.topic])
             timeline.sort(key=lambda item: item[1].log_ns)  # stable: file order among equals

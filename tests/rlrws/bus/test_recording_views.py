@@ -11,10 +11,12 @@ from pathlib import Path
 from typing import Any
 
 import can
+import foxglove.messages
 import jsonschema
 import pytest
 from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
+from support.foxglove_schemas import channel_message, foxglove_problems, protobuf_message
 
 from rlrws.bus import dbc, keys, mcap_format, recording_views
 from rlrws.bus.can_zenoh import encode_can_frame
@@ -30,6 +32,8 @@ from rlrws.bus.recording_views import (
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_bsm, rig_spat
 from rlrws.messages.can_frames import VehicleDynamics
+from rlrws.messages.heartbeat import Heartbeat
+from rlrws.messages.warning import WarningMessage
 
 UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
 EPOCH_NS = mcap_format.epoch_ns(UTC_EPOCH)
@@ -50,10 +54,33 @@ def _can(value: VehicleDynamics) -> bytes:
     return encode_can_frame(dbc.encode(value))
 
 
+def _warning(**fields: Any) -> WarningMessage:
+    return WarningMessage(
+        **{
+            "t_s": 0.3,
+            "value": 0.0,
+            "color": "yellow",
+            "diameter": 0.5,
+            "advised_accel_mps2": -1.0,
+            "status": "ok",
+            "algorithm": "a",
+            "solver": "s",
+            "solver_status": "x",
+            "solve_ms": 0.0,
+            **fields,
+        }
+    )
+
+
+def _heartbeat() -> bytes:
+    """A heartbeat as a node sends it: `reason` null, no `t_s`."""
+    return Heartbeat(name="rlrws-warner", state="ok", counters={"sent": 3}).to_json_bytes()
+
+
 def _run_payloads() -> list[Payload]:
     spat = encode_frame(rig_spat(UTC_EPOCH))
     ego, other = rig_bsm(), rig_bsm(dsecond_ms=500)
-    warning = {"value": 3.5, "color": "yellow", "spat_stamp_s": None, "plan_u": []}
+    warning = _warning(value=3.5, spat_stamp_s=None, plan_u=(None, 1.0))
     frame = can.Message(arbitration_id=0x7FF, data=[1], is_extended_id=False)
     return [
         ("rsu-sim", keys.V2X_AIR, 0.0, spat),
@@ -64,9 +91,10 @@ def _run_payloads() -> list[Payload]:
         ("obu-sim", "can/vehicle", 0.2, _can(VehicleDynamics(12.5, -0.5, False))),
         ("obu-sim", "can/vehicle", 0.3, encode_can_frame(frame)),  # not in the DBC
         ("rlrws-warner", "can/vehicle", 0.3, b"\x00short"),
-        ("rlrws-warner", keys.WARNER_WARNING, 0.3, json.dumps(warning).encode()),
-        ("rlrws-warner", keys.WARNER_WARNING, 0.4, json.dumps({**warning, "value": 4}).encode()),
-        ("rig", keys.TRUTH_SIGNAL, 0.4, b'{"t_s": NaN, "state": "R"}'),
+        ("rlrws-warner", keys.WARNER_WARNING, 0.3, warning.to_json_bytes()),
+        ("rlrws-warner", keys.WARNER_WARNING, 0.4, _warning(value=4.0).to_json_bytes()),
+        ("rlrws-warner", keys.node_status("rlrws-warner"), 0.4, _heartbeat()),
+        ("rig", keys.TRUTH_SIGNAL, 0.4, b'{"t_s": NaN, "state": "R"}'),  # not SignalTruth
         ("rig", "probe", 0.5, b"[1, 2]"),  # JSON, but not an object
     ]
 
@@ -74,31 +102,6 @@ def _run_payloads() -> list[Payload]:
 def _messages(path: Path) -> list[tuple[Any, Any, Any]]:
     with path.open("rb") as stream:
         return list(make_reader(stream).iter_messages(log_time_order=False))
-
-
-def _foxglove_problems(schema: dict[str, Any], where: str = "") -> list[str]:
-    """What Foxglove's and Lichtblick's JSON Schema parser (`parseJsonSchema` of
-    @lichtblick/mcap-support) refuses: an object without properties, a property without one
-    supported type, an untyped or nested array item."""
-    if schema.get("type") != "object" or not isinstance(schema.get("properties"), dict):
-        return [f"{where}: not an object with properties"]
-    problems = []
-    for name, prop in schema["properties"].items():
-        at = f"{where}.{name}"
-        if "oneOf" in prop:
-            if not all(isinstance(alt.get("const"), int) for alt in prop["oneOf"]):
-                problems.append(f"{at}: oneOf of other than numbers")
-        elif prop.get("type") == "object":
-            problems += _foxglove_problems(prop, at)
-        elif prop.get("type") == "array":
-            item_type = prop.get("items", {}).get("type")
-            if item_type == "object":
-                problems += _foxglove_problems(prop["items"], at + "[]")
-            elif item_type not in ("boolean", "string", "number", "integer"):
-                problems.append(f"{at}: array of {item_type!r}")
-        elif prop.get("type") not in ("boolean", "string", "number", "integer"):
-            problems.append(f"{at}: type {prop.get('type')!r}")
-    return problems
 
 
 @pytest.fixture(scope="module")
@@ -114,20 +117,43 @@ def test_every_channel_has_registered_encodings_and_a_foxglove_schema(decoded: P
         summary = make_reader(stream).get_summary()
     assert summary is not None
     for channel in summary.channels.values():
-        assert channel.message_encoding == MessageEncoding.JSON, channel.topic
         schema = summary.schemas[channel.schema_id]
+        if channel.topic.startswith("/fix/"):  # Foxglove's own type, as the SDK defines it
+            assert (channel.message_encoding, schema.encoding) == ("protobuf", "protobuf")
+            assert schema.name == "foxglove.LocationFix"
+            assert schema.data == foxglove.messages.LocationFix.get_schema().data
+            continue
+        assert channel.message_encoding == MessageEncoding.JSON, channel.topic
         assert schema.encoding == SchemaEncoding.JSONSchema, channel.topic
         jsonschema.Draft202012Validator.check_schema(json.loads(schema.data))
-        assert _foxglove_problems(json.loads(schema.data)) == [], channel.topic
+        assert foxglove_problems(json.loads(schema.data)) == [], channel.topic
     names = [s.name for s in summary.schemas.values()]
     assert len(names) == len(set(names))  # Foxglove keys its datatypes by schema name
+
+
+def test_a_key_with_a_model_has_the_model_s_schema_before_any_message(decoded: Path) -> None:
+    """Two warners' warnings and every heartbeat: one schema record per model, with its
+    required fields, whoever published."""
+    with decoded.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    by_topic = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
+    warning = by_topic["/rlrws-warner/warner/warning"]
+    assert warning.name == "rlrws.WarningMessage"
+    message = json.loads(warning.data)["properties"]["message"]
+    assert {"t_s", "value", "color", "status"} <= set(message["required"])
+    assert by_topic["/rlrws-warner/node/rlrws-warner/status"].name == "rlrws.Heartbeat"
+    assert by_topic["/obu-sim/can/vehicle"].name == "rlrws.CanFrame"
+    assert by_topic["/rig/probe"].name == "rlrws.JsonObject"
 
 
 def test_every_message_is_valid_against_its_channel_s_schema(decoded: Path) -> None:
     messages = _messages(decoded)
     assert len(messages) > 2 * len(_run_payloads())  # raw, decoded and the fixes
     for schema, channel, msg in messages:
-        body = json.loads(msg.data, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+        body = channel_message(channel.message_encoding, schema.name, schema.data, msg.data)
+        if channel.message_encoding == "protobuf":
+            continue  # it decodes with its schema: that is what protobuf checks
         validator = jsonschema.Draft202012Validator(json.loads(schema.data))
         assert [e.message for e in validator.iter_errors(body)] == [], channel.topic
 
@@ -143,21 +169,21 @@ def test_bsms_become_location_fixes_of_the_ego_and_the_connected_vehicles(
     decoded: Path,
 ) -> None:
     fixes = {
-        c.topic: (json.loads(m.data), m.log_time)
-        for _s, c, m in _messages(decoded)
+        c.topic: (protobuf_message(s.name, s.data, m.data), m.log_time)
+        for s, c, m in _messages(decoded)
         if c.topic.startswith("/fix/")
     }
     ego, log_ns = fixes["/fix/ego"]
     core = rig_bsm().core
-    assert ego["latitude"] == pytest.approx(core.lat_deg, abs=1e-7)
-    assert ego["longitude"] == pytest.approx(core.lon_deg, abs=1e-7)
-    assert ego["altitude"] == pytest.approx(270.3)
-    assert ego["frame_id"] == "ego"
-    assert ego["position_covariance"] == pytest.approx([2.25, 0, 0, 0, 2.25, 0, 0, 0, 0])
-    assert ego["position_covariance_type"] == 1  # APPROXIMATED
-    assert ego["timestamp"] == {"sec": EPOCH_NS // 10**9, "nsec": 100_000_000}  # created
+    assert ego.latitude == pytest.approx(core.lat_deg, abs=1e-7)
+    assert ego.longitude == pytest.approx(core.lon_deg, abs=1e-7)
+    assert ego.altitude == pytest.approx(270.3)
+    assert ego.frame_id == "ego"
+    assert list(ego.position_covariance) == pytest.approx([2.25, 0, 0, 0, 2.25, 0, 0, 0, 0])
+    assert ego.position_covariance_type == 1  # APPROXIMATED
+    assert (ego.timestamp.seconds, ego.timestamp.nanos) == (EPOCH_NS // 10**9, 100_000_000)
     assert log_ns == EPOCH_NS + 200_000_000  # delivered
-    assert fixes["/fix/12345678"][0]["frame_id"] == "12345678"
+    assert fixes["/fix/12345678"][0].frame_id == "12345678"
 
 
 def test_times_are_utc_nanoseconds_of_the_run_clock(decoded: Path) -> None:
@@ -181,7 +207,10 @@ def test_payloads_are_decoded_or_kept_as_hex_with_the_reason(decoded: Path) -> N
     (short,) = bodies["/rlrws-warner/can/vehicle"]
     assert short["decoder"] == "hex" and short["hex"] == b"\x00short".hex() and short["error"]
     assert [w["message"]["value"] for w in bodies["/rlrws-warner/warner/warning"]] == [3.5, 4]
-    assert bodies["/rig/truth/signal"][0]["message"] == {"t_s": None, "state": "R"}
+    (heartbeat,) = bodies["/rlrws-warner/node/rlrws-warner/status"]
+    assert heartbeat["message"]["reason"] is None and heartbeat["message"]["counters"]
+    (signal,) = bodies["/rig/truth/signal"]  # JSON, but not what SignalTruth accepts
+    assert signal["decoder"] == "hex" and "SignalTruth" in signal["error"]
     assert bodies["/rig/probe"][0]["decoder"] == "hex"
     assert "not an object" in bodies["/rig/probe"][0]["error"]
 
