@@ -5,7 +5,8 @@ the live view (`rlrws.bus.foxglove_live`): written from the protocol's specifica
 It connects with the protocol's subprotocols, reads the server's `advertise` and `unadvertise`
 operations, subscribes to every channel as it is advertised (again when a topic is advertised
 anew) and keeps each binary message data (opcode 1: subscription id, log time, payload) by
-topic, in a thread of its own until the server closes the connection or `close` is called."""
+topic, in a thread of its own until the server closes the connection or `close` is called: a
+JSON channel's payload as the JSON it holds, any other's (protobuf) as its bytes."""
 
 from __future__ import annotations
 
@@ -31,12 +32,16 @@ class Received:
     server_info: dict[str, Any] = field(default_factory=dict)
     channels: dict[int, dict[str, Any]] = field(default_factory=dict)
     latest: dict[str, dict[str, Any]] = field(default_factory=dict)
-    messages: dict[str, list[tuple[int, dict[str, Any]]]] = field(default_factory=dict)
+    messages: dict[str, list[tuple[int, Any]]] = field(default_factory=dict)
     subprotocol: str | None = None
 
     def schemas(self) -> dict[str, tuple[str, dict[str, Any]]]:
-        """Each topic's latest (schemaName, schema) as advertised."""
-        return {t: (c["schemaName"], json.loads(c["schema"])) for t, c in self.latest.items()}
+        """Each JSON topic's latest (schemaName, schema) as advertised."""
+        return {
+            t: (c["schemaName"], json.loads(c["schema"]))
+            for t, c in self.latest.items()
+            if c["encoding"] == "json"
+        }
 
 
 class FoxgloveClient:
@@ -46,7 +51,7 @@ class FoxgloveClient:
     def __init__(self, url: str, *, connect_within_s: float = 60.0) -> None:
         self.received = Received()
         self._lock = threading.Lock()
-        self._subscriptions: dict[int, str] = {}
+        self._subscriptions: dict[int, tuple[str, str]] = {}  # id: topic, encoding
         self._next_id = 1
         self._ws: ClientConnection | None = None
         self._connected = threading.Event()
@@ -107,7 +112,7 @@ class FoxgloveClient:
                     self.received.latest[channel["topic"]] = channel
                     sub_id = self._next_id
                     self._next_id += 1
-                    self._subscriptions[sub_id] = channel["topic"]
+                    self._subscriptions[sub_id] = (channel["topic"], channel["encoding"])
                     subscribe.append({"id": sub_id, "channelId": channel["id"]})
                 assert self._ws is not None
                 self._ws.send(json.dumps({"op": "subscribe", "subscriptions": subscribe}))
@@ -116,9 +121,9 @@ class FoxgloveClient:
         if frame[0] != MESSAGE_DATA:
             return
         sub_id, log_ns = struct.unpack_from("<IQ", frame, 1)
-        payload = json.loads(frame[13:])
         with self._lock:
-            topic = self._subscriptions[sub_id]
+            topic, encoding = self._subscriptions[sub_id]
+            payload = json.loads(frame[13:]) if encoding == "json" else bytes(frame[13:])
             self.received.messages.setdefault(topic, []).append((log_ns, payload))
 
     def wait_closed(self, within_s: float = 120.0) -> Received:

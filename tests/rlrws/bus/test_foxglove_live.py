@@ -1,13 +1,15 @@
 """The live view in Foxglove: what a Foxglove WebSocket client is advertised and sent is what
 `decode_recording` writes of the same messages (topics, metadata, schemas, message data, log
-times), a channel whose inferred schema changes is advertised anew, and the server binds a
-free loopback port only."""
+times), a channel whose schema comes from its model is advertised once, a J2735 channel whose
+inferred schema changes anew, and the server binds a free loopback port only."""
 
 from __future__ import annotations
 
+import base64
 import json
 import socket
 import time
+from collections import Counter
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
@@ -28,18 +30,40 @@ from rlrws.bus.recording_views import decode_recording
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_bsm, rig_spat
 from rlrws.messages.can_frames import VehicleDynamics
+from rlrws.messages.warning import WarningMessage
 
 UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
 EPOCH_NS = mcap_format.epoch_ns(UTC_EPOCH)
 WARNING = f"/rlrws-warner/{keys.WARNER_WARNING}"
+V2X = f"/obu-sim/{keys.OBU_V2X}"
 READY = "/probe/ready"
 WITHIN_S = 30.0  # a bound on waiting for the server's thread, never a measured time
 
 
+def _warning(**fields: Any) -> bytes:
+    return WarningMessage(
+        **{
+            "t_s": 0.3,
+            "value": 3.5,
+            "color": "yellow",
+            "diameter": 0.5,
+            "advised_accel_mps2": -1.0,
+            "status": "ok",
+            "algorithm": "a",
+            "solver": "s",
+            "solver_status": "x",
+            "solve_ms": 0.0,
+            "spat_stamp_s": 12.5,
+            **fields,
+        }
+    ).to_json_bytes()
+
+
 def _payloads() -> list[tuple[str, str, bytes]]:
-    """A run's kinds of messages: SPaT and BSMs (fixes), CAN, warnings whose schema changes
-    (a field first a number, then null), a payload that does not decode."""
-    warning = {"value": 3.5, "color": "yellow", "spat_stamp_s": 12.5, "plan_u": []}
+    """A run's kinds of messages: SPaT and BSMs (fixes), CAN, warnings that an inferred schema
+    would have declared three ways (a field first an empty array, then numbers, then another
+    null), a BSM then a payload that does not decode on one J2735 key (whose inferred schema
+    changes)."""
     return [
         ("rsu-sim", keys.V2X_AIR, encode_frame(rig_spat(UTC_EPOCH))),
         ("obu-sim", keys.OBU_GNSS, encode_frame(rig_bsm())),
@@ -50,13 +74,9 @@ def _payloads() -> list[tuple[str, str, bytes]]:
             "can/vehicle",
             encode_can_frame(dbc.encode(VehicleDynamics(12.5, -0.5, False))),
         ),
-        ("rlrws-warner", keys.WARNER_WARNING, json.dumps(warning).encode()),
-        ("rlrws-warner", keys.WARNER_WARNING, json.dumps({**warning, "plan_u": [1.5]}).encode()),
-        (
-            "rlrws-warner",
-            keys.WARNER_WARNING,
-            json.dumps({**warning, "spat_stamp_s": None}).encode(),
-        ),
+        ("rlrws-warner", keys.WARNER_WARNING, _warning()),
+        ("rlrws-warner", keys.WARNER_WARNING, _warning(plan_u=(1.5,))),
+        ("rlrws-warner", keys.WARNER_WARNING, _warning(spat_stamp_s=None)),
     ]
 
 
@@ -128,15 +148,25 @@ def _file_channels(path: Path) -> dict[str, dict[str, Any]]:
             "metadata": dict(channel.metadata),
             "schemaName": schema.name,
             "schemaEncoding": schema.encoding,
-            "schema": json.loads(schema.data),
+            "schema": _schema(schema.encoding, schema.data),
         }
     return out
+
+
+def _schema(encoding: str, data: bytes | str) -> Any:
+    """A schema as a recording holds it and as a live client is advertised it (a protobuf
+    FileDescriptorSet in base64, as the protocol sends binary schemas), in one form."""
+    if encoding == "protobuf":
+        return data if isinstance(data, bytes) else base64.b64decode(data)
+    return json.loads(data)
 
 
 def _file_messages(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
     with path.open("rb") as stream:
         return {
-            (channel.topic, msg.log_time): json.loads(msg.data)
+            (channel.topic, msg.log_time): (
+                json.loads(msg.data) if channel.message_encoding == "json" else msg.data
+            )
             for _schema, channel, msg in make_reader(stream).iter_messages()
         }
 
@@ -152,7 +182,7 @@ def test_a_client_is_advertised_the_recordings_channels_with_their_schemas(
             "metadata": channel["metadata"],
             "schemaName": channel["schemaName"],
             "schemaEncoding": channel["schemaEncoding"],
-            "schema": json.loads(channel["schema"]),
+            "schema": _schema(channel["schemaEncoding"], channel["schema"]),
         }
         for topic, channel in received.latest.items()
     }
@@ -163,17 +193,20 @@ def test_a_client_is_advertised_the_recordings_channels_with_their_schemas(
     assert sum(1 for t in received.latest.values() if t["topic"].startswith("/fix/")) == 2
 
 
-def test_a_channel_whose_schema_changes_is_advertised_anew(
+def test_a_channel_of_a_model_is_advertised_once_an_inferred_one_anew(
     live_run: tuple[Received, Path],
 ) -> None:
+    """The warnings' schema is the model's from the first message on; the J2735 channel's is
+    inferred, so a payload that does not decode (hex and error) widens it."""
     received, _ = live_run
-    warnings = [c for c in received.channels.values() if c["topic"] == WARNING]
-    schemas = [json.loads(c["schema"])["properties"]["message"]["properties"] for c in warnings]
-    assert len(warnings) == 3  # plan_u's items first seen; spat_stamp_s null
-    assert "plan_u" not in schemas[0] and schemas[1]["plan_u"]["items"]  # [] is undeclared
-    assert "spat_stamp_s" in schemas[1] and "spat_stamp_s" not in schemas[2]
-    raw = [c for c in received.channels.values() if c["topic"] == f"/raw{WARNING}"]
-    assert len(raw) == 1  # a fixed schema is advertised once
+    advertised = Counter(c["topic"] for c in received.channels.values())
+    assert advertised[WARNING] == advertised[f"/raw{WARNING}"] == 1
+    assert advertised["/fix/ego"] == advertised["/obu-sim/can/vehicle"] == 1
+    (warning,) = (c for c in received.channels.values() if c["topic"] == WARNING)
+    assert warning["schemaName"] == "rlrws.WarningMessage"
+    v2x = [json.loads(c["schema"]) for c in received.channels.values() if c["topic"] == V2X]
+    assert len(v2x) == 2
+    assert "hex" not in v2x[0]["properties"] and "hex" in v2x[1]["properties"]
 
 
 def test_a_subscribed_client_is_sent_every_message_as_the_recording_holds_it(

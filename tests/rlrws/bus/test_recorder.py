@@ -25,6 +25,9 @@ from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.link import LinkSettings
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recorder import Recorder, RecorderSettings
+from rlrws.common.types import Phase
+from rlrws.messages.truth import SignalGroupTruth, SignalTruth
+from rlrws.messages.warning import WarningMessage
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
@@ -35,6 +38,34 @@ def _spat_frame() -> bytes:
     from rlrws.j2735.examples import rig_spat
 
     return encode_frame(rig_spat(datetime(2026, 6, 1, 12, tzinfo=UTC)))
+
+
+def _truth(k: int) -> bytes:
+    """A signal truth sample, told apart by its phase index."""
+    red = SignalGroupTruth(state=Phase.RED, min_end_s=30.0, max_end_s=30.0, likely_end_s=30.0)
+    return SignalTruth(
+        t_s=k * 0.1,
+        utc="2026-06-15T14:30:00+00:00",
+        tls_id="C",
+        phase_index=k,
+        ego_signal_group=2,
+        signal_groups={2: red},
+    ).to_json_bytes()
+
+
+def _warning(value: float) -> bytes:
+    return WarningMessage(
+        t_s=0.0,
+        value=value,
+        color="yellow",
+        diameter=0.5,
+        advised_accel_mps2=-1.0,
+        status="ok",
+        algorithm="a",
+        solver="s",
+        solver_status="x",
+        solve_ms=0.0,
+    ).to_json_bytes()
 
 
 def _read(path: Path) -> list[tuple[str, dict[str, str], int, int, bytes]]:
@@ -84,7 +115,7 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     try:
         coordinator.wait_ready(10)
         for k in range(1, 11):
-            truth.put(json.dumps({"k": k}).encode(), created_s=k * 0.1)
+            truth.put(_truth(k), created_s=k * 0.1)
             coordinator.advance_to(k * 0.1)
     finally:
         coordinator.close()
@@ -107,7 +138,7 @@ def test_lockstep_recording_has_exact_times_and_decoded_channels(
     assert "SPAT" in good[0]["message"]["value"]
     assert bad[0]["hex"] == "ff006a756e6b" and bad[0]["error"] and "message" not in bad[0]
     truths = _decoded(records, "/rig/truth/signal")
-    assert [t["message"]["k"] for t in truths] == list(range(1, 11))
+    assert [t["message"]["phase_index"] for t in truths] == list(range(1, 11))
     assert all(t["created_s"] == t["deliver_at_s"] for t in truths)
     cans = _decoded(records, "/rsu/can/vehicle")
     assert [c["message"]["arbitration_id"] for c in cans] == [0x123, 0x123, 0x123]  # 0, .5, 1
@@ -189,14 +220,14 @@ def test_record_command_runs_alone_and_stops_on_sigterm(tmp_path: Path, hub: Bus
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         assert recorder_up.wait(20)
         for _ in range(3):
-            warning.put(b'{"value": 12.5}')
+            warning.put(_warning(12.5))
             probe.put(b"not json")
         time.sleep(0.5)
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=10) == 0, proc.stdout.read() if proc.stdout else ""
         records = _read(out)
         warnings = _decoded(records, "/rig/warner/warning")
-        assert [w["message"] for w in warnings] == [{"value": 12.5}] * 3
+        assert [w["message"]["value"] for w in warnings] == [12.5] * 3
         probes = _decoded(records, "/rig/probe")
         assert [p["decoder"] for p in probes] == ["hex"] * 3
         assert all(r[3] >= r[2] for r in records)
@@ -254,7 +285,7 @@ def test_raw_only_recording_decodes_afterwards_as_at_its_end(
         for k in range(1, 6):
             air.put(spat, created_s=k * 0.1)
             air.put(b"\xff\x00junk", created_s=k * 0.1)
-            truth.put(json.dumps({"k": k}).encode(), created_s=k * 0.1)
+            truth.put(_truth(k), created_s=k * 0.1)
             coordinator.advance_to(k * 0.1)
     finally:
         for recorder in recorders:
