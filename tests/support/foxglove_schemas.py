@@ -4,7 +4,9 @@ decoded with the schema the channel carries."""
 
 from __future__ import annotations
 
+import base64
 import json
+import re
 from typing import Any, NoReturn
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
@@ -62,3 +64,36 @@ def channel_message(encoding: str, schema_name: str, schema_data: bytes, data: b
 
 def _refused(constant: str) -> NoReturn:
     raise ValueError(f"{constant} in JSON")
+
+
+def schema_at(schema: dict[str, Any], fields: list[str]) -> dict[str, Any]:
+    """The schema of the value at `fields` (a layout's message path after its topic), through
+    declared properties, the exact-name `patternProperties` of fields Foxglove's parser does
+    not read (a nullable field), a map's `additionalProperties` and the non-null branch of a
+    nullable value; KeyError naming the field where the schema says nothing of it."""
+    node = schema
+    for name in fields:
+        node = _not_null(node)
+        if name in node.get("properties", {}):
+            node = node["properties"][name]
+        elif f"^{re.escape(name)}$" in node.get("patternProperties", {}):
+            node = node["patternProperties"][f"^{re.escape(name)}$"]
+        elif isinstance(node.get("additionalProperties"), dict):
+            node = node["additionalProperties"]
+        else:
+            raise KeyError(name)
+    return _not_null(node)
+
+
+def _not_null(node: dict[str, Any]) -> dict[str, Any]:
+    branches = [b for b in node.get("anyOf", []) if b.get("type") != "null"]
+    return branches[0] if len(branches) == 1 else node
+
+
+def schema_value(encoding: str, data: bytes | str) -> Any:
+    """A schema as a recording holds it (bytes) and as a live client is advertised it (text;
+    a protobuf FileDescriptorSet in base64, as the protocol sends a binary schema), in one
+    form: a JSON Schema parsed, a FileDescriptorSet as its bytes."""
+    if encoding == "protobuf":
+        return data if isinstance(data, bytes) else base64.b64decode(data)
+    return json.loads(data)

@@ -24,6 +24,7 @@ import jsonschema
 import psutil
 import pytest
 from mcap.reader import make_reader
+from support.foxglove_schemas import protobuf_message, schema_at
 from support.lockstep_runs import run_ok, warm_run_fn
 from support.shared_runs import SharedRuns
 
@@ -231,15 +232,17 @@ def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
         reader = make_reader(stream)
         (meta,) = [m.metadata for m in reader.iter_metadata() if m.name == "rlrws"]
         for schema, channel, msg in reader.iter_messages(log_time_order=False):
+            assert msg.log_time >= t0_ns
+            if schema.name == "foxglove.LocationFix":  # the SDK's own type, in protobuf
+                assert protobuf_message(schema.name, schema.data, msg.data).frame_id
+                fixes.add(channel.topic)
+                continue
             assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema")
             body = json.loads(msg.data)
             if schema.id not in validators:
-                schemas[channel.topic] = json.loads(schema.data)
-                validators[schema.id] = jsonschema.Draft202012Validator(schemas[channel.topic])
+                validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+            schemas[channel.topic] = validators[schema.id].schema
             validators[schema.id].validate(body)
-            assert msg.log_time >= t0_ns
-            if schema.name == "foxglove.LocationFix":
-                fixes.add(channel.topic)
     assert meta["time_mode"] == "lockstep" and meta["decoded"] == "true"
     assert "/fix/ego" in fixes and len(fixes) == 1 + len(platoon)
     layout = json.loads((Path(__file__).parents[3] / "docs" / "foxglove-layout.json").read_text())
@@ -248,10 +251,7 @@ def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
     paths = [p["value"] for c in panels.values() for p in c.get("paths", [])]
     for path in paths:  # every field the layout shows is declared in its channel's schema
         topic, *fields = path.split(".")
-        node = schemas[topic]
-        for name in fields:
-            node = node["properties"][name]
-        assert node["type"] in ("number", "integer", "string"), path
+        assert schema_at(schemas[topic], fields)["type"] in ("number", "integer", "string"), path
 
 
 def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path: Path) -> None:

@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 from support.foxglove_client import SUBPROTOCOLS, FoxgloveClient, Received
+from support.foxglove_schemas import protobuf_message, schema_at, schema_value
 from support.lockstep_runs import run_ok
 
 from hil.run.hub import free_port
@@ -47,13 +48,18 @@ def _recorded_channels(path: Path) -> dict[str, dict[str, Any]]:
             "metadata": dict(c.metadata),
             "schemaName": summary.schemas[c.schema_id].name,
             "schemaEncoding": summary.schemas[c.schema_id].encoding,
-            "schema": json.loads(summary.schemas[c.schema_id].data),
+            "schema": schema_value(
+                summary.schemas[c.schema_id].encoding, summary.schemas[c.schema_id].data
+            ),
         }
         for c in summary.channels.values()
     }
 
 
-def _key(topic: str, log_ns: int, message: dict[str, Any]) -> tuple[str, int, str]:
+def _key(topic: str, log_ns: int, message: Any) -> tuple[str, int, str]:
+    """A message as sent or recorded: JSON's whatever its key order, protobuf's bytes."""
+    if isinstance(message, bytes):
+        return topic, log_ns, message.hex()
     return topic, log_ns, json.dumps(message, sort_keys=True)
 
 
@@ -65,7 +71,7 @@ def test_the_client_is_advertised_the_recordings_channels_and_schemas(
     assert received.subprotocol in SUBPROTOCOLS
     advertised = {
         topic: {k: c[k] for k in ("encoding", "metadata", "schemaName", "schemaEncoding")}
-        | {"schema": json.loads(c["schema"])}
+        | {"schema": schema_value(c["schemaEncoding"], c["schema"])}
         for topic, c in received.latest.items()
     }
     assert advertised == _recorded_channels(recording)
@@ -79,7 +85,11 @@ def test_the_client_receives_the_warning_the_spat_and_the_fixes_as_recorded(
     sent = Counter(_key(t, ns, m) for t, msgs in received.messages.items() for ns, m in msgs)
     with recording.open("rb") as stream:
         recorded = Counter(
-            _key(c.topic, m.log_time, json.loads(m.data))
+            _key(
+                c.topic,
+                m.log_time,
+                m.data if c.message_encoding == "protobuf" else json.loads(m.data),
+            )
             for _s, c, m in make_reader(stream).iter_messages()
         )
     assert not sent - recorded  # every message sent is one of the recording, as it holds it
@@ -87,8 +97,10 @@ def test_the_client_receives_the_warning_the_spat_and_the_fixes_as_recorded(
     assert any(w["color"] != "none" and w["value"] > 0 for w in warnings)
     spats = [m for _ns, m in received.messages[SPAT] if "SPAT" in m["message"]["value"]]
     assert spats and spats[-1]["message"]["value"]["SPAT"]["intersections"][0]["states"]
-    fixes = [m for _ns, m in received.messages["/fix/ego"]]
-    assert fixes and all(f["frame_id"] == "ego" and -90 <= f["latitude"] <= 90 for f in fixes)
+    fix, fix_messages = received.latest["/fix/ego"], received.messages["/fix/ego"]
+    schema = schema_value(fix["schemaEncoding"], fix["schema"])
+    fixes = [protobuf_message(fix["schemaName"], schema, m) for _ns, m in fix_messages]
+    assert fixes and all(f.frame_id == "ego" and -90 <= f.latitude <= 90 for f in fixes)
 
 
 def _layout_paths(layout: dict[str, Any]) -> list[str]:
@@ -117,9 +129,7 @@ def test_the_layouts_topics_and_fields_are_live(live: tuple[Received, Path]) -> 
     for path in paths:  # declared in the live schema, and in the messages sent
         topic, *fields = path.split(".")
         assert topic in received.latest, f"{path}: no live topic {topic}"
-        node = json.loads(received.latest[topic]["schema"])
-        for name in fields:
-            node = node["properties"][name]
+        node = schema_at(json.loads(received.latest[topic]["schema"]), fields)
         assert node["type"] in ("number", "integer", "string"), path
         assert any(_resolves(m, fields) for _ns, m in received.messages.get(topic, [])), path
     fix_topics = {layout["configById"]["map!rlrws"]["followTopic"]}

@@ -5,7 +5,6 @@ inferred schema changes anew, and the server binds a free loopback port only."""
 
 from __future__ import annotations
 
-import base64
 import json
 import socket
 import time
@@ -19,6 +18,7 @@ import pytest
 from mcap.reader import make_reader
 from pydantic import ValidationError
 from support.foxglove_client import SUBPROTOCOLS, FoxgloveClient, Received
+from support.foxglove_schemas import schema_value
 
 from rlrws.bus import dbc, keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
@@ -148,17 +148,9 @@ def _file_channels(path: Path) -> dict[str, dict[str, Any]]:
             "metadata": dict(channel.metadata),
             "schemaName": schema.name,
             "schemaEncoding": schema.encoding,
-            "schema": _schema(schema.encoding, schema.data),
+            "schema": schema_value(schema.encoding, schema.data),
         }
     return out
-
-
-def _schema(encoding: str, data: bytes | str) -> Any:
-    """A schema as a recording holds it and as a live client is advertised it (a protobuf
-    FileDescriptorSet in base64, as the protocol sends binary schemas), in one form."""
-    if encoding == "protobuf":
-        return data if isinstance(data, bytes) else base64.b64decode(data)
-    return json.loads(data)
 
 
 def _file_messages(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
@@ -182,7 +174,7 @@ def test_a_client_is_advertised_the_recordings_channels_with_their_schemas(
             "metadata": channel["metadata"],
             "schemaName": channel["schemaName"],
             "schemaEncoding": channel["schemaEncoding"],
-            "schema": _schema(channel["schemaEncoding"], channel["schema"]),
+            "schema": schema_value(channel["schemaEncoding"], channel["schema"]),
         }
         for topic, channel in received.latest.items()
     }
