@@ -29,7 +29,7 @@ import logging
 import foxglove
 
 from rlrws.bus.foxglove_settings import FoxgloveSettings, LiveViewError
-from rlrws.bus.mcap_format import ChannelMessage, ChannelSchema
+from rlrws.bus.mcap_format import ChannelMessage
 from rlrws.bus.recording_views import ViewChannel, ViewDecoder
 
 log = logging.getLogger(__name__)
@@ -55,7 +55,7 @@ class LiveViews:
             ) from None
         self.host = settings.host
         self._decoder = ViewDecoder(epoch_ns)
-        self._advertised: dict[str, tuple[foxglove.Channel, ChannelSchema]] = {}
+        self._advertised: dict[str, foxglove.Channel] = {}
 
     @property
     def url(self) -> str:
@@ -65,28 +65,24 @@ class LiveViews:
     def log(self, publisher: str, key: str, message: ChannelMessage) -> None:
         """The views of one message as the recorder wrote it, sent to the subscribed clients at
         its log time."""
-        for view, data, changed in self._decoder.add(publisher, key, message):
-            channel = self._channel(view, changed)
-            channel.log(data.data, log_time=data.log_ns)
+        for view, data in self._decoder.add(publisher, key, message):
+            self._channel(view).log(data.data, log_time=data.log_ns)
 
-    def _channel(self, view: ViewChannel, changed: bool) -> foxglove.Channel:
-        """The server's channel of a view, advertised (anew) if its schema is new."""
-        advertised = self._advertised.get(view.topic)
-        if advertised is not None and not changed:
-            return advertised[0]
-        schema = view.schema()
-        if advertised is not None:
-            if advertised[1] == schema:
-                return advertised[0]
-            advertised[0].close()
-        channel = foxglove.Channel(
-            view.topic,
-            schema=foxglove.Schema(name=schema.name, encoding=schema.encoding, data=schema.data),
-            message_encoding=view.message_encoding,
-            context=self._context,
-            metadata=view.metadata,
-        )
-        self._advertised[view.topic] = (channel, schema)
+    def _channel(self, view: ViewChannel) -> foxglove.Channel:
+        """The server's channel of a view, advertised at its first message with the schema
+        it has from the start."""
+        channel = self._advertised.get(view.topic)
+        if channel is None:
+            schema = view.schema
+            channel = self._advertised[view.topic] = foxglove.Channel(
+                view.topic,
+                schema=foxglove.Schema(
+                    name=schema.name, encoding=schema.encoding, data=schema.data
+                ),
+                message_encoding=view.message_encoding,
+                context=self._context,
+                metadata=view.metadata,
+            )
         return channel
 
     def close(self) -> None:

@@ -50,7 +50,6 @@ from mcap.writer import CompressionType, Writer
 from rlrws.bus import keys, mcap_format, view_schemas
 from rlrws.bus.can_zenoh import decode_can_frame
 from rlrws.bus.dbc import vehicle_dbc
-from rlrws.bus.json_schema import SchemaBuilder
 from rlrws.bus.mcap_format import ChannelMessage, ChannelSchema
 from rlrws.j2735.canonical import to_canonical
 from rlrws.j2735.frame import decode_raw
@@ -72,38 +71,21 @@ type it defines and nothing here copies it."""
 FIX_ENCODING = "protobuf"
 
 
-@dataclass(slots=True)
+@dataclass(frozen=True, slots=True)
 class ViewChannel:
-    """A channel of the views: its topic, metadata, message encoding and schema, fixed (raw,
-    decoded JSON, fixes) or, for the J2735 keys, inferred from every message it has had so
-    far."""
+    """A channel of the views: its topic, metadata, schema (known before its first message)
+    and message encoding."""
 
     topic: str
     metadata: dict[str, str]
-    source: SchemaBuilder | ChannelSchema
+    schema: ChannelSchema
     message_encoding: str = mcap_format.MESSAGE_ENCODING
-
-    def schema(self) -> ChannelSchema:
-        """The channel's schema; an inferred one is titled `rlrws:<publisher>/<key>` (one name
-        per channel: Foxglove keys its datatypes by schema name)."""
-        if isinstance(self.source, SchemaBuilder):
-            meta = self.metadata
-            return ChannelSchema.json(
-                self.source.schema(f"rlrws:{meta['publisher']}/{meta['key']}")
-            )
-        return self.source
-
-    def observe(self, message: dict[str, Any]) -> bool:
-        """Take a message into an inferred schema; whether the schema may have changed."""
-        return isinstance(self.source, SchemaBuilder) and self.source.observe(message)
 
 
 @cache
-def decoded_channel_schema(key: str) -> ChannelSchema | None:
-    """The schema of `key`'s decoded channel (`rlrws.bus.view_schemas`), None where it is
-    inferred (the J2735 keys)."""
-    schema = view_schemas.decoded_schema(key)
-    return None if schema is None else ChannelSchema.json(schema)
+def decoded_channel_schema(key: str) -> ChannelSchema:
+    """The schema of `key`'s decoded channel (`rlrws.bus.view_schemas`)."""
+    return ChannelSchema.json(view_schemas.decoded_schema(key))
 
 
 def _json_default(value: object) -> object:
@@ -128,7 +110,9 @@ def _dumps(body: dict[str, Any]) -> bytes:
         return json.dumps(_finite(body), default=_json_default, allow_nan=False).encode()
 
 
-def _can_message(payload: bytes) -> dict[str, Any]:
+def can_message(payload: bytes) -> dict[str, Any]:
+    """The decoded view of a CAN sample: the frame's fields and, for a frame of the DBC, its
+    name and signals (`view_schemas.can_frame_schema` declares them)."""
     msg = decode_can_frame(payload)
     frame: dict[str, Any] = {
         "arbitration_id": msg.arbitration_id,
@@ -165,7 +149,7 @@ def decode_payload(key: str, payload: bytes) -> tuple[dict[str, Any], BsmCore | 
                 return body, typed.core if isinstance(typed, Bsm) else None
             return body, None
         if key.startswith("can/"):
-            return {"decoder": "can", "message": _can_message(payload)}, None
+            return {"decoder": "can", "message": can_message(payload)}, None
         model = view_schemas.model_of(key)
         if model is not None:
             model.from_json(payload)  # MessageError (a ValueError) naming the bad field
@@ -236,10 +220,10 @@ class ViewDecoder:
 
     def add(
         self, publisher: str, key: str, msg: ChannelMessage
-    ) -> list[tuple[ViewChannel, ChannelMessage, bool]]:
+    ) -> list[tuple[ViewChannel, ChannelMessage]]:
         """The messages of the views made from one raw message (`msg`, as the recorder wrote
-        it): (channel, message, whether the channel's schema may have changed with it), the raw
-        one first, then the decoded one and, from a BSM with a position, its fix."""
+        it), each with its channel: the raw one first, then the decoded one and, from a BSM
+        with a position, its fix."""
         meta = {"publisher": publisher, "key": key}
         raw = self.raw.get((publisher, key))
         if raw is None:
@@ -248,11 +232,8 @@ class ViewDecoder:
             )
         decoded = self.decoded.get((publisher, key))
         if decoded is None:
-            schema = decoded_channel_schema(key)
             decoded = self.decoded[(publisher, key)] = ViewChannel(
-                mcap_format.decoded_topic(publisher, key),
-                meta,
-                SchemaBuilder() if schema is None else schema,
+                mcap_format.decoded_topic(publisher, key), meta, decoded_channel_schema(key)
             )
         body, bsm = decode_payload(key, mcap_format.raw_payload(msg.data))
         envelope = {
@@ -263,10 +244,9 @@ class ViewDecoder:
             **body,
         }
         data = _dumps(envelope)
-        changed = decoded.observe(json.loads(data))
         views = [
-            (raw, msg, False),
-            (decoded, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, data), changed),
+            (raw, msg),
+            (decoded, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, data)),
         ]
         if bsm is not None and key in FIX_SOURCES:
             fix = self._fix(bsm, FIX_SOURCES[key], key, msg)
@@ -276,7 +256,7 @@ class ViewDecoder:
 
     def _fix(
         self, core: BsmCore, frame: str | None, key: str, msg: ChannelMessage
-    ) -> tuple[ViewChannel, ChannelMessage, bool] | None:
+    ) -> tuple[ViewChannel, ChannelMessage] | None:
         frame_id = frame or core.temp_id.hex()
         fix = location_fix(core, msg.publish_ns, frame_id)
         if fix is None:
@@ -290,7 +270,7 @@ class ViewDecoder:
                 FIX_ENCODING,
             )
         data = fix.encode()
-        return channel, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, data), False
+        return channel, ChannelMessage(msg.log_ns, msg.publish_ns, msg.sequence, data)
 
 
 class _Views:
@@ -317,7 +297,7 @@ class _Views:
             if self._schemas.get(channel.schema_id) != mcap_format.RAW_SCHEMA_NAME:
                 return  # a decoded channel or a fix: made anew
             msg = ChannelMessage(record.log_time, record.publish_time, record.sequence, record.data)
-            for view, message, _changed in self.decoder.add(
+            for view, message in self.decoder.add(
                 channel.metadata["publisher"], channel.metadata["key"], msg
             ):
                 self._messages.setdefault(view.topic, []).append(message)
@@ -342,7 +322,7 @@ class _Views:
             if len(set(topics)) != len(topics):
                 raise ValueError(f"two channels of one topic among {sorted(topics)}")
             for channel in channels:
-                schema = channel.schema()
+                schema = channel.schema
                 if schema not in schema_ids:
                     schema_ids[schema] = writer.register_schema(
                         schema.name, schema.encoding, schema.data

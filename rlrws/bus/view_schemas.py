@@ -8,13 +8,14 @@ payload that does not decode. Its schema is known from the key alone, before any
   of the `BusMessage` struct; `MODELS`): the truth, the warnings (the warner's and the
   shadows'), the prediction, every node's heartbeat. A payload on such a key is decoded with
   its model, so a message the view shows as `message` is one the model accepts;
+- the J2735 keys (`keys.V2X_KEYS`), from the ASN.1 types: the canonical JSON of a
+  MessageFrame (`rlrws.j2735.canonical_schema`, which walks the compiled type tree as the
+  conversion does);
 - the CAN frames (`can/*`), from the DBC (`rlrws.bus.dbc`): the frame's fields, and for each
   of the DBC's frames its name, id and signals;
 - any other JSON key: a JSON object, nothing more said.
 
-The J2735 keys (`keys.V2X_KEYS`) are the exception: their canonical JSON has no schema made
-from the ASN.1 types yet, so theirs is still inferred from the messages
-(`rlrws.bus.json_schema`), and a live view advertises them anew as they widen.
+So a live view advertises each channel once, with the schema its recording gets.
 
 Foxglove and Lichtblick read a schema with a small parser (`parseJsonSchema` of their
 mcap-support): every property must have one `type` (an object with `properties`, an array of
@@ -35,6 +36,7 @@ import msgspec
 
 from rlrws.bus import keys
 from rlrws.bus.dbc import vehicle_dbc
+from rlrws.j2735.canonical_schema import frame_schema
 from rlrws.messages.base import BusMessage
 from rlrws.messages.heartbeat import Heartbeat
 from rlrws.messages.prediction import PredictionMessage
@@ -53,6 +55,10 @@ JSON_OBJECT = "rlrws.JsonObject"
 """The schema name of a JSON key without a model."""
 CAN_FRAME = "rlrws.CanFrame"
 """The schema name of the CAN keys."""
+J2735_FRAME = "j2735.MessageFrame"
+"""The schema name of the J2735 keys (canonical JSON)."""
+JSON_SCHEMA_DRAFT = "https://json-schema.org/draft/2020-12/schema"
+"""The draft of every schema here (msgspec's and the `patternProperties` they rely on)."""
 _SCALARS = ("boolean", "string", "number", "integer")
 
 
@@ -97,8 +103,8 @@ def foxglove_readable(node: dict[str, Any]) -> dict[str, Any] | None:
     """A schema (refs inlined) in the form Foxglove's parser reads, or None for one it cannot
     read as a property (see the module's docstring); validates exactly what `node` does."""
     node = _typed_enum(node)
-    if "anyOf" in node or "oneOf" in node:
-        return None
+    if "oneOf" in node or ("anyOf" in node and "type" not in node):
+        return None  # the parser refuses a property's oneOf (but of numbers) and reads no anyOf
     kind = node.get("type")
     if kind in _SCALARS:
         return node
@@ -194,6 +200,7 @@ def envelope(title: str, decoder: str, message: dict[str, Any]) -> dict[str, Any
     """The schema of a decoded channel: the envelope around `message` (decoder `decoder`), or
     around `hex` and `error` (decoder `hex`) for a payload that does not decode."""
     return {
+        "$schema": JSON_SCHEMA_DRAFT,
         "title": title,
         "type": "object",
         "properties": {
@@ -207,17 +214,17 @@ def envelope(title: str, decoder: str, message: dict[str, Any]) -> dict[str, Any
             "error": {"type": "string", "description": "why it did not"},
         },
         "required": ["publisher", "seq", "created_s", "deliver_at_s", "decoder"],
-        "oneOf": [
+        "anyOf": [
             {"properties": {"decoder": {"const": decoder}}, "required": ["message"]},
             {"properties": {"decoder": {"const": "hex"}}, "required": ["hex", "error"]},
         ],
     }
 
 
-def decoded_schema(key: str) -> dict[str, Any] | None:
-    """The schema of `key`'s decoded channel, None for the J2735 keys (inferred)."""
+def decoded_schema(key: str) -> dict[str, Any]:
+    """The schema of `key`'s decoded channel."""
     if key in keys.V2X_KEYS:
-        return None
+        return _j2735_envelope()
     if key.startswith("can/"):
         return _can_envelope()
     model = model_of(key)
@@ -230,6 +237,14 @@ def decoded_schema(key: str) -> dict[str, Any] | None:
 def _model_envelope(model: type[BusMessage]) -> dict[str, Any]:
     schema = model_schema(model)
     return envelope(f"rlrws.{model.__name__}", "json", schema)
+
+
+@cache
+def _j2735_envelope() -> dict[str, Any]:
+    readable = foxglove_readable(frame_schema())
+    if readable is None:
+        raise ValueError("the canonical MessageFrame is not a JSON object")
+    return envelope(J2735_FRAME, "j2735", readable)
 
 
 @cache

@@ -31,7 +31,8 @@ PART_II_NAMES: dict[int, str] = {
 UNDECODED = "undecoded"
 #: Name given to an extension addition of a later edition that this schema does not know.
 UNKNOWN_EXTENSION = "unknownExtension"
-_OPEN_TYPE_MEMBERS = frozenset({"partII-Value", "regExtValue"})
+OPEN_TYPE_MEMBERS = frozenset({"partII-Value", "regExtValue"})
+"""The open types: {TypeName: content}, decoded where the codec models the type."""
 #: Part II contents this schema models: decoded into the canonical form, encoded back.
 DECODED_PART_II = frozenset({"VehicleSafetyExtensions"})
 
@@ -87,7 +88,7 @@ def _out_sequence(type_: Any, value: dict[str, Any]) -> dict[str, Any]:
         if member.name not in value:
             continue
         v = value[member.name]
-        if member.name in _OPEN_TYPE_MEMBERS:
+        if member.name in OPEN_TYPE_MEMBERS:
             name = _open_type_name(member.name, value)
             if name in DECODED_PART_II:
                 content = _out(spec().types[name].type, decode_type(name, bytes(v)))
@@ -149,7 +150,7 @@ def _in_sequence(type_: Any, obj: Any, path: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, v in obj.items():
         sub = f"{path}.{name}"
-        if name in _OPEN_TYPE_MEMBERS:
+        if name in OPEN_TYPE_MEMBERS:
             _expect(isinstance(v, dict) and len(v) == 1, sub, "expected {TypeName: hex}")
             ((type_name, content),) = v.items()
             if isinstance(content, str):

@@ -1,7 +1,6 @@
 """The live view in Foxglove: what a Foxglove WebSocket client is advertised and sent is what
 `decode_recording` writes of the same messages (topics, metadata, schemas, message data, log
-times), a channel whose schema comes from its model is advertised once, a J2735 channel whose
-inferred schema changes anew, and the server binds a free loopback port only."""
+times), every channel is advertised once, and the server binds a free loopback port only."""
 
 from __future__ import annotations
 
@@ -60,10 +59,9 @@ def _warning(**fields: Any) -> bytes:
 
 
 def _payloads() -> list[tuple[str, str, bytes]]:
-    """A run's kinds of messages: SPaT and BSMs (fixes), CAN, warnings that an inferred schema
-    would have declared three ways (a field first an empty array, then numbers, then another
-    null), a BSM then a payload that does not decode on one J2735 key (whose inferred schema
-    changes)."""
+    """A run's kinds of messages: SPaT and BSMs (fixes), CAN, warnings whose fields an
+    inferred schema would have declared three ways (an empty array, then numbers, then another
+    field null), a BSM then a payload that does not decode on one J2735 key."""
     return [
         ("rsu-sim", keys.V2X_AIR, encode_frame(rig_spat(UTC_EPOCH))),
         ("obu-sim", keys.OBU_GNSS, encode_frame(rig_bsm())),
@@ -185,20 +183,18 @@ def test_a_client_is_advertised_the_recordings_channels_with_their_schemas(
     assert sum(1 for t in received.latest.values() if t["topic"].startswith("/fix/")) == 2
 
 
-def test_a_channel_of_a_model_is_advertised_once_an_inferred_one_anew(
+def test_every_channel_is_advertised_once_with_the_schema_of_its_recording(
     live_run: tuple[Received, Path],
 ) -> None:
-    """The warnings' schema is the model's from the first message on; the J2735 channel's is
-    inferred, so a payload that does not decode (hex and error) widens it."""
+    """A schema is the key's from the first message on: the warnings' (whose fields an
+    inferred schema would have declared three ways) and a J2735 channel's, whose BSM and
+    undecodable payload are both valid against it."""
     received, _ = live_run
     advertised = Counter(c["topic"] for c in received.channels.values())
-    assert advertised[WARNING] == advertised[f"/raw{WARNING}"] == 1
-    assert advertised["/fix/ego"] == advertised["/obu-sim/can/vehicle"] == 1
-    (warning,) = (c for c in received.channels.values() if c["topic"] == WARNING)
-    assert warning["schemaName"] == "rlrws.WarningMessage"
-    v2x = [json.loads(c["schema"]) for c in received.channels.values() if c["topic"] == V2X]
-    assert len(v2x) == 2
-    assert "hex" not in v2x[0]["properties"] and "hex" in v2x[1]["properties"]
+    assert set(advertised.values()) == {1}
+    assert {WARNING, f"/raw{WARNING}", "/fix/ego", "/obu-sim/can/vehicle", V2X} <= set(advertised)
+    names = {c["topic"]: c["schemaName"] for c in received.channels.values()}
+    assert (names[WARNING], names[V2X]) == ("rlrws.WarningMessage", "j2735.MessageFrame")
 
 
 def test_a_subscribed_client_is_sent_every_message_as_the_recording_holds_it(
