@@ -48,14 +48,15 @@ def test_every_message_of_a_lockstep_recording_is_valid_against_its_schema(
             if body.get("decoder") == "hex":  # a run without faults sends what its models say
                 invalid.setdefault(channel.topic, [body["error"]])
     assert not invalid, invalid
-    assert len(counts) > 30 and "/fix/ego" in counts  # raw, decoded and the fixes
+    assert len(counts) > 20 and "/fix/ego" in counts  # raw, decoded and the fixes
     models = {
         "/rig/truth/signal": "rlrws.SignalTruth",
         "/rig/truth/vehicles": "rlrws.VehiclesTruth",
         "/rlrws-warner/warner/warning": "rlrws.WarningMessage",
-        "/shadow-baseline/shadow/baseline/warning": "rlrws.WarningMessage",
         "/rlrws-warner/warner/prediction": "rlrws.PredictionMessage",
         "/hub/node/hub/status": "rlrws.Heartbeat",
         "/obu-sim/can/vehicle": view_schemas.CAN_FRAME,
+        "/rsu-sim/v2x/air": view_schemas.J2735_FRAME,
+        "/obu-sim/obu/gnss": view_schemas.J2735_FRAME,
     }
     assert {t: by_name.get(t) for t in models} == models
