@@ -4,18 +4,14 @@ The recorder, asked to (`RecorderSettings.foxglove`, `rlrws-record --foxglove`, 
 --foxglove`), hands every message it writes to `LiveViews`, which makes of it what
 `rlrws.bus.recording_views` makes of it after the run, through the same `ViewDecoder`: the raw
 channel `/raw/<publisher>/<key>`, the decoded one `/<publisher>/<key>` and, from a BSM, the
-`foxglove.LocationFix` on `/fix/<vehicle>`, with the same topics, metadata, JSON messages
+`foxglove.LocationFix` on `/fix/<vehicle>`, with the same topics, metadata, schemas, messages
 (byte for byte) and log times. A WebSocket server of the Foxglove SDK (`foxglove-sdk`) sends
 them to whoever connects (Foxglove: open connection, Foxglove WebSocket, `ws://127.0.0.1:PORT`),
 so `docs/foxglove-layout.json` fits the live connection as it fits the file.
 
-A decoded channel's schema is inferred from its messages (`rlrws.bus.json_schema`): in the
-file from all of them, live from those so far. A channel is advertised with the schema of its
-first message and advertised anew (a new channel id, the same topic) whenever a message widens
-or narrows what it declares (a field first seen, a field null somewhere), so the schema a
-client holds declares every message it has been sent, and once the run's last message has gone
-out each channel's schema is the one its recording gets. A client subscribes again to a channel
-advertised anew (the Foxglove app does so by topic).
+Every channel's schema is known before its first message (the key's, `rlrws.bus.view_schemas`;
+the fixes' the SDK's own), so a channel is advertised once, at its first message, with the
+schema its recording gets.
 
 The server binds a loopback address only (the run's data stays on this machine). Decoding
 live costs the recorder about what `rlrws-record --decode-from` costs after the run, which is

@@ -3,9 +3,10 @@
 Each (publisher, key) gets a raw channel, `/raw/<publisher>/<key>`: the payload as sent, in
 the layout of `rlrws.bus.mcap_format` (registered `json` encoding, `jsonschema` schema, the
 payload as base64). When the recording ends, `rlrws.bus.recording_views` adds the decoded view
-of every channel (`/<publisher>/<key>`, with a schema every message is valid against) and
-the GNSS fixes of the BSMs as `foxglove.LocationFix` (`/fix/<vehicle>`), so the file opens in
-Foxglove or Lichtblick as it is. Decoding after the recording keeps it off the run's CPU.
+of every channel (`/<publisher>/<key>`, its schema the key's from `rlrws.bus.view_schemas`:
+the message model, the ASN.1 types or the DBC) and the GNSS fixes of the BSMs as the Foxglove
+SDK's `foxglove.LocationFix` (`/fix/<vehicle>`, protobuf), so the file opens in Foxglove or
+Lichtblick as it is. Decoding after the recording keeps it off the run's CPU.
 
 Times are UTC nanoseconds (time = utc_epoch + t on the run clock): publish_time = the
 emitter's created_s, log_time = the delivery time (the recorder's clock when it handles the

@@ -6,19 +6,22 @@ new file with, besides those raw channels:
 - per raw channel, its decoded channel `/<publisher>/<key>`: the envelope (publisher, seq,
   created_s, deliver_at_s on the run clock) and `decoder` plus the message as JSON: the
   canonical J2735 JSON of `rlrws.j2735` for the V2X keys, the frame fields and the DBC's signals
-  for `can/*`, the JSON object itself otherwise; when a payload does not decode, `hex` and
-  `error` instead of `message`. Its `jsonschema` schema is inferred from all its messages
-  (`rlrws.bus.json_schema`), so every message is valid against it;
+  for `can/*`, the JSON object itself otherwise (checked with the key's model where it has one:
+  `rlrws.bus.view_schemas.model_of`); when a payload does not decode, `hex` and `error`
+  instead of `message`. Its `jsonschema` schema is the key's (`rlrws.bus.view_schemas`: from
+  the message model, the ASN.1 types or the DBC), known before the first message, and every
+  message is valid against it;
 - per vehicle with a BSM, `foxglove.LocationFix` messages for the map panel: `/fix/ego` from
   the ego's GNSS BSMs (`obu/gnss`), `/fix/<TemporaryID>` from the connected vehicles' BSMs the
-  OBU hands on (`obu/v2x`).
+  OBU hands on (`obu/v2x`). Their schema and encoding are the Foxglove SDK's (protobuf:
+  `foxglove.messages.LocationFix`), so the map panel gets the very type Foxglove defines.
 
-Decoding needs the whole channel before its schema, so it runs once the recording is complete:
-while the run goes on, the recorder only writes the payloads. `ViewDecoder` makes the views of
-one message at a time, in recording order, for this and for the live view of a run in Foxglove
-(`rlrws.bus.foxglove_live`), which therefore sends the very messages the file gets. A
-recording whose recorder was killed (no summary, a torn last chunk) is read as far as it goes,
-so the rewritten file is complete and indexed.
+Decoding runs once the recording is complete: while the run goes on, the recorder only writes
+the payloads, which keeps the run's CPU for the run. `ViewDecoder` makes the views of one
+message at a time, in recording order, for this and for the live view of a run in Foxglove
+(`rlrws.bus.foxglove_live`), which therefore sends the very messages the file gets, on
+channels with the very schemas. A recording whose recorder was killed (no summary, a torn last
+chunk) is read as far as it goes, so the rewritten file is complete and indexed.
 
 A run's recording keeps its raw frames only unless its user asks for the views (`rlrws-hil run
 --decode`): decoding costs more CPU than many a run, and most recordings are never opened.

@@ -71,8 +71,8 @@ def model_of(key: str) -> type[BusMessage] | None:
 
 
 def _inlined(node: Any, defs: dict[str, Any], seen: tuple[str, ...] = ()) -> Any:
-    """`node` with every `$ref` into `defs` replaced by its definition (the models have no
-    recursive types; one raises ValueError rather than looping)."""
+    """`node` with every `$ref` into `defs` replaced by its definition and every enum typed
+    (the models have no recursive types; one raises ValueError rather than looping)."""
     if isinstance(node, list):
         return [_inlined(v, defs, seen) for v in node]
     if not isinstance(node, dict):
@@ -84,7 +84,7 @@ def _inlined(node: Any, defs: dict[str, Any], seen: tuple[str, ...] = ()) -> Any
             raise ValueError(f"recursive type {name} has no inlined schema")
         rest = {k: v for k, v in node.items() if k != "$ref"}
         return _inlined({**defs[name], **rest}, defs, (*seen, name))
-    return {k: _inlined(v, defs, seen) for k, v in node.items() if k != "$defs"}
+    return _typed_enum({k: _inlined(v, defs, seen) for k, v in node.items() if k != "$defs"})
 
 
 def _typed_enum(node: dict[str, Any]) -> dict[str, Any]:
