@@ -13,17 +13,21 @@ payload that does not decode. Its schema is known from the key alone, before any
   conversion does);
 - the CAN frames (`can/*`), from the DBC (`rlrws.bus.dbc`): the frame's fields, and for each
   of the DBC's frames its name, id and signals;
-- any other JSON key: a JSON object, nothing more said.
+- any other JSON key (`demo/*`, a user's): a JSON object, nothing more said. Every bus
+  payload of the rig with a model has a `BusMessage` one; no bus key carries a pydantic
+  model's JSON (those are files: the geometry, the settings).
 
 So a live view advertises each channel once, with the schema its recording gets.
 
 Foxglove and Lichtblick read a schema with a small parser (`parseJsonSchema` of their
 mcap-support): every property must have one `type` (an object with `properties`, an array of
-typed, non-array `items`) and a property with `anyOf`, a type list, `null` or no type at all
-makes the whole channel unreadable. `foxglove_readable` therefore keeps in `properties` what
-that parser reads and moves every other property (a nullable field, `Any`, an array of
-nullable numbers) to `patternProperties` under its exact name, which the parser never looks
-at and a JSON Schema validator checks as strictly. `required` lists both kinds.
+typed, non-array `items`) and a property with a `oneOf` (but of numbers), a type list, `null`
+or no type at all (an `anyOf` alone) makes the whole channel unreadable; an object's own
+`anyOf` (the envelope's two forms, a CAN frame's) it does not read. `foxglove_readable`
+therefore keeps in `properties` what that parser reads and moves every other property (a
+nullable field, `Any`, an array of nullable numbers) to `patternProperties` under its exact
+name, which the parser never looks at and a JSON Schema validator checks as strictly.
+`required` lists both kinds.
 """
 
 from __future__ import annotations
@@ -62,6 +66,7 @@ JSON_SCHEMA_DRAFT = "https://json-schema.org/draft/2020-12/schema"
 _SCALARS = ("boolean", "string", "number", "integer")
 
 
+@cache
 def model_of(key: str) -> type[BusMessage] | None:
     """The model of the payloads on `key`, None for a key without one."""
     for pattern, model in MODELS:
