@@ -1,6 +1,7 @@
 """The decoded views of a recording, as Foxglove and Lichtblick read them: registered
-encodings, a schema per channel that every message is valid against, LocationFix of the BSMs,
-UTC times, and a torn recording decoded as far as it goes."""
+encodings, a schema per channel from its key's model that every message is valid against (a
+payload the model refuses kept as hex with the model's error), the Foxglove SDK's LocationFix
+of the BSMs, UTC times, and a torn recording decoded as far as it goes."""
 
 from __future__ import annotations
 
