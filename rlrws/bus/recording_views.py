@@ -66,7 +66,7 @@ FIX_SOURCES = {keys.OBU_GNSS: "ego", keys.OBU_V2X: None}
 vehicles' (None: frame = their TemporaryID). `v2x/air` is left out: what the OBU relays of it
 is on `obu/v2x` already."""
 _FIX = foxglove.messages.LocationFix
-CovarianceType = foxglove.messages.LocationFixPositionCovarianceType
+_Covariance = foxglove.messages.LocationFixPositionCovarianceType
 FIX_SCHEMA = ChannelSchema.of(_FIX.get_schema())
 """The schema of `/fix/<vehicle>`: Foxglove's own `foxglove.LocationFix`, as the Foxglove SDK
 carries it (protobuf, the encoding of every schema the SDK ships), so the map panel reads the
@@ -174,10 +174,10 @@ def location_fix(
     if core.lat_deg is None or core.lon_deg is None:
         return None
     covariance = [0.0] * 9
-    kind = CovarianceType.Unknown
+    kind = _Covariance.Unknown
     if core.semi_major_m is not None:
         covariance[0] = covariance[4] = core.semi_major_m**2
-        kind = CovarianceType.Approximated
+        kind = _Covariance.Approximated
     sec, nsec = divmod(stamp_ns, 1_000_000_000)
     return _FIX(
         timestamp=foxglove.messages.Timestamp(sec=sec, nsec=nsec),
