@@ -20,6 +20,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -34,6 +35,7 @@ from hil.run.participants import WARNER
 from hil.scenarios.loader import driver_label, load_scenario, with_driver, with_fault
 from hil.scenarios.model import DriverSpec, FaultTable
 from hil.suite.matrix import RunFn
+from hil.suite.repro import replay_command, run_command
 from rlrws.common.toml_text import loads_toml
 
 if TYPE_CHECKING:
@@ -62,7 +64,10 @@ PACKAGES = (
 
 @dataclass
 class Evidence:
-    """One run or replay and what the requirement's criteria found in it."""
+    """One run or replay and what the requirement's criteria found in it, with what the
+    JUnit file says of it (`hil.acceptance.report`): how long it took (`wall_s`, from the
+    call to the rig or the replay to its return), its seed (None: a replay) and the command
+    that re-runs it (`repro`)."""
 
     kind: str
     name: str
@@ -71,6 +76,9 @@ class Evidence:
     ok: bool
     error: str | None
     metrics: dict[str, Any] = field(default_factory=dict)
+    wall_s: float | None = None
+    seed: int | None = None
+    repro: str = ""
 
     def verdict(self, req: Requirement) -> dict[str, Any]:
         checks = evaluate_acceptance(self.metrics, req.criteria)["checks"] if self.ok else []
@@ -83,6 +91,9 @@ class Evidence:
             "error": self.error,
             "checks": checks,
             "passed": self.ok and all(c["passed"] for c in checks),
+            "wall_s": self.wall_s,
+            "seed": self.seed,
+            "repro": self.repro,
         }
 
 
@@ -106,10 +117,12 @@ def _run_evidence(
         label = f"{label}+{driver_label(driver)}"
         scenario = with_driver(scenario, driver, f"{name} driven by {driver.name}")
     folder = _free(out / "evidence" / "runs" / f"{label}-{mode}", taken)
+    warner = dut.get("warner") or scenario.warner
+    started = time.monotonic()
     try:
         result = run_fn(
             scenario,
-            warner=dut.get("warner") or scenario.warner,
+            warner=warner,
             driver=None,
             mode=mode,
             seed=None,
@@ -118,11 +131,50 @@ def _run_evidence(
             **{k: v for k, v in dut.items() if k != "warner"},
         )
     except Exception as exc:  # noqa: BLE001 - a run that raised is evidence that failed
-        return Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
-    metrics = dict(result.metrics)
-    if fault is not None and metrics.get("faults"):
-        metrics[FAULT] = metrics["faults"][-1]
-    return Evidence("run", label, mode, folder, result.ok, result.error, metrics)
+        evidence = Evidence("run", label, mode, folder, False, f"{type(exc).__name__}: {exc}")
+    else:
+        metrics = dict(result.metrics)
+        if fault is not None and metrics.get("faults"):
+            metrics[FAULT] = metrics["faults"][-1]
+        evidence = Evidence("run", label, mode, folder, result.ok, result.error, metrics)
+    evidence.wall_s = round(time.monotonic() - started, 3)
+    evidence.seed = scenario.seed
+    added = fault is not None or driver is not None
+    evidence.repro = _run_repro(name, plan_file, out, mode, scenario.seed, warner, dut, added)
+    return evidence
+
+
+def _run_repro(
+    name: str,
+    plan_file: Path,
+    out: Path,
+    mode: str,
+    seed: int,
+    warner: str,
+    dut: dict[str, Any],
+    added: bool,
+) -> str:
+    """The command that re-runs a piece of evidence: `rlrws-hil run` of its scenario, or, for
+    one with a fault or a driver added (which `run` cannot add), the plan again."""
+    if added:
+        argv = ["rlrws-hil", "accept", str(plan_file), "--out", f"{out}-repro"]
+        if dut.get("warner_cmd"):
+            argv += ["--warner-cmd", dut["warner_cmd"]]
+            if dut.get("dut_timeout_s") is not None:
+                argv += ["--dut-timeout", f"{dut['dut_timeout_s']:g}"]
+        elif dut.get("warner"):
+            argv += ["--warner", dut["warner"]]
+        return shlex.join(argv)
+    return run_command(
+        str(resolve(name, plan_file)),
+        warner=None if dut.get("warner_cmd") else warner,
+        driver=None,
+        seed=seed,
+        mode=mode,
+        warner_cmd=dut.get("warner_cmd"),
+        dut_timeout_s=dut.get("dut_timeout_s"),
+        decode=True,
+    )
 
 
 def _free(folder: Path, taken: set[Path]) -> Path:
@@ -141,13 +193,23 @@ def _replay_evidence(
 ) -> Evidence:
     path = Path(resolve(recording, plan_file))
     folder = out / "evidence" / "replays" / f"{index}-{path.stem}"
+    started = time.monotonic()
     try:
         body = replay_fn(path, folder, **dut)
     except Exception as exc:  # noqa: BLE001 - a replay that failed is evidence that failed
-        return Evidence(
-            "replay", str(path), "lockstep", folder, False, f"{type(exc).__name__}: {exc}"
-        )
-    return Evidence("replay", str(path), "lockstep", folder, True, None, body)
+        error = f"{type(exc).__name__}: {exc}"
+        evidence = Evidence("replay", str(path), "lockstep", folder, False, error)
+    else:
+        evidence = Evidence("replay", str(path), "lockstep", folder, True, None, body)
+    evidence.wall_s = round(time.monotonic() - started, 3)
+    evidence.repro = replay_command(
+        str(path),
+        warner=dut.get("warner"),
+        mode="lockstep",
+        warner_cmd=dut.get("warner_cmd"),
+        dut_timeout_s=dut.get("dut_timeout_s"),
+    )
+    return evidence
 
 
 def git_version(repo: Path) -> dict[str, Any]:
@@ -238,9 +300,11 @@ def run_plan(
     replay_fn: ReplayFn | None = None,
     force: bool = False,
     signing_key: PrivateKey | None = None,
+    progress: PlanProgress | None = None,
 ) -> dict[str, Any]:
     """Run every piece of evidence of the plan once, judge every requirement, write the
-    report; returns report.json's body (`passed`: every requirement passed).
+    report; returns report.json's body (`passed`: every requirement passed). `progress` is
+    told before each run or replay and once all are done (`PlanProgress`).
 
     `out_dir` is new or empty (`force`: emptied first) and locked while the plan runs
     (`hil.acceptance.out_folder`); `signing_key`: the manifest is signed with it
@@ -264,13 +328,49 @@ def run_plan(
     out_dir = Path(out_dir)
     lock = claim_out_folder(out_dir, force=force)
     try:
-        body = _judge_plan(plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut)
+        body = _judge_plan(
+            plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut, progress or _silent
+        )
         write_report(out_dir, body)
         if signing_key is not None:
             sign_manifest(out_dir, signing_key)
     finally:
         lock.release()
     return body
+
+
+PlanProgress = Callable[[int, int, str], None]
+"""Told `(done, total, what)` before each run or replay of a plan (`what`: the requirement's
+id and the scenario or recording) and `(total, total, "")` once all are done."""
+
+
+def _silent(_done: int, _total: int, _what: str) -> None:
+    """No progress to show (a plan run from Python)."""
+
+
+RunKey = tuple[str, str, str, str]
+"""What makes two runs of a plan the same run: scenario, mode, fault and driver."""
+
+
+def _runs_of(
+    req: Requirement,
+) -> list[tuple[RunKey, str, FaultTable | None, DriverSpec | None]]:
+    """The runs a requirement needs, each with its key, in the plan's order."""
+    return [
+        (
+            (
+                name,
+                req.mode,
+                fault.model_dump_json() if fault else "",
+                driver.model_dump_json() if driver else "",
+            ),
+            name,
+            fault,
+            driver,
+        )
+        for name in req.scenarios
+        for fault, driver in itertools.product(req.faults or (None,), req.drivers or (None,))
+    ]
 
 
 def _judge_plan(
@@ -281,6 +381,7 @@ def _judge_plan(
     run_fn: RunFn,
     replay_fn: ReplayFn,
     dut: dict[str, Any],
+    progress: PlanProgress,
 ) -> dict[str, Any]:
     """Every piece of evidence of the plan, run once, and every requirement judged on it:
     report.json's body."""
@@ -289,23 +390,22 @@ def _judge_plan(
     taken: set[Path] = set()
     replays: dict[str, Evidence] = {}
     verdicts = []
-    for req in plan.requirements:
+    wanted = [(req, _runs_of(req), list(req.replays)) for req in plan.requirements]
+    total = len({key for _req, keyed, _r in wanted for key, *_ in keyed}) + len(
+        {recording for *_x, recordings in wanted for recording in recordings}
+    )
+    for req, keyed, recordings in wanted:
         pieces = []
-        for name in req.scenarios:
-            for fault, driver in itertools.product(req.faults or (None,), req.drivers or (None,)):
-                key = (
-                    name,
-                    req.mode,
-                    fault.model_dump_json() if fault else "",
-                    driver.model_dump_json() if driver else "",
+        for key, name, fault, driver in keyed:
+            if key not in runs:
+                progress(len(runs) + len(replays), total, f"{req.id}: {name}")
+                runs[key] = _run_evidence(
+                    name, req.mode, fault, driver, plan_file, out_dir, run_fn, dut, taken
                 )
-                if key not in runs:
-                    runs[key] = _run_evidence(
-                        name, req.mode, fault, driver, plan_file, out_dir, run_fn, dut, taken
-                    )
-                pieces.append(runs[key])
-        for recording in req.replays:
+            pieces.append(runs[key])
+        for recording in recordings:
             if recording not in replays:
+                progress(len(runs) + len(replays), total, f"{req.id}: replay {recording}")
                 replays[recording] = _replay_evidence(
                     len(replays), recording, plan_file, out_dir, replay_fn, dut
                 )
@@ -322,6 +422,7 @@ def _judge_plan(
                 "passed": all(j["passed"] for j in judged),
             }
         )
+    progress(total, total, "")
     evidence = [*runs.values(), *replays.values()]
     return {
         "schema": "rlrws-hil/acceptance/1",

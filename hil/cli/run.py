@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,6 +21,8 @@ from hil.cli.arguments import (
     rig_run_fn,
 )
 from hil.judge.metrics import lookup_metric
+from hil.run.hub import free_port
+from hil.run.participants import RECORDING_FILE
 from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
@@ -109,11 +111,30 @@ def add_parser(sub: Subcommands) -> None:
         help="serve the run live to Foxglove on ws://127.0.0.1:PORT (default "
         f"{DEFAULT_PORT}), with the recording's channels (docs/foxglove.md)",
     )
+    run.add_argument(
+        "--display",
+        nargs="?",
+        const=0,
+        type=_port,
+        metavar="PORT",
+        help="watch the run in a browser: rlrws-display on 127.0.0.1:PORT (default: a free "
+        "port) with read-only rights on the run's bus; the URL is printed (docs/display.md)",
+    )
+    run.add_argument(
+        "--can-tool",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a python-can tool (can.logger, can.viewer) reads the run's vehicle CAN as user "
+        "NAME: its credentials are made and the command lines to attach it printed "
+        "(repeatable; a lockstep run does not wait for it: watch a --mode realtime run)",
+    )
     run.set_defaults(handler=handle)
 
 
 def _port(text: str) -> int:
-    """A TCP port for `--foxglove`: 1-65535 (the URL is printed before the run starts)."""
+    """A TCP port for `--foxglove` and `--display`: 1-65535 (the URL is printed before the run
+    starts)."""
     try:
         port = int(text)
     except ValueError:
@@ -135,6 +156,39 @@ def _live_view(port: int | None, console: Console) -> dict[str, int]:
     return {"foxglove_port": port}
 
 
+def _display(port: int | None, console: Console) -> dict[str, int]:
+    """The run's `display_port` keyword (none without `--display`), its URL printed."""
+    if port is None:
+        return {}
+    port = port or free_port()
+    console.print(f"display: driver view http://127.0.0.1:{port}/  rig view /rig", soft_wrap=True)
+    return {"display_port": port}
+
+
+def can_tool_commands(endpoint: str, run_id: str, credentials_file: Path) -> list[str]:
+    """The command lines that attach python-can's logger and viewer to a run's vehicle CAN
+    (the `zenoh` interface, `rlrws.bus.can_zenoh`) with a tool's credentials."""
+    bus = (
+        f"-i zenoh -c vehicle --bus-kwargs endpoint={endpoint} run_id={run_id} "
+        f"credentials_file={credentials_file}"
+    )
+    return [f"python -m can.logger {bus} -f vehicle.blf", f"python -m can.viewer {bus}"]
+
+
+def _can_tools(names: Sequence[str], console: Console) -> dict[str, Any]:
+    """The run's `can_tools` keywords (none without `--can-tool`): each tool's commands are
+    printed once its credentials are written."""
+    if not names:
+        return {}
+
+    def say(endpoint: str, run_id: str, files: dict[str, Path]) -> None:
+        for name, path in files.items():
+            for command in can_tool_commands(endpoint, run_id, path):
+                console.print(f"CAN tool {name}: {command}", soft_wrap=True, markup=False)
+
+    return {"can_tools": tuple(names), "on_can_tools": say}
+
+
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = load(args.scenario)
     run_fn = run_fn or rig_run_fn()
@@ -145,7 +199,9 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         warner = "external"
     unpaired = {"unaided": False} if args.no_unaided else {}
     decoded = {"decode": True} if args.decode else {}
+    displayed = _display(args.display, console)
     live = _live_view(args.foxglove, console)
+    tools = _can_tools(args.can_tool, console)
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
@@ -161,7 +217,9 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
             **dut,
             **unpaired,
             **decoded,
+            **displayed,
             **live,
+            **tools,
         )
     except ValueError as exc:
         raise CliError(f"run {scenario.name}: {exc}", 2) from None
@@ -169,6 +227,9 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
         raise CliError(f"run {scenario.name} failed: {type(exc).__name__}: {exc}", 1) from None
     if not result.ok:
         raise CliError(f"run {scenario.name} failed: {result.error or 'no reason given'}", 1)
+    if displayed:
+        replay = result.out_dir / RECORDING_FILE
+        console.print(f"the display stopped with the run; again: rlrws-display --replay {replay}")
     return _print_run(console, scenario.name, warner, result.metrics, result.out_dir)
 
 

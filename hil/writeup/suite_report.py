@@ -1,14 +1,16 @@
-"""A suite's outcomes and the paper's reproduction targets (`hil.suite.targets`), written four
-ways: `suite.json`, `report.md` (with each scenario's four-panel figure), JUnit XML (one
-testcase per run and per target) and summary tables on the terminal.
+"""A suite's outcomes and the paper's reproduction targets (`hil.suite.targets`), written five
+ways: `suite.json`, `report.md` (with each scenario's four-panel figure), `report.html` (the
+targets, the runs and the player of what the driver saw in each run with a warner), JUnit XML
+(one testcase per run and per target) and summary tables on the terminal.
 """
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rich import box
 from rich.console import Console
@@ -18,6 +20,7 @@ from hil.judge.metrics import dumps_json, lookup_metric
 from hil.scenarios.driver_params import ResponseParams
 from hil.sim.trajectory import TrajectoryFormatError, read_trajectory
 from hil.suite.matrix import BASELINE, PROPOSED, PROPOSED_PAPER, RunOutcome, wide_console
+from hil.suite.repro import run_command, suite_command
 from hil.suite.targets import (
     ReproductionSettings,
     TargetResult,
@@ -25,6 +28,11 @@ from hil.suite.targets import (
     format_value,
 )
 from hil.writeup.figures import FigureSeries, plot_four_panel
+from hil.writeup.junit import REPRO, JunitCase, JunitSuite, check_lines, error_detail
+from hil.writeup.junit import write_junit as write_junit_file
+from hil.writeup.pages import render
+from hil.writeup.player import read_player
+from hil.writeup.run_folder import RUN_FILE
 
 SUITE_SCHEMA = "rlrws-hil/suite/1"
 
@@ -293,42 +301,123 @@ def write_markdown(
     return path
 
 
-def junit_tree(outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> ET.Element:
-    """JUnit XML: a `runs` suite (one testcase per run) and a `targets` suite."""
-    root = ET.Element("testsuites", name="rlrws-hil")
-    runs = ET.SubElement(root, "testsuite", name="runs", tests=str(len(outcomes)))
-    run_failures = 0
+def _players(outcomes: Sequence[RunOutcome]) -> list[dict[str, Any]]:
+    """The player of each run that showed the driver warnings (its `player.json`); a run whose
+    player.json does not read gets the reason instead."""
+    players = []
     for o in outcomes:
-        case = ET.SubElement(
-            runs, "testcase", classname=f"runs.{o.spec.scenario}", name=o.spec.variant.name
+        try:
+            data, error = read_player(o.spec.out_dir), None
+        except ValueError as err:
+            data, error = None, str(err)
+        if error is None and (data is None or not data["warnings"]["t_s"]):
+            continue
+        v = o.spec.variant
+        driver = (o.metrics or {}).get("driver", v.driver or "scenario's")
+        players.append(
+            {
+                "key": f"{o.spec.scenario}-{v.name}",
+                "title": f"{o.spec.scenario} / {v.name} ({v.warner}, {driver} driver)",
+                "data": data,
+                "error": error,
+            }
         )
-        reason = o.failure()
-        if reason is not None:
-            run_failures += 1
-            ET.SubElement(case, "failure", message=reason).text = reason
-    runs.set("failures", str(run_failures))
-    suite = ET.SubElement(root, "testsuite", name="targets", tests=str(len(targets)))
-    target_failures = 0
-    for t in targets:
-        case = ET.SubElement(suite, "testcase", classname="targets", name=t.name)
-        if not t.passed:
-            target_failures += 1
-            message = f"{t.value} (limit {t.limit}) {t.detail}".strip()
-            ET.SubElement(case, "failure", message=message).text = message
-    suite.set("failures", str(target_failures))
-    root.set("tests", str(len(outcomes) + len(targets)))
-    root.set("failures", str(run_failures + target_failures))
-    return root
+    return players
+
+
+def write_html(path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> Path:
+    """The suite's report.html (`templates/suite_report.html`): verdict, targets, runs and
+    the players."""
+    failed = sum(not o.passed for o in outcomes)
+    met = sum(t.passed for t in targets)
+    page = render(
+        "suite_report.html",
+        verdict="PASS" if failed == 0 and met == len(targets) else "FAIL",
+        failed=failed,
+        met=met,
+        targets=targets,
+        run_headers=_run_headers(RUN_COLUMNS),
+        runs=[_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
+        players=_players(outcomes),
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
+def _seed(o: RunOutcome) -> int | None:
+    """The run's seed: the suite's, or the scenario's own as the run's run.json records it."""
+    if o.spec.seed is not None:
+        return o.spec.seed
+    try:
+        return json.loads((o.spec.out_dir / RUN_FILE).read_text(encoding="utf-8")).get("seed")
+    except (OSError, ValueError):
+        return None
+
+
+def _repro(o: RunOutcome, seed: int | None) -> str:
+    """The command that re-runs the run: `rlrws-hil run`, or for a variant with warner
+    settings of its own (which `run` cannot set) its scenario's part of the suite."""
+    v = o.spec.variant
+    if v.warner_settings:
+        return suite_command(o.spec.scenario, seed=seed, mode=o.spec.mode)
+    return run_command(
+        o.spec.scenario,
+        warner=v.warner,
+        driver=v.driver,
+        seed=seed,
+        mode=o.spec.mode,
+        shadows=v.shadows,
+    )
+
+
+def _run_case(o: RunOutcome) -> JunitCase:
+    """A run: an error if it did not run to the end, a failure if a gating variant failed its
+    checks."""
+    v = o.spec.variant
+    seed = _seed(o)
+    properties = {
+        "seed": "the scenario's" if seed is None else str(seed),
+        REPRO: _repro(o, seed),
+        "warner": v.warner,
+        "driver": str((o.metrics or {}).get("driver", v.driver or "the scenario's")),
+        "mode": o.spec.mode,
+        "folder": str(o.spec.out_dir),
+    }
+    where = (f"runs.{o.spec.scenario}", f"{o.spec.scenario} / {v.name}")
+    reason = o.failure()
+    if reason is None:
+        return JunitCase(*where, "passed", o.wall_s, properties=properties)
+    if not o.ok:
+        detail = error_detail(o.spec.out_dir, reason)
+        return JunitCase(*where, "error", o.wall_s, reason, detail, properties)
+    checks = (o.metrics or {}).get("acceptance", {}).get("checks", [])
+    detail = "\n".join(check_lines(checks))
+    return JunitCase(*where, "failed", o.wall_s, reason, detail, properties)
+
+
+def _target_case(t: TargetResult) -> JunitCase:
+    """A reproduction target: judged from the runs' metrics, no time of its own."""
+    if t.passed:
+        return JunitCase("targets", t.name, "passed", 0.0)
+    message = f"{t.value} (limit {t.limit}) {t.detail}".strip()
+    return JunitCase("targets", t.name, "failed", 0.0, message, message)
+
+
+def junit_suites(
+    outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]
+) -> list[JunitSuite]:
+    """A `runs` suite (one case per run) and a `targets` suite (one per target)."""
+    return [
+        JunitSuite("runs", [_run_case(o) for o in outcomes]),
+        JunitSuite("targets", [_target_case(t) for t in targets]),
+    ]
 
 
 def write_junit(
     path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]
 ) -> Path:
-    tree = ET.ElementTree(junit_tree(outcomes, targets))
-    ET.indent(tree)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
-    return path
+    return write_junit_file(path, "rlrws-hil suite", junit_suites(outcomes, targets))
 
 
 def print_summary(
@@ -397,7 +486,8 @@ def finish_suite(
     console: Console | None = None,
     settings: ReproductionSettings | None = None,
 ) -> SuiteResult:
-    """Figures, reproduction targets, suite.json, report.md, optional JUnit XML, summary."""
+    """Figures, reproduction targets, suite.json, report.md, report.html, optional JUnit XML,
+    summary."""
     figures: dict[str, Path] = {}
     for scenario in dict.fromkeys(o.spec.scenario for o in outcomes):
         runs = [o for o in outcomes if o.spec.scenario == scenario]
@@ -417,6 +507,7 @@ def finish_suite(
     }
     (out_dir / "suite.json").write_text(dumps_json(summary), encoding="utf-8")
     report_path = write_markdown(out_dir / "report.md", outcomes, targets, figures)
+    write_html(out_dir / "report.html", outcomes, targets)
     if junit_path is not None:
         write_junit(junit_path, outcomes, targets)
     result = SuiteResult(tuple(outcomes), targets, figures, report_path)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -16,6 +17,8 @@ from typing import Any
 import pytest
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric import ed25519
+from rich.console import Console
+from support.played import played_rows, played_warnings
 
 from hil.acceptance.manifest import write_manifest
 from hil.acceptance.plan import BUILTIN_PLANS, PlanError, load_plan
@@ -24,6 +27,7 @@ from hil.cli.main import main
 from hil.faults import ALL_KINDS
 from hil.run.rig import RunResult
 from hil.scenarios.metric_names import FAULT_OUTCOME_METRICS
+from hil.writeup.player import read_player, write_player
 from hil.writeup.run_folder import claim_run_folder
 
 PLAN = """
@@ -184,8 +188,9 @@ def test_a_plan_that_passes_exits_0_and_its_manifest_checks(tmp_path: Path) -> N
     assert len(env["warner"]["config_sha256"]) == 64
     html = (out / "report.html").read_text()
     assert "id='T-SAFE'" in html and "evidence/runs/single-red-lockstep/figure.png" in html
-    suite = ET.parse(out / "junit.xml").getroot()
-    assert suite.get("tests") == "2" and suite.get("failures") == "0"
+    junit = ET.parse(out / "junit.xml").getroot()
+    assert [(s.get("name"), s.get("tests")) for s in junit] == [("T-SAFE", "2"), ("T-GENTLE", "1")]
+    assert (junit.get("tests"), junit.get("failures"), junit.get("errors")) == ("3", "0", "0")
     manifest = (out / "manifest.sha256").read_text()
     assert "  evidence/runs/single-red-lockstep/metrics.json" in manifest
     assert "  report.json" in manifest and "manifest.sha256" not in manifest
@@ -201,6 +206,36 @@ def test_a_plan_that_passes_exits_0_and_its_manifest_checks(tmp_path: Path) -> N
             ).returncode
             != 0
         )
+
+
+class PlayedRig(FakeRig):
+    """The fake rig's runs with the player of what their driver saw (`support.played`)."""
+
+    def __call__(self, scenario: Any, *, mode: str, out_dir: Path, **kw: Any) -> RunResult:
+        result = super().__call__(scenario, mode=mode, out_dir=out_dir, **kw)
+        write_player(out_dir, played_warnings(), played_rows())
+        return result
+
+
+def test_the_report_plays_what_the_driver_saw_in_each_run_of_a_requirement(
+    tmp_path: Path,
+) -> None:
+    rig = PlayedRig({"single-red": GOOD, "single-green-go": GOOD})
+    out = tmp_path / "out"
+    assert main(["accept", str(_plan(tmp_path)), "--out", str(out)], run_fn=rig) == 0
+    page = (out / "report.html").read_text(encoding="utf-8")
+    keys = re.findall(r'<section class="player" id="player-[^"]+" data-player="([^"]+)"', page)
+    assert keys == ["r0-e0", "r0-e1", "r1-e0"]  # T-SAFE's two runs, T-GENTLE's one
+    embedded = re.findall(
+        r'<script type="application/json" class="player-data">(.*?)</script>', page
+    )
+    report = json.loads((out / "report.json").read_text())
+    folders = [Path(ev["folder"]) for r in report["requirements"] for ev in r["evidence"]]
+    names = ["single-red-lockstep", "single-green-go-lockstep", "single-red-lockstep"]
+    assert [f.name for f in folders] == names  # one run of single-red is both's evidence
+    assert [json.loads(text) for text in embedded] == [read_player(f) for f in folders]
+    assert page.index("id='T-SAFE'") < page.index("r0-e0") < page.index("id='T-GENTLE'")
+    assert "RlrwsCue" in page and "<script src" not in page
 
 
 def test_an_unfinished_run_in_the_out_folder_is_said_to_be_no_evidence(
@@ -314,10 +349,13 @@ def test_a_failed_criterion_or_run_fails_its_requirement_and_the_exit_code(tmp_p
     safe, gentle = report["requirements"]
     assert not safe["passed"] and not gentle["passed"]
     assert [e["ran"] for e in safe["evidence"]] == [True, False]
-    failure = ET.parse(out / "junit.xml").getroot().find("testcase[@name='T-GENTLE']/failure")
-    assert failure is not None and "peak_decel_mps2 = 3.5 (limit <= 2.0)" in (failure.text or "")
-    text = ET.parse(out / "junit.xml").getroot().find("testcase[@name='T-SAFE']/failure").text
-    assert "did not run to the end: ProcessDied" in text
+    junit = ET.parse(out / "junit.xml").getroot()
+    failure = junit.find("testsuite/testcase[@name='T-GENTLE run single-red (lockstep)']/failure")
+    assert failure is not None and "peak_decel_mps2 = 3.5 (limit <= 2.0)" in failure.get("message")
+    safe = junit.find("testsuite[@name='T-SAFE']")
+    assert safe is not None and (safe.get("failures"), safe.get("errors")) == ("0", "1")
+    error = safe.find("testcase[@name='T-SAFE run single-green-go (lockstep)']/error")
+    assert error is not None and "did not run to the end: ProcessDied" in error.get("message")
 
 
 def test_a_missing_metric_fails_rather_than_passes(tmp_path: Path) -> None:
@@ -492,3 +530,25 @@ def test_pre_field_runs_its_faults_with_an_attentive_and_a_blind_driver() -> Non
             assert levels == [("human", "attentive")]
             continue
         assert levels == ([("human", "attentive"), ("human", "blind")] if req.faults else [])
+
+
+def test_a_plans_progress_counts_each_run_once_and_ends_at_its_total(tmp_path: Path) -> None:
+    """T-SAFE runs single-red and single-green-go, T-GENTLE single-red again: two runs."""
+    told: list[tuple[int, int, str]] = []
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    run_plan(
+        str(_plan(tmp_path)),
+        tmp_path / "out",
+        run_fn=rig,
+        progress=lambda done, total, what: told.append((done, total, what)),
+    )
+    assert told == [(0, 2, "T-SAFE: single-red"), (1, 2, "T-SAFE: single-green-go"), (2, 2, "")]
+    assert len(rig.calls) == 2
+
+
+def test_accept_shows_its_progress_on_the_console(tmp_path: Path) -> None:
+    console = Console(record=True, width=120)
+    rig = FakeRig({"single-red": GOOD, "single-green-go": GOOD})
+    argv = ["accept", str(_plan(tmp_path)), "--out", str(tmp_path / "out")]
+    assert main(argv, run_fn=rig, console=console) == 0
+    assert re.search(r"done .* 2/2 runs", console.export_text())

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -33,10 +34,12 @@ from hil.suite.matrix import (
     run_matrix,
 )
 from hil.suite.targets import ReproductionSettings, evaluate_targets
+from hil.writeup.junit import junit_xml
+from hil.writeup.player import read_player, write_player
 from hil.writeup.suite_report import (
     SuiteResult,
     finish_suite,
-    junit_tree,
+    junit_suites,
     render_markdown,
 )
 from rlrws.common.types import Phase
@@ -166,6 +169,7 @@ class FakeRig:
         metrics["acceptance"] = evaluate_acceptance(metrics, [] if run_red else CHECKS)
         write_trajectory(out_dir / "trajectory.csv", rows)
         write_json(out_dir / "metrics.json", metrics)
+        write_player(out_dir, warnings, rows)
         return Result(True, None, metrics, out_dir)
 
 
@@ -235,6 +239,22 @@ def test_suite_passes_and_computes_cross_run_targets(tmp_path: Path) -> None:
     assert "suite PASS" in text and "reproduction targets" in text
 
 
+def test_the_suite_page_plays_each_run_that_showed_warnings(tmp_path: Path) -> None:
+    rig = FakeRig()
+    result, _ = _suite(tmp_path, rig, junit=False)
+    page = (tmp_path / "suite" / "report.html").read_text(encoding="utf-8")
+    assert 'RLRWS HIL suite: <span class="pass">PASS</span>' in page
+    played = [o for o in result.outcomes if o.spec.variant.warner != "none"]
+    keys = re.findall(r'<section class="player" id="player-[^"]+" data-player="([^"]+)"', page)
+    assert keys == [f"{o.spec.scenario}-{o.spec.variant.name}" for o in played]
+    assert len(keys) == 13  # 17 runs, of which the 4 SUMO-default ones warn nothing
+    embedded = re.findall(
+        r'<script type="application/json" class="player-data">(.*?)</script>', page
+    )
+    assert [json.loads(text) for text in embedded] == [read_player(o.spec.out_dir) for o in played]
+    assert page.count("RlrwsPlayer = {") == 1  # the scripts once, whatever the players
+
+
 def test_too_hard_braking_fails_the_targets(tmp_path: Path) -> None:
     result, text = _suite(tmp_path, FakeRig(proposed_decel=2.0), junit=False)
     failed = {t.name for t in result.targets if not t.passed}
@@ -257,9 +277,10 @@ def test_a_failed_run_is_reported_and_the_suite_goes_on(tmp_path: Path) -> None:
     root = ET.parse(tmp_path / "junit.xml").getroot()
     assert root.get("tests") == str(17 + len(result.targets))
     runs = root.find("testsuite[@name='runs']")
-    assert runs is not None and runs.get("failures") == "1"
-    failure = runs.find("testcase[@classname='runs.single-red'][@name='sumo-default']/failure")
-    assert failure is not None and "boom" in failure.get("message", "")
+    assert runs is not None and (runs.get("failures"), runs.get("errors")) == ("0", "1")
+    case = "testcase[@classname='runs.single-red'][@name='single-red / sumo-default']"
+    error = runs.find(f"{case}/error")  # it could not be judged: an error, not a failure
+    assert error is not None and "boom" in error.get("message", "")
     assert "## Failures" in (tmp_path / "suite" / "report.md").read_text()
 
 
@@ -268,8 +289,8 @@ def test_empty_suite_targets_all_fail_and_render(tmp_path: Path) -> None:
     assert targets and not any(t.passed for t in targets)
     text = render_markdown([], targets, {}, tmp_path)
     assert "**FAIL**" in text and "0 of" in text
-    root = junit_tree([], targets)
-    assert root.get("failures") == str(len(targets))
+    root = junit_xml("suite", junit_suites([], targets))
+    assert root.failures == len(targets)
 
 
 def test_finish_run_writes_each_shadows_decisions_and_metrics(tmp_path: Path) -> None:
