@@ -30,6 +30,13 @@ from rlrws.bus.recording_views import ViewChannel, ViewDecoder
 
 log = logging.getLogger(__name__)
 
+BACKLOG_MESSAGES = 16_384
+"""Messages the server buffers per client (the SDK's default is 1,024). A lockstep run sends
+its 7,000-odd messages of single-red in about 3 s, faster than a client on a busy machine
+reads them: with the SDK's buffer such a client lost whole channels' worth. Past this many
+unread, the SDK drops the oldest data for that client (the recording keeps everything); a few
+hundred bytes each, a full buffer is a few MB."""
+
 
 class LiveViews:
     """The views of a run's messages, as they are recorded, on a Foxglove WebSocket server."""
@@ -43,6 +50,7 @@ class LiveViews:
                 port=settings.port,
                 context=self._context,
                 session_id=run_id,
+                message_backlog_size=BACKLOG_MESSAGES,
             )
         except RuntimeError as err:  # FoxgloveError: the bind failed
             reason = str(err).removeprefix("FoxgloveError: ")

@@ -94,11 +94,12 @@ class Recording:
         self.seq += 1
 
 
-def _until(done: Any, then: Any = None) -> None:
-    """Wait for the client's thread to have heard something (`then()` at every try)."""
+def _until(done: Any, then: Any = None, what: Any = None) -> None:
+    """Wait for the client's thread to have heard something (`then()` at every try;
+    `what()` says what is missing when it never comes)."""
     deadline = time.monotonic() + WITHIN_S
     while not done():
-        assert time.monotonic() < deadline, "the client never heard it"
+        assert time.monotonic() < deadline, f"the client never heard it: {what() if what else ''}"
         if then is not None:
             then()
         time.sleep(0.01)
@@ -116,7 +117,14 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Receive
     try:
         for payload in _payloads():
             recording.put(*payload)
-        # advertised last, so its first message comes after every other subscription is in
+        # every channel heard once (the server takes a client's subscriptions in its own
+        # time), then the probe, advertised last: its first message comes after every other
+        # subscription is in
+        _until(
+            lambda: _heard_all(client),
+            lambda: [recording.put(*p) for p in _payloads()],
+            lambda: _unheard(client),
+        )
         _until(
             lambda: READY in client.received.messages,
             lambda: recording.put("probe", "ready", b'{"ready": true}'),
@@ -132,6 +140,17 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Receive
     received = client.wait_closed(WITHIN_S)
     decode_recording(folder / "raw.mcap", folder / "decoded.mcap")
     yield received, folder / "decoded.mcap"
+
+
+def _unheard(client: FoxgloveClient) -> set[str]:
+    """The channels advertised to the client that it has had no message on."""
+    received = client.received
+    return {c["topic"] for c in received.channels.values()} - set(received.messages)
+
+
+def _heard_all(client: FoxgloveClient) -> bool:
+    """Whether the client has had a message on every channel it was advertised."""
+    return not _unheard(client)
 
 
 def _file_channels(path: Path) -> dict[str, dict[str, Any]]:
