@@ -211,3 +211,46 @@ def metric_kind(dotted: str) -> MetricKind | None:
     if is_metric_name(dotted) or (head == "fault" and key in FAULT_OUTCOME_METRICS):
         return "number"
     return None
+
+
+UNIT_SUFFIXES = {
+    "s": "s",
+    "ms": "ms",
+    "m": "m",
+    "mps": "m/s",
+    "mps2": "m/s²",
+    "mps3": "m/s³",
+}
+"""A metric's unit from its name's unit suffix (the project names units: `stop_gap_m`,
+`warning_age_ms_p99`, `lead_error.h5s.v_mps_p95`), a percentile's `_p<n>` after it."""
+UNITS = {"warning_max": "u"}
+"""The units no suffix names: the warning value u (-20..100, the warner's output). Counts,
+shares (0..1), booleans and texts have none."""
+
+
+def metric_unit(dotted: str) -> str:
+    """The unit of metric `dotted` (its last part's suffix, `UNIT_SUFFIXES`, or `UNITS`);
+    "" for a count, a boolean or a text."""
+    last = dotted.rsplit(".", 1)[-1]
+    if last in UNITS:
+        return UNITS[last]
+    parts = last.split("_")
+    if len(parts) > 2 and parts[-1][:1] == "p" and parts[-1][1:].isdigit():
+        parts = parts[:-1]
+    return UNIT_SUFFIXES.get(parts[-1], "") if len(parts) > 1 else ""
+
+
+def metric_label(dotted: str) -> str:
+    """A metric's (or a factor's) name for a reader: its parts without the unit suffix,
+    spaces for underscores, the unit in brackets (`stop_gap_m` is `stop gap (m)`,
+    `link.latency_s` is `link latency (s)`)."""
+    unit = metric_unit(dotted)
+    parts = dotted.split(".")
+    last = parts[-1]
+    if unit and last not in UNITS:
+        words = last.split("_")
+        percentile = words[-1] if words[-1][:1] == "p" and words[-1][1:].isdigit() else None
+        words = words[:-2] + [percentile] if percentile else words[:-1]
+        last = "_".join(words)
+    text = " ".join([*parts[:-1], last]).replace("_", " ")
+    return f"{text} ({unit})" if unit else text

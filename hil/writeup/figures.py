@@ -15,6 +15,8 @@ from pathlib import Path
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from hil.sim.trajectory import TrajectoryRow
 from rlrws.common.params import ColorBands
@@ -22,6 +24,10 @@ from rlrws.common.params import ColorBands
 SIGNAL_COLORS = {"G": "tab:green", "Y": "gold", "R": "tab:red"}
 SPACE_TIME_BEYOND_M = 100.0
 HORIZON_COLORS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown")
+SIGNAL_NAMES = {"G": "green", "Y": "yellow", "R": "red"}
+BAND_ALPHA = {"yellow": 0.12, "red": 0.08}
+WARNING_LABEL = "warning value u (−20..100)"
+"""The warner's output u: below 0 no warning applies, the bands colour what the driver sees."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,8 +58,13 @@ def signal_spans(rows: Sequence[TrajectoryRow]) -> list[tuple[float, float, str]
 
 def _space_time(ax: Axes, series: Sequence[FigureSeries]) -> None:
     signal_rows = next((s.rows for s in series if s.rows), ())
-    for start, end, state in signal_spans(signal_rows):
+    spans = signal_spans(signal_rows)
+    for start, end, state in spans:
         ax.hlines(0.0, start, end, colors=SIGNAL_COLORS[state], linewidth=6)
+    for state in dict.fromkeys(state for _, _, state in spans):
+        # the bar's colours in the legend, once each, in the order the run met them
+        label = f"stop bar, {SIGNAL_NAMES[state]} signal"
+        ax.add_line(Line2D([], [], color=SIGNAL_COLORS[state], linewidth=6, label=label))
     drawn = [s for s in series if s.kinematics and s.rows]
     for s in drawn:
         t = [r.t_s for r in s.rows]
@@ -76,16 +87,24 @@ def _kinematic(ax: Axes, series: Sequence[FigureSeries], field: str, ylabel: str
     ax.set_ylabel(ylabel)
 
 
-def _warning(ax: Axes, series: Sequence[FigureSeries]) -> None:
+def _warning(ax: Axes, series: Sequence[FigureSeries]) -> list[Patch]:
+    """The warning panel; returns the bands' legend entries (stronger than their faint fill,
+    which would be hard to tell apart in the legend)."""
     bands = ColorBands()
-    ax.axhspan(bands.yellow_from, bands.red_above, color="gold", alpha=0.12)
-    ax.axhspan(bands.red_above, 100.0, color="tab:red", alpha=0.08)
+    yellow = f"yellow band ({bands.yellow_from:g} ≤ u ≤ {bands.red_above:g})"
+    red = f"red band (u > {bands.red_above:g})"
+    ax.axhspan(bands.yellow_from, bands.red_above, color="gold", alpha=BAND_ALPHA["yellow"])
+    ax.axhspan(bands.red_above, 100.0, color="tab:red", alpha=BAND_ALPHA["red"])
     for s in series:
         points = [(r.t_s, r.u) for r in s.rows if r.u is not None]
         if s.warning and points:
             ax.step(*zip(*points, strict=True), where="post", color=s.color, label=s.label)
     ax.set_ylim(-22.0, 102.0)
-    ax.set_ylabel("warning u")
+    ax.set_ylabel(WARNING_LABEL)
+    return [
+        Patch(color="gold", alpha=0.4, label=yellow),
+        Patch(color="tab:red", alpha=0.3, label=red),
+    ]
 
 
 def _prediction_error(ax: Axes, errors: Mapping[str, Sequence[tuple[float, float]]]) -> None:
@@ -115,18 +134,22 @@ def plot_four_panel(
     _space_time(axes[0], series)
     _kinematic(axes[1], series, "v_mps", "speed (m/s)")
     _kinematic(axes[2], series, "a_mps2", "acceleration (m/s²)")
-    _warning(axes[3], series)
-    legends = [(axes[0], "lower right"), (axes[3], "upper left")]
+    bands = _warning(axes[3], series)
+    legends: list[tuple[Axes, str, list[Patch]]] = [
+        (axes[0], "lower right", []),
+        (axes[3], "upper left", bands),
+    ]
     if prediction_errors:
         _prediction_error(axes[4], prediction_errors)
-        legends.append((axes[4], "upper left"))
+        legends.append((axes[4], "upper left", []))
     axes[-1].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     # the approach rises from the lower left to the bar at the top: the lower right is free
-    for ax, loc in legends:
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc=loc, fontsize="small")
+    for ax, loc, extra in legends:
+        handles = [*ax.get_legend_handles_labels()[0], *extra]
+        if handles:
+            ax.legend(handles=handles, loc=loc, fontsize="small")
     fig.suptitle(title)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path, dpi=100)

@@ -24,14 +24,13 @@ from hil.judge.metrics import (
 from hil.judge.oracle import OracleResult
 from hil.judge.prediction_quality import TruthTrack, lead_error_samples, prediction_quality
 from hil.judge.vs_unaided import Unaided, compare, outcome_of
-from hil.scenarios.metric_names import PREDICTION_QUALITY
+from hil.scenarios.metric_names import PREDICTION_QUALITY, metric_label
 from hil.scenarios.model import Check
 from hil.sim.trajectory import TrajectoryRow, read_trajectory
 from hil.sim.warning import ReceivedWarning
 from hil.suite.matrix import PROPOSED
-from hil.suite.targets import format_value
 from hil.writeup.figures import FigureSeries, plot_four_panel
-from hil.writeup.pages import render
+from hil.writeup.pages import measured, render
 from hil.writeup.player import write_player
 from hil.writeup.run_folder import (
     PLAYER_FILE,
@@ -146,7 +145,10 @@ def write_run_page(
         verdict="PASS" if passed else "FAIL",
         title=f"{metrics['warner']} warnings, as the {metrics['driver']} driver saw them",
         data=data,
-        key_metrics=[(label, format_value(metrics.get(key))) for key, label in RUN_COLUMNS],
+        key_metrics=[
+            (metric_label(key), measured(metrics.get(key), key)) for key, _ in RUN_COLUMNS
+        ],
+        figure=RUN_FIGURE if (out_dir / RUN_FIGURE).is_file() else None,
         files=[
             *(name for name in REPORT_LINKS if (out_dir / name).is_file()),
             TRAJECTORY_FILE,

@@ -333,6 +333,7 @@ def write_html(path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[Tar
         met=met,
         targets=targets,
         run_headers=_run_headers(RUN_COLUMNS),
+        result_column=_run_headers(()).index("result"),
         runs=[_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
         players=_players(outcomes),
     )
