@@ -17,8 +17,13 @@ ENVIRONMENT = {
     "warner": {"name": "rlrws", "config_sha256": "f" * 64, "configs": {"single-red": {"a": 1}}},
     "python": "3.11.2",
     "packages": {"numpy": "1.26.4", "rlrws-hil": "0.1.0"},
-    "machine": {"system": "Linux", "release": "6.1", "machine": "x86_64", "node": "rig",
-                "cpus": 2},  # fmt: skip
+    "machine": {
+        "system": "Linux",
+        "release": "6.1",
+        "machine": "x86_64",
+        "node": "rig",
+        "cpus": 2,
+    },  # fmt: skip
     "date_utc": "2026-12-24T17:00:00+00:00",
     "plan_sha256": "e" * 64,
 }
