@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import time
 import xml.etree.ElementTree as ET
@@ -25,7 +26,7 @@ from hil.campaign.design import plan_design
 from hil.campaign.execute import RUN_FN, Engine, open_client
 from hil.campaign.model import Campaign, CampaignError, load_campaign
 from hil.campaign.points import load_bases, plan_points
-from hil.campaign.report import failed_checks, write_report
+from hil.campaign.report import Interrupted, failed_checks, write_report
 from hil.campaign.runner import RUNS_DIR
 from hil.campaign.search import plan_search, run_search
 from hil.campaign.store import PARTS_DIR, RESULTS_FILE, Store
@@ -148,10 +149,22 @@ def run_campaign(
         "factors": json.dumps(factors),
         "code_version": code,
         "throughput": json.dumps(throughput),
+        "interrupted": json.dumps(interrupted),
     }
     store.merge(meta)
+    stopped = None
+    if interrupted:
+        command = ["rlrws-hil", "campaign", str(source), "--out", str(out_dir), "--resume"]
+        stopped = Interrupted(len(points), shlex.join(command))
     md, html_path = write_report(
-        out_dir, _sorted(rows), factors, breaks, throughput, campaign.name, campaign.report_axes
+        out_dir,
+        _sorted(rows),
+        factors,
+        breaks,
+        throughput,
+        campaign.name,
+        campaign.report_axes,
+        stopped,
     )
     if junit is not None:
         write_junit(junit, campaign.name, _sorted(rows))

@@ -13,17 +13,20 @@ with their figure and the command that re-runs each, and the throughput.
 
 from __future__ import annotations
 
-import html
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from hil.judge.metrics import RunInfo
+from hil.scenarios.metric_names import metric_label
 from hil.sim.trajectory import TrajectoryFormatError
+from hil.writeup.pages import render
 from hil.writeup.run_folder import RUN_FIGURE
 from hil.writeup.run_report import draw_run_figure
 
@@ -40,7 +43,47 @@ MAX_LEVELS = 8
 """A factor with more distinct values (a random or LHS design) is binned into BINS bins."""
 BINS = 6
 WORST = 10
+"""The most runs the report shows as worst (those that errored, failed or did worse than
+their unaided run, worst first)."""
 VERDICTS = ("better", "same", "worse")
+HEATMAP_CMAP = "Reds"
+DARK_CELL = 0.5
+"""A heatmap cell darker than this (relative luminance, 0..1) gets a white label, else black."""
+THROUGHPUT_LABELS = {
+    "points": "runs stored",
+    "ran now": "runs run now",
+    "finished before (resumed)": "finished before (resumed)",
+    "workers": "workers",
+    "wall_s": "wall time (s)",
+    "runs_per_hour": "runs per hour",
+    "mean_run_wall_s": "mean wall time of a run (s)",
+    "startup_s": "start-up, cluster and first run less its own time (s)",
+    "steady_runs_per_hour": "steady runs per hour, after the first",
+}
+"""The throughput's keys (`hil.campaign.campaign._throughput`) as a reader's names."""
+
+
+@dataclass(frozen=True)
+class Interrupted:
+    """A campaign stopped before its end (Ctrl-C): the report says so and how to go on."""
+
+    planned: int
+    """The points the campaign planned (its design; a search adds its own)."""
+    resume: str
+    """The command line that runs the rest (`--resume`)."""
+
+
+@dataclass(frozen=True)
+class WorstRun:
+    """One of the worst runs as the report shows it."""
+
+    point_id: str
+    who: str
+    settings: str
+    status: str
+    why: str
+    figure: Path | None
+    repro: str
 
 
 def _run_figure(row: Mapping[str, Any]) -> Path | None:
@@ -94,8 +137,24 @@ def varying_factors(rows: Sequence[Mapping[str, Any]], factors: Sequence[str]) -
     return [f for f in factors if len({str(r.get(f)) for r in rows}) > 1]
 
 
+def label_color(share: float) -> str:
+    """The colour of a heatmap cell's label, readable on the cell: white on a dark cell, black
+    on a light one or on an empty cell (nan: no finished run, drawn blank)."""
+    if share != share:
+        return "black"
+    r, g, b, _ = colormaps[HEATMAP_CMAP](share)
+    return "white" if 0.2126 * r + 0.7152 * g + 0.0722 * b < DARK_CELL else "black"
+
+
 def draw_heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str, path: Path) -> Path:
-    """The three rates over factors x and y, one panel each."""
+    """The rates over factors x and y (`heatmaps`) as `path` (PNG)."""
+    heatmaps(rows, x, y).savefig(path, dpi=90)
+    return path
+
+
+def heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str) -> Figure:
+    """The rates over factors x and y, one panel each, each cell labelled with its share in
+    a colour readable on it (`label_color`)."""
     xs, x_names = _levels(rows, x)
     ys, y_names = _levels(rows, y)
     fig = Figure(figsize=(5 * len(RATES), 4), layout="constrained")
@@ -111,11 +170,11 @@ def draw_heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str, path: Path)
             ]
             for yn in y_names
         ]
-        image = ax.imshow(grid, vmin=0, vmax=1, cmap="Reds", origin="lower", aspect="auto")
+        image = ax.imshow(grid, vmin=0, vmax=1, cmap=HEATMAP_CMAP, origin="lower", aspect="auto")
         ax.set_xticks(range(len(x_names)), x_names, rotation=45, ha="right")
         ax.set_yticks(range(len(y_names)), y_names)
-        ax.set_xlabel(x)
-        ax.set_ylabel(y)
+        ax.set_xlabel(metric_label(x))
+        ax.set_ylabel(metric_label(y))
         ax.set_title(title, fontsize=10)
         for i, line in enumerate(grid):
             for j, value in enumerate(line):
@@ -126,14 +185,21 @@ def draw_heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str, path: Path)
                     ha="center",
                     va="center",
                     fontsize=8,
+                    color=label_color(value),
                 )
         fig.colorbar(image, ax=ax, label="share of runs")
-    fig.savefig(path, dpi=90)
-    return path
+    return fig
 
 
 def draw_bars(rows: Sequence[Mapping[str, Any]], factor: str, path: Path) -> Path:
-    """The three rates and the share of failed runs per level of `factor`."""
+    """The rates per level of `factor` (`bars`) as `path` (PNG)."""
+    bars(rows, factor).savefig(path, dpi=90)
+    return path
+
+
+def bars(rows: Sequence[Mapping[str, Any]], factor: str) -> Figure:
+    """The rates and the share of failed runs per level of `factor`, the legend beside the
+    axes."""
     levels, names = _levels(rows, factor)
     series = [*RATES, ("failed acceptance", "")]
     fig = Figure(figsize=(max(5.0, 1.2 * len(names) + 2), 3.5), layout="constrained")
@@ -153,12 +219,12 @@ def draw_bars(rows: Sequence[Mapping[str, Any]], factor: str, path: Path) -> Pat
                 )
         ax.bar([i + k * width for i in range(len(names))], values, width, label=title)
     ax.set_xticks([i + 0.4 - width / 2 for i in range(len(names))], names)
-    ax.set_xlabel(factor)
+    ax.set_xlabel(metric_label(factor))
     ax.set_ylabel("share of runs")
     ax.set_ylim(0, 1)
-    ax.legend(fontsize=7)
-    fig.savefig(path, dpi=90)
-    return path
+    # beside the axes, not over the bars (the layout makes room for it)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    return fig
 
 
 def failed_checks(row: Mapping[str, Any]) -> list[str]:
@@ -179,7 +245,15 @@ def _vs_unaided_section(
     counts = {v: sum(r.get("vs_unaided.verdict") == v for r in done) for v in VERDICTS}
     unpaired = len(done) - sum(counts.values())
     text = ", ".join(f"{n} {v}" for v, n in counts.items()) + f", {unpaired} without a pair"
-    headers = ("run", "scenario", "warner", "driver", "seed", *factors, "worse than unaided")
+    headers = (
+        "run",
+        "scenario",
+        "warner",
+        "driver",
+        "seed",
+        *map(metric_label, factors),
+        "worse than unaided",
+    )
     cells = [
         [
             r.get("point_id"),
@@ -212,19 +286,18 @@ def worst_runs(rows: Sequence[Mapping[str, Any]], count: int = WORST) -> list[Ma
     return sorted(rows, key=key)[:count]
 
 
+def worst_few(rows: Sequence[Mapping[str, Any]], count: int = WORST) -> list[Mapping[str, Any]]:
+    """The worst runs the report shows: those that errored, failed or did worse than their
+    unaided run, worst first (`worst_runs`), at most `count`; none when every run passed."""
+    bad = [r for r in rows if r.get("status") != "passed" or r.get("vs_unaided.verdict") == "worse"]
+    return worst_runs(bad, count)
+
+
 def _md_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     def line(cells: Sequence[Any]) -> str:
         return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
     return [line(headers), line(["---"] * len(headers)), *(line(r) for r in rows)]
-
-
-def _html_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows
-    )
-    return f"<table><tr>{head}</tr>{body}</table>"
 
 
 def write_report(
@@ -235,8 +308,10 @@ def write_report(
     throughput: Mapping[str, Any],
     name: str,
     axes: Sequence[str] = (),
+    interrupted: Interrupted | None = None,
 ) -> tuple[Path, Path]:
-    """Write report.md, report.html and their figures into `out_dir`."""
+    """Write report.md, report.html and their figures into `out_dir`; `interrupted`: the
+    campaign stopped before its end, which both say first, with how to run the rest."""
     fig_dir = out_dir / "report-figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     design = [r for r in rows if r.get("phase") == "design"] or list(rows)
@@ -246,13 +321,14 @@ def write_report(
     envelope: list[tuple[str, Any]] = []
     if len(axes) == 2:
         path = draw_heatmaps(design, axes[0], axes[1], fig_dir / "envelope.png")
-        envelope.append(("image", (path, f"rates over {axes[0]} and {axes[1]}")))
+        labels = " and ".join(map(metric_label, axes))
+        envelope.append(("image", (path, f"rates over {labels}")))
     else:
         envelope.append(("text", "No heatmap: fewer than two factors vary."))
     fault_kinds = [f for f in factors if f.startswith("faults") and f.endswith(".kind")]
     for factor in fault_kinds or varying:
         path = draw_bars(design, factor, fig_dir / f"bars-{_slug(factor)}.png")
-        envelope.append(("image", (path, f"rates per {factor}")))
+        envelope.append(("image", (path, f"rates per {metric_label(factor)}")))
     sections.append(("Envelope", envelope))
     sections.append(("Against the unaided runs", _vs_unaided_section(rows, factors)))
     if breaks:
@@ -283,28 +359,72 @@ def write_report(
             for b in breaks
         ]
         sections.append(("Break points", [("table", (headers, cells))]))
-    worst = []
-    for r in worst_runs(rows):
-        why = r.get("error") or ", ".join(failed_checks(r)) or "passed"
-        if r.get("vs_unaided.verdict") == "worse":
-            why += f"; worse than unaided: {r.get('vs_unaided.reason')}"
-        settings = ", ".join(f"{f}={r.get(f)}" for f in factors) or "-"
-        who = f"{r.get('scenario')} / {r.get('warner')} / {r.get('driver')}, seed {r.get('seed')}"
-        worst.append(("text", f"**{r['point_id']}** {who}, {settings}: {r.get('status')} ({why})"))
-        figure = _run_figure(r)
-        if figure is not None:
-            worst.append(("image", (figure, r["point_id"])))
-        worst.append(("code", r.get("repro")))
+    worst: list[tuple[str, Any]] = [("run", w) for w in _worst(rows, factors)]
+    if not worst:
+        worst.append(("text", "None: every run passed, and none did worse than its unaided run."))
     sections.append(("Worst runs", worst))
     sections.append(
-        ("Throughput", [("table", (("measure", "value"), [[k, v] for k, v in throughput.items()]))])
+        (
+            "Throughput",
+            [
+                (
+                    "table",
+                    (
+                        ("measure", "value"),
+                        [[THROUGHPUT_LABELS.get(k, k), v] for k, v in throughput.items()],
+                    ),
+                )
+            ],
+        )
     )
     counts = {s: sum(r.get("status") == s for r in rows) for s in ("passed", "failed", "error")}
     summary = f"{len(rows)} runs: " + ", ".join(f"{n} {s}" for s, n in counts.items())
     md_path, html_path = out_dir / "report.md", out_dir / "report.html"
-    md_path.write_text(_markdown(name, summary, sections, out_dir), encoding="utf-8")
-    html_path.write_text(_html(name, summary, sections, out_dir), encoding="utf-8")
+    md_path.write_text(
+        _markdown(name, summary, sections, out_dir, interrupted, len(rows)), encoding="utf-8"
+    )
+    page = render(
+        "campaign_report.html",
+        name=name,
+        summary=summary,
+        counts=counts,
+        interrupted=interrupted,
+        notice=interrupted_text(interrupted, len(rows)) if interrupted else None,
+        sections=[(title, _html_items(items, out_dir)) for title, items in sections],
+    )
+    html_path.write_text(page, encoding="utf-8")
     return md_path, html_path
+
+
+def _worst(rows: Sequence[Mapping[str, Any]], factors: Sequence[str]) -> list[WorstRun]:
+    out = []
+    for r in worst_few(rows):
+        why = r.get("error") or ", ".join(failed_checks(r)) or "passed"
+        if r.get("vs_unaided.verdict") == "worse":
+            why += f"; worse than unaided: {r.get('vs_unaided.reason')}"
+        settings = ", ".join(f"{metric_label(f)} = {r.get(f)}" for f in factors) or "-"
+        who = f"{r.get('scenario')} / {r.get('warner')} / {r.get('driver')}, seed {r.get('seed')}"
+        status = str(r.get("status"))
+        out.append(
+            WorstRun(
+                str(r["point_id"]), who, settings, status, why, _run_figure(r), str(r.get("repro"))
+            )
+        )
+    return out
+
+
+def _html_items(items: Sequence[tuple[str, Any]], base: Path) -> list[tuple[str, Any]]:
+    """A section's items for the template: images by their path from the report."""
+    out: list[tuple[str, Any]] = []
+    for kind, body in items:
+        if kind == "image":
+            out.append((kind, (_rel(body[0], base), body[1])))
+        elif kind == "run":
+            figure = _rel(body.figure, base) if body.figure is not None else None
+            out.append((kind, (body, figure)))
+        else:
+            out.append((kind, body))
+    return out
 
 
 def _slug(text: str) -> str:
@@ -318,14 +438,40 @@ def _rel(path: Path, base: Path) -> str:
         return path.resolve().as_posix()
 
 
+def interrupted_text(interrupted: Interrupted, stored: int) -> str:
+    """What the report says first of a campaign that stopped before its end."""
+    return (
+        f"Interrupted: this report covers the {stored} runs stored before the campaign was "
+        f"stopped, of its {interrupted.planned} planned points. To run the rest (the stored "
+        "runs are kept):"
+    )
+
+
 def _markdown(
-    name: str, summary: str, sections: Sequence[tuple[str, list[tuple[str, Any]]]], base: Path
+    name: str,
+    summary: str,
+    sections: Sequence[tuple[str, list[tuple[str, Any]]]],
+    base: Path,
+    interrupted: Interrupted | None,
+    stored: int,
 ) -> str:
-    lines = [f"# Campaign {name}", "", summary, ""]
+    lines = [f"# Campaign {name}", ""]
+    if interrupted is not None:
+        text = interrupted_text(interrupted, stored)
+        lines += [f"**{text}**", "", "```", interrupted.resume, "```", ""]
+    lines += [summary, ""]
     for title, items in sections:
         lines += [f"## {title}", ""]
         for kind, body in items:
-            if kind == "image":
+            if kind == "run":
+                lines += [
+                    f"**{body.point_id}** {body.who}, {body.settings}: {body.status} ({body.why})",
+                    "",
+                ]
+                if body.figure is not None:
+                    lines += [f"![{body.point_id}]({_rel(body.figure, base)})", ""]
+                lines += ["```", body.repro, "```", ""]
+            elif kind == "image":
                 lines += [f"![{body[1]}]({_rel(body[0], base)})", ""]
             elif kind == "table":
                 lines += [*_md_table(*body), ""]
@@ -334,31 +480,3 @@ def _markdown(
             else:
                 lines += [str(body), ""]
     return "\n".join(lines)
-
-
-def _html(
-    name: str, summary: str, sections: Sequence[tuple[str, list[tuple[str, Any]]]], base: Path
-) -> str:
-    parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>Campaign {html.escape(name)}</title>",
-        "<style>body{font-family:sans-serif;max-width:1500px;margin:auto}"
-        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}"
-        "img{max-width:100%}pre{background:#f4f4f4;padding:4px}</style></head><body>",
-        f"<h1>Campaign {html.escape(name)}</h1><p>{html.escape(summary)}</p>",
-    ]
-    for title, items in sections:
-        parts.append(f"<h2>{html.escape(title)}</h2>")
-        for kind, body in items:
-            if kind == "image":
-                parts.append(
-                    f"<img src='{html.escape(_rel(body[0], base))}' alt='{html.escape(body[1])}'>"
-                )
-            elif kind == "table":
-                parts.append(_html_table(*body))
-            elif kind == "code":
-                parts.append(f"<pre>{html.escape(str(body))}</pre>")
-            else:
-                parts.append(f"<p>{html.escape(str(body)).replace('**', '')}</p>")
-    parts.append("</body></html>")
-    return "\n".join(parts)
