@@ -1,4 +1,6 @@
-"""The campaign's report: report.md and report.html from results.parquet.
+"""The campaign's report: report.md and report.html (`templates/campaign_report.html`, the
+reports' one stylesheet) from results.parquet. A campaign stopped before its end says so
+first, with the command line that runs the rest (`--resume`).
 
 The envelope is drawn as heatmaps of four rates over two factors (the campaign's
 `report_axes`, else the first two that vary): red-light violations, missed warnings, runs
@@ -7,8 +9,10 @@ with acceleration advice while a stop was needed and runs worse than their unaid
 Below them, bars: per fault kind when the campaign varies one (a factor `faults[i].kind`),
 otherwise per value of each factor. Then the verdicts against the unaided runs and the table
 of the runs worse than theirs (`worse_than_unaided`, the filter), the break-point table of
-the search, the ten worst runs (errors first, then most failed checks, then hardest braking)
-with their figure and the command that re-runs each, and the throughput.
+the search, the worst runs (those that errored, failed or did worse than unaided, at most
+ten: errors first, then most failed checks, then hardest braking) with their figure and the
+command that re-runs each, and the throughput. Factors and measures carry their units
+(`hil.scenarios.metric_names.metric_label`).
 """
 
 from __future__ import annotations
