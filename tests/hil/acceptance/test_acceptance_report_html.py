@@ -10,6 +10,9 @@ import re
 from pathlib import Path
 from typing import Any
 
+import pytest
+from support.report_browser import assert_verdicts_coloured, opened
+
 from hil.acceptance.report import ENVIRONMENT_JSON, REPORT_HTML, render_html, write_report
 
 ENVIRONMENT = {
@@ -132,3 +135,18 @@ def test_the_environment_is_a_short_table_and_its_json_is_beside_the_report(
     assert "<tr><th>machine</th><td>rig: Linux 6.1 x86_64, 2 CPUs</td></tr>" in page
     assert '"configs"' not in page and "<pre>" not in page  # no JSON dump
     assert f"  {ENVIRONMENT_JSON}" in (tmp_path / "manifest.sha256").read_text()
+
+
+@pytest.mark.processes
+def test_the_report_opens_in_a_browser_with_coloured_verdicts(tmp_path: Path) -> None:
+    good = _evidence(tmp_path / "a", checks=[_check("g", "peak_decel_mps2", "<=", 2.0, 1.0)])
+    bad = _evidence(
+        tmp_path / "b", checks=[_check("g", "peak_decel_mps2", "<=", 2.0, 3.0)], passed=False
+    )
+    crashed = _evidence(tmp_path / "c", ran=False, error="DutSilent: nothing", passed=False)
+    requirements = [_requirement("OK", [good]), _requirement("BAD", [bad]),
+                    _requirement("CRASH", [crashed])]  # fmt: skip
+    write_report(tmp_path, _body(requirements))
+    with opened(tmp_path / REPORT_HTML) as (page, errors):
+        assert_verdicts_coloured(page, {"PASS", "FAIL", "ERROR"})
+        assert errors == []

@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+from support.report_browser import assert_verdicts_coloured, opened
+
 from hil.campaign.report import (
     Interrupted,
     _levels,
@@ -157,3 +160,20 @@ def test_an_interrupted_campaigns_report_says_so_and_how_to_resume(tmp_path: Pat
     assert "covers the 1 runs stored before the campaign was stopped, of its 8" in html
     assert f"<pre>{resume}</pre>" in html
     assert f"```\n{resume}\n```" in md.read_text()
+
+
+@pytest.mark.processes
+def test_the_report_opens_in_a_browser_with_its_figures_and_coloured_verdicts(
+    tmp_path: Path,
+) -> None:
+    rows = [
+        _row(f"p{k}", lat, seed, lat > 1, "failed" if lat > 1 else "passed")
+        for k, (lat, seed) in enumerate([(0.15, 1), (0.15, 2), (3.0, 1), (3.0, 2)])
+    ]
+    rows.append({"point_id": "err", "status": "error", "error": "ProcessDied: warner died"})
+    _, page_file = write_report(tmp_path, rows, ["link.latency_s", "seed"], [], {}, "t")
+    with opened(page_file) as (page, errors):
+        assert_verdicts_coloured(page, {"PASS", "FAIL", "ERROR"})
+        sizes = page.eval_on_selector_all("figure img", "imgs => imgs.map(i => i.naturalWidth)")
+        assert sizes and all(width > 100 for width in sizes)  # every figure loaded
+        assert errors == []

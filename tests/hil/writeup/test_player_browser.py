@@ -8,7 +8,13 @@ from pathlib import Path
 
 import pytest
 from support.played import GREEN_HOLD_T_S, HOLD_T_S, KINDS, write_played_run
-from support.report_browser import cue_pixels, matching, opened, show_warning
+from support.report_browser import (
+    assert_verdicts_coloured,
+    cue_pixels,
+    matching,
+    opened,
+    show_warning,
+)
 
 from hil.sim.warning import SOLVED_STATUSES
 from hil.writeup.player import read_player, warning_rows
@@ -68,4 +74,13 @@ def test_a_flagged_warning_with_a_colour_paints_none_and_hold_is_in_words_never_
             assert page.text_content('[data-field="flag"]') == "hold"
             assert "stay stopped" in (page.text_content('[data-field="advice"]') or "")
             assert not matching(cue_pixels(page, "run"), CUE_RGB["green"]).any()
+        assert errors == []
+
+
+def test_the_run_report_shows_its_figure_units_and_a_coloured_verdict(report: Path) -> None:
+    with opened(report / "report.html") as (page, errors):
+        assert_verdicts_coloured(page, {"PASS"})
+        width = page.eval_on_selector('img[src="figure.png"]', "img => img.naturalWidth")
+        assert width > 100  # the run's figure, loaded from beside the report
+        assert "peak decel (m/s²)" in (page.text_content("body") or "")
         assert errors == []

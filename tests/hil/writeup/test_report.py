@@ -16,8 +16,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import pytest
 from rich.console import Console
 from support.received import received
+from support.report_browser import assert_verdicts_coloured, opened
 
 from hil.judge.metrics import (
     RunInfo,
@@ -328,3 +330,11 @@ def test_finish_run_writes_deterministic_metrics_timing_and_figure(tmp_path: Pat
     timing_a = json.loads((tmp_path / "a" / "timing.json").read_text())
     timing_b = json.loads((tmp_path / "b" / "timing.json").read_text())
     assert (timing_a["cycle_ms_p50"], timing_b["cycle_ms_p50"]) == (12.0, 31.0)
+
+
+@pytest.mark.processes
+def test_the_suite_page_opens_in_a_browser_with_coloured_verdicts(tmp_path: Path) -> None:
+    _suite(tmp_path, FakeRig(proposed_decel=2.0), junit=False)  # some targets fail
+    with opened(tmp_path / "suite" / "report.html") as (page, errors):
+        assert_verdicts_coloured(page, {"PASS", "FAIL"})
+        assert errors == []
