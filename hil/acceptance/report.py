@@ -201,6 +201,8 @@ def _error(out_dir: Path, ev: dict[str, Any]) -> dict[str, Any] | None:
         tail = "\n".join(lines[-LOG_TAIL_LINES:])
         out |= {"log": _rel(out_dir, dut), "log_name": f"{LOGS_DIR}/{dut.name}",
                 "tail": tail or "(the log is empty: the process wrote nothing)"}  # fmt: skip
+        if out["detail"] in tail:  # the rig's error quoted the same end of the same log
+            out["detail"] = ""
     return out
 
 

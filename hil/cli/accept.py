@@ -67,6 +67,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     if args.verify is not None:
         return verify(args, console)
     from hil.acceptance.plan import PlanError
+    from hil.acceptance.report import requirement_verdict
     from hil.acceptance.runs import run_plan
     from hil.acceptance.signing import fingerprint, load_private_key
 
@@ -96,8 +97,9 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     except (PlanError, ValueError) as exc:
         raise CliError(str(exc), 2) from None
     for req in body["requirements"]:
-        mark = "[green]PASS[/]" if req["passed"] else "[red]FAIL[/]"
-        console.print(f"{mark} {req['id']}: {req['text']}")
+        verdict = requirement_verdict(req)  # ERROR: evidence that did not run to the end
+        style = {"PASS": "green", "FAIL": "red", "ERROR": "yellow"}[verdict]
+        console.print(f"[{style}]{verdict}[/] {req['id']}: {req['text']}")
     verdict = "[green]accepted[/]" if body["passed"] else "[red]not accepted[/]"
     manifest = args.out / "manifest.sha256"
     digest = hashlib.sha256(manifest.read_bytes()).hexdigest()

@@ -240,6 +240,10 @@ def metric_unit(dotted: str) -> str:
     return UNIT_SUFFIXES.get(parts[-1], "") if len(parts) > 1 else ""
 
 
+ACRONYMS = {"ttc": "TTC", "drac": "DRAC", "spat": "SPaT", "nees": "NEES", "nis": "NIS"}
+"""The words of metric names a reader knows in capitals."""
+
+
 def metric_label(dotted: str) -> str:
     """A metric's (or a factor's) name for a reader: its parts without the unit suffix,
     spaces for underscores, the unit in brackets (`stop_gap_m` is `stop gap (m)`,
@@ -252,5 +256,6 @@ def metric_label(dotted: str) -> str:
         percentile = words[-1] if words[-1][:1] == "p" and words[-1][1:].isdigit() else None
         words = words[:-2] + [percentile] if percentile else words[:-1]
         last = "_".join(words)
-    text = " ".join([*parts[:-1], last]).replace("_", " ")
+    words = " ".join([*parts[:-1], last]).replace("_", " ").split(" ")
+    text = " ".join(ACRONYMS.get(w, w) for w in words)
     return f"{text} ({unit})" if unit else text

@@ -548,3 +548,17 @@ def test_accept_shows_its_progress_on_the_console(tmp_path: Path) -> None:
     argv = ["accept", str(_plan(tmp_path)), "--out", str(tmp_path / "out")]
     assert main(argv, run_fn=rig, console=console) == 0
     assert re.search(r"done .* 2/2 runs", console.export_text())
+
+
+def test_a_requirement_whose_run_crashed_is_an_error_on_the_console_and_in_the_report(
+    tmp_path: Path,
+) -> None:
+    console = Console(record=True, width=120)
+    rig = FakeRig({"single-red": GOOD}, fail=("single-green-go",))
+    argv = ["accept", str(_plan(tmp_path)), "--out", str(tmp_path / "out")]
+    assert main(argv, run_fn=rig, console=console) == 1
+    text = console.export_text()
+    assert "ERROR T-SAFE: safe" in text and "PASS T-GENTLE: gentle" in text
+    page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+    assert "ProcessDied: rlrws-warner exited with code 1" in page
+    assert "<h2 id='T-SAFE'>T-SAFE: <span class=\"verdict error\">ERROR</span></h2>" in page

@@ -90,7 +90,7 @@ def test_each_criterion_and_the_scenarios_own_checks_show_their_figures_with_uni
     gentle = _cells(page, "<td>gentle</td>")
     assert gentle == ["gentle", "peak decel (m/s²)", "2.25 m/s²", "&lt;= 2.00 m/s²", "FAIL"]
     assert '<td class="verdict fail">FAIL</td>' in page
-    assert '<img src="evidence/runs/single-red-lockstep/figure.png"' in page
+    assert '<img class="thumb" src="evidence/runs/single-red-lockstep/figure.png"' in page
     assert "True == True" not in page
 
 
@@ -150,3 +150,14 @@ def test_the_report_opens_in_a_browser_with_coloured_verdicts(tmp_path: Path) ->
     with opened(tmp_path / REPORT_HTML) as (page, errors):
         assert_verdicts_coloured(page, {"PASS", "FAIL", "ERROR"})
         assert errors == []
+
+
+def test_the_logs_end_is_shown_once_when_the_error_quotes_it(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    (run / "logs").mkdir(parents=True)
+    (run / "logs" / "rlrws-warner.log").write_text("warner starting\nfatal: no calibration\n")
+    error = "ProcessDied: rlrws-warner exited with code 3; end of x:\n"
+    error += "warner starting\nfatal: no calibration"
+    crashed = _evidence(run, ran=False, error=error, passed=False)
+    page = render_html(tmp_path, _body([_requirement("R", [crashed])]))
+    assert page.count("fatal: no calibration") == 1
