@@ -27,7 +27,8 @@ from markupsafe import Markup
 from hil.acceptance.manifest import MANIFEST, write_manifest
 from hil.run.participants import WARNER
 from hil.scenarios.metric_names import metric_label
-from hil.writeup.pages import measured, player_section, render
+from hil.suite.targets import with_unit
+from hil.writeup.pages import player_section, render
 from hil.writeup.player import read_player
 from hil.writeup.run_folder import RUN_FIGURE
 
@@ -146,8 +147,8 @@ def _check_row(check: dict[str, Any], sub: bool = False) -> dict[str, Any]:
     return {
         "name": check["name"],
         "metric": metric_label(metric),
-        "value": measured(check["value"], metric),
-        "limit": f"{check['op']} {measured(check['limit'], metric)}",
+        "value": with_unit(check["value"], metric),
+        "limit": f"{check['op']} {with_unit(check['limit'], metric)}",
         "verdict": "PASS" if check["passed"] else "FAIL",
         "sub": sub,
     }
@@ -176,10 +177,9 @@ def _check_rows(ev: dict[str, Any]) -> list[dict[str, Any]]:
         rows.append(_check_row(check))
         if check["metric"] == SCENARIO_PASSED:
             rows += [_check_row(c, sub=True) for c in scenario_checks(Path(ev["folder"]))]
-    if not rows:
-        verdict = "PASS" if ev["passed"] else "FAIL"
+    if not rows:  # evidence that ran, with no criterion to fail
         rows.append({"name": "no criteria", "metric": "", "value": "", "limit": "",
-                     "verdict": verdict, "sub": False})  # fmt: skip
+                     "verdict": "PASS", "sub": False})  # fmt: skip
     return rows
 
 
@@ -217,7 +217,8 @@ def requirement_verdict(req: dict[str, Any]) -> str:
     if req["passed"]:
         return "PASS"
     ran = [ev for ev in req["evidence"] if ev["ran"]]
-    if all(ev["passed"] for ev in ran) and len(ran) < len(req["evidence"]):
+    met = all(c["passed"] for ev in ran for c in ev["checks"])
+    if met and len(ran) < len(req["evidence"]):
         return "ERROR"
     return "FAIL"
 

@@ -161,10 +161,12 @@ def heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str) -> Figure:
     a colour readable on it (`label_color`)."""
     xs, x_names = _levels(rows, x)
     ys, y_names = _levels(rows, y)
-    fig = Figure(figsize=(5 * len(RATES), 4), layout="constrained")
+    columns = 2  # two by two: each panel wide enough to read at a page's width
+    rows_of_panels = -(-len(RATES) // columns)
+    fig = Figure(figsize=(5.5 * columns, 4.2 * rows_of_panels), layout="constrained")
     FigureCanvasAgg(fig)
     for k, (title, metric) in enumerate(RATES):
-        ax = fig.add_subplot(1, len(RATES), k + 1)
+        ax = fig.add_subplot(rows_of_panels, columns, k + 1)
         grid = [
             [
                 _rate(
@@ -188,7 +190,7 @@ def heatmaps(rows: Sequence[Mapping[str, Any]], x: str, y: str) -> Figure:
                     "–" if value != value else f"{value:.0%}",
                     ha="center",
                     va="center",
-                    fontsize=8,
+                    fontsize=11,
                     color=label_color(value),
                 )
         fig.colorbar(image, ax=ax, label="share of runs")
@@ -249,15 +251,9 @@ def _vs_unaided_section(
     counts = {v: sum(r.get("vs_unaided.verdict") == v for r in done) for v in VERDICTS}
     unpaired = len(done) - sum(counts.values())
     text = ", ".join(f"{n} {v}" for v, n in counts.items()) + f", {unpaired} without a pair"
-    headers = (
-        "run",
-        "scenario",
-        "warner",
-        "driver",
-        "seed",
-        *map(metric_label, factors),
-        "worse than unaided",
-    )
+    own = ("scenario", "warner", "driver", "seed")
+    factors = [f for f in factors if f not in own]  # a factor `seed` has its column
+    headers = ("run", *own, *map(metric_label, factors), "worse than unaided")
     cells = [
         [
             r.get("point_id"),
@@ -348,7 +344,7 @@ def write_report(
         )
         cells = [
             [
-                b.get(k)
+                metric_label(str(b.get(k))) if k == "factor" else b.get(k)
                 for k in (
                     "group",
                     "factor",

@@ -13,6 +13,7 @@ from typing import Any
 
 from pydantic import ConfigDict, Field
 
+from hil.scenarios.metric_names import metric_unit
 from hil.suite.matrix import BASELINE, PROPOSED, RED_RUNNER, SUMO_DEFAULT, RunOutcome
 from rlrws.common.settings_file import StrictNumbers
 
@@ -61,6 +62,15 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+def with_unit(value: Any, metric: str) -> str:
+    """A value of `metric` as a report's cell (`format_value`) with its unit (`metric_unit`):
+    `1.25 m/s²`; a boolean is yes/no, none a dash, neither with a unit."""
+    text = format_value(value)
+    unit = metric_unit(metric)
+    numeric = isinstance(value, int | float) and not isinstance(value, bool)
+    return f"{text} {unit}" if unit and numeric else text
+
+
 class _Runs:
     """Metrics of the completed runs by (scenario, variant)."""
 
@@ -97,7 +107,7 @@ def _single_red_targets(runs: _Runs, cfg: ReproductionSettings) -> list[TargetRe
         ),
     ]
     out = [
-        TargetResult(name, bool(ok(prop.get(key))), format_value(prop.get(key)), limit)
+        TargetResult(name, bool(ok(prop.get(key))), with_unit(prop.get(key), key), limit)
         if prop
         else _missing(name, limit, runs, (sr, cfg.proposed))
         for name, limit, key, ok in names

@@ -19,9 +19,9 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 from matplotlib.colors import to_hex
 
-from hil.scenarios.metric_names import metric_label, metric_unit
+from hil.scenarios.metric_names import metric_label
 from hil.suite.matrix import PROPOSED
-from hil.suite.targets import format_value
+from hil.suite.targets import with_unit
 from hil.writeup.figures import SIGNAL_COLORS, SPACE_TIME_BEYOND_M
 from rlrws.common.display import CUE_JS, cue_js_config
 
@@ -43,19 +43,10 @@ def _environment() -> Environment:
     # tojson: compact (the player's data is most of a page) and, as ever, safe in <script>
     env.policies["json.dumps_kwargs"] = {"sort_keys": True, "separators": (",", ":")}
     env.globals["assets"] = _assets()
-    env.filters["measured"] = measured
+    env.filters["measured"] = with_unit
     env.filters["label"] = metric_label
     env.filters["verdict_class"] = verdict_class
     return env
-
-
-def measured(value: Any, metric: str) -> str:
-    """A value of `metric` as a report's cell, with its unit (`metric_unit`): `1.25 m/s²`;
-    a boolean is yes/no, none a dash, neither with a unit."""
-    text = format_value(value)
-    unit = metric_unit(metric)
-    numeric = isinstance(value, int | float) and not isinstance(value, bool)
-    return f"{text} {unit}" if unit and numeric else text
 
 
 def verdict_class(verdict: str | bool) -> str:

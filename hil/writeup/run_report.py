@@ -29,8 +29,9 @@ from hil.scenarios.model import Check
 from hil.sim.trajectory import TrajectoryRow, read_trajectory
 from hil.sim.warning import ReceivedWarning
 from hil.suite.matrix import PROPOSED
+from hil.suite.targets import with_unit
 from hil.writeup.figures import FigureSeries, plot_four_panel
-from hil.writeup.pages import measured, render
+from hil.writeup.pages import render
 from hil.writeup.player import write_player
 from hil.writeup.run_folder import (
     PLAYER_FILE,
@@ -146,7 +147,7 @@ def write_run_page(
         title=f"{metrics['warner']} warnings, as the {metrics['driver']} driver saw them",
         data=data,
         key_metrics=[
-            (metric_label(key), measured(metrics.get(key), key)) for key, _ in RUN_COLUMNS
+            (metric_label(key), with_unit(metrics.get(key), key)) for key, _ in RUN_COLUMNS
         ],
         figure=RUN_FIGURE if (out_dir / RUN_FIGURE).is_file() else None,
         files=[

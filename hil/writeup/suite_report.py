@@ -18,6 +18,7 @@ from rich.table import Table
 
 from hil.judge.metrics import dumps_json, lookup_metric
 from hil.scenarios.driver_params import ResponseParams
+from hil.scenarios.metric_names import metric_label
 from hil.sim.trajectory import TrajectoryFormatError, read_trajectory
 from hil.suite.matrix import BASELINE, PROPOSED, PROPOSED_PAPER, RunOutcome, wide_console
 from hil.suite.targets import (
@@ -332,7 +333,7 @@ def write_html(path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[Tar
         failed=failed,
         met=met,
         targets=targets,
-        run_headers=_run_headers(RUN_COLUMNS),
+        run_headers=[*_run_headers(()), *(metric_label(key) for key, _ in RUN_COLUMNS)],
         result_column=_run_headers(()).index("result"),
         runs=[_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
         players=_players(outcomes),
