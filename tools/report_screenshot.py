@@ -18,7 +18,7 @@ The screenshots in docs/figures/ (each from a fresh run of the code):
 - report-acceptance.png: `rlrws-hil accept tools/report_screenshot_plan.toml --out
   out/accept`, `--page`; report-acceptance-error.png: the same plan with a warner under test
   that exits at once (`--warner-cmd "sh -c 'echo warner starting; echo fatal: no calibration
-  file >&2; exit 3'"`, into out/accept-crash), `--page --from section.error-detail`.
+  file >&2; exit 3'"`, into out/accept-crash), `--page --from "h2[id='SHOT-CHECKS']" --height 520`.
 - report-campaign.png: `rlrws-hil campaign smoke --out out/campaign`, `--page`.
 
 Exit status 2 for a folder without a report (or, for the player, without player.json) or a

@@ -208,7 +208,8 @@ def bars(rows: Sequence[Mapping[str, Any]], factor: str) -> Figure:
     axes."""
     levels, names = _levels(rows, factor)
     series = [*RATES, ("failed acceptance", "")]
-    fig = Figure(figsize=(max(5.0, 1.2 * len(names) + 2), 3.5), layout="constrained")
+    # the legend beside the axes takes about 3 in of the width
+    fig = Figure(figsize=(max(5.0, 1.2 * len(names) + 2) + 3.0, 3.5), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     width = 0.8 / len(series)
