@@ -22,8 +22,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-from markupsafe import Markup
-
 from hil.acceptance.manifest import MANIFEST, write_manifest
 from hil.run.participants import WARNER
 from hil.scenarios.metric_names import metric_label
@@ -125,9 +123,10 @@ def _faults(faults: list[dict[str, Any]]) -> list[str]:
     return items
 
 
-def _players(req_index: int, req: dict[str, Any]) -> list[Markup]:
-    """The player of each run of a requirement that showed the driver warnings."""
-    sections = []
+def _players(req_index: int, req: dict[str, Any]) -> list[dict[str, Any]]:
+    """The player of each run of a requirement that showed the driver warnings (`section`),
+    or why a run has none (`missing`: its player.json does not read)."""
+    sections: list[dict[str, Any]] = []
     for ev_index, ev in enumerate(req["evidence"]):
         if ev["kind"] != "run":
             continue
@@ -135,10 +134,10 @@ def _players(req_index: int, req: dict[str, Any]) -> list[Markup]:
         try:
             data = read_player(Path(ev["folder"]))
         except ValueError as err:
-            sections.append(Markup("<p>{}: no player: {}</p>").format(title, str(err)))
+            sections.append({"missing": f"{title}: no player: {err}"})
             continue
         if data is not None and data["warnings"]["t_s"]:
-            sections.append(player_section(f"r{req_index}-e{ev_index}", title, data))
+            sections.append({"section": player_section(f"r{req_index}-e{ev_index}", title, data)})
     return sections
 
 

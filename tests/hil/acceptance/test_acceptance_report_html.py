@@ -13,6 +13,7 @@ from typing import Any
 import pytest
 from support.report_browser import assert_verdicts_coloured, opened
 
+from hil.acceptance.plan import load_plan
 from hil.acceptance.report import ENVIRONMENT_JSON, REPORT_HTML, render_html, write_report
 
 ENVIRONMENT = {
@@ -161,3 +162,17 @@ def test_the_logs_end_is_shown_once_when_the_error_quotes_it(tmp_path: Path) -> 
     crashed = _evidence(run, ran=False, error=error, passed=False)
     page = render_html(tmp_path, _body([_requirement("R", [crashed])]))
     assert page.count("fatal: no calibration") == 1
+
+
+def test_the_screenshots_plan_loads() -> None:
+    """tools/report_screenshot_plan.toml, the plan of the acceptance report's screenshots."""
+    plan, _ = load_plan(str(Path(__file__).parents[3] / "tools" / "report_screenshot_plan.toml"))
+    assert [r.id for r in plan.requirements] == ["SHOT-CHECKS", "SHOT-GENTLE"]
+
+
+def test_a_run_whose_player_does_not_read_says_why(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "player.json").write_text("{not json")
+    page = render_html(tmp_path, _body([_requirement("R", [_evidence(run)])]))
+    assert "<p>run (lockstep): what the driver saw: no player: " in page
