@@ -120,7 +120,10 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, output
     assert "interrupted" in output
-    rows, _ = read_results(out / "results.parquet")
+    rows, meta = read_results(out / "results.parquet")
+    assert meta["interrupted"] == "true"
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "INTERRUPTED" in page and f"--out {out} --resume" in page
     finished = [r for r in rows if r["status"] != "error"]
     assert 1 <= len(finished) < len(seeds)
     assert all((Path(r["run_dir"]) / "metrics.json").is_file() for r in finished)
