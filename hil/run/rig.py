@@ -21,7 +21,7 @@ import contextlib
 import json
 import time
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,7 +37,7 @@ from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S, EXTERNAL, DutSilent, spli
 from hil.run.fault_control import build_rig_faults
 from hil.run.hub import RunCredentials, free_port
 from hil.run.launch import LaunchPlan, effective_scenario, plan_launch, run_table, write_world_files
-from hil.run.loop import NoWarnings, WarningAges, WarningSource, run_loop
+from hil.run.loop import LoopProgress, NoWarnings, WarningAges, WarningSource, run_loop
 from hil.run.participants import (
     RECORDING_FILE,
     Mode,
@@ -69,6 +69,11 @@ class RigError(RuntimeError):
     """A run could not be carried out (a process died, the bus stalled, bad settings)."""
 
 
+CanToolsReady = Callable[[str, str, dict[str, Path]], None]
+"""Told `(endpoint, run_id, {tool: credentials file})` once a run's credentials are written,
+before its hub starts (`run_scenario`'s `can_tools`)."""
+
+
 @dataclass(frozen=True, slots=True)
 class RunOptions:
     """How one run is carried out beside its scenario (`run_scenario`'s keywords, which say
@@ -86,6 +91,10 @@ class RunOptions:
     unaided: Unaided | None = None
     decode: bool = False
     foxglove_port: int | None = None
+    display_port: int | None = None
+    can_tools: tuple[str, ...] = ()
+    on_can_tools: CanToolsReady | None = None
+    progress: LoopProgress | None = None
 
 
 @dataclass
@@ -126,6 +135,10 @@ def run_scenario(
     unaided: UnaidedCache | bool = True,
     decode: bool = False,
     foxglove_port: int | None = None,
+    display_port: int | None = None,
+    can_tools: Sequence[str] = (),
+    on_can_tools: CanToolsReady | None = None,
+    progress: LoopProgress | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -152,10 +165,24 @@ def run_scenario(
     `rlrws-record --decode-from`).
     `foxglove_port`: the recorder serves the run live to Foxglove on ws://127.0.0.1:PORT
     (`rlrws.bus.foxglove_live`), with the recording's channels; None: no live view.
-    ValueError without a recorder (`record` False, warner `none`)."""
+    ValueError without a recorder (`record` False, warner `none`).
+    `display_port`: the browser display (`rlrws-display`) watches the run from outside the
+    barrier, serving on this port of 127.0.0.1 with read-only rights on the bus
+    (`hil.run.display_process`); None: no display. ValueError for a run without a warner
+    (no bus).
+    `can_tools`: users for python-can tools (`can.logger`, `can.viewer`) that read the
+    vehicle CAN of the run, with credentials of their own; `on_can_tools` is told where and how
+    they connect once the credentials are written (`CanToolsReady`). They watch from outside
+    the barrier: a lockstep run does not wait for them.
+    `progress`: told how far the closed loop has come, once a simulated second, with the
+    status of the warning shown (`hil.run.loop.LoopProgress`)."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     if foxglove_port is not None and (not record or warner == NO_WARNER):
         raise ValueError("the live view in Foxglove is the recorder's: a run without one has none")
+    if display_port is not None and warner == NO_WARNER:
+        raise ValueError("a run without a warner has no bus: there is nothing to display")
+    if can_tools and warner == NO_WARNER:
+        raise ValueError("a run without a warner has no bus: no CAN for a tool to read")
     sc = effective_scenario(scenario, warner=warner, driver=driver, seed=seed)
     if warner_settings:
         sc = sc.with_warner_settings(warner_settings)
@@ -185,6 +212,10 @@ def run_scenario(
             pair,
             decode,
             foxglove_port,
+            display_port,
+            tuple(can_tools),
+            on_can_tools,
+            progress,
         )
         result = _run(sc, warner, mode, out_dir, options)  # type: ignore[arg-type]
         if pair is not None:  # the cache entry: run.json's, as it changes with the code
@@ -281,7 +312,7 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
             try:
                 if warner != NO_WARNER:  # the processes boot while SUMO starts
                     bus = _start_bus(sc, world, mode, out_dir, options)
-                rows = _closed_loop(sc, world, bus, drv, oracle, ages, out_dir)
+                rows = _closed_loop(sc, world, bus, drv, oracle, ages, out_dir, options.progress)
             except (ProcessDied, LockstepError, ConnectionError, DutSilent) as err:
                 error = f"{type(err).__name__}: {err}"
                 if bus is not None and not bus.hub.alive():  # every node lost it: the cause
@@ -334,6 +365,7 @@ def _closed_loop(
     oracle: Oracle,
     ages: WarningAges,
     out_dir: Path,
+    progress: LoopProgress | None,
 ) -> list[TrajectoryRow]:
     """SUMO started, the bus session ready, the closed loop run to the scenario's end."""
     world.start()
@@ -341,7 +373,7 @@ def _closed_loop(
         bus.wait_ready()
     source: WarningSource = bus if bus is not None else NoWarnings()
     with TrajectoryWriter(out_dir / PARTIAL_TRAJECTORY_FILE) as writer:  # until the run ends
-        return run_loop(world, sc.duration_s, source, drv, oracle, writer, ages)
+        return run_loop(world, sc.duration_s, source, drv, oracle, writer, ages, progress)
 
 
 def _write_up(
@@ -420,10 +452,17 @@ def _start_bus(
     port = free_port()
     epoch_unix_s = time.time() + 4.0 if mode == "realtime" else 0.0
     table = run_table(
-        scenario, record=options.record, shadows=options.shadows, warner_cmd=options.warner_cmd
+        scenario,
+        record=options.record,
+        shadows=options.shadows,
+        warner_cmd=options.warner_cmd,
+        display_port=options.display_port,
     )
-    credentials = RunCredentials.write(table, run_id)
+    credentials = RunCredentials.write(table, run_id, can_readers=options.can_tools)
     try:
+        if options.on_can_tools is not None and options.can_tools:
+            tools = {tool: credentials.files[tool] for tool in options.can_tools}
+            options.on_can_tools(f"tcp/127.0.0.1:{port}", run_id, tools)
         ctx = RunContext(
             scenario,
             mode,
