@@ -278,6 +278,7 @@ def render_html(out_dir: Path, body: dict[str, Any]) -> str:
                     "links": _links(out_dir, ev["folder"]),
                     "error": _error(out_dir, ev),
                     "figure": _figure(out_dir, ev),
+                    "repro": ev.get("repro"),
                 }
                 for ev in req["evidence"]
             ],
