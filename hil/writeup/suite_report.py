@@ -326,9 +326,15 @@ def _players(outcomes: Sequence[RunOutcome]) -> list[dict[str, Any]]:
     return players
 
 
-def write_html(path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[TargetResult]) -> Path:
-    """The suite's report.html (`templates/suite_report.html`): verdict, targets, runs and
-    the players."""
+def write_html(
+    path: Path,
+    outcomes: Sequence[RunOutcome],
+    targets: Sequence[TargetResult],
+    figures: Mapping[str, Path] | None = None,
+) -> Path:
+    """The suite's report.html (`templates/suite_report.html`): verdict, targets, runs, the
+    players and each scenario's figure (`figures`, files beside the report, as report.md)."""
+    report_dir = path.parent
     failed = sum(not o.passed for o in outcomes)
     met = sum(t.passed for t in targets)
     page = render(
@@ -341,6 +347,10 @@ def write_html(path: Path, outcomes: Sequence[RunOutcome], targets: Sequence[Tar
         result_column=_run_headers(()).index("result"),
         runs=[_run_cells(o, [k for k, _ in RUN_COLUMNS]) for o in outcomes],
         players=_players(outcomes),
+        figures=[
+            (name, (f.relative_to(report_dir) if f.is_relative_to(report_dir) else f).as_posix())
+            for name, f in (figures or {}).items()
+        ],
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page, encoding="utf-8")
@@ -509,7 +519,7 @@ def finish_suite(
     }
     (out_dir / "suite.json").write_text(dumps_json(summary), encoding="utf-8")
     report_path = write_markdown(out_dir / "report.md", outcomes, targets, figures)
-    write_html(out_dir / "report.html", outcomes, targets)
+    write_html(out_dir / "report.html", outcomes, targets, figures)
     if junit_path is not None:
         write_junit(junit_path, outcomes, targets)
     result = SuiteResult(tuple(outcomes), targets, figures, report_path)

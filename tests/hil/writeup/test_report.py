@@ -340,3 +340,11 @@ def test_the_suite_page_opens_in_a_browser_with_coloured_verdicts(tmp_path: Path
     with opened(tmp_path / "suite" / "report.html") as (page, errors):
         assert_verdicts_coloured(page, {"PASS", "FAIL"})
         assert errors == []
+
+
+def test_the_suite_page_shows_each_scenarios_figure_from_beside_it(tmp_path: Path) -> None:
+    result, _ = _suite(tmp_path, FakeRig(), junit=False)
+    page = (tmp_path / "suite" / "report.html").read_text(encoding="utf-8")
+    srcs = re.findall(r'<img class="thumb" src="([^"]+)"', page)
+    assert srcs and srcs == [f"{name}/figure.png" for name in result.figures]
+    assert all((tmp_path / "suite" / src).is_file() for src in srcs)
