@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import time
 from collections.abc import Mapping, Sequence
@@ -25,7 +26,7 @@ from hil.campaign.execute import RUN_FN, Engine, open_client
 from hil.campaign.junit_cases import write_campaign_junit
 from hil.campaign.model import Campaign, CampaignError, load_campaign
 from hil.campaign.points import load_bases, plan_points
-from hil.campaign.report import write_report
+from hil.campaign.report import Interrupted, write_report
 from hil.campaign.runner import RUNS_DIR, base_row, run_dir_of
 from hil.campaign.search import plan_search, run_search
 from hil.campaign.store import PARTS_DIR, RESULTS_FILE, Store
@@ -123,10 +124,22 @@ def run_campaign(
         "factors": json.dumps(factors),
         "code_version": code,
         "throughput": json.dumps(throughput),
+        "interrupted": json.dumps(interrupted),
     }
     store.merge(meta)
+    stopped = None
+    if interrupted:
+        command = ["rlrws-hil", "campaign", str(source), "--out", str(out_dir), "--resume"]
+        stopped = Interrupted(len(points), shlex.join(command))
     md, html_path = write_report(
-        out_dir, _sorted(rows), factors, breaks, throughput, campaign.name, campaign.report_axes
+        out_dir,
+        _sorted(rows),
+        factors,
+        breaks,
+        throughput,
+        campaign.name,
+        campaign.report_axes,
+        stopped,
     )
     if junit is not None:
         stored = {r["point_id"] for r in rows}

@@ -19,7 +19,9 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 from matplotlib.colors import to_hex
 
+from hil.scenarios.metric_names import metric_label
 from hil.suite.matrix import PROPOSED
+from hil.suite.targets import with_unit
 from hil.writeup.figures import SIGNAL_COLORS, SPACE_TIME_BEYOND_M
 from rlrws.common.display import CUE_JS, cue_js_config
 
@@ -41,7 +43,21 @@ def _environment() -> Environment:
     # tojson: compact (the player's data is most of a page) and, as ever, safe in <script>
     env.policies["json.dumps_kwargs"] = {"sort_keys": True, "separators": (",", ":")}
     env.globals["assets"] = _assets()
+    env.filters["measured"] = with_unit
+    env.filters["label"] = metric_label
+    env.filters["verdict_class"] = verdict_class
     return env
+
+
+def verdict_class(verdict: str | bool) -> str:
+    """The CSS class of a verdict cell (report.css colours them): `pass`, `fail` or `error`;
+    a boolean is pass or fail."""
+    if isinstance(verdict, bool):
+        return "verdict pass" if verdict else "verdict fail"
+    word = verdict.lower()
+    return "verdict " + (
+        "pass" if word.startswith("pass") else "error" if word == "error" else "fail"
+    )
 
 
 def player_config() -> dict[str, Any]:
