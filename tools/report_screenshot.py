@@ -34,17 +34,8 @@ from pathlib import Path
 
 from playwright.sync_api import Page, sync_playwright
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
+from hil.writeup.browser import CHROMIUM, CHROMIUM_ARGS, MISSING
+
 WIDTH_PX = 1000
 """The window's width: a laptop's browser window, the reports' max-width and a margin."""
 
@@ -95,11 +86,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.folder} holds no {needs}", file=sys.stderr)
         return 2
     if not CHROMIUM.is_file():
-        print(f"error: no Chromium at {CHROMIUM} (apt-get install -y chromium)", file=sys.stderr)
+        print(f"error: {MISSING}", file=sys.stderr)
         return 2
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
         try:
             page = browser.new_page(viewport={"width": WIDTH_PX, "height": 900})
             page.goto(page_file.resolve().as_uri())

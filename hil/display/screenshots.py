@@ -18,19 +18,8 @@ from pathlib import Path
 
 from hil.display.frames import FrameBuilder
 from hil.display.recording import Recording, RecordingError, load_recording
+from hil.writeup.browser import CHROMIUM, CHROMIUM_ARGS
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-)
-"""Headless and offline: no first-run page, no update or sync traffic."""
 DRIVER_PNG = "display-driver.png"
 RIG_PNG = "display-rig.png"
 PAGE_TIMEOUT_MS = 30_000

@@ -15,14 +15,9 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from hil.display.screenshots import CHROMIUM
-from hil.display.screenshots import CHROMIUM_ARGS as SCREENSHOT_ARGS
+from hil.writeup.browser import CHROMIUM, MISSING
 
-CHROMIUM_ARGS = list(SCREENSHOT_ARGS)
-needs_chromium = pytest.mark.skipif(
-    not CHROMIUM.exists(),
-    reason=f"no browser: {CHROMIUM} is missing (Debian: apt-get install -y chromium)",
-)
+needs_chromium = pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING)
 START_TIMEOUT_S = 30.0
 TOLERANCE = 12
 """How far (per channel) a painted pixel may be from its colour: the canvas's rounding."""

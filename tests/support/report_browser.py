@@ -13,24 +13,14 @@ import pytest
 from PIL import Image
 from playwright.sync_api import Page, sync_playwright
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-)
+from hil.writeup.browser import CHROMIUM, CHROMIUM_ARGS, MISSING
 
 
 def need_chromium() -> None:
     """Skip, saying why, where the browser is not installed (.ci/run installs it where apt
     works)."""
     if not CHROMIUM.is_file():
-        pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install -y chromium)")
+        pytest.skip(MISSING)
 
 
 @contextmanager

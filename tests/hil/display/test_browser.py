@@ -18,8 +18,6 @@ import numpy as np
 import pytest
 from playwright.sync_api import Browser, Page, sync_playwright
 from support.display_browser import (
-    CHROMIUM,
-    CHROMIUM_ARGS,
     TOLERANCE,
     display_process,
     near,
@@ -33,6 +31,7 @@ from hil.display.frames import FrameBuilder
 from hil.display.recording import load_recording
 from hil.run.hub import free_port
 from hil.run.participants import RECORDING_FILE, WARNER
+from hil.writeup.browser import CHROMIUM, CHROMIUM_ARGS
 from rlrws.common.display import CUE_RGB, GREEN, warning_cue
 from rlrws.messages.heartbeat import Heartbeat
 
@@ -78,7 +77,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
     with sync_playwright() as pw:
-        chromium = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        chromium = pw.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
         yield chromium
         chromium.close()
 
