@@ -11,6 +11,7 @@ JSON channel's payload as the JSON it holds, any other's (protobuf) as its bytes
 from __future__ import annotations
 
 import json
+import re
 import struct
 import threading
 import time
@@ -22,6 +23,10 @@ from websockets.sync.client import ClientConnection, connect
 
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 MESSAGE_DATA = 0x01
+UNKNOWN_CHANNEL = re.compile(r"unknown channel\D*(\d+)", re.IGNORECASE)
+"""The server's status when a subscription names a channel it does not know (yet)."""
+MAX_RETRIES = 50
+RETRY_S = 0.1
 
 
 @dataclass
@@ -51,7 +56,8 @@ class FoxgloveClient:
     def __init__(self, url: str, *, connect_within_s: float = 60.0) -> None:
         self.received = Received()
         self._lock = threading.Lock()
-        self._subscriptions: dict[int, tuple[str, str]] = {}  # id: topic, encoding
+        self._subscriptions: dict[int, tuple[str, str, int]] = {}  # id: topic, encoding, channel
+        self._retries: dict[int, tuple[int, float]] = {}  # channel id: (tries, when)
         self._next_id = 1
         self._ws: ClientConnection | None = None
         self._connected = threading.Event()
@@ -105,6 +111,10 @@ class FoxgloveClient:
         with self._lock:
             if op["op"] == "serverInfo":
                 self.received.server_info = op
+            elif op["op"] == "status":
+                unknown = UNKNOWN_CHANNEL.search(str(op.get("message", "")))
+                if unknown:
+                    self._subscribe_again(int(unknown.group(1)))
             elif op["op"] == "advertise":
                 subscribe = []
                 for channel in op["channels"]:
@@ -112,17 +122,44 @@ class FoxgloveClient:
                     self.received.latest[channel["topic"]] = channel
                     sub_id = self._next_id
                     self._next_id += 1
-                    self._subscriptions[sub_id] = (channel["topic"], channel["encoding"])
+                    self._subscriptions[sub_id] = (
+                        channel["topic"],
+                        channel["encoding"],
+                        channel["id"],
+                    )
                     subscribe.append({"id": sub_id, "channelId": channel["id"]})
                 assert self._ws is not None
                 self._ws.send(json.dumps({"op": "subscribe", "subscriptions": subscribe}))
+
+    def _subscribe_again(self, channel_id: int) -> None:
+        """Subscribe again to a channel the server did not take a subscription to (at most
+        every `RETRY_S`, `MAX_RETRIES` times): the SDK can advertise a channel created while a
+        client is connected before that client's session takes subscriptions to it."""
+        ids = [sub for sub, (_t, _e, ch) in self._subscriptions.items() if ch == channel_id]
+        tries, last_s = self._retries.get(channel_id, (0, 0.0))
+        now_s = time.monotonic()
+        if ids and tries < MAX_RETRIES and now_s - last_s >= RETRY_S:
+            self._retries[channel_id] = (tries + 1, now_s)
+            assert self._ws is not None
+            sub = [{"id": ids[-1], "channelId": channel_id}]
+            self._ws.send(json.dumps({"op": "subscribe", "subscriptions": sub}))
+
+    def subscribe_unheard(self) -> None:
+        """Subscribe again to every advertised channel that has sent nothing yet: the SDK
+        logs "attempted to subscribe to unknown channel" and sends the client nothing when a
+        subscription comes before its session knows a channel just created."""
+        with self._lock:
+            heard = set(self.received.messages)
+            for channel in list(self.received.channels.values()):
+                if channel["topic"] not in heard:
+                    self._subscribe_again(channel["id"])
 
     def _on_data(self, frame: bytes) -> None:
         if frame[0] != MESSAGE_DATA:
             return
         sub_id, log_ns = struct.unpack_from("<IQ", frame, 1)
         with self._lock:
-            topic, encoding = self._subscriptions[sub_id]
+            topic, encoding, _channel = self._subscriptions[sub_id]
             payload = json.loads(frame[13:]) if encoding == "json" else bytes(frame[13:])
             self.received.messages.setdefault(topic, []).append((log_ns, payload))
 

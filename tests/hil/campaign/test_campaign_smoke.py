@@ -92,7 +92,7 @@ def test_the_report_and_junit(smoke: dict[str, Any]) -> None:
         "## Break points",
         "## Worst runs",
         "## Throughput",
-        "runs_per_hour",
+        "| runs per hour |",  # the throughput table, in words (hil.campaign.report)
     ):
         assert part in md
     assert (out / "report-figures" / "envelope.png").is_file()

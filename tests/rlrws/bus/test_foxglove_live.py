@@ -122,7 +122,7 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Receive
         # subscription is in
         _until(
             lambda: _heard_all(client),
-            lambda: [recording.put(*p) for p in _payloads()],
+            lambda: [client.subscribe_unheard(), *(recording.put(*p) for p in _payloads())],
             lambda: _unheard(client),
         )
         _until(
