@@ -35,6 +35,7 @@ from hil.run.participants import WARNER
 from hil.scenarios.loader import driver_label, load_scenario, with_driver, with_fault
 from hil.scenarios.model import DriverSpec, FaultTable
 from hil.suite.matrix import RunFn
+from hil.suite.progress import StepProgress, no_progress
 from hil.suite.repro import replay_command, run_command
 from rlrws.common.toml_text import loads_toml
 
@@ -300,11 +301,12 @@ def run_plan(
     replay_fn: ReplayFn | None = None,
     force: bool = False,
     signing_key: PrivateKey | None = None,
-    progress: PlanProgress | None = None,
+    progress: StepProgress = no_progress,
 ) -> dict[str, Any]:
     """Run every piece of evidence of the plan once, judge every requirement, write the
     report; returns report.json's body (`passed`: every requirement passed). `progress` is
-    told before each run or replay and once all are done (`PlanProgress`).
+    told before each run or replay (done and total count runs and replays; what: the
+    requirement's id and the scenario or recording) and once all are done.
 
     `out_dir` is new or empty (`force`: emptied first) and locked while the plan runs
     (`hil.acceptance.out_folder`); `signing_key`: the manifest is signed with it
@@ -328,24 +330,13 @@ def run_plan(
     out_dir = Path(out_dir)
     lock = claim_out_folder(out_dir, force=force)
     try:
-        body = _judge_plan(
-            plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut, progress or _silent
-        )
+        body = _judge_plan(plan, plan_hash, plan_file, out_dir, run_fn, replay_fn, dut, progress)
         write_report(out_dir, body)
         if signing_key is not None:
             sign_manifest(out_dir, signing_key)
     finally:
         lock.release()
     return body
-
-
-PlanProgress = Callable[[int, int, str], None]
-"""Told `(done, total, what)` before each run or replay of a plan (`what`: the requirement's
-id and the scenario or recording) and `(total, total, "")` once all are done."""
-
-
-def _silent(_done: int, _total: int, _what: str) -> None:
-    """No progress to show (a plan run from Python)."""
 
 
 RunKey = tuple[str, str, str, str]
@@ -381,7 +372,7 @@ def _judge_plan(
     run_fn: RunFn,
     replay_fn: ReplayFn,
     dut: dict[str, Any],
-    progress: PlanProgress,
+    progress: StepProgress,
 ) -> dict[str, Any]:
     """Every piece of evidence of the plan, run once, and every requirement judged on it:
     report.json's body."""

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import CliError, add_dut_arguments, dut_kwargs, parse_out_dir, warm_runs
-from hil.cli.progress import step_progress
 from hil.suite.matrix import RunFn
+from hil.suite.progress import step_progress
 from hil.writeup.run_folder import say_unfinished, unfinished_runs
 from rlrws.core.registry import warner_names
 

@@ -16,9 +16,9 @@ from rich.table import Table
 
 import hil.cli
 from hil.cli.arguments import CliError, parse_out_file
-from hil.cli.progress import StepProgress, step_progress
 from hil.judge.metrics import dumps_json
 from hil.suite.matrix import RunFn
+from hil.suite.progress import StepProgress, step_progress
 
 if TYPE_CHECKING:
     from hil.cli.arguments import Subcommands

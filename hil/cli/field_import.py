@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import CliError, parse_out_file, parse_utc
-from hil.cli.progress import step_progress
 from hil.recordings.wsmp import p_encode
 from hil.suite.matrix import RunFn
+from hil.suite.progress import step_progress
 
 if TYPE_CHECKING:
     from hil.cli.arguments import Subcommands

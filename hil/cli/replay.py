@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import MODES, CliError, add_dut_arguments, parse_out_dir
-from hil.cli.progress import step_progress
 from hil.suite.matrix import RunFn
+from hil.suite.progress import step_progress
 from rlrws.core.registry import warner_names
 
 if TYPE_CHECKING:

@@ -20,7 +20,6 @@ from hil.cli.arguments import (
     parse_seed,
     rig_run_fn,
 )
-from hil.cli.progress import step_progress
 from hil.judge.metrics import lookup_metric
 from hil.run.hub import free_port
 from hil.run.participants import RECORDING_FILE
@@ -28,6 +27,7 @@ from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
 from hil.suite.matrix import RunFn
+from hil.suite.progress import step_progress
 from hil.writeup.run_folder import is_unfinished, say_unfinished
 from rlrws.bus.foxglove_settings import (
     DEFAULT_PORT,

@@ -38,7 +38,7 @@ import threading
 import time
 import tomllib
 import uuid
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -64,6 +64,7 @@ from hil.run.participants import (
     settings_toml,
 )
 from hil.run.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
+from hil.suite.progress import StepProgress, no_progress
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
 from rlrws.bus.config import BusSettings
@@ -256,12 +257,6 @@ def _warner_process(
 
 
 Publishers = dict[str, Publisher]
-Progress = Callable[[float, float, str], None]
-"""Told `(t_s, end_s, what)` as the replay reaches recorded time t_s of end_s."""
-
-
-def _silent(_t_s: float, _end_s: float, _what: str) -> None:
-    """No progress to show (a replay run from Python)."""
 
 
 def _feed_lockstep(
@@ -270,7 +265,7 @@ def _feed_lockstep(
     publishers: Publishers,
     rec: Recorded,
     procs: ProcessGroup,
-    progress: Progress,
+    progress: StepProgress,
 ) -> None:
     """Each instant's inputs, then time up to it; the warner finishes the last decision."""
     inputs = rec.inputs
@@ -295,7 +290,7 @@ def _feed_realtime(
     publishers: Publishers,
     rec: Recorded,
     procs: ProcessGroup,
-    progress: Progress,
+    progress: StepProgress,
 ) -> None:
     """Each input at its time on the wall clock, then until the last decision is due."""
     end_s = max([rec.inputs[-1][0], *(w.t_s for w in rec.warnings)])
@@ -331,10 +326,11 @@ def replay(
     mode: Mode = "lockstep",
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
     warner_app: Mapping[str, Any] | None = None,
-    progress: Progress = _silent,
+    progress: StepProgress = no_progress,
 ) -> dict[str, Any]:
     """Replay `recording` into a warner and write the comparison to `out_dir`; returns the
-    body of replay.json; `progress` is told how far the replay has come (`Progress`).
+    body of replay.json; `progress` is told how far the replay has come (recorded seconds of
+    the recording's).
     `warner_app`: the warner process's settings to change (e.g.
     {"spat_timing": {"lag_bound_s": 1.2}}, `warner_setting`). ReplayError if the recording
     or the replay fails. The bus is the replay's own hub, authenticated (the module's
@@ -425,7 +421,7 @@ class _Session:
         )
 
     def run(
-        self, warner: ManagedProcess, *, alive_s: float, ack_s: float, progress: Progress
+        self, warner: ManagedProcess, *, alive_s: float, ack_s: float, progress: StepProgress
     ) -> tuple[_Inbox, dict[str, int | None]]:
         """Start `warner`, feed it the recording, stop it: its warnings and exit code
         (lockstep: it must be alive within `alive_s` and ack each grant within `ack_s`)."""

@@ -15,7 +15,6 @@ trajectory still shows what the display showed.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Protocol
 
 from hil.judge.oracle import Oracle
@@ -23,6 +22,7 @@ from hil.sim.drivers import MAX_WARNING_AGE_S, Driver
 from hil.sim.sumo import STEP_S, SumoWorld, Truth
 from hil.sim.trajectory import TrajectoryRow, TrajectoryWriter, row_from_step
 from hil.sim.warning import ReceivedWarning
+from hil.suite.progress import StepProgress
 
 
 class WarningSource(Protocol):
@@ -39,10 +39,6 @@ class WarningSource(Protocol):
 
     def finish(self) -> None: ...
 
-
-LoopProgress = Callable[[float, float, str], None]
-"""Told `(t_s, duration_s, what)` once a simulated second (`what`: the status of the warning
-shown, or that none is yet) and `(duration_s, duration_s, "")` when the loop ends."""
 
 PROGRESS_EVERY = round(1.0 / STEP_S)
 """Steps between two progress calls: one a simulated second."""
@@ -88,12 +84,13 @@ def run_loop(
     oracle: Oracle,
     writer: TrajectoryWriter | None = None,
     ages: WarningAges | None = None,
-    progress: LoopProgress | None = None,
+    progress: StepProgress | None = None,
 ) -> list[TrajectoryRow]:
     """Drive `world` for `duration_s` (or until the ego has left the network); the rows of the
     steps the oracle judged on the ego's approach, also written to `writer` as they come.
     `ages` gets the age of the warning at every step the driver acts; `progress` is told how
-    far the run has come (`LoopProgress`)."""
+    far the run has come, once a simulated second (`what`: the status of the warning shown, or
+    that none is yet), and at its end."""
     ages = ages if ages is not None else WarningAges()
     rows: list[TrajectoryRow] = []
     for k in range(round(duration_s / STEP_S)):

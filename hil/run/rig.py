@@ -37,7 +37,7 @@ from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S, EXTERNAL, DutSilent, spli
 from hil.run.fault_control import build_rig_faults
 from hil.run.hub import RunCredentials, free_port
 from hil.run.launch import LaunchPlan, effective_scenario, plan_launch, run_table, write_world_files
-from hil.run.loop import LoopProgress, NoWarnings, WarningAges, WarningSource, run_loop
+from hil.run.loop import NoWarnings, WarningAges, WarningSource, run_loop
 from hil.run.participants import (
     RECORDING_FILE,
     Mode,
@@ -53,6 +53,7 @@ from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sim.drivers import Driver, make_driver
 from hil.sim.sumo import SumoWorld
 from hil.sim.trajectory import TrajectoryRow, TrajectoryWriter
+from hil.suite.progress import StepProgress
 from hil.writeup.run_folder import (
     PARTIAL_TRAJECTORY_FILE,
     Status,
@@ -94,7 +95,7 @@ class RunOptions:
     display_port: int | None = None
     can_tools: tuple[str, ...] = ()
     on_can_tools: CanToolsReady | None = None
-    progress: LoopProgress | None = None
+    progress: StepProgress | None = None
 
 
 @dataclass
@@ -138,7 +139,7 @@ def run_scenario(
     display_port: int | None = None,
     can_tools: Sequence[str] = (),
     on_can_tools: CanToolsReady | None = None,
-    progress: LoopProgress | None = None,
+    progress: StepProgress | None = None,
 ) -> RunResult:
     """Run one scenario end to end and write its files into `out_dir`.
 
@@ -175,7 +176,7 @@ def run_scenario(
     they connect once the credentials are written (`CanToolsReady`). They watch from outside
     the barrier: a lockstep run does not wait for them.
     `progress`: told how far the closed loop has come, once a simulated second, with the
-    status of the warning shown (`hil.run.loop.LoopProgress`)."""
+    status of the warning shown (`hil.run.loop.run_loop`)."""
     warner = _checked_warner(mode, warner, warner_cmd, shadows)
     if foxglove_port is not None and (not record or warner == NO_WARNER):
         raise ValueError("the live view in Foxglove is the recorder's: a run without one has none")
@@ -365,7 +366,7 @@ def _closed_loop(
     oracle: Oracle,
     ages: WarningAges,
     out_dir: Path,
-    progress: LoopProgress | None,
+    progress: StepProgress | None,
 ) -> list[TrajectoryRow]:
     """SUMO started, the bus session ready, the closed loop run to the scenario's end."""
     world.start()

@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hil.judge.metrics import Mode
 from hil.scenarios.warners import NO_WARNER, check_warner
 from hil.sim.drivers import SumoDefault
+from hil.suite.progress import step_progress
 
 SUMMARY_WIDTH = 140
 SUMO_DEFAULT_DRIVER = SumoDefault.name
@@ -251,22 +251,14 @@ def run_matrix(
     by_name = {s.name: s for s in scenarios}
     specs = plan_suite(list(by_name), out_dir, mode=mode, seed=seed, variants=variants, extra=extra)
     outcomes: list[RunOutcome] = []
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, transient=False) as progress:
-        task = progress.add_task("suite", total=len(specs))
-        for spec in specs:
-            progress.update(task, description=f"{spec.scenario} / {spec.variant.name}")
+    with step_progress(console, "runs") as progress:
+        for done, spec in enumerate(specs):
+            progress(done, len(specs), f"{spec.scenario} / {spec.variant.name}")
             outcome = execute_run(spec, by_name[spec.scenario], run_fn)
             outcomes.append(outcome)
             if not outcome.ok:
-                progress.console.print(
+                console.print(
                     f"[red]{spec.scenario} / {spec.variant.name} failed:[/red] {outcome.error}"
                 )
-            progress.advance(task)
-        progress.update(task, description="suite done")
+        progress(len(specs), len(specs), "")
     return outcomes

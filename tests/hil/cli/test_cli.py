@@ -60,7 +60,7 @@ def test_run_passes_options_to_the_rig(tmp_path: Path) -> None:
             "--mode", "realtime", "--seed", "4", "--out", str(tmp_path),
             "--shared-cpus", "--shadow", "rlrws", "--shadow", "baseline"]  # fmt: skip
     assert cli.main(argv, run_fn=fake, console=console) == 0
-    progress = fake.calls[0].pop("progress")  # the run's progress bar (hil.cli.progress)
+    progress = fake.calls[0].pop("progress")  # the run's progress bar (hil.suite.progress)
     assert fake.calls == [
         {"scenario": "single-red", "warner": "baseline", "driver": "partial",
          "mode": "realtime", "seed": 4, "out_dir": tmp_path, "dut_core": False,

@@ -1,8 +1,10 @@
-"""Progress of a long command on the console: what it is at, how many of how many, the time
-it took so far and the time it will still take, with rich. A command hands the callback to
-the code that does the work (`hil.acceptance.runs.PlanProgress`: `(done, total, what)`), which
-stays unaware of the console; on a console that is no terminal (a CI log, a test) rich draws
-nothing live and prints the bar once when it ends."""
+"""Progress of a long job on the console: what it is at, how many of how many, the time it
+took so far and the time it will still take, with rich. The code that does the work (the
+suite's matrix, an acceptance plan, the closed loop, a replay, the benches) takes a
+`StepProgress` callback and stays unaware of the console; the command hands it
+`step_progress`'s. On a console that is no terminal (a CI log, a test) rich draws nothing
+live and prints the bar once when it ends. Below the rooms that use it: the suite is the
+lowest of them."""
 
 from __future__ import annotations
 
@@ -23,6 +25,10 @@ from rich.progress import (
 StepProgress = Callable[[float, float, str], None]
 """`(done, total, what)`: `done` of `total` steps (or seconds) finished, `what` the one under
 way; `what` empty when all are done."""
+
+
+def no_progress(_done: float, _total: float, _what: str) -> None:
+    """Nothing to show (the work called from Python, without a console)."""
 
 
 @contextlib.contextmanager
