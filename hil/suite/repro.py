@@ -26,13 +26,7 @@ def run_command(
     """`rlrws-hil run SCENARIO ...` (a built-in name or a scenario file): `warner` or, for a
     command under test, `warner_cmd` with its silence limit; `driver` None keeps the
     scenario's; `seed` None (the scenario's own) is left to the scenario."""
-    argv = ["rlrws-hil", "run", scenario]
-    if warner_cmd is not None:
-        argv += ["--warner-cmd", warner_cmd]
-        if dut_timeout_s is not None:
-            argv += ["--dut-timeout", f"{dut_timeout_s:g}"]
-    elif warner is not None:
-        argv += ["--warner", warner]
+    argv = ["rlrws-hil", "run", scenario, *_dut_args(warner, warner_cmd, dut_timeout_s)]
     if driver is not None:
         argv += ["--driver", driver]
     if seed is not None:
@@ -66,12 +60,15 @@ def replay_command(
 ) -> str:
     """`rlrws-hil replay RECORDING.mcap ...` into `warner` (None: the recording's own
     settings) or the command `warner_cmd`."""
-    argv = ["rlrws-hil", "replay", recording]
-    if warner_cmd is not None:
-        argv += ["--warner-cmd", warner_cmd]
-        if dut_timeout_s is not None:
-            argv += ["--dut-timeout", f"{dut_timeout_s:g}"]
-    elif warner is not None:
-        argv += ["--warner", warner]
+    argv = ["rlrws-hil", "replay", recording, *_dut_args(warner, warner_cmd, dut_timeout_s)]
     argv += ["--mode", mode]
     return shlex.join(argv)
+
+
+def _dut_args(warner: str | None, warner_cmd: str | None, dut_timeout_s: float | None) -> list[str]:
+    """The device under test as `run` and `replay` take it: a command with its silence limit,
+    else a registered warner (None: the default's)."""
+    if warner_cmd is not None:
+        timeout = ["--dut-timeout", f"{dut_timeout_s:g}"] if dut_timeout_s is not None else []
+        return ["--warner-cmd", warner_cmd, *timeout]
+    return ["--warner", warner] if warner is not None else []
