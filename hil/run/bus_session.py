@@ -34,7 +34,6 @@ from hil.sim.warning import ReceivedWarning
 from hil.world.reference import EGO_LEG
 from rlrws.bus import keys
 from rlrws.bus.access import HUB
-from rlrws.bus.config import BusSettings
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.lockstep import LockstepError
@@ -317,15 +316,7 @@ def _rig_node(
     """The rig's node, connected to the run's hub as the user `rig`: the warnings in, the
     truth out, and in lockstep the coordinator."""
     scenario = ctx.scenario
-    node = Node(
-        NodeSettings(
-            name=RIG,
-            bus=BusSettings(**ctx.bus(RIG)),
-            time_mode=ctx.mode,
-            utc_epoch=scenario.utc_t0,
-            epoch_unix_s=ctx.epoch_unix_s,
-        )
-    )
+    node = Node(NodeSettings(**ctx.node(RIG)))  # batching as the processes do
     try:
         node.watch_status(placement.on_status)
         inbox = WarningInbox()

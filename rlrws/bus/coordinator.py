@@ -326,8 +326,7 @@ class LockstepCoordinator:
             if progressed:
                 start = time.monotonic()
             self._wait_for_acks(start, t_s)
-        own_sent, _ = self.node.take_sent()
-        counts = self._counts(own_sent)
+        counts = self._counts(self.node.sent_counts())  # a grant to itself: nothing put
         grant = Grant(self._seq, t_s, counts, ())
         while not self.node.process_grant(grant):
             self.node.pump(0.01)
@@ -385,7 +384,7 @@ class LockstepCoordinator:
             if bound < t_s and any(self._outstanding[u] for u in self._upstream[name]):
                 continue  # the ack upstream raises this bound: one grant then, not two
             if counts is None:
-                counts = self._counts(self.node.take_sent()[0])
+                counts = self._counts(self.node.sent_counts())
             idle = not self._outstanding[name] and not self._needs_round(name, bound, counts)
             self._granted_s[name] = bound
             progressed = True
@@ -394,6 +393,8 @@ class LockstepCoordinator:
             elif idle:
                 self._done_s[name] = bound
                 continue
+            # what the counts hold of the rig's own on the keys it reads goes out before them
+            self.node.put_held(lambda key, name=name: self._subscribed(name, key))
             self._seq += 1
             grant = Grant(self._seq, bound, counts, (name,), hold_until)
             payload = grant.to_json()

@@ -9,12 +9,14 @@ node is deterministic in lockstep and never needs locks in its handlers.
 - lockstep: a publisher puts with `deliver_at_s` in the envelope; the node holds each
   message until a grant counts it and its clock reaches `deliver_at_s` (see `lockstep`). With
   `lockstep_batches` a node keeps what it puts on a key until it reports its sent counts
-  (`take_sent`: its ack, or the coordinator's next grant) and puts it then as one sample, a
-  batch envelope (`rlrws.bus.envelope`). Nothing counted is ever still held, and receivers
-  unpack a batch into the very messages, envelopes and order that single samples would
-  carry, so the barrier, the link delays and faults (drawn per message when it is put), the
-  order and what a recorder writes are those of single samples; the hub and each receiver
-  take one sample per key and grant instead of one per message.
+  (`take_sent`: its ack, or the coordinator's next grant message) and puts it then as one
+  sample, a batch envelope (`rlrws.bus.envelope`); the rig's truth of several steps goes out
+  so, before the next grant to a process that reads it (`put_held`). Nothing a grant or ack
+  counts on a key its receiver reads is ever still held, and receivers unpack a batch into
+  the very messages, envelopes and order that single samples would carry, so the barrier,
+  the link delays and faults (drawn per message when it is put), the order and what a
+  recorder writes are those of single samples; the hub and each receiver take one sample
+  per key and grant instead of one per message.
 
 A malformed sample (bad attachment) is counted and dropped, logged at a bounded rate
 (`rlrws.bus.rejects.LogLimiter`); an exception in a handler is logged and counted; neither
@@ -840,6 +842,22 @@ class Node:
             held, self._held = self._held, {}
         self._put_held(held)
         return sent, earliest
+
+    def sent_counts(self) -> dict[str, int]:
+        """Cumulative sent counts per key, leaving what is held where it is (the coordinator:
+        its counts go out in grants, each preceded by `put_held`)."""
+        with self._send_lock:
+            return dict(self._sent)
+
+    def put_held(self, wanted: Callable[[str], bool]) -> None:
+        """Put what is held on the keys `wanted` says yes to, a batch per key: before a grant
+        whose receiver reads only those keys of this node (it releases no other key's
+        messages, whatever their counts), so the rest waits for a grant that needs it."""
+        with self._send_lock:
+            held = {pub: sent for pub, sent in self._held.items() if wanted(pub.key)}
+            for publisher in held:
+                del self._held[publisher]
+        self._put_held(held)
 
     def _put_held(self, held: dict[Publisher, list[tuple[bytes, Envelope]]]) -> None:
         for publisher, messages in held.items():
