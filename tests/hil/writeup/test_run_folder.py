@@ -16,6 +16,7 @@ import pytest
 import hil.writeup.run_report
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
+from hil.scenarios.loader import BUILTIN_DIR
 from hil.writeup.run_folder import (
     LOCK_FILE,
     PARTIAL_TRAJECTORY_FILE,
@@ -150,15 +151,34 @@ def test_a_run_the_rig_raises_in_says_error_and_releases_its_folder(
     claim_run_folder(tmp_path).release()  # released on the way out
 
 
+SHORT_RED_S = 20.0
+"""The first run's simulated (and, realtime, wall) time: the ego is still approaching the red,
+well before the bar, so of single-red's checks those on the approach apply."""
+
+
+def short_single_red(folder: Path) -> Path:
+    """single-red cut to `SHORT_RED_S`, with the checks that hold on the approach alone (no
+    violation, no collision), as a scenario file."""
+    text = (BUILTIN_DIR / "single-red.toml").read_text(encoding="utf-8")
+    head, *checks = text.split("[[acceptance]]")
+    assert "duration_s = 70.0\n" in head
+    head = head.replace("duration_s = 70.0\n", f"duration_s = {SHORT_RED_S}\n")
+    kept = [c for c in checks if '"red_light_violation"' in c or '"collision"' in c]
+    path = folder / "short-red.toml"
+    path.write_text("[[acceptance]]".join([head, *kept]), encoding="utf-8")
+    return path
+
+
 @pytest.mark.hil
 def test_a_second_run_on_the_same_out_is_refused_at_once(tmp_path: Path) -> None:
     """Two `rlrws-hil run` with one --out: the second exits at once naming the first's pid,
-    and the first runs to the end untouched. The first runs in realtime, so it lasts its 70 s
+    and the first runs to the end untouched. The first runs in realtime, so it lasts its 20 s
     on the wall clock: the second is refused while it runs however loaded the machine is."""
     script = Path(sys.executable).with_name("rlrws-hil")
     argv = [str(script)] if script.exists() else [sys.executable, "-m", "hil.cli.main"]
     out = tmp_path / "run"
-    cmd = [*argv, "run", "single-red", "--out", str(out), "--shared-cpus"]
+    scenario = str(short_single_red(tmp_path))
+    cmd = [*argv, "run", scenario, "--out", str(out), "--shared-cpus", "--no-unaided"]
     first = subprocess.Popen(
         [*cmd, "--mode", "realtime"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -178,8 +198,9 @@ def test_a_second_run_on_the_same_out_is_refused_at_once(tmp_path: Path) -> None
     assert refused_while_the_first_ran
     assert first.returncode == 0, stderr
     body = json.loads((out / RUN_FILE).read_text())
-    assert body["status"] == "passed" and body["reason"] == "all 9 acceptance checks passed"
+    assert body["status"] == "passed", body["reason"]
     assert {"metrics.json", TRAJECTORY_FILE, "recording.mcap"} <= {f["name"] for f in body["files"]}
+    assert json.loads((out / "metrics.json").read_text())["duration_s"] >= SHORT_RED_S - 0.2
 
 
 @pytest.mark.processes
