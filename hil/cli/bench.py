@@ -42,6 +42,25 @@ PAPER_FAULTS_BENCH = ("paper_faults", "hil.campaign.paper_faults_bench", "run_pa
 """`bench --paper-faults`: the built-in paper-faults campaign timed (opt-in: the longest job)."""
 
 
+REFERENCE_LOOPS = 200_000
+"""The size of the reference work (`reference_cpu_ms`): about 20-60 ms of CPU here."""
+
+
+def reference_cpu_ms(repeats: int = 5) -> float:
+    """CPU milliseconds of a fixed piece of interpreter work (dict updates and float
+    arithmetic, like most of a run's Python), best of `repeats`: how fast this machine's
+    cores run right now. A shared VM's cores drift by more than 2x between hours while its
+    load average stays low, so a figure is comparable to another only beside this one."""
+    best = math.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        table: dict[int, float] = {}
+        for i in range(REFERENCE_LOOPS):
+            table[i & 1023] = table.get(i & 1023, 0.0) + i * 0.5
+        best = min(best, time.process_time() - start)
+    return round(best * 1e3, 2)
+
+
 def add_parser(sub: Subcommands) -> None:
     bench = sub.add_parser(
         "bench", help="benchmarks of the warner, codec, bus and rig", description=hil.cli.__doc__
@@ -78,9 +97,9 @@ def run_benches(
     progress: StepProgress | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run every available bench (default BENCHES); each is `ok` with results, `skipped` or
-    `error` with why, and carries the machine's load average before and after it and its wall
-    time: every figure here moves with what else the cores are doing. `progress` is told
-    before each bench and at the end."""
+    `error` with why, and carries the machine's load average and `reference_cpu_ms` before
+    and after it and its wall time: every figure here moves with what else the cores are
+    doing and how fast they run. `progress` is told before each bench and at the end."""
     out: dict[str, dict[str, Any]] = {}
     selected = BENCHES if benches is None else benches
     for done, (name, module, function) in enumerate(selected):
@@ -91,11 +110,13 @@ def run_benches(
         # during the rig's 70 s run cost it 0.5 s of its 4 s.
         gc.collect()
         gc.freeze()
-        load_before = os.getloadavg()[0]
+        load_before, reference_before = os.getloadavg()[0], reference_cpu_ms()
         started = time.monotonic()
         out[name] = _run_one(module, function)
+        wall_s = time.monotonic() - started
         out[name]["load_avg_1m"] = {"before": load_before, "after": os.getloadavg()[0]}
-        out[name]["wall_s"] = time.monotonic() - started
+        out[name]["reference_cpu_ms"] = {"before": reference_before, "after": reference_cpu_ms()}
+        out[name]["wall_s"] = wall_s
     if progress is not None:
         progress(len(selected), len(selected), "")
     return out
@@ -120,10 +141,12 @@ def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
 
 
 def _machine() -> dict[str, Any]:
-    """What the figures were measured on: the CPUs this process may use and the load."""
+    """What the figures were measured on: the CPUs this process may use, the load and the
+    cores' speed (`reference_cpu_ms`) as the file is written."""
     return {
         "cpus": len(os.sched_getaffinity(0)),
         "load_avg_1m_5m_15m": list(os.getloadavg()),
+        "reference_cpu_ms": reference_cpu_ms(),
     }
 
 
@@ -140,10 +163,11 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         if bench["status"] == "ok":
             for key, value in _flatten(name, bench["results"]):
                 table.add_row(key, value)
-            load = bench["load_avg_1m"]
+            load, ref = bench["load_avg_1m"], bench["reference_cpu_ms"]
             table.add_row(
-                f"{name} (wall s; load before, after)",
-                f"{bench['wall_s']:.1f}; {load['before']:.1f}, {load['after']:.1f}",
+                f"{name} (wall s; load before, after; reference ms before, after)",
+                f"{bench['wall_s']:.1f}; {load['before']:.1f}, {load['after']:.1f}; "
+                f"{ref['before']:.0f}, {ref['after']:.0f}",
                 style="dim",
             )
         else:

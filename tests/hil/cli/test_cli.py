@@ -365,12 +365,27 @@ def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.Monk
     assert benches["nofn"]["status"] == "skipped"
     assert "good.nested.n" in buf.getvalue()
     assert "4/4 benches" in buf.getvalue()  # the progress bar, drawn once at the end here
-    # every section carries the load it was measured under, and the file the machine
+    # every section carries the load and the cores' speed it was measured under, and the
+    # file the machine
     for section in benches.values():
         assert set(section["load_avg_1m"]) == {"before", "after"}
+        assert set(section["reference_cpu_ms"]) == {"before", "after"}
+        assert all(v > 0.0 for v in section["reference_cpu_ms"].values())
         assert section["wall_s"] >= 0.0
     assert data["machine"]["cpus"] >= 1
     assert len(data["machine"]["load_avg_1m_5m_15m"]) == 3
+    assert data["machine"]["reference_cpu_ms"] > 0.0
+
+
+def test_the_reference_work_is_a_positive_cpu_time_that_grows_with_its_size(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The machine's speed figure measures work, not a clock's tick: twice the loops, more
+    CPU (best of several, so one preemption does not decide it)."""
+    small = bench.reference_cpu_ms(repeats=3)
+    monkeypatch.setattr(bench, "REFERENCE_LOOPS", bench.REFERENCE_LOOPS * 4)
+    large = bench.reference_cpu_ms(repeats=3)
+    assert 0.0 < small < large
 
 
 def test_each_bench_starts_from_a_collected_heap(
