@@ -63,6 +63,7 @@ _CONFIG_PATHS = (
     "connect/exit_on_failure",
     "transport/unicast/lowlatency",
     "transport/unicast/qos/enabled",
+    "transport/shared_memory/enabled",
     "transport/auth/usrpwd/user",
     "transport/auth/usrpwd/password",
 )

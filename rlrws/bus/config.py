@@ -146,10 +146,10 @@ class BusSettings(StrictNumbers):
 
 def zenoh_config(settings: BusSettings, credentials: Credentials | None = None) -> zenoh.Config:
     """Build the Zenoh config of a session: loopback endpoints only, no multicast, no gossip,
-    and (by default) the LowLatency transport: every message is written at once instead of
-    going through the batching queue and its task, which costs the hub, through which every
-    message of a run passes, a good part of its CPU (single-red in lockstep: about 8 % of the
-    wall time, docs/performance.md).
+    no shared memory, and (by default) the LowLatency transport: every message is written at
+    once instead of going through the batching queue and its task, which costs the hub,
+    through which every message of a run passes, a good part of its CPU (single-red in
+    lockstep: about 8 % of the wall time, docs/performance.md).
 
     Gossip is off too: in a star every session learns routes from the router, and gossip would
     only make peers try to connect to one another.
@@ -174,6 +174,11 @@ def zenoh_config(settings: BusSettings, credentials: Credentials | None = None) 
         # the processes of a run start together with its hub: retry soon, not after Zenoh's
         # default 1 s (the warner would wait for it)
         _insert(config, "connect/retry", CONNECT_RETRY)
+    # No shared memory: by default Zenoh puts a message over 3 kB (a prediction, a batch)
+    # into a 16 MB segment in /dev/shm that the receivers map, with two watchdog threads per
+    # session. Over loopback the copy is cheaper than that (half of a warm run's page faults,
+    # 24,000 of them), and a process killed by SIGKILL leaves its segment behind.
+    _insert(config, "transport/shared_memory/enabled", False)
     if settings.lowlatency:
         # Zenoh asks for QoS off with it. A session that does not offer it still connects:
         # the transport is agreed when the session is established.

@@ -45,6 +45,7 @@ def test_every_config_is_loopback_without_multicast(settings: BusSettings) -> No
     for endpoint in [*listen, *connect]:
         assert endpoint.startswith(("tcp/127.0.0.1:", "tcp/[::1]:"))
     assert _json(config, "mode") == settings.mode
+    assert _json(config, "transport/shared_memory/enabled") is False
 
 
 @pytest.mark.parametrize(
@@ -145,6 +146,31 @@ def test_sessions_use_the_lowlatency_transport_unless_told_not_to() -> None:
     plain = zenoh_config(BusSettings(lowlatency=False))
     assert _json(plain, "transport/unicast/lowlatency") is False
     assert _json(plain, "transport/unicast/qos/enabled") is True
+
+
+def test_a_large_message_through_the_hub_leaves_nothing_in_shared_memory(
+    hub: BusSettings,
+) -> None:
+    """A message over Zenoh's 3 kB shared-memory threshold (a prediction is 29 kB) goes over
+    the socket: no segment appears in /dev/shm, where a killed process would leave it."""
+    shm = Path("/dev/shm")
+    if not shm.is_dir():
+        pytest.skip("no /dev/shm on this system: nothing to leave there")
+    before = set(shm.glob("*.zenoh"))
+    got: list[bytes] = []
+    payload = bytes(range(256)) * 120  # 30 kB
+    with open_session(hub) as server:
+        sub = server.declare_subscriber(
+            f"{hub.prefix}/big", lambda s: got.append(s.payload.to_bytes())
+        )
+        with open_session(hub.connecting()) as client:
+            deadline = time.monotonic() + 5.0
+            while not got and time.monotonic() < deadline:
+                client.put(f"{hub.prefix}/big", payload)
+                time.sleep(0.05)
+        sub.undeclare()
+    assert got and got[0] == payload
+    assert set(shm.glob("*.zenoh")) <= before
 
 
 @pytest.mark.parametrize("client_lowlatency", [True, False])
