@@ -15,6 +15,7 @@ folders share no point).
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from collections import Counter
@@ -39,16 +40,21 @@ MACHINE_COLUMNS = frozenset(
     }
 )
 """Columns that say where, when and how fast a point ran, not what came out of it."""
-DESIGN_COLUMNS = ("scenario", "warner", "driver", "seed", "mode", "phase", "case", "faults")
+DESIGN_COLUMNS = ("scenario", "warner", "driver", "seed", "mode", "phase", "case")
 FACTOR_PREFIXES = ("driver.params.", "link.")
 """A point is its design columns and its factors' columns (a campaign's factors are scenario
-settings: the driver's parameters, the link's)."""
+settings: the driver's parameters, the link's) and its faults' specs."""
+FAULT_SPEC = ("kind", "start_s", "end_s", "target")
+"""What of a row's `faults` (each fault's spec and its scores, JSON) defines the point."""
 
 
 def design_key(row: dict[str, Any]) -> tuple[tuple[str, str], ...]:
-    """What makes the point: its design and factor columns, as (name, value) pairs."""
+    """What makes the point: its design and factor columns and its faults' specs, as (name,
+    value) pairs; the faults' scores are outcomes, compared as the other columns are."""
     names = [c for c in row if c in DESIGN_COLUMNS or c.startswith(FACTOR_PREFIXES)]
-    return tuple((c, repr(row[c])) for c in sorted(names))
+    faults = json.loads(row["faults"]) if row.get("faults") else []
+    specs = [{k: fault.get(k) for k in FAULT_SPEC} for fault in faults]
+    return (*((c, repr(row[c])) for c in sorted(names)), ("faults", json.dumps(specs)))
 
 
 Key = tuple[tuple[str, str], ...]
@@ -96,7 +102,8 @@ def main(argv: list[str]) -> int:
             differing.update(diff)
             if points <= 5:
                 shown = ", ".join(f"{c}: {a.get(c)!r} -> {b.get(c)!r}" for c in diff[:4])
-                print(f"DIFF {dict(point)}: {shown}")
+                where = {k: v for k, v in point if k in ("scenario", "case", "seed")}
+                print(f"DIFF {where}: {shown[:400]}")
     only = len(before) + len(after) - 2 * len(shared)
     statuses = Counter(after[p]["status"] for p in shared)
     print(
