@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from rich.console import Console
+from support.warning_messages import warning_message
 
 from hil.cli.main import main
 from hil.recordings.warner_replay import (
@@ -34,18 +35,7 @@ COMMAND = f"{sys.executable} {EXAMPLE} --period 0.5"
 
 
 def _w(t_s: float, value: float, color: str) -> WarningMessage:
-    return WarningMessage(
-        t_s=t_s,
-        value=value,
-        color=color,
-        diameter=0.5,
-        advised_accel_mps2=-value / 20,
-        status="ok",
-        algorithm="a",
-        solver="s",
-        solver_status="x",
-        solve_ms=0.0,
-    )
+    return warning_message(t_s=t_s, value=value, color=color, advised_accel_mps2=-value / 20)
 
 
 def test_decisions_are_matched_by_time_and_their_differences_counted() -> None:

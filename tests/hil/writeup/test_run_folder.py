@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+import tomli_w
 
 import hil.writeup.run_report
 from hil.run.rig import run_scenario
@@ -30,6 +31,7 @@ from hil.writeup.run_folder import (
     unfinished_runs,
     write_run_json,
 )
+from rlrws.common.toml_text import loads_toml
 
 
 def test_a_held_folder_is_refused_naming_it_and_the_holder(tmp_path: Path) -> None:
@@ -159,13 +161,13 @@ well before the bar, so of single-red's checks those on the approach apply."""
 def short_single_red(folder: Path) -> Path:
     """single-red cut to `SHORT_RED_S`, with the checks that hold on the approach alone (no
     violation, no collision), as a scenario file."""
-    text = (BUILTIN_DIR / "single-red.toml").read_text(encoding="utf-8")
-    head, *checks = text.split("[[acceptance]]")
-    assert "duration_s = 70.0\n" in head
-    head = head.replace("duration_s = 70.0\n", f"duration_s = {SHORT_RED_S}\n")
-    kept = [c for c in checks if '"red_light_violation"' in c or '"collision"' in c]
+    data = loads_toml((BUILTIN_DIR / "single-red.toml").read_text(encoding="utf-8"))
+    data["duration_s"] = SHORT_RED_S
+    data["acceptance"] = [
+        c for c in data["acceptance"] if c["metric"] in ("red_light_violation", "collision")
+    ]
     path = folder / "short-red.toml"
-    path.write_text("[[acceptance]]".join([head, *kept]), encoding="utf-8")
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
     return path
 
 

@@ -18,6 +18,7 @@ from mcap.reader import make_reader
 from pydantic import ValidationError
 from support.foxglove_client import SUBPROTOCOLS, FoxgloveClient, Received
 from support.foxglove_schemas import schema_value
+from support.warning_messages import warning_message
 
 from rlrws.bus import dbc, keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
@@ -29,7 +30,6 @@ from rlrws.bus.recording_views import decode_recording
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_bsm, rig_spat
 from rlrws.messages.can_frames import VehicleDynamics
-from rlrws.messages.warning import WarningMessage
 
 UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
 EPOCH_NS = mcap_format.epoch_ns(UTC_EPOCH)
@@ -40,21 +40,8 @@ WITHIN_S = 30.0  # a bound on waiting for the server's thread, never a measured 
 
 
 def _warning(**fields: Any) -> bytes:
-    return WarningMessage(
-        **{
-            "t_s": 0.3,
-            "value": 3.5,
-            "color": "yellow",
-            "diameter": 0.5,
-            "advised_accel_mps2": -1.0,
-            "status": "ok",
-            "algorithm": "a",
-            "solver": "s",
-            "solver_status": "x",
-            "solve_ms": 0.0,
-            "spat_stamp_s": 12.5,
-            **fields,
-        }
+    return warning_message(
+        **{"t_s": 0.3, "value": 3.5, "spat_stamp_s": 12.5, **fields}
     ).to_json_bytes()
 
 

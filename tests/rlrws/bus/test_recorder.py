@@ -17,6 +17,7 @@ from typing import Any
 import can
 import pytest
 from mcap.reader import make_reader
+from support.warning_messages import warning_message
 
 from rlrws.bus import keys, mcap_format
 from rlrws.bus.can_zenoh import encode_can_frame
@@ -27,7 +28,6 @@ from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.recorder import Recorder, RecorderSettings
 from rlrws.common.types import Phase
 from rlrws.messages.truth import SignalGroupTruth, SignalTruth
-from rlrws.messages.warning import WarningMessage
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.processes]
 UTC_EPOCH = datetime(2026, 6, 15, 14, 30, tzinfo=UTC)
@@ -54,18 +54,7 @@ def _truth(k: int) -> bytes:
 
 
 def _warning(value: float) -> bytes:
-    return WarningMessage(
-        t_s=0.0,
-        value=value,
-        color="yellow",
-        diameter=0.5,
-        advised_accel_mps2=-1.0,
-        status="ok",
-        algorithm="a",
-        solver="s",
-        solver_status="x",
-        solve_ms=0.0,
-    ).to_json_bytes()
+    return warning_message(value=value).to_json_bytes()
 
 
 def _read(path: Path) -> list[tuple[str, dict[str, str], int, int, bytes]]:

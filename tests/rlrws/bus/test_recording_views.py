@@ -18,6 +18,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from support.foxglove_schemas import channel_message, foxglove_problems, protobuf_message
+from support.warning_messages import warning_message
 
 from rlrws.bus import dbc, keys, mcap_format, recording_views
 from rlrws.bus.can_zenoh import encode_can_frame
@@ -56,21 +57,7 @@ def _can(value: VehicleDynamics) -> bytes:
 
 
 def _warning(**fields: Any) -> WarningMessage:
-    return WarningMessage(
-        **{
-            "t_s": 0.3,
-            "value": 0.0,
-            "color": "yellow",
-            "diameter": 0.5,
-            "advised_accel_mps2": -1.0,
-            "status": "ok",
-            "algorithm": "a",
-            "solver": "s",
-            "solver_status": "x",
-            "solve_ms": 0.0,
-            **fields,
-        }
-    )
+    return warning_message(**{"t_s": 0.3, **fields})
 
 
 def _heartbeat() -> bytes:

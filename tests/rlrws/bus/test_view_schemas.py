@@ -12,6 +12,7 @@ from typing import Any
 import jsonschema
 import pytest
 from support.foxglove_schemas import foxglove_problems
+from support.warning_messages import warning_message
 
 from rlrws.bus import dbc, keys, view_schemas
 from rlrws.bus.can_zenoh import encode_can_frame
@@ -30,13 +31,10 @@ from rlrws.messages.warning import WarningMessage
 
 
 def _warning() -> WarningMessage:
-    return WarningMessage(
+    return warning_message(
         t_s=1.0,
         value=42.0,
-        color="yellow",
-        diameter=0.5,
         advised_accel_mps2=-2.0,
-        status="ok",
         algorithm="rlrws",
         solver="qp",
         solver_status="solved",
