@@ -6,24 +6,31 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv suite test test-fast lint bench clean compiled
 
+# The dependencies install without byte-compiling (--no-compile): most of the 2 GB they unpack
+# is never imported, and compiling all of it is most of an install's time (80 s against 30 s on
+# two cores). Python writes a module's bytecode the first time something imports it, and make's
+# commands write it even where PYTHONDONTWRITEBYTECODE is set (as on some CI machines): else
+# each of a run's five processes would compile its imports again at every start.
+unexport PYTHONDONTWRITEBYTECODE
+
 $(STAMP): pyproject.toml
-	@echo "make: creating $(VENV) and installing the project with its dependencies (SUMO, CasADi, Zenoh, ...: a few minutes on a fresh machine)"
+	@echo "make: creating $(VENV) and installing the project with its dependencies (SUMO, CasADi, Zenoh, ...: a minute or two on a fresh machine)"
 	@$(PY) -m venv $(VENV)
 	@$(BIN)/pip install --quiet --upgrade pip
-	@$(BIN)/pip install --quiet --progress-bar off -e '.[test]'
+	@$(BIN)/pip install --quiet --no-compile --progress-bar off -e '.[test]'
 	@touch $(STAMP)
 	@echo "make: $(VENV) ready"
 
 venv: $(STAMP)
 
-# Every run starts five Python processes; with PYTHONDONTWRITEBYTECODE set (as on some CI
-# machines) each would compile the project's modules again, and the warner's first run after
-# a change would compile its numba kernels inside a lockstep grant. The compiled J2735 codec
-# (rlrws.j2735.fast) is generated and built in place; without a C compiler it says so and the
-# codec runs on asn1tools. All three are incremental.
+# Every run starts five Python processes: the bytecode of what they import is written once
+# here (tools/compile_imports.py), and the warner's numba kernels are compiled into their cache,
+# else its first run after a change would compile them inside a lockstep grant. The compiled
+# J2735 codec (rlrws.j2735.fast) is generated and built in place; without a C compiler it says
+# so and the codec runs on asn1tools. All three are incremental.
 compiled: $(STAMP)
 	@$(BIN)/python -m rlrws.j2735.fast.build
-	@$(BIN)/python -m compileall -q rlrws hil rsu_sim obu_sim
+	@$(BIN)/python tools/compile_imports.py
 	@echo "make: compiling the warner's numba kernels into their cache (seconds, once)"
 	@$(BIN)/python -m rlrws.app.warmup
 

@@ -54,6 +54,11 @@ class Envelope:
     key: str = ""
     arrived_s: float | None = None
 
+    def arrived_at(self, t_s: float) -> Envelope:
+        """This envelope as it arrived at `t_s` (`dataclasses.replace` costs a few times as
+        much, and a lockstep node makes one per message it runs)."""
+        return Envelope(self.publisher, self.seq, self.created_s, self.deliver_at_s, self.key, t_s)
+
 
 def encode(envelope: Envelope) -> bytes:
     """Serialise an envelope into attachment bytes."""

@@ -260,12 +260,15 @@ class EventQueue:
         they were added. A timer is yielded before it is moved on; the consumer calls
         `Timer.fired` after running it, so the queue re-reads its next time.
         """
+        due, timers = self._due, self._timers
         while True:
-            msg_t = self._due[0].t_s if self._due else math.inf
-            timer = min(self._timers, key=lambda tm: tm.due_s, default=None)
-            timer_t = timer.due_s if timer is not None else math.inf
+            msg_t = due[0].t_s if due else math.inf
+            timer, timer_t = None, math.inf
+            for candidate in timers:  # the first of the earliest: the order they were added
+                if candidate.due_s < timer_t:
+                    timer, timer_t = candidate, candidate.due_s
             if msg_t <= timer_t and msg_t <= t_s:
-                yield heapq.heappop(self._due)
+                yield heapq.heappop(due)
             elif timer is not None and timer_t <= t_s:
                 yield timer
             else:

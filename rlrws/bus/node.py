@@ -47,7 +47,7 @@ import threading
 import time
 from collections import OrderedDict, deque
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from datetime import datetime
 from typing import Any, Literal
 
@@ -967,7 +967,7 @@ class Node:
                 if event.t_s < clock.now_s():
                     self.counters["late"] += 1
                 clock.advance_to(max(event.t_s, clock.now_s()))
-                envelope = replace(event.envelope, arrived_s=clock.now_s())
+                envelope = event.envelope.arrived_at(clock.now_s())
                 self._call(self._subs[event.stream], event.payload, envelope)
         clock.advance_to(max(grant.t_s, clock.now_s()))
         return True

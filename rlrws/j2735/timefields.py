@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import calendar
+import functools
 from datetime import UTC, datetime, timedelta
 
 MOY_INVALID = 527040
@@ -41,6 +42,7 @@ def _utc(t: datetime) -> datetime:
     return t.astimezone(UTC)
 
 
+@functools.cache  # a few calls per message of every sender and receiver, few distinct years
 def year_start(year: int) -> datetime:
     return datetime(year, 1, 1, tzinfo=UTC)
 

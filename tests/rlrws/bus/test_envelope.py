@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import struct
 
@@ -117,3 +118,17 @@ def test_a_malformed_batch_is_refused_whole_by_name(
 def test_garbage_batches_only_ever_raise_envelope_error(tail: bytes, payload: bytes) -> None:
     with contextlib.suppress(EnvelopeError):
         decode_sample(b"RW\x02" + tail, payload)
+
+
+@given(
+    st.text(min_size=1, max_size=8),
+    st.integers(0, 2**32),
+    st.floats(0, 1e6),
+    st.floats(0, 1e6),
+    st.floats(0, 1e6),
+)
+def test_arrived_at_stamps_the_arrival_and_keeps_the_rest(
+    publisher: str, seq: int, created_s: float, deliver_at_s: float, arrived_s: float
+) -> None:
+    sent = Envelope(publisher, seq, created_s, deliver_at_s, "v2x/air")
+    assert sent.arrived_at(arrived_s) == dataclasses.replace(sent, arrived_s=arrived_s)
