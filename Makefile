@@ -27,12 +27,14 @@ venv: $(STAMP)
 # here (tools/compile_imports.py), and the warner's numba kernels are compiled into their cache,
 # else its first run after a change would compile them inside a lockstep grant. The compiled
 # J2735 codec (rlrws.j2735.fast) is generated and built in place; without a C compiler it says
-# so and the codec runs on asn1tools. All three are incremental.
+# so and the codec runs on asn1tools. The codec and the kernels build at once, one a core, and
+# the imports are compiled once the codec's module is there. All three are incremental.
 compiled: $(STAMP)
-	@$(BIN)/python -m rlrws.j2735.fast.build
+	@echo "make: building the J2735 codec and the warner's numba kernels (seconds, once)"
+	@$(BIN)/python -m rlrws.j2735.fast.build & codec=$$!; \
+	  $(BIN)/python -m rlrws.app.warmup; kernels=$$?; \
+	  wait $$codec && exit $$kernels
 	@$(BIN)/python tools/compile_imports.py
-	@echo "make: compiling the warner's numba kernels into their cache (seconds, once)"
-	@$(BIN)/python -m rlrws.app.warmup
 
 suite: compiled  ## the main job: the HIL suite on every built-in scenario
 	$(BIN)/rlrws-hil suite --out out/suite
