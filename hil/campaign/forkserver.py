@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from rlrws.bus.process_exit import PARENT_ENV, die_with_parent
+from rlrws.common.startup import gc_paused
 
 WARM_MODULES = (
     "hil.run.rig",
@@ -92,15 +93,13 @@ def serve() -> None:
     proto = os.fdopen(os.dup(1), "w")
     os.dup2(2, 1)  # nothing but replies on the protocol's stream
     signal.signal(signal.SIGTERM, _interrupt)
-    for name in WARM_MODULES:
-        importlib.import_module(name)
-    from hil.run.zygote import warm
+    with gc_paused():  # the imports' objects, frozen, stay out of every child's collections
+        for name in WARM_MODULES:
+            importlib.import_module(name)
+        from hil.run.zygote import warm
 
-    warm()
+        warm()
     die_with_parent()  # armed after the imports, as every process of a run
-    import gc
-
-    gc.freeze()  # the imports' objects stay out of every child's collections
     print(json.dumps({"ready": True, "threads": threading.active_count()}), file=proto, flush=True)
     try:
         for line in sys.stdin:

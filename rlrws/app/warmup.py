@@ -36,6 +36,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from rlrws.common.startup import gc_paused
 from rlrws.common.types import (
     SignalTiming,
     TrafficPrediction,
@@ -95,11 +96,14 @@ class BackgroundCore:
 
     def _load(self) -> None:
         # Imports hold the GIL for long stretches: with the default 5 ms switch interval the
-        # node's thread would wait up to that long for every message and grant meanwhile.
+        # node's thread would wait up to that long for every message and grant meanwhile. The
+        # core's imports and solvers live as long as the process: built with the cyclic GC
+        # paused, then frozen (`rlrws.common.startup`).
         interval = sys.getswitchinterval()
         sys.setswitchinterval(0.0005)
         try:
-            self._load_core()
+            with gc_paused():
+                self._load_core()
         finally:
             sys.setswitchinterval(interval)
 
