@@ -4,10 +4,11 @@ What a process imports at its start (NumPy, CasADi, Zenoh, asn1tools, the filter
 own modules) lives as long as the process: hundreds of thousands of objects of which the GC
 can free none. With the GC on, every 700 new ones start a collection, every tenth of those
 takes in the older ones and now and then a full one walks all of them: 10-13 % of a cold
-process's CPU before its node runs, and about a quarter of a warm fork server's start (`docs/performance.md`, "Rig"). Paused
-for that and then frozen (`gc.freeze`: no later collection walks what existed), the process
-pays for none of it. The few reference cycles made and dropped meanwhile are frozen with the
-rest and never freed: the start-up's own garbage, a bounded amount once per process.
+process's CPU before its node runs, and about a quarter of a warm fork server's start
+(`docs/performance.md`, "Rig"). Paused for that and then frozen (`gc.freeze`: no later
+collection walks what existed), the process pays for none of it. The few reference cycles
+made and dropped meanwhile are frozen with the rest and never freed: the start-up's own
+garbage, a bounded amount once per process.
 """
 
 from __future__ import annotations
