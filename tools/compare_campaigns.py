@@ -46,18 +46,17 @@ FACTOR_PREFIXES = ("driver.params.", "link.")
 settings: the driver's parameters, the link's) and its faults' specs."""
 FAULT_SPEC = ("kind", "start_s", "end_s", "target")
 """What of a row's `faults` (each fault's spec and its scores, JSON) defines the point."""
+Key = tuple[tuple[str, str], ...]
+"""A point's design: (name, value) pairs (`design_key`)."""
 
 
-def design_key(row: dict[str, Any]) -> tuple[tuple[str, str], ...]:
+def design_key(row: dict[str, Any]) -> Key:
     """What makes the point: its design and factor columns and its faults' specs, as (name,
     value) pairs; the faults' scores are outcomes, compared as the other columns are."""
     names = [c for c in row if c in DESIGN_COLUMNS or c.startswith(FACTOR_PREFIXES)]
     faults = json.loads(row["faults"]) if row.get("faults") else []
     specs = [{k: fault.get(k) for k in FAULT_SPEC} for fault in faults]
     return (*((c, repr(row[c])) for c in sorted(names)), ("faults", json.dumps(specs)))
-
-
-Key = tuple[tuple[str, str], ...]
 
 
 def rows_of(folder: Path) -> dict[Key, dict[str, Any]]:

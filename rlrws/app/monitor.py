@@ -292,12 +292,8 @@ class ConflictMonitor:
         gap_s = own_s - watch.own_s
         for group, after in current.items():
             before = watch.current.get(group)
-            if before is None or (
-                before.phase is after.phase
-                and before.min_end == after.min_end
-                and before.max_end == after.max_end
-            ):
-                continue  # absent before, or the same phase with the same ends: nothing moved
+            if before is None:
+                continue
             why = None
             if s.end_jump_s is not None:
                 why = end_jump(group, before, after, s.end_jump_s)
