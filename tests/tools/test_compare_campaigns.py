@@ -2,21 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from support.tools import load_tool
 
-ROOT = Path(__file__).resolve().parents[2]
-_spec = importlib.util.spec_from_file_location(
-    "compare_campaigns", ROOT / "tools" / "compare_campaigns.py"
-)
-assert _spec is not None and _spec.loader is not None
-compare_campaigns = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(compare_campaigns)
+compare_campaigns = load_tool("compare_campaigns")
 
 
 def _row(seed: int, **changes: object) -> dict[str, object]:

@@ -3,25 +3,19 @@ changed time or payload fails; heartbeats and a warning's solve time are the wal
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 
 import pytest
+from support.tools import load_tool
 
 from rlrws.bus import mcap_format
 from rlrws.bus.envelope import Envelope
 from rlrws.bus.recorder import McapSink
 
-ROOT = Path(__file__).resolve().parents[2]
-_spec = importlib.util.spec_from_file_location(
-    "compare_recordings", ROOT / "tools" / "compare_recordings.py"
-)
-assert _spec is not None and _spec.loader is not None
-compare_recordings = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(compare_recordings)
+compare_recordings = load_tool("compare_recordings")
 
 Written = tuple[str, str, int, float, bytes]  # publisher, key, seq, delivered_s, payload
 

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-_spec = importlib.util.spec_from_file_location("compare_runs", ROOT / "tools" / "compare_runs.py")
-assert _spec is not None and _spec.loader is not None
-compare_runs = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(compare_runs)
+from support.tools import load_tool
+
+compare_runs = load_tool("compare_runs")
 
 
 def _tree(root: Path, trajectory: str) -> Path:
