@@ -24,15 +24,15 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # Every run starts five Python processes: the bytecode of what they import is written once
-# here (tools/compile_imports.py), and the warner's numba kernels are compiled into their cache,
-# else its first run after a change would compile them inside a lockstep grant. The compiled
-# J2735 codec (rlrws.j2735.fast) is generated and built in place; without a C compiler it says
-# so and the codec runs on asn1tools. The codec and the kernels build at once, one a core, and
-# the imports are compiled once the codec's module is there. All three are incremental.
+# here (tools/compile_imports.py). The compiled J2735 codec (rlrws.j2735.fast, generated) and
+# the warner's kernels (rlrws/prediction/kernels.py) are built in place with the machine's C
+# compiler, at once, one a core; without a compiler each says so and its Python runs instead
+# (asn1tools, the kernels as Python). The imports are compiled once the modules are there. All
+# three are incremental.
 compiled: $(STAMP)
-	@echo "make: building the J2735 codec and the warner's numba kernels (seconds, once)"
+	@echo "make: building the J2735 codec and the warner's kernels (seconds, once)"
 	@$(BIN)/python -m rlrws.j2735.fast.build & codec=$$!; \
-	  $(BIN)/python -m rlrws.app.warmup; kernels=$$?; \
+	  $(BIN)/python -m rlrws.prediction.kernels_build; kernels=$$?; \
 	  wait $$codec && exit $$kernels
 	@$(BIN)/python tools/compile_imports.py
 

@@ -50,7 +50,6 @@ PACKAGES = (
     "casadi",
     "numpy",
     "scipy",
-    "numba",
     "filterpy",
     "pydantic",
     "mcap",

@@ -4,7 +4,7 @@
 campaign starts its points: in a fresh fork of one fork server (`hil.campaign.forkserver`, the
 rig's imports and a warner core's warm-up done once), which forks a zygote first and starts
 the run's processes from it (`hil.run.zygote`: the hub, the recorder, rsu-sim, obu-sim and
-the warner without an interpreter start or imports, the warner's numba kernels loaded). Each
+the warner without an interpreter start or imports, the warner's core warmed up). Each
 process is still a fresh process of the unmodified warner or simulator, from the same entry
 point and the same settings file as a cold start, so in lockstep a warm run gives the files a
 cold one gives, to the byte (`tools/compare_runs.py`).

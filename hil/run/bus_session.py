@@ -344,8 +344,7 @@ def _rig_node(
         coordinator = None
         if ctx.mode == "lockstep":
             # a dead child is seen at once (liveliness), a frozen one once its session's lease
-            # runs out (about 10 s); the timeout is for a live one that stopped answering, and
-            # leaves room for a first run compiling numba kernels
+            # runs out (about 10 s); the timeout is for a live one that stopped answering
             coordinator = LockstepCoordinator(
                 node,
                 plan.lockstep,

@@ -1,7 +1,7 @@
 """Warm starts of a run's processes: forks of a process that has done their imports.
 
 A cold process of a run (`python -m rlrws.app.main --config FILE`) pays the interpreter's
-start and its imports (NumPy, CasADi, asn1tools, Zenoh, the warner's filter stack and numba)
+start and its imports (NumPy, CasADi, asn1tools, Zenoh, the warner's filter stack)
 before its `main` runs. A campaign's run process is itself a fork of a worker's fork server
 (`hil.campaign.forkserver`) that has imported all of it (`warm`). Before it opens SUMO or a
 Zenoh session, that run process forks a zygote (`Zygote.start`): a single-threaded copy
@@ -55,10 +55,10 @@ class ZygoteError(RuntimeError):
 def warm() -> None:
     """What a process that forks zygotes does once: import the participants' modules, compile
     the ASN.1 schemas, parse the vehicle DBC, build the bus messages' JSON decoders, and build
-    and warm up a throwaway warner core (its numba kernels loaded, its modules imported).
+    and warm up a throwaway warner core (its modules imported, a first prediction made).
     Nothing here opens a session or leaves a Python thread running. A warm-up that fails is
-    reported on stderr and changes nothing else (each warner process then loads its kernels
-    itself, as a cold one does). The participants' modules are the table's
+    reported on stderr and changes nothing else (each warner process then warms up its own
+    core, as a cold one does). The participants' modules are the table's
     (`hil.run.participants.warm_modules`)."""
     from hil.run.participants import warm_modules
 

@@ -1,25 +1,24 @@
 """The warner core, loaded and warmed up in a thread while the process already serves the bus.
 
 Most of the warner process's start-up is the core's: importing the traffic prediction's filter
-stack (filterpy imports every subpackage, with them scipy.stats; numba) is about 0.5 s of CPU,
-loading the compiled PW kernels from numba's on-disk cache 0.2 s more, and building the MPC's
-symbolic problems and QP solvers 0.1 s (a fork of a warmed process, `hil.run.zygote`, has
-the kernels and, for the same MPC settings, the symbolic problems already: its core builds
-only its own QP solvers, about 15 ms). Done before the node is up, all of it delays the first
-message the process can take, and a lockstep rig waits for it with every other process idle.
-Done in the first cycles that need it, it is a late first prediction in a vehicle and a pause
-of the rig.
+stack (filterpy imports every subpackage, with them scipy.stats) is about 0.3 s of CPU, and
+building the MPC's symbolic problems and QP solvers 0.1 s (a fork of a warmed process,
+`hil.run.zygote`, has the imports and, for the same MPC settings, the symbolic problems
+already: its core builds only its own QP solvers, about 15 ms). Done before the node is up,
+all of it delays the first message the process can take, and a lockstep rig waits for it with
+every other process idle. Done in the first cycles that need it, it is a late first
+prediction in a vehicle and a pause of the rig.
 
 `BackgroundCore` stands for the core in the shell and does that work in a thread started with
 the process: it builds the registered warner named by `WarnerSettings.algorithm` (its plugin
 imports the core's modules then) and calls its `prepare` (for the proposed warner: a
-throwaway prediction that loads the compiled kernels, and the solvers). Until the core is
-ready its observations and predictions (the shell uses no prediction's return value) are kept
-in call order; the first call after that,
-or `warn`, which waits for the core, replays them first. All of it happens in the caller's
-thread, so the core sees exactly the calls, in the same order and with the same times, that a
-core built up front would have seen: results do not depend on when the thread finishes. The
-warnings that need no core (stale inputs, no ego) are given while it loads.
+throwaway prediction, and the solvers). Until the core is ready its observations and
+predictions (the shell uses no prediction's return value) are kept in call order; the first
+call after that, or `warn`, which waits for the core, replays them first. All of it happens
+in the caller's thread, so the core sees exactly the calls, in the same order and with the
+same times, that a core built up front would have seen: results do not depend on when the
+thread finishes. The warnings that need no core (stale inputs, no ego) are given while it
+loads.
 
 A failed warm-up is logged and changes nothing else (the first cycles then load what they
 need themselves). A core that cannot be built at all (an import error) fails the `warn` that
@@ -32,7 +31,6 @@ from __future__ import annotations
 import logging
 import sys
 import threading
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -187,17 +185,3 @@ class BackgroundCore:
     @property
     def diagnostics(self) -> Diagnostics:
         return self.warner.diagnostics
-
-
-def main() -> int:
-    """`python -m rlrws.app.warmup`: compile the warner's kernels into numba's on-disk cache
-    now (the bootstrap does it, `make compiled`), so that no run pays the first compile: about
-    5 s here, inside the first prediction of a lockstep run, where a grant waits for it."""
-    started = time.monotonic()
-    build_warner(warner_settings()).prepare()
-    print(f"warner kernels ready in {time.monotonic() - started:.2f} s")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -2,7 +2,7 @@
 
 Every process of a run (the warner, the simulators, the recorder) closes its Zenoh session,
 its files and its CAN port itself before `main` returns. What Python would do after that is
-free every module object: for the warner (scipy.stats, numba, casadi) that takes 0.2-0.3 s of
+free every module object: for the warner (scipy.stats, casadi) that takes 0.2-0.3 s of
 CPU, and the rig waits for it at the end of every run. So the console scripts run `main`,
 then the exit handlers, flush what is buffered, and end the process with `os._exit`.
 

@@ -8,7 +8,7 @@ an error naming the key, so no warner reads another's settings and none has to b
 
 A plugin's model is light to import: the warner process reads and validates its settings
 without importing its core (for the proposed warner the traffic prediction's filter stack,
-0.7 s of CPU at start-up); `rlrws.app.warmup` loads the core in the background.
+about half a second of CPU at start-up); `rlrws.app.warmup` loads the core in the background.
 """
 
 from __future__ import annotations

@@ -15,8 +15,11 @@ edge value is used: v_{-1} is the upstream ghost cell (= v_0, the inflow boundar
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from rlrws.prediction.compiled import kernels
+
+_KERNELS = kernels()
 
 
 def interpolation_indices(
@@ -41,54 +44,8 @@ def vehicle_speed(v_cells: np.ndarray, rows: np.ndarray, s_cells: np.ndarray) ->
     if rows.size and not (rows.min() >= 0 and rows.max() < v_cells.shape[0]):
         raise ValueError(f"rows {rows} are not rows of v with {v_cells.shape[0]} rows")
     out = np.empty(s_cells.shape)
-    speeds_into(v_cells, rows, s_cells, out)
+    _KERNELS.speeds_into(v_cells, rows, s_cells, out)
     return out
-
-
-@numba.njit(cache=True)
-def speeds_into(
-    v_cells: np.ndarray, rows: np.ndarray, s_cells: np.ndarray, out: np.ndarray
-) -> None:
-    """`vehicle_speed`, compiled (the 10 s look-ahead calls it at each of its 100 steps).
-
-    Cell J's speed sits at node s = J + 1 (its downstream edge) and the end values hold
-    outside [1, N], which is exactly the reading above (v_{-1} = v_0 for s < 1, the last cell
-    beyond N). It equals `np.interp` over all rows laid end to end with a gap of two (row i's
-    nodes at i (N + 2) + 1 .. N), step for step (the same positions,
-    the same node found, NumPy's formula and its NaN rules), so results are equal to the last
-    bit.
-    """
-    n = v_cells.shape[1]
-    for i in range(rows.shape[0]):
-        row = rows[i]
-        base = row * (n + 2) + 1  # the row's first node
-        s = s_cells[i]
-        if s < 1.0:
-            s = 1.0
-        if s > n:
-            s = float(n)
-        x = float(row * (n + 2)) + s
-        if x != x:  # NaN position: NaN speed, as np.interp
-            out[i] = x
-            continue
-        k = min(max(int(x) - base, 0), n - 1)  # the last node at or before x
-        while k < n - 1 and float(base + k + 1) <= x:
-            k += 1
-        while k > 0 and float(base + k) > x:
-            k -= 1
-        x_k = float(base + k)
-        lo = v_cells[row, k]
-        if x == x_k or k == n - 1:
-            out[i] = lo
-            continue
-        hi = v_cells[row, k + 1]
-        slope = (hi - lo) / (float(base + k + 1) - x_k)
-        y = slope * (x - x_k) + lo
-        if y != y:  # NumPy tries from the other node, then a flat segment's value
-            y = slope * (x - float(base + k + 1)) + hi
-            if y != y and lo == hi:
-                y = lo
-        out[i] = y
 
 
 def measurement_matrix(s_cells: np.ndarray, n_cells: int) -> np.ndarray:

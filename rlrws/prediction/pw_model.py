@@ -2,7 +2,7 @@
 
 Cells are indexed j = 0..N-1 in the driving direction (j = 0 is the upstream end).
 One call of `pw_step` advances every cell of every leading-axis entry (for instance every
-sigma point of the UKF) by one time step, in one compiled loop (`pw_kernel`):
+sigma point of the UKF) by one time step, in one compiled loop (`kernels.pw_kernel`):
 
     rho_j(k+1) = rho_j - dt/dx [rho_j v_j - rho_{j-1} v_{j-1}]
     v_j(k+1)   = v_j - dt/dx v_j [v_j - v_{j-1}] + dt [V_e(rho_j) - v_j] / tau
@@ -29,10 +29,12 @@ The equilibrium speed is evaluated on density clipped to [0, rho_jam], so V_e is
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from rlrws.common.params import TrafficParams
+from rlrws.prediction.compiled import kernels
+
+_KERNELS = kernels()
 
 
 def critical_density(params: TrafficParams) -> float:
@@ -82,13 +84,15 @@ def pw_step(
         rows_v = np.ascontiguousarray(v).reshape(-1, n)
         out_rho, out_v = np.empty_like(rows_rho), np.empty_like(rows_v)
         rho_new, v_new = out_rho.reshape(rho.shape), out_v.reshape(v.shape)
-    pw_kernel(rows_rho, rows_v, red, *kernel_constants(params, dt_s, dx_m), out_rho, out_v)
+    _KERNELS.pw_kernel(
+        rows_rho, rows_v, red, *kernel_constants(params, dt_s, dx_m), out_rho, out_v
+    )
     return rho_new, v_new
 
 
 KernelConstants = tuple[float, float, float, float, float, float, float, float, float]
-"""r, relax_num, keep, kc, rho_c, rho_jam, pressure, eps, v0: the arguments of `pw_kernel`
-between the red cell and the outputs."""
+"""r, relax_num, keep, kc, rho_c, rho_jam, pressure, eps, v0: the arguments of
+`kernels.pw_kernel` between the red cell and the outputs."""
 
 
 def kernel_constants(params: TrafficParams, dt_s: float, dx_m: float) -> KernelConstants:
@@ -107,43 +111,3 @@ def kernel_constants(params: TrafficParams, dt_s: float, dx_m: float) -> KernelC
         params.epsilon_veh_per_m,
         params.v0_mps,
     )
-
-
-@numba.njit(cache=True)
-def pw_kernel(
-    rho: np.ndarray,
-    v: np.ndarray,
-    red: int,
-    r: float,
-    relax_num: float,
-    keep: float,
-    kc: float,
-    rho_c: float,
-    rho_jam: float,
-    pressure: float,
-    eps: float,
-    v0: float,
-    out_rho: np.ndarray,
-    out_v: np.ndarray,
-) -> None:
-    """The equations above on rows of cells, compiled: as NumPy, one step of the 10 s
-    look-ahead is 18 calls on 3 x 26 numbers (about 15 us, nearly all call overhead); compiled
-    it is under 1 us. Each cell's arithmetic is in the order of the NumPy formulation, so
-    results are equal to it to the last bit. relax_num = k c rho_jam, keep = 1 - k, kc = k c,
-    pressure = r c0^2, with r = dt/dx and k = dt/tau."""
-    m, n = rho.shape
-    for i in range(m):
-        for j in range(n):
-            rho_j, v_j = rho[i, j], v[i, j]
-            new_rho = rho_j
-            new_v = relax_num / min(max(rho_j, rho_c), rho_jam)  # relaxation towards V_e
-            new_v += keep * v_j - kc
-            if j > 0:  # upwind flux and convection (ghost cell -1 = cell 0: none in cell 0)
-                new_rho -= r * (rho_j * v_j - rho[i, j - 1] * v[i, j - 1])
-                new_v -= r * v_j * (v_j - v[i, j - 1])
-            if j < n - 1:  # traffic pressure (ghost cell N = cell N-1: none in the last)
-                new_v -= pressure * (rho[i, j + 1] - rho_j) / (rho_j + eps)
-            out_rho[i, j] = new_rho
-            out_v[i, j] = min(max(new_v, 0.0), v0)
-        if red >= 0:
-            out_v[i, red] = 0.0

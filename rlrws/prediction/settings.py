@@ -1,8 +1,8 @@
 """The filter tuning of the traffic prediction, apart from the filter itself.
 
 Kept out of `predictor` so that a settings file can be read and validated without importing
-the filter stack (filterpy, with it scipy.stats, and numba: 0.7 s of CPU), which the warner
-process loads in the background (`rlrws.app.warmup`).
+the filter stack (filterpy, with it scipy.stats: about half a second of CPU), which the
+warner process loads in the background (`rlrws.app.warmup`).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The proposed warner's settings: its `[warner]` table (`algorithm = "rlrws"`).
 
 Kept out of `rlrws.proposed.warner` so that the warner process can read and validate its
-settings without importing the traffic prediction's filter stack (filterpy, scipy.stats,
-numba: 0.7 s of CPU at start-up); `rlrws.app.warmup` loads the core in the background.
+settings without importing the traffic prediction's filter stack (filterpy, scipy.stats:
+about half a second of CPU at start-up); `rlrws.app.warmup` loads the core in the background.
 """
 
 from __future__ import annotations

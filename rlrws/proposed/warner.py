@@ -72,8 +72,8 @@ class ProposedWarner(GatedWarner[ProposedSettings]):
         return self._diagnostics
 
     def prepare(self) -> None:
-        """Load the compiled prediction kernels and build the MPC solvers now, so that no
-        prediction or warning pays for it."""
+        """Run a throwaway prediction and build the MPC solvers now, so that no prediction or
+        warning pays for the first call of anything."""
         warm_up_prediction(self.settings)
         self._mpc.prepare()
 
@@ -171,8 +171,8 @@ class ProposedWarner(GatedWarner[ProposedSettings]):
 
 def warm_up_prediction(settings: ProposedSettings) -> None:
     """One update and one look-ahead of a throwaway predictor with these settings, with a
-    lead in front of a red: the same array types as the real calls, so the same compiled
-    code is loaded (or, the first time, compiled into numba's on-disk cache)."""
+    lead in front of a red: the same array types as the real calls, so that the first real
+    prediction finds the filter stack's code paths (filterpy's, SciPy's, the kernels') warm."""
     predictor = TrafficPredictor(settings.traffic, settings.predictor)
     red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=30.0), PhaseEvent(Phase.GREEN)))
     dt = settings.traffic.dt_s

@@ -1,13 +1,12 @@
-"""The example field drive of `examples/field`: its logs imported (`rlrws-hil import`) and
-replayed (`rlrws-hil replay`) give the committed `expected_decisions.csv`.
+"""The example field drive of `examples/field`: its logs imported (`rlrws-hil import`) and replayed
+(`rlrws-hil replay`) give the committed `expected_decisions.csv`.
 
 Statuses, colours and decision times must match exactly. The values (u, the advised
 acceleration) are compared to 1e-3: a replay on one machine is bit-exact (replay.json's
-`max_abs_du == 0` for a rig recording), but the warner's numba kernels are compiled for the
-host CPU and its QP runs in double precision, so another instruction set may change the last
-bits; 1e-3 is far below the 0.5 and 1.0 steps the colour bands and advice are given in. A
-change of the warner's decisions is a new file: `python examples/field/make_field_log.py
---expected-only`."""
+`max_abs_du == 0` for a rig recording), but the warner's QP runs in double precision on the
+machine's BLAS and LAPACK, so another instruction set may change the last bits; 1e-3 is far
+below the 0.5 and 1.0 steps the colour bands and advice are given in. A change of the warner's
+decisions is a new file: `python examples/field/make_field_log.py --expected-only`."""
 
 from __future__ import annotations
 

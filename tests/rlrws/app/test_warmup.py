@@ -136,11 +136,6 @@ def test_the_registered_warner_is_built() -> None:
         build_warner(WarnerSettings())
 
 
-def test_the_command_compiles_ahead_and_says_so(capsys: pytest.CaptureFixture[str]) -> None:
-    assert warmup.main() == 0
-    assert "warner kernels ready in" in capsys.readouterr().out
-
-
 def test_the_warner_process_stops_with_an_error_when_its_core_cannot_be_built(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:

@@ -1,0 +1,53 @@
+"""Which build of the warner's kernels (`rlrws.prediction.kernels`) runs.
+
+`python -m rlrws.prediction.kernels_build` (run by `make compiled`) compiles `kernels.py` into
+the extension `rlrws.prediction._kernels`, stamped with the fingerprint of the source it was
+built from. `kernels()` is that module where it is built and current; where it is not built,
+out of date (`kernels.py` or Cython changed since) or switched off with RLRWS_KERNELS=python,
+it is `kernels.py` run as Python, which gives the same floats about a hundred times slower
+(a prediction in tens of milliseconds), and says so once.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import logging
+import os
+from pathlib import Path
+from types import ModuleType
+
+#: The environment variable that chooses the kernels: "python" runs `kernels.py` as Python;
+#: anything else (or unset) the compiled module where it is built.
+KERNELS_ENV = "RLRWS_KERNELS"
+SOURCE_PATH = Path(__file__).with_name("kernels.py")
+COMPILED_MODULE = "rlrws.prediction._kernels"
+
+log = logging.getLogger(__name__)
+
+
+def fingerprint() -> str:
+    """What the compiled module must be built from: the source and Cython's version."""
+    import Cython
+
+    digest = hashlib.sha256(SOURCE_PATH.read_bytes())
+    digest.update(Cython.__version__.encode("ascii"))
+    return digest.hexdigest()
+
+
+@functools.cache
+def kernels() -> ModuleType:
+    """The compiled kernels if built and current, else `rlrws.prediction.kernels` as Python."""
+    python = "rlrws.prediction.kernels"
+    if os.environ.get(KERNELS_ENV) == "python":
+        return importlib.import_module(python)
+    try:
+        module = importlib.import_module(COMPILED_MODULE)
+    except ImportError:
+        log.warning("the warner's kernels are not compiled (make compiled): running them as Python")
+        return importlib.import_module(python)
+    if fingerprint() != module.FINGERPRINT:
+        log.warning("the warner's compiled kernels are out of date (make compiled): running Python")
+        return importlib.import_module(python)
+    return module

@@ -1,0 +1,45 @@
+"""Builds the warner's kernels (`rlrws/prediction/kernels.py`) as the extension
+`rlrws.prediction._kernels` in place (`python -m rlrws.prediction.kernels_build`, run by
+`make compiled`).
+
+Incremental: nothing is done while the built module's fingerprint (the source, Cython's
+version) is current. A failed build (no C compiler, no Python headers) is reported in one
+line and exits 0: the warner then runs the kernels as Python (`rlrws.prediction.compiled`).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from rlrws.common import cython_build
+from rlrws.prediction.compiled import COMPILED_MODULE, SOURCE_PATH, fingerprint
+
+PACKAGE_DIR = Path(__file__).parent
+BUILD_DIR = PACKAGE_DIR / "_build"  # the source copy, generated C and objects (not in git)
+
+
+def build() -> None:
+    """Build the module unless it is current."""
+    wanted = fingerprint()
+    if cython_build.is_current(PACKAGE_DIR, "_kernels", BUILD_DIR, wanted):
+        return
+    print("building the warner's kernels (rlrws.prediction._kernels: seconds, once)", flush=True)
+    source = f"{SOURCE_PATH.read_text()}\n\nFINGERPRINT = {wanted!r}\n"
+    cython_build.build_in_place(COMPILED_MODULE, "_kernels.py", source, BUILD_DIR, wanted)
+
+
+def main() -> int:
+    try:
+        build()
+    except Exception as exc:  # no compiler, no headers: the kernels run as Python
+        print(
+            f"the warner's kernels are not compiled ({type(exc).__name__}: {exc}); "
+            "they run as Python",
+            file=sys.stderr,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
