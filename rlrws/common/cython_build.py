@@ -10,7 +10,9 @@ build directory, which git ignores.
 
 from __future__ import annotations
 
+import sys
 import sysconfig
+from collections.abc import Callable
 from pathlib import Path
 
 COMPILE_ARGS = ("-O2", "-ffp-contract=off")
@@ -54,3 +56,14 @@ def build_in_place(
     command.ensure_finalized()
     command.run()
     (build_dir / "fingerprint").write_text(fingerprint)
+
+
+def build_command(build: Callable[[], object], not_built: str, instead: str) -> int:
+    """A build's command line: run `build`; where it fails (no compiler, no Python headers),
+    say in one line what is not built (`not_built`), why, and what runs `instead`, and exit
+    0 all the same: the project works without the module."""
+    try:
+        build()
+    except Exception as exc:  # noqa: BLE001 - any failure leaves the Python fallback in place
+        print(f"{not_built} ({type(exc).__name__}: {exc}); {instead}", file=sys.stderr)
+    return 0

@@ -30,15 +30,9 @@ def build() -> None:
 
 
 def main() -> int:
-    try:
-        build()
-    except Exception as exc:  # no compiler, no headers: the kernels run as Python
-        print(
-            f"the warner's kernels are not compiled ({type(exc).__name__}: {exc}); "
-            "they run as Python",
-            file=sys.stderr,
-        )
-    return 0
+    return cython_build.build_command(
+        build, "the warner's kernels are not compiled", "they run as Python"
+    )
 
 
 if __name__ == "__main__":

@@ -84,9 +84,7 @@ def pw_step(
         rows_v = np.ascontiguousarray(v).reshape(-1, n)
         out_rho, out_v = np.empty_like(rows_rho), np.empty_like(rows_v)
         rho_new, v_new = out_rho.reshape(rho.shape), out_v.reshape(v.shape)
-    _KERNELS.pw_kernel(
-        rows_rho, rows_v, red, *kernel_constants(params, dt_s, dx_m), out_rho, out_v
-    )
+    _KERNELS.pw_kernel(rows_rho, rows_v, red, *kernel_constants(params, dt_s, dx_m), out_rho, out_v)
     return rho_new, v_new
 
 

@@ -35,15 +35,9 @@ def build() -> bool:
 
 
 def main() -> int:
-    try:
-        build()
-    except Exception as exc:  # no compiler, no headers, no Cython: the reference codec runs
-        print(
-            f"compiled J2735 codec not built ({type(exc).__name__}: {exc}); "
-            "J2735 runs on asn1tools' reference codec",
-            file=sys.stderr,
-        )
-    return 0
+    return cython_build.build_command(
+        build, "compiled J2735 codec not built", "J2735 runs on asn1tools' reference codec"
+    )
 
 
 if __name__ == "__main__":
