@@ -41,6 +41,8 @@ CACHE_ENV = "RLRWS_HIL_UNAIDED_DIR"
 OUTCOME_FILE = "outcome.json"
 CODE_PACKAGES = ("rlrws", "rsu_sim", "obu_sim", "hil")
 """The packages whose sources make the code version."""
+BUILD_DIR_NAME = "_build"
+"""Where the in-place builds keep what they generate (`rlrws.common.cython_build`)."""
 
 UnaidedRun = Callable[[Scenario, Path], Outcome]
 """Runs the unaided scenario into the folder given and returns its outcome (the rig's
@@ -53,11 +55,14 @@ class UnaidedError(RuntimeError):
 
 def code_version(root: Path | None = None) -> str:
     """A hash of every Python source of the project's packages: a change to any of them is a
-    new version (commits or not)."""
+    new version (commits or not). What a build writes into the packages' `_build` folders
+    (the kernels' copy of their source, `rlrws.prediction.kernels_build`) is not a source."""
     root = root or Path(__file__).resolve().parents[2]
     digest = hashlib.sha256()
     for package in CODE_PACKAGES:
         for path in sorted((root / package).rglob("*.py")):
+            if BUILD_DIR_NAME in path.relative_to(root).parts:
+                continue
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(path.read_bytes())
     return "src-" + digest.hexdigest()[:12]

@@ -129,3 +129,8 @@ def test_the_code_version_changes_with_any_source(tmp_path: Path) -> None:
     before = code_version(tmp_path)
     (tmp_path / "hil" / "a.py").write_text("x = 2\n")
     assert code_version(tmp_path) != before and before.startswith("src-")
+    built = tmp_path / "hil" / "_build"
+    built.mkdir()
+    after = code_version(tmp_path)
+    (built / "_kernels.py").write_text("x = 3\n")  # a build's copy of a source: no new version
+    assert code_version(tmp_path) == after
