@@ -1,6 +1,6 @@
 """Where a run's processes run: the device under test has a CPU core to itself until it is ready.
 
-A run starts five processes at once. The warner's start-up (its imports, a throwaway prediction,
+A run starts five processes at once. The warner's start-up (its imports and
 the MPC's solvers: about 1.4 s of CPU) is one thread's work under one GIL, and a lockstep rig waits
 for it at the first warning that needs the core. Shared fairly with the four others on two
 cores, it takes 1.6-1.9 s of wall, while the rig and the simulators reach that warning at

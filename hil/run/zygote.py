@@ -55,7 +55,7 @@ class ZygoteError(RuntimeError):
 def warm() -> None:
     """What a process that forks zygotes does once: import the participants' modules, compile
     the ASN.1 schemas, parse the vehicle DBC, build the bus messages' JSON decoders, and build
-    and warm up a throwaway warner core (its modules imported, a first prediction made).
+    and warm up a throwaway warner core (its modules imported, the MPC's symbolic problems built).
     Nothing here opens a session or leaves a Python thread running. A warm-up that fails is
     reported on stderr and changes nothing else (each warner process then warms up its own
     core, as a cold one does). The participants' modules are the table's

@@ -4,8 +4,8 @@
 the extension `rlrws.prediction._kernels`, stamped with the fingerprint of the source it was
 built from. `kernels()` is that module where it is built and current; where it is not built,
 out of date (`kernels.py` or Cython changed since) or switched off with RLRWS_KERNELS=python,
-it is `kernels.py` run as Python, which gives the same floats about a hundred times slower
-(a prediction in tens of milliseconds), and says so once.
+it is `kernels.py` run as Python, which gives the same floats about 300 times slower (a 10 s
+look-ahead in about 20 ms, against 60 us), and says so once.
 """
 
 from __future__ import annotations

@@ -22,8 +22,6 @@ from rlrws.common.types import (
     X_TL_M,
     FilterEstimate,
     Phase,
-    PhaseEvent,
-    SignalTiming,
     TrafficPrediction,
     VehicleState,
     WarningOutput,
@@ -72,9 +70,8 @@ class ProposedWarner(GatedWarner[ProposedSettings]):
         return self._diagnostics
 
     def prepare(self) -> None:
-        """Run a throwaway prediction and build the MPC solvers now, so that no prediction or
-        warning pays for the first call of anything."""
-        warm_up_prediction(self.settings)
+        """Build the MPC solvers now, so that no warning pays for them (tens to hundreds of
+        milliseconds a horizon stage)."""
         self._mpc.prepare()
 
     def predict(self, now_s: float) -> TrafficPrediction | None:
@@ -167,21 +164,6 @@ class ProposedWarner(GatedWarner[ProposedSettings]):
 
     def _passed(self) -> None:
         self._mpc.reset()  # the next approach starts without this one's plan
-
-
-def warm_up_prediction(settings: ProposedSettings) -> None:
-    """One update and one look-ahead of a throwaway predictor with these settings, with a
-    lead in front of a red: the same array types as the real calls, so that the first real
-    prediction finds the filter stack's code paths (filterpy's, SciPy's, the kernels') warm."""
-    predictor = TrafficPredictor(settings.traffic, settings.predictor)
-    red = SignalTiming(0.0, (PhaseEvent(Phase.RED, min_end_s=30.0), PhaseEvent(Phase.GREEN)))
-    dt = settings.traffic.dt_s
-    for k in range(2):  # the first update starts the filter, the second steps it
-        t = 2 * k * dt
-        ego = VehicleState(t, -200.0 + 20.0 * t, 20.0)
-        lead = VehicleState(t, -150.0 + 18.0 * t, 18.0)
-        predictor.update(t, ego, lead, [lead], red)
-    predictor.predict(t, ego, lead, red)
 
 
 def _finite_prediction(prediction: TrafficPrediction) -> bool:

@@ -28,7 +28,7 @@ def build() -> bool:
     wanted = fingerprint(SCHEMA_PATH.read_bytes(), asn1tools.__version__)
     if cython_build.is_current(PACKAGE_DIR, "_uper", BUILD_DIR, wanted):
         return True
-    print("building the compiled J2735 codec (rlrws.j2735.fast: about a minute, once)", flush=True)
+    print("building the compiled J2735 codec (rlrws.j2735.fast: seconds, once)", flush=True)
     source = generate(spec().types, wanted)
     cython_build.build_in_place(MODULE, "_uper.pyx", source, BUILD_DIR, wanted)
     return True

@@ -22,7 +22,7 @@ from rlrws.core.settings import WarnerSettings
 from rlrws.messages.heartbeat import Heartbeat
 from rlrws.proposed import warner as proposed
 from rlrws.proposed.settings import ProposedSettings
-from rlrws.proposed.warner import ProposedWarner, warm_up_prediction
+from rlrws.proposed.warner import ProposedWarner
 
 RED = SignalTiming(0.0, (PhaseEvent(Phase.RED, likely_end_s=40.0), PhaseEvent(Phase.GREEN)))
 
@@ -83,10 +83,10 @@ def test_calls_made_while_it_loads_are_replayed_in_order() -> None:
 def test_a_failing_warm_up_is_logged_and_changes_nothing(
     monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    def broken(_settings: ProposedSettings) -> None:
+    def broken(_mpc: object) -> None:
         raise RuntimeError("no cache here")
 
-    monkeypatch.setattr(proposed, "warm_up_prediction", broken)
+    monkeypatch.setattr(proposed.MpcWarner, "prepare", broken)
     core = BackgroundCore(ProposedSettings())
     with caplog.at_level(logging.WARNING, logger="rlrws.app"):
         got = approach(core)
@@ -120,13 +120,6 @@ def test_the_process_starts_without_the_filter_stack() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-
-
-def test_the_throwaway_prediction_leaves_the_warner_alone() -> None:
-    warner = ProposedWarner()
-    warm_up_prediction(warner.settings)
-    assert warner.diagnostics == ProposedWarner().diagnostics
-    assert approach(warner) == approach(ProposedWarner())
 
 
 def test_the_registered_warner_is_built() -> None:
