@@ -14,14 +14,19 @@ in the warner's config, and attacked with the warner's inputs, as long as the re
         --as replay --grants-as none --until OUT_DIR/replay.json
 
 It prints one JSON line: how many times it tried to connect, whether it got in, how many
-messages it put.
+messages it put. Tests start it with `start`, which returns once it is up (its imports done:
+seconds on a loaded machine), so that the run they start next cannot come and go unseen.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import socket
+import subprocess
+import sys
+import tempfile
 import time
 import tomllib
 from pathlib import Path
@@ -101,8 +106,11 @@ def main() -> None:
     parser.add_argument(
         "--until", type=Path, help="try to connect and forge until this file is there"
     )
+    parser.add_argument("--ready", type=Path, help="made once the attacker is up")
     args = parser.parse_args()
     frames = [bytes.fromhex(line) for line in args.frames_file.read_text().split()]
+    if args.ready is not None:
+        args.ready.touch()
     settings = find_run(args.run_dir, args.config)
     attempts, connected, sent = 0, False, 0
     if args.who != "none":
@@ -124,6 +132,28 @@ def main() -> None:
         if args.until is not None:
             break
     print(json.dumps({"attempts": attempts, "connected": connected, "sent": sent}), flush=True)
+
+
+def start(args: list[str], timeout_s: float = 60.0) -> subprocess.Popen[str]:
+    """This script with `args`, once it is up (the file of its `--ready` made); AssertionError
+    if it exits or is not up within `timeout_s`."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    with tempfile.TemporaryDirectory(prefix="attacker-") as folder:
+        ready = Path(folder) / "ready"
+        argv = [sys.executable, __file__, *args, "--ready", str(ready)]
+        proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+        deadline = time.monotonic() + timeout_s
+        while not ready.exists():
+            if proc.poll() is not None:
+                raise AssertionError(f"the attacker exited at its start: {proc.communicate()[1]}")
+            if time.monotonic() > deadline:
+                proc.kill()
+                proc.wait()
+                raise AssertionError(f"the attacker was not up after {timeout_s} s")
+            time.sleep(0.02)
+    return proc
 
 
 if __name__ == "__main__":

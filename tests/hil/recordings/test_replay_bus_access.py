@@ -15,16 +15,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
 import tomli_w
-from support import SUPPORT_DIR
+from support import bus_attacker
 from support.lockstep_runs import run_ok
 
 from hil.acceptance.runs import run_plan
@@ -41,7 +38,6 @@ from rlrws.j2735 import MovementPhaseState, Spat, decode_frame, encode_frame
 
 pytestmark = pytest.mark.hil
 
-ATTACKER = SUPPORT_DIR / "bus_attacker.py"
 GREEN = MovementPhaseState.PROTECTED_MOVEMENT_ALLOWED
 TIMED = ("solve_ms",)
 """What a warning says of the solver's wall time, the one field that differs between two
@@ -92,13 +88,10 @@ def green_spats(recording: Path, tmp_path_factory: pytest.TempPathFactory) -> Pa
 def _attacked(folder: Path, frames: Path, run: Callable[[], Any]) -> dict[str, Any]:
     """`run()` while an attacker without credentials tries to publish `frames` on the bus of
     the replay writing to `folder` until its replay.json is there; the attacker's report."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    argv = [sys.executable, str(ATTACKER), str(folder), str(frames), "none"]
-    argv += ["--config", "rlrws-warner", "--key", keys.OBU_V2X, "--as", "replay"]
-    argv += ["--grants-as", "none", "--until", str(folder / REPLAY_JSON)]
-    proc = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
-    )
+    args = [str(folder), str(frames), "none", "--config", "rlrws-warner"]
+    args += ["--key", keys.OBU_V2X, "--as", "replay"]
+    args += ["--grants-as", "none", "--until", str(folder / REPLAY_JSON)]
+    proc = bus_attacker.start(args)
     try:
         run()
         assert (folder / REPLAY_JSON).exists(), "the replay ended without its replay.json"

@@ -12,22 +12,18 @@ from __future__ import annotations
 
 import base64
 import json
-import os
-import subprocess
-import sys
 import tomllib
 from collections import Counter
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from support import SUPPORT_DIR
+from support import bus_attacker
 from support.lockstep_runs import run_ok
 from support.shared_runs import SharedRuns
 
 pytestmark = pytest.mark.hil
 
-ATTACKER = SUPPORT_DIR / "bus_attacker.py"
 OUTPUTS = ("metrics.json", "trajectory.csv", "warnings.csv")
 
 
@@ -51,16 +47,8 @@ def test_an_attacker_without_the_runs_credentials_changes_nothing(
     air = [data.hex() for topic, data in clean_raw if topic == "/raw/rsu-sim/v2x/air"]
     frames.write_text("\n".join(air[:50]))
     attacked_dir = tmp_path / "attacked"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     attackers = [
-        subprocess.Popen(
-            [sys.executable, str(ATTACKER), str(attacked_dir), str(frames), who],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=env,
-        )
-        for who in ("none", "obu-sim")
+        bus_attacker.start([str(attacked_dir), str(frames), who]) for who in ("none", "obu-sim")
     ]
     attacked = run_ok("single-red", attacked_dir)
     reports = []
