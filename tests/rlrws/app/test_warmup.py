@@ -116,7 +116,8 @@ def test_the_process_starts_without_the_filter_stack() -> None:
     """The point of the background core: none of it is imported with the process's code."""
     code = (
         "import sys, rlrws.app.main; "
-        "print(sorted(m for m in ('filterpy', 'scipy.stats', 'numba') if m in sys.modules))"
+        "stack = ('filterpy', 'scipy.stats', 'rlrws.prediction.compiled'); "
+        "print(sorted(m for m in stack if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -175,7 +176,7 @@ def test_ready_is_told_once_when_the_core_is_built_and_never_for_a_broken_one() 
     assert told == ["ok"]
 
     def broken(_settings: ProposedSettings) -> ProposedWarner:
-        raise ImportError("No module named 'numba'")
+        raise ImportError("No module named 'casadi'")
 
     failed = BackgroundCore(ProposedSettings(), build=broken, on_ready=lambda: told.append("bad"))
     failed.prepare()
