@@ -1,10 +1,10 @@
 """Where a run's processes run: the device under test has a CPU core to itself until it is ready.
 
-A run starts five processes at once. The warner's start-up (its imports and
-the MPC's solvers: about 1.4 s of CPU) is one thread's work under one GIL, and a lockstep rig waits
-for it at the first warning that needs the core. Shared fairly with the four others on two
-cores, it takes 1.6-1.9 s of wall, while the rig and the simulators reach that warning at
-1.2-1.5 s and then idle. On a HIL bench the device under test is an ECU of its own; here it
+A run starts five processes at once. The warner's start-up (its imports and the MPC's
+solvers: about 1.4 s of CPU) is one thread's work under one GIL, and a lockstep rig waits for
+it at the first warning that needs the core. Shared fairly with the four others on two cores,
+it takes 1.6-1.9 s of wall, while the rig and the simulators reach that warning at 1.2-1.5 s
+and then idle. On a HIL bench the device under test is an ECU of its own; here it
 gets one CPU of the rig's set to itself (picked by the rig's process id) and everything else
 (the rig, the simulators, the recorder) shares the rest, until the warner says it is ready
 (`"ready": true` in its heartbeat, `Node.set_ready`). Then every process gets the whole set

@@ -36,13 +36,12 @@ from pathlib import Path
 from hil.judge.vs_unaided import Outcome, Unaided
 from hil.scenarios.model import Scenario
 from hil.scenarios.warners import NO_WARNER
+from rlrws.common import cython_build
 
 CACHE_ENV = "RLRWS_HIL_UNAIDED_DIR"
 OUTCOME_FILE = "outcome.json"
 CODE_PACKAGES = ("rlrws", "rsu_sim", "obu_sim", "hil")
 """The packages whose sources make the code version."""
-BUILD_DIR_NAME = "_build"
-"""Where the in-place builds keep what they generate (`rlrws.common.cython_build`)."""
 
 UnaidedRun = Callable[[Scenario, Path], Outcome]
 """Runs the unaided scenario into the folder given and returns its outcome (the rig's
@@ -61,7 +60,7 @@ def code_version(root: Path | None = None) -> str:
     digest = hashlib.sha256()
     for package in CODE_PACKAGES:
         for path in sorted((root / package).rglob("*.py")):
-            if BUILD_DIR_NAME in path.relative_to(root).parts:
+            if cython_build.BUILD_DIR_NAME in path.relative_to(root).parts:
                 continue
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(path.read_bytes())

@@ -15,6 +15,8 @@ import sysconfig
 from collections.abc import Callable
 from pathlib import Path
 
+BUILD_DIR_NAME = "_build"
+"""The folder of a package where its build keeps the generated source, C and objects."""
 COMPILE_ARGS = ("-O2", "-ffp-contract=off")
 """No fused multiply-add, whatever the compiler's default for the machine: a module's floats
 are then those of its Python source and of NumPy, operation by operation."""

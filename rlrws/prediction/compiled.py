@@ -1,9 +1,9 @@
 """Which build of the warner's kernels (`rlrws.prediction.kernels`) runs.
 
 `python -m rlrws.prediction.kernels_build` (run by `make compiled`) compiles `kernels.py` into
-the extension `rlrws.prediction._kernels`, stamped with the fingerprint of the source it was
-built from. `kernels()` is that module where it is built and current; where it is not built,
-out of date (`kernels.py` or Cython changed since) or switched off with RLRWS_KERNELS=python,
+the extension `rlrws.prediction._kernels`, which carries the digest of the source it was
+built from (`SOURCE_DIGEST`). `kernels()` is that module where it is built and current; where
+it is not built, out of date (`kernels.py` changed since) or switched off with RLRWS_KERNELS=python,
 it is `kernels.py` run as Python, which gives the same floats about 300 times slower (a 10 s
 look-ahead in about 20 ms, against 60 us), and says so once.
 """
@@ -27,13 +27,11 @@ COMPILED_MODULE = "rlrws.prediction._kernels"
 log = logging.getLogger(__name__)
 
 
-def fingerprint() -> str:
-    """What the compiled module must be built from: the source and Cython's version."""
-    import Cython
-
-    digest = hashlib.sha256(SOURCE_PATH.read_bytes())
-    digest.update(Cython.__version__.encode("ascii"))
-    return digest.hexdigest()
+def source_digest() -> str:
+    """The digest of `kernels.py` a current compiled module carries. The build's stamp adds
+    Cython's version (`kernels_build`); a process checks the source only, without importing
+    Cython (5-7 ms of a cold warner's start)."""
+    return hashlib.sha256(SOURCE_PATH.read_bytes()).hexdigest()
 
 
 @functools.cache
@@ -47,7 +45,7 @@ def kernels() -> ModuleType:
     except ImportError:
         log.warning("the warner's kernels are not compiled (make compiled): running them as Python")
         return importlib.import_module(python)
-    if fingerprint() != module.FINGERPRINT:
+    if source_digest() != module.SOURCE_DIGEST:
         log.warning("the warner's compiled kernels are out of date (make compiled): running Python")
         return importlib.import_module(python)
     return module

@@ -17,7 +17,7 @@ from rlrws.common import cython_build
 from rlrws.j2735.fast.generate import fingerprint, generate
 
 PACKAGE_DIR = Path(__file__).parent
-BUILD_DIR = PACKAGE_DIR / "_build"  # generated source and objects (not in git)
+BUILD_DIR = PACKAGE_DIR / cython_build.BUILD_DIR_NAME  # generated source and objects
 MODULE = "rlrws.j2735.fast._uper"
 
 

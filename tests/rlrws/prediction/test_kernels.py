@@ -132,14 +132,14 @@ def test_the_loader_takes_the_compiled_module_only_while_it_is_current(
     monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
     assert compiled.kernels() is _compiled()
-    assert compiled.fingerprint() == _compiled().FINGERPRINT
+    assert compiled.source_digest() == _compiled().SOURCE_DIGEST
     compiled.kernels.cache_clear()
     try:
         monkeypatch.setenv(compiled.KERNELS_ENV, "python")
         assert compiled.kernels() is python_kernels
         compiled.kernels.cache_clear()
         monkeypatch.delenv(compiled.KERNELS_ENV)
-        monkeypatch.setattr(compiled, "fingerprint", lambda: "another source")
+        monkeypatch.setattr(compiled, "source_digest", lambda: "another source")
         with caplog.at_level(logging.WARNING, logger=compiled.__name__):
             assert compiled.kernels() is python_kernels
         assert "out of date (make compiled)" in caplog.text
