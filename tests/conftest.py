@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+
 import pytest
 from support.shared_runs import SharedRuns, session_root
 
@@ -10,6 +12,22 @@ from support.shared_runs import SharedRuns, session_root
 def shared_runs(tmp_path_factory: pytest.TempPathFactory) -> SharedRuns:
     """Runs made once per session, in every xdist worker alike."""
     return SharedRuns(session_root(tmp_path_factory) / "shared-runs")
+
+
+YOUNG_GC_THRESHOLD = 10_000
+"""Allocations between two collections of the cyclic GC's youngest generation in a test process
+(Python's default: 700)."""
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """The collected session (the test modules, what they import, the items) frozen out of the
+    cyclic GC, and its youngest generation collected every `YOUNG_GC_THRESHOLD` allocations:
+    the tests allocate a great deal, and every full collection scanned the whole collected heap
+    again. The in-process tests (`-m "not hil and not processes"`, four workers) spent 23 s of
+    CPU in the GC, 19 s with the freeze alone, 12-13.5 s so (`gc.callbacks`; one, one, two runs)."""
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(YOUNG_GC_THRESHOLD, *gc.get_threshold()[1:])
 
 
 @pytest.hookimpl(tryfirst=True)

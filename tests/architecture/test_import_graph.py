@@ -6,6 +6,7 @@ order its package docstring gives."""
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -83,12 +84,16 @@ def _imports(module: str, path: Path) -> set[str]:
     return found
 
 
-GRAPH = {m: _imports(m, p) for m, p in MODULES.items()}
+@functools.cache
+def module_graph() -> dict[str, set[str]]:
+    """Each module's imports of the project's modules; parsed on first use, not at collection
+    (every test worker collects this file, one runs its tests)."""
+    return {m: _imports(m, p) for m, p in MODULES.items()}
 
 
 def _package_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {}
-    for module, imported in GRAPH.items():
+    for module, imported in module_graph().items():
         src = _package(module)
         deps = graph.setdefault(src, set())
         # a package's own __init__ importing its submodules is not a loop
@@ -105,7 +110,7 @@ def _component(module: str) -> str:
 
 def _component_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {}
-    for module, imported in GRAPH.items():
+    for module, imported in module_graph().items():
         src = _component(module)
         graph.setdefault(src, set()).update(d for d in map(_component, imported) if d != src)
     # the top level's own __init__ (`rlrws`, `hil`) is the top package, not a layer under it
@@ -137,11 +142,11 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
 def test_function_level_imports_are_read() -> None:
     """The graph sees an import inside a function (`hil.campaign.forkserver` imports the
     zygote only in the fork server's main)."""
-    assert "hil.run.zygote" in GRAPH["hil.campaign.forkserver"]
+    assert "hil.run.zygote" in module_graph()["hil.campaign.forkserver"]
 
 
 def test_no_import_loop_between_modules() -> None:
-    found = _cycle(GRAPH)
+    found = _cycle(module_graph())
     assert found is None, " -> ".join(found or [])
 
 
@@ -173,7 +178,7 @@ def test_hil_rooms_import_only_the_rooms_below() -> None:
     rank = {room: i for i, entry in enumerate(HIL_ROOMS) for room in entry}
     bad = sorted(
         f"{m} imports {i}"
-        for m, imported in GRAPH.items()
+        for m, imported in module_graph().items()
         if (src := _room(m)) in rank
         for i in imported
         if (dst := _room(i)) in rank and dst != src and rank[dst] >= rank[src]
@@ -201,7 +206,7 @@ def test_hil_rooms_import_only_the_rooms_below() -> None:
 def test_layers(importer: str, forbidden: tuple[str, ...]) -> None:
     bad = sorted(
         f"{m} imports {i}"
-        for m, imported in GRAPH.items()
+        for m, imported in module_graph().items()
         if m == importer or m.startswith(importer + ".")
         for i in imported
         if any(i == f.rstrip(".") or i.startswith(f.rstrip(".") + ".") for f in forbidden)
@@ -213,10 +218,10 @@ def test_layers(importer: str, forbidden: tuple[str, ...]) -> None:
 def _reached(importer: str) -> set[str]:
     """Every module of the project that `importer` (a module or a package with its modules)
     imports, directly or through others."""
-    todo = [m for m in GRAPH if m == importer or m.startswith(importer + ".")]
+    todo = [m for m in module_graph() if m == importer or m.startswith(importer + ".")]
     seen = set(todo)
     while todo:
-        for nxt in GRAPH[todo.pop()]:
+        for nxt in module_graph()[todo.pop()]:
             if nxt not in seen:
                 seen.add(nxt)
                 todo.append(nxt)
@@ -236,7 +241,7 @@ def _report() -> str:
     """Every loop and room violation at once, for `python tests/architecture/...`."""
     return "\n".join(
         [
-            f"module loop: {_cycle(GRAPH)}",
+            f"module loop: {_cycle(module_graph())}",
             f"package loop: {_cycle(_package_graph())}",
             f"component loop: {_cycle(_component_graph())}",
         ]
