@@ -36,6 +36,9 @@ EPOCH_NS = mcap_format.epoch_ns(UTC_EPOCH)
 WARNING = f"/rlrws-warner/{keys.WARNER_WARNING}"
 V2X = f"/obu-sim/{keys.OBU_V2X}"
 READY = "/probe/ready"
+PROBES = (READY, f"/raw{READY}")
+"""The probe's channels: its decoded view and its raw channel, subscribed each in the server's
+own time."""
 WITHIN_S = 30.0  # a bound on waiting for the server's thread, never a measured time
 
 
@@ -113,7 +116,7 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Receive
             lambda: _unheard(client),
         )
         _until(
-            lambda: READY in client.received.messages,
+            lambda: set(PROBES) <= set(client.received.messages),
             lambda: recording.put("probe", "ready", b'{"ready": true}'),
         )
         for payload in _payloads():
@@ -210,8 +213,9 @@ def test_a_subscribed_client_is_sent_every_message_as_the_recording_holds_it(
     recorded = _file_messages(decoded)
     sent = {(t, ns): msg for t, msgs in received.messages.items() for ns, msg in msgs}
     assert sent.items() <= recorded.items()
-    # what was recorded once the client had heard a probe reached it whole, on every channel
-    subscribed_ns = received.messages[READY][0][0]
+    # what was recorded once the client had heard a probe on both its channels reached it
+    # whole, on every channel
+    subscribed_ns = max(received.messages[probe][0][0] for probe in PROBES)
     after = {(t, ns) for t, ns in recorded if ns > subscribed_ns}
     assert after <= set(sent)
     topics = {t for t, _ns in after}
