@@ -46,15 +46,11 @@ suite: compiled  ## the main job: the HIL suite on every built-in scenario
 TEST_WORKERS ?= 4
 PYTEST_PARALLEL = -n $(TEST_WORKERS) --dist loadgroup
 
-# The tests' own dependencies (pytest, hypothesis, Playwright, ...) are compiled once before the
-# workers start, each of which would else compile them again as it collects.
 test: compiled  ## unit, integration and HIL tests
-	@$(BIN)/python tools/compile_imports.py --tests
 	$(BIN)/ruff check .
 	$(BIN)/pytest -q $(PYTEST_PARALLEL) --durations=20
 
 test-fast: compiled  ## the tests that start no process: unit and in-process integration
-	@$(BIN)/python tools/compile_imports.py --tests
 	$(BIN)/ruff check .
 	$(BIN)/pytest -q $(PYTEST_PARALLEL) -m "not hil and not processes"
 
