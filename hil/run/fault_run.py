@@ -14,6 +14,7 @@ from typing import Any
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from hil.scenarios.loader import with_fault
+from hil.suite.matrix import RunFn
 from rlrws.common.input_errors import OneLineParser
 
 
@@ -25,9 +26,11 @@ def run_with_fault(
     target: int | str | None = None,
     params: dict[str, Any] | None = None,
     out_dir: Path | None = None,
+    run_fn: RunFn = run_scenario,
 ) -> dict[str, Any]:
     """Run `scenario` (a built-in name or a file) in lockstep with one more fault and return
-    its outcome with the run's violation and peak deceleration (RigError if the run fails)."""
+    its outcome with the run's violation and peak deceleration (RigError if the run fails);
+    `run_fn` runs it (`run_scenario`'s keywords: a warm `hil.campaign.warm_runs.WarmRuns`)."""
     table: dict[str, Any] = {"kind": kind, "start_s": start_s, "params": params or {}}
     if duration_s is not None:
         table["duration_s"] = duration_s
@@ -35,9 +38,7 @@ def run_with_fault(
         table["target"] = target
     sc = with_fault(load_scenario(scenario), table, f"{scenario} + {kind}")
     out = out_dir or Path(tempfile.mkdtemp(prefix=f"fault-{kind}-"))
-    result = run_scenario(
-        sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out
-    )
+    result = run_fn(sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out)
     if not result.ok:
         raise RuntimeError(f"{sc.name} with {kind}: {result.error}")
     metrics = json.loads((out / "metrics.json").read_text())

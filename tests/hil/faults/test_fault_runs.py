@@ -17,12 +17,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from support.lockstep_runs import run_ok
+from support.lockstep_runs import run_ok, warm_run_fn
 from support.recordings import air_spats, messages, within
 from support.shared_runs import SharedRuns
 
 from hil.run.fault_run import run_with_fault
-from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from hil.sim.trajectory import read_trajectory
 from rlrws.app.monitor import MonitorSettings
@@ -176,6 +175,7 @@ def test_an_undetectable_end_time_offset_shows_in_the_scores(tmp_path: Path) -> 
         target=2,
         params={"offset_s": 4.0},
         out_dir=tmp_path / "offset",
+        run_fn=warm_run_fn(),
     )
     assert outcome["degraded_at_start"] is True
     assert outcome["time_to_degraded_s"] > 40.0  # once the fault ended
@@ -212,10 +212,7 @@ def test_a_run_across_the_top_of_the_hour_is_single_reds_and_the_rollover_fault_
     runs = {"single": shared_runs.run_ok("single-red").out_dir}
     for name, sc in (("hour", clean_sc), ("fault", faulty_sc)):
         out = tmp_path / name
-        res = run_scenario(
-            sc, warner=sc.warner, driver=None, mode="lockstep", seed=None, out_dir=out
-        )
-        assert res.ok, res.error
+        run_ok(sc, out)
         runs[name] = out
     trajectory = (runs["single"] / "trajectory.csv").read_bytes()
     assert (runs["hour"] / "trajectory.csv").read_bytes() == trajectory

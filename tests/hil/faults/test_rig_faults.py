@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 from mcap.reader import make_reader
+from support.lockstep_runs import run_ok, warm_run_fn
 from support.recordings import decoded_recording
 
 from hil.faults import ALL_KINDS
@@ -118,10 +119,7 @@ def test_a_lockstep_stall_holds_the_warners_clock_for_its_window(tmp_path: Path)
     sc = _scenario({"kind": "warner-stall", "start_s": 6.5, "duration_s": 3.0}, duration_s=16.0)
     runs = []
     for name in ("a", "b"):
-        res = run_scenario(
-            sc, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path / name
-        )
-        assert res.ok, res.error
+        run_ok(sc, tmp_path / name, warner="rlrws")
         runs.append(tmp_path / name)
     with decoded_recording(runs[0]).open("rb") as stream:
         made = [
@@ -157,7 +155,7 @@ def test_stall_restart_and_load_in_one_realtime_run(tmp_path: Path) -> None:
         {"kind": "cpu-load", "start_s": LOAD[0], "duration_s": LOAD[1] - LOAD[0]},
         duration_s=22.0,
     )
-    res = run_scenario(
+    res = warm_run_fn()(
         sc, warner="rlrws", driver=None, mode="realtime", seed=None, out_dir=tmp_path
     )
     assert res.ok, res.error

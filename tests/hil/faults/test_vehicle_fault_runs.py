@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 from mcap.reader import make_reader
-from support.lockstep_runs import run_ok
+from support.lockstep_runs import run_ok, warm_run_fn
 from support.recordings import decoded_recording
 from support.shared_runs import SharedRuns
 
@@ -240,7 +240,9 @@ def clean_single_red(shared_runs: SharedRuns) -> dict[str, Any]:
 
 
 def _faulty_single_red(tmp_path: Path, kind: str, params: dict[str, Any]) -> dict[str, Any]:
-    outcome = run_with_fault("single-red", kind, 0.0, params=params, out_dir=tmp_path / kind)
+    outcome = run_with_fault(
+        "single-red", kind, 0.0, params=params, out_dir=tmp_path / kind, run_fn=warm_run_fn()
+    )
     assert outcome["detected"] is False  # degraded only before SPaT arrives, as without it
     return json.loads((tmp_path / kind / "metrics.json").read_text())
 

@@ -185,7 +185,7 @@ def test_a_run_returns_with_raw_frames_and_its_views_come_on_first_use(tmp_path:
     raw channels only: no decoding on the run's time); the decoded channels and the fixes are
     added on first use."""
     scenario = load_scenario("single-red").model_copy(update={"duration_s": 8.0})
-    res = run_scenario(
+    res = warm_run_fn()(
         scenario,
         warner="rlrws",
         driver=None,
@@ -214,7 +214,7 @@ def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
     base = load_scenario("platoon-green-to-red")
     platoon = [v.model_copy(update={"connected": True}) for v in base.vehicles]
     scenario = base.model_copy(update={"vehicles": platoon, "duration_s": 20.0})
-    res = run_scenario(
+    res = warm_run_fn()(
         scenario,
         warner="rlrws",
         driver=None,
@@ -364,7 +364,7 @@ def test_a_killed_process_fails_the_run_with_its_name(
 
 def test_realtime_run_completes_and_reports_pacing(tmp_path: Path) -> None:
     scenario = load_scenario("single-red").model_copy(update={"duration_s": 15.0})
-    res = run_scenario(
+    res = warm_run_fn()(
         scenario, warner="rlrws", driver=None, mode="realtime", seed=None, out_dir=tmp_path
     )
     assert res.ok, res.error

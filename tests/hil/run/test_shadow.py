@@ -12,10 +12,9 @@ import json
 from pathlib import Path
 
 import pytest
-from support.lockstep_runs import run_ok
+from support.lockstep_runs import run_ok, warm_run_fn
 from support.shared_runs import SharedRuns
 
-from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 
 pytestmark = pytest.mark.hil
@@ -55,7 +54,7 @@ def test_a_shadows_warnings_are_a_function_of_scenario_and_seed(
 
 def test_a_realtime_run_with_a_shadow_completes(tmp_path: Path) -> None:
     scenario = load_scenario("single-red").model_copy(update={"duration_s": 16.0})
-    res = run_scenario(
+    res = warm_run_fn()(
         scenario,
         warner="rlrws",
         driver=None,

@@ -11,9 +11,10 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from support.lockstep_runs import run_ok
 from support.recordings import decoded_recording
 
-from hil.run.rig import RunResult, run_scenario
+from hil.run.rig import RunResult
 from hil.scenarios import load_scenario
 from hil.scenarios.model import Scenario
 
@@ -21,11 +22,7 @@ pytestmark = pytest.mark.hil
 
 
 def _run(scenario: Scenario, out_dir: Path) -> RunResult:
-    res = run_scenario(
-        scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=out_dir
-    )
-    assert res.ok, res.error
-    return res
+    return run_ok(scenario, out_dir, warner="rlrws")
 
 
 def _recorded(out_dir: Path, topic: str) -> list[dict[str, object]]:
