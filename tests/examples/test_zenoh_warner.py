@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 from support.j2735_testdata import expected_json, frame_table, needs_interop, sample_bytes
+from support.lockstep_runs import warm_run_fn
 
-from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from rlrws.j2735.codec import encode_frame
 from rlrws.j2735.examples import rig_bsm, rig_spat
@@ -167,7 +167,7 @@ def _run_example(tmp_path: Path, mode: str, duration_s: float):
     # the OBU hears the RSU from the start (the scenario's 500 m range: only from t = 13 s)
     update = {"duration_s": duration_s, "v2x_range_m": 5000.0}
     scenario = load_scenario("single-red").model_copy(update=update)
-    return run_scenario(
+    return warm_run_fn()(
         scenario,
         warner="rlrws",
         driver=None,

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from rich.console import Console
+from support.lockstep_runs import warm_run_fn
 from support.warning_messages import warning_message
 
 from hil.cli.main import main
@@ -23,7 +24,6 @@ from hil.recordings.warner_replay import (
     read_recording,
     warner_setting,
 )
-from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus.config import load_settings_file
@@ -123,7 +123,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A lockstep rig run of the example warner: 6 s of single-red, SPaT from the start."""
     out = tmp_path_factory.mktemp("run")
     update = {"duration_s": 6.0, "v2x_range_m": 5000.0}
-    run = run_scenario(
+    run = warm_run_fn()(
         load_scenario("single-red").model_copy(update=update),
         warner="rlrws",
         driver=None,

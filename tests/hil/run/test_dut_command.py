@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import zenoh
 from support import SUPPORT_DIR
+from support.lockstep_runs import warm_run_fn
 
 from hil.run.dut_command import (
     DutSettings,
@@ -24,7 +25,6 @@ from hil.run.dut_command import (
     zenoh_config_dict,
 )
 from hil.run.participants import PARTICIPANTS, WARNER, lockstep_order, subject_of
-from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
 from rlrws.bus.config import BusSettings, check_loopback_only, zenoh_config
 from rlrws.bus.node import NodeSettings
@@ -106,7 +106,7 @@ def test_silence_counts_from_the_last_warning() -> None:
 
 def _run(tmp_path: Path, command: str, mode: str, duration_s: float = 5.0):
     scenario = load_scenario("single-red").model_copy(update={"duration_s": duration_s})
-    return run_scenario(
+    return warm_run_fn()(
         scenario,
         warner="rlrws",
         driver=None,
