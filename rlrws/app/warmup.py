@@ -11,9 +11,9 @@ prediction in a vehicle and a pause of the rig.
 
 `BackgroundCore` stands for the core in the shell and does that work in a thread started with
 the process: it builds the registered warner named by `WarnerSettings.algorithm` (its plugin
-imports the core's modules then) and calls its `prepare` (for the proposed warner: the
-MPC's solvers). Until the core is ready its observations and
-predictions (the shell uses no prediction's return value) are kept in call order; the first
+imports the core's modules then) and calls its `prepare` (for the proposed warner: the MPC's
+solvers). Until the core is ready its observations and predictions (the shell uses no
+prediction's return value) are kept in call order; the first
 call after that, or `warn`, which waits for the core, replays them first. All of it happens
 in the caller's thread, so the core sees exactly the calls, in the same order and with the
 same times, that a core built up front would have seen: results do not depend on when the

@@ -218,10 +218,11 @@ def test_layers(importer: str, forbidden: tuple[str, ...]) -> None:
 def _reached(importer: str) -> set[str]:
     """Every module of the project that `importer` (a module or a package with its modules)
     imports, directly or through others."""
-    todo = [m for m in module_graph() if m == importer or m.startswith(importer + ".")]
+    graph = module_graph()
+    todo = [m for m in graph if m == importer or m.startswith(importer + ".")]
     seen = set(todo)
     while todo:
-        for nxt in module_graph()[todo.pop()]:
+        for nxt in graph[todo.pop()]:
             if nxt not in seen:
                 seen.add(nxt)
                 todo.append(nxt)
