@@ -2,9 +2,9 @@
 
 The same single-red points (one per seed) run twice in one bench: as a campaign on an
 embedded cluster of two workers (cluster start-up, fork servers and report included in its
-wall time), and as a sequential loop of cold `rlrws-hil run` processes of each point's repro
-command. `campaign_runs_per_hour` is the campaign's points per hour of wall time (start-up
-included); `campaign_startup_s` the time to its first row less that run, and
+wall time), and as a sequential loop of cold `rlrws-hil run --cold-start` processes of each
+point's repro command. `campaign_runs_per_hour` is the campaign's points per hour of wall
+time (start-up included); `campaign_startup_s` the time to its first row less that run, and
 `campaign_steady_runs_per_hour` its rate from the first row to the last;
 `campaign_speedup` is the loop's wall time over the campaign's. The loop's files are
 compared with the campaign's: `campaign_identical_runs` counts the points whose
@@ -62,7 +62,15 @@ def run_campaign_bench(out_root: Path | None = None, points: int = POINTS) -> di
         cold_dir = out_root / "cold" / str(row["point_id"])
         t0 = time.monotonic()
         subprocess.run(
-            [sys.executable, "-m", "hil.cli.main", *argv[1:], "--out", str(cold_dir)],
+            [
+                sys.executable,
+                "-m",
+                "hil.cli.main",
+                *argv[1:],
+                "--out",
+                str(cold_dir),
+                "--cold-start",
+            ],
             capture_output=True,
             check=False,
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,6 +24,7 @@ from hil.cli.arguments import (
 from hil.judge.metrics import lookup_metric
 from hil.run.hub import free_port
 from hil.run.participants import RECORDING_FILE
+from hil.run.zygote import run_launcher
 from hil.scenarios.driver_params import driver_names
 from hil.scenarios.loader import BUILTIN_SCENARIOS
 from hil.scenarios.warners import warner_choices
@@ -90,6 +92,12 @@ def add_parser(sub: Subcommands) -> None:
         "--shared-cpus",
         action="store_true",
         help="do not give the warner a CPU of its own while it starts (see hil.run.cpus)",
+    )
+    run.add_argument(
+        "--cold-start",
+        action="store_true",
+        help="start each process of the run as an interpreter of its own (default: forks of a "
+        "zygote that made their imports once, same results; hil.run.zygote)",
     )
     run.add_argument(
         "--no-unaided",
@@ -192,6 +200,7 @@ def _can_tools(names: Sequence[str], console: Console) -> dict[str, Any]:
 
 def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> int:
     scenario = load(args.scenario)
+    warm = run_fn is None and not args.cold_start  # the rig's processes: forks of a zygote
     run_fn = run_fn or rig_run_fn()
     out_dir = args.out or Path("out") / scenario.name
     warner = args.warner or scenario.warner
@@ -206,7 +215,10 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
     if is_unfinished(out_dir):
         say_unfinished(console, [out_dir], lambda _f: "cleared, this run replaces it")
     try:
-        with step_progress(console, "simulated s") as progress:
+        with (
+            run_launcher() if warm else contextlib.nullcontext() as launcher,
+            step_progress(console, "simulated s") as progress,
+        ):
             result = run_fn(
                 scenario,
                 warner=warner,
@@ -222,6 +234,7 @@ def handle(args: argparse.Namespace, run_fn: RunFn | None, console: Console) -> 
                 **displayed,
                 **live,
                 **tools,
+                **({} if launcher is None else {"launcher": launcher}),
                 progress=progress,
             )
     except ValueError as exc:

@@ -11,49 +11,58 @@ import numpy as np
 
 import hil.writeup.run_report  # noqa: F401 - the rig's imports stay out of the timed run
 from hil.run.rig import RigError, run_scenario
+from hil.run.zygote import run_launcher
 from hil.scenarios import load_scenario
 
 
-def run_rig_bench(out_root: Path | None = None) -> dict[str, float]:
+def run_rig_bench(out_root: Path | None = None) -> dict[str, float | str]:
     """`lockstep_realtime_factor` (single-red, processes and start-up included),
     `realtime_pacing_error_ms_p99` and the warning's age at the driver,
     `realtime_warning_age_ms_p99` and `realtime_late_warnings` (20 s of single-red in
     realtime). Runs go to `out_root` (default out/bench-rig). With the warner on a CPU of its
     own while it starts (`hil.run.cpus`), `lockstep_warner_ready_s` says when it was ready, seconds
-    after the spawn. The run's processes start cold; the rig's own imports (the write-up's,
-    which a run makes after its last grant, among them) are made before the clock starts."""
+    after the spawn. The runs start as `rlrws-hil run` starts one (`lockstep_start`: their
+    processes forks of a zygote that makes their imports once, `hil.run.zygote.run_launcher`,
+    its start-up in the timed run; `cold`, each an interpreter of its own, where none can be
+    forked); the rig's own imports (the write-up's, which a run makes after its last grant,
+    among them) are made before the clock starts. Run before anything in the process opens a
+    Zenoh session (`hil.cli.bench.BENCHES`)."""
     out_root = Path("out/bench-rig") if out_root is None else out_root
 
     scenario = load_scenario("single-red")
-    start = time.monotonic()
-    res = run_scenario(
-        scenario,
-        warner="rlrws",
-        driver=None,
-        mode="lockstep",
-        seed=None,
-        out_dir=out_root / "lockstep",
-        unaided=False,  # the rig's own time, not its unaided pair's
-    )
-    wall = time.monotonic() - start
-    if not res.ok:
-        raise RigError(f"bench lockstep run failed: {res.error}")
-    short = scenario.model_copy(update={"duration_s": 20.0})
-    rt = run_scenario(
-        short,
-        warner="rlrws",
-        driver=None,
-        mode="realtime",
-        seed=None,
-        out_dir=out_root / "realtime",
-        unaided=False,
-    )
+    with run_launcher() as launcher:
+        start = time.monotonic()
+        res = run_scenario(
+            scenario,
+            warner="rlrws",
+            driver=None,
+            mode="lockstep",
+            seed=None,
+            out_dir=out_root / "lockstep",
+            unaided=False,  # the rig's own time, not its unaided pair's
+            launcher=launcher,
+        )
+        wall = time.monotonic() - start
+        if not res.ok:
+            raise RigError(f"bench lockstep run failed: {res.error}")
+        short = scenario.model_copy(update={"duration_s": 20.0})
+        rt = run_scenario(
+            short,
+            warner="rlrws",
+            driver=None,
+            mode="realtime",
+            seed=None,
+            out_dir=out_root / "realtime",
+            unaided=False,
+            launcher=launcher,
+        )
     if not rt.ok:
         raise RigError(f"bench realtime run failed: {rt.error}")
     pacing = np.asarray(rt.pacing_error_ms) if rt.pacing_error_ms else np.array([math.nan])
     numbers = {
         "lockstep_realtime_factor": round(scenario.duration_s / wall, 2),
         "lockstep_wall_s": round(wall, 2),
+        "lockstep_start": "cold" if launcher is None else "zygote",
         "realtime_pacing_error_ms_p99": round(float(np.percentile(pacing, 99)), 3),
         "realtime_warning_age_ms_p99": rt.metrics["warning_age_ms_p99"],
         "realtime_late_warnings": rt.metrics["late_warnings"],

@@ -110,7 +110,8 @@ class RunResult:
     wall_s: float = 0.0
     pacing_error_ms: list[float] = field(default_factory=list)
     placement: dict[str, Any] = field(default_factory=dict)
-    """The CPU placement, as in timing.json (`hil.run.cpus.DutCore.summary`); {} without a bus."""
+    """The CPU placement, as in timing.json (`hil.run.cpus.DutCore.summary`), and whether this
+    project's processes were forks of a zygote (`warm_start`); {} without a bus."""
     refused: dict[str, int] = field(default_factory=dict)
     """What the hub refused (`rlrws.bus.hub.refusals`: `auth_failed`); {} without a bus."""
     outcome: Outcome | None = None
@@ -322,7 +323,11 @@ def _run(sc: Scenario, warner: str, mode: Mode, out_dir: Path, options: RunOptio
                 if bus is not None:
                     closing = Closing(bus)
         if error is None:  # written while the children exit
-            placement = bus.dut_core.summary() if bus is not None else None
+            placement = (
+                {**bus.dut_core.summary(), "warm_start": options.launcher is not None}
+                if bus is not None
+                else None
+            )
             metrics = _write_up(sc, out_dir, rows, oracle, ages, info, bus, placement, options)
     finally:
         try:

@@ -12,16 +12,23 @@ new session, then the module's `main(argv)` and the console script's quick exit
 state with the same entry point and the same settings file as a cold start, so its results
 are the same.
 
+A process that has not done those imports (`rlrws-hil run`, a single run from a fresh
+interpreter) forks its zygote with `prepare=warm` (`run_launcher`): the zygote makes them
+once, while the rig sets SUMO and the run's folder up, and every process of the run is a
+fork of it, instead of five interpreters each importing its own stack. Each process's command
+line (`ps`, `/proc/PID/cmdline`) is set to its program and arguments (`setproctitle`), so it
+shows as the process it is, as a cold one would.
+
 The rig must be the child's parent (it reaps it for its exit code, signals it, reads its
 /proc state): the zygote forks an intermediate that forks the child and exits at once, and
 the rig is a child subreaper (`PR_SET_CHILD_SUBREAPER`), so the orphan is re-parented to
 the rig. The child waits for that before it arms die-with-parent on the rig.
 
-Fork safety: the zygote is forked from a process with one Python thread (checked: ZygoteError
-otherwise) before any Zenoh session exists. `import zenoh` starts no thread (its runtime is
-made when a process opens its first Zenoh session, in the child). The only other threads
-are OpenBLAS's worker pools (NumPy's and SciPy's), which shut down at fork and restart in the child
-(OpenBLAS's own fork handlers).
+Fork safety: the zygote is forked from a process with one Python thread before any Zenoh
+session exists (both checked: ZygoteError otherwise). `import zenoh` starts no thread (its
+runtime is made when a process opens its first Zenoh session, in the child). The only other
+threads are OpenBLAS's worker pools (NumPy's and SciPy's), which shut down at fork and
+restart in the child (OpenBLAS's own fork handlers).
 """
 
 from __future__ import annotations
@@ -37,15 +44,19 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+import setproctitle
+
 from rlrws.bus.process_exit import exit_after
+from rlrws.common.startup import gc_paused
 
 _PR_SET_PDEATHSIG = 1
 _PR_SET_CHILD_SUBREAPER = 36
 _REPARENT_TIMEOUT_S = 5.0
+_ZENOH_THREAD_PREFIXES = ("acc-", "app-", "net-", "rx-", "tx-")
 
 
 class ZygoteError(RuntimeError):
@@ -122,6 +133,21 @@ class ForkedProcess:
         self.send_signal(signal.SIGKILL)
 
 
+def zenoh_runtime_threads() -> list[str]:
+    """The names of this process's threads that are Zenoh's runtime (`acc-0`, `net-0`, ...):
+    it starts with the first session and outlives its close; a fork has none of its threads,
+    so a session opened in it never connects. Empty where /proc cannot be read."""
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        return []
+    names = []
+    for task in tasks:
+        with contextlib.suppress(OSError):
+            names.append(Path(f"/proc/self/task/{task}/comm").read_text().strip())
+    return sorted(n for n in names if n.startswith(_ZENOH_THREAD_PREFIXES))
+
+
 class Zygote:
     """The rig's end: `start` forks the zygote, `spawn` starts a process, `close` ends it."""
 
@@ -131,13 +157,22 @@ class Zygote:
         self._replies = sock.makefile("r", encoding="utf-8")
 
     @classmethod
-    def start(cls) -> Zygote:
+    def start(cls, prepare: Callable[[], object] | None = None) -> Zygote:
         """Fork the zygote from this process (ZygoteError if it runs Python threads) and make
-        this process the subreaper of the processes it starts."""
+        this process the subreaper of the processes it starts. `prepare` (`warm`): what the
+        zygote does once before it serves, while this process goes on (the first `spawn`
+        waits for it), with its standard output sent nowhere (the MPC solver's banner) and
+        what it made frozen for the GC (`gc_paused`)."""
         if threading.active_count() != 1:
             raise ZygoteError(
                 f"a zygote is forked from a single-threaded process; this one runs "
                 f"{threading.active_count()} threads"
+            )
+        runtime = zenoh_runtime_threads()
+        if runtime:
+            raise ZygoteError(
+                f"a zygote is forked before the process opens a Zenoh session; this one runs "
+                f"Zenoh's runtime ({', '.join(runtime)}), which its forks would lack"
             )
         _prctl(_PR_SET_CHILD_SUBREAPER, 1)
         ours, theirs = socket.socketpair()
@@ -146,7 +181,7 @@ class Zygote:
         pid = os.fork()
         if pid == 0:
             ours.close()
-            _serve(theirs, os.getppid())
+            _serve(theirs, os.getppid(), prepare)
         theirs.close()
         return cls(pid, ours)
 
@@ -183,7 +218,22 @@ class Zygote:
         self.close()
 
 
-def _serve(sock: socket.socket, rig: int) -> NoReturn:
+@contextlib.contextmanager
+def run_launcher() -> Iterator[Zygote | None]:
+    """The launcher of one run from a process that has not warmed up (`rlrws-hil run`): a
+    zygote forked now that makes the participants' imports (`warm`) while the caller sets the
+    run up. None where none can be forked (Python threads running): the run then starts its
+    processes cold. Enter it before anything starts a thread (a progress display)."""
+    try:
+        zygote = Zygote.start(prepare=warm)
+    except ZygoteError:
+        yield None
+        return
+    with zygote:
+        yield zygote
+
+
+def _serve(sock: socket.socket, rig: int, prepare: Callable[[], object] | None = None) -> NoReturn:
     """The zygote's loop: one process per request line, its pid (or an error) per reply."""
     code = 0
     try:
@@ -192,6 +242,12 @@ def _serve(sock: socket.socket, rig: int) -> NoReturn:
         _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
         if os.getppid() != rig:
             os._exit(0)
+        if prepare is not None:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.close(devnull)
+            with gc_paused():
+                prepare()
         for line in sock.makefile("r", encoding="utf-8"):
             reply = _fork_one(json.loads(line), sock)
             sock.sendall((json.dumps(reply) + "\n").encode("utf-8"))
@@ -248,9 +304,10 @@ def _become(request: dict[str, Any], sock: socket.socket, middle: int) -> NoRetu
             stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        sys.argv = list(request["argv"])
+        setproctitle.setproctitle(" ".join(sys.argv))  # before the environment changes
         os.environ.clear()
         os.environ.update(request["env"])
-        sys.argv = list(request["argv"])
         main = importlib.import_module(request["module"]).main
     except BaseException:  # noqa: BLE001 - the log says why; the rig sees the exit code
         import traceback

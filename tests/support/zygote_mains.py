@@ -14,10 +14,20 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from hil.run.hub import free_port
 from hil.run.processes import ManagedProcess, WarmStart
 from hil.run.zygote import Zygote, ZygoteError
+from rlrws.bus.config import BusSettings, open_session
 
 BURN_CPU_S = 0.2
+PREPARE_BANNER = "the zygote's preparation printed this"
+prepared: list[str] = []
+"""What the zygote's `prepare` did: its forks see it."""
+
+
+def _prepare() -> None:
+    print(PREPARE_BANNER)  # as the MPC solver's banner: on nobody's output
+    prepared.append("warm")
 
 
 def main(argv: Sequence[str]) -> int:
@@ -36,6 +46,8 @@ def main(argv: Sequence[str]) -> int:
             "ppid": os.getppid(),
             "session_leader": os.getsid(0) == os.getpid(),
             "sigint": signal.getsignal(signal.SIGINT) is signal.default_int_handler,
+            "cmdline": Path("/proc/self/cmdline").read_bytes().decode().replace("\0", " "),
+            "prepared": prepared,
         }
         print(json.dumps(seen))
         return 3
@@ -103,11 +115,23 @@ def drive(out: Path) -> dict[str, Any]:
         orphan = _warm(z, out, "orphan", "sleep")
         _wait_up(orphan)
         report["orphan_pid"] = orphan.pid
-    threading.Thread(target=time.sleep, args=(2,), daemon=True).start()
+    with Zygote.start(prepare=_prepare) as z:
+        echo = _warm(z, out, "prepared", "echo")
+        report["prepared_code"] = _exit_code(echo)
+        report["prepared"] = json.loads(echo.log_tail(1))["prepared"]
+    thread = threading.Thread(target=time.sleep, args=(0.5,), daemon=True)
+    thread.start()
     try:
         Zygote.start()
     except ZygoteError as exc:
         report["threaded"] = str(exc)
+    thread.join()
+    bus = BusSettings(endpoints=[f"tcp/127.0.0.1:{free_port()}"], listen=True, mode="peer")
+    open_session(bus).close()  # Zenoh's runtime stays
+    try:
+        Zygote.start()
+    except ZygoteError as exc:
+        report["zenoh"] = str(exc)
     return report
 
 

@@ -101,7 +101,9 @@ def _interruptible() -> None:
 
 def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    seeds = list(range(1, 9))  # enough that Ctrl-C comes before the last, warm runs being fast
+    # Ctrl-C as the first row is stored: the two workers' first points are done by then, the
+    # next two have just started (a warm run takes seconds), so it comes before the last
+    seeds = list(range(1, 5))
     path = _file(tmp_path, seeds)
     proc = subprocess.Popen(
         [*CLI, str(path), "--workers", "2", "--out", str(out)],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shlex
 import subprocess
@@ -60,7 +61,8 @@ def test_a_run_that_crashes_twice_is_an_error_with_the_reason(tmp_path: Path, po
 @pytest.mark.hil
 def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -> None:  # type: ignore[no-untyped-def]
     """The campaign's run (the rig a fork of the warm server, its warner and simulators forks
-    of a zygote) and its repro command (a cold `rlrws-hil run`, every process executed)
+    of a zygote) and its repro command run cold (`rlrws-hil run --cold-start`, every process
+    executed)
     write byte-identical metrics and trajectory."""
     row = execute.run_task(
         point,
@@ -78,7 +80,7 @@ def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -
     cold = tmp_path / "cold"
     argv = shlex.split(row["repro"])
     res = subprocess.run(
-        [sys.executable, "-m", "hil.cli.main", *argv[1:], "--out", str(cold)],
+        [sys.executable, "-m", "hil.cli.main", *argv[1:], "--out", str(cold), "--cold-start"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -87,5 +89,6 @@ def test_a_warm_run_gives_a_cold_runs_files_to_the_byte(tmp_path: Path, point) -
     assert res.returncode in (0, 1), res.stderr
     assert not (Path(row["run_dir"]) / "figure.png").exists()  # a campaign run draws none
     assert (cold / "figure.png").is_file()
+    assert json.loads((cold / "timing.json").read_text())["cpu_placement"]["warm_start"] is False
     for name in ("metrics.json", "trajectory.csv"):
         assert (cold / name).read_bytes() == (Path(row["run_dir"]) / name).read_bytes(), name

@@ -276,7 +276,9 @@ def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path:
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     placed = json.loads((outs[0] / "timing.json").read_text())["cpu_placement"]
     shared = json.loads((outs[1] / "timing.json").read_text())["cpu_placement"]
-    assert shared == {"dut_cpus": None, "dut_ready_after_s": None, "batch": SCHED_BATCH}
+    assert shared == {
+        "dut_cpus": None, "dut_ready_after_s": None, "batch": SCHED_BATCH, "warm_start": False
+    }  # fmt: skip
     assert placed["batch"] is SCHED_BATCH  # lockstep: throughput, not latency
     if machine_split() is not None:  # the warner said it was ready, and was let go then
         cpus = sorted(os.sched_getaffinity(0))

@@ -13,7 +13,7 @@ import time
 from typing import Any
 
 import pytest
-from support.zygote_mains import BURN_CPU_S
+from support.zygote_mains import BURN_CPU_S, PREPARE_BANNER
 
 from hil.run.processes import os_state
 from rlrws.bus.coordinator import ProcessState
@@ -34,6 +34,7 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         check=False,
     )
     assert res.returncode == -signal.SIGKILL, res.stderr
+    assert PREPARE_BANNER not in res.stdout  # the zygote's preparation printed to nobody
     return json.loads((out / "report.json").read_text())  # type: ignore[no-any-return]
 
 
@@ -44,6 +45,12 @@ def test_a_warm_process_runs_main_as_a_rig_child_in_its_own_session(report) -> N
     assert seen["env"] == "echo"  # the rig's environment for it, not the zygote's
     assert seen["parent_env"] is None  # die-with-parent armed (and the variable removed)
     assert seen["ppid"] == report["rig_pid"] and seen["session_leader"] and seen["sigint"]
+    assert seen["cmdline"].split() == ["prog", "echo", "--flag"]  # ps shows what it is
+    assert seen["prepared"] == []  # a zygote without `prepare` did nothing before it served
+
+
+def test_a_zygotes_preparation_is_done_once_before_it_serves(report) -> None:  # type: ignore[no-untyped-def]
+    assert report["prepared_code"] == 3 and report["prepared"] == ["warm"]
 
 
 def test_signals_exit_codes_and_os_state_are_popens(report) -> None:  # type: ignore[no-untyped-def]
@@ -66,6 +73,12 @@ def test_a_module_that_does_not_import_is_exit_code_1_with_the_reason(report) ->
 
 def test_no_zygote_is_forked_from_a_process_running_threads(report) -> None:  # type: ignore[no-untyped-def]
     assert "single-threaded" in report["threaded"] and "2 threads" in report["threaded"]
+
+
+def test_no_zygote_is_forked_from_a_process_that_opened_a_zenoh_session(report) -> None:  # type: ignore[no-untyped-def]
+    """Its runtime's threads outlive the session, and a fork would have none of them."""
+    assert "before the process opens a Zenoh session" in report["zenoh"]
+    assert "net-0" in report["zenoh"] or "rx-0" in report["zenoh"]
 
 
 def test_a_warm_process_dies_with_the_rig(report) -> None:  # type: ignore[no-untyped-def]

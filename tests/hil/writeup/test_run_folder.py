@@ -203,6 +203,8 @@ def test_a_second_run_on_the_same_out_is_refused_at_once(tmp_path: Path) -> None
     assert body["status"] == "passed", body["reason"]
     assert {"metrics.json", TRAJECTORY_FILE, "recording.mcap"} <= {f["name"] for f in body["files"]}
     assert json.loads((out / "metrics.json").read_text())["duration_s"] >= SHORT_RED_S - 0.2
+    # `rlrws-hil run` forks the run's processes from a zygote that did their imports
+    assert json.loads((out / "timing.json").read_text())["cpu_placement"]["warm_start"] is True
 
 
 @pytest.mark.processes
