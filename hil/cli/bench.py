@@ -28,8 +28,8 @@ BENCH_SCHEMA = "rlrws-hil/bench/1"
 BENCHES: tuple[tuple[str, str, str], ...] = (
     ("core", "rlrws.bench", "run_core_bench"),
     ("j2735", "rlrws.j2735.bench", "run_j2735_bench"),
-    ("rig", "hil.run.bench", "run_rig_bench"),  # before any Zenoh session: its zygote
     ("bus", "rlrws.bus.bench", "run_bus_bench"),
+    ("rig", "hil.run.bench", "run_rig_bench"),
     ("campaign", "hil.campaign.bench", "run_campaign_bench"),
 )
 """(name, module, function): each function takes no argument and returns a dict of numbers.

@@ -1,11 +1,21 @@
 """The rig's bench: how fast a lockstep run goes and how well a realtime one keeps time
-(the `rig` numbers of `rlrws-hil bench`, docs/performance.md)."""
+(the `rig` numbers of `rlrws-hil bench`, docs/performance.md).
+
+`python -m hil.run.bench [--out DIR]` prints them as one JSON line. `rlrws-hil bench` runs it
+so, in an interpreter of its own: its runs start as `rlrws-hil run` starts one, from a
+process that runs no other thread and has opened no Zenoh session (`hil.run.zygote`), which
+the bench's own process (its progress display, the bus bench's sessions) is not."""
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
+import subprocess
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -15,7 +25,21 @@ from hil.run.zygote import run_launcher
 from hil.scenarios import load_scenario
 
 
-def run_rig_bench(out_root: Path | None = None) -> dict[str, float | str]:
+def run_rig_bench(out_root: Path | None = None) -> dict[str, Any]:
+    """`measure_rig` in a fresh interpreter (`python -m hil.run.bench`); RigError with the
+    end of its output if it fails."""
+    argv = [sys.executable, "-m", "hil.run.bench"]
+    if out_root is not None:
+        argv += ["--out", str(out_root)]
+    res = subprocess.run(argv, capture_output=True, text=True, check=False)
+    lines = res.stdout.strip().splitlines()
+    if res.returncode != 0 or not lines:
+        tail = (res.stderr.strip() or res.stdout.strip()).splitlines()[-3:]
+        raise RigError(f"the rig bench exited with {res.returncode}: {' / '.join(tail)}")
+    return json.loads(lines[-1])  # type: ignore[no-any-return]
+
+
+def measure_rig(out_root: Path | None = None) -> dict[str, float | str]:
     """`lockstep_realtime_factor` (single-red, processes and start-up included),
     `realtime_pacing_error_ms_p99` and the warning's age at the driver,
     `realtime_warning_age_ms_p99` and `realtime_late_warnings` (20 s of single-red in
@@ -25,8 +49,7 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float | str]:
     processes forks of a zygote that makes their imports once, `hil.run.zygote.run_launcher`,
     its start-up in the timed run; `cold`, each an interpreter of its own, where none can be
     forked); the rig's own imports (the write-up's, which a run makes after its last grant,
-    among them) are made before the clock starts. Run before anything in the process opens a
-    Zenoh session (`hil.cli.bench.BENCHES`)."""
+    among them) are made before the clock starts."""
     out_root = Path("out/bench-rig") if out_root is None else out_root
 
     scenario = load_scenario("single-red")
@@ -71,3 +94,15 @@ def run_rig_bench(out_root: Path | None = None) -> dict[str, float | str]:
     if ready_s is not None:
         numbers["lockstep_warner_ready_s"] = ready_s
     return numbers
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, help="the runs' folder (default out/bench-rig)")
+    args = parser.parse_args(argv)
+    print(json.dumps(measure_rig(args.out)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
