@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 
 from hil.cli.arguments import MODES, CliError, add_dut_arguments, parse_out_dir
+from hil.run.zygote import run_launcher
 from hil.suite.matrix import RunFn
 from hil.suite.progress import step_progress
 from rlrws.core.registry import warner_names
@@ -57,7 +58,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
     except ValueError as exc:
         raise CliError(str(exc), 2) from None
     try:
-        with step_progress(console, "recorded s") as progress:
+        with run_launcher() as launcher, step_progress(console, "recorded s") as progress:
             body = replay(
                 args.recording,
                 out_dir,
@@ -67,6 +68,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
                 dut_timeout_s=args.dut_timeout,
                 warner_app=warner_app,
                 progress=progress,
+                launcher=launcher,
             )
     except RecordingError as exc:
         raise CliError(str(exc), 2) from None

@@ -63,7 +63,14 @@ from hil.run.participants import (
     Participant,
     settings_toml,
 )
-from hil.run.processes import ManagedProcess, ProcessDied, ProcessGroup, entry_point
+from hil.run.processes import (
+    Launcher,
+    ManagedProcess,
+    ProcessDied,
+    ProcessGroup,
+    WarmStart,
+    entry_point,
+)
 from hil.suite.progress import StepProgress, no_progress
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
@@ -225,10 +232,10 @@ def _warner_process(
     warner_cmd: str | None,
     recording: Path,
     overrides: Mapping[str, Any] | None = None,
-) -> tuple[list[str], dict[str, str]]:
-    """argv and environment of the warner under replay, its config written to `cfg_dir`;
-    `overrides`: settings of the warner process (`WarnerAppSettings`, nested tables as
-    `warner_setting` makes them) over its defaults."""
+) -> tuple[list[str], dict[str, str], WarmStart | None]:
+    """argv and environment of the warner under replay, its config written to `cfg_dir`, and
+    its warm start (none for a command); `overrides`: settings of the warner process
+    (`WarnerAppSettings`, nested tables as `warner_setting` makes them) over its defaults."""
     cfg_dir.mkdir(parents=True, exist_ok=True)
     geometry = recording.parent / "config" / GEOMETRY_FILE
     if geometry.is_file():  # the run's intersection, for a DUT that reads RLRWS_GEOMETRY_FILE
@@ -238,7 +245,7 @@ def _warner_process(
         settings: BaseModel = DutSettings(node=node)
         assert dut.launch is not None
         (cfg_dir / f"{WARNER}.toml").write_text(tomli_w.dumps(settings_toml(settings)))
-        return dut.launch(settings, cfg_dir)
+        return (*dut.launch(settings, cfg_dir), None)
     table = recorded_warner_settings(recording) if warner is None else None
     warner_table = table if table is not None else {"algorithm": warner or "rlrws"}
     try:
@@ -253,7 +260,8 @@ def _warner_process(
         raise ReplayError(f"warner settings: {err}") from None
     path = cfg_dir / f"{WARNER}.toml"
     path.write_text(tomli_w.dumps(settings_toml(settings)))
-    return [*entry_point(WARNER_SCRIPT, WARNER_MODULE), "--config", str(path)], {}
+    warm = WarmStart(WARNER_MODULE, (WARNER_SCRIPT, "--config", str(path)))
+    return [*entry_point(WARNER_SCRIPT, WARNER_MODULE), "--config", str(path)], {}, warm
 
 
 Publishers = dict[str, Publisher]
@@ -327,12 +335,15 @@ def replay(
     dut_timeout_s: float = DEFAULT_DUT_TIMEOUT_S,
     warner_app: Mapping[str, Any] | None = None,
     progress: StepProgress = no_progress,
+    launcher: Launcher | None = None,
 ) -> dict[str, Any]:
     """Replay `recording` into a warner and write the comparison to `out_dir`; returns the
     body of replay.json; `progress` is told how far the replay has come (recorded seconds of
     the recording's).
     `warner_app`: the warner process's settings to change (e.g.
-    {"spat_timing": {"lag_bound_s": 1.2}}, `warner_setting`). ReplayError if the recording
+    {"spat_timing": {"lag_bound_s": 1.2}}, `warner_setting`). `launcher`: the hub and a
+    registered warner start as its forks (`hil.run.zygote`, `rlrws-hil replay`'s); a command
+    is executed. ReplayError if the recording
     or the replay fails. The bus is the replay's own hub, authenticated (the module's
     docstring); its credentials are removed on every way out."""
     if warner is not None and warner_cmd is not None:
@@ -348,16 +359,17 @@ def replay(
     credentials = RunCredentials.write(
         (_replayed_warner(warner_cmd, feeds),), run_id, Driver(REPLAY_NODE, feeds)
     )
-    hub = hub_process(run_id, port, credentials, out_dir / "logs", None)
+    hub = hub_process(run_id, port, credentials, out_dir / "logs", launcher)
     started = time.monotonic()
     try:
         hub.start()  # the warner and the replay node retry connecting while it starts
         bus = BusSettings(run_id=run_id, endpoints=[f"tcp/127.0.0.1:{port}"])
         session = _Session(bus, credentials, rec, mode)
-        argv, env = _warner_process(
+        argv, env, warm = _warner_process(
             session.settings(WARNER), out_dir / "config", warner, warner_cmd, recording, warner_app
         )
-        warner_proc = ManagedProcess(WARNER, argv, out_dir / "logs" / f"{WARNER}.log", env)
+        log = out_dir / "logs" / f"{WARNER}.log"
+        warner_proc = ManagedProcess(WARNER, argv, log, env, warm, launcher)
         try:
             if warner_cmd is None:
                 inbox, codes = session.run(

@@ -89,7 +89,7 @@ def test_warner_settings_are_dotted_keys_with_toml_values() -> None:
 
 def test_a_warner_setting_reaches_the_replayed_warners_config(tmp_path: Path) -> None:
     node = NodeSettings(name="rlrws-warner")
-    argv, _ = _warner_process(
+    argv, _, warm = _warner_process(
         node,
         tmp_path / "config",
         "rlrws",
@@ -98,6 +98,7 @@ def test_a_warner_setting_reaches_the_replayed_warners_config(tmp_path: Path) ->
         warner_setting(["spat_timing.lag_bound_s=1.4"]),
     )
     config = load_settings_file(WarnerAppSettings, argv[argv.index("--config") + 1])
+    assert warm is not None and warm.argv[1:] == tuple(argv[-2:])  # a fork gets the same file
     assert config.spat_timing.lag_bound_s == 1.4
     with pytest.raises(ReplayError, match="lag_bound_s"):
         _warner_process(
