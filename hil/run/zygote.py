@@ -58,6 +58,11 @@ _PR_SET_CHILD_SUBREAPER = 36
 _REPARENT_TIMEOUT_S = 5.0
 _ZENOH_THREAD_PREFIXES = ("acc-", "app-", "net-", "rx-", "tx-")
 
+# setproctitle takes the memory of the process's argv and environment the first time it is
+# called, and cannot once the environment has changed (a warm run's fork takes its caller's):
+# take it at import, which a fork server and `rlrws-hil` do at their start.
+setproctitle.getproctitle()
+
 
 class ZygoteError(RuntimeError):
     """A zygote cannot be started here, or did not start a process."""

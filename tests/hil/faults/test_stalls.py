@@ -20,6 +20,7 @@ from typing import Any
 
 import psutil
 import pytest
+from support.lockstep_runs import warm_run_fn
 
 import hil.run.rig
 from hil.run.rig import run_scenario
@@ -150,7 +151,7 @@ def test_a_frozen_lockstep_participant_is_named_as_stalled(
     running = lambda: trajectory.exists() and trajectory.stat().st_size > 2000  # noqa: E731
     freezers.append(_Freezer(WARNER, running, for_s=120.0))
     scenario = load_scenario("single-red")
-    res = run_scenario(
+    res = warm_run_fn()(  # the warner a fork, found by its command line (setproctitle)
         scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
     )
     assert freezers[0].stopped_at is not None, "the warner was never stopped"

@@ -304,7 +304,8 @@ def test_a_copied_run_folder_replays_the_run_in_plain_sumo(tmp_path: Path) -> No
 
 
 def _kill_when_running(script: str, trajectory: Path) -> threading.Thread:
-    """SIGKILL the rig's child started as `script` once the closed loop has written steps."""
+    """SIGKILL the run's process started as `script` (a descendant of this process: the rig's
+    child, or a warm run's) once the closed loop has written steps."""
     me = psutil.Process()
 
     def kill() -> None:
@@ -354,7 +355,7 @@ def test_a_killed_process_fails_the_run_with_its_name(
     (tmp_path / "metrics.json").write_text("{}")  # an earlier run's: a failed run has none
     killer = _kill_when_running(script, tmp_path / "trajectory.partial.csv")
     start = time.monotonic()
-    res = run_scenario(
+    res = warm_run_fn()(  # its processes forks, found by their command lines (setproctitle)
         scenario, warner="rlrws", driver=None, mode="lockstep", seed=None, out_dir=tmp_path
     )
     killer.join(5)
