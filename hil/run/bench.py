@@ -9,6 +9,7 @@ the bench's own process (its progress display, the bus bench's sessions) is not.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import subprocess
@@ -53,32 +54,16 @@ def measure_rig(out_root: Path | None = None) -> dict[str, float | str]:
     out_root = Path("out/bench-rig") if out_root is None else out_root
 
     scenario = load_scenario("single-red")
+    # the rig's own time, not its unaided pair's
+    run = functools.partial(run_scenario, warner="rlrws", driver=None, seed=None, unaided=False)
     with run_launcher() as launcher:
         start = time.monotonic()
-        res = run_scenario(
-            scenario,
-            warner="rlrws",
-            driver=None,
-            mode="lockstep",
-            seed=None,
-            out_dir=out_root / "lockstep",
-            unaided=False,  # the rig's own time, not its unaided pair's
-            launcher=launcher,
-        )
+        res = run(scenario, mode="lockstep", out_dir=out_root / "lockstep", launcher=launcher)
         wall = time.monotonic() - start
         if not res.ok:
             raise RigError(f"bench lockstep run failed: {res.error}")
         short = scenario.model_copy(update={"duration_s": 20.0})
-        rt = run_scenario(
-            short,
-            warner="rlrws",
-            driver=None,
-            mode="realtime",
-            seed=None,
-            out_dir=out_root / "realtime",
-            unaided=False,
-            launcher=launcher,
-        )
+        rt = run(short, mode="realtime", out_dir=out_root / "realtime", launcher=launcher)
     if not rt.ok:
         raise RigError(f"bench realtime run failed: {rt.error}")
     pacing = np.asarray(rt.pacing_error_ms) if rt.pacing_error_ms else np.array([math.nan])
