@@ -148,8 +148,11 @@ def test_a_stale_spat_turns_the_warner_degraded(rig: Realtime) -> None:
     rig.send_signal_truth = False  # the controller goes quiet: the RSU withholds SPaT
     rig.wait_for("a degraded warning", lambda c: c.warnings[-1]["status"] == "degraded")
     w = rig.chain.last_warning()
-    # degraded once the SPaT is older than its 0.5 s limit (at the next prediction's alarm)
-    assert "spat" in w["reason"] and w["inputs"]["spat"] > 0.5
+    # degraded once the SPaT is older than its 0.5 s limit (at the next prediction's alarm):
+    # since its arrival, or, first, by its own stamp where the last SPaT came later than the
+    # intersection's usual lag (`rlrws.app.consistency.stale_stamp`)
+    assert "spat" in w["reason"]
+    assert w["inputs"]["spat"] > 0.5 or "beyond this intersection's usual" in w["reason"]
     assert w["color"] == "none"  # never a stale green
     rig.wait_for(
         "the warner's degraded heartbeat",
