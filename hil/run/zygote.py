@@ -139,9 +139,10 @@ class ForkedProcess:
 
 
 def zenoh_runtime_threads() -> list[str]:
-    """The names of this process's threads that are Zenoh's runtime (`acc-0`, `net-0`, ...):
-    it starts with the first session and outlives its close; a fork has none of its threads,
-    so a session opened in it never connects. Empty where /proc cannot be read."""
+    """The names of this process's threads that are Zenoh's runtime (`acc-0`, `net-0`, ...).
+    The runtime runs from the process's first session on, whether or not that session is still
+    open; a fork has none of its threads, so a session opened in the fork never connects.
+    Empty where /proc cannot be read."""
     try:
         tasks = os.listdir("/proc/self/task")
     except OSError:
@@ -227,8 +228,9 @@ class Zygote:
 def run_launcher() -> Iterator[Zygote | None]:
     """The launcher of one run from a process that has not warmed up (`rlrws-hil run`): a
     zygote forked now that makes the participants' imports (`warm`) while the caller sets the
-    run up. None where none can be forked (Python threads running): the run then starts its
-    processes cold. Enter it before anything starts a thread (a progress display)."""
+    run up. None where none can be forked (Python threads running, or Zenoh's runtime): the run
+    then starts its processes cold. Enter it before anything starts a thread (a progress
+    display) or opens a Zenoh session."""
     try:
         zygote = Zygote.start(prepare=warm)
     except ZygoteError:
@@ -310,7 +312,7 @@ def _become(request: dict[str, Any], sock: socket.socket, middle: int) -> NoRetu
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
         sys.argv = list(request["argv"])
-        setproctitle.setproctitle(" ".join(sys.argv))  # before the environment changes
+        setproctitle.setproctitle(" ".join(sys.argv))
         os.environ.clear()
         os.environ.update(request["env"])
         main = importlib.import_module(request["module"]).main
