@@ -24,6 +24,11 @@ The rig must be the child's parent (it reaps it for its exit code, signals it, r
 the rig is a child subreaper (`PR_SET_CHILD_SUBREAPER`), so the orphan is re-parented to
 the rig. The child waits for that before it arms die-with-parent on the rig.
 
+A fork inherits its parent's exit handlers: the zygote drops them before it serves, so a
+process does not run at its exit what the rig (or a test process that started the rig) had
+registered for its own, such as removing its folders. What the zygote's `prepare` imports
+registers stays, as it would in a cold process.
+
 Fork safety: the zygote is forked from a process with one Python thread before any Zenoh
 session exists (both checked: ZygoteError otherwise). `import zenoh` starts no thread (its
 runtime is made when a process opens its first Zenoh session, in the child). The only other
@@ -33,6 +38,7 @@ restart in the child (OpenBLAS's own fork handlers).
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import gc
@@ -244,6 +250,7 @@ def _serve(sock: socket.socket, rig: int, prepare: Callable[[], object] | None =
     """The zygote's loop: one process per request line, its pid (or an error) per reply."""
     code = 0
     try:
+        atexit._clear()  # the exit handlers of the process forked from are its own, not its forks'
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the rig's Ctrl-C is the rig's
         _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)

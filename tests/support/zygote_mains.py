@@ -4,6 +4,7 @@ which pytest's need not be."""
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import signal
@@ -21,6 +22,7 @@ from rlrws.bus.config import BusSettings, open_session
 
 BURN_CPU_S = 0.2
 PREPARE_BANNER = "the zygote's preparation printed this"
+RIG_EXIT_MARK = "rig-exit-handler-ran-in-"
 prepared: list[str] = []
 """What the zygote's `prepare` did: its forks see it."""
 
@@ -89,9 +91,15 @@ def _wait_up(proc: ManagedProcess) -> None:
         time.sleep(0.01)
 
 
+def _rig_exit_handler(out: Path) -> None:
+    """The rig's own exit handler (a folder's removal): it must run in no process of the rig."""
+    (out / f"{RIG_EXIT_MARK}{os.getpid()}").touch()
+
+
 def drive(out: Path) -> dict[str, Any]:
     """Start warm processes as a rig does and report what came of each."""
     report: dict[str, Any] = {"rig_pid": os.getpid()}
+    atexit.register(_rig_exit_handler, out)  # the rig is killed at the end: it never runs here
     with Zygote.start() as z:
         echo = _warm(z, out, "echo", "echo", "--flag")
         report["echo_code"] = _exit_code(echo)
@@ -119,6 +127,7 @@ def drive(out: Path) -> dict[str, Any]:
         echo = _warm(z, out, "prepared", "echo")
         report["prepared_code"] = _exit_code(echo)
         report["prepared"] = json.loads(echo.log_tail(1))["prepared"]
+    report["rig_exit_handler_ran_in"] = [p.name for p in out.glob(RIG_EXIT_MARK + "*")]
     thread = threading.Thread(target=time.sleep, args=(0.5,), daemon=True)
     thread.start()
     try:

@@ -88,14 +88,20 @@ def display(recording: Path) -> Iterator[str]:
         yield url
 
 
-@pytest.fixture(scope="module")
-def driver(browser: Browser, display: str) -> Iterator[Page]:
-    page = browser.new_page(viewport={"width": 800, "height": 700})
-    page.goto(f"{display}/")
+def _paused(page: Page, url: str) -> Page:
+    """`page` at `url`, connected, with the replay paused (what it shows is then what a seek
+    asks for, however slow the page is to start)."""
+    page.goto(url)
     page.wait_for_function("document.body.dataset.connected === 'true'")
     if page.text_content("#play") == "pause":
         page.click("#play")
     page.wait_for_function("document.body.dataset.paused === 'true'")
+    return page
+
+
+@pytest.fixture(scope="module")
+def driver(browser: Browser, display: str) -> Iterator[Page]:
+    page = _paused(browser.new_page(viewport={"width": 800, "height": 700}), f"{display}/")
     yield page
     page.close()
 
@@ -217,17 +223,13 @@ def test_a_runs_raw_recording_shows_its_warnings_and_the_rig_view(
     assert spat["phase"] == truth["state"] == "R"
     assert spat["countdown_s"] == pytest.approx(truth["end_s"] - spat["t_s"], abs=0.15)
     with display_process("--replay", str(recording), "--speed", "20") as url:
-        rig = browser.new_page(viewport={"width": 1300, "height": 760})
-        rig.goto(f"{url}/rig")
+        rig = _paused(browser.new_page(viewport={"width": 1300, "height": 760}), f"{url}/rig")
+        _seek(rig, spat["t_s"] + 0.5)
         rig.wait_for_function("Number(document.body.dataset.truth) > 100")
         rig.wait_for_function("document.getElementById('spat').textContent === 'R'")
         assert "rlrws-warner" in (rig.text_content("#warners") or "")
         rig.close()
-        page = browser.new_page(viewport={"width": 800, "height": 700})
-        page.goto(f"{url}/")
-        page.wait_for_function("document.body.dataset.connected === 'true'")
-        if page.text_content("#play") == "pause":
-            page.click("#play")
+        page = _paused(browser.new_page(viewport={"width": 800, "height": 700}), f"{url}/")
         image = _show(page, 20.0)
         page.close()
     assert near(image.getpixel((CUE_PX // 2, CUE_PX // 2)), CUE_RGB[cue.color])

@@ -49,6 +49,13 @@ def test_a_warm_process_runs_main_as_a_rig_child_in_its_own_session(report) -> N
     assert seen["prepared"] == []  # a zygote without `prepare` did nothing before it served
 
 
+def test_a_warm_process_does_not_run_the_rigs_exit_handlers(report) -> None:  # type: ignore[no-untyped-def]
+    """A fork inherits them: a test process's removal of its fork server's folder ran in every
+    warm process of a run started from it, and that server's next run found no folder."""
+    assert report["burn_code"] == report["graceful_code"] == 0  # processes that exited by main
+    assert report["rig_exit_handler_ran_in"] == []
+
+
 def test_a_zygotes_preparation_is_done_once_before_it_serves(report) -> None:  # type: ignore[no-untyped-def]
     assert report["prepared_code"] == 3 and report["prepared"] == ["warm"]
 
