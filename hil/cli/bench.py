@@ -7,8 +7,10 @@ import gc
 import importlib
 import math
 import os
+import platform
 import time
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
@@ -140,10 +142,28 @@ def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
     return [(prefix, str(value))]
 
 
+CPUINFO = Path("/proc/cpuinfo")
+
+
+def cpu_model(cpuinfo: Path = CPUINFO) -> str:
+    """The processor's model name (Linux's `/proc/cpuinfo`), else the platform's word for
+    it, else "unknown". The same code's run costs 2x more on one kind of shared VM than on
+    another at the same `reference_cpu_ms`: two benches compare only on the same kind."""
+    try:
+        for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
+            name, sep, value = line.partition(":")
+            if sep and name.strip() == "model name" and value.strip():
+                return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
 def _machine() -> dict[str, Any]:
-    """What the figures were measured on: the CPUs this process may use, the load and the
-    cores' speed (`reference_cpu_ms`) as the file is written."""
+    """What the figures were measured on: the processor, the CPUs this process may use, the
+    load and the cores' speed (`reference_cpu_ms`) as the file is written."""
     return {
+        "cpu_model": cpu_model(),
         "cpus": len(os.sched_getaffinity(0)),
         "load_avg_1m_5m_15m": list(os.getloadavg()),
         "reference_cpu_ms": reference_cpu_ms(),
@@ -156,7 +176,9 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         selected = (*selected, PAPER_FAULTS_BENCH)
     with step_progress(console, "benches") as progress:
         benches = run_benches(selected, progress)
-    table = Table(title="benchmarks")
+    table = Table(
+        title="benchmarks", caption=f"{cpu_model()}, {len(os.sched_getaffinity(0))} CPUs"
+    )
     table.add_column("measure")
     table.add_column("value", justify="right")
     for name, bench in benches.items():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import platform
 import socket
 import subprocess
 import sys
@@ -364,6 +365,7 @@ def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.Monk
     assert benches["absent"]["reason"] == "no_such_bench_module does not exist"
     assert benches["nofn"]["status"] == "skipped"
     assert "good.nested.n" in buf.getvalue()
+    assert bench.cpu_model() in buf.getvalue()  # what the figures were measured on
     assert "4/4 benches" in buf.getvalue()  # the progress bar, drawn once at the end here
     # every section carries the load and the cores' speed it was measured under, and the
     # file the machine
@@ -373,8 +375,18 @@ def test_bench_merges_available_benches(tmp_path: Path, monkeypatch: pytest.Monk
         assert all(v > 0.0 for v in section["reference_cpu_ms"].values())
         assert section["wall_s"] >= 0.0
     assert data["machine"]["cpus"] >= 1
+    assert data["machine"]["cpu_model"] == bench.cpu_model() != ""
     assert len(data["machine"]["load_avg_1m_5m_15m"]) == 3
     assert data["machine"]["reference_cpu_ms"] > 0.0
+
+
+def test_the_cpu_model_is_cpuinfos_model_name_else_the_platforms(tmp_path: Path) -> None:
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC 7B13\n\n")
+    assert bench.cpu_model(info) == "AMD EPYC 7B13"
+    info.write_text("processor\t: 0\nmodel name\t:\n")  # an empty name says nothing
+    assert bench.cpu_model(info) == (platform.processor() or "unknown")
+    assert bench.cpu_model(tmp_path / "absent") == (platform.processor() or "unknown")
 
 
 def test_the_reference_work_is_a_positive_cpu_time_that_grows_with_its_size(
