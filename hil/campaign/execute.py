@@ -36,6 +36,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from hil.campaign import worker_setup
 from hil.campaign.forkserver import ForkServer, ForkServerDied
 from hil.campaign.model import CampaignError, Kept
 from hil.campaign.points import Point
@@ -131,6 +132,7 @@ def open_client(scheduler: str | None, workers: int, console: Console) -> Iterat
             scheduler_port=0,
             dashboard_address="127.0.0.1:0",
             silence_logs=logging.ERROR,
+            preload=[worker_setup.PRELOAD],  # Ctrl-C is the campaign's to answer
         )
     try:
         with Client(cluster) as client:

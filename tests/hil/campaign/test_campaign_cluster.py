@@ -122,6 +122,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, output
     assert "interrupted" in output
+    assert "Traceback" not in output and "ERROR" not in output  # nor dask's, of its workers
     rows, meta = read_results(out / "results.parquet")
     assert meta["interrupted"] == "true"
     page = (out / "report.html").read_text(encoding="utf-8")
