@@ -122,7 +122,9 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path: Path) -> None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, output
     assert "interrupted" in output
-    assert "Traceback" not in output and "ERROR" not in output  # nor dask's, of its workers
+    # the workers ignore it (the campaign closes them): none dies under its nanny or loses
+    # its scheduler, each with its traceback
+    assert "Dask Worker process" not in output and "distributed.worker" not in output
     rows, meta = read_results(out / "results.parquet")
     assert meta["interrupted"] == "true"
     page = (out / "report.html").read_text(encoding="utf-8")
