@@ -50,8 +50,8 @@ def test_a_warm_process_runs_main_as_a_rig_child_in_its_own_session(report) -> N
 
 
 def test_a_warm_process_does_not_run_the_rigs_exit_handlers(report) -> None:  # type: ignore[no-untyped-def]
-    """A fork inherits them: a test process's removal of its fork server's folder ran in every
-    warm process of a run started from it, and that server's next run found no folder."""
+    """A fork inherits them: a test process's removal of its fork server's folder, say, must
+    run in none of the warm processes of a run it starts."""
     assert report["burn_code"] == report["graceful_code"] == 0  # processes that exited by main
     assert report["rig_exit_handler_ran_in"] == []
 
