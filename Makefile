@@ -6,18 +6,25 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv suite test test-fast lint bench clean compiled
 
-# The dependencies install without byte-compiling (--no-compile): most of the 2 GB they unpack
-# is never imported, and compiling all of it is most of an install's time (80 s against 30 s on
-# two cores). Python writes a module's bytecode the first time something imports it, and make's
+# The dependencies install without byte-compiling: most of the 2 GB they unpack is never
+# imported, and compiling all of it is most of an install's time (80 s against 30 s on two
+# cores). Python writes a module's bytecode the first time something imports it, and make's
 # commands write it even where PYTHONDONTWRITEBYTECODE is set (as on some CI machines): else
-# each of a run's five processes would compile its imports again at every start.
+# each of a run's five processes would compile its imports again at every start. uv (from the
+# package registry, into the venv) installs them: it fetches and unpacks in parallel, 15 s
+# against pip's 41 s on a fresh two-core machine; where uv cannot be had, pip does the same.
 unexport PYTHONDONTWRITEBYTECODE
 
 $(STAMP): pyproject.toml
 	@echo "make: creating $(VENV) and installing the project with its dependencies (SUMO, CasADi, Zenoh, ...: a minute or two on a fresh machine)"
 	@$(PY) -m venv $(VENV)
-	@$(BIN)/pip install --quiet --upgrade pip
-	@$(BIN)/pip install --quiet --no-compile --progress-bar off -e '.[test]'
+	@if $(BIN)/pip install --quiet uv; then \
+	  $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]'; \
+	else \
+	  echo "make: uv could not be installed; installing with pip"; \
+	  $(BIN)/pip install --quiet --upgrade pip \
+	  && $(BIN)/pip install --quiet --no-compile --progress-bar off -e '.[test]'; \
+	fi
 	@touch $(STAMP)
 	@echo "make: $(VENV) ready"
 
