@@ -12,19 +12,16 @@ STAMP := $(VENV)/.installed
 # commands write it even where PYTHONDONTWRITEBYTECODE is set (as on some CI machines): else
 # each of a run's five processes would compile its imports again at every start. uv (from the
 # package registry, into the venv) installs them: it fetches and unpacks in parallel, 15 s
-# against pip's 41 s on a fresh two-core machine; where uv cannot be had, pip does the same.
+# against pip's 41 s on a fresh two-core machine; where uv cannot be had or fails, pip does it.
 unexport PYTHONDONTWRITEBYTECODE
 
 $(STAMP): pyproject.toml
 	@echo "make: creating $(VENV) and installing the project with its dependencies (SUMO, CasADi, Zenoh, ...: a minute or two on a fresh machine)"
 	@$(PY) -m venv $(VENV)
-	@if $(BIN)/pip install --quiet uv; then \
-	  $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]'; \
-	else \
-	  echo "make: uv could not be installed; installing with pip"; \
-	  $(BIN)/pip install --quiet --upgrade pip \
-	  && $(BIN)/pip install --quiet --no-compile --progress-bar off -e '.[test]'; \
-	fi
+	@$(BIN)/pip install --quiet uv && $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]' \
+	  || { echo "make: uv could not install the dependencies; installing with pip"; \
+	       $(BIN)/pip install --quiet --upgrade pip \
+	       && $(BIN)/pip install --quiet --no-compile --progress-bar off -e '.[test]'; }
 	@touch $(STAMP)
 	@echo "make: $(VENV) ready"
 
