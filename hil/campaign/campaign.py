@@ -22,7 +22,7 @@ from typing import Any
 from rich.console import Console
 
 from hil.campaign.design import plan_design
-from hil.campaign.execute import RUN_FN, Engine, open_client
+from hil.campaign.execute import RUN_FN, Engine, LazyClient
 from hil.campaign.junit_cases import write_campaign_junit
 from hil.campaign.model import Campaign, CampaignError, load_campaign
 from hil.campaign.points import load_bases, plan_points
@@ -96,18 +96,21 @@ def run_campaign(
     started = time.monotonic()  # from planned to reported: cluster start-up included
     engine: Engine | None = None
     store: Store | None = None
-    n_workers = 0
+    client = LazyClient(scheduler, workers or default_workers(), console)
     try:
-        with open_client(scheduler, workers or default_workers(), console) as client:
-            # the folder's earlier results are cleared only once there is a cluster to run
-            # on: a scheduler that cannot be reached leaves them as they were
+        with client:
+            if not resume or any(p.point_id not in done for p in points):
+                # the folder's earlier results are cleared only once there is a cluster to
+                # run on: a scheduler that cannot be reached leaves them as they were
+                client.get()
             store = _start_store(out_dir, resume, path, code, campaign)
-            n_workers = len(client.scheduler_info()["workers"])
             engine = Engine(client, store, out_dir, code, campaign.kept, console, done, fn)
             with engine:
                 engine.run(points, "design")
                 if campaign.search is not None:
                     breaks = run_search(campaign, groups, code, engine.run)
+            if not client.opened:
+                console.print("every point finished before: no cluster started")
     except KeyboardInterrupt:
         if store is None:  # before the cluster was up: nothing ran, nothing was cleared
             raise
@@ -115,9 +118,11 @@ def run_campaign(
         console.print("[yellow]interrupted[/]: what finished is stored; --resume runs the rest")
     assert store is not None  # the client block made it, or raised
     rows = list(store.rows().values())
-    throughput = _throughput(engine, len(rows), n_workers, started, len(done))
+    throughput = _throughput(engine, len(rows), client.workers, started, len(done))
     if breaks:
         (out_dir / BREAKS_FILE).write_text(json.dumps(breaks, indent=1), encoding="utf-8")
+    else:
+        (out_dir / BREAKS_FILE).unlink(missing_ok=True)  # none of the earlier stands
     factors = (["case"] if campaign.cases else []) + list(campaign.factors)
     meta = {
         "campaign": campaign.name,
@@ -158,7 +163,6 @@ def _start_store(out_dir: Path, resume: bool, path: Path, code: str, campaign: C
     if not resume:
         shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
         (out_dir / RESULTS_FILE).unlink(missing_ok=True)
-    (out_dir / BREAKS_FILE).unlink(missing_ok=True)  # the search runs again, from the store
     store = Store(out_dir)
     (out_dir / "campaign.json").write_text(
         json.dumps(

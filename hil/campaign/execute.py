@@ -147,6 +147,37 @@ def _has_dashboard(cluster: Any) -> bool:
     return "dashboard" in (cluster.scheduler_info.get("services") or {})
 
 
+class LazyClient:
+    """The campaign's dask client, opened (`open_client`) when the first point is to run, and
+    closed on exit: a resumed campaign whose points all finished before starts no cluster
+    (nor imports dask) and only writes its report again."""
+
+    def __init__(self, scheduler: str | None, workers: int, console: Console) -> None:
+        self._args = (scheduler, workers, console)
+        self._stack = contextlib.ExitStack()
+        self._client: Any = None
+        self.workers = 0
+        """The cluster's workers when it was opened (0: never opened)."""
+
+    @property
+    def opened(self) -> bool:
+        return self._client is not None
+
+    def get(self) -> Any:
+        """The client, opening the cluster on first use (CampaignError if it cannot be)."""
+        if self._client is None:
+            client = self._stack.enter_context(open_client(*self._args))
+            self.workers = len(client.scheduler_info()["workers"])
+            self._client = client
+        return self._client
+
+    def __enter__(self) -> LazyClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+
+
 @dataclass
 class Tally:
     """Live counts for the progress bar."""
@@ -172,7 +203,7 @@ class Engine:
 
     def __init__(
         self,
-        client: Any,
+        client: LazyClient,
         store: Store,
         out_root: Path,
         code: str,
@@ -224,14 +255,18 @@ class Engine:
         self, points: Sequence[Point], description: str = "campaign"
     ) -> dict[str, dict[str, Any]]:
         """Run the points not done yet; every point's row by id. On KeyboardInterrupt the
-        points in flight are cancelled and what finished stays stored."""
-        from distributed import as_completed
-
+        points in flight are cancelled and what finished stays stored. The cluster opens
+        when a point is to run, not before."""
         todo = {p.point_id: p for p in points if p.point_id not in self.done}
         self._progress.update(self._task, description=description)
+        if not todo:
+            return {p.point_id: self.done[p.point_id] for p in points}
+        from distributed import as_completed
+
+        client = self.client.get()
         self._progress.update(self._task, total=self._progress.tasks[0].total + len(todo))
         futures = {
-            self.client.submit(
+            client.submit(
                 run_task,
                 p,
                 self.out_root,
@@ -271,6 +306,6 @@ class Engine:
                 self._progress.update(self._task, advance=1, **self._fields())
         except BaseException:
             with contextlib.suppress(Exception):
-                self.client.cancel(list(futures), force=True)
+                client.cancel(list(futures), force=True)
             raise
         return {p.point_id: self.done[p.point_id] for p in points}

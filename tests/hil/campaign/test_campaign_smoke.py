@@ -108,7 +108,12 @@ def test_resume_skips_every_finished_point(smoke: dict[str, Any]) -> None:
     res = campaign("smoke", "--out", str(smoke["out"]), "--workers", "1", "--resume")
     assert res.returncode == 0, res.stderr
     rows, meta = read_results(smoke["out"] / "results.parquet")
-    assert json.loads(meta["throughput"])["ran now"] == 0
+    throughput = json.loads(meta["throughput"])
+    assert throughput["ran now"] == 0
+    # nothing to run, so no cluster: no dashboard, no worker, and the report written anew
+    assert "every point finished before: no cluster started" in res.stdout
+    assert "dashboard:" not in res.stdout and throughput["workers"] == 0
+    assert (smoke["out"] / "breakpoints.json").is_file()  # the search, again from the store
     assert {r["point_id"]: r["wall_s"] for r in rows} == {
         r["point_id"]: r["wall_s"] for r in smoke["rows"]
     }
