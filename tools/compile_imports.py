@@ -1,9 +1,9 @@
 """Import every module of the project once, so that Python writes the bytecode of each and
 of everything they import (`make compiled`).
 
-The dependencies install without byte-compiling (`pip install --no-compile`): most of the
-2 GB they unpack is never imported, and compiling it all is most of an install's time. What
-the project imports is compiled here, once, so that a run's five processes do not each
+The dependencies install without byte-compiling (uv's default, pip's `--no-compile`): most
+of the 2 GB they unpack is never imported, and compiling it all is most of an install's time.
+What the project imports is compiled here, once, so that a run's five processes do not each
 compile the same modules on their first start, and so that they start as fast where
 PYTHONDONTWRITEBYTECODE is set for them. A module a function imports later is compiled the
 first time one does (where bytecode is written: the Makefile writes it for its commands).
