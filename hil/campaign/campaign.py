@@ -96,7 +96,9 @@ def run_campaign(
     started = time.monotonic()  # from planned to reported: cluster start-up included
     engine: Engine | None = None
     store: Store | None = None
-    client = LazyClient(scheduler, workers or default_workers(), console)
+    client = LazyClient(
+        scheduler, workers or default_workers(), console, out_dir / "workers" / "pool.log"
+    )
     try:
         with client:
             if not resume or any(p.point_id not in done for p in points):

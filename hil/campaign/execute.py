@@ -37,7 +37,7 @@ from rich.progress import (
 )
 
 from hil.campaign import worker_setup
-from hil.campaign.forkserver import ForkServer, ForkServerDied
+from hil.campaign.forkserver import ForkPool, ForkServer, ForkServerDied
 from hil.campaign.model import CampaignError, Kept
 from hil.campaign.points import Point
 from hil.campaign.runner import base_row, run_dir_of
@@ -49,24 +49,35 @@ ATTEMPTS = 2
 _servers = threading.local()
 
 
-def _server(out_root: Path) -> ForkServer:
-    """This worker thread's fork server, started on first use or again if it died."""
+def _server(out_root: Path, pool: Path | None) -> ForkServer:
+    """This worker thread's fork server, made on first use or again if it died: forked by the
+    campaign's pool where there is one to reach, else started here."""
     server: ForkServer | None = getattr(_servers, "server", None)
     if server is None or not server.alive():
         name = f"{os.uname().nodename}-{os.getpid()}-{threading.get_ident()}"
-        server = ForkServer(out_root / "workers" / f"{name}.log", out_root / "workers" / "tmp")
-        _servers.server = server
-    return server
+        log, scratch = out_root / "workers" / f"{name}.log", out_root / "workers" / "tmp"
+        server = None
+        if pool is not None:
+            with contextlib.suppress(OSError, ForkServerDied):  # the pool is gone: one of ours
+                server = ForkServer(log, scratch, pool=pool)
+        _servers.server = server or ForkServer(log, scratch)
+    return _servers.server  # type: ignore[no-any-return]
 
 
 def run_task(
-    point: Point, out_root: Path, code: str, kept: Kept, fn: str = RUN_FN
+    point: Point,
+    out_root: Path,
+    code: str,
+    kept: Kept,
+    fn: str = RUN_FN,
+    pool: Path | None = None,
 ) -> dict[str, Any]:
-    """A dask task: the point's row, from a fresh fork; retried once if the fork crashed."""
+    """A dask task: the point's row, from a fresh fork; retried once if the fork crashed.
+    `pool`: the socket of the campaign's `ForkPool` (None: each worker starts its own)."""
     reasons: list[str] = []
     for attempt in range(1, ATTEMPTS + 1):
         try:
-            exit_code, row = _server(out_root).call(fn, point, out_root, code, kept)
+            exit_code, row = _server(out_root, pool).call(fn, point, out_root, code, kept)
         except ForkServerDied as exc:
             reasons.append(str(exc))
             continue
@@ -150,14 +161,21 @@ def _has_dashboard(cluster: Any) -> bool:
 class LazyClient:
     """The campaign's dask client, opened (`open_client`) when the first point is to run, and
     closed on exit: a resumed campaign whose points all finished before starts no cluster
-    (nor imports dask) and only writes its report again."""
+    (nor imports dask) and only writes its report again. The embedded cluster's workers get
+    their fork servers from a `ForkPool` started just before it (its log `pool_log`); the
+    workers of a given scheduler, maybe on other machines, start their own."""
 
-    def __init__(self, scheduler: str | None, workers: int, console: Console) -> None:
+    def __init__(
+        self, scheduler: str | None, workers: int, console: Console, pool_log: Path
+    ) -> None:
         self._args = (scheduler, workers, console)
+        self._pool_log = pool_log
         self._stack = contextlib.ExitStack()
         self._client: Any = None
         self.workers = 0
         """The cluster's workers when it was opened (0: never opened)."""
+        self.pool: Path | None = None
+        """The socket of the embedded cluster's fork pool (None: none)."""
 
     @property
     def opened(self) -> bool:
@@ -166,6 +184,8 @@ class LazyClient:
     def get(self) -> Any:
         """The client, opening the cluster on first use (CampaignError if it cannot be)."""
         if self._client is None:
+            if self._args[0] is None:  # closed after the cluster, whose workers use it
+                self.pool = self._stack.enter_context(ForkPool(self._pool_log)).path
             client = self._stack.enter_context(open_client(*self._args))
             self.workers = len(client.scheduler_info()["workers"])
             self._client = client
@@ -273,6 +293,7 @@ class Engine:
                 self.code,
                 self.kept,
                 self.fn,
+                self.client.pool,
                 key=f"point-{pid}-{time.monotonic_ns()}",
                 pure=False,
             ): p

@@ -176,9 +176,7 @@ def handle(args: argparse.Namespace, _run_fn: RunFn | None, console: Console) ->
         selected = (*selected, PAPER_FAULTS_BENCH)
     with step_progress(console, "benches") as progress:
         benches = run_benches(selected, progress)
-    table = Table(
-        title="benchmarks", caption=f"{cpu_model()}, {len(os.sched_getaffinity(0))} CPUs"
-    )
+    table = Table(title="benchmarks", caption=f"{cpu_model()}, {len(os.sched_getaffinity(0))} CPUs")
     table.add_column("measure")
     table.add_column("value", justify="right")
     for name, bench in benches.items():

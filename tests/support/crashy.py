@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 from pathlib import Path
 from typing import Any
 
@@ -53,3 +54,20 @@ def run_point_warm_spawns(point: Point, out_root: Path, code: str, kept: Kept) -
 
     zygote.Zygote.spawn = counting  # type: ignore[method-assign]
     return {**run_point(point, out_root, code, kept), "spawned": spawned, "rig_pid": os.getpid()}
+
+
+def report_lineage(point: Point, _out_root: Path, _code: str, _kept: Kept) -> dict[str, Any]:
+    """`report_pid`, with the parent of the fork's server."""
+    stat = Path(f"/proc/{os.getppid()}/stat").read_text().rsplit(")", 1)[1].split()
+    return {**report_pid(point, _out_root, _code, _kept), "server_ppid": int(stat[1])}
+
+
+def wait_to_be_stopped(point: Point, out_root: Path, _code: str, _kept: Kept) -> dict[str, Any]:
+    """Say it started, then wait; a SIGTERM (a KeyboardInterrupt in a fork) is written down."""
+    (out_root / "started").write_text(str(os.getpid()))
+    try:
+        time.sleep(60)
+    except KeyboardInterrupt:
+        (out_root / "stopped").touch()
+        raise
+    return {"point_id": point.point_id, "status": "passed"}
