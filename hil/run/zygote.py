@@ -146,8 +146,8 @@ class ForkedProcess:
 
 def zenoh_runtime_threads() -> list[str]:
     """The names of this process's threads that are Zenoh's runtime (`acc-0`, `net-0`, ...).
-    A process's first session starts them and they outlive its close; a fork has none of
-    them, so a session opened in the fork never connects.
+    They run in every process that has opened a session, closed or not; a fork has none
+    of them, so a session opened in the fork never connects.
     Empty where /proc cannot be read."""
     try:
         tasks = os.listdir("/proc/self/task")
