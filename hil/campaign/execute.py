@@ -169,7 +169,7 @@ class LazyClient:
         self, scheduler: str | None, workers: int, console: Console, pool_log: Path
     ) -> None:
         self._args = (scheduler, workers, console)
-        self._pool_log = pool_log
+        self._pool_log: Path | None = pool_log if scheduler is None else None
         self._stack = contextlib.ExitStack()
         self._client: Any = None
         self.workers = 0
@@ -184,7 +184,7 @@ class LazyClient:
     def get(self) -> Any:
         """The client, opening the cluster on first use (CampaignError if it cannot be)."""
         if self._client is None:
-            if self._args[0] is None:  # closed after the cluster, whose workers use it
+            if self._pool_log is not None:  # closed after the cluster, whose workers use it
                 self.pool = self._stack.enter_context(ForkPool(self._pool_log)).path
             client = self._stack.enter_context(open_client(*self._args))
             self.workers = len(client.scheduler_info()["workers"])
