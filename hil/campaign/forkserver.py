@@ -46,6 +46,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
+from rlrws.bus import thread_states
 from rlrws.bus.process_exit import PARENT_ENV, die_with_parent
 from rlrws.common.startup import gc_paused
 
@@ -82,6 +83,7 @@ def _child(request: dict[str, Any], proto: IO[str]) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
         signal.signal(signal.SIGTERM, _interrupt)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        thread_states.keep()  # the child ends with os._exit, never a teardown
         args = pickle.loads(Path(request["args"]).read_bytes())
         result = resolve(request["fn"])(*args)
         out = Path(request["result"])

@@ -55,7 +55,7 @@ import zenoh
 from pydantic import ConfigDict, Field, model_validator
 
 from rlrws.bus import envelope as env_codec
-from rlrws.bus import keys
+from rlrws.bus import keys, thread_states
 from rlrws.bus.access import CredentialsError, Writers
 from rlrws.bus.clock import Clock, SimClock, Timer, WallClock
 from rlrws.bus.config import MAX_PAYLOAD_BYTES, BusSettings, open_session
@@ -77,9 +77,10 @@ def direct_callback(callback: Callable[[zenoh.Sample], None]) -> zenoh.handlers.
     and runs the callback there: one more thread wake-up per message, on a run of 10,000
     messages on two cores. The node's callbacks only parse the envelope and queue the
     message under a lock (they never block, and never call Zenoh), which is what running in
-    the network thread asks of them.
+    the network thread asks of them. Where the process keeps its receiving threads' states
+    (`rlrws.bus.thread_states`), the callback does.
     """
-    return zenoh.handlers.Callback(callback, indirect=False)
+    return zenoh.handlers.Callback(thread_states.kept(callback), indirect=False)
 
 
 def keyed_by_name(

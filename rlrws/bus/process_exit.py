@@ -26,6 +26,8 @@ import sys
 from collections.abc import Callable
 from typing import NoReturn
 
+from rlrws.bus import thread_states
+
 PARENT_ENV = "RLRWS_DIE_WITH_PARENT"
 """The parent's process id, set by a rig for its children (`die_with_parent`)."""
 EXIT_PARENT_GONE = 1
@@ -68,8 +70,10 @@ def exit_code(exc: SystemExit) -> int:
 
 def exit_after(main: Callable[[], int]) -> NoReturn:
     """Run `main` and end the process with its code, skipping the module teardown (and
-    first, for a rig's child, `die_with_parent`)."""
+    first, for a rig's child, `die_with_parent`). Zenoh's receiving threads keep their
+    Python thread states (`rlrws.bus.thread_states`): no teardown frees them."""
     die_with_parent()
+    thread_states.keep()
     try:
         code = main()
     except SystemExit as exc:
