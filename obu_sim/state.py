@@ -37,14 +37,30 @@ class GnssFix:
 
 
 class GnssNoise:
-    """Gaussian horizontal position noise, sigma per axis in metres (the paper's OBU: 0.1 m)."""
+    """Gaussian horizontal position noise, sigma per axis in metres (the paper's OBU: 0.1 m).
+
+    The draws are made `DRAWS_AHEAD` at a time: a generator's draws of n values are its draws
+    of one value n times, in order, so each fix gets the very (east, north) pair one call per
+    fix would, without a NumPy call per fix."""
+
+    DRAWS_AHEAD = 512
 
     def __init__(self, sigma_m: float, seed: int) -> None:
         self._sigma_m = sigma_m
         self._rng = np.random.default_rng(seed)
+        self._drawn: list[float] = []
+        self._next = 0
+
+    def _pair(self) -> tuple[float, float]:
+        if self._next + 2 > len(self._drawn):
+            self._drawn = self._rng.normal(0.0, self._sigma_m, size=self.DRAWS_AHEAD).tolist()
+            self._next = 0
+        i = self._next
+        self._next = i + 2
+        return self._drawn[i], self._drawn[i + 1]
 
     def fix(self, v: VehicleTruth) -> GnssFix:
-        east_m, north_m = (float(n) for n in self._rng.normal(0.0, self._sigma_m, size=2))
+        east_m, north_m = self._pair()
         dlat = math.degrees(north_m / EARTH_RADIUS_M)
         dlon = math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(v.lat_deg))))
         return GnssFix(

@@ -151,18 +151,25 @@ _GRANT_DECODER = msgspec.json.Decoder(Grant)
 _ACK_DECODER = msgspec.json.Decoder(_AckWire)
 
 
-@dataclass(order=True, slots=True)
+@dataclass(slots=True)
 class _Due:
-    """A released message; the order is the lockstep tie rule (time, publisher, key, seq)."""
+    """A released message, queued under its key in the lockstep tie rule's order (`_due_key`)."""
 
     t_s: float
     publisher: str
     key: str
     seq: int
     arrival: int
-    stream: int = field(compare=False)
-    envelope: Envelope = field(compare=False)
-    payload: bytes = field(compare=False)
+    stream: int
+    envelope: Envelope
+    payload: bytes
+
+
+def _due_key(due: _Due) -> tuple[float, str, str, int, int, _Due]:
+    """The heap entry of `due`: (time, publisher, key, seq, arrival) then the message. The
+    arrival count is unique, so tuples compare in C and never reach the message itself (a
+    dataclass's `__lt__` is a Python call per comparison, about 20,000 a warner's run)."""
+    return (due.t_s, due.publisher, due.key, due.seq, due.arrival, due)
 
 
 @dataclass(slots=True)
@@ -188,7 +195,7 @@ class EventQueue:
     def __init__(self) -> None:
         self._held: dict[tuple[int, str, str], deque[tuple[Envelope, bytes]]] = {}
         self._released: dict[tuple[int, str, str], int] = {}
-        self._due: list[_Due] = []
+        self._due: list[tuple[float, str, str, int, int, _Due]] = []
         self._timers: list[Timer] = []
         self._arrivals = 0
         self.foreign_dropped = 0
@@ -229,15 +236,17 @@ class EventQueue:
             self._arrivals += 1
             heapq.heappush(
                 self._due,
-                _Due(
-                    envelope.deliver_at_s,
-                    envelope.publisher,
-                    envelope.key,
-                    envelope.seq,
-                    self._arrivals,
-                    ident[0],
-                    envelope,
-                    payload,
+                _due_key(
+                    _Due(
+                        envelope.deliver_at_s,
+                        envelope.publisher,
+                        envelope.key,
+                        envelope.seq,
+                        self._arrivals,
+                        ident[0],
+                        envelope,
+                        payload,
+                    )
                 ),
             )
             done += 1
@@ -248,7 +257,7 @@ class EventQueue:
 
     def next_event_s(self) -> float:
         """The earliest time of anything pending here (released or not, message or timer)."""
-        times = [self._due[0].t_s] if self._due else []
+        times = [self._due[0][0]] if self._due else []
         times += [held[0][0].deliver_at_s for held in self._held.values() if held]
         times += [timer.due_s for timer in self._timers]
         return min(times, default=math.inf)
@@ -262,13 +271,13 @@ class EventQueue:
         """
         due, timers = self._due, self._timers
         while True:
-            msg_t = due[0].t_s if due else math.inf
+            msg_t = due[0][0] if due else math.inf
             timer, timer_t = None, math.inf
             for candidate in timers:  # the first of the earliest: the order they were added
                 if candidate.due_s < timer_t:
                     timer, timer_t = candidate, candidate.due_s
             if msg_t <= timer_t and msg_t <= t_s:
-                yield heapq.heappop(due)
+                yield heapq.heappop(due)[-1]
             elif timer is not None and timer_t <= t_s:
                 yield timer
             else:
