@@ -79,12 +79,16 @@ def test_a_campaign_on_a_scheduler_and_workers_started_by_hand(tmp_path: Path) -
 
 
 def _left(sid: int, folder: Path) -> list[psutil.Process]:
-    """The campaign's processes still there: its session (client, cluster, fork servers, the
-    runs' rigs) and the runs' children, which have sessions of their own and a config file
-    in the folder on their command line."""
+    """The campaign's processes still running: its session (client, cluster, fork servers,
+    the runs' rigs) and the runs' children, which have sessions of their own and a config file
+    in the folder on their command line. A zombie has ended (as `hil.run.processes` counts
+    it): one whose parent is gone waits for the machine's init to reap it, on init's time (the
+    client's multiprocessing resource tracker ends so, after the client)."""
     out = []
     for proc in psutil.process_iter():
         try:
+            if proc.status() == psutil.STATUS_ZOMBIE:
+                continue
             if os.getsid(proc.pid) == sid or str(folder) in " ".join(proc.cmdline()):
                 out.append(proc)
         except (ProcessLookupError, PermissionError, psutil.Error):
