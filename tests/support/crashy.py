@@ -63,8 +63,11 @@ def report_lineage(point: Point, _out_root: Path, _code: str, _kept: Kept) -> di
 
 
 def wait_to_be_stopped(point: Point, out_root: Path, _code: str, _kept: Kept) -> dict[str, Any]:
-    """Say it started, then wait; a SIGTERM (a KeyboardInterrupt in a fork) is written down."""
-    (out_root / "started").write_text(str(os.getpid()))
+    """Say it started (its pid, in a file that appears whole: the test polls for it), then
+    wait; a SIGTERM (a KeyboardInterrupt in a fork) is written down."""
+    started = out_root / "started"
+    started.with_suffix(".tmp").write_text(str(os.getpid()))
+    started.with_suffix(".tmp").replace(started)
     try:
         time.sleep(60)
     except KeyboardInterrupt:
