@@ -7,7 +7,10 @@ CPU, and the rig waits for it at the end of every run. So the console scripts ru
 then the exit handlers, flush what is buffered, and end the process with `os._exit`.
 
 `main` itself still returns its exit code, so tests and other callers in the same interpreter
-are not affected. An uncaught exception is left to Python (traceback, code 1, full teardown).
+are not affected. An uncaught exception ends the process the same quick way, with its traceback
+and code 1: a teardown with a Zenoh session still open can abort in Zenoh's runtime (SIGABRT,
+about 1 in 12 with samples arriving), and would free the receiving threads' Python thread
+states under them (`rlrws.bus.thread_states`).
 
 A process started by a rig also dies with it (`die_with_parent`): the rig names itself in
 `RLRWS_DIE_WITH_PARENT`, so a killed rig never leaves a run's processes waiting for grants
@@ -23,6 +26,7 @@ import logging
 import os
 import signal
 import sys
+import traceback
 from collections.abc import Callable
 from typing import NoReturn
 
@@ -78,6 +82,9 @@ def exit_after(main: Callable[[], int]) -> NoReturn:
         code = main()
     except SystemExit as exc:
         code = exit_code(exc)
+    except Exception:  # noqa: BLE001 - reported as Python would, then the quick exit
+        traceback.print_exc()
+        code = 1
     atexit._run_exitfuncs()  # what atexit handlers there are still run, logging's among them
     logging.shutdown()
     for stream in (sys.stdout, sys.stderr):

@@ -115,9 +115,14 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Receive
             lambda: [client.subscribe_unheard(), *(recording.put(*p) for p in _payloads())],
             lambda: _unheard(client),
         )
+        # subscribing again here too: the client answers a refused subscription at most every
+        # RETRY_S, so a refusal that comes sooner after its last try is left to this loop
         _until(
             lambda: set(PROBES) <= set(client.received.messages),
-            lambda: recording.put("probe", "ready", b'{"ready": true}'),
+            lambda: [
+                client.subscribe_unheard(),
+                recording.put("probe", "ready", b'{"ready": true}'),
+            ],
         )
         for payload in _payloads():
             recording.put(*payload)

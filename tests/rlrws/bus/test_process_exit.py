@@ -82,6 +82,24 @@ def test_an_uncaught_error_keeps_its_traceback() -> None:
     assert "RuntimeError: boom" in res.stderr
 
 
+def test_an_uncaught_error_leaves_without_the_teardown() -> None:
+    """Its exit handlers run, its traceback is printed, and the interpreter is not torn down:
+    a teardown would wait for the thread that never ends (and with a Zenoh session open can
+    abort in Zenoh's runtime)."""
+    res = run_script(
+        """
+        import threading
+        atexit.register(lambda: print("handler ran"))
+        def main():
+            threading.Thread(target=threading.Event().wait).start()  # never ends, not a daemon
+            raise RuntimeError("boom")
+        exit_after(main)
+        """
+    )
+    assert res.returncode == 1
+    assert "RuntimeError: boom" in res.stderr and "handler ran" in res.stdout
+
+
 CHILD = textwrap.dedent(
     """
     import os, signal, sys, time
