@@ -56,12 +56,19 @@ def _server(out_root: Path, pool: Path | None) -> ForkServer:
     if server is None or not server.alive():
         name = f"{os.uname().nodename}-{os.getpid()}-{threading.get_ident()}"
         log, scratch = out_root / "workers" / f"{name}.log", out_root / "workers" / "tmp"
-        server = None
-        if pool is not None:
-            with contextlib.suppress(OSError, ForkServerDied):  # the pool is gone: one of ours
-                server = ForkServer(log, scratch, pool=pool)
-        _servers.server = server or ForkServer(log, scratch)
-    return _servers.server  # type: ignore[no-any-return]
+        server = _pool_server(log, scratch, pool) or ForkServer(log, scratch)
+        _servers.server = server
+    return server
+
+
+def _pool_server(log: Path, scratch: Path, pool: Path | None) -> ForkServer | None:
+    """A server forked by the campaign's pool; None without a pool, or if it is gone."""
+    if pool is None:
+        return None
+    try:
+        return ForkServer(log, scratch, pool=pool)
+    except (OSError, ForkServerDied):
+        return None
 
 
 def run_task(

@@ -27,7 +27,6 @@ up, as the death of a worker's own server would.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import importlib
 import json
 import os
@@ -47,7 +46,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from rlrws.bus import thread_states
-from rlrws.bus.process_exit import PARENT_ENV, die_with_parent
+from rlrws.bus.process_exit import PARENT_ENV, die_with_parent, signal_on_parent_death
 from rlrws.common.startup import gc_paused
 
 WARM_MODULES = (
@@ -61,7 +60,6 @@ WARM_MODULES = (
 )
 """What the server imports once (the rig process's start-up); then `hil.run.zygote.warm`, the
 start-up of the run's own processes, which each run's zygote forks warm."""
-_PR_SET_PDEATHSIG = 1
 
 
 def _interrupt(_signum: int, _frame: object) -> None:
@@ -79,8 +77,7 @@ def _child(request: dict[str, Any], proto: IO[str]) -> None:
     code = 0
     try:
         proto.close()
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        signal_on_parent_death(signal.SIGTERM)
         signal.signal(signal.SIGTERM, _interrupt)
         signal.signal(signal.SIGINT, signal.default_int_handler)
         thread_states.keep()  # the child ends with os._exit, never a teardown
@@ -199,8 +196,7 @@ def _serve_connection(conn: socket.socket, pool: int) -> None:
     """In the pool's fork: serve one worker on `conn`; never returns."""
     code = 0
     try:
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        signal_on_parent_death(signal.SIGTERM)
         if os.getppid() != pool:
             os._exit(0)
         requests = conn.makefile("r", encoding="utf-8")

@@ -56,10 +56,9 @@ from typing import Any, NoReturn
 
 import setproctitle
 
-from rlrws.bus.process_exit import exit_after
+from rlrws.bus.process_exit import exit_after, signal_on_parent_death
 from rlrws.common.startup import gc_paused
 
-_PR_SET_PDEATHSIG = 1
 _PR_SET_CHILD_SUBREAPER = 36
 _REPARENT_TIMEOUT_S = 5.0
 _ZENOH_THREAD_PREFIXES = ("acc-", "app-", "net-", "rx-", "tx-")
@@ -253,7 +252,7 @@ def _serve(sock: socket.socket, rig: int, prepare: Callable[[], object] | None =
         atexit._clear()  # the exit handlers of the process forked from are its own, not its forks'
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the rig's Ctrl-C is the rig's
-        _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+        signal_on_parent_death(signal.SIGKILL)
         if os.getppid() != rig:
             os._exit(0)
         if prepare is not None:

@@ -104,15 +104,19 @@ class Timer:
     """False: the handler never publishes (lockstep then knows the node is silent until its
     next sending timer; publishing anyway is refused)."""
     due_s: float = field(init=False, repr=False, compare=False)
-    """The time of the next firing, phase_s + k * period_s: kept as `k` moves (`start_at`,
-    `fired`), as the lockstep queue reads it for every timer at every event it pops."""
+    """The time of the next firing, phase_s + k * period_s: kept as `k` moves (`_at`), as
+    the lockstep queue reads it for every timer at every event it pops."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.period_s) and self.period_s > 0):
             raise ValueError(f"timer period_s must be a positive number, got {self.period_s}")
         if not math.isfinite(self.phase_s):
             raise ValueError(f"timer phase_s must be finite, got {self.phase_s}")
-        self.due_s = self.phase_s + self.k * self.period_s
+        self._at(self.k)
+
+    def _at(self, k: int) -> None:
+        self.k = k
+        self.due_s = self.phase_s + k * self.period_s
 
     def start_at(self, t_s: float) -> None:
         """Make the next firing the first tick at or after `t_s`."""
@@ -121,10 +125,8 @@ class Timer:
             k -= 1
         while self.phase_s + k * self.period_s < t_s:
             k += 1
-        self.k = k
-        self.due_s = self.phase_s + k * self.period_s
+        self._at(k)
 
     def fired(self) -> None:
         """Move to the next tick."""
-        self.k += 1
-        self.due_s = self.phase_s + self.k * self.period_s
+        self._at(self.k + 1)

@@ -153,23 +153,19 @@ _ACK_DECODER = msgspec.json.Decoder(_AckWire)
 
 @dataclass(slots=True)
 class _Due:
-    """A released message, queued under its key in the lockstep tie rule's order (`_due_key`)."""
+    """A released message: its delivery time, the stream it came on, what it carries."""
 
     t_s: float
-    publisher: str
-    key: str
-    seq: int
-    arrival: int
     stream: int
     envelope: Envelope
     payload: bytes
 
 
-def _due_key(due: _Due) -> tuple[float, str, str, int, int, _Due]:
-    """The heap entry of `due`: (time, publisher, key, seq, arrival) then the message. The
-    arrival count is unique, so tuples compare in C and never reach the message itself (a
-    dataclass's `__lt__` is a Python call per comparison, about 20,000 a warner's run)."""
-    return (due.t_s, due.publisher, due.key, due.seq, due.arrival, due)
+_Queued = tuple[float, str, str, int, int, _Due]
+"""A released message in the queue's heap under its lockstep tie rule's key: (time,
+publisher, key, seq, arrival). The arrival count is unique, so entries compare in C and never
+reach the message itself (a dataclass's `__lt__` is a Python call per comparison, about
+20,000 a warner's run)."""
 
 
 @dataclass(slots=True)
@@ -195,7 +191,7 @@ class EventQueue:
     def __init__(self) -> None:
         self._held: dict[tuple[int, str, str], deque[tuple[Envelope, bytes]]] = {}
         self._released: dict[tuple[int, str, str], int] = {}
-        self._due: list[tuple[float, str, str, int, int, _Due]] = []
+        self._due: list[_Queued] = []
         self._timers: list[Timer] = []
         self._arrivals = 0
         self.foreign_dropped = 0
@@ -234,20 +230,11 @@ class EventQueue:
         while done < need and held:
             envelope, payload = held.popleft()
             self._arrivals += 1
+            t_s = envelope.deliver_at_s
+            due = _Due(t_s, ident[0], envelope, payload)
             heapq.heappush(
                 self._due,
-                _due_key(
-                    _Due(
-                        envelope.deliver_at_s,
-                        envelope.publisher,
-                        envelope.key,
-                        envelope.seq,
-                        self._arrivals,
-                        ident[0],
-                        envelope,
-                        payload,
-                    )
-                ),
+                (t_s, envelope.publisher, envelope.key, envelope.seq, self._arrivals, due),
             )
             done += 1
         self._released[ident] = done

@@ -38,6 +38,15 @@ EXIT_PARENT_GONE = 1
 _PR_SET_PDEATHSIG = 1
 
 
+def signal_on_parent_death(sig: int) -> None:
+    """Have the kernel send `sig` to this process when its parent ends (Linux's
+    `PR_SET_PDEATHSIG`; nothing elsewhere). Check the parent is still there afterwards: a
+    parent gone before is no death to signal."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, sig)
+
+
 def die_with_parent() -> None:
     """If `RLRWS_DIE_WITH_PARENT` names this process's parent: get SIGTERM when the parent
     dies (Linux), and if it has died already (while this process imported), leave now.
@@ -54,9 +63,7 @@ def die_with_parent() -> None:
     except ValueError:
         print(f"{PARENT_ENV}={value!r} is not a process id: ignored", file=sys.stderr)
         return
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    signal_on_parent_death(signal.SIGTERM)
     if os.getppid() != parent:  # checked after arming: no death falls between the two
         print(f"parent process {parent} is gone: not starting", file=sys.stderr)
         os._exit(EXIT_PARENT_GONE)

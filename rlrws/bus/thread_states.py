@@ -37,11 +37,6 @@ def keep() -> None:
     _keeping = True
 
 
-def keeping() -> bool:
-    """Whether this process keeps its receiving threads' states (`keep`)."""
-    return _keeping
-
-
 def kept(callback: Callable[[_T], None]) -> Callable[[_T], None]:
     """`callback`, keeping its thread's state from its first call on, where `keep` was
     called before; `callback` itself otherwise."""

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import sys
 import threading
 import time
@@ -15,21 +14,16 @@ import time
 import zenoh
 
 from rlrws.bus import thread_states
+from rlrws.bus.bench import free_port
 from rlrws.bus.config import BusSettings, open_session
 from rlrws.bus.node import direct_callback
 
 WAIT_S = 20.0
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 def probe(n: int) -> list[int]:
     """`n` samples from one session to another over loopback TCP; each callback's count."""
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     listener = open_session(BusSettings(endpoints=[endpoint], listen=True, mode="peer"))
     talker = open_session(BusSettings(endpoints=[endpoint], mode="peer"))
     local = threading.local()
