@@ -22,7 +22,6 @@ from hil.cli.arguments import (
     rig_run_fn,
 )
 from hil.judge.metrics import lookup_metric
-from hil.run.hub import free_port
 from hil.run.participants import RECORDING_FILE
 from hil.run.zygote import run_launcher
 from hil.scenarios.driver_params import driver_names
@@ -31,6 +30,7 @@ from hil.scenarios.warners import warner_choices
 from hil.suite.matrix import RunFn
 from hil.suite.progress import step_progress
 from hil.writeup.run_folder import is_unfinished, say_unfinished
+from rlrws.bus.config import free_port
 from rlrws.bus.foxglove_settings import (
     DEFAULT_PORT,
     FoxgloveSettings,

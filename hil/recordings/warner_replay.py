@@ -52,7 +52,7 @@ from mcap.reader import make_reader
 from pydantic import BaseModel, ValidationError
 
 from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S, DutSettings, command_warner
-from hil.run.hub import RunCredentials, free_port, hub_process, hub_refusals
+from hil.run.hub import RunCredentials, hub_process, hub_refusals
 from hil.run.participants import (
     GEOMETRY_FILE,
     PARTICIPANTS,
@@ -74,7 +74,7 @@ from hil.run.processes import (
 from hil.suite.progress import StepProgress, no_progress
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import keys
-from rlrws.bus.config import BusSettings
+from rlrws.bus.config import BusSettings, free_port
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.lockstep import LockstepError
 from rlrws.bus.mcap_format import METADATA_NAME, raw_payload, raw_times

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import atexit
 import shutil
-import socket
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,13 +22,6 @@ from hil.run.private_dir import make_private_dir, sweep_stale
 from hil.run.processes import Launcher, ManagedProcess, WarmStart
 from rlrws.bus.access import HUB, HUB_MODULE, write_run_credentials
 from rlrws.bus.hub import refusals
-
-
-def free_port() -> int:
-    """A free TCP port on loopback for the run's hub."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 @dataclass(frozen=True, slots=True)

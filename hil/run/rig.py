@@ -35,7 +35,7 @@ from hil.judge.vs_unaided import Outcome, Unaided, outcome_of
 from hil.run.bus_session import BusSession, Closing, start_session
 from hil.run.dut_command import DEFAULT_DUT_TIMEOUT_S, EXTERNAL, DutSilent, split_command
 from hil.run.fault_control import build_rig_faults
-from hil.run.hub import RunCredentials, free_port
+from hil.run.hub import RunCredentials
 from hil.run.launch import LaunchPlan, effective_scenario, plan_launch, run_table, write_world_files
 from hil.run.loop import NoWarnings, WarningAges, WarningSource, run_loop
 from hil.run.participants import (
@@ -63,6 +63,7 @@ from hil.writeup.run_folder import (
     discard_write_up,
     write_run_json,
 )
+from rlrws.bus.config import free_port
 from rlrws.bus.lockstep import LockstepError
 
 

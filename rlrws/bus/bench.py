@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -29,7 +28,7 @@ import numpy as np
 
 from rlrws.bus import keys
 from rlrws.bus.access import HUB, HUB_MODULE, AccessPolicy, UserAccess, write_run_credentials
-from rlrws.bus.config import BusSettings
+from rlrws.bus.config import BusSettings, free_port
 from rlrws.bus.coordinator import LockstepCoordinator
 from rlrws.bus.demo import DemoSettings
 from rlrws.bus.envelope import Envelope
@@ -37,13 +36,6 @@ from rlrws.bus.link import DEFAULT_LATENCY_S, LinkSettings
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.bus.process_exit import PARENT_ENV
 from rlrws.common.input_errors import OneLineParser
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 @contextmanager

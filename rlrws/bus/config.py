@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 import tomllib
 from pathlib import Path
 from typing import Any, Literal, TypeVar
@@ -44,6 +45,15 @@ from rlrws.common.settings_file import SETTINGS_DIR, SettingsPath, StrictNumbers
 from rlrws.common.toml_text import loads_toml
 
 DEFAULT_PORT = 7447
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free right now: a run's or a bench's hub listens on it."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
 MAX_PAYLOAD_BYTES = 60_000
 """The largest payload a node sends: the LowLatency transport does not fragment, so a message
 with its key and attachment must fit one 65,535-byte batch (the largest here, a MAP or the

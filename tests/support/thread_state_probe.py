@@ -14,8 +14,7 @@ import time
 import zenoh
 
 from rlrws.bus import thread_states
-from rlrws.bus.bench import free_port
-from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.config import BusSettings, free_port, open_session
 from rlrws.bus.node import direct_callback
 
 WAIT_S = 20.0

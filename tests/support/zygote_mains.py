@@ -15,10 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hil.run.hub import free_port
 from hil.run.processes import ManagedProcess, WarmStart
 from hil.run.zygote import Zygote, ZygoteError
-from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.config import BusSettings, free_port, open_session
 
 BURN_CPU_S = 0.2
 PREPARE_BANNER = "the zygote's preparation printed this"

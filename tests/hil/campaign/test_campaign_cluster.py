@@ -14,7 +14,7 @@ import psutil
 import pytest
 
 from hil.campaign.store import read_results
-from hil.run.hub import free_port
+from rlrws.bus.config import free_port
 
 pytestmark = pytest.mark.hil
 CLI = [sys.executable, "-m", "hil.cli.main", "campaign"]

@@ -29,9 +29,9 @@ from support.shared_runs import SharedRuns
 
 from hil.display.frames import FrameBuilder
 from hil.display.recording import load_recording
-from hil.run.hub import free_port
 from hil.run.participants import RECORDING_FILE, WARNER
 from hil.writeup.browser import CHROMIUM, CHROMIUM_ARGS
+from rlrws.bus.config import free_port
 from rlrws.common.display import CUE_RGB, GREEN, warning_cue
 from rlrws.messages.heartbeat import Heartbeat
 

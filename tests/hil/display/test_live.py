@@ -19,11 +19,10 @@ from websockets.sync.client import connect
 from hil.display.app import make_app
 from hil.display.live import SILENT_S, LiveSource
 from hil.run.display_process import DISPLAY, display
-from hil.run.hub import free_port
 from hil.run.participants import PARTICIPANTS, WARNER, access_policy
 from rlrws.bus import keys
 from rlrws.bus.access import HUB, write_run_credentials
-from rlrws.bus.config import BusSettings, open_session
+from rlrws.bus.config import BusSettings, free_port, open_session
 from rlrws.bus.envelope import Envelope, encode
 from rlrws.bus.node import Node, NodeSettings
 from rlrws.messages.heartbeat import Heartbeat

@@ -18,9 +18,9 @@ from support.foxglove_client import SUBPROTOCOLS, FoxgloveClient, Received
 from support.foxglove_schemas import protobuf_message, schema_at, schema_value
 from support.lockstep_runs import run_ok
 
-from hil.run.hub import free_port
 from hil.run.rig import run_scenario
 from hil.scenarios import load_scenario
+from rlrws.bus.config import free_port
 
 LAYOUT = Path(__file__).resolve().parents[3] / "docs" / "foxglove-layout.json"
 WARNING = "/rlrws-warner/warner/warning"

@@ -14,7 +14,7 @@ from rlrws.app.canport import CanSettings, PythonCanPort
 from rlrws.app.main import build
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, dbc, keys
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 from rlrws.common.types import WarningStatus
 from rlrws.messages.can_frames import ClusterWarning, VehicleDynamics
 

@@ -38,7 +38,7 @@ from rlrws.app.freshness import StalenessSettings
 from rlrws.app.inputs import InputSettings
 from rlrws.bus import BusSettings, Envelope, Node, NodeSettings, keys
 from rlrws.bus.access import HUB, write_run_credentials
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 
 pytestmark = [pytest.mark.processes, pytest.mark.timeout(240)]
 

@@ -21,8 +21,8 @@ import zenoh
 from support.chain_world import PROCESSES, Chain, signal_truth, start_chain, vehicles_truth
 
 from rlrws.bus import BusSettings, NodeSettings, dbc, keys, open_session
-from rlrws.bus.bench import free_port
 from rlrws.bus.can_zenoh import encode_can_frame
+from rlrws.bus.config import free_port
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_spat
 from rlrws.messages.can_frames import RadarLead

@@ -14,7 +14,7 @@ import pytest
 from support.chain_world import Chain, lockstep_run, start_chain
 
 from rlrws.bus import BusSettings, NodeSettings
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 
 T0 = datetime(2026, 12, 31, 23, 59, 58, tzinfo=UTC)  # hour and year roll over at t = 2 s
 STEP_S = 0.1

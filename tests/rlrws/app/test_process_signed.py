@@ -12,7 +12,7 @@ import pytest
 from support.chain_world import Chain, lockstep_run, start_chain
 
 from rlrws.bus import BusSettings, NodeSettings, keys
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 from rlrws.dot2.certificates import PSID_SPAT_MAP
 from rlrws.dot2.pki import generate, load_signer
 from rlrws.j2735 import (

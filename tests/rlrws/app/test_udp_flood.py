@@ -28,7 +28,7 @@ import pytest
 from rlrws.app.main import build
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import BusSettings, Node, NodeSettings, keys
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 from rlrws.j2735 import encode_frame
 from rlrws.j2735.examples import rig_spat
 

@@ -23,7 +23,7 @@ from support.one_lane import GEOMETRY
 from rlrws.app.main import build
 from rlrws.app.settings import WarnerAppSettings
 from rlrws.bus import BusSettings, Node, NodeSettings, keys
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 from rlrws.common.udp import parse_udp_address
 from rlrws.dot2.certificates import CURVE, PSID_BSM, PSID_SPAT_MAP, issue
 from rlrws.dot2.pki import generate, load_certificate, load_private_key, load_signer

@@ -134,8 +134,7 @@ def test_the_warner_process_stops_with_an_error_when_its_core_cannot_be_built(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
     from rlrws.app import main as warner_main
-    from rlrws.bus.bench import free_port
-    from rlrws.bus.config import BusSettings
+    from rlrws.bus.config import BusSettings, free_port
     from rlrws.bus.node import Node, NodeSettings
 
     def broken(_settings: ProposedSettings) -> ProposedWarner:
@@ -192,8 +191,7 @@ def test_the_warner_process_says_ready_only_once_its_core_is_built(
     """Its heartbeat: `"ready": false` while the core loads (a rig gives it a CPU core of its
     own meanwhile, `hil.run.cpus`), true after."""
     from rlrws.app import main as warner_main
-    from rlrws.bus.bench import free_port
-    from rlrws.bus.config import BusSettings
+    from rlrws.bus.config import BusSettings, free_port
     from rlrws.bus.node import Node, NodeSettings
 
     release = threading.Event()

@@ -26,7 +26,7 @@ from support.warner_inputs import (
 from rlrws.app.freshness import Input
 from rlrws.app.inputs import BacklogLosses, InputSettings, v2x_slot
 from rlrws.bus import BusSettings, Drops, Envelope, Node, NodeSettings, keys
-from rlrws.bus.bench import free_port
+from rlrws.bus.config import free_port
 from rlrws.common.display import NO_COLOR
 from rlrws.common.types import WarningStatus
 

@@ -9,8 +9,7 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from rlrws.bus.bench import free_port
-from rlrws.bus.config import BusSettings, check_loopback_only
+from rlrws.bus.config import BusSettings, check_loopback_only, free_port
 
 _run_ids = itertools.count()
 

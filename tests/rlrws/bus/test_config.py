@@ -85,7 +85,7 @@ def test_zenoh_default_config_is_refused() -> None:
 
 
 def test_unreachable_hub_is_a_clear_error() -> None:
-    from rlrws.bus.bench import free_port
+    from rlrws.bus.config import free_port
 
     settings = BusSettings(endpoints=[f"tcp/127.0.0.1:{free_port()}"], connect_timeout_s=0.2)
     with pytest.raises(ConnectionError, match="cannot connect to"):
