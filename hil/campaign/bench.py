@@ -11,7 +11,8 @@ compared with the campaign's: `campaign_identical_runs` counts the points whose
 metrics.json and trajectory.csv are byte-identical.
 
 Beside them, the CPU of a warm single-red run, every process's own, whole and cut to 15 s
-(`hil.campaign.run_cpu`): `run_cpu_s_p50` and `steady_cpu_ms_per_sim_s`, what bounds the rate.
+(`hil.campaign.run_cpu`): `run_cpu_s_p50` and `steady_cpu_ms_per_sim_s`, what bounds the rate,
+and the same loop with the warner's core in-process (`mil_cpu_s_p50`), the floor under them.
 
 Sixteen points: the campaign's start-up (the cluster, two fork servers importing the rig and
 warming the processes' start-up, about 4 s) is a fixed cost that a campaign of eight points

@@ -16,6 +16,12 @@ medians, in all and per process. One run of each length goes first and is not co
 fills the unaided run's cache and the OS's file caches, as the first point of a campaign
 does).
 
+Beside them, the floor a run's plumbing stands on: the same scenario in the loop with the
+warner's core called in-process (`hil.run.mil`: SUMO, the driver, the oracle, the core at the
+process's rates; no J2735, no bus, no processes, no shell), each in a fresh fork of the same
+server, its CPU its own `getrusage`: `mil_cpu_s_p50`, `mil_steady_cpu_ms_per_sim_s`, and
+`run_over_mil`, the run's CPU over the floor's.
+
 `python -m hil.campaign.run_cpu [--runs N] [--json FILE]` runs it alone (about 10 s of CPU a
 pair of runs); `rlrws-hil bench --campaign` includes it.
 """
@@ -42,6 +48,7 @@ RUNS = 3
 RIG = "rig"
 ZYGOTE = "zygote"
 MEASURE_FN = "hil.campaign.run_cpu:measure_run"
+MEASURE_MIL_FN = "hil.campaign.run_cpu:measure_mil"
 
 
 class CountingLauncher:
@@ -100,34 +107,55 @@ def measure_run(duration_s: float | None, out_dir: Path) -> dict[str, float]:
     return by_process
 
 
+def measure_mil(duration_s: float | None) -> float:
+    """In a fresh fork of a warm fork server: single-red (cut to `duration_s`; None: whole)
+    in the loop with the core in-process (`hil.run.mil`), and its CPU seconds."""
+    from hil.run.mil import run_mil
+    from hil.scenarios.loader import load_scenario
+
+    scenario = load_scenario(SCENARIO)
+    if duration_s is not None:
+        scenario = scenario.model_copy(update={"duration_s": duration_s})
+    run_mil(scenario, scenario.warner)
+    return _cpu_s(resource.RUSAGE_SELF)
+
+
 def _medians(samples: list[dict[str, float]]) -> dict[str, float]:
     names = sorted({name for sample in samples for name in sample})
     return {n: statistics.median(s.get(n, 0.0) for s in samples) for n in names}
 
 
 def run_cpu_bench(out_root: Path | None = None, runs: int = RUNS) -> dict[str, Any]:
-    """`run_cpu_s_p50`, `steady_cpu_ms_per_sim_s` and their split by process (the module)."""
+    """`run_cpu_s_p50`, `steady_cpu_ms_per_sim_s`, their split by process and the in-process
+    floor beside them (the module)."""
     from hil.scenarios.loader import load_scenario
 
     full_s = load_scenario(SCENARIO).duration_s
     out_root = Path(out_root or tempfile.mkdtemp(prefix="bench-run-cpu-"))
     server = ForkServer(out_root / "forkserver.log", out_root / "tmp")
     samples: dict[float, list[dict[str, float]]] = {full_s: [], CUT_S: []}
+    mil: dict[float, list[float]] = {full_s: [], CUT_S: []}
     try:
         for i in range(runs + 1):
             for duration_s in (full_s, CUT_S):
                 run_dir = out_root / f"{SCENARIO}-{duration_s:g}s-{i}"
-                code, cpu = server.call(MEASURE_FN, duration_s, run_dir)
-                if cpu is None:
-                    raise RuntimeError(f"the measured run's process failed (exit code {code})")
+                cpu = _call(server, MEASURE_FN, duration_s, run_dir)
+                mil_cpu = _call(server, MEASURE_MIL_FN, duration_s)
                 if i:  # the first pair warms the caches
                     samples[duration_s].append(cpu)
+                    mil[duration_s].append(mil_cpu)
     finally:
         server.close()
     full, cut = _medians(samples[full_s]), _medians(samples[CUT_S])
     totals = {d: statistics.median(sum(s.values()) for s in samples[d]) for d in samples}
+    mil_p50 = {d: statistics.median(values) for d, values in mil.items()}
     steady_s = full_s - CUT_S
     return {
+        "mil_cpu_s_p50": round(mil_p50[full_s], 3),
+        "mil_steady_cpu_ms_per_sim_s": round(
+            (mil_p50[full_s] - mil_p50[CUT_S]) / steady_s * 1e3, 1
+        ),
+        "run_over_mil": round(totals[full_s] / mil_p50[full_s], 2),
         "run_cpu_runs": runs,
         "run_cpu_s_p50": round(totals[full_s], 3),
         "run_cpu_s_15s_p50": round(totals[CUT_S], 3),
@@ -138,6 +166,13 @@ def run_cpu_bench(out_root: Path | None = None, runs: int = RUNS) -> dict[str, A
             n: round((full[n] - cut.get(n, 0.0)) / steady_s * 1e3, 1) for n in full
         },
     }
+
+
+def _call(server: ForkServer, fn: str, *args: Any) -> Any:
+    code, result = server.call(fn, *args)
+    if result is None:
+        raise RuntimeError(f"the measured run's process failed (exit code {code})")
+    return result
 
 
 def main(argv: Sequence[str] | None = None) -> int:
