@@ -19,11 +19,11 @@ does).
 Beside them, the floor a run's plumbing stands on: the same scenario in the loop with the
 warner's core called in-process (`hil.run.mil`: SUMO, the driver, the oracle, the core at the
 process's rates; no J2735, no bus, no processes, no shell), each in a fresh fork of the same
-server, its CPU its own `getrusage`: `mil_cpu_s_p50`, `mil_steady_cpu_ms_per_sim_s`, and
-`run_over_mil`, the run's CPU over the floor's.
+server, its CPU its own `getrusage`: `mil_cpu_s_p50`, `mil_cpu_s_15s_p50`,
+`mil_steady_cpu_ms_per_sim_s`, and `run_over_mil`, the run's CPU over the floor's.
 
-`python -m hil.campaign.run_cpu [--runs N] [--json FILE]` runs it alone (about 10 s of CPU a
-pair of runs); `rlrws-hil bench --campaign` includes it.
+`python -m hil.campaign.run_cpu [--runs N] [--json FILE]` runs it alone (about 11 s of CPU a
+pair of runs and their floors); `rlrws-hil bench --campaign` includes it.
 """
 
 from __future__ import annotations
@@ -152,6 +152,7 @@ def run_cpu_bench(out_root: Path | None = None, runs: int = RUNS) -> dict[str, A
     steady_s = full_s - CUT_S
     return {
         "mil_cpu_s_p50": round(mil_p50[full_s], 3),
+        "mil_cpu_s_15s_p50": round(mil_p50[CUT_S], 3),
         "mil_steady_cpu_ms_per_sim_s": round(
             (mil_p50[full_s] - mil_p50[CUT_S]) / steady_s * 1e3, 1
         ),
