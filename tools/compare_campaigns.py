@@ -32,6 +32,7 @@ MACHINE_COLUMNS = frozenset(
         "cycle_ms_p99",
         "deadline_misses",
         "placement.dut_cpus",
+        "placement.run_cpus",
         "repro",
         "run_dir",
         "wall_s",

@@ -97,6 +97,7 @@ def run_point(point: Point, out_root: Path, code: str, kept: Kept) -> dict[str, 
         return {**row, "status": "error", "error": f"{type(exc).__name__}: {exc}", "wall_s": wall_s}
     row["wall_s"] = round(time.monotonic() - started, 3)
     row["placement.dut_cpus"] = str(result.placement.get("dut_cpus"))
+    row["placement.run_cpus"] = str(result.placement.get("run_cpus"))
     if not result.ok:
         return {**row, "status": "error", "error": result.error or "no reason given"}
     # metrics.json's own scenario, warner, driver, seed and mode are the point's

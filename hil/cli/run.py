@@ -91,7 +91,8 @@ def add_parser(sub: Subcommands) -> None:
     run.add_argument(
         "--shared-cpus",
         action="store_true",
-        help="do not give the warner a CPU of its own while it starts (see hil.run.cpus)",
+        help="do not give the warner a CPU of its own while it starts, nor (lockstep) keep "
+        "the run on that CPU after (see hil.run.cpus)",
     )
     run.add_argument(
         "--cold-start",

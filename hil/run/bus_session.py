@@ -193,6 +193,7 @@ class BusSession:
             codes[HUB] = self.hub.stop()
             self.refused = hub_refusals(self.hub)
         finally:
+            self.dut_core.close()
             self.credentials.remove()
         return codes
 
@@ -225,8 +226,9 @@ def start_session(
     command DUT's silence limit (None: the warner is this project's). On a failure every
     process started is stopped and the credentials are removed; the error propagates."""
     hub = hub_process(ctx.run_id, ctx.port, credentials, ctx.out_dir / "logs", launcher)
+    lockstep = ctx.mode == "lockstep"
     placement = DutCore(
-        plan.subject, machine_split() if dut_core else None, batch=ctx.mode == "lockstep"
+        plan.subject, machine_split() if dut_core else None, batch=lockstep, gather=lockstep
     )
     processes = ProcessGroup()
     try:
@@ -250,7 +252,7 @@ def start_session(
             hub.check()  # a hub that died says why
             raise
     except BaseException:
-        placement.release()
+        placement.close()
         processes.stop()
         hub.stop()
         credentials.remove()

@@ -29,7 +29,7 @@ from support.lockstep_runs import run_ok, warm_run_fn
 from support.shared_runs import SharedRuns
 
 from hil.recordings.sumo_replay import compare
-from hil.run.cpus import affinity_of, machine_split
+from hil.run.cpus import affinity_of
 from hil.run.rig import RunResult, run_scenario
 from hil.scenarios import BUILTIN_SCENARIOS, load_scenario
 from hil.scenarios.flows import flow_vehicles
@@ -255,7 +255,8 @@ def test_the_recording_opens_in_foxglove(tmp_path: Path) -> None:
 
 
 def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path: Path) -> None:
-    """Also: the rig's CPUs are its own again after a run that gave the warner a core."""
+    """Also: the rig's CPUs are its own again after a run that gave the warner a core and
+    then kept every process on it."""
     scenario = load_scenario("platoon-green-to-red")
     rig_cpus = affinity_of(os.getpid())
     outs = []
@@ -276,13 +277,15 @@ def test_lockstep_is_deterministic_with_and_without_the_dut_s_own_core(tmp_path:
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     placed = json.loads((outs[0] / "timing.json").read_text())["cpu_placement"]
     shared = json.loads((outs[1] / "timing.json").read_text())["cpu_placement"]
+    cpus = sorted(os.sched_getaffinity(0))
     assert shared == {
-        "dut_cpus": None, "dut_ready_after_s": None, "batch": SCHED_BATCH, "warm_start": False
+        "dut_cpus": None, "dut_ready_after_s": None, "batch": SCHED_BATCH, "run_cpus": cpus,
+        "warm_start": False,
     }  # fmt: skip
     assert placed["batch"] is SCHED_BATCH  # lockstep: throughput, not latency
-    if machine_split() is not None:  # the warner said it was ready, and was let go then
-        cpus = sorted(os.sched_getaffinity(0))
-        assert placed["dut_cpus"] == [cpus[os.getpid() % len(cpus)]]
+    if len(cpus) > 1:  # the warner said it was ready, and everyone went to its CPU then
+        assert len(placed["dut_cpus"]) == 1 and set(placed["dut_cpus"]) <= set(cpus)
+        assert placed["run_cpus"] == placed["dut_cpus"]
         assert placed["dut_ready_after_s"] > 0
 
 

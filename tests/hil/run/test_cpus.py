@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +16,7 @@ from hil.run.cpus import (
     CpuSplit,
     DutCore,
     affinity_of,
+    lease_cpu,
     machine_split,
     set_affinity,
     set_batch,
@@ -39,13 +41,54 @@ def test_the_dut_s_cpu_is_picked_in_order_and_one_cpu_is_no_split() -> None:
     assert split_cpus([]) is None
 
 
-def test_rigs_side_by_side_pick_by_their_process_id() -> None:
+def test_leases_spread_over_the_cpus_then_share_the_one_picked(tmp_path: Path) -> None:
+    first = lease_cpu([7, 3, 5], start=4, leases_dir=tmp_path)  # [3, 5, 7][4 % 3]: CPU 5
+    second = lease_cpu([3, 5, 7], start=4, leases_dir=tmp_path)
+    third = lease_cpu([3, 5, 7], start=4, leases_dir=tmp_path)
+    assert (first.cpu, second.cpu, third.cpu) == (5, 7, 3)
+    assert first.held and second.held and third.held
+    fourth = lease_cpu([3, 5, 7], start=4, leases_dir=tmp_path)  # every one held: shared
+    assert fourth.cpu == 5 and not fourth.held
+    second.close()
+    again = lease_cpu([3, 5, 7], start=4, leases_dir=tmp_path)
+    assert again.cpu == 7 and again.held
+    for lease in (first, third, fourth, again):
+        lease.close()
+    with pytest.raises(ValueError, match="no CPU"):
+        lease_cpu([], start=0, leases_dir=tmp_path)
+
+
+def test_a_lease_ends_with_the_process_that_held_it(tmp_path: Path) -> None:
+    code = (
+        "import sys; from pathlib import Path; from hil.run.cpus import lease_cpu\n"
+        f"lease = lease_cpu([0, 1], start=0, leases_dir=Path({str(tmp_path)!r}))\n"
+        "print(lease.cpu, lease.held, flush=True); sys.stdin.readline()\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None and proc.stdout.readline().split() == ["0", "True"]
+    held = lease_cpu([0, 1], start=0, leases_dir=tmp_path)
+    assert held.cpu == 1  # the child's is taken
+    held.close()
+    proc.kill()  # no close: the kernel drops the lock with the process
+    proc.wait()
+    after = lease_cpu([0, 1], start=0, leases_dir=tmp_path)
+    assert after.cpu == 0 and after.held
+    after.close()
+
+
+def test_rigs_side_by_side_lease_the_warner_s_cpu() -> None:
     split = machine_split()
     if len(CPUS) < 2:
         assert split is None
         return
-    assert split is not None
-    assert split.dut == {sorted(CPUS)[os.getpid() % len(CPUS)]} and split.full == CPUS
+    assert split is not None and split.lease is not None
+    try:
+        assert split.dut == {split.lease.cpu} and split.full == CPUS
+        assert split.rest == CPUS - split.dut
+    finally:
+        split.lease.close()
 
 
 def test_without_a_split_nothing_is_touched() -> None:
@@ -54,9 +97,14 @@ def test_without_a_split_nothing_is_touched() -> None:
     core.isolate()
     core.place("rlrws-warner", os.getpid())
     core.on_status(Heartbeat(name="rlrws-warner", state="ok", ready=True))
-    core.release()
+    core.close()
     assert affinity_of(os.getpid()) == before
-    assert core.summary() == {"dut_cpus": None, "dut_ready_after_s": None, "batch": False}
+    assert core.summary() == {
+        "dut_cpus": None,
+        "dut_ready_after_s": None,
+        "batch": False,
+        "run_cpus": sorted(os.sched_getaffinity(0)),
+    }
 
 
 @pytest.fixture
@@ -80,11 +128,13 @@ def _cpus_of(pid: int) -> set[frozenset[int]]:
     return set(affinity_of(pid).values())
 
 
-def _placed(procs: dict[str, subprocess.Popen[bytes]], *names: str) -> tuple[DutCore, CpuSplit]:
+def _placed(
+    procs: dict[str, subprocess.Popen[bytes]], *names: str, gather: bool = False
+) -> tuple[DutCore, CpuSplit]:
     """A placement on this machine's CPUs with the rig isolated and `names` placed."""
     split = machine_split()
     assert split is not None
-    core = DutCore("dut", split)
+    core = DutCore("dut", split, gather=gather)
     core.isolate()
     for name in names:
         core.place(name, procs[name].pid)
@@ -115,6 +165,28 @@ def test_the_dut_runs_alone_until_it_says_ready_then_everyone_has_every_cpu(
 
     core.place("sim", children["sim"].pid)  # a child started after the release: left alone
     assert _cpus_of(children["sim"].pid) == {split.full}
+    assert summary["run_cpus"] == sorted(split.full)
+    core.close()
+    assert split.lease is not None and not split.lease.held
+
+
+@several_cpus
+def test_a_lockstep_run_gathers_on_the_dut_s_cpu_once_it_is_ready(
+    children: dict[str, subprocess.Popen[bytes]],
+) -> None:
+    core, split = _placed(children, "dut", gather=True)
+    assert _cpus_of(children["dut"].pid) == {split.dut}
+    assert _cpus_of(os.getpid()) == {split.rest}
+    core.on_status(Heartbeat(name="dut", state="ok", ready=True))
+    for pid in (children["dut"].pid, os.getpid()):
+        assert _cpus_of(pid) == {split.dut}
+    core.place("sim", children["sim"].pid)  # started after the release: with the others
+    assert _cpus_of(children["sim"].pid) == {split.dut}
+    assert core.summary()["run_cpus"] == sorted(split.dut)
+    core.close()  # the run is over: the rig, a process that goes on, has every CPU again
+    core.close()
+    assert _cpus_of(os.getpid()) == {split.full}
+    assert split.lease is not None and not split.lease.held
 
 
 @several_cpus
@@ -130,6 +202,7 @@ def test_a_release_without_ready_restores_every_cpu(
     assert _cpus_of(children["dut"].pid) == {split.full}
     assert _cpus_of(os.getpid()) == {split.full}
     assert core.summary()["dut_ready_after_s"] is None
+    core.close()
 
 
 @several_cpus
@@ -153,6 +226,7 @@ def test_a_warner_whose_heartbeat_does_not_say_is_ready_at_its_first(
     core.on_status(Heartbeat.from_json(b'{"name": "dut", "state": "ok"}'))
     assert _cpus_of(children["dut"].pid) == {split.full}
     assert core.ready_after_s is not None
+    core.close()
 
 
 @pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="no SCHED_BATCH here")
