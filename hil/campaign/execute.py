@@ -8,8 +8,7 @@ be a path every worker can write to (one machine, or a shared file system).
 
 Each task (`run_task`) runs its point in a fresh fork of its worker thread's fork server
 (`hil.campaign.forkserver`): the heavy imports are paid once per worker, the rig's and its
-processes' (which start warm, `hil.run.zygote`); each server, with its runs, keeps to a CPU
-of its own (`one_cpu`) while the machine has one free. A fork that crashes
+processes' (which start warm, `hil.run.zygote`). A fork that crashes
 is retried once, then the point is an `error` row with the reason; so is a point whose worker
 process died (the scheduler gives it to another worker once: `allowed-failures` is 1 on the
 embedded cluster). Rows go to the store (`hil.campaign.store`) as they come.
@@ -57,7 +56,7 @@ def _server(out_root: Path, pool: Path | None) -> ForkServer:
     if server is None or not server.alive():
         name = f"{os.uname().nodename}-{os.getpid()}-{threading.get_ident()}"
         log, scratch = out_root / "workers" / f"{name}.log", out_root / "workers" / "tmp"
-        server = _pool_server(log, scratch, pool) or ForkServer(log, scratch, one_cpu=True)
+        server = _pool_server(log, scratch, pool) or ForkServer(log, scratch)
         _servers.server = server
     return server
 
@@ -67,7 +66,7 @@ def _pool_server(log: Path, scratch: Path, pool: Path | None) -> ForkServer | No
     if pool is None:
         return None
     try:
-        return ForkServer(log, scratch, pool=pool, one_cpu=True)
+        return ForkServer(log, scratch, pool=pool)
     except (OSError, ForkServerDied):
         return None
 

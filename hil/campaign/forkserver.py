@@ -45,7 +45,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-from hil.run.cpus import CpuLease, lease_cpu, set_affinity
 from rlrws.bus import thread_states
 from rlrws.bus.process_exit import PARENT_ENV, die_with_parent, signal_on_parent_death
 from rlrws.common.startup import gc_paused
@@ -113,8 +112,7 @@ def _serve_requests(requests: IO[str], proto: IO[str], client: socket.socket | N
     """One fork per request line, one reply line per fork. With `client` (a pool's
     connection), a client that goes away while a fork runs ends that fork as a worker's death
     ends the fork of its own server (SIGTERM), and then this server."""
-    hello = {"ready": True, "threads": threading.active_count(), "pid": os.getpid()}
-    print(json.dumps(hello), file=proto, flush=True)
+    print(json.dumps({"ready": True, "threads": threading.active_count()}), file=proto, flush=True)
     try:
         for line in requests:
             request = json.loads(line)
@@ -277,36 +275,16 @@ def _connect(path: Path) -> socket.socket:
             time.sleep(0.02)
 
 
-def _keep_to_one_cpu(pid: int) -> CpuLease | None:
-    """Process `pid` (single-threaded: its forks inherit it) onto a CPU leased for it; None
-    with fewer than two CPUs to choose from."""
-    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_setaffinity") else set()
-    if len(cpus) < 2:
-        return None
-    lease = lease_cpu(cpus, start=os.getpid())
-    set_affinity(pid, {lease.cpu})
-    return lease
-
-
 class ForkServer:
     """The client end, in a worker: start the server (or, with `pool`, have the campaign's
-    pool fork one: OSError if it cannot be reached), send requests, read the replies.
+    pool fork one: OSError if it cannot be reached), send requests, read the replies."""
 
-    `one_cpu` (a campaign's worker): the server, and so every run forked from it with all its
-    processes, keeps to one CPU that this client leases while it lives
-    (`hil.run.cpus.lease_cpu`): workers side by side take different CPUs, and a lockstep
-    run's processes, which mostly wait for one another, hand over on one core instead of
-    waking each other across two (about a quarter less CPU a run, docs/performance.md)."""
-
-    def __init__(
-        self, log_path: Path, scratch: Path, pool: Path | None = None, one_cpu: bool = False
-    ) -> None:
+    def __init__(self, log_path: Path, scratch: Path, pool: Path | None = None) -> None:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         scratch.mkdir(parents=True, exist_ok=True)
         self.scratch = scratch
         self._proc: subprocess.Popen[str] | None = None
         self._sock: socket.socket | None = None
-        self.lease: CpuLease | None = None
         if pool is not None:
             self._sock = _connect(pool)
             self._replies: IO[str] = self._sock.makefile("r", encoding="utf-8")
@@ -326,10 +304,7 @@ class ForkServer:
             self._replies, self._requests = self._proc.stdout, self._proc.stdin
         hello = self._reply()
         self.threads = int(hello.get("threads", 0))
-        self.pid = int(hello["pid"])
         self._count = 0
-        if one_cpu:
-            self.lease = _keep_to_one_cpu(self.pid)
 
     def _send(self, message: dict[str, Any]) -> None:
         try:
@@ -375,9 +350,6 @@ class ForkServer:
         return code, result
 
     def close(self) -> None:
-        if self.lease is not None:
-            self.lease.close()
-            self.lease = None
         with contextlib.suppress(OSError):
             self._requests.close()
         if self._sock is not None:

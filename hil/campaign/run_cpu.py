@@ -4,9 +4,9 @@ A campaign's throughput is bounded by the CPU a run costs (two cores: runs per h
 7,200 over CPU seconds a run), so the bench counts it rather than wall time, which follows
 the machine's load. Each run is what a campaign worker does for a point
 (`hil.campaign.runner.run_point`): a fresh fork of a warm fork server
-(`hil.campaign.forkserver`, kept to one CPU as a campaign worker's) that forks a zygote
-(`hil.run.zygote`) and runs `hil.run.rig.run_scenario` with the run's processes started from
-it, no recorder and no figure. Each process's CPU (user + system) is
+(`hil.campaign.forkserver`) that forks a zygote (`hil.run.zygote`) and runs
+`hil.run.rig.run_scenario` with the run's processes started from it, no recorder and no
+figure. Each process's CPU (user + system) is
 what `wait4` says when the rig reaps it (`ForkedProcess.cpu_s`); the rig's is its own
 `getrusage` (SUMO runs inside it), and `zygote` is the rest of what the run's fork reaped (the
 zygote and the intermediates it forks).
@@ -133,7 +133,7 @@ def run_cpu_bench(out_root: Path | None = None, runs: int = RUNS) -> dict[str, A
 
     full_s = load_scenario(SCENARIO).duration_s
     out_root = Path(out_root or tempfile.mkdtemp(prefix="bench-run-cpu-"))
-    server = ForkServer(out_root / "forkserver.log", out_root / "tmp", one_cpu=True)
+    server = ForkServer(out_root / "forkserver.log", out_root / "tmp")
     samples: dict[float, list[dict[str, float]]] = {full_s: [], CUT_S: []}
     mil: dict[float, list[float]] = {full_s: [], CUT_S: []}
     try:

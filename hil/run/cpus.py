@@ -15,11 +15,10 @@ Lockstep passes each step along a chain of processes (the rig's truth, the OBU, 
 back to the rig) that mostly wait for one another, so a second core buys little wall time,
 and spread over two cores every hand-over wakes a process on the other one: a wake-up across
 cores, caches filled again, the hub's and the receivers' threads moving between the cores.
-Kept on one core, a warm single-red run costs 20-35 % less CPU and its wall time is about the
-same (docs/performance.md). The warner's CPU is leased (`lease_cpu`): runs side by side on
-one machine (test workers, rigs started by hand) take different CPUs while there are free
-ones. A campaign's worker keeps its whole fork server to one leased CPU from the start
-(`hil.campaign.forkserver`): its runs see one CPU, and nothing here splits them.
+Kept on one core, a warm single-red run costs about a quarter less CPU, and a cold one takes
+no longer (docs/performance.md). The warner's CPU is leased (`lease_cpu`): runs side by side on
+one machine take different CPUs while there are free ones (a campaign's workers, test
+workers, rigs started by hand).
 
 In lockstep the children also run under `SCHED_BATCH` (`set_batch`): nobody's latency
 matters there, only the run's throughput, and a batch task does not preempt the one that woke

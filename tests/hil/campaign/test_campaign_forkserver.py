@@ -15,10 +15,9 @@ from pathlib import Path
 import pytest
 
 from hil.campaign import execute
-from hil.campaign.forkserver import ForkPool, ForkServer
+from hil.campaign.forkserver import ForkPool
 from hil.campaign.model import Kept
 from hil.campaign.points import make_point
-from hil.run import cpus
 from hil.scenarios import load_scenario
 
 pytestmark = pytest.mark.processes
@@ -124,33 +123,6 @@ def test_a_pools_workers_each_get_a_fresh_server_forked_from_it(tmp_path: Path, 
     assert {r["server_ppid"] for got in rows.values() for r in got} == {pool_pid}
     assert len({r["pid"] for got in rows.values() for r in got}) == 4
     assert not pool.path.exists()  # the pool's socket goes with it
-
-
-def test_campaign_workers_servers_and_their_forks_keep_to_a_cpu_each(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """`one_cpu`, as a campaign's workers start theirs: each server on a CPU it leases, the
-    forks (the runs and every process they start) on the same; given back at close."""
-    monkeypatch.setattr(cpus, "LEASES_DIR", tmp_path / "leases")  # none of other tests' runs
-    machine = os.sched_getaffinity(0)
-    with ForkPool(tmp_path / "pool.log") as pool:
-        servers = [
-            ForkServer(tmp_path / f"{n}.log", tmp_path / "tmp", pool=pool.path, one_cpu=True)
-            for n in ("a", "b")
-        ]
-        try:
-            leases = [server.lease for server in servers]
-            seen = [server.call("os:sched_getaffinity", 0)[1] for server in servers]
-        finally:
-            for server in servers:
-                server.close()
-    if len(machine) < 2:
-        assert leases == [None, None] and seen == [machine, machine]
-        return
-    assert all(lease is not None for lease in leases)
-    assert [{lease.cpu} for lease in leases if lease is not None] == seen
-    assert not any(lease.held for lease in leases if lease is not None)  # closed: given back
-    assert seen[0] != seen[1] and all(len(s) == 1 and s <= machine for s in seen)
 
 
 def test_a_pool_server_stops_its_point_when_its_worker_dies(tmp_path: Path, point) -> None:  # type: ignore[no-untyped-def]
