@@ -169,14 +169,19 @@ def build(
         alarm = shell.alarm(now_s, losses.peek(dropped()))
         if alarm is not None:
             publish(alarm, now_s, beat=False)
+            predict_timer.sends = shell.advising  # the alarm took the value back
 
     def on_warn(due_s: float) -> None:
         now_s = decided_at(due_s)
         publish(shell.warn(now_s, losses.lost(dropped())), now_s)
+        predict_timer.sends = shell.advising
 
     # Inputs only update the shell; the warning timer is the output, and the prediction
-    # timer's too when the inputs turn bad between two warnings (`WarnerShell.alarm`).
-    # Declared so, the warner is quiet between its timers and lockstep runs it alongside SUMO.
+    # timer's too when the inputs turn bad between two warnings (`WarnerShell.alarm`), which
+    # it can only while a warning shows a value (`shell.advising`, which only a warning or an
+    # alarm changes): the prediction timer says it sends while one does. Declared so, the
+    # warner is quiet between its timers, or until its next warning while nothing is shown,
+    # and lockstep runs it alongside SUMO.
     def on_v2x(payload: bytes, meta: Envelope) -> None:
         shell.on_v2x(payload, arrived_s(meta))
 
@@ -196,7 +201,7 @@ def build(
             raise
         port = _Ports(port, udp)
     node.subscribe(keys.OBU_GNSS, on_gnss, sends=False, backlog=settings.inputs.gnss())
-    node.timer(settings.predict_period_s, on_predict)
+    predict_timer = node.timer(settings.predict_period_s, on_predict, sends=shell.advising)
     warn_timer = node.timer(settings.warn_period_s, on_warn)
     return node, port
 

@@ -101,8 +101,9 @@ class Timer:
     phase_s: float = 0.0
     k: int = field(default=0)
     sends: bool = True
-    """False: the handler never publishes (lockstep then knows the node is silent until its
-    next sending timer; publishing anyway is refused)."""
+    """False: the handler does not publish (lockstep then knows the node is silent until its
+    next sending timer; publishing anyway is refused). A handler that publishes only in some
+    states may set it as its state changes (read at each firing and each ack)."""
     due_s: float = field(init=False, repr=False, compare=False)
     """The time of the next firing, phase_s + k * period_s: kept as `k` moves (`_at`), as
     the lockstep queue reads it for every timer at every event it pops."""

@@ -155,6 +155,49 @@ def test_a_quiet_node_runs_behind_the_rig_until_it_may_send(run: Run, min_grant_
     assert coordinator.rounds >= 13
 
 
+def test_a_timer_that_sends_only_in_some_states_says_so_as_they_change(run: Run) -> None:
+    """The warner's prediction timer publishes (an alarm) only while a warning shows a value:
+    it says it sends only then. While it does not, the rig runs ahead to the node's next
+    sending timer; every message it publishes while it does arrives as ever."""
+    node = run.node("warner")
+    out = node.publisher(keys.WARNER_WARNING)
+    shown = {"on": False}
+
+    def tick(now_s: float) -> None:
+        if shown["on"]:
+            out.put(f"alarm {now_s:.1f}".encode())
+
+    ticks = node.timer(0.2, tick, sends=False)
+
+    def warn(now_s: float) -> None:
+        out.put(f"warning {now_s:.1f}".encode())
+        shown["on"] = round(now_s) % 2 == 1  # a value shown from each odd second to the next
+        ticks.sends = shown["on"]
+
+    node.timer(1.0, warn)
+    got: list[bytes] = []
+    run.rig.subscribe(keys.WARNER_WARNING, lambda p, _m: got.append(p))
+    run.start()
+    coordinator = LockstepCoordinator(run.rig, ["warner"], min_grant_s=0.3)  # as a run's
+    coordinator.wait_ready(10)
+    rounds = []
+    for second in range(4):
+        before = coordinator.rounds
+        for k in range(1, 11):
+            coordinator.advance_to(second + k * 0.1, sync=False)
+        rounds.append(coordinator.rounds - before)
+    coordinator.advance_to(4.0)
+    coordinator.close()
+    alarms = [
+        f"alarm {s + k * 0.2:.1f}".encode() for s in (1, 3) for k in range(1, 6)
+    ]  # the tick at the next second comes before that second's warning (timers in order)
+    warnings = [f"warning {s:.1f}".encode() for s in range(5)]
+    assert sorted(got) == sorted(alarms + warnings)
+    # a quiet second (2): granted 0.3 s at a time up to the next warning; a sending one (1,
+    # 3): the rig waits at each of its five ticks (the first second has the start's rounds)
+    assert rounds[2] <= 4 < 5 <= min(rounds[1], rounds[3])
+
+
 def test_a_quiet_handler_that_publishes_is_refused(run: Run) -> None:
     liar = run.node("liar")
     out = liar.publisher(keys.WARNER_WARNING)
