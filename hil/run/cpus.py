@@ -13,10 +13,11 @@ heartbeat, `Node.set_ready`). Then a realtime run's processes get the whole set 
 A lockstep run's go to the warner's CPU instead (`gather`), all of them, the rig included.
 Lockstep passes each step along a chain of processes (the rig's truth, the OBU, the warner,
 back to the rig) that mostly wait for one another, so a second core buys little wall time,
-and spread over two cores every hand-over wakes a process on the other one: a wake-up across
-cores, caches filled again, the hub's and the receivers' threads moving between the cores.
-Kept on one core, a warm single-red run costs about a quarter less CPU, and a cold one takes
-no longer (docs/performance.md). The warner's CPU is leased (`lease_cpu`): runs side by side on
+and spread over two cores many hand-overs wake the other core, idle most of the time, which
+costs more than the hand-over itself. Kept on one core, a warm single-red run alone costs
+about a quarter less CPU, and a cold one takes no longer; two runs side by side keep both
+cores busy and pay no such wake-ups, so a campaign's rate is the same either way
+(docs/performance.md). The warner's CPU is leased (`lease_cpu`): runs side by side on
 one machine take different CPUs while there are free ones (a campaign's workers, test
 workers, rigs started by hand).
 
