@@ -6,10 +6,9 @@ the machine's load. Each run is what a campaign worker does for a point
 (`hil.campaign.runner.run_point`): a fresh fork of a warm fork server
 (`hil.campaign.forkserver`) that forks a zygote (`hil.run.zygote`) and runs
 `hil.run.rig.run_scenario` with the run's processes started from it, no recorder and no
-figure. Each process's CPU (user + system) is
-what `wait4` says when the rig reaps it (`ForkedProcess.cpu_s`); the rig's is its own
-`getrusage` (SUMO runs inside it), and `zygote` is the rest of what the run's fork reaped (the
-zygote and the intermediates it forks).
+figure. Each process's CPU (user + system) is what `wait4` says when the rig reaps it
+(`ForkedProcess.cpu_s`); the rig's is its own `getrusage` (SUMO runs inside it), and `zygote`
+is the rest of what the run's fork reaped (the zygote and the intermediates it forks).
 
 The same run cut to 15 s of simulated time separates the start-up from the steady cost:
 `steady_cpu_ms_per_sim_s` = (CPU of the 70 s run - CPU of the 15 s run) / 55 s, from the
@@ -35,11 +34,14 @@ import statistics
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hil.campaign.forkserver import ForkServer
 from hil.run.zygote import ForkedProcess, Zygote
 from rlrws.common.input_errors import OneLineParser
+
+if TYPE_CHECKING:
+    from hil.scenarios.model import Scenario
 
 SCENARIO = "single-red"
 CUT_S = 15.0
@@ -68,6 +70,16 @@ class CountingLauncher:
         return proc
 
 
+def _scenario(duration_s: float | None) -> Scenario:
+    """The measured scenario, cut to `duration_s` simulated seconds (None: whole)."""
+    from hil.scenarios.loader import load_scenario
+
+    scenario = load_scenario(SCENARIO)
+    if duration_s is None:
+        return scenario
+    return scenario.model_copy(update={"duration_s": duration_s})
+
+
 def _cpu_s(who: int) -> float:
     usage = resource.getrusage(who)
     return usage.ru_utime + usage.ru_stime
@@ -77,11 +89,8 @@ def measure_run(duration_s: float | None, out_dir: Path) -> dict[str, float]:
     """In a fresh fork of a warm fork server: run single-red (cut to `duration_s` simulated
     seconds; None: whole) as a campaign point does, and return each process's CPU seconds."""
     from hil.run.rig import run_scenario
-    from hil.scenarios.loader import load_scenario
 
-    scenario = load_scenario(SCENARIO)
-    if duration_s is not None:
-        scenario = scenario.model_copy(update={"duration_s": duration_s})
+    scenario = _scenario(duration_s)
     children_before_s = _cpu_s(resource.RUSAGE_CHILDREN)
     with Zygote.start() as zygote:
         launcher = CountingLauncher(zygote)
@@ -112,11 +121,8 @@ def measure_mil(duration_s: float | None) -> float:
     """In a fresh fork of a warm fork server: single-red (cut to `duration_s`; None: whole)
     in the loop with the core in-process (`hil.run.mil`), and its CPU seconds."""
     from hil.run.mil import run_mil
-    from hil.scenarios.loader import load_scenario
 
-    scenario = load_scenario(SCENARIO)
-    if duration_s is not None:
-        scenario = scenario.model_copy(update={"duration_s": duration_s})
+    scenario = _scenario(duration_s)
     run_mil(scenario, scenario.warner)
     return _cpu_s(resource.RUSAGE_SELF)
 

@@ -42,7 +42,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -176,8 +176,7 @@ def machine_split() -> CpuSplit | None:
         return None
     lease = lease_cpu(cpus, start=os.getpid())
     split = split_cpus(cpus, pick=cpus.index(lease.cpu))
-    assert split is not None
-    return CpuSplit(split.dut, split.rest, split.full, lease)
+    return replace(split, lease=lease) if split is not None else None
 
 
 class DutCore:
